@@ -12,6 +12,7 @@ modelDescription.xml, so the two cannot drift. The FMI headers come from the ins
 from __future__ import annotations
 
 import argparse
+import fcntl
 import hashlib
 import html
 import os
@@ -413,10 +414,13 @@ def build_all(names: list[str] | None = None, out_dir: Path | None = None, sanit
     out_dir = out_dir or (SANITIZE_OUT if sanitize else DEFAULT_OUT)
     out_dir.mkdir(parents=True, exist_ok=True)
     built = []
-    for folder in model_folders(names):
-        path, rebuilt = build_model(folder, out_dir, sanitize, force)
-        log(f"{'built' if rebuilt else 'up to date'}: {path}")
-        built.append(path)
+    # Several processes (test workers, parallel sweeps) may build at once: serialize on a lock file.
+    with open(out_dir / ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        for folder in model_folders(names):
+            path, rebuilt = build_model(folder, out_dir, sanitize, force)
+            log(f"{'built' if rebuilt else 'up to date'}: {path}")
+            built.append(path)
     return built
 
 

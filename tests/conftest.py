@@ -19,10 +19,16 @@ def fmu_dir() -> Path:
     override = os.environ.get("VSJ_FMU_DIR")
     if override:
         return Path(override)
-    build_fmu.build_all(log=lambda _msg: None)
     return build_fmu.DEFAULT_OUT
+
+
+def built_fmu(fmu_dir: Path, name: str) -> Path:
+    """Path of FMU `name`, built first unless VSJ_FMU_DIR points at a prebuilt folder."""
+    if not os.environ.get("VSJ_FMU_DIR"):
+        build_fmu.build_all([name], log=lambda _msg: None)
+    return fmu_dir / f"{name}.fmu"
 
 
 @pytest.fixture(scope="session")
 def plant_fmu(fmu_dir: Path) -> Path:
-    return fmu_dir / "VSJPlant.fmu"
+    return built_fmu(fmu_dir, "VSJPlant")
