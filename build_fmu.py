@@ -307,10 +307,20 @@ def fmpy_include_dir() -> Path:
 
 
 def find_compiler() -> str:
-    for candidate in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if candidate and shutil.which(candidate):
-            return shutil.which(candidate)  # type: ignore[return-value]
-    raise BuildError("no C compiler found (tried $CC, cc, gcc, clang). Install one, e.g. apt-get install gcc")
+    explicit = os.environ.get("CC")
+    if explicit:
+        # An explicit choice that does not work is an error, not a reason to silently use another compiler.
+        found = shutil.which(explicit)
+        if not found:
+            raise BuildError(f"$CC is set to '{explicit}', which is not an executable on PATH. Unset CC or "
+                             "point it at a C compiler")
+        return found
+    for candidate in ("cc", "gcc", "clang"):
+        found = shutil.which(candidate)
+        if found:
+            return found
+    raise BuildError("no C compiler found (CC is unset; tried cc, gcc, clang on PATH). Install one, e.g. "
+                     "apt-get install gcc, or set CC")
 
 
 def platform_dir() -> tuple[str, str]:

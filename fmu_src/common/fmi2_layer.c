@@ -3,6 +3,7 @@
  * and moves the instance to the error state, as FMI 2.0 section 4.2 prescribes. */
 #include <math.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -11,16 +12,29 @@
 
 #define ANY_STATE (ST_INSTANTIATED | ST_INIT_MODE | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED | ST_ERROR)
 #define GET_STATES (ST_INIT_MODE | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED | ST_ERROR)
-#define SNAPSHOT_MAGIC 0x534A5356u /* "VSJS" */
+#define SNAPSHOT_MAGIC 0x324A5356u /* "VSJ2": format 2, with a checksum of the snapshot */
 
 static const VarInfo VARIABLES[N_VARIABLES] = MODEL_VARIABLE_TABLE;
 static const char *LOG_NAMES[N_LOG_CATEGORIES] = LOG_CATEGORY_NAMES;
 
+/* Serialized FMU state: this header followed by the Snapshot's bytes (same build, same layout). */
 typedef struct {
     unsigned int magic;
     unsigned int size;
     char guid[40];
+    uint64_t checksum; /* FNV-1a of the Snapshot bytes: rejects corrupted or truncated data */
 } SerialHeader;
+
+static uint64_t fnv1a(const unsigned char *p, size_t n)
+{
+    uint64_t h = 14695981039346656037ull;
+    size_t i;
+    for (i = 0; i < n; i++) {
+        h ^= p[i];
+        h *= 1099511628211ull;
+    }
+    return h;
+}
 
 void fmu_log(ModelInstance *inst, fmi2Status status, int category, const char *fmt, ...)
 {
@@ -437,6 +451,7 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte b
     h.magic = SNAPSHOT_MAGIC;
     h.size = (unsigned)sizeof(Snapshot);
     snprintf(h.guid, sizeof h.guid, "%s", MODEL_GUID);
+    h.checksum = fnv1a((const unsigned char *)state, sizeof(Snapshot));
     memcpy(bytes, &h, sizeof h);
     memcpy(bytes + sizeof h, state, sizeof(Snapshot));
     return fmi2OK;
@@ -457,6 +472,9 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size
     if (h.magic != SNAPSHOT_MAGIC || h.size != sizeof(Snapshot) || strcmp(h.guid, MODEL_GUID) != 0)
         return fail(inst, "fmi2DeSerializeFMUstate: bytes are not a serialized %s state of this version", MODEL_NAME);
     memcpy(&snap, bytes + sizeof h, sizeof snap);
+    if (fnv1a((const unsigned char *)&snap, sizeof snap) != h.checksum)
+        return fail(inst, "fmi2DeSerializeFMUstate: checksum mismatch, the serialized %s state is corrupted",
+                    MODEL_NAME);
     if (!(snap.state & ANY_STATE)) return fail(inst, "fmi2DeSerializeFMUstate: corrupt state");
     if (!*state) {
         *state = malloc(sizeof(Snapshot));

@@ -127,17 +127,37 @@ OdeResult ode_advance(OdeSolver *s, OdeRhs f, OdeEvents g, void *ctx, double *t,
     double xn[ODE_MAX_STATES], g0[ODE_MAX_EVENTS], g1[ODE_MAX_EVENTS];
     long steps = 0;
     int i, have_k1 = 0;
-    if (s->h_next <= 0.0 || s->h_next > t_end - *t) s->h_next = t_end - *t;
-    if (g && s->n_events > 0) g(ctx, *t, x, g0);
+    /* Without a usable proposal (first call, or only sub-resolution steps so far) try the whole interval. */
+    if (!(s->h_next > 1e-15 * fmax(1.0, fabs(*t)))) s->h_next = t_end - *t;
+    if (g && s->n_events > 0) {
+        g(ctx, *t, x, g0);
+        /* An event function already negative at the start is a pending event (two events located
+         * in the same bracket, or a mode change that arms a condition that already holds): report
+         * it at once, otherwise the ">= 0 to < 0" test below would never see it. */
+        for (i = 0; i < s->n_events; i++) {
+            if (g0[i] < 0.0) {
+                *event = i;
+                return ODE_EVENT;
+            }
+        }
+    }
     while (*t < t_end) {
-        double h = s->h_next, err;
+        double h = s->h_next, proposal = s->h_next, err;
         int last = 0;
         if (++steps > MAX_STEPS_PER_CALL) return ODE_FAIL_STEPS;
         if (h >= t_end - *t) {
             h = t_end - *t;
             last = 1;
         }
-        if (h < 1e-15 * fmax(1.0, fabs(*t))) return ODE_FAIL_STEP;
+        if (h < 1e-15 * fmax(1.0, fabs(*t))) {
+            /* An event located just before t_end can leave a remainder below the resolution of t:
+             * there is nothing left to integrate (|x'| * 1e-15), so finish instead of failing. */
+            if (last) {
+                *t = t_end;
+                break;
+            }
+            return ODE_FAIL_STEP;
+        }
         if (!have_k1) {
             f(ctx, *t, x, w.k[0]);
             s->n_rhs++;
@@ -169,6 +189,9 @@ OdeResult ode_advance(OdeSolver *s, OdeRhs f, OdeEvents g, void *ctx, double *t,
         memcpy(w.k[0], w.k[6], sizeof w.k[0]); /* first-same-as-last */
         *t = last ? t_end : *t + h;
         s->h_next = h * fmin(5.0, fmax(0.2, 0.9 * pow(fmax(err, 1e-10), -0.2)));
+        /* A last step shortened to hit t_end says nothing against the longer proposal: keep it for
+         * the next communication step instead of shrinking the step size at every communication point. */
+        if (last && h < proposal) s->h_next = fmax(s->h_next, proposal);
     }
     return ODE_DONE;
 }

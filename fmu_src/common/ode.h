@@ -28,7 +28,8 @@ typedef enum {
     ODE_FAIL_STEPS = -3  /* too many steps for one call */
 } OdeResult;
 
-/* Integrate x from *t to t_end (exactly), stopping early just past the first event. */
+/* Integrate x from *t to t_end (exactly), stopping early just past the first event. An event
+ * function that is already negative at *t is reported at once, without advancing. */
 OdeResult ode_advance(OdeSolver *s, OdeRhs f, OdeEvents g, void *ctx, double *t, double *x, double t_end,
                       int *event);
 

@@ -1,0 +1,142 @@
+"""Energy balance of the VSJPlant over a run with a moving crank (stick-slip, end stops) and load:
+
+    E_kin + E_spring - (initial)  =  W_M + W_R - W_L - E_diss + W_param
+
+E_kin and E_spring are computed here from the outputs w_1, w_2, w_R, psi, l (not the FMU's own
+E_kin/E_spring); W_M, W_L and W_R are computed here from the angles, since the inputs are piecewise
+constant (W_M = tau_M N phi_1, W_L = tau_L phi_2, W_R = sum tau_R N_R d theta_R). Only E_diss and
+W_param come from the FMU's integrated outputs, so the balance checks them.
+
+Tolerance: |residual| <= 1e-10 W_M at solver.tolerance 1e-10 (measured 4e-13 W_M with the constant
+efficiency divisor, 8e-13 W_M with efficiencyMode 2; W_M = 58.5 J over 1.2 s).
+W_param is the work of changing l at constant psi: Eq. 30 has no reaction force on the slider, so
+the crank does not feel this exchange; it is reported separately and is not small here.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import plant_oracle as o
+from plant_driver import PlantFactory
+
+TAU_M, TAU_L = 0.64, 2.0
+SEGMENT = 0.15  # s, tau_R switches sign every segment
+TAU_R = 0.06    # N.m at the adjustment motor: well above breakaway at ~2 N.m joint torque
+
+
+@pytest.fixture(scope="module")
+def factory(plant_fmu):
+    f = PlantFactory(plant_fmu)
+    yield f
+    f.cleanup()
+
+
+def run(factory: PlantFactory, efficiency_mode: int, tol: float = 1e-10) -> list[dict[str, np.ndarray]]:
+    """Segments of 0.15 s with piecewise-constant tau_R (each segment's first sample repeats the
+    previous segment's last one)."""
+    plant = factory.open()
+    rows: list[dict[str, np.ndarray]] = []
+    try:
+        plant.initialize(theta_R_start=math.radians(150), tau_M=TAU_M, tau_L=TAU_L, solver__tolerance=tol,
+                         reducer__efficiencyMode=efficiency_mode)
+        for k in range(8):
+            tau_R = TAU_R if k % 2 == 0 else -TAU_R
+            if k == 5:
+                tau_R = 0.003  # small drive: the crank sticks and stays
+            plant.set(tau_R=tau_R)
+            t = np.linspace(k * SEGMENT, (k + 1) * SEGMENT, 151)
+            seg = plant.run(t)
+            seg["t"], seg["tau_R"] = t, np.full_like(t, tau_R)
+            rows.append(seg)
+    finally:
+        plant.close()
+    return rows
+
+
+def balance(segments: list[dict[str, np.ndarray]]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    p = o.P
+    out = {k: np.concatenate([s[k] for s in segments]) for k in segments[0]}
+    W_R = np.concatenate([np.cumsum(np.r_[0.0, np.diff(s["theta_R"])]) * s["tau_R"] * p.N_R for s in segments])
+    offsets = np.cumsum([0.0] + [s["tau_R"][0] * p.N_R * (s["theta_R"][-1] - s["theta_R"][0]) for s in segments])
+    W_R += np.concatenate([np.full(len(s["t"]), offsets[i]) for i, s in enumerate(segments)])
+    E_kin = 0.5 * (p.J_M * (p.N * out["w_1"]) ** 2 + p.J_2 * out["w_2"] ** 2 + p.J_R * (p.N_R * out["w_R"]) ** 2)
+    E_spring = o.spring_energy(out["l"], out["psi"])
+    W_M = TAU_M * p.N * (out["phi_1"] - out["phi_1"][0])
+    W_L = TAU_L * (out["phi_2"] - out["phi_2"][0])
+    stored = E_kin + E_spring - E_kin[0] - E_spring[0]
+    residual = stored - (W_M + W_R - W_L - out["E_diss"] + out["W_param"])
+    return residual, out | {"W_M_py": W_M, "W_L_py": W_L, "W_R_py": W_R, "E_kin_py": E_kin,
+                            "E_spring_py": E_spring}
+
+
+@pytest.mark.parametrize("efficiency_mode", [1, 2])
+def test_energy_balance(factory, efficiency_mode):
+    residual, out = balance(run(factory, efficiency_mode))
+    W_M = out["W_M_py"][-1]
+    # The run must exercise what the balance is about: a moving crank, sticking and an end stop.
+    assert np.ptp(out["theta_R"]) > math.radians(20)
+    assert np.any(out["crank_stuck"] == 1.0) and np.any(out["crank_stuck"] == 0.0)
+    assert np.any(out["theta_R_stop"] != 0.0)
+    assert np.max(np.abs(residual)) <= 1e-10 * W_M
+    # W_param is a real term: leaving it out would break the balance by 1e5 x the tolerance.
+    assert np.ptp(out["W_param"]) > 1e5 * 1e-10 * W_M
+    # The independent work integrals agree with the FMU's own.
+    assert np.max(np.abs(out["W_M"] - out["W_M_py"])) <= 1e-10 * W_M
+    assert np.max(np.abs(out["W_L"] - out["W_L_py"])) <= 1e-10 * W_M
+    assert np.max(np.abs(out["W_R"] - out["W_R_py"])) <= 1e-10 * W_M
+    assert np.max(np.abs(out["E_kin"] - out["E_kin_py"])) <= 1e-12 * W_M
+    assert np.max(np.abs(out["E_spring"] - out["E_spring_py"])) <= 1e-12 * W_M
+    assert np.allclose(out["l"], o.length(out["theta_R"]), rtol=1e-13, atol=0)
+    if efficiency_mode == 2:
+        # Direction-aware efficiency only ever loses energy: E_diss never decreases.
+        assert np.all(np.diff(out["E_diss"]) >= -1e-12 * W_M)
+
+
+def test_constant_efficiency_divisor_can_create_energy(factory):
+    """Documented consequence of Eq. 30's T_1/(N eta): when power flows back through the reducer
+    (T_1 w_1 < 0) the 'loss' term T_1 w_1 (1/eta - 1) is negative, so E_diss decreases somewhere.
+    efficiencyMode 2 fixes that (test above). Here: a decelerating run from 10 rad/s with tau_M = 0."""
+    plant = factory.open()
+    try:
+        plant.initialize(w_1_start=10.0, w_2_start=10.0, tau_L=5.0, solver__tolerance=1e-10)
+        out = plant.run(np.linspace(0.0, 0.5, 501))
+    finally:
+        plant.close()
+    assert np.any(np.diff(out["E_diss"]) < 0.0)
+
+
+def test_balance_detects_a_wrong_loss(factory):
+    """The balance is sensitive: dropping the module damping loss B psi'^2 breaks it by far more
+    than the tolerance (so a sign or term error in E_diss would be caught)."""
+    segments = run(factory, 1)
+    residual, out = balance(segments)
+    t = np.concatenate([s["t"] for s in segments])
+    w_psi = out["w_1"] - out["w_2"]
+    module_loss = np.concatenate([[0.0], np.cumsum(0.5 * (w_psi[1:] ** 2 + w_psi[:-1] ** 2) * np.diff(t))]) * 0.095
+    assert module_loss[-1] > 1e3 * np.max(np.abs(residual))
+
+
+def test_energy_balance_through_deflection_stop_contact(factory):
+    """Load beyond the bar's capacity at 8 deg: psi runs into the elastic stop (contact, overshoot,
+    release and re-contact while it rings). The stop's stored energy 1/2 stop.c pen^2 is computed
+    here from psi; its damping and the energy lost when the push would turn into a pull are in E_diss."""
+    p = o.P
+    plant = factory.open()
+    try:
+        plant.initialize(theta_R_start=p.theta_max, tau_M=0.3, tau_L=80.0, solver__tolerance=1e-10)
+        out = plant.run(np.linspace(0.0, 0.5, 2001))
+    finally:
+        plant.close()
+    assert np.any(out["psi_stop"] != 0.0)
+    pen = np.where(out["psi_stop"] != 0.0, np.maximum(np.abs(out["psi"]) - p.psi_max, 0.0), 0.0)
+    E_kin = 0.5 * (p.J_M * (p.N * out["w_1"]) ** 2 + p.J_2 * out["w_2"] ** 2)
+    E_spring = o.spring_energy(out["l"], out["psi"]) + 0.5 * 1e5 * pen ** 2
+    W_M = 0.3 * p.N * (out["phi_1"] - out["phi_1"][0])
+    W_L = 80.0 * (out["phi_2"] - out["phi_2"][0])
+    residual = E_kin + E_spring - E_kin[0] - E_spring[0] - (W_M - W_L - out["E_diss"])
+    scale = np.max(np.abs(W_L))
+    assert np.all(out["W_param"] == 0.0) and np.all(out["W_R"] == 0.0)
+    assert np.max(np.abs(residual)) <= 1e-9 * scale
