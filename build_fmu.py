@@ -44,7 +44,9 @@ LOG_CATEGORIES = [
     ("logCalls", "every FMI function call"),
 ]
 
-WARN_FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
+# -ffp-contract=off: no fused multiply-add, so results (e.g. the random signal) match bit for bit
+# across compilers and targets that would otherwise contract a*b+c differently.
+WARN_FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-ffp-contract=off"]
 RELEASE_FLAGS = ["-O2", "-fPIC", "-shared", "-fvisibility=hidden"]
 SANITIZE_FLAGS = ["-O1", "-g", "-fPIC", "-shared", "-fvisibility=hidden",
                   "-fsanitize=address,undefined", "-fno-sanitize-recover=all",

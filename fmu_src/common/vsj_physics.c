@@ -100,3 +100,11 @@ double vsj_angle_for_length(const VsjGeometry *g, double l, double lo, double hi
     }
     return th;
 }
+
+double vsj_stiffness_at_angle(const VsjGeometry *g, double theta_R, double psi, double *dK_dtheta)
+{
+    double dl = NAN, dK, l = vsj_length(g, theta_R, &dl);
+    double K = vsj_stiffness(g, l, psi, &dK);
+    if (dK_dtheta) *dK_dtheta = isnan(l) ? NAN : dK * dl;
+    return K;
+}

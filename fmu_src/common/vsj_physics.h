@@ -26,5 +26,9 @@ double vsj_clamp_force(const VsjGeometry *g, double l, double T);
 double vsj_length_for_stiffness(const VsjGeometry *g, double K, double psi);
 /* Inverse of Eq. 27 on [lo, hi], where l(theta_R) is monotonic; clamps to the interval ends. */
 double vsj_angle_for_length(const VsjGeometry *g, double l, double lo, double hi);
+/* Eqs. 22 and 27 composed: stiffness at crank angle theta_R and deflection psi; optional local
+ * slope dK/dtheta_R = dK/dl * dl/dtheta_R (negative where l rises with theta_R). NaN outside the
+ * domain of Eq. 24. */
+double vsj_stiffness_at_angle(const VsjGeometry *g, double theta_R, double psi, double *dK_dtheta);
 
 #endif

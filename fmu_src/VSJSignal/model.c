@@ -1,0 +1,134 @@
+/* VSJSignal: reference and disturbance signals (docs/signal.md is the specification of the random
+ * mode; tests/test_signal.py reimplements it independently and compares bit for bit).
+ * Random mode, per sample k at t_k = startTime + k Ts:
+ *   g_k   = sum of 12 uniforms u = ((splitmix64() >> 11) + 0.5) 2^-53, minus 6   (mean 0, variance 1)
+ *   x1    : x1_{k+1} = a x1_k + sqrt(1 - a^2) g_{k+1}                         (AR(1), unit variance)
+ *   X     : X_{k+1}  = a X_k + b x1_k,  b = (1 - a^2) / sqrt(1 + a^2)          (unit variance)
+ *   a     = exp(-2 pi fc Ts), fc = bandwidth / sqrt(sqrt(2) - 1)   (-3 dB of the cascade at bandwidth)
+ * started from the stationary joint law of (x1, X), so the signal is stationary from t_0 on, and
+ *   y(t)  = mean + sqrt(variance) (X_k + (t - t_k)/Ts (X_{k+1} - X_k)),  t_k <= t < t_{k+1}.
+ * Only +, -, *, / and sqrt (correctly rounded in IEEE 754) touch the random path: exp is a fixed
+ * Horner polynomial here, so the numbers do not depend on the platform's libm. */
+#include <math.h>
+#include <string.h>
+
+#include "fmi2_layer.h"
+
+#define TWO_PI 6.283185307179586
+#define GRID_TOL 1e-6 /* a time within 1e-6 Ts of a sample instant is that instant */
+
+static uint64_t splitmix64(uint64_t *state)
+{
+    uint64_t z = (*state += UINT64_C(0x9E3779B97F4A7C15));
+    z = (z ^ (z >> 30)) * UINT64_C(0xBF58476D1CE4E5B9);
+    z = (z ^ (z >> 27)) * UINT64_C(0x94D049BB133111EB);
+    return z ^ (z >> 31);
+}
+
+/* Irwin-Hall(12): exactly mean 0 and variance 1 - 2^-106; the two low-passes average ~1/(2 pi fc Ts)
+ * of them, which makes the output Gaussian to high accuracy (central limit theorem). */
+static double normal(uint64_t *state)
+{
+    double g = 0.0;
+    int i;
+    for (i = 0; i < 12; i++) g += ((double)(splitmix64(state) >> 11) + 0.5) * 0x1p-53;
+    return g - 6.0;
+}
+
+/* exp(-x) for 0 <= x <= 0.1 (guaranteed by model_check_parameters): Taylor series to x^17/17!,
+ * whose truncation error is below 1e-30, evaluated by Horner's rule in a fixed order. */
+static double exp_neg_small(double x)
+{
+    double r = 1.0;
+    int n;
+    for (n = 17; n >= 1; n--) r = 1.0 - x * r / (double)n;
+    return r;
+}
+
+static void random_init(ModelInstance *inst)
+{
+    const ModelVariables *v = &inst->s.v;
+    ModelInternal *m = &inst->s.x;
+    double fc = v->bandwidth / sqrt(sqrt(2.0) - 1.0), a, c, x1, X;
+    memset(m, 0, sizeof *m);
+    m->rng = (uint64_t)(int64_t)v->seed;
+    a = exp_neg_small(TWO_PI * fc * v->Ts);
+    m->a = a;
+    m->b = (1.0 - a * a) / sqrt(1.0 + a * a);
+    m->s1 = sqrt(1.0 - a * a);
+    c = a / sqrt(1.0 + a * a); /* stationary correlation of x1_k and X_k */
+    x1 = normal(&m->rng);
+    X = c * x1 + sqrt(1.0 - c * c) * normal(&m->rng);
+    m->k = 0;
+    m->X_k = X;
+    m->X_next = a * X + m->b * x1;
+    m->x1_next = a * x1 + m->s1 * normal(&m->rng);
+}
+
+static void random_advance(ModelInternal *m)
+{
+    double X = m->a * m->X_next + m->b * m->x1_next;
+    m->x1_next = m->a * m->x1_next + m->s1 * normal(&m->rng);
+    m->X_k = m->X_next;
+    m->X_next = X;
+    m->k++;
+}
+
+static double random_value(ModelInstance *inst, double t)
+{
+    const ModelVariables *v = &inst->s.v;
+    ModelInternal *m = &inst->s.x;
+    double r = (t - inst->s.start_time) / v->Ts, frac;
+    long long k = (long long)floor(r);
+    frac = r - (double)k;
+    if (frac > 1.0 - GRID_TOL) {
+        k++;
+        frac = 0.0;
+    } else if (frac < GRID_TOL) {
+        frac = 0.0;
+    }
+    while (m->k < k) random_advance(m);
+    return v->mean + sqrt(v->variance) * (m->X_k + frac * (m->X_next - m->X_k));
+}
+
+static double value_at(ModelInstance *inst, double t)
+{
+    const ModelVariables *v = &inst->s.v;
+    switch (v->mode) {
+    case 2:
+        return v->offset + (t >= v->stepTime - 1e-9 * fmax(1.0, fabs(t)) ? v->stepHeight : 0.0);
+    case 3:
+        return v->offset + v->amplitude * sin(TWO_PI * v->frequency * t + v->phase);
+    case 4:
+        return random_value(inst, t);
+    default:
+        return v->offset;
+    }
+}
+
+fmi2Status model_check_parameters(ModelInstance *inst)
+{
+    const ModelVariables *v = &inst->s.v;
+    if (v->mode == 4 && !(v->bandwidth * v->Ts <= 0.01 * (1.0 + 1e-9))) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+                "parameters: bandwidth * Ts = %g * %g = %g must be <= 0.01 (at least 100 samples per 1/bandwidth, "
+                "so that linear interpolation does not shape the spectrum): decrease Ts", v->bandwidth, v->Ts,
+                v->bandwidth * v->Ts);
+        return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+fmi2Status model_initialize(ModelInstance *inst)
+{
+    if (inst->s.v.mode == 4) random_init(inst);
+    else memset(&inst->s.x, 0, sizeof inst->s.x);
+    inst->s.v.y = value_at(inst, inst->s.time);
+    return fmi2OK;
+}
+
+fmi2Status model_do_step(ModelInstance *inst, double h)
+{
+    inst->s.v.y = value_at(inst, inst->s.time + h);
+    return fmi2OK;
+}

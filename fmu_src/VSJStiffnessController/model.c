@@ -1,0 +1,161 @@
+/* VSJStiffnessController: paper Fig. 17 / Eqs. 31-32 in consistent units (docs/controller.md).
+ * Every sample instant t_k = startTime + k Ts (k an integer, so no drift) executes, in mode 1:
+ *   K_t       = K_ref limited to [K(l(theta_max), psi), K(l(theta_min), psi)]
+ *   l_ref     = root of Eq. 22 for K_t at the measured psi            (Eq. 31)
+ *   theta_ref = Eq. 27 inverted for l_ref on [theta_min, theta_max]    (feed-forward, e_l of Eq. 32)
+ *   e_K       = K_t - K(l(theta_R), psi)                               (feedback, e_K of Eq. 32)
+ *   delta    += Ts corr.k e_K / (dK/dtheta_R)                         (e_K converted to an angle)
+ *   set       = theta_ref + delta;  e_theta = set - theta_R            (e_theta of Eq. 32)
+ * (mode 2: set = theta_R_cmd) and then a discrete PID (derivative on c set - theta_R, filtered),
+ * saturation at +-tauMax and conditional-integration anti-windup gives tau_R.
+ * Timing convention: the sample at t_k reads the inputs present at t_k and its outputs are reported at
+ * every communication point in (t_k, t_k+1]; a doStep(t, h) executes the instants in [t, t + h). */
+#include <math.h>
+#include <string.h>
+
+#include "fmi2_layer.h"
+
+#define RAD2DEG 57.29577951308232
+
+static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
+
+static void load_geometry(ModelInstance *inst)
+{
+    const ModelVariables *v = &inst->s.v;
+    VsjGeometry *g = &inst->s.x.geo;
+    g->E = v->spring_E;
+    g->d_T = v->spring_d_T;
+    g->L = v->spring_L;
+    g->d_cube = v->spring_d_cube;
+    g->L0 = v->crank_L0;
+    g->L1 = v->crank_L1;
+    g->L2 = v->crank_L2;
+    g->L3 = v->crank_L3;
+    vsj_geometry_init(g);
+}
+
+/* One sample instant: reads the inputs in inst->s.v, writes the outputs there and advances *m.
+ * `preview` (initialization) computes the outputs without logging; the caller discards *m. */
+static fmi2Status sample(ModelInstance *inst, ModelInternal *m, double t_k, int preview)
+{
+    ModelVariables *v = &inst->s.v;
+    const VsjGeometry *g = &m->geo;
+    double lo = v->crank_theta_R_min, hi = v->crank_theta_R_max, psi = v->psi, th = v->theta_R;
+    double K_lo, K_hi, K_t, slope, set, e, ed, u, u_sat, d_int;
+    fmi2Status status = fmi2OK;
+    int limited, sat;
+
+    if (!(cos(psi) > 0.0)) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "t = %.9g s: input psi = %g rad is not in (-pi/2, pi/2)", t_k, psi);
+        return fmi2Error;
+    }
+    v->K_est = vsj_stiffness_at_angle(g, th, psi, &slope);
+    if (!isfinite(v->K_est) || !(slope < 0.0)) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+                "t = %.9g s: input theta_R = %g rad (%g deg) is outside the domain of Eq. 24/27 for this geometry",
+                t_k, th, th * RAD2DEG);
+        return fmi2Error;
+    }
+    /* Reachable range at the measured deflection: l(theta_R) rises, so K falls, with theta_R. */
+    K_lo = vsj_stiffness(g, vsj_length(g, hi, NULL), psi, NULL);
+    K_hi = vsj_stiffness(g, vsj_length(g, lo, NULL), psi, NULL);
+    K_t = clamp(v->K_ref, K_lo, K_hi);
+    limited = K_t != v->K_ref;
+    v->K_ref_limited = limited;
+    if (limited && v->mode == 1 && !preview && !m->limit_logged) {
+        m->limit_logged = 1;
+        status = fmi2Warning;
+        fmu_log(inst, fmi2Warning, LOG_STATUS_WARNING,
+                "t = %.9g s: K_ref = %g N.m/rad is outside the reachable range [%g, %g] N.m/rad at psi = %g rad; "
+                "the nearest reachable stiffness %g is used while this lasts (output K_ref_limited; logged once)",
+                t_k, v->K_ref, K_lo, K_hi, psi, K_t);
+    }
+    v->l_ref = vsj_length_for_stiffness(g, K_t, psi);
+    v->theta_R_ref = vsj_angle_for_length(g, v->l_ref, lo, hi);
+    v->e_K = K_t - v->K_est;
+
+    set = v->mode == 1 ? clamp(v->theta_R_ref + m->dtheta, lo, hi) : clamp(v->theta_R_cmd, lo, hi);
+    e = set - th;
+    ed = v->pid_c * set - th;
+    if (preview || m->k_next == 0) m->ed_prev = ed; /* no derivative kick from an undefined past */
+    m->deriv = v->pid_Tf > 0.0 ? (v->pid_Tf * m->deriv + v->pid_Kd * (ed - m->ed_prev)) / (v->pid_Tf + v->Ts)
+                               : v->pid_Kd * (ed - m->ed_prev) / v->Ts;
+    m->ed_prev = ed;
+    u = v->pid_Kp * e + m->integ + m->deriv;
+    u_sat = clamp(u, -v->tauMax, v->tauMax);
+    sat = u_sat != u;
+    /* Anti-windup by conditional integration: no integration that would deepen the saturation. */
+    d_int = v->pid_Ki * v->Ts * e;
+    if (!(sat && d_int * u > 0.0)) m->integ = clamp(m->integ + d_int, -v->tauMax, v->tauMax);
+    if (v->mode == 1) {
+        /* e_K / (dK/dtheta_R) is the angle error that explains the stiffness error to first order.
+         * The correction pauses while the motor saturates (it would only wind up) or the set point
+         * is held at a crank end stop. */
+        double d_corr = v->Ts * v->corr_k * v->e_K / slope;
+        int pushes_stop = (set <= lo && d_corr < 0.0) || (set >= hi && d_corr > 0.0);
+        if (!(sat && d_corr * u > 0.0) && !pushes_stop) m->dtheta = clamp(m->dtheta + d_corr, -v->corr_max, v->corr_max);
+    }
+    v->theta_R_set = set;
+    v->e_theta = e;
+    v->tau_R = u_sat;
+    v->saturated = sat;
+    if (!preview && sat != m->was_saturated)
+        fmu_log(inst, fmi2OK, LOG_EVENTS, "t = %.9g s: tau_R %s (PID output %g N.m, limit %g N.m)", t_k,
+                sat ? "saturates" : "leaves saturation", u, v->tauMax);
+    m->was_saturated = sat;
+    return status;
+}
+
+fmi2Status model_check_parameters(ModelInstance *inst)
+{
+    const ModelVariables *v = &inst->s.v;
+    const char *bad = NULL;
+    double a = v->crank_theta_R_min, b = v->crank_theta_R_max, th;
+    load_geometry(inst);
+    if (!(a < b)) bad = "crank.theta_R_min must be < crank.theta_R_max";
+    else {
+        for (th = a; th <= b + 1e-12; th += (b - a) / 64.0) {
+            double d, l = vsj_length(&inst->s.x.geo, th, &d);
+            if (!(l > 0.0 && l < v->spring_L) || !(d > 0.0)) {
+                bad = "l(theta_R) must be defined, within (0, spring.L) and increasing between the crank end stops";
+                break;
+            }
+        }
+    }
+    if (bad) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "parameters: %s (theta_R in [%g, %g] rad)", bad, a, b);
+        return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+fmi2Status model_initialize(ModelInstance *inst)
+{
+    ModelVariables *v = &inst->s.v;
+    ModelInternal *m = &inst->s.x, preview;
+    memset(m, 0, sizeof *m);
+    load_geometry(inst);
+    v->K_min = vsj_stiffness(&m->geo, vsj_length(&m->geo, v->crank_theta_R_max, NULL), 0.0, NULL);
+    v->K_max = vsj_stiffness(&m->geo, vsj_length(&m->geo, v->crank_theta_R_min, NULL), 0.0, NULL);
+    /* The outputs at startTime preview sample 0 from the initial inputs; sample 0 itself runs in
+     * the first doStep with the inputs the master holds at startTime. */
+    preview = *m;
+    return sample(inst, &preview, inst->s.start_time, 1);
+}
+
+fmi2Status model_do_step(ModelInstance *inst, double h)
+{
+    ModelInternal *m = &inst->s.x;
+    double Ts = inst->s.v.Ts, t0 = inst->s.start_time, t_end = inst->s.time + h;
+    /* A sample instant within 1e-6 Ts of a communication point belongs to the step that starts
+     * there, whatever rounding the master's time arithmetic carries. */
+    double tol = 1e-6 * Ts;
+    fmi2Status status = fmi2OK;
+    while (t0 + (double)m->k_next * Ts < t_end - tol) {
+        fmi2Status s = sample(inst, m, t0 + (double)m->k_next * Ts, 0);
+        if (s > status) status = s;
+        if (s > fmi2Warning) return s;
+        m->k_next++;
+    }
+    return status;
+}

@@ -1,0 +1,18 @@
+#ifndef MODEL_H
+#define MODEL_H
+
+#include "vsj_physics.h"
+
+/* Discrete controller state between sample instants: plain data, so fmi2GetFMUstate is a copy. */
+typedef struct {
+    VsjGeometry geo;
+    long long k_next;    /* index k of the next sample instant startTime + k Ts still to execute */
+    double integ;        /* PID integral term (N.m), forward Euler */
+    double deriv;        /* filtered PID derivative term (N.m) */
+    double ed_prev;      /* c theta_R_set - theta_R at the previous sample */
+    double dtheta;       /* integrating stiffness-error correction added to theta_R_ref (rad) */
+    int limit_logged;    /* the K_ref range warning is issued once per instance */
+    int was_saturated;   /* for LOG_EVENTS messages on saturation changes */
+} ModelInternal;
+
+#endif
