@@ -1,0 +1,130 @@
+#!/usr/bin/env python3
+"""Per-step overhead of the vsj_cosim master against bare FMU calls, side by side.
+
+For a scenario, the master's stepping loop (Result.loop_time) is compared with a bare loop over the same
+FMU instances that only makes the unavoidable calls with prebuilt ctypes arrays: per instance and step,
+fmi2SetReal of its connected inputs (no data moved), fmi2DoStep, fmi2GetReal of the values the master fetches.
+The difference is what the master adds: moving values between instances (numpy take), recording, status
+checks, progress. Reported: median over repeats of the per-step times, their ratio, and the overhead.
+
+    python bench/bench_master_overhead.py                       # open-loop plant + paper_sine
+    python bench/bench_master_overhead.py scenarios/x.toml --repeats 7
+"""
+from __future__ import annotations
+
+import argparse
+import ctypes
+import shutil
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import fmpy
+from fmpy import fmi2
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from vsj_cosim.master import run_scenario  # noqa: E402
+from vsj_cosim.scenario import load_scenario  # noqa: E402
+
+
+def bare_loop(sc) -> float:
+    """Seconds for the bare stepping loop over the scenario's instances (same order, same values fetched)."""
+    slaves, dirs, calls = [], [], []
+    fetch: dict[str, list[int]] = {n: [] for n in sc.instances}
+    inputs: dict[str, list[int]] = {n: [] for n in sc.instances}
+    input_values: dict[str, list[float]] = {n: [] for n in sc.instances}
+    for c in sc.connections:
+        fetch[c.src_instance].append(sc.variables[c.src_instance][c.src_variable].vr)
+        info = sc.variables[c.dst_instance][c.dst_variable]
+        inputs[c.dst_instance].append(info.vr)
+        # no data moves in the bare loop: each input keeps its start value
+        input_values[c.dst_instance].append(float(sc.instances[c.dst_instance].parameters.get(info.name,
+                                                                                             info.start or 0.0)))
+    for ref in sc.record:
+        inst, var = ref.split(".", 1)
+        info = sc.variables[inst][var]
+        if info.type == "Real":
+            fetch[inst].append(info.vr)
+    try:
+        for name, spec in sc.instances.items():
+            md = fmpy.read_model_description(str(spec.fmu), validate=False)
+            d = fmpy.extract(str(spec.fmu), unzipdir=tempfile.mkdtemp())
+            dirs.append(d)
+            s = fmi2.FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
+                               instanceName=name)
+            s.instantiate()
+            s.setupExperiment(startTime=sc.start_time)
+            table = sc.variables[name]
+            real = {k: v for k, v in spec.parameters.items() if table[k].type == "Real"}
+            ints = {k: v for k, v in spec.parameters.items() if table[k].type in ("Integer", "Enumeration")}
+            if real:
+                s.setReal([table[k].vr for k in real], list(real.values()))
+            if ints:
+                s.setInteger([table[k].vr for k in ints], list(ints.values()))
+            s.enterInitializationMode()
+            s.exitInitializationMode()
+            slaves.append(s)
+            fv = sorted(set(fetch[name]))
+            iv = inputs[name]
+            f = s._functions
+            calls.append((f["fmi2SetReal"], f["fmi2DoStep"], f["fmi2GetReal"], s.component,
+                          (ctypes.c_uint * max(len(iv), 1))(*iv), len(iv),
+                          (ctypes.c_double * max(len(iv), 1))(*input_values[name]),
+                          (ctypes.c_uint * max(len(fv), 1))(*fv), len(fv), (ctypes.c_double * max(len(fv), 1))()))
+        t0, h, n = sc.start_time, sc.step, sc.n_steps
+        start = time.perf_counter()
+        for k in range(n):
+            t = t0 + k * h
+            for set_real, do_step, get_real, c, ivr, ni, ibuf, fvr, nf, fbuf in calls:
+                if ni and set_real(c, ivr, ni, ibuf):
+                    raise RuntimeError("fmi2SetReal failed in the bare loop")
+                if do_step(c, t, h, 1) or get_real(c, fvr, nf, fbuf):
+                    raise RuntimeError(f"fmi2DoStep/fmi2GetReal failed in the bare loop at t = {t}")
+        return time.perf_counter() - start
+    finally:
+        for s in slaves:
+            s.terminate()
+            s.freeInstance()
+        for d in dirs:
+            shutil.rmtree(d, ignore_errors=True)
+
+
+def measure(path: Path, repeats: int, overrides: list[str]) -> dict:
+    sc = load_scenario(path, overrides)
+    sc = sc.combinations()[0][1]
+    master, bare = [], []
+    for _ in range(repeats):  # interleaved, so drifts of the machine hit both alike
+        master.append(run_scenario(sc, log=lambda _m: None).loop_time / sc.n_steps)
+        bare.append(bare_loop(sc) / sc.n_steps)
+    m, b = statistics.median(master), statistics.median(bare)
+    return {"scenario": sc.name, "instances": len(sc.instances), "connections": len(sc.connections),
+            "recorded": len(sc.record), "steps": sc.n_steps, "master_us": 1e6 * m, "bare_us": 1e6 * b,
+            "ratio": m / b, "overhead_us": 1e6 * (m - b),
+            "overhead_per_instance_us": 1e6 * (m - b) / len(sc.instances)}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("scenarios", nargs="*", type=Path,
+                   default=[ROOT / "scenarios" / "paper_open_loop.toml", ROOT / "scenarios" / "paper_sine.toml"])
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--set", dest="overrides", action="append", default=[])
+    args = p.parse_args(argv)
+    print(f"{'scenario':<18} {'inst':>4} {'conn':>4} {'rec':>4} {'steps':>6} {'master us/step':>15} "
+          f"{'bare us/step':>13} {'ratio':>6} {'overhead us/step':>17} {'per instance':>13}")
+    for path in args.scenarios:
+        r = measure(path, args.repeats, args.overrides)
+        print(f"{r['scenario']:<18} {r['instances']:>4} {r['connections']:>4} {r['recorded']:>4} {r['steps']:>6} "
+              f"{r['master_us']:>15.2f} {r['bare_us']:>13.2f} {r['ratio']:>6.3f} {r['overhead_us']:>17.2f} "
+              f"{r['overhead_per_instance_us']:>13.2f}")
+    print(f"(median of {args.repeats} interleaved repeats; bare = the same FMU calls with prebuilt ctypes arrays, "
+          "no data exchange and no recording)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

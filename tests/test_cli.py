@@ -1,0 +1,235 @@
+"""End to end through the CLI: the paper's scenarios meet their bounds, and every output is written properly."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vsj_cosim.atomic import atomic_open
+from vsj_cosim.cli import main
+from vsj_cosim.results import read_csv
+
+ROOT = Path(__file__).resolve().parents[1]
+SCEN = ROOT / "scenarios"
+HAVE_CLOSED_LOOP = all((ROOT / "fmu_src" / n).is_dir() for n in ("VSJStiffnessController", "VSJSignal"))
+closed_loop = pytest.mark.skipif(not HAVE_CLOSED_LOOP, reason="VSJStiffnessController / VSJSignal FMU sources "
+                                 "(fmu_src/) not available yet")
+
+
+def metrics_of(out: Path) -> dict:
+    data = json.loads((out / "metrics.json").read_text())
+    return {m["name"]: m["values"] for m in data["metrics"]}
+
+
+@pytest.fixture(scope="module")
+def sine_run(tmp_path_factory):
+    if not HAVE_CLOSED_LOOP:
+        pytest.skip("closed-loop FMUs not available yet")
+    out = tmp_path_factory.mktemp("sine")
+    assert main(["run", str(SCEN / "paper_sine.toml"), "--out", str(out)]) == 0
+    return out
+
+
+@closed_loop
+def test_sine_meets_the_tracking_bound(sine_run):
+    m = metrics_of(sine_run)["stiffness tracking |K - K_e|/K_e"]
+    assert m["mean"] < 0.01, m
+    assert m["rms"] >= m["mean"] and m["max"] >= m["rms"]
+
+
+@closed_loop
+def test_sine_outputs(sine_run, capsys):
+    t, values, units = read_csv(sine_run / "results.csv")
+    assert len(t) == 2001 and t[0] == 0.0 and abs(t[-1] - 2.0) < 1e-9
+    assert units["plant.K"] == "N.m/rad" and units["plant.psi"] == "rad" and units["controller.tau_R"] == "N.m"
+    assert units["kref.y"] == "N.m/rad"  # VSJSignal.y declares none: it takes the unit of the input it drives
+    np.testing.assert_allclose(values["kref.y"], 1000 * np.sin(2 * np.pi * t) + 2000, rtol=1e-9)
+    header = (sine_run / "results.csv").read_text().splitlines()[0]
+    assert header.startswith("time [s],kref.y [")
+    data = json.loads((sine_run / "metrics.json").read_text())
+    assert data["algorithm"] == "gauss-seidel" and data["status"] == "complete"
+    assert data["order"] == ["kref", "dist", "controller", "plant"]
+    assert any("Eq. 32" in n for n in data["notes"]) and any("354" in n for n in data["notes"])
+    pngs = sorted(p.name for p in sine_run.glob("*.png"))
+    assert {"fig19a", "fig20a", "fig21a", "fig22a"} <= {p.split("_")[0] for p in pngs}
+    assert all((sine_run / p).stat().st_size > 10_000 for p in pngs)
+    assert not list(sine_run.glob("*.part")) and not list(sine_run.glob(".*"))
+    # the resolved copy is itself a valid scenario that reproduces the run exactly
+    out2 = sine_run.parent / "sine_again"
+    assert main(["run", str(sine_run / "scenario.resolved.toml"), "--out", str(out2), "--no-plot"]) == 0
+    _t2, values2, _u = read_csv(out2 / "results.csv")
+    np.testing.assert_array_equal(values2["plant.K"], values["plant.K"])
+    # a later run into the same folder without plots removes the earlier plots (they would look current)
+    import shutil
+    reused = sine_run.parent / "sine_reused"
+    shutil.copytree(sine_run, reused)
+    assert main(["run", str(SCEN / "paper_sine.toml"), "--out", str(reused), "--no-plot", "--stop-time", "0.1"]) == 0
+    assert not list(reused.glob("*.png"))
+    assert len(read_csv(reused / "results.csv")[0]) == 101
+    capsys.readouterr()
+
+
+@closed_loop
+def test_random_meets_the_tracking_bound(tmp_path):
+    assert main(["run", str(SCEN / "paper_random.toml"), "--out", str(tmp_path), "--no-plot"]) == 0
+    m = metrics_of(tmp_path)["stiffness tracking |K - K_e|/K_e"]
+    assert m["mean"] < 0.02, m
+    _t, values, _u = read_csv(tmp_path / "results.csv")
+    k_ref = values["kref.y"]
+    assert abs(np.mean(k_ref) - 2000) < 100 and 30 < np.std(k_ref) < 300  # variance 10000 -> std 100
+    # the crank starts at the angle of K_ref(0), so there is no start-up stiffness transient
+    assert values["plant.K"][0] == pytest.approx(k_ref[0], rel=1e-6)
+
+
+@closed_loop
+@pytest.mark.parametrize("height", [None, "-0.17453292519943295"], ids=["shipped +10 deg", "-10 deg"])
+def test_step_meets_the_papers_tuned_response(tmp_path, capsys, height):
+    extra = ["--set", f"cmd.stepHeight={height}"] if height else []
+    assert main(["run", str(SCEN / "paper_step.toml"), "--out", str(tmp_path), "--no-plot", *extra]) == 0
+    out = capsys.readouterr().out
+    m = metrics_of(tmp_path)["crank angle step"]
+    assert 0 < m["overshoot"] <= 0.103, m
+    assert 0 < m["rise_time"] <= 0.0299, m
+    assert 0 < m["settling_time"] <= 0.329, m
+    assert "10.3 %" in out and "29.9 ms" in out and "329 ms" in out  # the paper's values beside ours
+
+
+def test_open_loop_settles_at_1_586_rad_s(tmp_path, capsys):
+    assert main(["run", str(SCEN / "paper_open_loop.toml"), "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    ks = []
+    for combo in summary["combinations"]:
+        by = {m["name"]: m["values"] for m in combo["metrics"]}
+        assert abs(by["final output speed"]["value"] - 1.586) < 0.002, combo
+        ks.append(by["stiffness at t = 0"]["value"])
+        assert (tmp_path / combo["folder"] / "results.csv").is_file()
+    np.testing.assert_allclose(ks, [368, 1000, 2000, 3901.06], rtol=1e-4)
+    assert {"fig14", "fig15", "fig16"} <= {p.name.split("_")[0] for p in tmp_path.glob("*.png")}
+    assert "K = 368 N.m/rad" in out and "paper" in out
+
+
+def test_default_output_folder_and_overrides(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    code = main(["run", str(SCEN / "paper_open_loop.toml"), "--stop-time", "0.05", "--step", "0.0005",
+                 "--set", "plant.tau_L=1.0", "--no-plot", "--jobs", "1"])
+    assert code == 0
+    out = tmp_path / "results" / "paper_open_loop"
+    resolved = (out / "scenario.resolved.toml").read_text()
+    assert "stop_time = 0.05" in resolved and "step = 0.0005" in resolved and "tau_L = 1.0" in resolved
+    t, _v, _u = read_csv(next(out.glob("K_368*")) / "results.csv")
+    assert len(t) == 101
+    assert "order plant" in capsys.readouterr().out
+
+
+def test_list_and_help(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    for name in ("paper_sine", "paper_random", "paper_step", "paper_open_loop"):
+        assert name in out
+    assert "Figs. 19a-22a" in out
+    for cmd in ("run", "validate", "list", "build", "design"):
+        with pytest.raises(SystemExit) as info:
+            main([cmd, "--help"])
+        assert info.value.code == 0
+        assert "usage: vsj-cosim" in capsys.readouterr().out
+
+
+def test_console_script_runs_without_traceback(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[experiment]\nstop_time = 1\nstep = 0\n[instances.p]\nfmu = \"VSJPlant\"\n")
+    proc = subprocess.run([sys.executable, "-m", "vsj_cosim.cli", "validate", str(bad)], capture_output=True,
+                          text=True, cwd=tmp_path)
+    assert proc.returncode == 2 and "experiment.step" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_run_accepts_an_ssp_file(tmp_path, capsys):
+    """run delegates .ssp files to vsj_cosim.ssp.load_ssp; without that module it says so (exit 2)."""
+    try:
+        import vsj_cosim.ssp  # noqa: F401
+    except ModuleNotFoundError:
+        f = tmp_path / "x.ssp"
+        f.write_bytes(b"PK")
+        assert main(["run", str(f)]) == 2
+        assert "vsj_cosim.ssp" in capsys.readouterr().err
+        return
+    toml = tmp_path / "ol.toml"
+    toml.write_text('name = "ol"\n[experiment]\nstop_time = 0.1\nstep = 0.001\n[instances.plant]\nfmu = "VSJPlant"\n'
+                    'parameters = { tau_M = 0.64, tau_L = 2.0, theta_R_start = 3.0 }\n')
+    ssp = tmp_path / "ol.ssp"
+    assert main(["export-ssp", str(toml), "-o", str(ssp)]) == 0
+    assert main(["run", str(ssp), "--out", str(tmp_path / "a"), "--no-plot", "--set", "plant.tau_L=1.5"]) == 0
+    assert main(["run", str(toml), "--out", str(tmp_path / "b"), "--no-plot", "--set", "plant.tau_L=1.5"]) == 0
+    _t, va, _u = read_csv(tmp_path / "a" / "results.csv")
+    _t, vb, _u = read_csv(tmp_path / "b" / "results.csv")
+    for name in ("plant.w_2", "plant.K", "plant.tau_J"):
+        np.testing.assert_allclose(va[name], vb[name], rtol=1e-12, atol=1e-12)
+    assert len(va["plant.w_2"]) == 101
+    capsys.readouterr()
+
+
+def test_failed_run_keeps_the_recorded_rows(tmp_path, capsys):
+    pytest.importorskip("pythonfmu")
+    from test_pythonfmu import FAILER, build_pythonfmu
+    fmu = build_pythonfmu(FAILER, "Failer", tmp_path / "fmu")
+    f = tmp_path / "fail.toml"
+    f.write_text(f'record = ["boom.y"]\n[experiment]\nstop_time = 1.0\nstep = 0.01\n[instances.boom]\nfmu = "{fmu}"\n'
+                 'parameters = { fail_time = 0.1 }\n[[plots]]\ntitle = "y"\nseries = ["boom.y"]\n')
+    out = tmp_path / "out"
+    assert main(["run", str(f), "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "instance 'boom'" in err and "t = 0.1 s" in err and "deliberate failure" in err
+    assert "Traceback" not in err
+    t, values, _u = read_csv(out / "results.csv")
+    assert len(t) == 11 and abs(t[-1] - 0.1) < 1e-9
+    data = json.loads((out / "metrics.json").read_text())
+    assert data["status"] == "failed" and "deliberate failure" in data["error"]
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]
+
+
+def test_atomic_write_never_leaves_a_partial_file(tmp_path):
+    target = tmp_path / "results.csv"
+    target.write_text("old complete content\n")
+    with pytest.raises(RuntimeError):
+        with atomic_open(target) as fh:
+            fh.write("half of the new")
+            raise RuntimeError("interrupted")
+    assert target.read_text() == "old complete content\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["results.csv"]
+    with atomic_open(target) as fh:
+        fh.write("new\n")
+    assert target.read_text() == "new\n"
+
+
+def test_design_command(tmp_path, capsys):
+    assert main(["design", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "3968" in out and "368" in out and "l^3 + 3 L l^2" in out and "42.81" in out
+    assert {"fig08", "fig09", "fig10", "fig12"} <= {p.name.split("_")[0] for p in tmp_path.glob("*.png")}
+    data = json.loads((tmp_path / "design.json").read_text())
+    assert abs(data["range"]["K_max"] - 3901.1) < 0.1 and abs(data["range"]["K_min"] - 354.1) < 0.1
+
+
+def test_progress_bar_on_a_terminal_and_lines_otherwise():
+    import io
+
+    from vsj_cosim.progress import Progress
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    tty, pipe = Tty(), io.StringIO()
+    for stream in (tty, pipe):
+        bar = Progress("running x", stream=stream, delay=0.0)
+        for k in range(1, 11):
+            bar.last_draw = 0.0  # no throttling in the test
+            bar(k / 10)
+        bar.done()
+    assert "\r" in tty.getvalue() and "100.0 %" in tty.getvalue() and "#" * 30 in tty.getvalue()
+    assert pipe.getvalue().splitlines() == ["running x: 30 % ", "running x: 50 % ", "running x: 80 % ",
+                                            "running x: 100 % "]

@@ -1,0 +1,1 @@
+"""vsj-cosim subcommands: one module each, with add_parser(subparsers) and run(args) -> int."""

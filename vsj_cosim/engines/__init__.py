@@ -1,0 +1,96 @@
+"""Third-party co-simulation engines that run an exported SSP package: one module per engine.
+
+Each module exposes `run_ssp(ssp_path, *, record, start_time=None, stop_time=None, step=None)
+-> EngineResult`; a missing engine raises EngineNotInstalled naming the package to install
+(`pip install 'vsj-cosim[interop]'`). `get_engine(name)` imports one lazily.
+"""
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import math
+from dataclasses import dataclass, field
+from types import ModuleType
+
+import numpy as np
+
+ENGINES = {"ecos": "ecos", "libcosim": "libcosim", "fmpy-ssp": "fmpy_ssp"}
+
+
+class EngineNotInstalled(RuntimeError):
+    """The engine's Python package (or a system library it needs) is missing."""
+
+    def __init__(self, engine: str, install: str, detail: str = ""):
+        self.engine = engine
+        self.install = install
+        self.detail = detail
+        super().__init__(f"{engine} is not available: install it with `{install}`"
+                         + (f" ({detail})" if detail else ""))
+
+    def __reduce__(self):  # raised in the engine's child process, re-raised in the caller
+        return (type(self), (self.engine, self.install, self.detail))
+
+
+class EngineError(RuntimeError):
+    """The engine ran but failed, or an FMU reported an error the engine did not stop on."""
+
+
+@dataclass
+class EngineResult:
+    """Samples at the communication points, keyed "inst.var" like the master's Result.
+
+    `input_sampling` says what a recorded, connected input shows at t_k:
+      "after-transfer"  the value the input holds from t_k on (the source output at t_k),
+      "before-transfer" the value it held during the step that ended at t_k (the source output
+                        at t_k-1): libcosim samples every variable right after doStep.
+    """
+    time: np.ndarray
+    values: dict[str, np.ndarray]
+    engine: str
+    version: str
+    notes: list[str] = field(default_factory=list)
+    input_sampling: str = "after-transfer"
+    log: list[str] = field(default_factory=list)
+
+
+def require(module: str, engine: str, install: str) -> None:
+    """Fail early, with the install hint, when `module` cannot be found -- without importing it:
+    the engines' native libraries (libecosc, libcosimc with its bundled FMI Library and boost) must
+    not be loaded into the caller's process, where they crashed other FMU code (segfault)."""
+    try:
+        found = importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):  # ValueError: sys.modules[module] is None
+        found = False
+    if not found:
+        raise EngineNotInstalled(engine, install, f"no module named '{module}'")
+
+
+def get_engine(name: str) -> ModuleType:
+    if name not in ENGINES:
+        raise ValueError(f"unknown engine '{name}': expected one of {', '.join(ENGINES)}")
+    return importlib.import_module(f"{__name__}.{ENGINES[name]}")
+
+
+def step_count(start: float, stop: float, step: float, engine: str, notes: list[str]) -> int:
+    """Number of full fixed steps from start to stop. A stop time that is not a multiple of the step
+    cannot be reached by these fixed-step engines (they overshoot or stop short): stop at the last
+    full step, and say so instead of silently running past the stop time."""
+    if not (step > 0 and math.isfinite(step)):
+        raise ValueError(f"communication step must be a positive number, got {step!r}")
+    span = stop - start
+    n = round(span / step)
+    if abs(n * step - span) > 1e-9 * step:
+        n = math.floor(span / step + 1e-9)
+        notes.append(f"stop time {stop!r} is not a multiple of the step {step!r} from {start!r}: "
+                     f"{engine} takes fixed steps only, so it stopped at t = {start + n * step!r} "
+                     f"({n} steps) instead of overshooting to {start + (n + 1) * step!r}")
+    if n < 1:
+        raise ValueError(f"stop time {stop!r} is less than one step {step!r} after the start {start!r}")
+    return n
+
+
+def split_name(name: str) -> tuple[str, str]:
+    inst, sep, var = name.partition(".")
+    if not sep or not inst or not var:
+        raise ValueError(f"recorded variable '{name}' is not of the form instance.variable")
+    return inst, var

@@ -1,0 +1,42 @@
+"""Error types: user errors (exit status 2, no traceback) and simulation failures (exit status 1)."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .master import Result
+
+
+class ScenarioError(Exception):
+    """A scenario file (or an override) is invalid. str() names the file and the key path."""
+
+    def __init__(self, path: Path | str | None, key: str, message: str):
+        self.path = path
+        self.key = key
+        self.message = message
+        where = f"{path}: " if path is not None else ""
+        super().__init__(f"{where}{key}: {message}" if key else f"{where}{message}")
+
+
+class SimulationError(Exception):
+    """An FMU returned fmi2Discard/fmi2Error/fmi2Fatal. `partial` holds what was recorded up to then."""
+
+    def __init__(self, instance: str, function: str, time: float, status: int, log: list[str],
+                 partial: "Result | None" = None):
+        self.instance = instance
+        self.function = function
+        self.time = time
+        self.status = status
+        self.log = log
+        self.partial = partial
+        label = STATUS_NAMES.get(status, f"status {status}")
+        msg = f"instance '{instance}': {function} returned {label} at t = {time:.9g} s"
+        if log:
+            msg += "; FMU log: " + " | ".join(log)
+        else:
+            msg += " (the FMU logged no message)"
+        super().__init__(msg)
+
+
+STATUS_NAMES = {0: "fmi2OK", 1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal", 5: "fmi2Pending"}

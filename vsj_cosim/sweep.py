@@ -1,0 +1,46 @@
+"""Running a scenario's sweep combinations in parallel over the machine's cores.
+
+Each worker process loads its own FMUs (run_scenario extracts and instantiates them per run).
+"""
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import Callable
+
+from .errors import SimulationError
+from .master import Result, run_scenario
+from .scenario import Scenario
+
+
+def _worker(scenario: Scenario) -> tuple[Result | None, str]:
+    """(result, "") or (partial result or None, error message): exceptions do not cross processes intact."""
+    try:
+        return run_scenario(scenario, log=lambda _msg: None), ""
+    except SimulationError as exc:
+        return exc.partial, str(exc)
+
+
+def run_sweep(combos: list[tuple[str, Scenario]], jobs: int | None = None,
+              progress: Callable[[int, int, str], None] | None = None) -> list[tuple[str, Result | None, str]]:
+    """Run every (label, scenario); returns (label, result, error) in the input order."""
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(combos)))
+    out: list[tuple[str, Result | None, str] | None] = [None] * len(combos)
+    if jobs == 1:
+        for i, (label, sc) in enumerate(combos):
+            res, err = _worker(sc)
+            out[i] = (label, res, err)
+            if progress:
+                progress(i + 1, len(combos), label)
+        return out  # type: ignore[return-value]
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        futures = {pool.submit(_worker, sc): i for i, (_label, sc) in enumerate(combos)}
+        done = 0
+        for fut in as_completed(futures):
+            i = futures[fut]
+            res, err = fut.result()
+            out[i] = (combos[i][0], res, err)
+            done += 1
+            if progress:
+                progress(done, len(combos), combos[i][0])
+    return out  # type: ignore[return-value]
