@@ -57,22 +57,16 @@ def test_paper_scenarios_agree_with_the_same_algorithm(paper, engine):
     assert max(r.max_rel for r in _diffs(sc, gauss_seidel, result).rows) > 1e-3
 
 
-def test_fmpy_ssp_agrees_once_its_initialization_is_accounted_for(paper, tmp_path):
-    """fmpy.ssp does not exchange values during initialization mode: each FMU initializes on its own
-    bound start values. Where the controller's bound K_ref equals kref.y(0) (paper_sine) it agrees to
-    1e-9; where it does not (paper_random: kref.y(0) = 2121.7 vs 2000) the controller starts from another
-    state, and binding K_ref = kref.y(0) removes the whole difference."""
+def test_fmpy_ssp_agrees_once_its_initialization_is_accounted_for(paper):
+    """fmpy.ssp exchanges nothing during initialization mode and starts every connector at 0.0; the
+    wrapper seeds the connectors with the FMUs' initial outputs (test_engines covers the unseeded run).
+    Our controller takes its first sample in the first doStep from the inputs held at t0, not from its
+    bound start values, so with the seeding fmpy.ssp agrees like the other Jacobi engines, including
+    paper_random, where the bound controller.K_ref (2000) differs from kref.y(0)."""
     sc, ssp, jacobi, _ = paper
-    fmpy_ssp = get_engine("fmpy-ssp")
-    worst = max(r.max_rel for r in _diffs(sc, jacobi, fmpy_ssp.run_ssp(ssp, record=sc.record)).rows)
-    k0 = float(jacobi.values["kref.y"][0])
-    if k0 != sc.instances["controller"].parameters.get("K_ref"):
-        assert worst > 1e-4  # the difference is real ...
-        fixed = copy.deepcopy(sc)
-        fixed.instances["controller"].parameters["K_ref"] = k0
-        ssp = write_ssp(fixed, tmp_path / "fixed.ssp")
-        worst = max(r.max_rel for r in _diffs(sc, jacobi, fmpy_ssp.run_ssp(ssp, record=sc.record)).rows)
-    assert worst <= SAME_ALGORITHM_RTOL  # ... and entirely explained by the initialization
+    result = get_engine("fmpy-ssp").run_ssp(ssp, record=sc.record)
+    worst = max(r.max_rel for r in _diffs(sc, jacobi, result).rows)
+    assert worst <= SAME_ALGORITHM_RTOL
 
 
 # ------------------------------------------------------------------ each FMU in three importers
