@@ -202,43 +202,14 @@ static void update_outputs(ModelInstance *inst)
     v->solver_nEvents = (int)m->n_events;
 }
 
-static void load_geometry(ModelInstance *inst)
-{
-    const ModelVariables *v = &inst->s.v;
-    VsjGeometry *g = &inst->s.x.geo;
-    g->E = v->spring_E;
-    g->d_T = v->spring_d_T;
-    g->L = v->spring_L;
-    g->d_cube = v->spring_d_cube;
-    g->L0 = v->crank_L0;
-    g->L1 = v->crank_L1;
-    g->L2 = v->crank_L2;
-    g->L3 = v->crank_L3;
-    vsj_geometry_init(g);
-}
-
 fmi2Status model_check_parameters(ModelInstance *inst)
 {
     const ModelVariables *v = &inst->s.v;
-    const char *bad = NULL;
-    double a = v->crank_theta_R_min, b = v->crank_theta_R_max, l_a, l_b, th;
-    load_geometry(inst);
-    l_a = vsj_length(&inst->s.x.geo, a, NULL);
-    l_b = vsj_length(&inst->s.x.geo, b, NULL);
-    if (!(a < b)) bad = "crank.theta_R_min must be < crank.theta_R_max";
-    else if (v->theta_R_start < a || v->theta_R_start > b) bad = "theta_R_start must lie within the crank end stops";
-    else if (!(l_a > 0.0 && l_b > 0.0 && l_a < v->spring_L && l_b < v->spring_L))
-        bad = "the crank geometry gives an effective length outside (0, spring.L) at an end stop";
-    else {
-        for (th = a; th <= b; th += (b - a) / 64.0) {
-            double d;
-            double l = vsj_length(&inst->s.x.geo, th, &d);
-            if (!(l > 0.0 && l < v->spring_L) || !(d > 0.0)) {
-                bad = "l(theta_R) must be defined and increasing between the crank end stops";
-                break;
-            }
-        }
-    }
+    const char *bad;
+    double a = v->crank_theta_R_min, b = v->crank_theta_R_max;
+    VSJ_GEOMETRY_FROM_PARAMETERS(&inst->s.x.geo, v);
+    bad = vsj_check_crank_range(&inst->s.x.geo, a, b);
+    if (!bad && (v->theta_R_start < a || v->theta_R_start > b)) bad = "theta_R_start must lie within the crank end stops";
     if (bad) {
         fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "parameters: %s (theta_R in [%g, %g] rad, start %g rad)", bad, a, b,
                 v->theta_R_start);
@@ -255,7 +226,7 @@ fmi2Status model_initialize(ModelInstance *inst)
     int i;
     double psi0 = v->phi_1_start - v->phi_2_start;
     memset(m, 0, sizeof *m);
-    load_geometry(inst);
+    VSJ_GEOMETRY_FROM_PARAMETERS(&inst->s.x.geo, &inst->s.v);
     m->x[X_PSI] = psi0;
     m->x[X_W1] = v->w_1_start;
     m->x[X_PHI2] = v->phi_2_start;

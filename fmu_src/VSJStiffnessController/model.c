@@ -19,21 +19,6 @@
 
 static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
 
-static void load_geometry(ModelInstance *inst)
-{
-    const ModelVariables *v = &inst->s.v;
-    VsjGeometry *g = &inst->s.x.geo;
-    g->E = v->spring_E;
-    g->d_T = v->spring_d_T;
-    g->L = v->spring_L;
-    g->d_cube = v->spring_d_cube;
-    g->L0 = v->crank_L0;
-    g->L1 = v->crank_L1;
-    g->L2 = v->crank_L2;
-    g->L3 = v->crank_L3;
-    vsj_geometry_init(g);
-}
-
 /* One sample instant: reads the inputs in inst->s.v, writes the outputs there and advances *m.
  * `preview` (initialization) computes the outputs without logging; the caller discards *m. */
 static fmi2Status sample(ModelInstance *inst, ModelInternal *m, double t_k, int preview)
@@ -109,21 +94,12 @@ static fmi2Status sample(ModelInstance *inst, ModelInternal *m, double t_k, int 
 fmi2Status model_check_parameters(ModelInstance *inst)
 {
     const ModelVariables *v = &inst->s.v;
-    const char *bad = NULL;
-    double a = v->crank_theta_R_min, b = v->crank_theta_R_max, th;
-    load_geometry(inst);
-    if (!(a < b)) bad = "crank.theta_R_min must be < crank.theta_R_max";
-    else {
-        for (th = a; th <= b + 1e-12; th += (b - a) / 64.0) {
-            double d, l = vsj_length(&inst->s.x.geo, th, &d);
-            if (!(l > 0.0 && l < v->spring_L) || !(d > 0.0)) {
-                bad = "l(theta_R) must be defined, within (0, spring.L) and increasing between the crank end stops";
-                break;
-            }
-        }
-    }
+    const char *bad;
+    VSJ_GEOMETRY_FROM_PARAMETERS(&inst->s.x.geo, v);
+    bad = vsj_check_crank_range(&inst->s.x.geo, v->crank_theta_R_min, v->crank_theta_R_max);
     if (bad) {
-        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "parameters: %s (theta_R in [%g, %g] rad)", bad, a, b);
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "parameters: %s (theta_R in [%g, %g] rad)", bad,
+                v->crank_theta_R_min, v->crank_theta_R_max);
         return fmi2Error;
     }
     return fmi2OK;
@@ -134,7 +110,7 @@ fmi2Status model_initialize(ModelInstance *inst)
     ModelVariables *v = &inst->s.v;
     ModelInternal *m = &inst->s.x, preview;
     memset(m, 0, sizeof *m);
-    load_geometry(inst);
+    VSJ_GEOMETRY_FROM_PARAMETERS(&inst->s.x.geo, &inst->s.v);
     v->K_min = vsj_stiffness(&m->geo, vsj_length(&m->geo, v->crank_theta_R_max, NULL), 0.0, NULL);
     v->K_max = vsj_stiffness(&m->geo, vsj_length(&m->geo, v->crank_theta_R_min, NULL), 0.0, NULL);
     /* The outputs at startTime preview sample 0 from the initial inputs; sample 0 itself runs in

@@ -11,6 +11,33 @@ void vsj_geometry_init(VsjGeometry *g)
     g->C = 3.0 * g->E * PI * pow(g->d_T, 4) * arm * arm / 8.0;
 }
 
+void vsj_geometry_set(VsjGeometry *g, double E, double d_T, double L, double d_cube, double L0, double L1, double L2,
+                      double L3)
+{
+    g->E = E;
+    g->d_T = d_T;
+    g->L = L;
+    g->d_cube = d_cube;
+    g->L0 = L0;
+    g->L1 = L1;
+    g->L2 = L2;
+    g->L3 = L3;
+    vsj_geometry_init(g);
+}
+
+const char *vsj_check_crank_range(const VsjGeometry *g, double lo, double hi)
+{
+    int i;
+    if (!(lo < hi)) return "crank.theta_R_min must be < crank.theta_R_max";
+    for (i = 0; i <= 64; i++) {
+        double d, l = vsj_length(g, lo + (hi - lo) * i / 64.0, &d);
+        if (!(l > 0.0 && l < g->L))
+            return "the crank geometry gives an effective length outside (0, spring.L) between the end stops";
+        if (!(d > 0.0)) return "l(theta_R) must be defined and increasing between the crank end stops";
+    }
+    return NULL;
+}
+
 double vsj_length(const VsjGeometry *g, double theta_R, double *dl_dtheta)
 {
     double s = (g->L3 - g->L1 * cos(theta_R)) / g->L2; /* sin(theta_L), Eq. 24 */

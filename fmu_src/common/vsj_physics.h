@@ -11,6 +11,15 @@ typedef struct {
 
 /* Sets g->C = 3 E pi d_T^4 (L + d/2)^2 / 8, so that K = C cos(psi) / (l^3 + 3 L l^2). */
 void vsj_geometry_init(VsjGeometry *g);
+/* Both FMUs name their geometry parameters alike (spring.*, crank.*); v is a ModelVariables*. */
+#define VSJ_GEOMETRY_FROM_PARAMETERS(g, v)                                                           \
+    vsj_geometry_set((g), (v)->spring_E, (v)->spring_d_T, (v)->spring_L, (v)->spring_d_cube, (v)->crank_L0, \
+                     (v)->crank_L1, (v)->crank_L2, (v)->crank_L3)
+void vsj_geometry_set(VsjGeometry *g, double E, double d_T, double L, double d_cube, double L0, double L1, double L2,
+                      double L3);
+/* NULL when the crank range [lo, hi] is usable: lo < hi and l(theta_R) defined, within (0, L) and
+ * increasing on it (Eq. 28 divides by L - l; the inversions need monotonicity). Else the reason. */
+const char *vsj_check_crank_range(const VsjGeometry *g, double lo, double hi);
 /* Eq. 27: effective length l(theta_R); optional derivative dl/dtheta_R. Returns NaN outside the
  * domain of Eq. 24 (|L3 - L1 cos theta_R| > L2). */
 double vsj_length(const VsjGeometry *g, double theta_R, double *dl_dtheta);
