@@ -9,7 +9,6 @@ KIND: master-py | master-c | ecos | libcosim (the floor is bench/floor/floor).
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import sys
 import tempfile
@@ -25,56 +24,20 @@ from vsj_cosim import master  # noqa: E402
 from snapshot import load_frozen  # noqa: E402
 
 
-class LoopTimer:
-    """Wraps the master's loop functions to time the stepping loop alone."""
-
-    def __init__(self):
-        self.seconds = 0.0
-
-    def wrap(self, fn):
-        def timed(*args, **kwargs):
-            t0 = time.perf_counter()
-            try:
-                return fn(*args, **kwargs)
-            finally:
-                self.seconds = time.perf_counter() - t0
-        return timed
-
-
 def run_master(kind: str, scenario, repeats: int, warmup: int, record_out: Path | None) -> dict:
-    from master_fastloop import compiled_master
-
-    import inspect
-
-    timer = LoopTimer()
-    stack = contextlib.ExitStack()
-    kwargs = {}
-    native = "engine" in inspect.signature(master.run_scenario).parameters
-    if kind == "master-c" and native:
-        kwargs["engine"] = "c"  # the master's own switch to the compiled loop
-    elif kind == "master-c":
-        stack.enter_context(compiled_master())
-    elif native:
-        kwargs["engine"] = "python"
-    with stack:
-        master._loop_gauss_seidel = timer.wrap(master._loop_gauss_seidel)
-        master._loop_jacobi = timer.wrap(master._loop_jacobi)
-        if native and kind == "master-c":  # the master calls the compiled loop itself: time that call
-            import vsj_cosim.fastloop as fastloop
-
-            fastloop.run_plan = timer.wrap(fastloop.run_plan)
-            if hasattr(master, "run_plan"):
-                master.run_plan = timer.wrap(master.run_plan)
-        whole, loop = [], []
-        for i in range(warmup + repeats):
-            t0 = time.perf_counter()
-            result = master.run_scenario(scenario, log=lambda _m: None, **kwargs)
-            if i >= warmup:
-                whole.append(time.perf_counter() - t0)
-                if not timer.seconds:
-                    raise RuntimeError(f"{kind}: the stepping loop was not timed (has master.py changed?)")
-                loop.append(timer.seconds)
-                timer.seconds = 0.0
+    """master-py / master-c: run_scenario with engine="python" / "c"; the stepping loop's own time is
+    the master's Result.loop_time."""
+    engine = "c" if kind == "master-c" else "python"
+    whole, loop = [], []
+    for i in range(warmup + repeats):
+        t0 = time.perf_counter()
+        result = master.run_scenario(scenario, log=lambda _m: None, engine=engine)
+        elapsed = time.perf_counter() - t0
+        if result.engine != engine:
+            raise RuntimeError(f"{kind}: the master ran the {result.engine} loop, not {engine}")
+        if i >= warmup:
+            whole.append(elapsed)
+            loop.append(result.loop_time)
     if record_out:
         np.save(record_out, np.column_stack([result.values[r].astype(np.float64) for r in scenario.record]))
     return {"whole_s": whole, "loop_s": loop}

@@ -233,3 +233,88 @@ def test_progress_bar_on_a_terminal_and_lines_otherwise():
     assert "\r" in tty.getvalue() and "100.0 %" in tty.getvalue() and "#" * 30 in tty.getvalue()
     assert pipe.getvalue().splitlines() == ["running x: 30 % ", "running x: 50 % ", "running x: 80 % ",
                                             "running x: 100 % "]
+
+
+@closed_loop
+def test_engines_from_the_cli_write_identical_results(tmp_path, capsys):
+    outs = {}
+    for engine in ("c", "python"):
+        outs[engine] = tmp_path / engine
+        assert main(["run", "paper_sine", "--stop-time", "0.2", "--no-plot", "--engine", engine,
+                     "--out", str(outs[engine])]) == 0
+        text = capsys.readouterr().out
+        assert f"  engine: {engine} (" in text and f"({engine} loop)" in text
+    assert (outs["c"] / "results.csv").read_bytes() == (outs["python"] / "results.csv").read_bytes()
+    with pytest.raises(SystemExit) as info:
+        main(["run", "paper_sine", "--engine", "fortran"])
+    assert info.value.code == 2
+    capsys.readouterr()
+
+
+def test_sweep_on_a_dask_cluster_from_the_cli_equals_the_local_pool(tmp_path, capsys):
+    distributed = pytest.importorskip("distributed", reason="dask.distributed is not installed "
+                                      "(pip install 'vsj-cosim[dask]'): the --scheduler option needs it")
+    common = ["run", "paper_open_loop", "--stop-time", "0.1", "--no-plot"]
+    assert main(common + ["--out", str(tmp_path / "local"), "--jobs", "2"]) == 0
+    assert "sweep runs on: local worker processes (2)" in capsys.readouterr().out
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  silence_logs=40) as cluster:
+        address = cluster.scheduler_address
+        assert main(common + ["--out", str(tmp_path / "dask"), "--scheduler", address]) == 0
+        assert f"sweep runs on: Dask scheduler {address}" in capsys.readouterr().out
+        assert main(common + ["--out", str(tmp_path / "shipped"), "--scheduler", address, "--ship-fmus"]) == 0
+        capsys.readouterr()
+    local = sorted(p.relative_to(tmp_path / "local") for p in (tmp_path / "local").glob("*/results.csv"))
+    assert len(local) == 4  # one per combination of the [sweep]
+    for remote in ("dask", "shipped"):
+        assert sorted(p.relative_to(tmp_path / remote) for p in (tmp_path / remote).glob("*/results.csv")) == local
+        for rel in local:
+            assert (tmp_path / remote / rel).read_bytes() == (tmp_path / "local" / rel).read_bytes(), (remote, rel)
+    # The combinations differ, so equal files are not four copies of one run.
+    assert len({(tmp_path / "local" / rel).read_bytes() for rel in local}) == 4
+
+
+def test_unreachable_scheduler_and_misused_options_exit_2(tmp_path, capsys, monkeypatch):
+    pytest.importorskip("distributed", reason="dask.distributed is not installed: --scheduler needs it")
+    import socket
+
+    from vsj_cosim import sweep_dask
+
+    monkeypatch.setattr(sweep_dask, "CONNECT_TIMEOUT_S", 1.0)
+
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    code = main(["run", "paper_open_loop", "--stop-time", "0.01", "--no-plot", "--out", str(tmp_path / "x"),
+                 "--scheduler", f"tcp://127.0.0.1:{port}"])
+    err = capsys.readouterr().err
+    assert code == 2 and "--scheduler" in err and f"127.0.0.1:{port}" in err and "Traceback" not in err
+    assert main(["run", "paper_open_loop", "--ship-fmus"]) == 2
+    assert "--ship-fmus needs --scheduler" in capsys.readouterr().err
+
+
+def test_export_ssp_of_a_sweep_needs_a_combination(tmp_path, capsys):
+    out = tmp_path / "ol.ssp"
+    assert main(["export-ssp", "paper_open_loop", "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "[sweep]" in err and "plant.theta_R_start" in err and "--combination K" in err and "0..3" in err
+    assert not out.exists()
+    assert main(["export-ssp", "paper_open_loop", "-o", str(out), "--combination", "4"]) == 2
+    assert "out of range" in capsys.readouterr().err and not out.exists()
+
+
+def test_export_ssp_writes_the_chosen_combination(tmp_path, capsys):
+    from vsj_cosim.scenario import load_scenario
+    from vsj_cosim.ssp import load_ssp
+
+    label, combo = load_scenario(SCEN / "paper_open_loop.toml").combinations()[2]
+    theta = combo.instances["plant"].parameters["theta_R_start"]
+    out = tmp_path / "ol.ssp"
+    assert main(["export-ssp", "paper_open_loop", "-o", str(out), "--combination", "2"]) == 0
+    text = capsys.readouterr().out
+    assert f"combination 2 of 4 ({label})" in text and f"plant.theta_R_start = {theta!r}" in text
+    exported = load_ssp(out)
+    assert exported.instances["plant"].parameters["theta_R_start"] == theta
+    assert theta != load_scenario(SCEN / "paper_open_loop.toml").instances["plant"].parameters.get("theta_R_start")
+    assert main(["export-ssp", "paper_sine", "-o", str(tmp_path / "s.ssp"), "--combination", "1"]) == 2
+    assert "no [sweep]" in capsys.readouterr().err

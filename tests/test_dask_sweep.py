@@ -86,3 +86,13 @@ def test_seed_parameter_is_checked(short_sine):
 def test_empty_scheduler_address_is_an_error(short_sine):
     with pytest.raises(ValueError, match="scheduler address is empty"):
         run_sweep_dask(seed_combinations(short_sine, [1]), "  ")
+
+
+def test_engines_agree_on_dask_and_locally(cluster, short_sine):
+    """The engine travels with each task: the compiled loop on the workers gives the Python loop's results."""
+    combos = seed_combinations(short_sine, [8, 9])
+    python_local = run_sweep(combos, jobs=1, engine="python")
+    compiled_remote = run_sweep_dask(combos, cluster.scheduler_address, engine="c")
+    assert_same(python_local, compiled_remote)
+    assert [r.engine for _l, r, _e in python_local] == ["python", "python"]
+    assert [r.engine for _l, r, _e in compiled_remote] == ["c", "c"]

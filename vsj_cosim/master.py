@@ -10,25 +10,33 @@ Algorithms:
   are set from the newest outputs, i.e. those its upstream instances produced in this same step.
 - jacobi: every instance steps on the outputs of the previous communication point.
 
-Hot loop: value references, ctypes buffers, gather indices and record arrays are all built once; a step is
-ctypes calls on prebuilt arrays plus one numpy take (with out=) per connected instance and type.
+Engines (the stepping loop only; fmpy reads, extracts, loads, instantiates and the master initializes
+in both):
+- "c" (default): vsj_cosim.fastloop's compiled loop calls the FMUs' fmi2 functions directly.
+- "python": the loop below, ctypes calls on prebuilt arrays plus one numpy take (with out=) per connected
+  instance and type; for debugging. Both make the same fmi2 calls in the same order, with the same
+  arguments, so their records are identical bit for bit (tests/test_master_engine.py).
+
+Setup: model descriptions come from vsj_cosim.fmus' per-process cache and each FMU is extracted once
+into a persistent cache keyed by the file's content hash (vsj_cosim.fmus.unzipped), so a run does not
+unzip or delete anything; each FMU library stays loaded, with its function signatures, for the
+process (FMU2SlaveCached). docs/performance.md, "Setup", has the figures.
 """
 from __future__ import annotations
 
 import ctypes
-import shutil
 import sys
-import tempfile
+import threading
 import time as _time
 from collections import deque
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Callable
 
 import fmpy
 import numpy as np
 from fmpy import fmi1, fmi2
 
+from . import fmus
 from .errors import SimulationError
 from .scenario import Scenario
 
@@ -41,6 +49,8 @@ TYPES = {
 BASE = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean"}
 MAX_PRINTED_WARNINGS = 10
 STATUS_CATEGORIES = ("logStatusWarning", "logStatusError", "logStatusDiscard", "logStatusFatal")
+ENGINES = ("c", "python")
+PROGRESS_INTERVAL = 0.1  # s between progress reports while the compiled loop runs
 
 
 @dataclass
@@ -58,6 +68,7 @@ class Result:
     wall_time: float = 0.0
     steps: int = 0
     loop_time: float = 0.0      # wall time of the stepping loop alone (s)
+    engine: str = "c"           # the stepping loop that ran: "c" (compiled) or "python"
 
 
 def plan_order(scenario: Scenario) -> tuple[list[str], str]:
@@ -199,15 +210,70 @@ def _callbacks(logger: _Logger) -> fmi2.fmi2CallbackFunctions:
     return callbacks
 
 
-def _instantiate(scenario: Scenario, inst: str, callbacks, logger: _Logger, unzip: dict[Path, str]) -> _Runtime:
-    """Extract (once per FMU file), instantiate, switch on the status log categories, set up, set parameters."""
+class _Library:
+    """One FMU shared library, held open for the life of the process, and its fmi2 functions with
+    fmpy's ctypes signatures, looked up on first use (a run calls about a dozen of the ~35).
+
+    Holding the library open means a run does not unload and reload it (dlclose/dlopen and symbol
+    lookups, about 0.1 ms per instance): the instances' own dlopen/dlclose only count references.
+    Static data in a library (FMI 2.0 FMUs keep their state in the instance) therefore lives on from
+    one run to the next in the same process, as it already did between the instances of one run."""
+
+    def __init__(self, path: str, signatures: dict[str, tuple]):
+        self.dll = ctypes.CDLL(path)
+        self.functions = _LazyFunctions(self.dll, signatures)
+
+
+class _LazyFunctions(dict):
+    def __init__(self, dll, signatures: dict[str, tuple]):
+        super().__init__()
+        self.dll, self.signatures = dll, signatures
+
+    def __missing__(self, name: str):
+        argnames, argtypes, restype = self.signatures[name]  # KeyError for a name fmpy does not know
+        c_fun = getattr(self.dll, name)
+        c_fun.argnames, c_fun.argtypes, c_fun.restype = argnames, argtypes, restype
+        self[name] = c_fun
+        return c_fun
+
+
+_LIBRARIES: dict[str, _Library] = {}
+
+
+class FMU2SlaveCached(fmi2.FMU2Slave):
+    """fmpy's FMU2Slave, with the ctypes signatures of its fmi2 functions worked out once per process
+    and its library's functions shared by every instance of that library (see _Library).
+
+    fmpy derives the signatures for every new slave from the Python signatures of its ~35 fmi2*
+    methods (inspect.getmembers + inspect.signature) and looks every function up in the library,
+    about 1 ms per instance. The first slave of the process does exactly that; later ones reuse the
+    (argnames, argtypes, restype) it found, which is all fmpy's derivation produces. (A library
+    lacking an fmi2 function therefore fails when that function is first called, not at load; the
+    class name must start with "FMU2": fmpy picks the function prefix from it.)"""
+
+    _signatures: dict[str, tuple] | None = None
+
+    def _loadFunctions(self) -> None:
+        cls = type(self)
+        if cls._signatures is None:
+            super()._loadFunctions()
+            cls._signatures = {name: (f.argnames, f.argtypes, f.restype) for name, f in self._functions.items()}
+        path = self.dll._name
+        lib = _LIBRARIES.get(path)
+        if lib is None:
+            lib = _LIBRARIES[path] = _Library(path, cls._signatures)
+        # Same loaded object, same handle: freeLibrary's dlclose still drops this instance's reference.
+        self.dll = lib.dll
+        self._functions = lib.functions
+
+
+def _instantiate(scenario: Scenario, inst: str, callbacks, logger: _Logger) -> _Runtime:
+    """Instantiate (from the cached extraction), switch on the status log categories, set up, set parameters."""
     spec = scenario.instances[inst]
     t0 = scenario.start_time
-    md = fmpy.read_model_description(str(spec.fmu), validate=False)
-    if spec.fmu not in unzip:
-        unzip[spec.fmu] = fmpy.extract(str(spec.fmu), unzipdir=tempfile.mkdtemp(prefix="vsj_cosim_"))
-    slave = fmi2.FMU2Slave(guid=md.guid, unzipDirectory=unzip[spec.fmu],
-                           modelIdentifier=md.coSimulation.modelIdentifier, instanceName=inst)
+    md = fmus.model_description(spec.fmu)
+    slave = FMU2SlaveCached(guid=md.guid, unzipDirectory=str(fmus.unzipped(spec.fmu)),
+                            modelIdentifier=md.coSimulation.modelIdentifier, instanceName=inst)
     categories = list(spec.logging) or [c.name for c in md.logCategories if c.name in STATUS_CATEGORIES]
     try:
         # loggingOn=False, then only the wanted categories: some FMUs switch on every category (even
@@ -259,36 +325,48 @@ def _initialize(seq: list[_Runtime], logger: _Logger, t0: float) -> None:
 
 
 def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = None,
-                 log: Callable[[str], None] | None = None) -> Result:
-    """Run one scenario (no sweep). Raises SimulationError, whose .partial holds the rows recorded so far."""
+                 log: Callable[[str], None] | None = None, engine: str = "c") -> Result:
+    """Run one scenario (no sweep). Raises SimulationError, whose .partial holds the rows recorded so far.
+
+    engine: "c" steps in the compiled loop (falls back to "python", with a one-line notice through
+    `log`, if it cannot be compiled), "python" in the pure-Python loop. progress(fraction) is called
+    during the run and with 1.0 at its end (from a helper thread while the compiled loop runs)."""
+    if engine not in ENGINES:
+        raise ValueError(f"engine {engine!r} must be one of {', '.join(ENGINES)}")
     log = log or (lambda msg: print(msg, file=sys.stderr))
+    if engine == "c" and not compiled_loop_available(log):
+        engine = "python"
     order, reason = plan_order(scenario)
     n_steps, t0, h = scenario.n_steps, scenario.start_time, scenario.step
     logger = _Logger(log)
     callbacks = _callbacks(logger)
     lay = _layout(scenario, order)
-    unzip: dict[Path, str] = {}
     runtimes: list[_Runtime] = []
     k_done = -1
     started = _time.perf_counter()
 
     def result(error: str) -> Result:
-        return _result(scenario, lay, k_done, order, reason, logger, started, error)
+        res = _result(scenario, lay, k_done, order, reason, logger, started, error)
+        res.engine = engine
+        return res
 
     try:
         for inst in order:
-            runtimes.append(_instantiate(scenario, inst, callbacks, logger, unzip))
+            runtimes.append(_instantiate(scenario, inst, callbacks, logger))
         for rt in runtimes:
             _prebuild(rt, scenario, lay)
         _initialize(runtimes, logger, t0)
         for t in lay.active_types:
             lay.records[t][0] = lay.store_np[t]
         k_done = 0
-        loop = _loop_jacobi if scenario.algorithm == "jacobi" else _loop_gauss_seidel
         loop_start = _time.perf_counter()
         try:
-            k_done = loop(runtimes, lay.records, lay.store_np, lay.active_types, n_steps, t0, h, progress,
-                          max(1, n_steps // 100), logger)
+            if engine == "c":
+                k_done = _run_compiled(scenario, order, runtimes, lay, progress, logger)
+            else:
+                loop = _loop_jacobi if scenario.algorithm == "jacobi" else _loop_gauss_seidel
+                k_done = loop(runtimes, lay.records, lay.store_np, lay.active_types, n_steps, t0, h, progress,
+                              max(1, n_steps // 100), logger)
         except _StepFailure as f:
             k_done = f.k - 1
             raise _fail(logger, f.inst, f.function, f.time, f.status) from None
@@ -297,6 +375,8 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
             st = rt.slave._functions["fmi2Terminate"](rt.c)
             if st > fmi2.fmi2Warning:
                 raise _fail(logger, rt.name, "fmi2Terminate", scenario.stop_time, st)
+        if progress is not None:
+            progress(1.0)
         res = result("")
         res.loop_time = loop_time
         return res
@@ -310,9 +390,100 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
                 rt.slave.freeLibrary()
             except Exception:
                 pass
-        for d in unzip.values():
-            shutil.rmtree(d, ignore_errors=True)
         _ACTIVE_LOGGER[0] = None
+
+
+_COMPILED: list[str | None] = []  # [] = not tried yet; [None] = available; [reason] = not available
+
+
+def compiled_loop_available(log: Callable[[str], None] | None = None) -> bool:
+    """Whether the compiled loop can be loaded (compiling it on first use); says once why not."""
+    if not _COMPILED:
+        from .fastloop import FastLoopBuildError, load_library  # noqa: PLC0415 - compiles on first use
+
+        try:
+            load_library()
+            _COMPILED.append(None)
+        except (FastLoopBuildError, OSError) as exc:
+            _COMPILED.append(str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__)
+            if log is not None:
+                log(f"note: the compiled stepping loop is not available ({_COMPILED[0]}); "
+                    "using the Python loop (--engine python)")
+    return _COMPILED[0] is None
+
+
+def rows_written(values: np.ndarray) -> int:
+    """Leading rows of a NaN-prefilled record array that the compiled loop has written (it writes row
+    after row). A row counts as written when any of its values is not NaN; used for progress only."""
+    lo, hi = 0, len(values)
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if np.isnan(values[mid]).all():
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+class _ProgressWatcher(threading.Thread):
+    """Reports progress while the compiled loop, which releases the GIL, writes the record array."""
+
+    def __init__(self, values: np.ndarray, n_steps: int, progress: Callable[[float], None]):
+        super().__init__(name="vsj-cosim-progress", daemon=True)
+        self.values, self.n_steps, self.progress = values, n_steps, progress
+        self.finished = threading.Event()
+
+    def run(self) -> None:
+        while not self.finished.wait(PROGRESS_INTERVAL):
+            done = max(rows_written(self.values) - 1, 0)
+            self.progress(min(done / max(self.n_steps, 1), 1.0))
+
+    def stop(self) -> None:
+        self.finished.set()
+        self.join()
+
+
+def _run_compiled(scenario: Scenario, order: list[str], seq: list[_Runtime], lay: _Layout,
+                  progress: Callable[[float], None] | None, logger: _Logger) -> int:
+    """Step in vsj_cosim.fastloop (same calls as _loop_*), copy its record into lay.records; returns the
+    number of steps done. Raises _StepFailure (after copying the rows recorded until then)."""
+    from .fastloop import LoopError, run_plan, scenario_tables  # noqa: PLC0415
+
+    conns, rec = scenario_tables(scenario, order)
+    n_steps = scenario.n_steps
+    out = np.full((n_steps + 1, len(rec)), np.nan) if progress is not None else None
+    watcher = _ProgressWatcher(out, n_steps, progress) if progress is not None and len(rec) else None
+    if watcher is not None:
+        watcher.start()
+    try:
+        res = run_plan([rt.slave for rt in seq], conns, range(len(seq)), algorithm=scenario.algorithm,
+                       start_time=scenario.start_time, step=scenario.step, n_steps=n_steps, record=rec, out=out)
+    except LoopError as err:
+        _count_warnings(logger, err.n_warnings)
+        _copy_record(scenario, lay, err.values)
+        raise _StepFailure(order[err.instance], err.function, err.time, err.status, err.steps_done + 1) from None
+    finally:
+        if watcher is not None:
+            watcher.stop()
+    _count_warnings(logger, res.n_warnings)
+    _copy_record(scenario, lay, res.values)
+    return n_steps
+
+
+def _copy_record(scenario: Scenario, lay: _Layout, values: np.ndarray) -> None:
+    """The compiled loop's record (float64, Integer/Boolean as exact 0/1/n doubles) into the per-type arrays."""
+    rows = values.shape[0]
+    for j, ref in enumerate(scenario.record):
+        t, col = lay.column[ref]
+        lay.records[t][:rows, col] = values[:, j]
+
+
+def _count_warnings(logger: _Logger, n: int) -> None:
+    """The compiled loop counts fmi2Warning returns without their instance or time."""
+    if n:
+        logger.log(f"warning: {n} fmi2 call(s) returned fmi2Warning during the stepping loop "
+                   "(--engine python reports each one's instance and time)")
+        logger.warnings["(stepping loop)"] = logger.warnings.get("(stepping loop)", 0) + n
 
 
 class _StepFailure(Exception):
@@ -383,7 +554,7 @@ def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, 
             for fn, c, vr, n, buf in rt.getters:
                 st = fn(c, vr, n, buf)
                 if st:
-                    _check(st, logger, rt, fn.__name__, t + h, k)
+                    _check(st, logger, rt, fn.__name__, t0 + k * h, k)
         for r, s in rec:
             r[k] = s
         countdown -= 1
@@ -414,7 +585,7 @@ def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every,
             for fn, c, vr, n, buf in rt.getters:
                 st = fn(c, vr, n, buf)
                 if st:
-                    _check(st, logger, rt, fn.__name__, t + h, k)
+                    _check(st, logger, rt, fn.__name__, t0 + k * h, k)
         for r, s in rec:
             r[k] = s
         countdown -= 1

@@ -9,12 +9,12 @@ from pathlib import Path
 from . import plots, report
 from .atomic import write_text
 from .errors import SimulationError
-from .master import Result, run_scenario
+from .master import Result, compiled_loop_available, run_scenario
 from .metrics import MetricResult, evaluate_all
 from .progress import Progress
 from .results import _clean, run_info, write_csv, write_metrics, write_resolved
 from .scenario import Scenario
-from .sweep import run_sweep
+from .sweep_dask import run_sweep_anywhere
 
 
 def say(msg: str = "") -> None:
@@ -60,19 +60,33 @@ def unique_folders(labels: list[str]) -> list[str]:
     return out
 
 
-def execute(sc: Scenario, out: Path, make_plots: bool = True, jobs: int | None = None) -> int:
+ENGINE_TEXT = {"c": "c (compiled stepping loop, vsj_cosim.fastloop)", "python": "python (pure-Python stepping loop)"}
+
+
+def execute(sc: Scenario, out: Path, make_plots: bool = True, jobs: int | None = None, engine: str = "c",
+            scheduler: str | None = None, ship_fmus: bool = False) -> int:
+    """Run the scenario (a sweep: every combination, on this machine's cores or on the Dask scheduler
+    at `scheduler`) and write every output under `out`; returns the exit status."""
     combos = sc.combinations()
     for line in report.header(sc, len(combos)):
         say(line)
+    if engine == "c" and not compiled_loop_available(lambda msg: say(f"  {msg}")):
+        engine = "python"  # said why; the workers of a sweep would fall back silently
+    say(f"  engine: {ENGINE_TEXT[engine]}")
     if len(combos) == 1:
-        return _single(sc, out, make_plots)
-    return _sweep(sc, combos, out, make_plots, jobs)
+        if scheduler:
+            say("  note: --scheduler applies to sweeps; this single run runs here")
+        return _single(sc, out, make_plots, engine)
+    where = f"Dask scheduler {scheduler}" + (" (FMUs shipped)" if ship_fmus else "") if scheduler else \
+        f"local worker processes ({jobs or 'one per core'})"
+    say(f"  sweep runs on: {where}")
+    return _sweep(sc, combos, out, make_plots, jobs, engine, scheduler, ship_fmus)
 
 
-def _single(sc: Scenario, out: Path, make_plots: bool) -> int:
+def _single(sc: Scenario, out: Path, make_plots: bool, engine: str) -> int:
     bar = Progress(f"running {sc.name}")
     try:
-        result = run_scenario(sc, progress=bar)
+        result = run_scenario(sc, progress=bar, engine=engine)
         error = ""
     except SimulationError as exc:
         result, error = exc.partial, str(exc)
@@ -84,7 +98,7 @@ def _single(sc: Scenario, out: Path, make_plots: bool) -> int:
         return 1
     metrics = evaluate_all(sc.metrics, result) if len(result.time) > 1 else []
     names = write_run(out, sc, result, metrics, make_plots)
-    say(f"  run: {result.steps} steps in {result.wall_time:.2f} s wall time"
+    say(f"  run: {result.steps} steps in {result.wall_time:.2f} s wall time ({result.engine} loop)"
         + (f", {result.warnings} FMU warning(s)" if result.warnings else ""))
     if metrics:
         say("metrics (paper values beside ours):")
@@ -99,9 +113,11 @@ def _single(sc: Scenario, out: Path, make_plots: bool) -> int:
     return 0
 
 
-def _sweep(sc: Scenario, combos, out: Path, make_plots: bool, jobs: int | None) -> int:
+def _sweep(sc: Scenario, combos, out: Path, make_plots: bool, jobs: int | None, engine: str,
+           scheduler: str | None, ship_fmus: bool) -> int:
     bar = Progress(f"sweep {sc.name}", delay=0.0)
-    results = run_sweep(combos, jobs, progress=lambda done, n, label: bar(done / n, f"{done}/{n} ({label})"))
+    results = run_sweep_anywhere(combos, scheduler=scheduler, jobs=jobs, engine=engine, ship_fmus=ship_fmus,
+                                 progress=lambda done, n, label: bar(done / n, f"{done}/{n} ({label})"))
     bar.done()
     rows, runs, failed = [], [], 0
     folders = unique_folders([label for label, _sc in combos])

@@ -1,6 +1,7 @@
 """Running a scenario's sweep combinations in parallel over the machine's cores.
 
-Each worker process loads its own FMUs (run_scenario extracts and instantiates them per run).
+Each worker process loads its own FMUs (run_scenario instantiates them per run, from the extracted-FMU
+cache of vsj_cosim.fmus).
 """
 from __future__ import annotations
 
@@ -13,28 +14,29 @@ from .master import Result, run_scenario
 from .scenario import Scenario
 
 
-def _worker(scenario: Scenario) -> tuple[Result | None, str]:
+def _worker(scenario: Scenario, engine: str = "c") -> tuple[Result | None, str]:
     """(result, "") or (partial result or None, error message): exceptions do not cross processes intact."""
     try:
-        return run_scenario(scenario, log=lambda _msg: None), ""
+        return run_scenario(scenario, log=lambda _msg: None, engine=engine), ""
     except SimulationError as exc:
         return exc.partial, str(exc)
 
 
 def run_sweep(combos: list[tuple[str, Scenario]], jobs: int | None = None,
-              progress: Callable[[int, int, str], None] | None = None) -> list[tuple[str, Result | None, str]]:
+              progress: Callable[[int, int, str], None] | None = None, engine: str = "c"
+              ) -> list[tuple[str, Result | None, str]]:
     """Run every (label, scenario); returns (label, result, error) in the input order."""
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(combos)))
     out: list[tuple[str, Result | None, str] | None] = [None] * len(combos)
     if jobs == 1:
         for i, (label, sc) in enumerate(combos):
-            res, err = _worker(sc)
+            res, err = _worker(sc, engine)
             out[i] = (label, res, err)
             if progress:
                 progress(i + 1, len(combos), label)
         return out  # type: ignore[return-value]
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = {pool.submit(_worker, sc): i for i, (_label, sc) in enumerate(combos)}
+        futures = {pool.submit(_worker, sc, engine): i for i, (_label, sc) in enumerate(combos)}
         done = 0
         for fut in as_completed(futures):
             i = futures[fut]

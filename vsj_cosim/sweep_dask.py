@@ -27,12 +27,17 @@ from .errors import SimulationError
 from .scenario import InstanceSpec, Scenario
 
 Outcome = tuple[str, Any, str]  # (label, Result | None, error message)
+CONNECT_TIMEOUT_S = 10.0  # a wrong address fails after this, not after distributed's default 30 s
 INSTALL = "pip install 'dask[distributed]'  (or the project's extra: pip install 'vsj-cosim[dask]')"
 
 
 class DaskNotInstalled(ImportError):
     def __init__(self, detail: str):
         super().__init__(f"Dask sweeps need dask.distributed: {INSTALL} ({detail})")
+
+
+class SchedulerUnreachable(ConnectionError):
+    """No Dask scheduler answered at the given address."""
 
 
 def _client(scheduler):
@@ -45,10 +50,13 @@ def _client(scheduler):
         return scheduler, False
     if isinstance(scheduler, str) and not scheduler.strip():
         raise ValueError("scheduler address is empty; give e.g. tcp://host:8786")
-    return Client(scheduler), True  # an address, or a cluster object such as LocalCluster
+    try:
+        return Client(scheduler, timeout=CONNECT_TIMEOUT_S), True  # an address, or a cluster object
+    except (OSError, TimeoutError) as exc:
+        raise SchedulerUnreachable(f"no Dask scheduler reachable at {scheduler!r}: {exc}") from None
 
 
-def run_one(scenario: Scenario, fmu_blobs: dict[str, bytes] | None = None) -> tuple[Any, str]:
+def run_one(scenario: Scenario, fmu_blobs: dict[str, bytes] | None = None, engine: str = "c") -> tuple[Any, str]:
     """Worker side: (result, "") or (partial result or None, error). Exceptions of the FMUs are
     turned into messages here, as vsj_cosim.sweep does, so that they cross processes intact."""
     from .master import run_scenario  # noqa: PLC0415 - imported on the worker
@@ -56,7 +64,7 @@ def run_one(scenario: Scenario, fmu_blobs: dict[str, bytes] | None = None) -> tu
     if fmu_blobs:
         scenario = _with_local_fmus(scenario, fmu_blobs)
     try:
-        return run_scenario(scenario, log=lambda _msg: None), ""
+        return run_scenario(scenario, log=lambda _msg: None, engine=engine), ""
     except SimulationError as exc:
         return exc.partial, str(exc)
 
@@ -85,7 +93,7 @@ def _with_local_fmus(scenario: Scenario, blobs: dict[str, bytes]) -> Scenario:
 
 
 def run_sweep_dask(combos: list[tuple[str, Scenario]], scheduler, *, ship_fmus: bool = False,
-                   progress: Callable[[int, int, str], None] | None = None) -> list[Outcome]:
+                   progress: Callable[[int, int, str], None] | None = None, engine: str = "c") -> list[Outcome]:
     """Run every (label, scenario) as one Dask task; returns (label, result, error) in input order.
 
     scheduler: an address ("tcp://host:8786"), a distributed.Client, or a cluster object."""
@@ -98,7 +106,7 @@ def run_sweep_dask(combos: list[tuple[str, Scenario]], scheduler, *, ship_fmus: 
             paths = sorted({str(spec.fmu) for _l, sc in combos for spec in sc.instances.values()})
             data = {p: Path(p).read_bytes() for p in paths}
             blobs = client.scatter(data, broadcast=True)  # once per worker, not once per task
-        futures = [client.submit(run_one, sc, blobs, pure=False, key=f"vsj-{i}-{_safe(label)}")
+        futures = [client.submit(run_one, sc, blobs, engine, pure=False, key=f"vsj-{i}-{_safe(label)}")
                    for i, (label, sc) in enumerate(combos)]
         index = {f.key: i for i, f in enumerate(futures)}
         out: list[Outcome | None] = [None] * len(combos)
@@ -119,14 +127,14 @@ def _safe(label: str) -> str:
 
 
 def run_sweep_anywhere(combos: list[tuple[str, Scenario]], scheduler=None, jobs: int | None = None,
-                       progress: Callable[[int, int, str], None] | None = None, ship_fmus: bool = False
-                       ) -> list[Outcome]:
+                       progress: Callable[[int, int, str], None] | None = None, ship_fmus: bool = False,
+                       engine: str = "c") -> list[Outcome]:
     """This machine's cores (vsj_cosim.sweep.run_sweep) unless a Dask scheduler is given."""
     if scheduler is None:
         from .sweep import run_sweep  # noqa: PLC0415
 
-        return run_sweep(combos, jobs=jobs, progress=progress)
-    return run_sweep_dask(combos, scheduler, ship_fmus=ship_fmus, progress=progress)
+        return run_sweep(combos, jobs=jobs, progress=progress, engine=engine)
+    return run_sweep_dask(combos, scheduler, ship_fmus=ship_fmus, progress=progress, engine=engine)
 
 
 def seed_combinations(scenario: Scenario, seeds: Iterable[int], parameter: str = "dist.seed"

@@ -1,9 +1,12 @@
 """vsj-cosim run SCENARIO: build missing FMUs, run, write results/metrics/plots into the output folder."""
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
+from ..master import ENGINES
 from ..runner import execute
+from ..sweep_dask import DaskNotInstalled, SchedulerUnreachable
 from .common import add_scenario_options, load, overrides_of
 
 
@@ -17,10 +20,30 @@ def add_parser(sub) -> None:
     add_scenario_options(p)
     p.add_argument("--no-plot", action="store_true", help="do not write PNG plots")
     p.add_argument("--jobs", type=int, metavar="N", help="parallel workers for a sweep (default: all cores)")
+    p.add_argument("--engine", choices=ENGINES, default="c",
+                   help="stepping loop: c = compiled (default; falls back to python, with a notice, if it cannot "
+                        "be compiled), python = pure-Python loop for debugging; results are identical")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run a sweep's combinations on the Dask cluster with this scheduler address (e.g. "
+                        "tcp://10.0.0.5:8786; needs dask.distributed) instead of local worker processes")
+    p.add_argument("--ship-fmus", action="store_true",
+                   help="with --scheduler: send the FMU files to the workers (for clusters without a shared "
+                        "file system)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
+    if args.jobs is not None and args.jobs < 1:
+        print(f"vsj-cosim: error: --jobs must be >= 1, got {args.jobs}", file=sys.stderr)
+        return 2
+    if args.ship_fmus and not args.scheduler:
+        print("vsj-cosim: error: --ship-fmus needs --scheduler ADDRESS", file=sys.stderr)
+        return 2
     sc = load(args.scenario, overrides_of(args))
     out = args.out or Path("results") / sc.name
-    return execute(sc, out, make_plots=not args.no_plot, jobs=args.jobs)
+    try:
+        return execute(sc, out, make_plots=not args.no_plot, jobs=args.jobs, engine=args.engine,
+                       scheduler=args.scheduler, ship_fmus=args.ship_fmus)
+    except (DaskNotInstalled, SchedulerUnreachable) as exc:
+        print(f"vsj-cosim: error: --scheduler: {exc}", file=sys.stderr)
+        return 2
