@@ -58,6 +58,7 @@ def test_engine_agrees_with_our_jacobi_master(system, engine):
     assert np.ptp(ours.values["a.tau_J"]) > 1.0 and np.ptp(ours.values["b.w_2"]) > 0.1
 
 
+@pytest.mark.needs_engine("ecos", "libcosim")
 def test_input_sampling_conventions(system):
     """libcosim records an input as it was during the step that just ended, ECOS after the transfer."""
     _, ssp, _ = system
@@ -120,3 +121,16 @@ def test_missing_engine_names_the_package(monkeypatch):
 def test_unknown_engine():
     with pytest.raises(ValueError, match="expected one of ecos, libcosim, fmpy-ssp"):
         get_engine("omsimulator")
+
+
+def test_missing_system_library_is_named(monkeypatch):
+    """ECOS's wheel links Debian's libtbb12 without bundling it: without it the engine is reported as
+    not installed, with the apt package to install, instead of failing inside the child process."""
+    import ctypes.util
+    from vsj_cosim import engines
+    monkeypatch.setattr(ctypes.util, "find_library", lambda name: None)
+    assert "libtbb12" in engines.unavailable("ecos")
+    assert engines.unavailable("libcosim") is None
+    with pytest.raises(EngineNotInstalled) as err:
+        get_engine("ecos").run_ssp("unused.ssp", record=["a.x"])
+    assert "apt-get install libtbb12" in str(err.value)

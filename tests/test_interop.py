@@ -89,6 +89,7 @@ def standalone(request, fmu_dir, tmp_path_factory):
     return fmu, sc, write_ssp(sc, tmp / "standalone.ssp")
 
 
+@pytest.mark.needs_engine("ecos", "libcosim")
 def test_fmu_runs_alike_in_three_independent_importers(standalone):
     """fmpy (simulate_fmu), ECOS (its own FMI 2 loader) and libcosim (FMI Library) run the FMU with
     the same start values and agree on every output."""
@@ -138,6 +139,7 @@ def test_fmutool_check_reports_no_problem(fmu_dir, name):
 
 
 # ------------------------------------------------------------------ the command line
+@pytest.mark.needs_engine("ecos", "libcosim")
 def test_cli_export_and_compare(tmp_path, fmu_dir):
     from vsj_cosim.cli import main
     for name in OUR_FMUS:

@@ -6,6 +6,7 @@ Each module exposes `run_ssp(ssp_path, *, record, start_time=None, stop_time=Non
 """
 from __future__ import annotations
 
+import ctypes.util
 import importlib
 import importlib.util
 import math
@@ -63,6 +64,33 @@ def require(module: str, engine: str, install: str) -> None:
         found = False
     if not found:
         raise EngineNotInstalled(engine, install, f"no module named '{module}'")
+
+
+# System libraries an engine's wheel links but does not bundle: (soname stem for ctypes.util.find_library, install hint).
+SYSTEM_LIBRARIES = {"ecos": ("tbb", "apt-get install libtbb12")}
+PYTHON_MODULES = {"ecos": "ecospy", "libcosim": "libcosimpy", "fmpy-ssp": "fmpy"}
+
+
+def unavailable(name: str) -> str | None:
+    """Why engine `name` cannot run on this machine (missing package or system library), or None.
+    Checked without importing the engine: its native libraries must stay out of this process."""
+    module = PYTHON_MODULES[name]
+    try:
+        if importlib.util.find_spec(module) is None:
+            return f"{name}: Python package '{module}' is not installed (pip install 'vsj-cosim[interop]')"
+    except (ImportError, ValueError):
+        return f"{name}: Python package '{module}' cannot be imported"
+    if name in SYSTEM_LIBRARIES:
+        stem, hint = SYSTEM_LIBRARIES[name]
+        if ctypes.util.find_library(stem) is None:
+            return f"{name}: the system library lib{stem} that its wheel links is missing ({hint})"
+    return None
+
+
+def require_system_libraries(name: str, engine: str) -> None:
+    reason = unavailable(name)
+    if reason and name in SYSTEM_LIBRARIES and "system library" in reason:
+        raise EngineNotInstalled(engine, SYSTEM_LIBRARIES[name][1], reason)
 
 
 def get_engine(name: str) -> ModuleType:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import EngineError, EngineNotInstalled, EngineResult, require, split_name, step_count
+from . import EngineError, EngineNotInstalled, EngineResult, require, require_system_libraries, split_name, step_count
 from ._capture import native_output
 from ._isolate import run_in_child
 from ..ssp import read_ssp
@@ -47,6 +47,7 @@ def run_ssp(ssp_path: Path, *, record: list[str], start_time: float | None = Non
     """Run in a child process, so that native state (TBB threads, loaded FMU libraries, log sinks)
     never mixes with the caller's FMU instances."""
     require("ecospy", "ECOS", INSTALL)  # the import itself happens in the child
+    require_system_libraries("ecos", "ECOS")
     return run_in_child(__name__, "run_here", dict(ssp_path=Path(ssp_path), record=list(record),
                                                    start_time=start_time, stop_time=stop_time, step=step))
 
