@@ -295,52 +295,37 @@ static fmi2Status check_set(ModelInstance *inst, const VarInfo *vi, double value
 
 #define SLOT(inst, vi, T) ((T *)((char *)&(inst)->s.v + (vi)->offset))
 
+/* The three getters differ only in type: one body, like the setters below. */
+#define GETTER_BODY(TYPE_ENUM, CTYPE, FN, CONVERT)                                              \
+    size_t i;                                                                                   \
+    fmi2Status status;                                                                          \
+    ModelInstance *inst = enter(c, GET_STATES, FN);                                             \
+    if (!inst) return fmi2Error;                                                                \
+    status = check_get(inst, vr, n, value);                                                     \
+    if (status > fmi2Warning) return status;                                                    \
+    for (i = 0; i < n; i++) {                                                                   \
+        const VarInfo *vi = lookup(inst, vr[i], TYPE_ENUM, FN);                                 \
+        if (!vi) return fmi2Error;                                                              \
+        value[i] = CONVERT(*SLOT(inst, vi, CTYPE));                                             \
+    }                                                                                           \
+    return status;
+
+#define AS_IS(x) (x)
+#define AS_FMI_BOOL(x) ((x) ? fmi2True : fmi2False)
+
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real value[])
 {
-    size_t i;
-    fmi2Status status;
-    ModelInstance *inst = enter(c, GET_STATES, "fmi2GetReal");
-    if (!inst) return fmi2Error;
-    status = check_get(inst, vr, n, value);
-    if (status > fmi2Warning) return status;
-    for (i = 0; i < n; i++) {
-        const VarInfo *vi = lookup(inst, vr[i], VT_REAL, "fmi2GetReal");
-        if (!vi) return fmi2Error;
-        value[i] = *SLOT(inst, vi, double);
-    }
-    return status;
+    GETTER_BODY(VT_REAL, double, "fmi2GetReal", AS_IS)
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer value[])
 {
-    size_t i;
-    fmi2Status status;
-    ModelInstance *inst = enter(c, GET_STATES, "fmi2GetInteger");
-    if (!inst) return fmi2Error;
-    status = check_get(inst, vr, n, value);
-    if (status > fmi2Warning) return status;
-    for (i = 0; i < n; i++) {
-        const VarInfo *vi = lookup(inst, vr[i], VT_INTEGER, "fmi2GetInteger");
-        if (!vi) return fmi2Error;
-        value[i] = *SLOT(inst, vi, int);
-    }
-    return status;
+    GETTER_BODY(VT_INTEGER, int, "fmi2GetInteger", AS_IS)
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean value[])
 {
-    size_t i;
-    fmi2Status status;
-    ModelInstance *inst = enter(c, GET_STATES, "fmi2GetBoolean");
-    if (!inst) return fmi2Error;
-    status = check_get(inst, vr, n, value);
-    if (status > fmi2Warning) return status;
-    for (i = 0; i < n; i++) {
-        const VarInfo *vi = lookup(inst, vr[i], VT_BOOLEAN, "fmi2GetBoolean");
-        if (!vi) return fmi2Error;
-        value[i] = *SLOT(inst, vi, int) ? fmi2True : fmi2False;
-    }
-    return status;
+    GETTER_BODY(VT_BOOLEAN, int, "fmi2GetBoolean", AS_FMI_BOOL)
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String value[])
@@ -367,7 +352,6 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     if (inst->s.state & (ST_INSTANTIATED | ST_INIT_MODE)) inst->s.outputs_valid = 0;             \
     return fmi2OK;
 
-#define AS_IS(x) (x)
 #define AS_BOOL(x) ((x) ? 1 : 0)
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real value[])
