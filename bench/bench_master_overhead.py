@@ -1,11 +1,14 @@
 #!/usr/bin/env python3
-"""Per-step overhead of the vsj_cosim master against bare FMU calls, side by side.
+"""Per-step overhead of the vsj_cosim master's two stepping loops against bare FMU calls, side by side.
 
-For a scenario, the master's stepping loop (Result.loop_time) is compared with a bare loop over the same
-FMU instances that only makes the unavoidable calls with prebuilt ctypes arrays: per instance and step,
-fmi2SetReal of its connected inputs (no data moved), fmi2DoStep, fmi2GetReal of the values the master fetches.
-The difference is what the master adds: moving values between instances (numpy take), recording, status
-checks, progress. Reported: median over repeats of the per-step times, their ratio, and the overhead.
+For a scenario, the master's stepping loop (Result.loop_time) with engine="c" (the compiled loop,
+vsj_cosim.fastloop) and with engine="python" (vsj_cosim.loop_python) is compared with a bare Python loop
+over the same FMU instances that only makes the unavoidable calls with prebuilt ctypes arrays: per
+instance and step, fmi2SetReal of its connected inputs (no data moved), fmi2DoStep, fmi2GetReal of the
+values the master fetches. The difference is what the master adds: moving values between instances,
+recording, status checks, progress (the compiled loop also saves the Python call overhead of the bare
+loop, so its ratio can be below 1). Reported: median over repeats of the per-step times, each engine's
+ratio to the bare loop, and its overhead.
 
     python bench/bench_master_overhead.py                       # open-loop plant + paper_sine
     python bench/bench_master_overhead.py scenarios/x.toml --repeats 7
@@ -93,18 +96,29 @@ def bare_loop(sc) -> float:
             shutil.rmtree(d, ignore_errors=True)
 
 
+ENGINES = ("c", "python")
+
+
 def measure(path: Path, repeats: int, overrides: list[str]) -> dict:
     sc = load_scenario(path, overrides)
     sc = sc.combinations()[0][1]
-    master, bare = [], []
-    for _ in range(repeats):  # interleaved, so drifts of the machine hit both alike
-        master.append(run_scenario(sc, log=lambda _m: None).loop_time / sc.n_steps)
+    loop: dict[str, list[float]] = {e: [] for e in ENGINES}
+    bare: list[float] = []
+    for _ in range(repeats):  # interleaved, so drifts of the machine hit all alike
+        for engine in ENGINES:
+            res = run_scenario(sc, log=lambda _m: None, engine=engine)
+            if res.engine != engine:
+                raise RuntimeError(f"engine {engine!r} was asked for, {res.engine!r} ran")
+            loop[engine].append(res.loop_time / sc.n_steps)
         bare.append(bare_loop(sc) / sc.n_steps)
-    m, b = statistics.median(master), statistics.median(bare)
-    return {"scenario": sc.name, "instances": len(sc.instances), "connections": len(sc.connections),
-            "recorded": len(sc.record), "steps": sc.n_steps, "master_us": 1e6 * m, "bare_us": 1e6 * b,
-            "ratio": m / b, "overhead_us": 1e6 * (m - b),
-            "overhead_per_instance_us": 1e6 * (m - b) / len(sc.instances)}
+    b = statistics.median(bare)
+    out = {"scenario": sc.name, "instances": len(sc.instances), "connections": len(sc.connections),
+           "recorded": len(sc.record), "steps": sc.n_steps, "bare_us": 1e6 * b}
+    for engine in ENGINES:
+        m = statistics.median(loop[engine])
+        out[engine] = {"us": 1e6 * m, "ratio": m / b, "overhead_us": 1e6 * (m - b),
+                       "overhead_per_instance_us": 1e6 * (m - b) / len(sc.instances)}
+    return out
 
 
 def main(argv=None) -> int:
@@ -114,15 +128,17 @@ def main(argv=None) -> int:
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--set", dest="overrides", action="append", default=[])
     args = p.parse_args(argv)
-    print(f"{'scenario':<18} {'inst':>4} {'conn':>4} {'rec':>4} {'steps':>6} {'master us/step':>15} "
+    print(f"{'scenario':<18} {'inst':>4} {'conn':>4} {'rec':>4} {'steps':>6} {'engine':>6} {'master us/step':>15} "
           f"{'bare us/step':>13} {'ratio':>6} {'overhead us/step':>17} {'per instance':>13}")
     for path in args.scenarios:
         r = measure(path, args.repeats, args.overrides)
-        print(f"{r['scenario']:<18} {r['instances']:>4} {r['connections']:>4} {r['recorded']:>4} {r['steps']:>6} "
-              f"{r['master_us']:>15.2f} {r['bare_us']:>13.2f} {r['ratio']:>6.3f} {r['overhead_us']:>17.2f} "
-              f"{r['overhead_per_instance_us']:>13.2f}")
-    print(f"(median of {args.repeats} interleaved repeats; bare = the same FMU calls with prebuilt ctypes arrays, "
-          "no data exchange and no recording)")
+        for engine in ENGINES:
+            e = r[engine]
+            print(f"{r['scenario']:<18} {r['instances']:>4} {r['connections']:>4} {r['recorded']:>4} "
+                  f"{r['steps']:>6} {engine:>6} {e['us']:>15.2f} {r['bare_us']:>13.2f} {e['ratio']:>6.3f} "
+                  f"{e['overhead_us']:>17.2f} {e['overhead_per_instance_us']:>13.2f}")
+    print(f"(median of {args.repeats} interleaved repeats; bare = the same FMU calls from a Python loop with "
+          "prebuilt ctypes arrays, no data exchange and no recording)")
     return 0
 
 

@@ -1,6 +1,6 @@
 """Speed-up of a 2-core sweep over a serial one: Monte Carlo over the disturbance seed of the sine run.
 
-    python bench/bench_sweep.py [--seeds 8] [--stop 2] [--step 1e-4] [--rounds 3]
+    python bench/bench_sweep.py [--seeds 8] [--stop 2] [--step 1e-4] [--rounds 3] [--engine c|python]
 
 Runs the same combinations serially (vsj_cosim.sweep.run_sweep, jobs=1), on a 2-process pool
 (run_sweep, jobs=2) and on a Dask LocalCluster of 2 single-threaded worker processes
@@ -26,6 +26,9 @@ from vsj_cosim.sweep import run_sweep  # noqa: E402
 from vsj_cosim.sweep_dask import run_sweep_dask, seed_combinations  # noqa: E402
 
 
+LOOP_NAMES = {"c": "compiled loop (engine c)", "python": "Python loop (engine python)"}
+
+
 def identical(a, b) -> bool:
     return all(la == lb and ea == eb and all(np.array_equal(ra.values[k], rb.values[k]) for k in ra.values)
                for (la, ra, ea), (lb, rb, eb) in zip(a, b))
@@ -37,6 +40,7 @@ def main() -> str:
     p.add_argument("--stop", type=float, default=2.0)
     p.add_argument("--step", type=float, default=1e-4)
     p.add_argument("--rounds", type=int, default=3)
+    p.add_argument("--engine", choices=["c", "python"], default="c", help="the master's stepping loop")
     p.add_argument("--write-doc", action="store_true", help="rewrite the sweep block of docs/performance.md")
     args = p.parse_args()
     from distributed import LocalCluster
@@ -55,11 +59,11 @@ def main() -> str:
             for name in times:
                 t0 = time.perf_counter()
                 if name == "serial":
-                    out = run_sweep(combos, jobs=1)
+                    out = run_sweep(combos, jobs=1, engine=args.engine)
                 elif name == "pool-2":
-                    out = run_sweep(combos, jobs=2)
+                    out = run_sweep(combos, jobs=2, engine=args.engine)
                 else:
-                    out = run_sweep_dask(combos, cluster.scheduler_address)
+                    out = run_sweep_dask(combos, cluster.scheduler_address, engine=args.engine)
                 times[name].append(time.perf_counter() - t0)
                 if any(err for _l, _r, err in out):
                     raise RuntimeError(f"{name}: a combination failed: {[e for _l, _r, e in out if e][:1]}")
@@ -69,8 +73,9 @@ def main() -> str:
     finally:
         cluster.close()
     serial = statistics.median(times["serial"])
+    loops = ", ".join(LOOP_NAMES[e] for e in sorted({r.engine for _l, r, _e in reference}))  # as they ran
     lines = [f"Monte Carlo sweep: {args.seeds} seeds of dist.seed, scenarios/paper_sine.toml at stop {args.stop:g} s, "
-             f"step {args.step:g} s ({scenario.n_steps} steps per run), master's Python loop; median of "
+             f"step {args.step:g} s ({scenario.n_steps} steps per run), master's {loops}; median of "
              f"{args.rounds} rounds; all three give identical results.", "",
              "| runner | wall time [min - max] | speed-up vs serial |", "|---|---|---|"]
     for name, values in times.items():

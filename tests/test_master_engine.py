@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vsj_cosim import master
+from vsj_cosim import loop_compiled
 from vsj_cosim.errors import SimulationError
 from vsj_cosim.master import rows_written, run_scenario
 from vsj_cosim.scenario import load_scenario
@@ -92,7 +92,7 @@ to = "lag.u"
 
 
 def test_progress_is_reported_during_and_at_the_end_of_a_compiled_run(monkeypatch):
-    monkeypatch.setattr(master, "PROGRESS_INTERVAL", 0.001)
+    monkeypatch.setattr(loop_compiled, "PROGRESS_INTERVAL", 0.001)
     sc = load_scenario(SINE, ["experiment.stop_time=1.0", "experiment.step=1e-4"])  # 10000 steps
     calls: list[float] = []
     with_progress = run_scenario(sc, log=lambda _m: None, engine="c", progress=calls.append)
@@ -128,7 +128,7 @@ def test_falls_back_to_python_with_one_notice(monkeypatch):
         raise fastloop.FastLoopBuildError("no C compiler found (tried $CC, cc, gcc, clang)\nsecond line")
 
     monkeypatch.setattr(fastloop, "load_library", no_compiler)
-    monkeypatch.setattr(master, "_COMPILED", [])
+    monkeypatch.setattr(loop_compiled, "_COMPILED", [])
     messages: list[str] = []
     sc = sine("experiment.stop_time=0.05")
     first = run_scenario(sc, log=messages.append, engine="c")
@@ -209,7 +209,7 @@ def test_cli_header_names_the_fallback_engine(tmp_path, monkeypatch, capsys):
         raise fastloop.FastLoopBuildError("no C compiler found (tried $CC, cc, gcc, clang)")
 
     monkeypatch.setattr(fastloop, "load_library", no_compiler)
-    monkeypatch.setattr(master, "_COMPILED", [])
+    monkeypatch.setattr(loop_compiled, "_COMPILED", [])
     assert main(["run", "paper_sine", "--stop-time", "0.02", "--no-plot", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "compiled stepping loop is not available (no C compiler" in out

@@ -2,7 +2,7 @@
  * cost is that of the FMUs plus a few indirect calls. Loading, instantiation and initialization
  * stay in Python (fmpy); this library only steps already-initialized co-simulation instances.
  *
- * The call sequence is that of vsj_cosim/master.py's Python loop, shared bit for bit with the
+ * The call sequence is that of vsj_cosim/loop_python.py, shared bit for bit with the
  * pure-Python twin vsj_cosim/fastloop/pyloop.py:
  *   Store: one array per type. Instance i "fetches" (one fmi2Get<T> per type T, in the order Real,
  *   Integer, Boolean) its fetch list of type T into its own slice of the store: the sources of the
