@@ -1,4 +1,5 @@
-"""Shared fixtures: the FMUs are built once per test session (incrementally) from fmu_src/."""
+"""Shared fixtures: the FMUs are built once per test session (incrementally) from fmu_src/ and extracted
+once; the small pythonfmu FMUs of the master tests are built once."""
 from __future__ import annotations
 
 import os
@@ -11,6 +12,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import build_fmu  # noqa: E402
+from fmu_helpers import unzip  # noqa: E402
+from pythonfmu_models import FAILER, LAG, WARNER, build_pythonfmu  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -32,6 +35,55 @@ def built_fmu(fmu_dir: Path, name: str) -> Path:
 @pytest.fixture(scope="session")
 def plant_fmu(fmu_dir: Path) -> Path:
     return built_fmu(fmu_dir, "VSJPlant")
+
+
+@pytest.fixture(scope="session")
+def controller_fmu(fmu_dir: Path) -> Path:
+    return built_fmu(fmu_dir, "VSJStiffnessController")
+
+
+@pytest.fixture(scope="session")
+def signal_fmu(fmu_dir: Path) -> Path:
+    return built_fmu(fmu_dir, "VSJSignal")
+
+
+@pytest.fixture(scope="session")
+def plant_dir(plant_fmu: Path, tmp_path_factory: pytest.TempPathFactory) -> str:
+    """VSJPlant extracted once per session (any number of instances may share it)."""
+    return unzip(plant_fmu, tmp_path_factory.mktemp("VSJPlant"))
+
+
+@pytest.fixture(scope="session")
+def controller_dir(controller_fmu: Path, tmp_path_factory: pytest.TempPathFactory) -> str:
+    return unzip(controller_fmu, tmp_path_factory.mktemp("VSJStiffnessController"))
+
+
+@pytest.fixture(scope="session")
+def signal_dir(signal_fmu: Path, tmp_path_factory: pytest.TempPathFactory) -> str:
+    return unzip(signal_fmu, tmp_path_factory.mktemp("VSJSignal"))
+
+
+def pythonfmu_fixture(source: str, name: str, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    pytest.importorskip("pythonfmu", reason="pythonfmu (PyPI) is needed to build an FMU with an independent tool")
+    return build_pythonfmu(source, name, tmp_path_factory.mktemp(f"pythonfmu_{name.lower()}"))
+
+
+@pytest.fixture(scope="session")
+def lag_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """First-order lag y' = (u - y) / tau, exactly discretized over each step (pythonfmu_models.LAG)."""
+    return pythonfmu_fixture(LAG, "Lag", tmp_path_factory)
+
+
+@pytest.fixture(scope="session")
+def failer_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """y = t, failing with a logged error once t >= fail_time (pythonfmu_models.FAILER)."""
+    return pythonfmu_fixture(FAILER, "Failer", tmp_path_factory)
+
+
+@pytest.fixture(scope="session")
+def warner_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """y = t, logging one warning at t = 0.02 s (pythonfmu_models.WARNER)."""
+    return pythonfmu_fixture(WARNER, "Warner", tmp_path_factory)
 
 
 THIRD_PARTY_ENGINES = ("ecos", "libcosim", "fmpy-ssp")

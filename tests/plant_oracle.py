@@ -98,9 +98,14 @@ def angle_for_length(l: float, p: Params = P) -> float:
     return brentq(lambda th: length(th, p) - l, p.theta_min - 5 * DEG, p.theta_max + 5 * DEG, xtol=1e-15)
 
 
+def length_for_stiffness(K: float, psi: float = 0.0, p: Params = P) -> float:
+    """Spring length l with stiffness(l, psi) = K (Eq. 22 inverted numerically)."""
+    return brentq(lambda x: stiffness(x, psi, p) - K, 1e-4, 0.05, xtol=1e-16)
+
+
 def angle_for_stiffness(K: float, p: Params = P) -> float:
-    l = brentq(lambda x: p.C / compliance_denominator(x, p) - K, 1e-4, 0.05, xtol=1e-16)
-    return angle_for_length(l, p)
+    """Crank angle of stiffness K at psi = 0 (Eqs. 22 and 27 inverted numerically)."""
+    return angle_for_length(length_for_stiffness(K, 0.0, p), p)
 
 
 def deflection_for_torque(T: float, l: float, p: Params = P) -> float:

@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 import os
 import platform
-import shutil
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -18,10 +17,10 @@ import pytest
 from fmpy.validation import validate_fmu
 
 import build_fmu
+from conftest import ROOT
 import plant_oracle as o
+from fmu_helpers import fmpy_compiled_copy
 from plant_driver import PlantFactory
-
-ROOT = Path(build_fmu.__file__).parent
 
 
 def test_fmpy_validate_reports_no_problem(plant_fmu):
@@ -82,15 +81,7 @@ def crank_run(fmu_path: Path) -> np.ndarray:
 def test_fmpy_compile_from_sources_gives_the_same_results(plant_fmu, tmp_path):
     """`fmpy compile` (CMake, Release, all warnings as errors) rebuilds the binary from sources/
     alone; it must give the same results as build_fmu.py's -O2 binary. Measured: bit-identical."""
-    if not shutil.which("cmake"):
-        pytest.skip("cmake is not installed: fmpy compile needs it")
-    rebuilt = tmp_path / "VSJPlant.fmu"
-    shutil.copy(plant_fmu, rebuilt)
-    subprocess.run([sys.executable, "-m", "fmpy", "compile", "--all-warnings", "--warning-as-error", str(rebuilt)],
-                   check=True, capture_output=True)
-    with zipfile.ZipFile(plant_fmu) as a, zipfile.ZipFile(rebuilt) as b:
-        so = "binaries/linux64/VSJPlant.so"
-        assert a.read(so) != b.read(so)  # the binary really was rebuilt
+    rebuilt = fmpy_compiled_copy(plant_fmu, tmp_path)
     ref, new = crank_run(plant_fmu), crank_run(rebuilt)
     if platform.machine() == "x86_64":
         # No FMA contraction on baseline x86-64 and no -ffast-math in either build: bit-identical.

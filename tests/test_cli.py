@@ -1,6 +1,7 @@
 """End to end through the CLI: the paper's scenarios meet their bounds, and every output is written properly."""
 from __future__ import annotations
 
+import importlib.util
 import json
 import subprocess
 import sys
@@ -9,11 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import ROOT
 from vsj_cosim.atomic import atomic_open
 from vsj_cosim.cli import main
 from vsj_cosim.results import read_csv
 
-ROOT = Path(__file__).resolve().parents[1]
 SCEN = ROOT / "scenarios"
 HAVE_CLOSED_LOOP = all((ROOT / "fmu_src" / n).is_dir() for n in ("VSJStiffnessController", "VSJSignal"))
 closed_loop = pytest.mark.skipif(not HAVE_CLOSED_LOOP, reason="VSJStiffnessController / VSJSignal FMU sources "
@@ -149,9 +150,7 @@ def test_console_script_runs_without_traceback(tmp_path):
 
 def test_run_accepts_an_ssp_file(tmp_path, capsys):
     """run delegates .ssp files to vsj_cosim.ssp.load_ssp; without that module it says so (exit 2)."""
-    try:
-        import vsj_cosim.ssp  # noqa: F401
-    except ModuleNotFoundError:
+    if importlib.util.find_spec("vsj_cosim.ssp") is None:
         f = tmp_path / "x.ssp"
         f.write_bytes(b"PK")
         assert main(["run", str(f)]) == 2
@@ -172,12 +171,10 @@ def test_run_accepts_an_ssp_file(tmp_path, capsys):
     capsys.readouterr()
 
 
-def test_failed_run_keeps_the_recorded_rows(tmp_path, capsys):
-    pytest.importorskip("pythonfmu")
-    from test_pythonfmu import FAILER, build_pythonfmu
-    fmu = build_pythonfmu(FAILER, "Failer", tmp_path / "fmu")
+def test_failed_run_keeps_the_recorded_rows(tmp_path, capsys, failer_fmu):
     f = tmp_path / "fail.toml"
-    f.write_text(f'record = ["boom.y"]\n[experiment]\nstop_time = 1.0\nstep = 0.01\n[instances.boom]\nfmu = "{fmu}"\n'
+    f.write_text(f'record = ["boom.y"]\n[experiment]\nstop_time = 1.0\nstep = 0.01\n'
+                 f'[instances.boom]\nfmu = "{failer_fmu}"\n'
                  'parameters = { fail_time = 0.1 }\n[[plots]]\ntitle = "y"\nseries = ["boom.y"]\n')
     out = tmp_path / "out"
     assert main(["run", str(f), "--out", str(out)]) == 1

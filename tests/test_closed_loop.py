@@ -12,17 +12,13 @@ controller with negligible computation time does; everything else is Jacobi."""
 from __future__ import annotations
 
 import math
-import shutil
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
 
-from conftest import built_fmu
-from test_controller import angle_for, length_for
+import plant_oracle as o
+from fmu_helpers import Slave
 
 TS = 1e-3
 DEG = math.pi / 180.0
@@ -33,35 +29,11 @@ RANDOM_K = dict(mode=4, mean=2000.0, variance=1e4, bandwidth=2.0, seed=1)
 PAPER_STEP = dict(overshoot=10.3, rise=0.0299, settling=0.329)  # Fig. 18
 
 
-class Slave:
-    """One co-simulation instance with variables by name."""
-
-    def __init__(self, fmu: Path, name: str, start: float, stop: float, params: dict) -> None:
-        self.dir = extract(fmu)
-        md = read_model_description(self.dir)
-        self.vars = {v.name: v for v in md.modelVariables}
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.dir, modelIdentifier=md.coSimulation.modelIdentifier,
-                             instanceName=name)
-        self.fmu.instantiate()
-        self.fmu.setupExperiment(startTime=start, stopTime=stop)
-        self.fmu.enterInitializationMode()
-        self.set(**params)
-
-    def set(self, **values: float | int) -> None:
-        for name, value in values.items():
-            var = self.vars[name.replace("__", ".")]
-            if var.type == "Integer":
-                self.fmu.setInteger([var.valueReference], [int(value)])
-            else:
-                self.fmu.setReal([var.valueReference], [float(value)])
-
-    def refs(self, *names: str) -> list[int]:
-        return [self.vars[n].valueReference for n in names]
-
-    def close(self) -> None:
-        self.fmu.terminate()
-        self.fmu.freeInstance()
-        shutil.rmtree(self.dir, ignore_errors=True)
+def open_slave(unzipdir: str, name: str, start: float, stop: float, params: dict) -> Slave:
+    """An instance left in initialization mode with `params` set: closed_loop exits them all together."""
+    slave = Slave(unzipdir, name)
+    slave.enter_initialization(start, stop, **params)
+    return slave
 
 
 @dataclass
@@ -74,13 +46,13 @@ class Trace:
     cmd: np.ndarray
 
 
-def closed_loop(fmus: dict[str, Path], t_end: float, h: float = TS, kref: dict | None = None, cmd: dict | None = None,
+def closed_loop(fmus: dict[str, str], t_end: float, h: float = TS, kref: dict | None = None, cmd: dict | None = None,
                 dist: dict | None = None, ctrl: dict | None = None, plant: dict | None = None) -> Trace:
     stop = t_end + 1.0
-    P = Slave(fmus["VSJPlant"], "plant", 0.0, stop, {**LOAD, **(plant or {})})
-    C = Slave(fmus["VSJStiffnessController"], "controller", 0.0, stop, ctrl or {})
-    sources = {k: Slave(fmus["VSJSignal"], k, 0.0, stop, p) for k, p in (("kref", kref), ("cmd", cmd), ("dist", dist))
-               if p is not None}
+    P = open_slave(fmus["VSJPlant"], "plant", 0.0, stop, {**LOAD, **(plant or {})})
+    C = open_slave(fmus["VSJStiffnessController"], "controller", 0.0, stop, ctrl or {})
+    sources = {k: open_slave(fmus["VSJSignal"], k, 0.0, stop, p)
+               for k, p in (("kref", kref), ("cmd", cmd), ("dist", dist)) if p is not None}
     units = [P, C, *sources.values()]
     try:
         for u in units:
@@ -142,24 +114,25 @@ def step_metrics(t: np.ndarray, y: np.ndarray, y0: float, y1: float, t_step: flo
 
 
 @pytest.fixture(scope="module")
-def fmus(fmu_dir: Path) -> dict[str, Path]:
-    return {name: built_fmu(fmu_dir, name) for name in ("VSJPlant", "VSJStiffnessController", "VSJSignal")}
+def fmus(plant_dir: str, controller_dir: str, signal_dir: str) -> dict[str, str]:
+    """The extracted FMUs by model name; every instance of one model runs from the same folder."""
+    return {"VSJPlant": plant_dir, "VSJStiffnessController": controller_dir, "VSJSignal": signal_dir}
 
 
 def start_angle(K: float) -> float:
     """Crank angle of stiffness K at psi = 0 (independent oracle), so the run starts on the reference."""
-    return angle_for(length_for(K, 0.0))
+    return o.angle_for_stiffness(K)
 
 
-def first_value(fmus: dict[str, Path], params: dict) -> float:
-    s = Slave(fmus["VSJSignal"], "probe", 0.0, 1.0, params)
+def first_value(fmus: dict[str, str], params: dict) -> float:
+    s = open_slave(fmus["VSJSignal"], "probe", 0.0, 1.0, params)
     s.fmu.exitInitializationMode()
     value = s.fmu.getReal(s.refs("y"))[0]
     s.close()
     return value
 
 
-def stiffness_run(fmus: dict[str, Path], kref: dict, dist: dict | None = R_E, ctrl: dict | None = None) -> Trace:
+def stiffness_run(fmus: dict[str, str], kref: dict, dist: dict | None = R_E, ctrl: dict | None = None) -> Trace:
     """2 s of stiffness control (mode 1), the crank starting at the angle of K_ref(0)."""
     theta0 = start_angle(first_value(fmus, kref))
     return closed_loop(fmus, 2.0, kref=kref, dist=dist, ctrl=dict(mode=1, theta_R=theta0, **(ctrl or {})),
@@ -169,7 +142,7 @@ def stiffness_run(fmus: dict[str, Path], kref: dict, dist: dict | None = R_E, ct
 # ---------------------------------------------------------------- the paper's scenarios (Fig. 19)
 
 @pytest.mark.parametrize("dist_seed", [7, 8])
-def test_tracks_the_sine_reference_within_one_percent(fmus: dict[str, Path], dist_seed: int) -> None:
+def test_tracks_the_sine_reference_within_one_percent(fmus: dict[str, str], dist_seed: int) -> None:
     tr = stiffness_run(fmus, SINE_K, dist={**R_E, "seed": dist_seed})
     mean, rms, worst = tracking_errors(tr)
     assert np.ptp(tr.K_ref) > 1999.0  # the full 1000 +- 2000 sine was run
@@ -178,14 +151,14 @@ def test_tracks_the_sine_reference_within_one_percent(fmus: dict[str, Path], dis
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
-def test_tracks_the_random_reference_within_two_percent(fmus: dict[str, Path], seed: int) -> None:
+def test_tracks_the_random_reference_within_two_percent(fmus: dict[str, str], seed: int) -> None:
     tr = stiffness_run(fmus, {**RANDOM_K, "seed": seed})
     mean, rms, worst = tracking_errors(tr)
     assert np.std(tr.K_ref) > 40.0  # a reference that actually moves (sigma 100 over ~8 correlation times)
     assert mean < 2.0, (mean, rms, worst)
 
 
-def test_tracking_is_much_worse_without_feedback(fmus: dict[str, Path]) -> None:
+def test_tracking_is_much_worse_without_feedback(fmus: dict[str, str]) -> None:
     """Guard against a vacuous pass: with the PID gains zeroed the crank stays put and the error is large."""
     tr = stiffness_run(fmus, SINE_K, ctrl=dict(pid__Kp=0.0, pid__Ki=0.0, pid__Kd=0.0))
     assert tracking_errors(tr)[0] > 10.0
@@ -194,7 +167,7 @@ def test_tracking_is_much_worse_without_feedback(fmus: dict[str, Path]) -> None:
 # ---------------------------------------------------------------- crank angle step (mode 2, Fig. 18)
 
 @pytest.mark.parametrize("height_deg", [10.0, -10.0])
-def test_crank_step_meets_the_paper_tuned_response(fmus: dict[str, Path], height_deg: float) -> None:
+def test_crank_step_meets_the_paper_tuned_response(fmus: dict[str, str], height_deg: float) -> None:
     """Step of theta_R_cmd at 0.5 s, after the joint's start-up transient, from 135 deg."""
     theta0, height, t_step = 135.0 * DEG, height_deg * DEG, 0.5
     tr = closed_loop(fmus, 1.2, cmd=dict(mode=2, offset=theta0, stepHeight=height, stepTime=t_step),
@@ -208,7 +181,7 @@ def test_crank_step_meets_the_paper_tuned_response(fmus: dict[str, Path], height
 
 # ---------------------------------------------------------------- the stiffness-error path and step-size behaviour
 
-def test_stiffness_correction_removes_the_offset_of_a_proportional_loop(fmus: dict[str, Path]) -> None:
+def test_stiffness_correction_removes_the_offset_of_a_proportional_loop(fmus: dict[str, str]) -> None:
     """Integral action removed from the PID and a constant 0.02 N.m disturbance: the angle loop alone
     keeps a steady offset (e_theta = 0.02 / Kp), the integrating e_K / (dK/dtheta_R) correction removes it.
     This checks the sign and the slope conversion of the stiffness-error path."""
@@ -221,7 +194,7 @@ def test_stiffness_correction_removes_the_offset_of_a_proportional_loop(fmus: di
     assert errors[10.0] < 0.05 * errors[0.0], errors
 
 
-def test_closed_loop_barely_depends_on_a_finer_communication_step(fmus: dict[str, Path]) -> None:
+def test_closed_loop_barely_depends_on_a_finer_communication_step(fmus: dict[str, str]) -> None:
     """At h = Ts/4 the controller still acts only at the instants k Ts with the inputs at k Ts, so the
     loop is the same sampled system; only the plant's integrator restarts more often (tolerance 1e-6).
     Without R_e: a disturbance signal is itself held over each communication step, so a finer step

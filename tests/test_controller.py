@@ -4,108 +4,30 @@ equations, saturation with anti-windup, and the linear stability margins of the 
 from __future__ import annotations
 
 import math
-import shutil
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
-from fmpy.build import build_platform_binary
-from fmpy.fmi2 import (FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, free)
+from fmpy import read_model_description
 from fmpy.validation import validate_fmu
-from scipy.optimize import brentq
 
-from conftest import built_fmu
+import plant_oracle as o
+from fmu_helpers import Slave, fmpy_compiled_copy, unzip
 
 TS = 1e-3
-DEG = math.pi / 180.0
+DEG = o.DEG
 OUTPUTS = ["tau_R", "K_est", "l_ref", "theta_R_ref", "theta_R_set", "e_K", "e_theta"]
-
-# ---------------------------------------------------------------- independent oracle: Eqs. 22 and 27 (MODEL_NOTES)
-E, D_T, L, D_CUBE, L0, L1, L2, L3 = 206e9, 3e-3, 51e-3, 8e-3, 5e-3, 14e-3, 34e-3, 12e-3
-C_SPRING = 3.0 * E * math.pi * D_T ** 4 * (L + D_CUBE / 2) ** 2 / 8.0
-TH_MIN, TH_MAX = 120 * DEG, 190 * DEG
+# The independent oracle of Eqs. 22 and 27 (MODEL_NOTES) is plant_oracle's static model.
+TH_MIN, TH_MAX = o.P.theta_min, o.P.theta_max
 
 
-def length(theta: float) -> float:
-    """Eq. 27 with Eq. 25."""
-    return L + D_CUBE / 2 - L0 - (L1 * math.sin(theta) + L2 * math.cos(math.asin((L3 - L1 * math.cos(theta)) / L2)))
-
-
-def stiffness(l: float, psi: float) -> float:
-    """Eq. 22 with the corrected denominator l^3 + 3 L l^2."""
-    return C_SPRING * math.cos(psi) / (l ** 3 + 3 * L * l ** 2)
-
-
-def length_for(K: float, psi: float) -> float:
-    return brentq(lambda l: stiffness(l, psi) - K, 1e-4, L, xtol=1e-16, rtol=1e-15)
-
-
-def angle_for(l: float) -> float:
-    return brentq(lambda th: length(th) - l, TH_MIN, TH_MAX, xtol=1e-15, rtol=1e-15)
-
-
-# ---------------------------------------------------------------- a thin fmpy driver
-
-class Controller:
-    """One controller instance; inputs are set by name and held until changed, as a master does."""
-
-    def __init__(self, unzipdir: str, start: float = 0.0, **params: float | int) -> None:
-        md = read_model_description(unzipdir)
-        self.md = md
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.types = {v.name: v.type for v in md.modelVariables}
-        self.messages: list[tuple[int, str]] = []
-        self._logger = fmi2CallbackLoggerTYPE(
-            lambda _c, _n, status, _cat, msg: self.messages.append((status, msg.decode())))
-        self._callbacks = fmi2CallbackFunctions(logger=self._logger,
-                                                allocateMemory=fmi2CallbackAllocateMemoryTYPE(calloc),
-                                                freeMemory=fmi2CallbackFreeMemoryTYPE(free))
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="VSJStiffnessController",
-                             instanceName="controller")
-        self.fmu.instantiate(callbacks=self._callbacks)
-        self.fmu.setDebugLogging(True, ["logStatusWarning"])
-        self.fmu.setupExperiment(startTime=start)
-        self.fmu.enterInitializationMode()
-        self.set(**params)
-        self.fmu.exitInitializationMode()
-        self.t = start
-
-    def set(self, **values: float | int) -> None:
-        for name, value in values.items():
-            name = name.replace("__", ".")
-            if self.types[name] == "Integer":
-                self.fmu.setInteger([self.vr[name]], [int(value)])
-            else:
-                self.fmu.setReal([self.vr[name]], [float(value)])
-
-    def get(self, *names: str) -> list[float]:
-        return self.fmu.getReal([self.vr[n] for n in names])
-
-    def flag(self, name: str) -> bool:
-        return bool(self.fmu.getBoolean([self.vr[name]])[0])
-
-    def step(self, h: float) -> None:
-        self.fmu.doStep(self.t, h)
-        self.t += h
-
-    def close(self) -> None:
-        self.fmu.terminate()
-        self.fmu.freeInstance()
-
-
-@pytest.fixture(scope="module")
-def controller_fmu(fmu_dir: Path) -> Path:
-    return built_fmu(fmu_dir, "VSJStiffnessController")
-
-
-@pytest.fixture(scope="module")
-def unzipdir(controller_fmu: Path) -> Iterator[str]:
-    path = extract(controller_fmu)
-    yield path
-    shutil.rmtree(path, ignore_errors=True)
+def open_controller(controller_dir: str, start: float = 0.0, **params: float | int) -> Slave:
+    """One initialized controller instance logging its warnings; inputs are set by name and held until
+    changed, as a master does."""
+    ctl = Slave(controller_dir, "controller")
+    ctl.fmu.setDebugLogging(True, ["logStatusWarning"])
+    ctl.initialize(start, **params)
+    return ctl
 
 
 def scripted_inputs(k: int) -> dict[str, float]:
@@ -117,20 +39,20 @@ def scripted_inputs(k: int) -> dict[str, float]:
                 theta_R_cmd=(135.0 + 3.0 * math.cos(2 * math.pi * 0.7 * w)) * DEG)
 
 
-def run_scripted(unzipdir: str, h: float, t_end: float, accumulate: bool = False, **params: float | int) -> dict:
+def run_scripted(controller_dir: str, h: float, t_end: float, accumulate: bool = False, **params: float | int) -> dict:
     """Drive the controller open loop with scripted_inputs(k) applied at each communication point
     (the value of the window that contains it); returns outputs after each step."""
-    ctl = Controller(unzipdir, **params)
+    ctl = open_controller(controller_dir, **params)
     ctl.set(**scripted_inputs(0))
     out: dict[str, list[float]] = {"t": [], **{n: [] for n in OUTPUTS}}
     n = int(round(t_end / h))
     for i in range(n):
-        t = ctl.t if accumulate else i * h
+        t = ctl.time if accumulate else i * h
         ctl.set(**scripted_inputs(int(math.floor(t / TS + 1e-6))))
         ctl.fmu.doStep(t, h)
-        ctl.t = t + h
+        ctl.time = t + h
         out["t"].append(t + h)
-        for name, value in zip(OUTPUTS, ctl.get(*OUTPUTS)):
+        for name, value in zip(OUTPUTS, ctl.reals(*OUTPUTS)):
             out[name].append(value)
     ctl.close()
     return {k: np.array(v) for k, v in out.items()}
@@ -142,86 +64,81 @@ def test_validates(controller_fmu: Path) -> None:
     assert validate_fmu(str(controller_fmu)) == []
 
 
-def test_declares_no_direct_feedthrough(unzipdir: str) -> None:
-    md = read_model_description(unzipdir)
+def test_declares_no_direct_feedthrough(controller_dir: str) -> None:
+    md = read_model_description(controller_dir)
     names = {o.variable.name for o in md.outputs}
     assert {"tau_R", "K_est", "l_ref", "theta_R_ref", "e_K", "saturated", "K_ref_limited"} <= names
     assert all(o.dependencies == [] for o in md.outputs)
 
 
-def test_rebuilds_from_sources_with_fmpy_compile(unzipdir: str, tmp_path: Path) -> None:
-    rebuilt = tmp_path / "unzipped"
-    shutil.copytree(unzipdir, rebuilt)
-    shutil.rmtree(rebuilt / "binaries")
-    (tmp_path / "cmake").mkdir()
-    build_platform_binary(rebuilt, build_dir=tmp_path / "cmake")
-    assert list((rebuilt / "binaries").rglob("VSJStiffnessController.*"))
+def test_rebuilds_from_sources_with_fmpy_compile(controller_fmu: Path, controller_dir: str, tmp_path: Path) -> None:
+    rebuilt = unzip(fmpy_compiled_copy(controller_fmu, tmp_path), tmp_path / "unzipped")
     for mode in (1, 2):
-        ours = run_scripted(unzipdir, TS, 0.3, mode=mode)
-        cmake = run_scripted(str(rebuilt), TS, 0.3, mode=mode)
+        ours = run_scripted(controller_dir, TS, 0.3, mode=mode)
+        cmake = run_scripted(rebuilt, TS, 0.3, mode=mode)
         for name in OUTPUTS:
             np.testing.assert_array_equal(cmake[name], ours[name], err_msg=name)
 
 
 # ---------------------------------------------------------------- feed-forward inversions (Eqs. 22, 27, 31)
 
-def test_reachable_range_matches_the_model_notes(unzipdir: str) -> None:
-    ctl = Controller(unzipdir)
-    K_min, K_max = ctl.get("K_min", "K_max")
+def test_reachable_range_matches_the_model_notes(controller_dir: str) -> None:
+    ctl = open_controller(controller_dir)
+    K_min, K_max = ctl.reals("K_min", "K_max")
     assert K_min == pytest.approx(354.1, abs=0.05) and K_max == pytest.approx(3901.1, abs=0.05)
     for deg, K in ((120, 3901.1), (130, 2286.2), (150, 953.3), (170, 516.2), (190, 354.1)):
         ctl.set(theta_R=deg * DEG, psi=0.0)
         ctl.step(TS)
-        assert ctl.get("K_est")[0] == pytest.approx(K, abs=0.05)
+        assert ctl.get("K_est") == pytest.approx(K, abs=0.05)
     ctl.close()
 
 
 @pytest.mark.parametrize("psi", [0.0, 0.05, -0.1, 0.139])
-def test_stiffness_to_length_to_angle_round_trip(unzipdir: str, psi: float) -> None:
+def test_stiffness_to_length_to_angle_round_trip(controller_dir: str, psi: float) -> None:
     """K -> l_ref -> theta_R_ref agrees with the scipy oracle, and K(l(theta_R_ref), psi) = K."""
-    ctl = Controller(unzipdir)
-    K_lo, K_hi = stiffness(length(TH_MAX), psi), stiffness(length(TH_MIN), psi)
+    ctl = open_controller(controller_dir)
+    K_lo, K_hi = o.stiffness(o.length(TH_MAX), psi), o.stiffness(o.length(TH_MIN), psi)
     for K in np.geomspace(K_lo * (1 + 1e-9), K_hi * (1 - 1e-9), 41):
         ctl.set(K_ref=K, psi=psi, theta_R=135 * DEG)
         ctl.step(TS)
-        l_ref, th_ref = ctl.get("l_ref", "theta_R_ref")
-        assert l_ref == pytest.approx(length_for(K, psi), rel=1e-12)
-        assert th_ref == pytest.approx(angle_for(l_ref), abs=1e-12)
-        assert stiffness(length(th_ref), psi) == pytest.approx(K, rel=1e-10)
+        l_ref, th_ref = ctl.reals("l_ref", "theta_R_ref")
+        assert l_ref == pytest.approx(o.length_for_stiffness(K, psi), rel=1e-12)
+        assert th_ref == pytest.approx(o.angle_for_length(l_ref), abs=1e-12)
+        assert o.stiffness(o.length(th_ref), psi) == pytest.approx(K, rel=1e-10)
         assert not ctl.flag("K_ref_limited")
     ctl.close()
 
 
 @pytest.mark.parametrize("psi", [0.0, 0.07, -0.139])
-def test_angle_to_stiffness_to_angle_round_trip(unzipdir: str, psi: float) -> None:
+def test_angle_to_stiffness_to_angle_round_trip(controller_dir: str, psi: float) -> None:
     """theta_R -> K_est (identification) -> K_ref = K_est -> theta_R_ref returns theta_R."""
-    ctl = Controller(unzipdir)
+    ctl = open_controller(controller_dir)
     for th in np.linspace(TH_MIN + 1e-9, TH_MAX - 1e-9, 36):
         ctl.set(theta_R=th, psi=psi)
         ctl.step(TS)
-        K_est = ctl.get("K_est")[0]
-        assert K_est == pytest.approx(stiffness(length(th), psi), rel=1e-12)
+        K_est = ctl.get("K_est")
+        assert K_est == pytest.approx(o.stiffness(o.length(th), psi), rel=1e-12)
         ctl.set(K_ref=K_est)
         ctl.step(TS)
-        th_ref, e_K = ctl.get("theta_R_ref", "e_K")
+        th_ref, e_K = ctl.reals("theta_R_ref", "e_K")
         assert th_ref == pytest.approx(th, abs=1e-10)
         assert abs(e_K) < 1e-9 * K_est
     ctl.close()
 
 
-def test_unreachable_stiffness_is_limited_and_reported_once(unzipdir: str) -> None:
-    ctl = Controller(unzipdir)
+def test_unreachable_stiffness_is_limited_and_reported_once(controller_dir: str) -> None:
+    ctl = open_controller(controller_dir)
     psi = 0.05
     for K_ref, th_expected in ((5000.0, TH_MIN), (6000.0, TH_MIN), (100.0, TH_MAX)):
         ctl.set(K_ref=K_ref, psi=psi, theta_R=150 * DEG)
         ctl.step(TS)
         assert ctl.flag("K_ref_limited")
-        assert ctl.get("theta_R_ref")[0] == pytest.approx(th_expected, abs=1e-12)
-        assert ctl.get("l_ref")[0] == pytest.approx(length(th_expected), rel=1e-12)
+        assert ctl.get("theta_R_ref") == pytest.approx(th_expected, abs=1e-12)
+        assert ctl.get("l_ref") == pytest.approx(o.length(th_expected), rel=1e-12)
     ctl.set(K_ref=2000.0)
     ctl.step(TS)
     assert not ctl.flag("K_ref_limited")
-    warnings = [m for s, m in ctl.messages if s == 1]
+    warnings = [m.message for m in ctl.messages if m.status == 1]
     assert len(warnings) == 1, ctl.messages
     assert "K_ref = 5000" in warnings[0] and "reachable range" in warnings[0]
     ctl.close()
@@ -229,13 +146,13 @@ def test_unreachable_stiffness_is_limited_and_reported_once(unzipdir: str) -> No
 
 # ---------------------------------------------------------------- sampling convention
 
-def test_outputs_identical_for_steps_of_ts_quarter_ts_and_five_ts(unzipdir: str) -> None:
+def test_outputs_identical_for_steps_of_ts_quarter_ts_and_five_ts(controller_dir: str) -> None:
     """Same inputs at every sample instant -> bit-identical outputs at the sample instants, whatever
     the communication step; the Ts/4 master accumulates its time (t += h) to exercise the tolerance."""
     for mode in (1, 2):
-        ref = run_scripted(unzipdir, TS, 0.5, mode=mode)
-        quarter = run_scripted(unzipdir, TS / 4, 0.5, accumulate=True, mode=mode)
-        five = run_scripted(unzipdir, 5 * TS, 0.5, mode=mode)
+        ref = run_scripted(controller_dir, TS, 0.5, mode=mode)
+        quarter = run_scripted(controller_dir, TS / 4, 0.5, accumulate=True, mode=mode)
+        five = run_scripted(controller_dir, 5 * TS, 0.5, mode=mode)
         for name in OUTPUTS:
             np.testing.assert_array_equal(quarter[name][3::4], ref[name], err_msg=name)
             np.testing.assert_array_equal(five[name], ref[name][4::5], err_msg=name)
@@ -245,21 +162,21 @@ def test_outputs_identical_for_steps_of_ts_quarter_ts_and_five_ts(unzipdir: str)
         assert np.ptp(ref["tau_R"]) > 0.01  # the sequence is not trivially constant
 
 
-def test_non_commensurate_step_executes_exactly_the_sample_instants_before_it(unzipdir: str) -> None:
+def test_non_commensurate_step_executes_exactly_the_sample_instants_before_it(controller_dir: str) -> None:
     """With held inputs, the output reported at t is that of the last sample instant t_k < t."""
     params = dict(mode=2, theta_R=130 * DEG, theta_R_cmd=130.5 * DEG, pid__Kp=0.1)  # unsaturated, integrating
-    ref = Controller(unzipdir, **params)
+    ref = open_controller(controller_dir, **params)
     per_sample = []
     for _ in range(400):
         ref.step(TS)
-        per_sample.append(ref.get("tau_R")[0])
+        per_sample.append(ref.get("tau_R"))
     ref.close()
     assert len(set(per_sample)) == len(per_sample)  # every sample changes the output
-    ctl = Controller(unzipdir, **params)
+    ctl = open_controller(controller_dir, **params)
     for _ in range(500):
         ctl.step(0.7 * TS)
-        k_last = math.ceil(ctl.t / TS - 1e-6) - 1  # index of the last instant t_k < t
-        assert ctl.get("tau_R")[0] == per_sample[k_last]
+        k_last = math.ceil(ctl.time / TS - 1e-6) - 1  # index of the last instant t_k < t
+        assert ctl.get("tau_R") == per_sample[k_last]
     ctl.close()
 
 
@@ -283,42 +200,43 @@ def reference_pid(theta: np.ndarray, cmd: np.ndarray, Kp: float, Ki: float, Kd: 
     return np.array(out)
 
 
-def test_pid_follows_its_documented_difference_equations(unzipdir: str) -> None:
+def test_pid_follows_its_documented_difference_equations(controller_dir: str) -> None:
     rng = np.random.default_rng(3)
     n = 600
     theta = 135 * DEG + np.cumsum(rng.normal(0, 0.002, n))
     cmd = 135 * DEG + 0.2 * np.sin(np.arange(n) * 0.01)
     gains = dict(Kp=1.3, Ki=40.0, Kd=0.02, Tf=5e-4, c=0.4, tau_max=0.2)
-    ctl = Controller(unzipdir, mode=2, tauMax=0.2, **{f"pid__{k}": v for k, v in gains.items() if k != "tau_max"})
+    pid = {f"pid__{k}": v for k, v in gains.items() if k != "tau_max"}
+    ctl = open_controller(controller_dir, mode=2, tauMax=0.2, **pid)
     got = []
     for k in range(n):
         ctl.set(theta_R=theta[k], theta_R_cmd=cmd[k])
         ctl.step(TS)
-        got.append(ctl.get("tau_R")[0])
+        got.append(ctl.get("tau_R"))
     ctl.close()
     expected = reference_pid(theta, cmd, **gains)
     assert np.any(np.abs(expected) == 0.2) and np.any(np.abs(expected) < 0.19)  # both regimes exercised
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
 
 
-def test_saturation_and_anti_windup(unzipdir: str) -> None:
+def test_saturation_and_anti_windup(controller_dir: str) -> None:
     """1 s against a 20 deg error saturates; once the error vanishes the torque returns at once
     (conditional integration kept the integral from winding up to the limit)."""
-    ctl = Controller(unzipdir, mode=2, theta_R=130 * DEG, theta_R_cmd=150 * DEG)
+    ctl = open_controller(controller_dir, mode=2, theta_R=130 * DEG, theta_R_cmd=150 * DEG)
     for _ in range(1000):
         ctl.step(TS)
-    assert ctl.get("tau_R")[0] == 0.2 and ctl.flag("saturated")
+    assert ctl.get("tau_R") == 0.2 and ctl.flag("saturated")
     ctl.set(theta_R=150 * DEG)
     for _ in range(10):
         ctl.step(TS)
-    assert abs(ctl.get("tau_R")[0]) < 0.01 and not ctl.flag("saturated")
+    assert abs(ctl.get("tau_R")) < 0.01 and not ctl.flag("saturated")
     ctl.close()
 
 
 # ---------------------------------------------------------------- linear design check of the default gains
 
-def default_gains(unzipdir: str) -> dict[str, float]:
-    md = read_model_description(unzipdir)
+def default_gains(controller_dir: str) -> dict[str, float]:
+    md = read_model_description(controller_dir)
     return {v.name: float(v.start) for v in md.modelVariables if v.name.startswith("pid.") or v.name == "Ts"}
 
 
@@ -334,10 +252,10 @@ def loop_gain(w: np.ndarray, g: dict[str, float], extra_delay: int = 0) -> np.nd
     return pid * plant * zi ** extra_delay
 
 
-def test_default_gains_have_robust_margins(unzipdir: str) -> None:
+def test_default_gains_have_robust_margins(controller_dir: str) -> None:
     """Phase margin >= 45 deg and peak sensitivity <= 1.6 with the Gauss-Seidel coupling the gains were
     tuned for; still stable (Ms <= 2.5) with one extra step of delay (a Jacobi master)."""
-    g = default_gains(unzipdir)
+    g = default_gains(controller_dir)
     w = np.logspace(0, math.log10(math.pi / g["Ts"]) - 1e-9, 40000)
     for delay, ms_max in ((0, 1.6), (1, 2.5)):
         L_ = loop_gain(w, g, delay)

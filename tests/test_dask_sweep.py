@@ -1,18 +1,16 @@
 """Sweeps and Monte Carlo seed runs on a Dask LocalCluster give exactly the local results."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 distributed = pytest.importorskip("distributed")
 
+from conftest import ROOT  # noqa: E402
 from vsj_cosim.scenario import load_scenario  # noqa: E402
 from vsj_cosim.sweep import run_sweep  # noqa: E402
 from vsj_cosim.sweep_dask import run_sweep_anywhere, run_sweep_dask, seed_combinations  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
 SINE = ROOT / "scenarios" / "paper_sine.toml"
 
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from vsj_cosim.fastloop import LoopError, run_plan, run_plan_python
@@ -17,11 +17,10 @@ N_STEPS = 300
 
 
 @pytest.fixture(scope="module")
-def plant(plant_fmu, tmp_path_factory):
-    md = read_model_description(str(plant_fmu))
-    unzip = extract(str(plant_fmu), unzipdir=str(tmp_path_factory.mktemp("plant")))
+def plant(plant_dir):
+    md = read_model_description(plant_dir)
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    return md, unzip, vr
+    return md, plant_dir, vr
 
 
 def open_pair(plant, stop_time: float = 10.0) -> list[FMU2Slave]:

@@ -7,36 +7,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from scenario_files import write_scenario
 from vsj_cosim.errors import SimulationError
 from vsj_cosim.master import plan_order, run_scenario
 from vsj_cosim.scenario import load_scenario
-
-pytest.importorskip("pythonfmu", reason="pythonfmu (PyPI) builds the small test FMUs")
-from test_pythonfmu import failer_fmu, lag_fmu  # noqa: E402,F401  (session fixtures)
 
 TAU1, TAU2, H, U = 0.2, 0.3, 0.01, 1.0
 
 
 def chain(tmp_path: Path, lag: Path, algorithm: str) -> Path:
-    f = tmp_path / f"chain_{algorithm}.toml"
-    f.write_text(f'''
-name = "chain"
-record = ["a.y", "b.y", "b.u"]
-[experiment]
-stop_time = 0.5
-step = {H}
-algorithm = "{algorithm}"
-[instances.b]
-fmu = "{lag}"
-parameters = {{ tau = {TAU2} }}
-[instances.a]
-fmu = "{lag}"
-parameters = {{ tau = {TAU1}, u = {U} }}
-[[connections]]
-from = "a.y"
-to = "b.u"
-''')
-    return f
+    return write_scenario(tmp_path / f"chain_{algorithm}.toml", name="chain", record=["a.y", "b.y", "b.u"],
+                          experiment=dict(stop_time=0.5, step=H, algorithm=algorithm),
+                          instances={"b": (lag, {"tau": TAU2}), "a": (lag, {"tau": TAU1, "u": U})},
+                          connections=[("a.y", "b.u")])
 
 
 def recursion(n: int, jacobi: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -81,37 +64,15 @@ def test_sampling_convention(tmp_path, lag_fmu):
 
 
 def test_feedback_loop_is_broken_at_the_first_declared_instance(tmp_path, lag_fmu):
-    f = tmp_path / "loop.toml"
-    f.write_text(f'''
-[experiment]
-stop_time = 0.1
-step = 0.01
-[instances.p]
-fmu = "{lag_fmu}"
-[instances.q]
-fmu = "{lag_fmu}"
-[[connections]]
-from = "q.y"
-to = "p.u"
-[[connections]]
-from = "p.y"
-to = "q.u"
-''')
+    f = write_scenario(tmp_path / "loop.toml", experiment=dict(stop_time=0.1, step=0.01),
+                       instances={"p": (lag_fmu, {}), "q": (lag_fmu, {})}, connections=[("q.y", "p.u"), ("p.y", "q.u")])
     order, reason = plan_order(load_scenario(f))
     assert order == ["p", "q"] and "broken at p" in reason
 
 
 def test_fmi2_error_stops_the_run_and_keeps_the_recorded_rows(tmp_path, failer_fmu):
-    f = tmp_path / "fail.toml"
-    f.write_text(f'''
-record = ["boom.y"]
-[experiment]
-stop_time = 1.0
-step = 0.01
-[instances.boom]
-fmu = "{failer_fmu}"
-parameters = {{ fail_time = 0.05 }}
-''')
+    f = write_scenario(tmp_path / "fail.toml", record=["boom.y"], experiment=dict(stop_time=1.0, step=0.01),
+                       instances={"boom": (failer_fmu, {"fail_time": 0.05})})
     with pytest.raises(SimulationError) as info:
         run_scenario(load_scenario(f), log=lambda _m: None)
     err = info.value
@@ -125,48 +86,18 @@ parameters = {{ fail_time = 0.05 }}
 
 
 def test_plant_initialization_error_reports_the_fmu_message(tmp_path, plant_fmu):
-    f = tmp_path / "bad_init.toml"
     # theta_R_start lies within its declared [0, 2 pi] but outside the crank stops: the FMU itself rejects it
-    f.write_text('''
-[experiment]
-stop_time = 0.01
-step = 0.001
-[instances.plant]
-fmu = "VSJPlant"
-parameters = { theta_R_start = 1.0 }
-''')
+    f = write_scenario(tmp_path / "bad_init.toml", experiment=dict(stop_time=0.01, step=0.001),
+                       instances={"plant": ("VSJPlant", {"theta_R_start": 1.0})})
     with pytest.raises(SimulationError) as info:
         run_scenario(load_scenario(f), log=lambda _m: None)
     assert info.value.instance == "plant"
     assert "theta_R" in str(info.value) and "[Error]" in str(info.value)
 
 
-WARNER = '''
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
-from pythonfmu.enums import Fmi2Status
-
-
-class Warner(Fmi2Slave):
-    """Logs one warning at t = 0.02 s and keeps running."""
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.y = 0.0
-        self.register_variable(Real("y", causality=Fmi2Causality.output))
-
-    def do_step(self, current_time, step_size):
-        if abs(current_time - 0.02) < 1e-9:
-            self.log("deliberate warning: y is getting large", Fmi2Status.warning)
-        self.y = current_time + step_size
-        return True
-'''
-
-
-def test_fmu_warnings_are_logged_and_the_run_continues(tmp_path):
-    from test_pythonfmu import build_pythonfmu
-    fmu = build_pythonfmu(WARNER, "Warner", tmp_path / "fmu")
-    f = tmp_path / "warn.toml"
-    f.write_text(f'[experiment]\nstop_time = 0.05\nstep = 0.01\n[instances.w]\nfmu = "{fmu}"\n')
+def test_fmu_warnings_are_logged_and_the_run_continues(tmp_path, warner_fmu):
+    f = write_scenario(tmp_path / "warn.toml", experiment=dict(stop_time=0.05, step=0.01),
+                       instances={"w": (warner_fmu, {})})
     messages: list[str] = []
     res = run_scenario(load_scenario(f), log=messages.append)
     assert res.complete and len(res.time) == 6

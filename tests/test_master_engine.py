@@ -7,12 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import ROOT
+from scenario_files import write_scenario
 from vsj_cosim import loop_compiled
 from vsj_cosim.errors import SimulationError
 from vsj_cosim.master import rows_written, run_scenario
 from vsj_cosim.scenario import load_scenario
 
-ROOT = Path(__file__).resolve().parents[1]
 SINE = ROOT / "scenarios" / "paper_sine.toml"
 # Integer and Boolean outputs of the plant, besides the scenario's own Real and Boolean columns
 EXTRA_RECORD = ["plant.psi_stop", "plant.theta_R_stop", "plant.crank_stuck"]
@@ -53,28 +54,11 @@ def test_jacobi_differs_from_gauss_seidel():
     assert not np.array_equal(gs.values["controller.tau_R"], ja.values["controller.tau_R"])
 
 
-def test_failing_fmu_gives_the_same_error_and_partial_record(tmp_path):
-    pytest.importorskip("pythonfmu", reason="pythonfmu (PyPI) builds the failing test FMU")
-    from test_pythonfmu import FAILER, LAG, build_pythonfmu
-
-    failer = build_pythonfmu(FAILER, "Failer", tmp_path / "failer")
-    lag = build_pythonfmu(LAG, "Lag", tmp_path / "lag")
-    f = tmp_path / "fail.toml"
-    f.write_text(f'''
-record = ["boom.y", "lag.y", "lag.u"]
-[experiment]
-stop_time = 1.0
-step = 0.01
-[instances.boom]
-fmu = "{failer}"
-parameters = {{ fail_time = 0.05 }}
-[instances.lag]
-fmu = "{lag}"
-parameters = {{ tau = 0.1 }}
-[[connections]]
-from = "boom.y"
-to = "lag.u"
-''')
+def test_failing_fmu_gives_the_same_error_and_partial_record(tmp_path, failer_fmu, lag_fmu):
+    f = write_scenario(tmp_path / "fail.toml", record=["boom.y", "lag.y", "lag.u"],
+                       experiment=dict(stop_time=1.0, step=0.01),
+                       instances={"boom": (failer_fmu, {"fail_time": 0.05}), "lag": (lag_fmu, {"tau": 0.1})},
+                       connections=[("boom.y", "lag.u")])
     sc = load_scenario(f)
     errors = {}
     for engine in ("c", "python"):
@@ -145,14 +129,13 @@ def test_unknown_engine_is_refused():
 
 # ---------------------------------------------------------------- setup caches (vsj_cosim.fmus)
 
-def test_extraction_cache_is_keyed_by_content(tmp_path, monkeypatch, fmu_dir):
+def test_extraction_cache_is_keyed_by_content(tmp_path, monkeypatch, plant_fmu, signal_fmu):
     import shutil
 
-    from conftest import built_fmu
     from vsj_cosim import fmus
 
     monkeypatch.setenv(fmus.UNZIP_CACHE_ENV, str(tmp_path / "cache"))
-    plant, signal = built_fmu(fmu_dir, "VSJPlant"), built_fmu(fmu_dir, "VSJSignal")
+    plant, signal = plant_fmu, signal_fmu
     a = fmus.unzipped(plant)
     assert a.parent == tmp_path / "cache" and a.name == fmus.content_hash(plant)
     assert (a / "modelDescription.xml").is_file() and fmus.unzipped(plant) == a
@@ -170,14 +153,12 @@ def test_extraction_cache_is_keyed_by_content(tmp_path, monkeypatch, fmu_dir):
     assert not [p for p in (tmp_path / "cache").iterdir() if p.name.startswith(".")]  # no temporary folders left
 
 
-def test_concurrent_processes_extract_one_fmu_into_one_folder(tmp_path, fmu_dir):
+def test_concurrent_processes_extract_one_fmu_into_one_folder(tmp_path, plant_fmu):
     import os
     import subprocess
     import sys
 
-    from conftest import built_fmu
-
-    plant = built_fmu(fmu_dir, "VSJPlant")
+    plant = plant_fmu
     code = "import sys; from vsj_cosim.fmus import unzipped; print(unzipped(sys.argv[1]))"
     env = {**os.environ, "VSJ_UNZIP_CACHE": str(tmp_path / "cache"), "PYTHONPATH": str(ROOT)}
     procs = [subprocess.Popen([sys.executable, "-c", code, str(plant)], stdout=subprocess.PIPE, text=True, env=env)

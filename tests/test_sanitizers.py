@@ -15,8 +15,7 @@ from pathlib import Path
 import pytest
 
 import build_fmu
-
-ROOT = Path(build_fmu.__file__).parent
+from conftest import ROOT
 
 
 def sanitizer_runtime(name: str) -> Path | None:

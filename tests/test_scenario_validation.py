@@ -5,6 +5,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import ROOT
 from vsj_cosim.cli import main
 
 BASE = '''
@@ -123,7 +124,7 @@ def test_stop_time_and_step_options_are_validated(capsys, tmp_path):
 
 
 def test_sampled_controller_step_must_divide_its_period(capsys, tmp_path):
-    if not (Path(__file__).resolve().parents[1] / "fmu_src" / "VSJStiffnessController").is_dir():
+    if not (ROOT / "fmu_src" / "VSJStiffnessController").is_dir():
         pytest.skip("VSJStiffnessController FMU (fmu_src/VSJStiffnessController) not available yet")
     text = BASE + '[instances.ctl]\nfmu = "VSJStiffnessController"\nparameters = { Ts = 0.001 }\n'
     code, err = run_cli(capsys, tmp_path, text.replace("step = 0.001", "step = 0.002"))
