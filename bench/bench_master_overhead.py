@@ -31,10 +31,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from vsj_cosim.master import run_scenario  # noqa: E402
-from vsj_cosim.scenario import load_scenario  # noqa: E402
+from vsj_cosim.scenario import Scenario, load_scenario  # noqa: E402
 
 
-def bare_loop(sc) -> float:
+def bare_loop(sc: Scenario) -> float:
     """Seconds for the bare stepping loop over the scenario's instances (same order, same values fetched)."""
     slaves, dirs, calls = [], [], []
     fetch: dict[str, list[int]] = {n: [] for n in sc.instances}

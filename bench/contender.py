@@ -21,10 +21,11 @@ sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
 import numpy as np  # noqa: E402
 
 from vsj_cosim import master  # noqa: E402
+from vsj_cosim.scenario import Scenario  # noqa: E402
 from snapshot import load_frozen  # noqa: E402
 
 
-def run_master(kind: str, scenario, repeats: int, warmup: int, record_out: Path | None) -> dict:
+def run_master(kind: str, scenario: Scenario, repeats: int, warmup: int, record_out: Path | None) -> dict:
     """master-py / master-c: run_scenario with engine="python" / "c"; the stepping loop's own time is
     the master's Result.loop_time."""
     engine = "c" if kind == "master-c" else "python"
@@ -49,7 +50,7 @@ def _ssp(scenario, folder: Path) -> Path:
     return write_ssp(scenario, folder / f"{scenario.name}.ssp")
 
 
-def run_ecos(scenario, repeats: int, warmup: int) -> dict:
+def run_ecos(scenario: Scenario, repeats: int, warmup: int) -> dict:
     from ecospy import EcosLib, EcosSimulation
 
     from vsj_cosim.ssp import read_ssp
@@ -75,7 +76,7 @@ def run_ecos(scenario, repeats: int, warmup: int) -> dict:
     return {"whole_s": whole, "loop_s": loop}
 
 
-def run_libcosim(scenario, repeats: int, warmup: int) -> dict:
+def run_libcosim(scenario: Scenario, repeats: int, warmup: int) -> dict:
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 

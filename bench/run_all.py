@@ -115,7 +115,7 @@ def bit_for_bit(floor_exe: Path, scenario: Path, stop: float, step: float) -> di
         files = {}
         for kind in ("floor", "master-py", "master-c"):
             files[kind] = Path(tmp) / (f"{kind}.bin" if kind == "floor" else f"{kind}.npy")
-            measure(kind, floor_exe, scenario, stop, step, 0 if kind != "floor" else 0, files[kind])
+            measure(kind, floor_exe, scenario, stop, step, 0, files[kind])
         ref = np.load(files["master-py"])
         floor = np.fromfile(files["floor"]).reshape(ref.shape)
         return {"floor": bool(np.array_equal(floor, ref)),

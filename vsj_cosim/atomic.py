@@ -4,6 +4,7 @@ An interrupted or failed run therefore never leaves a half-written file under th
 """
 from __future__ import annotations
 
+import io
 import os
 import tempfile
 from contextlib import contextmanager
@@ -40,3 +41,14 @@ def write_text(path: Path, text: str) -> None:
 def write_bytes(path: Path, data: bytes) -> None:
     with atomic_open(path, "wb") as fh:
         fh.write(data)
+
+
+def write_png(fig, path: Path, dpi: int = 110) -> None:
+    """Render a matplotlib figure as PNG, close it (pyplot keeps every open figure alive until closed),
+    and write the file atomically."""
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - only the plotting callers need matplotlib
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    plt.close(fig)
+    write_bytes(path, buf.getvalue())

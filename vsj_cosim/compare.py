@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_open
+from .atomic import atomic_open, write_png
 from .engines import EngineResult
 
 MASTER_INPUT_SAMPLING = "before-transfer"
@@ -180,9 +180,5 @@ def overlay_plot(ref_time: np.ndarray, ref_values: dict[str, np.ndarray], refere
     axes.flat[0].legend(fontsize=7)
     fig.tight_layout()
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.part.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    tmp.replace(path)
+    write_png(fig, path)
     return path

@@ -6,16 +6,15 @@ slider synthesis (Eqs. 1-3, pure geometry that is not in the FMU) is computed he
 """
 from __future__ import annotations
 
-import ctypes
 import math
-import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-import fmpy
 import numpy as np
 from fmpy import fmi1, fmi2
+
+from . import fmu_log, fmus
+from .fmu_log import FmuLog
 
 DEG = math.pi / 180.0
 
@@ -65,24 +64,16 @@ class PlantProbe:
     OUTPUTS = ("l", "K", "tau_spring", "tau_J", "F_B", "tau_f", "K_min", "K_max")
 
     def __init__(self, fmu: Path, parameters: dict[str, float] | None = None):
-        self.md = fmpy.read_model_description(str(fmu), validate=False)
-        self.dir = fmpy.extract(str(fmu), unzipdir=tempfile.mkdtemp(prefix="vsj_design_"))
+        self.md = fmus.model_description(fmu)
+        self.dir = str(fmus.unzipped(fmu))  # the master's extraction cache: never deleted here
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.messages: list[str] = []
-        self.callbacks = fmi2.fmi2CallbackFunctions()
-        self.callbacks.logger = fmi2.fmi2CallbackLoggerTYPE(self._log)
-        self.callbacks.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
-        self.callbacks.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmpy.free)
-        try:
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(ctypes.byref(self.callbacks))
-        except Exception:  # pragma: no cover
-            pass
+        # The master's process-wide logger callback (see vsj_cosim.fmu_log): a callback of our own
+        # could be freed while fmpy's native proxy still points at it. Rejected points log errors,
+        # which are expected here and kept silent (the last ones: self.log.report("design")).
+        self.log = FmuLog(lambda _msg: None)
+        self.callbacks = fmu_log.activate(self.log)
         self.parameters = dict(parameters or {})
         self._new_instance()
-
-    def _log(self, _env, _name, _status, _cat, message) -> None:
-        self.messages.append(message.decode(errors="replace") if message else "")
 
     def _new_instance(self) -> None:
         self.slave = fmi2.FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
@@ -91,7 +82,8 @@ class PlantProbe:
         self.fresh = True
 
     def evaluate(self, theta_r: float, psi: float = 0.0, theta_r_min: float | None = None) -> dict[str, float] | None:
-        """The FMU's outputs after initialization; None if the FMU rejects the point (message in .messages)."""
+        """The FMU's outputs after initialization; None if the FMU rejects the point (its message in
+        self.log.report("design"))."""
         if not self.fresh:
             self.slave.reset()
         self.fresh = False
@@ -117,7 +109,7 @@ class PlantProbe:
         except Exception:
             pass
         self.slave.freeInstance()
-        shutil.rmtree(self.dir, ignore_errors=True)
+        fmu_log.deactivate()
 
 
 def _solve_l(probe: PlantProbe, target: float, theta: np.ndarray, l: np.ndarray) -> float:

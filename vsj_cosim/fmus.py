@@ -13,6 +13,7 @@ import sys
 import tempfile
 from contextlib import redirect_stdout
 from pathlib import Path
+from typing import Callable
 
 import fmpy
 from fmpy.model_description import ModelDescription
@@ -44,7 +45,7 @@ class BuildFailed(Exception):
     """Compiling one of our FMUs failed (compiler output in the message)."""
 
 
-def build(names: list[str] | None = None, force: bool = False, log=print) -> list[Path]:
+def build(names: list[str] | None = None, force: bool = False, log: Callable[[str], None] = print) -> list[Path]:
     """Build our FMUs (incremental: up-to-date ones are left alone) via build_fmu.build_all."""
     module = _build_module()
     try:
@@ -68,7 +69,7 @@ def resolve_fmu(value: str, scenario_path: Path) -> Path:
     return own_fmu_path(value)
 
 
-def ensure_built(names: list[str], log=lambda _msg: None) -> None:
+def ensure_built(names: list[str], log: Callable[[str], None] = lambda _msg: None) -> None:
     if names:
         build(sorted(set(names)), log=log)
 

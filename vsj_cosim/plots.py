@@ -1,7 +1,6 @@
 """PNG plots of a run (or of a sweep, one curve per combination), titled with the paper's figure."""
 from __future__ import annotations
 
-import io
 import re
 import textwrap
 from pathlib import Path
@@ -12,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .atomic import write_bytes  # noqa: E402
+from .atomic import write_png  # noqa: E402
 from .master import Result  # noqa: E402
 from .scenario import PlotSpec  # noqa: E402
 from .units import convert  # noqa: E402
@@ -26,13 +25,6 @@ def file_name(spec: PlotSpec, index: int) -> str:
 def _title(spec: PlotSpec, scenario_name: str) -> str:
     fig = f"Fig. {spec.figure} (paper): " if spec.figure else ""
     return "\n".join(textwrap.wrap(f"{fig}{spec.title}", 75)) + f"\nscenario {scenario_name}"
-
-
-def _save(fig, path: Path) -> None:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    write_bytes(path, buf.getvalue())
 
 
 def _unit_of(spec: PlotSpec, result: Result, ref: str) -> str:
@@ -53,7 +45,7 @@ def plot_run(spec: PlotSpec, result: Result, scenario_name: str, path: Path) -> 
         ax.text(0.5, 0.5, "RUN FAILED - partial results", transform=ax.transAxes, ha="center", color="red",
                 fontsize=14, alpha=0.6)
     ax.set_title(_title(spec, scenario_name))
-    _save(fig, path)
+    write_png(fig, path)
 
 
 def plot_sweep(spec: PlotSpec, runs: list[tuple[str, Result]], scenario_name: str, path: Path) -> None:
@@ -68,7 +60,7 @@ def plot_sweep(spec: PlotSpec, runs: list[tuple[str, Result]], scenario_name: st
             ax.plot(result.time, y, label=name, lw=0.9, alpha=0.9)
     _finish(ax, spec, units)
     ax.set_title(_title(spec, scenario_name))
-    _save(fig, path)
+    write_png(fig, path)
 
 
 def _finish(ax, spec: PlotSpec, units: set[str]) -> None:

@@ -31,7 +31,7 @@ def write_csv(path: Path, result: Result) -> None:
 
 
 def read_csv(path: Path) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, str]]:
-    """Inverse of write_csv (for tests and the compare command)."""
+    """Inverse of write_csv: (time, values, units), as the tests read a run back."""
     lines = Path(path).read_text().splitlines()
     header = lines[0].split(",")
     data = np.loadtxt(lines[1:], delimiter=",", ndmin=2) if len(lines) > 1 else np.zeros((0, len(header)))

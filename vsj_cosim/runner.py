@@ -5,6 +5,7 @@ import json
 import re
 import sys
 from pathlib import Path
+from typing import Callable
 
 from . import plots, report
 from .atomic import write_text
@@ -13,7 +14,7 @@ from .master import Result, compiled_loop_available, run_scenario
 from .metrics import MetricResult, evaluate_all
 from .progress import Progress
 from .results import _clean, run_info, write_csv, write_metrics, write_resolved
-from .scenario import Scenario
+from .scenario import PlotSpec, Scenario
 from .sweep_dask import run_sweep_anywhere
 
 
@@ -29,12 +30,23 @@ def write_run(out: Path, sc: Scenario, result: Result, metrics: list[MetricResul
     write_resolved(out / "scenario.resolved.toml", sc)
     names = ["results.csv", "metrics.json", "scenario.resolved.toml"]
     if make_plots and len(result.time):
-        for i, spec in enumerate(sc.plots):
-            name = plots.file_name(spec, i)
-            plots.plot_run(spec, result, sc.name, out / name)
-            names.append(name)
+        names += write_plots(out, sc.plots, lambda spec, path: plots.plot_run(spec, result, sc.name, path))
     remove_stale_plots(out, names)
     return names
+
+
+def write_plots(out: Path, specs: list[PlotSpec], draw: Callable[[PlotSpec, Path], None]) -> list[str]:
+    """draw(spec, path) for every plot of the scenario, each under its own file name; returns the names."""
+    names = []
+    for i, spec in enumerate(specs):
+        names.append(plots.file_name(spec, i))
+        draw(spec, out / names[-1])
+    return names
+
+
+def metrics_of(sc: Scenario, result: Result) -> list[MetricResult]:
+    """The scenario's metrics; none for a run that failed before its first step (one row)."""
+    return evaluate_all(sc.metrics, result) if len(result.time) > 1 else []
 
 
 def remove_stale_plots(out: Path, written: list[str]) -> None:
@@ -96,7 +108,7 @@ def _single(sc: Scenario, out: Path, make_plots: bool, engine: str) -> int:
         print(f"vsj-cosim: error: {error}", file=sys.stderr)
         print("  nothing was recorded (the failure happened before the first sample)", file=sys.stderr)
         return 1
-    metrics = evaluate_all(sc.metrics, result) if len(result.time) > 1 else []
+    metrics = metrics_of(sc, result)
     names = write_run(out, sc, result, metrics, make_plots)
     say(f"  run: {result.steps} steps in {result.wall_time:.2f} s wall time ({result.engine} loop)"
         + (f", {result.warnings} FMU warning(s)" if result.warnings else ""))
@@ -127,7 +139,7 @@ def _sweep(sc: Scenario, combos, out: Path, make_plots: bool, jobs: int | None, 
             rows.append((label, [], error))
             failed += 1
             continue
-        metrics = evaluate_all(combo.metrics, result) if len(result.time) > 1 else []
+        metrics = metrics_of(combo, result)
         write_run(sub, combo, result, metrics, make_plots)
         rows.append((label, metrics, error))
         runs.append((label, result))
@@ -143,10 +155,8 @@ def _sweep(sc: Scenario, combos, out: Path, make_plots: bool, jobs: int | None, 
     write_resolved(out / "scenario.resolved.toml", sc)
     names = ["summary.json", "summary.txt", "scenario.resolved.toml"]
     if make_plots and runs:
-        for i, spec in enumerate(sc.plots):
-            name = plots.file_name(spec, i)
-            plots.plot_sweep(spec, [r for r in runs if len(r[1].time)], sc.name, out / name)
-            names.append(name)
+        drawn = [r for r in runs if len(r[1].time)]
+        names += write_plots(out, sc.plots, lambda spec, path: plots.plot_sweep(spec, drawn, sc.name, path))
     remove_stale_plots(out, names)
     say("metrics per combination:")
     for line in report.sweep_table(rows):

@@ -13,6 +13,7 @@ from .errors import ScenarioError
 from .variables import VariableInfo
 
 Value = float | int | bool | str
+Variables = dict[str, dict[str, VariableInfo]]  # instance -> variable name -> its description
 
 
 def type_name(types) -> str:
@@ -62,7 +63,7 @@ def describe(value: Any) -> str:
     return type(value).__name__
 
 
-def split_ref(ref: Any, path: Path, where: str, variables: dict[str, dict[str, VariableInfo]]) -> tuple[str, str]:
+def split_ref(ref: Any, path: Path, where: str, variables: Variables) -> tuple[str, str]:
     if not isinstance(ref, str) or "." not in ref:
         raise ScenarioError(path, where, f"expected \"instance.variable\", got {describe(ref)}")
     inst, var = ref.split(".", 1)
@@ -140,7 +141,7 @@ def base_type(t: str) -> str:
     return "Integer" if t == "Enumeration" else t
 
 
-def check_sampling(instances, variables, step: float, path: Path) -> None:
+def check_sampling(instances: dict[str, Any], variables: Variables, step: float, path: Path) -> None:
     """A sampled FMU with inputs (a Real parameter named Ts) must sample at a whole multiple of the communication
     step: its inputs only change at communication points. (Pure sources, without inputs, are exempt.)"""
     for name, table in variables.items():

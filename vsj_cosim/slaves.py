@@ -4,6 +4,7 @@ extraction (vsj_cosim.fmus.unzipped), set up and given its parameters."""
 from __future__ import annotations
 
 import ctypes
+from typing import Any, Callable
 
 from fmpy import fmi1, fmi2
 
@@ -84,7 +85,7 @@ class LoadedInstance:
         self.getters: list[tuple] = []   # (fn, c, vr, n, buf)
 
 
-def call(log: FmuLog, inst: str, t: float, function: str, fn, *args):
+def call(log: FmuLog, inst: str, t: float, function: str, fn: Callable[..., Any], *args: Any) -> Any:
     """fn(*args) (an fmpy slave method), its failure turned into a SimulationError naming `function`."""
     try:
         return fn(*args)

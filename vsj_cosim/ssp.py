@@ -1,4 +1,5 @@
-"""SSP 1.0 export (`write_ssp`) and import (`load_ssp`, `read_ssp`) of co-simulation scenarios.
+"""SSP 1.0 packages of co-simulation scenarios: import (`read_ssp`, `load_ssp`) here, export
+(`write_ssp`) in vsj_cosim.ssp_export, XML names in vsj_cosim.ssp_names.
 
 An exported package holds SystemStructure.ssd at its root, one copy of every FMU under resources/,
 and one .ssv parameter file per instance bound to its component. Start and stop time go in
@@ -7,54 +8,30 @@ in the annotations the tools read:
   - com.opensimulationplatform  <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize=.../>  (libcosim)
   - org.vsj-cosim               <vsj:Master stepSize= algorithm=> + the recorded variables (us)
 ECOS and fmpy's SSP simulator read no step from the file: our engine wrappers pass it to them.
-The element prefixes ssd:/ssc:/ssv:/osp: are fixed on purpose: libcosim and ECOS match the literal
-prefixed names (boost property_tree and pugixml do not resolve XML namespaces).
 """
 from __future__ import annotations
 
 import hashlib
-import io
 import re
 import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable
 from xml.etree import ElementTree as ET
 
-from .atomic import write_bytes
 from .errors import ScenarioError
-from .fmus import model_description
+from .ssp_export import build_ssd, write_ssp
+from .ssp_names import NS, OSP_ANNOTATION, PARAMETER_SET, SSD_NAME, VSJ_ANNOTATION, qname
 
 if TYPE_CHECKING:
     from .scenario import Scenario
 
-NS = {
-    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
-    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
-    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
-    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
-    "vsj": "urn:vsj-cosim:ssp-annotations:1",
-}
-OSP_ANNOTATION = "com.opensimulationplatform"
-VSJ_ANNOTATION = "org.vsj-cosim"
-# One parameter-set name for every component: ECOS merges the bindings of all components by set
-# name and applies exactly one named set (ecos --parameterSet / EcosSimulation.init(parameter_set=)).
-PARAMETER_SET = "scenario"
-SSD_NAME = "SystemStructure.ssd"
-KINDS = {"input": "input", "output": "output", "parameter": "parameter",
-         "calculatedParameter": "calculatedParameter"}
-
-for _prefix, _uri in NS.items():
-    ET.register_namespace(_prefix, _uri)
+__all__ = ["NS", "PARAMETER_SET", "SSD_NAME", "SspComponent", "SspConnector", "SspSystem", "build_ssd",
+           "extract_dir", "load_ssp", "read_ssp", "write_ssp"]
 
 
-def _q(prefixed: str) -> str:
-    prefix, local = prefixed.split(":")
-    return f"{{{NS[prefix]}}}{local}"
-
-
-# ---------------------------------------------------------------- parsed form (shared by engines)
+# What read_ssp returns (the engine wrappers use it too)
 @dataclass
 class SspConnector:
     name: str
@@ -85,136 +62,6 @@ class SspSystem:
     record: list[str]
 
 
-def _fmt(value: float | int | bool) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    return repr(float(value))  # shortest round-trip form: the engines read back the same double
-
-
-def _variables(fmu: Path) -> dict:
-    return {v.name: v for v in model_description(fmu).modelVariables}
-
-
-# ---------------------------------------------------------------- export
-def _ssv(instance: str, parameters: dict[str, float | int | bool], variables: dict, fmu: Path) -> bytes:
-    root = ET.Element(_q("ssv:ParameterSet"), {"version": "1.0", "name": PARAMETER_SET})
-    params = ET.SubElement(root, _q("ssv:Parameters"))
-    for name, value in parameters.items():
-        var = variables.get(name)
-        if var is None:
-            raise ScenarioError(None, f"instances.{instance}.parameters.{name}",
-                                f"{fmu.name} has no variable '{name}'")
-        p = ET.SubElement(params, _q("ssv:Parameter"), {"name": name})
-        typ = var.type if var.type in ("Real", "Integer", "Boolean", "String") else "Integer"
-        ET.SubElement(p, _q(f"ssv:{typ}"), {"value": _fmt(value) if typ != "String" else str(value)})
-    return _xml_bytes(root)
-
-
-def _xml_bytes(root: ET.Element) -> bytes:
-    ET.indent(root, space="  ")
-    buf = io.BytesIO()
-    ET.ElementTree(root).write(buf, encoding="UTF-8", xml_declaration=True)
-    return buf.getvalue() + b"\n"
-
-
-def _connector_names(scenario: "Scenario", instance: str, variables: dict) -> list[str]:
-    """Connectors of one component: every connection endpoint and every recorded variable that an
-    SSP connector can carry. Unconnected inputs are deliberately left out even when recorded:
-    fmpy's SSP simulator writes 0.0 to every declared input connector before each step, which
-    would overwrite the value bound in the .ssv file."""
-    names: list[str] = []
-    for c in scenario.connections:
-        if c.src_instance == instance:
-            names.append(c.src_variable)
-        if c.dst_instance == instance:
-            names.append(c.dst_variable)
-    connected_inputs = {c.dst_variable for c in scenario.connections if c.dst_instance == instance}
-    for rec in scenario.record:
-        inst, _, var = rec.partition(".")
-        if inst != instance or var not in variables:
-            continue
-        causality = variables[var].causality
-        if causality == "input" and var not in connected_inputs:
-            continue
-        if causality in KINDS:
-            names.append(var)
-    return list(dict.fromkeys(names))
-
-
-def build_ssd(scenario: "Scenario", sources: dict[str, str]) -> bytes:
-    """The SystemStructure.ssd text of `scenario`; `sources` maps instance -> path in the package."""
-    root = ET.Element(_q("ssd:SystemStructureDescription"), {"version": "1.0", "name": scenario.name})
-    system = ET.SubElement(root, _q("ssd:System"), {"name": scenario.name})
-    if scenario.description:
-        system.set("description", scenario.description)
-    elements = ET.SubElement(system, _q("ssd:Elements"))
-    for name, spec in scenario.instances.items():
-        variables = _variables(spec.fmu)
-        comp = ET.SubElement(elements, _q("ssd:Component"), {
-            "name": name, "type": "application/x-fmu-sharedlibrary", "source": sources[name]})
-        names = _connector_names(scenario, name, variables)
-        if names:
-            conns = ET.SubElement(comp, _q("ssd:Connectors"))
-            for var in names:
-                if var not in variables:
-                    raise ScenarioError(scenario.path, f"connections ({name}.{var})",
-                                        f"{spec.fmu.name} has no variable '{var}'")
-                v = variables[var]
-                el = ET.SubElement(conns, _q("ssd:Connector"), {"name": var, "kind": KINDS[v.causality]})
-                ET.SubElement(el, _q(f"ssc:{v.type if v.type != 'Enumeration' else 'Integer'}"))
-        if spec.parameters:
-            bindings = ET.SubElement(comp, _q("ssd:ParameterBindings"))
-            ET.SubElement(bindings, _q("ssd:ParameterBinding"), {"source": f"resources/{name}.ssv"})
-    if scenario.connections:
-        connections = ET.SubElement(system, _q("ssd:Connections"))
-        for c in scenario.connections:
-            ET.SubElement(connections, _q("ssd:Connection"), {
-                "startElement": c.src_instance, "startConnector": c.src_variable,
-                "endElement": c.dst_instance, "endConnector": c.dst_variable})
-    experiment = ET.SubElement(root, _q("ssd:DefaultExperiment"), {
-        "startTime": _fmt(float(scenario.start_time)), "stopTime": _fmt(float(scenario.stop_time))})
-    annotations = ET.SubElement(experiment, _q("ssd:Annotations"))
-    osp = ET.SubElement(annotations, _q("ssc:Annotation"), {"type": OSP_ANNOTATION})
-    algorithm = ET.SubElement(osp, _q("osp:Algorithm"))
-    ET.SubElement(algorithm, _q("osp:FixedStepAlgorithm"), {"baseStepSize": _fmt(float(scenario.step))})
-    ours = ET.SubElement(annotations, _q("ssc:Annotation"), {"type": VSJ_ANNOTATION})
-    master = ET.SubElement(ours, _q("vsj:Master"), {
-        "stepSize": _fmt(float(scenario.step)), "algorithm": scenario.algorithm})
-    for rec in scenario.record:
-        ET.SubElement(master, _q("vsj:Record"), {"variable": rec})
-    return _xml_bytes(root)
-
-
-def write_ssp(scenario: "Scenario", path: Path) -> Path:
-    """Write `scenario` as an SSP 1.0 package at `path` (atomically) and return the path."""
-    path = Path(path)
-    sources: dict[str, str] = {}
-    resources: dict[str, Path] = {}  # package path -> FMU file; instances of one FMU share a copy
-    for name, spec in scenario.instances.items():
-        fmu = Path(spec.fmu)
-        if not fmu.is_file():
-            raise ScenarioError(scenario.path, f"instances.{name}.fmu", f"no FMU file at {fmu}")
-        target = f"resources/{fmu.name}"
-        if target in resources and resources[target].resolve() != fmu.resolve():
-            target = f"resources/{name}_{fmu.name}"  # two different FMUs with the same file name
-        resources[target] = fmu
-        sources[name] = target
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
-        zf.writestr(SSD_NAME, build_ssd(scenario, sources))
-        for name, spec in scenario.instances.items():
-            if spec.parameters:
-                zf.writestr(f"resources/{name}.ssv",
-                            _ssv(name, spec.parameters, _variables(spec.fmu), spec.fmu))
-        for target, fmu in resources.items():
-            zf.write(fmu, target)
-    write_bytes(path, buf.getvalue())
-    return path
-
-
-# ---------------------------------------------------------------- import
 def _value(el: ET.Element, ssp: Path, where: str) -> float | int | bool | str:
     tag = el.tag.split("}")[-1]
     raw = el.get("value")
@@ -237,7 +84,7 @@ def _value(el: ET.Element, ssp: Path, where: str) -> float | int | bool | str:
 
 
 def _parameter_set(root: ET.Element, ssp: Path, where: str) -> tuple[str, dict]:
-    if root.tag != _q("ssv:ParameterSet"):
+    if root.tag != qname("ssv:ParameterSet"):
         raise ScenarioError(ssp, where, f"expected ssv:ParameterSet, found {root.tag}")
     values: dict[str, float | int | bool | str] = {}
     for p in root.findall("ssv:Parameters/ssv:Parameter", NS):
@@ -269,21 +116,27 @@ def read_ssp(path: Path) -> SspSystem:
         raise ScenarioError(path, "", "no such SSP file")
     if path.is_dir():
         def read(name: str) -> bytes:
-            return (path / name).read_bytes()
-    else:
-        if not zipfile.is_zipfile(path):
-            raise ScenarioError(path, "", "not an SSP package (a zip file holding SystemStructure.ssd)")
-        zf = zipfile.ZipFile(path)
+            try:
+                return (path / name).read_bytes()
+            except FileNotFoundError:  # as a zip member would be: the callers name what is missing
+                raise KeyError(name) from None
 
-        def read(name: str) -> bytes:
-            return zf.read(name)
+        return _parse(path, read)
+    if not zipfile.is_zipfile(path):
+        raise ScenarioError(path, "", "not an SSP package (a zip file holding SystemStructure.ssd)")
+    with zipfile.ZipFile(path) as zf:
+        return _parse(path, zf.read)
+
+
+def _parse(path: Path, read: Callable[[str], bytes]) -> SspSystem:
+    """read_ssp on the package's files, `read(name)` raising KeyError for a missing one."""
     try:
         root = ET.fromstring(read(SSD_NAME))
     except KeyError:
         raise ScenarioError(path, SSD_NAME, "missing at the package root") from None
     except ET.ParseError as exc:
         raise ScenarioError(path, SSD_NAME, f"not well-formed XML: {exc}") from None
-    if root.tag != _q("ssd:SystemStructureDescription"):
+    if root.tag != qname("ssd:SystemStructureDescription"):
         raise ScenarioError(path, SSD_NAME, f"root element is {root.tag}, expected ssd:SystemStructureDescription")
     if not root.get("version", "").startswith("1."):
         raise ScenarioError(path, SSD_NAME, f"SSP version {root.get('version')!r} is not supported (1.x expected)")

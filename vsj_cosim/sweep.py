@@ -14,8 +14,9 @@ from .master import Result, run_scenario
 from .scenario import Scenario
 
 
-def _worker(scenario: Scenario, engine: str = "c") -> tuple[Result | None, str]:
-    """(result, "") or (partial result or None, error message): exceptions do not cross processes intact."""
+def run_combination(scenario: Scenario, engine: str = "c") -> tuple[Result | None, str]:
+    """(result, "") or (partial result or None, error message): exceptions do not cross processes intact.
+    The worker of both the local pool and the Dask tasks (vsj_cosim.sweep_dask.run_one)."""
     try:
         return run_scenario(scenario, log=lambda _msg: None, engine=engine), ""
     except SimulationError as exc:
@@ -30,13 +31,13 @@ def run_sweep(combos: list[tuple[str, Scenario]], jobs: int | None = None,
     out: list[tuple[str, Result | None, str] | None] = [None] * len(combos)
     if jobs == 1:
         for i, (label, sc) in enumerate(combos):
-            res, err = _worker(sc, engine)
+            res, err = run_combination(sc, engine)
             out[i] = (label, res, err)
             if progress:
                 progress(i + 1, len(combos), label)
         return out  # type: ignore[return-value]
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = {pool.submit(_worker, sc, engine): i for i, (_label, sc) in enumerate(combos)}
+        futures = {pool.submit(run_combination, sc, engine): i for i, (_label, sc) in enumerate(combos)}
         done = 0
         for fut in as_completed(futures):
             i = futures[fut]

@@ -23,7 +23,6 @@ import tempfile
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
-from .errors import SimulationError
 from .scenario import InstanceSpec, Scenario
 
 Outcome = tuple[str, Any, str]  # (label, Result | None, error message)
@@ -57,16 +56,12 @@ def _client(scheduler):
 
 
 def run_one(scenario: Scenario, fmu_blobs: dict[str, bytes] | None = None, engine: str = "c") -> tuple[Any, str]:
-    """Worker side: (result, "") or (partial result or None, error). Exceptions of the FMUs are
-    turned into messages here, as vsj_cosim.sweep does, so that they cross processes intact."""
-    from .master import run_scenario  # noqa: PLC0415 - imported on the worker
+    """Worker side: (result, "") or (partial result or None, error), as vsj_cosim.sweep's workers return."""
+    from .sweep import run_combination  # noqa: PLC0415 - imported on the worker
 
     if fmu_blobs:
         scenario = _with_local_fmus(scenario, fmu_blobs)
-    try:
-        return run_scenario(scenario, log=lambda _msg: None, engine=engine), ""
-    except SimulationError as exc:
-        return exc.partial, str(exc)
+    return run_combination(scenario, engine)
 
 
 def _digest(data: bytes) -> str:
@@ -149,6 +144,5 @@ def seed_combinations(scenario: Scenario, seeds: Iterable[int], parameter: str =
         raise ValueError(f"seed parameter {parameter!r}: {inst} has no Integer parameter {var!r}")
     base = copy.copy(scenario)
     base.sweep, base.sweep_mode = {parameter: [int(seed) for seed in seeds]}, "product"
-    if hasattr(base, "sweep_labels"):
-        base.sweep_labels = None
+    base.sweep_labels = None
     return base.combinations()  # the scenario's own sweep expansion, so labels and copies match it

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 # display unit -> (SI unit it converts from, factor)
 DISPLAY_UNITS = {
     "deg": ("rad", 180.0 / math.pi),
@@ -14,7 +16,7 @@ DISPLAY_UNITS = {
 }
 
 
-def convert(values, unit: str, display: str | None):
+def convert(values: np.ndarray, unit: str, display: str | None) -> tuple[np.ndarray, str]:
     """(values in display unit, label unit); a display unit that does not match `unit` is ignored."""
     if display is None or display not in DISPLAY_UNITS or DISPLAY_UNITS[display][0] != unit:
         return values, unit

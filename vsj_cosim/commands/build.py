@@ -1,12 +1,13 @@
 """vsj-cosim build: build the FMUs from fmu_src/ (via build_fmu.py)."""
 from __future__ import annotations
 
+import argparse
 import sys
 
 from .. import fmus
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("build", help="build the FMUs under fmu_src/ into build/fmus/",
                        description="Build the FMI 2.0 co-simulation FMUs with the C compiler (incremental).")
     p.add_argument("names", nargs="*", help=f"FMUs to build (default all: {', '.join(fmus.own_fmu_names())})")
@@ -14,7 +15,7 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     unknown = [n for n in args.names if n not in fmus.own_fmu_names()]
     if unknown:
         print(f"vsj-cosim: error: unknown FMU(s) {', '.join(unknown)}; available: "

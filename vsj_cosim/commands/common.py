@@ -1,6 +1,7 @@
 """Helpers shared by the subcommands: locating and loading a scenario (.toml or .ssp)."""
 from __future__ import annotations
 
+import argparse
 import importlib
 from pathlib import Path
 
@@ -38,7 +39,7 @@ def load(text: str, overrides: list[str] | None = None) -> Scenario:
     return load_scenario(path, overrides)
 
 
-def add_scenario_options(p) -> None:
+def add_scenario_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="INST.VAR=VALUE",
                    help="override a parameter or input start value (repeatable), e.g. --set plant.tau_L=1.5")
     p.add_argument("--stop-time", type=float, metavar="T", help="override experiment.stop_time [s]")
@@ -46,7 +47,7 @@ def add_scenario_options(p) -> None:
     p.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], help="override experiment.algorithm")
 
 
-def overrides_of(args) -> list[str]:
+def overrides_of(args: argparse.Namespace) -> list[str]:
     out = list(args.overrides)
     if args.stop_time is not None:
         out.append(f"experiment.stop_time={args.stop_time!r}")

@@ -2,11 +2,13 @@
 engines and in our master, print and save the differences, and plot the trajectories overlaid."""
 from __future__ import annotations
 
+import argparse
 import copy
 import sys
 from pathlib import Path
 
 from .. import compare as cmp
+from ..atomic import atomic_open
 from ..errors import ScenarioError, SimulationError
 from ..engines import ENGINES, EngineError, EngineNotInstalled, get_engine
 from ..master import run_scenario
@@ -17,7 +19,7 @@ EXIT_DIFFERENCE = 1
 EXIT_MISSING_ENGINE = 3
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("compare", help="run the scenario in ECOS / libcosim / fmpy.ssp and compare with ours",
                        description="Export the scenario as SSP, run it in each named engine and in our master "
                                    "(with the Jacobi algorithm, which all three engines use; a Gauss-Seidel "
@@ -43,7 +45,7 @@ def _tools(arg: list[str] | None) -> list[str]:
     return list(dict.fromkeys(names))
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     tools = _tools(args.tool)
     sc = load(args.scenario, overrides_of(args))
     out = args.out or Path("results") / sc.name / "compare"
@@ -60,6 +62,7 @@ def run(args) -> int:
     except SimulationError as exc:
         print(f"vsj-cosim compare: our master failed, nothing to compare: {exc}", file=sys.stderr)
         return EXIT_DIFFERENCE
+    jacobi_run = references["vsj-cosim jacobi"]  # every engine is aligned to its grid and plotted over it
     connected_inputs = {c.dst for c in sc.connections}
     comparisons, traces, status = [], {}, 0
     for tool in tools:
@@ -74,27 +77,25 @@ def run(args) -> int:
             print(f"vsj-cosim compare: {tool} failed: {exc}", file=sys.stderr)
             status = EXIT_DIFFERENCE
             continue
-        for label, ref in references.items():
-            comparisons.append(cmp.compare(ref.time, ref.values, result, t0=sc.start_time, h=sc.step,
-                                           connected_inputs=connected_inputs, reference=label,
+        for label, reference_run in references.items():
+            comparisons.append(cmp.compare(reference_run.time, reference_run.values, result, t0=sc.start_time,
+                                           h=sc.step, connected_inputs=connected_inputs, reference=label,
                                            same_algorithm=label.endswith("jacobi"), variables=list(sc.record)))
-        values, _ = cmp.aligned(result, sc.start_time, sc.step, len(references["vsj-cosim jacobi"].time),
-                                connected_inputs)
-        traces[f"{tool} ({result.version})"] = (references["vsj-cosim jacobi"].time, values)
+        values, _ = cmp.aligned(result, sc.start_time, sc.step, len(jacobi_run.time), connected_inputs)
+        traces[f"{tool} ({result.version})"] = (jacobi_run.time, values)
     if not comparisons:
         return status or EXIT_DIFFERENCE
     table = cmp.format_table(comparisons)
     summary = cmp.format_summary(comparisons)
     print(summary)
-    with cmp.atomic_open(out / "compare.md") as fh:
+    with atomic_open(out / "compare.md") as fh:
         fh.write(f"# {sc.name}: cross-tool comparison\n\n{summary}\n\nRelative difference = max |a-b| / "
                  f"peak |a|,|b| per variable (see vsj_cosim/compare.py).\n\n{table}\n")
     cmp.write_csv(comparisons, out / "compare.csv")
-    ref = references["vsj-cosim jacobi"]
     ranked = sorted(sc.record, key=lambda n: -max((r.max_rel for c in comparisons for r in c.rows
                                                    if r.name == n and r.max_rel == r.max_rel), default=0))
-    cmp.overlay_plot(ref.time, ref.values, "vsj-cosim jacobi", traces, ranked, out / "compare.png",
-                     units=getattr(ref, "units", None))
+    cmp.overlay_plot(jacobi_run.time, jacobi_run.values, "vsj-cosim jacobi", traces, ranked, out / "compare.png",
+                     units=jacobi_run.units)
     print(f"wrote {out / 'compare.md'}, {out / 'compare.csv'}, {out / 'compare.png'}")
     if args.rtol is not None:
         worst = max((c.worst_rel for c in comparisons if c.same_algorithm), default=0.0)

@@ -1,6 +1,7 @@
 """vsj-cosim design: the static design analysis (crank synthesis Eqs. 1-4, Figs. 8-12), paper values beside ours."""
 from __future__ import annotations
 
+import argparse
 import json
 from pathlib import Path
 
@@ -17,7 +18,7 @@ REFERENCE_POINTS = {120: (9.680, 3901.1), 130: (12.535, 2286.2), 150: (19.041, 9
                     190: (30.272, 354.1)}
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("design", help="static design analysis: crank synthesis (Eqs. 1-4), Figs. 8-12",
                        description="Crank slider synthesis (Eqs. 1-4) and the characteristic curves of Figs. 8-12 "
                                    "(l vs theta_R, psi vs torque and l, K vs l and psi, T_f vs l), read from the "
@@ -34,7 +35,7 @@ def _row(name: str, ours: str, paper: str, note: str = "") -> tuple[str, str, st
     return (name, ours, paper, note)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     fmus.ensure_built(["VSJPlant"])
     syn = crank_synthesis(args.theta, args.stroke)
     gamma_chosen = transmission_angle(14.0, 34.0, 12.0)

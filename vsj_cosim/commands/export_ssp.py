@@ -1,6 +1,7 @@
 """vsj-cosim export-ssp SCENARIO -o FILE.ssp: write the scenario as an SSP 1.0 package."""
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 from ..errors import ScenarioError
@@ -9,7 +10,7 @@ from ..ssp import read_ssp, write_ssp
 from .common import add_scenario_options, load, overrides_of
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("export-ssp", help="export a scenario as an SSP 1.0 package (.ssp) for other tools",
                        description="Write SystemStructure.ssd, the FMUs under resources/ and one .ssv parameter "
                                    "file per instance. Start/stop time go in ssd:DefaultExperiment, the "
@@ -48,9 +49,9 @@ def chosen_combination(sc: Scenario, k: int | None, source: str) -> tuple[Scenar
     return combo, f"combination {k} of {len(combos)} ({label}): {values}"
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     sc = load(args.scenario, overrides_of(args))
-    sc, chosen = chosen_combination(sc, args.combination, str(getattr(sc, "path", "") or args.scenario))
+    sc, chosen = chosen_combination(sc, args.combination, str(sc.path))
     out = args.output or Path(f"{sc.name}.ssp")
     if out.suffix != ".ssp":
         out = out.with_suffix(out.suffix + ".ssp") if out.suffix else out.with_suffix(".ssp")

@@ -1,18 +1,19 @@
 """vsj-cosim list: the shipped scenarios with one-line descriptions."""
 from __future__ import annotations
 
+import argparse
 import tomllib
 
 from .common import scenarios_dir
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("list", help="list the shipped scenarios with one-line descriptions",
                        description="List scenarios/*.toml: name, the paper's figures they reproduce, description.")
     p.set_defaults(func=run)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     rows = []
     for path in sorted(scenarios_dir().glob("*.toml")):
         try:

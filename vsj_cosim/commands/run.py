@@ -1,6 +1,7 @@
 """vsj-cosim run SCENARIO: build missing FMUs, run, write results/metrics/plots into the output folder."""
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -10,7 +11,7 @@ from ..sweep_dask import DaskNotInstalled, SchedulerUnreachable
 from .common import add_scenario_options, load, overrides_of
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="run a scenario (.toml or .ssp) and write results, metrics and plots",
                        description="Run a scenario and write results.csv (units in the header), metrics.json, "
                                    "PNG plots and scenario.resolved.toml into the output folder. A sweep runs "
@@ -32,7 +33,7 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     if args.jobs is not None and args.jobs < 1:
         print(f"vsj-cosim: error: --jobs must be >= 1, got {args.jobs}", file=sys.stderr)
         return 2

@@ -1,11 +1,12 @@
 """vsj-cosim validate SCENARIO: check a scenario against the FMUs without running it."""
 from __future__ import annotations
 
+import argparse
 from .. import report
 from .common import add_scenario_options, load, overrides_of
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("validate", help="check a scenario file without running it (exit status 2 if invalid)",
                        description="Check keys, types, FMUs, variables, value ranges, connections (type and "
                                    "unit) and step sizes. Prints what would run.")
@@ -14,7 +15,7 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     sc = load(args.scenario, overrides_of(args))
     for line in report.header(sc, len(sc.combinations())):
         print(line)

@@ -11,9 +11,14 @@ import importlib
 import importlib.util
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from types import ModuleType
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from ..ssp import SspSystem
 
 ENGINES = {"ecos": "ecos", "libcosim": "libcosim", "fmpy-ssp": "fmpy_ssp"}
 
@@ -115,6 +120,20 @@ def step_count(start: float, stop: float, step: float, engine: str, notes: list[
     if n < 1:
         raise ValueError(f"stop time {stop!r} is less than one step {step!r} after the start {start!r}")
     return n
+
+
+def experiment(ssp_path: Path, start_time: float | None, stop_time: float | None, step: float | None
+               ) -> tuple["SspSystem", float, float, float]:
+    """(the parsed package, start, stop, step): each argument given overrides the package's own value."""
+    from ..ssp import read_ssp  # noqa: PLC0415 - keeps `import vsj_cosim.engines` free of fmpy
+
+    system = read_ssp(Path(ssp_path))
+    start = system.start_time if start_time is None else start_time
+    stop = system.stop_time if stop_time is None else stop_time
+    h = system.step if step is None else step
+    if stop is None or h is None:
+        raise ValueError(f"{ssp_path}: no stop time / step in the SSP; pass them explicitly")
+    return system, start, stop, h
 
 
 def split_name(name: str) -> tuple[str, str]:

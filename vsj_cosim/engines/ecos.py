@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import EngineError, EngineNotInstalled, EngineResult, require, require_system_libraries, split_name, step_count
+from . import (EngineError, EngineNotInstalled, EngineResult, experiment, require, require_system_libraries, split_name,
+               step_count)
 from ._capture import native_output
 from ._isolate import run_in_child
-from ..ssp import read_ssp
 
 INSTALL = "pip install ecospy  (and on Debian/Ubuntu: apt-get install libtbb12)"
 # ECOS logs an FMU's fmi2Error message at *debug* level only and carries on (checked with ecospy
@@ -55,12 +55,7 @@ def run_ssp(ssp_path: Path, *, record: list[str], start_time: float | None = Non
 def run_here(ssp_path: Path, *, record: list[str], start_time: float | None = None,
              stop_time: float | None = None, step: float | None = None) -> EngineResult:
     EcosLib, EcosSimulation = _import()
-    system = read_ssp(Path(ssp_path))
-    start = system.start_time if start_time is None else start_time
-    stop = system.stop_time if stop_time is None else stop_time
-    h = system.step if step is None else step
-    if stop is None or h is None:
-        raise ValueError(f"{ssp_path}: no stop time / step in the SSP; pass them explicitly")
+    system, start, stop, h = experiment(ssp_path, start_time, stop_time, step)
     notes: list[str] = []
     n = step_count(start, stop, h, "ECOS", notes)
     set_names = sorted({name for c in system.components.values() for name in c.parameter_sets})

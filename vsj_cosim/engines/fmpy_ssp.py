@@ -19,9 +19,9 @@ from typing import Iterator
 
 import numpy as np
 
-from . import EngineError, EngineNotInstalled, EngineResult, split_name, step_count
+from . import EngineError, EngineNotInstalled, EngineResult, experiment, split_name, step_count
 from ._isolate import run_in_child
-from ..ssp import SspSystem, read_ssp
+from ..ssp import SspSystem
 
 INSTALL = "pip install fmpy"
 
@@ -61,12 +61,7 @@ def run_here(ssp_path: Path, *, record: list[str], start_time: float | None = No
     FMU's initial outputs into its output connectors and along the connections, which is the
     initial propagation every other engine does; without it, fmpy.ssp runs exactly as shipped."""
     fmpy, simulate_ssp, Parameter, ParameterSet = _import()
-    system = read_ssp(Path(ssp_path))
-    start = system.start_time if start_time is None else start_time
-    stop = system.stop_time if stop_time is None else stop_time
-    h = system.step if step is None else step
-    if stop is None or h is None:
-        raise ValueError(f"{ssp_path}: no stop time / step in the SSP; pass them explicitly")
+    system, start, stop, h = experiment(ssp_path, start_time, stop_time, step)
     notes = ["fmpy.ssp as shipped feeds 0.0 to every connected input during the first step; "
              + ("vsj-cosim seeded its connectors with the FMUs' initial outputs"
                 if seed_initial_outputs else "run unseeded, as shipped")]

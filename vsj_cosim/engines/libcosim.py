@@ -16,9 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import EngineError, EngineNotInstalled, EngineResult, require, split_name, step_count
+from . import EngineError, EngineNotInstalled, EngineResult, experiment, require, split_name, step_count
 from ._isolate import run_in_child
-from ..ssp import read_ssp
 
 INSTALL = "pip install libcosimpy"
 NANO = 1_000_000_000
@@ -62,15 +61,10 @@ def run_here(ssp_path: Path, *, record: list[str], start_time: float | None = No
              stop_time: float | None = None, step: float | None = None) -> EngineResult:
     (CosimExecution, CosimObserver, CosimVariableType, CosimLogLevel, log_output_level,
      last_error, _lib) = _import()
-    system = read_ssp(Path(ssp_path))
-    if start_time is not None and start_time != system.start_time:
+    system, start, stop, h = experiment(ssp_path, None, stop_time, step)
+    if start_time is not None and start_time != start:
         raise ValueError("libcosim takes the start time from the SSP's DefaultExperiment; "
                          f"export the scenario with start time {start_time}")
-    start = system.start_time
-    stop = system.stop_time if stop_time is None else stop_time
-    h = system.step if step is None else step
-    if stop is None or h is None:
-        raise ValueError(f"{ssp_path}: no stop time / step in the SSP; pass them explicitly")
     notes: list[str] = []
     n = step_count(start, stop, h, "libcosim", notes)
     h_ns = round(h * NANO)

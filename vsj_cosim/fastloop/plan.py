@@ -111,17 +111,15 @@ def scenario_tables(scenario, order: Sequence[str]) -> tuple[list[Connection], l
     """run_plan's connection and record tables for a vsj_cosim.scenario.Scenario, with slave index
     i = position of the instance in `order` (the master's stepping order); record columns follow
     scenario.record."""
+    from ..scenario_checks import base_type  # noqa: PLC0415 - the loop itself needs no scenario code
+
     index = {name: i for i, name in enumerate(order)}
     var = scenario.variables
-
-    def base(info) -> str:
-        return "Integer" if info.type == "Enumeration" else info.type
-
     conns = [(index[c.src_instance], var[c.src_instance][c.src_variable].vr, index[c.dst_instance],
-              var[c.dst_instance][c.dst_variable].vr, base(var[c.dst_instance][c.dst_variable]))
+              var[c.dst_instance][c.dst_variable].vr, base_type(var[c.dst_instance][c.dst_variable].type))
              for c in scenario.connections]
     record = []
     for ref in scenario.record:
         inst, name = ref.split(".", 1)
-        record.append((index[inst], var[inst][name].vr, base(var[inst][name])))
+        record.append((index[inst], var[inst][name].vr, base_type(var[inst][name].type)))
     return conns, record
