@@ -1,4 +1,4 @@
-"""Independent scipy model of the SCM-VSJ plant, written from /work/shared/MODEL_NOTES.md (not from
+"""Independent scipy model of the SCM-VSJ plant, written from the project's MODEL_NOTES (docs/model.md) (not from
 model.c), used as the oracle of the plant tests.
 
 Differences in formulation from the FMU on purpose, so that a shared mistake is unlikely: the
