@@ -7,14 +7,14 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-import build_fmu
+from vsj_cosim import fmubuild
 from vsj_cosim.scenario import Scenario, load_scenario
 from vsj_cosim.variables import variable_table
 
 
 def snapshot_fmus(dest: Path) -> Path:
     """Build our FMUs (incrementally) and copy them into dest."""
-    built = build_fmu.build_all(log=lambda _m: None)
+    built = fmubuild.build_all(log=lambda _m: None)
     dest.mkdir(parents=True, exist_ok=True)
     for fmu in built:
         shutil.copy2(fmu, dest / fmu.name)

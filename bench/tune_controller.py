@@ -3,7 +3,7 @@
     python bench/tune_controller.py [--evaluate]            # the shipped defaults: metrics, paper bounds, margins
     python bench/tune_controller.py --optimize [--start Kp,Ki,Kd,Tf] [--max-evaluations 250]
 
-Both modes build the FMUs (build_fmu.build_all) and run the closed loop with the project's master on
+Both modes build the FMUs (fmubuild.build_all) and run the closed loop with the project's master on
 scenarios/paper_step.toml (+-10 deg crank steps, controller mode 2) and scenarios/paper_sine.toml
 (stiffness tracking with R_e, mode 1), the gains passed as `--set`-style overrides. The coupling is the
 one the gains were tuned with (tests/test_closed_loop.py): controller, then plant, then the signals, so
@@ -33,7 +33,7 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 from scipy.optimize import minimize  # noqa: E402
 
-import build_fmu  # noqa: E402
+from vsj_cosim import fmubuild  # noqa: E402
 from vsj_cosim.errors import SimulationError  # noqa: E402
 from vsj_cosim.master import Result, run_scenario  # noqa: E402
 from vsj_cosim.metrics import step_response, tracking  # noqa: E402
@@ -324,7 +324,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="couple in the scenario files' own order (signals stepped first) instead of the tuning's")
     args = parser.parse_args(argv)
     started = time.perf_counter()
-    build_fmu.build_all(FMUS, log=lambda msg: print(msg, file=sys.stderr))
+    fmubuild.build_all(FMUS, log=lambda msg: print(msg, file=sys.stderr))
     runner, crank = Runner(scenario_order=args.scenario_order), Crank.nominal()
     if args.optimize:
         best = optimize(args.start or crank.pole_placement(POLE_PLACEMENT_W, START_TF), runner, crank,

@@ -11,7 +11,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import build_fmu  # noqa: E402
+from vsj_cosim import fmubuild  # noqa: E402
 from fmu_helpers import unzip  # noqa: E402
 from pythonfmu_models import FAILER, LAG, WARNER, build_pythonfmu  # noqa: E402
 
@@ -22,13 +22,13 @@ def fmu_dir() -> Path:
     override = os.environ.get("VSJ_FMU_DIR")
     if override:
         return Path(override)
-    return build_fmu.DEFAULT_OUT
+    return fmubuild.default_out()
 
 
 def built_fmu(fmu_dir: Path, name: str) -> Path:
     """Path of FMU `name`, built first unless VSJ_FMU_DIR points at a prebuilt folder."""
     if not os.environ.get("VSJ_FMU_DIR"):
-        build_fmu.build_all([name], log=lambda _msg: None)
+        fmubuild.build_all([name], log=lambda _msg: None)
     return fmu_dir / f"{name}.fmu"
 
 

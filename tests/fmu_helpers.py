@@ -73,7 +73,7 @@ class Slave:
             kind = self.types[name]
             if kind == "Real":
                 self.fmu.setReal([self.vr[name]], [float(value)])
-            elif kind == "Integer":
+            elif kind in ("Integer", "Enumeration"):
                 self.fmu.setInteger([self.vr[name]], [int(value)])
             else:
                 self.fmu.setBoolean([self.vr[name]], [bool(value)])
@@ -83,7 +83,7 @@ class Slave:
         kind = self.types[name]
         if kind == "Real":
             return self.fmu.getReal([self.vr[name]])[0]
-        if kind == "Integer":
+        if kind in ("Integer", "Enumeration"):
             return float(self.fmu.getInteger([self.vr[name]])[0])
         return float(self.fmu.getBoolean([self.vr[name]])[0])
 

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-import build_fmu
+from vsj_cosim import fmubuild
 from conftest import ROOT
 import plant_oracle as o
 from fmu_helpers import fmpy_compiled_copy
@@ -92,16 +92,16 @@ def test_fmpy_compile_from_sources_gives_the_same_results(plant_fmu, tmp_path):
 
 def test_rebuild_is_byte_identical_and_incremental(tmp_path):
     messages: list[str] = []
-    first = build_fmu.build_all(["VSJPlant"], out_dir=tmp_path / "a", force=True, log=messages.append)[0]
+    first = fmubuild.build_all(["VSJPlant"], out_dir=tmp_path / "a", force=True, log=messages.append)[0]
     data, mtime = first.read_bytes(), first.stat().st_mtime_ns
-    build_fmu.build_all(["VSJPlant"], out_dir=tmp_path / "a", log=messages.append)
+    fmubuild.build_all(["VSJPlant"], out_dir=tmp_path / "a", log=messages.append)
     assert messages[-1].startswith("up to date") and first.stat().st_mtime_ns == mtime
-    build_fmu.build_all(["VSJPlant"], out_dir=tmp_path / "a", force=True, log=messages.append)
+    fmubuild.build_all(["VSJPlant"], out_dir=tmp_path / "a", force=True, log=messages.append)
     assert messages[-1].startswith("built") and first.read_bytes() == data
-    other = build_fmu.build_all(["VSJPlant"], out_dir=tmp_path / "b", log=messages.append)[0]
+    other = fmubuild.build_all(["VSJPlant"], out_dir=tmp_path / "b", log=messages.append)[0]
     assert other.read_bytes() == data  # independent of the output folder
     first.unlink()
-    build_fmu.build_all(["VSJPlant"], out_dir=tmp_path / "a", log=messages.append)
+    fmubuild.build_all(["VSJPlant"], out_dir=tmp_path / "a", log=messages.append)
     assert messages[-1].startswith("built") and first.read_bytes() == data
 
 

@@ -59,7 +59,7 @@ def naive_loop(slaves, conns, order, algorithm, n_steps, record) -> np.ndarray:
         s = slaves[inst]
         if typ == "Real":
             return s.getReal([vr])[0]
-        return float(s.getInteger([vr])[0] if typ == "Integer" else s.getBoolean([vr])[0])
+        return float(s.getInteger([vr])[0] if typ in ("Integer", "Enumeration") else s.getBoolean([vr])[0])
 
     def row():
         return [read(i, vr, typ) for i, vr, typ in record]

@@ -14,14 +14,14 @@ from pathlib import Path
 
 import pytest
 
-import build_fmu
+from vsj_cosim import fmubuild
 from conftest import ROOT
 
 
 def sanitizer_runtime(name: str) -> Path | None:
     try:
-        cc = build_fmu.find_compiler()
-    except build_fmu.BuildError:
+        cc = fmubuild.find_compiler()
+    except fmubuild.BuildError:
         return None
     out = subprocess.run([cc, f"-print-file-name={name}"], capture_output=True, text=True).stdout.strip()
     path = Path(out)
@@ -36,8 +36,8 @@ def asan_build() -> Path:
     if missing:
         pytest.skip(f"sanitizer runtime {missing} not found by the C compiler (install libasan/libubsan, "
                     "e.g. apt-get install gcc)")
-    build_fmu.build_all(["VSJPlant"], sanitize=True, log=lambda _m: None)
-    return build_fmu.SANITIZE_OUT
+    fmubuild.build_all(["VSJPlant"], sanitize=True, log=lambda _m: None)
+    return fmubuild.default_out(sanitize=True)
 
 
 def test_sanitized_binary_is_instrumented(asan_build):
@@ -72,8 +72,8 @@ def test_the_harness_catches_a_deliberate_bug(asan_build, tmp_path, call, findin
     """Same flags and runtime setup as below on a throwaway library with a bug: the child must
     die with the sanitizer's report (so a clean run of the FMU means something)."""
     (tmp_path / "broken.c").write_text(BROKEN_C)
-    cc = build_fmu.find_compiler()
-    subprocess.run([cc, *build_fmu.SANITIZE_FLAGS, "-o", str(tmp_path / "broken.so"), str(tmp_path / "broken.c")],
+    cc = fmubuild.find_compiler()
+    subprocess.run([cc, *fmubuild.SANITIZE_FLAGS, "-o", str(tmp_path / "broken.so"), str(tmp_path / "broken.c")],
                    check=True)
     code = f"import ctypes; lib = ctypes.CDLL({str(tmp_path / 'broken.so')!r}); print(lib.{call})"
     result = subprocess.run([sys.executable, "-c", code], env=sanitizer_env(), capture_output=True, text=True)

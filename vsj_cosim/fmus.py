@@ -4,12 +4,10 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import importlib.util
 import io
 import os
 import shutil
 import subprocess
-import sys
 import tempfile
 from contextlib import redirect_stdout
 from pathlib import Path
@@ -18,27 +16,13 @@ from typing import Callable
 import fmpy
 from fmpy.model_description import ModelDescription
 
-from . import repo_root
+from . import fmubuild
+from .resources import cache_dir
 
 
 def own_fmu_names() -> list[str]:
-    """FMUs this repository can build: folders of fmu_src/ holding a model.toml."""
-    src = repo_root() / "fmu_src"
-    if not src.is_dir():
-        return []
-    return sorted(p.name for p in src.iterdir() if (p / "model.toml").is_file())
-
-
-def _build_module():
-    """Import build_fmu.py from the repository root (it is a script, not part of the package)."""
-    path = repo_root() / "build_fmu.py"
-    if "build_fmu" in sys.modules:
-        return sys.modules["build_fmu"]
-    spec = importlib.util.spec_from_file_location("build_fmu", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["build_fmu"] = module
-    spec.loader.exec_module(module)
-    return module
+    """FMUs this package can build: folders of fmu_src/ holding a model.toml."""
+    return fmubuild.model_names()
 
 
 class BuildFailed(Exception):
@@ -46,11 +30,10 @@ class BuildFailed(Exception):
 
 
 def build(names: list[str] | None = None, force: bool = False, log: Callable[[str], None] = print) -> list[Path]:
-    """Build our FMUs (incremental: up-to-date ones are left alone) via build_fmu.build_all."""
-    module = _build_module()
+    """Build our FMUs into the per-user cache (incremental: up-to-date ones are left alone)."""
     try:
-        return module.build_all(names, force=force, log=log)
-    except module.BuildError as exc:
+        return fmubuild.build_all(names, force=force, log=log)
+    except fmubuild.BuildError as exc:
         raise BuildFailed(str(exc)) from None
     except subprocess.CalledProcessError as exc:
         detail = (exc.stderr or b"").decode(errors="replace") if isinstance(exc.stderr, bytes) else (exc.stderr or "")
@@ -58,7 +41,7 @@ def build(names: list[str] | None = None, force: bool = False, log: Callable[[st
 
 
 def own_fmu_path(name: str) -> Path:
-    return _build_module().DEFAULT_OUT / f"{name}.fmu"
+    return fmubuild.default_out() / f"{name}.fmu"
 
 
 def resolve_fmu(value: str, scenario_path: Path) -> Path:
@@ -109,19 +92,11 @@ def content_hash(fmu: Path) -> str:
 
 
 def unzip_cache_dir(fmu: Path) -> Path:
-    """$VSJ_UNZIP_CACHE if set; build/cache/unzipped/ of this repository for FMUs inside it; else a
-    per-user folder in the system's temporary directory (so that FMUs from anywhere, e.g. a test's
-    temporary folder, do not accumulate in the repository)."""
+    """$VSJ_UNZIP_CACHE if set, else unzipped/ in the per-user cache (private: we load its binaries)."""
     override = os.environ.get(UNZIP_CACHE_ENV)
     if override:
         return Path(override)
-    root = repo_root()
-    try:
-        Path(fmu).resolve().relative_to(root)
-        return root / "build" / "cache" / "unzipped"
-    except ValueError:
-        user = getattr(os, "getuid", lambda: "user")()
-        return Path(tempfile.gettempdir()) / f"vsj_cosim_unzipped_{user}"
+    return cache_dir("unzipped")
 
 
 _UNZIPPED: dict[tuple[str, int, int, str | None], Path] = {}  # (path, mtime, size, $VSJ_UNZIP_CACHE) -> folder

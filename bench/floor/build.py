@@ -18,7 +18,7 @@ from vsj_cosim.fastloop.plan import TYPE_CODES, compile_plan
 from vsj_cosim.master import plan_order
 from vsj_cosim.scenario import Scenario
 
-import build_fmu
+from vsj_cosim import fmubuild
 
 HERE = Path(__file__).resolve().parent
 FMI_FUNCTIONS = {
@@ -57,8 +57,8 @@ def model_object(name: str, fmu: Path, work: Path) -> Path:
         raise RuntimeError(f"{fmu} lists no source files: the floor needs a source FMU")
     obj_dir = work.resolve() / name
     obj_dir.mkdir(parents=True, exist_ok=True)
-    cc, include = build_fmu.find_compiler(), build_fmu.fmpy_include_dir()
-    flags = build_fmu.WARN_FLAGS + [f for f in build_fmu.RELEASE_FLAGS if f != "-shared"]
+    cc, include = fmubuild.find_compiler(), fmubuild.fmpy_include_dir()
+    flags = fmubuild.WARN_FLAGS + [f for f in fmubuild.RELEASE_FLAGS if f != "-shared"]
     objects = []
     for src in source_files:
         obj = obj_dir / (Path(src).stem + ".o")
@@ -159,7 +159,7 @@ def build_floor(scenario: Scenario, work: Path) -> Path:
         fmu_of[model_description(spec.fmu).coSimulation.modelIdentifier] = spec.fmu
     objects = [str(model_object(name, fmu_of[name], work)) for name in model_names]
     exe = work / "floor"
-    cc, include = build_fmu.find_compiler(), build_fmu.fmpy_include_dir()
-    _run([cc, *build_fmu.WARN_FLAGS, "-O2", f"-I{work}", f"-I{include}", str(HERE / "floor.c"), *objects, "-lm",
+    cc, include = fmubuild.find_compiler(), fmubuild.fmpy_include_dir()
+    _run([cc, *fmubuild.WARN_FLAGS, "-O2", f"-I{work}", f"-I{include}", str(HERE / "floor.c"), *objects, "-lm",
           "-o", str(exe)])
     return exe

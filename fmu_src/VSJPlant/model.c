@@ -24,7 +24,7 @@ static void terms(const ModelInstance *inst, const double *x, Terms *o)
     double psi = x[X_PSI], w_psi = x[X_W1] - x[X_W2], T_bar;
     o->l = vsj_length(&m->geo, x[X_THETA_R], &o->dl);
     o->K = vsj_stiffness(&m->geo, o->l, psi, NULL);
-    if (v->springLaw == 2) {
+    if (v->springLaw == SpringLaw_linear) {
         double dK0, K0 = vsj_stiffness(&m->geo, o->l, 0.0, &dK0);
         o->T_spring = K0 * psi;
         o->dU_dl = 0.5 * psi * psi * dK0;
@@ -50,7 +50,7 @@ static void terms(const ModelInstance *inst, const double *x, Terms *o)
     o->friction_motor = 2.0 * o->tau_f / (v->adjGear_ratio * v->adjGear_eta);
     o->drive = v->tau_R + v->tau_R_dist;
     o->T_0 = o->T_1 / (v->reducer_ratio * v->reducer_eta);
-    if (v->reducer_efficiencyMode == 2 && o->T_1 * x[X_W1] < 0.0)
+    if (v->reducer_efficiencyMode == EfficiencyMode_directional && o->T_1 * x[X_W1] < 0.0)
         o->T_0 = o->T_1 * v->reducer_eta / v->reducer_ratio; /* power flows back through the reducer */
 }
 
@@ -189,7 +189,7 @@ static void update_outputs(ModelInstance *inst)
     v->theta_R_stop = m->crank_stop;
     v->psi_stop = m->psi_contact;
     v->E_kin = 0.5 * (v->motor_J * w_M * w_M + v->load_J * x[X_W2] * x[X_W2] + v->adjMotor_J * w_mR * w_mR);
-    v->E_spring = (v->springLaw == 2 ? 0.5 * vsj_stiffness(&m->geo, o.l, 0.0, NULL) * x[X_PSI] * x[X_PSI]
+    v->E_spring = (v->springLaw == SpringLaw_linear ? 0.5 * vsj_stiffness(&m->geo, o.l, 0.0, NULL) * x[X_PSI] * x[X_PSI]
                                      : vsj_spring_energy(&m->geo, o.l, x[X_PSI], NULL)) +
                   (o.pen > 0.0 ? 0.5 * v->stop_c * o.pen * o.pen : 0.0);
     v->W_M = x[X_WORK_M];

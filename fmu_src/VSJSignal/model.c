@@ -95,11 +95,11 @@ static double value_at(ModelInstance *inst, double t)
 {
     const ModelVariables *v = &inst->s.v;
     switch (v->mode) {
-    case 2:
+    case SignalShape_step:
         return v->offset + (t >= v->stepTime - 1e-9 * fmax(1.0, fabs(t)) ? v->stepHeight : 0.0);
-    case 3:
+    case SignalShape_sine:
         return v->offset + v->amplitude * sin(TWO_PI * v->frequency * t + v->phase);
-    case 4:
+    case SignalShape_random:
         return random_value(inst, t);
     default:
         return v->offset;
@@ -109,7 +109,7 @@ static double value_at(ModelInstance *inst, double t)
 fmi2Status model_check_parameters(ModelInstance *inst)
 {
     const ModelVariables *v = &inst->s.v;
-    if (v->mode == 4 && !(v->bandwidth * v->Ts <= 0.01 * (1.0 + 1e-9))) {
+    if (v->mode == SignalShape_random && !(v->bandwidth * v->Ts <= 0.01 * (1.0 + 1e-9))) {
         fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
                 "parameters: bandwidth * Ts = %g * %g = %g must be <= 0.01 (at least 100 samples per 1/bandwidth, "
                 "so that linear interpolation does not shape the spectrum): decrease Ts", v->bandwidth, v->Ts,
@@ -121,7 +121,7 @@ fmi2Status model_check_parameters(ModelInstance *inst)
 
 fmi2Status model_initialize(ModelInstance *inst)
 {
-    if (inst->s.v.mode == 4) random_init(inst);
+    if (inst->s.v.mode == SignalShape_random) random_init(inst);
     else memset(&inst->s.x, 0, sizeof inst->s.x);
     inst->s.v.y = value_at(inst, inst->s.time);
     return fmi2OK;

@@ -47,7 +47,7 @@ static fmi2Status sample(ModelInstance *inst, ModelInternal *m, double t_k, int 
     K_t = clamp(v->K_ref, K_lo, K_hi);
     limited = K_t != v->K_ref;
     v->K_ref_limited = limited;
-    if (limited && v->mode == 1 && !preview && !m->limit_logged) {
+    if (limited && v->mode == ControlMode_stiffness && !preview && !m->limit_logged) {
         m->limit_logged = 1;
         status = fmi2Warning;
         fmu_log(inst, fmi2Warning, LOG_STATUS_WARNING,
@@ -59,7 +59,7 @@ static fmi2Status sample(ModelInstance *inst, ModelInternal *m, double t_k, int 
     v->theta_R_ref = vsj_angle_for_length(g, v->l_ref, lo, hi);
     v->e_K = K_t - v->K_est;
 
-    set = v->mode == 1 ? clamp(v->theta_R_ref + m->dtheta, lo, hi) : clamp(v->theta_R_cmd, lo, hi);
+    set = v->mode == ControlMode_stiffness ? clamp(v->theta_R_ref + m->dtheta, lo, hi) : clamp(v->theta_R_cmd, lo, hi);
     e = set - th;
     ed = v->pid_c * set - th;
     if (preview || m->k_next == 0) m->ed_prev = ed; /* no derivative kick from an undefined past */
@@ -72,7 +72,7 @@ static fmi2Status sample(ModelInstance *inst, ModelInternal *m, double t_k, int 
     /* Anti-windup by conditional integration: no integration that would deepen the saturation. */
     d_int = v->pid_Ki * v->Ts * e;
     if (!(sat && d_int * u > 0.0)) m->integ = clamp(m->integ + d_int, -v->tauMax, v->tauMax);
-    if (v->mode == 1) {
+    if (v->mode == ControlMode_stiffness) {
         /* e_K / (dK/dtheta_R) is the angle error that explains the stiffness error to first order.
          * The correction pauses while the motor saturates (it would only wind up) or the set point
          * is held at a crank end stop. */

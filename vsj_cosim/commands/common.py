@@ -5,13 +5,13 @@ import argparse
 import importlib
 from pathlib import Path
 
-from .. import repo_root
+from ..resources import shipped_scenarios
 from ..errors import ScenarioError
 from ..scenario import Scenario, load_scenario, override_scenario
 
 
 def scenarios_dir() -> Path:
-    return repo_root() / "scenarios"
+    return shipped_scenarios()
 
 
 def locate(text: str) -> Path:

@@ -18,11 +18,13 @@ class FastLoopBuildError(RuntimeError):
 
 
 def build_dir() -> Path:
-    """build/fastloop/ of the source tree, or $VSJ_FASTLOOP_DIR (e.g. for an installed package)."""
+    """fastloop/ in the per-user cache, or $VSJ_FASTLOOP_DIR."""
     override = os.environ.get("VSJ_FASTLOOP_DIR")
     if override:
         return Path(override)
-    return HERE.parents[1] / "build" / "fastloop"
+    from ..resources import cache_dir
+
+    return cache_dir("fastloop")
 
 
 def fmi_include_dir() -> Path:

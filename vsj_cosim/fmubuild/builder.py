@@ -1,0 +1,166 @@
+"""Staging, compiling and zipping one FMU; incremental builds of all of them; the build_fmu.py command.
+
+Builds are incremental (a digest of every input is kept beside each FMU), byte-identical for
+identical inputs (fixed zip dates, sorted entries, content-hash GUID) and serialized across processes
+by a lock file, because test workers and sweep workers may build at once."""
+from __future__ import annotations
+
+import argparse
+import fcntl
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+from typing import Callable
+
+from ..resources import cache_dir, fmu_sources
+from . import c_header, doc_html, spec, toolchain, xml_fmi2
+from .spec import BuildError, Model
+
+ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+_THIS_DIR = Path(__file__).resolve().parent
+
+
+def common_dir() -> Path:
+    return fmu_sources() / "common"
+
+
+def default_out(sanitize: bool = False) -> Path:
+    """The per-user cache folder for builds: fmus/fmi2 (release) or fmus/fmi2-asan (sanitizers)."""
+    return cache_dir("fmus", "fmi2-asan" if sanitize else "fmi2")
+
+
+def load_model(folder: Path) -> Model:
+    return spec.load_model(folder, common_dir())
+
+
+def stage_sources(model: Model, dest: Path) -> dict[str, bytes]:
+    common = common_dir()
+    files: dict[str, bytes] = {}
+    for name in ["fmi2_layer.c", "fmi2_layer.h"]:
+        files[name] = (common / name).read_bytes()
+    for c in model.common:
+        for ext in (".c", ".h"):
+            files[c + ext] = (common / (c + ext)).read_bytes()
+    for path in sorted(model.folder.iterdir()):
+        if path.suffix in (".c", ".h"):
+            files[path.name] = path.read_bytes()
+    files["model_vars.h"] = c_header.generate_header(model).encode()
+    if dest.exists():
+        shutil.rmtree(dest)
+    dest.mkdir(parents=True)
+    for name, data in files.items():
+        (dest / name).write_bytes(data)
+    return files
+
+
+def compile_binary(model: Model, sources: Path, output: Path, sanitize: bool) -> None:
+    cc = toolchain.find_compiler()
+    include = toolchain.fmpy_include_dir()
+    flags = toolchain.WARN_FLAGS + (toolchain.SANITIZE_FLAGS if sanitize else toolchain.RELEASE_FLAGS)
+    cmd = [cc, *flags, "-I.", f"-I{include}", "-o", str(output), *xml_fmi2.LAYER_SOURCES,
+           *model.model_sources(), "-lm"]
+    result = subprocess.run(cmd, cwd=sources, capture_output=True, text=True)
+    if result.returncode != 0:
+        raise BuildError(f"compiling {model.name} failed:\n$ {' '.join(cmd)}\n{result.stdout}{result.stderr}")
+
+
+def write_fmu(path: Path, entries: dict[str, bytes]) -> None:
+    tmp = path.with_suffix(".fmu.tmp")
+    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as z:
+        for name in sorted(entries):
+            info = zipfile.ZipInfo(name, date_time=ZIP_DATE)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            z.writestr(info, entries[name])
+    os.replace(tmp, path)
+
+
+def input_digest(model: Model, files: dict[str, bytes], sanitize: bool) -> str:
+    h = hashlib.sha256()
+    for generator in sorted(_THIS_DIR.glob("*.py")):  # the builder itself is an input
+        h.update(generator.read_bytes())
+    for name in sorted(files):
+        h.update(name.encode() + b"\0" + files[name])
+    h.update((common_dir() / "units.toml").read_bytes())
+    h.update((model.folder / "model.toml").read_bytes())
+    h.update((toolchain.fmpy_include_dir() / "fmi2Functions.h").read_bytes())
+    version = subprocess.run([toolchain.find_compiler(), "--version"], capture_output=True, text=True).stdout
+    h.update(version.encode() + str(sanitize).encode())
+    return h.hexdigest()
+
+
+def build_model(folder: Path, out_dir: Path, sanitize: bool = False, force: bool = False) -> tuple[Path, bool]:
+    """Build one FMU; returns (path, rebuilt)."""
+    model = load_model(folder)
+    plat, ext = toolchain.platform_dir()
+    work = out_dir / ".work" / model.name
+    files = stage_sources(model, work / "sources")
+    fmu_path = out_dir / f"{model.name}.fmu"
+    stamp = out_dir / f".{model.name}.sha256"
+    digest = input_digest(model, files, sanitize)
+    if not force and fmu_path.is_file() and stamp.is_file() and stamp.read_text() == digest:
+        return fmu_path, False
+    binary = work / f"{model.name}{ext}"
+    compile_binary(model, work / "sources", binary, sanitize)
+    units = spec.load_units(common_dir())
+    entries = {f"sources/{name}": data for name, data in files.items()}
+    entries["modelDescription.xml"] = xml_fmi2.generate_model_description(model, units).encode()
+    entries["documentation/index.html"] = doc_html.generate_documentation(model).encode()
+    entries[f"binaries/{plat}/{model.name}{ext}"] = binary.read_bytes()
+    write_fmu(fmu_path, entries)
+    stamp.write_text(digest)
+    return fmu_path, True
+
+
+def model_folders(names: list[str] | None = None) -> list[Path]:
+    found = sorted(p for p in fmu_sources().iterdir() if (p / "model.toml").is_file())
+    if not names:
+        return found
+    by_name = {p.name: p for p in found}
+    missing = [n for n in names if n not in by_name]
+    if missing:
+        raise BuildError(f"unknown FMU(s) {missing}; available: {sorted(by_name)}")
+    return [by_name[n] for n in names]
+
+
+def model_names() -> list[str]:
+    return [p.name for p in model_folders()]
+
+
+def build_all(names: list[str] | None = None, out_dir: Path | None = None, sanitize: bool = False,
+              force: bool = False, log: Callable[[str], None] = print) -> list[Path]:
+    out_dir = out_dir or default_out(sanitize)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    built = []
+    with open(out_dir / ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        for folder in model_folders(names):
+            path, rebuilt = build_model(folder, out_dir, sanitize, force)
+            log(f"{'built' if rebuilt else 'up to date'}: {path}")
+            built.append(path)
+    return built
+
+
+def main(argv: list[str] | None = None, prog: str = "build_fmu.py", default_dir: Path | None = None) -> int:
+    """The build command; `default_dir` is where FMUs go without --out (build_fmu.py: the checkout's build/)."""
+    parser = argparse.ArgumentParser(prog=prog, description="Build the FMI 2.0 co-simulation FMUs from fmu_src/ "
+                                     "with the machine's C compiler.")
+    parser.add_argument("names", nargs="*", help="FMUs to build (default: all under fmu_src/)")
+    parser.add_argument("--out", type=Path, help="output folder (default: %s)" %
+                        (default_dir or "the per-user cache, ~/.cache/vsj-cosim/fmus/fmi2"))
+    parser.add_argument("--sanitize", action="store_true", help="build with AddressSanitizer and UBSan")
+    parser.add_argument("--force", action="store_true", help="rebuild even if the inputs are unchanged")
+    args = parser.parse_args(argv)
+    out = args.out
+    if out is None and default_dir is not None:
+        out = default_dir.with_name(default_dir.name + "-asan") if args.sanitize else default_dir
+    try:
+        build_all(args.names, out, args.sanitize, args.force)
+    except BuildError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    return 0

@@ -1,0 +1,195 @@
+"""Reading and checking a model.toml: the model, its Enumeration types and its variables."""
+from __future__ import annotations
+
+import hashlib
+import re
+import tomllib
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+
+GUID_NAMESPACE = uuid.UUID("6f1c3d2a-5b7e-4c1a-9d3e-0a5e7c2b9f10")
+
+CAUSALITY_DEFAULT_VARIABILITY = {
+    "parameter": "fixed", "calculatedParameter": "fixed",
+    "input": "continuous", "output": "continuous", "local": "continuous",
+}
+# model.toml type -> C storage type, C VarType of the FMI layer. An Enumeration is stored as an int
+# and reached through fmi2Get/SetInteger, as FMI 2.0 prescribes.
+BASE_TYPES = {"Real": ("double", "VT_REAL"), "Integer": ("int", "VT_INTEGER"), "Boolean": ("int", "VT_BOOLEAN")}
+_IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]*$")
+
+
+class BuildError(Exception):
+    """A problem the user can fix; printed without a traceback."""
+
+
+@dataclass(frozen=True)
+class EnumItem:
+    name: str
+    value: int
+    description: str
+
+
+@dataclass
+class EnumType:
+    """An Enumeration type: TypeDefinitions in the XML, named constants `Type_item` in C."""
+    name: str
+    description: str
+    items: list[EnumItem]
+
+    def value_of(self, item: str) -> int | None:
+        return next((i.value for i in self.items if i.name == item), None)
+
+
+@dataclass
+class Variable:
+    name: str
+    vr: int
+    causality: str
+    type: str = "Real"
+    variability: str = ""
+    unit: str | None = None
+    display_unit: str | None = None
+    start: float | int | bool | None = None
+    min: float | None = None
+    max: float | None = None
+    description: str = ""
+    enum: EnumType | None = None
+
+    @property
+    def c_name(self) -> str:
+        return self.name.replace(".", "_")
+
+    @property
+    def base_type(self) -> str:
+        """The FMI 2.0 type element: Real, Integer, Boolean or Enumeration."""
+        return "Enumeration" if self.enum else self.type
+
+    @property
+    def c_type(self) -> tuple[str, str]:
+        return BASE_TYPES["Integer" if self.enum else self.type]
+
+    @property
+    def initial(self) -> str | None:
+        if self.causality in ("output", "calculatedParameter", "local"):
+            return "calculated"
+        return None
+
+
+@dataclass
+class Model:
+    name: str
+    folder: Path
+    description: str
+    version: str
+    common: list[str]
+    experiment: dict
+    types: list[EnumType] = field(default_factory=list)
+    variables: list[Variable] = field(default_factory=list)
+    guid: str = ""
+
+    def model_sources(self) -> list[str]:
+        """The C files every build of this model compiles, whatever its FMI version's layer."""
+        return [f"{c}.c" for c in self.common] + ["model.c"]
+
+
+def load_units(common: Path) -> dict:
+    return tomllib.loads((common / "units.toml").read_text())["units"]
+
+
+def _load_types(data: dict, where: str) -> list[EnumType]:
+    types = []
+    for i, raw in enumerate(data.get("type", [])):
+        here = f"{where}: type[{i}]"
+        unknown = set(raw) - {"name", "description", "items"}
+        if unknown:
+            raise BuildError(f"{here}: unknown key(s) {sorted(unknown)}")
+        name = raw.get("name", "")
+        if not _IDENT.match(name) or name in BASE_TYPES:
+            raise BuildError(f"{here}: name '{name}' must be an identifier other than {sorted(BASE_TYPES)}")
+        items = []
+        for k, item in enumerate(raw.get("items", [])):
+            iname, value = item.get("name", ""), item.get("value")
+            if not _IDENT.match(iname) or not isinstance(value, int) or not item.get("description"):
+                raise BuildError(f"{here} '{name}': items[{k}] needs an identifier name, an integer value and a "
+                                 "description")
+            items.append(EnumItem(iname, value, item["description"]))
+        if not items or len({i.name for i in items}) != len(items) or len({i.value for i in items}) != len(items):
+            raise BuildError(f"{here} '{name}': items must be non-empty with unique names and values")
+        if [i.value for i in items] != list(range(items[0].value, items[0].value + len(items))):
+            raise BuildError(f"{here} '{name}': item values must be consecutive (min/max are taken from them)")
+        types.append(EnumType(name, raw.get("description", ""), items))
+    return types
+
+
+def load_model(folder: Path, common: Path) -> Model:
+    path = folder / "model.toml"
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise BuildError(f"{path}: invalid TOML: {exc}") from None
+    m = data.get("model", {})
+    model = Model(name=m.get("name", folder.name), folder=folder, description=m.get("description", ""),
+                  version=m.get("version", "0.0.0"), common=list(m.get("common", [])),
+                  experiment=data.get("experiment", {}), types=_load_types(data, str(path)))
+    if model.name != folder.name:
+        raise BuildError(f"{path}: [model].name '{model.name}' must equal the folder name '{folder.name}'")
+    enums = {t.name: t for t in model.types}
+    units = load_units(common)
+    seen: set[str] = set()
+    allowed = {"name", "causality", "type", "variability", "unit", "displayUnit", "start", "min", "max",
+               "description"}
+    for i, raw in enumerate(data.get("variable", [])):
+        where = f"{path}: variable[{i}]"
+        unknown = set(raw) - allowed
+        if unknown:
+            raise BuildError(f"{where}: unknown key(s) {sorted(unknown)}")
+        var = Variable(name=raw["name"], vr=i, causality=raw["causality"], type=raw.get("type", "Real"),
+                       variability=raw.get("variability", ""), unit=raw.get("unit"),
+                       display_unit=raw.get("displayUnit"), start=raw.get("start"), min=raw.get("min"),
+                       max=raw.get("max"), description=raw.get("description", ""))
+        if var.name in seen:
+            raise BuildError(f"{where}: duplicate name '{var.name}'")
+        seen.add(var.name)
+        if var.causality not in CAUSALITY_DEFAULT_VARIABILITY:
+            raise BuildError(f"{where} '{var.name}': unknown causality '{var.causality}'")
+        if var.type in enums:
+            _bind_enum(var, enums[var.type], where)
+        elif var.type not in BASE_TYPES:
+            raise BuildError(f"{where} '{var.name}': type must be one of {sorted(BASE_TYPES)} or a [[type]] "
+                             f"of this file ({sorted(enums)})")
+        if not var.variability:
+            var.variability = CAUSALITY_DEFAULT_VARIABILITY[var.causality]
+            if var.base_type != "Real" and var.variability == "continuous":
+                var.variability = "discrete"
+        if var.causality in ("parameter", "input") and var.start is None:
+            raise BuildError(f"{where} '{var.name}': a {var.causality} needs a start value")
+        if var.causality == "parameter" and (var.min is None or var.max is None or not var.description):
+            raise BuildError(f"{where} '{var.name}': every parameter needs min, max and a description")
+        if var.start is not None and var.min is not None and var.max is not None:
+            if not (var.min <= var.start <= var.max):
+                raise BuildError(f"{where} '{var.name}': start {var.start} outside [{var.min}, {var.max}]")
+        if var.unit is not None and var.unit not in units:
+            raise BuildError(f"{where} '{var.name}': unit '{var.unit}' is not defined in {common / 'units.toml'}")
+        if var.display_unit and var.display_unit not in units[var.unit].get("display", {}):
+            raise BuildError(f"{where} '{var.name}': displayUnit '{var.display_unit}' is not a display unit of "
+                             f"'{var.unit}'")
+        model.variables.append(var)
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    model.guid = "{" + str(uuid.uuid5(GUID_NAMESPACE, f"{model.name}:{digest}")) + "}"
+    return model
+
+
+def _bind_enum(var: Variable, enum: EnumType, where: str) -> None:
+    """An Enumeration variable takes its start as an item name; min/max are the item range."""
+    var.enum = enum
+    if var.unit is not None or var.min is not None or var.max is not None:
+        raise BuildError(f"{where} '{var.name}': an Enumeration has no unit, min or max (they come from its items)")
+    if var.start is not None:
+        value = enum.value_of(var.start) if isinstance(var.start, str) else None
+        if value is None:
+            raise BuildError(f"{where} '{var.name}': start must be one of the item names "
+                             f"{[i.name for i in enum.items]} of type {enum.name}")
+        var.start = value
+    var.min, var.max = enum.items[0].value, enum.items[-1].value

@@ -1,0 +1,110 @@
+"""modelDescription.xml for FMI 2.0 co-simulation, generated from the model spec."""
+from __future__ import annotations
+
+from xml.sax.saxutils import quoteattr
+
+from .c_header import LOG_CATEGORIES
+from .spec import Model, Variable
+
+LAYER_SOURCES = ["fmi2_layer.c"]
+
+
+def xml_number(value: float | int | bool, typ: str) -> str:
+    if typ == "Boolean":
+        return "true" if value else "false"
+    return repr(float(value)) if typ == "Real" else str(int(value))
+
+
+def unit_definitions(model: Model, units: dict, indent: str = "    ") -> list[str]:
+    out = []
+    for name in sorted({v.unit for v in model.variables if v.unit}):
+        spec = units[name]
+        base = " ".join(f'{k}="{v}"' for k, v in spec.get("base", {}).items())
+        out.append(f'{indent}<Unit name="{name}">')
+        out.append(f"{indent}  <BaseUnit {base}/>" if base else f"{indent}  <BaseUnit/>")
+        for dname, factor in spec.get("display", {}).items():
+            out.append(f'{indent}  <DisplayUnit name="{dname}" factor="{repr(float(factor))}"/>')
+        out.append(f"{indent}</Unit>")
+    return out
+
+
+def _type_definitions(model: Model) -> list[str]:
+    if not model.types:
+        return []
+    out = ["  <TypeDefinitions>"]
+    for enum in model.types:
+        out.append(f"    <SimpleType name={quoteattr(enum.name)} description={quoteattr(enum.description)}>")
+        out.append("      <Enumeration>")
+        out += [f'        <Item name="{i.name}" value="{i.value}" description={quoteattr(i.description)}/>'
+                for i in enum.items]
+        out += ["      </Enumeration>", "    </SimpleType>"]
+    out.append("  </TypeDefinitions>")
+    return out
+
+
+def _type_element(v: Variable, units: dict) -> str:
+    attrs = []
+    if v.enum:
+        attrs.append(f'declaredType="{v.enum.name}"')
+    if v.unit:
+        attrs.append(f'unit="{v.unit}"')
+        display = v.display_unit or next(iter(units[v.unit].get("display", {})), None)
+        if display:
+            attrs.append(f'displayUnit="{display}"')
+    typ = "Integer" if v.enum else v.type
+    if v.start is not None:
+        attrs.append(f'start="{xml_number(v.start, typ)}"')
+    if v.min is not None and typ != "Boolean":
+        attrs.append(f'min="{xml_number(v.min, typ)}"')
+    if v.max is not None and typ != "Boolean":
+        attrs.append(f'max="{xml_number(v.max, typ)}"')
+    return f"      <{v.base_type} {' '.join(attrs)}/>"
+
+
+def generate_model_description(model: Model, units: dict) -> str:
+    exp = model.experiment
+    out = ['<?xml version="1.0" encoding="UTF-8"?>',
+           f'<fmiModelDescription fmiVersion="2.0" modelName="{model.name}" guid="{model.guid}"',
+           f'  description={quoteattr(model.description)}',
+           f'  version="{model.version}" generationTool="vsj-cosim build_fmu.py"',
+           '  variableNamingConvention="structured" numberOfEventIndicators="0">',
+           f'  <CoSimulation modelIdentifier="{model.name}" canHandleVariableCommunicationStepSize="true"',
+           '    canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true"',
+           '    canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false"',
+           '    providesDirectionalDerivative="false">',
+           "    <SourceFiles>"]
+    out += [f'      <File name="{f}"/>' for f in LAYER_SOURCES + model.model_sources()]
+    out += ["    </SourceFiles>", "  </CoSimulation>", "  <UnitDefinitions>"]
+    out += unit_definitions(model, units)
+    out += ["  </UnitDefinitions>"]
+    out += _type_definitions(model)
+    out += ["  <LogCategories>"]
+    out += [f'    <Category name="{n}" description={quoteattr(d)}/>' for n, d in LOG_CATEGORIES]
+    out += ["  </LogCategories>",
+            f'  <DefaultExperiment startTime="{exp.get("startTime", 0.0)!r}" stopTime="{exp.get("stopTime", 1.0)!r}"'
+            f' tolerance="{exp.get("tolerance", 1e-6)!r}" stepSize="{exp.get("stepSize", 1e-3)!r}"/>',
+            "  <ModelVariables>"]
+    for v in model.variables:
+        attrs = [f'name="{v.name}"', f'valueReference="{v.vr}"', f'causality="{v.causality}"',
+                 f'variability="{v.variability}"']
+        if v.initial:
+            attrs.append(f'initial="{v.initial}"')
+        attrs.append(f"description={quoteattr(v.description)}")
+        out.append(f"    <!-- index {v.vr + 1} -->")
+        out.append(f"    <ScalarVariable {' '.join(attrs)}>")
+        out.append(_type_element(v, units))
+        out.append("    </ScalarVariable>")
+    out += ["  </ModelVariables>", "  <ModelStructure>"]
+    outputs = [v for v in model.variables if v.causality == "output"]
+    if outputs:
+        out.append("    <Outputs>")
+        # dependencies="": no output depends directly on an input (no direct feed-through).
+        out += [f'      <Unknown index="{v.vr + 1}" dependencies=""/>' for v in outputs]
+        out.append("    </Outputs>")
+    initial = [v for v in model.variables if v.causality in ("output", "calculatedParameter")]
+    if initial:
+        out.append("    <InitialUnknowns>")
+        out += [f'      <Unknown index="{v.vr + 1}"/>' for v in initial]
+        out.append("    </InitialUnknowns>")
+    out += ["  </ModelStructure>", "</fmiModelDescription>", ""]
+    return "\n".join(out)
