@@ -8,7 +8,7 @@
 #include <math.h>
 #include <string.h>
 
-#include "fmi2_layer.h"
+#include "model_api.h"
 
 #define MAX_EVENTS_PER_STEP 10000
 
@@ -135,7 +135,7 @@ static void handle_event(ModelInstance *inst, int which, double t)
         x[X_W_R] = 0.0;
         m->crank_mode = 0;
         settle_crank(inst);
-        fmu_log(inst, fmi2OK, LOG_EVENTS, "t = %.9f s: crank %s at theta_R = %.6f deg", t,
+        fmu_log(inst, MODEL_OK, LOG_EVENTS, "t = %.9f s: crank %s at theta_R = %.6f deg", t,
                 m->crank_mode == 0 ? "sticks" : "reverses", x[X_THETA_R] * 57.29577951308232);
     } else if (which == EV_CRANK_B && m->crank_mode != 0) {
         double w_mR = v->adjGear_ratio * x[X_W_R];
@@ -146,18 +146,18 @@ static void handle_event(ModelInstance *inst, int which, double t)
         m->crank_mode = 0;
         m->crank_stop = upper ? 1 : -1;
         settle_crank(inst);
-        fmu_log(inst, fmi2OK, LOG_EVENTS, "t = %.9f s: crank hits the %s stop at %.3f deg", t,
+        fmu_log(inst, MODEL_OK, LOG_EVENTS, "t = %.9f s: crank hits the %s stop at %.3f deg", t,
                 upper ? "upper" : "lower", x[X_THETA_R] * 57.29577951308232);
     } else if (which == EV_CRANK_A || which == EV_CRANK_B) {
         m->crank_mode = which == EV_CRANK_A ? 1 : -1;
         m->crank_stop = 0;
         terms(inst, x, &o);
-        fmu_log(inst, fmi2OK, LOG_EVENTS, "t = %.9f s: crank breaks away (drive %.6g N.m, friction %.6g N.m)", t,
+        fmu_log(inst, MODEL_OK, LOG_EVENTS, "t = %.9f s: crank breaks away (drive %.6g N.m, friction %.6g N.m)", t,
                 o.drive, o.friction_motor);
     } else {
         int side = which == EV_PSI_POS ? 1 : -1;
         m->psi_contact = m->psi_contact == side ? 0 : side;
-        fmu_log(inst, fmi2OK, LOG_EVENTS, "t = %.9f s: deflection stop %s at psi = %.6f deg", t,
+        fmu_log(inst, MODEL_OK, LOG_EVENTS, "t = %.9f s: deflection stop %s at psi = %.6f deg", t,
                 m->psi_contact ? "contact" : "released", x[X_PSI] * 57.29577951308232);
     }
 }
@@ -202,7 +202,7 @@ static void update_outputs(ModelInstance *inst)
     v->solver_nEvents = (int)m->n_events;
 }
 
-fmi2Status model_check_parameters(ModelInstance *inst)
+ModelStatus model_check_parameters(ModelInstance *inst)
 {
     const ModelVariables *v = &inst->s.v;
     const char *bad;
@@ -211,14 +211,14 @@ fmi2Status model_check_parameters(ModelInstance *inst)
     bad = vsj_check_crank_range(&inst->s.x.geo, a, b);
     if (!bad && (v->theta_R_start < a || v->theta_R_start > b)) bad = "theta_R_start must lie within the crank end stops";
     if (bad) {
-        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "parameters: %s (theta_R in [%g, %g] rad, start %g rad)", bad, a, b,
+        fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR, "parameters: %s (theta_R in [%g, %g] rad, start %g rad)", bad, a, b,
                 v->theta_R_start);
-        return fmi2Error;
+        return MODEL_ERROR;
     }
-    return fmi2OK;
+    return MODEL_OK;
 }
 
-fmi2Status model_initialize(ModelInstance *inst)
+ModelStatus model_initialize(ModelInstance *inst)
 {
     ModelVariables *v = &inst->s.v;
     ModelInternal *m = &inst->s.x;
@@ -248,10 +248,10 @@ fmi2Status model_initialize(ModelInstance *inst)
     v->K_min = vsj_stiffness(&m->geo, vsj_length(&m->geo, v->crank_theta_R_max, NULL), 0.0, NULL);
     v->K_max = vsj_stiffness(&m->geo, vsj_length(&m->geo, v->crank_theta_R_min, NULL), 0.0, NULL);
     update_outputs(inst);
-    return fmi2OK;
+    return MODEL_OK;
 }
 
-fmi2Status model_do_step(ModelInstance *inst, double h)
+ModelStatus model_do_step(ModelInstance *inst, double h)
 {
     ModelInternal *m = &inst->s.x;
     double t = inst->s.time, t_end = t + h;
@@ -265,18 +265,18 @@ fmi2Status model_do_step(ModelInstance *inst, double h)
         if (r == ODE_DONE) break;
         if (r != ODE_EVENT) {
             static const char *why[] = {"", "step size underflow", "non-finite derivative", "too many steps"};
-            fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "fmi2DoStep: integrator failed at t = %.17g s (%s)", t, why[-r]);
-            return fmi2Error;
+            fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR, "doStep: integrator failed at t = %.17g s (%s)", t, why[-r]);
+            return MODEL_ERROR;
         }
         handle_event(inst, which, t);
         if (++count > MAX_EVENTS_PER_STEP) {
-            fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
-                    "fmi2DoStep: more than %d events in one step at t = %.17g s (chattering)", MAX_EVENTS_PER_STEP, t);
-            return fmi2Error;
+            fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR,
+                    "doStep: more than %d events in one step at t = %.17g s (chattering)", MAX_EVENTS_PER_STEP, t);
+            return MODEL_ERROR;
         }
     }
     update_outputs(inst);
-    fmu_log(inst, fmi2OK, LOG_SOLVER, "t = %.9f s: %ld steps, %ld rejected, %d events", t_end,
+    fmu_log(inst, MODEL_OK, LOG_SOLVER, "t = %.9f s: %ld steps, %ld rejected, %d events", t_end,
             m->ode.n_steps - steps0, m->ode.n_rejected - rej0, count);
-    return fmi2OK;
+    return MODEL_OK;
 }

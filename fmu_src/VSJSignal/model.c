@@ -12,7 +12,7 @@
 #include <math.h>
 #include <string.h>
 
-#include "fmi2_layer.h"
+#include "model_api.h"
 
 #define TWO_PI 6.283185307179586
 #define GRID_TOL 1e-6 /* a time within 1e-6 Ts of a sample instant is that instant */
@@ -106,29 +106,29 @@ static double value_at(ModelInstance *inst, double t)
     }
 }
 
-fmi2Status model_check_parameters(ModelInstance *inst)
+ModelStatus model_check_parameters(ModelInstance *inst)
 {
     const ModelVariables *v = &inst->s.v;
     if (v->mode == SignalShape_random && !(v->bandwidth * v->Ts <= 0.01 * (1.0 + 1e-9))) {
-        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+        fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR,
                 "parameters: bandwidth * Ts = %g * %g = %g must be <= 0.01 (at least 100 samples per 1/bandwidth, "
                 "so that linear interpolation does not shape the spectrum): decrease Ts", v->bandwidth, v->Ts,
                 v->bandwidth * v->Ts);
-        return fmi2Error;
+        return MODEL_ERROR;
     }
-    return fmi2OK;
+    return MODEL_OK;
 }
 
-fmi2Status model_initialize(ModelInstance *inst)
+ModelStatus model_initialize(ModelInstance *inst)
 {
     if (inst->s.v.mode == SignalShape_random) random_init(inst);
     else memset(&inst->s.x, 0, sizeof inst->s.x);
     inst->s.v.y = value_at(inst, inst->s.time);
-    return fmi2OK;
+    return MODEL_OK;
 }
 
-fmi2Status model_do_step(ModelInstance *inst, double h)
+ModelStatus model_do_step(ModelInstance *inst, double h)
 {
     inst->s.v.y = value_at(inst, inst->s.time + h);
-    return fmi2OK;
+    return MODEL_OK;
 }

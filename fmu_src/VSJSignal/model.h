@@ -4,7 +4,7 @@
 #include <stdint.h>
 
 /* Random-mode state: generator, filter coefficients and the two samples that bracket the current
- * time. Plain data (no pointers), so fmi2GetFMUstate / serialization is a copy. */
+ * time. Plain data (no pointers), so getting, setting and serializing the FMU state is a copy. */
 typedef struct {
     uint64_t rng;     /* splitmix64 state */
     double a, b, s1;  /* filter: x2' = a x2 + b x1, x1' = a x1 + s1 g */

@@ -13,7 +13,7 @@
 #include <math.h>
 #include <string.h>
 
-#include "fmi2_layer.h"
+#include "model_api.h"
 
 #define RAD2DEG 57.29577951308232
 
@@ -21,25 +21,25 @@ static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > 
 
 /* One sample instant: reads the inputs in inst->s.v, writes the outputs there and advances *m.
  * `preview` (initialization) computes the outputs without logging; the caller discards *m. */
-static fmi2Status sample(ModelInstance *inst, ModelInternal *m, double t_k, int preview)
+static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int preview)
 {
     ModelVariables *v = &inst->s.v;
     const VsjGeometry *g = &m->geo;
     double lo = v->crank_theta_R_min, hi = v->crank_theta_R_max, psi = v->psi, th = v->theta_R;
     double K_lo, K_hi, K_t, slope, set, e, ed, u, u_sat, d_int;
-    fmi2Status status = fmi2OK;
+    ModelStatus status = MODEL_OK;
     int limited, sat;
 
     if (!(cos(psi) > 0.0)) {
-        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "t = %.9g s: input psi = %g rad is not in (-pi/2, pi/2)", t_k, psi);
-        return fmi2Error;
+        fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR, "t = %.9g s: input psi = %g rad is not in (-pi/2, pi/2)", t_k, psi);
+        return MODEL_ERROR;
     }
     v->K_est = vsj_stiffness_at_angle(g, th, psi, &slope);
     if (!isfinite(v->K_est) || !(slope < 0.0)) {
-        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+        fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR,
                 "t = %.9g s: input theta_R = %g rad (%g deg) is outside the domain of Eq. 24/27 for this geometry",
                 t_k, th, th * RAD2DEG);
-        return fmi2Error;
+        return MODEL_ERROR;
     }
     /* Reachable range at the measured deflection: l(theta_R) rises, so K falls, with theta_R. */
     K_lo = vsj_stiffness(g, vsj_length(g, hi, NULL), psi, NULL);
@@ -49,8 +49,8 @@ static fmi2Status sample(ModelInstance *inst, ModelInternal *m, double t_k, int 
     v->K_ref_limited = limited;
     if (limited && v->mode == ControlMode_stiffness && !preview && !m->limit_logged) {
         m->limit_logged = 1;
-        status = fmi2Warning;
-        fmu_log(inst, fmi2Warning, LOG_STATUS_WARNING,
+        status = MODEL_WARNING;
+        fmu_log(inst, MODEL_WARNING, LOG_STATUS_WARNING,
                 "t = %.9g s: K_ref = %g N.m/rad is outside the reachable range [%g, %g] N.m/rad at psi = %g rad; "
                 "the nearest reachable stiffness %g is used while this lasts (output K_ref_limited; logged once)",
                 t_k, v->K_ref, K_lo, K_hi, psi, K_t);
@@ -85,27 +85,27 @@ static fmi2Status sample(ModelInstance *inst, ModelInternal *m, double t_k, int 
     v->tau_R = u_sat;
     v->saturated = sat;
     if (!preview && sat != m->was_saturated)
-        fmu_log(inst, fmi2OK, LOG_EVENTS, "t = %.9g s: tau_R %s (PID output %g N.m, limit %g N.m)", t_k,
+        fmu_log(inst, MODEL_OK, LOG_EVENTS, "t = %.9g s: tau_R %s (PID output %g N.m, limit %g N.m)", t_k,
                 sat ? "saturates" : "leaves saturation", u, v->tauMax);
     m->was_saturated = sat;
     return status;
 }
 
-fmi2Status model_check_parameters(ModelInstance *inst)
+ModelStatus model_check_parameters(ModelInstance *inst)
 {
     const ModelVariables *v = &inst->s.v;
     const char *bad;
     VSJ_GEOMETRY_FROM_PARAMETERS(&inst->s.x.geo, v);
     bad = vsj_check_crank_range(&inst->s.x.geo, v->crank_theta_R_min, v->crank_theta_R_max);
     if (bad) {
-        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "parameters: %s (theta_R in [%g, %g] rad)", bad,
+        fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR, "parameters: %s (theta_R in [%g, %g] rad)", bad,
                 v->crank_theta_R_min, v->crank_theta_R_max);
-        return fmi2Error;
+        return MODEL_ERROR;
     }
-    return fmi2OK;
+    return MODEL_OK;
 }
 
-fmi2Status model_initialize(ModelInstance *inst)
+ModelStatus model_initialize(ModelInstance *inst)
 {
     ModelVariables *v = &inst->s.v;
     ModelInternal *m = &inst->s.x, preview;
@@ -119,18 +119,18 @@ fmi2Status model_initialize(ModelInstance *inst)
     return sample(inst, &preview, inst->s.start_time, 1);
 }
 
-fmi2Status model_do_step(ModelInstance *inst, double h)
+ModelStatus model_do_step(ModelInstance *inst, double h)
 {
     ModelInternal *m = &inst->s.x;
     double Ts = inst->s.v.Ts, t0 = inst->s.start_time, t_end = inst->s.time + h;
     /* A sample instant within 1e-6 Ts of a communication point belongs to the step that starts
      * there, whatever rounding the master's time arithmetic carries. */
     double tol = 1e-6 * Ts;
-    fmi2Status status = fmi2OK;
+    ModelStatus status = MODEL_OK;
     while (t0 + (double)m->k_next * Ts < t_end - tol) {
-        fmi2Status s = sample(inst, m, t0 + (double)m->k_next * Ts, 0);
+        ModelStatus s = sample(inst, m, t0 + (double)m->k_next * Ts, 0);
         if (s > status) status = s;
-        if (s > fmi2Warning) return s;
+        if (s > MODEL_WARNING) return s;
         m->k_next++;
     }
     return status;

@@ -3,7 +3,7 @@
 
 #include "vsj_physics.h"
 
-/* Discrete controller state between sample instants: plain data, so fmi2GetFMUstate is a copy. */
+/* Discrete controller state between sample instants: plain data, so getting and setting the FMU state is a copy. */
 typedef struct {
     VsjGeometry geo;
     long long k_next;    /* index k of the next sample instant startTime + k Ts still to execute */

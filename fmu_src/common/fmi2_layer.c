@@ -36,24 +36,31 @@ static uint64_t fnv1a(const unsigned char *p, size_t n)
     return h;
 }
 
-void fmu_log(ModelInstance *inst, fmi2Status status, int category, const char *fmt, ...)
+void fmu_log(ModelInstance *inst, ModelStatus status, int category, const char *fmt, ...)
 {
-    char raw[1024], msg[2048];
-    size_t i, j = 0;
+    char msg[1024];
     va_list args;
-    if (!inst || !inst->cb.logger) return;
-    /* Errors are always reported; everything else only when its category is switched on. */
-    if (status < fmi2Error && !inst->log_on[category]) return;
+    if (!inst || !inst->logger) return;
+    if (status < MODEL_ERROR && !inst->log_on[category]) return;
     va_start(args, fmt);
-    vsnprintf(raw, sizeof raw, fmt, args);
+    vsnprintf(msg, sizeof msg, fmt, args);
     va_end(args);
-    /* Hosts may treat the message as a printf format: escape '%'. */
-    for (i = 0; raw[i] && j + 2 < sizeof msg; i++) {
-        if (raw[i] == '%') msg[j++] = '%';
-        msg[j++] = raw[i];
+    inst->logger(inst->logger_env, inst->name, status, LOG_NAMES[category], msg);
+}
+
+/* fmi2CallbackLogger takes a printf format: pass the finished message as one, with '%' escaped. */
+static void fmi2_logger(void *env, const char *instance, ModelStatus status, const char *category,
+                        const char *message)
+{
+    const Fmi2Instance *fi = (const Fmi2Instance *)env;
+    char msg[2048];
+    size_t i, j = 0;
+    for (i = 0; message[i] && j + 2 < sizeof msg; i++) {
+        if (message[i] == '%') msg[j++] = '%';
+        msg[j++] = message[i];
     }
     msg[j] = '\0';
-    inst->cb.logger(inst->cb.componentEnvironment, inst->name, status, LOG_NAMES[category], msg);
+    fi->cb.logger(fi->cb.componentEnvironment, instance, (fmi2Status)status, category, msg);
 }
 
 static fmi2Status fail(ModelInstance *inst, const char *fmt, ...)
@@ -69,7 +76,7 @@ static fmi2Status fail(ModelInstance *inst, const char *fmt, ...)
     va_start(args, fmt);
     vsnprintf(msg, sizeof msg, fmt, args);
     va_end(args);
-    fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "%s", msg);
+    fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR, "%s", msg);
     inst->s.state = ST_ERROR;
     return fmi2Error;
 }
@@ -79,7 +86,7 @@ static ModelInstance *enter(fmi2Component c, int allowed, const char *fn)
 {
     ModelInstance *inst = (ModelInstance *)c;
     if (!inst) return NULL;
-    fmu_log(inst, fmi2OK, LOG_CALLS, "%s", fn);
+    fmu_log(inst, MODEL_OK, LOG_CALLS, "%s", fn);
     if (!(inst->s.state & allowed)) {
         fail(inst, "%s: illegal call in the current state (0x%x)", fn, (unsigned)inst->s.state);
         return NULL;
@@ -126,35 +133,38 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const 
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resources,
                               const fmi2CallbackFunctions *cb, fmi2Boolean visible, fmi2Boolean loggingOn)
 {
-    ModelInstance tmp, *inst;
+    Fmi2Instance tmp, *inst;
     int k;
     (void)resources;
     (void)visible;
     memset(&tmp, 0, sizeof tmp);
     if (cb) tmp.cb = *cb;
-    snprintf(tmp.name, sizeof tmp.name, "%s", name ? name : "?");
-    for (k = 0; k < N_LOG_CATEGORIES; k++) tmp.log_on[k] = loggingOn ? 1 : 0;
+    tmp.m.logger = fmi2_logger;
+    tmp.m.logger_env = &tmp;
+    snprintf(tmp.m.name, sizeof tmp.m.name, "%s", name ? name : "?");
+    for (k = 0; k < N_LOG_CATEGORIES; k++) tmp.m.log_on[k] = loggingOn ? 1 : 0;
     if (!cb || !cb->logger) return NULL; /* FMI 2.0 requires a logger; without one nothing can be reported */
     if (!name || !name[0]) {
-        fmu_log(&tmp, fmi2Error, LOG_STATUS_ERROR, "fmi2Instantiate: instanceName must be a non-empty string");
+        fmu_log(&tmp.m, MODEL_ERROR, LOG_STATUS_ERROR, "fmi2Instantiate: instanceName must be a non-empty string");
         return NULL;
     }
     if (type != fmi2CoSimulation) {
-        fmu_log(&tmp, fmi2Error, LOG_STATUS_ERROR, "fmi2Instantiate: %s supports fmi2CoSimulation only", MODEL_NAME);
+        fmu_log(&tmp.m, MODEL_ERROR, LOG_STATUS_ERROR, "fmi2Instantiate: %s supports fmi2CoSimulation only", MODEL_NAME);
         return NULL;
     }
     if (!guid || strcmp(guid, MODEL_GUID) != 0) {
-        fmu_log(&tmp, fmi2Error, LOG_STATUS_ERROR, "fmi2Instantiate: GUID '%s' does not match %s's '%s'",
+        fmu_log(&tmp.m, MODEL_ERROR, LOG_STATUS_ERROR, "fmi2Instantiate: GUID '%s' does not match %s's '%s'",
                 guid ? guid : "(null)", MODEL_NAME, MODEL_GUID);
         return NULL;
     }
-    inst = (ModelInstance *)calloc(1, sizeof *inst);
+    inst = (Fmi2Instance *)calloc(1, sizeof *inst);
     if (!inst) {
-        fmu_log(&tmp, fmi2Error, LOG_STATUS_ERROR, "fmi2Instantiate: out of memory");
+        fmu_log(&tmp.m, MODEL_ERROR, LOG_STATUS_ERROR, "fmi2Instantiate: out of memory");
         return NULL;
     }
     *inst = tmp;
-    reset_snapshot(inst);
+    inst->m.logger_env = inst;
+    reset_snapshot(&inst->m);
     return inst;
 }
 
@@ -162,7 +172,7 @@ void fmi2FreeInstance(fmi2Component c)
 {
     ModelInstance *inst = (ModelInstance *)c;
     if (!inst) return;
-    fmu_log(inst, fmi2OK, LOG_CALLS, "fmi2FreeInstance");
+    fmu_log(inst, MODEL_OK, LOG_CALLS, "fmi2FreeInstance");
     free(inst);
 }
 
@@ -182,7 +192,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real
     return fmi2OK;
 }
 
-static fmi2Status check_all_parameters(ModelInstance *inst)
+static ModelStatus check_all_parameters(ModelInstance *inst)
 {
     int i;
     for (i = 0; i < N_VARIABLES; i++) {
@@ -191,24 +201,24 @@ static fmi2Status check_all_parameters(ModelInstance *inst)
         double value = vi->type == VT_REAL ? *(const double *)p : (double)*(const int *)p;
         if (vi->settable == SET_NEVER) continue;
         if ((vi->has_min && value < vi->min) || (vi->has_max && value > vi->max))
-            return fail(inst, "%s = %g is outside [%g, %g]", vi->name, value, vi->min, vi->max);
+            return (ModelStatus)fail(inst, "%s = %g is outside [%g, %g]", vi->name, value, vi->min, vi->max);
     }
     return model_check_parameters(inst);
 }
 
 static fmi2Status ensure_outputs(ModelInstance *inst)
 {
-    fmi2Status status;
+    ModelStatus status;
     if (inst->s.outputs_valid) return fmi2OK;
     status = check_all_parameters(inst);
-    if (status != fmi2OK) return status;
+    if (status != MODEL_OK) return (fmi2Status)status;
     status = model_initialize(inst);
-    if (status > fmi2Warning) {
+    if (status > MODEL_WARNING) {
         inst->s.state = ST_ERROR;
-        return status;
+        return (fmi2Status)status;
     }
     inst->s.outputs_valid = 1;
-    return status;
+    return (fmi2Status)status;
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c)
@@ -519,7 +529,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     if (inst->s.stop_time_defined && t + h > inst->s.stop_time + eps)
         return fail(inst, "fmi2DoStep: step to %.17g goes beyond stopTime %.17g", t + h, inst->s.stop_time);
     inst->s.time = t;
-    status = model_do_step(inst, h);
+    status = (fmi2Status)model_do_step(inst, h);
     if (status > fmi2Warning) {
         inst->s.state = status == fmi2Discard ? ST_STEP_FAILED : ST_ERROR;
         return status;

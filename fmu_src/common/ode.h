@@ -1,5 +1,5 @@
 /* Dormand-Prince 5(4) integrator with error control and event location, for use inside
- * fmi2DoStep. The solver struct is plain data so it can live in a serializable snapshot. */
+ * one communication step. The solver struct is plain data so it can live in a serializable snapshot. */
 #ifndef ODE_H
 #define ODE_H
 

@@ -40,7 +40,7 @@ def load_model(folder: Path) -> Model:
 def stage_sources(model: Model, dest: Path) -> dict[str, bytes]:
     common = common_dir()
     files: dict[str, bytes] = {}
-    for name in ["fmi2_layer.c", "fmi2_layer.h"]:
+    for name in ["model_api.h", "fmi2_layer.c", "fmi2_layer.h"]:
         files[name] = (common / name).read_bytes()
     for c in model.common:
         for ext in (".c", ".h"):

@@ -1,0 +1,81 @@
+/* What every model.c sees, independent of the FMI version: the instance, its plain-data snapshot,
+ * logging and the hooks a model implements. fmi2_layer.c (and any other FMI version's layer) maps
+ * its API onto this, so the physics is written once. */
+#ifndef MODEL_API_H
+#define MODEL_API_H
+
+#include <stddef.h>
+
+#include "model_vars.h"
+#include "model.h"
+
+/* Same order and values as fmi2Status and fmi3Status (OK .. Fatal), so a layer can cast. */
+typedef enum { MODEL_OK, MODEL_WARNING, MODEL_DISCARD, MODEL_ERROR, MODEL_FATAL } ModelStatus;
+
+typedef enum { VT_REAL, VT_INTEGER, VT_BOOLEAN } VarType;
+/* Who may set a variable and when (FMI 2.0 section 4.2.4, FMI 3.0 section 2.4.7.4). */
+typedef enum { SET_NEVER, SET_INPUT, SET_FIXED, SET_TUNABLE } Settable;
+
+typedef struct {
+    const char *name;
+    VarType type;
+    Settable settable;
+    size_t offset;
+    int has_min;
+    double min;
+    int has_max;
+    double max;
+} VarInfo;
+
+typedef enum {
+    ST_INSTANTIATED = 1 << 0,
+    ST_INIT_MODE = 1 << 1,
+    ST_STEP_COMPLETE = 1 << 2,
+    ST_STEP_FAILED = 1 << 3,
+    ST_TERMINATED = 1 << 4,
+    ST_ERROR = 1 << 5,
+    ST_FATAL = 1 << 6
+} FmiState;
+
+/* Everything that defines the FMU state: no pointers, so it can be copied and serialized. */
+typedef struct {
+    double time;
+    double start_time;
+    double stop_time;
+    int stop_time_defined;
+    int state; /* FmiState */
+    int outputs_valid;
+    ModelVariables v;
+    ModelInternal x;
+} Snapshot;
+
+/* The layer's logger: receives a finished message (no format directives left in it). */
+typedef void (*ModelLogger)(void *env, const char *instance, ModelStatus status, const char *category,
+                            const char *message);
+
+typedef struct {
+    ModelLogger logger;
+    void *logger_env;
+    char name[128];
+    int log_on[N_LOG_CATEGORIES];
+    Snapshot s;
+} ModelInstance;
+
+/* Logging: the message is formatted here, so the host receives a finished string. Errors are always
+ * reported; everything else only when its category is switched on. */
+void fmu_log(ModelInstance *inst, ModelStatus status, int category, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 4, 5)))
+#endif
+    ;
+
+/* ---- hooks implemented by each model.c ---- */
+/* Called once the start values are final (first output request in initialization mode, or on leaving
+ * initialization mode): derive the initial state and compute the outputs. */
+ModelStatus model_initialize(ModelInstance *inst);
+/* Advance from inst->s.time by h. Inputs are held constant over the step. */
+ModelStatus model_do_step(ModelInstance *inst, double h);
+/* Cross-parameter checks that a per-variable [min, max] cannot express. */
+ModelStatus model_check_parameters(ModelInstance *inst);
+
+#endif
