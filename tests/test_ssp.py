@@ -17,6 +17,7 @@ from vsj_cosim.errors import ScenarioError
 from vsj_cosim.master import run_scenario
 from vsj_cosim.scenario import load_scenario, validate
 from vsj_cosim.ssp import NS, PARAMETER_SET, load_ssp, read_ssp, write_ssp
+from vsj_cosim.ssp_export import enumerations_as_integers
 
 SCHEMA_DIR = Path(fmpy.ssp.__file__).parent / "schema"
 
@@ -52,12 +53,13 @@ def test_package_layout_and_schema(package, sine):
         assert ssvs == sorted(f"resources/{i}.ssv" for i, s in sine.instances.items() if s.parameters)
         for n in ssvs:
             assert_valid(zf.read(n), "SystemStructureParameterValues.xsd")
-        # one copy per FMU file, byte-identical to the built FMU
+        # one copy per FMU file: the built FMU, its Enumerations declared as Integer for the OSP tools
         fmus = {n for n in names if n.endswith(".fmu")}
         assert fmus == {f"resources/{s.fmu.name}" for s in sine.instances.values()}
         for spec in sine.instances.values():
+            expected = enumerations_as_integers(spec.fmu) or spec.fmu.read_bytes()
             assert hashlib.sha256(zf.read(f"resources/{spec.fmu.name}")).digest() == \
-                hashlib.sha256(spec.fmu.read_bytes()).digest()
+                hashlib.sha256(expected).digest()
     # fmpy's own reader validates too (it raises on a schema violation)
     ssd = fmpy.ssp.ssd.read_ssd(str(package))
     assert sorted(c.name for c in ssd.system.elements) == sorted(sine.instances)
@@ -174,3 +176,29 @@ def test_two_fmus_with_the_same_file_name_get_distinct_resources(sine, tmp_path,
     sc = validate(data, tmp_path / "dup.toml", build=False)
     system = read_ssp(write_ssp(sc, tmp_path / "dup.ssp"))
     assert system.components["a"].source != system.components["b"].source
+
+
+def test_enumerations_become_integers_only_in_the_package_copy(sine, tmp_path):
+    """ECOS and libcosim ignore FMI 2.0 Enumeration variables: the package's copy declares them Integer
+    (same value references, starts and binary); without the option the copies are byte-identical."""
+    from fmpy.validation import validate_fmu
+
+    plant = sine.instances["plant"].fmu
+    original = {v.name: v for v in fmpy.read_model_description(str(plant)).modelVariables}
+    assert original["springLaw"].type == "Enumeration"
+    patched = tmp_path / "VSJPlant.fmu"
+    patched.write_bytes(enumerations_as_integers(plant))
+    assert validate_fmu(str(patched)) == []
+    changed = {v.name: v for v in fmpy.read_model_description(str(patched)).modelVariables}
+    assert changed["springLaw"].type == "Integer"
+    for name, var in original.items():
+        assert (changed[name].valueReference, changed[name].start) == (var.valueReference, var.start), name
+        if var.type != "Enumeration":
+            assert changed[name].type == var.type, name
+    with zipfile.ZipFile(plant) as a, zipfile.ZipFile(patched) as b:
+        assert {i.filename for i in a.infolist()} == {i.filename for i in b.infolist()}
+        assert a.read("binaries/linux64/VSJPlant.so") == b.read("binaries/linux64/VSJPlant.so")
+    kept = write_ssp(sine, tmp_path / "kept.ssp", enumerations_as_integer=False)
+    with zipfile.ZipFile(kept) as zf:
+        for spec in sine.instances.values():
+            assert zf.read(f"resources/{spec.fmu.name}") == spec.fmu.read_bytes()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import re
 import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -121,8 +122,34 @@ def build_ssd(scenario: "Scenario", sources: dict[str, str]) -> bytes:
     return _xml_bytes(root)
 
 
-def write_ssp(scenario: "Scenario", path: Path) -> Path:
-    """Write `scenario` as an SSP 1.0 package at `path` (atomically) and return the path."""
+_ENUM_ELEMENT = re.compile(rb'<Enumeration\s+declaredType="[^"]*"')
+
+
+def enumerations_as_integers(fmu: Path) -> bytes | None:
+    """The FMU's bytes with every FMI 2.0 Enumeration variable declared as Integer, or None when it has
+    none. ECOS 0.7.2 and libcosim 0.11.2 ignore Enumeration variables ("FMI 2.0 Enumeration variable
+    type not supported, variable ... will be ignored"), so a parameter set cannot reach them; as
+    Integer they are set through fmi2SetInteger, the function FMI 2.0 prescribes for Enumerations
+    anyway, so the binary and every value stay the same. Only the package's copy changes."""
+    with zipfile.ZipFile(fmu) as src:
+        xml = src.read("modelDescription.xml")
+        if not _ENUM_ELEMENT.search(xml):
+            return None
+        buf = io.BytesIO()
+        with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as dst:
+            for info in src.infolist():
+                data = src.read(info)
+                if info.filename == "modelDescription.xml":
+                    data = _ENUM_ELEMENT.sub(b"<Integer", xml)
+                dst.writestr(info, data)
+    return buf.getvalue()
+
+
+def write_ssp(scenario: "Scenario", path: Path, enumerations_as_integer: bool = True) -> Path:
+    """Write `scenario` as an SSP 1.0 package at `path` (atomically) and return the path.
+
+    With `enumerations_as_integer` (the default, for the OSP tools the package is meant for) the FMUs'
+    Enumeration variables are declared as Integer in the package's copies (enumerations_as_integers)."""
     path = Path(path)
     sources: dict[str, str] = {}
     resources: dict[str, Path] = {}  # package path -> FMU file; instances of one FMU share a copy
@@ -143,6 +170,10 @@ def write_ssp(scenario: "Scenario", path: Path) -> Path:
                 zf.writestr(f"resources/{name}.ssv",
                             _ssv(name, spec.parameters, _variables(spec.fmu), spec.fmu))
         for target, fmu in resources.items():
-            zf.write(fmu, target)
+            patched = enumerations_as_integers(fmu) if enumerations_as_integer else None
+            if patched is None:
+                zf.write(fmu, target)
+            else:
+                zf.writestr(target, patched)
     write_bytes(path, buf.getvalue())
     return path

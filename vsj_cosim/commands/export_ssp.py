@@ -24,6 +24,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--combination", type=int, metavar="K",
                    help="for a scenario with a [sweep]: export its combination K (0-based, in the order of "
                         "`vsj-cosim run`'s sub-folders); an SSP package holds one parameter set per instance")
+    p.add_argument("--keep-enumerations", action="store_true",
+                   help="package the FMUs unchanged; by default their Enumeration variables are declared as "
+                        "Integer in the package's copies, because ECOS and libcosim ignore FMI 2.0 Enumerations")
     p.set_defaults(func=run)
 
 
@@ -55,11 +58,14 @@ def run(args: argparse.Namespace) -> int:
     out = args.output or Path(f"{sc.name}.ssp")
     if out.suffix != ".ssp":
         out = out.with_suffix(out.suffix + ".ssp") if out.suffix else out.with_suffix(".ssp")
-    write_ssp(sc, out)
+    write_ssp(sc, out, enumerations_as_integer=not args.keep_enumerations)
     system = read_ssp(out)  # read back: what a tool will see
     print(f"wrote {out}: {len(system.components)} components, {len(system.connections)} connections, "
           f"t = {system.start_time:g} .. {system.stop_time:g} s, step {system.step:g} s "
           f"(our master's algorithm: {sc.algorithm}; ECOS, libcosim and fmpy.ssp step Jacobi)")
     if chosen:
         print(f"  exported the [sweep]'s {chosen}")
+    if not args.keep_enumerations:
+        print("  note: Enumeration variables are declared as Integer in the packaged FMUs (ECOS and libcosim "
+              "ignore FMI 2.0 Enumerations); --keep-enumerations packages them unchanged")
     return 0
