@@ -2,7 +2,7 @@
 """Per-step overhead of the vsj_cosim master's two stepping loops against bare FMU calls, side by side.
 
 For a scenario, the master's stepping loop (Result.loop_time) with engine="c" (the compiled loop,
-vsj_cosim.fastloop) and with engine="python" (vsj_cosim.loop_python) is compared with a bare Python loop
+vsj_cosim.master.fastloop) and with engine="python" (vsj_cosim.master.step_python) is compared with a bare Python loop
 over the same FMU instances that only makes the unavoidable calls with prebuilt ctypes arrays: per
 instance and step, fmi2SetReal of its connected inputs (no data moved), fmi2DoStep, fmi2GetReal of the
 values the master fetches. The difference is what the master adds: moving values between instances,
@@ -30,8 +30,8 @@ from fmpy import fmi2
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from vsj_cosim.master import run_scenario  # noqa: E402
-from vsj_cosim.scenario import Scenario, load_scenario  # noqa: E402
+from vsj_cosim.master.run import run_scenario  # noqa: E402
+from vsj_cosim.system.scenario import Scenario, load_scenario  # noqa: E402
 
 
 def bare_loop(sc: Scenario) -> float:

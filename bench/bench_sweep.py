@@ -2,9 +2,9 @@
 
     python bench/bench_sweep.py [--seeds 8] [--stop 2] [--step 1e-4] [--rounds 3] [--engine c|python]
 
-Runs the same combinations serially (vsj_cosim.sweep.run_sweep, jobs=1), on a 2-process pool
+Runs the same combinations serially (vsj_cosim.study.sweep.run_sweep, jobs=1), on a 2-process pool
 (run_sweep, jobs=2) and on a Dask LocalCluster of 2 single-threaded worker processes
-(vsj_cosim.sweep_dask), checks that all three give identical results, and prints the wall times
+(vsj_cosim.study.sweep_dask), checks that all three give identical results, and prints the wall times
 (median of --rounds; the cluster's start-up is timed separately) and the speed-ups.
 """
 from __future__ import annotations
@@ -21,9 +21,9 @@ sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
 
 import numpy as np  # noqa: E402
 
-from vsj_cosim.scenario import load_scenario  # noqa: E402
-from vsj_cosim.sweep import run_sweep  # noqa: E402
-from vsj_cosim.sweep_dask import run_sweep_dask, seed_combinations  # noqa: E402
+from vsj_cosim.system.scenario import load_scenario  # noqa: E402
+from vsj_cosim.study.sweep import run_sweep  # noqa: E402
+from vsj_cosim.study.sweep_dask import run_sweep_dask, seed_combinations  # noqa: E402
 
 
 LOOP_NAMES = {"c": "compiled loop (engine c)", "python": "Python loop (engine python)"}

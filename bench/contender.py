@@ -20,8 +20,8 @@ sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
 
 import numpy as np  # noqa: E402
 
-from vsj_cosim import master  # noqa: E402
-from vsj_cosim.scenario import Scenario  # noqa: E402
+from vsj_cosim.master import run as master  # noqa: E402
+from vsj_cosim.system.scenario import Scenario  # noqa: E402
 from snapshot import load_frozen  # noqa: E402
 
 
@@ -45,7 +45,7 @@ def run_master(kind: str, scenario: Scenario, repeats: int, warmup: int, record_
 
 
 def _ssp(scenario, folder: Path) -> Path:
-    from vsj_cosim.ssp import write_ssp
+    from vsj_cosim.interop.ssp import write_ssp
 
     return write_ssp(scenario, folder / f"{scenario.name}.ssp")
 
@@ -53,7 +53,7 @@ def _ssp(scenario, folder: Path) -> Path:
 def run_ecos(scenario: Scenario, repeats: int, warmup: int) -> dict:
     from ecospy import EcosLib, EcosSimulation
 
-    from vsj_cosim.ssp import read_ssp
+    from vsj_cosim.interop.ssp import read_ssp
 
     EcosLib.set_log_level("warn")
     whole, loop = [], []

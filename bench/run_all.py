@@ -4,9 +4,9 @@
 
 Contenders (each configuration in its own child process, so peak memory is per contender):
   floor           bench/floor/floor: the FMU sources linked into one C program, plain loop
-  master-py       vsj_cosim.master.run_scenario, its pure-Python loop
-  master-c        the same master with the compiled loop (vsj_cosim.fastloop)
-  ecos, libcosim  the scenario exported as SSP (vsj_cosim.ssp.write_ssp), run by ecospy / libcosimpy
+  master-py       vsj_cosim.master.run.run_scenario, its pure-Python loop
+  master-c        the same master with the compiled loop (vsj_cosim.master.fastloop)
+  ecos, libcosim  the scenario exported as SSP (vsj_cosim.interop.ssp.write_ssp), run by ecospy / libcosimpy
 Configurations: stop 2 s and 20 s (6 s too, for the growth fit) x communication step 1 ms, 0.1 ms.
 Repeats are interleaved (round r runs every contender once), each in a fresh child process that
 first does one untimed warm-up run.
@@ -128,7 +128,7 @@ def tolerance_study(plant_fmu: Path, step: float, stop: float = 2.0) -> list[dic
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    from vsj_cosim.fastloop import run_plan
+    from vsj_cosim.master.fastloop import run_plan
 
     md = read_model_description(str(plant_fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}

@@ -8,8 +8,8 @@ import shutil
 from pathlib import Path
 
 from vsj_cosim import fmubuild
-from vsj_cosim.scenario import Scenario, load_scenario
-from vsj_cosim.variables import variable_table
+from vsj_cosim.system.scenario import Scenario, load_scenario
+from vsj_cosim.fmi.variables import variable_table
 
 
 def snapshot_fmus(dest: Path) -> Path:

@@ -35,9 +35,9 @@ from scipy.optimize import minimize  # noqa: E402
 
 from vsj_cosim import fmubuild  # noqa: E402
 from vsj_cosim.errors import SimulationError  # noqa: E402
-from vsj_cosim.master import Result, run_scenario  # noqa: E402
-from vsj_cosim.metrics import step_response, tracking  # noqa: E402
-from vsj_cosim.scenario import load_scenario  # noqa: E402
+from vsj_cosim.master.run import Result, run_scenario  # noqa: E402
+from vsj_cosim.study.metrics import step_response, tracking  # noqa: E402
+from vsj_cosim.system.scenario import load_scenario  # noqa: E402
 
 STEP_SCENARIO = ROOT / "scenarios" / "paper_step.toml"
 SINE_SCENARIO = ROOT / "scenarios" / "paper_sine.toml"

@@ -97,7 +97,7 @@ def pytest_runtest_setup(item: pytest.Item) -> None:
     """Skip, with the reason, a test whose engine (a parameter named like one, or a needs_engine
     marker) cannot be installed on this machine -- e.g. ECOS without Debian's libtbb12 for a
     non-root user. CI runs as root and installs everything, so there nothing is skipped."""
-    from vsj_cosim.engines import unavailable
+    from vsj_cosim.interop.tools import unavailable
 
     callspec = getattr(item, "callspec", None)
     wanted = {v for v in (callspec.params.values() if callspec else ()) if isinstance(v, str)}

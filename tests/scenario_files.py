@@ -1,5 +1,5 @@
 """Write small scenario TOML files for the master tests from Python values, so that a test states only
-what its scenario is made of (the file format itself is tested through vsj_cosim.scenario)."""
+what its scenario is made of (the file format itself is tested through vsj_cosim.system.scenario)."""
 from __future__ import annotations
 
 import json

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from vsj_cosim.atomic import atomic_open
-from vsj_cosim.cli import main
-from vsj_cosim.results import read_csv
+from vsj_cosim.output.atomic import atomic_open
+from vsj_cosim.cli.main import main
+from vsj_cosim.output.results import read_csv
 
 SCEN = ROOT / "scenarios"
 HAVE_CLOSED_LOOP = all((ROOT / "fmu_src" / n).is_dir() for n in ("VSJStiffnessController", "VSJSignal"))
@@ -143,18 +143,18 @@ def test_list_and_help(capsys):
 def test_console_script_runs_without_traceback(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[experiment]\nstop_time = 1\nstep = 0\n[instances.p]\nfmu = \"VSJPlant\"\n")
-    proc = subprocess.run([sys.executable, "-m", "vsj_cosim.cli", "validate", str(bad)], capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "vsj_cosim.cli.main", "validate", str(bad)], capture_output=True,
                           text=True, cwd=tmp_path)
     assert proc.returncode == 2 and "experiment.step" in proc.stderr and "Traceback" not in proc.stderr
 
 
 def test_run_accepts_an_ssp_file(tmp_path, capsys):
-    """run delegates .ssp files to vsj_cosim.ssp.load_ssp; without that module it says so (exit 2)."""
-    if importlib.util.find_spec("vsj_cosim.ssp") is None:
+    """run delegates .ssp files to vsj_cosim.interop.ssp.load_ssp; without that module it says so (exit 2)."""
+    if importlib.util.find_spec("vsj_cosim.interop.ssp") is None:
         f = tmp_path / "x.ssp"
         f.write_bytes(b"PK")
         assert main(["run", str(f)]) == 2
-        assert "vsj_cosim.ssp" in capsys.readouterr().err
+        assert "vsj_cosim.interop.ssp" in capsys.readouterr().err
         return
     toml = tmp_path / "ol.toml"
     toml.write_text('name = "ol"\n[experiment]\nstop_time = 0.1\nstep = 0.001\n[instances.plant]\nfmu = "VSJPlant"\n'
@@ -214,7 +214,7 @@ def test_design_command(tmp_path, capsys):
 def test_progress_bar_on_a_terminal_and_lines_otherwise():
     import io
 
-    from vsj_cosim.progress import Progress
+    from vsj_cosim.output.progress import Progress
 
     class Tty(io.StringIO):
         def isatty(self):
@@ -275,7 +275,7 @@ def test_unreachable_scheduler_and_misused_options_exit_2(tmp_path, capsys, monk
     pytest.importorskip("distributed", reason="dask.distributed is not installed: --scheduler needs it")
     import socket
 
-    from vsj_cosim import sweep_dask
+    from vsj_cosim.study import sweep_dask
 
     monkeypatch.setattr(sweep_dask, "CONNECT_TIMEOUT_S", 1.0)
 
@@ -301,8 +301,8 @@ def test_export_ssp_of_a_sweep_needs_a_combination(tmp_path, capsys):
 
 
 def test_export_ssp_writes_the_chosen_combination(tmp_path, capsys):
-    from vsj_cosim.scenario import load_scenario
-    from vsj_cosim.ssp import load_ssp
+    from vsj_cosim.system.scenario import load_scenario
+    from vsj_cosim.interop.ssp import load_ssp
 
     label, combo = load_scenario(SCEN / "paper_open_loop.toml").combinations()[2]
     theta = combo.instances["plant"].parameters["theta_R_start"]

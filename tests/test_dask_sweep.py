@@ -7,9 +7,9 @@ import pytest
 distributed = pytest.importorskip("distributed")
 
 from conftest import ROOT  # noqa: E402
-from vsj_cosim.scenario import load_scenario  # noqa: E402
-from vsj_cosim.sweep import run_sweep  # noqa: E402
-from vsj_cosim.sweep_dask import run_sweep_anywhere, run_sweep_dask, seed_combinations  # noqa: E402
+from vsj_cosim.system.scenario import load_scenario  # noqa: E402
+from vsj_cosim.study.sweep import run_sweep  # noqa: E402
+from vsj_cosim.study.sweep_dask import run_sweep_anywhere, run_sweep_dask, seed_combinations  # noqa: E402
 
 SINE = ROOT / "scenarios" / "paper_sine.toml"
 

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from vsj_cosim.design import DEG, characteristic_curves, crank_synthesis, transmission_angle
+from vsj_cosim.vsj.design import DEG, characteristic_curves, crank_synthesis, transmission_angle
 
 E, D_T, L, D, L0, L1, L2, L3, F = 206e9, 3e-3, 51e-3, 8e-3, 5e-3, 14e-3, 34e-3, 12e-3, 0.1
 C = 3 * E * math.pi * D_T**4 * (L + D / 2) ** 2 / 8

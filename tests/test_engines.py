@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from conftest import built_fmu
-from vsj_cosim.compare import compare
-from vsj_cosim.engines import ENGINES, EngineError, EngineNotInstalled, get_engine
-from vsj_cosim.master import run_scenario
-from vsj_cosim.scenario import validate
-from vsj_cosim.ssp import write_ssp
+from vsj_cosim.study.compare import compare
+from vsj_cosim.interop.tools import ENGINES, EngineError, EngineNotInstalled, get_engine
+from vsj_cosim.master.run import run_scenario
+from vsj_cosim.system.scenario import validate
+from vsj_cosim.interop.ssp import write_ssp
 
 RECORD = ["a.phi_2", "a.w_2", "a.tau_J", "a.theta_R", "a.crank_stuck", "a.psi_stop", "a.tau_R_dist",
           "a.tau_M", "b.w_2", "b.tau_L", "b.psi", "b.tau_f"]
@@ -127,7 +127,7 @@ def test_missing_system_library_is_named(monkeypatch):
     """ECOS's wheel links Debian's libtbb12 without bundling it: without it the engine is reported as
     not installed, with the apt package to install, instead of failing inside the child process."""
     import ctypes.util
-    from vsj_cosim import engines
+    from vsj_cosim.interop import tools as engines
     monkeypatch.setattr(ctypes.util, "find_library", lambda name: None)
     assert "libtbb12" in engines.unavailable("ecos")
     assert engines.unavailable("libcosim") is None

@@ -1,8 +1,9 @@
-"""The compiled stepping loop (vsj_cosim.fastloop) against two independent Python loops.
+"""The compiled stepper (vsj_cosim.master.fastloop) on its own, against an independent Python loop.
 
-Oracles: (1) a naive loop written here, one fmpy getReal/setReal per connection, following the
-documented Gauss-Seidel / Jacobi semantics; (2) the package's pure-Python twin run_plan_python.
-The compiled loop must match both bit for bit, on two VSJPlant instances wired in a loop."""
+Oracle: a naive loop written here, one fmpy getReal/setReal per connection, following the documented
+Gauss-Seidel / Jacobi semantics. The compiled loop must match it bit for bit, on two VSJPlant
+instances wired in a loop. (The package's pure-Python backend, the same algorithm over the same plan,
+is compared with the compiled one bit for bit in tests/test_master_engine.py.)"""
 from __future__ import annotations
 
 import numpy as np
@@ -10,7 +11,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from vsj_cosim.fastloop import LoopError, run_plan, run_plan_python
+from vsj_cosim.master.fastloop import LoopError, run_plan
 
 STEP = 1e-3
 N_STEPS = 300
@@ -84,24 +85,23 @@ def naive_loop(slaves, conns, order, algorithm, n_steps, record) -> np.ndarray:
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
-def test_compiled_loop_matches_python_loops_bit_for_bit(plant, algorithm):
+def test_compiled_loop_matches_a_naive_python_loop_bit_for_bit(plant, algorithm):
     _md, _unzip, vr = plant
     conns, record = wiring(vr)
     results = {}
-    for engine in ("c", "python", "naive"):
+    for engine in ("c", "naive"):
         slaves = open_pair(plant)
         if engine == "naive":
             results[engine] = naive_loop(slaves, conns, [1, 0], algorithm, N_STEPS, record)
         else:
             res = run_plan(slaves, conns, [1, 0], algorithm=algorithm, start_time=0.0, step=STEP,
-                           n_steps=N_STEPS, record=record, engine=engine)
+                           n_steps=N_STEPS, record=record)
             assert res.n_warnings == 0
             np.testing.assert_array_equal(res.time, np.arange(N_STEPS + 1) * STEP)
             results[engine] = res.values
         close(slaves)
     assert results["c"].shape == (N_STEPS + 1, len(record))
-    assert np.array_equal(results["c"], results["python"])  # bit for bit, not approximately
-    assert np.array_equal(results["c"], results["naive"])
+    assert np.array_equal(results["c"], results["naive"])  # bit for bit, not approximately
     # The run is not trivial: the deflections move and the exchanged torque reaches plant b.
     assert np.ptp(results["c"][:, 0]) > 1e-4 and np.ptp(results["c"][:, 1]) > 1e-4
     assert set(np.unique(results["c"][:, 4])) <= {0.0, 1.0}
@@ -139,14 +139,13 @@ def test_preallocated_output_is_filled_in_place(plant):
         run_plan(slaves, conns, [0, 1], start_time=0.0, step=STEP, n_steps=50, record=record, out=out[:10])
 
 
-@pytest.mark.parametrize("engine", ["c", "python"])
-def test_step_failure_stops_with_instance_time_and_partial_record(plant, engine):
+def test_step_failure_stops_with_instance_time_and_partial_record(plant):
     """Stepping past the stopTime given to fmi2SetupExperiment makes VSJPlant's fmi2DoStep fail."""
     _md, _unzip, vr = plant
     conns, record = wiring(vr)
     slaves = open_pair(plant, stop_time=0.05)
     with pytest.raises(LoopError) as info:
-        run_plan(slaves, conns, [1, 0], start_time=0.0, step=STEP, n_steps=100, record=record, engine=engine)
+        run_plan(slaves, conns, [1, 0], start_time=0.0, step=STEP, n_steps=100, record=record)
     close(slaves)
     err = info.value
     assert (err.instance, err.function, err.status, err.steps_done) == (1, "fmi2DoStep", 3, 50)
@@ -155,15 +154,13 @@ def test_step_failure_stops_with_instance_time_and_partial_record(plant, engine)
     assert len(err.time_values) == 51
 
 
-@pytest.mark.parametrize("engine", ["c", "python"])
-def test_setting_a_fixed_parameter_in_the_loop_is_reported(plant, engine):
+def test_setting_a_fixed_parameter_in_the_loop_is_reported(plant):
     """An Integer connection into a fixed parameter: fmi2SetInteger must fail at the first step."""
     _md, _unzip, vr = plant
     conns = [(0, vr["psi_stop"], 1, vr["springLaw"], "Integer")]
     slaves = open_pair(plant)
     with pytest.raises(LoopError) as info:
-        run_plan(slaves, conns, [0, 1], start_time=0.0, step=STEP, n_steps=10, record=[(0, vr["psi"], "Real")],
-                 engine=engine)
+        run_plan(slaves, conns, [0, 1], start_time=0.0, step=STEP, n_steps=10, record=[(0, vr["psi"], "Real")])
     close(slaves)
     assert (info.value.instance, info.value.function, info.value.steps_done) == (1, "fmi2SetInteger", 0)
 
@@ -181,18 +178,16 @@ def test_malformed_plans_are_rejected_before_any_call(plant):
             run_plan(slaves, [(0, 1, 2, 0, "Real")], [0, 1], **base)
         with pytest.raises(ValueError, match="algorithm"):
             run_plan(slaves, [], [0, 1], algorithm="newton", **base)
-        with pytest.raises(ValueError, match="engine"):
-            run_plan(slaves, [], [0, 1], engine="rust", **base)
         with pytest.raises(ValueError, match="step"):
-            run_plan_python(slaves, [], [0, 1], start_time=0.0, step=0.0, n_steps=5, record=[])
+            run_plan(slaves, [], [0, 1], start_time=0.0, step=0.0, n_steps=5, record=[])
     finally:
         close(slaves)
 
 
 def test_scenario_tables_index_instances_by_stepping_order(plant, tmp_path):
     """The tables for a scenario file: slave index = position in the given order."""
-    from vsj_cosim.fastloop import scenario_tables
-    from vsj_cosim.scenario import load_scenario
+    from vsj_cosim.master.plan import scenario_tables
+    from vsj_cosim.system.scenario import load_scenario
 
     _md, _unzip, vr = plant
     path = tmp_path / "two.toml"
@@ -208,7 +203,7 @@ def test_the_c_library_checks_its_plan_itself():
     """A plan that bypasses the Python checks (NULL functions, bad order) is refused by the C side."""
     import ctypes
 
-    from vsj_cosim import fastloop
+    from vsj_cosim.master import fastloop
 
     lib = fastloop.load_library()
     instances = (fastloop._Instance * 1)()

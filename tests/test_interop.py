@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, built_fmu
-from vsj_cosim.compare import compare
-from vsj_cosim.engines import get_engine
-from vsj_cosim.master import run_scenario
-from vsj_cosim.scenario import load_scenario, validate
-from vsj_cosim.ssp import write_ssp
+from vsj_cosim.study.compare import compare
+from vsj_cosim.interop.tools import get_engine
+from vsj_cosim.master.run import run_scenario
+from vsj_cosim.system.scenario import load_scenario, validate
+from vsj_cosim.interop.ssp import write_ssp
 
 SAME_ALGORITHM_RTOL = 1e-9  # relative to each variable's peak magnitude, see vsj_cosim/compare.py
 OUR_FMUS = ["VSJPlant", "VSJStiffnessController", "VSJSignal"]
@@ -141,7 +141,7 @@ def test_fmutool_check_reports_no_problem(fmu_dir, name):
 # ------------------------------------------------------------------ the command line
 @pytest.mark.needs_engine("ecos", "libcosim")
 def test_cli_export_and_compare(tmp_path, fmu_dir):
-    from vsj_cosim.cli import main
+    from vsj_cosim.cli.main import main
     for name in OUR_FMUS:
         built_fmu(fmu_dir, name)
     assert main(["export-ssp", "paper_sine", "--stop-time", "0.1", "-o", str(tmp_path / "x.ssp")]) == 0
@@ -162,7 +162,7 @@ def test_cli_export_and_compare(tmp_path, fmu_dir):
 
 
 def test_cli_compare_names_a_missing_engine(tmp_path, monkeypatch, capsys):
-    from vsj_cosim.cli import main
+    from vsj_cosim.cli.main import main
     monkeypatch.setitem(sys.modules, "ecospy", None)
     assert main(["compare", "paper_sine", "--stop-time", "0.05", "--tool", "ecos", "--out", str(tmp_path)]) == 3
     assert "pip install ecospy" in capsys.readouterr().err

@@ -9,8 +9,8 @@ import pytest
 
 from scenario_files import write_scenario
 from vsj_cosim.errors import SimulationError
-from vsj_cosim.master import plan_order, run_scenario
-from vsj_cosim.scenario import load_scenario
+from vsj_cosim.master.run import plan_order, run_scenario
+from vsj_cosim.system.scenario import load_scenario
 
 TAU1, TAU2, H, U = 0.2, 0.3, 0.01, 1.0
 

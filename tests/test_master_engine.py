@@ -1,4 +1,4 @@
-"""run_scenario's two stepping loops: engine="c" (vsj_cosim.fastloop) and engine="python" give the same
+"""run_scenario's two stepping loops: engine="c" (vsj_cosim.master.fastloop) and engine="python" give the same
 record bit for bit, the same failures and partial records, report progress, and fall back cleanly."""
 from __future__ import annotations
 
@@ -9,10 +9,10 @@ import pytest
 
 from conftest import ROOT
 from scenario_files import write_scenario
-from vsj_cosim import loop_compiled
+from vsj_cosim.master import step_compiled as loop_compiled
 from vsj_cosim.errors import SimulationError
-from vsj_cosim.master import rows_written, run_scenario
-from vsj_cosim.scenario import load_scenario
+from vsj_cosim.master.run import rows_written, run_scenario
+from vsj_cosim.system.scenario import load_scenario
 
 SINE = ROOT / "scenarios" / "paper_sine.toml"
 # Integer and Boolean outputs of the plant, besides the scenario's own Real and Boolean columns
@@ -106,7 +106,7 @@ def test_rows_written_counts_the_leading_written_rows():
 
 
 def test_falls_back_to_python_with_one_notice(monkeypatch):
-    import vsj_cosim.fastloop as fastloop
+    import vsj_cosim.master.fastloop as fastloop
 
     def no_compiler():
         raise fastloop.FastLoopBuildError("no C compiler found (tried $CC, cc, gcc, clang)\nsecond line")
@@ -127,12 +127,12 @@ def test_unknown_engine_is_refused():
         run_scenario(sine(), engine="fortran")
 
 
-# ---------------------------------------------------------------- setup caches (vsj_cosim.fmus)
+# ---------------------------------------------------------------- setup caches (vsj_cosim.fmi.fmus)
 
 def test_extraction_cache_is_keyed_by_content(tmp_path, monkeypatch, plant_fmu, signal_fmu):
     import shutil
 
-    from vsj_cosim import fmus
+    from vsj_cosim.fmi import fmus
 
     monkeypatch.setenv(fmus.UNZIP_CACHE_ENV, str(tmp_path / "cache"))
     plant, signal = plant_fmu, signal_fmu
@@ -159,21 +159,21 @@ def test_concurrent_processes_extract_one_fmu_into_one_folder(tmp_path, plant_fm
     import sys
 
     plant = plant_fmu
-    code = "import sys; from vsj_cosim.fmus import unzipped; print(unzipped(sys.argv[1]))"
+    code = "import sys; from vsj_cosim.fmi.fmus import unzipped; print(unzipped(sys.argv[1]))"
     env = {**os.environ, "VSJ_UNZIP_CACHE": str(tmp_path / "cache"), "PYTHONPATH": str(ROOT)}
     procs = [subprocess.Popen([sys.executable, "-c", code, str(plant)], stdout=subprocess.PIPE, text=True, env=env)
              for _ in range(4)]
     outs = {p.communicate()[0].strip() for p in procs}
     assert all(p.returncode == 0 for p in procs)
     assert len(outs) == 1 and Path(outs.pop(), "modelDescription.xml").is_file()
-    from vsj_cosim.fmus import content_hash
+    from vsj_cosim.fmi.fmus import content_hash
 
     assert [p.name for p in (tmp_path / "cache").iterdir()] == [content_hash(plant)]  # no temporary folders left
 
 
 def test_runs_from_the_cache_match_a_fresh_extraction(tmp_path, monkeypatch):
     """A run from a just-filled, empty cache and one from the filled cache record the same values."""
-    from vsj_cosim import fmus
+    from vsj_cosim.fmi import fmus
 
     monkeypatch.setenv(fmus.UNZIP_CACHE_ENV, str(tmp_path / "cache"))
     sc = sine("experiment.stop_time=0.1")
@@ -183,8 +183,8 @@ def test_runs_from_the_cache_match_a_fresh_extraction(tmp_path, monkeypatch):
 
 
 def test_cli_header_names_the_fallback_engine(tmp_path, monkeypatch, capsys):
-    import vsj_cosim.fastloop as fastloop
-    from vsj_cosim.cli import main
+    import vsj_cosim.master.fastloop as fastloop
+    from vsj_cosim.cli.main import main
 
     def no_compiler():
         raise fastloop.FastLoopBuildError("no C compiler found (tried $CC, cc, gcc, clang)")

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from vsj_cosim.metrics import fmt, step_response, tracking
+from vsj_cosim.study.metrics import fmt, step_response, tracking
 
 
 def test_tracking_error_of_a_known_offset():

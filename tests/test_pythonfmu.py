@@ -10,8 +10,8 @@ import pytest
 
 from conftest import ROOT
 from scenario_files import write_scenario
-from vsj_cosim.master import run_scenario
-from vsj_cosim.scenario import load_scenario
+from vsj_cosim.master.run import run_scenario
+from vsj_cosim.system.scenario import load_scenario
 
 pytest.importorskip("pythonfmu", reason="pythonfmu (PyPI) is needed to build an FMU with an independent tool")
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from conftest import ROOT
-from vsj_cosim.cli import main
+from vsj_cosim.cli.main import main
 
 BASE = '''
 name = "v"

@@ -14,9 +14,9 @@ import fmpy.ssp
 import fmpy.ssp.ssd
 from conftest import ROOT, built_fmu
 from vsj_cosim.errors import ScenarioError
-from vsj_cosim.master import run_scenario
-from vsj_cosim.scenario import load_scenario, validate
-from vsj_cosim.ssp import NS, PARAMETER_SET, load_ssp, read_ssp, write_ssp
+from vsj_cosim.master.run import run_scenario
+from vsj_cosim.system.scenario import load_scenario, validate
+from vsj_cosim.interop.ssp import NS, PARAMETER_SET, load_ssp, read_ssp, write_ssp
 
 SCHEMA_DIR = Path(fmpy.ssp.__file__).parent / "schema"
 

@@ -4,8 +4,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .fmi.types import status_name
+
 if TYPE_CHECKING:
-    from .master import Result
+    from .master.run import Result
 
 
 class ScenarioError(Exception):
@@ -30,7 +32,7 @@ class SimulationError(Exception):
         self.status = status
         self.log = log
         self.partial = partial
-        label = STATUS_NAMES.get(status, f"status {status}")
+        label = status_name(status)
         msg = f"instance '{instance}': {function} returned {label} at t = {time:.9g} s"
         if log:
             msg += "; FMU log: " + " | ".join(log)
@@ -38,5 +40,3 @@ class SimulationError(Exception):
             msg += " (the FMU logged no message)"
         super().__init__(msg)
 
-
-STATUS_NAMES = {0: "fmi2OK", 1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal", 5: "fmi2Pending"}

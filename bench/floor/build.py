@@ -14,9 +14,9 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
 
-from vsj_cosim.fastloop.plan import TYPE_CODES, compile_plan
-from vsj_cosim.master import plan_order
-from vsj_cosim.scenario import Scenario
+from vsj_cosim.master.plan import TYPE_CODES, compile_plan
+from vsj_cosim.master.run import plan_order
+from vsj_cosim.system.scenario import Scenario
 
 from vsj_cosim import fmubuild
 
@@ -85,7 +85,7 @@ def plan_header(scenario: Scenario) -> tuple[str, list[str]]:
     var = scenario.variables
     models = []
     for name in order:
-        from vsj_cosim.fmus import model_description  # noqa: PLC0415
+        from vsj_cosim.fmi.fmus import model_description  # noqa: PLC0415
 
         md = model_description(scenario.instances[name].fmu)
         models.append((name, md.coSimulation.modelIdentifier, md.guid))
@@ -154,7 +154,7 @@ def build_floor(scenario: Scenario, work: Path) -> Path:
     (work / "floor_plan.h").write_text(header)
     fmu_of = {}
     for spec in scenario.instances.values():
-        from vsj_cosim.fmus import model_description  # noqa: PLC0415
+        from vsj_cosim.fmi.fmus import model_description  # noqa: PLC0415
 
         fmu_of[model_description(spec.fmu).coSimulation.modelIdentifier] = spec.fmu
     objects = [str(model_object(name, fmu_of[name], work)) for name in model_names]

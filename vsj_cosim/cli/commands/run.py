@@ -1,0 +1,50 @@
+"""vsj-cosim run SCENARIO: build missing FMUs, run, write results/metrics/plots into the output folder."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ...master.run import ENGINES
+from ..runner import execute
+from ...study.sweep_dask import DaskNotInstalled, SchedulerUnreachable
+from .common import add_scenario_options, load, overrides_of
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("run", help="run a scenario (.toml or .ssp) and write results, metrics and plots",
+                       description="Run a scenario and write results.csv (units in the header), metrics.json, "
+                                   "PNG plots and scenario.resolved.toml into the output folder. A sweep runs "
+                                   "every combination in parallel, one sub-folder each, plus a summary.")
+    p.add_argument("scenario", help="scenario file, or the name of a shipped one (see vsj-cosim list)")
+    p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/<scenario name>/)")
+    add_scenario_options(p)
+    p.add_argument("--no-plot", action="store_true", help="do not write PNG plots")
+    p.add_argument("--jobs", type=int, metavar="N", help="parallel workers for a sweep (default: all cores)")
+    p.add_argument("--engine", choices=ENGINES, default="c",
+                   help="stepping loop: c = compiled (default; falls back to python, with a notice, if it cannot "
+                        "be compiled), python = pure-Python loop for debugging; results are identical")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run a sweep's combinations on the Dask cluster with this scheduler address (e.g. "
+                        "tcp://10.0.0.5:8786; needs dask.distributed) instead of local worker processes")
+    p.add_argument("--ship-fmus", action="store_true",
+                   help="with --scheduler: send the FMU files to the workers (for clusters without a shared "
+                        "file system)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.jobs is not None and args.jobs < 1:
+        print(f"vsj-cosim: error: --jobs must be >= 1, got {args.jobs}", file=sys.stderr)
+        return 2
+    if args.ship_fmus and not args.scheduler:
+        print("vsj-cosim: error: --ship-fmus needs --scheduler ADDRESS", file=sys.stderr)
+        return 2
+    sc = load(args.scenario, overrides_of(args))
+    out = args.out or Path("results") / sc.name
+    try:
+        return execute(sc, out, make_plots=not args.no_plot, jobs=args.jobs, engine=args.engine,
+                       scheduler=args.scheduler, ship_fmus=args.ship_fmus)
+    except (DaskNotInstalled, SchedulerUnreachable) as exc:
+        print(f"vsj-cosim: error: --scheduler: {exc}", file=sys.stderr)
+        return 2

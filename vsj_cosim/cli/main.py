@@ -1,0 +1,66 @@
+"""The `vsj-cosim` command line. Each subcommand lives in vsj_cosim/commands/<name>.py and exposes
+add_parser(subparsers) and run(args) -> int. User errors exit with status 2 and one message, no traceback."""
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+
+from .. import __version__
+from ..errors import ScenarioError
+from ..fmi.fmus import BuildFailed
+
+# Modules other contributors add (export_ssp, compare) are registered only if present.
+COMMAND_MODULES = ["run", "validate", "list_scenarios", "build", "design", "export_ssp", "compare"]
+OPTIONAL = {"export_ssp", "compare"}
+
+
+def _commands():
+    out = []
+    for name in COMMAND_MODULES:
+        try:
+            out.append(importlib.import_module(f"vsj_cosim.cli.commands.{name}"))
+        except ModuleNotFoundError as exc:
+            if name in OPTIONAL and exc.name == f"vsj_cosim.cli.commands.{name}":
+                continue
+            raise
+    return out
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="vsj-cosim",
+        description="Co-simulation of the SCM-VSJ variable stiffness joint (FMI 2.0 FMUs, fmpy master).",
+        epilog="Start with: vsj-cosim list, then vsj-cosim run scenarios/paper_sine.toml")
+    parser.add_argument("--version", action="version", version=f"vsj-cosim {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for module in _commands():
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except ScenarioError as exc:
+        print(f"vsj-cosim: error: {exc}", file=sys.stderr)
+        return 2
+    except BuildFailed as exc:
+        print(f"vsj-cosim: error: building the FMUs failed: {exc}", file=sys.stderr)
+        return 1
+    except BrokenPipeError:  # e.g. `vsj-cosim list | head`: not an error worth a traceback
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    except KeyboardInterrupt:
+        print("vsj-cosim: interrupted (files already written are complete; none is half-written)", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,168 @@
+"""`vsj-cosim run`: run a scenario (or its sweep) and write every output into one folder."""
+from __future__ import annotations
+
+import json
+import re
+import sys
+from pathlib import Path
+from typing import Callable
+
+from ..output import plots, report
+from ..output.atomic import write_text
+from ..errors import SimulationError
+from ..master.run import Result, compiled_loop_available, run_scenario
+from ..study.metrics import MetricResult, evaluate_all
+from ..output.progress import Progress
+from ..output.results import _clean, run_info, write_csv, write_metrics, write_resolved
+from ..system.scenario import PlotSpec, Scenario
+from ..study.sweep_dask import run_sweep_anywhere
+
+
+def say(msg: str = "") -> None:
+    print(msg, flush=True)
+
+
+def write_run(out: Path, sc: Scenario, result: Result, metrics: list[MetricResult], make_plots: bool) -> list[str]:
+    """All outputs of one run into `out`; returns the file names written."""
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(out / "results.csv", result)
+    write_metrics(out / "metrics.json", sc, result, metrics)
+    write_resolved(out / "scenario.resolved.toml", sc)
+    names = ["results.csv", "metrics.json", "scenario.resolved.toml"]
+    if make_plots and len(result.time):
+        names += write_plots(out, sc.plots, lambda spec, path: plots.plot_run(spec, result, sc.name, path))
+    remove_stale_plots(out, names)
+    return names
+
+
+def write_plots(out: Path, specs: list[PlotSpec], draw: Callable[[PlotSpec, Path], None]) -> list[str]:
+    """draw(spec, path) for every plot of the scenario, each under its own file name; returns the names."""
+    names = []
+    for i, spec in enumerate(specs):
+        names.append(plots.file_name(spec, i))
+        draw(spec, out / names[-1])
+    return names
+
+
+def metrics_of(sc: Scenario, result: Result) -> list[MetricResult]:
+    """The scenario's metrics; none for a run that failed before its first step (one row)."""
+    return evaluate_all(sc.metrics, result) if len(result.time) > 1 else []
+
+
+def remove_stale_plots(out: Path, written: list[str]) -> None:
+    """Plots of an earlier run into the same folder would look like this run's: remove them."""
+    for old in list(out.glob("fig*.png")) + list(out.glob("plot*.png")):
+        if old.name not in written:
+            old.unlink()
+
+
+def folder_name(label: str) -> str:
+    return re.sub(r"[^A-Za-z0-9.+-]+", "_", label).strip("_") or "run"
+
+
+def unique_folders(labels: list[str]) -> list[str]:
+    """Sub-folder names from labels; a clash after sanitizing gets a numeric suffix."""
+    out: list[str] = []
+    for label in labels:
+        name, n = folder_name(label), 2
+        base = name
+        while name in out:
+            name, n = f"{base}_{n}", n + 1
+        out.append(name)
+    return out
+
+
+ENGINE_TEXT = {"c": "c (compiled stepping loop, vsj_cosim.master.fastloop)", "python": "python (pure-Python stepping loop)"}
+
+
+def execute(sc: Scenario, out: Path, make_plots: bool = True, jobs: int | None = None, engine: str = "c",
+            scheduler: str | None = None, ship_fmus: bool = False) -> int:
+    """Run the scenario (a sweep: every combination, on this machine's cores or on the Dask scheduler
+    at `scheduler`) and write every output under `out`; returns the exit status."""
+    combos = sc.combinations()
+    for line in report.header(sc, len(combos)):
+        say(line)
+    if engine == "c" and not compiled_loop_available(lambda msg: say(f"  {msg}")):
+        engine = "python"  # said why; the workers of a sweep would fall back silently
+    say(f"  engine: {ENGINE_TEXT[engine]}")
+    if len(combos) == 1:
+        if scheduler:
+            say("  note: --scheduler applies to sweeps; this single run runs here")
+        return _single(sc, out, make_plots, engine)
+    where = f"Dask scheduler {scheduler}" + (" (FMUs shipped)" if ship_fmus else "") if scheduler else \
+        f"local worker processes ({jobs or 'one per core'})"
+    say(f"  sweep runs on: {where}")
+    return _sweep(sc, combos, out, make_plots, jobs, engine, scheduler, ship_fmus)
+
+
+def _single(sc: Scenario, out: Path, make_plots: bool, engine: str) -> int:
+    bar = Progress(f"running {sc.name}")
+    try:
+        result = run_scenario(sc, progress=bar, engine=engine)
+        error = ""
+    except SimulationError as exc:
+        result, error = exc.partial, str(exc)
+    finally:
+        bar.done()
+    if result is None:
+        print(f"vsj-cosim: error: {error}", file=sys.stderr)
+        print("  nothing was recorded (the failure happened before the first sample)", file=sys.stderr)
+        return 1
+    metrics = metrics_of(sc, result)
+    names = write_run(out, sc, result, metrics, make_plots)
+    say(f"  run: {result.steps} steps in {result.wall_time:.2f} s wall time ({result.engine} loop)"
+        + (f", {result.warnings} FMU warning(s)" if result.warnings else ""))
+    if metrics:
+        say("metrics (paper values beside ours):")
+        for line in report.metrics_table(metrics):
+            say(line)
+    say(f"wrote {out}/: {', '.join(names)}")
+    if error:
+        print(f"vsj-cosim: error: {error}", file=sys.stderr)
+        print(f"  the {len(result.time)} rows recorded up to the failure are in {out / 'results.csv'} "
+              "(metrics.json says status \"failed\")", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _sweep(sc: Scenario, combos, out: Path, make_plots: bool, jobs: int | None, engine: str,
+           scheduler: str | None, ship_fmus: bool) -> int:
+    bar = Progress(f"sweep {sc.name}", delay=0.0)
+    results = run_sweep_anywhere(combos, scheduler=scheduler, jobs=jobs, engine=engine, ship_fmus=ship_fmus,
+                                 progress=lambda done, n, label: bar(done / n, f"{done}/{n} ({label})"))
+    bar.done()
+    rows, runs, failed = [], [], 0
+    folders = unique_folders([label for label, _sc in combos])
+    for (label, combo), (_l, result, error), folder in zip(combos, results, folders):
+        sub = out / folder
+        if result is None:
+            rows.append((label, [], error))
+            failed += 1
+            continue
+        metrics = metrics_of(combo, result)
+        write_run(sub, combo, result, metrics, make_plots)
+        rows.append((label, metrics, error))
+        runs.append((label, result))
+        failed += bool(error)
+    summary = {"scenario": sc.name, "paper": sc.paper, "notes": sc.notes, "algorithm": sc.algorithm,
+               "combinations": [{"label": label, "folder": folder, "error": err,
+                                 "metrics": [m.as_dict() for m in metrics]}
+                                for (label, metrics, err), folder in zip(rows, folders)]}
+    if runs:
+        summary.update({k: v for k, v in run_info(sc, runs[0][1]).items() if k in ("order", "order_reason")})
+    write_text(out / "summary.json", json.dumps(_clean(summary), indent=2) + "\n")
+    write_text(out / "summary.txt", "\n".join(report.sweep_table(rows)) + "\n")
+    write_resolved(out / "scenario.resolved.toml", sc)
+    names = ["summary.json", "summary.txt", "scenario.resolved.toml"]
+    if make_plots and runs:
+        drawn = [r for r in runs if len(r[1].time)]
+        names += write_plots(out, sc.plots, lambda spec, path: plots.plot_sweep(spec, drawn, sc.name, path))
+    remove_stale_plots(out, names)
+    say("metrics per combination:")
+    for line in report.sweep_table(rows):
+        say(line)
+    say(f"wrote {out}/: {', '.join(names)} and one sub-folder per combination")
+    for label, _m, err in rows:
+        if err:
+            print(f"vsj-cosim: error: combination {label}: {err}", file=sys.stderr)
+    return 1 if failed else 0

@@ -1,0 +1,137 @@
+"""Locating FMUs named in scenario files, building ours on demand, reading model descriptions, and
+the persistent cache of extracted FMUs."""
+from __future__ import annotations
+
+import functools
+import hashlib
+import io
+import os
+import shutil
+import subprocess
+import tempfile
+from contextlib import redirect_stdout
+from pathlib import Path
+from typing import Callable
+
+import fmpy
+from fmpy.model_description import ModelDescription
+
+from .. import fmubuild
+from ..resources import cache_dir
+
+
+def own_fmu_names() -> list[str]:
+    """FMUs this package can build: folders of fmu_src/ holding a model.toml."""
+    return fmubuild.model_names()
+
+
+class BuildFailed(Exception):
+    """Compiling one of our FMUs failed (compiler output in the message)."""
+
+
+def build(names: list[str] | None = None, force: bool = False, log: Callable[[str], None] = print) -> list[Path]:
+    """Build our FMUs into the per-user cache (incremental: up-to-date ones are left alone)."""
+    try:
+        return fmubuild.build_all(names, force=force, log=log)
+    except fmubuild.BuildError as exc:
+        raise BuildFailed(str(exc)) from None
+    except subprocess.CalledProcessError as exc:
+        detail = (exc.stderr or b"").decode(errors="replace") if isinstance(exc.stderr, bytes) else (exc.stderr or "")
+        raise BuildFailed(f"{' '.join(map(str, exc.cmd))} failed:\n{detail}") from None
+
+
+def own_fmu_path(name: str) -> Path:
+    return fmubuild.default_out() / f"{name}.fmu"
+
+
+def resolve_fmu(value: str, scenario_path: Path) -> Path:
+    """`fmu = "VSJPlant"` -> our build; a value ending in .fmu -> a path relative to the scenario file."""
+    if value.endswith(".fmu"):
+        p = Path(value)
+        return (p if p.is_absolute() else scenario_path.parent / p).resolve()
+    return own_fmu_path(value)
+
+
+def ensure_built(names: list[str], log: Callable[[str], None] = lambda _msg: None) -> None:
+    if names:
+        build(sorted(set(names)), log=log)
+
+
+@functools.lru_cache(maxsize=64)
+def _read(path: str, mtime_ns: int, size: int) -> ModelDescription:
+    # fmpy prints validation chatter for some FMUs; keep the CLI output clean.
+    with redirect_stdout(io.StringIO()):
+        return fmpy.read_model_description(path, validate=False)
+
+
+def model_description(path: Path) -> ModelDescription:
+    """The parsed model description, cached per process by (path, mtime, size): a rebuilt FMU is re-read.
+    Callers must not modify the returned object (it is shared)."""
+    st = Path(path).stat()
+    return _read(str(path), st.st_mtime_ns, st.st_size)
+
+
+# ------------------------------------------------------------------------------ extracted FMU cache
+# Extracting an FMU and deleting the folder again cost about 3 ms per FMU and run. Each FMU is
+# therefore extracted once into a folder named by the SHA-256 of the .fmu file's bytes: a changed
+# FMU has a new hash and so a new folder, and a folder is never modified once it is in place.
+
+UNZIP_CACHE_ENV = "VSJ_UNZIP_CACHE"
+
+
+@functools.lru_cache(maxsize=256)
+def _content_hash(path: str, mtime_ns: int, size: int) -> str:
+    with open(path, "rb") as f:
+        return hashlib.file_digest(f, "sha256").hexdigest()
+
+
+def content_hash(fmu: Path) -> str:
+    """SHA-256 of the file's bytes (hashed once per process per (path, mtime, size))."""
+    st = Path(fmu).stat()
+    return _content_hash(str(fmu), st.st_mtime_ns, st.st_size)
+
+
+def unzip_cache_dir(fmu: Path) -> Path:
+    """$VSJ_UNZIP_CACHE if set, else unzipped/ in the per-user cache (private: we load its binaries)."""
+    override = os.environ.get(UNZIP_CACHE_ENV)
+    if override:
+        return Path(override)
+    return cache_dir("unzipped")
+
+
+_UNZIPPED: dict[tuple[str, int, int, str | None], Path] = {}  # (path, mtime, size, $VSJ_UNZIP_CACHE) -> folder
+
+
+def unzipped(fmu: Path) -> Path:
+    """The folder holding the extracted FMU, extracted now if it is not in the cache yet.
+
+    Safe for concurrent processes: each extracts into its own temporary folder beside the cache
+    entry and renames it into place atomically; a process that loses the race uses the winner's."""
+    st = os.stat(fmu)
+    key = (str(fmu), st.st_mtime_ns, st.st_size, os.environ.get(UNZIP_CACHE_ENV))
+    known = _UNZIPPED.get(key)
+    if known is not None and known.is_dir():  # still there (the cache may have been deleted)
+        return known
+    fmu = Path(fmu)
+    cache = unzip_cache_dir(fmu)
+    target = cache / _content_hash(*key[:3])
+    if not target.is_dir():
+        _extract_into(fmu, cache, target)
+    _UNZIPPED[key] = target
+    return target
+
+
+def _extract_into(fmu: Path, cache: Path, target: Path) -> None:
+    cache.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name[:16]}.", dir=cache))
+    try:
+        fmpy.extract(str(fmu), unzipdir=str(tmp))
+        os.chmod(tmp, 0o755)  # mkdtemp makes it private; the content is not secret
+        try:
+            os.rename(tmp, target)
+        except OSError:
+            if not target.is_dir():  # not a lost race: a real failure
+                raise
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)

@@ -1,0 +1,80 @@
+"""Flat view of an FMU's model variables (type, causality, unit, min/max), read once through fmpy."""
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from pathlib import Path
+
+from . import fmus
+from .types import NUMERIC
+
+BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+
+
+@dataclass(frozen=True)
+class VariableInfo:
+    name: str
+    vr: int
+    type: str            # Real | Integer | Boolean | String | Enumeration
+    causality: str
+    variability: str
+    unit: str            # "" when the FMU declares none
+    base: tuple | None   # (exponents..., factor, offset) from the unit definition, if any
+    min: float | None
+    max: float | None
+    start: float | int | bool | str | None
+    description: str
+
+    def same_unit(self, other: "VariableInfo") -> bool:
+        """Equal names, or unit definitions with the same base-unit exponents, factor and offset."""
+        if self.unit == other.unit:
+            return True
+        return self.base is not None and other.base is not None and self.base == other.base
+
+
+def _number(text, typ: str):
+    if text is None:
+        return None
+    if typ == "Real":
+        return float(text)
+    if typ in ("Integer", "Enumeration"):
+        return int(text)
+    if typ == "Boolean":
+        return text in (True, "true", "1", 1)
+    return text
+
+
+@functools.lru_cache(maxsize=64)
+def _table(path: str, mtime: float) -> dict[str, VariableInfo]:
+    md = fmus.model_description(Path(path))
+    if md.fmiVersion != "2.0":
+        raise ValueError(f"FMI version {md.fmiVersion}: only FMI 2.0 is supported")
+    if md.coSimulation is None:
+        raise ValueError("the FMU does not support co-simulation")
+    bases = {}
+    for u in md.unitDefinitions:
+        b = u.baseUnit
+        if b is not None:
+            bases[u.name] = tuple(getattr(b, k, 0) for k in BASE_UNITS) + (float(b.factor), float(b.offset))
+    out = {}
+    for v in md.modelVariables:
+        dt = v.declaredType
+        unit = v.unit or (dt.unit if dt is not None and getattr(dt, "unit", None) else "") or ""
+        vmin = v.min if v.min is not None else (getattr(dt, "min", None) if dt is not None else None)
+        vmax = v.max if v.max is not None else (getattr(dt, "max", None) if dt is not None else None)
+        num = v.type if v.type != "Boolean" else "Real"
+        out[v.name] = VariableInfo(
+            name=v.name, vr=v.valueReference, type=v.type, causality=v.causality,
+            variability=v.variability or "continuous", unit=unit, base=bases.get(unit),
+            min=None if vmin is None or v.type not in NUMERIC else _number(vmin, num),
+            max=None if vmax is None or v.type not in NUMERIC else _number(vmax, num),
+            start=_number(v.start, v.type), description=v.description or "")
+    return out
+
+
+def variable_table(fmu: Path) -> dict[str, VariableInfo]:
+    return _table(str(fmu), fmu.stat().st_mtime)
+
+
+def log_categories(fmu: Path) -> list[str]:
+    return [c.name for c in fmus.model_description(fmu).logCategories]

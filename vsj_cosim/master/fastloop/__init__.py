@@ -1,0 +1,177 @@
+"""The compiled stepper (backend "c") over fmpy-loaded FMI 2.0 co-simulation slaves.
+
+fmpy still extracts, loads, instantiates and initializes the FMUs; run_plan then steps them in C,
+calling each FMU's fmi2DoStep / fmi2Get* / fmi2Set* through function pointers taken from the
+slave's shared library, and records into a numpy array. Its pure-Python twin is the master's
+Python backend (vsj_cosim.master.step_python over vsj_cosim.master.layout): the same plan
+(vsj_cosim.master.plan.compile_plan, mirrored in fastloop.c), the same calls in the same order,
+the same result bit for bit (tests/test_master_engine.py).
+
+Python API (what vsj_cosim.master.run calls):
+
+    from vsj_cosim.master.fastloop import run_plan, LoopResult, LoopError
+
+    result = run_plan(
+        slaves,                  # Sequence[fmpy.fmi2.FMU2Slave], instantiated and initialized
+                                 #   (fmi2ExitInitializationMode done); index i = position here
+        connections,             # Sequence[(src_index, src_vr, dst_index, dst_vr, type)],
+                                 #   type "Real" | "Integer" | "Boolean" ("Enumeration" = Integer)
+        order,                   # Sequence[int]: every slave index once, the stepping order
+        algorithm="gauss-seidel",  # or "jacobi"
+        start_time=0.0,          # t_k = start_time + k * step is passed to fmi2DoStep (no drift)
+        step=1e-3,               # communication step size
+        n_steps=2000,            # number of communication steps
+        record=[(0, vr, "Real"), ...],  # Sequence[(instance_index, vr, type)] = the columns
+        out=None,                # optional preallocated float64 C-contiguous (n_steps+1, len(record))
+    )
+    result.time       # ndarray (n_steps + 1,): start_time + k * step
+    result.values     # ndarray (n_steps + 1, len(record)): row 0 at start_time (before any step),
+                      #   row k + 1 after step k; Integer/Boolean columns as 0/1 floats
+    result.n_warnings # number of calls that returned fmi2Warning (the run goes on after those)
+
+    On fmi2Discard / fmi2Error / fmi2Fatal from any call the run stops and LoopError is raised with
+    .instance (slave index), .time (communication point), .function ("fmi2DoStep", "fmi2GetReal",
+    ...), .status, .steps_done, .time_values / .values (rows 0..steps_done, copies).
+    ValueError for a malformed plan (bad index, type, order, step).
+
+For a Scenario: `connections, record = scenario_tables(scenario, order)` (slave i = order[i],
+record columns = scenario.record), e.g. in master.run_scenario after initialization:
+
+    slaves = [runtimes[name].slave for name in order]
+    conns, rec = scenario_tables(scenario, order)
+    res = run_plan(slaves, conns, range(len(order)), algorithm=scenario.algorithm, start_time=t0,
+                   step=h, n_steps=n_steps, record=rec)   # LoopError -> SimulationError
+    # res.values[:, j] is scenario.record[j] (cast Integer columns to int32, Boolean to bool)
+
+Call sequence (identical in both backends; see fastloop.h):
+    a value store per type; each instance "fetches" (one fmi2Get<T> per type) the sources of its
+    outgoing connections then its recorded variables; "push" into d = one fmi2Set<T> per type of
+    d's connected inputs, in connection order, from the store.
+    before step 0: every instance fetches (in order); row 0 = the store.
+    gauss-seidel: for d in order: push d -> fmi2DoStep(d, t, step, noSetFMUStatePriorToCurrentPoint=True)
+                  -> fetch d
+    jacobi:       push all (in order) -> fmi2DoStep all (in order) -> fetch all (in order)
+    row k + 1 = the store after step k.
+The initial exchange of values during initialization mode is the caller's business.
+
+The library is compiled on first use into fastloop/ in the per-user cache (or $VSJ_FASTLOOP_DIR) with the
+machine's C compiler and fmpy's FMI headers; `python -m vsj_cosim.master.fastloop` compiles it ahead.
+The C loop does not go through fmpy's fmiCallLogger. The ctypes
+call releases the GIL while the plan steps (FMU log messages still reach Python: ctypes callbacks
+take the GIL).
+"""
+from __future__ import annotations
+
+import ctypes
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ...fmi.fmpy_adapter import function_address
+from ._build import FastLoopBuildError, library_path
+from ..plan import ALGORITHMS, TYPE_NAMES, LoopError, check_arguments, scenario_tables
+
+__all__ = ["run_plan", "LoopResult", "LoopError", "FastLoopBuildError", "load_library",
+           "scenario_tables", "ALGORITHMS", "TYPE_NAMES"]
+
+_FMI_FUNCTIONS = ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2SetInteger",
+                  "fmi2GetBoolean", "fmi2SetBoolean")
+
+
+@dataclass
+class LoopResult:
+    time: np.ndarray
+    values: np.ndarray
+    n_warnings: int = 0
+
+
+class _Instance(ctypes.Structure):
+    _fields_ = [("component", ctypes.c_void_p)] + [(name, ctypes.c_void_p) for name in _FMI_FUNCTIONS]
+
+
+class _Connection(ctypes.Structure):
+    _fields_ = [("src", ctypes.c_int), ("src_vr", ctypes.c_uint), ("dst", ctypes.c_int), ("dst_vr", ctypes.c_uint),
+                ("type", ctypes.c_int)]
+
+
+class _Variable(ctypes.Structure):
+    _fields_ = [("instance", ctypes.c_int), ("vr", ctypes.c_uint), ("type", ctypes.c_int)]
+
+
+class _Plan(ctypes.Structure):
+    _fields_ = [("n_instances", ctypes.c_int), ("instances", ctypes.POINTER(_Instance)),
+                ("n_connections", ctypes.c_int), ("connections", ctypes.POINTER(_Connection)),
+                ("n_order", ctypes.c_int), ("order", ctypes.POINTER(ctypes.c_int)),
+                ("algorithm", ctypes.c_int), ("start_time", ctypes.c_double), ("step", ctypes.c_double),
+                ("n_steps", ctypes.c_long), ("n_record", ctypes.c_int), ("record", ctypes.POINTER(_Variable))]
+
+
+class _Outcome(ctypes.Structure):
+    _fields_ = [("steps_done", ctypes.c_long), ("instance", ctypes.c_int), ("time", ctypes.c_double),
+                ("status", ctypes.c_int), ("n_warnings", ctypes.c_int), ("function", ctypes.c_char * 24)]
+
+
+_LIB: ctypes.CDLL | None = None
+
+
+def load_library() -> ctypes.CDLL:
+    """The compiled loop (compiled first if needed); checks that its structs match these."""
+    global _LIB  # one handle per process, like any loaded shared library
+    if _LIB is None:
+        lib = ctypes.CDLL(str(library_path()))
+        lib.fastloop_run.argtypes = [ctypes.POINTER(_Plan), ctypes.c_void_p, ctypes.POINTER(_Outcome),
+                                     ctypes.c_char_p, ctypes.c_size_t]
+        lib.fastloop_run.restype = ctypes.c_int
+        for name in ("fastloop_sizeof_plan", "fastloop_sizeof_outcome"):
+            getattr(lib, name).restype = ctypes.c_size_t
+        if (lib.fastloop_sizeof_plan() != ctypes.sizeof(_Plan)
+                or lib.fastloop_sizeof_outcome() != ctypes.sizeof(_Outcome)):
+            raise FastLoopBuildError("fastloop: the C structs and the ctypes mirrors in __init__.py differ")
+        _LIB = lib
+    return _LIB
+
+
+def _output_array(out: np.ndarray | None, n_steps: int, width: int) -> np.ndarray:
+    shape = (int(n_steps) + 1, width)
+    if out is None:
+        return np.zeros(shape, dtype=np.float64)
+    if out.shape != shape or out.dtype != np.float64 or not out.flags.c_contiguous or not out.flags.writeable:
+        raise ValueError(f"run_plan: out must be a writeable C-contiguous float64 array of shape {shape}, "
+                         f"got {out.dtype} {out.shape}")
+    return out
+
+
+def run_plan(slaves: Sequence, connections, order, *, algorithm: str = "gauss-seidel", start_time: float,
+             step: float, n_steps: int, record, out: np.ndarray | None = None) -> LoopResult:
+    """Step initialized fmpy FMU2Slave objects; see the module docstring for the full contract."""
+    conns, order, alg, rec = check_arguments(len(slaves), connections, order, algorithm, step, n_steps, record)
+    values = _output_array(out, n_steps, len(rec))
+    instances = (_Instance * len(slaves))()
+    for i, slave in enumerate(slaves):
+        if not slave.component:
+            raise ValueError(f"run_plan: slave {i} has no component (not instantiated, or freed)")
+        instances[i].component = slave.component
+        for name in _FMI_FUNCTIONS:
+            setattr(instances[i], name, function_address(slave, name))
+    c_conns = (_Connection * max(1, len(conns)))(*[_Connection(*c) for c in conns])
+    c_order = (ctypes.c_int * len(order))(*order)
+    c_rec = (_Variable * max(1, len(rec)))(*[_Variable(*r) for r in rec])
+    plan = _Plan(len(slaves), instances, len(conns), c_conns, len(order), c_order, alg, float(start_time),
+                 float(step), int(n_steps), len(rec), c_rec)
+    outcome = _Outcome()
+    errbuf = ctypes.create_string_buffer(512)
+    rc = load_library().fastloop_run(ctypes.byref(plan), values.ctypes.data, ctypes.byref(outcome), errbuf,
+                                     len(errbuf))
+    if rc < 0:
+        raise ValueError(errbuf.value.decode(errors="replace") or f"fastloop_run returned {rc}")
+    if rc == 1:
+        done = int(outcome.steps_done)
+        raise LoopError(outcome.instance, outcome.time, outcome.function.decode(), outcome.status, done,
+                        _time_axis(start_time, step, done), values[: done + 1].copy(), outcome.n_warnings)
+    return LoopResult(time=_time_axis(start_time, step, n_steps), values=values, n_warnings=int(outcome.n_warnings))
+
+
+def _time_axis(start_time: float, step: float, n_steps: int) -> np.ndarray:
+    """t_k = start_time + k * step, the same double the steppers pass to fmi2DoStep."""
+    return start_time + np.arange(n_steps + 1, dtype=np.float64) * step

@@ -1,0 +1,62 @@
+"""Where a run keeps the values it exchanges and records, and each instance's per-step calls, for the
+Python stepper: the arrays behind plan.compile_plan's layout (one store per stepped type, each
+instance's fetched values contiguous in stepping order), the record arrays (every store row of every
+step), and the fmi2Get/fmi2Set calls on ctypes arrays that point into the store."""
+from __future__ import annotations
+
+import ctypes
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..fmi.fmpy_adapter import function
+from ..fmi.types import STEPPED, STORAGE
+from ..system.scenario import Scenario
+from .plan import CompiledPlan, check_arguments, compile_plan, scenario_tables
+
+if TYPE_CHECKING:
+    from ..fmi.slaves import LoadedInstance
+
+
+@dataclass
+class Layout:
+    """The plan's store as arrays: store[type] (ctypes) and store_np[type] share their memory."""
+    plan: CompiledPlan
+    column: dict[str, tuple[str, int]]            # "inst.var" -> (type, index in the store)
+    store: dict[str, ctypes.Array]
+    store_np: dict[str, np.ndarray]
+    records: dict[str, np.ndarray]                # type -> (n_steps + 1, store size)
+    active_types: list[str]
+
+
+def plan_layout(scenario: Scenario, order: list[str]) -> Layout:
+    """The store and record arrays of the scenario's plan (slave index = position in `order`)."""
+    conns, rec = scenario_tables(scenario, order)
+    conns, order_idx, _alg, rec = check_arguments(len(order), conns, range(len(order)), scenario.algorithm,
+                                                  scenario.step, scenario.n_steps, rec)
+    plan = compile_plan(conns, order_idx, rec)
+    size = dict(zip(STEPPED, plan.sizes))
+    column = {ref: (STEPPED[typ], idx) for ref, (typ, idx) in zip(scenario.record, plan.columns)}
+    store = {t: (STORAGE[t][0] * max(size[t], 1))() for t in STEPPED}
+    return Layout(plan, column, store, {t: np.ctypeslib.as_array(store[t]) for t in STEPPED},
+                  {t: np.zeros((scenario.n_steps + 1, size[t]), dtype=np.dtype(STORAGE[t][0])) for t in STEPPED},
+                  [t for t in STEPPED if size[t]])
+
+
+def prebuild_calls(rt: LoadedInstance, position: int, lay: Layout) -> None:
+    """The per-step calls of the instance at `position` in the stepping order: one fmi2Get<T> per fetch
+    batch (into its slice of the store), one fmi2Set<T> per push batch (gathered from the store)."""
+    for b in lay.plan.fetch[position]:
+        t = STEPPED[b.type]
+        ctype, get_name, _set_name = STORAGE[t]
+        vr = (ctypes.c_uint * len(b.vrs))(*b.vrs)
+        buf = (ctype * len(b.vrs)).from_buffer(lay.store[t], b.offset * ctypes.sizeof(ctype))
+        rt.fetches.append((function(rt.slave, get_name), rt.c, vr, len(b.vrs), buf))
+    for b in lay.plan.push[position]:
+        t = STEPPED[b.type]
+        ctype, _get_name, set_name = STORAGE[t]
+        vr = (ctypes.c_uint * len(b.vrs))(*b.vrs)
+        buf = (ctype * len(b.vrs))()
+        rt.pushes.append((function(rt.slave, set_name), rt.c, vr, len(b.vrs), buf, lay.store_np[t],
+                           np.array(b.src, dtype=np.intp), np.ctypeslib.as_array(buf)))

@@ -1,0 +1,109 @@
+"""The master's side of the compiled stepping loop (engine "c", vsj_cosim.master.fastloop): whether it can be
+loaded, running it with progress reports from a helper thread, and moving its record and warning
+count into the run's own."""
+from __future__ import annotations
+
+import threading
+from typing import Callable
+
+import numpy as np
+
+from ..fmi.log import FmuLog
+from .step_python import StepFailure
+from ..system.scenario import Scenario
+from ..fmi.slaves import LoadedInstance
+from .layout import Layout
+
+PROGRESS_INTERVAL = 0.1  # s between progress reports while the compiled loop runs
+
+_COMPILED: list[str | None] = []  # [] = not tried yet; [None] = available; [reason] = not available
+
+
+def compiled_loop_available(log: Callable[[str], None] | None = None) -> bool:
+    """Whether the compiled loop can be loaded (compiling it on first use); says once why not."""
+    if not _COMPILED:
+        from .fastloop import FastLoopBuildError, load_library  # noqa: PLC0415 - compiles on first use
+
+        try:
+            load_library()
+            _COMPILED.append(None)
+        except (FastLoopBuildError, OSError) as exc:
+            _COMPILED.append(str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__)
+            if log is not None:
+                log(f"note: the compiled stepping loop is not available ({_COMPILED[0]}); "
+                    "using the Python loop (--engine python)")
+    return _COMPILED[0] is None
+
+
+def rows_written(values: np.ndarray) -> int:
+    """Leading rows of a NaN-prefilled record array that the compiled loop has written (it writes row
+    after row). A row counts as written when any of its values is not NaN; used for progress only."""
+    lo, hi = 0, len(values)
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if np.isnan(values[mid]).all():
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+class _ProgressWatcher(threading.Thread):
+    """Reports progress while the compiled loop, which releases the GIL, writes the record array."""
+
+    def __init__(self, values: np.ndarray, n_steps: int, progress: Callable[[float], None]):
+        super().__init__(name="vsj-cosim-progress", daemon=True)
+        self.values, self.n_steps, self.progress = values, n_steps, progress
+        self.finished = threading.Event()
+
+    def run(self) -> None:
+        while not self.finished.wait(PROGRESS_INTERVAL):
+            done = max(rows_written(self.values) - 1, 0)
+            self.progress(min(done / max(self.n_steps, 1), 1.0))
+
+    def stop(self) -> None:
+        self.finished.set()
+        self.join()
+
+
+def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
+                 progress: Callable[[float], None] | None, log: FmuLog) -> int:
+    """Step in vsj_cosim.master.fastloop (same calls as vsj_cosim.master.step_python), copy its record into lay.records;
+    returns the number of steps done. Raises StepFailure (after copying the rows recorded until then)."""
+    from .fastloop import LoopError, run_plan, scenario_tables  # noqa: PLC0415
+
+    conns, rec = scenario_tables(scenario, [rt.name for rt in seq])
+    n_steps = scenario.n_steps
+    out = np.full((n_steps + 1, len(rec)), np.nan) if progress is not None else None
+    watcher = _ProgressWatcher(out, n_steps, progress) if progress is not None and len(rec) else None
+    if watcher is not None:
+        watcher.start()
+    try:
+        res = run_plan([rt.slave for rt in seq], conns, range(len(seq)), algorithm=scenario.algorithm,
+                       start_time=scenario.start_time, step=scenario.step, n_steps=n_steps, record=rec, out=out)
+    except LoopError as err:
+        _count_warnings(log, err.n_warnings)
+        _copy_record(scenario, lay, err.values)
+        raise StepFailure(seq[err.instance].name, err.function, err.time, err.status, err.steps_done + 1) from None
+    finally:
+        if watcher is not None:
+            watcher.stop()
+    _count_warnings(log, res.n_warnings)
+    _copy_record(scenario, lay, res.values)
+    return n_steps
+
+
+def _copy_record(scenario: Scenario, lay: Layout, values: np.ndarray) -> None:
+    """The compiled loop's record (float64, Integer/Boolean as exact 0/1/n doubles) into the per-type arrays."""
+    rows = values.shape[0]
+    for j, ref in enumerate(scenario.record):
+        t, col = lay.column[ref]
+        lay.records[t][:rows, col] = values[:, j]
+
+
+def _count_warnings(log: FmuLog, n: int) -> None:
+    """The compiled loop counts fmi2Warning returns without their instance or time."""
+    if n:
+        log.log(f"warning: {n} fmi2 call(s) returned fmi2Warning during the stepping loop "
+                "(--engine python reports each one's instance and time)")
+        log.warnings["(stepping loop)"] = log.warnings.get("(stepping loop)", 0) + n

@@ -1,0 +1,76 @@
+"""Text output of a run: header (algorithm, order, deviations) and the metrics table with the paper's values."""
+from __future__ import annotations
+
+from ..master.run import plan_order
+from ..study.metrics import MetricResult, fmt
+from ..system.scenario import Scenario
+
+MAIN_QUANTITIES = {"tracking": ["mean", "rms", "max"], "step": ["overshoot", "rise_time", "settling_time"],
+                   "final_value": ["value", "relative_error"], "value_at": ["value"]}
+
+
+def header(sc: Scenario, n_runs: int = 1) -> list[str]:
+    order, reason = plan_order(sc)
+    lines = [f"scenario {sc.name}: {sc.description}" if sc.description else f"scenario {sc.name}"]
+    if sc.paper:
+        lines.append(f"  reproduces: {sc.paper}")
+    lines.append(f"  time: {sc.start_time:g} .. {sc.stop_time:g} s, communication step {sc.step:g} s "
+                 f"({sc.n_steps} steps)")
+    if sc.algorithm == "jacobi":
+        lines.append(f"  algorithm: jacobi (all instances step on the outputs of the previous communication point; "
+                     f"instances: {', '.join(order)})")
+    else:
+        lines.append(f"  algorithm: gauss-seidel, order {' -> '.join(order)} ({reason})")
+    if n_runs > 1:
+        lines.append(f"  sweep: {n_runs} combinations ({sc.sweep_mode} of "
+                     f"{', '.join(sc.sweep)})")
+    for note in sc.notes:
+        lines.append(f"  NOTE (deviation from the paper): {note}")
+    return lines
+
+
+def metrics_table(metrics: list[MetricResult]) -> list[str]:
+    rows = [("metric", "ours", "paper")]
+    for m in metrics:
+        if not m.values:
+            rows.append((m.name, m.note or "n/a", ""))
+            continue
+        for q in MAIN_QUANTITIES.get(m.kind, list(m.values)):
+            if q not in m.values:
+                continue
+            paper = m.paper.get(q, "")
+            rows.append((f"{m.name}: {q}", fmt(m.values[q], m.units.get(q, "")),
+                         fmt(paper, m.units.get(q, "")) if paper != "" else "-"))
+    w0 = max(len(r[0]) for r in rows)
+    w1 = max(len(r[1]) for r in rows)
+    lines = [f"  {a:<{w0}}  {b:>{w1}}  {c}" for a, b, c in rows]
+    lines.insert(1, "  " + "-" * (w0 + w1 + 12))
+    notes = [f"  note: {m.name}: {m.note}" for m in metrics if m.note and m.values]
+    return lines + notes
+
+
+def sweep_table(rows: list[tuple[str, list[MetricResult], str]]) -> list[str]:
+    """One line per combination: label, then each metric's main quantities; the paper column once at the end."""
+    cols: list[tuple[str, str]] = []
+    for _label, metrics, _err in rows:
+        for m in metrics:
+            for q in MAIN_QUANTITIES.get(m.kind, list(m.values)):
+                if q in m.values and (m.name, q) not in cols:
+                    cols.append((m.name, q))
+    head = ["combination"] + [f"{n}: {q}" for n, q in cols]
+    table = [head]
+    for label, metrics, err in rows:
+        by = {(m.name, q): fmt(v, m.units.get(q, "")) for m in metrics for q, v in m.values.items()}
+        table.append([label] + [by.get(c, "n/a") for c in cols] + ([f"FAILED: {err[:60]}"] if err else []))
+    paper = {}
+    for _label, metrics, _err in rows:
+        for m in metrics:
+            for q, v in m.paper.items():
+                paper[(m.name, q)] = fmt(v, m.units.get(q, ""))
+    if paper:
+        table.append(["paper"] + [paper.get(c, "-") for c in cols])
+    widths = [max(len(r[i]) for r in table if i < len(r)) for i in range(len(head))]
+    lines = [("  " + "  ".join(c.ljust(widths[i]) if i < len(widths) else c for i, c in enumerate(r))).rstrip()
+             for r in table]
+    lines.insert(1, "  " + "-" * (sum(widths) + 2 * len(widths)))
+    return lines

@@ -1,0 +1,148 @@
+"""Parameter sweeps and Monte Carlo seed runs on a Dask distributed cluster.
+
+    from vsj_cosim.study.sweep_dask import run_sweep_dask, run_sweep_anywhere, seed_combinations
+
+    combos = scenario.combinations()                      # or seed_combinations(scenario, range(16))
+    out = run_sweep_anywhere(combos, scheduler=None)      # this machine's cores (vsj_cosim.study.sweep)
+    out = run_sweep_anywhere(combos, scheduler="tcp://10.0.0.5:8786")   # a Dask cluster
+    # out: [(label, Result | None, error), ...] in the order of combos, as vsj_cosim.study.sweep.run_sweep
+
+Each task carries one Scenario: plain data (FMU paths, parameter values, wiring), never an FMU
+instance (those are not picklable); the worker loads, instantiates and runs its own FMUs with
+vsj_cosim.master.run.run_scenario. The workers must therefore see the FMU files at the same paths (a
+shared file system, or a LocalCluster), or be sent the files with ship_fmus=True: the client then
+scatters each FMU's bytes once to every worker, which keeps a private copy per content hash.
+The result of a combination does not depend on where it ran: same FMUs, same call sequence.
+"""
+from __future__ import annotations
+
+import copy
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+from ..system.scenario import InstanceSpec, Scenario
+
+Outcome = tuple[str, Any, str]  # (label, Result | None, error message)
+CONNECT_TIMEOUT_S = 10.0  # a wrong address fails after this, not after distributed's default 30 s
+INSTALL = "pip install 'dask[distributed]'  (or the project's extra: pip install 'vsj-cosim[dask]')"
+
+
+class DaskNotInstalled(ImportError):
+    def __init__(self, detail: str):
+        super().__init__(f"Dask sweeps need dask.distributed: {INSTALL} ({detail})")
+
+
+class SchedulerUnreachable(ConnectionError):
+    """No Dask scheduler answered at the given address."""
+
+
+def _client(scheduler):
+    """A distributed.Client for an address string, or the given Client / cluster object."""
+    try:
+        from distributed import Client
+    except ImportError as exc:
+        raise DaskNotInstalled(str(exc)) from None
+    if isinstance(scheduler, Client):
+        return scheduler, False
+    if isinstance(scheduler, str) and not scheduler.strip():
+        raise ValueError("scheduler address is empty; give e.g. tcp://host:8786")
+    try:
+        return Client(scheduler, timeout=CONNECT_TIMEOUT_S), True  # an address, or a cluster object
+    except (OSError, TimeoutError) as exc:
+        raise SchedulerUnreachable(f"no Dask scheduler reachable at {scheduler!r}: {exc}") from None
+
+
+def run_one(scenario: Scenario, fmu_blobs: dict[str, bytes] | None = None, engine: str = "c") -> tuple[Any, str]:
+    """Worker side: (result, "") or (partial result or None, error), as vsj_cosim.study.sweep's workers return."""
+    from .sweep import run_combination  # noqa: PLC0415 - imported on the worker
+
+    if fmu_blobs:
+        scenario = _with_local_fmus(scenario, fmu_blobs)
+    return run_combination(scenario, engine)
+
+
+def _digest(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()[:20]
+
+
+def _with_local_fmus(scenario: Scenario, blobs: dict[str, bytes]) -> Scenario:
+    """The scenario with each FMU path replaced by a worker-local copy of the shipped bytes."""
+    cache = Path(tempfile.gettempdir()) / "vsj_cosim_dask_fmus"
+    cache.mkdir(parents=True, exist_ok=True)
+    local: dict[str, Path] = {}
+    for key, data in blobs.items():
+        target = cache / _digest(data) / Path(key).name
+        if not target.is_file():
+            target.parent.mkdir(parents=True, exist_ok=True)
+            tmp = target.with_suffix(f".{os.getpid()}.tmp")
+            tmp.write_bytes(data)
+            os.replace(tmp, target)  # atomic: concurrent tasks on one worker machine may race here
+        local[key] = target
+    sc = copy.copy(scenario)
+    sc.instances = {n: InstanceSpec(local.get(str(i.fmu), i.fmu), dict(i.parameters), i.fmu_ref, list(i.logging))
+                    for n, i in scenario.instances.items()}
+    return sc
+
+
+def run_sweep_dask(combos: list[tuple[str, Scenario]], scheduler, *, ship_fmus: bool = False,
+                   progress: Callable[[int, int, str], None] | None = None, engine: str = "c") -> list[Outcome]:
+    """Run every (label, scenario) as one Dask task; returns (label, result, error) in input order.
+
+    scheduler: an address ("tcp://host:8786"), a distributed.Client, or a cluster object."""
+    from distributed import as_completed  # noqa: PLC0415 - optional dependency
+
+    client, owned = _client(scheduler)
+    try:
+        blobs = None
+        if ship_fmus:
+            paths = sorted({str(spec.fmu) for _l, sc in combos for spec in sc.instances.values()})
+            data = {p: Path(p).read_bytes() for p in paths}
+            blobs = client.scatter(data, broadcast=True)  # once per worker, not once per task
+        futures = [client.submit(run_one, sc, blobs, engine, pure=False, key=f"vsj-{i}-{_safe(label)}")
+                   for i, (label, sc) in enumerate(combos)]
+        index = {f.key: i for i, f in enumerate(futures)}
+        out: list[Outcome | None] = [None] * len(combos)
+        for done, fut in enumerate(as_completed(futures), start=1):
+            i = index[fut.key]
+            result, error = fut.result()
+            out[i] = (combos[i][0], result, error)
+            if progress:
+                progress(done, len(combos), combos[i][0])
+        return out  # type: ignore[return-value]
+    finally:
+        if owned:
+            client.close()
+
+
+def _safe(label: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "._=-" else "_" for ch in label)[:60] or "run"
+
+
+def run_sweep_anywhere(combos: list[tuple[str, Scenario]], scheduler=None, jobs: int | None = None,
+                       progress: Callable[[int, int, str], None] | None = None, ship_fmus: bool = False,
+                       engine: str = "c") -> list[Outcome]:
+    """This machine's cores (vsj_cosim.study.sweep.run_sweep) unless a Dask scheduler is given."""
+    if scheduler is None:
+        from .sweep import run_sweep  # noqa: PLC0415
+
+        return run_sweep(combos, jobs=jobs, progress=progress, engine=engine)
+    return run_sweep_dask(combos, scheduler, ship_fmus=ship_fmus, progress=progress, engine=engine)
+
+
+def seed_combinations(scenario: Scenario, seeds: Iterable[int], parameter: str = "dist.seed"
+                      ) -> list[tuple[str, Scenario]]:
+    """Monte Carlo: one scenario per seed of a random-signal instance (default dist.seed)."""
+    inst, _sep, var = parameter.partition(".")
+    if inst not in scenario.instances:
+        raise ValueError(f"seed parameter {parameter!r}: no instance {inst!r} in scenario {scenario.name!r} "
+                         f"(instances: {', '.join(scenario.instances)})")
+    info = scenario.variables.get(inst, {}).get(var)
+    if info is None or info.causality != "parameter" or info.type != "Integer":
+        raise ValueError(f"seed parameter {parameter!r}: {inst} has no Integer parameter {var!r}")
+    base = copy.copy(scenario)
+    base.sweep, base.sweep_mode = {parameter: [int(seed) for seed in seeds]}, "product"
+    base.sweep_labels = None
+    return base.combinations()  # the scenario's own sweep expansion, so labels and copies match it

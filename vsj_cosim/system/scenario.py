@@ -1,0 +1,219 @@
+"""Scenario files (TOML): reading, overrides, the top-level and [experiment] checks, sweeps.
+The other sections are checked in vsj_cosim.system.sections.
+
+Every user error raises ScenarioError naming the file and the key path; nothing runs before the whole
+scenario has been checked. docs/scenarios.md documents every key.
+"""
+from __future__ import annotations
+
+import copy
+import itertools
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import ScenarioError
+from .checks import Value, Variables, check_sampling, check_table, check_times, check_value, describe, suggest
+# The section specs are part of this module's interface (vsj_cosim.study.metrics, .plots, .runner use them).
+from .sections import (NAME_RE, Connection, InstanceSpec, MetricSpec, PlotSpec, parse_connections,
+                                parse_instances, parse_metric, parse_plot, parse_record, parse_sweep)
+
+ALGORITHMS = ("gauss-seidel", "jacobi")
+
+# Allowed keys per table: key -> (python types, default). `...` marks a required key.
+TOP_KEYS = {"name": (str, None), "description": (str, ""), "paper": (str, ""), "notes": (list, []),
+            "experiment": (dict, ...), "instances": (dict, ...), "connections": (list, []),
+            "record": (list, None), "sweep": (dict, None), "metrics": (list, []), "plots": (list, [])}
+EXPERIMENT_KEYS = {"start_time": ((int, float), 0.0), "stop_time": ((int, float), ...),
+                   "step": ((int, float), ...), "algorithm": (str, "gauss-seidel"),
+                   "order": (list, None), "tolerance": ((int, float), None)}
+
+
+@dataclass
+class Scenario:
+    name: str
+    description: str
+    path: Path
+    start_time: float
+    stop_time: float
+    step: float
+    algorithm: str
+    instances: dict[str, InstanceSpec]
+    connections: list[Connection]
+    record: list[str]
+    order: list[str] | None = None
+    tolerance: float | None = None
+    paper: str = ""
+    notes: list[str] = field(default_factory=list)
+    sweep: dict[str, list[Value]] = field(default_factory=dict)
+    sweep_mode: str = "product"
+    metrics: list[MetricSpec] = field(default_factory=list)
+    plots: list[PlotSpec] = field(default_factory=list)
+    sweep_labels: list[str] | None = None
+    variables: Variables = field(default_factory=dict, repr=False)
+
+    @property
+    def n_steps(self) -> int:
+        return int(round((self.stop_time - self.start_time) / self.step))
+
+    def unit(self, name: str) -> str:
+        """The declared unit; an output without one takes the unit of the inputs it drives (e.g. VSJSignal.y)."""
+        inst, var = name.split(".", 1)
+        unit = self.variables[inst][var].unit
+        if unit:
+            return unit
+        driven = {self.variables[c.dst_instance][c.dst_variable].unit for c in self.connections
+                  if c.src_instance == inst and c.src_variable == var}
+        driven.discard("")
+        return driven.pop() if len(driven) == 1 else ""
+
+    def combinations(self) -> list[tuple[str, "Scenario"]]:
+        """One scenario per sweep combination (label, scenario); [("", self)] without a sweep."""
+        if not self.sweep:
+            return [("", self)]
+        keys = list(self.sweep)
+        if self.sweep_mode == "zip":
+            rows = list(zip(*(self.sweep[k] for k in keys)))
+        else:
+            rows = list(itertools.product(*(self.sweep[k] for k in keys)))
+        out = []
+        for n_row, row in enumerate(rows):
+            sc = copy.copy(self)
+            sc.instances = {n: InstanceSpec(i.fmu, dict(i.parameters), i.fmu_ref, list(i.logging))
+                            for n, i in self.instances.items()}
+            parts = []
+            for key, value in zip(keys, row):
+                inst, var = key.split(".", 1)
+                sc.instances[inst].parameters[var] = value
+                parts.append(f"{var}={value:.6g}" if isinstance(value, float) else f"{var}={value}")
+            sc.sweep = {}
+            sc.sweep_labels = None
+            label = self.sweep_labels[n_row] if self.sweep_labels else ", ".join(parts)
+            out.append((label, sc))
+        return out
+
+
+# ------------------------------------------------------------------------------------------- parsing
+
+
+def load_scenario(path: Path, overrides: list[str] | tuple[str, ...] = (), build: bool = True) -> Scenario:
+    """Read, override and validate a scenario file. Raises ScenarioError (file + key path)."""
+    path = Path(path).resolve()
+    if not path.is_file():
+        raise ScenarioError(path, "", "no such scenario file")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(path, "", f"not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(path, "", f"not UTF-8 text: {exc}") from None
+    apply_overrides(data, overrides, path)
+    return validate(data, path, build=build)
+
+
+def parse_value(text: str) -> Value:
+    """A --set value: TOML syntax (1e-3, true, "s"), else the raw text as a string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def split_override(item: str, path: Path | None) -> tuple[str, str, Value]:
+    """`head.name=value` -> (head, name, value); head is an instance name or "experiment"."""
+    key, sep, text = item.partition("=")
+    key = key.strip()
+    if not sep or "." not in key:
+        raise ScenarioError(path, f"--set {item}", "expected inst.var=value or experiment.key=value")
+    head, name = key.split(".", 1)
+    return head, name, parse_value(text.strip())
+
+
+def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...], path: Path) -> None:
+    """`inst.var=value` sets a parameter/input start value; `experiment.key=value` an experiment key."""
+    for item in overrides:
+        head, name, value = split_override(item, path)
+        key = f"{head}.{name}"
+        if head == "experiment":
+            data.setdefault("experiment", {})[name] = value
+        else:
+            instances = data.get("instances")
+            if not isinstance(instances, dict) or head not in instances:
+                known = ", ".join(sorted(instances)) if isinstance(instances, dict) else "none"
+                raise ScenarioError(path, f"--set {key}", f"unknown instance '{head}' (instances: {known})")
+            instances[head].setdefault("parameters", {})[name] = value
+
+
+# ----------------------------------------------------------------------------------------- validation
+
+
+def validate(data: dict, path: Path, build: bool = True) -> Scenario:
+    top = check_table(data, TOP_KEYS, path, "")
+    exp = check_table(top["experiment"], EXPERIMENT_KEYS, path, "experiment")
+    name = top["name"] or path.stem
+    if not NAME_RE.match(name):
+        raise ScenarioError(path, "name", f"'{name}' must be letters, digits and _ (it names the output folder)")
+    start, stop, step = float(exp["start_time"]), float(exp["stop_time"]), float(exp["step"])
+    check_times(start, stop, step, path)
+    if exp["algorithm"] not in ALGORITHMS:
+        raise ScenarioError(path, "experiment.algorithm", f"'{exp['algorithm']}' is not one of {', '.join(ALGORITHMS)}")
+    for i, note in enumerate(top["notes"]):
+        if not isinstance(note, str):
+            raise ScenarioError(path, f"notes[{i}]", f"expected a string, got {describe(note)}")
+
+    instances, variables = parse_instances(top["instances"], path, build)
+    connections = parse_connections(top["connections"], path, variables)
+    order = exp["order"]
+    if order is not None:
+        if sorted(map(str, order)) != sorted(instances) or len(set(order)) != len(order):
+            raise ScenarioError(path, "experiment.order", f"must list every instance once: {', '.join(instances)}")
+    check_sampling(instances, variables, step, path)
+
+    sweep, sweep_mode, sweep_labels = {}, "product", None
+    if top["sweep"] is not None:
+        sweep, sweep_mode, sweep_labels = parse_sweep(top["sweep"], path, variables)
+    metrics = [parse_metric(m, path, f"metrics[{i}]", variables) for i, m in enumerate(top["metrics"])]
+    plots = [parse_plot(p, path, f"plots[{i}]", variables) for i, p in enumerate(top["plots"])]
+
+    record = parse_record(top["record"], path, variables)
+    for ref in [m.signal for m in metrics] + [m.options["reference"] for m in metrics if m.options.get("reference")] \
+            + [s for p in plots for s in p.series]:
+        if ref not in record:
+            record.append(ref)
+
+    return Scenario(name=name, description=top["description"], path=path, start_time=start, stop_time=stop,
+                    step=step, algorithm=exp["algorithm"], instances=instances, connections=connections,
+                    record=record, order=list(order) if order else None,
+                    tolerance=None if exp["tolerance"] is None else float(exp["tolerance"]),
+                    paper=top["paper"], notes=list(top["notes"]), sweep=sweep, sweep_mode=sweep_mode,
+                    metrics=metrics, plots=plots, sweep_labels=sweep_labels,
+                    variables=variables)
+
+
+def override_scenario(sc: Scenario, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
+    """Apply `inst.var=value` / `experiment.stop_time|step|start_time|algorithm=value` to a loaded Scenario
+    (used for scenarios that do not come from a TOML file, e.g. an .ssp)."""
+    for item in overrides:
+        head, name, value = split_override(item, sc.path)
+        where = f"--set {head}.{name}"
+        if head == "experiment":
+            if name == "algorithm":
+                if value not in ALGORITHMS:
+                    raise ScenarioError(sc.path, where, f"{value!r} is not one of {', '.join(ALGORITHMS)}")
+                sc.algorithm = value
+                continue
+            if name not in ("start_time", "stop_time", "step"):
+                raise ScenarioError(sc.path, where, "only start_time, stop_time, step and algorithm can be overridden")
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ScenarioError(sc.path, where, f"expected a number, got {describe(value)}")
+            setattr(sc, name, float(value))
+            continue
+        if head not in sc.instances:
+            raise ScenarioError(sc.path, where, f"unknown instance '{head}' (instances: {', '.join(sc.instances)})")
+        table = sc.variables[head]
+        if name not in table:
+            raise ScenarioError(sc.path, where, f"unknown variable '{name}' of instance '{head}'{suggest(name, table)}")
+        sc.instances[head].parameters[name] = check_value(table[name], value, sc.path, where)
+    check_times(sc.start_time, sc.stop_time, sc.step, sc.path)
+    check_sampling(sc.instances, sc.variables, sc.step, sc.path)
+    return sc

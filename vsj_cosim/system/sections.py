@@ -1,0 +1,257 @@
+"""The sections of a scenario file below [experiment]: [instances.*], [[connections]], [sweep],
+[[metrics]], [[plots]] and record, each checked against the FMUs' variables and turned into its spec.
+
+Each parser raises ScenarioError naming the file and the key path; vsj_cosim.system.scenario.validate calls
+them in order and assembles the Scenario.
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..fmi import fmus
+from ..errors import ScenarioError
+from ..fmi.types import base_type
+from .checks import (Value, Variables, article, check_table, check_value, describe, join_key,
+                              only_once, split_ref, suggest)
+from ..fmi.variables import log_categories, variable_table
+
+# Allowed keys per table: key -> (python types, default). `...` marks a required key.
+INSTANCE_KEYS = {"fmu": (str, ...), "parameters": (dict, {}), "logging": (list, [])}
+CONNECTION_KEYS = {"from": (str, ...), "to": (str, ...)}
+SWEEP_KEYS = {"parameters": (dict, ...), "mode": (str, "product"), "labels": (list, None)}
+METRIC_KINDS = {
+    "tracking": {"signal", "reference", "from_time"},
+    "step": {"signal", "reference", "band", "rise_low", "rise_high"},
+    "final_value": {"signal", "window", "target"},
+    "value_at": {"signal", "time"},
+}
+METRIC_COMMON = {"kind", "name", "paper", "note"}
+PLOT_KEYS = {"figure": (str, ""), "title": (str, ...), "series": (list, ...), "labels": (list, None),
+             "display_unit": (str, None), "ylabel": (str, None)}
+NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+@dataclass
+class InstanceSpec:
+    fmu: Path
+    parameters: dict[str, Value] = field(default_factory=dict)
+    fmu_ref: str = ""            # as written in the file ("VSJPlant" or "path/x.fmu")
+    logging: list[str] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class Connection:
+    src_instance: str
+    src_variable: str
+    dst_instance: str
+    dst_variable: str
+
+    @property
+    def src(self) -> str:
+        return f"{self.src_instance}.{self.src_variable}"
+
+    @property
+    def dst(self) -> str:
+        return f"{self.dst_instance}.{self.dst_variable}"
+
+
+@dataclass
+class MetricSpec:
+    kind: str
+    name: str
+    signal: str
+    options: dict[str, Any]
+    paper: dict[str, Value]
+    note: str = ""
+
+
+@dataclass
+class PlotSpec:
+    title: str
+    series: list[str]
+    figure: str = ""
+    labels: list[str] | None = None
+    display_unit: str | None = None
+    ylabel: str | None = None
+
+
+def parse_instances(table: dict, path: Path, build: bool) -> tuple[dict[str, InstanceSpec], Variables]:
+    if not isinstance(table, dict) or not table:
+        raise ScenarioError(path, "instances", "expected at least one [instances.NAME] table")
+    own = fmus.own_fmu_names()
+    specs: dict[str, InstanceSpec] = {}
+    for name, raw in table.items():
+        where = f"instances.{name}"
+        if not NAME_RE.match(name):
+            raise ScenarioError(path, where, "instance names must be letters, digits and _ (no dots)")
+        t = check_table(raw, INSTANCE_KEYS, path, where)
+        ref = t["fmu"]
+        if ref.endswith(".fmu"):
+            fmu = fmus.resolve_fmu(ref, path)
+            if not fmu.is_file():
+                raise ScenarioError(path, f"{where}.fmu", f"missing FMU: {fmu} does not exist")
+        elif ref in own:
+            fmu = fmus.own_fmu_path(ref)
+        else:
+            raise ScenarioError(path, f"{where}.fmu", f"missing FMU: '{ref}' is neither a path ending in .fmu nor one "
+                                f"of this repository's FMUs ({', '.join(own) or 'none under fmu_src/'})")
+        specs[name] = InstanceSpec(fmu=fmu, parameters=dict(t["parameters"]), fmu_ref=ref, logging=list(t["logging"]))
+    if build:
+        fmus.ensure_built([s.fmu_ref for s in specs.values() if not s.fmu_ref.endswith(".fmu")])
+    variables: Variables = {}
+    once: dict[Path, str] = {}
+    for name, spec in specs.items():
+        if spec.fmu in once and only_once(spec.fmu):
+            raise ScenarioError(path, f"instances.{name}.fmu", f"{spec.fmu.name} declares "
+                                f"canBeInstantiatedOnlyOncePerProcess and is already used by instance '{once[spec.fmu]}'")
+        once.setdefault(spec.fmu, name)
+        try:
+            variables[name] = variable_table(spec.fmu)
+        except Exception as exc:  # a corrupt or non-FMI-2.0-CS file
+            raise ScenarioError(path, f"instances.{name}.fmu", f"cannot read {spec.fmu}: {exc}") from None
+        for key, value in spec.parameters.items():
+            where = join_key(f"instances.{name}.parameters", key)
+            if key not in variables[name]:
+                raise ScenarioError(path, where, f"unknown variable '{key}' of instance '{name}' "
+                                    f"({spec.fmu.name}){suggest(key, variables[name])}")
+            spec.parameters[key] = check_value(variables[name][key], value, path, where)
+        cats = set(log_categories(spec.fmu))
+        for i, cat in enumerate(spec.logging):
+            if cat not in cats:
+                raise ScenarioError(path, f"instances.{name}.logging[{i}]",
+                                    f"unknown log category {cat!r} (the FMU declares: {', '.join(sorted(cats)) or 'none'})")
+    return specs, variables
+
+
+def parse_connections(items: list, path: Path, variables: Variables) -> list[Connection]:
+    out, seen = [], {}
+    for i, raw in enumerate(items):
+        where = f"connections[{i}]"
+        t = check_table(raw, CONNECTION_KEYS, path, where)
+        si, sv = split_ref(t["from"], path, f"{where}.from", variables)
+        di, dv = split_ref(t["to"], path, f"{where}.to", variables)
+        s, d = variables[si][sv], variables[di][dv]
+        ends = f"{t['from']} -> {t['to']}"
+        if s.causality != "output":
+            raise ScenarioError(path, where, f"bad connection {ends}: the source {t['from']} is {article(s.causality)} "
+                                f"{s.causality}, not an output")
+        if d.causality != "input":
+            raise ScenarioError(path, where, f"bad connection {ends}: the destination {t['to']} is "
+                                f"{article(d.causality)} {d.causality}, not an input")
+        if base_type(s.type) != base_type(d.type):
+            raise ScenarioError(path, where, f"bad connection {ends}: type mismatch, {t['from']} is {s.type} but "
+                                f"{t['to']} is {d.type}")
+        if s.unit and d.unit and not s.same_unit(d):
+            raise ScenarioError(path, where, f"bad connection {ends}: unit mismatch, {t['from']} is in '{s.unit}' "
+                                f"but {t['to']} is in '{d.unit}'")
+        if t["to"] in seen:
+            raise ScenarioError(path, where, f"bad connection {ends}: input {t['to']} is already driven by "
+                                f"{seen[t['to']]}")
+        seen[t["to"]] = t["from"]
+        out.append(Connection(si, sv, di, dv))
+    return out
+
+
+def parse_sweep(table: dict, path: Path, variables: Variables
+                ) -> tuple[dict[str, list[Value]], str, list[str] | None]:
+    t = check_table(table, SWEEP_KEYS, path, "sweep")
+    if t["mode"] not in ("product", "zip"):
+        raise ScenarioError(path, "sweep.mode", f"'{t['mode']}' is not one of product, zip")
+    out: dict[str, list[Value]] = {}
+    for key, values in t["parameters"].items():
+        where = join_key("sweep.parameters", key)
+        inst, var = split_ref(key, path, where, variables)
+        if not isinstance(values, list) or not values:
+            raise ScenarioError(path, where, f"expected a non-empty array of values, got {describe(values)}")
+        out[key] = [check_value(variables[inst][var], v, path, f"{where}[{i}]") for i, v in enumerate(values)]
+    if not out:
+        raise ScenarioError(path, "sweep.parameters", "lists no parameter")
+    if t["mode"] == "zip" and len({len(v) for v in out.values()}) > 1:
+        raise ScenarioError(path, "sweep.parameters", "mode 'zip' needs arrays of equal length")
+    labels = t["labels"]
+    if labels is not None:
+        n = len(next(iter(out.values()))) if t["mode"] == "zip" else math.prod(len(v) for v in out.values())
+        if len(labels) != n or not all(isinstance(x, str) for x in labels):
+            raise ScenarioError(path, "sweep.labels", f"expected {n} strings, one per combination")
+    return out, t["mode"], labels
+
+
+def parse_metric(raw: Any, path: Path, where: str, variables: Variables) -> MetricSpec:
+    if not isinstance(raw, dict):
+        raise ScenarioError(path, where, f"expected a table, got {describe(raw)}")
+    kind = raw.get("kind")
+    if kind not in METRIC_KINDS:
+        raise ScenarioError(path, f"{where}.kind", f"expected one of {', '.join(METRIC_KINDS)}, got {describe(kind)}")
+    allowed = METRIC_KINDS[kind] | METRIC_COMMON
+    for key in raw:
+        if key not in allowed:
+            raise ScenarioError(path, f"{where}.{key}", f"unknown key for a '{kind}' metric (allowed: "
+                                f"{', '.join(sorted(allowed))})")
+    if "signal" not in raw:
+        raise ScenarioError(path, f"{where}.signal", "required key is missing")
+    split_ref(raw["signal"], path, f"{where}.signal", variables)
+    options: dict[str, Any] = {}
+    for key in METRIC_KINDS[kind] - {"signal"}:
+        if key not in raw:
+            continue
+        value = raw[key]
+        if key == "reference":
+            split_ref(value, path, f"{where}.reference", variables)
+        elif isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ScenarioError(path, f"{where}.{key}", f"expected a number, got {describe(value)}")
+        options[key] = value
+    if kind in ("tracking", "step") and "reference" not in options:
+        raise ScenarioError(path, f"{where}.reference", "required key is missing")
+    if kind == "value_at" and "time" not in options:
+        raise ScenarioError(path, f"{where}.time", "required key is missing")
+    paper = raw.get("paper", {})
+    if not isinstance(paper, dict) or any(isinstance(v, bool) or not isinstance(v, (int, float, str))
+                                          for v in paper.values()):
+        raise ScenarioError(path, f"{where}.paper", "expected a table of numbers or strings")
+    note = raw.get("note", "")
+    if not isinstance(note, str):
+        raise ScenarioError(path, f"{where}.note", f"expected a string, got {describe(note)}")
+    name = raw.get("name", f"{kind} {raw['signal']}")
+    if not isinstance(name, str):
+        raise ScenarioError(path, f"{where}.name", f"expected a string, got {describe(name)}")
+    return MetricSpec(kind=kind, name=name, signal=raw["signal"], options=options, paper=dict(paper), note=note)
+
+
+def parse_plot(raw: Any, path: Path, where: str, variables: Variables) -> PlotSpec:
+    t = check_table(raw, PLOT_KEYS, path, where)
+    for i, ref in enumerate(t["series"]):
+        split_ref(ref, path, f"{where}.series[{i}]", variables)
+    if t["labels"] is not None and len(t["labels"]) != len(t["series"]):
+        raise ScenarioError(path, f"{where}.labels", "needs one label per series")
+    from ..output.units import DISPLAY_UNITS
+    if t["display_unit"] is not None and t["display_unit"] not in DISPLAY_UNITS:
+        raise ScenarioError(path, f"{where}.display_unit", f"unknown display unit '{t['display_unit']}' "
+                            f"(known: {', '.join(DISPLAY_UNITS)})")
+    return PlotSpec(title=t["title"], series=list(t["series"]), figure=t["figure"], labels=t["labels"],
+                    display_unit=t["display_unit"], ylabel=t["ylabel"])
+
+
+def parse_record(items: list | None, path: Path, variables: Variables) -> list[str]:
+    if items is None:  # default: every (non-String) output of every instance
+        return [f"{i}.{v}" for i, table in variables.items() for v, info in table.items()
+                if info.causality == "output" and info.type != "String"]
+    out: list[str] = []
+    for i, ref in enumerate(items):
+        where = f"record[{i}]"
+        if isinstance(ref, str) and ref.endswith(".*"):
+            inst = ref[:-2]
+            if inst not in variables:
+                raise ScenarioError(path, where, f"unknown instance '{inst}' in '{ref}'")
+            out += [f"{inst}.{v}" for v, info in variables[inst].items()
+                    if info.causality == "output" and info.type != "String"]
+            continue
+        inst, var = split_ref(ref, path, where, variables)
+        if variables[inst][var].type == "String":
+            raise ScenarioError(path, where, f"'{ref}' is a String variable; only Real, Integer, Boolean and "
+                                "Enumeration variables can be recorded")
+        out.append(ref)
+    return list(dict.fromkeys(out))
