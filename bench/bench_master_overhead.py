@@ -31,7 +31,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from vsj_cosim.master.run import run_scenario  # noqa: E402
-from vsj_cosim.system.scenario import Scenario, load_scenario  # noqa: E402
+from vsj_cosim.fmi import fmus  # noqa: E402
+from vsj_cosim.system.scenario import Scenario, load_scenario, own_fmus_of  # noqa: E402
 
 
 def bare_loop(sc: Scenario) -> float:
@@ -100,6 +101,7 @@ ENGINES = ("c", "python")
 
 
 def measure(path: Path, repeats: int, overrides: list[str]) -> dict:
+    fmus.ensure_built(own_fmus_of(path))
     sc = load_scenario(path, overrides)
     sc = sc.combinations()[0][1]
     loop: dict[str, list[float]] = {e: [] for e in ENGINES}

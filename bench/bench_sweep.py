@@ -21,7 +21,8 @@ sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
 
 import numpy as np  # noqa: E402
 
-from vsj_cosim.system.scenario import load_scenario  # noqa: E402
+from vsj_cosim.fmi import fmus  # noqa: E402
+from vsj_cosim.system.scenario import load_scenario, own_fmus_of  # noqa: E402
 from vsj_cosim.study.sweep import run_sweep  # noqa: E402
 from vsj_cosim.study.sweep_dask import run_sweep_dask, seed_combinations  # noqa: E402
 
@@ -45,6 +46,7 @@ def main() -> str:
     args = p.parse_args()
     from distributed import LocalCluster
 
+    fmus.ensure_built(own_fmus_of(ROOT / "scenarios" / "paper_sine.toml"))
     scenario = load_scenario(ROOT / "scenarios" / "paper_sine.toml",
                              [f"experiment.stop_time={args.stop!r}", f"experiment.step={args.step!r}"])
     combos = seed_combinations(scenario, range(1, args.seeds + 1))

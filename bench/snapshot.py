@@ -23,7 +23,7 @@ def snapshot_fmus(dest: Path) -> Path:
 
 def load_frozen(path: Path, overrides: list[str], fmu_dir: Path | None) -> Scenario:
     """load_scenario without building, our FMUs taken from fmu_dir (the snapshot) when given."""
-    scenario = load_scenario(path, overrides, build=False)
+    scenario = load_scenario(path, overrides)
     if fmu_dir is not None:
         for name, spec in scenario.instances.items():
             if not spec.fmu_ref.endswith(".fmu"):

@@ -177,12 +177,12 @@ class Runner:
     warnings: int = 0
 
     def _run(self, path: Path, overrides: list[str]) -> Result:
-        probe = load_scenario(path, build=False)  # only for its instance names
+        probe = load_scenario(path)  # only for its instance names
         if not self.scenario_order:
             signals = [n for n in probe.instances if n not in ("controller", "plant")]
             order = ", ".join(f'"{n}"' for n in ["controller", "plant", *signals])
             overrides = [f"experiment.order=[{order}]", *overrides]
-        return run_scenario(load_scenario(path, overrides, build=False), log=self._count)
+        return run_scenario(load_scenario(path, overrides), log=self._count)
 
     def _count(self, _message: str) -> None:
         self.warnings += 1  # anything the master logs (FMU warnings, fallbacks); none are expected here

@@ -32,6 +32,13 @@ def built_fmu(fmu_dir: Path, name: str) -> Path:
     return fmu_dir / f"{name}.fmu"
 
 
+@pytest.fixture(scope="session", autouse=True)
+def own_fmus_built(fmu_dir: Path) -> None:
+    """Loading a scenario never builds FMUs (building is an explicit step): build ours once per session."""
+    if not os.environ.get("VSJ_FMU_DIR"):
+        fmubuild.build_all(log=lambda _msg: None)
+
+
 @pytest.fixture(scope="session")
 def plant_fmu(fmu_dir: Path) -> Path:
     return built_fmu(fmu_dir, "VSJPlant")

@@ -30,7 +30,7 @@ def two_plants(plant_fmu, tmp_path, stop=0.2, **extra_a):
                 "b": {"fmu": str(plant_fmu), "parameters": {"tau_M": 0.3, "springLaw": 2}}},
             "connections": [{"from": "a.tau_J", "to": "b.tau_L"}, {"from": "b.tau_f", "to": "a.tau_R_dist"}],
             "record": RECORD}
-    return validate(data, tmp_path / "two_plants.toml", build=False)
+    return validate(data, tmp_path / "two_plants.toml")
 
 
 @pytest.fixture(scope="module")

@@ -85,7 +85,7 @@ def standalone(request, fmu_dir, tmp_path_factory):
     tmp = tmp_path_factory.mktemp(name)
     data = {"name": f"standalone_{name}", "experiment": {"stop_time": 0.3, "step": 1e-3, "algorithm": "jacobi"},
             "instances": {"x": {"fmu": str(fmu), "parameters": dict(STANDALONE[name])}}}
-    sc = validate(data, tmp / "standalone.toml", build=False)
+    sc = validate(data, tmp / "standalone.toml")
     return fmu, sc, write_ssp(sc, tmp / "standalone.ssp")
 
 

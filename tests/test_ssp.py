@@ -171,6 +171,6 @@ def test_two_fmus_with_the_same_file_name_get_distinct_resources(sine, tmp_path,
     other.write_bytes(built_fmu(fmu_dir, "VSJSignal").read_bytes() + b"")  # same name, other file
     data = {"name": "dup", "experiment": {"stop_time": 0.01, "step": 1e-3},
             "instances": {"a": {"fmu": str(built_fmu(fmu_dir, "VSJSignal"))}, "b": {"fmu": str(other)}}}
-    sc = validate(data, tmp_path / "dup.toml", build=False)
+    sc = validate(data, tmp_path / "dup.toml")
     system = read_ssp(write_ssp(sc, tmp_path / "dup.ssp"))
     assert system.components["a"].source != system.components["b"].source

@@ -40,3 +40,6 @@ class SimulationError(Exception):
             msg += " (the FMU logged no message)"
         super().__init__(msg)
 
+
+class BuildFailed(Exception):
+    """Compiling one of our FMUs failed (compiler output in the message)."""

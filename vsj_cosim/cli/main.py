@@ -8,8 +8,7 @@ import os
 import sys
 
 from .. import __version__
-from ..errors import ScenarioError
-from ..fmi.fmus import BuildFailed
+from ..errors import BuildFailed, ScenarioError
 
 # Modules other contributors add (export_ssp, compare) are registered only if present.
 COMMAND_MODULES = ["run", "validate", "list_scenarios", "build", "design", "export_ssp", "compare"]

@@ -17,16 +17,13 @@ import fmpy
 from fmpy.model_description import ModelDescription
 
 from .. import fmubuild
+from ..errors import BuildFailed
 from ..resources import cache_dir
 
 
 def own_fmu_names() -> list[str]:
     """FMUs this package can build: folders of fmu_src/ holding a model.toml."""
     return fmubuild.model_names()
-
-
-class BuildFailed(Exception):
-    """Compiling one of our FMUs failed (compiler output in the message)."""
 
 
 def build(names: list[str] | None = None, force: bool = False, log: Callable[[str], None] = print) -> list[Path]:

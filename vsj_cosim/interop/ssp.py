@@ -275,4 +275,4 @@ def load_ssp(path: Path, step: float | None = None, algorithm: str | None = None
     }
     if system.record:
         data["record"] = list(system.record)
-    return validate(data, path, build=False)
+    return validate(data, path)

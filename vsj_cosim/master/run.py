@@ -36,6 +36,7 @@ from typing import Callable
 import numpy as np
 
 from ..fmi import log as fmu_log, slaves
+from . import BACKENDS
 from ..errors import SimulationError
 from ..fmi.log import FmuLog
 from ..fmi.types import WARNING
@@ -46,10 +47,9 @@ from ..fmi.fmpy_adapter import FMU2SlaveCached
 from ..fmi.slaves import LoadedInstance
 from .layout import Layout, plan_layout, prebuild_calls
 
-__all__ = ["ENGINES", "FMU2SlaveCached", "Result", "compiled_loop_available", "plan_order", "rows_written",
+__all__ = ["BACKENDS", "FMU2SlaveCached", "Result", "compiled_loop_available", "plan_order", "rows_written",
            "run_scenario"]
 
-ENGINES = ("c", "python")
 
 
 @dataclass
@@ -134,8 +134,8 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
     engine: "c" steps in the compiled loop (falls back to "python", with a one-line notice through
     `log`, if it cannot be compiled), "python" in the pure-Python loop. progress(fraction) is called
     during the run and with 1.0 at its end (from a helper thread while the compiled loop runs)."""
-    if engine not in ENGINES:
-        raise ValueError(f"engine {engine!r} must be one of {', '.join(ENGINES)}")
+    if engine not in BACKENDS:
+        raise ValueError(f"engine {engine!r} must be one of {', '.join(BACKENDS)}")
     log = log or (lambda msg: print(msg, file=sys.stderr))
     if engine == "c" and not compiled_loop_available(log):
         engine = "python"

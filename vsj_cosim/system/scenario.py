@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import ScenarioError
+from ..fmi import fmus
 from .checks import Value, Variables, check_sampling, check_table, check_times, check_value, describe, suggest
 # The section specs are part of this module's interface (vsj_cosim.study.metrics, .plots, .runner use them).
 from .sections import (NAME_RE, Connection, InstanceSpec, MetricSpec, PlotSpec, parse_connections,
@@ -96,8 +97,9 @@ class Scenario:
 # ------------------------------------------------------------------------------------------- parsing
 
 
-def load_scenario(path: Path, overrides: list[str] | tuple[str, ...] = (), build: bool = True) -> Scenario:
-    """Read, override and validate a scenario file. Raises ScenarioError (file + key path)."""
+def load_scenario(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
+    """Read, override and validate a scenario file. Raises ScenarioError (file + key path).
+    Our FMUs must be built already (own_fmus_of + fmus.build; the CLI does that first)."""
     path = Path(path).resolve()
     if not path.is_file():
         raise ScenarioError(path, "", "no such scenario file")
@@ -108,7 +110,20 @@ def load_scenario(path: Path, overrides: list[str] | tuple[str, ...] = (), build
     except UnicodeDecodeError as exc:
         raise ScenarioError(path, "", f"not UTF-8 text: {exc}") from None
     apply_overrides(data, overrides, path)
-    return validate(data, path, build=build)
+    return validate(data, path)
+
+
+def own_fmus_of(path: Path) -> list[str]:
+    """The names of this package's FMUs that a scenario file uses (to build them before loading it);
+    [] for a file that cannot be read (load_scenario then reports what is wrong with it)."""
+    try:
+        instances = tomllib.loads(Path(path).read_text(encoding="utf-8")).get("instances", {})
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return []
+    if not isinstance(instances, dict):
+        return []
+    refs = {t.get("fmu") for t in instances.values() if isinstance(t, dict)}
+    return sorted(r for r in refs if isinstance(r, str) and r in fmus.own_fmu_names())
 
 
 def parse_value(text: str) -> Value:
@@ -147,7 +162,7 @@ def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...], path: Pa
 # ----------------------------------------------------------------------------------------- validation
 
 
-def validate(data: dict, path: Path, build: bool = True) -> Scenario:
+def validate(data: dict, path: Path) -> Scenario:
     top = check_table(data, TOP_KEYS, path, "")
     exp = check_table(top["experiment"], EXPERIMENT_KEYS, path, "experiment")
     name = top["name"] or path.stem
@@ -161,7 +176,7 @@ def validate(data: dict, path: Path, build: bool = True) -> Scenario:
         if not isinstance(note, str):
             raise ScenarioError(path, f"notes[{i}]", f"expected a string, got {describe(note)}")
 
-    instances, variables = parse_instances(top["instances"], path, build)
+    instances, variables = parse_instances(top["instances"], path)
     connections = parse_connections(top["connections"], path, variables)
     order = exp["order"]
     if order is not None:

@@ -79,7 +79,7 @@ class PlotSpec:
     ylabel: str | None = None
 
 
-def parse_instances(table: dict, path: Path, build: bool) -> tuple[dict[str, InstanceSpec], Variables]:
+def parse_instances(table: dict, path: Path) -> tuple[dict[str, InstanceSpec], Variables]:
     if not isinstance(table, dict) or not table:
         raise ScenarioError(path, "instances", "expected at least one [instances.NAME] table")
     own = fmus.own_fmu_names()
@@ -96,12 +96,13 @@ def parse_instances(table: dict, path: Path, build: bool) -> tuple[dict[str, Ins
                 raise ScenarioError(path, f"{where}.fmu", f"missing FMU: {fmu} does not exist")
         elif ref in own:
             fmu = fmus.own_fmu_path(ref)
+            if not fmu.is_file():  # building is an explicit step (fmus.build), never a side effect of parsing
+                raise ScenarioError(path, f"{where}.fmu", f"FMU '{ref}' is not built yet: run `vsj-cosim build {ref}` "
+                                    "(`vsj-cosim run` and `validate` build what a scenario needs first)")
         else:
             raise ScenarioError(path, f"{where}.fmu", f"missing FMU: '{ref}' is neither a path ending in .fmu nor one "
                                 f"of this repository's FMUs ({', '.join(own) or 'none under fmu_src/'})")
         specs[name] = InstanceSpec(fmu=fmu, parameters=dict(t["parameters"]), fmu_ref=ref, logging=list(t["logging"]))
-    if build:
-        fmus.ensure_built([s.fmu_ref for s in specs.values() if not s.fmu_ref.endswith(".fmu")])
     variables: Variables = {}
     once: dict[Path, str] = {}
     for name, spec in specs.items():

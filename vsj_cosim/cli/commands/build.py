@@ -4,18 +4,20 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ...fmi import fmus
+from ...fmubuild import model_names
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("build", help="build the FMUs under fmu_src/ into build/fmus/",
                        description="Build the FMI 2.0 co-simulation FMUs with the C compiler (incremental).")
-    p.add_argument("names", nargs="*", help=f"FMUs to build (default all: {', '.join(fmus.own_fmu_names())})")
+    p.add_argument("names", nargs="*", help=f"FMUs to build (default all: {', '.join(model_names())})")
     p.add_argument("--force", action="store_true", help="rebuild even if up to date")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    # Imported here, not at the top: `vsj-cosim --help` and `list` load no simulation code.
+    from ...fmi import fmus  # noqa: PLC0415
     unknown = [n for n in args.names if n not in fmus.own_fmu_names()]
     if unknown:
         print(f"vsj-cosim: error: unknown FMU(s) {', '.join(unknown)}; available: "

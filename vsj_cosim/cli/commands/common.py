@@ -4,10 +4,13 @@ from __future__ import annotations
 import argparse
 import importlib
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ...resources import shipped_scenarios
 from ...errors import ScenarioError
-from ...system.scenario import Scenario, load_scenario, override_scenario
+
+if TYPE_CHECKING:
+    from ...system.scenario import Scenario
 
 
 def scenarios_dir() -> Path:
@@ -24,6 +27,9 @@ def locate(text: str) -> Path:
 
 
 def load(text: str, overrides: list[str] | None = None) -> Scenario:
+    from ...fmi import fmus  # noqa: PLC0415 - imported on use: `vsj-cosim --help` and `list` stay light
+    from ...system.scenario import load_scenario, override_scenario, own_fmus_of  # noqa: PLC0415
+
     path = locate(text)
     overrides = list(overrides or [])
     if path.suffix == ".ssp":
@@ -36,6 +42,7 @@ def load(text: str, overrides: list[str] | None = None) -> Scenario:
         if not path.is_file():
             raise ScenarioError(path, "", "no such SSP file")
         return override_scenario(ssp.load_ssp(path.resolve()), overrides)
+    fmus.ensure_built(own_fmus_of(path))  # the explicit, incremental build step: loading never builds
     return load_scenario(path, overrides)
 
 

@@ -7,12 +7,9 @@ import copy
 import sys
 from pathlib import Path
 
-from ...study import compare as cmp
 from ...output.atomic import atomic_open
 from ...errors import ScenarioError, SimulationError
 from ...interop.tools import ENGINES, EngineError, EngineNotInstalled, get_engine
-from ...master.run import run_scenario
-from ...interop.ssp import write_ssp
 from .common import add_scenario_options, load, overrides_of
 
 EXIT_DIFFERENCE = 1
@@ -46,6 +43,10 @@ def _tools(arg: list[str] | None) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Imported here, not at the top: `vsj-cosim --help` and `list` load no simulation code.
+    from ...study import compare as cmp  # noqa: PLC0415
+    from ...master.run import run_scenario  # noqa: PLC0415
+    from ...interop.ssp import write_ssp  # noqa: PLC0415
     tools = _tools(args.tool)
     sc = load(args.scenario, overrides_of(args))
     out = args.out or Path("results") / sc.name / "compare"

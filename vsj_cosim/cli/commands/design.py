@@ -5,12 +5,7 @@ import argparse
 import json
 from pathlib import Path
 
-import numpy as np
 
-from ...fmi import fmus
-from ...output.atomic import write_text
-from ...vsj.design import ERRATUM, FIG9_NOTE, K_RANGE_NOTE, characteristic_curves, crank_synthesis, transmission_angle
-from ...output.results import _clean
 
 PAPER_SYNTHESIS = {"R_c": 43.86, "cos_beta": 0.9169, "L1": 13.96, "L2": 34.47, "L3": 11.32, "gamma_min_deg": 42.81}
 # theta_R (deg) -> l (mm), K (N.m/rad): check values of the corrected Eqs. 22, 27 (shared/MODEL_NOTES.md)
@@ -36,6 +31,12 @@ def _row(name: str, ours: str, paper: str, note: str = "") -> tuple[str, str, st
 
 
 def run(args: argparse.Namespace) -> int:
+    # Imported here, not at the top: `vsj-cosim --help` and `list` load no simulation code.
+    import numpy as np  # noqa: PLC0415
+    from ...fmi import fmus  # noqa: PLC0415
+    from ...output.atomic import write_text  # noqa: PLC0415
+    from ...vsj.design import ERRATUM, FIG9_NOTE, K_RANGE_NOTE, characteristic_curves, crank_synthesis, transmission_angle  # noqa: PLC0415
+    from ...output.results import _clean  # noqa: PLC0415
     fmus.ensure_built(["VSJPlant"])
     syn = crank_synthesis(args.theta, args.stroke)
     gamma_chosen = transmission_angle(14.0, 34.0, 12.0)

@@ -3,10 +3,13 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ...errors import ScenarioError
-from ...system.scenario import Scenario
-from ...interop.ssp import read_ssp, write_ssp
+
+if TYPE_CHECKING:
+    from ...system.scenario import Scenario
+
 from .common import add_scenario_options, load, overrides_of
 
 
@@ -50,6 +53,8 @@ def chosen_combination(sc: Scenario, k: int | None, source: str) -> tuple[Scenar
 
 
 def run(args: argparse.Namespace) -> int:
+    # Imported here, not at the top: `vsj-cosim --help` and `list` load no simulation code.
+    from ...interop.ssp import read_ssp, write_ssp  # noqa: PLC0415
     sc = load(args.scenario, overrides_of(args))
     sc, chosen = chosen_combination(sc, args.combination, str(sc.path))
     out = args.output or Path(f"{sc.name}.ssp")

@@ -5,9 +5,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ...master.run import ENGINES
-from ..runner import execute
-from ...study.sweep_dask import DaskNotInstalled, SchedulerUnreachable
+from ...master import BACKENDS
 from .common import add_scenario_options, load, overrides_of
 
 
@@ -21,7 +19,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add_scenario_options(p)
     p.add_argument("--no-plot", action="store_true", help="do not write PNG plots")
     p.add_argument("--jobs", type=int, metavar="N", help="parallel workers for a sweep (default: all cores)")
-    p.add_argument("--engine", choices=ENGINES, default="c",
+    p.add_argument("--engine", choices=BACKENDS, default="c",
                    help="stepping loop: c = compiled (default; falls back to python, with a notice, if it cannot "
                         "be compiled), python = pure-Python loop for debugging; results are identical")
     p.add_argument("--scheduler", metavar="ADDRESS",
@@ -34,6 +32,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Imported here, not at the top: `vsj-cosim --help` and `list` load no simulation code.
+    from ..runner import execute  # noqa: PLC0415
+    from ...study.sweep_dask import DaskNotInstalled, SchedulerUnreachable  # noqa: PLC0415
     if args.jobs is not None and args.jobs < 1:
         print(f"vsj-cosim: error: --jobs must be >= 1, got {args.jobs}", file=sys.stderr)
         return 2

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import argparse
-from ...output import report
 from .common import add_scenario_options, load, overrides_of
 
 
@@ -16,6 +15,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Imported here, not at the top: `vsj-cosim --help` and `list` load no simulation code.
+    from ...output import report  # noqa: PLC0415
     sc = load(args.scenario, overrides_of(args))
     for line in report.header(sc, len(sc.combinations())):
         print(line)

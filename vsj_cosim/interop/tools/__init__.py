@@ -15,9 +15,10 @@ from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING
 
-import numpy as np
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from ..ssp import SspSystem
 
 ENGINES = {"ecos": "ecos", "libcosim": "libcosim", "fmpy-ssp": "fmpy_ssp"}
