@@ -5,7 +5,6 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT
 from vsj_cosim.cli.main import main
 
 BASE = '''
@@ -42,6 +41,8 @@ CASES = [
      ["instances.plant.parameters.tau_M", "Real", "expected a number"]),
     ("enumeration parameter given a float", BASE.replace("tau_M = 0.64", "springLaw = 1.5"),
      ["instances.plant.parameters.springLaw", "Enumeration"]),
+    ("enumeration parameter given an unknown item name", BASE.replace("tau_M = 0.64", 'springLaw = "cubic"'),
+     ["instances.plant.parameters.springLaw", "'cubic' is not an item", '"nonlinear" (1)', '"linear" (2)']),
     ("missing FMU path", BASE.replace('[instances.other]\nfmu = "VSJPlant"', '[instances.other]\nfmu = "nowhere/X.fmu"'),
      ["instances.other.fmu", "missing FMU", "X.fmu", "does not exist"]),
     ("unknown FMU name", BASE.replace('[instances.other]\nfmu = "VSJPlant"', '[instances.other]\nfmu = "VSJPlantt"'),
@@ -124,8 +125,6 @@ def test_stop_time_and_step_options_are_validated(capsys, tmp_path):
 
 
 def test_sampled_controller_step_must_divide_its_period(capsys, tmp_path):
-    if not (ROOT / "fmu_src" / "VSJStiffnessController").is_dir():
-        pytest.skip("VSJStiffnessController FMU (fmu_src/VSJStiffnessController) not available yet")
     text = BASE + '[instances.ctl]\nfmu = "VSJStiffnessController"\nparameters = { Ts = 0.001 }\n'
     code, err = run_cli(capsys, tmp_path, text.replace("step = 0.001", "step = 0.002"))
     assert code == 2 and "ctl.Ts" in err and "whole multiple" in err
@@ -136,3 +135,17 @@ def test_valid_scenario_passes(capsys, tmp_path):
     f.write_text(BASE)
     assert main(["validate", str(f)]) == 0
     assert "valid" in capsys.readouterr().out
+
+
+def test_enumeration_items_are_accepted_by_name_as_well_as_by_value(tmp_path):
+    """`springLaw = "linear"` and `springLaw = 2` are the same parameter value, in a file and in --set."""
+    from vsj_cosim.system.scenario import load_scenario
+
+    by_name, by_value = tmp_path / "name.toml", tmp_path / "value.toml"
+    by_name.write_text(BASE.replace("tau_M = 0.64", 'tau_M = 0.64, springLaw = "linear"'))
+    by_value.write_text(BASE.replace("tau_M = 0.64", "tau_M = 0.64, springLaw = 2"))
+    assert load_scenario(by_name).instances["plant"].parameters["springLaw"] == 2
+    assert load_scenario(by_value).instances["plant"].parameters["springLaw"] == 2
+    overridden = load_scenario(by_value, ["plant.springLaw=nonlinear"])
+    assert overridden.instances["plant"].parameters["springLaw"] == 1
+

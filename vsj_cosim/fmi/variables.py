@@ -24,6 +24,7 @@ class VariableInfo:
     max: float | None
     start: float | int | bool | str | None
     description: str
+    items: tuple[tuple[str, int], ...] = ()  # an Enumeration's (item name, value) pairs, in declaration order
 
     def same_unit(self, other: "VariableInfo") -> bool:
         """Equal names, or unit definitions with the same base-unit exponents, factor and offset."""
@@ -68,7 +69,8 @@ def _table(path: str, mtime: float) -> dict[str, VariableInfo]:
             variability=v.variability or "continuous", unit=unit, base=bases.get(unit),
             min=None if vmin is None or v.type not in NUMERIC else _number(vmin, num),
             max=None if vmax is None or v.type not in NUMERIC else _number(vmax, num),
-            start=_number(v.start, v.type), description=v.description or "")
+            start=_number(v.start, v.type), description=v.description or "",
+            items=tuple((i.name, int(i.value)) for i in dt.items) if v.type == "Enumeration" and dt is not None else ())
     return out
 
 

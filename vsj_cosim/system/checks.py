@@ -89,13 +89,15 @@ def check_value(info: VariableInfo, value: Any, path: Path, where: str) -> Value
     if info.variability == "constant":
         raise ScenarioError(path, where, f"'{info.name}' is a constant and cannot be set")
     t = info.type
+    if t == "Enumeration" and isinstance(value, str):
+        value = enumeration_value(info, value, path, where)
     ok = {"Real": isinstance(value, (int, float)) and not isinstance(value, bool),
           "Integer": isinstance(value, int) and not isinstance(value, bool),
           "Enumeration": isinstance(value, int) and not isinstance(value, bool),
           "Boolean": isinstance(value, bool),
           "String": isinstance(value, str)}.get(t, False)
     if not ok:
-        expected = {"Real": "a number", "Integer": "an integer", "Enumeration": "an integer",
+        expected = {"Real": "a number", "Integer": "an integer", "Enumeration": "an item name or its integer",
                     "Boolean": "true or false", "String": "a string"}.get(t, t)
         raise ScenarioError(path, where, f"'{info.name}' is {t}: expected {expected}, got {describe(value)}")
     if t == "Real":
@@ -109,6 +111,15 @@ def check_value(info: VariableInfo, value: Any, path: Path, where: str) -> Value
         if info.max is not None and value > info.max:
             raise ScenarioError(path, where, f"{value!r}{unit} is above the maximum {info.max:g}{unit} of '{info.name}'")
     return value
+
+
+def enumeration_value(info: VariableInfo, name: str, path: Path, where: str) -> int:
+    """An Enumeration item given by name (`springLaw = "linear"`) -> its integer value."""
+    for item, value in info.items:
+        if item == name:
+            return value
+    allowed = ", ".join(f'"{item}" ({value})' for item, value in info.items) or "none declared"
+    raise ScenarioError(path, where, f"'{name}' is not an item of {info.name}'s enumeration; allowed: {allowed}")
 
 
 def article(word: str) -> str:
