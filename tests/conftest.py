@@ -71,7 +71,6 @@ def signal_dir(signal_fmu: Path, tmp_path_factory: pytest.TempPathFactory) -> st
 
 
 def pythonfmu_fixture(source: str, name: str, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    pytest.importorskip("pythonfmu", reason="pythonfmu (PyPI) is needed to build an FMU with an independent tool")
     return build_pythonfmu(source, name, tmp_path_factory.mktemp(f"pythonfmu_{name.lower()}"))
 
 

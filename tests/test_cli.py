@@ -16,9 +16,6 @@ from vsj_cosim.cli.main import main
 from vsj_cosim.output.results import read_csv
 
 SCEN = ROOT / "scenarios"
-HAVE_CLOSED_LOOP = all((ROOT / "fmu_src" / n).is_dir() for n in ("VSJStiffnessController", "VSJSignal"))
-closed_loop = pytest.mark.skipif(not HAVE_CLOSED_LOOP, reason="VSJStiffnessController / VSJSignal FMU sources "
-                                 "(fmu_src/) not available yet")
 
 
 def metrics_of(out: Path) -> dict:
@@ -28,21 +25,17 @@ def metrics_of(out: Path) -> dict:
 
 @pytest.fixture(scope="module")
 def sine_run(tmp_path_factory):
-    if not HAVE_CLOSED_LOOP:
-        pytest.skip("closed-loop FMUs not available yet")
     out = tmp_path_factory.mktemp("sine")
     assert main(["run", str(SCEN / "paper_sine.toml"), "--out", str(out)]) == 0
     return out
 
 
-@closed_loop
 def test_sine_meets_the_tracking_bound(sine_run):
     m = metrics_of(sine_run)["stiffness tracking |K - K_e|/K_e"]
     assert m["mean"] < 0.01, m
     assert m["rms"] >= m["mean"] and m["max"] >= m["rms"]
 
 
-@closed_loop
 def test_sine_outputs(sine_run, capsys):
     t, values, units = read_csv(sine_run / "results.csv")
     assert len(t) == 2001 and t[0] == 0.0 and abs(t[-1] - 2.0) < 1e-9
@@ -74,7 +67,6 @@ def test_sine_outputs(sine_run, capsys):
     capsys.readouterr()
 
 
-@closed_loop
 def test_random_meets_the_tracking_bound(tmp_path):
     assert main(["run", str(SCEN / "paper_random.toml"), "--out", str(tmp_path), "--no-plot"]) == 0
     m = metrics_of(tmp_path)["stiffness tracking |K - K_e|/K_e"]
@@ -86,7 +78,6 @@ def test_random_meets_the_tracking_bound(tmp_path):
     assert values["plant.K"][0] == pytest.approx(k_ref[0], rel=1e-6)
 
 
-@closed_loop
 @pytest.mark.parametrize("height", [None, "-0.17453292519943295"], ids=["shipped +10 deg", "-10 deg"])
 def test_step_meets_the_papers_tuned_response(tmp_path, capsys, height):
     extra = ["--set", f"cmd.stepHeight={height}"] if height else []
@@ -232,7 +223,6 @@ def test_progress_bar_on_a_terminal_and_lines_otherwise():
                                             "running x: 100 % "]
 
 
-@closed_loop
 def test_engines_from_the_cli_write_identical_results(tmp_path, capsys):
     outs = {}
     for engine in ("c", "python"):
@@ -249,8 +239,8 @@ def test_engines_from_the_cli_write_identical_results(tmp_path, capsys):
 
 
 def test_sweep_on_a_dask_cluster_from_the_cli_equals_the_local_pool(tmp_path, capsys):
-    distributed = pytest.importorskip("distributed", reason="dask.distributed is not installed "
-                                      "(pip install 'vsj-cosim[dask]'): the --scheduler option needs it")
+    import distributed  # the [test] extra installs it (through [dask])
+
     common = ["run", "paper_open_loop", "--stop-time", "0.1", "--no-plot"]
     assert main(common + ["--out", str(tmp_path / "local"), "--jobs", "2"]) == 0
     assert "sweep runs on: local worker processes (2)" in capsys.readouterr().out
@@ -272,7 +262,6 @@ def test_sweep_on_a_dask_cluster_from_the_cli_equals_the_local_pool(tmp_path, ca
 
 
 def test_unreachable_scheduler_and_misused_options_exit_2(tmp_path, capsys, monkeypatch):
-    pytest.importorskip("distributed", reason="dask.distributed is not installed: --scheduler needs it")
     import socket
 
     from vsj_cosim.study import sweep_dask

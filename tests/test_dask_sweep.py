@@ -4,12 +4,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-distributed = pytest.importorskip("distributed")
+import distributed  # the [test] extra installs it (through [dask])
 
-from conftest import ROOT  # noqa: E402
-from vsj_cosim.system.scenario import load_scenario  # noqa: E402
-from vsj_cosim.study.sweep import run_sweep  # noqa: E402
-from vsj_cosim.study.sweep_dask import run_sweep_anywhere, run_sweep_dask, seed_combinations  # noqa: E402
+from conftest import ROOT
+from vsj_cosim.study.sweep import run_sweep
+from vsj_cosim.study.sweep_dask import run_sweep_anywhere, run_sweep_dask, seed_combinations
+from vsj_cosim.system.scenario import load_scenario
 
 SINE = ROOT / "scenarios" / "paper_sine.toml"
 
@@ -23,8 +23,6 @@ def cluster():
 
 @pytest.fixture(scope="module")
 def short_sine():
-    if not SINE.is_file():
-        pytest.skip("scenarios/paper_sine.toml is not there yet")
     return load_scenario(SINE, ["experiment.stop_time=0.3"])
 
 

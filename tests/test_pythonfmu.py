@@ -6,14 +6,10 @@ from pathlib import Path
 
 import fmpy
 import numpy as np
-import pytest
 
-from conftest import ROOT
 from scenario_files import write_scenario
 from vsj_cosim.master.run import run_scenario
 from vsj_cosim.system.scenario import load_scenario
-
-pytest.importorskip("pythonfmu", reason="pythonfmu (PyPI) is needed to build an FMU with an independent tool")
 
 
 def test_pythonfmu_alone_matches_fmpy_simulate(lag_fmu: Path, tmp_path: Path):
@@ -37,9 +33,6 @@ def test_pythonfmu_wired_to_our_signal_fmu(lag_fmu: Path, tmp_path: Path):
                              instances={"src": ("VSJSignal", {"mode": 1, "offset": -1.5}),
                                         "lag": (lag_fmu, {"tau": 0.1})},
                              connections=[("src.y", "lag.u")])
-    pytest.importorskip("vsj_cosim")
-    if not (ROOT / "fmu_src" / "VSJSignal").is_dir():
-        pytest.skip("VSJSignal FMU (fmu_src/VSJSignal) not available yet")
     result = run_scenario(load_scenario(sc_file))
     ref = fmpy.simulate_fmu(str(lag_fmu), stop_time=0.5, step_size=0.005, output_interval=0.005,
                             start_values={"u": -1.5, "tau": 0.1}, output=["y"])
