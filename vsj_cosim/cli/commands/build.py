@@ -4,13 +4,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ...fmubuild import model_names
-
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("build", help="build the FMUs under fmu_src/ into build/fmus/",
+    p = sub.add_parser("build", help="build the FMUs under fmu_src/ into the per-user cache",
                        description="Build the FMI 2.0 co-simulation FMUs with the C compiler (incremental).")
-    p.add_argument("names", nargs="*", help=f"FMUs to build (default all: {', '.join(model_names())})")
+    p.add_argument("names", nargs="*", help="FMUs to build (default: every folder of fmu_src/ with a model.toml)")
     p.add_argument("--force", action="store_true", help="rebuild even if up to date")
     p.set_defaults(func=run)
 
