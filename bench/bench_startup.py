@@ -1,7 +1,7 @@
 """Start-up cost of the command line: `vsj-cosim list` against `python -c "import numpy"`, side by side.
 
 `list` (and `--help`) load only the command line and its light helpers, no simulation code (no fmpy,
-numpy, matplotlib, scipy, dask, no FMU extraction or C build; tests/test_packaging.py checks which
+numpy, matplotlib, scipy, dask, no FMU extraction or C build; tests/cli/test_packaging.py checks which
 modules). Both commands are started as fresh processes, interleaved, and timed by wall clock; the
 figure is the median of --rounds rounds. Target: `vsj-cosim list` within 2x of importing numpy.
 

@@ -15,7 +15,7 @@ in both):
 - "c" (default): vsj_cosim.master.fastloop's compiled loop calls the FMUs' fmi2 functions directly.
 - "python": vsj_cosim.master.step_python, ctypes calls on prebuilt arrays plus one numpy take (with out=) per
   connected instance and type; for debugging. Both make the same fmi2 calls in the same order, with the same
-  arguments, so their records are identical bit for bit (tests/test_master_engine.py).
+  arguments, so their records are identical bit for bit (tests/master/test_master_engine.py).
 
 Setup: model descriptions come from vsj_cosim.fmi.fmus' per-process cache and each FMU is extracted once
 into a persistent cache keyed by the file's content hash (vsj_cosim.fmi.fmus.unzipped), so a run does not

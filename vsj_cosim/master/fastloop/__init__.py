@@ -5,7 +5,7 @@ calling each FMU's fmi2DoStep / fmi2Get* / fmi2Set* through function pointers ta
 slave's shared library, and records into a numpy array. Its pure-Python twin is the master's
 Python backend (vsj_cosim.master.step_python over vsj_cosim.master.layout): the same plan
 (vsj_cosim.master.plan.compile_plan, mirrored in fastloop.c), the same calls in the same order,
-the same result bit for bit (tests/test_master_engine.py).
+the same result bit for bit (tests/master/test_master_engine.py).
 
 Python API (what vsj_cosim.master.run calls):
 

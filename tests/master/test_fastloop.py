@@ -3,7 +3,7 @@
 Oracle: a naive loop written here, one fmpy getReal/setReal per connection, following the documented
 Gauss-Seidel / Jacobi semantics. The compiled loop must match it bit for bit, on two VSJPlant
 instances wired in a loop. (The package's pure-Python backend, the same algorithm over the same plan,
-is compared with the compiled one bit for bit in tests/test_master_engine.py.)"""
+is compared with the compiled one bit for bit in tests/master/test_master_engine.py.)"""
 from __future__ import annotations
 
 import numpy as np
