@@ -10,6 +10,7 @@ import fmpy
 from fmpy import fmi2
 
 from ..errors import SimulationError
+from .types import WARNING
 
 MAX_PRINTED_WARNINGS = 10
 
@@ -27,7 +28,7 @@ class FmuLog:
         text = message.decode(errors="replace") if message else ""
         cat = category.decode(errors="replace") if category else ""
         self.messages.setdefault(inst, deque(maxlen=20)).append((status, cat, text))
-        if status == fmi2.fmi2Warning:
+        if status == WARNING:
             self.warn(inst, f"[{cat}] {text}" if cat else text)
 
     def warn(self, inst: str, text: str) -> None:
@@ -40,7 +41,7 @@ class FmuLog:
 
     def report(self, inst: str) -> list[str]:
         msgs = list(self.messages.get(inst, ()))
-        bad = [m for m in msgs if m[0] >= fmi2.fmi2Warning] or msgs
+        bad = [m for m in msgs if m[0] >= WARNING] or msgs
         labels = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
         return [f"[{labels[min(s, 5)]}] {text}" for s, _c, text in bad[-5:]]
 

@@ -10,7 +10,7 @@ from fmpy import fmi1, fmi2
 from . import fmus
 from .fmpy_adapter import FMU2SlaveCached, function
 from .log import FmuLog
-from .types import BASE_TYPE
+from .types import BASE_TYPE, ERROR, WARNING
 from ..system.scenario import Scenario
 
 STATUS_CATEGORIES = ("logStatusWarning", "logStatusError", "logStatusDiscard", "logStatusFatal")
@@ -49,7 +49,7 @@ def instantiate(scenario: Scenario, inst: str, callbacks, log: FmuLog) -> Loaded
         # per-call logging) with loggingOn, which would cost a Python callback per FMI call.
         slave.instantiate(callbacks=callbacks, loggingOn=False)
     except Exception:
-        raise log.failure(inst, "fmi2Instantiate", t0, fmi2.fmi2Error) from None
+        raise log.failure(inst, "fmi2Instantiate", t0, ERROR) from None
     rt = LoadedInstance(inst, slave)
     if categories:
         call(log, inst, t0, "fmi2SetDebugLogging", slave.setDebugLogging, True, categories)
@@ -76,7 +76,7 @@ def terminate(instances: list[LoadedInstance], log: FmuLog, t: float) -> None:
     """fmi2Terminate every instance; a status worse than fmi2Warning is a SimulationError."""
     for rt in instances:
         st = function(rt.slave, "fmi2Terminate")(rt.c)
-        if st > fmi2.fmi2Warning:
+        if st > WARNING:
             raise log.failure(rt.name, "fmi2Terminate", t, st)
 
 

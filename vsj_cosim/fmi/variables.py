@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import fmus
-from .types import NUMERIC
+from .types import NUMERIC, base_type
 
 BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
@@ -38,7 +38,7 @@ def _number(text, typ: str):
         return None
     if typ == "Real":
         return float(text)
-    if typ in ("Integer", "Enumeration"):
+    if base_type(typ) == "Integer":
         return int(text)
     if typ == "Boolean":
         return text in (True, "true", "1", 1)

@@ -6,9 +6,9 @@ from __future__ import annotations
 from typing import Callable
 
 import numpy as np
-from fmpy import fmi2
 
 from ..fmi.log import FmuLog
+from ..fmi.types import WARNING
 from ..system.scenario import Scenario
 from ..fmi.slaves import LoadedInstance
 from .layout import Layout
@@ -95,7 +95,7 @@ def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every,
 
 def _check(status: int, log: FmuLog, rt: LoadedInstance, function: str, t: float, k: int) -> None:
     """Off the fast path: fmi2Warning is logged, anything worse stops the run."""
-    if status == fmi2.fmi2Warning:
+    if status == WARNING:
         log.warn(rt.name, f"{function} returned fmi2Warning at t = {t:.9g} s")
         return
     raise StepFailure(rt.name, function, t, status, k)
