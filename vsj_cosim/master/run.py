@@ -10,21 +10,22 @@ Algorithms:
   are set from the newest outputs, i.e. those its upstream instances produced in this same step.
 - jacobi: every instance steps on the outputs of the previous communication point.
 
-Engines (the stepping loop only; fmpy reads, extracts, loads, instantiates and the master initializes
-in both):
+Backends (`engine=`, `vsj-cosim run --engine`; the stepping loop only: fmpy reads, extracts, loads and
+instantiates, and the master initializes, in both). Both step the one plan of vsj_cosim.master.plan
+(fetch and push batches over one store per type):
 - "c" (default): vsj_cosim.master.fastloop's compiled loop calls the FMUs' fmi2 functions directly.
 - "python": vsj_cosim.master.step_python, ctypes calls on prebuilt arrays plus one numpy take (with out=) per
-  connected instance and type; for debugging. Both make the same fmi2 calls in the same order, with the same
+  push batch; for debugging. Both make the same fmi2 calls in the same order, with the same
   arguments, so their records are identical bit for bit (tests/master/test_master_engine.py).
 
 Setup: model descriptions come from vsj_cosim.fmi.fmus' per-process cache and each FMU is extracted once
 into a persistent cache keyed by the file's content hash (vsj_cosim.fmi.fmus.unzipped), so a run does not
 unzip or delete anything; each FMU library stays loaded, with its function signatures, for the
-process (vsj_cosim.fmi.slaves.FMU2SlaveCached). docs/performance.md, "Setup", has the figures.
+process (vsj_cosim.fmi.fmpy_adapter.FMU2SlaveCached). docs/performance.md, "Setup", has the figures.
 
-This module orchestrates a run; the parts live in vsj_cosim.master.layout (where values are kept and
-recorded), vsj_cosim.fmi.slaves (loading and instantiating FMUs), vsj_cosim.fmi.log (the FMUs' messages),
-vsj_cosim.master.step_python and vsj_cosim.master.step_compiled (the two stepping loops).
+This module orchestrates a run; the parts live in vsj_cosim.master.plan and .layout (the plan, where
+values are kept and recorded), vsj_cosim.fmi.slaves (loading and instantiating FMUs), vsj_cosim.fmi.log
+(the FMUs' messages), vsj_cosim.master.step_python and .step_compiled (the two backends).
 """
 from __future__ import annotations
 

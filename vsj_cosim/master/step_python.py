@@ -1,6 +1,7 @@
-"""The pure-Python stepping loops (engine "python", for debugging): ctypes calls on prebuilt arrays plus
-one numpy take (with out=) per connected instance and type. They make the same fmi2 calls, in the same
-order and with the same arguments, as vsj_cosim.master.fastloop's compiled loop."""
+"""The pure-Python backend (engine "python", for debugging): the plan's fetch and push batches
+(vsj_cosim.master.layout) as ctypes calls on prebuilt arrays plus one numpy take (with out=) per push
+batch. It makes the same fmi2 calls, in the same order and with the same arguments, as the compiled
+backend (vsj_cosim.master.fastloop), which runs the same plan."""
 from __future__ import annotations
 
 from typing import Callable
