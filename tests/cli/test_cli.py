@@ -134,7 +134,7 @@ def test_list_and_help(capsys):
 def test_console_script_runs_without_traceback(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[experiment]\nstop_time = 1\nstep = 0\n[instances.p]\nfmu = \"VSJPlant\"\n")
-    proc = subprocess.run([sys.executable, "-m", "vsj_cosim.cli.main", "validate", str(bad)], capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "vsj_cosim.cli", "validate", str(bad)], capture_output=True,
                           text=True, cwd=tmp_path)
     assert proc.returncode == 2 and "experiment.step" in proc.stderr and "Traceback" not in proc.stderr
 
