@@ -12,7 +12,7 @@ import pytest
 
 from conftest import ROOT
 from vsj_cosim.output.atomic import atomic_open
-from vsj_cosim.cli.main import main
+from vsj_cosim.cli import main
 from vsj_cosim.output.results import read_csv
 
 SCEN = ROOT / "scenarios"

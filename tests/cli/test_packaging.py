@@ -93,7 +93,7 @@ def test_wheel_lists_and_runs_the_shipped_scenarios_from_anywhere(installed):
 
 @pytest.mark.parametrize("argv", [["list"], ["--help"]])
 def test_list_and_help_import_no_simulation_code(argv):
-    code = ("import sys\nfrom vsj_cosim.cli.main import main\n"
+    code = ("import sys\nfrom vsj_cosim.cli import main\n"
             f"try:\n    main({argv!r})\nexcept SystemExit:\n    pass\n"
             "print('\\n'.join(sorted(sys.modules)), file=sys.stderr)")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

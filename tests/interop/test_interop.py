@@ -141,7 +141,7 @@ def test_fmutool_check_reports_no_problem(fmu_dir, name):
 # ------------------------------------------------------------------ the command line
 @pytest.mark.needs_engine("ecos", "libcosim")
 def test_cli_export_and_compare(tmp_path, fmu_dir):
-    from vsj_cosim.cli.main import main
+    from vsj_cosim.cli import main
     for name in OUR_FMUS:
         built_fmu(fmu_dir, name)
     assert main(["export-ssp", "paper_sine", "--stop-time", "0.1", "-o", str(tmp_path / "x.ssp")]) == 0
@@ -162,7 +162,7 @@ def test_cli_export_and_compare(tmp_path, fmu_dir):
 
 
 def test_cli_compare_names_a_missing_engine(tmp_path, monkeypatch, capsys):
-    from vsj_cosim.cli.main import main
+    from vsj_cosim.cli import main
     monkeypatch.setitem(sys.modules, "ecospy", None)
     assert main(["compare", "paper_sine", "--stop-time", "0.05", "--tool", "ecos", "--out", str(tmp_path)]) == 3
     assert "pip install ecospy" in capsys.readouterr().err

@@ -184,7 +184,7 @@ def test_runs_from_the_cache_match_a_fresh_extraction(tmp_path, monkeypatch):
 
 def test_cli_header_names_the_fallback_engine(tmp_path, monkeypatch, capsys):
     import vsj_cosim.master.fastloop as fastloop
-    from vsj_cosim.cli.main import main
+    from vsj_cosim.cli import main
 
     def no_compiler():
         raise fastloop.FastLoopBuildError("no C compiler found (tried $CC, cc, gcc, clang)")

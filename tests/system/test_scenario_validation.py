@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from vsj_cosim.cli.main import main
+from vsj_cosim.cli import main
 
 BASE = '''
 name = "v"

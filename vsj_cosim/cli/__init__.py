@@ -1,1 +1,5 @@
-"""The `vsj-cosim` command line: main.py parses, commands/ holds one module per subcommand."""
+"""The `vsj-cosim` command line: app.py parses and dispatches, commands/ holds one module per subcommand,
+runner.py what `run` does."""
+from .app import build_parser, main
+
+__all__ = ["build_parser", "main"]

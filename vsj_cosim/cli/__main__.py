@@ -1,6 +1,6 @@
 """python -m vsj_cosim.cli: the same as the `vsj-cosim` command."""
 import sys
 
-from .main import main
+from .app import main
 
 sys.exit(main())

@@ -1,4 +1,4 @@
-"""The `vsj-cosim` command line. Each subcommand lives in vsj_cosim/commands/<name>.py and exposes
+"""The `vsj-cosim` command line. Each subcommand lives in vsj_cosim/cli/commands/<name>.py and exposes
 add_parser(subparsers) and run(args) -> int. User errors exit with status 2 and one message, no traceback."""
 from __future__ import annotations
 
