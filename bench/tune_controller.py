@@ -35,9 +35,9 @@ from scipy.optimize import minimize  # noqa: E402
 
 from vsj_cosim import fmubuild  # noqa: E402
 from vsj_cosim.errors import SimulationError  # noqa: E402
-from vsj_cosim.master import Result, run_scenario  # noqa: E402
-from vsj_cosim.metrics import step_response, tracking  # noqa: E402
-from vsj_cosim.scenario import load_scenario  # noqa: E402
+from vsj_cosim.master.run import Result, run_scenario  # noqa: E402
+from vsj_cosim.study.metrics import step_response, tracking  # noqa: E402
+from vsj_cosim.system.scenario import load_scenario  # noqa: E402
 
 STEP_SCENARIO = ROOT / "scenarios" / "paper_step.toml"
 SINE_SCENARIO = ROOT / "scenarios" / "paper_sine.toml"
@@ -177,12 +177,12 @@ class Runner:
     warnings: int = 0
 
     def _run(self, path: Path, overrides: list[str]) -> Result:
-        probe = load_scenario(path, build=False)  # only for its instance names
+        probe = load_scenario(path)  # only for its instance names
         if not self.scenario_order:
             signals = [n for n in probe.instances if n not in ("controller", "plant")]
             order = ", ".join(f'"{n}"' for n in ["controller", "plant", *signals])
             overrides = [f"experiment.order=[{order}]", *overrides]
-        return run_scenario(load_scenario(path, overrides, build=False), log=self._count)
+        return run_scenario(load_scenario(path, overrides), log=self._count)
 
     def _count(self, _message: str) -> None:
         self.warnings += 1  # anything the master logs (FMU warnings, fallbacks); none are expected here

@@ -32,6 +32,13 @@ def built_fmu(fmu_dir: Path, name: str) -> Path:
     return fmu_dir / f"{name}.fmu"
 
 
+@pytest.fixture(scope="session", autouse=True)
+def own_fmus_built(fmu_dir: Path) -> None:
+    """Loading a scenario never builds FMUs (building is an explicit step): build ours once per session."""
+    if not os.environ.get("VSJ_FMU_DIR"):
+        fmubuild.build_all(log=lambda _msg: None)
+
+
 @pytest.fixture(scope="session")
 def plant_fmu(fmu_dir: Path) -> Path:
     return built_fmu(fmu_dir, "VSJPlant")
@@ -64,7 +71,6 @@ def signal_dir(signal_fmu: Path, tmp_path_factory: pytest.TempPathFactory) -> st
 
 
 def pythonfmu_fixture(source: str, name: str, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    pytest.importorskip("pythonfmu", reason="pythonfmu (PyPI) is needed to build an FMU with an independent tool")
     return build_pythonfmu(source, name, tmp_path_factory.mktemp(f"pythonfmu_{name.lower()}"))
 
 
@@ -97,7 +103,7 @@ def pytest_runtest_setup(item: pytest.Item) -> None:
     """Skip, with the reason, a test whose engine (a parameter named like one, or a needs_engine
     marker) cannot be installed on this machine -- e.g. ECOS without Debian's libtbb12 for a
     non-root user. CI runs as root and installs everything, so there nothing is skipped."""
-    from vsj_cosim.engines import unavailable
+    from vsj_cosim.interop.tools import unavailable
 
     callspec = getattr(item, "callspec", None)
     wanted = {v for v in (callspec.params.values() if callspec else ()) if isinstance(v, str)}
