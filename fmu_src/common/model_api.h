@@ -1,6 +1,6 @@
 /* What every model.c sees, independent of the FMI version: the instance, its plain-data snapshot,
- * logging and the hooks a model implements. fmi2_layer.c (and any other FMI version's layer) maps
- * its API onto this, so the physics is written once. */
+ * logging and the hooks a model implements. fmu_core.c (shared) with fmi2_layer.c or fmi3_layer.c maps
+ * an FMI API onto this, so the physics is written once. */
 #ifndef MODEL_API_H
 #define MODEL_API_H
 
@@ -12,7 +12,9 @@
 /* Same order and values as fmi2Status and fmi3Status (OK .. Fatal), so a layer can cast. */
 typedef enum { MODEL_OK, MODEL_WARNING, MODEL_DISCARD, MODEL_ERROR, MODEL_FATAL } ModelStatus;
 
-typedef enum { VT_REAL, VT_INTEGER, VT_BOOLEAN } VarType;
+/* An Enumeration is stored as an int like an Integer, but FMI 3.0 reaches it with fmi3Get/SetInt64
+ * and an Integer with fmi3Get/SetInt32, so the table keeps the two apart. */
+typedef enum { VT_REAL, VT_INTEGER, VT_BOOLEAN, VT_ENUMERATION } VarType;
 /* Who may set a variable and when (FMI 2.0 section 4.2.4, FMI 3.0 section 2.4.7.4). */
 typedef enum { SET_NEVER, SET_INPUT, SET_FIXED, SET_TUNABLE } Settable;
 

@@ -14,9 +14,10 @@ CAUSALITY_DEFAULT_VARIABILITY = {
     "parameter": "fixed", "calculatedParameter": "fixed",
     "input": "continuous", "output": "continuous", "local": "continuous",
 }
-# model.toml type -> C storage type, C VarType of the FMI layer. An Enumeration is stored as an int
-# and reached through fmi2Get/SetInteger, as FMI 2.0 prescribes.
+# model.toml type -> C storage type, C VarType of the FMI layer. An Enumeration is stored as an int;
+# FMI 2.0 reaches it through fmi2Get/SetInteger, FMI 3.0 through fmi3Get/SetInt64 (VT_ENUMERATION).
 BASE_TYPES = {"Real": ("double", "VT_REAL"), "Integer": ("int", "VT_INTEGER"), "Boolean": ("int", "VT_BOOLEAN")}
+ENUM_C_TYPE = ("int", "VT_ENUMERATION")
 _IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]*$")
 
 
@@ -68,7 +69,7 @@ class Variable:
 
     @property
     def c_type(self) -> tuple[str, str]:
-        return BASE_TYPES["Integer" if self.enum else self.type]
+        return ENUM_C_TYPE if self.enum else BASE_TYPES[self.type]
 
     @property
     def initial(self) -> str | None:

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import platform
 import shutil
 import sys
 from pathlib import Path
@@ -45,9 +46,17 @@ def find_compiler() -> str:
                      "apt-get install gcc, or set CC")
 
 
-def platform_dir() -> tuple[str, str]:
+def platform_dir(fmi_version: int = 2) -> tuple[str, str]:
+    """The binaries/ subfolder and library suffix: FMI 2.0's linux64, FMI 3.0's platform tuple
+    (x86_64-linux, aarch64-darwin, ...)."""
     if sys.platform.startswith("linux"):
-        return "linux64", ".so"
-    if sys.platform == "darwin":
-        return "darwin64", ".dylib"
-    raise BuildError(f"unsupported build platform {sys.platform}: the FMU builder targets Linux and macOS")
+        folder, ext, system = "linux64", ".so", "linux"
+    elif sys.platform == "darwin":
+        folder, ext, system = "darwin64", ".dylib", "darwin"
+    else:
+        raise BuildError(f"unsupported build platform {sys.platform}: the FMU builder targets Linux and macOS")
+    if fmi_version >= 3:
+        machine = platform.machine().lower()
+        arch = {"amd64": "x86_64", "arm64": "aarch64"}.get(machine, machine)
+        folder = f"{arch}-{system}"
+    return folder, ext

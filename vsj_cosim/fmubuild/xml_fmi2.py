@@ -6,7 +6,7 @@ from xml.sax.saxutils import quoteattr
 from .c_header import LOG_CATEGORIES
 from .spec import Model, Variable
 
-LAYER_SOURCES = ["fmi2_layer.c"]
+LAYER_SOURCES = ["fmu_core.c", "fmi2_layer.c"]
 
 
 def xml_number(value: float | int | bool, typ: str) -> str:
@@ -15,9 +15,10 @@ def xml_number(value: float | int | bool, typ: str) -> str:
     return repr(float(value)) if typ == "Real" else str(int(value))
 
 
-def unit_definitions(model: Model, units: dict, indent: str = "    ") -> list[str]:
+def unit_definitions(model: Model, units: dict, indent: str = "    ", extra: tuple[str, ...] = ()) -> list[str]:
+    """The <Unit> elements of the units the model's variables use (and `extra`): same in FMI 2.0 and 3.0."""
     out = []
-    for name in sorted({v.unit for v in model.variables if v.unit}):
+    for name in sorted({v.unit for v in model.variables if v.unit} | set(extra)):
         spec = units[name]
         base = " ".join(f'{k}="{v}"' for k, v in spec.get("base", {}).items())
         out.append(f'{indent}<Unit name="{name}">')
@@ -42,7 +43,9 @@ def _type_definitions(model: Model) -> list[str]:
     return out
 
 
-def _type_element(v: Variable, units: dict) -> str:
+def value_attributes(v: Variable, units: dict) -> list[str]:
+    """declaredType, unit, displayUnit, start, min, max: the same attributes in FMI 2.0 (on the type
+    element) and FMI 3.0 (on the variable)."""
     attrs = []
     if v.enum:
         attrs.append(f'declaredType="{v.enum.name}"')
@@ -58,7 +61,11 @@ def _type_element(v: Variable, units: dict) -> str:
         attrs.append(f'min="{xml_number(v.min, typ)}"')
     if v.max is not None and typ != "Boolean":
         attrs.append(f'max="{xml_number(v.max, typ)}"')
-    return f"      <{v.base_type} {' '.join(attrs)}/>"
+    return attrs
+
+
+def _type_element(v: Variable, units: dict) -> str:
+    return f"      <{v.base_type} {' '.join(value_attributes(v, units))}/>"
 
 
 def generate_model_description(model: Model, units: dict) -> str:

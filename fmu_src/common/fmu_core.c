@@ -1,0 +1,490 @@
+/* The version-neutral core of the FMI layers (see fmu_core.h). Misuse returns MODEL_ERROR with a
+ * logged reason and moves the instance to the error state, as FMI 2.0 section 4.2 and FMI 3.0
+ * section 4.2 prescribe; the layer casts the status (ModelStatus has the FMI status values). */
+#include <math.h>
+#include <stdarg.h>
+#include <stdbool.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmu_core.h"
+
+static const VarInfo VARIABLES[N_VARIABLES] = MODEL_VARIABLE_TABLE;
+static const char *LOG_NAMES[N_LOG_CATEGORIES] = LOG_CATEGORY_NAMES;
+
+/* Serialized FMU state: this header followed by the Snapshot's bytes (same build, same layout). */
+typedef struct {
+    unsigned int magic;
+    unsigned int size;
+    char guid[40];
+    uint64_t checksum; /* FNV-1a of the Snapshot bytes: rejects corrupted or truncated data */
+} SerialHeader;
+
+static uint64_t fnv1a(const unsigned char *p, size_t n)
+{
+    uint64_t h = 14695981039346656037ull;
+    size_t i;
+    for (i = 0; i < n; i++) {
+        h ^= p[i];
+        h *= 1099511628211ull;
+    }
+    return h;
+}
+
+void fmu_log(ModelInstance *inst, ModelStatus status, int category, const char *fmt, ...)
+{
+    char msg[1024];
+    va_list args;
+    if (!inst || !inst->logger) return;
+    if (status < MODEL_ERROR && !inst->log_on[category]) return;
+    va_start(args, fmt);
+    vsnprintf(msg, sizeof msg, fmt, args);
+    va_end(args);
+    inst->logger(inst->logger_env, inst->name, status, LOG_NAMES[category], msg);
+}
+
+ModelStatus core_fail(ModelInstance *inst, const char *fmt, ...)
+{
+    char msg[1024];
+    va_list args;
+    va_start(args, fmt);
+    vsnprintf(msg, sizeof msg, fmt, args);
+    va_end(args);
+    fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR, "%s", msg);
+    inst->s.state = ST_ERROR;
+    return MODEL_ERROR;
+}
+
+ModelInstance *core_enter(void *c, int allowed, const char *fn)
+{
+    ModelInstance *inst = (ModelInstance *)c;
+    if (!inst) return NULL;
+    fmu_log(inst, MODEL_OK, LOG_CALLS, "%s", fn);
+    if (!(inst->s.state & allowed)) {
+        core_fail(inst, "%s: illegal call in the current state (0x%x)", fn, (unsigned)inst->s.state);
+        return NULL;
+    }
+    return inst;
+}
+
+static void reset_snapshot(ModelInstance *inst)
+{
+    memset(&inst->s, 0, sizeof inst->s);
+    inst->s.state = ST_INSTANTIATED;
+    model_vars_set_defaults(&inst->s.v);
+}
+
+/* ---------------------------------------------------------------- instances and modes */
+
+void core_prepare(ModelInstance *tmp, const char *name, int logging_on)
+{
+    int k;
+    snprintf(tmp->name, sizeof tmp->name, "%s", name ? name : "?");
+    for (k = 0; k < N_LOG_CATEGORIES; k++) tmp->log_on[k] = logging_on ? 1 : 0;
+}
+
+int core_name_ok(ModelInstance *tmp, const char *name, const char *fn)
+{
+    if (name && name[0]) return 1;
+    fmu_log(tmp, MODEL_ERROR, LOG_STATUS_ERROR, "%s: instanceName must be a non-empty string", fn);
+    return 0;
+}
+
+void *core_instantiate(const ModelInstance *tmp, size_t size, const char *token, const char *token_kind,
+                       const char *fn)
+{
+    ModelInstance *inst;
+    ModelInstance *log = (ModelInstance *)tmp; /* logging does not modify the instance */
+    if (!token || strcmp(token, MODEL_GUID) != 0) {
+        fmu_log(log, MODEL_ERROR, LOG_STATUS_ERROR, "%s: %s '%s' does not match %s's '%s'", fn, token_kind,
+                token ? token : "(null)", MODEL_NAME, MODEL_GUID);
+        return NULL;
+    }
+    inst = (ModelInstance *)calloc(1, size);
+    if (!inst) {
+        fmu_log(log, MODEL_ERROR, LOG_STATUS_ERROR, "%s: out of memory", fn);
+        return NULL;
+    }
+    memcpy(inst, tmp, size);
+    inst->logger_env = inst; /* the layer's instance starts with the ModelInstance */
+    reset_snapshot(inst);
+    return inst;
+}
+
+void core_free(void *c, const char *fn)
+{
+    ModelInstance *inst = (ModelInstance *)c;
+    if (!inst) return;
+    fmu_log(inst, MODEL_OK, LOG_CALLS, "%s", fn);
+    free(inst);
+}
+
+ModelStatus core_set_debug_logging(void *c, int on, size_t n, const char *const cats[], const char *fn)
+{
+    size_t i;
+    int k;
+    ModelInstance *inst = core_enter(c, ANY_STATE, fn);
+    if (!inst) return MODEL_ERROR;
+    if (n > 0 && !cats) return core_fail(inst, "%s: categories is NULL with n = %u", fn, (unsigned)n);
+    if (n == 0) {
+        for (k = 0; k < N_LOG_CATEGORIES; k++) inst->log_on[k] = on ? 1 : 0;
+        return MODEL_OK;
+    }
+    for (i = 0; i < n; i++) {
+        int found = 0;
+        for (k = 0; k < N_LOG_CATEGORIES; k++) {
+            if (cats[i] && strcmp(cats[i], LOG_NAMES[k]) == 0) {
+                inst->log_on[k] = on ? 1 : 0;
+                found = 1;
+            }
+        }
+        if (!found) return core_fail(inst, "%s: unknown log category '%s'", fn, cats[i] ? cats[i] : "(null)");
+    }
+    return MODEL_OK;
+}
+
+ModelStatus core_setup_experiment(void *c, double start, int stop_defined, double stop, int enter_init,
+                                  const char *fn)
+{
+    ModelInstance *inst = core_enter(c, ST_INSTANTIATED, fn);
+    if (!inst) return MODEL_ERROR;
+    if (!isfinite(start)) return core_fail(inst, "%s: startTime is not finite", fn);
+    if (stop_defined && !(isfinite(stop) && stop >= start))
+        return core_fail(inst, "%s: stopTime %g must be finite and >= startTime %g", fn, stop, start);
+    inst->s.start_time = inst->s.time = start;
+    inst->s.stop_time = stop;
+    inst->s.stop_time_defined = stop_defined ? 1 : 0;
+    if (enter_init) {
+        inst->s.state = ST_INIT_MODE;
+        inst->s.outputs_valid = 0;
+    }
+    return MODEL_OK;
+}
+
+static ModelStatus check_all_parameters(ModelInstance *inst)
+{
+    int i;
+    for (i = 0; i < N_VARIABLES; i++) {
+        const VarInfo *vi = &VARIABLES[i];
+        const char *p = (const char *)&inst->s.v + vi->offset;
+        double value = vi->type == VT_REAL ? *(const double *)p : (double)*(const int *)p;
+        if (vi->settable == SET_NEVER) continue;
+        if ((vi->has_min && value < vi->min) || (vi->has_max && value > vi->max))
+            return core_fail(inst, "%s = %g is outside [%g, %g]", vi->name, value, vi->min, vi->max);
+    }
+    return model_check_parameters(inst);
+}
+
+/* The initial outputs depend on the start values: computed once they are final. */
+static ModelStatus ensure_outputs(ModelInstance *inst)
+{
+    ModelStatus status;
+    if (inst->s.outputs_valid) return MODEL_OK;
+    status = check_all_parameters(inst);
+    if (status != MODEL_OK) return status;
+    status = model_initialize(inst);
+    if (status > MODEL_WARNING) {
+        inst->s.state = ST_ERROR;
+        return status;
+    }
+    inst->s.outputs_valid = 1;
+    return status;
+}
+
+ModelStatus core_enter_initialization(void *c, const char *fn)
+{
+    ModelInstance *inst = core_enter(c, ST_INSTANTIATED, fn);
+    if (!inst) return MODEL_ERROR;
+    inst->s.state = ST_INIT_MODE;
+    inst->s.outputs_valid = 0;
+    return MODEL_OK;
+}
+
+ModelStatus core_exit_initialization(void *c, const char *fn)
+{
+    ModelStatus status;
+    ModelInstance *inst = core_enter(c, ST_INIT_MODE, fn);
+    if (!inst) return MODEL_ERROR;
+    status = ensure_outputs(inst);
+    if (status > MODEL_WARNING) return status;
+    inst->s.state = ST_STEP_COMPLETE;
+    return status;
+}
+
+ModelStatus core_terminate(void *c, const char *fn)
+{
+    ModelInstance *inst = core_enter(c, ST_STEP_COMPLETE | ST_STEP_FAILED, fn);
+    if (!inst) return MODEL_ERROR;
+    inst->s.state = ST_TERMINATED;
+    return MODEL_OK;
+}
+
+ModelStatus core_reset(void *c, const char *fn)
+{
+    ModelInstance *inst = core_enter(c, ANY_STATE, fn);
+    if (!inst) return MODEL_ERROR;
+    reset_snapshot(inst);
+    return MODEL_OK;
+}
+
+/* ---------------------------------------------------------------- getting and setting values */
+
+static const VarInfo *lookup(ModelInstance *inst, unsigned vr, const Accessor *a, const char *fn)
+{
+    if (vr >= N_VARIABLES) {
+        core_fail(inst, "%s: unknown value reference %u", fn, vr);
+        return NULL;
+    }
+    if (!(a->types & TYPE_BIT(VARIABLES[vr].type))) {
+        core_fail(inst, "%s: value reference %u (%s) is not of type %s", fn, vr, VARIABLES[vr].name, a->name);
+        return NULL;
+    }
+    return &VARIABLES[vr];
+}
+
+static ModelStatus check_set(ModelInstance *inst, const VarInfo *vi, double value, const char *fn)
+{
+    int state = inst->s.state;
+    switch (vi->settable) {
+    case SET_NEVER:
+        return core_fail(inst, "%s: %s is not an input or parameter and cannot be set", fn, vi->name);
+    case SET_FIXED:
+        if (!(state & (ST_INSTANTIATED | ST_INIT_MODE)))
+            return core_fail(inst, "%s: fixed parameter %s can only be set before %.4sExitInitializationMode", fn,
+                             vi->name, fn);
+        break;
+    case SET_TUNABLE:
+    case SET_INPUT:
+        if (!(state & SET_STATES)) return core_fail(inst, "%s: %s cannot be set in the current state", fn, vi->name);
+        break;
+    }
+    if (!isfinite(value)) return core_fail(inst, "%s: %s = %g is not finite", fn, vi->name, value);
+    if ((vi->has_min && value < vi->min) || (vi->has_max && value > vi->max))
+        return core_fail(inst, "%s: %s = %.17g is outside [%.17g, %.17g]", fn, vi->name, value, vi->min, vi->max);
+    return MODEL_OK;
+}
+
+static ModelStatus check_arrays(ModelInstance *inst, const unsigned vr[], size_t n, const void *value,
+                                size_t n_values, const char *what)
+{
+    if (n > 0 && (!vr || !value)) return core_fail(inst, "%s: NULL array with nvr = %u", what, (unsigned)n);
+    if (n_values != n)
+        return core_fail(inst, "%s: nValues = %u differs from nValueReferences = %u (all variables are scalars)",
+                         what, (unsigned)n_values, (unsigned)n);
+    return MODEL_OK;
+}
+
+#define SLOT(inst, vi, T) ((T *)((char *)&(inst)->s.v + (vi)->offset))
+
+ModelStatus core_get(void *c, const unsigned vr[], size_t n, void *value, size_t n_values, const Accessor *a,
+                     const char *fn)
+{
+    size_t i;
+    ModelStatus status;
+    ModelInstance *inst = core_enter(c, GET_STATES, fn);
+    if (!inst) return MODEL_ERROR;
+    if (check_arrays(inst, vr, n, value, n_values, "get") != MODEL_OK) return MODEL_ERROR;
+    status = inst->s.state == ST_INIT_MODE ? ensure_outputs(inst) : MODEL_OK;
+    if (status > MODEL_WARNING) return status;
+    for (i = 0; i < n; i++) {
+        const VarInfo *vi;
+        double x;
+        int k;
+        if (a->time_vr && vr[i] == N_VARIABLES) {
+            ((double *)value)[i] = inst->s.time;
+            continue;
+        }
+        vi = lookup(inst, vr[i], a, fn);
+        if (!vi) return MODEL_ERROR;
+        x = vi->type == VT_REAL ? *SLOT(inst, vi, double) : 0.0;
+        k = vi->type == VT_REAL ? 0 : *SLOT(inst, vi, int);
+        switch (a->repr) {
+        case C_DOUBLE: ((double *)value)[i] = x; break;
+        case C_INT: ((int *)value)[i] = k; break;
+        case C_INT32: ((int32_t *)value)[i] = (int32_t)k; break;
+        case C_INT64: ((int64_t *)value)[i] = (int64_t)k; break;
+        case C_BOOL_INT: ((int *)value)[i] = k ? 1 : 0; break;
+        case C_BOOL: ((bool *)value)[i] = k ? true : false; break;
+        }
+    }
+    return status;
+}
+
+static double value_at(const void *value, size_t i, CRepr repr)
+{
+    switch (repr) {
+    case C_DOUBLE: return ((const double *)value)[i];
+    case C_INT: return (double)((const int *)value)[i];
+    case C_INT32: return (double)((const int32_t *)value)[i];
+    case C_INT64: return (double)((const int64_t *)value)[i];
+    case C_BOOL_INT: return ((const int *)value)[i] ? 1.0 : 0.0;
+    case C_BOOL: return ((const bool *)value)[i] ? 1.0 : 0.0;
+    }
+    return 0.0;
+}
+
+/* All values are checked before any is written; setting a value invalidates the initial outputs,
+ * which depend on start values. */
+ModelStatus core_set(void *c, const unsigned vr[], size_t n, const void *value, size_t n_values, const Accessor *a,
+                     const char *fn)
+{
+    size_t i;
+    ModelInstance *inst = core_enter(c, SET_STATES, fn);
+    if (!inst) return MODEL_ERROR;
+    if (check_arrays(inst, vr, n, value, n_values, fn) != MODEL_OK) return MODEL_ERROR;
+    for (i = 0; i < n; i++) {
+        const VarInfo *vi;
+        if (a->time_vr && vr[i] == N_VARIABLES)
+            return core_fail(inst, "%s: time (value reference %u) is the independent variable and cannot be set", fn,
+                             vr[i]);
+        vi = lookup(inst, vr[i], a, fn);
+        if (!vi || check_set(inst, vi, value_at(value, i, a->repr), fn) != MODEL_OK) return MODEL_ERROR;
+    }
+    for (i = 0; i < n; i++) {
+        const VarInfo *vi = &VARIABLES[vr[i]];
+        double x = value_at(value, i, a->repr);
+        if (vi->type == VT_REAL) *SLOT(inst, vi, double) = x;
+        else *SLOT(inst, vi, int) = (int)x; /* exact: within the variable's int range, checked above */
+    }
+    if (inst->s.state & (ST_INSTANTIATED | ST_INIT_MODE)) inst->s.outputs_valid = 0;
+    return MODEL_OK;
+}
+
+ModelStatus core_no_such_type(void *c, int allowed, const unsigned vr[], size_t n, const char *type_name,
+                              const char *fn)
+{
+    ModelInstance *inst = core_enter(c, allowed, fn);
+    if (!inst) return MODEL_ERROR;
+    if (n > 0)
+        return core_fail(inst, "%s: %s has no %s variables (value reference %u)", fn, MODEL_NAME, type_name,
+                         vr ? vr[0] : 0u);
+    return MODEL_OK;
+}
+
+/* ---------------------------------------------------------------- stepping */
+
+ModelStatus core_do_step(void *c, double t, double h, const char *fn)
+{
+    ModelStatus status;
+    double eps;
+    ModelInstance *inst = core_enter(c, ST_STEP_COMPLETE, fn);
+    if (!inst) return MODEL_ERROR;
+    if (!isfinite(t) || !isfinite(h) || !(h > 0.0))
+        return core_fail(inst, "%s: communicationStepSize %g must be finite and > 0", fn, h);
+    /* Accept the master's communication point within rounding, then adopt it: no drift. */
+    eps = 1e-9 * (fabs(t) > 1.0 ? fabs(t) : 1.0);
+    if (fabs(t - inst->s.time) > eps)
+        return core_fail(inst, "%s: currentCommunicationPoint %.17g does not match the FMU time %.17g", fn, t,
+                         inst->s.time);
+    if (inst->s.stop_time_defined && t + h > inst->s.stop_time + eps)
+        return core_fail(inst, "%s: step to %.17g goes beyond stopTime %.17g", fn, t + h, inst->s.stop_time);
+    inst->s.time = t;
+    status = model_do_step(inst, h);
+    if (status > MODEL_WARNING) {
+        inst->s.state = status == MODEL_DISCARD ? ST_STEP_FAILED : ST_ERROR;
+        return status;
+    }
+    inst->s.time = t + h;
+    return status;
+}
+
+ModelInstance *core_query(void *c, int allowed, const char *fn) { return core_enter(c, allowed, fn); }
+
+/* ---------------------------------------------------------------- FMU state */
+
+ModelStatus core_get_state(void *c, void **state, const char *fn)
+{
+    ModelInstance *inst = core_enter(c, ANY_STATE, fn);
+    if (!inst) return MODEL_ERROR;
+    if (!state) return core_fail(inst, "%s: FMUstate pointer is NULL", fn);
+    if (!*state) {
+        *state = malloc(sizeof(Snapshot));
+        if (!*state) return core_fail(inst, "%s: out of memory", fn);
+    }
+    memcpy(*state, &inst->s, sizeof(Snapshot));
+    return MODEL_OK;
+}
+
+ModelStatus core_set_state(void *c, const void *state, const char *fn)
+{
+    ModelInstance *inst = core_enter(c, ANY_STATE, fn);
+    if (!inst) return MODEL_ERROR;
+    if (!state) return core_fail(inst, "%s: FMUstate is NULL", fn);
+    memcpy(&inst->s, state, sizeof(Snapshot));
+    return MODEL_OK;
+}
+
+ModelStatus core_free_state(void *c, void **state, const char *fn)
+{
+    ModelInstance *inst = core_enter(c, ANY_STATE, fn);
+    if (!inst) return MODEL_ERROR;
+    if (!state) return core_fail(inst, "%s: FMUstate pointer is NULL", fn);
+    free(*state);
+    *state = NULL;
+    return MODEL_OK;
+}
+
+ModelStatus core_serialized_size(void *c, const void *state, size_t *size, const char *fn)
+{
+    ModelInstance *inst = core_enter(c, ANY_STATE, fn);
+    if (!inst) return MODEL_ERROR;
+    if (!state || !size) return core_fail(inst, "%s: NULL argument", fn);
+    *size = sizeof(SerialHeader) + sizeof(Snapshot);
+    return MODEL_OK;
+}
+
+ModelStatus core_serialize(void *c, const void *state, unsigned char bytes[], size_t size, unsigned magic,
+                           const char *fn)
+{
+    SerialHeader h;
+    ModelInstance *inst = core_enter(c, ANY_STATE, fn);
+    if (!inst) return MODEL_ERROR;
+    if (!state || !bytes) return core_fail(inst, "%s: NULL argument", fn);
+    if (size < sizeof h + sizeof(Snapshot))
+        return core_fail(inst, "%s: buffer of %u bytes is too small (%u needed)", fn, (unsigned)size,
+                         (unsigned)(sizeof h + sizeof(Snapshot)));
+    memset(&h, 0, sizeof h);
+    h.magic = magic;
+    h.size = (unsigned)sizeof(Snapshot);
+    snprintf(h.guid, sizeof h.guid, "%s", MODEL_GUID);
+    h.checksum = fnv1a((const unsigned char *)state, sizeof(Snapshot));
+    memcpy(bytes, &h, sizeof h);
+    memcpy(bytes + sizeof h, state, sizeof(Snapshot));
+    return MODEL_OK;
+}
+
+ModelStatus core_deserialize(void *c, const unsigned char bytes[], size_t size, void **state, unsigned magic,
+                             const char *fn)
+{
+    SerialHeader h;
+    Snapshot snap;
+    ModelInstance *inst = core_enter(c, ANY_STATE, fn);
+    if (!inst) return MODEL_ERROR;
+    if (!bytes || !state) return core_fail(inst, "%s: NULL argument", fn);
+    if (size != sizeof h + sizeof(Snapshot))
+        return core_fail(inst, "%s: %u bytes given, a %s state has %u", fn, (unsigned)size, MODEL_NAME,
+                         (unsigned)(sizeof h + sizeof(Snapshot)));
+    memcpy(&h, bytes, sizeof h);
+    h.guid[sizeof h.guid - 1] = '\0';
+    if (h.magic != magic || h.size != sizeof(Snapshot) || strcmp(h.guid, MODEL_GUID) != 0)
+        return core_fail(inst, "%s: bytes are not a serialized %s state of this version", fn, MODEL_NAME);
+    memcpy(&snap, bytes + sizeof h, sizeof snap);
+    if (fnv1a((const unsigned char *)&snap, sizeof snap) != h.checksum)
+        return core_fail(inst, "%s: checksum mismatch, the serialized %s state is corrupted", fn, MODEL_NAME);
+    if (!(snap.state & ANY_STATE)) return core_fail(inst, "%s: corrupt state", fn);
+    if (!*state) {
+        *state = malloc(sizeof(Snapshot));
+        if (!*state) return core_fail(inst, "%s: out of memory", fn);
+    }
+    memcpy(*state, &snap, sizeof snap);
+    return MODEL_OK;
+}
+
+ModelStatus core_unsupported(void *c, const char *fn)
+{
+    ModelInstance *inst = core_enter(c, ANY_STATE, fn);
+    if (!inst) return MODEL_ERROR;
+    return core_fail(inst, "%s: not supported by %s (see modelDescription.xml capabilities)", fn, MODEL_NAME);
+}

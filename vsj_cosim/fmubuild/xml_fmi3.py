@@ -1,0 +1,87 @@
+"""modelDescription.xml (and sources/buildDescription.xml) for FMI 3.0 co-simulation, generated from
+the same model spec as FMI 2.0. FMI 3.0 names the types Float64 / Int32 / Boolean / Enumeration
+(an Enumeration is reached with fmi3Get/SetInt64), puts the value attributes on the variable, refers
+to variables by value reference in ModelStructure, and requires one independent variable: `time`,
+with the value reference after the model's variables (fmi3_layer.c reads it as the FMU's time)."""
+from __future__ import annotations
+
+from xml.sax.saxutils import quoteattr
+
+from .c_header import LOG_CATEGORIES
+from .spec import Model, Variable
+from .xml_fmi2 import unit_definitions, value_attributes
+
+LAYER_SOURCES = ["fmu_core.c", "fmi3_layer.c"]
+FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+
+
+def time_vr(model: Model) -> int:
+    return len(model.variables)
+
+
+def _element(v: Variable) -> str:
+    return "Enumeration" if v.enum else FMI3_TYPES[v.type]
+
+
+def _type_definitions(model: Model) -> list[str]:
+    if not model.types:
+        return []
+    out = ["  <TypeDefinitions>"]
+    for enum in model.types:
+        out.append(f"    <EnumerationType name={quoteattr(enum.name)} description={quoteattr(enum.description)}>")
+        out += [f'      <Item name="{i.name}" value="{i.value}" description={quoteattr(i.description)}/>'
+                for i in enum.items]
+        out.append("    </EnumerationType>")
+    out.append("  </TypeDefinitions>")
+    return out
+
+
+def _variable(v: Variable, units: dict) -> str:
+    attrs = [f'name="{v.name}"', f'valueReference="{v.vr}"', f'causality="{v.causality}"',
+             f'variability="{v.variability}"']
+    if v.initial:
+        attrs.append(f'initial="{v.initial}"')
+    attrs.append(f"description={quoteattr(v.description)}")
+    return f"    <{_element(v)} {' '.join(attrs + value_attributes(v, units))}/>"
+
+
+def generate_model_description(model: Model, units: dict) -> str:
+    exp = model.experiment
+    out = ['<?xml version="1.0" encoding="UTF-8"?>',
+           f'<fmiModelDescription fmiVersion="3.0" modelName="{model.name}" instantiationToken="{model.guid}"',
+           f'  description={quoteattr(model.description)}',
+           f'  version="{model.version}" generationTool="vsj-cosim build_fmu.py --fmi-version 3"',
+           '  variableNamingConvention="structured">',
+           f'  <CoSimulation modelIdentifier="{model.name}" canHandleVariableCommunicationStepSize="true"',
+           '    canGetAndSetFMUState="true" canSerializeFMUState="true" canBeInstantiatedOnlyOncePerProcess="false"',
+           '    providesDirectionalDerivatives="false" providesAdjointDerivatives="false"',
+           '    maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false"',
+           '    hasEventMode="false" providesEvaluateDiscreteStates="false"/>',
+           "  <UnitDefinitions>"]
+    out += unit_definitions(model, units, extra=("s",))
+    out += ["  </UnitDefinitions>"]
+    out += _type_definitions(model)
+    out += ["  <LogCategories>"]
+    out += [f'    <Category name="{n}" description={quoteattr(d.replace("fmi2", "fmi3"))}/>' for n, d in LOG_CATEGORIES]
+    out += ["  </LogCategories>",
+            f'  <DefaultExperiment startTime="{exp.get("startTime", 0.0)!r}" stopTime="{exp.get("stopTime", 1.0)!r}"'
+            f' tolerance="{exp.get("tolerance", 1e-6)!r}" stepSize="{exp.get("stepSize", 1e-3)!r}"/>',
+            "  <ModelVariables>",
+            f'    <Float64 name="time" valueReference="{time_vr(model)}" causality="independent" '
+            'variability="continuous" description="simulation time" unit="s"/>']
+    out += [_variable(v, units) for v in model.variables]
+    out += ["  </ModelVariables>", "  <ModelStructure>"]
+    # dependencies="": no output depends directly on an input (no direct feed-through).
+    out += [f'    <Output valueReference="{v.vr}" dependencies=""/>' for v in model.variables if v.causality == "output"]
+    out += [f'    <InitialUnknown valueReference="{v.vr}"/>' for v in model.variables
+            if v.causality in ("output", "calculatedParameter")]
+    out += ["  </ModelStructure>", "</fmiModelDescription>", ""]
+    return "\n".join(out)
+
+
+def generate_build_description(model: Model) -> str:
+    """sources/buildDescription.xml: FMI 3.0's list of the C files (FMI 2.0 lists them in SourceFiles)."""
+    files = "\n".join(f'      <SourceFile name="{f}"/>' for f in LAYER_SOURCES + model.model_sources())
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n<fmiBuildDescription fmiVersion="3.0">\n'
+            f'  <BuildConfiguration modelIdentifier="{model.name}">\n    <SourceFileSet language="C99">\n'
+            f"{files}\n    </SourceFileSet>\n  </BuildConfiguration>\n</fmiBuildDescription>\n")
