@@ -1,0 +1,447 @@
+"""The FMI 3.0 builds (build_fmu.py --fmi-version 3) of the same model.toml and model.c: fmpy
+validate clean; the modelDescription carries the FMI 2.0 one's variables in FMI 3.0 form; each FMU
+alone (fmpy.simulate_fmu) and the closed loop of all three (stepped here with FMU3Slave) equal the
+FMI 2.0 builds bit for bit; the FMI 3.0 layer refuses misuse with fmi3Error and a logged reason
+(never a crash), and FMU state get/set/serialization reproduce trajectories bit for bit. Run again
+against the sanitized builds by tests/test_sanitizers.py (VSJ_FMU_DIR, VSJ_FMU3_DIR)."""
+from __future__ import annotations
+
+import ctypes
+import math
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+import zipfile
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi3 import (FMU3Slave, fmi3ClockUpdateCallback, fmi3LockPreemptionCallback, fmi3LogMessageCallback,
+                        fmi3UnlockPreemptionCallback)
+from fmpy.validation import validate_fmu
+
+import plant_oracle as o
+from fmi3_driver import AnyVersion, Slave3, fmi3_fmu
+from fmu_helpers import unzip
+
+FMI3_ERROR = 3
+NAMES = ["VSJPlant", "VSJSignal", "VSJStiffnessController"]
+TYPE_FMI3 = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "Enumeration": "Enumeration"}
+
+
+@pytest.fixture(scope="module")
+def fmu3():
+    return {name: fmi3_fmu(name) for name in NAMES}
+
+
+@pytest.fixture(scope="module")
+def fmu2(plant_fmu, signal_fmu, controller_fmu):
+    return {"VSJPlant": plant_fmu, "VSJSignal": signal_fmu, "VSJStiffnessController": controller_fmu}
+
+
+@pytest.fixture(scope="module")
+def dirs3(fmu3, tmp_path_factory):
+    return {name: unzip(path, tmp_path_factory.mktemp(f"{name}_fmi3")) for name, path in fmu3.items()}
+
+
+@pytest.fixture
+def plant(dirs3):
+    p = Slave3(dirs3["VSJPlant"], "plant")
+    yield p
+    p.fmu.freeInstance()
+
+
+# ---------------------------------------------------------------- the FMUs and their model descriptions
+
+@pytest.mark.parametrize("name", NAMES)
+def test_fmpy_validate_reports_no_problem(fmu3, name):
+    assert validate_fmu(str(fmu3[name])) == []
+    cli = subprocess.run([sys.executable, "-m", "fmpy", "validate", str(fmu3[name])], capture_output=True, text=True)
+    assert cli.returncode == 0 and "No problems found" in cli.stdout
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_model_description_carries_the_fmi2_variables(fmu2, fmu3, name):
+    md2, md3 = read_model_description(str(fmu2[name])), read_model_description(str(fmu3[name]))
+    assert md3.fmiVersion == "3.0" and md3.guid == md2.guid  # instantiationToken: the same model.toml digest
+    assert md3.coSimulation.modelIdentifier == name and md3.modelExchange is None
+    v3 = {v.name: v for v in md3.modelVariables}
+    time = v3.pop("time")
+    assert time.causality == "independent" and time.type == "Float64"
+    assert time.valueReference == len(md2.modelVariables)
+    assert list(v3) == [v.name for v in md2.modelVariables]
+    for a in md2.modelVariables:
+        b = v3[a.name]
+        assert (b.type, b.valueReference, b.causality, b.variability, b.initial) == \
+            (TYPE_FMI3[a.type], a.valueReference, a.causality, a.variability, a.initial), a.name
+        assert (b.start, b.min, b.max, b.unit, b.displayUnit, b.description) == \
+            (a.start, a.min, a.max, a.unit, a.displayUnit, a.description), a.name
+        if a.declaredType is not None:
+            items2 = [(i.name, int(i.value)) for i in a.declaredType.items]
+            assert [(i.name, int(i.value)) for i in b.declaredType.items] == items2
+    assert [u.variable.name for u in md3.outputs] == [u.variable.name for u in md2.outputs]
+    assert all(u.dependencies == [] for u in md3.outputs)
+    assert {u.variable.name for u in md3.initialUnknowns} == {u.variable.name for u in md2.initialUnknowns}
+    units2 = {u.name: [(d.name, d.factor) for d in u.displayUnits] for u in md2.unitDefinitions}
+    units3 = {u.name: [(d.name, d.factor) for d in u.displayUnits] for u in md3.unitDefinitions}
+    assert units3 == units2 | {"s": units3["s"]}
+    e2, e3 = md2.defaultExperiment, md3.defaultExperiment
+    assert (e3.startTime, e3.stopTime, e3.tolerance, e3.stepSize) == (e2.startTime, e2.stopTime, e2.tolerance,
+                                                                      e2.stepSize)
+
+
+def test_fmu_contents(fmu3):
+    with zipfile.ZipFile(fmu3["VSJPlant"]) as z:
+        names = set(z.namelist())
+        md = ET.fromstring(z.read("modelDescription.xml"))
+        build = ET.fromstring(z.read("sources/buildDescription.xml"))
+    assert "binaries/x86_64-linux/VSJPlant.so" in names or sys.platform != "linux"
+    listed = [f.get("name") for f in build.iter("SourceFile")]
+    assert listed[:2] == ["fmu_core.c", "fmi3_layer.c"] and all(f"sources/{f}" in names for f in listed)
+    assert "sources/fmi2_layer.c" not in names and "sources/fmi3_layer.h" in names
+    cs = md.find("CoSimulation")
+    assert cs.get("canGetAndSetFMUState") == "true" and cs.get("canSerializeFMUState") == "true"
+    assert cs.get("hasEventMode") == "false" and cs.get("providesIntermediateUpdate") == "false"
+    assert {c.get("name") for c in md.iter("Category")} >= {"logEvents", "logStatusError", "logStatusWarning"}
+    assert [e.tag for e in md.find("TypeDefinitions")] == ["EnumerationType", "EnumerationType"]
+
+
+# ---------------------------------------------------------------- the same results as FMI 2.0
+
+ALONE = {
+    "signal sine": ("VSJSignal", dict(mode=3, offset=2000.0, amplitude=1000.0, frequency=1.0), "y"),
+    "signal random": ("VSJSignal", dict(mode=4, mean=0.0, variance=2.5e-5, bandwidth=10.0, seed=7), "y"),
+    "plant, crank moving": ("VSJPlant", dict(tau_M=0.64, tau_L=2.0, tau_R=0.15, theta_R_start=2.3), "theta_R"),
+    "controller, constant inputs": ("VSJStiffnessController",
+                                    dict(K_ref=2100.0, psi=0.0, theta_R=2.3161094530728743), "tau_R"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(ALONE))
+def test_simulate_fmu_alone_equals_fmi2_bit_for_bit(fmu2, fmu3, case):
+    name, start, moving = ALONE[case]
+    kw = dict(start_values=start, stop_time=0.5, output_interval=1e-3)
+    a = fmpy.simulate_fmu(str(fmu2[name]), **kw)
+    b = fmpy.simulate_fmu(str(fmu3[name]), **kw)
+    assert a.dtype.names == b.dtype.names and len(a) == len(b) == 501
+    assert np.ptp(a[moving]) > 0.0  # something happens
+    for field in a.dtype.names:
+        assert np.array_equal(a[field], b[field]), field
+
+
+def closed_loop(dirs: dict[str, str], fmi_version: int, n: int = 400, h: float = 1e-3) -> np.ndarray:
+    """The paper's sine loop (Fig. 17): controller stepped before the plant, as tests/test_closed_loop.py."""
+    plant = AnyVersion(dirs["VSJPlant"], fmi_version, "plant")
+    ctrl = AnyVersion(dirs["VSJStiffnessController"], fmi_version, "controller")
+    kref = AnyVersion(dirs["VSJSignal"], fmi_version, "kref")
+    dist = AnyVersion(dirs["VSJSignal"], fmi_version, "dist")
+    units = [plant, ctrl, kref, dist]
+    try:
+        plant.initialize(tau_M=0.64, tau_L=2.0, theta_R_start=2.3161094530728743)
+        ctrl.initialize(mode=1, theta_R=2.3161094530728743, K_ref=2000.0)
+        kref.initialize(mode=3, offset=2000.0, amplitude=1000.0, frequency=1.0)
+        dist.initialize(mode=4, mean=0.0, variance=2.5e-5, bandwidth=10.0, seed=7)
+        rows = []
+        for k in range(n):
+            t = k * h
+            theta, psi, K = plant.get("theta_R", "psi", "K")
+            (K_ref,), (R_e,) = kref.get("y"), dist.get("y")
+            ctrl.set(K_ref=K_ref, psi=psi, theta_R=theta)
+            ctrl.step(t, h)
+            (tau_R,) = ctrl.get("tau_R")
+            plant.set(tau_R=tau_R, tau_R_dist=R_e)
+            for u in (plant, kref, dist):
+                u.step(t, h)
+            rows.append([theta, psi, K, K_ref, R_e, tau_R, *ctrl.get("K_est", "saturated")])
+        return np.array(rows)
+    finally:
+        for u in units:
+            u.close()
+
+
+def test_closed_loop_of_fmi3_fmus_equals_fmi2_bit_for_bit(fmu2, dirs3, tmp_path):
+    dirs2 = {name: unzip(path, tmp_path / name) for name, path in fmu2.items()}
+    a, b = closed_loop(dirs2, 2), closed_loop(dirs3, 3)
+    assert np.ptp(a[:, 2]) > 100.0 and np.ptp(a[:, 5]) > 0.0  # K follows the sine; the motor torque acts
+    assert np.array_equal(a, b)
+
+
+# ---------------------------------------------------------------- misuse
+
+def expect_error(slave: Slave3, action, reason: str) -> None:
+    before = len(slave.messages)
+    with pytest.raises(FMICallException) as exc:
+        action()
+    assert exc.value.status == FMI3_ERROR
+    logged = [m for m in slave.messages[before:] if m.status == FMI3_ERROR]
+    assert logged, "no error message was logged"
+    assert any(reason in m.message for m in logged), [m.message for m in logged]
+    assert all(m.category == "logStatusError" for m in logged)
+
+
+def init(p: Slave3, **parameters) -> Slave3:
+    p.initialize(**parameters)
+    return p
+
+
+def raw(p: Slave3, fn: str, *args):
+    return getattr(p.fmu, fn)(p.fmu.component, *args)
+
+
+def vrs(*values: int):
+    return (ctypes.c_uint32 * len(values))(*values)
+
+
+MISUSE = {
+    "doStep before initialization": (lambda p: p.fmu.doStep(0.0, 1e-3), "fmi3DoStep: illegal call"),
+    "exitInitializationMode without enter": (lambda p: p.fmu.exitInitializationMode(), "illegal call"),
+    "exitInitializationMode twice": (lambda p: (init(p), p.fmu.exitInitializationMode()),
+                                     "fmi3ExitInitializationMode: illegal call"),
+    "enterInitializationMode twice": (lambda p: (p.enter(), p.fmu.enterInitializationMode()), "illegal call"),
+    "fixed parameter after init": (lambda p: (init(p), p.set(spring__E=200e9)),
+                                   "fixed parameter spring.E can only be set before fmi3ExitInitializationMode"),
+    "doStep after terminate": (lambda p: (init(p), p.fmu.terminate(), p.fmu.doStep(0.0, 1e-3)), "illegal call"),
+    "unknown value reference get": (lambda p: (init(p), p.fmu.getFloat64([99999])), "unknown value reference 99999"),
+    "unknown value reference set": (lambda p: p.fmu.setFloat64([4000000000], [1.0]), "unknown value reference"),
+    "Float64 as Int32": (lambda p: (init(p), p.fmu.getInt32([p.vr["tau_M"]])), "(tau_M) is not of type Int32"),
+    "Enumeration as Int32": (lambda p: p.fmu.setInt32([p.vr["springLaw"]], [1]), "(springLaw) is not of type Int32"),
+    "Int32 as Int64": (lambda p: (init(p), p.fmu.getInt64([p.vr["theta_R_stop"]])),
+                       "(theta_R_stop) is not of type Int64"),
+    "Enumeration as Boolean": (lambda p: p.fmu.setBoolean([p.vr["springLaw"]], [True]), "is not of type Boolean"),
+    "Boolean as Float64": (lambda p: (init(p), p.fmu.getFloat64([p.vr["crank_stuck"]])), "is not of type Float64"),
+    "NaN input": (lambda p: (init(p), p.set(tau_M=math.nan)), "tau_M = nan is not finite"),
+    "inf input": (lambda p: (init(p), p.set(tau_L=math.inf)), "tau_L = inf is not finite"),
+    "parameter above max": (lambda p: p.set(reducer__eta=1.5), "reducer.eta = 1.5 is outside [0.01"),
+    "parameter below min": (lambda p: p.set(load__J=0.0), "load.J = 0 is outside"),
+    "Enumeration out of range": (lambda p: p.set(springLaw=3), "springLaw = 3 is outside [1, 2]"),
+    "Enumeration beyond int": (lambda p: p.fmu.setInt64([p.vr["springLaw"]], [2 ** 40]), "springLaw = 1099511627776"),
+    "cross-parameter check": (lambda p: init(p, theta_R_start=math.radians(100)),
+                              "theta_R_start must lie within the crank end stops"),
+    "set an output": (lambda p: p.set(w_2=1.0), "w_2 is not an input or parameter"),
+    "set a calculated parameter": (lambda p: p.set(K_min=1.0), "K_min is not an input or parameter"),
+    "set the independent variable": (lambda p: p.fmu.setFloat64([p.vr["time"]], [1.0]),
+                                     "time (value reference"),
+    "step zero": (lambda p: (init(p), p.fmu.doStep(0.0, 0.0)), "must be finite and > 0"),
+    "step NaN": (lambda p: (init(p), p.fmu.doStep(0.0, math.nan)), "must be finite and > 0"),
+    "communication point ahead": (lambda p: (init(p), p.fmu.doStep(0.5, 1e-3)), "does not match the FMU time"),
+    "beyond stopTime": (lambda p: (init(p, stop=0.01), p.fmu.doStep(0.0, 0.02)), "goes beyond stopTime"),
+    "stopTime before startTime": (lambda p: p.fmu.enterInitializationMode(startTime=1.0, stopTime=0.5),
+                                  "must be finite and >= startTime"),
+    "startTime NaN": (lambda p: p.fmu.enterInitializationMode(startTime=math.nan), "startTime is not finite"),
+    "unknown log category": (lambda p: p.fmu.setDebugLogging(True, ["logNothing"]), "unknown log category"),
+    "NULL value array": (lambda p: (init(p), raw(p, "fmi3GetFloat64", None, 1, None, 1)), "NULL array"),
+    "NULL value array in a setter": (lambda p: raw(p, "fmi3SetFloat64", vrs(0), 1, None, 1), "NULL array"),
+    "nValues differs": (lambda p: (init(p), p.fmu.getFloat64([0], nValues=2)), "nValues = 2 differs"),
+    "NULL doStep out-argument": (lambda p: (init(p), raw(p, "fmi3DoStep", 0.0, 1e-3, True, None, None, None, None)),
+                                 "is NULL"),
+    "Float32": (lambda p: (init(p), p.fmu.getFloat32([0])), "has no Float32 variables"),
+    "UInt64": (lambda p: p.fmu.setUInt64([0], [1]), "has no UInt64 variables"),
+    "String": (lambda p: (init(p), p.fmu.getString([0])), "has no String variables"),
+    "Binary": (lambda p: p.fmu.setBinary([0], [b"x"]), "has no Binary variables"),
+    "Clock": (lambda p: (init(p), p.fmu.getClock([0])), "has no Clock variables"),
+    "event mode": (lambda p: (init(p), p.fmu.enterEventMode()), "fmi3EnterEventMode: not supported"),
+    "step mode": (lambda p: (init(p), p.fmu.enterStepMode()), "fmi3EnterStepMode: not supported"),
+    "configuration mode": (lambda p: p.fmu.enterConfigurationMode(), "not supported"),
+    "update discrete states": (lambda p: (init(p), p.fmu.updateDiscreteStates()), "not supported"),
+    "directional derivative": (lambda p: (init(p), raw(p, "fmi3GetDirectionalDerivative", None, 0, None, 0, None, 0,
+                                                       None, 0)), "not supported"),
+    "output derivatives": (lambda p: (init(p), p.fmu.getOutputDerivatives([0], [1])), "not supported"),
+    "clock interval": (lambda p: raw(p, "fmi3SetIntervalDecimal", vrs(0), 1, None), "not supported"),
+    "model exchange call": (lambda p: (init(p), raw(p, "fmi3SetTime", 0.1)), "not supported"),
+    "activate model partition": (lambda p: raw(p, "fmi3ActivateModelPartition", 0, 0.0), "not supported"),
+    "variable dependencies": (lambda p: raw(p, "fmi3GetNumberOfVariableDependencies", 0,
+                                            ctypes.byref(ctypes.c_size_t())), "not supported"),
+    "deserialize garbage": (lambda p: p.fmu.deserializeFMUState(bytes(range(256)) * 4), "bytes given"),
+    "serialize into a short buffer": (lambda p: (init(p), raw(p, "fmi3SerializeFMUState", p.fmu.getFMUState(),
+                                                              (ctypes.c_uint8 * 8)(), 8)), "is too small"),
+    "setFMUState NULL": (lambda p: p.fmu.setFMUState(None), "FMUstate is NULL"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(MISUSE))
+def test_misuse_returns_error_with_reason(plant, case):
+    action, reason = MISUSE[case]
+    expect_error(plant, lambda: action(plant), reason)
+    # The instance is now in the error state: stepping is refused, fmi3Reset recovers it.
+    expect_error(plant, lambda: plant.fmu.doStep(plant.time, 1e-3), "illegal call")
+    plant.fmu.reset()
+    init(plant, tau_M=0.64, tau_L=2.0)
+    plant.step(1e-3)
+    assert plant.get("w_1") > 0.0
+
+
+@pytest.mark.parametrize("case", ["wrong token", "eventModeUsed", "intermediate variables", "empty name",
+                                  "model exchange", "scheduled execution"])
+def test_instantiation_is_refused_with_a_reason(dirs3, case):
+    unzipdir = dirs3["VSJSignal"]
+    md = read_model_description(unzipdir)
+    messages: list[bytes] = []
+    args = dict(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="VSJSignal", instanceName="x")
+    kwargs: dict = {"logMessage": lambda _env, status, _cat, msg: messages.append(msg)}
+    if case == "wrong token":
+        args["guid"] = "{00000000-0000-0000-0000-000000000000}"
+    elif case == "empty name":
+        args["instanceName"] = ""
+    elif case == "eventModeUsed":
+        kwargs["eventModeUsed"] = True
+    elif case == "intermediate variables":
+        kwargs["requiredIntermediateVariables"] = [0]
+    fmu = FMU3Slave(**args)
+    try:
+        if case in ("model exchange", "scheduled execution"):
+            callback = fmi3LogMessageCallback(kwargs["logMessage"])
+            if case == "model exchange":
+                c = fmu.fmi3InstantiateModelExchange(b"x", md.guid.encode(), b"", False, False, None, callback)
+            else:
+                c = fmu.fmi3InstantiateScheduledExecution(b"x", md.guid.encode(), b"", False, False, None, callback,
+                                                          fmi3ClockUpdateCallback(), fmi3LockPreemptionCallback(),
+                                                          fmi3UnlockPreemptionCallback())
+            assert not c
+        else:
+            with pytest.raises(Exception, match="Failed to instantiate"):
+                fmu.instantiate(**kwargs)
+    finally:
+        fmu.freeLibrary()
+    expected = {"wrong token": "instantiationToken '{00000000", "eventModeUsed": "no event mode",
+                "intermediate variables": "providesIntermediateUpdate = false", "empty name": "non-empty",
+                "model exchange": "supports Co-Simulation only", "scheduled execution": "Co-Simulation only"}[case]
+    assert any(expected in m.decode() for m in messages), messages
+
+
+# ---------------------------------------------------------------- stepping, FMU state, logging
+
+def test_do_step_out_arguments_and_time(plant):
+    init(plant, tau_M=0.64, tau_L=2.0)
+    assert plant.get("time") == 0.0
+    assert plant.fmu.doStep(0.0, 0.25) == (False, False, False, 0.25)
+    # a master whose clock differs by rounding is accepted, and the FMU adopts its time
+    assert plant.fmu.doStep(0.25 + 3e-13, 0.25)[3] == (0.25 + 3e-13) + 0.25
+    assert plant.get("time") == (0.25 + 3e-13) + 0.25
+
+
+def test_initialization_mode_outputs_equal_fmi2(dirs3, plant_dir):
+    a = AnyVersion(plant_dir, 2, "a").slave
+    b = Slave3(dirs3["VSJPlant"], "b")
+    try:
+        a.fmu.setupExperiment(startTime=0.0)
+        a.fmu.enterInitializationMode()
+        b.enter()
+        for s in (a, b):
+            s.set(theta_R_start=2.2, tau_L=3.0)
+        names = [v.name for v in b.md.modelVariables if v.causality in ("output", "calculatedParameter")]
+        assert [a.get(n) for n in names] == [b.get(n) for n in names]
+    finally:
+        a.fmu.freeInstance()
+        b.fmu.freeInstance()
+
+
+def crank_case(p: Slave3) -> None:
+    """Stick-slip of the crank under load, then the lower end stop (every kind of internal state)."""
+    theta = math.radians(150)
+    p.initialize(theta_R_start=theta, phi_1_start=o.deflection_for_torque(20.0, o.length(theta)), tau_M=0.5,
+                 tau_L=20.0, tau_R=0.112, solver__tolerance=1e-8)
+
+
+def record(p: Slave3, t0: float, n: int, h: float = 1e-3) -> np.ndarray:
+    outputs = [v.valueReference for v in p.md.modelVariables if v.causality == "output" and v.type == "Float64"]
+    rows = []
+    for k in range(n):
+        if k == n // 2:
+            p.set(tau_R=-0.2 if t0 == 0.0 else 0.09)
+        p.fmu.doStep(t0 + k * h, h)
+        rows.append(p.fmu.getFloat64(outputs) + [p.get("solver.nEvents"), p.get("crank_stuck"),
+                                                  p.get("theta_R_stop")])
+    p.time = t0 + n * h
+    return np.array(rows)
+
+
+def test_get_set_fmu_state_reproduces_bit_for_bit(plant):
+    crank_case(plant)
+    record(plant, 0.0, 80)
+    state = plant.fmu.getFMUState()
+    first = record(plant, 0.08, 200)
+    assert first[-1, -3] - first[0, -3] >= 2  # crank events happen after the state was taken
+    plant.fmu.setFMUState(state)
+    assert np.array_equal(first, record(plant, 0.08, 200))
+    plant.fmu.freeFMUState(state)
+
+
+def serialized(p: Slave3) -> bytes:
+    state = p.fmu.getFMUState()
+    data = p.fmu.serializeFMUState(state)
+    p.fmu.freeFMUState(state)
+    return data
+
+
+def test_serialized_state_restores_in_another_instance(dirs3):
+    a, b = Slave3(dirs3["VSJPlant"], "a"), Slave3(dirs3["VSJPlant"], "b")
+    try:
+        crank_case(a)
+        record(a, 0.0, 80)
+        data = serialized(a)
+        first = record(a, 0.08, 200)
+        state = b.fmu.deserializeFMUState(data)  # b is only instantiated: the state carries everything
+        b.fmu.setFMUState(state)
+        b.fmu.freeFMUState(state)
+        assert np.array_equal(first, record(b, 0.08, 200))
+    finally:
+        a.close()
+        b.close()
+
+
+@pytest.mark.parametrize("corruption", ["flip a byte in the body", "flip a byte in the header", "truncate",
+                                        "other model version", "FMI 2.0 state of the same model",
+                                        "another model's state"])
+def test_deserialize_rejects_corrupted_or_foreign_bytes(plant, plant_dir, dirs3, corruption):
+    crank_case(plant)
+    record(plant, 0.0, 10)
+    data = bytearray(serialized(plant))
+    reason = "fmi3DeserializeFMUState"
+    if corruption == "flip a byte in the body":
+        data[len(data) // 2] ^= 0x5A
+        reason = "checksum mismatch"
+    elif corruption == "flip a byte in the header":
+        data[1] ^= 0x01
+    elif corruption == "truncate":
+        data = data[:-8]
+    elif corruption == "other model version":
+        i = bytes(data).index(plant.md.guid.encode()[:9])
+        data[i + 1] = ord("0") if data[i + 1] != ord("0") else ord("1")
+        reason = "not a serialized VSJPlant state of this version"
+    elif corruption == "FMI 2.0 state of the same model":
+        other = AnyVersion(plant_dir, 2, "fmi2").slave
+        other.initialize()
+        state = other.fmu.getFMUstate()
+        data = bytearray(other.fmu.serializeFMUstate(state))
+        other.fmu.freeFMUstate(state)
+        other.close()
+        assert len(data) == len(serialized(plant))  # same layout: only the header tells them apart
+        reason = "not a serialized VSJPlant state of this version"
+    else:
+        signal = Slave3(dirs3["VSJSignal"], "signal")
+        signal.initialize()
+        data = bytearray(serialized(signal))
+        signal.close()
+    expect_error(plant, lambda: plant.fmu.deserializeFMUState(bytes(data)), reason)
+
+
+def test_reset_gives_a_fresh_instance(plant):
+    crank_case(plant)
+    first = record(plant, 0.0, 150)
+    plant.fmu.reset()
+    crank_case(plant)
+    assert np.array_equal(first, record(plant, 0.0, 150))
+
+
+def test_logging_categories(plant):
+    plant.fmu.setDebugLogging(True, ["logEvents"])
+    crank_case(plant)
+    record(plant, 0.0, 200)
+    events = [m for m in plant.messages if m.category == "logEvents"]
+    assert any("crank hits the lower stop at 120.000 deg" in m.message for m in events)
+    assert not any(m.category in ("logSolver", "logCalls") for m in plant.messages)
+    plant.fmu.setDebugLogging(True, [])
+    plant.step(1e-3)
+    assert any(m.category == "logCalls" and m.message == "fmi3DoStep" for m in plant.messages)
