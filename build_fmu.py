@@ -5,6 +5,7 @@ module vsj_cosim.fmubuild; this is its entry point in a checkout, writing into b
     python build_fmu.py                 # build every FMU into build/fmus/
     python build_fmu.py VSJPlant --force
     python build_fmu.py --sanitize      # ASan + UBSan build into build/fmus-asan/
+    python build_fmu.py --fmi-version 3 # FMI 3.0 co-simulation FMUs into build/fmus-fmi3/ (-asan likewise)
     python build_fmu.py --out DIR       # anywhere else
 """
 import sys

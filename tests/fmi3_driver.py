@@ -3,10 +3,12 @@ build), one FMU3Slave instance driven by variable name with every logged message
 version-neutral co-simulation instance (FMI 2.0 or 3.0) for comparing the two builds."""
 from __future__ import annotations
 
+import contextlib
 import os
 from pathlib import Path
 
 from fmpy import read_model_description
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import FMU3Slave
 
 from fmu_helpers import LogRecord, Slave
@@ -82,10 +84,8 @@ class Slave3:
         return [m.message for m in self.messages if m.status >= 3]
 
     def close(self) -> None:
-        try:
+        with contextlib.suppress(FMICallException):  # terminate is illegal in some states misuse tests reach
             self.fmu.terminate()
-        except Exception:  # noqa: BLE001 - terminate is illegal in some states the misuse tests reach
-            pass
         self.fmu.freeInstance()
 
 

@@ -130,3 +130,31 @@ def test_missing_fmpy_is_a_clear_error(tmp_path):
     result = run_build_script(tmp_path, dict(os.environ), prelude="sys.modules['fmpy'] = None  # import fails")
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert "fmpy is not installed" in result.stderr and "pip install fmpy" in result.stderr
+
+
+def test_fmi3_build_is_byte_identical_and_separate_from_fmi2(tmp_path):
+    """--fmi-version 3: the same sources through fmi3_layer.c, into its own folder, reproducibly."""
+    messages: list[str] = []
+    first = fmubuild.build_all(["VSJSignal"], out_dir=tmp_path / "a", force=True, log=messages.append, fmi_version=3)[0]
+    again = fmubuild.build_all(["VSJSignal"], out_dir=tmp_path / "b", log=messages.append, fmi_version=3)[0]
+    fmi2 = fmubuild.build_all(["VSJSignal"], out_dir=tmp_path / "c", log=messages.append)[0]
+    assert first.read_bytes() == again.read_bytes() != fmi2.read_bytes()
+    with zipfile.ZipFile(first) as z:
+        assert b'fmiVersion="3.0"' in z.read("modelDescription.xml") and "sources/fmi3_layer.c" in z.namelist()
+    assert fmubuild.default_out(fmi_version=3).name == "fmi3"
+    assert fmubuild.default_out(sanitize=True, fmi_version=3).name == "fmi3-asan"
+
+
+def test_build_script_fmi_version_3_goes_to_its_own_folder(tmp_path):
+    from vsj_cosim.fmubuild.builder import main
+    assert main(["VSJSignal", "--fmi-version", "3"], default_dir=tmp_path / "fmus") == 0
+    assert (tmp_path / "fmus-fmi3" / "VSJSignal.fmu").is_file() and not (tmp_path / "fmus").exists()
+
+
+def test_unsupported_fmi_version_is_a_clear_error(tmp_path):
+    with pytest.raises(fmubuild.BuildError, match="unsupported FMI version 4; supported: \\[2, 3\\]"):
+        fmubuild.build_all(["VSJSignal"], out_dir=tmp_path / "x", fmi_version=4)
+    assert not (tmp_path / "x").exists()
+    result = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--fmi-version", "1"], capture_output=True,
+                            text=True)
+    assert result.returncode == 2 and "invalid choice: 1" in result.stderr and "Traceback" not in result.stderr

@@ -7,6 +7,7 @@ against the sanitized builds by tests/test_sanitizers.py (VSJ_FMU_DIR, VSJ_FMU3_
 from __future__ import annotations
 
 import ctypes
+import shutil
 import math
 import subprocess
 import sys
@@ -25,8 +26,8 @@ from fmpy.validation import validate_fmu
 import plant_oracle as o
 from fmi3_driver import AnyVersion, Slave3, fmi3_fmu
 from fmu_helpers import unzip
+from test_plant_fmi import expect_error  # same contract: fmi3Error (3) with a logStatusError reason
 
-FMI3_ERROR = 3
 NAMES = ["VSJPlant", "VSJSignal", "VSJStiffnessController"]
 TYPE_FMI3 = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "Enumeration": "Enumeration"}
 
@@ -169,17 +170,6 @@ def test_closed_loop_of_fmi3_fmus_equals_fmi2_bit_for_bit(fmu2, dirs3, tmp_path)
 
 
 # ---------------------------------------------------------------- misuse
-
-def expect_error(slave: Slave3, action, reason: str) -> None:
-    before = len(slave.messages)
-    with pytest.raises(FMICallException) as exc:
-        action()
-    assert exc.value.status == FMI3_ERROR
-    logged = [m for m in slave.messages[before:] if m.status == FMI3_ERROR]
-    assert logged, "no error message was logged"
-    assert any(reason in m.message for m in logged), [m.message for m in logged]
-    assert all(m.category == "logStatusError" for m in logged)
-
 
 def init(p: Slave3, **parameters) -> Slave3:
     p.initialize(**parameters)
@@ -445,3 +435,22 @@ def test_logging_categories(plant):
     plant.fmu.setDebugLogging(True, [])
     plant.step(1e-3)
     assert any(m.category == "logCalls" and m.message == "fmi3DoStep" for m in plant.messages)
+
+
+def test_fmpy_compile_from_sources_gives_the_same_results(fmu3, tmp_path):
+    """`fmpy compile` builds the FMI 3.0 binary from sources/buildDescription.xml alone (CMake,
+    all warnings as errors); the random signal (every arithmetic path of VSJSignal) is unchanged."""
+    if not shutil.which("cmake"):
+        pytest.skip("cmake is not installed: fmpy compile needs it")
+    rebuilt = tmp_path / "VSJSignal.fmu"
+    with zipfile.ZipFile(fmu3["VSJSignal"]) as src, zipfile.ZipFile(rebuilt, "w", zipfile.ZIP_DEFLATED) as dst:
+        for item in src.infolist():
+            if not item.filename.startswith("binaries/"):
+                dst.writestr(item, src.read(item))
+    subprocess.run([sys.executable, "-m", "fmpy", "compile", "--all-warnings", "--warning-as-error", str(rebuilt)],
+                   check=True, capture_output=True)
+    with zipfile.ZipFile(rebuilt) as z:
+        assert any(n.endswith("/VSJSignal.so") or n.endswith("/VSJSignal.dylib") for n in z.namelist())
+    kw = dict(start_values=ALONE["signal random"][1], stop_time=1.0, output_interval=1e-3)
+    a, b = fmpy.simulate_fmu(str(fmu3["VSJSignal"]), **kw), fmpy.simulate_fmu(str(rebuilt), **kw)
+    assert np.ptp(a["y"]) > 0.0 and np.array_equal(a["y"], b["y"])

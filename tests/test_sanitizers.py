@@ -1,6 +1,7 @@
 """The VSJPlant C code under AddressSanitizer + UndefinedBehaviorSanitizer: `build_fmu.py --sanitize`
 builds build/fmus-asan/, and a child pytest drives that build through the FMI/misuse/state cases
-(test_plant_fmi.py) and crank dynamics against the oracle. The ASan runtime must be preloaded into
+(test_plant_fmi.py) and crank dynamics against the oracle; likewise the FMI 3.0 layer
+(`--fmi-version 3 --sanitize`, test_fmi3.py). The ASan runtime must be preloaded into
 the (uninstrumented) Python process; libubsan is a NEEDED dependency of the sanitized binary.
 Leak detection is off: CPython itself does not free everything at exit. UBSan does not recover
 (-fno-sanitize-recover=all), so any finding aborts the child and fails this test."""
@@ -40,10 +41,23 @@ def asan_build() -> Path:
     return fmubuild.default_out(sanitize=True)
 
 
-def test_sanitized_binary_is_instrumented(asan_build):
-    with zipfile.ZipFile(asan_build / "VSJPlant.fmu") as z:
-        binary = z.read("binaries/linux64/VSJPlant.so")
+@pytest.fixture(scope="module")
+def asan_build_fmi3(asan_build) -> Path:
+    """All three FMUs sanitized, FMI 3.0 and FMI 2.0 (test_fmi3.py compares the two builds)."""
+    names = ["VSJPlant", "VSJSignal", "VSJStiffnessController"]
+    fmubuild.build_all(names, sanitize=True, log=lambda _m: None)
+    fmubuild.build_all(names, sanitize=True, log=lambda _m: None, fmi_version=3)
+    return fmubuild.default_out(sanitize=True, fmi_version=3)
+
+
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_sanitized_binary_is_instrumented(asan_build, asan_build_fmi3, fmi_version):
+    folder, binary = (asan_build, "linux64") if fmi_version == 2 else (asan_build_fmi3, "x86_64-linux")
+    with zipfile.ZipFile(folder / "VSJPlant.fmu") as z:
+        names = z.namelist()
+        binary = z.read(f"binaries/{binary}/VSJPlant.so")
     assert b"__asan_init" in binary and b"__ubsan_handle_" in binary
+    assert f"sources/fmi{fmi_version}_layer.c" in names
 
 
 def sanitizer_env(**extra: str) -> dict[str, str]:
@@ -86,6 +100,18 @@ def test_fmi_cases_and_dynamics_under_asan_and_ubsan(asan_build):
              "tests/test_plant_dynamics.py::test_deflection_stop_limits_psi",
              "tests/test_plant_energy.py::test_energy_balance"]
     result = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *tests],
+                            cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    report = result.stdout[-3000:] + result.stderr[-3000:]
+    assert result.returncode == 0, report
+    assert "AddressSanitizer" not in result.stderr and "runtime error" not in result.stderr, report
+    assert " passed" in result.stdout and "skipped" not in result.stdout.split("\n")[-2], report
+
+
+def test_fmi3_cases_and_dynamics_under_asan_and_ubsan(asan_build, asan_build_fmi3):
+    """test_fmi3.py whole (misuse of every kind, FMU state, closed loop, simulate_fmu) against the
+    sanitized FMI 3.0 build, compared with the sanitized FMI 2.0 build."""
+    env = sanitizer_env(VSJ_FMU_DIR=str(asan_build), VSJ_FMU3_DIR=str(asan_build_fmi3))
+    result = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/test_fmi3.py"],
                             cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     report = result.stdout[-3000:] + result.stderr[-3000:]
     assert result.returncode == 0, report

@@ -26,6 +26,18 @@ static void fmi3_logger(void *env, const char *instance, ModelStatus status, con
     if (fi->log_message) fi->log_message(fi->env, (fmi3Status)status, category, message);
 }
 
+/* An instance on the stack that can log (through the host's logMessage) before it exists. */
+static void prepare(Fmi3Instance *tmp, fmi3String name, fmi3Boolean loggingOn, fmi3InstanceEnvironment env,
+                    fmi3LogMessageCallback logMessage)
+{
+    memset(tmp, 0, sizeof *tmp);
+    tmp->env = env;
+    tmp->log_message = logMessage;
+    tmp->m.logger = fmi3_logger;
+    tmp->m.logger_env = tmp;
+    core_prepare(&tmp->m, name, loggingOn);
+}
+
 /* ---------------------------------------------------------------- general functions */
 
 const char *fmi3GetVersion(void) { return fmi3Version; }
@@ -49,12 +61,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
     (void)earlyReturnAllowed; /* fmi3DoStep never returns early, so either answer works */
     (void)required;
     (void)intermediateUpdate; /* providesIntermediateUpdate = false: never called */
-    memset(&tmp, 0, sizeof tmp);
-    tmp.env = env;
-    tmp.log_message = logMessage;
-    tmp.m.logger = fmi3_logger;
-    tmp.m.logger_env = &tmp;
-    core_prepare(&tmp.m, name, loggingOn);
+    prepare(&tmp, name, loggingOn, env, logMessage);
     if (!core_name_ok(&tmp.m, name, fn)) return NULL;
     if (eventModeUsed) {
         fmu_log(&tmp.m, MODEL_ERROR, LOG_STATUS_ERROR,
@@ -74,12 +81,7 @@ static fmi3Instance refuse_interface(fmi3String name, fmi3Boolean loggingOn, fmi
                                      fmi3LogMessageCallback logMessage, const char *fn)
 {
     Fmi3Instance tmp;
-    memset(&tmp, 0, sizeof tmp);
-    tmp.env = env;
-    tmp.log_message = logMessage;
-    tmp.m.logger = fmi3_logger;
-    tmp.m.logger_env = &tmp;
-    core_prepare(&tmp.m, name, loggingOn);
+    prepare(&tmp, name, loggingOn, env, logMessage);
     fmu_log(&tmp.m, MODEL_ERROR, LOG_STATUS_ERROR, "%s: %s supports Co-Simulation only", fn, MODEL_NAME);
     return NULL;
 }
@@ -297,23 +299,19 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance c, fmi3ValueReference depend
     UNSUPPORTED(fmi3GetVariableDependencies);
 }
 
-fmi3Status fmi3GetDirectionalDerivative(fmi3Instance c, const fmi3ValueReference unknowns[], size_t nUnknowns,
-                                        const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[],
-                                        size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity)
-{
-    (void)unknowns; (void)nUnknowns; (void)knowns; (void)nKnowns; (void)seed; (void)nSeed; (void)sensitivity;
-    (void)nSensitivity;
-    UNSUPPORTED(fmi3GetDirectionalDerivative);
-}
+/* Directional and adjoint derivatives share one signature. */
+#define UNSUPPORTED_DERIVATIVE(FN)                                                                              \
+    fmi3Status FN(fmi3Instance c, const fmi3ValueReference unknowns[], size_t nUnknowns,                        \
+                  const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed,     \
+                  fmi3Float64 sensitivity[], size_t nSensitivity)                                               \
+    {                                                                                                           \
+        (void)unknowns; (void)nUnknowns; (void)knowns; (void)nKnowns; (void)seed; (void)nSeed;                   \
+        (void)sensitivity; (void)nSensitivity;                                                                  \
+        UNSUPPORTED(FN);                                                                                        \
+    }
 
-fmi3Status fmi3GetAdjointDerivative(fmi3Instance c, const fmi3ValueReference unknowns[], size_t nUnknowns,
-                                    const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[],
-                                    size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity)
-{
-    (void)unknowns; (void)nUnknowns; (void)knowns; (void)nKnowns; (void)seed; (void)nSeed; (void)sensitivity;
-    (void)nSensitivity;
-    UNSUPPORTED(fmi3GetAdjointDerivative);
-}
+UNSUPPORTED_DERIVATIVE(fmi3GetDirectionalDerivative)
+UNSUPPORTED_DERIVATIVE(fmi3GetAdjointDerivative)
 
 fmi3Status fmi3GetIntervalDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Float64 intervals[],
                                   fmi3IntervalQualifier qualifiers[])
@@ -392,35 +390,20 @@ fmi3Status fmi3SetTime(fmi3Instance c, fmi3Float64 time)
     UNSUPPORTED(fmi3SetTime);
 }
 
-fmi3Status fmi3SetContinuousStates(fmi3Instance c, const fmi3Float64 x[], size_t nx)
-{
-    (void)x; (void)nx;
-    UNSUPPORTED(fmi3SetContinuousStates);
-}
+/* Model Exchange's array functions: one shape, (instance, array, length). */
+#define UNSUPPORTED_ARRAY(FN, ARRAY_TYPE)                  \
+    fmi3Status FN(fmi3Instance c, ARRAY_TYPE x, size_t nx) \
+    {                                                      \
+        (void)x;                                           \
+        (void)nx;                                          \
+        UNSUPPORTED(FN);                                   \
+    }
 
-fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 dx[], size_t nx)
-{
-    (void)dx; (void)nx;
-    UNSUPPORTED(fmi3GetContinuousStateDerivatives);
-}
-
-fmi3Status fmi3GetEventIndicators(fmi3Instance c, fmi3Float64 z[], size_t nz)
-{
-    (void)z; (void)nz;
-    UNSUPPORTED(fmi3GetEventIndicators);
-}
-
-fmi3Status fmi3GetContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t nx)
-{
-    (void)x; (void)nx;
-    UNSUPPORTED(fmi3GetContinuousStates);
-}
-
-fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance c, fmi3Float64 nominals[], size_t nx)
-{
-    (void)nominals; (void)nx;
-    UNSUPPORTED(fmi3GetNominalsOfContinuousStates);
-}
+UNSUPPORTED_ARRAY(fmi3SetContinuousStates, const fmi3Float64 *)
+UNSUPPORTED_ARRAY(fmi3GetContinuousStateDerivatives, fmi3Float64 *)
+UNSUPPORTED_ARRAY(fmi3GetEventIndicators, fmi3Float64 *)
+UNSUPPORTED_ARRAY(fmi3GetContinuousStates, fmi3Float64 *)
+UNSUPPORTED_ARRAY(fmi3GetNominalsOfContinuousStates, fmi3Float64 *)
 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance c, size_t *nz)
 {

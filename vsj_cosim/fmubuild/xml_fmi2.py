@@ -4,7 +4,7 @@ from __future__ import annotations
 from xml.sax.saxutils import quoteattr
 
 from .c_header import LOG_CATEGORIES
-from .spec import Model, Variable
+from .spec import EnumType, Model, Variable
 
 LAYER_SOURCES = ["fmu_core.c", "fmi2_layer.c"]
 
@@ -29,6 +29,11 @@ def unit_definitions(model: Model, units: dict, indent: str = "    ", extra: tup
     return out
 
 
+def enum_items(enum: EnumType, indent: str) -> list[str]:
+    return [f'{indent}<Item name="{i.name}" value="{i.value}" description={quoteattr(i.description)}/>'
+            for i in enum.items]
+
+
 def _type_definitions(model: Model) -> list[str]:
     if not model.types:
         return []
@@ -36,11 +41,20 @@ def _type_definitions(model: Model) -> list[str]:
     for enum in model.types:
         out.append(f"    <SimpleType name={quoteattr(enum.name)} description={quoteattr(enum.description)}>")
         out.append("      <Enumeration>")
-        out += [f'        <Item name="{i.name}" value="{i.value}" description={quoteattr(i.description)}/>'
-                for i in enum.items]
+        out += enum_items(enum, "        ")
         out += ["      </Enumeration>", "    </SimpleType>"]
     out.append("  </TypeDefinitions>")
     return out
+
+
+def variable_attributes(v: Variable) -> list[str]:
+    """name, valueReference, causality, variability, initial, description: the same in FMI 2.0 and 3.0."""
+    attrs = [f'name="{v.name}"', f'valueReference="{v.vr}"', f'causality="{v.causality}"',
+             f'variability="{v.variability}"']
+    if v.initial:
+        attrs.append(f'initial="{v.initial}"')
+    attrs.append(f"description={quoteattr(v.description)}")
+    return attrs
 
 
 def value_attributes(v: Variable, units: dict) -> list[str]:
@@ -68,8 +82,18 @@ def _type_element(v: Variable, units: dict) -> str:
     return f"      <{v.base_type} {' '.join(value_attributes(v, units))}/>"
 
 
-def generate_model_description(model: Model, units: dict) -> str:
+def log_categories_and_experiment(model: Model, api: str) -> list[str]:
+    """<LogCategories> (their descriptions name the FMI version's functions) and <DefaultExperiment>."""
     exp = model.experiment
+    out = ["  <LogCategories>"]
+    out += [f'    <Category name="{n}" description={quoteattr(d.replace("fmi2", api))}/>' for n, d in LOG_CATEGORIES]
+    out += ["  </LogCategories>",
+            f'  <DefaultExperiment startTime="{exp.get("startTime", 0.0)!r}" stopTime="{exp.get("stopTime", 1.0)!r}"'
+            f' tolerance="{exp.get("tolerance", 1e-6)!r}" stepSize="{exp.get("stepSize", 1e-3)!r}"/>']
+    return out
+
+
+def generate_model_description(model: Model, units: dict) -> str:
     out = ['<?xml version="1.0" encoding="UTF-8"?>',
            f'<fmiModelDescription fmiVersion="2.0" modelName="{model.name}" guid="{model.guid}"',
            f'  description={quoteattr(model.description)}',
@@ -85,20 +109,11 @@ def generate_model_description(model: Model, units: dict) -> str:
     out += unit_definitions(model, units)
     out += ["  </UnitDefinitions>"]
     out += _type_definitions(model)
-    out += ["  <LogCategories>"]
-    out += [f'    <Category name="{n}" description={quoteattr(d)}/>' for n, d in LOG_CATEGORIES]
-    out += ["  </LogCategories>",
-            f'  <DefaultExperiment startTime="{exp.get("startTime", 0.0)!r}" stopTime="{exp.get("stopTime", 1.0)!r}"'
-            f' tolerance="{exp.get("tolerance", 1e-6)!r}" stepSize="{exp.get("stepSize", 1e-3)!r}"/>',
-            "  <ModelVariables>"]
+    out += log_categories_and_experiment(model, "fmi2")
+    out += ["  <ModelVariables>"]
     for v in model.variables:
-        attrs = [f'name="{v.name}"', f'valueReference="{v.vr}"', f'causality="{v.causality}"',
-                 f'variability="{v.variability}"']
-        if v.initial:
-            attrs.append(f'initial="{v.initial}"')
-        attrs.append(f"description={quoteattr(v.description)}")
         out.append(f"    <!-- index {v.vr + 1} -->")
-        out.append(f"    <ScalarVariable {' '.join(attrs)}>")
+        out.append(f"    <ScalarVariable {' '.join(variable_attributes(v))}>")
         out.append(_type_element(v, units))
         out.append("    </ScalarVariable>")
     out += ["  </ModelVariables>", "  <ModelStructure>"]

@@ -7,9 +7,8 @@ from __future__ import annotations
 
 from xml.sax.saxutils import quoteattr
 
-from .c_header import LOG_CATEGORIES
 from .spec import Model, Variable
-from .xml_fmi2 import unit_definitions, value_attributes
+from .xml_fmi2 import enum_items, log_categories_and_experiment, unit_definitions, value_attributes, variable_attributes
 
 LAYER_SOURCES = ["fmu_core.c", "fmi3_layer.c"]
 FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
@@ -29,24 +28,17 @@ def _type_definitions(model: Model) -> list[str]:
     out = ["  <TypeDefinitions>"]
     for enum in model.types:
         out.append(f"    <EnumerationType name={quoteattr(enum.name)} description={quoteattr(enum.description)}>")
-        out += [f'      <Item name="{i.name}" value="{i.value}" description={quoteattr(i.description)}/>'
-                for i in enum.items]
+        out += enum_items(enum, "      ")
         out.append("    </EnumerationType>")
     out.append("  </TypeDefinitions>")
     return out
 
 
 def _variable(v: Variable, units: dict) -> str:
-    attrs = [f'name="{v.name}"', f'valueReference="{v.vr}"', f'causality="{v.causality}"',
-             f'variability="{v.variability}"']
-    if v.initial:
-        attrs.append(f'initial="{v.initial}"')
-    attrs.append(f"description={quoteattr(v.description)}")
-    return f"    <{_element(v)} {' '.join(attrs + value_attributes(v, units))}/>"
+    return f"    <{_element(v)} {' '.join(variable_attributes(v) + value_attributes(v, units))}/>"
 
 
 def generate_model_description(model: Model, units: dict) -> str:
-    exp = model.experiment
     out = ['<?xml version="1.0" encoding="UTF-8"?>',
            f'<fmiModelDescription fmiVersion="3.0" modelName="{model.name}" instantiationToken="{model.guid}"',
            f'  description={quoteattr(model.description)}',
@@ -61,12 +53,8 @@ def generate_model_description(model: Model, units: dict) -> str:
     out += unit_definitions(model, units, extra=("s",))
     out += ["  </UnitDefinitions>"]
     out += _type_definitions(model)
-    out += ["  <LogCategories>"]
-    out += [f'    <Category name="{n}" description={quoteattr(d.replace("fmi2", "fmi3"))}/>' for n, d in LOG_CATEGORIES]
-    out += ["  </LogCategories>",
-            f'  <DefaultExperiment startTime="{exp.get("startTime", 0.0)!r}" stopTime="{exp.get("stopTime", 1.0)!r}"'
-            f' tolerance="{exp.get("tolerance", 1e-6)!r}" stepSize="{exp.get("stepSize", 1e-3)!r}"/>',
-            "  <ModelVariables>",
+    out += log_categories_and_experiment(model, "fmi3")
+    out += ["  <ModelVariables>",
             f'    <Float64 name="time" valueReference="{time_vr(model)}" causality="independent" '
             'variability="continuous" description="simulation time" unit="s"/>']
     out += [_variable(v, units) for v in model.variables]
