@@ -13,6 +13,7 @@ import subprocess
 import sys
 import xml.etree.ElementTree as ET
 import zipfile
+from pathlib import Path
 
 import fmpy
 import numpy as np
@@ -454,3 +455,56 @@ def test_fmpy_compile_from_sources_gives_the_same_results(fmu3, tmp_path):
     kw = dict(start_values=ALONE["signal random"][1], stop_time=1.0, output_interval=1e-3)
     a, b = fmpy.simulate_fmu(str(fmu3["VSJSignal"]), **kw), fmpy.simulate_fmu(str(rebuilt), **kw)
     assert np.ptp(a["y"]) > 0.0 and np.array_equal(a["y"], b["y"])
+
+
+# ---------------------------------------------------------------- third-party importers
+
+@pytest.mark.parametrize("name", NAMES)
+def test_fmutool_check_reports_no_problem(fmu3, name):
+    tool = shutil.which("fmutool") or str(Path(sys.executable).parent / "fmutool")
+    if not Path(tool).exists():
+        pytest.skip("fmutool is not installed: pip install 'vsj-cosim[interop]'")
+    out = subprocess.run([tool, "-input", str(fmu3[name]), "-check"], capture_output=True, text=True, timeout=120)
+    text = out.stdout + out.stderr
+    assert out.returncode == 0, text
+    assert "This FMU seems to be compliant with FMI-3.0" in text, text
+    assert "No semantic error against the FMI-3 standard" in text, text
+
+
+ECOS_RUN = """
+import sys
+import numpy as np
+from ecospy import EcosSimulation, EcosSimulationStructure
+ss = EcosSimulationStructure()
+ss.add_model("p", sys.argv[1])
+ss.add_parameter_set("s", {"p::tau_M": 0.64, "p::tau_L": 2.0, "p::tau_R": 0.15, "p::theta_R_start": 2.3})
+names = ["theta_R", "w_2", "K", "psi"]
+with EcosSimulation(structure=ss, step_size=1e-3) as sim:
+    sim.init(parameter_set="s")
+    rows = [[sim.get_real("p::" + n) for n in names]]
+    for _ in range(500):
+        sim.step()
+        rows.append([sim.get_real("p::" + n) for n in names])
+    sim.terminate()
+np.save(sys.argv[2], np.array(rows))
+"""
+
+
+@pytest.mark.needs_engine("ecos")
+def test_ecos_runs_the_fmi3_plant_as_the_fmi2_one(fmu2, fmu3, tmp_path):
+    """ECOS loads FMI 3.0 FMUs with its own loader: the open-loop plant (crank driven through its
+    range) equals the FMI 2.0 FMU in ECOS bit for bit and fmpy's FMI 3.0 run within 1e-9 relative
+    (ECOS accumulates t += h). Each run in its own process, as vsj_cosim/engines does."""
+    runs = {}
+    for version, fmus in ((2, fmu2), (3, fmu3)):
+        out = tmp_path / f"ecos{version}.npy"
+        subprocess.run([sys.executable, "-c", ECOS_RUN, str(fmus["VSJPlant"]), str(out)], check=True,
+                       capture_output=True, timeout=300)
+        runs[version] = np.load(out)
+    ref = fmpy.simulate_fmu(str(fmu3["VSJPlant"]), start_values=dict(tau_M=0.64, tau_L=2.0, tau_R=0.15,
+                                                                     theta_R_start=2.3),
+                            stop_time=0.5, output_interval=1e-3)
+    ref = np.array([ref[n] for n in ("theta_R", "w_2", "K", "psi")]).T
+    assert runs[3].shape == ref.shape == (501, 4) and np.ptp(ref[:, 0]) > 0.5
+    assert np.array_equal(runs[3], runs[2])
+    assert np.max(np.abs(runs[3] - ref) / np.max(np.abs(ref), axis=0)) <= 1e-9
