@@ -3,7 +3,7 @@
  * refuse misuse alike. Co-simulation only, without event mode, early return, intermediate update
  * or clocks: every function of those parts (and of Model Exchange and Scheduled Execution) exists
  * and returns fmi3Error with a logged reason. Types: Real is Float64, Integer Int32, an
- * Enumeration is reached with fmi3Get/SetInt64 (FMI 3.0 section 2.4.7.5), Boolean is Boolean. */
+ * Enumeration is reached with fmi3Get/SetInt64 (as FMI 3.0 prescribes), Boolean is Boolean. */
 #include <string.h>
 
 #include "fmi3_layer.h"
@@ -226,8 +226,15 @@ fmi3Status fmi3SetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
 
 /* ---------------------------------------------------------------- FMU state */
 
-fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *state) { return S(core_get_state(c, state, "fmi3GetFMUState")); }
-fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState state) { return S(core_set_state(c, state, "fmi3SetFMUState")); }
+fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *state)
+{
+    return S(core_get_state(c, state, "fmi3GetFMUState"));
+}
+
+fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState state)
+{
+    return S(core_set_state(c, state, "fmi3SetFMUState"));
+}
 
 fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *state)
 {

@@ -1,6 +1,6 @@
 /* The version-neutral core of the FMI layers (see fmu_core.h). Misuse returns MODEL_ERROR with a
- * logged reason and moves the instance to the error state, as FMI 2.0 section 4.2 and FMI 3.0
- * section 4.2 prescribe; the layer casts the status (ModelStatus has the FMI status values). */
+ * logged reason and moves the instance to the error state, as FMI 2.0 (section 4.2) and FMI 3.0
+ * prescribe for illegal calls; the layer casts the status (ModelStatus has the FMI status values). */
 #include <math.h>
 #include <stdarg.h>
 #include <stdbool.h>

@@ -116,8 +116,8 @@ def input_digest(model: Model, files: dict[str, bytes], sanitize: bool, version:
     h.update((common_dir() / "units.toml").read_bytes())
     h.update((model.folder / "model.toml").read_bytes())
     h.update((toolchain.fmpy_include_dir(version.header) / version.header).read_bytes())
-    version = subprocess.run([toolchain.find_compiler(), "--version"], capture_output=True, text=True).stdout
-    h.update(version.encode() + str(sanitize).encode())
+    compiler = subprocess.run([toolchain.find_compiler(), "--version"], capture_output=True, text=True).stdout
+    h.update(compiler.encode() + str(sanitize).encode() + f"fmi{version.number}".encode())
     return h.hexdigest()
 
 
@@ -194,7 +194,7 @@ def main(argv: list[str] | None = None, prog: str = "build_fmu.py", default_dir:
     args = parser.parse_args(argv)
     out = args.out
     if out is None and default_dir is not None:
-        out = default_dir if args.fmi_version == 2 else default_dir.with_name(f"{default_dir.name}-fmi{args.fmi_version}")
+        out = default_dir if args.fmi_version == 2 else default_dir.with_name(f"{default_dir.name}-fmi3")
         out = out.with_name(out.name + "-asan") if args.sanitize else out
     try:
         build_all(args.names, out, args.sanitize, args.force, fmi_version=args.fmi_version)

@@ -60,7 +60,8 @@ def generate_model_description(model: Model, units: dict) -> str:
     out += [_variable(v, units) for v in model.variables]
     out += ["  </ModelVariables>", "  <ModelStructure>"]
     # dependencies="": no output depends directly on an input (no direct feed-through).
-    out += [f'    <Output valueReference="{v.vr}" dependencies=""/>' for v in model.variables if v.causality == "output"]
+    outputs = [v for v in model.variables if v.causality == "output"]
+    out += [f'    <Output valueReference="{v.vr}" dependencies=""/>' for v in outputs]
     out += [f'    <InitialUnknown valueReference="{v.vr}"/>' for v in model.variables
             if v.causality in ("output", "calculatedParameter")]
     out += ["  </ModelStructure>", "</fmiModelDescription>", ""]
