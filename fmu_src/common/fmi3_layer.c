@@ -226,20 +226,9 @@ fmi3Status fmi3SetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
 
 /* ---------------------------------------------------------------- FMU state */
 
-fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *state)
-{
-    return S(core_get_state(c, state, "fmi3GetFMUState"));
-}
-
-fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState state)
-{
-    return S(core_set_state(c, state, "fmi3SetFMUState"));
-}
-
-fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *state)
-{
-    return S(core_free_state(c, state, "fmi3FreeFMUState"));
-}
+fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *s) { return S(core_get_state(c, s, "fmi3GetFMUState")); }
+fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState s) { return S(core_set_state(c, s, "fmi3SetFMUState")); }
+fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *s) { return S(core_free_state(c, s, "fmi3FreeFMUState")); }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState state, size_t *size)
 {

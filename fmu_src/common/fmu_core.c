@@ -61,7 +61,7 @@ ModelInstance *core_enter(void *c, int allowed, const char *fn)
 {
     ModelInstance *inst = (ModelInstance *)c;
     if (!inst) return NULL;
-    fmu_log(inst, MODEL_OK, LOG_CALLS, "%s", fn);
+    if (inst->log_on[LOG_CALLS]) fmu_log(inst, MODEL_OK, LOG_CALLS, "%s", fn); /* every call: keep it cheap */
     if (!(inst->s.state & allowed)) {
         core_fail(inst, "%s: illegal call in the current state (0x%x)", fn, (unsigned)inst->s.state);
         return NULL;
@@ -244,6 +244,10 @@ static const VarInfo *lookup(ModelInstance *inst, unsigned vr, const Accessor *a
     return &VARIABLES[vr];
 }
 
+/* The fast path of lookup, inline at every value: only a miss calls it to log the reason. */
+#define FIND(inst, v, a, fn) \
+    ((v) < N_VARIABLES && ((a)->types & TYPE_BIT(VARIABLES[v].type)) ? &VARIABLES[v] : lookup(inst, v, a, fn))
+
 static ModelStatus check_set(ModelInstance *inst, const VarInfo *vi, double value, const char *fn)
 {
     int state = inst->s.state;
@@ -278,6 +282,15 @@ static ModelStatus check_arrays(ModelInstance *inst, const unsigned vr[], size_t
 
 #define SLOT(inst, vi, T) ((T *)((char *)&(inst)->s.v + (vi)->offset))
 
+/* One copy loop per C type: a master's hot path has no switch per value. */
+#define COPY_OUT(CTYPE, EXPR)                                 \
+    for (i = 0; i < n; i++) {                                 \
+        const VarInfo *vi = FIND(inst, vr[i], a, fn);         \
+        if (!vi) return MODEL_ERROR;                          \
+        ((CTYPE *)value)[i] = (EXPR);                         \
+    }                                                         \
+    break
+
 ModelStatus core_get(void *c, const unsigned vr[], size_t n, void *value, size_t n_values, const Accessor *a,
                      const char *fn)
 {
@@ -288,26 +301,24 @@ ModelStatus core_get(void *c, const unsigned vr[], size_t n, void *value, size_t
     if (check_arrays(inst, vr, n, value, n_values, "get") != MODEL_OK) return MODEL_ERROR;
     status = inst->s.state == ST_INIT_MODE ? ensure_outputs(inst) : MODEL_OK;
     if (status > MODEL_WARNING) return status;
-    for (i = 0; i < n; i++) {
-        const VarInfo *vi;
-        double x;
-        int k;
-        if (a->time_vr && vr[i] == N_VARIABLES) {
-            ((double *)value)[i] = inst->s.time;
-            continue;
+    switch (a->repr) {
+    case C_DOUBLE:
+        for (i = 0; i < n; i++) {
+            const VarInfo *vi;
+            if (a->time_vr && vr[i] == N_VARIABLES) {
+                ((double *)value)[i] = inst->s.time;
+                continue;
+            }
+            vi = FIND(inst, vr[i], a, fn);
+            if (!vi) return MODEL_ERROR;
+            ((double *)value)[i] = *SLOT(inst, vi, double);
         }
-        vi = lookup(inst, vr[i], a, fn);
-        if (!vi) return MODEL_ERROR;
-        x = vi->type == VT_REAL ? *SLOT(inst, vi, double) : 0.0;
-        k = vi->type == VT_REAL ? 0 : *SLOT(inst, vi, int);
-        switch (a->repr) {
-        case C_DOUBLE: ((double *)value)[i] = x; break;
-        case C_INT: ((int *)value)[i] = k; break;
-        case C_INT32: ((int32_t *)value)[i] = (int32_t)k; break;
-        case C_INT64: ((int64_t *)value)[i] = (int64_t)k; break;
-        case C_BOOL_INT: ((int *)value)[i] = k ? 1 : 0; break;
-        case C_BOOL: ((bool *)value)[i] = k ? true : false; break;
-        }
+        break;
+    case C_INT: COPY_OUT(int, *SLOT(inst, vi, int));
+    case C_INT32: COPY_OUT(int32_t, (int32_t)*SLOT(inst, vi, int));
+    case C_INT64: COPY_OUT(int64_t, (int64_t)*SLOT(inst, vi, int));
+    case C_BOOL_INT: COPY_OUT(int, *SLOT(inst, vi, int) ? 1 : 0);
+    case C_BOOL: COPY_OUT(bool, *SLOT(inst, vi, int) ? true : false);
     }
     return status;
 }
@@ -339,14 +350,13 @@ ModelStatus core_set(void *c, const unsigned vr[], size_t n, const void *value, 
         if (a->time_vr && vr[i] == N_VARIABLES)
             return core_fail(inst, "%s: time (value reference %u) is the independent variable and cannot be set", fn,
                              vr[i]);
-        vi = lookup(inst, vr[i], a, fn);
+        vi = FIND(inst, vr[i], a, fn);
         if (!vi || check_set(inst, vi, value_at(value, i, a->repr), fn) != MODEL_OK) return MODEL_ERROR;
     }
-    for (i = 0; i < n; i++) {
-        const VarInfo *vi = &VARIABLES[vr[i]];
-        double x = value_at(value, i, a->repr);
-        if (vi->type == VT_REAL) *SLOT(inst, vi, double) = x;
-        else *SLOT(inst, vi, int) = (int)x; /* exact: within the variable's int range, checked above */
+    if (a->repr == C_DOUBLE) { /* only Real variables take doubles */
+        for (i = 0; i < n; i++) *SLOT(inst, &VARIABLES[vr[i]], double) = ((const double *)value)[i];
+    } else { /* exact: within the variable's int range, checked above */
+        for (i = 0; i < n; i++) *SLOT(inst, &VARIABLES[vr[i]], int) = (int)value_at(value, i, a->repr);
     }
     if (inst->s.state & (ST_INSTANTIATED | ST_INIT_MODE)) inst->s.outputs_valid = 0;
     return MODEL_OK;
