@@ -158,3 +158,15 @@ def test_unsupported_fmi_version_is_a_clear_error(tmp_path):
     result = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--fmi-version", "1"], capture_output=True,
                             text=True)
     assert result.returncode == 2 and "invalid choice: 1" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_cli_build_fmi_version_3(capsys):
+    """vsj-cosim build --fmi-version 3 (here, not in test_fmi3.py: that file also runs under the ASan runtime,
+    where importing the CLI's matplotlib aborts)."""
+    from fmpy import read_model_description
+    from vsj_cosim.cli import main
+    assert main(["build", "--fmi-version", "3", "VSJSignal"]) == 0
+    path = fmubuild.default_out(fmi_version=3) / "VSJSignal.fmu"
+    assert str(path) in capsys.readouterr().out
+    assert read_model_description(str(path)).fmiVersion == "3.0"
+    assert main(["build", "--fmi-version", "3", "NoSuchFMU"]) == 2

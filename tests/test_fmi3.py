@@ -509,12 +509,3 @@ def test_ecos_runs_the_fmi3_plant_as_the_fmi2_one(fmu2, fmu3, tmp_path):
     assert np.array_equal(runs[3], runs[2])
     assert np.max(np.abs(runs[3] - ref) / np.max(np.abs(ref), axis=0)) <= 1e-9
 
-
-def test_cli_build_fmi_version_3(capsys):
-    from vsj_cosim import fmubuild
-    from vsj_cosim.cli import main
-    assert main(["build", "--fmi-version", "3", "VSJSignal"]) == 0
-    path = fmubuild.default_out(fmi_version=3) / "VSJSignal.fmu"
-    assert str(path) in capsys.readouterr().out
-    assert read_model_description(str(path)).fmiVersion == "3.0"
-    assert main(["build", "--fmi-version", "3", "NoSuchFMU"]) == 2
