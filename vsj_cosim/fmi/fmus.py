@@ -26,10 +26,12 @@ def own_fmu_names() -> list[str]:
     return fmubuild.model_names()
 
 
-def build(names: list[str] | None = None, force: bool = False, log: Callable[[str], None] = print) -> list[Path]:
-    """Build our FMUs into the per-user cache (incremental: up-to-date ones are left alone)."""
+def build(names: list[str] | None = None, force: bool = False, log: Callable[[str], None] = print,
+          fmi_version: int = 2) -> list[Path]:
+    """Build our FMUs as FMI `fmi_version` FMUs into the per-user cache (incremental: up-to-date ones
+    are left alone)."""
     try:
-        return fmubuild.build_all(names, force=force, log=log)
+        return fmubuild.build_all(names, force=force, log=log, fmi_version=fmi_version)
     except fmubuild.BuildError as exc:
         raise BuildFailed(str(exc)) from None
     except subprocess.CalledProcessError as exc:
@@ -37,8 +39,8 @@ def build(names: list[str] | None = None, force: bool = False, log: Callable[[st
         raise BuildFailed(f"{' '.join(map(str, exc.cmd))} failed:\n{detail}") from None
 
 
-def own_fmu_path(name: str) -> Path:
-    return fmubuild.default_out() / f"{name}.fmu"
+def own_fmu_path(name: str, fmi_version: int = 2) -> Path:
+    return fmubuild.default_out(fmi_version=fmi_version) / f"{name}.fmu"
 
 
 def resolve_fmu(value: str, scenario_path: Path) -> Path:

@@ -4,9 +4,9 @@ from __future__ import annotations
 from xml.sax.saxutils import quoteattr
 
 from .c_header import LOG_CATEGORIES
-from .spec import Model, Variable
+from .spec import EnumType, Model, Variable
 
-LAYER_SOURCES = ["fmi2_layer.c"]
+LAYER_SOURCES = ["fmu_core.c", "fmi2_layer.c"]
 
 
 def xml_number(value: float | int | bool, typ: str) -> str:
@@ -15,9 +15,10 @@ def xml_number(value: float | int | bool, typ: str) -> str:
     return repr(float(value)) if typ == "Real" else str(int(value))
 
 
-def unit_definitions(model: Model, units: dict, indent: str = "    ") -> list[str]:
+def unit_definitions(model: Model, units: dict, indent: str = "    ", extra: tuple[str, ...] = ()) -> list[str]:
+    """The <Unit> elements of the units the model's variables use (and `extra`): same in FMI 2.0 and 3.0."""
     out = []
-    for name in sorted({v.unit for v in model.variables if v.unit}):
+    for name in sorted({v.unit for v in model.variables if v.unit} | set(extra)):
         spec = units[name]
         base = " ".join(f'{k}="{v}"' for k, v in spec.get("base", {}).items())
         out.append(f'{indent}<Unit name="{name}">')
@@ -28,6 +29,11 @@ def unit_definitions(model: Model, units: dict, indent: str = "    ") -> list[st
     return out
 
 
+def enum_items(enum: EnumType, indent: str) -> list[str]:
+    return [f'{indent}<Item name="{i.name}" value="{i.value}" description={quoteattr(i.description)}/>'
+            for i in enum.items]
+
+
 def _type_definitions(model: Model) -> list[str]:
     if not model.types:
         return []
@@ -35,14 +41,25 @@ def _type_definitions(model: Model) -> list[str]:
     for enum in model.types:
         out.append(f"    <SimpleType name={quoteattr(enum.name)} description={quoteattr(enum.description)}>")
         out.append("      <Enumeration>")
-        out += [f'        <Item name="{i.name}" value="{i.value}" description={quoteattr(i.description)}/>'
-                for i in enum.items]
+        out += enum_items(enum, "        ")
         out += ["      </Enumeration>", "    </SimpleType>"]
     out.append("  </TypeDefinitions>")
     return out
 
 
-def _type_element(v: Variable, units: dict) -> str:
+def variable_attributes(v: Variable) -> list[str]:
+    """name, valueReference, causality, variability, initial, description: the same in FMI 2.0 and 3.0."""
+    attrs = [f'name="{v.name}"', f'valueReference="{v.vr}"', f'causality="{v.causality}"',
+             f'variability="{v.variability}"']
+    if v.initial:
+        attrs.append(f'initial="{v.initial}"')
+    attrs.append(f"description={quoteattr(v.description)}")
+    return attrs
+
+
+def value_attributes(v: Variable, units: dict) -> list[str]:
+    """declaredType, unit, displayUnit, start, min, max: the same attributes in FMI 2.0 (on the type
+    element) and FMI 3.0 (on the variable)."""
     attrs = []
     if v.enum:
         attrs.append(f'declaredType="{v.enum.name}"')
@@ -58,11 +75,25 @@ def _type_element(v: Variable, units: dict) -> str:
         attrs.append(f'min="{xml_number(v.min, typ)}"')
     if v.max is not None and typ != "Boolean":
         attrs.append(f'max="{xml_number(v.max, typ)}"')
-    return f"      <{v.base_type} {' '.join(attrs)}/>"
+    return attrs
+
+
+def _type_element(v: Variable, units: dict) -> str:
+    return f"      <{v.base_type} {' '.join(value_attributes(v, units))}/>"
+
+
+def log_categories_and_experiment(model: Model, api: str) -> list[str]:
+    """<LogCategories> (their descriptions name the FMI version's functions) and <DefaultExperiment>."""
+    exp = model.experiment
+    out = ["  <LogCategories>"]
+    out += [f'    <Category name="{n}" description={quoteattr(d.replace("fmi2", api))}/>' for n, d in LOG_CATEGORIES]
+    out += ["  </LogCategories>",
+            f'  <DefaultExperiment startTime="{exp.get("startTime", 0.0)!r}" stopTime="{exp.get("stopTime", 1.0)!r}"'
+            f' tolerance="{exp.get("tolerance", 1e-6)!r}" stepSize="{exp.get("stepSize", 1e-3)!r}"/>']
+    return out
 
 
 def generate_model_description(model: Model, units: dict) -> str:
-    exp = model.experiment
     out = ['<?xml version="1.0" encoding="UTF-8"?>',
            f'<fmiModelDescription fmiVersion="2.0" modelName="{model.name}" guid="{model.guid}"',
            f'  description={quoteattr(model.description)}',
@@ -78,20 +109,11 @@ def generate_model_description(model: Model, units: dict) -> str:
     out += unit_definitions(model, units)
     out += ["  </UnitDefinitions>"]
     out += _type_definitions(model)
-    out += ["  <LogCategories>"]
-    out += [f'    <Category name="{n}" description={quoteattr(d)}/>' for n, d in LOG_CATEGORIES]
-    out += ["  </LogCategories>",
-            f'  <DefaultExperiment startTime="{exp.get("startTime", 0.0)!r}" stopTime="{exp.get("stopTime", 1.0)!r}"'
-            f' tolerance="{exp.get("tolerance", 1e-6)!r}" stepSize="{exp.get("stepSize", 1e-3)!r}"/>',
-            "  <ModelVariables>"]
+    out += log_categories_and_experiment(model, "fmi2")
+    out += ["  <ModelVariables>"]
     for v in model.variables:
-        attrs = [f'name="{v.name}"', f'valueReference="{v.vr}"', f'causality="{v.causality}"',
-                 f'variability="{v.variability}"']
-        if v.initial:
-            attrs.append(f'initial="{v.initial}"')
-        attrs.append(f"description={quoteattr(v.description)}")
         out.append(f"    <!-- index {v.vr + 1} -->")
-        out.append(f"    <ScalarVariable {' '.join(attrs)}>")
+        out.append(f"    <ScalarVariable {' '.join(variable_attributes(v))}>")
         out.append(_type_element(v, units))
         out.append("    </ScalarVariable>")
     out += ["  </ModelVariables>", "  <ModelStructure>"]

@@ -1,4 +1,4 @@
-"""vsj-cosim build: build the FMUs from fmu_src/ (via build_fmu.py)."""
+"""vsj-cosim build: build the FMUs from fmu_src/ into the per-user cache (vsj_cosim.fmubuild)."""
 from __future__ import annotations
 
 import argparse
@@ -7,9 +7,11 @@ import sys
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("build", help="build the FMUs under fmu_src/ into the per-user cache",
-                       description="Build the FMI 2.0 co-simulation FMUs with the C compiler (incremental).")
+                       description="Build the FMI 2.0 (or 3.0) co-simulation FMUs with the C compiler (incremental).")
     p.add_argument("names", nargs="*", help="FMUs to build (default: every folder of fmu_src/ with a model.toml)")
     p.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
+                   help="2 (default) or 3: FMI 3.0 co-simulation FMUs into the cache's fmus/fmi3")
     p.set_defaults(func=run)
 
 
@@ -21,5 +23,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"vsj-cosim: error: unknown FMU(s) {', '.join(unknown)}; available: "
               f"{', '.join(fmus.own_fmu_names())}", file=sys.stderr)
         return 2
-    fmus.build(args.names or None, force=args.force)  # BuildFailed -> exit 1 with the compiler output (cli)
+    # BuildFailed -> exit 1 with the compiler output (cli)
+    fmus.build(args.names or None, force=args.force, fmi_version=args.fmi_version)
     return 0
