@@ -11,7 +11,12 @@ from fmpy import read_model_description
 
 from fmu_helpers import LogRecord, Slave, unzip
 
-__all__ = ["INT_OUTPUTS", "LogRecord", "Plant", "PlantFactory", "REAL_OUTPUTS"]
+__all__ = ["IDEAL_DRIVE", "INT_OUTPUTS", "LogRecord", "Plant", "PlantFactory", "REAL_OUTPUTS"]
+
+# The paper's unlimited torque source (adjMotor.drive = ideal); the FMU's default is the rated DC motor.
+# Tests whose premise is Eq. 30 as printed (the oracle's ideal drive, torques beyond the motor's speed
+# limit) set it explicitly.
+IDEAL_DRIVE = {"adjMotor__drive": 1}
 
 # Outputs every dynamics test reads; the Boolean/Integer outputs are read separately.
 REAL_OUTPUTS = ["phi_1", "phi_2", "w_1", "w_2", "psi", "tau_J", "theta_R", "w_R", "l", "K", "F_B", "tau_f",

@@ -22,7 +22,7 @@ from fmu_helpers import Slave
 
 TS = 1e-3
 DEG = math.pi / 180.0
-LOAD = dict(tau_M=0.64, tau_L=2.0)
+LOAD = {"tau_M": 0.64, "tau_L": 2.0, "adjMotor.drive": 1}  # the paper's ideal adjustment drive, as paper_*.toml
 R_E = dict(mode=4, mean=0.0, variance=0.005 ** 2, bandwidth=10.0, seed=7)  # docs/signal.md
 SINE_K = dict(mode=3, offset=2000.0, amplitude=1000.0, frequency=1.0)
 RANDOM_K = dict(mode=4, mean=2000.0, variance=1e4, bandwidth=2.0, seed=1)

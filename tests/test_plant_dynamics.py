@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import plant_oracle as o
-from plant_driver import PlantFactory
+from plant_driver import IDEAL_DRIVE, PlantFactory
 
 TOL = 1e-10
 T_OPEN = np.linspace(0.0, 2.0, 4001)
@@ -110,7 +110,7 @@ def run_crank_case(factory: PlantFactory, theta: float, tau_R: float, times: np.
     start = static_start(theta)
     plant = factory.open()
     try:
-        plant.initialize(solver__tolerance=TOL, tau_R=tau_R, **start)
+        plant.initialize(solver__tolerance=TOL, tau_R=tau_R, **start, **IDEAL_DRIVE)
         fmu = plant.run(times)
         n_events = plant.get("solver.nEvents")
     finally:

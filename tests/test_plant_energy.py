@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 import plant_oracle as o
-from plant_driver import PlantFactory
+from plant_driver import IDEAL_DRIVE, PlantFactory
 
 TAU_M, TAU_L = 0.64, 2.0
 SEGMENT = 0.15  # s, tau_R switches sign every segment
@@ -41,7 +41,7 @@ def run(factory: PlantFactory, efficiency_mode: int, tol: float = 1e-10) -> list
     rows: list[dict[str, np.ndarray]] = []
     try:
         plant.initialize(theta_R_start=math.radians(150), tau_M=TAU_M, tau_L=TAU_L, solver__tolerance=tol,
-                         reducer__efficiencyMode=efficiency_mode)
+                         reducer__efficiencyMode=efficiency_mode, **IDEAL_DRIVE)
         for k in range(8):
             tau_R = TAU_R if k % 2 == 0 else -TAU_R
             if k == 5:

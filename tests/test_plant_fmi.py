@@ -18,7 +18,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2LastSuccessfulTime
 
 import plant_oracle as o
-from plant_driver import Plant, PlantFactory
+from plant_driver import IDEAL_DRIVE, Plant, PlantFactory
 
 FMI2_ERROR = 3
 
@@ -191,7 +191,7 @@ def crank_case(plant: Plant) -> None:
     theta = math.radians(150)
     psi = o.deflection_for_torque(20.0, o.length(theta))
     plant.initialize(theta_R_start=theta, phi_1_start=psi, tau_M=0.5, tau_L=20.0, tau_R=0.112,
-                     solver__tolerance=1e-8)
+                     solver__tolerance=1e-8, **IDEAL_DRIVE)
 
 
 def record(plant: Plant, t0: float, n: int, h: float = 1e-3) -> np.ndarray:

@@ -1,27 +1,91 @@
 /* VSJPlant: Eq. 30 of the paper as interpreted in docs/model.md (MODEL_NOTES):
  *   J_M N w_1'        = tau_M - B_M N w_1 - T_0,            T_0 = T_1 / (N eta)
  *   J_2 w_2'          = T_1 - B_2 w_2 - tau_L,              T_1 = T(l, psi) + B psi' + tau_stop
- *   J_R N_R w_R'      = tau_R + tau_R_dist - B_R N_R w_R - 2 T_f / (N_R eta_R)   (Coulomb, opposing w_R)
- * with l = l(theta_R) (Eq. 27), T from Eq. 20 and T_f = f F_B(|T(l, psi) + B psi'|, l) L3 (Eqs. 28-29).
- * The crank is a hybrid system: sliding forward, sliding backward, or held (stiction or end stop);
- * its mode changes are located as events inside the step. */
+ *   J_R N_R w_R'      = tau_Rm - B_R N_R w_R - 2 T_f / (N_R eta_R) - tau_0   (Coulomb, opposing w_R)
+ * with l = l(theta_R) (Eq. 27), T from Eq. 20, T_f = f F_B(|T(l, psi) + B psi'|, l) L3 (Eqs. 28-29),
+ * tau_Rm the drive's torque (the command tau_R + tau_R_dist, clipped to the DC motor's envelope
+ * for the rated drive) and tau_0 the gearbox no-load friction. The crank has no inertia of its own
+ * (all of [J_R] is the motor's); with backlash the motor turns inside the gear play without moving
+ * the crank, which the clamp friction then holds. The adjustment train is a hybrid system: the
+ * motor slides forward, backward or is held (stiction or an end stop), and touches the crank on
+ * either side of the play or not at all; mode changes are located as events inside the step. */
 #include <math.h>
 #include <string.h>
 
 #include "model_api.h"
 
 #define MAX_EVENTS_PER_STEP 10000
+#define RAD2DEG 57.29577951308232
 
 typedef struct {
-    double l, dl, K, T_spring, tau_stop, T_1, F_B, tau_f, T_0, friction_motor, drive;
+    double l, dl, K, T_spring, tau_stop, T_1, F_B, tau_f, T_0;
+    double fric_clamp; /* clamp friction 2 T_f / (N_R eta_R) at the motor, when the gear drives the crank */
+    double fric_gear;  /* gearbox no-load friction at the motor, always */
+    double command, drive, drive_hi, drive_lo;
     double pen, w_pen, dU_dl;
 } Terms;
+
+/* Motion in direction `dir` moves the crank: always without backlash, else only from the side touched. */
+static int pushes(const ModelInstance *inst, int dir)
+{
+    return inst->s.v.adjGear_backlash == 0.0 || (int)inst->s.x.gear == dir;
+}
+
+/* The crank rests against the stop in direction `dir` and the gear would push it further in. */
+static int blocked(const ModelInstance *inst, int dir)
+{
+    return (int)inst->s.x.crank_stop == dir && pushes(inst, dir);
+}
+
+static double friction(const ModelInstance *inst, const Terms *o, int dir)
+{
+    return (pushes(inst, dir) ? o->fric_clamp : 0.0) + o->fric_gear;
+}
+
+/* The rated drive's envelope at motor shaft speed w: a current limit tau_max and the back-EMF line
+ * tau_stall (1 -+ w / w_noLoad) for full positive / negative voltage. */
+static void drive_limits(const ModelInstance *inst, double w, double *lo, double *hi)
+{
+    const ModelInternal *m = &inst->s.x;
+    double w0 = inst->s.v.adjMotor_w_noLoad;
+    *hi = fmin(m->tau_max, m->tau_stall * (1.0 - w / w0));
+    *lo = -fmin(m->tau_max, m->tau_stall * (1.0 + w / w0));
+}
+
+/* Margins (>= 0) of every branch of the clipped torque as functions of the command c and speed w;
+ * the branch in force is the one whose margin is largest. */
+static double branch_margin(const ModelInstance *inst, DriveBranch b, double c, double w)
+{
+    const ModelInternal *m = &inst->s.x;
+    double w0 = inst->s.v.adjMotor_w_noLoad, slope = m->tau_stall / w0;
+    double w_c = w0 * (1.0 - m->tau_max / m->tau_stall); /* corner of the envelope */
+    double lo, hi;
+    switch (b) {
+    case DRIVE_CURRENT_HI: return fmin(c - m->tau_max, (w_c - w) * slope);
+    case DRIVE_VOLTAGE_HI: return fmin((w - w_c) * slope, c - m->tau_stall * (1.0 - w / w0));
+    case DRIVE_CURRENT_LO: return fmin(-m->tau_max - c, (w + w_c) * slope);
+    case DRIVE_VOLTAGE_LO: return fmin((-w_c - w) * slope, -m->tau_stall * (1.0 + w / w0) - c);
+    case DRIVE_COMMAND:
+    default:
+        drive_limits(inst, w, &lo, &hi);
+        return fmin(hi - c, c - lo);
+    }
+}
+
+static DriveBranch classify_drive(const ModelInstance *inst, double c, double w)
+{
+    DriveBranch b, best = DRIVE_COMMAND;
+    if (inst->s.v.adjMotor_drive != AdjDrive_rated) return DRIVE_COMMAND;
+    for (b = DRIVE_CURRENT_HI; b <= DRIVE_VOLTAGE_LO; b++)
+        if (branch_margin(inst, b, c, w) > branch_margin(inst, best, c, w)) best = b;
+    return best;
+}
 
 static void terms(const ModelInstance *inst, const double *x, Terms *o)
 {
     const ModelVariables *v = &inst->s.v;
     const ModelInternal *m = &inst->s.x;
-    double psi = x[X_PSI], w_psi = x[X_W1] - x[X_W2], T_bar;
+    double psi = x[X_PSI], w_psi = x[X_W1] - x[X_W2], T_bar, f, lever;
     o->l = vsj_length(&m->geo, x[X_THETA_R], &o->dl);
     o->K = vsj_stiffness(&m->geo, o->l, psi, NULL);
     if (v->springLaw == SpringLaw_linear) {
@@ -37,7 +101,7 @@ static void terms(const ModelInstance *inst, const double *x, Terms *o)
     o->pen = fabs(psi) - v->stop_psi_max;
     o->w_pen = (psi >= 0.0 ? 1.0 : -1.0) * w_psi;
     o->tau_stop = 0.0;
-    if (m->psi_contact != 0 && o->pen > 0.0) {
+    if (m->psi_contact != SIDE_NONE && o->pen > 0.0) {
         double push = fmax(0.0, v->stop_c * o->pen + v->stop_d * o->w_pen);
         o->tau_stop = (psi >= 0.0 ? push : -push);
     } else {
@@ -46,9 +110,23 @@ static void terms(const ModelInstance *inst, const double *x, Terms *o)
     T_bar = o->T_spring + v->module_d * w_psi;
     o->T_1 = T_bar + o->tau_stop;
     o->F_B = vsj_clamp_force(&m->geo, o->l, T_bar);
-    o->tau_f = v->clamp_f * o->F_B * v->crank_L3;
-    o->friction_motor = 2.0 * o->tau_f / (v->adjGear_ratio * v->adjGear_eta);
-    o->drive = v->tau_R + v->tau_R_dist;
+    /* Static coefficient while held; sliding, it decays from static to kinetic with the speed
+     * (Stribeck). With clamp.staticRatio = 1 both are exactly clamp.f. */
+    f = v->clamp_f * v->clamp_staticRatio;
+    if (m->crank_mode != MOTION_HELD) {
+        double r = x[X_W_R] / v->clamp_w_stribeck;
+        f = v->clamp_f + (f - v->clamp_f) * exp(-r * r);
+    }
+    lever = v->clamp_lever == FrictionLever_kinematic ? fabs(o->dl) : v->crank_L3;
+    o->tau_f = f * o->F_B * lever;
+    o->fric_clamp = 2.0 * o->tau_f / (v->adjGear_ratio * v->adjGear_eta);
+    o->fric_gear = v->adjGear_tau_noLoad;
+    o->command = v->tau_R + v->tau_R_dist;
+    o->drive = o->drive_hi = o->drive_lo = o->command;
+    if (v->adjMotor_drive == AdjDrive_rated) {
+        drive_limits(inst, v->adjGear_ratio * x[X_W_R], &o->drive_lo, &o->drive_hi);
+        o->drive = fmax(o->drive_lo, fmin(o->drive_hi, o->command));
+    }
     o->T_0 = o->T_1 / (v->reducer_ratio * v->reducer_eta);
     if (v->reducer_efficiencyMode == EfficiencyMode_directional && o->T_1 * x[X_W1] < 0.0)
         o->T_0 = o->T_1 * v->reducer_eta / v->reducer_ratio; /* power flows back through the reducer */
@@ -60,7 +138,7 @@ static void rhs(void *ctx, double t, const double *x, double *dx)
     const ModelVariables *v = &inst->s.v;
     const ModelInternal *m = &inst->s.x;
     double N = v->reducer_ratio, NR = v->adjGear_ratio, w_M = N * x[X_W1], w_mR = NR * x[X_W_R];
-    double w_psi = x[X_W1] - x[X_W2], fric_power = 0.0, stop_loss = 0.0;
+    double w_psi = x[X_W1] - x[X_W2], fric_power = 0.0, stop_loss = 0.0, w_crank = 0.0;
     Terms o;
     (void)t;
     terms(inst, x, &o);
@@ -68,14 +146,18 @@ static void rhs(void *ctx, double t, const double *x, double *dx)
     dx[X_W1] = (v->tau_M - v->motor_d * w_M - o.T_0) / (v->motor_J * N);
     dx[X_PHI2] = x[X_W2];
     dx[X_W2] = (o.T_1 - v->load_d * x[X_W2] - v->tau_L) / v->load_J;
-    if (m->crank_mode == 0) {
-        dx[X_THETA_R] = 0.0;
-        dx[X_W_R] = 0.0;
-    } else {
-        double friction = m->crank_mode > 0 ? -o.friction_motor : o.friction_motor;
-        dx[X_THETA_R] = x[X_W_R];
-        dx[X_W_R] = (o.drive - v->adjMotor_d * w_mR + friction) / (v->adjMotor_J * NR);
-        fric_power = o.friction_motor * fabs(w_mR);
+    dx[X_THETA_R] = dx[X_W_R] = dx[X_GAP] = 0.0;
+    if (m->crank_mode != MOTION_HELD) {
+        int dir = (int)m->crank_mode;
+        double fr = friction(inst, &o, dir);
+        dx[X_W_R] = (o.drive - v->adjMotor_d * w_mR + (dir > 0 ? -fr : fr)) / (v->adjMotor_J * NR);
+        if (pushes(inst, dir)) {
+            dx[X_THETA_R] = x[X_W_R];
+            w_crank = x[X_W_R];
+        } else {
+            dx[X_GAP] = x[X_W_R];
+        }
+        fric_power = fr * fabs(w_mR);
     }
     if (o.pen > 0.0) stop_loss = fabs(o.tau_stop) * o.w_pen - v->stop_c * o.pen * o.w_pen;
     dx[X_WORK_M] = v->tau_M * w_M;
@@ -83,8 +165,12 @@ static void rhs(void *ctx, double t, const double *x, double *dx)
     dx[X_WORK_L] = v->tau_L * x[X_W2];
     dx[X_DISS] = v->motor_d * w_M * w_M + v->module_d * w_psi * w_psi + v->load_d * x[X_W2] * x[X_W2] +
                  v->adjMotor_d * w_mR * w_mR + (o.T_0 * N - o.T_1) * x[X_W1] + fric_power + stop_loss;
-    dx[X_PARAM] = o.dU_dl * o.dl * x[X_W_R];
+    dx[X_PARAM] = o.dU_dl * o.dl * w_crank;
 }
+
+/* Tiny hysteresis on the drive's branch margins (N.m), so that a branch selected just past its
+ * boundary never reads as already left because of rounding. */
+#define DRIVE_HYSTERESIS 1e-13
 
 static void events(void *ctx, double t, const double *x, double *g)
 {
@@ -94,34 +180,67 @@ static void events(void *ctx, double t, const double *x, double *g)
     Terms o;
     (void)t;
     terms(inst, x, &o);
-    if (m->crank_mode > 0) {
-        g[EV_CRANK_A] = x[X_W_R];                          /* comes to rest */
-        g[EV_CRANK_B] = v->crank_theta_R_max - x[X_THETA_R]; /* reaches the upper stop */
-    } else if (m->crank_mode < 0) {
-        g[EV_CRANK_A] = -x[X_W_R];
-        g[EV_CRANK_B] = x[X_THETA_R] - v->crank_theta_R_min;
+    if (m->crank_mode != MOTION_HELD) {
+        int dir = (int)m->crank_mode;
+        g[EV_CRANK_A] = dir * x[X_W_R]; /* comes to rest */
+        if (!pushes(inst, dir))          /* takes up the play and touches the crank */
+            g[EV_CRANK_B] = 0.5 * v->adjGear_backlash - dir * x[X_GAP];
+        else                             /* drives the crank into its end stop */
+            g[EV_CRANK_B] = dir > 0 ? v->crank_theta_R_max - x[X_THETA_R] : x[X_THETA_R] - v->crank_theta_R_min;
     } else { /* breaks away once the drive exceeds the static friction */
-        g[EV_CRANK_A] = m->crank_stop > 0 ? 1.0 : o.friction_motor - o.drive;
-        g[EV_CRANK_B] = m->crank_stop < 0 ? 1.0 : o.friction_motor + o.drive;
+        g[EV_CRANK_A] = blocked(inst, SIDE_POS) ? 1.0 : friction(inst, &o, SIDE_POS) - o.drive;
+        g[EV_CRANK_B] = blocked(inst, SIDE_NEG) ? 1.0 : friction(inst, &o, SIDE_NEG) + o.drive;
     }
-    g[EV_PSI_POS] = m->psi_contact < 0 ? 1.0 : (m->psi_contact > 0 ? 1.0 : -1.0) * (x[X_PSI] - v->stop_psi_max);
-    g[EV_PSI_NEG] = m->psi_contact > 0 ? 1.0 : (m->psi_contact < 0 ? 1.0 : -1.0) * (-x[X_PSI] - v->stop_psi_max);
+    g[EV_PSI_POS] = m->psi_contact == SIDE_NEG ? 1.0
+                                               : (m->psi_contact == SIDE_POS ? 1.0 : -1.0) * (x[X_PSI] - v->stop_psi_max);
+    g[EV_PSI_NEG] = m->psi_contact == SIDE_POS ? 1.0
+                                               : (m->psi_contact == SIDE_NEG ? 1.0 : -1.0) * (-x[X_PSI] - v->stop_psi_max);
+    g[EV_DRIVE] = v->adjMotor_drive != AdjDrive_rated
+                      ? 1.0
+                      : branch_margin(inst, m->drive_branch, o.command, v->adjGear_ratio * x[X_W_R]) + DRIVE_HYSTERESIS;
 }
 
-/* A held crank starts to slide when the drive beats the friction (and does not push into a stop). */
+static void classify(ModelInstance *inst)
+{
+    const ModelVariables *v = &inst->s.v;
+    inst->s.x.drive_branch = classify_drive(inst, v->tau_R + v->tau_R_dist, v->adjGear_ratio * inst->s.x.x[X_W_R]);
+}
+
+/* The motor starts to move in direction dir: it takes the crank off a stop if it drives it, or
+ * leaves the crank (held by the clamp friction) when it turns away from the side it touched. */
+static void start_motion(ModelInstance *inst, int dir)
+{
+    ModelInternal *m = &inst->s.x;
+    m->crank_mode = dir > 0 ? MOTION_FORWARD : MOTION_BACKWARD;
+    if (pushes(inst, dir))
+        m->crank_stop = SIDE_NONE;
+    else
+        m->gear = SIDE_NONE;
+}
+
+/* A held motor starts to slide when the drive beats the friction (and does not push into a stop). */
 static void settle_crank(ModelInstance *inst)
 {
     ModelInternal *m = &inst->s.x;
     Terms o;
-    if (m->crank_mode != 0) return;
+    classify(inst);
+    if (m->crank_mode != MOTION_HELD) return;
     terms(inst, m->x, &o);
-    if (o.drive > o.friction_motor && m->crank_stop <= 0) {
-        m->crank_mode = 1;
-        m->crank_stop = 0;
-    } else if (o.drive < -o.friction_motor && m->crank_stop >= 0) {
-        m->crank_mode = -1;
-        m->crank_stop = 0;
-    }
+    if (o.drive > friction(inst, &o, SIDE_POS) && !blocked(inst, SIDE_POS))
+        start_motion(inst, SIDE_POS);
+    else if (o.drive < -friction(inst, &o, SIDE_NEG) && !blocked(inst, SIDE_NEG))
+        start_motion(inst, SIDE_NEG);
+    classify(inst);
+}
+
+/* The motor is stopped dead (the crank has no inertia to share the blow): its kinetic energy is lost. */
+static void impact(ModelInstance *inst)
+{
+    ModelInternal *m = &inst->s.x;
+    double w_mR = inst->s.v.adjGear_ratio * m->x[X_W_R];
+    m->x[X_DISS] += 0.5 * inst->s.v.adjMotor_J * w_mR * w_mR;
+    m->x[X_W_R] = 0.0;
+    m->crank_mode = MOTION_HELD;
 }
 
 static void handle_event(ModelInstance *inst, int which, double t)
@@ -129,37 +248,51 @@ static void handle_event(ModelInstance *inst, int which, double t)
     const ModelVariables *v = &inst->s.v;
     ModelInternal *m = &inst->s.x;
     double *x = m->x;
+    int dir = (int)m->crank_mode;
     Terms o;
     m->n_events++;
-    if (which == EV_CRANK_A && m->crank_mode != 0) {
+    if (which == EV_CRANK_A && dir != MOTION_HELD) {
         x[X_W_R] = 0.0;
-        m->crank_mode = 0;
+        m->crank_mode = MOTION_HELD;
         settle_crank(inst);
         fmu_log(inst, MODEL_OK, LOG_EVENTS, "t = %.9f s: crank %s at theta_R = %.6f deg", t,
-                m->crank_mode == 0 ? "sticks" : "reverses", x[X_THETA_R] * 57.29577951308232);
-    } else if (which == EV_CRANK_B && m->crank_mode != 0) {
-        double w_mR = v->adjGear_ratio * x[X_W_R];
-        int upper = m->crank_mode > 0;
-        x[X_DISS] += 0.5 * v->adjMotor_J * w_mR * w_mR; /* inelastic impact on the stop */
+                m->crank_mode == MOTION_HELD ? "sticks" : "reverses", x[X_THETA_R] * RAD2DEG);
+    } else if (which == EV_CRANK_B && dir != MOTION_HELD && !pushes(inst, dir)) {
+        m->gear = dir > 0 ? SIDE_POS : SIDE_NEG;
+        x[X_GAP] = 0.5 * v->adjGear_backlash * dir;
+        if ((int)m->crank_stop == dir) { /* the crank sits at that stop: nothing gives way */
+            impact(inst);
+            settle_crank(inst);
+        } else if ((int)m->crank_stop == -dir) {
+            m->crank_stop = SIDE_NONE;
+        }
+        fmu_log(inst, MODEL_OK, LOG_EVENTS, "t = %.9f s: gear takes up the backlash on the %s side at theta_R = %.6f deg",
+                t, dir > 0 ? "forward" : "backward", x[X_THETA_R] * RAD2DEG);
+    } else if (which == EV_CRANK_B && dir != MOTION_HELD) {
+        int upper = dir > 0;
+        impact(inst); /* inelastic impact on the stop */
         x[X_THETA_R] = upper ? v->crank_theta_R_max : v->crank_theta_R_min;
-        x[X_W_R] = 0.0;
-        m->crank_mode = 0;
-        m->crank_stop = upper ? 1 : -1;
+        m->crank_stop = upper ? SIDE_POS : SIDE_NEG;
         settle_crank(inst);
         fmu_log(inst, MODEL_OK, LOG_EVENTS, "t = %.9f s: crank hits the %s stop at %.3f deg", t,
-                upper ? "upper" : "lower", x[X_THETA_R] * 57.29577951308232);
+                upper ? "upper" : "lower", x[X_THETA_R] * RAD2DEG);
     } else if (which == EV_CRANK_A || which == EV_CRANK_B) {
-        m->crank_mode = which == EV_CRANK_A ? 1 : -1;
-        m->crank_stop = 0;
+        start_motion(inst, which == EV_CRANK_A ? SIDE_POS : SIDE_NEG);
         terms(inst, x, &o);
         fmu_log(inst, MODEL_OK, LOG_EVENTS, "t = %.9f s: crank breaks away (drive %.6g N.m, friction %.6g N.m)", t,
-                o.drive, o.friction_motor);
+                o.drive, friction(inst, &o, (int)m->crank_mode));
+    } else if (which == EV_DRIVE) {
+        DriveBranch before = m->drive_branch;
+        classify(inst);
+        fmu_log(inst, MODEL_OK, LOG_EVENTS, "t = %.9f s: drive limit changes (branch %d -> %d) at w_Rm = %.6g rad/s", t,
+                (int)before, (int)m->drive_branch, v->adjGear_ratio * x[X_W_R]);
     } else {
-        int side = which == EV_PSI_POS ? 1 : -1;
-        m->psi_contact = m->psi_contact == side ? 0 : side;
+        Side side = which == EV_PSI_POS ? SIDE_POS : SIDE_NEG;
+        m->psi_contact = m->psi_contact == side ? SIDE_NONE : side;
         fmu_log(inst, MODEL_OK, LOG_EVENTS, "t = %.9f s: deflection stop %s at psi = %.6f deg", t,
-                m->psi_contact ? "contact" : "released", x[X_PSI] * 57.29577951308232);
+                m->psi_contact != SIDE_NONE ? "contact" : "released", x[X_PSI] * RAD2DEG);
     }
+    classify(inst);
 }
 
 static void update_outputs(ModelInstance *inst)
@@ -168,6 +301,7 @@ static void update_outputs(ModelInstance *inst)
     ModelInternal *m = &inst->s.x;
     const double *x = m->x;
     double w_M = v->reducer_ratio * x[X_W1], w_mR = v->adjGear_ratio * x[X_W_R];
+    int moving = m->crank_mode != MOTION_HELD;
     Terms o;
     terms(inst, x, &o);
     v->psi = x[X_PSI];
@@ -177,7 +311,15 @@ static void update_outputs(ModelInstance *inst)
     v->w_2 = x[X_W2];
     v->w_M = w_M;
     v->theta_R = x[X_THETA_R];
-    v->w_R = x[X_W_R];
+    v->w_R = moving && !pushes(inst, (int)m->crank_mode) ? 0.0 : x[X_W_R];
+    v->theta_Rm = x[X_THETA_R] + x[X_GAP];
+    v->theta_R_meas = v->adjGear_sensorAt == ThetaSensor_motor ? v->theta_Rm : x[X_THETA_R];
+    v->w_Rm = w_mR;
+    v->tau_Rm = o.drive;
+    v->tau_Rm_max = o.drive_hi;
+    v->tau_Rm_min = o.drive_lo;
+    v->drive_saturated = o.drive != o.command;
+    v->gear_free = v->adjGear_backlash > 0.0 && m->gear == SIDE_NONE;
     v->l = o.l;
     v->K = o.K;
     v->tau_spring = o.T_spring;
@@ -185,9 +327,9 @@ static void update_outputs(ModelInstance *inst)
     v->tau_J = o.T_1;
     v->F_B = o.F_B;
     v->tau_f = o.tau_f;
-    v->crank_stuck = m->crank_mode == 0;
-    v->theta_R_stop = m->crank_stop;
-    v->psi_stop = m->psi_contact;
+    v->crank_stuck = !moving || !pushes(inst, (int)m->crank_mode);
+    v->theta_R_stop = (int)m->crank_stop;
+    v->psi_stop = (int)m->psi_contact;
     v->E_kin = 0.5 * (v->motor_J * w_M * w_M + v->load_J * x[X_W2] * x[X_W2] + v->adjMotor_J * w_mR * w_mR);
     v->E_spring = (v->springLaw == SpringLaw_linear ? 0.5 * vsj_stiffness(&m->geo, o.l, 0.0, NULL) * x[X_PSI] * x[X_PSI]
                                      : vsj_spring_energy(&m->geo, o.l, x[X_PSI], NULL)) +
@@ -215,32 +357,57 @@ ModelStatus model_check_parameters(ModelInstance *inst)
                 v->theta_R_start);
         return MODEL_ERROR;
     }
+    if (v->adjMotor_drive == AdjDrive_rated && !(v->adjMotor_w_noLoad > v->adjMotor_w_rated)) {
+        fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR,
+                "parameters: adjMotor.w_noLoad (%g rad/s) must exceed adjMotor.w_rated (%g rad/s): the rated point "
+                "lies on the back-EMF line below the no-load speed", v->adjMotor_w_noLoad, v->adjMotor_w_rated);
+        return MODEL_ERROR;
+    }
     return MODEL_OK;
+}
+
+/* Rated drive at the motor shaft: the rating read at the shaft or at the gearbox output, the
+ * current limit as a multiple of it, and the stall torque of the line through the rated point. */
+static void init_drive(ModelInstance *inst)
+{
+    ModelVariables *v = &inst->s.v;
+    ModelInternal *m = &inst->s.x;
+    double tau = v->adjMotor_tau_rated;
+    if (v->adjMotor_ratingAt == RatingAt_gearboxOutput) tau /= v->adjGear_ratio * v->adjGear_eta;
+    m->tau_max = v->adjMotor_currentLimit * tau;
+    m->tau_stall = tau * v->adjMotor_w_noLoad / (v->adjMotor_w_noLoad - v->adjMotor_w_rated);
+    v->adjMotor_tau_max = m->tau_max;
+    v->adjMotor_tau_stall = m->tau_stall;
 }
 
 ModelStatus model_initialize(ModelInstance *inst)
 {
     ModelVariables *v = &inst->s.v;
     ModelInternal *m = &inst->s.x;
-    double nominal[NX] = {1e-3, 1.0, 1.0, 1.0, 1e-1, 1.0, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2};
+    double nominal[NX] = {1e-3, 1.0, 1.0, 1.0, 1e-1, 1.0, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2};
     int i;
     double psi0 = v->phi_1_start - v->phi_2_start;
     memset(m, 0, sizeof *m);
     VSJ_GEOMETRY_FROM_PARAMETERS(&inst->s.x.geo, &inst->s.v);
+    init_drive(inst);
     m->x[X_PSI] = psi0;
     m->x[X_W1] = v->w_1_start;
     m->x[X_PHI2] = v->phi_2_start;
     m->x[X_W2] = v->w_2_start;
     m->x[X_THETA_R] = v->theta_R_start;
     m->x[X_W_R] = v->w_R_start;
-    m->crank_mode = v->w_R_start > 0.0 ? 1 : (v->w_R_start < 0.0 ? -1 : 0);
-    m->crank_stop = v->theta_R_start >= v->crank_theta_R_max ? 1 : (v->theta_R_start <= v->crank_theta_R_min ? -1 : 0);
-    if (m->crank_stop != 0 && m->crank_mode == m->crank_stop) { /* starting into a stop: it holds */
-        m->crank_mode = 0;
+    m->gear = SIDE_NONE; /* the motor starts centred in the backlash (X_GAP = 0) */
+    m->crank_mode = v->w_R_start > 0.0 ? MOTION_FORWARD : (v->w_R_start < 0.0 ? MOTION_BACKWARD : MOTION_HELD);
+    m->crank_stop = v->theta_R_start >= v->crank_theta_R_max
+                        ? SIDE_POS
+                        : (v->theta_R_start <= v->crank_theta_R_min ? SIDE_NEG : SIDE_NONE);
+    if (m->crank_stop != SIDE_NONE && (int)m->crank_mode == (int)m->crank_stop &&
+        pushes(inst, (int)m->crank_mode)) { /* starting into a stop: it holds */
+        m->crank_mode = MOTION_HELD;
         m->x[X_W_R] = 0.0;
     }
-    m->psi_contact = psi0 > v->stop_psi_max ? 1 : (psi0 < -v->stop_psi_max ? -1 : 0);
-    m->ode.n = NX;
+    m->psi_contact = psi0 > v->stop_psi_max ? SIDE_POS : (psi0 < -v->stop_psi_max ? SIDE_NEG : SIDE_NONE);
+    m->ode.n = v->adjGear_backlash > 0.0 ? NX : NX - 1;
     m->ode.n_events = N_EVENTS;
     m->ode.rtol = v->solver_tolerance;
     for (i = 0; i < NX; i++) m->ode.atol[i] = v->solver_tolerance * nominal[i];
