@@ -11,7 +11,8 @@ from fmpy import read_model_description
 
 from fmu_helpers import LogRecord, Slave, unzip
 
-__all__ = ["IDEAL_DRIVE", "INT_OUTPUTS", "LogRecord", "Plant", "PlantFactory", "REAL_OUTPUTS"]
+__all__ = ["BOOL_OUTPUTS", "IDEAL_DRIVE", "INT_OUTPUTS", "LogRecord", "Plant", "PlantFactory", "REAL_OUTPUTS", "joined",
+           "run_segments"]
 
 # The paper's unlimited torque source (adjMotor.drive = ideal); the FMU's default is the rated DC motor.
 # Tests whose premise is Eq. 30 as printed (the oracle's ideal drive, torques beyond the motor's speed
@@ -20,8 +21,10 @@ IDEAL_DRIVE = {"adjMotor__drive": 1}
 
 # Outputs every dynamics test reads; the Boolean/Integer outputs are read separately.
 REAL_OUTPUTS = ["phi_1", "phi_2", "w_1", "w_2", "psi", "tau_J", "theta_R", "w_R", "l", "K", "F_B", "tau_f",
-                "tau_spring", "tau_stop", "w_M", "E_kin", "E_spring", "W_M", "W_R", "W_L", "E_diss", "W_param"]
+                "tau_spring", "tau_stop", "w_M", "E_kin", "E_spring", "W_M", "W_R", "W_L", "E_diss", "W_param",
+                "theta_R_meas", "theta_Rm", "w_Rm", "tau_Rm", "tau_Rm_max", "tau_Rm_min"]
 INT_OUTPUTS = ["theta_R_stop", "psi_stop"]
+BOOL_OUTPUTS = ["crank_stuck", "drive_saturated", "gear_free"]
 
 
 class Plant(Slave):
@@ -31,7 +34,8 @@ class Plant(Slave):
         values = self.fmu.getReal([self.vr[n] for n in REAL_OUTPUTS])
         out = dict(zip(REAL_OUTPUTS, values))
         out.update(zip(INT_OUTPUTS, map(float, self.fmu.getInteger([self.vr[n] for n in INT_OUTPUTS]))))
-        out["crank_stuck"] = float(self.fmu.getBoolean([self.vr["crank_stuck"]])[0])
+        flags = self.fmu.getBoolean([self.vr[n] for n in BOOL_OUTPUTS])
+        out.update(zip(BOOL_OUTPUTS, map(float, flags)))
         return out
 
     def initialize(self, start: float = 0.0, stop: float | None = None, **parameters: float | int) -> None:
@@ -76,3 +80,23 @@ class PlantFactory:
 
     def cleanup(self) -> None:
         shutil.rmtree(self.dir, ignore_errors=True)
+
+
+def run_segments(plant: Plant, schedule: list[tuple[float, float]], dt: float) -> list[dict[str, np.ndarray]]:
+    """Piecewise-constant tau_R: (tau_R, duration) segments from the plant's current time, sampled
+    every dt. Each segment's first sample repeats the previous segment's last one; every segment
+    carries its times "t" and its command "tau_R"."""
+    segments, t0 = [], plant.time
+    for tau_R, duration in schedule:
+        t = t0 + np.arange(int(round(duration / dt)) + 1) * dt
+        plant.set(tau_R=tau_R)
+        seg = plant.run(t)
+        seg["t"], seg["tau_R"] = t, np.full(len(t), tau_R)
+        segments.append(seg)
+        t0 = t[-1]
+    return segments
+
+
+def joined(segments: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """The segments as one record, without the repeated first samples."""
+    return {k: np.concatenate([s[k] if i == 0 else s[k][1:] for i, s in enumerate(segments)]) for k in segments[0]}

@@ -5,6 +5,11 @@ Differences in formulation from the FMU on purpose, so that a shared mistake is 
 states are the absolute angles theta_1, theta_2 (not psi), no energy states, the stick/slip and
 stop logic is a plain mode loop over scipy's solve_ivp (DOP853, rtol 1e-12) with terminal events,
 and the deflection stop (a project addition, docs/model.md) is written from its documented law.
+The adjustment train's additions of docs/model.md (rated DC motor envelope, gearbox backlash with an
+inertia-free crank, gearbox no-load friction, static/Stribeck clamp friction, the kinematic lever)
+are written from their documented equations too: the motor angle is a state of its own (not the
+play), the lever dl/dtheta_R is a complex-step derivative of Eq. 27 (not its closed form) and the
+envelope is np.clip of the two limit lines (its kinks are left to DOP853's error control).
 SI units.
 """
 from __future__ import annotations
@@ -47,6 +52,31 @@ class Params:
     f: float = 0.1
     stop_c: float = 1e5   # deflection stop contact stiffness (project addition, not in the paper)
     stop_d: float = 100.0  # and damping
+    # adjustment train (docs/model.md; the defaults are the paper's idealised model)
+    drive: str = "ideal"          # or "rated": DC motor envelope
+    tau_rated: float = 0.2        # Table 1, N.m
+    rating_at: str = "motor"      # or "gearbox": the motor shaft sees tau_rated / (N_R eta_R)
+    w_rated: float = 395 * math.pi / 30   # Table 1, speed before the gearbox, rad/s
+    w_noload: float = 465 * math.pi / 30  # project assumption: rated speed at 85 % of no-load
+    current_limit: float = 1.0    # tau_max = current_limit * rated torque at the motor shaft
+    backlash: float = 0.0         # total dead band at the crank, rad
+    tau_gear0: float = 0.0        # gearbox no-load Coulomb torque at the motor shaft
+    lever: str = "L3"             # or "kinematic": |dl/dtheta_R|
+    static_ratio: float = 1.0     # f_s / f
+    w_stribeck: float = 0.01      # rad/s at the crank
+
+    @property
+    def tau_motor_rated(self) -> float:
+        return self.tau_rated if self.rating_at == "motor" else self.tau_rated / (self.N_R * self.eta_R)
+
+    @property
+    def tau_max(self) -> float:
+        return self.current_limit * self.tau_motor_rated
+
+    @property
+    def tau_stall(self) -> float:
+        """Stall torque of the straight torque-speed line through (w_rated, rated torque) and (w_noload, 0)."""
+        return self.tau_motor_rated * self.w_noload / (self.w_noload - self.w_rated)
 
     @property
     def C(self) -> float:
@@ -92,6 +122,12 @@ def clamp_force(T: float, l: float, p: Params = P) -> float:
 def friction_moment(T: float, l: float, p: Params = P) -> float:
     """Eq. 29: T_f = f F_B L3 (one clamp)."""
     return p.f * clamp_force(T, l, p) * p.L3
+
+
+def length_slope(theta_R: float, p: Params = P) -> float:
+    """dl/dtheta_R by a complex-step derivative of Eq. 27 (exact to rounding, no closed form needed)."""
+    h = 1e-30
+    return float(np.imag(length(complex(theta_R, h), p)) / h)
 
 
 def angle_for_length(l: float, p: Params = P) -> float:
@@ -147,7 +183,7 @@ class Inputs:
     tau_R: float = 0.0  # adjustment motor torque incl. the disturbance
 
 
-# state: theta_1, w_1, theta_2, w_2, theta_R, w_R
+# state: theta_1, w_1, theta_2, w_2, theta_R (crank), w_R (motor speed / N_R), theta_m (motor angle / N_R)
 def joint_torque(y: np.ndarray, p: Params) -> float:
     """Spring bar plus module damping, T + B psi': the torque that presses the clamps."""
     l = length(y[4], p)
@@ -163,32 +199,73 @@ def deflection_stop_torque(y: np.ndarray, side: int, p: Params) -> float:
     return side * max(0.0, p.stop_c * pen + p.stop_d * pen_rate)
 
 
-def crank_friction_at_motor(y: np.ndarray, p: Params) -> float:
-    """2 T_f / (N_R eta_R): the clamp friction of both clamps seen at the adjustment motor."""
-    return 2 * friction_moment(joint_torque(y, p), length(y[4], p), p) / (p.N_R * p.eta_R)
+def clamp_coefficient(y: np.ndarray, moving: bool, p: Params) -> float:
+    """Static coefficient f_s = static_ratio f at rest; sliding, f + (f_s - f) exp(-(w_R/w_stribeck)^2)."""
+    f_s = p.f * p.static_ratio
+    if not moving:
+        return f_s
+    return p.f + (f_s - p.f) * math.exp(-(y[5] / p.w_stribeck) ** 2)
 
 
-def derivatives(y: np.ndarray, u: Inputs, mode: int, p: Params, side: int = 0) -> np.ndarray:
+def crank_friction_at_motor(y: np.ndarray, p: Params, moving: bool = True) -> float:
+    """2 T_f / (N_R eta_R): the clamp friction of both clamps seen at the adjustment motor, with
+    T_f = f F_B * lever (lever L3, Eq. 29, or |dl/dtheta_R|)."""
+    l = length(y[4], p)
+    lever = p.L3 if p.lever == "L3" else abs(length_slope(y[4], p))
+    T_f = clamp_coefficient(y, moving, p) * clamp_force(joint_torque(y, p), l, p) * lever
+    return 2 * T_f / (p.N_R * p.eta_R)
+
+
+def drive_envelope(w_motor: float, p: Params) -> tuple[float, float]:
+    """(lowest, highest) torque of the rated drive at motor shaft speed w_motor: the current limit
+    +-tau_max and the back-EMF lines tau_stall (1 -+ w/w_noload) of full +-voltage."""
+    hi = min(p.tau_max, p.tau_stall * (1 - w_motor / p.w_noload))
+    lo = -min(p.tau_max, p.tau_stall * (1 + w_motor / p.w_noload))
+    return lo, hi
+
+
+def motor_torque(y: np.ndarray, u: Inputs, p: Params) -> float:
+    """The torque the drive delivers: the command, clipped to the envelope for the rated drive."""
+    if p.drive == "ideal":
+        return u.tau_R
+    lo, hi = drive_envelope(p.N_R * y[5], p)
+    return float(np.clip(u.tau_R, lo, hi))
+
+
+def derivatives(y: np.ndarray, u: Inputs, mode: int, p: Params, side: int = 0, engaged: bool = True) -> np.ndarray:
+    """mode: motion of the motor (+1/-1/0); engaged: the motor drives the crank (always without backlash)."""
     T_1 = joint_torque(y, p) + deflection_stop_torque(y, side, p)
-    dy = np.empty(6)
+    dy = np.zeros(7)
     dy[0] = y[1]
     dy[1] = (u.tau_M - p.B_M * p.N * y[1] - T_1 / (p.N * p.eta)) / (p.J_M * p.N)
     dy[2] = y[3]
     dy[3] = (T_1 - p.B_2 * y[3] - u.tau_L) / p.J_2
-    if mode == 0:
-        dy[4] = dy[5] = 0.0
-    else:
-        friction = crank_friction_at_motor(y, p)
-        dy[4] = y[5]
-        dy[5] = (u.tau_R - p.B_R * p.N_R * y[5] - mode * friction) / (p.J_R * p.N_R)
+    if mode != 0:
+        friction = p.tau_gear0 + (crank_friction_at_motor(y, p) if engaged else 0.0)
+        dy[6] = y[5]
+        dy[4] = y[5] if engaged else 0.0
+        dy[5] = (motor_torque(y, u, p) - p.B_R * p.N_R * y[5] - mode * friction) / (p.J_R * p.N_R)
     return dy
+
+
+@dataclass
+class Modes:
+    """The hybrid state. mode: motion of the adjustment motor, +1/-1 sliding, 0 held (stiction or an
+    end stop); at_stop: the crank rests against its lower/upper stop (-1/+1); side: deflection stop
+    contact (-1/+1, 0 free); contact: with backlash, the side of the play the motor touches the crank
+    on (0: inside the play)."""
+    mode: int = 0
+    at_stop: int = 0
+    side: int = 0
+    contact: int = 0
 
 
 @dataclass
 class Trajectory:
     t: np.ndarray
-    y: np.ndarray  # shape (6, len(t))
+    y: np.ndarray  # shape (7, len(t))
     events: list[tuple[float, str]]
+    modes: Modes | None = None
 
 
 def _event(fun, direction: int):
@@ -197,32 +274,54 @@ def _event(fun, direction: int):
 
 
 class CrankModel:
-    """Eq. 30 as a hybrid system. Crank: mode +1/-1 sliding, 0 held (stiction or an end stop).
-    Deflection stop: side 0 free, +1/-1 in contact. Each mode change is a terminal solve_ivp event
+    """Eq. 30 as a hybrid system (see Modes). Each mode change is a terminal solve_ivp event
     (direction-filtered, so that a restart on the event surface does not fire it again)."""
 
     def __init__(self, p: Params = P, rtol: float = 1e-12, atol: float = 1e-14, method: str = "DOP853") -> None:
         self.p, self.rtol, self.atol, self.method = p, rtol, atol, method
 
-    def _mode_after_rest(self, y: np.ndarray, u: Inputs, at_stop: int) -> int:
-        fric = crank_friction_at_motor(y, self.p)
-        if u.tau_R > fric and at_stop <= 0:
-            return 1
-        if u.tau_R < -fric and at_stop >= 0:
-            return -1
-        return 0
+    def _engaged(self, m: Modes, direction: int) -> bool:
+        """Motion of the motor in `direction` moves the crank: always without backlash."""
+        return self.p.backlash == 0.0 or m.contact == direction
 
-    def _events(self, u: Inputs, mode: int, at_stop: int, side: int) -> dict[str, object]:
+    def _threshold(self, y: np.ndarray, m: Modes, direction: int) -> float:
+        """Static friction against starting in `direction` (at the motor shaft)."""
+        clamp = crank_friction_at_motor(y, self.p, moving=False) if self._engaged(m, direction) else 0.0
+        return self.p.tau_gear0 + clamp
+
+    def _blocked(self, m: Modes, direction: int) -> bool:
+        return m.at_stop == direction and self._engaged(m, direction)
+
+    def _start(self, y: np.ndarray, u: Inputs, m: Modes) -> None:
+        """A motor at rest starts to slide when the drive beats the static friction (not into a stop)."""
+        tau = motor_torque(y, u, self.p)
+        for direction in (1, -1):
+            if direction * tau > self._threshold(y, m, direction) and not self._blocked(m, direction):
+                if self._engaged(m, direction):
+                    m.at_stop = 0
+                else:
+                    m.contact = 0
+                m.mode = direction
+                return
+        m.mode = 0
+
+    def _events(self, u: Inputs, m: Modes) -> dict[str, object]:
         p = self.p
         evs = {}
+        mode = m.mode
         if mode == 0:
-            if at_stop <= 0:
-                evs["breakaway +"] = _event(lambda _t, z: crank_friction_at_motor(z, p) - u.tau_R, -1)
-            if at_stop >= 0:
-                evs["breakaway -"] = _event(lambda _t, z: crank_friction_at_motor(z, p) + u.tau_R, -1)
+            frozen = Modes(**vars(m))
+            if not self._blocked(m, 1):
+                evs["breakaway +"] = _event(lambda _t, z: self._threshold(z, frozen, 1) - motor_torque(z, u, p), -1)
+            if not self._blocked(m, -1):
+                evs["breakaway -"] = _event(lambda _t, z: self._threshold(z, frozen, -1) + motor_torque(z, u, p), -1)
         else:
             evs["rest"] = _event(lambda _t, z: mode * z[5], -1)
-            evs["stop"] = _event(lambda _t, z: (p.theta_max - z[4]) if mode > 0 else (z[4] - p.theta_min), -1)
+            if self._engaged(m, mode):
+                evs["stop"] = _event(lambda _t, z: (p.theta_max - z[4]) if mode > 0 else (z[4] - p.theta_min), -1)
+            else:
+                evs["engage"] = _event(lambda _t, z: p.backlash / 2 - mode * (z[6] - z[4]), -1)
+        side = m.side
         if side == 0:
             evs["contact +"] = _event(lambda _t, z: (z[0] - z[2]) - p.psi_max, 1)
             evs["contact -"] = _event(lambda _t, z: -(z[0] - z[2]) - p.psi_max, 1)
@@ -230,20 +329,39 @@ class CrankModel:
             evs["release"] = _event(lambda _t, z: side * (z[0] - z[2]) - p.psi_max, -1)
         return evs
 
-    def simulate(self, y0: np.ndarray, u: Inputs, t_eval: np.ndarray) -> Trajectory:
+    def initial_modes(self, y: np.ndarray, u: Inputs) -> Modes:
+        p = self.p
+        m = Modes(at_stop=1 if y[4] >= p.theta_max else (-1 if y[4] <= p.theta_min else 0))
+        psi0 = y[0] - y[2]
+        m.side = 1 if psi0 > p.psi_max else (-1 if psi0 < -p.psi_max else 0)
+        if y[5] != 0:
+            m.mode = int(np.sign(y[5]))
+        else:
+            self._start(y, u, m)
+        return m
+
+    def simulate(self, y0: np.ndarray, u: Inputs, t_eval: np.ndarray, modes: Modes | None = None) -> Trajectory:
+        """Constant inputs u over t_eval. Pass the previous Trajectory's modes (and last state) to continue
+        with new inputs: a held motor then re-checks breakaway, as at every change of the inputs."""
         p = self.p
         y = np.array(y0, dtype=float)
-        at_stop = 1 if y[4] >= p.theta_max else (-1 if y[4] <= p.theta_min else 0)
-        mode = int(np.sign(y[5])) if y[5] != 0 else self._mode_after_rest(y, u, at_stop)
-        psi0 = y[0] - y[2]
-        side = 1 if psi0 > p.psi_max else (-1 if psi0 < -p.psi_max else 0)
+        if len(y) == 6:
+            y = np.r_[y, y[4]]
+        if modes is None:
+            m = self.initial_modes(y, u)
+        else:
+            m = Modes(**vars(modes))
+            if m.mode == 0:
+                self._start(y, u, m)
         t, t_end = float(t_eval[0]), float(t_eval[-1])
         ts, ys, events = [t_eval[:1]], [y[:, None]], []
         while t < t_end:
-            evs = self._events(u, mode, at_stop, side)
+            evs = self._events(u, m)
             names = list(evs)
-            sol = solve_ivp(lambda _t, z: derivatives(z, u, mode, p, side), (t, t_end), y, method=self.method,
-                            rtol=self.rtol, atol=self.atol, events=list(evs.values()), t_eval=t_eval[t_eval > t])
+            mode, side, engaged = m.mode, m.side, self._engaged(m, m.mode)
+            sol = solve_ivp(lambda _t, z: derivatives(z, u, mode, p, side, engaged), (t, t_end), y,
+                            method=self.method, rtol=self.rtol, atol=self.atol, events=list(evs.values()),
+                            t_eval=t_eval[t_eval > t])
             if not sol.success:
                 raise RuntimeError(sol.message)
             fired = [i for i, te in enumerate(sol.t_events) if len(te)]
@@ -259,23 +377,54 @@ class CrankModel:
             events.append((t_ev, name))
             if name == "rest":
                 y[5] = 0.0
-                mode = self._mode_after_rest(y, u, at_stop)
+                m.mode = 0
+                self._start(y, u, m)
             elif name == "stop":
-                y[4] = p.theta_max if mode > 0 else p.theta_min
+                gap = y[6] - y[4] if p.backlash > 0 else 0.0
+                y[4] = p.theta_max if m.mode > 0 else p.theta_min
+                y[6] = y[4] + gap
                 y[5] = 0.0
-                at_stop, mode = mode, 0
+                m.at_stop, m.mode = m.mode, 0
+                self._start(y, u, m)
+            elif name == "engage":
+                m.contact = m.mode
+                y[6] = y[4] + m.mode * p.backlash / 2
+                if m.at_stop == m.mode:  # the crank cannot give way: the motor stops dead
+                    y[5] = 0.0
+                    m.mode = 0
+                    self._start(y, u, m)
+                elif m.at_stop == -m.mode:
+                    m.at_stop = 0
             elif name.startswith("breakaway"):
-                mode, at_stop = (1 if name == "breakaway +" else -1), 0
+                direction = 1 if name == "breakaway +" else -1
+                if self._engaged(m, direction):
+                    m.at_stop = 0
+                else:
+                    m.contact = 0
+                m.mode = direction
             elif name.startswith("contact"):
-                side = 1 if name == "contact +" else -1
+                m.side = 1 if name == "contact +" else -1
             else:
-                side = 0
+                m.side = 0
             t = t_ev
-        return Trajectory(np.concatenate(ts), np.concatenate(ys, axis=1), events)
+        return Trajectory(np.concatenate(ts), np.concatenate(ys, axis=1), events, m)
+
+    def simulate_segments(self, y0: np.ndarray, segments: list[tuple[Inputs, np.ndarray]]) -> Trajectory:
+        """Piecewise-constant inputs: each (u, t_eval) segment starts where the previous one ended
+        (t_eval[0] equal to the previous segment's last time; that sample is not repeated)."""
+        y, modes, parts, events = np.array(y0, dtype=float), None, [], []
+        for k, (u, t_eval) in enumerate(segments):
+            tr = self.simulate(y, u, t_eval, modes)
+            parts.append((tr.t, tr.y) if k == 0 else (tr.t[1:], tr.y[:, 1:]))
+            events += tr.events
+            y, modes = tr.y[:, -1], tr.modes
+        return Trajectory(np.concatenate([a for a, _ in parts]), np.concatenate([b for _, b in parts], axis=1),
+                          events, modes)
 
 
 def initial_state(theta_R: float, psi: float = 0.0, w: float = 0.0) -> np.ndarray:
-    return np.array([psi, w, 0.0, w, theta_R, 0.0])
+    """Joint at speed w with deflection psi, crank at theta_R at rest, motor centred in the play."""
+    return np.array([psi, w, 0.0, w, theta_R, 0.0, theta_R])
 
 
 def with_params(**changes: float) -> Params:

@@ -56,16 +56,21 @@ def run(factory: PlantFactory, efficiency_mode: int, tol: float = 1e-10) -> list
     return rows
 
 
-def balance(segments: list[dict[str, np.ndarray]]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+def balance(segments: list[dict[str, np.ndarray]], W_R: np.ndarray | None = None, tau_M: float = TAU_M,
+            tau_L: float = TAU_L) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Residual of the balance. W_R defaults to the work of a piecewise-constant motor torque tau_R
+    from the motor angle (theta_Rm, which is theta_R without backlash); a clipped (rated) drive passes
+    its own W_R."""
     p = o.P
     out = {k: np.concatenate([s[k] for s in segments]) for k in segments[0]}
-    W_R = np.concatenate([np.cumsum(np.r_[0.0, np.diff(s["theta_R"])]) * s["tau_R"] * p.N_R for s in segments])
-    offsets = np.cumsum([0.0] + [s["tau_R"][0] * p.N_R * (s["theta_R"][-1] - s["theta_R"][0]) for s in segments])
-    W_R += np.concatenate([np.full(len(s["t"]), offsets[i]) for i, s in enumerate(segments)])
-    E_kin = 0.5 * (p.J_M * (p.N * out["w_1"]) ** 2 + p.J_2 * out["w_2"] ** 2 + p.J_R * (p.N_R * out["w_R"]) ** 2)
+    if W_R is None:
+        W_R = np.concatenate([np.cumsum(np.r_[0.0, np.diff(s["theta_Rm"])]) * s["tau_R"] * p.N_R for s in segments])
+        offsets = np.cumsum([0.0] + [s["tau_R"][0] * p.N_R * (s["theta_Rm"][-1] - s["theta_Rm"][0]) for s in segments])
+        W_R += np.concatenate([np.full(len(s["t"]), offsets[i]) for i, s in enumerate(segments)])
+    E_kin = 0.5 * (p.J_M * (p.N * out["w_1"]) ** 2 + p.J_2 * out["w_2"] ** 2 + p.J_R * out["w_Rm"] ** 2)
     E_spring = o.spring_energy(out["l"], out["psi"])
-    W_M = TAU_M * p.N * (out["phi_1"] - out["phi_1"][0])
-    W_L = TAU_L * (out["phi_2"] - out["phi_2"][0])
+    W_M = tau_M * p.N * (out["phi_1"] - out["phi_1"][0])
+    W_L = tau_L * (out["phi_2"] - out["phi_2"][0])
     stored = E_kin + E_spring - E_kin[0] - E_spring[0]
     residual = stored - (W_M + W_R - W_L - out["E_diss"] + out["W_param"])
     return residual, out | {"W_M_py": W_M, "W_L_py": W_L, "W_R_py": W_R, "E_kin_py": E_kin,
