@@ -371,9 +371,9 @@ class CrankModel:
                 break
             i = min(fired, key=lambda k: sol.t_events[k][0])
             t_ev, y, name = float(sol.t_events[i][0]), sol.y_events[i][0].copy(), names[i]
-            keep = sol.t < t_ev
-            ts.append(sol.t[keep])
-            ys.append(sol.y[:, keep])
+            keep = np.asarray(sol.t) < t_ev
+            ts.append(np.asarray(sol.t)[keep])
+            ys.append(np.asarray(sol.y).reshape(len(y), -1)[:, keep])
             events.append((t_ev, name))
             if name == "rest":
                 y[5] = 0.0

@@ -258,7 +258,10 @@ static void handle_event(ModelInstance *inst, int which, double t)
         fmu_log(inst, MODEL_OK, LOG_EVENTS, "t = %.9f s: crank %s at theta_R = %.6f deg", t,
                 m->crank_mode == MOTION_HELD ? "sticks" : "reverses", x[X_THETA_R] * RAD2DEG);
     } else if (which == EV_CRANK_B && dir != MOTION_HELD && !pushes(inst, dir)) {
+        /* Located just past the contact: the motor has already pushed the crank by the overshoot
+         * (up to w times the event resolution). Hand it to the crank; the motor angle is unchanged. */
         m->gear = dir > 0 ? SIDE_POS : SIDE_NEG;
+        x[X_THETA_R] += x[X_GAP] - 0.5 * v->adjGear_backlash * dir;
         x[X_GAP] = 0.5 * v->adjGear_backlash * dir;
         if ((int)m->crank_stop == dir) { /* the crank sits at that stop: nothing gives way */
             impact(inst);

@@ -1,0 +1,123 @@
+"""Gearbox backlash between the adjustment motor and the crank (adjGear.backlash, docs/model.md):
+a dead band at the crank inside which the motor turns freely while the inertia-free crank is held
+by the clamp friction; taking up the play is an event, and a motor that meets a crank resting on
+its end stop is stopped dead.
+
+Against the independent oracle (its own motor-angle state and engage/rest/stop/breakaway events;
+DOP853 at rtol 1e-13, the FMU at solver.tolerance 1e-12), each drive, 1 deg of backlash:
+|theta_R, theta_Rm| <= 1e-10 rad [3.6e-11], |w_R| <= 5e-9 rad/s ideal [2.3e-9] / 1e-7 rated [4.2e-8:
+the oracle's explicit DOP853 jitters by 4e-8 rad/s around the stiff no-load equilibrium of the
+voltage-limited motor, where the FMU stays put], |w_2| <= 5e-10 rad/s [2.0e-10], |psi| <= 1e-11 rad
+[3.8e-12], and the same sequence of events. These bounds are up to 5x wider than those of
+test_plant_dynamics without backlash (2e-11 rad): the play is crossed at speed, and each contact is
+located to 1e-12 s."""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import plant_oracle as o
+from plant_driver import PlantFactory, joined, run_segments
+
+B = math.radians(1.0)
+THETA0 = math.radians(150)
+PSI20 = o.deflection_for_torque(20.0, o.length(THETA0))
+BREAKAWAY = 2 * o.friction_moment(20.0, o.length(THETA0)) / (o.P.N_R * o.P.eta_R)
+CASES = {
+    # name: (start, schedule of (tau_R, duration))
+    "reversals at 2 N.m": (dict(theta_R_start=THETA0, tau_M=0.64, tau_L=2.0),
+                           [(0.015, 0.05), (-0.015, 0.08), (0.013, 0.05), (-0.005, 0.05)]),
+    "stick-slip at 20 N.m": (dict(theta_R_start=THETA0, phi_1_start=PSI20, tau_M=0.5, tau_L=20.0),
+                             [(1.1 * BREAKAWAY, 0.1), (-1.1 * BREAKAWAY, 0.1), (1.02 * BREAKAWAY, 0.1)]),
+    "at the upper stop": (dict(theta_R_start=o.P.theta_max, tau_M=0.64, tau_L=2.0),
+                          [(0.05, 0.05), (-0.005, 0.05), (0.02, 0.05)]),
+}
+
+
+@pytest.fixture(scope="module")
+def factory(plant_fmu):
+    f = PlantFactory(plant_fmu)
+    yield f
+    f.cleanup()
+
+
+def run(factory: PlantFactory, start: dict, schedule, tol: float = 1e-12, dt: float = 1e-4, **params):
+    plant = factory.open()
+    try:
+        plant.initialize(solver__tolerance=tol, tau_R=schedule[0][0], adjGear__backlash=B, **start, **params)
+        segments = run_segments(plant, schedule, dt)
+        return segments, plant.get("solver.nEvents")
+    finally:
+        plant.close()
+
+
+def oracle(segments, start: dict, p: o.Params):
+    y0 = o.initial_state(start["theta_R_start"], start.get("phi_1_start", 0.0))
+    segs = [(o.Inputs(start["tau_M"], start["tau_L"], s["tau_R"][0]), s["t"]) for s in segments]
+    return o.CrankModel(p, rtol=1e-13, atol=1e-15).simulate_segments(y0, segs)
+
+
+@pytest.mark.parametrize("drive", ["ideal", "rated"])
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_backlash_matches_oracle(factory, case, drive):
+    start, schedule = CASES[case]
+    segments, _ = run(factory, start, schedule, adjMotor__drive=1 if drive == "ideal" else 2)
+    fmu = joined(segments)
+    ref = oracle(segments, start, replace(o.P, backlash=B, drive=drive))
+    kinds = [name for _, name in ref.events]
+    assert "engage" in kinds and "rest" in kinds
+    assert np.array_equal(ref.t, fmu["t"])
+    assert np.max(np.abs(fmu["theta_R"] - ref.y[4])) <= 1e-10
+    assert np.max(np.abs(fmu["theta_Rm"] - ref.y[6])) <= 1e-10
+    assert np.max(np.abs(fmu["w_Rm"] / o.P.N_R - ref.y[5])) <= (5e-9 if drive == "ideal" else 1e-7)
+    assert np.max(np.abs(fmu["w_2"] - ref.y[3])) <= 5e-10
+    assert np.max(np.abs(fmu["psi"] - (ref.y[0] - ref.y[2]))) <= 1e-11
+    # Mode by mode: inside the play (gear_free) the oracle's motor is off the crank too.
+    gap = ref.y[6] - ref.y[4]
+    inside = np.abs(np.abs(gap) - B / 2) > 1e-9
+    assert np.array_equal(fmu["gear_free"][inside] == 1.0, inside[inside])
+
+
+def test_crank_is_held_while_the_motor_crosses_the_play(factory):
+    """While the motor turns inside the play the crank does not move at all (bit for bit), the
+    motor angle stays within +-backlash/2 of the crank, and the crank speed output is zero; the
+    measured angle is the motor's (default sensorAt = motor) or the crank's."""
+    start, schedule = CASES["reversals at 2 N.m"]
+    for sensor in (1, 2):
+        out = joined(run(factory, start, schedule, tol=1e-8, adjGear__sensorAt=sensor)[0])
+        free = out["gear_free"] == 1.0
+        assert 0.1 < np.mean(free) < 0.9
+        runs = np.split(np.arange(len(free)), np.nonzero(np.diff(free.astype(int)))[0] + 1)
+        for idx in runs:
+            if free[idx[0]] and len(idx) > 2:
+                assert np.all(out["theta_R"][idx] == out["theta_R"][idx[0]])
+                assert np.ptp(out["theta_Rm"][idx]) > 0.0
+        assert np.all(out["w_R"][free] == 0.0) and np.all(out["crank_stuck"][free] == 1.0)
+        assert np.max(np.abs(out["theta_Rm"] - out["theta_R"])) <= B / 2 * (1 + 1e-12)
+        assert np.max(np.abs(out["theta_Rm"] - out["theta_R"])) >= B / 2 * (1 - 1e-12)
+        expected = out["theta_Rm"] if sensor == 1 else out["theta_R"]
+        assert np.array_equal(out["theta_R_meas"], expected)
+
+
+def test_energy_balance_with_backlash(factory):
+    """test_plant_energy's run (crank moving, sticking, an end stop) with 1 deg of backlash: W_R is
+    computed here from the motor angle theta_Rm; the balance closes to the same 1e-10 W_M
+    [measured in docs/model.md], with the motor stopped dead when it meets the crank on its stop."""
+    import test_plant_energy as energy
+
+    plant = factory.open()
+    try:
+        plant.initialize(theta_R_start=math.radians(150), tau_M=energy.TAU_M, tau_L=energy.TAU_L,
+                         solver__tolerance=1e-10, adjGear__backlash=B, adjMotor__drive=1)
+        schedule = [(energy.TAU_R if k % 2 == 0 else -energy.TAU_R, energy.SEGMENT) for k in range(8)]
+        schedule[5] = (0.003, energy.SEGMENT)
+        segments = run_segments(plant, schedule, energy.SEGMENT / 150)
+    finally:
+        plant.close()
+    residual, out = energy.balance(segments)
+    assert np.any(out["gear_free"] == 1.0) and np.any(out["theta_R_stop"] != 0.0)
+    assert np.max(np.abs(residual)) <= 1e-10 * out["W_M_py"][-1]
+    assert np.max(np.abs(out["W_R"] - out["W_R_py"])) <= 1e-10 * out["W_M_py"][-1]
