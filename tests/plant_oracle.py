@@ -63,7 +63,7 @@ class Params:
     tau_gear0: float = 0.0        # gearbox no-load Coulomb torque at the motor shaft
     lever: str = "L3"             # or "kinematic": |dl/dtheta_R|
     static_ratio: float = 1.0     # f_s / f
-    w_stribeck: float = 0.01      # rad/s at the crank
+    w_stribeck: float = 0.1       # rad/s at the crank
 
     @property
     def tau_motor_rated(self) -> float:
@@ -316,7 +316,10 @@ class CrankModel:
             if not self._blocked(m, -1):
                 evs["breakaway -"] = _event(lambda _t, z: self._threshold(z, frozen, -1) + motor_torque(z, u, p), -1)
         else:
-            evs["rest"] = _event(lambda _t, z: mode * z[5], -1)
+            # A motor that has just started from rest begins on this event's surface: the offset keeps
+            # solve_ivp's root finder from returning the start itself when the motor stops again
+            # within the first step (a stick-slip micro-slide).
+            evs["rest"] = _event(lambda _t, z: mode * z[5] + 1e-300, -1)
             if self._engaged(m, mode):
                 evs["stop"] = _event(lambda _t, z: (p.theta_max - z[4]) if mode > 0 else (z[4] - p.theta_min), -1)
             else:
@@ -407,6 +410,9 @@ class CrankModel:
             else:
                 m.side = 0
             t = t_ev
+        if t >= t_end and t_eval[-1] > np.concatenate(ts)[-1]:  # an event exactly at the end
+            ts.append(t_eval[-1:])
+            ys.append(y[:, None])
         return Trajectory(np.concatenate(ts), np.concatenate(ys, axis=1), events, m)
 
     def simulate_segments(self, y0: np.ndarray, segments: list[tuple[Inputs, np.ndarray]]) -> Trajectory:
