@@ -121,3 +121,25 @@ def test_energy_balance_with_backlash(factory):
     assert np.any(out["gear_free"] == 1.0) and np.any(out["theta_R_stop"] != 0.0)
     assert np.max(np.abs(residual)) <= 1e-10 * out["W_M_py"][-1]
     assert np.max(np.abs(out["W_R"] - out["W_R_py"])) <= 1e-10 * out["W_M_py"][-1]
+
+
+def test_fmu_state_carries_the_gear_and_drive_modes(factory):
+    """A state taken while the motor is inside the play with the rated drive saturated restores
+    bit for bit (the gear side, the play and the drive's branch are plain data in the snapshot)."""
+    start, schedule = CASES["reversals at 2 N.m"]
+    plant = factory.open()
+    try:
+        plant.initialize(solver__tolerance=1e-8, tau_R=0.3, adjGear__backlash=B, **start)
+        run_segments(plant, [(0.3, 0.02), (-0.3, 0.0015)], 5e-4)
+        assert plant.get("gear_free") == 1.0 and plant.get("drive_saturated") == 1.0
+        state = plant.fmu.serializeFMUstate(plant.fmu.getFMUstate())
+        t0 = plant.time
+        first = joined(run_segments(plant, schedule, 1e-3))
+        restored = plant.fmu.deSerializeFMUstate(state)
+        plant.fmu.setFMUstate(restored)
+        plant.time = t0
+        second = joined(run_segments(plant, schedule, 1e-3))
+    finally:
+        plant.close()
+    assert all(np.array_equal(first[k], second[k]) for k in first)
+    assert np.any(first["gear_free"] == 0.0) and np.any(first["gear_free"] == 1.0)

@@ -360,7 +360,7 @@ ModelStatus model_check_parameters(ModelInstance *inst)
                 v->theta_R_start);
         return MODEL_ERROR;
     }
-    if (v->adjMotor_drive == AdjDrive_rated && !(v->adjMotor_w_noLoad > v->adjMotor_w_rated)) {
+    if (!(v->adjMotor_w_noLoad > v->adjMotor_w_rated)) { /* also for the ideal drive: tau_stall is an output */
         fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR,
                 "parameters: adjMotor.w_noLoad (%g rad/s) must exceed adjMotor.w_rated (%g rad/s): the rated point "
                 "lies on the back-EMF line below the no-load speed", v->adjMotor_w_noLoad, v->adjMotor_w_rated);
