@@ -4,13 +4,13 @@ by the clamp friction; taking up the play is an event, and a motor that meets a 
 its end stop is stopped dead.
 
 Against the independent oracle (its own motor-angle state and engage/rest/stop/breakaway events;
-DOP853 at rtol 1e-13, the FMU at solver.tolerance 1e-12), each drive, 1 deg of backlash:
-|theta_R, theta_Rm| <= 1e-10 rad [3.6e-11], |w_R| <= 5e-9 rad/s ideal [2.3e-9] / 1e-7 rated [4.2e-8:
-the oracle's explicit DOP853 jitters by 4e-8 rad/s around the stiff no-load equilibrium of the
-voltage-limited motor, where the FMU stays put], |w_2| <= 5e-10 rad/s [2.0e-10], |psi| <= 1e-11 rad
-[3.8e-12], and the same sequence of events. These bounds are up to 5x wider than those of
-test_plant_dynamics without backlash (2e-11 rad): the play is crossed at speed, and each contact is
-located to 1e-12 s."""
+DOP853 at rtol 1e-13, the FMU at solver.tolerance 1e-13), each drive, 1 deg of backlash, with the
+bounds of test_plant_dynamics: |theta_R, theta_Rm| <= 2e-11 rad [4.6e-12], |w_R| <= 3e-9 rad/s
+[8.6e-11] (rated drive: 1e-7 [4.2e-8]: the oracle's explicit DOP853 jitters by 4e-8 rad/s around the
+stiff no-load equilibrium of the voltage-limited motor crossing the play, where the FMU stays put),
+|w_2| <= 5e-10 rad/s [4.4e-12], |psi| <= 2e-12 rad [5.6e-14], and the same sequence of events.
+Taking up the play is located to 1e-12 s; the FMU hands the located overshoot to the crank and
+corrects the speed for the clamp friction over it (without that correction: 5e-11 rad)."""
 from __future__ import annotations
 
 import math
@@ -44,7 +44,7 @@ def factory(plant_fmu):
     f.cleanup()
 
 
-def run(factory: PlantFactory, start: dict, schedule, tol: float = 1e-12, dt: float = 1e-4, **params):
+def run(factory: PlantFactory, start: dict, schedule, tol: float = 1e-13, dt: float = 1e-4, **params):
     plant = factory.open()
     try:
         plant.initialize(solver__tolerance=tol, tau_R=schedule[0][0], adjGear__backlash=B, **start, **params)
@@ -70,11 +70,11 @@ def test_backlash_matches_oracle(factory, case, drive):
     kinds = [name for _, name in ref.events]
     assert "engage" in kinds and "rest" in kinds
     assert np.array_equal(ref.t, fmu["t"])
-    assert np.max(np.abs(fmu["theta_R"] - ref.y[4])) <= 1e-10
-    assert np.max(np.abs(fmu["theta_Rm"] - ref.y[6])) <= 1e-10
-    assert np.max(np.abs(fmu["w_Rm"] / o.P.N_R - ref.y[5])) <= (5e-9 if drive == "ideal" else 1e-7)
+    assert np.max(np.abs(fmu["theta_R"] - ref.y[4])) <= 2e-11
+    assert np.max(np.abs(fmu["theta_Rm"] - ref.y[6])) <= 2e-11
+    assert np.max(np.abs(fmu["w_Rm"] / o.P.N_R - ref.y[5])) <= (3e-9 if drive == "ideal" else 1e-7)
     assert np.max(np.abs(fmu["w_2"] - ref.y[3])) <= 5e-10
-    assert np.max(np.abs(fmu["psi"] - (ref.y[0] - ref.y[2]))) <= 1e-11
+    assert np.max(np.abs(fmu["psi"] - (ref.y[0] - ref.y[2]))) <= 2e-12
     # Mode by mode: inside the play (gear_free) the oracle's motor is off the crank too.
     gap = ref.y[6] - ref.y[4]
     inside = np.abs(np.abs(gap) - B / 2) > 1e-9

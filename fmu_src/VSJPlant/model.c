@@ -1,14 +1,18 @@
-/* VSJPlant: Eq. 30 of the paper as interpreted in docs/model.md (MODEL_NOTES):
- *   J_M N w_1'        = tau_M - B_M N w_1 - T_0,            T_0 = T_1 / (N eta)
- *   J_2 w_2'          = T_1 - B_2 w_2 - tau_L,              T_1 = T(l, psi) + B psi' + tau_stop
- *   J_R N_R w_R'      = tau_Rm - B_R N_R w_R - 2 T_f / (N_R eta_R) - tau_0   (Coulomb, opposing w_R)
- * with l = l(theta_R) (Eq. 27), T from Eq. 20, T_f = f F_B(|T(l, psi) + B psi'|, l) L3 (Eqs. 28-29),
- * tau_Rm the drive's torque (the command tau_R + tau_R_dist, clipped to the DC motor's envelope
- * for the rated drive) and tau_0 the gearbox no-load friction. The crank has no inertia of its own
- * (all of [J_R] is the motor's); with backlash the motor turns inside the gear play without moving
- * the crank, which the clamp friction then holds. The adjustment train is a hybrid system: the
- * motor slides forward, backward or is held (stiction or an end stop), and touches the crank on
- * either side of the play or not at all; mode changes are located as events inside the step. */
+/* VSJPlant: Eq. 30 of the paper as interpreted in docs/model.md (MODEL_NOTES), in the FMU's names with
+ * the paper's symbols in [brackets]; N = reducer.ratio [N], eta = reducer.eta [eta],
+ * N_R = adjGear.ratio [N_R], eta_R = adjGear.eta [eta_R]:
+ *   motor.J [J_M] N w_1'       = tau_M - motor.d [B_M] N w_1 - tau_J / (N eta)            [T_0 = T_1 / (N eta)]
+ *   load.J [J_2] w_2'          = tau_J - load.d [B_2] w_2 - tau_L,
+ *                                tau_J [T_1] = tau_spring [T] + module.d [B] psi' + tau_stop
+ *   adjMotor.J [J_R] N_R w_R'  = tau_Rm - adjMotor.d [B_R] N_R w_R - 2 tau_f / (N_R eta_R) - adjGear.tau_noLoad
+ * (Coulomb terms opposing the motion) with l = l(theta_R) (Eq. 27), tau_spring from Eq. 20 and
+ * tau_f [T_f] = clamp.f [f] F_B(|tau_spring + module.d psi'|, l) crank.L3 [L_3] (Eqs. 28-29), tau_Rm the
+ * drive's torque (the command tau_R [T_R] + tau_R_dist [R_e], clipped to the DC motor's envelope for the
+ * rated drive). The crank has no inertia of its own (all of [J_R] is the motor's); with backlash the
+ * motor turns inside the gear play without moving the crank, which the clamp friction then holds. The
+ * adjustment train is a hybrid system: the motor slides forward, backward or is held (stiction or an
+ * end stop), and touches the crank on either side of the play or not at all; mode changes are located
+ * as events inside the step. */
 #include <math.h>
 #include <string.h>
 
@@ -258,11 +262,24 @@ static void handle_event(ModelInstance *inst, int which, double t)
         fmu_log(inst, MODEL_OK, LOG_EVENTS, "t = %.9f s: crank %s at theta_R = %.6f deg", t,
                 m->crank_mode == MOTION_HELD ? "sticks" : "reverses", x[X_THETA_R] * RAD2DEG);
     } else if (which == EV_CRANK_B && dir != MOTION_HELD && !pushes(inst, dir)) {
-        /* Located just past the contact: the motor has already pushed the crank by the overshoot
-         * (up to w times the event resolution). Hand it to the crank; the motor angle is unchanged. */
+        /* Located just past the contact, the overshoot time (up to the event resolution) late: the
+         * motor has already pushed the crank by the gap's overshoot, and done so without the clamp
+         * friction it meets from the contact on. Hand the overshoot to the crank (the motor angle is
+         * unchanged) and take the friction's first-order effect on the speed over that time (booked
+         * as dissipated), so that the located time's resolution does not become an error in w_R. */
+        double over = x[X_GAP] - 0.5 * v->adjGear_backlash * dir;
         m->gear = dir > 0 ? SIDE_POS : SIDE_NEG;
-        x[X_THETA_R] += x[X_GAP] - 0.5 * v->adjGear_backlash * dir;
         x[X_GAP] = 0.5 * v->adjGear_backlash * dir;
+        if ((int)m->crank_stop != dir) x[X_THETA_R] += over;
+        if ((int)m->crank_stop != dir && dir * x[X_W_R] > 0.0 && dir * over > 0.0) {
+            double late = over / x[X_W_R], w_mR = v->adjGear_ratio * x[X_W_R], dw;
+            terms(inst, x, &o);
+            dw = dir * o.fric_clamp / (v->adjMotor_J * v->adjGear_ratio) * late;
+            if (dir * dw < dir * x[X_W_R]) {
+                x[X_W_R] -= dw;
+                x[X_DISS] += o.fric_clamp * fabs(w_mR) * late;
+            }
+        }
         if ((int)m->crank_stop == dir) { /* the crank sits at that stop: nothing gives way */
             impact(inst);
             settle_crank(inst);
