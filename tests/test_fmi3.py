@@ -18,6 +18,8 @@ from pathlib import Path
 import fmpy
 import numpy as np
 import pytest
+
+from vsj_cosim import fmubuild
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import (FMU3Slave, fmi3ClockUpdateCallback, fmi3LockPreemptionCallback, fmi3LogMessageCallback,
@@ -25,6 +27,7 @@ from fmpy.fmi3 import (FMU3Slave, fmi3ClockUpdateCallback, fmi3LockPreemptionCal
 from fmpy.validation import validate_fmu
 
 import plant_oracle as o
+from plant_driver import IDEAL_DRIVE
 from fmi3_driver import AnyVersion, Slave3, fmi3_fmu
 from fmu_helpers import unzip
 from test_plant_fmi import expect_error  # same contract: fmi3Error (3) with a logStatusError reason
@@ -107,7 +110,8 @@ def test_fmu_contents(fmu3):
     assert cs.get("canGetAndSetFMUState") == "true" and cs.get("canSerializeFMUState") == "true"
     assert cs.get("hasEventMode") == "false" and cs.get("providesIntermediateUpdate") == "false"
     assert {c.get("name") for c in md.iter("Category")} >= {"logEvents", "logStatusError", "logStatusWarning"}
-    assert [e.tag for e in md.find("TypeDefinitions")] == ["EnumerationType", "EnumerationType"]
+    declared = [t.name for t in fmubuild.load_model(fmubuild.model_folders(["VSJPlant"])[0]).types]
+    assert [(e.tag, e.get("name")) for e in md.find("TypeDefinitions")] == [("EnumerationType", n) for n in declared]
 
 
 # ---------------------------------------------------------------- the same results as FMI 2.0
@@ -332,7 +336,7 @@ def crank_case(p: Slave3) -> None:
     """Stick-slip of the crank under load, then the lower end stop (every kind of internal state)."""
     theta = math.radians(150)
     p.initialize(theta_R_start=theta, phi_1_start=o.deflection_for_torque(20.0, o.length(theta)), tau_M=0.5,
-                 tau_L=20.0, tau_R=0.112, solver__tolerance=1e-8)
+                 tau_L=20.0, tau_R=0.112, solver__tolerance=1e-8, **IDEAL_DRIVE)
 
 
 def record(p: Slave3, t0: float, n: int, h: float = 1e-3) -> np.ndarray:
