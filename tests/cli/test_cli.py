@@ -110,12 +110,24 @@ def test_default_output_folder_and_overrides(tmp_path, monkeypatch, capsys):
     code = main(["run", str(SCEN / "paper_open_loop.toml"), "--stop-time", "0.05", "--step", "0.0005",
                  "--set", "plant.tau_L=1.0", "--no-plot", "--jobs", "1"])
     assert code == 0
-    out = tmp_path / "results" / "paper_open_loop"
+    # a run with overrides goes to its own folder, named by the overrides, and says so: the baseline's
+    # results/paper_open_loop/ is not touched
+    (out,) = (tmp_path / "results").iterdir()
+    assert out.name.startswith("paper_open_loop-") and len(out.name) == len("paper_open_loop-") + 8
     resolved = (out / "scenario.resolved.toml").read_text()
     assert "stop_time = 0.05" in resolved and "step = 0.0005" in resolved and "tau_L = 1.0" in resolved
     t, _v, _u = read_csv(next(out.glob("K_368*")) / "results.csv")
     assert len(t) == 101
-    assert "order plant" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "order plant" in text and f"output: results/{out.name}/" in text
+    # the header gives the effective values beside the file's
+    assert "experiment.stop_time = 0.05 (file: 2.0)" in text and "plant.tau_L = 1.0 (file: 2.0)" in text
+    assert json.loads((out / "summary.json").read_text())["overrides"]
+    # the same overrides in another order and spelling name the same folder; others another one
+    from vsj_cosim.cli.overrides import folder_suffix
+    assert folder_suffix(["experiment.stop_time=0.05", "plant.tau_L=1.0"]) == \
+        folder_suffix(["plant.tau_L=1", "experiment.stop_time=0.05"])
+    assert folder_suffix(["plant.tau_L=1.0"]) != folder_suffix(["plant.tau_L=1.5"])
 
 
 def test_list_and_help(capsys):

@@ -57,7 +57,8 @@ def main(argv: list[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
     except KeyboardInterrupt:
-        print("vsj-cosim: interrupted (files already written are complete; none is half-written)", file=sys.stderr)
+        print("vsj-cosim: interrupted (the output folder was left as it was: results are swapped in only "
+              "once complete)", file=sys.stderr)
         return 130
 
 

@@ -17,14 +17,35 @@ from ..system.scenario import PlotSpec  # noqa: E402
 from .units import convert  # noqa: E402
 
 
+MAX_TITLE_CHARS = 60
+
+
 def file_name(spec: PlotSpec, index: int) -> str:
-    stem = f"fig{spec.figure}_" if spec.figure else f"plot{index + 1}_"
-    return stem + re.sub(r"[^A-Za-z0-9]+", "_", spec.title).strip("_").lower()[:60] + ".png"
+    """fig<figure>_<title>.png: both reduced to letters, digits and `_` (a figure "1/../x" cannot name
+    another folder), the title cut at a word boundary."""
+    figure = re.sub(r"[^A-Za-z0-9]+", "_", spec.figure).strip("_").lower()
+    stem = f"fig{figure}_" if figure else f"plot{index + 1}_"
+    words = [w for w in re.split(r"[^A-Za-z0-9]+", spec.title.lower()) if w]
+    title = ""
+    for w in words:
+        if len(title) + len(w) + bool(title) > MAX_TITLE_CHARS:
+            break
+        title = f"{title}_{w}" if title else w
+    if not title and words:  # one word longer than the limit: cut it, there is no boundary to cut at
+        title = words[0][:MAX_TITLE_CHARS]
+    return f"{stem}{title}.png" if title else f"{stem.rstrip('_')}.png"
 
 
-def _title(spec: PlotSpec, scenario_name: str) -> str:
+def file_names(specs: list[PlotSpec], taken: set[str] | frozenset[str] = frozenset()) -> list[str]:
+    """One file name per plot; plots whose names coincide get a suffix _2, _3, ..."""
+    from .resultset import unique_names  # noqa: PLC0415
+    return unique_names([file_name(s, i) for i, s in enumerate(specs)], taken)
+
+
+def _title(spec: PlotSpec, scenario_name: str, combination: str = "") -> str:
     fig = f"Fig. {spec.figure} (paper): " if spec.figure else ""
-    return "\n".join(textwrap.wrap(f"{fig}{spec.title}", 75)) + f"\nscenario {scenario_name}"
+    where = f"scenario {scenario_name}" + (f", combination {combination}" if combination else "")
+    return "\n".join(textwrap.wrap(f"{fig}{spec.title}", 75)) + f"\n{where}"
 
 
 def _unit_of(spec: PlotSpec, result: Result, ref: str) -> str:
@@ -32,11 +53,28 @@ def _unit_of(spec: PlotSpec, result: Result, ref: str) -> str:
     return result.units.get(ref, "") or next((result.units[r] for r in spec.series if result.units.get(r)), "")
 
 
-def plot_run(spec: PlotSpec, result: Result, scenario_name: str, path: Path) -> None:
+def _series(spec: PlotSpec, result: Result, ref: str) -> tuple[np.ndarray, str]:
+    """One curve as plotted: minus the ramp (subtract_ramp), or normalised to the step of the reference
+    series (normalize: (y - r(t0)) / (r(end) - r(t0))), else in the display unit."""
+    y = np.asarray(result.values[ref], dtype=float)
+    unit = _unit_of(spec, result, ref)
+    if spec.normalize:
+        r = np.asarray(result.values[spec.normalize], dtype=float)
+        height = r[-1] - r[0] if len(r) else 0.0
+        if height == 0 or not np.isfinite(height):
+            return y * np.nan, "1"
+        return (y - r[0]) / height, "1"
+    if spec.subtract_ramp:
+        y = y - spec.subtract_ramp * (np.asarray(result.time) - result.time[0])
+    return convert(y, unit, spec.display_unit)
+
+
+def plot_run(spec: PlotSpec, result: Result, scenario_name: str, path: Path, combination: str = "") -> None:
+    """The plot of one run; `combination` names the sweep combination it belongs to (in the title)."""
     fig, ax = plt.subplots(figsize=(8, 4.5), layout="constrained")
     units = set()
     for i, ref in enumerate(spec.series):
-        y, unit = convert(np.asarray(result.values[ref], dtype=float), _unit_of(spec, result, ref), spec.display_unit)
+        y, unit = _series(spec, result, ref)
         units.add(unit)
         label = spec.labels[i] if spec.labels else ref
         ax.plot(result.time, y, label=label, lw=1.4 if i == 0 else 1.1, ls="-" if i == 0 else "--")
@@ -44,20 +82,36 @@ def plot_run(spec: PlotSpec, result: Result, scenario_name: str, path: Path) -> 
     if not result.complete:
         ax.text(0.5, 0.5, "RUN FAILED - partial results", transform=ax.transAxes, ha="center", color="red",
                 fontsize=14, alpha=0.6)
-    ax.set_title(_title(spec, scenario_name))
+    ax.set_title(_title(spec, scenario_name, combination))
     write_png(fig, path)
 
 
+def _common_series(spec: PlotSpec, runs: list[tuple[str, Result]]) -> set[str]:
+    """Series equal in every combination (a reference the sweep does not change): drawn once."""
+    if len(runs) < 2:
+        return set()
+    first = runs[0][1]
+    return {ref for ref in spec.series
+            if all(len(r.time) == len(first.time) and np.array_equal(r.values[ref], first.values[ref])
+                   for _l, r in runs[1:])}
+
+
 def plot_sweep(spec: PlotSpec, runs: list[tuple[str, Result]], scenario_name: str, path: Path) -> None:
+    """Every combination's curves overlaid; a series common to all of them appears once in the legend."""
     fig, ax = plt.subplots(figsize=(8, 4.5), layout="constrained")
     units = set()
-    for label, result in runs:
-        for i, ref in enumerate(spec.series):
-            y, unit = convert(np.asarray(result.values[ref], dtype=float), _unit_of(spec, result, ref),
-                              spec.display_unit)
+    common = _common_series(spec, runs) if len(spec.series) > 1 else set()
+    for i, ref in enumerate(spec.series):
+        name = spec.labels[i] if spec.labels else ref
+        if ref in common:
+            y, unit = _series(spec, runs[0][1], ref)
             units.add(unit)
-            name = label if len(spec.series) == 1 else f"{label}: {spec.labels[i] if spec.labels else ref}"
-            ax.plot(result.time, y, label=name, lw=0.9, alpha=0.9)
+            ax.plot(runs[0][1].time, y, label=f"{name} (all combinations)", lw=1.2, ls="--", color="0.3")
+            continue
+        for label, result in runs:
+            y, unit = _series(spec, result, ref)
+            units.add(unit)
+            ax.plot(result.time, y, label=label if len(spec.series) == 1 else f"{label}: {name}", lw=0.9, alpha=0.9)
     _finish(ax, spec, units)
     ax.set_title(_title(spec, scenario_name))
     write_png(fig, path)
@@ -67,6 +121,11 @@ def _finish(ax, spec: PlotSpec, units: set[str]) -> None:
     ax.set_xlabel("time [s]")
     # a series without a declared unit (e.g. VSJSignal.y) takes the unit of the others
     unit = " / ".join(sorted(u for u in units if u)) or "1"
-    ax.set_ylabel(f"{spec.ylabel} [{unit}]" if spec.ylabel else f"[{unit}]")
+    quantity = spec.ylabel or ""
+    if spec.normalize:
+        quantity = f"{quantity} normalised to the step of {spec.normalize}".strip()
+    elif spec.subtract_ramp:
+        quantity = f"{quantity} minus {spec.subtract_ramp:g} t".strip()
+    ax.set_ylabel(f"{quantity} [{unit}]" if quantity else f"[{unit}]")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="best")

@@ -9,11 +9,29 @@ MAIN_QUANTITIES = {"tracking": ["mean", "rms", "max"], "step": ["overshoot", "ri
                    "final_value": ["value", "relative_error"], "value_at": ["value"]}
 
 
-def header(sc: Scenario, n_runs: int = 1) -> list[str]:
+NOTE_WIDTH = 110
+NOTES_DOC = "docs/model.md"
+
+
+def short_note(note: str, width: int = NOTE_WIDTH) -> str:
+    """A note cut to one line at a word boundary (the full text is in metrics.json)."""
+    text = " ".join(note.split())
+    if len(text) <= width:
+        return text
+    cut = text[:width - 3].rsplit(" ", 1)[0].rstrip(",;:")
+    return cut + "..."
+
+
+def header(sc: Scenario, n_runs: int = 1, overrides: list[str] | tuple[str, ...] = ()) -> list[str]:
+    """What will run: the effective time grid, algorithm and order, the overrides (with the file's values),
+    the sweep, and the scenario's notes one line each."""
     order, reason = plan_order(sc)
-    lines = [f"scenario {sc.name}: {sc.description}" if sc.description else f"scenario {sc.name}"]
+    name = f"scenario {sc.name}" + (" (with overrides)" if overrides else "")
+    lines = [f"{name}: {sc.description}" if sc.description else name]
+    if overrides:
+        lines.append(f"  overridden: {'; '.join(overrides)}")
     if sc.paper:
-        lines.append(f"  reproduces: {sc.paper}")
+        lines.append(f"  reproduces: {sc.paper}" + (" (with the file's values)" if overrides else ""))
     lines.append(f"  time: {sc.start_time:g} .. {sc.stop_time:g} s, communication step {sc.step:g} s "
                  f"({sc.n_steps} steps)")
     if sc.algorithm == "jacobi":
@@ -25,7 +43,9 @@ def header(sc: Scenario, n_runs: int = 1) -> list[str]:
         lines.append(f"  sweep: {n_runs} combinations ({sc.sweep_mode} of "
                      f"{', '.join(sc.sweep)})")
     for note in sc.notes:
-        lines.append(f"  NOTE (deviation from the paper): {note}")
+        lines.append(f"  NOTE: {short_note(note)}")
+    if sc.notes:
+        lines.append(f"  (notes in full: metrics.json; the deviations from the paper: {NOTES_DOC})")
     return lines
 
 

@@ -31,7 +31,8 @@ METRIC_KINDS = {
 }
 METRIC_COMMON = {"kind", "name", "paper", "note"}
 PLOT_KEYS = {"figure": (str, ""), "title": (str, ...), "series": (list, ...), "labels": (list, None),
-             "display_unit": (str, None), "ylabel": (str, None)}
+             "display_unit": (str, None), "ylabel": (str, None), "normalize": (str, None),
+             "subtract_ramp": ((int, float), None)}
 NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
@@ -77,6 +78,8 @@ class PlotSpec:
     labels: list[str] | None = None
     display_unit: str | None = None
     ylabel: str | None = None
+    normalize: str | None = None          # a series: every curve as (y - r(t0)) / (r(end) - r(t0))
+    subtract_ramp: float | None = None    # every curve minus subtract_ramp * (t - t0), SI units per second
 
 
 def parse_instances(table: dict, path: Path) -> tuple[dict[str, InstanceSpec], Variables]:
@@ -232,8 +235,15 @@ def parse_plot(raw: Any, path: Path, where: str, variables: Variables) -> PlotSp
     if t["display_unit"] is not None and t["display_unit"] not in DISPLAY_UNITS:
         raise ScenarioError(path, f"{where}.display_unit", f"unknown display unit '{t['display_unit']}' "
                             f"(known: {', '.join(DISPLAY_UNITS)})")
+    if t["normalize"] is not None and t["normalize"] not in t["series"]:
+        raise ScenarioError(path, f"{where}.normalize", f"'{t['normalize']}' must be one of the series "
+                            f"({', '.join(t['series'])}): the curves are normalised to its step")
+    ramp = t["subtract_ramp"]
+    if ramp is not None and (not math.isfinite(ramp) or t["normalize"] is not None):
+        raise ScenarioError(path, f"{where}.subtract_ramp", "expected a finite number, and not together with normalize")
     return PlotSpec(title=t["title"], series=list(t["series"]), figure=t["figure"], labels=t["labels"],
-                    display_unit=t["display_unit"], ylabel=t["ylabel"])
+                    display_unit=t["display_unit"], ylabel=t["ylabel"], normalize=t["normalize"],
+                    subtract_ramp=None if ramp is None else float(ramp))
 
 
 def parse_record(items: list | None, path: Path, variables: Variables) -> list[str]:

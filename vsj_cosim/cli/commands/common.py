@@ -18,12 +18,20 @@ def scenarios_dir() -> Path:
 
 
 def locate(text: str) -> Path:
-    """A path, or the bare name of a shipped scenario ("paper_sine" -> scenarios/paper_sine.toml)."""
+    """A path, or the bare name of a shipped scenario ("paper_sine" -> scenarios/paper_sine.toml).
+    Neither: ScenarioError with the closest shipped names ("did you mean paper_sine?")."""
     p = Path(text)
-    if p.exists() or p.suffix in (".toml", ".ssp") or "/" in text:
+    if p.exists():
         return p
     shipped = scenarios_dir() / f"{text}.toml"
-    return shipped if shipped.is_file() else p
+    if p.suffix not in (".toml", ".ssp") and "/" not in text and shipped.is_file():
+        return shipped
+    import difflib  # noqa: PLC0415
+    names = sorted(q.stem for q in scenarios_dir().glob("*.toml"))
+    close = difflib.get_close_matches(p.stem, names, n=3, cutoff=0.6)
+    hint = f"; did you mean {' or '.join(close)}?" if close else f" (shipped scenarios: {', '.join(names)})"
+    kind = "file" if p.suffix in (".toml", ".ssp") or "/" in text else "file, nor a shipped scenario"
+    raise ScenarioError(None, "", f"{text}: no such scenario {kind}{hint} (vsj-cosim list shows them)")
 
 
 def load(text: str, overrides: list[str] | None = None) -> Scenario:
@@ -41,9 +49,13 @@ def load(text: str, overrides: list[str] | None = None) -> Scenario:
             raise ScenarioError(path, "", "reading .ssp files needs vsj_cosim.interop.ssp, which is not installed") from None
         if not path.is_file():
             raise ScenarioError(path, "", "no such SSP file")
-        return override_scenario(ssp.load_ssp(path.resolve()), overrides)
+        return override_scenario(ssp.load_ssp(path.resolve()), overrides)  # names the override itself
     fmus.ensure_built(own_fmus_of(path))  # the explicit, incremental build step: loading never builds
-    return load_scenario(path, overrides)
+    try:
+        return load_scenario(path, overrides)
+    except ScenarioError as exc:
+        from ..overrides import blame_override  # noqa: PLC0415
+        raise blame_override(exc, overrides) from None
 
 
 def add_scenario_options(p: argparse.ArgumentParser) -> None:
@@ -52,6 +64,15 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--stop-time", type=float, metavar="T", help="override experiment.stop_time [s]")
     p.add_argument("--step", type=float, metavar="H", help="override the communication step experiment.step [s]")
     p.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], help="override experiment.algorithm")
+
+
+def add_quiet_option(p: argparse.ArgumentParser) -> None:
+    """-q/--quiet, unless the shared options already define it."""
+    try:
+        p.add_argument("-q", "--quiet", action="store_true",
+                       help="print no header, notes or progress: only the results and errors")
+    except argparse.ArgumentError:
+        pass
 
 
 def overrides_of(args: argparse.Namespace) -> list[str]:

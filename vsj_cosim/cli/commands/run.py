@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from ...master import BACKENDS
-from .common import add_scenario_options, load, overrides_of
+from .common import add_quiet_option, add_scenario_options, load, overrides_of
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -15,8 +15,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                                    "PNG plots and scenario.resolved.toml into the output folder. A sweep runs "
                                    "every combination in parallel, one sub-folder each, plus a summary.")
     p.add_argument("scenario", help="scenario file, or the name of a shipped one (see vsj-cosim list)")
-    p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/<scenario name>/)")
+    p.add_argument("--out", type=Path, metavar="DIR",
+                   help="output folder (default results/<scenario name>/; with overrides "
+                        "results/<scenario name>-<8 hex digits naming the overrides>/). It is replaced as a whole "
+                        "once the run has finished, so it always holds one complete set of results")
     add_scenario_options(p)
+    add_quiet_option(p)
     p.add_argument("--no-plot", action="store_true", help="do not write PNG plots")
     p.add_argument("--jobs", type=int, metavar="N", help="parallel workers for a sweep (default: all cores)")
     p.add_argument("--engine", choices=BACKENDS, default="c",
@@ -41,11 +45,14 @@ def run(args: argparse.Namespace) -> int:
     if args.ship_fmus and not args.scheduler:
         print("vsj-cosim: error: --ship-fmus needs --scheduler ADDRESS", file=sys.stderr)
         return 2
-    sc = load(args.scenario, overrides_of(args))
-    out = args.out or Path("results") / sc.name
+    from ..overrides import default_out, describe  # noqa: PLC0415
+    overrides = overrides_of(args)
+    sc = load(args.scenario, overrides)
+    out, note = (args.out, "") if args.out else default_out(sc.name, overrides)
     try:
         return execute(sc, out, make_plots=not args.no_plot, jobs=args.jobs, engine=args.engine,
-                       scheduler=args.scheduler, ship_fmus=args.ship_fmus)
+                       scheduler=args.scheduler, ship_fmus=args.ship_fmus, quiet=getattr(args, "quiet", False),
+                       overrides=describe(overrides, sc.path, sc.variables), out_note=note)
     except (DaskNotInstalled, SchedulerUnreachable) as exc:
         print(f"vsj-cosim: error: --scheduler: {exc}", file=sys.stderr)
         return 2
