@@ -94,7 +94,7 @@ def resolved_dict(sc: Scenario) -> dict:
         d["sweep"] = {"mode": sc.sweep_mode, "parameters": {k: list(v) for k, v in sc.sweep.items()},
                       **({"labels": list(sc.sweep_labels)} if sc.sweep_labels else {})}
     d["connections"] = [{"from": c.src, "to": c.dst} for c in sc.connections]
-    d["metrics"] = [{"kind": m.kind, "name": m.name, "signal": m.signal, **m.options,
+    d["metrics"] = [{"kind": m.kind, "name": m.name, "signal": m.signal, **dict(sorted(m.options.items())),
                      **({"paper": m.paper} if m.paper else {}), **({"note": m.note} if m.note else {})}
                     for m in sc.metrics]
     d["plots"] = [{k: v for k, v in (("figure", p.figure), ("title", p.title), ("series", p.series),
