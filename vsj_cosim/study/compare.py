@@ -38,6 +38,7 @@ class VariableDiff:
     samples: int          # samples compared
     skipped: int          # samples the engine did not provide
     shifted: bool         # input column shifted by one step (sampling convention)
+    first_over: tuple[float, float, float] | None = None  # (t, ours, engine's) where |a-b| first exceeds rtol*scale
 
 
 @dataclass
@@ -88,7 +89,7 @@ def aligned(engine: EngineResult, t0: float, h: float, n_rows: int, connected_in
 
 def compare(ref_time: np.ndarray, ref_values: dict[str, np.ndarray], engine: EngineResult, *,
             t0: float, h: float, connected_inputs: set[str], reference: str, same_algorithm: bool,
-            variables: list[str] | None = None) -> Comparison:
+            variables: list[str] | None = None, rtol: float | None = None) -> Comparison:
     n_rows = len(ref_time)
     eng, shifted = aligned(engine, t0, h, n_rows, connected_inputs)
     rows = []
@@ -107,9 +108,54 @@ def compare(ref_time: np.ndarray, ref_values: dict[str, np.ndarray], engine: Eng
         max_abs = float(diff[i])
         max_rel = 0.0 if max_abs == 0 else (max_abs / scale if scale > 0 else math.inf)
         times = np.asarray(ref_time)[:len(b)][valid]
+        first = None
+        if rtol is not None and max_rel > rtol:
+            k = int(np.argmax(diff > rtol * scale))
+            first = (float(times[k]), float(a[:len(b)][valid][k]), float(b[valid][k]))
         rows.append(VariableDiff(name, max_abs, max_rel, scale, float(times[i]), int(valid.sum()),
-                                 int((~valid).sum()), name in shifted))
+                                 int((~valid).sum()), name in shifted, first))
     return Comparison(engine.engine, engine.version, reference, same_algorithm, rows, list(engine.notes))
+
+
+def verdict(c: Comparison, rtol: float, sc, ref_values: dict[str, np.ndarray] | None = None) -> str:
+    """"" when the comparison is within rtol; else where the engine first departs from our master (the
+    earliest sample over rtol of any variable), and the likely cause when one is known."""
+    over = [r for r in c.rows if r.first_over is not None]
+    if not over:
+        return ""
+    first = min(over, key=lambda r: (r.first_over[0], -r.max_rel))
+    t, ours, theirs = first.first_over
+    worst = max(over, key=lambda r: r.max_rel)
+    text = (f"{c.engine} disagrees with {c.reference} beyond --rtol {rtol:g}: first at t = {t:.6g} s on "
+            f"{first.name} (ours {ours:.6g}, {c.engine} {theirs:.6g}); largest relative difference "
+            f"{worst.max_rel:.3e} on {worst.name}")
+    cause = likely_cause(sc, ref_values)
+    return f"{text}. {cause}" if cause else text
+
+
+def likely_cause(sc, ref_values: dict[str, np.ndarray] | None = None) -> str:
+    """Connected inputs without a start value in the scenario: our master passes the sources' outputs to
+    them during initialization; an engine that exchanges nothing then (fmpy.ssp) initializes the FMU on
+    its own start value, and the runs differ from the first step on."""
+    unset = []
+    for conn in sc.connections:
+        if conn.dst_variable in sc.instances[conn.dst_instance].parameters:
+            continue
+        info = sc.variables.get(conn.dst_instance, {}).get(conn.dst_variable)
+        start = getattr(info, "start", None)
+        source = ref_values.get(conn.src) if ref_values else None
+        if source is not None and len(source) and isinstance(start, (int, float)) and \
+                math.isclose(float(source[0]), float(start), rel_tol=1e-12, abs_tol=1e-300):
+            continue  # the start value is what the source gives: no difference can come from it
+        at_t0 = f", its source {conn.src} gives {float(source[0]):.6g} at t0" if source is not None and len(source) \
+            else ""
+        unset.append(f"{conn.dst} (FMU start value {start}{at_t0})")
+    if not unset:
+        return ""
+    return ("Likely cause: the connected input(s) " + "; ".join(unset) + " have no start value in the scenario. "
+            "Our master passes the sources' outputs to them during initialization; an engine that exchanges "
+            "nothing then (fmpy.ssp) initializes the FMU on its start value. Set them in [instances.*].parameters "
+            "to the values their sources give at the start")
 
 
 def format_table(comparisons: list[Comparison]) -> str:

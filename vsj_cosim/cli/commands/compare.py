@@ -7,13 +7,14 @@ import copy
 import sys
 from pathlib import Path
 
-from ...output.atomic import atomic_open
 from ...errors import ScenarioError, SimulationError
 from ...interop.tools import ENGINES, EngineError, EngineNotInstalled, get_engine
-from .common import add_scenario_options, load, overrides_of
+from .common import add_quiet_option, add_scenario_options, load, overrides_of
+from .export_ssp import chosen_combination
 
 EXIT_DIFFERENCE = 1
 EXIT_MISSING_ENGINE = 3
+DEFAULT_RTOL = 1e-6
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -22,15 +23,22 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                                    "(with the Jacobi algorithm, which all three engines use; a Gauss-Seidel "
                                    "scenario is also compared as it is, marked as a different algorithm), and "
                                    "write compare.md, compare.csv and compare.png into the output folder. "
-                                   "Exit status: 0 ok, 1 an engine failed or --rtol was exceeded, 2 bad "
-                                   "input, 3 an engine is not installed.")
+                                   "Exit status: 0 ok, 1 an engine failed or a same-algorithm difference "
+                                   "exceeded --rtol (the first variable and time are named), 2 bad input, 3 an "
+                                   "engine is not installed.")
     p.add_argument("scenario", help="scenario file (.toml or .ssp), or the name of a shipped one")
     p.add_argument("--tool", action="append", metavar="ENGINE", default=None,
                    help=f"engine to run ({', '.join(ENGINES)}); repeatable or comma separated; default all")
-    p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/<scenario>/compare/)")
-    p.add_argument("--rtol", type=float, metavar="R",
-                   help="fail (exit 1) if a same-algorithm relative difference exceeds R")
+    p.add_argument("--out", type=Path, metavar="DIR",
+                   help="output folder (default results/<scenario>-compare/, replaced as a whole when done)")
+    p.add_argument("--rtol", type=float, metavar="R", default=DEFAULT_RTOL,
+                   help=f"fail (exit 1) if a same-algorithm relative difference exceeds R (default {DEFAULT_RTOL:g}; "
+                        "the engines agree with our master within about 1e-11 on the shipped scenarios)")
+    p.add_argument("--combination", type=int, metavar="K",
+                   help="for a scenario with a [sweep]: compare its combination K (0-based, as export-ssp); "
+                        "required for a sweep")
     add_scenario_options(p)
+    add_quiet_option(p)
     p.set_defaults(func=run)
 
 
@@ -47,12 +55,26 @@ def run(args: argparse.Namespace) -> int:
     from ...study import compare as cmp  # noqa: PLC0415
     from ...master.run import run_scenario  # noqa: PLC0415
     from ...interop.ssp import write_ssp  # noqa: PLC0415
+    from ...output.resultset import ResultSet  # noqa: PLC0415
+    from ..overrides import folder_suffix  # noqa: PLC0415
     tools = _tools(args.tool)
-    sc = load(args.scenario, overrides_of(args))
-    out = args.out or Path("results") / sc.name / "compare"
-    out.mkdir(parents=True, exist_ok=True)
-    ssp = write_ssp(sc, out / f"{sc.name}.ssp")
-    print(f"exported {ssp}")
+    if args.rtol is not None and not args.rtol >= 0:
+        raise ScenarioError(None, "--rtol", f"expected a number >= 0, got {args.rtol}")
+    overrides = overrides_of(args)
+    sc = load(args.scenario, overrides)
+    sc, chosen = chosen_combination(sc, args.combination, str(sc.path))  # a sweep needs --combination K
+    default = f"{sc.name}-{folder_suffix(overrides)}" if overrides else sc.name
+    rs = ResultSet(args.out or Path("results") / f"{default}-compare")  # checked before anything runs
+    try:
+        return _compare(args, cmp, run_scenario, write_ssp, rs, sc, chosen, tools)
+    finally:
+        rs.discard()
+
+
+def _compare(args, cmp, run_scenario, write_ssp, rs, sc, chosen: str, tools: list[str]) -> int:
+    say = (lambda _msg: None) if getattr(args, "quiet", False) else print
+    ssp = write_ssp(sc, rs.path(f"{sc.name}.ssp"))
+    say(f"exported {rs.shown / ssp.name}" + (f" ({chosen})" if chosen else ""))
     log = lambda msg: print(msg, file=sys.stderr)  # noqa: E731
     jacobi = copy.copy(sc)
     jacobi.algorithm = "jacobi"
@@ -81,27 +103,31 @@ def run(args: argparse.Namespace) -> int:
         for label, reference_run in references.items():
             comparisons.append(cmp.compare(reference_run.time, reference_run.values, result, t0=sc.start_time,
                                            h=sc.step, connected_inputs=connected_inputs, reference=label,
-                                           same_algorithm=label.endswith("jacobi"), variables=list(sc.record)))
+                                           same_algorithm=label.endswith("jacobi"), variables=list(sc.record),
+                                           rtol=args.rtol))
         values, _ = cmp.aligned(result, sc.start_time, sc.step, len(jacobi_run.time), connected_inputs)
         traces[f"{tool} ({result.version})"] = (jacobi_run.time, values)
     if not comparisons:
         return status or EXIT_DIFFERENCE
     table = cmp.format_table(comparisons)
     summary = cmp.format_summary(comparisons)
-    print(summary)
-    with atomic_open(out / "compare.md") as fh:
-        fh.write(f"# {sc.name}: cross-tool comparison\n\n{summary}\n\nRelative difference = max |a-b| / "
-                 f"peak |a|,|b| per variable (see vsj_cosim/compare.py).\n\n{table}\n")
-    cmp.write_csv(comparisons, out / "compare.csv")
+    say(summary)
+    verdicts = [cmp.verdict(c, args.rtol, sc, jacobi_run.values) for c in comparisons if c.same_algorithm]
+    failures = [v for v in verdicts if v]
+    with open(rs.path("compare.md"), "w", encoding="utf-8") as fh:
+        fh.write(f"# {sc.name}: cross-tool comparison\n\n" + (f"{chosen}\n\n" if chosen else "")
+                 + f"{summary}\n\n" + "".join(f"- FAILED: {v}\n" for v in failures)
+                 + f"\nRelative difference = max |a-b| / peak |a|,|b| per variable (see vsj_cosim/study/compare.py); "
+                 f"--rtol {args.rtol:g}.\n\n{table}\n")
+    cmp.write_csv(comparisons, rs.path("compare.csv"))
     ranked = sorted(sc.record, key=lambda n: -max((r.max_rel for c in comparisons for r in c.rows
                                                    if r.name == n and r.max_rel == r.max_rel), default=0))
-    cmp.overlay_plot(jacobi_run.time, jacobi_run.values, "vsj-cosim jacobi", traces, ranked, out / "compare.png",
+    cmp.overlay_plot(jacobi_run.time, jacobi_run.values, "vsj-cosim jacobi", traces, ranked, rs.path("compare.png"),
                      units=jacobi_run.units)
-    print(f"wrote {out / 'compare.md'}, {out / 'compare.csv'}, {out / 'compare.png'}")
-    if args.rtol is not None:
-        worst = max((c.worst_rel for c in comparisons if c.same_algorithm), default=0.0)
-        if worst > args.rtol:
-            print(f"vsj-cosim compare: largest same-algorithm relative difference {worst:.3e} exceeds "
-                  f"--rtol {args.rtol:g}", file=sys.stderr)
-            status = EXIT_DIFFERENCE
+    rs.commit()
+    say(f"wrote {rs.shown}/ (complete): compare.md, compare.csv, compare.png, {ssp.name}")
+    for v in failures:
+        print(f"vsj-cosim compare: {v}", file=sys.stderr)
+    if failures:
+        status = EXIT_DIFFERENCE
     return status
