@@ -67,3 +67,14 @@ def test_paper_bounds_and_the_documented_discrepancies(curves):
     # Fig. 8 starts where the FMU accepts the crank range and rises monotonically from there
     assert np.all(np.diff(curves["fig8"]["l"]) > 0)
     np.testing.assert_allclose(curves["fig8"]["l"], l_oracle(curves["fig8"]["theta_deg"] * DEG), rtol=1e-9)
+
+
+def test_fig8_spans_0_to_190_deg_and_agrees_with_the_fmu_where_both_exist(curves):
+    f8 = curves["fig8"]
+    kin_theta, kin_l = f8["theta_deg_kinematics"], f8["l_kinematics"]
+    assert kin_theta[0] == 0.0 and kin_theta[-1] == 190.0 and np.all(np.isfinite(kin_l))
+    np.testing.assert_allclose(kin_l, l_oracle(kin_theta * DEG), rtol=1e-12)
+    # the FMU's points lie on the kinematic curve
+    np.testing.assert_allclose(np.interp(f8["theta_deg"], kin_theta, kin_l), f8["l"], rtol=1e-9)
+    # below the FMU's branch l falls with theta_R: the FMU only evaluates where l rises
+    assert f8["theta_deg"][0] > 30 and kin_l[0] > kin_l[int(f8["theta_deg"][0]) - 5]

@@ -53,6 +53,20 @@ def crank_synthesis(theta_deg: float = 20.0, stroke_mm: float = 30.0) -> Synthes
     return Synthesis(theta_deg, stroke_mm, r_c, cos_b, l1, l2, l3, transmission_angle(l1, l2, l3))
 
 
+GEOMETRY = ("spring.L", "spring.d_cube", "crank.L0", "crank.L1", "crank.L2", "crank.L3")
+
+
+def effective_length(theta_r: np.ndarray, geometry: dict[str, float]) -> np.ndarray:
+    """Eqs. 23-27, the crank slider's kinematics alone (NaN where the slider cannot be assembled): for Fig. 8
+    over the paper's whole 0-190 deg. The FMU evaluates l only where it rises (its usable crank range); below
+    that branch this pure geometry, like the synthesis above, is not in the FMU."""
+    g = geometry
+    s = (g["crank.L3"] - g["crank.L1"] * np.cos(theta_r)) / g["crank.L2"]  # sin(theta_L), Eq. 24
+    with np.errstate(invalid="ignore"):
+        l4 = g["crank.L1"] * np.sin(theta_r) + g["crank.L2"] * np.sqrt(1.0 - s * s)
+    return np.where(np.abs(s) < 1.0, g["spring.L"] + 0.5 * g["spring.d_cube"] - g["crank.L0"] - l4, np.nan)
+
+
 def transmission_angle(l1: float, l2: float, l3: float) -> float:
     """Eq. 3: minimum transmission angle (deg)."""
     return math.degrees(math.acos((l1 + l3) / l2))
@@ -173,10 +187,13 @@ def characteristic_curves(fmu: Path, theta_deg: np.ndarray | None = None) -> dic
         k302 = r302["K"] if r302 else float("nan")
         th368 = _solve_k(probe, 368.0)
         limits = probe.evaluate(150 * DEG)
+        geometry = {v.name: float(v.start) for v in probe.md.modelVariables if v.name in GEOMETRY}
     finally:
         probe.close()
+    kin_theta = np.arange(0.0, 190.0 + 1e-9, 1.0)
     return {
-        "fig8": {"theta_deg": fig8_theta, "l": fig8_l},
+        "fig8": {"theta_deg": fig8_theta, "l": fig8_l, "theta_deg_kinematics": kin_theta,
+                 "l_kinematics": effective_length(kin_theta * DEG, geometry)},
         "theta_deg": theta, "l": l, "K0": k0,
         "fig10": {"psi_deg": psi_deg, "K": k_grid},
         "fig9": {"torque": torques, "psi": psi_of_t},

@@ -8,7 +8,7 @@ from pathlib import Path
 
 
 PAPER_SYNTHESIS = {"R_c": 43.86, "cos_beta": 0.9169, "L1": 13.96, "L2": 34.47, "L3": 11.32, "gamma_min_deg": 42.81}
-# theta_R (deg) -> l (mm), K (N.m/rad): check values of the corrected Eqs. 22, 27 (shared/MODEL_NOTES.md)
+# theta_R (deg) -> l (mm), K (N.m/rad): check values of the corrected Eqs. 22, 27 (docs/model.md)
 REFERENCE_POINTS = {120: (9.680, 3901.1), 130: (12.535, 2286.2), 150: (19.041, 953.3), 170: (25.410, 516.2),
                     190: (30.272, 354.1)}
 
@@ -34,9 +34,9 @@ def run(args: argparse.Namespace) -> int:
     # Imported here, not at the top: `vsj-cosim --help` and `list` load no simulation code.
     import numpy as np  # noqa: PLC0415
     from ...fmi import fmus  # noqa: PLC0415
-    from ...output.atomic import write_text  # noqa: PLC0415
+    from ...output.resultset import ResultSet, check_output_folder  # noqa: PLC0415
     from ...vsj.design import ERRATUM, FIG9_NOTE, K_RANGE_NOTE, characteristic_curves, crank_synthesis, transmission_angle  # noqa: PLC0415
-    from ...output.results import _clean  # noqa: PLC0415
+    check_output_folder(args.out)  # before the work: a bad --out exits 2 at once
     fmus.ensure_built(["VSJPlant"])
     syn = crank_synthesis(args.theta, args.stroke)
     gamma_chosen = transmission_angle(14.0, 34.0, 12.0)
@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
     for t, (l_ref, k_ref) in REFERENCE_POINTS.items():
         i = int(np.argmin(np.abs(th - t)))
         rows.append(_row(f"  theta_R = {t} deg: l, K", f"{1e3 * curves['l'][i]:.3f} mm, {curves['K0'][i]:.1f} N.m/rad",
-                         f"{l_ref} mm, {k_ref} N.m/rad", "reference: corrected Eq. 22 (MODEL_NOTES)"))
+                         f"{l_ref} mm, {k_ref} N.m/rad", "reference: corrected Eq. 22 (docs/model.md)"))
     rows.append(_row("  l range over theta_R in [120, 190] deg", f"[{1e3 * rng['l_min']:.3f}, {1e3 * rng['l_max']:.3f}] mm",
                      "[9.6, 30.2] mm", "paper rounds"))
     rows.append(_row("  K range (psi = 0)", f"[{rng['K_min']:.1f}, {rng['K_max']:.1f}] N.m/rad", "[368, 3968] N.m/rad",
@@ -68,25 +68,37 @@ def run(args: argparse.Namespace) -> int:
     f12 = curves["fig12"]
     for i, ref in ((0, 0.588), (-1, 1.387)):
         rows.append(_row(f"  T_f at l = {1e3 * curves['l'][i]:.2f} mm", f"{f12['tau_f'][i]:.3f} N.m",
-                         f"{ref} N.m", "reference: Eqs. 28-29 at 9.6 / 30.2 mm (MODEL_NOTES)"))
+                         f"{ref} N.m", "reference: Eqs. 28-29 at 9.6 / 30.2 mm (docs/model.md)"))
     notes = [ERRATUM, K_RANGE_NOTE, FIG9_NOTE,
-             "Fig. 8: the paper plots [0, 190] deg; the plant FMU accepts crank ranges only where l rises, so the "
-             f"curve starts at {curves['fig8']['theta_deg'][0]:.0f} deg."]
+             "Fig. 8 spans 0-190 deg as the paper's: the crank slider kinematics (Eqs. 23-27) over the whole range, "
+             f"the plant FMU's l where it accepts a crank range (l rising, from {curves['fig8']['theta_deg'][0]:.0f} "
+             "deg); the usable range [120, 190] deg between the end stops is marked."]
     text = _table(rows) + "\n" + "\n".join(f"NOTE: {n}" for n in notes) + "\n"
     print(text, end="")
-    out: Path = args.out
-    write_text(out / "design_table.txt", text)
+    rs = ResultSet(args.out)
+    try:
+        names = _write(rs, args, text, syn, gamma_chosen, rng, notes, th, curves, f12)
+        rs.commit()
+    finally:
+        rs.discard()
+    print(f"wrote {rs.shown}/ (complete): {', '.join(names)}")
+    return 0
+
+
+def _write(rs, args, text, syn, gamma_chosen, rng, notes, th, curves, f12) -> list[str]:
+    from ...output.atomic import write_text  # noqa: PLC0415
+    from ...output.results import _clean  # noqa: PLC0415
+    write_text(rs.path("design_table.txt"), text)
     data = {"synthesis": vars(syn), "gamma_min_chosen_deg": gamma_chosen, "paper_synthesis": PAPER_SYNTHESIS,
             "range": rng, "notes": notes,
             "curves": {"theta_deg": th.tolist(), "l_m": curves["l"].tolist(), "K0": curves["K0"].tolist(),
                        "fig12_tau_f": f12["tau_f"].tolist(), "fig12_tau_J": f12["tau_J"].tolist()}}
-    write_text(out / "design.json", json.dumps(_clean(data), indent=2) + "\n")
+    write_text(rs.path("design.json"), json.dumps(_clean(data), indent=2) + "\n")
     names = ["design_table.txt", "design.json"]
     if not args.no_plot:
-        from ...vsj.design_plots import write_plots
-        names += write_plots(curves, out)
-    print(f"wrote {out}/: {', '.join(names)}")
-    return 0
+        from ...vsj.design_plots import write_plots  # noqa: PLC0415
+        names += write_plots(curves, rs.path)
+    return names
 
 
 def _table(rows) -> str:
