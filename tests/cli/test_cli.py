@@ -103,6 +103,23 @@ def test_open_loop_settles_at_1_586_rad_s(tmp_path, capsys):
     np.testing.assert_allclose(ks, [368, 1000, 2000, 3901.06], rtol=1e-4)
     assert {"fig14", "fig15", "fig16"} <= {p.name.split("_")[0] for p in tmp_path.glob("*.png")}
     assert "K = 368 N.m/rad" in out and "paper" in out
+    # what the scenario notes and docs/scenarios.md ("Figures") state about Figs. 14-16, measured here
+    from scipy.signal import find_peaks
+    peaks, rates = [], []
+    for combo in summary["combinations"]:
+        t, v, _u = read_csv(tmp_path / combo["folder"] / "results.csv")
+        tau = v["plant.tau_J"]
+        peaks.append(tau.max())
+        ring = np.abs(tau - tau[t > 1.5].mean())
+        k, _ = find_peaks(ring)
+        k = k[(t[k] > 0.05) & (t[k] < 1.5)]
+        rates.append(-np.polyfit(t[k], np.log(ring[k]), 1)[0])  # envelope exp(-rate t)
+        deviation = v["plant.phi_2"] - 1.586 * t  # Fig. 14 as plotted: minus the steady ramp
+        combo["offset"] = deviation[-1]
+    assert np.all(np.diff(peaks) > 0.1), peaks  # Fig. 16: the peak grows with K (opposite of the caption)
+    assert np.ptp(rates) < 0.15 and all(2.25 < r < 2.6 for r in rates), rates  # the same ~2.4 /s for every K
+    offsets = [c["offset"] for c in summary["combinations"]]
+    assert np.all(np.diff(offsets) > 0) and np.ptp(offsets) > 0.004, offsets  # the curves separate
 
 
 def test_default_output_folder_and_overrides(tmp_path, monkeypatch, capsys):
