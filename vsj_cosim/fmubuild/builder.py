@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Callable
 
 from ..resources import cache_dir, fmu_sources
-from . import c_header, doc_html, spec, toolchain, xml_fmi2
+from . import c_header, doc_html, doc_md, spec, toolchain, xml_fmi2
 from .spec import BuildError, Model
 
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)
@@ -145,6 +145,27 @@ def build_all(names: list[str] | None = None, out_dir: Path | None = None, sanit
     return built
 
 
+def default_docs_dir() -> Path | None:
+    """docs/fmus/ of the checkout the sources come from (None for an installed package: no docs/ there)."""
+    docs = fmu_sources().parent / "docs"
+    return docs / "fmus" if docs.is_dir() else None
+
+
+def write_docs(folder: Path | None, names: list[str] | None = None, prog: str = "vsj-cosim build") -> int:
+    """docs/fmus/<Name>.md for every FMU (vsj_cosim.fmubuild.doc_md); the --docs option of the build commands."""
+    if folder is None:
+        print(f"{prog}: error: --docs needs a folder here (no docs/ beside the sources): --docs DIR", file=sys.stderr)
+        return 2
+    try:
+        models = [load_model(f) for f in model_folders(names or None)]
+    except BuildError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    for path in doc_md.write_docs(models, folder):
+        print(f"wrote {path}")
+    return 0
+
+
 def main(argv: list[str] | None = None, prog: str = "build_fmu.py", default_dir: Path | None = None) -> int:
     """The build command; `default_dir` is where FMUs go without --out (build_fmu.py: the checkout's build/)."""
     parser = argparse.ArgumentParser(prog=prog, description="Build the FMI 2.0 co-simulation FMUs from fmu_src/ "
@@ -154,7 +175,12 @@ def main(argv: list[str] | None = None, prog: str = "build_fmu.py", default_dir:
                         (default_dir or "the per-user cache, ~/.cache/vsj-cosim/fmus/fmi2"))
     parser.add_argument("--sanitize", action="store_true", help="build with AddressSanitizer and UBSan")
     parser.add_argument("--force", action="store_true", help="rebuild even if the inputs are unchanged")
+    parser.add_argument("--docs", nargs="?", const=default_docs_dir(), type=Path, metavar="DIR",
+                        help="instead of building, write one Markdown page per FMU from its model.toml "
+                             f"(default: {default_docs_dir() or 'docs/fmus of the checkout'})")
     args = parser.parse_args(argv)
+    if args.docs is not None or "--docs" in (argv if argv is not None else sys.argv[1:]):
+        return write_docs(args.docs, args.names, prog)
     out = args.out
     if out is None and default_dir is not None:
         out = default_dir.with_name(default_dir.name + "-asan") if args.sanitize else default_dir

@@ -10,6 +10,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        description="Build the FMI 2.0 co-simulation FMUs with the C compiler (incremental).")
     p.add_argument("names", nargs="*", help="FMUs to build (default: every folder of fmu_src/ with a model.toml)")
     p.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    p.add_argument("--docs", nargs="?", const="", default=None, metavar="DIR",
+                   help="instead of building, write docs/fmus/<Name>.md (every variable of each model.toml) into "
+                        "DIR (default: docs/fmus of the checkout)")
     p.set_defaults(func=run)
 
 
@@ -21,5 +24,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"vsj-cosim: error: unknown FMU(s) {', '.join(unknown)}; available: "
               f"{', '.join(fmus.own_fmu_names())}", file=sys.stderr)
         return 2
+    if args.docs is not None:
+        from pathlib import Path  # noqa: PLC0415
+        from ...fmubuild.builder import default_docs_dir, write_docs  # noqa: PLC0415
+        return write_docs(Path(args.docs) if args.docs else default_docs_dir(), args.names, "vsj-cosim build")
     fmus.build(args.names or None, force=args.force)  # BuildFailed -> exit 1 with the compiler output (cli)
     return 0
