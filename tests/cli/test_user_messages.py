@@ -1,0 +1,48 @@
+"""What a user reads: "did you mean" for scenario names, errors in overrides named as overrides, the header with
+the effective values and one line per note, and --quiet."""
+from __future__ import annotations
+
+import pytest
+
+from vsj_cosim.cli import main
+
+
+def test_a_mistyped_scenario_name_gets_suggestions(capsys):
+    assert main(["run", "paper_sin"]) == 2
+    err = capsys.readouterr().err
+    assert "paper_sin: no such scenario" in err and "did you mean paper_sine" in err and "Traceback" not in err
+    assert main(["validate", "nothing_like_it"]) == 2
+    assert "shipped scenarios: paper_open_loop" in capsys.readouterr().err
+    assert main(["validate", "scenarios/paper_sine.tom"]) == 2  # a path: not found, and the closest names
+    assert "did you mean paper_sine" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("args, blamed, not_said", [
+    (["--set", "plant.tau_L=abc"], "--set plant.tau_L=abc: 'tau_L' is Real: expected a number", "paper_sine.toml"),
+    (["--set", "plant.spring.E=1.0"], "--set plant.spring.E=1.0: 1.0 Pa is below the minimum", "paper_sine.toml"),
+    (["--stop-time", "0.0005"], "--stop-time 0.0005 (--set experiment.stop_time=0.0005): experiment.step:",
+     "paper_sine.toml"),
+    (["--set", "plant.nonsense=1"], "--set plant.nonsense=1:", "paper_sine.toml"),
+])
+def test_an_invalid_override_is_named_as_the_override(capsys, args, blamed, not_said):
+    assert main(["validate", "paper_sine", *args]) == 2
+    err = capsys.readouterr().err
+    assert blamed in err, err
+    assert not_said not in err, err  # the file is not at fault
+
+
+def test_header_shows_effective_values_and_one_line_per_note(tmp_path, capsys):
+    assert main(["run", "paper_sine", "--stop-time", "0.05", "--no-plot", "--out", str(tmp_path / "o")]) == 0
+    out = capsys.readouterr().out
+    assert "time: 0 .. 0.05 s" in out and "(2 s)" not in out
+    assert "overridden: experiment.stop_time = 0.05 (file: 2.0)" in out
+    notes = [line for line in out.splitlines() if line.startswith("  NOTE: ")]
+    assert len(notes) == 3 and all(len(line) <= 120 for line in notes)
+    assert "docs/model.md" in out
+
+
+def test_quiet_leaves_out_header_and_notes(tmp_path, capsys):
+    assert main(["run", "paper_sine", "--stop-time", "0.05", "--no-plot", "--out", str(tmp_path / "o"), "-q"]) == 0
+    out = capsys.readouterr().out
+    assert "NOTE" not in out and "algorithm:" not in out and "engine:" not in out
+    assert "stiffness tracking" in out and "wrote " in out  # the results remain
