@@ -85,12 +85,11 @@ def blame_override(exc: ScenarioError, overrides: list[str]) -> ScenarioError:
         target = f"experiment.{name}" if head == "experiment" else f"instances.{head}.parameters.{quoted}"
         time_grid = key in TIME_KEYS and okey in TIME_KEYS  # the grid's checks name one key for all three
         if key in (target, f"--set {okey}") or key.startswith((target + ".", target + "[")) or time_grid:
-            blamed.append((_option_of(item), key in (target, f"--set {okey}")))
+            blamed.append(_option_of(item))
     if not blamed:
         return exc
-    options = ", ".join(dict.fromkeys(b for b, _exact in blamed))
-    exact = len(blamed) == 1 and blamed[0][1]
-    return ScenarioError(None, options, exc.message if exact else f"{key}: {exc.message}")
+    detail = exc.message if key.startswith("--set ") else f"{key}: {exc.message}"  # the key it would set
+    return ScenarioError(None, ", ".join(dict.fromkeys(blamed)), detail)
 
 
 def _option_of(item: str) -> str:
