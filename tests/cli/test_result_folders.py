@@ -175,10 +175,12 @@ def test_a_run_killed_at_random_moments_leaves_one_complete_set(tmp_path):
 @pytest.mark.parametrize("umask, file_mode, dir_mode", [(0o022, 0o644, 0o755), (0o077, 0o600, 0o700)])
 def test_files_follow_the_umask(tmp_path, umask, file_mode, dir_mode):
     out = tmp_path / "out"
+    scen = tmp_path / "small.toml"  # a two-combination sweep: files in sub-folders too
+    scen.write_text(ESCAPING.format(labels='["a", "b"]', values=[1.0, 2.0], figure="1").split("[[plots]]")[0]
+                    + '[[plots]]\ntitle = "w"\nseries = ["plant.w_2"]\n')
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    proc = subprocess.run([sys.executable, "-m", "vsj_cosim.cli", "run", "paper_open_loop", "--stop-time", "0.01",
-                           "--out", str(out), "--jobs", "1", "-q"], env=env, capture_output=True, text=True,
-                          preexec_fn=lambda: os.umask(umask))
+    proc = subprocess.run([sys.executable, "-m", "vsj_cosim.cli", "run", str(scen), "--out", str(out), "--jobs", "1",
+                           "-q"], env=env, capture_output=True, text=True, preexec_fn=lambda: os.umask(umask))
     assert proc.returncode == 0, proc.stderr
     paths = [out, *out.rglob("*")]
     assert any(p.suffix == ".png" for p in paths) and any(p.is_dir() for p in paths[1:])
