@@ -105,8 +105,35 @@ def test_bad_output_folders_fail_before_any_simulation(tmp_path, capsys):
         assert "--out" in captured.err and "Traceback" not in captured.err
         assert "run:" not in captured.out and "engine:" not in captured.out  # nothing ran
         assert time.perf_counter() - t0 < 5
+    for command in (["design"], ["compare", "paper_sine", "--tool", "fmpy-ssp"]):  # the other writers too
+        for out in (str(a_file), str(foreign)):
+            assert main([*command, "--out", out]) == 2, (command, out)
+            captured = capsys.readouterr()
+            assert "--out" in captured.err and "exported" not in captured.out and "quantity" not in captured.out
     assert (foreign / "thesis.tex").read_text() == "a user's own work" and len(list(foreign.iterdir())) == 1
     assert a_file.read_text() == "not a folder"
+
+
+def test_the_swap_without_an_atomic_exchange(tmp_path, monkeypatch):
+    """Where renameat2 is missing (old kernels, some network file systems) two renames do the swap; a kill
+    between them leaves the old set aside, and the next run puts it back before anything else."""
+    out = tmp_path / "out"
+    first = resultset.ResultSet(out)
+    first.path("metrics.json").write_text("old")
+    first.commit()
+
+    def no_exchange(_a, _b):
+        raise OSError(38, "renameat2 is not available")
+
+    monkeypatch.setattr(resultset, "_exchange", no_exchange)
+    second = resultset.ResultSet(out)
+    second.path("metrics.json").write_text("new")
+    second.commit()
+    assert (out / "metrics.json").read_text() == "new" and sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+    # killed between the two renames: the old set lies aside, the folder is missing
+    out.rename(tmp_path / ".out.old-999999")
+    resultset.ResultSet(out).discard()
+    assert (out / "metrics.json").read_text() == "new"
 
 
 def test_an_interrupted_run_leaves_the_previous_set(tmp_path, capsys, monkeypatch):

@@ -67,6 +67,8 @@ def describe(overrides: list[str], path: Path | None, variables: dict | None = N
             data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
         except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
             data = {}
+    if not data:  # an .ssp (or an unreadable file): the values it binds are not looked up here
+        return [f"{key} = {value!r}" for key, value in normalized(overrides).items()]
     return [f"{key} = {value!r} ({_file_value(data, key, variables)})" for key, value in normalized(overrides).items()]
 
 

@@ -146,8 +146,10 @@ class ResultSet:
         left aside by a fallback swap that was killed halfway goes back in place."""
         if not self.final.exists():
             for old in self.final.parent.glob(f".{glob_escape(self.final.name)}.old-*"):
-                os.rename(old, self.final)
-                break
+                pid = old.name.rsplit("-", 1)[-1]
+                if pid.isdigit() and not _alive(int(pid)):
+                    os.rename(old, self.final)
+                    break
         for leftover in self.final.parent.glob(f".{glob_escape(self.final.name)}.tmp-*"):
             pid = leftover.name[len(self.final.name) + 6:].split("-", 1)[0]
             if pid.isdigit() and not _alive(int(pid)):
