@@ -64,6 +64,8 @@ def check_output_folder(out: Path) -> Path:
     of its parents, not a non-empty folder that vsj-cosim did not write, and its parent writable.
     Raises ScenarioError (exit status 2)."""
     final = Path(os.path.abspath(out))
+    if final.is_symlink():  # swap the folder it names, not the link
+        final = final.resolve()
     if final.exists() and not final.is_dir():
         raise ScenarioError(None, "--out", f"{out} is a file, not a folder")
     cwd = Path.cwd().resolve()
@@ -125,7 +127,7 @@ class ResultSet:
                 _exchange(self.stage, self.final)
             except OSError:
                 # no atomic exchange here (e.g. an old kernel or a network file system): two renames; a kill
-                # between them leaves the old set under .<name>.old-*, which the next run does not delete
+                # between them leaves the old set under .<name>.old-<pid>, which the next run puts back
                 old = self.final.with_name(f".{self.final.name}.old-{os.getpid()}")
                 os.rename(self.final, old)
                 os.rename(self.stage, self.final)
@@ -135,6 +137,7 @@ class ResultSet:
         else:
             os.rename(self.stage, self.final)
         self.committed = True
+        _sync_folder(self.final.parent)
         return self.final
 
     def discard(self) -> None:
@@ -154,6 +157,20 @@ class ResultSet:
             pid = leftover.name[len(self.final.name) + 6:].split("-", 1)[0]
             if pid.isdigit() and not _alive(int(pid)):
                 shutil.rmtree(leftover, ignore_errors=True)
+
+
+def _sync_folder(folder: Path) -> None:
+    """Make the renames durable (the files themselves were fsynced when written)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
 
 
 def glob_escape(name: str) -> str:
