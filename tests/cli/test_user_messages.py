@@ -46,3 +46,12 @@ def test_quiet_leaves_out_header_and_notes(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "NOTE" not in out and "algorithm:" not in out and "engine:" not in out
     assert "stiffness tracking" in out and "wrote " in out  # the results remain
+
+
+def test_quiet_sweep_draws_no_progress(tmp_path, capsys):
+    common = ["run", "paper_open_loop", "--stop-time", "0.02", "--no-plot", "--jobs", "1"]
+    assert main([*common, "--out", str(tmp_path / "loud")]) == 0
+    assert "sweep paper_open_loop: 100 %" in capsys.readouterr().err  # what -q leaves out
+    assert main([*common, "--out", str(tmp_path / "quiet"), "-q"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == "" and "metrics per combination" in captured.out

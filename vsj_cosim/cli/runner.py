@@ -1,6 +1,7 @@
 """`vsj-cosim run`: run a scenario (or its sweep) and write every output into one folder."""
 from __future__ import annotations
 
+import io
 import json
 import sys
 from pathlib import Path
@@ -98,15 +99,20 @@ def _execute(sc: Scenario, rs: ResultSet, make_plots: bool, jobs: int | None, en
     if len(combos) == 1:
         if scheduler:
             tell("  note: --scheduler applies to sweeps; this single run runs here")
-        return _single(sc, rs, make_plots, engine, extra)
+        return _single(sc, rs, make_plots, engine, extra, quiet)
     where = f"Dask scheduler {scheduler}" + (" (FMUs shipped)" if ship_fmus else "") if scheduler else \
         f"local worker processes ({jobs or 'one per core'})"
     tell(f"  sweep runs on: {where}")
-    return _sweep(sc, combos, rs, make_plots, jobs, engine, scheduler, ship_fmus, extra)
+    return _sweep(sc, combos, rs, make_plots, jobs, engine, scheduler, ship_fmus, extra, quiet)
 
 
-def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, extra: dict | None) -> int:
-    bar = Progress(f"running {sc.name}")
+def _progress_stream(quiet: bool):
+    """--quiet: the progress bar draws into nothing."""
+    return io.StringIO() if quiet else None
+
+
+def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, extra: dict | None, quiet: bool) -> int:
+    bar = Progress(f"running {sc.name}", stream=_progress_stream(quiet))
     try:
         result = run_scenario(sc, progress=bar, engine=engine)
         error = ""
@@ -139,8 +145,8 @@ def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, extra: d
 
 
 def _sweep(sc: Scenario, combos, rs: ResultSet, make_plots: bool, jobs: int | None, engine: str,
-           scheduler: str | None, ship_fmus: bool, extra: dict | None) -> int:
-    bar = Progress(f"sweep {sc.name}", delay=0.0)
+           scheduler: str | None, ship_fmus: bool, extra: dict | None, quiet: bool) -> int:
+    bar = Progress(f"sweep {sc.name}", stream=_progress_stream(quiet), delay=0.0)
     results = run_sweep_anywhere(combos, scheduler=scheduler, jobs=jobs, engine=engine, ship_fmus=ship_fmus,
                                  progress=lambda done, n, label: bar(done / n, f"{done}/{n} ({label})"))
     bar.done()
