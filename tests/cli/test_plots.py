@@ -64,3 +64,19 @@ def test_normalised_and_ramp_free_curves():
     y, unit = plots._series(PlotSpec(title="r", series=["p.phi"], subtract_ramp=1.586), ramp, "p.phi")
     np.testing.assert_allclose(y, 0.1 * np.exp(-ramp.time), atol=1e-12)
     assert unit == "rad"
+
+
+@pytest.mark.parametrize("extra, message", [
+    ('normalize = "plant.K"', "plots[0].normalize: 'plant.K' must be one of the series"),
+    ("subtract_ramp = nan", "plots[0].subtract_ramp: expected a finite number"),
+    ('normalize = "plant.w_2"\nsubtract_ramp = 1.0', "not together with normalize"),
+    ('subtract_ramp = "fast"', "plots[0].subtract_ramp: expected a number"),
+])
+def test_plot_keys_are_checked(tmp_path, capsys, extra, message):
+    from vsj_cosim.cli import main
+    f = tmp_path / "p.toml"
+    f.write_text('[experiment]\nstop_time = 0.01\nstep = 0.001\n[instances.plant]\nfmu = "VSJPlant"\n'
+                 f'[[plots]]\ntitle = "w"\nseries = ["plant.w_2"]\n{extra}\n')
+    assert main(["validate", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and str(f) in err
