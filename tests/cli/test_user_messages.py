@@ -18,8 +18,10 @@ def test_a_mistyped_scenario_name_gets_suggestions(capsys):
 
 
 @pytest.mark.parametrize("args, blamed, not_said", [
-    (["--set", "plant.tau_L=abc"], "--set plant.tau_L=abc: instances.plant.parameters.tau_L: 'tau_L' is Real: expected a number", "paper_sine.toml"),
-    (["--set", "plant.spring.E=1.0"], "--set plant.spring.E=1.0: instances.plant.parameters.\"spring.E\": 1.0 Pa is below the minimum", "paper_sine.toml"),
+    (["--set", "plant.tau_L=abc"],
+     "--set plant.tau_L=abc: instances.plant.parameters.tau_L: 'tau_L' is Real: expected a number", "paper_sine.toml"),
+    (["--set", "plant.spring.E=1.0"],
+     '--set plant.spring.E=1.0: instances.plant.parameters."spring.E": 1.0 Pa is below the minimum', "paper_sine.toml"),
     (["--stop-time", "0.0005"], "--stop-time 0.0005 (--set experiment.stop_time=0.0005): experiment.step:",
      "paper_sine.toml"),
     (["--set", "plant.nonsense=1"], "--set plant.nonsense=1:", "paper_sine.toml"),
