@@ -2,9 +2,12 @@
 the effective values and one line per note, and --quiet."""
 from __future__ import annotations
 
+import tomllib
+
 import pytest
 
 from vsj_cosim.cli import main
+from vsj_cosim.resources import shipped_scenarios
 
 
 def test_a_mistyped_scenario_name_gets_suggestions(capsys):
@@ -39,7 +42,8 @@ def test_header_shows_effective_values_and_one_line_per_note(tmp_path, capsys):
     assert "time: 0 .. 0.05 s" in out and "(2 s)" not in out
     assert "overridden: experiment.stop_time = 0.05 (file: 2.0)" in out
     notes = [line for line in out.splitlines() if line.startswith("  NOTE: ")]
-    assert len(notes) == 3 and all(len(line) <= 120 for line in notes)
+    in_file = tomllib.loads((shipped_scenarios() / "paper_sine.toml").read_text())["notes"]
+    assert len(notes) == len(in_file) and all(len(line) <= 120 for line in notes)
     assert "docs/model.md" in out
 
 
