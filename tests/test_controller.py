@@ -264,3 +264,61 @@ def test_default_gains_have_robust_margins(controller_dir: str) -> None:
     i = np.nonzero(np.diff(np.sign(np.abs(L_) - 1.0)))[0][0]
     phase_margin = 180.0 + math.degrees(np.angle(L_[i]))
     assert phase_margin >= 45.0
+
+
+# ---------------------------------------------------------------- sensors and timing
+
+@pytest.mark.parametrize("mount, ratio", [(1, 19.0), (2, 1.0)])  # EncoderMount motorShaft, crank
+def test_encoders_report_the_nearest_count(controller_dir: str, mount: int, ratio: float) -> None:
+    """K_est is identified from the encoder readings: the nearest count of theta_R (resolution at the
+    crank 2 pi / (counts ratio)) and of psi (2 pi / counts), checked against the oracle's Eqs. 22, 27."""
+    counts_R, counts_psi = 512, 4096
+    res_R, res_psi = 2 * math.pi / (counts_R * ratio), 2 * math.pi / counts_psi
+    ctl = open_controller(controller_dir, mode=2, thetaSensor__counts=counts_R, thetaSensor__mount=mount,
+                          psiSensor__counts=counts_psi)
+    rng = np.random.default_rng(11)
+    seen_R, seen_psi = set(), set()
+    for th, psi in zip(rng.uniform(TH_MIN + 0.01, TH_MAX - 0.01, 200), rng.uniform(-0.1, 0.1, 200)):
+        ctl.set(theta_R=th, psi=psi)
+        ctl.step(TS)
+        q_th, q_psi = res_R * round(th / res_R), res_psi * round(psi / res_psi)
+        assert abs(q_th - th) <= 0.5 * res_R * (1 + 1e-9) and abs(q_psi - psi) <= 0.5 * res_psi * (1 + 1e-9)
+        assert ctl.get("K_est") == pytest.approx(o.stiffness(o.length(q_th), q_psi), rel=1e-12)
+        seen_R.add(q_th != th)
+        seen_psi.add(q_psi != psi)
+    assert seen_R == {True} and seen_psi == {True}  # the quantization actually acted
+    ctl.close()
+
+
+def test_coarse_encoder_changes_the_identified_stiffness_by_the_count_step(controller_dir: str) -> None:
+    """Guard against a vacuous quantizer: between two readings that fall within one coarse count the
+    identified stiffness does not change at all, while the ideal sensor sees the difference."""
+    res = 2 * math.pi / 360  # 360 counts per crank revolution: 1 deg steps
+    th = (135.0 + 0.1) * DEG
+    values = {}
+    for counts in (0, 360):
+        ctl = open_controller(controller_dir, mode=2, thetaSensor__counts=counts, thetaSensor__mount=2)
+        ks = []
+        for x in (th, th + 0.3 * DEG):
+            ctl.set(theta_R=x)
+            ctl.step(TS)
+            ks.append(ctl.get("K_est"))
+        values[counts] = ks
+        ctl.close()
+    assert values[360][0] == values[360][1] == pytest.approx(o.stiffness(o.length(135 * DEG), 0.0), rel=1e-12)
+    assert abs(values[0][0] - values[0][1]) > 5.0
+    assert abs(round(th / res) * res - 135 * DEG) < 1e-12
+
+
+@pytest.mark.parametrize("delay", [1, 3])
+def test_computation_delay_shifts_the_torque_by_whole_samples(controller_dir: str, delay: int) -> None:
+    """Open loop the controller's computation does not depend on what it outputs, so with a delay of d
+    samples tau_R at sample k is the undelayed tau_R of sample k - d, and 0 for k < d; the monitoring
+    outputs (e_theta, ...) are those of the computation at k, undelayed."""
+    for mode in (1, 2):
+        ref = run_scripted(controller_dir, TS, 0.3, mode=mode)
+        late = run_scripted(controller_dir, TS, 0.3, mode=mode, delaySamples=delay)
+        np.testing.assert_array_equal(late["tau_R"][delay:], ref["tau_R"][:-delay])
+        assert np.all(late["tau_R"][:delay] == 0.0)
+        np.testing.assert_array_equal(late["e_theta"], ref["e_theta"])
+        assert np.ptp(ref["tau_R"]) > 0.01

@@ -8,6 +8,9 @@
  *   set       = theta_ref + delta;  e_theta = set - theta_R            (e_theta of Eq. 32)
  * (mode 2: set = theta_R_cmd) and then a discrete PID (derivative on c set - theta_R, filtered),
  * saturation at +-tauMax and conditional-integration anti-windup gives tau_R.
+ * Sensors and timing: psi and theta_R are read through encoders (nearest count, psiSensor.counts and
+ * thetaSensor.counts; 0 = ideal), and the torque computed at sample k is output from sample
+ * k + delaySamples on (0 before the first computed torque arrives).
  * Timing convention: the sample at t_k reads the inputs present at t_k and its outputs are reported at
  * every communication point in (t_k, t_k+1]; a doStep(t, h) executes the instants in [t, t + h). */
 #include <math.h>
@@ -16,8 +19,19 @@
 #include "model_api.h"
 
 #define RAD2DEG 57.29577951308232
+#define TWO_PI 6.283185307179586
 
 static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
+
+/* An encoder of `counts` per revolution of a shaft turning `ratio` times per revolution of the measured
+ * angle reports the nearest count; counts = 0 is an ideal sensor (the value passes unchanged, bit for bit). */
+static double encoder(double x, int counts, double ratio)
+{
+    double res;
+    if (counts <= 0) return x;
+    res = TWO_PI / ((double)counts * ratio);
+    return res * floor(x / res + 0.5);
+}
 
 /* One sample instant: reads the inputs in inst->s.v, writes the outputs there and advances *m.
  * `preview` (initialization) computes the outputs without logging; the caller discards *m. */
@@ -25,20 +39,23 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
 {
     ModelVariables *v = &inst->s.v;
     const VsjGeometry *g = &m->geo;
-    double lo = v->crank_theta_R_min, hi = v->crank_theta_R_max, psi = v->psi, th = v->theta_R;
+    double lo = v->crank_theta_R_min, hi = v->crank_theta_R_max;
+    double psi = encoder(v->psi, v->psiSensor_counts, 1.0);
+    double th = encoder(v->theta_R, v->thetaSensor_counts,
+                        v->thetaSensor_mount == EncoderMount_motorShaft ? v->adjGear_ratio : 1.0);
     double K_lo, K_hi, K_t, slope, set, e, ed, u, u_sat, d_int;
     ModelStatus status = MODEL_OK;
     int limited, sat;
 
     if (!(cos(psi) > 0.0)) {
-        fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR, "t = %.9g s: input psi = %g rad is not in (-pi/2, pi/2)", t_k, psi);
+        fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR, "t = %.9g s: input psi = %g rad is not in (-pi/2, pi/2)", t_k, v->psi);
         return MODEL_ERROR;
     }
     v->K_est = vsj_stiffness_at_angle(g, th, psi, &slope);
     if (!isfinite(v->K_est) || !(slope < 0.0)) {
         fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR,
                 "t = %.9g s: input theta_R = %g rad (%g deg) is outside the domain of Eq. 24/27 for this geometry",
-                t_k, th, th * RAD2DEG);
+                t_k, v->theta_R, v->theta_R * RAD2DEG);
         return MODEL_ERROR;
     }
     /* Reachable range at the measured deflection: l(theta_R) rises, so K falls, with theta_R. */
@@ -82,7 +99,14 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
     }
     v->theta_R_set = set;
     v->e_theta = e;
-    v->tau_R = u_sat;
+    if (v->delaySamples > 0) {
+        /* Slot k mod d holds the torque of sample k - d (0 while k < d): output it, store this one. */
+        int slot = (int)(m->k_next % v->delaySamples);
+        v->tau_R = m->tau_pipe[slot];
+        m->tau_pipe[slot] = u_sat;
+    } else {
+        v->tau_R = u_sat;
+    }
     v->saturated = sat;
     if (!preview && sat != m->was_saturated)
         fmu_log(inst, MODEL_OK, LOG_EVENTS, "t = %.9g s: tau_R %s (PID output %g N.m, limit %g N.m)", t_k,

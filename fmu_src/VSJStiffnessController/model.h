@@ -3,6 +3,9 @@
 
 #include "vsj_physics.h"
 
+/* Longest computation delay (parameter delaySamples, max in model.toml) the torque pipeline holds. */
+#define DELAY_MAX 16
+
 /* Discrete controller state between sample instants: plain data, so getting and setting the FMU state is a copy. */
 typedef struct {
     VsjGeometry geo;
@@ -11,6 +14,7 @@ typedef struct {
     double deriv;        /* filtered PID derivative term (N.m) */
     double ed_prev;      /* c theta_R_set - theta_R at the previous sample */
     double dtheta;       /* integrating stiffness-error correction added to theta_R_ref (rad) */
+    double tau_pipe[DELAY_MAX]; /* torques computed but not yet applied: slot k mod delaySamples holds sample k - d */
     int limit_logged;    /* the K_ref range warning is issued once per instance */
     int was_saturated;   /* for LOG_EVENTS messages on saturation changes */
 } ModelInternal;
