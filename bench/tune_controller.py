@@ -39,10 +39,10 @@ from vsj_cosim.master import Result, run_scenario  # noqa: E402
 from vsj_cosim.metrics import step_response, tracking  # noqa: E402
 from vsj_cosim.scenario import load_scenario  # noqa: E402
 
-STEP_SCENARIO = ROOT / "scenarios" / "paper_step.toml"
-SINE_SCENARIO = ROOT / "scenarios" / "paper_sine.toml"
+SCENARIOS = ROOT / "scenarios"
 CONTROLLER_TOML = ROOT / "fmu_src" / "VSJStiffnessController" / "model.toml"
 PLANT_TOML = ROOT / "fmu_src" / "VSJPlant" / "model.toml"
+GAIN_SETS = ROOT / "fmu_src" / "VSJStiffnessController" / "gain_sets.toml"
 FMUS = ["VSJPlant", "VSJStiffnessController", "VSJSignal"]
 TUNED = ("pid.Kp", "pid.Ki", "pid.Kd", "pid.Tf")
 STEP_HEIGHT = math.radians(10.0)
@@ -52,10 +52,7 @@ PAPER_STEP = {"overshoot": 0.103, "rise_time": 0.0299, "settling_time": 0.329}  
 MIN_PHASE_MARGIN = 47.0       # deg
 MAX_MS = 1.6
 MAX_MS_EXTRA_DELAY = 2.4
-# Step-metric margins inside the paper's figures (5.3), and the weights of the penalties beyond them.
-MAX_OVERSHOOT = 8.0           # %
-MAX_RISE = 0.025              # s
-MAX_SETTLING = 0.25           # s
+# Step-metric limits and the weights of the penalties beyond them (per drive, see Drive).
 W_OVERSHOOT, W_RISE, W_SETTLING = 0.5, 100.0, 10.0          # per %, per s, per s
 W_MS, W_PM, W_MS_EXTRA_DELAY = 10.0, 0.2, 10.0               # per unit, per deg, per unit
 LINEAR_REJECT = 2.0           # linear penalty above which the simulations are skipped (clearly bad gains)
@@ -66,6 +63,39 @@ START_TF = 9e-4               # s: derivative filter of the start point
 
 
 # ----------------------------------------------------------------------------------------- model data
+
+@dataclass(frozen=True)
+class Drive:
+    """What a gain set is tuned for: its scenarios, the step limits of its cost and the computation delay
+    (samples) of its controller, which the linear constraints include."""
+    name: str
+    step: Path
+    sine: Path
+    max_overshoot: float      # %
+    max_rise: float           # s
+    max_settling: float       # s
+    delay: int
+    scenario_order: bool      # couple in the files' own order (else controller, plant, signals)
+    max_ms: float = MAX_MS                    # peak sensitivity with the controller's own delay ...
+    max_ms_extra: float = MAX_MS_EXTRA_DELAY  # ... and with one sample more (a Jacobi master)
+    min_pm: float = MIN_PHASE_MARGIN          # deg, with the controller's own delay
+
+
+# ideal-fast: margins inside the paper's figures (docs/controller.md 5.1); tuned in the harness's order.
+IDEAL = Drive("ideal", SCENARIOS / "paper_step.toml", SCENARIOS / "paper_sine.toml", 8.0, 0.025, 0.25, 0, False)
+# rated: the shipped rated_* files (encoders, 1 sample delay). A 10 deg step cannot rise faster than
+# about 55 ms at the 2.56 rad/s no-load speed of the crank, so only overshoot and settling are asked for.
+# Its loop already has one sample of delay, which costs phase: PM >= 35 deg and Ms <= 2.5 with it, Ms <= 4
+# with two samples (a Jacobi master). At 47 deg / 1.6 / 2.4 the best sine error is 1.18 %, at 40 deg / 2.2 /
+# 3.2 it is 0.95 %: the 1 % requirement and the margins pull against each other.
+RATED = Drive("rated", SCENARIOS / "rated_step.toml", SCENARIOS / "rated_sine.toml", 5.0, 0.07, 0.2, 1, True,
+              max_ms=2.5, max_ms_extra=4.0, min_pm=35.0)
+DRIVES = {d.name: d for d in (IDEAL, RATED)}
+
+def gain_sets() -> dict[str, dict]:
+    """The shipped gain sets (ideal-fast, paper, rated) by name, each with its `drive`."""
+    return tomllib.loads(GAIN_SETS.read_text(encoding="utf-8"))
+
 
 def toml_starts(path: Path) -> dict[str, float]:
     """name -> start value of every [[variable]] of a model.toml that has one."""
@@ -84,6 +114,11 @@ class Gains:
     def shipped(cls) -> "Gains":
         s = toml_starts(CONTROLLER_TOML)
         return cls(*(float(s[name]) for name in TUNED))
+
+    @classmethod
+    def from_set(cls, name: str) -> "Gains":
+        s = gain_sets()[name]
+        return cls(*(float(s[k]) for k in TUNED))
 
     def overrides(self) -> list[str]:
         return [f"controller.{name}={value!r}" for name, value in zip(TUNED, self.values())]
@@ -162,10 +197,11 @@ def margins(g: Gains, crank: Crank, extra_delay: int = 0) -> Margins:
     return Margins(wc, pm, gm, dm, float(np.max(1 / np.abs(1 + L))))
 
 
-def linear_penalty(m: Margins, m_delay: Margins) -> float:
+def linear_penalty(m: Margins, m_delay: Margins, max_ms: float = MAX_MS,
+                   max_ms_extra: float = MAX_MS_EXTRA_DELAY, min_pm: float = MIN_PHASE_MARGIN) -> float:
     pm = m.phase_margin if m.phase_margin == m.phase_margin else 0.0  # no crossover: no margin
-    return (W_MS * max(0.0, m.Ms - MAX_MS) + W_PM * max(0.0, MIN_PHASE_MARGIN - pm)
-            + W_MS_EXTRA_DELAY * max(0.0, m_delay.Ms - MAX_MS_EXTRA_DELAY))
+    return (W_MS * max(0.0, m.Ms - max_ms) + W_PM * max(0.0, min_pm - pm)
+            + W_MS_EXTRA_DELAY * max(0.0, m_delay.Ms - max_ms_extra))
 
 
 # --------------------------------------------------------------------------------- closed-loop runs
@@ -175,6 +211,7 @@ class Runner:
     """Runs the two scenarios with given gains; `scenario_order` keeps the files' own Gauss-Seidel order."""
     scenario_order: bool = False
     warnings: int = 0
+    drive: Drive = IDEAL
 
     def _run(self, path: Path, overrides: list[str]) -> Result:
         probe = load_scenario(path, build=False)  # only for its instance names
@@ -188,11 +225,11 @@ class Runner:
         self.warnings += 1  # anything the master logs (FMU warnings, fallbacks); none are expected here
 
     def step(self, g: Gains, height: float) -> dict[str, float]:
-        r = self._run(STEP_SCENARIO, [*g.overrides(), f"cmd.stepHeight={height!r}"])
+        r = self._run(self.drive.step, [*g.overrides(), f"cmd.stepHeight={height!r}"])
         return step_response(r.time, r.values["plant.theta_R"], r.values["cmd.y"], band=0.02)
 
     def sine(self, g: Gains) -> dict[str, float]:
-        r = self._run(SINE_SCENARIO, g.overrides())
+        r = self._run(self.drive.sine, g.overrides())
         return tracking(r.time, r.values["plant.K"], r.values["kref.y"], from_time=r.time[0])
 
 
@@ -216,7 +253,9 @@ class Objective:
         return cost
 
     def cost(self, g: Gains) -> float:
-        pen = linear_penalty(margins(g, self.crank), margins(g, self.crank, 1))
+        d = self.runner.drive
+        pen = linear_penalty(margins(g, self.crank, d.delay), margins(g, self.crank, d.delay + 1), d.max_ms,
+                             d.max_ms_extra, d.min_pm)
         if pen > LINEAR_REJECT:
             return REJECTED_COST + pen
         try:
@@ -229,8 +268,8 @@ class Objective:
         settle = max(1.0 if math.isnan(s["settling_time"]) else min(s["settling_time"], 1.0) for s in steps)
         if math.isnan(rise):
             return FAILED_COST
-        return (mean + pen + W_OVERSHOOT * max(0.0, ov - MAX_OVERSHOOT) + W_RISE * max(0.0, rise - MAX_RISE)
-                + W_SETTLING * max(0.0, settle - MAX_SETTLING))
+        return (mean + pen + W_OVERSHOOT * max(0.0, ov - d.max_overshoot) + W_RISE * max(0.0, rise - d.max_rise)
+                + W_SETTLING * max(0.0, settle - d.max_settling))
 
 
 def optimize(start: Gains, runner: Runner, crank: Crank, max_evaluations: int) -> Gains:
@@ -254,29 +293,30 @@ def ms(x: float) -> str:
 def report(g: Gains, runner: Runner, crank: Crank) -> None:
     up, down = runner.step(g, STEP_HEIGHT), runner.step(g, -STEP_HEIGHT)
     sine = runner.sine(g)
-    m, md = margins(g, crank), margins(g, crank, 1)
+    delay = runner.drive.delay
+    m, md = margins(g, crank, delay), margins(g, crank, delay + 1)
     coupling = "scenario files' order" if runner.scenario_order else "controller, plant, signals (as tuned)"
     print(f"gains: pid.Kp = {g.Kp:g}, pid.Ki = {g.Ki:g}, pid.Kd = {g.Kd:g}, pid.Tf = {g.Tf:g} "
           f"(pid.c, corr.* as in model.toml)")
     print(f"closed loop: VSJPlant + VSJStiffnessController + VSJSignal, Gauss-Seidel {coupling}, h = 1 ms\n")
-    print(f"{'crank step from 135 deg (paper_step)':40s}{'+10 deg':>10s}{'-10 deg':>10s}{'paper Fig. 18':>15s}")
+    print(f"{f'crank step from 135 deg ({runner.drive.step.stem})':40s}{'+10 deg':>10s}{'-10 deg':>10s}{'paper Fig. 18':>15s}")
     for key, label, show in (("overshoot", "overshoot", lambda x: f"{100 * x:.2f} %"),
                              ("rise_time", "rise time 10-90 %", ms), ("settling_time", "settling time 2 %", ms)):
         print(f"  {label:38s}{show(up[key]):>10s}{show(down[key]):>10s}{show(PAPER_STEP[key]):>15s}")
-    print(f"\n{'stiffness tracking (paper_sine, R_e seed 7)':40s}{'mean':>10s}{'RMS':>10s}{'max':>10s}")
+    print(f"\n{f'stiffness tracking ({runner.drive.sine.stem}, R_e seed 7)':40s}{'mean':>10s}{'RMS':>10s}{'max':>10s}")
     errors = "".join(f"{100 * sine[k]:>8.3f} %" for k in ("mean", "rms", "max"))
     print(f"  {'|K - K_ref| / K_ref over 2 s':38s}{errors}")
     print(f"\nlinear margins (ZOH crank J = {crank.J:.3g} kg.m2, B = {crank.B:.4g} N.m.s/rad, Ts = {crank.Ts:g} s)")
     print(f"{'':42s}{'value':>10s}{'constraint':>18s}")
     rows = (("crossover", f"{m.crossover:.0f} rad/s", ""),
-            ("phase margin", f"{m.phase_margin:.1f} deg", check(m.phase_margin >= MIN_PHASE_MARGIN,
-                                                               f">= {MIN_PHASE_MARGIN:g}")),
+            ("phase margin", f"{m.phase_margin:.1f} deg", check(m.phase_margin >= runner.drive.min_pm,
+                                                               f">= {runner.drive.min_pm:g}")),
             ("gain margin", f"{m.gain_margin:.1f} dB", ""),
             ("delay margin", f"{m.delay_margin:.2f} smp", ""),
-            ("Ms", f"{m.Ms:.4f}", check(m.Ms <= MAX_MS, f"<= {MAX_MS:g}")),
+            ("Ms", f"{m.Ms:.4f}", check(m.Ms <= runner.drive.max_ms, f"<= {runner.drive.max_ms:g}")),
             ("phase margin, one extra sample of delay", f"{md.phase_margin:.1f} deg", ""),
-            ("Ms, one extra sample of delay", f"{md.Ms:.4f}", check(md.Ms <= MAX_MS_EXTRA_DELAY,
-                                                                    f"<= {MAX_MS_EXTRA_DELAY:g}")))
+            ("Ms, one extra sample of delay", f"{md.Ms:.4f}", check(md.Ms <= runner.drive.max_ms_extra,
+                                                                    f"<= {runner.drive.max_ms_extra:g}")))
     for label, value, constraint in rows:
         print(f"  {label:40s}{value:>10s}{constraint:>18s}")
     print(f"\ncost (the objective of --optimize): {Objective(runner, crank).cost(g):.4f}")
@@ -316,16 +356,24 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     action = parser.add_mutually_exclusive_group()
     action.add_argument("--evaluate", action="store_true", help="evaluate the gains in model.toml (default)")
+    action.add_argument("--gain-set", choices=sorted(gain_sets()), help="evaluate a set of gain_sets.toml on its drive")
     action.add_argument("--optimize", action="store_true", help="Nelder-Mead from --start, then evaluate the best")
     parser.add_argument("--start", type=parse_start, help="Kp,Ki,Kd,Tf to start from (default: pole placement "
                         f"(s + {POLE_PLACEMENT_W:g})^3, Tf = {START_TF:g} s)")
     parser.add_argument("--max-evaluations", type=int, default=250, help="bound on cost evaluations (default 250)")
     parser.add_argument("--scenario-order", action="store_true",
                         help="couple in the scenario files' own order (signals stepped first) instead of the tuning's")
+    parser.add_argument("--drive", choices=sorted(DRIVES), default="ideal",
+                        help="what --optimize tunes for: ideal (paper_step/paper_sine, the ideal-fast set) or rated "
+                        "(rated_step/rated_sine: rated drive, encoders, 1 sample delay)")
     args = parser.parse_args(argv)
+    if args.gain_set:
+        args.drive = gain_sets()[args.gain_set]["drive"]
+    drive = DRIVES[args.drive]
     started = time.perf_counter()
     fmubuild.build_all(FMUS, log=lambda msg: print(msg, file=sys.stderr))
-    runner, crank = Runner(scenario_order=args.scenario_order), Crank.nominal()
+    runner = Runner(scenario_order=args.scenario_order or drive.scenario_order, drive=drive)
+    crank = Crank.nominal()
     if args.optimize:
         best = optimize(args.start or crank.pole_placement(POLE_PLACEMENT_W, START_TF), runner, crank,
                         args.max_evaluations)
@@ -334,7 +382,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\nbest gains for {CONTROLLER_TOML.relative_to(ROOT)} (4 digits):\n{model_toml_lines(ship)}\n")
         report(ship, runner, crank)
     else:
-        report(Gains.shipped(), runner, crank)
+        report(Gains.from_set(args.gain_set) if args.gain_set else Gains.shipped(), runner, crank)
     print(f"\n(build check and runs: {time.perf_counter() - started:.1f} s)")
     return 0
 

@@ -207,3 +207,19 @@ def test_closed_loop_barely_depends_on_a_finer_communication_step(fmus: dict[str
     # tau_R of the fine run over [k Ts, (k+1) Ts) is the sample-k torque: compare at the sample instants
     np.testing.assert_allclose(fine.tau_R[:-1:4], base.tau_R[:-1], rtol=0, atol=1e-4)
     assert tracking_errors(fine)[0] == pytest.approx(tracking_errors(base)[0], abs=0.01)
+
+
+# ---------------------------------------------------------------- Fig. 18 with the `paper` gain set, through the CLI
+
+def test_paper_step_reproduces_fig_18(tmp_path) -> None:
+    """scenarios/paper_step.toml (the `paper` gain set, ideal drive) shows Fig. 18's overshoot, rise and
+    settling time within 10 % each, as `vsj-cosim run` reports them in metrics.json."""
+    import json
+
+    from conftest import ROOT
+    from vsj_cosim.cli import main
+    assert main(["run", str(ROOT / "scenarios" / "paper_step.toml"), "--out", str(tmp_path), "--no-plot"]) == 0
+    data = json.loads((tmp_path / "metrics.json").read_text())
+    m = next(x["values"] for x in data["metrics"] if x["kind"] == "step")
+    for key, paper in (("overshoot", 0.103), ("rise_time", 0.0299), ("settling_time", 0.329)):
+        assert abs(m[key] - paper) <= 0.1 * paper, (key, m[key], paper)

@@ -322,3 +322,57 @@ def test_computation_delay_shifts_the_torque_by_whole_samples(controller_dir: st
         assert np.all(late["tau_R"][:delay] == 0.0)
         np.testing.assert_array_equal(late["e_theta"], ref["e_theta"])
         assert np.ptp(ref["tau_R"]) > 0.01
+
+
+def test_slew_rate_limits_the_set_point_and_nothing_else(controller_dir: str) -> None:
+    """A 10 deg command step: the set point ramps by exactly slewRate Ts per sample until it reaches the
+    command; with slewRate = 0 it jumps at once."""
+    rate, th0, cmd = 2.0, 135 * DEG, 145 * DEG
+    for slew in (0.0, rate):
+        ctl = open_controller(controller_dir, mode=2, theta_R=th0, theta_R_cmd=th0, slewRate=slew)
+        sets = []
+        for k in range(120):
+            ctl.set(theta_R_cmd=th0 if k < 10 else cmd)
+            ctl.step(TS)
+            sets.append(ctl.get("theta_R_set"))
+        ctl.close()
+        sets = np.array(sets)
+        assert np.all(sets[:10] == th0)
+        if slew == 0.0:
+            assert np.all(sets[10:] == cmd)
+        else:
+            n_ramp = int(math.ceil((cmd - th0) / (rate * TS)))  # 88 samples
+            np.testing.assert_allclose(np.diff(sets[9:10 + n_ramp - 1]), rate * TS, rtol=1e-9)
+            assert np.all(sets[10 + n_ramp:] == cmd) and sets[10 + n_ramp - 2] < cmd
+
+
+# ---------------------------------------------------------------- shipped gain sets
+
+GAIN_SETS = Path(__file__).resolve().parents[1] / "fmu_src" / "VSJStiffnessController" / "gain_sets.toml"
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+# scenario file -> the gain set its controller must use exactly (None: the FMU's defaults, ideal-fast)
+SCENARIO_GAINS = {"paper_sine": None, "paper_random": None, "paper_step": "paper", "rated_sine": "rated",
+                  "rated_random": "rated", "rated_step": "rated"}
+
+
+def test_model_defaults_are_the_ideal_fast_set(controller_dir: str) -> None:
+    import tomllib
+    sets = tomllib.loads(GAIN_SETS.read_text())
+    assert set(sets) == {"ideal-fast", "paper", "rated"}
+    g = default_gains(controller_dir)
+    assert {k: v for k, v in sets["ideal-fast"].items() if k.startswith("pid.")} == {
+        k: g[k] for k in ("pid.Kp", "pid.Ki", "pid.Kd", "pid.Tf")}
+    assert {s["drive"] for s in sets.values()} == {"ideal", "rated"}
+
+
+@pytest.mark.parametrize("scenario", sorted(SCENARIO_GAINS))
+def test_scenarios_use_a_shipped_gain_set_exactly(scenario: str) -> None:
+    import tomllib
+    sets = tomllib.loads(GAIN_SETS.read_text())
+    params = tomllib.loads((SCENARIOS / f"{scenario}.toml").read_text())["instances"]["controller"]["parameters"]
+    name = SCENARIO_GAINS[scenario]
+    if name is None:
+        assert not any(k.startswith("pid.") for k in params), params
+    else:
+        keys = ("pid.Kp", "pid.Ki", "pid.Kd", "pid.Tf", "slewRate")
+        assert {k: params.get(k, 0.0) for k in keys} == {k: sets[name].get(k, 0.0) for k in keys}

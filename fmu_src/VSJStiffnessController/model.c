@@ -10,7 +10,8 @@
  * saturation at +-tauMax and conditional-integration anti-windup gives tau_R.
  * Sensors and timing: psi and theta_R are read through encoders (nearest count, psiSensor.counts and
  * thetaSensor.counts; 0 = ideal), and the torque computed at sample k is output from sample
- * k + delaySamples on (0 before the first computed torque arrives).
+ * k + delaySamples on (0 before the first computed torque arrives). slewRate > 0 limits how fast the set
+ * point moves (from sample 1 on), so that a speed-limited drive is not asked for more than it can give.
  * Timing convention: the sample at t_k reads the inputs present at t_k and its outputs are reported at
  * every communication point in (t_k, t_k+1]; a doStep(t, h) executes the instants in [t, t + h). */
 #include <math.h>
@@ -77,6 +78,11 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
     v->e_K = K_t - v->K_est;
 
     set = v->mode == ControlMode_stiffness ? clamp(v->theta_R_ref + m->dtheta, lo, hi) : clamp(v->theta_R_cmd, lo, hi);
+    if (v->slewRate > 0.0 && !(preview || m->k_next == 0)) {
+        double dmax = v->slewRate * v->Ts;
+        set = clamp(set, m->set_prev - dmax, m->set_prev + dmax);
+    }
+    m->set_prev = set;
     e = set - th;
     ed = v->pid_c * set - th;
     if (preview || m->k_next == 0) m->ed_prev = ed; /* no derivative kick from an undefined past */

@@ -13,6 +13,7 @@ typedef struct {
     double integ;        /* PID integral term (N.m), forward Euler */
     double deriv;        /* filtered PID derivative term (N.m) */
     double ed_prev;      /* c theta_R_set - theta_R at the previous sample */
+    double set_prev;     /* theta_R_set of the previous sample, for the slew-rate limit */
     double dtheta;       /* integrating stiffness-error correction added to theta_R_ref (rad) */
     double tau_pipe[DELAY_MAX]; /* torques computed but not yet applied: slot k mod delaySamples holds sample k - d */
     int limit_logged;    /* the K_ref range warning is issued once per instance */

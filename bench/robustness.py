@@ -1,0 +1,151 @@
+"""Robustness study of the stiffness controller (issue 10, item 6): writes docs/robustness.md.
+
+    python bench/robustness.py [--seeds 8] [--jobs 2] [--keep DIR] [--out docs/robustness.md]
+
+Every run goes through the command line, `vsj-cosim run FILE --set ... --out DIR --no-plot`, in at most
+`--jobs` concurrent subprocesses; figures are read back from each run's metrics.json and results.csv.
+For each gain set (`paper`, `rated`) and each case of bench/robustness_cases.py: the sine reference
+(rated_sine), the random reference over `--seeds` seeds (rated_random with kref.seed = s and
+dist.seed = 100 + s, the crank starting at the angle of K_ref(0), found by a one-step probe run that reads
+the controller's feed-forward angle), and the +10 deg crank step (rated_step). Then stiffness tracking while
+the joint moves (scenarios/robustness/moving_sine.toml), nominal and all-realistic.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import robustness_cases as rc  # noqa: E402
+import robustness_report as report  # noqa: E402
+
+CLI = Path(sys.executable).parent / "vsj-cosim"
+
+
+@dataclass(frozen=True)
+class Job:
+    key: tuple
+    scenario: Path
+    overrides: tuple[str, ...]
+    stop_time: float | None = None
+
+
+@dataclass
+class Outcome:
+    metrics: dict[str, dict[str, float]]
+    columns: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+def run(job: Job, work: Path, columns: tuple[str, ...] = ()) -> Outcome:
+    out = work / "_".join(str(k).replace(" ", "") for k in job.key)[:150]
+    cmd = [str(CLI), "run", str(job.scenario), "--out", str(out), "--no-plot"]
+    for o in job.overrides:
+        cmd += ["--set", o]
+    if job.stop_time is not None:
+        cmd += ["--stop-time", repr(job.stop_time)]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()[-400:]}")
+    data = json.loads((out / "metrics.json").read_text())
+    metrics = {m["kind"]: m["values"] for m in data["metrics"]}
+    cols = {}
+    if columns:
+        header = (out / "results.csv").read_text().splitlines()[0].split(",")
+        names = [h.split(" [")[0] for h in header]
+        table = np.loadtxt(out / "results.csv", delimiter=",", skiprows=1, ndmin=2)
+        cols = {c: table[:, names.index(c)] for c in ("time", *columns) if c in names}
+    return Outcome(metrics, cols)
+
+
+def run_all(jobs: list[Job], work: Path, n: int, label: str, columns: tuple[str, ...] = ()) -> dict[tuple, Outcome]:
+    done: dict[tuple, Outcome] = {}
+    started = time.perf_counter()
+    with ThreadPoolExecutor(max_workers=n) as pool:  # each thread waits on one vsj-cosim process
+        futures = {pool.submit(run, j, work, columns): j for j in jobs}
+        for i, f in enumerate(futures, 1):
+            done[futures[f].key] = f.result()
+            if i % 20 == 0 or i == len(jobs):
+                print(f"  {label}: {i}/{len(jobs)} runs ({time.perf_counter() - started:.0f} s)", flush=True)
+    return done
+
+
+def start_angles(seeds: list[int], work: Path, n: int) -> dict[int, tuple[float, float]]:
+    """seed -> (K_ref(0), crank angle of K_ref(0)) from a one-step run: the controller's feed-forward angle
+    theta_R_ref at t = 0 is the inverse of Eqs. 22/27 at K_ref(0) and psi = 0 (the joint starts at rest)."""
+    jobs = [Job(("probe", s), rc.BASES["random"], (f"kref.seed={s}",), 1e-3) for s in seeds]
+    out = run_all(jobs, work, n, "start angles", ("kref.y", "controller.theta_R_ref"))
+    return {s: (float(out[("probe", s)].columns["kref.y"][0]), float(out[("probe", s)].columns["controller.theta_R_ref"][0]))
+            for s in seeds}
+
+
+def random_overrides(seed: int, k0: float, th0: float) -> tuple[str, ...]:
+    return (f"kref.seed={seed}", f"dist.seed={100 + seed}", f"controller.K_ref={k0!r}", f"controller.theta_R={th0!r}",
+            f"plant.theta_R_start={th0!r}")
+
+
+def study_jobs(seeds: list[int], starts: dict[int, tuple[float, float]]) -> list[Job]:
+    jobs = []
+    for gs in rc.STUDIED_SETS:
+        base = (*rc.gain_overrides(gs), *rc.NOMINAL)
+        for i, case in enumerate(rc.cases()):
+            o = (*base, *case.overrides)
+            jobs.append(Job((gs, i, "sine"), rc.BASES["sine"], o))
+            jobs.append(Job((gs, i, "step"), rc.BASES["step"], o))
+            jobs += [Job((gs, i, "random", s), rc.BASES["random"], (*o, *random_overrides(s, *starts[s])))
+                     for s in seeds]
+    return jobs
+
+
+def moving_jobs() -> list[Job]:
+    realistic = next(c for c in rc.cases() if c.group == "all")
+    return [Job(("moving", gs, name), rc.MOVING, (*rc.gain_overrides(gs), *rc.NOMINAL, *extra))
+            for gs in rc.STUDIED_SETS for name, extra in (("nominal", ()), ("realistic", realistic.overrides))]
+
+
+def ci95(x: list[float]) -> tuple[float, float]:
+    a = np.asarray(x)
+    return float(a.mean()), float(stats.t.ppf(0.975, len(a) - 1) * a.std(ddof=1) / math.sqrt(len(a)))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=8, help="random references per case (default 8)")
+    parser.add_argument("--jobs", type=int, default=2, help="concurrent vsj-cosim processes (default 2)")
+    parser.add_argument("--keep", type=Path, help="keep every run's output folder here (default: a removed temp dir)")
+    parser.add_argument("--out", type=Path, default=rc.ROOT / "docs" / "robustness.md")
+    args = parser.parse_args(argv)
+    if args.seeds < 2:
+        parser.error("--seeds must be at least 2 (a confidence interval needs two)")
+    started = time.perf_counter()
+    work = args.keep or Path(tempfile.mkdtemp(prefix="vsj-robustness-"))
+    work.mkdir(parents=True, exist_ok=True)
+    try:
+        subprocess.run([str(CLI), "build"], check=True, capture_output=True)
+        seeds = list(range(1, args.seeds + 1))
+        starts = start_angles(seeds, work, args.jobs)
+        res = run_all(study_jobs(seeds, starts), work, args.jobs, "cases", ("kref.y",))
+        moving = run_all(moving_jobs(), work, args.jobs, "moving joint",
+                         ("plant.phi_2", "plant.w_2", "plant.psi", "plant.tau_J"))
+    finally:
+        if args.keep is None:
+            shutil.rmtree(work, ignore_errors=True)
+    text = report.markdown(res, moving, seeds, ci95, time.perf_counter() - started, args)
+    args.out.write_text(text, encoding="utf-8")
+    print(f"wrote {args.out} ({time.perf_counter() - started:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
