@@ -59,7 +59,8 @@ def run(job: Job, work: Path, columns: tuple[str, ...] = ()) -> Outcome:
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()[-400:]}")
     data = json.loads((out / "metrics.json").read_text())
-    metrics = {m["kind"]: m["values"] for m in data["metrics"]}
+    # metrics.json writes NaN (e.g. a step that never settles) as null
+    metrics = {m["kind"]: {k: math.nan if v is None else v for k, v in m["values"].items()} for m in data["metrics"]}
     cols = {}
     if columns:
         header = (out / "results.csv").read_text().splitlines()[0].split(",")

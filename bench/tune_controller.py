@@ -1,7 +1,12 @@
 """Reproduce the tuning of the stiffness controller's default PID gains (docs/controller.md, section 5).
 
     python bench/tune_controller.py [--evaluate]            # the shipped defaults: metrics, paper bounds, margins
-    python bench/tune_controller.py --optimize [--start Kp,Ki,Kd,Tf] [--max-evaluations 250]
+    python bench/tune_controller.py --optimize [--start Kp,Ki,Kd,Tf] [--max-evaluations 250] [--drive rated]
+    python bench/tune_controller.py --gain-set rated        # a set of gain_sets.toml, on its drive
+
+--drive rated tunes the `rated` set on scenarios/rated_step.toml and rated_sine.toml (rated drive, encoders,
+one sample of delay, set point slew-limited; see Drive below for its limits); the `paper` set has its own
+script, bench/pid_tuner.py.
 
 Both modes build the FMUs (fmubuild.build_all) and run the closed loop with the project's master on
 scenarios/paper_step.toml (+-10 deg crank steps, controller mode 2) and scenarios/paper_sine.toml

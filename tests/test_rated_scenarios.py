@@ -1,0 +1,120 @@
+"""The shipped rated_* scenarios (the joint as built: rated adjustment drive, encoders, one sample of delay,
+the `rated` gain set) run through the CLI: tracking bounds, and the drive's limits read back from the
+recorded outputs against the envelope recomputed here from the plant's parameters (model.toml)."""
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from vsj_cosim.cli import main
+from vsj_cosim.results import read_csv
+
+SCEN = ROOT / "scenarios"
+PLANT = {v["name"]: v.get("start") for v in
+         tomllib.loads((ROOT / "fmu_src" / "VSJPlant" / "model.toml").read_text())["variable"]}
+W_NO_LOAD = PLANT["adjMotor.w_noLoad"]  # rad/s at the motor shaft
+W_RATED = PLANT["adjMotor.w_rated"]
+TAU_RATED = PLANT["adjMotor.tau_rated"]  # at the motor shaft (ratingAt = motorShaft, the default)
+TAU_MAX = PLANT["adjMotor.currentLimit"] * TAU_RATED
+TAU_STALL = TAU_RATED * W_NO_LOAD / (W_NO_LOAD - W_RATED)
+N_R = PLANT["adjGear.ratio"]
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory) -> dict[str, Path]:
+    out = {}
+    for name in ("rated_sine", "rated_random", "rated_step"):
+        folder = tmp_path_factory.mktemp(name)
+        assert main(["run", str(SCEN / f"{name}.toml"), "--out", str(folder), "--no-plot"]) == 0
+        out[name] = folder
+    return out
+
+
+def metric(folder: Path, kind: str) -> dict[str, float]:
+    data = json.loads((folder / "metrics.json").read_text())
+    return next(m["values"] for m in data["metrics"] if m["kind"] == kind)
+
+
+def test_scenarios_are_the_joint_as_built() -> None:
+    for name in ("rated_sine", "rated_random", "rated_step"):
+        sc = tomllib.loads((SCEN / f"{name}.toml").read_text())
+        plant, ctl = sc["instances"]["plant"]["parameters"], sc["instances"]["controller"]["parameters"]
+        assert plant["adjMotor.drive"] == 2 and plant.get("adjGear.sensorAt", 1) == 1  # rated, measured at motor
+        assert ctl["delaySamples"] == 1 and ctl["thetaSensor.counts"] > 0 and ctl["psiSensor.counts"] > 0
+        assert {"from": "plant.theta_R_meas", "to": "controller.theta_R"} in sc["connections"]
+        assert any("differ" in n or "Not the paper" in n for n in sc["notes"])
+    for name, paper in (("rated_sine", "paper_sine"), ("rated_random", "paper_random")):
+        ours, theirs = (tomllib.loads((SCEN / f"{n}.toml").read_text())["instances"] for n in (name, paper))
+        assert ours.keys() == theirs.keys()
+        assert ours["kref"] == theirs["kref"] and ours["dist"] == theirs["dist"]  # same signals, same names
+
+
+def test_rated_sine_tracks_within_one_percent(runs: dict[str, Path]) -> None:
+    m = metric(runs["rated_sine"], "tracking")
+    assert m["mean"] < 0.01, m
+    assert m["max"] < 0.05, m
+
+
+def test_rated_random_tracks_within_two_percent(runs: dict[str, Path]) -> None:
+    m = metric(runs["rated_random"], "tracking")
+    assert m["mean"] < 0.02, m
+    _t, v, _u = read_csv(runs["rated_random"] / "results.csv")
+    assert np.std(v["kref.y"]) > 40.0  # a reference that moves
+
+
+@pytest.mark.parametrize("name", ["rated_sine", "rated_random", "rated_step"])
+def test_drive_stays_in_its_envelope(runs: dict[str, Path], name: str) -> None:
+    """Recorded at every communication point: |w_Rm| below the no-load speed, the delivered torque tau_Rm
+    inside [tau_Rm_min, tau_Rm_max], and that envelope equal to min(tau_max, tau_stall (1 -+ w/w0))."""
+    _t, v, _u = read_csv(runs[name] / "results.csv")
+    w, tau = v["plant.w_Rm"], v["plant.tau_Rm"]
+    assert np.abs(w).max() < W_NO_LOAD
+    np.testing.assert_allclose(v["plant.tau_Rm_max"], np.minimum(TAU_MAX, TAU_STALL * (1 - w / W_NO_LOAD)),
+                               rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(v["plant.tau_Rm_min"], -np.minimum(TAU_MAX, TAU_STALL * (1 + w / W_NO_LOAD)),
+                               rtol=1e-9, atol=1e-12)
+    assert np.all(tau <= v["plant.tau_Rm_max"] + 1e-12) and np.all(tau >= v["plant.tau_Rm_min"] - 1e-12)
+    assert np.abs(tau).max() <= TAU_MAX + 1e-12
+
+
+def test_step_rise_time_is_consistent_with_the_speed_limit(runs: dict[str, Path]) -> None:
+    """The crank cannot turn faster than w_noLoad / N_R, so 10 -> 90 % of the step takes at least
+    0.8 h N_R / w_noLoad; the rated gains (set point slewed at the rated speed) come within 20 % of it."""
+    m = metric(runs["rated_step"], "step")
+    bound = 0.8 * abs(m["step_size"]) * N_R / W_NO_LOAD
+    assert bound <= m["rise_time"] <= 1.2 * bound, (m, bound)
+    assert m["overshoot"] < 0.06 and m["settling_time"] < 0.2, m
+    t, v, _u = read_csv(runs["rated_step"] / "results.csv")
+    crank_speed = np.abs(np.diff(v["plant.theta_R"]) / np.diff(t))
+    assert crank_speed.max() < W_NO_LOAD / N_R
+    assert crank_speed.max() > 0.8 * W_RATED / N_R  # the step does use the motor's speed
+    assert math.isclose(abs(m["step_size"]), math.radians(10.0), rel_tol=1e-9)
+
+
+def test_mismatch_biases_the_stiffness_by_the_model_error(tmp_path: Path) -> None:
+    """scenarios/robustness/mismatch_sine.toml: the controller tracks its own model's K, so the plant's K is
+    off by the model error: K ~ E (2 %), K ~ d_T^4 (4.06 %), and the nominal case is paper_sine's figure."""
+    assert main(["run", str(SCEN / "robustness" / "mismatch_sine.toml"), "--out", str(tmp_path), "--no-plot",
+                 "--jobs", "1"]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    mean = {c["label"]: next(m["values"]["mean"] for m in c["metrics"] if m["kind"] == "tracking")
+            for c in summary["combinations"]}
+    assert mean["nominal"] < 0.01
+    for label, model_error in (("E +2 %", 0.02), ("E -2 %", 0.02), ("d_T +1 %", 1.01 ** 4 - 1),
+                               ("d_T -1 %", 1 - 0.99 ** 4)):
+        assert abs(mean[label] - model_error) < mean["nominal"] + 0.002, (label, mean[label])
+    assert min(mean["clamp +0.5 mm (l shorter)"], mean["clamp -0.5 mm (l longer)"]) > 0.06
+
+
+def test_tracking_while_the_joint_moves(tmp_path: Path) -> None:
+    assert main(["run", str(SCEN / "robustness" / "moving_sine.toml"), "--out", str(tmp_path), "--no-plot"]) == 0
+    m = metric(tmp_path, "tracking")
+    _t, v, _u = read_csv(tmp_path / "results.csv")
+    assert np.ptp(v["plant.phi_2"]) > 0.2 and np.abs(v["plant.w_2"]).max() > 0.5  # the link really swings
+    assert m["mean"] < 0.01, m
