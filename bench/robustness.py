@@ -3,11 +3,13 @@
     python bench/robustness.py [--seeds 8] [--jobs 2] [--keep DIR] [--out docs/robustness.md]
 
 Every run goes through the command line, `vsj-cosim run FILE --set ... --out DIR --no-plot`, in at most
-`--jobs` concurrent subprocesses; figures are read back from each run's metrics.json and results.csv.
+`--jobs` concurrent subprocesses (each `--jobs 1`); figures are read back from each run's metrics.json,
+summary.json and results.csv.
 For each gain set (`paper`, `rated`) and each case of bench/robustness_cases.py: the sine reference
 (rated_sine), the random reference over `--seeds` seeds (rated_random with kref.seed = s and
 dist.seed = 100 + s, the crank starting at the angle of K_ref(0), found by a one-step probe run that reads
-the controller's feed-forward angle), and the +10 deg crank step (rated_step). Then stiffness tracking while
+the controller's feed-forward angle; one run per case of a copy of rated_random.toml with a zip [sweep] over
+the seeds, written to the work folder), and the +10 deg crank step (rated_step). Then stiffness tracking while
 the joint moves (scenarios/robustness/moving_sine.toml), nominal and all-realistic.
 """
 from __future__ import annotations
@@ -40,6 +42,7 @@ class Job:
     scenario: Path
     overrides: tuple[str, ...]
     stop_time: float | None = None
+    sweep_labels: tuple = ()  # a scenario with a [sweep]: one outcome per combination, keyed key + (label,)
 
 
 @dataclass
@@ -48,9 +51,22 @@ class Outcome:
     columns: dict[str, np.ndarray] = field(default_factory=dict)
 
 
-def run(job: Job, work: Path, columns: tuple[str, ...] = ()) -> Outcome:
+def read_outcome(folder: Path, columns: tuple[str, ...]) -> Outcome:
+    data = json.loads((folder / "metrics.json").read_text())
+    # metrics.json writes NaN (e.g. a step that never settles) as null
+    metrics = {m["kind"]: {k: math.nan if v is None else v for k, v in m["values"].items()} for m in data["metrics"]}
+    cols = {}
+    if columns:
+        header = (folder / "results.csv").read_text().splitlines()[0].split(",")
+        names = [h.split(" [")[0] for h in header]
+        table = np.loadtxt(folder / "results.csv", delimiter=",", skiprows=1, ndmin=2)
+        cols = {c: table[:, names.index(c)] for c in ("time", *columns) if c in names}
+    return Outcome(metrics, cols)
+
+
+def run(job: Job, work: Path, columns: tuple[str, ...] = ()) -> dict[tuple, Outcome]:
     out = work / "_".join(str(k).replace(" ", "") for k in job.key)[:150]
-    cmd = [str(CLI), "run", str(job.scenario), "--out", str(out), "--no-plot"]
+    cmd = [str(CLI), "run", str(job.scenario), "--out", str(out), "--no-plot", "--jobs", "1"]
     for o in job.overrides:
         cmd += ["--set", o]
     if job.stop_time is not None:
@@ -58,45 +74,49 @@ def run(job: Job, work: Path, columns: tuple[str, ...] = ()) -> Outcome:
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()[-400:]}")
-    data = json.loads((out / "metrics.json").read_text())
-    # metrics.json writes NaN (e.g. a step that never settles) as null
-    metrics = {m["kind"]: {k: math.nan if v is None else v for k, v in m["values"].items()} for m in data["metrics"]}
-    cols = {}
-    if columns:
-        header = (out / "results.csv").read_text().splitlines()[0].split(",")
-        names = [h.split(" [")[0] for h in header]
-        table = np.loadtxt(out / "results.csv", delimiter=",", skiprows=1, ndmin=2)
-        cols = {c: table[:, names.index(c)] for c in ("time", *columns) if c in names}
-    return Outcome(metrics, cols)
+    if not job.sweep_labels:
+        return {job.key: read_outcome(out, columns)}
+    combos = json.loads((out / "summary.json").read_text())["combinations"]
+    assert [c["label"] for c in combos] == [str(x) for x in job.sweep_labels], combos
+    return {(*job.key, x): read_outcome(out / c["folder"], columns) for x, c in zip(job.sweep_labels, combos)}
 
 
 def run_all(jobs: list[Job], work: Path, n: int, label: str, columns: tuple[str, ...] = ()) -> dict[tuple, Outcome]:
     done: dict[tuple, Outcome] = {}
     started = time.perf_counter()
     with ThreadPoolExecutor(max_workers=n) as pool:  # each thread waits on one vsj-cosim process
-        futures = {pool.submit(run, j, work, columns): j for j in jobs}
+        futures = [pool.submit(run, j, work, columns) for j in jobs]
         for i, f in enumerate(futures, 1):
-            done[futures[f].key] = f.result()
-            if i % 20 == 0 or i == len(jobs):
-                print(f"  {label}: {i}/{len(jobs)} runs ({time.perf_counter() - started:.0f} s)", flush=True)
+            done.update(f.result())
+            if i % 10 == 0 or i == len(jobs):
+                print(f"  {label}: {i}/{len(jobs)} vsj-cosim runs ({time.perf_counter() - started:.0f} s)", flush=True)
     return done
+
+
+def seeds_scenario(work: Path, seeds: list[int], starts: dict[int, tuple[float, float]]) -> Path:
+    """rated_random.toml plus a zip [sweep] over the seeds (and each seed's start), so that one vsj-cosim
+    run covers the seeds of a case: the reference seed, R_e's seed 100 + s, K_ref(0) and its crank angle."""
+    params = {"kref.seed": seeds, "dist.seed": [100 + s for s in seeds],
+              "controller.K_ref": [starts[s][0] for s in seeds], "controller.theta_R": [starts[s][1] for s in seeds],
+              "plant.theta_R_start": [starts[s][1] for s in seeds]}
+    labels = ", ".join(f'"{s}"' for s in seeds)
+    lines = ["", "[sweep]", 'mode = "zip"', f"labels = [{labels}]", "[sweep.parameters]"]
+    lines += [f'"{k}" = [{", ".join(repr(v) for v in vals)}]' for k, vals in params.items()]
+    path = work / "rated_random_seeds.toml"
+    path.write_text(rc.BASES["random"].read_text(encoding="utf-8") + "\n".join(lines) + "\n", encoding="utf-8")
+    return path
 
 
 def start_angles(seeds: list[int], work: Path, n: int) -> dict[int, tuple[float, float]]:
     """seed -> (K_ref(0), crank angle of K_ref(0)) from a one-step run: the controller's feed-forward angle
     theta_R_ref at t = 0 is the inverse of Eqs. 22/27 at K_ref(0) and psi = 0 (the joint starts at rest)."""
     jobs = [Job(("probe", s), rc.BASES["random"], (f"kref.seed={s}",), 1e-3) for s in seeds]
-    out = run_all(jobs, work, n, "start angles", ("kref.y", "controller.theta_R_ref"))
+    out = run_all(jobs, work, n, "start angles", ("kref.y", "controller.theta_R_ref"))  # one-step runs
     return {s: (float(out[("probe", s)].columns["kref.y"][0]), float(out[("probe", s)].columns["controller.theta_R_ref"][0]))
             for s in seeds}
 
 
-def random_overrides(seed: int, k0: float, th0: float) -> tuple[str, ...]:
-    return (f"kref.seed={seed}", f"dist.seed={100 + seed}", f"controller.K_ref={k0!r}", f"controller.theta_R={th0!r}",
-            f"plant.theta_R_start={th0!r}")
-
-
-def study_jobs(seeds: list[int], starts: dict[int, tuple[float, float]]) -> list[Job]:
+def study_jobs(seeds: list[int], random_file: Path) -> list[Job]:
     jobs = []
     for gs in rc.STUDIED_SETS:
         base = (*rc.gain_overrides(gs), *rc.NOMINAL)
@@ -104,8 +124,7 @@ def study_jobs(seeds: list[int], starts: dict[int, tuple[float, float]]) -> list
             o = (*base, *case.overrides)
             jobs.append(Job((gs, i, "sine"), rc.BASES["sine"], o))
             jobs.append(Job((gs, i, "step"), rc.BASES["step"], o))
-            jobs += [Job((gs, i, "random", s), rc.BASES["random"], (*o, *random_overrides(s, *starts[s])))
-                     for s in seeds]
+            jobs.append(Job((gs, i, "random"), random_file, o, sweep_labels=tuple(seeds)))
     return jobs
 
 
@@ -136,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
         subprocess.run([str(CLI), "build"], check=True, capture_output=True)
         seeds = list(range(1, args.seeds + 1))
         starts = start_angles(seeds, work, args.jobs)
-        res = run_all(study_jobs(seeds, starts), work, args.jobs, "cases", ("kref.y",))
+        res = run_all(study_jobs(seeds, seeds_scenario(work, seeds, starts)), work, args.jobs, "cases", ("kref.y",))
         moving = run_all(moving_jobs(), work, args.jobs, "moving joint",
                          ("plant.phi_2", "plant.w_2", "plant.psi", "plant.tau_J"))
     finally:

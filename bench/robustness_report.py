@@ -67,11 +67,12 @@ def overrides_table() -> list[str]:
 
 def markdown(res: dict, moving: dict, seeds: list[int], ci95: CI, seconds: float, args: argparse.Namespace) -> str:
     n_runs = len(res) + len(moving) + len(seeds)
+    n_calls = len(rc.STUDIED_SETS) * len(rc.cases()) * 3 + len(moving) + len(seeds)  # a seeds sweep is one call
     lines = [
         "# Robustness of the stiffness controller",
         "",
         "Produced by `python bench/robustness.py` (this file is its output; do not edit by hand): "
-        f"{n_runs} runs of `vsj-cosim run ... --no-plot` in {args.jobs} concurrent processes, {seconds:.0f} s "
+        f"{n_runs} simulations in {n_calls} calls of `vsj-cosim run ... --no-plot`, {args.jobs} at a time, {seconds:.0f} s "
         f"on the machine that wrote it, {len(seeds)} random references per case.",
         "",
         "## Set-up",
