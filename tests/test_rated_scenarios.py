@@ -13,7 +13,7 @@ import pytest
 
 from conftest import ROOT
 from vsj_cosim.cli import main
-from vsj_cosim.results import read_csv
+from vsj_cosim.output.results import read_csv
 
 SCEN = ROOT / "scenarios"
 PLANT = {v["name"]: v.get("start") for v in
@@ -45,7 +45,7 @@ def test_scenarios_are_the_joint_as_built() -> None:
     for name in ("rated_sine", "rated_random", "rated_step"):
         sc = tomllib.loads((SCEN / f"{name}.toml").read_text())
         plant, ctl = sc["instances"]["plant"]["parameters"], sc["instances"]["controller"]["parameters"]
-        assert plant["adjMotor.drive"] == 2 and plant.get("adjGear.sensorAt", 1) == 1  # rated, measured at motor
+        assert plant["adjMotor.drive"] == "rated" and plant.get("adjGear.sensorAt", "motor") == "motor"
         assert ctl["delaySamples"] == 1 and ctl["thetaSensor.counts"] > 0 and ctl["psiSensor.counts"] > 0
         assert {"from": "plant.theta_R_meas", "to": "controller.theta_R"} in sc["connections"]
         assert any("differ" in n or "Not the paper" in n for n in sc["notes"])

@@ -79,7 +79,7 @@ def test_wheel_lists_and_runs_the_shipped_scenarios_from_anywhere(installed):
     listed = _run(installed, "list")
     assert listed.returncode == 0, listed.stderr
     names = [line.split()[0] for line in listed.stdout.splitlines()[1:] if line.strip() and not line.startswith("run")]
-    assert names == SHIPPED and len(names) == 4
+    assert names == SHIPPED and {"paper_sine", "paper_random", "paper_step", "paper_open_loop", "rated_sine"} <= set(names)
     run = _run(installed, "run", "paper_sine", "--no-plot")
     assert run.returncode == 0, run.stderr
     assert "mean  0.746 %" in run.stdout  # the figure of the checkout, unchanged by installing
