@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fmus_src.testfmus import probe  # noqa: F401 - a fixture
 from scenario_files import write_scenario
 from vsj_cosim.errors import SimulationError
 from vsj_cosim.master.run import plan_order, run_scenario
@@ -70,9 +71,9 @@ def test_feedback_loop_is_broken_at_the_first_declared_instance(tmp_path, lag_fm
     assert order == ["p", "q"] and "broken at p" in reason
 
 
-def test_fmi2_error_stops_the_run_and_keeps_the_recorded_rows(tmp_path, failer_fmu):
-    f = write_scenario(tmp_path / "fail.toml", record=["boom.y"], experiment=dict(stop_time=1.0, step=0.01),
-                       instances={"boom": (failer_fmu, {"fail_time": 0.05})})
+def test_fmi2_error_stops_the_run_and_keeps_the_recorded_rows(tmp_path, probe):
+    f = write_scenario(tmp_path / "fail.toml", record=["boom.ramp"], experiment=dict(stop_time=1.0, step=0.01),
+                       instances={"boom": (probe, {"fail_time": 0.05})})
     with pytest.raises(SimulationError) as info:
         run_scenario(load_scenario(f), log=lambda _m: None)
     err = info.value
@@ -82,7 +83,7 @@ def test_fmi2_error_stops_the_run_and_keeps_the_recorded_rows(tmp_path, failer_f
     part = err.partial
     assert part is not None and not part.complete
     np.testing.assert_allclose(part.time, [0.0, 0.01, 0.02, 0.03, 0.04, 0.05], atol=1e-12)
-    np.testing.assert_allclose(part.values["boom.y"], part.time, atol=1e-12)
+    np.testing.assert_allclose(part.values["boom.ramp"], part.time, atol=1e-12)
 
 
 def test_plant_initialization_error_reports_the_fmu_message(tmp_path, plant_fmu):

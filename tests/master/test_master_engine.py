@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
+from fmus_src.testfmus import probe  # noqa: F401 - a fixture
 from scenario_files import write_scenario
 from vsj_cosim.master import step_compiled as loop_compiled
 from vsj_cosim.errors import SimulationError
@@ -54,11 +55,11 @@ def test_jacobi_differs_from_gauss_seidel():
     assert not np.array_equal(gs.values["controller.tau_R"], ja.values["controller.tau_R"])
 
 
-def test_failing_fmu_gives_the_same_error_and_partial_record(tmp_path, failer_fmu, lag_fmu):
-    f = write_scenario(tmp_path / "fail.toml", record=["boom.y", "lag.y", "lag.u"],
+def test_failing_fmu_gives_the_same_error_and_partial_record(tmp_path, probe, lag_fmu):
+    f = write_scenario(tmp_path / "fail.toml", record=["boom.ramp", "lag.y", "lag.u"],
                        experiment=dict(stop_time=1.0, step=0.01),
-                       instances={"boom": (failer_fmu, {"fail_time": 0.05}), "lag": (lag_fmu, {"tau": 0.1})},
-                       connections=[("boom.y", "lag.u")])
+                       instances={"boom": (probe, {"fail_time": 0.05}), "lag": (lag_fmu, {"tau": 0.1})},
+                       connections=[("boom.ramp", "lag.u")])
     sc = load_scenario(f)
     errors = {}
     for engine in ("c", "python"):
@@ -72,7 +73,7 @@ def test_failing_fmu_gives_the_same_error_and_partial_record(tmp_path, failer_fm
     assert c.partial is not None and not c.partial.complete and c.partial.engine == "c"
     assert len(c.partial.time) == 6  # rows at 0 .. 0.05 s
     assert_identical(c.partial, py.partial)
-    np.testing.assert_allclose(c.partial.values["boom.y"], c.partial.time, atol=1e-12)
+    np.testing.assert_allclose(c.partial.values["boom.ramp"], c.partial.time, atol=1e-12)
 
 
 def test_progress_is_reported_during_and_at_the_end_of_a_compiled_run(monkeypatch):

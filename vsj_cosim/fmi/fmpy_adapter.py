@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import ctypes
 
-from fmpy import fmi2
+from fmpy import fmi2, fmi3
 
 
 def function(slave: fmi2.FMU2Slave, name: str):
@@ -55,7 +55,7 @@ class _LazyFunctions(dict):
 _LIBRARIES: dict[str, _Library] = {}
 
 
-class FMU2SlaveCached(fmi2.FMU2Slave):
+class _CachedFunctions:
     """fmpy's FMU2Slave, with the ctypes signatures of its fmi2 functions worked out once per process
     and its library's functions shared by every instance of that library (see _Library).
 
@@ -71,7 +71,7 @@ class FMU2SlaveCached(fmi2.FMU2Slave):
     def _loadFunctions(self) -> None:
         cls = type(self)
         if cls._signatures is None:
-            super()._loadFunctions()
+            super()._loadFunctions()  # type: ignore[misc]
             cls._signatures = {name: (f.argnames, f.argtypes, f.restype) for name, f in self._functions.items()}
         path = self.dll._name
         lib = _LIBRARIES.get(path)
@@ -80,3 +80,18 @@ class FMU2SlaveCached(fmi2.FMU2Slave):
         # Same loaded object, same handle: freeLibrary's dlclose still drops this instance's reference.
         self.dll = lib.dll
         self._functions = lib.functions
+
+
+class FMU2SlaveCached(_CachedFunctions, fmi2.FMU2Slave):
+    __doc__ = _CachedFunctions.__doc__
+    _signatures = None
+
+
+class FMU3SlaveCached(_CachedFunctions, fmi3.FMU3Slave):
+    """fmpy's FMU3Slave with the same per-process caching (fmi3 functions; the name starts with "FMU3")."""
+    _signatures = None
+
+
+def fmi3_log_callback(on_message):
+    """A ctypes fmi3LogMessageCallback calling on_message(status, category, message) (bytes)."""
+    return fmi3.fmi3LogMessageCallback(lambda _env, status, category, message: on_message(status, category, message))

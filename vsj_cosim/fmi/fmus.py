@@ -51,9 +51,9 @@ def resolve_fmu(value: str, scenario_path: Path) -> Path:
     return own_fmu_path(value)
 
 
-def ensure_built(names: list[str], log: Callable[[str], None] = lambda _msg: None) -> None:
+def ensure_built(names: list[str], log: Callable[[str], None] = lambda _msg: None, fmi_version: int = 2) -> None:
     if names:
-        build(sorted(set(names)), log=log)
+        build(sorted(set(names)), log=log, fmi_version=fmi_version)
 
 
 @functools.lru_cache(maxsize=64)

@@ -5,27 +5,70 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
+import ctypes
+
 from fmpy import fmi1, fmi2
 
 from . import fmus
-from .fmpy_adapter import FMU2SlaveCached, function
+from .fmpy_adapter import FMU2SlaveCached, FMU3SlaveCached, fmi3_log_callback, function
 from .log import FmuLog
-from .types import BASE_TYPE, ERROR, WARNING
+from .types import BASE_TYPE, ERROR, FMI3_KINDS, OK, WARNING
 from ..system.scenario import Scenario
 
 STATUS_CATEGORIES = ("logStatusWarning", "logStatusError", "logStatusDiscard", "logStatusFatal")
 
 
-class LoadedInstance:
-    """One instantiated FMU with its prebuilt per-step calls (vsj_cosim.master.layout.prebuild_calls)."""
+# A status the Python stepper's do_step returns when an FMU asks to end the run (FMI 3.0 fmi3DoStep's
+# terminateSimulation, FMI 2.0 fmi2Discard with fmi2Terminated): not an FMI status.
+TERMINATED = 100
 
-    def __init__(self, name: str, slave: fmi2.FMU2Slave):
+
+class LoadedInstance:
+    """One instantiated FMU with its prebuilt per-step calls (vsj_cosim.master.layout.prebuild_calls).
+
+    do_step(c, t, h, noSetPrior) returns the FMI status of the step (TERMINATED when the FMU asked to
+    end the run), whatever the FMI version; `prefix` is "fmi2" or "fmi3" for the function names."""
+
+    def __init__(self, name: str, slave, fmi_version: int = 2, tolerance: float | None = None,
+                 start_time: float = 0.0, stop_time: float | None = None):
         self.name = name
         self.slave = slave
         self.c = slave.component
-        self.do_step = function(slave, "fmi2DoStep")
+        self.fmi_version = fmi_version
+        self.prefix = "fmi3" if fmi_version >= 3 else "fmi2"
+        self.tolerance, self.start_time, self.stop_time = tolerance, start_time, stop_time
+        self.do_step = function(slave, "fmi2DoStep") if fmi_version < 3 else _fmi3_do_step(slave)
         self.pushes: list[tuple] = []   # (fn, c, vr, n, buf, store, idx, view)
         self.fetches: list[tuple] = []   # (fn, c, vr, n, buf)
+        self.callback = None            # FMI 3.0: this instance's log callback, kept alive with it
+
+    def enter_initialization_mode(self) -> None:
+        if self.fmi_version < 3:
+            self.slave.enterInitializationMode()
+        else:  # FMI 3.0 takes the experiment here (FMI 2.0 took it in fmi2SetupExperiment)
+            self.slave.enterInitializationMode(tolerance=self.tolerance, startTime=self.start_time,
+                                               stopTime=self.stop_time)
+
+    def terminated(self) -> bool:
+        """FMI 2.0, after fmi2Discard: whether the FMU asks to end the run (fmi2Terminated)."""
+        if self.fmi_version >= 3:
+            return False
+        value = fmi2.fmi2Boolean()
+        st = function(self.slave, "fmi2GetBooleanStatus")(self.c, fmi2.fmi2Terminated, ctypes.byref(value))
+        return st == OK and bool(value.value)
+
+
+def _fmi3_do_step(slave):
+    """fmi3DoStep as do_step(c, t, h, noSetPrior) -> status (TERMINATED on terminateSimulation)."""
+    f3 = function(slave, "fmi3DoStep")
+    event, terminate, early, last = ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double()
+    refs = (ctypes.byref(event), ctypes.byref(terminate), ctypes.byref(early), ctypes.byref(last))
+
+    def do_step(c, t, h, no_set_prior):
+        st = f3(c, t, h, bool(no_set_prior), *refs)
+        return TERMINATED if st <= WARNING and terminate.value else st
+    do_step.__name__ = "fmi3DoStep"
+    return do_step
 
 
 def call(log: FmuLog, inst: str, t: float, function: str, fn: Callable[..., Any], *args: Any) -> Any:
@@ -41,19 +84,30 @@ def instantiate(scenario: Scenario, inst: str, callbacks, log: FmuLog) -> Loaded
     spec = scenario.instances[inst]
     t0 = scenario.start_time
     md = fmus.model_description(spec.fmu)
-    slave = FMU2SlaveCached(guid=md.guid, unzipDirectory=str(fmus.unzipped(spec.fmu)),
-                            modelIdentifier=md.coSimulation.modelIdentifier, instanceName=inst)
+    version = 3 if md.fmiVersion.startswith("3") else 2
+    cls = FMU3SlaveCached if version == 3 else FMU2SlaveCached
+    prefix = f"fmi{version}"
+    slave = cls(guid=md.guid, unzipDirectory=str(fmus.unzipped(spec.fmu)),
+                modelIdentifier=md.coSimulation.modelIdentifier, instanceName=inst)
     categories = list(spec.logging) or [c.name for c in md.logCategories if c.name in STATUS_CATEGORIES]
+    callback = None
     try:
         # loggingOn=False, then only the wanted categories: some FMUs switch on every category (even
         # per-call logging) with loggingOn, which would cost a Python callback per FMI call.
-        slave.instantiate(callbacks=callbacks, loggingOn=False)
+        if version == 3:
+            name = inst.encode()
+            callback = fmi3_log_callback(lambda st, cat, msg: log._on_message(None, name, st, cat, msg))
+            slave.instantiate(loggingOn=False, logMessage=callback)
+        else:
+            slave.instantiate(callbacks=callbacks, loggingOn=False)
     except Exception:
-        raise log.failure(inst, "fmi2Instantiate", t0, ERROR) from None
-    rt = LoadedInstance(inst, slave)
+        raise log.failure(inst, f"{prefix}Instantiate", t0, ERROR) from None
+    rt = LoadedInstance(inst, slave, version, scenario.tolerance, t0, scenario.stop_time)
+    rt.callback = callback
     if categories:
-        call(log, inst, t0, "fmi2SetDebugLogging", slave.setDebugLogging, True, categories)
-    call(log, inst, t0, "fmi2SetupExperiment", slave.setupExperiment, scenario.tolerance, t0, scenario.stop_time)
+        call(log, inst, t0, f"{prefix}SetDebugLogging", slave.setDebugLogging, True, categories)
+    if version < 3:
+        call(log, inst, t0, "fmi2SetupExperiment", slave.setupExperiment, scenario.tolerance, t0, scenario.stop_time)
     _set_parameters(log, rt, spec.parameters, scenario.variables[inst], t0)
     return rt
 
@@ -62,29 +116,28 @@ def _set_parameters(log: FmuLog, rt: LoadedInstance, params: dict, table: dict, 
     groups: dict[str, tuple[list[int], list]] = {}
     for name, value in params.items():
         info = table[name]
-        key = BASE_TYPE[info.type]
+        # FMI 2.0: the base type's fmi2Set<T>; FMI 3.0: the kind's fmi3Set<T> (Enumeration -> Int64)
+        key = BASE_TYPE[info.type] if rt.fmi_version < 3 else FMI3_KINDS.get(info.kind, (None, info.type))[1]
         vrs, vals = groups.setdefault(key, ([], []))
         vrs.append(info.vr)
         vals.append(value)
-    set_functions = {"Real": rt.slave.setReal, "Integer": rt.slave.setInteger, "Boolean": rt.slave.setBoolean,
-               "String": rt.slave.setString}
     for key, (vrs, vals) in groups.items():
-        call(log, rt.name, t0, f"fmi2Set{key}", set_functions[key], vrs, vals)
+        call(log, rt.name, t0, f"{rt.prefix}Set{key}", getattr(rt.slave, f"set{key}"), vrs, vals)
 
 
 def terminate(instances: list[LoadedInstance], log: FmuLog, t: float) -> None:
     """fmi2Terminate every instance; a status worse than fmi2Warning is a SimulationError."""
     for rt in instances:
-        st = function(rt.slave, "fmi2Terminate")(rt.c)
+        st = function(rt.slave, f"{rt.prefix}Terminate")(rt.c)
         if st > WARNING:
-            raise log.failure(rt.name, "fmi2Terminate", t, st)
+            raise log.failure(rt.name, f"{rt.prefix}Terminate", t, st)
 
 
 def free(instances: list[LoadedInstance]) -> None:
     """Free every instance and drop its library reference, whatever state it is in."""
     for rt in instances:
         try:
-            function(rt.slave, "fmi2FreeInstance")(rt.c)
+            function(rt.slave, f"{rt.prefix}FreeInstance")(rt.c)
             rt.slave.freeLibrary()
         except Exception:
             pass

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import fmus
-from .types import NUMERIC, base_type
+from .types import NUMERIC, base_type, kind_of
 
 BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
@@ -25,6 +25,12 @@ class VariableInfo:
     start: float | int | bool | str | None
     description: str
     items: tuple[tuple[str, int], ...] = ()  # an Enumeration's (item name, value) pairs, in declaration order
+    fmi_version: int = 2  # of the FMU: decides the get/set functions (types.kind_of)
+
+    @property
+    def kind(self) -> str:
+        """The native type of the get/set call that exchanges this variable (types.KINDS)."""
+        return kind_of(self.type, self.fmi_version)
 
     def same_unit(self, other: "VariableInfo") -> bool:
         """Equal names, or unit definitions with the same base-unit exponents, factor and offset."""
@@ -36,7 +42,7 @@ class VariableInfo:
 def _number(text, typ: str):
     if text is None:
         return None
-    if typ == "Real":
+    if base_type(typ) == "Real":
         return float(text)
     if base_type(typ) == "Integer":
         return int(text)
@@ -48,8 +54,9 @@ def _number(text, typ: str):
 @functools.lru_cache(maxsize=64)
 def _table(path: str, mtime: float) -> dict[str, VariableInfo]:
     md = fmus.model_description(Path(path))
-    if md.fmiVersion != "2.0":
-        raise ValueError(f"FMI version {md.fmiVersion}: only FMI 2.0 is supported")
+    if md.fmiVersion not in ("2.0", "3.0"):
+        raise ValueError(f"FMI version {md.fmiVersion}: only FMI 2.0 and 3.0 are supported")
+    version = int(md.fmiVersion[0])
     if md.coSimulation is None:
         raise ValueError("the FMU does not support co-simulation")
     bases = {}
@@ -64,13 +71,16 @@ def _table(path: str, mtime: float) -> dict[str, VariableInfo]:
         vmin = v.min if v.min is not None else (getattr(dt, "min", None) if dt is not None else None)
         vmax = v.max if v.max is not None else (getattr(dt, "max", None) if dt is not None else None)
         num = v.type if v.type != "Boolean" else "Real"
+        if version == 3 and v.causality == "independent":
+            continue  # FMI 3.0 declares time as a variable; the master's time axis is its own
         out[v.name] = VariableInfo(
             name=v.name, vr=v.valueReference, type=v.type, causality=v.causality,
             variability=v.variability or "continuous", unit=unit, base=bases.get(unit),
             min=None if vmin is None or v.type not in NUMERIC else _number(vmin, num),
             max=None if vmax is None or v.type not in NUMERIC else _number(vmax, num),
             start=_number(v.start, v.type), description=v.description or "",
-            items=tuple((i.name, int(i.value)) for i in dt.items) if v.type == "Enumeration" and dt is not None else ())
+            items=tuple((i.name, int(i.value)) for i in dt.items) if v.type == "Enumeration" and dt is not None else (),
+            fmi_version=version)
     return out
 
 

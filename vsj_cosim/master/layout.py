@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..fmi.fmpy_adapter import function
-from ..fmi.types import STEPPED, STORAGE
+from ..fmi.types import FMI3_KINDS, KINDS, STEPPED, STORAGE
 from ..system.scenario import Scenario
 from .plan import CompiledPlan, check_arguments, compile_plan, scenario_tables
 
@@ -45,18 +45,65 @@ def plan_layout(scenario: Scenario, order: list[str]) -> Layout:
 
 
 def prebuild_calls(rt: LoadedInstance, position: int, lay: Layout) -> None:
-    """The per-step calls of the instance at `position` in the stepping order: one fmi2Get<T> per fetch
-    batch (into its slice of the store), one fmi2Set<T> per push batch (gathered from the store)."""
+    """The per-step calls of the instance at `position` in the stepping order: one get call per fetch
+    batch (into its slice of the store), one set call per push batch (gathered from the store). Each is
+    called fn(c, vr, n, buf) whatever the FMI version (fmi3_get / fmi3_set adapt the FMI 3.0 calls)."""
     for b in lay.plan.fetch[position]:
         t = STEPPED[b.type]
         ctype, get_name, _set_name = STORAGE[t]
         vr = (ctypes.c_uint * len(b.vrs))(*b.vrs)
         buf = (ctype * len(b.vrs)).from_buffer(lay.store[t], b.offset * ctypes.sizeof(ctype))
-        rt.fetches.append((function(rt.slave, get_name), rt.c, vr, len(b.vrs), buf))
+        fn = function(rt.slave, get_name) if rt.fmi_version < 3 else fmi3_get(rt, KINDS[b.kind], len(b.vrs))
+        rt.fetches.append((fn, rt.c, vr, len(b.vrs), buf))
     for b in lay.plan.push[position]:
         t = STEPPED[b.type]
         ctype, _get_name, set_name = STORAGE[t]
         vr = (ctypes.c_uint * len(b.vrs))(*b.vrs)
         buf = (ctype * len(b.vrs))()
-        rt.pushes.append((function(rt.slave, set_name), rt.c, vr, len(b.vrs), buf, lay.store_np[t],
+        fn = function(rt.slave, set_name) if rt.fmi_version < 3 else fmi3_set(rt, KINDS[b.kind], len(b.vrs))
+        rt.pushes.append((fn, rt.c, vr, len(b.vrs), buf, lay.store_np[t],
                            np.array(b.src, dtype=np.intp), np.ctypeslib.as_array(buf)))
+
+
+# The int store's range: FMI 3.0 integers outside it (UInt32, Int64, UInt64) stop the run, as in fastloop.c.
+INT_MIN, INT_MAX = -2**31, 2**31 - 1
+RANGE_ERROR = 3  # reported as fmi3Error of the get call, as fastloop.c does
+
+
+def fmi3_get(rt: LoadedInstance, kind: str, n: int):
+    """fn(c, vr, n, buf): fmi3Get<kind> into a native buffer, then into the store's slice `buf`."""
+    ctype, name = FMI3_KINDS[kind]
+    f3 = function(rt.slave, f"fmi3Get{name}")
+    if kind == "Real":  # Float64 is the store's own type: straight into it
+        def get(c, vr, n_, buf):
+            return f3(c, vr, n_, buf, n_)
+    else:
+        native = (ctype * n)()
+        check = kind in ("UInt32", "Int64", "UInt64")
+
+        def get(c, vr, n_, buf):
+            st = f3(c, vr, n_, native, n_)
+            values = native[:]
+            if check and any(v < INT_MIN or v > INT_MAX for v in values):
+                return RANGE_ERROR
+            buf[:] = [int(v) for v in values] if kind != "Float32" else values
+            return st
+    get.__name__ = f"fmi3Get{name}"
+    return get
+
+
+def fmi3_set(rt: LoadedInstance, kind: str, n: int):
+    """fn(c, vr, n, buf): the store's values in `buf` converted to the native type, then fmi3Set<kind>."""
+    ctype, name = FMI3_KINDS[kind]
+    f3 = function(rt.slave, f"fmi3Set{name}")
+    if kind == "Real":
+        def set_(c, vr, n_, buf):
+            return f3(c, vr, n_, buf, n_)
+    else:
+        native = (ctype * n)()
+
+        def set_(c, vr, n_, buf):
+            native[:] = [bool(v) for v in buf] if kind == "Boolean" else buf[:]
+            return f3(c, vr, n_, native, n_)
+    set_.__name__ = f"fmi3Set{name}"
+    return set_

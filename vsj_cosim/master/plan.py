@@ -10,13 +10,17 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Sequence
 
+from ..fmi.types import KIND_STORE, KINDS, status_name
 from ..fmi.types import STEPPED as TYPE_NAMES
-from ..fmi.types import TYPE_CODES, base_type, status_name
 
 ALGORITHMS = {"gauss-seidel": 0, "jacobi": 1}
 
-Connection = tuple[int, int, int, int, str]  # (src index, src vr, dst index, dst vr, type)
-RecordEntry = tuple[int, int, str]  # (instance index, vr, type)
+# (src index, src vr, dst index, dst vr, kind): the kind of both ends ("Real", ..., see fmi.types.KINDS),
+# or a pair (source kind, destination kind) when they differ (an FMI 3.0 Int64 Enumeration into an FMI 2.0
+# Integer); both kinds must share a store.
+Connection = tuple[int, int, int, int, "str | tuple[str, str]"]
+RecordEntry = tuple[int, int, str]  # (instance index, vr, kind)
+N_KINDS = len(KINDS)
 
 
 class LoopError(RuntimeError):
@@ -36,27 +40,35 @@ class LoopError(RuntimeError):
 
 @dataclass
 class Batch:
-    """One fmi2Get<T> (fetch into store[type][offset:]) or fmi2Set<T> (push, values from store[type][src])."""
+    """One get call (fetch into store[store][offset:]) or set call (push, values from store[store][src]) of
+    one kind (fmi.types.KINDS: fmi2GetReal / fmi3GetFloat64 for "Real", fmi3GetInt64 for "Int64", ...)."""
     inst: int
-    type: int
+    kind: int
     vrs: list[int] = field(default_factory=list)
     offset: int = 0
     src: list[int] = field(default_factory=list)
+
+    @property
+    def type(self) -> int:
+        """The store (position in STEPPED) the batch's values are kept in."""
+        return KIND_STORE[self.kind]
 
 
 @dataclass
 class CompiledPlan:
     fetch: list[list[Batch]]  # per order position, the non-empty batches in type order
     push: list[list[Batch]]
-    sizes: list[int]  # store size per type
-    columns: list[tuple[int, int]]  # per record entry: (type, store index)
+    sizes: list[int]  # store size per store type
+    columns: list[tuple[int, int]]  # per record entry: (store type, store index)
 
 
 def _type_code(name: str, where: str) -> int:
+    """The kind code of a kind name; FMI 2.0 type names (Enumeration = Integer) are accepted."""
+    name = {"Enumeration": "Integer"}.get(name, name)
     try:
-        return TYPE_CODES[name]
-    except KeyError:
-        raise ValueError(f"{where}: type {name!r} must be one of {sorted(TYPE_CODES)}") from None
+        return KINDS.index(name)
+    except ValueError:
+        raise ValueError(f"{where}: type {name!r} must be one of {sorted(KINDS)}") from None
 
 
 def check_arguments(n_instances: int, connections: Sequence[Connection], order: Sequence[int], algorithm: str,
@@ -76,7 +88,11 @@ def check_arguments(n_instances: int, connections: Sequence[Connection], order: 
         where = f"run_plan: connections[{i}]"
         if not (0 <= src < n_instances and 0 <= dst < n_instances):
             raise ValueError(f"{where}: instance index out of range 0..{n_instances - 1}")
-        conns.append((int(src), int(src_vr), int(dst), int(dst_vr), _type_code(typ, where)))
+        src_kind, dst_kind = (typ, typ) if isinstance(typ, str) else typ
+        sk, dk = _type_code(src_kind, where), _type_code(dst_kind, where)
+        if KIND_STORE[sk] != KIND_STORE[dk]:
+            raise ValueError(f"{where}: kinds {src_kind} and {dst_kind} are not exchanged through the same store")
+        conns.append((int(src), int(src_vr), int(dst), int(dst_vr), sk, dk))
     rec = []
     for i, (inst, vr, typ) in enumerate(record):
         where = f"run_plan: record[{i}]"
@@ -87,25 +103,28 @@ def check_arguments(n_instances: int, connections: Sequence[Connection], order: 
 
 
 def compile_plan(connections: list, order: list[int], record: list) -> CompiledPlan:
-    """The store layout and batches, exactly as fastloop.c's compile_plan builds them."""
+    """The store layout and batches, exactly as fastloop.c's compile_plan builds them: per instance in
+    order, one fetch batch per kind in kind order (an FMI 2.0 instance has the kinds Real, Integer and
+    Boolean only, one batch per store as before the FMI 3.0 kinds)."""
     sizes = [0, 0, 0]
     fetch: dict[tuple[int, int], Batch] = {}
     for inst in order:
-        for typ in range(3):
-            b = Batch(inst, typ, offset=sizes[typ])
-            wanted = [c[1] for c in connections if c[0] == inst and c[4] == typ]
-            wanted += [r[1] for r in record if r[0] == inst and r[2] == typ]
+        for kind in range(N_KINDS):
+            store = KIND_STORE[kind]
+            b = Batch(inst, kind, offset=sizes[store])
+            wanted = [c[1] for c in connections if c[0] == inst and c[4] == kind]
+            wanted += [r[1] for r in record if r[0] == inst and r[2] == kind]
             b.vrs = list(dict.fromkeys(wanted))
-            sizes[typ] += len(b.vrs)
-            fetch[inst, typ] = b
-    push: dict[tuple[int, int], Batch] = {(inst, typ): Batch(inst, typ) for inst in order for typ in range(3)}
-    for src, src_vr, dst, dst_vr, typ in connections:
-        f = fetch[src, typ]
-        push[dst, typ].vrs.append(dst_vr)
-        push[dst, typ].src.append(f.offset + f.vrs.index(src_vr))
-    columns = [(typ, fetch[inst, typ].offset + fetch[inst, typ].vrs.index(vr)) for inst, vr, typ in record]
-    return CompiledPlan(fetch=[[fetch[i, t] for t in range(3) if fetch[i, t].vrs] for i in order],
-                        push=[[push[i, t] for t in range(3) if push[i, t].vrs] for i in order],
+            sizes[store] += len(b.vrs)
+            fetch[inst, kind] = b
+    push: dict[tuple[int, int], Batch] = {(inst, k): Batch(inst, k) for inst in order for k in range(N_KINDS)}
+    for src, src_vr, dst, dst_vr, src_kind, dst_kind in connections:
+        f = fetch[src, src_kind]
+        push[dst, dst_kind].vrs.append(dst_vr)
+        push[dst, dst_kind].src.append(f.offset + f.vrs.index(src_vr))
+    columns = [(KIND_STORE[k], fetch[inst, k].offset + fetch[inst, k].vrs.index(vr)) for inst, vr, k in record]
+    return CompiledPlan(fetch=[[fetch[i, k] for k in range(N_KINDS) if fetch[i, k].vrs] for i in order],
+                        push=[[push[i, k] for k in range(N_KINDS) if push[i, k].vrs] for i in order],
                         sizes=sizes, columns=columns)
 
 
@@ -115,11 +134,13 @@ def scenario_tables(scenario, order: Sequence[str]) -> tuple[list[Connection], l
     scenario.record."""
     index = {name: i for i, name in enumerate(order)}
     var = scenario.variables
-    conns = [(index[c.src_instance], var[c.src_instance][c.src_variable].vr, index[c.dst_instance],
-              var[c.dst_instance][c.dst_variable].vr, base_type(var[c.dst_instance][c.dst_variable].type))
-             for c in scenario.connections]
+    conns: list[Connection] = []
+    for c in scenario.connections:
+        s, d = var[c.src_instance][c.src_variable], var[c.dst_instance][c.dst_variable]
+        conns.append((index[c.src_instance], s.vr, index[c.dst_instance], d.vr,
+                      s.kind if s.kind == d.kind else (s.kind, d.kind)))
     record = []
     for ref in scenario.record:
         inst, name = ref.split(".", 1)
-        record.append((index[inst], var[inst][name].vr, base_type(var[inst][name].type)))
+        record.append((index[inst], var[inst][name].vr, var[inst][name].kind))
     return conns, record

@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import sys
 import time as _time
-from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -40,9 +39,10 @@ from ..fmi import log as fmu_log, slaves
 from . import BACKENDS
 from ..errors import SimulationError
 from ..fmi.log import FmuLog
-from ..fmi.types import WARNING
+from ..fmi.types import KINDS, WARNING
 from .step_compiled import compiled_loop_available, rows_written, run_compiled
-from .step_python import StepFailure, run_python
+from .result import RunResult
+from .step_python import LoopEnd, StepFailure, run_python
 from ..system.scenario import Scenario
 from ..fmi.fmpy_adapter import FMU2SlaveCached
 from ..fmi.slaves import LoadedInstance
@@ -53,22 +53,7 @@ __all__ = ["BACKENDS", "FMU2SlaveCached", "Result", "compiled_loop_available", "
 
 
 
-@dataclass
-class Result:
-    """Recorded values: time (n,) and values["inst.var"] (n,), with units["inst.var"] ("" if none)."""
-    time: np.ndarray
-    values: dict[str, np.ndarray]
-    units: dict[str, str]
-    algorithm: str = "gauss-seidel"
-    order: list[str] = field(default_factory=list)
-    order_reason: str = ""
-    complete: bool = True
-    error: str = ""
-    warnings: int = 0
-    wall_time: float = 0.0
-    steps: int = 0
-    loop_time: float = 0.0      # wall time of the stepping loop alone (s)
-    engine: str = "c"           # the stepping loop that ran: "c" (compiled) or "python"
+Result = RunResult  # the one result type of a run (vsj_cosim.master.result)
 
 
 def plan_order(scenario: Scenario) -> tuple[list[str], str]:
@@ -99,14 +84,14 @@ def _initialize(seq: list[LoadedInstance], messages: FmuLog, t0: float) -> None:
     """Enter initialization, fetch every source value, pass outputs to inputs (once per instance, so chains
     settle), exit, and fetch the values of t0."""
     for rt in seq:
-        slaves.call(messages, rt.name, t0, "fmi2EnterInitializationMode", rt.slave.enterInitializationMode)
+        slaves.call(messages, rt.name, t0, f"{rt.prefix}EnterInitializationMode", rt.enter_initialization_mode)
     for rt in seq:  # every source value first, so no input is set from an empty store
         _fetch(messages, rt, t0)
     for _ in range(len(seq)):
         for rt in seq:
             _push_then_fetch(messages, rt, t0)
     for rt in seq:
-        slaves.call(messages, rt.name, t0, "fmi2ExitInitializationMode", rt.slave.exitInitializationMode)
+        slaves.call(messages, rt.name, t0, f"{rt.prefix}ExitInitializationMode", rt.slave.exitInitializationMode)
     for rt in seq:
         _push_then_fetch(messages, rt, t0)
 
@@ -153,6 +138,8 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
         res.engine = engine
         return res
 
+    end: LoopEnd | None = None
+
     try:
         for inst in order:
             runtimes.append(slaves.instantiate(scenario, inst, callbacks, messages))
@@ -165,19 +152,31 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
         loop_start = _time.perf_counter()
         try:
             loop = run_compiled if engine == "c" else run_python
-            k_done = loop(scenario, runtimes, lay, progress, messages)
+            end = loop(scenario, runtimes, lay, progress, messages)
+            k_done = end.steps
         except StepFailure as f:
             k_done = f.k - 1
             raise messages.failure(f.inst, f.function, f.time, f.status) from None
         loop_time = _time.perf_counter() - loop_start
-        slaves.terminate(runtimes, messages, scenario.stop_time)
+        if end.status == "nonfinite":
+            raise _nonfinite_error(scenario, lay, order, end)
+        t_end = _end_time(scenario, runtimes, end)
+        slaves.terminate(runtimes, messages, t_end)
         if progress is not None:
             progress(1.0)
         res = result("")
         res.loop_time = loop_time
+        if end.status == "terminated":
+            res.status, res.status_instance, res.status_time = "terminated", end.instance, t_end
+            res.time[-1] = t_end
+            messages.log(f"note: {end.instance} ended the run at t = {t_end!r} s (the FMU asked to terminate)")
+        elif scenario.on_nonfinite == "warn":
+            _warn_nonfinite(res, messages)
         return res
     except SimulationError as exc:
         exc.partial = result(str(exc)) if k_done >= 0 else None
+        if exc.partial is not None and getattr(exc, "time", None) is not None:
+            exc.partial.status_instance, exc.partial.status_time = getattr(exc, "instance", ""), exc.time
         raise
     finally:
         slaves.free(runtimes)
@@ -195,5 +194,56 @@ def _result(scenario: Scenario, lay: Layout, k_done: int, order: list[str], reas
         values[ref] = col.astype(bool) if t == "Boolean" else col.copy()
     units = {ref: scenario.unit(ref) for ref in scenario.record}
     return Result(time=time, values=values, units=units, algorithm=scenario.algorithm, order=list(order),
-                  order_reason=reason, complete=not error, error=error, warnings=sum(messages.warnings.values()),
-                  wall_time=_time.perf_counter() - started, steps=max(k_done, 0))
+                  order_reason=reason, status="error" if error else "complete", error=error,
+                  warnings=sum(messages.warnings.values()), wall_time=_time.perf_counter() - started,
+                  steps=max(k_done, 0))
+
+
+def _end_time(scenario: Scenario, runtimes: list[LoadedInstance], end: LoopEnd) -> float:
+    """Where the run ended: stop_time; for a terminated run, the time the FMU reached (FMI 2.0:
+    fmi2LastSuccessfulTime, as fmpy.simulate_fmu records it; FMI 3.0: the end of the step)."""
+    if end.status != "terminated":
+        return scenario.stop_time
+    t_next = scenario.start_time + end.steps * scenario.step
+    rt = next(r for r in runtimes if r.name == end.instance)
+    if rt.fmi_version >= 3:
+        return t_next
+    try:
+        return float(rt.slave.getRealStatus(slaves.fmi2.fmi2LastSuccessfulTime))
+    except Exception:  # an FMU that does not report it: the end of the step
+        return t_next
+
+
+def _nonfinite_name(scenario: Scenario, lay: Layout, order: list[str], index: int) -> str:
+    """The "inst.var" at `index` of the Real store."""
+    for position, batches in enumerate(lay.plan.fetch):
+        for b in batches:
+            if b.type == 0 and b.offset <= index < b.offset + len(b.vrs):
+                inst, vr = order[position], b.vrs[index - b.offset]
+                name = next(v.name for v in scenario.variables[inst].values() if v.vr == vr and v.kind == KINDS[b.kind])
+                return f"{inst}.{name}"
+    return f"Real store index {index}"
+
+
+class NonFiniteError(SimulationError):
+    """An output became NaN or Inf (experiment.on_nonfinite = "stop"); `partial` keeps the rows, that one last."""
+
+    def __init__(self, ref: str, time: float):
+        inst = ref.split(".", 1)[0]
+        Exception.__init__(self, f"{ref} is not finite at t = {time!r} s (the run stops on a NaN or Inf output; "
+                                 "experiment.on_nonfinite = \"warn\" carries on)")
+        self.instance, self.function, self.time, self.status, self.log, self.partial = inst, "", time, 0, [], None
+        self.variable = ref
+
+
+def _nonfinite_error(scenario: Scenario, lay: Layout, order: list[str], end: LoopEnd) -> NonFiniteError:
+    return NonFiniteError(_nonfinite_name(scenario, lay, order, end.store_index), end.time)
+
+
+def _warn_nonfinite(res: Result, messages: FmuLog) -> None:
+    """on_nonfinite = "warn": one warning per recorded variable that was NaN or Inf, with its first time."""
+    for ref, col in res.values.items():
+        if col.dtype.kind == "f" and not np.isfinite(col).all():
+            k = int(np.flatnonzero(~np.isfinite(col))[0])
+            messages.warn(ref.split(".", 1)[0], f"{ref} is not finite from t = {float(res.time[k])!r} s on")
+    res.warnings = sum(messages.warnings.values())

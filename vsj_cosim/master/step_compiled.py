@@ -9,7 +9,7 @@ from typing import Callable
 import numpy as np
 
 from ..fmi.log import FmuLog
-from .step_python import StepFailure
+from .step_python import LoopEnd, StepFailure
 from ..system.scenario import Scenario
 from ..fmi.slaves import LoadedInstance
 from .layout import Layout
@@ -67,9 +67,9 @@ class _ProgressWatcher(threading.Thread):
 
 
 def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
-                 progress: Callable[[float], None] | None, log: FmuLog) -> int:
-    """Step in vsj_cosim.master.fastloop (same calls as vsj_cosim.master.step_python), copy its record into lay.records;
-    returns the number of steps done. Raises StepFailure (after copying the rows recorded until then)."""
+                 progress: Callable[[float], None] | None, log: FmuLog) -> LoopEnd:
+    """Step in vsj_cosim.master.fastloop (same calls as vsj_cosim.master.step_python), copy its record into
+    lay.records. Raises StepFailure (after copying the rows recorded until then)."""
     from .fastloop import LoopError, run_plan, scenario_tables  # noqa: PLC0415
 
     conns, rec = scenario_tables(scenario, [rt.name for rt in seq])
@@ -80,7 +80,8 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
         watcher.start()
     try:
         res = run_plan([rt.slave for rt in seq], conns, range(len(seq)), algorithm=scenario.algorithm,
-                       start_time=scenario.start_time, step=scenario.step, n_steps=n_steps, record=rec, out=out)
+                       start_time=scenario.start_time, step=scenario.step, n_steps=n_steps, record=rec, out=out,
+                       check_nonfinite=scenario.on_nonfinite == "stop")
     except LoopError as err:
         _count_warnings(log, err.n_warnings)
         _copy_record(scenario, lay, err.values)
@@ -90,7 +91,12 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
             watcher.stop()
     _count_warnings(log, res.n_warnings)
     _copy_record(scenario, lay, res.values)
-    return n_steps
+    done = len(res.time) - 1
+    if res.status == "terminated":
+        return LoopEnd(done, "terminated", seq[res.instance].name, res.at_time)
+    if res.status == "nonfinite":
+        return LoopEnd(done, "nonfinite", time=res.at_time, store_index=res.store_index)
+    return LoopEnd(done)
 
 
 def _copy_record(scenario: Scenario, lay: Layout, values: np.ndarray) -> None:

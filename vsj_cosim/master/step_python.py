@@ -4,37 +4,78 @@ batch. It makes the same fmi2 calls, in the same order and with the same argumen
 backend (vsj_cosim.master.fastloop), which runs the same plan."""
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
 from ..fmi.log import FmuLog
-from ..fmi.types import WARNING
+from ..fmi.slaves import TERMINATED, LoadedInstance
+from ..fmi.types import DISCARD, WARNING
 from ..system.scenario import Scenario
-from ..fmi.slaves import LoadedInstance
 from .layout import Layout
 
 
 class StepFailure(Exception):
-    """An fmi2 call in the stepping loop returned worse than fmi2Warning; k is the step it failed in."""
+    """An FMI call in the stepping loop returned worse than fmi2Warning; k is the step it failed in."""
 
     def __init__(self, inst: str, function: str, time: float, status: int, k: int):
         self.inst, self.function, self.time, self.status, self.k = inst, function, time, status, k
 
 
+@dataclass
+class LoopEnd:
+    """How a stepping loop ended (both backends): `steps` done (rows 0..steps recorded), status
+    "complete", "terminated" (instance = the one that asked, time = the step's start) or "nonfinite"
+    (time = the row's time, store_index = the value's index in the Real store)."""
+    steps: int
+    status: str = "complete"
+    instance: str = ""
+    time: float = 0.0
+    store_index: int = -1
+
+
+class _Terminated(Exception):
+    def __init__(self, rt: LoadedInstance, time: float, k: int):
+        self.rt, self.time, self.k = rt, time, k
+
+
+class _NonFinite(Exception):
+    def __init__(self, time: float, k: int, index: int):
+        self.time, self.k, self.index = time, k, index
+
+
 def run_python(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
-               progress: Callable[[float], None] | None, log: FmuLog) -> int:
-    """Step every instance scenario.n_steps times into lay.records; returns the number of steps done.
-    Raises StepFailure."""
+               progress: Callable[[float], None] | None, log: FmuLog) -> LoopEnd:
+    """Step every instance scenario.n_steps times into lay.records. Raises StepFailure."""
     n_steps = scenario.n_steps
     loop = _loop_jacobi if scenario.algorithm == "jacobi" else _loop_gauss_seidel
-    return loop(seq, lay.records, lay.store_np, lay.active_types, n_steps, scenario.start_time, scenario.step,
-                progress, max(1, n_steps // 100), log)
+    real = lay.store_np["Real"] if scenario.on_nonfinite == "stop" and "Real" in lay.active_types else None
+    try:
+        _check_finite(real, scenario.start_time, 0)
+        steps = loop(seq, lay.records, lay.store_np, lay.active_types, n_steps, scenario.start_time, scenario.step,
+                     progress, max(1, n_steps // 100), log, real)
+    except _Terminated as end:
+        for fn, c, vr, n, buf in end.rt.fetches:  # the values the FMU ended with, as the C loop records them
+            st = fn(c, vr, n, buf)
+            if st > WARNING:
+                raise StepFailure(end.rt.name, fn.__name__, end.time + scenario.step, st, end.k) from None
+        for t in lay.active_types:
+            lay.records[t][end.k] = lay.store_np[t]
+        return LoopEnd(end.k, "terminated", end.rt.name, end.time)
+    except _NonFinite as bad:
+        return LoopEnd(bad.k, "nonfinite", time=bad.time, store_index=bad.index)
+    return LoopEnd(steps)
+
+
+def _check_finite(real, t: float, k: int) -> None:
+    if real is not None and not np.isfinite(real).all():
+        raise _NonFinite(t, k, int(np.flatnonzero(~np.isfinite(real))[0]))
 
 
 # Two flat loops on purpose: one loop over groups of instances (one group per instance for Gauss-Seidel,
 # one of all for Jacobi) makes the same calls but measured about 3 % slower per step (4 instances).
-def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, every, log) -> int:
+def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, every, log, real) -> int:
     take = np.take
     rec = [(records[t], store_np[t]) for t in types]
     countdown = every
@@ -48,13 +89,15 @@ def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, 
                     _check(st, log, rt, fn.__name__, t, k)
             st = rt.do_step(rt.c, t, h, 1)
             if st:
-                _check(st, log, rt, "fmi2DoStep", t, k)
+                _check(st, log, rt, "DoStep", t, k)
             for fn, c, vr, n, buf in rt.fetches:
                 st = fn(c, vr, n, buf)
                 if st:
                     _check(st, log, rt, fn.__name__, t0 + k * h, k)
         for r, s in rec:
             r[k] = s
+        if real is not None:
+            _check_finite(real, t0 + k * h, k)
         countdown -= 1
         if not countdown:
             countdown = every
@@ -63,7 +106,7 @@ def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, 
     return n_steps
 
 
-def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every, log) -> int:
+def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every, log, real) -> int:
     take = np.take
     rec = [(records[t], store_np[t]) for t in types]
     countdown = every
@@ -78,7 +121,7 @@ def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every,
         for rt in seq:
             st = rt.do_step(rt.c, t, h, 1)
             if st:
-                _check(st, log, rt, "fmi2DoStep", t, k)
+                _check(st, log, rt, "DoStep", t, k)
         for rt in seq:
             for fn, c, vr, n, buf in rt.fetches:
                 st = fn(c, vr, n, buf)
@@ -86,6 +129,8 @@ def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every,
                     _check(st, log, rt, fn.__name__, t0 + k * h, k)
         for r, s in rec:
             r[k] = s
+        if real is not None:
+            _check_finite(real, t0 + k * h, k)
         countdown -= 1
         if not countdown:
             countdown = every
@@ -95,8 +140,13 @@ def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every,
 
 
 def _check(status: int, log: FmuLog, rt: LoadedInstance, function: str, t: float, k: int) -> None:
-    """Off the fast path: fmi2Warning is logged, anything worse stops the run."""
+    """Off the fast path: a warning is logged, an FMU's request to end the run ends it (the row of the
+    step is recorded), anything worse stops the run."""
+    if function == "DoStep":
+        function = f"{rt.prefix}DoStep"
+        if status == TERMINATED or (status == DISCARD and rt.terminated()):
+            raise _Terminated(rt, t, k)
     if status == WARNING:
-        log.warn(rt.name, f"{function} returned fmi2Warning at t = {t:.9g} s")
+        log.warn(rt.name, f"{function} returned {rt.prefix}Warning at t = {t:.9g} s")
         return
     raise StepFailure(rt.name, function, t, status, k)

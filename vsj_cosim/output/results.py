@@ -59,7 +59,9 @@ def run_info(scenario: Scenario, result: Result) -> dict:
             "source": str(scenario.path), "algorithm": result.algorithm, "order": result.order,
             "order_reason": result.order_reason, "start_time": scenario.start_time,
             "stop_time": scenario.stop_time, "step": scenario.step, "steps_done": result.steps,
-            "status": "complete" if result.complete else "failed", "error": result.error,
+            "status": {"error": "failed"}.get(result.status, result.status), "error": result.error,
+            **({"ended_by": result.status_instance, "ended_at": result.status_time}
+               if result.status != "complete" and result.status_instance else {}),
             "warnings": result.warnings, "wall_time_s": result.wall_time,
             "sampling": "one row at start_time after initialization, then one after every communication step",
             "notes": scenario.notes}

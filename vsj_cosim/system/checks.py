@@ -10,7 +10,7 @@ from typing import Any
 
 from ..fmi import fmus
 from ..errors import ScenarioError
-from ..fmi.types import NUMERIC
+from ..fmi.types import NUMERIC, base_type
 from ..fmi.variables import VariableInfo
 
 Value = float | int | bool | str
@@ -88,7 +88,7 @@ def check_value(info: VariableInfo, value: Any, path: Path, where: str) -> Value
                             "and inputs can be given values")
     if info.variability == "constant":
         raise ScenarioError(path, where, f"'{info.name}' is a constant and cannot be set")
-    t = info.type
+    t = info.type if info.type == "Enumeration" else base_type(info.type)  # FMI 3.0 Float64 -> Real etc.
     if t == "Enumeration" and isinstance(value, str):
         value = enumeration_value(info, value, path, where)
     ok = {"Real": isinstance(value, (int, float)) and not isinstance(value, bool),
@@ -99,7 +99,7 @@ def check_value(info: VariableInfo, value: Any, path: Path, where: str) -> Value
     if not ok:
         expected = {"Real": "a number", "Integer": "an integer", "Enumeration": "an item name or its integer",
                     "Boolean": "true or false", "String": "a string"}.get(t, t)
-        raise ScenarioError(path, where, f"'{info.name}' is {t}: expected {expected}, got {describe(value)}")
+        raise ScenarioError(path, where, f"'{info.name}' is {info.type}: expected {expected}, got {describe(value)}")
     if t == "Real":
         value = float(value)
         if not math.isfinite(value):

@@ -27,7 +27,8 @@ TOP_KEYS = {"name": (str, None), "description": (str, ""), "paper": (str, ""), "
             "record": (list, None), "sweep": (dict, None), "metrics": (list, []), "plots": (list, [])}
 EXPERIMENT_KEYS = {"start_time": ((int, float), 0.0), "stop_time": ((int, float), ...),
                    "step": ((int, float), ...), "algorithm": (str, "gauss-seidel"),
-                   "order": (list, None), "tolerance": ((int, float), None)}
+                   "order": (list, None), "tolerance": ((int, float), None), "on_nonfinite": (str, "stop")}
+ON_NONFINITE = ("stop", "warn")
 
 
 @dataclass
@@ -52,6 +53,7 @@ class Scenario:
     plots: list[PlotSpec] = field(default_factory=list)
     sweep_labels: list[str] | None = None
     variables: Variables = field(default_factory=dict, repr=False)
+    on_nonfinite: str = "stop"   # a NaN/Inf output: "stop" the run (exit 1) or "warn" and carry on
 
     @property
     def n_steps(self) -> int:
@@ -80,7 +82,7 @@ class Scenario:
         out = []
         for n_row, row in enumerate(rows):
             sc = copy.copy(self)
-            sc.instances = {n: InstanceSpec(i.fmu, dict(i.parameters), i.fmu_ref, list(i.logging))
+            sc.instances = {n: InstanceSpec(i.fmu, dict(i.parameters), i.fmu_ref, list(i.logging), i.fmi_version)
                             for n, i in self.instances.items()}
             parts = []
             for key, value in zip(keys, row):
@@ -124,6 +126,24 @@ def own_fmus_of(path: Path) -> list[str]:
         return []
     refs = {t.get("fmu") for t in instances.values() if isinstance(t, dict)}
     return sorted(r for r in refs if isinstance(r, str) and r in fmus.own_fmu_names())
+
+
+def own_fmu_builds(path: Path) -> dict[int, list[str]]:
+    """FMI version -> the names of this package's FMUs a scenario file uses in that version
+    (`fmi_version = 3` on an instance picks the FMI 3.0 build); {} for a file that cannot be read."""
+    try:
+        instances = tomllib.loads(Path(path).read_text(encoding="utf-8")).get("instances", {})
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return {}
+    if not isinstance(instances, dict):
+        return {}
+    own = set(fmus.own_fmu_names())
+    out: dict[int, set[str]] = {}
+    for t in instances.values():
+        if isinstance(t, dict) and isinstance(t.get("fmu"), str) and t["fmu"] in own:
+            version = t.get("fmi_version", 2)
+            out.setdefault(version if version in (2, 3) else 2, set()).add(t["fmu"])
+    return {v: sorted(names) for v, names in sorted(out.items())}
 
 
 def parse_value(text: str) -> Value:
@@ -170,6 +190,9 @@ def validate(data: dict, path: Path) -> Scenario:
         raise ScenarioError(path, "name", f"'{name}' must be letters, digits and _ (it names the output folder)")
     start, stop, step = float(exp["start_time"]), float(exp["stop_time"]), float(exp["step"])
     check_times(start, stop, step, path)
+    if exp["on_nonfinite"] not in ON_NONFINITE:
+        raise ScenarioError(path, "experiment.on_nonfinite", f"'{exp['on_nonfinite']}' is not one of "
+                            f"{', '.join(ON_NONFINITE)}")
     if exp["algorithm"] not in ALGORITHMS:
         raise ScenarioError(path, "experiment.algorithm", f"'{exp['algorithm']}' is not one of {', '.join(ALGORITHMS)}")
     for i, note in enumerate(top["notes"]):
@@ -202,7 +225,7 @@ def validate(data: dict, path: Path) -> Scenario:
                     tolerance=None if exp["tolerance"] is None else float(exp["tolerance"]),
                     paper=top["paper"], notes=list(top["notes"]), sweep=sweep, sweep_mode=sweep_mode,
                     metrics=metrics, plots=plots, sweep_labels=sweep_labels,
-                    variables=variables)
+                    variables=variables, on_nonfinite=exp["on_nonfinite"])
 
 
 def override_scenario(sc: Scenario, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:

@@ -20,7 +20,8 @@ from .checks import (Value, Variables, article, check_table, check_value, descri
 from ..fmi.variables import log_categories, variable_table
 
 # Allowed keys per table: key -> (python types, default). `...` marks a required key.
-INSTANCE_KEYS = {"fmu": (str, ...), "parameters": (dict, {}), "logging": (list, [])}
+INSTANCE_KEYS = {"fmu": (str, ...), "parameters": (dict, {}), "logging": (list, []), "fmi_version": (int, None)}
+FMI_VERSIONS = (2, 3)
 CONNECTION_KEYS = {"from": (str, ...), "to": (str, ...)}
 SWEEP_KEYS = {"parameters": (dict, ...), "mode": (str, "product"), "labels": (list, None)}
 METRIC_KINDS = {
@@ -41,6 +42,7 @@ class InstanceSpec:
     parameters: dict[str, Value] = field(default_factory=dict)
     fmu_ref: str = ""            # as written in the file ("VSJPlant" or "path/x.fmu")
     logging: list[str] = field(default_factory=list)
+    fmi_version: int | None = None  # as written (`fmi_version = 3` picks our FMI 3.0 build); None = not given
 
 
 @dataclass(frozen=True)
@@ -90,19 +92,24 @@ def parse_instances(table: dict, path: Path) -> tuple[dict[str, InstanceSpec], V
             raise ScenarioError(path, where, "instance names must be letters, digits and _ (no dots)")
         t = check_table(raw, INSTANCE_KEYS, path, where)
         ref = t["fmu"]
+        version = t["fmi_version"]
+        if version is not None and version not in FMI_VERSIONS:
+            raise ScenarioError(path, f"{where}.fmi_version", f"expected 2 or 3, got {describe(version)}")
         if ref.endswith(".fmu"):
             fmu = fmus.resolve_fmu(ref, path)
             if not fmu.is_file():
                 raise ScenarioError(path, f"{where}.fmu", f"missing FMU: {fmu} does not exist")
         elif ref in own:
-            fmu = fmus.own_fmu_path(ref)
+            fmu = fmus.own_fmu_path(ref, fmi_version=version or 2)
             if not fmu.is_file():  # building is an explicit step (fmus.build), never a side effect of parsing
-                raise ScenarioError(path, f"{where}.fmu", f"FMU '{ref}' is not built yet: run `vsj-cosim build {ref}` "
+                flag = " --fmi-version 3" if version == 3 else ""
+                raise ScenarioError(path, f"{where}.fmu", f"FMU '{ref}' is not built yet: run `vsj-cosim build{flag} {ref}` "
                                     "(`vsj-cosim run` and `validate` build what a scenario needs first)")
         else:
             raise ScenarioError(path, f"{where}.fmu", f"missing FMU: '{ref}' is neither a path ending in .fmu nor one "
                                 f"of this repository's FMUs ({', '.join(own) or 'none under fmu_src/'})")
-        specs[name] = InstanceSpec(fmu=fmu, parameters=dict(t["parameters"]), fmu_ref=ref, logging=list(t["logging"]))
+        specs[name] = InstanceSpec(fmu=fmu, parameters=dict(t["parameters"]), fmu_ref=ref, logging=list(t["logging"]),
+                                   fmi_version=version)
     variables: Variables = {}
     once: dict[Path, str] = {}
     for name, spec in specs.items():
@@ -114,6 +121,10 @@ def parse_instances(table: dict, path: Path) -> tuple[dict[str, InstanceSpec], V
             variables[name] = variable_table(spec.fmu)
         except Exception as exc:  # a corrupt or non-FMI-2.0-CS file
             raise ScenarioError(path, f"instances.{name}.fmu", f"cannot read {spec.fmu}: {exc}") from None
+        actual = next(iter(variables[name].values())).fmi_version if variables[name] else None
+        if spec.fmi_version is not None and actual is not None and actual != spec.fmi_version:
+            raise ScenarioError(path, f"instances.{name}.fmi_version", f"{spec.fmu.name} is an FMI {actual}.0 FMU, "
+                                f"not FMI {spec.fmi_version}.0 (fmi_version picks a build of this repository's FMUs)")
         for key, value in spec.parameters.items():
             where = join_key(f"instances.{name}.parameters", key)
             if key not in variables[name]:

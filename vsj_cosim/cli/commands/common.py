@@ -28,7 +28,7 @@ def locate(text: str) -> Path:
 
 def load(text: str, overrides: list[str] | None = None) -> Scenario:
     from ...fmi import fmus  # noqa: PLC0415 - imported on use: `vsj-cosim --help` and `list` stay light
-    from ...system.scenario import load_scenario, override_scenario, own_fmus_of  # noqa: PLC0415
+    from ...system.scenario import load_scenario, override_scenario, own_fmu_builds  # noqa: PLC0415
 
     path = locate(text)
     overrides = list(overrides or [])
@@ -42,7 +42,8 @@ def load(text: str, overrides: list[str] | None = None) -> Scenario:
         if not path.is_file():
             raise ScenarioError(path, "", "no such SSP file")
         return override_scenario(ssp.load_ssp(path.resolve()), overrides)
-    fmus.ensure_built(own_fmus_of(path))  # the explicit, incremental build step: loading never builds
+    for version, names in own_fmu_builds(path).items():  # the explicit, incremental build step: loading never builds
+        fmus.ensure_built(names, fmi_version=version)
     return load_scenario(path, overrides)
 
 

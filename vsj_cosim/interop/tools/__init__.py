@@ -6,6 +6,8 @@ Each module exposes `run_ssp(ssp_path, *, record, start_time=None, stop_time=Non
 """
 from __future__ import annotations
 
+from ...master.result import RunResult
+
 import ctypes.util
 import importlib
 import importlib.util
@@ -42,22 +44,8 @@ class EngineError(RuntimeError):
     """The engine ran but failed, or an FMU reported an error the engine did not stop on."""
 
 
-@dataclass
-class EngineResult:
-    """Samples at the communication points, keyed "inst.var" like the master's Result.
-
-    `input_sampling` says what a recorded, connected input shows at t_k:
-      "after-transfer"  the value the input holds from t_k on (the source output at t_k),
-      "before-transfer" the value it held during the step that ended at t_k (the source output
-                        at t_k-1): libcosim samples every variable right after doStep.
-    """
-    time: np.ndarray
-    values: dict[str, np.ndarray]
-    engine: str
-    version: str
-    notes: list[str] = field(default_factory=list)
-    input_sampling: str = "after-transfer"
-    log: list[str] = field(default_factory=list)
+# The tools' results are the master's one result type (engine = the tool, version = its version).
+EngineResult = RunResult
 
 
 def require(module: str, engine: str, install: str) -> None:

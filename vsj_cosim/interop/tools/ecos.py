@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import (EngineError, EngineNotInstalled, EngineResult, experiment, require, require_system_libraries, split_name,
+from . import (EngineError, EngineNotInstalled, EngineResult, RunResult, experiment, require, require_system_libraries, split_name,
                step_count)
 from ._capture import native_output
 from ._isolate import run_in_child
@@ -88,7 +88,8 @@ def run_here(ssp_path: Path, *, record: list[str], start_time: float | None = No
                           + "\n  ".join(errors[:20]))
     if set_names:
         notes.append(f"parameter set '{set_names[0]}' applied at init")
-    return EngineResult(times, values, "ecos", version(), notes, "after-transfer", log)
+    return RunResult(time=times, values=values, engine="ecos", version=version(), notes=notes,
+                     input_sampling="after-transfer", log=log)
 
 
 def _is_fmu_error(line: str) -> bool:

@@ -19,7 +19,7 @@ from typing import Iterator
 
 import numpy as np
 
-from . import EngineError, EngineNotInstalled, EngineResult, experiment, split_name, step_count
+from . import EngineError, EngineNotInstalled, EngineResult, RunResult, experiment, split_name, step_count
 from ._isolate import run_in_child
 from ..ssp import SspSystem
 
@@ -122,8 +122,8 @@ def run_here(ssp_path: Path, *, record: list[str], start_time: float | None = No
         notes.append("fmpy.ssp records input/output connectors only; not recorded: " + ", ".join(unrecorded))
     notes.append("rows are labelled with the step's start time; shifted by one step here. "
                  "No t0 sample")
-    return EngineResult(times, values, "fmpy-ssp", version(), notes, "after-transfer",
-                        chatter.getvalue().splitlines())
+    return RunResult(time=times, values=values, engine="fmpy-ssp", version=version(), notes=notes,
+                     input_sampling="after-transfer", log=chatter.getvalue().splitlines())
 
 
 @contextmanager

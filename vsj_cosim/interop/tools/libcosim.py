@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import EngineError, EngineNotInstalled, EngineResult, experiment, require, split_name, step_count
+from . import EngineError, EngineNotInstalled, EngineResult, RunResult, experiment, require, split_name, step_count
 from ._isolate import run_in_child
 
 INSTALL = "pip install libcosimpy"
@@ -103,7 +103,8 @@ def run_here(ssp_path: Path, *, record: list[str], start_time: float | None = No
         notes.append("libcosim's time-series observer cannot sample Booleans: no t0 sample for "
                      + ", ".join(missing))
     execution.stop()
-    return EngineResult(times, values, "libcosim", version(), notes, "before-transfer", log)
+    return RunResult(time=times, values=values, engine="libcosim", version=version(), notes=notes,
+                     input_sampling="before-transfer", log=log)
 
 
 def _first_sample(series, index: int, ref: int, typ, VT) -> float:

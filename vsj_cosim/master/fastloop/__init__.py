@@ -70,33 +70,43 @@ import numpy as np
 
 from ...fmi.fmpy_adapter import function_address
 from ._build import FastLoopBuildError, library_path
+from ...fmi.types import FMI3_KINDS, KINDS
 from ..plan import ALGORITHMS, TYPE_NAMES, LoopError, check_arguments, scenario_tables
 
 __all__ = ["run_plan", "LoopResult", "LoopError", "FastLoopBuildError", "load_library",
            "scenario_tables", "ALGORITHMS", "TYPE_NAMES"]
 
-_FMI_FUNCTIONS = ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2SetInteger",
-                  "fmi2GetBoolean", "fmi2SetBoolean")
+N_KINDS = len(KINDS)
+_FMI2_KINDS = ("Real", "Integer", "Boolean")  # fmi2Get<T>/fmi2Set<T> of the kinds 0..2
 
 
 @dataclass
 class LoopResult:
+    """The record of a run_plan call. status "complete"; "terminated" (an FMU asked to end the run at
+    `time`: `instance` is its slave index, the row of that step is the last); "nonfinite" (a NaN or Inf
+    fetched at `time`, at `store_index` of the Real store; its row is the last)."""
     time: np.ndarray
     values: np.ndarray
     n_warnings: int = 0
+    status: str = "complete"
+    instance: int = -1
+    at_time: float = 0.0
+    store_index: int = -1
 
 
 class _Instance(ctypes.Structure):
-    _fields_ = [("component", ctypes.c_void_p)] + [(name, ctypes.c_void_p) for name in _FMI_FUNCTIONS]
+    _fields_ = [("component", ctypes.c_void_p), ("fmi_version", ctypes.c_int), ("do_step", ctypes.c_void_p),
+                ("get_boolean_status", ctypes.c_void_p), ("get", ctypes.c_void_p * N_KINDS),
+                ("set", ctypes.c_void_p * N_KINDS)]
 
 
 class _Connection(ctypes.Structure):
     _fields_ = [("src", ctypes.c_int), ("src_vr", ctypes.c_uint), ("dst", ctypes.c_int), ("dst_vr", ctypes.c_uint),
-                ("type", ctypes.c_int)]
+                ("src_kind", ctypes.c_int), ("dst_kind", ctypes.c_int)]
 
 
 class _Variable(ctypes.Structure):
-    _fields_ = [("instance", ctypes.c_int), ("vr", ctypes.c_uint), ("type", ctypes.c_int)]
+    _fields_ = [("instance", ctypes.c_int), ("vr", ctypes.c_uint), ("kind", ctypes.c_int)]
 
 
 class _Plan(ctypes.Structure):
@@ -104,12 +114,14 @@ class _Plan(ctypes.Structure):
                 ("n_connections", ctypes.c_int), ("connections", ctypes.POINTER(_Connection)),
                 ("n_order", ctypes.c_int), ("order", ctypes.POINTER(ctypes.c_int)),
                 ("algorithm", ctypes.c_int), ("start_time", ctypes.c_double), ("step", ctypes.c_double),
-                ("n_steps", ctypes.c_long), ("n_record", ctypes.c_int), ("record", ctypes.POINTER(_Variable))]
+                ("n_steps", ctypes.c_long), ("n_record", ctypes.c_int), ("record", ctypes.POINTER(_Variable)),
+                ("check_nonfinite", ctypes.c_int)]
 
 
 class _Outcome(ctypes.Structure):
     _fields_ = [("steps_done", ctypes.c_long), ("instance", ctypes.c_int), ("time", ctypes.c_double),
-                ("status", ctypes.c_int), ("n_warnings", ctypes.c_int), ("function", ctypes.c_char * 24)]
+                ("status", ctypes.c_int), ("n_warnings", ctypes.c_int), ("function", ctypes.c_char * 24),
+                ("store_index", ctypes.c_int)]
 
 
 _LIB: ctypes.CDLL | None = None
@@ -142,23 +154,55 @@ def _output_array(out: np.ndarray | None, n_steps: int, width: int) -> np.ndarra
     return out
 
 
+def _kinds_used(conns, rec) -> tuple[dict[int, set[int]], dict[int, set[int]]]:
+    """slave index -> kind codes it is fetched in, and pushed in."""
+    gets: dict[int, set[int]] = {}
+    sets: dict[int, set[int]] = {}
+    for src, _svr, dst, _dvr, sk, dk in conns:
+        gets.setdefault(src, set()).add(sk)
+        sets.setdefault(dst, set()).add(dk)
+    for inst, _vr, kind in rec:
+        gets.setdefault(inst, set()).add(kind)
+    return gets, sets
+
+
+def _fill_instance(entry: _Instance, slave, i: int, gets: set[int], sets: set[int]) -> None:
+    """The component and function addresses of one slave (FMI 3.0 if it is an fmpy FMU3Slave): the
+    get/set functions of the kinds it is exchanged in only (an FMU need not export the others)."""
+    version = 3 if type(slave).__name__.startswith("FMU3") else 2
+    entry.component = slave.component
+    entry.fmi_version = version
+    entry.do_step = function_address(slave, f"fmi{version}DoStep")
+    if version == 2:
+        try:
+            entry.get_boolean_status = function_address(slave, "fmi2GetBooleanStatus")
+        except (ValueError, AttributeError):
+            entry.get_boolean_status = None
+    for direction, used in (("Get", gets), ("Set", sets)):
+        for k in used:
+            if version == 2 and k >= len(_FMI2_KINDS):
+                raise ValueError(f"run_plan: slave {i} is an FMI 2.0 FMU; kind {KINDS[k]} is FMI 3.0 only")
+            name = f"fmi2{direction}{_FMI2_KINDS[k]}" if version == 2 else f"fmi3{direction}{FMI3_KINDS[KINDS[k]][1]}"
+            getattr(entry, direction.lower())[k] = function_address(slave, name)
+
+
 def run_plan(slaves: Sequence, connections, order, *, algorithm: str = "gauss-seidel", start_time: float,
-             step: float, n_steps: int, record, out: np.ndarray | None = None) -> LoopResult:
-    """Step initialized fmpy FMU2Slave objects; see the module docstring for the full contract."""
+             step: float, n_steps: int, record, out: np.ndarray | None = None,
+             check_nonfinite: bool = False) -> LoopResult:
+    """Step initialized fmpy FMU2Slave / FMU3Slave objects; see the module docstring for the full contract."""
     conns, order, alg, rec = check_arguments(len(slaves), connections, order, algorithm, step, n_steps, record)
     values = _output_array(out, n_steps, len(rec))
     instances = (_Instance * len(slaves))()
+    gets, sets = _kinds_used(conns, rec)
     for i, slave in enumerate(slaves):
         if not slave.component:
             raise ValueError(f"run_plan: slave {i} has no component (not instantiated, or freed)")
-        instances[i].component = slave.component
-        for name in _FMI_FUNCTIONS:
-            setattr(instances[i], name, function_address(slave, name))
+        _fill_instance(instances[i], slave, i, gets.get(i, set()), sets.get(i, set()))
     c_conns = (_Connection * max(1, len(conns)))(*[_Connection(*c) for c in conns])
     c_order = (ctypes.c_int * len(order))(*order)
     c_rec = (_Variable * max(1, len(rec)))(*[_Variable(*r) for r in rec])
     plan = _Plan(len(slaves), instances, len(conns), c_conns, len(order), c_order, alg, float(start_time),
-                 float(step), int(n_steps), len(rec), c_rec)
+                 float(step), int(n_steps), len(rec), c_rec, int(bool(check_nonfinite)))
     outcome = _Outcome()
     errbuf = ctypes.create_string_buffer(512)
     rc = load_library().fastloop_run(ctypes.byref(plan), values.ctypes.data, ctypes.byref(outcome), errbuf,
@@ -169,6 +213,12 @@ def run_plan(slaves: Sequence, connections, order, *, algorithm: str = "gauss-se
         done = int(outcome.steps_done)
         raise LoopError(outcome.instance, outcome.time, outcome.function.decode(), outcome.status, done,
                         _time_axis(start_time, step, done), values[: done + 1].copy(), outcome.n_warnings)
+    if rc in (2, 3):
+        done = int(outcome.steps_done)
+        return LoopResult(time=_time_axis(start_time, step, done), values=values[: done + 1],
+                          n_warnings=int(outcome.n_warnings), status="terminated" if rc == 2 else "nonfinite",
+                          instance=int(outcome.instance), at_time=float(outcome.time),
+                          store_index=int(outcome.store_index))
     return LoopResult(time=_time_axis(start_time, step, n_steps), values=values, n_warnings=int(outcome.n_warnings))
 
 

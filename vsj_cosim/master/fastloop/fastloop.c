@@ -2,32 +2,44 @@
  * The plan is first compiled into batches (one fmi2Get/Set call each) over a value store, so that
  * the loop itself is nothing but the FMU calls and a few copies. No globals: all state lives in
  * the Program and the Run. */
+#include <limits.h>
+#include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fastloop.h"
 
-static const char *const TYPE_NAMES[3] = {"Real", "Integer", "Boolean"};
+#define NK FASTLOOP_N_KINDS
 
-/* One fmi2Get<T> (fetch: into store[type] + offset) or fmi2Set<T> (push: gathered from store[type][src[j]]). */
+static const char *const KIND_NAMES2[3] = {"Real", "Integer", "Boolean"};
+static const char *const KIND_NAMES3[NK] = {"Float64", "Int32",  "Boolean", "Float32", "Int8",  "UInt8",
+                                            "Int16",   "UInt16", "UInt32",  "Int64",   "UInt64"};
+static const int KIND_STORE[NK] = {FASTLOOP_REAL,    FASTLOOP_INTEGER, FASTLOOP_BOOLEAN, FASTLOOP_REAL,
+                                   FASTLOOP_INTEGER, FASTLOOP_INTEGER, FASTLOOP_INTEGER, FASTLOOP_INTEGER,
+                                   FASTLOOP_INTEGER, FASTLOOP_INTEGER, FASTLOOP_INTEGER};
+
+/* One get call (fetch: into store[KIND_STORE[kind]] + offset) or set call (push: gathered from
+ * store[...][src[j]]) of one kind. */
 typedef struct {
     int inst;
-    int type;
+    int kind;
     int n;
     int offset;
     fmi2ValueReference *vr;
     int *src;
     double *real; /* push buffers; fmi2Integer and fmi2Boolean are both int */
     int *integer;
+    unsigned char *native; /* FMI 3.0 kinds other than Float64: n values of the native type */
 } Batch;
 
 typedef struct {
     double *real;
     int *integer[3]; /* [FASTLOOP_INTEGER], [FASTLOOP_BOOLEAN]; [0] unused */
     int size[3];
-    Batch *fetch; /* per order position, 3 slots (one per type; n == 0 when unused) */
-    Batch *push;  /* per order position, 3 slots */
+    Batch *fetch; /* per order position, NK slots (one per kind; n == 0 when unused) */
+    Batch *push;  /* per order position, NK slots */
     int *column_type;
     int *column_index;
 } Program;
@@ -38,6 +50,7 @@ static void free_batch(Batch *b)
     free(b->src);
     free(b->real);
     free(b->integer);
+    free(b->native);
 }
 
 static void free_program(Program *p, int n_slots)
@@ -86,36 +99,52 @@ static int check_plan(const FastLoopPlan *pl, char *errbuf, size_t errlen)
     free(seen);
     for (i = 0; i < pl->n_instances; i++) {
         const FastLoopInstance *in = &pl->instances[i];
-        if (!in->component || !in->do_step || !in->get_real || !in->set_real || !in->get_integer ||
-            !in->set_integer || !in->get_boolean || !in->set_boolean)
+        if (!in->component || !in->do_step)
             return bad_plan(errbuf, errlen, "instance with a NULL component or function", i);
+        if (in->fmi_version != 2 && in->fmi_version != 3)
+            return bad_plan(errbuf, errlen, "instance with an FMI version other than 2 or 3", i);
     }
     for (i = 0; i < pl->n_connections; i++) {
         const FastLoopConnection *c = &pl->connections[i];
-        if (c->src < 0 || c->src >= pl->n_instances || c->dst < 0 || c->dst >= pl->n_instances || c->type < 0 ||
-            c->type > 2)
+        if (c->src < 0 || c->src >= pl->n_instances || c->dst < 0 || c->dst >= pl->n_instances || c->src_kind < 0 ||
+            c->src_kind >= NK || c->dst_kind < 0 || c->dst_kind >= NK || KIND_STORE[c->src_kind] != KIND_STORE[c->dst_kind])
             return bad_plan(errbuf, errlen, "connection with an unknown instance or type", i);
+        if (!pl->instances[c->src].get[c->src_kind] || !pl->instances[c->dst].set[c->dst_kind])
+            return bad_plan(errbuf, errlen, "instance with a NULL component or function", i);
     }
     for (i = 0; i < pl->n_record; i++) {
         const FastLoopVariable *r = &pl->record[i];
-        if (r->instance < 0 || r->instance >= pl->n_instances || r->type < 0 || r->type > 2)
+        if (r->instance < 0 || r->instance >= pl->n_instances || r->kind < 0 || r->kind >= NK)
             return bad_plan(errbuf, errlen, "record entry with an unknown instance or type", i);
+        if (!pl->instances[r->instance].get[r->kind])
+            return bad_plan(errbuf, errlen, "instance with a NULL component or function", i);
     }
+    for (i = 0; i < pl->n_instances; i++) /* FMI 2.0 has the first three kinds only */
+        if (pl->instances[i].fmi_version == 2) {
+            int k;
+            for (k = KIND_FLOAT32; k < NK; k++)
+                if (pl->instances[i].get[k] || pl->instances[i].set[k])
+                    return bad_plan(errbuf, errlen, "an FMI 2.0 instance with an FMI 3.0 kind", i);
+        }
     return FASTLOOP_OK;
 }
 
-static int alloc_batch(Batch *b, int inst, int type, int capacity, int with_buffers)
+static int alloc_batch(Batch *b, int inst, int kind, int capacity, int with_buffers, int native)
 {
     size_t cap = (size_t)(capacity > 0 ? capacity : 1);
     b->inst = inst;
-    b->type = type;
+    b->kind = kind;
     b->vr = (fmi2ValueReference *)calloc(cap, sizeof *b->vr);
     b->src = (int *)calloc(cap, sizeof *b->src);
     if (!b->vr || !b->src) return FASTLOOP_NO_MEMORY;
     if (with_buffers) {
-        if (type == FASTLOOP_REAL) b->real = (double *)calloc(cap, sizeof *b->real);
+        if (KIND_STORE[kind] == FASTLOOP_REAL) b->real = (double *)calloc(cap, sizeof *b->real);
         else b->integer = (int *)calloc(cap, sizeof *b->integer);
-        if (type == FASTLOOP_REAL ? !b->real : !b->integer) return FASTLOOP_NO_MEMORY;
+        if (KIND_STORE[kind] == FASTLOOP_REAL ? !b->real : !b->integer) return FASTLOOP_NO_MEMORY;
+    }
+    if (native) { /* 8 bytes per value holds every FMI 3.0 scalar kind */
+        b->native = (unsigned char *)calloc(cap, 8);
+        if (!b->native) return FASTLOOP_NO_MEMORY;
     }
     return FASTLOOP_OK;
 }
@@ -128,10 +157,10 @@ static void add_fetch(Batch *b, fmi2ValueReference vr)
     b->vr[b->n++] = vr;
 }
 
-/* Store index of (instance at order position oi, type, vr); -1 if it is not fetched. */
-static int store_index(const Program *p, int oi, int type, fmi2ValueReference vr)
+/* Store index of (instance at order position oi, kind, vr); -1 if it is not fetched. */
+static int store_index(const Program *p, int oi, int kind, fmi2ValueReference vr)
 {
-    const Batch *b = &p->fetch[3 * oi + type];
+    const Batch *b = &p->fetch[NK * oi + kind];
     int j;
     for (j = 0; j < b->n; j++)
         if (b->vr[j] == vr) return b->offset + j;
@@ -140,10 +169,10 @@ static int store_index(const Program *p, int oi, int type, fmi2ValueReference vr
 
 static int compile_plan(const FastLoopPlan *pl, Program *p)
 {
-    int n = pl->n_order, oi, type, i, *position;
+    int n = pl->n_order, oi, kind, i, *position;
     int capacity = pl->n_connections + pl->n_record;
-    p->fetch = (Batch *)calloc((size_t)(3 * n), sizeof *p->fetch);
-    p->push = (Batch *)calloc((size_t)(3 * n), sizeof *p->push);
+    p->fetch = (Batch *)calloc((size_t)(NK * n), sizeof *p->fetch);
+    p->push = (Batch *)calloc((size_t)(NK * n), sizeof *p->push);
     p->column_type = (int *)calloc((size_t)(pl->n_record + 1), sizeof *p->column_type);
     p->column_index = (int *)calloc((size_t)(pl->n_record + 1), sizeof *p->column_index);
     position = (int *)calloc((size_t)pl->n_instances, sizeof *position);
@@ -154,31 +183,34 @@ static int compile_plan(const FastLoopPlan *pl, Program *p)
     for (oi = 0; oi < n; oi++) position[pl->order[oi]] = oi;
     for (oi = 0; oi < n; oi++) {
         int inst = pl->order[oi];
-        for (type = 0; type < 3; type++) {
-            Batch *f = &p->fetch[3 * oi + type];
-            if (alloc_batch(f, inst, type, capacity, 0) || alloc_batch(&p->push[3 * oi + type], inst, type, capacity, 1)) {
+        int native_needed = pl->instances[inst].fmi_version == 3;
+        for (kind = 0; kind < NK; kind++) {
+            Batch *f = &p->fetch[NK * oi + kind];
+            int store = KIND_STORE[kind], native = native_needed && kind != KIND_REAL;
+            if (alloc_batch(f, inst, kind, capacity, 0, native) ||
+                alloc_batch(&p->push[NK * oi + kind], inst, kind, capacity, 1, native)) {
                 free(position);
                 return FASTLOOP_NO_MEMORY;
             }
             for (i = 0; i < pl->n_connections; i++)
-                if (pl->connections[i].src == inst && pl->connections[i].type == type)
+                if (pl->connections[i].src == inst && pl->connections[i].src_kind == kind)
                     add_fetch(f, pl->connections[i].src_vr);
             for (i = 0; i < pl->n_record; i++)
-                if (pl->record[i].instance == inst && pl->record[i].type == type) add_fetch(f, pl->record[i].vr);
-            f->offset = p->size[type];
-            p->size[type] += f->n;
+                if (pl->record[i].instance == inst && pl->record[i].kind == kind) add_fetch(f, pl->record[i].vr);
+            f->offset = p->size[store];
+            p->size[store] += f->n;
         }
     }
     for (i = 0; i < pl->n_connections; i++) {
         const FastLoopConnection *c = &pl->connections[i];
-        Batch *b = &p->push[3 * position[c->dst] + c->type];
+        Batch *b = &p->push[NK * position[c->dst] + c->dst_kind];
         b->vr[b->n] = c->dst_vr;
-        b->src[b->n++] = store_index(p, position[c->src], c->type, c->src_vr);
+        b->src[b->n++] = store_index(p, position[c->src], c->src_kind, c->src_vr);
     }
     for (i = 0; i < pl->n_record; i++) {
         const FastLoopVariable *r = &pl->record[i];
-        p->column_type[i] = r->type;
-        p->column_index[i] = store_index(p, position[r->instance], r->type, r->vr);
+        p->column_type[i] = KIND_STORE[r->kind];
+        p->column_index[i] = store_index(p, position[r->instance], r->kind, r->vr);
     }
     free(position);
     p->real = (double *)calloc((size_t)(p->size[0] + 1), sizeof *p->real);
@@ -194,8 +226,15 @@ typedef struct {
     FastLoopOutcome *out;
 } Run;
 
+static void name_function(Run *r, int inst, const char *what, int kind)
+{
+    int v3 = r->plan->instances[inst].fmi_version == 3;
+    const char *type = kind < 0 ? "" : v3 ? KIND_NAMES3[kind] : KIND_NAMES2[kind];
+    snprintf(r->out->function, sizeof r->out->function, "fmi%d%s%s", v3 ? 3 : 2, what, type);
+}
+
 /* Non-zero (and outcome filled) if status ends the run; warnings are counted and passed over. */
-static int failed(Run *r, fmi2Status status, int inst, double t, const char *what, int type)
+static int failed(Run *r, int status, int inst, double t, const char *what, int kind)
 {
     if (status == fmi2OK) return 0;
     if (status == fmi2Warning) {
@@ -204,56 +243,150 @@ static int failed(Run *r, fmi2Status status, int inst, double t, const char *wha
     }
     r->out->instance = inst;
     r->out->time = t;
-    r->out->status = (int)status;
-    if (type >= 0) snprintf(r->out->function, sizeof r->out->function, "fmi2%s%s", what, TYPE_NAMES[type]);
-    else snprintf(r->out->function, sizeof r->out->function, "fmi2%s", what);
+    r->out->status = status;
+    name_function(r, inst, what, kind);
     return 1;
+}
+
+/* FMI 3.0 native values -> the store; 0, or fmi3Error for an integer outside the int store's range. */
+static int from_native(const Batch *b, const unsigned char *nat, double *real, int *integer)
+{
+    int j;
+    for (j = 0; j < b->n; j++) {
+        long long v;
+        switch (b->kind) {
+        case KIND_BOOLEAN: integer[j] = ((const fmi3Boolean *)nat)[j] ? 1 : 0; continue;
+        case KIND_FLOAT32: real[j] = (double)((const fmi3Float32 *)nat)[j]; continue;
+        case KIND_INTEGER: integer[j] = (int)((const fmi3Int32 *)nat)[j]; continue;
+        case KIND_INT8: integer[j] = ((const fmi3Int8 *)nat)[j]; continue;
+        case KIND_UINT8: integer[j] = ((const fmi3UInt8 *)nat)[j]; continue;
+        case KIND_INT16: integer[j] = ((const fmi3Int16 *)nat)[j]; continue;
+        case KIND_UINT16: integer[j] = ((const fmi3UInt16 *)nat)[j]; continue;
+        case KIND_UINT32: v = (long long)((const fmi3UInt32 *)nat)[j]; break;
+        case KIND_INT64: v = (long long)((const fmi3Int64 *)nat)[j]; break;
+        default: {
+            fmi3UInt64 u = ((const fmi3UInt64 *)nat)[j];
+            if (u > (fmi3UInt64)INT_MAX) return fmi3Error;
+            v = (long long)u;
+        }
+        }
+        if (v < INT_MIN || v > INT_MAX) return fmi3Error;
+        integer[j] = (int)v;
+    }
+    return fmi3OK;
+}
+
+static void to_native(const Batch *b, const double *real, const int *integer, unsigned char *nat)
+{
+    int j;
+    for (j = 0; j < b->n; j++) switch (b->kind) {
+        case KIND_BOOLEAN: ((fmi3Boolean *)nat)[j] = integer[j] != 0; break;
+        case KIND_FLOAT32: ((fmi3Float32 *)nat)[j] = (fmi3Float32)real[j]; break;
+        case KIND_INTEGER: ((fmi3Int32 *)nat)[j] = (fmi3Int32)integer[j]; break;
+        case KIND_INT8: ((fmi3Int8 *)nat)[j] = (fmi3Int8)integer[j]; break;
+        case KIND_UINT8: ((fmi3UInt8 *)nat)[j] = (fmi3UInt8)integer[j]; break;
+        case KIND_INT16: ((fmi3Int16 *)nat)[j] = (fmi3Int16)integer[j]; break;
+        case KIND_UINT16: ((fmi3UInt16 *)nat)[j] = (fmi3UInt16)integer[j]; break;
+        case KIND_UINT32: ((fmi3UInt32 *)nat)[j] = (fmi3UInt32)integer[j]; break;
+        case KIND_INT64: ((fmi3Int64 *)nat)[j] = (fmi3Int64)integer[j]; break;
+        default: ((fmi3UInt64 *)nat)[j] = (fmi3UInt64)integer[j]; break;
+        }
+}
+
+/* The fmi3Get<T> / fmi3Set<T> signatures differ only in the value type: call through one of them. */
+typedef fmi3Status GetAny3(fmi3Instance, const fmi3ValueReference[], size_t, void *, size_t);
+typedef fmi3Status SetAny3(fmi3Instance, const fmi3ValueReference[], size_t, const void *, size_t);
+
+static int get_batch(const FastLoopInstance *in, const Batch *b, double *real, int *integer)
+{
+    if (in->fmi_version == 2) {
+        if (b->kind == KIND_REAL) return ((fmi2GetRealTYPE *)in->get[0])(in->component, b->vr, (size_t)b->n, real);
+        if (b->kind == KIND_INTEGER)
+            return ((fmi2GetIntegerTYPE *)in->get[1])(in->component, b->vr, (size_t)b->n, integer);
+        return ((fmi2GetBooleanTYPE *)in->get[2])(in->component, b->vr, (size_t)b->n, integer);
+    }
+    if (b->kind == KIND_REAL)
+        return ((fmi3GetFloat64TYPE *)in->get[0])(in->component, b->vr, (size_t)b->n, real, (size_t)b->n);
+    {
+        int s = ((GetAny3 *)in->get[b->kind])(in->component, b->vr, (size_t)b->n, b->native, (size_t)b->n);
+        int c = from_native(b, b->native, real, integer);
+        return s > c ? s : c;
+    }
+}
+
+static int set_batch(const FastLoopInstance *in, Batch *b)
+{
+    if (in->fmi_version == 2) {
+        if (b->kind == KIND_REAL) return ((fmi2SetRealTYPE *)in->set[0])(in->component, b->vr, (size_t)b->n, b->real);
+        if (b->kind == KIND_INTEGER)
+            return ((fmi2SetIntegerTYPE *)in->set[1])(in->component, b->vr, (size_t)b->n, b->integer);
+        return ((fmi2SetBooleanTYPE *)in->set[2])(in->component, b->vr, (size_t)b->n, b->integer);
+    }
+    if (b->kind == KIND_REAL)
+        return ((fmi3SetFloat64TYPE *)in->set[0])(in->component, b->vr, (size_t)b->n, b->real, (size_t)b->n);
+    to_native(b, b->real, b->integer, b->native);
+    return ((SetAny3 *)in->set[b->kind])(in->component, b->vr, (size_t)b->n, b->native, (size_t)b->n);
 }
 
 static int fetch(Run *r, int oi, double t)
 {
-    int type;
-    for (type = 0; type < 3; type++) {
-        const Batch *b = &r->prog->fetch[3 * oi + type];
-        const FastLoopInstance *in = &r->plan->instances[b->inst];
-        fmi2Status s;
+    int kind;
+    for (kind = 0; kind < NK; kind++) {
+        const Batch *b = &r->prog->fetch[NK * oi + kind];
+        int store = KIND_STORE[kind];
         if (b->n == 0) continue;
-        if (type == FASTLOOP_REAL) s = in->get_real(in->component, b->vr, (size_t)b->n, r->prog->real + b->offset);
-        else if (type == FASTLOOP_INTEGER)
-            s = in->get_integer(in->component, b->vr, (size_t)b->n, r->prog->integer[1] + b->offset);
-        else s = in->get_boolean(in->component, b->vr, (size_t)b->n, r->prog->integer[2] + b->offset);
-        if (failed(r, s, b->inst, t, "Get", type)) return 1;
+        if (failed(r, get_batch(&r->plan->instances[b->inst], b, r->prog->real + b->offset,
+                                store == FASTLOOP_REAL ? NULL : r->prog->integer[store] + b->offset),
+                   b->inst, t, "Get", kind))
+            return 1;
     }
     return 0;
 }
 
 static int push(Run *r, int oi, double t)
 {
-    int type, j;
-    for (type = 0; type < 3; type++) {
-        Batch *b = &r->prog->push[3 * oi + type];
-        const FastLoopInstance *in = &r->plan->instances[b->inst];
-        fmi2Status s;
+    int kind, j;
+    for (kind = 0; kind < NK; kind++) {
+        Batch *b = &r->prog->push[NK * oi + kind];
+        int store = KIND_STORE[kind];
         if (b->n == 0) continue;
-        if (type == FASTLOOP_REAL) {
+        if (store == FASTLOOP_REAL) {
             for (j = 0; j < b->n; j++) b->real[j] = r->prog->real[b->src[j]];
-            s = in->set_real(in->component, b->vr, (size_t)b->n, b->real);
         } else {
-            const int *store = r->prog->integer[type];
-            for (j = 0; j < b->n; j++) b->integer[j] = store[b->src[j]];
-            s = type == FASTLOOP_INTEGER ? in->set_integer(in->component, b->vr, (size_t)b->n, b->integer)
-                                         : in->set_boolean(in->component, b->vr, (size_t)b->n, b->integer);
+            const int *values = r->prog->integer[store];
+            for (j = 0; j < b->n; j++) b->integer[j] = values[b->src[j]];
         }
-        if (failed(r, s, b->inst, t, "Set", type)) return 1;
+        if (failed(r, set_batch(&r->plan->instances[b->inst], b), b->inst, t, "Set", kind)) return 1;
     }
     return 0;
 }
 
+/* 0: stepped; FASTLOOP_FMU_FAILED; FASTLOOP_TERMINATED: the FMU asked to end the run (outcome names it). */
 static int step(Run *r, int oi, double t)
 {
-    int inst = r->plan->order[oi];
+    int inst = r->plan->order[oi], status, terminate = 0;
     const FastLoopInstance *in = &r->plan->instances[inst];
-    return failed(r, in->do_step(in->component, t, r->plan->step, fmi2True), inst, t, "DoStep", -1);
+    if (in->fmi_version == 2) {
+        status = ((fmi2DoStepTYPE *)in->do_step)(in->component, t, r->plan->step, fmi2True);
+        if (status == fmi2Discard && in->get_boolean_status) {
+            fmi2Boolean value = fmi2False;
+            terminate = ((fmi2GetBooleanStatusTYPE *)in->get_boolean_status)(in->component, fmi2Terminated, &value) ==
+                            fmi2OK && value;
+        }
+    } else {
+        fmi3Boolean event = fmi3False, stop = fmi3False, early = fmi3False;
+        fmi3Float64 last = t;
+        status = ((fmi3DoStepTYPE *)in->do_step)(in->component, t, r->plan->step, fmi3True, &event, &stop, &early, &last);
+        terminate = status <= fmi3Warning && stop;
+    }
+    if (terminate) {
+        r->out->instance = inst;
+        r->out->time = t;
+        r->out->status = status;
+        name_function(r, inst, "DoStep", -1);
+        return FASTLOOP_TERMINATED;
+    }
+    return failed(r, status, inst, t, "DoStep", -1) ? FASTLOOP_FMU_FAILED : 0;
 }
 
 static void record_row(const Run *r, double *row)
@@ -266,30 +399,62 @@ static void record_row(const Run *r, double *row)
     }
 }
 
+/* FASTLOOP_NONFINITE (outcome names the store index) if the Real store holds a NaN or Inf. */
+static int nonfinite(Run *r, double t)
+{
+    int i;
+    if (!r->plan->check_nonfinite) return 0;
+    for (i = 0; i < r->prog->size[FASTLOOP_REAL]; i++)
+        if (!isfinite(r->prog->real[i])) {
+            r->out->store_index = i;
+            r->out->time = t;
+            return FASTLOOP_NONFINITE;
+        }
+    return 0;
+}
+
+/* A step that ended the run (terminated): fetch the instance that asked, record its row. */
+static int end_step(Run *r, int rc, int oi, long k, double t_next, double *record, size_t width)
+{
+    if (rc == FASTLOOP_TERMINATED) {
+        FastLoopOutcome keep = *r->out;
+        if (fetch(r, oi, t_next)) return FASTLOOP_FMU_FAILED;
+        *r->out = keep;
+        r->out->steps_done = k + 1;
+        record_row(r, record + (size_t)(k + 1) * width);
+    }
+    return rc;
+}
+
 static int run_loop(Run *r, double *record)
 {
     const FastLoopPlan *pl = r->plan;
     long k;
-    int oi, n = pl->n_order;
+    int oi, n = pl->n_order, rc;
     size_t width = (size_t)pl->n_record;
     for (oi = 0; oi < n; oi++)
         if (fetch(r, oi, pl->start_time)) return FASTLOOP_FMU_FAILED;
     record_row(r, record);
+    if (nonfinite(r, pl->start_time)) return FASTLOOP_NONFINITE;
     for (k = 0; k < pl->n_steps; k++) {
         double t = pl->start_time + (double)k * pl->step, t_next = pl->start_time + (double)(k + 1) * pl->step;
         if (pl->algorithm == FASTLOOP_GAUSS_SEIDEL) {
-            for (oi = 0; oi < n; oi++)
-                if (push(r, oi, t) || step(r, oi, t) || fetch(r, oi, t_next)) return FASTLOOP_FMU_FAILED;
+            for (oi = 0; oi < n; oi++) {
+                if (push(r, oi, t)) return FASTLOOP_FMU_FAILED;
+                if ((rc = step(r, oi, t)) != 0) return end_step(r, rc, oi, k, t_next, record, width);
+                if (fetch(r, oi, t_next)) return FASTLOOP_FMU_FAILED;
+            }
         } else {
             for (oi = 0; oi < n; oi++)
                 if (push(r, oi, t)) return FASTLOOP_FMU_FAILED;
             for (oi = 0; oi < n; oi++)
-                if (step(r, oi, t)) return FASTLOOP_FMU_FAILED;
+                if ((rc = step(r, oi, t)) != 0) return end_step(r, rc, oi, k, t_next, record, width);
             for (oi = 0; oi < n; oi++)
                 if (fetch(r, oi, t_next)) return FASTLOOP_FMU_FAILED;
         }
         r->out->steps_done = k + 1;
         record_row(r, record + (size_t)(k + 1) * width);
+        if (nonfinite(r, t_next)) return FASTLOOP_NONFINITE;
     }
     return FASTLOOP_OK;
 }
@@ -316,7 +481,7 @@ int fastloop_run(const FastLoopPlan *plan, double *record, FastLoopOutcome *outc
     } else if (errbuf && errlen) {
         snprintf(errbuf, errlen, "fastloop: out of memory compiling the plan");
     }
-    free_program(&prog, 3 * plan->n_order);
+    free_program(&prog, NK * plan->n_order);
     return rc;
 }
 

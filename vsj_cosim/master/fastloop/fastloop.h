@@ -15,6 +15,9 @@
  *     Gauss-Seidel: for each d in order: push into d, fmi2DoStep(d, t, step, fmi2True), fetch d.
  *     Jacobi: push into every d (in order), then every fmi2DoStep, then every fetch.
  *   After step k, row k + 1 is copied from the store (Integer and Boolean values as doubles).
+ *   Batches are per kind (see below), in kind order; an FMI 2.0 instance has the first three kinds only,
+ *   so it makes one call per store type as above. FMI 3.0 values other than Float64 pass through a
+ *   native buffer of their type.
  */
 #ifndef VSJ_FASTLOOP_H
 #define VSJ_FASTLOOP_H
@@ -22,24 +25,38 @@
 #include <stddef.h>
 
 #include "fmi2FunctionTypes.h"
+#include "fmi3FunctionTypes.h"
 
-#define FASTLOOP_ABI_VERSION 1
+#define FASTLOOP_ABI_VERSION 2
 
+/* Stores: one per exchanged base type. */
 enum { FASTLOOP_REAL = 0, FASTLOOP_INTEGER = 1, FASTLOOP_BOOLEAN = 2 };
+/* Kinds: the native type of one get/set call (vsj_cosim/fmi/types.py KINDS, KIND_STORE). The first three
+ * are FMI 2.0's Real/Integer/Boolean and FMI 3.0's Float64/Int32/Boolean; the others are FMI 3.0 only and
+ * are kept in the Real store (Float32) or the int store (the integers; outside the int range a run stops). */
+enum {
+    KIND_REAL = 0, KIND_INTEGER, KIND_BOOLEAN, KIND_FLOAT32, KIND_INT8, KIND_UINT8, KIND_INT16, KIND_UINT16,
+    KIND_UINT32, KIND_INT64, KIND_UINT64, FASTLOOP_N_KINDS
+};
 enum { FASTLOOP_GAUSS_SEIDEL = 0, FASTLOOP_JACOBI = 1 };
 
 /* Return codes of fastloop_run. */
-enum { FASTLOOP_OK = 0, FASTLOOP_FMU_FAILED = 1, FASTLOOP_BAD_PLAN = -1, FASTLOOP_NO_MEMORY = -2 };
+enum {
+    FASTLOOP_OK = 0, FASTLOOP_FMU_FAILED = 1, FASTLOOP_TERMINATED = 2, FASTLOOP_NONFINITE = 3,
+    FASTLOOP_BAD_PLAN = -1, FASTLOOP_NO_MEMORY = -2
+};
+
+/* Any function pointer; cast back to its fmi2/fmi3 type before the call (function pointer to function
+ * pointer casts are portable C99, unlike void *). */
+typedef void (*FastLoopFunction)(void);
 
 typedef struct {
-    fmi2Component component;
-    fmi2DoStepTYPE *do_step;
-    fmi2GetRealTYPE *get_real;
-    fmi2SetRealTYPE *set_real;
-    fmi2GetIntegerTYPE *get_integer;
-    fmi2SetIntegerTYPE *set_integer;
-    fmi2GetBooleanTYPE *get_boolean;
-    fmi2SetBooleanTYPE *set_boolean;
+    void *component;                    /* fmi2Component / fmi3Instance */
+    int fmi_version;                    /* 2 or 3 */
+    FastLoopFunction do_step;           /* fmi2DoStep / fmi3DoStep */
+    FastLoopFunction get_boolean_status; /* FMI 2.0: fmi2GetBooleanStatus (asked after fmi2Discard); may be NULL */
+    FastLoopFunction get[FASTLOOP_N_KINDS]; /* per kind: fmi2GetReal.. / fmi3GetFloat64..; NULL if unused */
+    FastLoopFunction set[FASTLOOP_N_KINDS];
 } FastLoopInstance;
 
 typedef struct {
@@ -47,13 +64,14 @@ typedef struct {
     fmi2ValueReference src_vr;
     int dst;
     fmi2ValueReference dst_vr;
-    int type; /* FASTLOOP_REAL / _INTEGER / _BOOLEAN */
+    int src_kind; /* KIND_*; both kinds share a store */
+    int dst_kind;
 } FastLoopConnection;
 
 typedef struct {
     int instance;
     fmi2ValueReference vr;
-    int type;
+    int kind;
 } FastLoopVariable;
 
 typedef struct {
@@ -69,6 +87,7 @@ typedef struct {
     long n_steps;
     int n_record;
     const FastLoopVariable *record;
+    int check_nonfinite; /* non-zero: a NaN or Inf in the Real store after a step ends the run */
 } FastLoopPlan;
 
 typedef struct {
@@ -77,11 +96,15 @@ typedef struct {
     double time;       /* communication point of the failing call */
     int status;        /* its fmi2Status */
     int n_warnings;    /* calls that returned fmi2Warning (the loop goes on after a warning) */
-    char function[24]; /* name of the failing fmi2 function */
+    char function[24]; /* name of the failing fmi2/fmi3 function */
+    int store_index;   /* FASTLOOP_NONFINITE: index of the first non-finite value in the Real store */
 } FastLoopOutcome;
 
 /* Steps the plan and writes (n_steps + 1) x n_record doubles, row-major, into record.
- * Returns FASTLOOP_OK, FASTLOOP_FMU_FAILED (see outcome), or a negative code with errbuf set. */
+ * Returns FASTLOOP_OK, FASTLOOP_FMU_FAILED (see outcome), FASTLOOP_TERMINATED (an FMU asked to end the run:
+ * fmi2Discard with fmi2Terminated, or fmi3DoStep's terminateSimulation; that instance is fetched and the row
+ * of the step recorded, steps_done includes it), FASTLOOP_NONFINITE (the row with the value is recorded),
+ * or a negative code with errbuf set. */
 int fastloop_run(const FastLoopPlan *plan, double *record, FastLoopOutcome *outcome, char *errbuf, size_t errlen);
 
 int fastloop_abi_version(void);

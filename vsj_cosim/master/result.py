@@ -1,0 +1,50 @@
+"""The one result type of a run: the master's (either backend) and the third-party tools'
+(vsj_cosim.interop.tools: ECOS, libcosim, fmpy.ssp), so outputs and comparisons work on one type."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+# How a run ended. "complete": every step done; "terminated": an FMU asked to end the run (FMI 2.0
+# fmi2Discard + fmi2Terminated, FMI 3.0 terminateSimulation) -- a normal end, exit 0; "interrupted":
+# stopped from outside (Ctrl-C, a time limit); "error": an FMU call failed or a value was not finite.
+STATUSES = ("complete", "terminated", "interrupted", "error")
+
+
+@dataclass
+class RunResult:
+    """Samples at the communication points: time (n,), values["inst.var"] (n,) -- float64 (full doubles),
+    bool for Booleans, object arrays of str for Strings -- and units["inst.var"] ("" if none).
+
+    status_instance / status_time name where a run that did not complete ended; error says why.
+    `engine` is the stepping loop ("c", "python") or the tool ("ecos", "libcosim", "fmpy-ssp"), `version`
+    the tool's version. `input_sampling` says what a recorded, connected input shows at t_k:
+      "after-transfer"  the value the input holds from t_k on (the source output at t_k),
+      "before-transfer" the value it held during the step that ended at t_k (the source output
+                        at t_k-1): libcosim samples every variable right after doStep."""
+    time: np.ndarray
+    values: dict[str, np.ndarray]
+    units: dict[str, str] = field(default_factory=dict)
+    status: str = "complete"
+    status_instance: str = ""
+    status_time: float | None = None
+    error: str = ""
+    notes: list[str] = field(default_factory=list)
+    log: list[str] = field(default_factory=list)
+    engine: str = "c"
+    version: str = ""
+    input_sampling: str = "after-transfer"
+    algorithm: str = "gauss-seidel"
+    order: list[str] = field(default_factory=list)
+    order_reason: str = ""
+    warnings: int = 0
+    wall_time: float = 0.0
+    steps: int = 0
+    loop_time: float = 0.0      # wall time of the stepping loop alone (s)
+    pacing: dict | None = None  # --real-time: achieved factor, worst lag, overrun steps
+
+    @property
+    def complete(self) -> bool:
+        """The run ended normally: every step done, or an FMU ended it (status "terminated")."""
+        return self.status in ("complete", "terminated")
