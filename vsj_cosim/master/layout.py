@@ -13,7 +13,7 @@ import numpy as np
 from ..fmi.fmpy_adapter import function
 from ..fmi.types import FMI3_KINDS, KINDS, STEPPED, STORAGE
 from ..system.scenario import Scenario
-from .plan import CompiledPlan, check_arguments, compile_plan, scenario_tables
+from .plan import CompiledPlan, _type_code, check_arguments, compile_plan, input_tables, scenario_tables
 
 if TYPE_CHECKING:
     from ..fmi.slaves import LoadedInstance
@@ -28,6 +28,15 @@ class Layout:
     store_np: dict[str, np.ndarray]
     records: dict[str, np.ndarray]                # type -> (n_steps + 1, store size)
     active_types: list[str]
+    table: list = None                            # input-table columns (slave index, vr, kind name)
+    table_init: np.ndarray = None                 # (m,) values set in initialization mode
+    table_rows: np.ndarray = None                 # (n_steps, m) values set before each step
+    feed: list = None                             # Python stepper: (store_np, slots, rows) per store type
+
+    def set_table_row(self, values: np.ndarray) -> None:
+        """Write one row of input-table values into their store slots (before initialization)."""
+        for j, (store, idx) in enumerate(self.plan.table_slots):
+            self.store_np[STEPPED[store]][idx] = values[j]
 
 
 def plan_layout(scenario: Scenario, order: list[str]) -> Layout:
@@ -35,13 +44,21 @@ def plan_layout(scenario: Scenario, order: list[str]) -> Layout:
     conns, rec = scenario_tables(scenario, order)
     conns, order_idx, _alg, rec = check_arguments(len(order), conns, range(len(order)), scenario.algorithm,
                                                   scenario.step, scenario.n_steps, rec)
-    plan = compile_plan(conns, order_idx, rec)
+    table, init, rows = input_tables(scenario, order)
+    plan = compile_plan(conns, order_idx, rec, [(i, vr, _type_code(k, "input table")) for i, vr, k in table])
     size = dict(zip(STEPPED, plan.sizes))
     column = {ref: (STEPPED[typ], idx) for ref, (typ, idx) in zip(scenario.record, plan.columns)}
     store = {t: (STORAGE[t][0] * max(size[t], 1))() for t in STEPPED}
-    return Layout(plan, column, store, {t: np.ctypeslib.as_array(store[t]) for t in STEPPED},
+    store_np = {t: np.ctypeslib.as_array(store[t]) for t in STEPPED}
+    feed = []
+    for code, t in enumerate(STEPPED):
+        cols = [j for j, (st, _i) in enumerate(plan.table_slots) if st == code]
+        if cols:
+            slots = np.array([plan.table_slots[j][1] for j in cols], dtype=np.intp)
+            feed.append((store_np[t], slots, rows[:, cols].astype(np.dtype(STORAGE[t][0]))))
+    return Layout(plan, column, store, store_np,
                   {t: np.zeros((scenario.n_steps + 1, size[t]), dtype=np.dtype(STORAGE[t][0])) for t in STEPPED},
-                  [t for t in STEPPED if size[t]])
+                  [t for t in STEPPED if size[t]], table, init, rows, feed)
 
 
 def prebuild_calls(rt: LoadedInstance, position: int, lay: Layout) -> None:

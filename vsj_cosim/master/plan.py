@@ -10,6 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Sequence
 
+import numpy as np
+
 from ..fmi.types import KIND_STORE, KINDS, status_name
 from ..fmi.types import STEPPED as TYPE_NAMES
 
@@ -60,6 +62,7 @@ class CompiledPlan:
     push: list[list[Batch]]
     sizes: list[int]  # store size per store type
     columns: list[tuple[int, int]]  # per record entry: (store type, store index)
+    table_slots: list[tuple[int, int]] = field(default_factory=list)  # per input-table column: (store, index)
 
 
 def _type_code(name: str, where: str) -> int:
@@ -102,10 +105,12 @@ def check_arguments(n_instances: int, connections: Sequence[Connection], order: 
     return conns, order, ALGORITHMS[algorithm], rec
 
 
-def compile_plan(connections: list, order: list[int], record: list) -> CompiledPlan:
+def compile_plan(connections: list, order: list[int], record: list, table: Sequence = ()) -> CompiledPlan:
     """The store layout and batches, exactly as fastloop.c's compile_plan builds them: per instance in
     order, one fetch batch per kind in kind order (an FMI 2.0 instance has the kinds Real, Integer and
-    Boolean only, one batch per store as before the FMI 3.0 kinds)."""
+    Boolean only, one batch per store as before the FMI 3.0 kinds). `table`: the input-table columns
+    (instance, vr, kind code), each a slot after the fetched values of its store, written before every
+    step and pushed after the connections into the same instance."""
     sizes = [0, 0, 0]
     fetch: dict[tuple[int, int], Batch] = {}
     for inst in order:
@@ -122,10 +127,17 @@ def compile_plan(connections: list, order: list[int], record: list) -> CompiledP
         f = fetch[src, src_kind]
         push[dst, dst_kind].vrs.append(dst_vr)
         push[dst, dst_kind].src.append(f.offset + f.vrs.index(src_vr))
+    slots = []
+    for inst, vr, kind in table:
+        store = KIND_STORE[kind]
+        slots.append((store, sizes[store]))
+        push[inst, kind].vrs.append(vr)
+        push[inst, kind].src.append(sizes[store])
+        sizes[store] += 1
     columns = [(KIND_STORE[k], fetch[inst, k].offset + fetch[inst, k].vrs.index(vr)) for inst, vr, k in record]
     return CompiledPlan(fetch=[[fetch[i, k] for k in range(N_KINDS) if fetch[i, k].vrs] for i in order],
                         push=[[push[i, k] for k in range(N_KINDS) if push[i, k].vrs] for i in order],
-                        sizes=sizes, columns=columns)
+                        sizes=sizes, columns=columns, table_slots=slots)
 
 
 def scenario_tables(scenario, order: Sequence[str]) -> tuple[list[Connection], list[RecordEntry]]:
@@ -144,3 +156,22 @@ def scenario_tables(scenario, order: Sequence[str]) -> tuple[list[Connection], l
         inst, name = ref.split(".", 1)
         record.append((index[inst], var[inst][name].vr, var[inst][name].kind))
     return conns, record
+
+
+def input_tables(scenario, order: Sequence[str]) -> tuple[list[RecordEntry], np.ndarray, np.ndarray]:
+    """The scenario's input-table columns as (slave index, vr, kind), with the values set in initialization
+    mode (m,) and before each step (n_steps, m), float64 (Integer/Boolean values are exact)."""
+    index = {name: i for i, name in enumerate(order)}
+    entries, init, rows = [], [], []
+    for inst in order:
+        table = scenario.instances[inst].input_table
+        if table is None:
+            continue
+        for name in table.columns:
+            info = scenario.variables[inst][name]
+            entries.append((index[inst], info.vr, info.kind))
+            first, values = table.samples(name, scenario.start_time, scenario.step, scenario.n_steps)
+            init.append(first)
+            rows.append(values)
+    values = np.stack(rows, axis=1) if rows else np.zeros((scenario.n_steps, 0))
+    return entries, np.array(init, dtype=np.float64), np.ascontiguousarray(values, dtype=np.float64)

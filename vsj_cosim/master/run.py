@@ -145,6 +145,8 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
             runtimes.append(slaves.instantiate(scenario, inst, callbacks, messages))
         for position, rt in enumerate(runtimes):
             prebuild_calls(rt, position, lay)
+        if lay.table:  # input tables: the values at start_time, set in initialization mode
+            lay.set_table_row(lay.table_init)
         _initialize(runtimes, messages, scenario.start_time)
         for t in lay.active_types:
             lay.records[t][0] = lay.store_np[t]

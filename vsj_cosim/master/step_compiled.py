@@ -81,7 +81,7 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     try:
         res = run_plan([rt.slave for rt in seq], conns, range(len(seq)), algorithm=scenario.algorithm,
                        start_time=scenario.start_time, step=scenario.step, n_steps=n_steps, record=rec, out=out,
-                       check_nonfinite=scenario.on_nonfinite == "stop")
+                       check_nonfinite=scenario.on_nonfinite == "stop", table=lay.table, table_values=lay.table_rows)
     except LoopError as err:
         _count_warnings(log, err.n_warnings)
         _copy_record(scenario, lay, err.values)

@@ -54,7 +54,7 @@ def run_python(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     try:
         _check_finite(real, scenario.start_time, 0)
         steps = loop(seq, lay.records, lay.store_np, lay.active_types, n_steps, scenario.start_time, scenario.step,
-                     progress, max(1, n_steps // 100), log, real)
+                     progress, max(1, n_steps // 100), log, real, lay.feed or None)
     except _Terminated as end:
         for fn, c, vr, n, buf in end.rt.fetches:  # the values the FMU ended with, as the C loop records them
             st = fn(c, vr, n, buf)
@@ -75,12 +75,15 @@ def _check_finite(real, t: float, k: int) -> None:
 
 # Two flat loops on purpose: one loop over groups of instances (one group per instance for Gauss-Seidel,
 # one of all for Jacobi) makes the same calls but measured about 3 % slower per step (4 instances).
-def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, every, log, real) -> int:
+def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, every, log, real, feed) -> int:
     take = np.take
     rec = [(records[t], store_np[t]) for t in types]
     countdown = every
     for k in range(1, n_steps + 1):
         t = t0 + (k - 1) * h
+        if feed is not None:  # the input tables' values at t, into their store slots
+            for s, slots, rows in feed:
+                s[slots] = rows[k - 1]
         for rt in seq:
             for fn, c, vr, n, buf, src, idx, view in rt.pushes:
                 take(src, idx, out=view)
@@ -106,12 +109,15 @@ def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, 
     return n_steps
 
 
-def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every, log, real) -> int:
+def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every, log, real, feed) -> int:
     take = np.take
     rec = [(records[t], store_np[t]) for t in types]
     countdown = every
     for k in range(1, n_steps + 1):
         t = t0 + (k - 1) * h
+        if feed is not None:  # the input tables' values at t, into their store slots
+            for s, slots, rows in feed:
+                s[slots] = rows[k - 1]
         for rt in seq:  # every instance reads the outputs of t before anyone steps
             for fn, c, vr, n, buf, src, idx, view in rt.pushes:
                 take(src, idx, out=view)

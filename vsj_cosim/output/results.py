@@ -90,7 +90,9 @@ def resolved_dict(sc: Scenario) -> dict:
         exp["tolerance"] = sc.tolerance
     d["experiment"] = exp
     d["instances"] = {n: {"fmu": str(i.fmu), "parameters": dict(i.parameters),
-                          **({"logging": list(i.logging)} if i.logging else {})} for n, i in sc.instances.items()}
+                          **({"logging": list(i.logging)} if i.logging else {}),
+                          **({"inputs": str(i.inputs)} if getattr(i, "inputs", None) else {})}
+                      for n, i in sc.instances.items()}
     d["record"] = list(sc.record)
     if sc.sweep:
         d["sweep"] = {"mode": sc.sweep_mode, "parameters": {k: list(v) for k, v in sc.sweep.items()},

@@ -7,6 +7,7 @@ scenario has been checked. docs/scenarios.md documents every key.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import itertools
 import tomllib
 from dataclasses import dataclass, field
@@ -17,7 +18,8 @@ from ..fmi import fmus
 from .checks import Value, Variables, check_sampling, check_table, check_times, check_value, describe, suggest
 # The section specs are part of this module's interface (vsj_cosim.study.metrics, .plots, .runner use them).
 from .sections import (NAME_RE, Connection, InstanceSpec, MetricSpec, PlotSpec, parse_connections,
-                                parse_instances, parse_metric, parse_plot, parse_record, parse_sweep)
+                                parse_instances, parse_metric, parse_plot, parse_record, parse_sweep,
+                       read_inputs)
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 
@@ -82,7 +84,7 @@ class Scenario:
         out = []
         for n_row, row in enumerate(rows):
             sc = copy.copy(self)
-            sc.instances = {n: InstanceSpec(i.fmu, dict(i.parameters), i.fmu_ref, list(i.logging), i.fmi_version)
+            sc.instances = {n: dataclasses.replace(i, parameters=dict(i.parameters), logging=list(i.logging))
                             for n, i in self.instances.items()}
             parts = []
             for key, value in zip(keys, row):
@@ -201,6 +203,7 @@ def validate(data: dict, path: Path) -> Scenario:
 
     instances, variables = parse_instances(top["instances"], path)
     connections = parse_connections(top["connections"], path, variables)
+    read_inputs(instances, connections, variables)
     order = exp["order"]
     if order is not None:
         if sorted(map(str, order)) != sorted(instances) or len(set(order)) != len(order):

@@ -20,7 +20,8 @@ from .checks import (Value, Variables, article, check_table, check_value, descri
 from ..fmi.variables import log_categories, variable_table
 
 # Allowed keys per table: key -> (python types, default). `...` marks a required key.
-INSTANCE_KEYS = {"fmu": (str, ...), "parameters": (dict, {}), "logging": (list, []), "fmi_version": (int, None)}
+INSTANCE_KEYS = {"fmu": (str, ...), "parameters": (dict, {}), "logging": (list, []), "fmi_version": (int, None),
+                 "inputs": (str, None)}
 FMI_VERSIONS = (2, 3)
 CONNECTION_KEYS = {"from": (str, ...), "to": (str, ...)}
 SWEEP_KEYS = {"parameters": (dict, ...), "mode": (str, "product"), "labels": (list, None)}
@@ -43,6 +44,8 @@ class InstanceSpec:
     fmu_ref: str = ""            # as written in the file ("VSJPlant" or "path/x.fmu")
     logging: list[str] = field(default_factory=list)
     fmi_version: int | None = None  # as written (`fmi_version = 3` picks our FMI 3.0 build); None = not given
+    inputs: Path | None = None      # the input table (`inputs = "file.csv"`, resolved against the scenario file)
+    input_table: Any = None         # its checked content (vsj_cosim.system.inputs.InputTable)
 
 
 @dataclass(frozen=True)
@@ -108,8 +111,11 @@ def parse_instances(table: dict, path: Path) -> tuple[dict[str, InstanceSpec], V
         else:
             raise ScenarioError(path, f"{where}.fmu", f"missing FMU: '{ref}' is neither a path ending in .fmu nor one "
                                 f"of this repository's FMUs ({', '.join(own) or 'none under fmu_src/'})")
+        inputs = None
+        if t["inputs"] is not None:
+            inputs = Path(t["inputs"]) if Path(t["inputs"]).is_absolute() else (path.parent / t["inputs"]).resolve()
         specs[name] = InstanceSpec(fmu=fmu, parameters=dict(t["parameters"]), fmu_ref=ref, logging=list(t["logging"]),
-                                   fmi_version=version)
+                                   fmi_version=version, inputs=inputs)
     variables: Variables = {}
     once: dict[Path, str] = {}
     for name, spec in specs.items():
@@ -166,6 +172,17 @@ def parse_connections(items: list, path: Path, variables: Variables) -> list[Con
         seen[t["to"]] = t["from"]
         out.append(Connection(si, sv, di, dv))
     return out
+
+
+def read_inputs(instances: dict[str, InstanceSpec], connections: list[Connection], variables: Variables) -> None:
+    """Each instance's input table, checked against its variables and the connections (ScenarioError naming the
+    CSV file, row and column)."""
+    from .inputs import read_input_table  # noqa: PLC0415 - only scenarios with tables need it
+
+    for name, spec in instances.items():
+        if spec.inputs is not None:
+            driven = {c.dst_variable for c in connections if c.dst_instance == name}
+            spec.input_table = read_input_table(spec.inputs, name, variables[name], driven)
 
 
 def parse_sweep(table: dict, path: Path, variables: Variables

@@ -115,7 +115,8 @@ class _Plan(ctypes.Structure):
                 ("n_order", ctypes.c_int), ("order", ctypes.POINTER(ctypes.c_int)),
                 ("algorithm", ctypes.c_int), ("start_time", ctypes.c_double), ("step", ctypes.c_double),
                 ("n_steps", ctypes.c_long), ("n_record", ctypes.c_int), ("record", ctypes.POINTER(_Variable)),
-                ("check_nonfinite", ctypes.c_int)]
+                ("check_nonfinite", ctypes.c_int), ("n_table", ctypes.c_int), ("table", ctypes.POINTER(_Variable)),
+                ("table_values", ctypes.POINTER(ctypes.c_double))]
 
 
 class _Outcome(ctypes.Structure):
@@ -188,12 +189,20 @@ def _fill_instance(entry: _Instance, slave, i: int, gets: set[int], sets: set[in
 
 def run_plan(slaves: Sequence, connections, order, *, algorithm: str = "gauss-seidel", start_time: float,
              step: float, n_steps: int, record, out: np.ndarray | None = None,
-             check_nonfinite: bool = False) -> LoopResult:
+             check_nonfinite: bool = False, table=(), table_values: np.ndarray | None = None) -> LoopResult:
     """Step initialized fmpy FMU2Slave / FMU3Slave objects; see the module docstring for the full contract."""
     conns, order, alg, rec = check_arguments(len(slaves), connections, order, algorithm, step, n_steps, record)
+    *_, tab = check_arguments(len(slaves), [], order, algorithm, step, n_steps, table)
     values = _output_array(out, n_steps, len(rec))
     instances = (_Instance * len(slaves))()
     gets, sets = _kinds_used(conns, rec)
+    for inst, _vr, kind in tab:
+        sets.setdefault(inst, set()).add(kind)
+    if tab:
+        table_values = np.ascontiguousarray(table_values, dtype=np.float64)
+        if table_values.shape != (int(n_steps), len(tab)):
+            raise ValueError(f"run_plan: table_values must have the shape {(int(n_steps), len(tab))}, "
+                             f"got {table_values.shape}")
     for i, slave in enumerate(slaves):
         if not slave.component:
             raise ValueError(f"run_plan: slave {i} has no component (not instantiated, or freed)")
@@ -201,8 +210,10 @@ def run_plan(slaves: Sequence, connections, order, *, algorithm: str = "gauss-se
     c_conns = (_Connection * max(1, len(conns)))(*[_Connection(*c) for c in conns])
     c_order = (ctypes.c_int * len(order))(*order)
     c_rec = (_Variable * max(1, len(rec)))(*[_Variable(*r) for r in rec])
+    c_tab = (_Variable * max(1, len(tab)))(*[_Variable(*r) for r in tab])
+    c_tab_values = table_values.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) if tab else None
     plan = _Plan(len(slaves), instances, len(conns), c_conns, len(order), c_order, alg, float(start_time),
-                 float(step), int(n_steps), len(rec), c_rec, int(bool(check_nonfinite)))
+                 float(step), int(n_steps), len(rec), c_rec, int(bool(check_nonfinite)), len(tab), c_tab, c_tab_values)
     outcome = _Outcome()
     errbuf = ctypes.create_string_buffer(512)
     rc = load_library().fastloop_run(ctypes.byref(plan), values.ctypes.data, ctypes.byref(outcome), errbuf,

@@ -42,6 +42,7 @@ typedef struct {
     Batch *push;  /* per order position, NK slots */
     int *column_type;
     int *column_index;
+    int *table_slot; /* per input-table column: its index in the store of its kind */
 } Program;
 
 static void free_batch(Batch *b)
@@ -67,6 +68,7 @@ static void free_program(Program *p, int n_slots)
     free(p->integer[2]);
     free(p->column_type);
     free(p->column_index);
+    free(p->table_slot);
 }
 
 static int bad_plan(char *errbuf, size_t errlen, const char *msg, int index)
@@ -87,6 +89,8 @@ static int check_plan(const FastLoopPlan *pl, char *errbuf, size_t errlen)
     if ((pl->n_connections > 0 && !pl->connections) || (pl->n_record > 0 && !pl->record) || pl->n_connections < 0 ||
         pl->n_record < 0)
         return bad_plan(errbuf, errlen, "NULL table with a nonzero count", 0);
+    if (pl->n_table < 0 || (pl->n_table > 0 && (!pl->table || !pl->table_values)))
+        return bad_plan(errbuf, errlen, "NULL input table with a nonzero count", 0);
     seen = (int *)calloc((size_t)pl->n_instances, sizeof *seen);
     if (!seen) return FASTLOOP_NO_MEMORY;
     for (i = 0; i < pl->n_order; i++) {
@@ -118,6 +122,12 @@ static int check_plan(const FastLoopPlan *pl, char *errbuf, size_t errlen)
             return bad_plan(errbuf, errlen, "record entry with an unknown instance or type", i);
         if (!pl->instances[r->instance].get[r->kind])
             return bad_plan(errbuf, errlen, "instance with a NULL component or function", i);
+    }
+    for (i = 0; i < pl->n_table; i++) {
+        const FastLoopVariable *r = &pl->table[i];
+        if (r->instance < 0 || r->instance >= pl->n_instances || r->kind < 0 || r->kind >= NK ||
+            !pl->instances[r->instance].set[r->kind])
+            return bad_plan(errbuf, errlen, "input-table entry with an unknown instance, type or function", i);
     }
     for (i = 0; i < pl->n_instances; i++) /* FMI 2.0 has the first three kinds only */
         if (pl->instances[i].fmi_version == 2) {
@@ -170,13 +180,14 @@ static int store_index(const Program *p, int oi, int kind, fmi2ValueReference vr
 static int compile_plan(const FastLoopPlan *pl, Program *p)
 {
     int n = pl->n_order, oi, kind, i, *position;
-    int capacity = pl->n_connections + pl->n_record;
+    int capacity = pl->n_connections + pl->n_record + pl->n_table;
     p->fetch = (Batch *)calloc((size_t)(NK * n), sizeof *p->fetch);
     p->push = (Batch *)calloc((size_t)(NK * n), sizeof *p->push);
     p->column_type = (int *)calloc((size_t)(pl->n_record + 1), sizeof *p->column_type);
     p->column_index = (int *)calloc((size_t)(pl->n_record + 1), sizeof *p->column_index);
+    p->table_slot = (int *)calloc((size_t)(pl->n_table + 1), sizeof *p->table_slot);
     position = (int *)calloc((size_t)pl->n_instances, sizeof *position);
-    if (!p->fetch || !p->push || !p->column_type || !p->column_index || !position) {
+    if (!p->fetch || !p->push || !p->column_type || !p->column_index || !p->table_slot || !position) {
         free(position);
         return FASTLOOP_NO_MEMORY;
     }
@@ -206,6 +217,14 @@ static int compile_plan(const FastLoopPlan *pl, Program *p)
         Batch *b = &p->push[NK * position[c->dst] + c->dst_kind];
         b->vr[b->n] = c->dst_vr;
         b->src[b->n++] = store_index(p, position[c->src], c->src_kind, c->src_vr);
+    }
+    for (i = 0; i < pl->n_table; i++) {
+        const FastLoopVariable *r = &pl->table[i];
+        int store = KIND_STORE[r->kind];
+        Batch *b = &p->push[NK * position[r->instance] + r->kind];
+        p->table_slot[i] = p->size[store]++;
+        b->vr[b->n] = r->vr;
+        b->src[b->n++] = p->table_slot[i];
     }
     for (i = 0; i < pl->n_record; i++) {
         const FastLoopVariable *r = &pl->record[i];
@@ -399,6 +418,19 @@ static void record_row(const Run *r, double *row)
     }
 }
 
+/* The input tables' values before step k into their store slots. */
+static void feed_tables(Run *r, long k)
+{
+    const FastLoopPlan *pl = r->plan;
+    const double *row = pl->table_values + (size_t)k * (size_t)pl->n_table;
+    int j;
+    for (j = 0; j < pl->n_table; j++) {
+        int store = KIND_STORE[pl->table[j].kind], slot = r->prog->table_slot[j];
+        if (store == FASTLOOP_REAL) r->prog->real[slot] = row[j];
+        else r->prog->integer[store][slot] = (int)row[j];
+    }
+}
+
 /* FASTLOOP_NONFINITE (outcome names the store index) if the Real store holds a NaN or Inf. */
 static int nonfinite(Run *r, double t)
 {
@@ -438,6 +470,7 @@ static int run_loop(Run *r, double *record)
     if (nonfinite(r, pl->start_time)) return FASTLOOP_NONFINITE;
     for (k = 0; k < pl->n_steps; k++) {
         double t = pl->start_time + (double)k * pl->step, t_next = pl->start_time + (double)(k + 1) * pl->step;
+        if (pl->n_table) feed_tables(r, k);
         if (pl->algorithm == FASTLOOP_GAUSS_SEIDEL) {
             for (oi = 0; oi < n; oi++) {
                 if (push(r, oi, t)) return FASTLOOP_FMU_FAILED;

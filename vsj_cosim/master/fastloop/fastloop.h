@@ -88,6 +88,11 @@ typedef struct {
     int n_record;
     const FastLoopVariable *record;
     int check_nonfinite; /* non-zero: a NaN or Inf in the Real store after a step ends the run */
+    /* Input tables: n_table inputs (instance, vr, kind), each given table_values[k * n_table + j] before
+     * step k: written into a store slot after the fetched values, pushed after the connections. */
+    int n_table;
+    const FastLoopVariable *table;
+    const double *table_values;
 } FastLoopPlan;
 
 typedef struct {
