@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
+from fmus_src.testfmus import probe  # noqa: F401 - a fixture
 from vsj_cosim.output.atomic import atomic_open
 from vsj_cosim.cli import main
 from vsj_cosim.output.results import read_csv
@@ -162,11 +163,12 @@ def test_run_accepts_an_ssp_file(tmp_path, capsys):
     capsys.readouterr()
 
 
-def test_failed_run_keeps_the_recorded_rows(tmp_path, capsys, failer_fmu):
+def test_failed_run_keeps_the_recorded_rows(tmp_path, capsys, probe):
+    # Probe returns fmi2Error at fail_time (pythonfmu's Failer returns fmi2Discard + fmi2Terminated: a normal end)
     f = tmp_path / "fail.toml"
-    f.write_text(f'record = ["boom.y"]\n[experiment]\nstop_time = 1.0\nstep = 0.01\n'
-                 f'[instances.boom]\nfmu = "{failer_fmu}"\n'
-                 'parameters = { fail_time = 0.1 }\n[[plots]]\ntitle = "y"\nseries = ["boom.y"]\n')
+    f.write_text(f'record = ["boom.ramp"]\n[experiment]\nstop_time = 1.0\nstep = 0.01\n'
+                 f'[instances.boom]\nfmu = "{probe}"\n'
+                 'parameters = { fail_time = 0.1 }\n[[plots]]\ntitle = "y"\nseries = ["boom.ramp"]\n')
     out = tmp_path / "out"
     assert main(["run", str(f), "--out", str(out)]) == 1
     err = capsys.readouterr().err

@@ -80,7 +80,7 @@ def execute(sc: Scenario, out: Path, make_plots: bool = True, jobs: int | None =
     """Run the scenario (a sweep: every combination, on this machine's cores or on the Dask scheduler
     at `scheduler`) and write every output under `out`; returns the exit status."""
     combos = sc.combinations()
-    for line in report.header(sc, len(combos)):
+    for line in report.header(sc, len(combos)) + sc.origin_lines():
         say(line)
     if engine == "c" and not compiled_loop_available(lambda msg: say(f"  {msg}")):
         engine = "python"  # said why; the workers of a sweep would fall back silently

@@ -102,12 +102,13 @@ def instantiate(scenario: Scenario, inst: str, callbacks, log: FmuLog) -> Loaded
             slave.instantiate(callbacks=callbacks, loggingOn=False)
     except Exception:
         raise log.failure(inst, f"{prefix}Instantiate", t0, ERROR) from None
-    rt = LoadedInstance(inst, slave, version, scenario.tolerance, t0, scenario.stop_time)
+    tolerance = scenario.tolerance_of(inst)
+    rt = LoadedInstance(inst, slave, version, tolerance, t0, scenario.stop_time)
     rt.callback = callback
     if categories:
         call(log, inst, t0, f"{prefix}SetDebugLogging", slave.setDebugLogging, True, categories)
     if version < 3:
-        call(log, inst, t0, "fmi2SetupExperiment", slave.setupExperiment, scenario.tolerance, t0, scenario.stop_time)
+        call(log, inst, t0, "fmi2SetupExperiment", slave.setupExperiment, tolerance, t0, scenario.stop_time)
     _set_parameters(log, rt, spec.parameters, scenario.variables[inst], t0)
     return rt
 

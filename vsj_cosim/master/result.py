@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:  # numpy is not imported by `vsj-cosim --help` and `list`, which import the tool registry
+    import numpy as np
 
 # How a run ended. "complete": every step done; "terminated": an FMU asked to end the run (FMI 2.0
 # fmi2Discard + fmi2Terminated, FMI 3.0 terminateSimulation) -- a normal end, exit 0; "interrupted":

@@ -133,8 +133,8 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
     k_done = -1
     started = _time.perf_counter()
 
-    def result(error: str) -> Result:
-        res = _result(scenario, lay, k_done, order, reason, messages, started, error)
+    def result(error: str, keep_last: bool = False) -> Result:
+        res = _result(scenario, lay, k_done, order, reason, messages, started, error, keep_last or bool(error))
         res.engine = engine
         return res
 
@@ -166,7 +166,7 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
         slaves.terminate(runtimes, messages, t_end)
         if progress is not None:
             progress(1.0)
-        res = result("")
+        res = result("", keep_last=end.status == "terminated")
         res.loop_time = loop_time
         if end.status == "terminated":
             res.status, res.status_instance, res.status_time = "terminated", end.instance, t_end
@@ -186,19 +186,29 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
 
 
 def _result(scenario: Scenario, lay: Layout, k_done: int, order: list[str], reason: str, messages: FmuLog,
-            started: float, error: str) -> Result:
+            started: float, error: str, keep_last: bool) -> Result:
     rows = max(k_done + 1, 0)
-    time = scenario.start_time + np.arange(rows) * scenario.step
+    keep = _kept_rows(rows, scenario.record_every, keep_last)
+    time = scenario.start_time + keep * scenario.step
     values = {}
     for ref in scenario.record:
         t, j = lay.column[ref]
-        col = lay.records[t][:rows, j]
-        values[ref] = col.astype(bool) if t == "Boolean" else col.copy()
+        col = lay.records[t][keep, j]
+        values[ref] = col.astype(bool) if t == "Boolean" else col
     units = {ref: scenario.unit(ref) for ref in scenario.record}
     return Result(time=time, values=values, units=units, algorithm=scenario.algorithm, order=list(order),
                   order_reason=reason, status="error" if error else "complete", error=error,
                   warnings=sum(messages.warnings.values()), wall_time=_time.perf_counter() - started,
                   steps=max(k_done, 0))
+
+
+def _kept_rows(rows: int, every: int, keep_last: bool) -> np.ndarray:
+    """Row indices kept with experiment.record_interval (every `every`-th row, as fmpy's output_interval);
+    all rows without it. The last row of a run that failed or was terminated is always kept."""
+    keep = np.arange(0, rows, every)
+    if rows and keep[-1] != rows - 1 and keep_last:
+        keep = np.append(keep, rows - 1)
+    return keep
 
 
 def _end_time(scenario: Scenario, runtimes: list[LoadedInstance], end: LoopEnd) -> float:

@@ -88,6 +88,10 @@ def resolved_dict(sc: Scenario) -> dict:
         exp["order"] = list(sc.order)
     if sc.tolerance is not None:
         exp["tolerance"] = sc.tolerance
+    if getattr(sc, "record_interval", None) is not None:
+        exp["record_interval"] = sc.record_interval
+    if getattr(sc, "on_nonfinite", "stop") != "stop":
+        exp["on_nonfinite"] = sc.on_nonfinite
     d["experiment"] = exp
     d["instances"] = {n: {"fmu": str(i.fmu), "parameters": dict(i.parameters),
                           **({"logging": list(i.logging)} if i.logging else {}),

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from ..errors import ScenarioError
 from ..fmi import fmus
+from .defaults import fill_experiment, tolerances
 from .checks import Value, Variables, check_sampling, check_table, check_times, check_value, describe, suggest
 # The section specs are part of this module's interface (vsj_cosim.study.metrics, .plots, .runner use them).
 from .sections import (NAME_RE, Connection, InstanceSpec, MetricSpec, PlotSpec, parse_connections,
@@ -27,9 +28,10 @@ ALGORITHMS = ("gauss-seidel", "jacobi")
 TOP_KEYS = {"name": (str, None), "description": (str, ""), "paper": (str, ""), "notes": (list, []),
             "experiment": (dict, ...), "instances": (dict, ...), "connections": (list, []),
             "record": (list, None), "sweep": (dict, None), "metrics": (list, []), "plots": (list, [])}
-EXPERIMENT_KEYS = {"start_time": ((int, float), 0.0), "stop_time": ((int, float), ...),
-                   "step": ((int, float), ...), "algorithm": (str, "gauss-seidel"),
-                   "order": (list, None), "tolerance": ((int, float), None), "on_nonfinite": (str, "stop")}
+EXPERIMENT_KEYS = {"start_time": ((int, float), None), "stop_time": ((int, float), None),
+                   "step": ((int, float), None), "algorithm": (str, "gauss-seidel"),
+                   "order": (list, None), "tolerance": ((int, float), None), "on_nonfinite": (str, "stop"),
+                   "record_interval": ((int, float), None)}
 ON_NONFINITE = ("stop", "warn")
 
 
@@ -56,6 +58,29 @@ class Scenario:
     sweep_labels: list[str] | None = None
     variables: Variables = field(default_factory=dict, repr=False)
     on_nonfinite: str = "stop"   # a NaN/Inf output: "stop" the run (exit 1) or "warn" and carry on
+    origins: dict[str, str] = field(default_factory=dict)  # experiment key -> where its value came from
+    tolerances: dict[str, float | None] = field(default_factory=dict)  # instance -> tolerance it is given
+    record_interval: float | None = None  # record every record_interval / step-th row (None: every row)
+
+    def tolerance_of(self, inst: str) -> float | None:
+        """The tolerance instance `inst` is set up with: the scenario's, else its FMU's default."""
+        return self.tolerance if self.tolerance is not None else self.tolerances.get(inst)
+
+    @property
+    def record_every(self) -> int:
+        """Rows kept: every record_every-th communication point (record_interval / step)."""
+        return 1 if self.record_interval is None else int(round(self.record_interval / self.step))
+
+    def origin_lines(self) -> list[str]:
+        """For the run header: experiment values not written in the scenario, and where they came from."""
+        lines = [f"  {key} = {getattr(self, key):g} s from the {origin}"
+                 for key, origin in self.origins.items() if origin != "scenario"]
+        if self.tolerance is None:
+            own = {n: t for n, t in self.tolerances.items() if t is not None}
+            if own:
+                lines.append("  tolerance: each FMU's DefaultExperiment tolerance (" +
+                             ", ".join(f"{n}: {t:g}" for n, t in own.items()) + ")")
+        return lines
 
     @property
     def n_steps(self) -> int:
@@ -190,8 +215,6 @@ def validate(data: dict, path: Path) -> Scenario:
     name = top["name"] or path.stem
     if not NAME_RE.match(name):
         raise ScenarioError(path, "name", f"'{name}' must be letters, digits and _ (it names the output folder)")
-    start, stop, step = float(exp["start_time"]), float(exp["stop_time"]), float(exp["step"])
-    check_times(start, stop, step, path)
     if exp["on_nonfinite"] not in ON_NONFINITE:
         raise ScenarioError(path, "experiment.on_nonfinite", f"'{exp['on_nonfinite']}' is not one of "
                             f"{', '.join(ON_NONFINITE)}")
@@ -202,6 +225,15 @@ def validate(data: dict, path: Path) -> Scenario:
             raise ScenarioError(path, f"notes[{i}]", f"expected a string, got {describe(note)}")
 
     instances, variables = parse_instances(top["instances"], path)
+    origins = fill_experiment(exp, instances, path)
+    start, stop, step = float(exp["start_time"]), float(exp["stop_time"]), float(exp["step"])
+    check_times(start, stop, step, path)
+    record_interval = exp["record_interval"]
+    if record_interval is not None:
+        ratio = float(record_interval) / step
+        if not ratio >= 1 or abs(ratio - round(ratio)) > 1e-6 or round(ratio) > round((stop - start) / step):
+            raise ScenarioError(path, "experiment.record_interval", f"{record_interval:g} s must be a whole "
+                                f"multiple of the step {step:g} s, and not longer than the run")
     connections = parse_connections(top["connections"], path, variables)
     read_inputs(instances, connections, variables)
     order = exp["order"]
@@ -228,7 +260,9 @@ def validate(data: dict, path: Path) -> Scenario:
                     tolerance=None if exp["tolerance"] is None else float(exp["tolerance"]),
                     paper=top["paper"], notes=list(top["notes"]), sweep=sweep, sweep_mode=sweep_mode,
                     metrics=metrics, plots=plots, sweep_labels=sweep_labels,
-                    variables=variables, on_nonfinite=exp["on_nonfinite"])
+                    variables=variables, on_nonfinite=exp["on_nonfinite"], origins=origins,
+                    tolerances=tolerances(None if exp["tolerance"] is None else float(exp["tolerance"]), instances),
+                    record_interval=None if record_interval is None else float(record_interval))
 
 
 def override_scenario(sc: Scenario, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
