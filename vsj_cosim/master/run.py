@@ -41,7 +41,7 @@ from ..errors import SimulationError
 from ..fmi.log import FmuLog
 from ..fmi.types import KINDS, WARNING
 from .step_compiled import compiled_loop_available, rows_written, run_compiled
-from .result import RunResult
+from ..result import RunResult
 from .step_python import LoopEnd, StepFailure, run_python
 from ..system.scenario import Scenario
 from ..fmi.fmpy_adapter import FMU2SlaveCached

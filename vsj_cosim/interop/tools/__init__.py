@@ -6,7 +6,7 @@ Each module exposes `run_ssp(ssp_path, *, record, start_time=None, stop_time=Non
 """
 from __future__ import annotations
 
-from ...master.result import RunResult
+from ...result import RunResult
 
 import ctypes.util
 import importlib

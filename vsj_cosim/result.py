@@ -1,5 +1,5 @@
-"""The one result type of a run: the master's (either backend) and the third-party tools'
-(vsj_cosim.interop.tools: ECOS, libcosim, fmpy.ssp), so outputs and comparisons work on one type."""
+"""The one result type of a run (beside the layers, like errors.py): the master's, either backend, and the
+third-party tools' (vsj_cosim.interop.tools: ECOS, libcosim, fmpy.ssp), so outputs and comparisons work on one type."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
