@@ -9,6 +9,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import itertools
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -153,6 +154,31 @@ def own_fmus_of(path: Path) -> list[str]:
         return []
     refs = {t.get("fmu") for t in instances.values() if isinstance(t, dict)}
     return sorted(r for r in refs if isinstance(r, str) and r in fmus.own_fmu_names())
+
+
+def single_fmu_scenario(fmu: Path, overrides: list[str] | tuple[str, ...] = (), inputs: Path | None = None) -> Scenario:
+    """`vsj-cosim run X.fmu`: the FMU alone, with its DefaultExperiment, every output recorded, like
+    `fmpy simulate`. Overrides are `var=value` (a variable of the FMU; names may contain dots) or
+    `experiment.key=value`; `inputs` an input table (a path relative to the working folder)."""
+    fmu = Path(fmu).resolve()
+    if not fmu.is_file():
+        raise ScenarioError(fmu, "", "no such FMU file")
+    inst = re.sub(r"[^A-Za-z0-9_]", "_", fmu.stem)
+    inst = inst if NAME_RE.match(inst) else f"fmu_{inst}"
+    table: dict = {"fmu": str(fmu), "parameters": {}}
+    if inputs is not None:
+        table["inputs"] = str(Path(inputs).resolve())
+    data: dict = {"name": inst, "experiment": {}, "instances": {inst: table}}
+    for item in overrides:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ScenarioError(fmu, f"--set {item}", "expected var=value or experiment.key=value")
+        if key.startswith("experiment."):
+            data["experiment"][key.split(".", 1)[1]] = parse_value(text.strip())
+        else:
+            table["parameters"][key.removeprefix(f"{inst}.")] = parse_value(text.strip())
+    return validate(data, fmu)
 
 
 def own_fmu_builds(path: Path) -> dict[int, list[str]]:

@@ -20,18 +20,24 @@ def scenarios_dir() -> Path:
 def locate(text: str) -> Path:
     """A path, or the bare name of a shipped scenario ("paper_sine" -> scenarios/paper_sine.toml)."""
     p = Path(text)
-    if p.exists() or p.suffix in (".toml", ".ssp") or "/" in text:
+    if p.exists() or p.suffix in (".toml", ".ssp", ".fmu") or "/" in text:
         return p
     shipped = scenarios_dir() / f"{text}.toml"
     return shipped if shipped.is_file() else p
 
 
-def load(text: str, overrides: list[str] | None = None) -> Scenario:
+def load(text: str, overrides: list[str] | None = None, inputs: Path | None = None) -> Scenario:
     from ...fmi import fmus  # noqa: PLC0415 - imported on use: `vsj-cosim --help` and `list` stay light
-    from ...system.scenario import load_scenario, override_scenario, own_fmu_builds  # noqa: PLC0415
+    from ...system.scenario import (load_scenario, override_scenario, own_fmu_builds,  # noqa: PLC0415
+                                    single_fmu_scenario)
 
     path = locate(text)
     overrides = list(overrides or [])
+    if path.suffix == ".fmu":  # one FMU, no scenario file: its DefaultExperiment (`vsj-cosim run X.fmu`)
+        return single_fmu_scenario(path, overrides, inputs)
+    if inputs is not None:
+        raise ScenarioError(path, "--inputs", "--inputs applies to `vsj-cosim run X.fmu`; in a scenario file, "
+                            "give `inputs = \"file.csv\"` in the instance's table")
     if path.suffix == ".ssp":
         try:
             ssp = importlib.import_module("vsj_cosim.interop.ssp")

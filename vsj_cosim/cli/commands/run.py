@@ -14,7 +14,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        description="Run a scenario and write results.csv (units in the header), metrics.json, "
                                    "PNG plots and scenario.resolved.toml into the output folder. A sweep runs "
                                    "every combination in parallel, one sub-folder each, plus a summary.")
-    p.add_argument("scenario", help="scenario file, or the name of a shipped one (see vsj-cosim list)")
+    p.add_argument("scenario", help="scenario file, or the name of a shipped one (see vsj-cosim list), or an .fmu "
+                                    "to run alone with its DefaultExperiment (--set var=value, --inputs)")
+    p.add_argument("--inputs", type=Path, metavar="CSV",
+                   help="with an .fmu: an input table (first column time, then the FMU's inputs by name)")
     p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/<scenario name>/)")
     add_scenario_options(p)
     p.add_argument("--no-plot", action="store_true", help="do not write PNG plots")
@@ -41,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     if args.ship_fmus and not args.scheduler:
         print("vsj-cosim: error: --ship-fmus needs --scheduler ADDRESS", file=sys.stderr)
         return 2
-    sc = load(args.scenario, overrides_of(args))
+    sc = load(args.scenario, overrides_of(args), inputs=args.inputs)
     out = args.out or Path("results") / sc.name
     try:
         return execute(sc, out, make_plots=not args.no_plot, jobs=args.jobs, engine=args.engine,

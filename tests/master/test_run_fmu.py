@@ -1,0 +1,40 @@
+"""`vsj-cosim run X.fmu [--inputs in.csv] [--set var=value] [--stop-time ..] [--step ..]`: one FMU, no scenario
+file, its DefaultExperiment, every output recorded, like `fmpy simulate`."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from fmpy import simulate_fmu
+
+from fmus_src.testfmus import probe  # noqa: F401 - a fixture
+from vsj_cosim.cli import main
+from vsj_cosim.output.results import read_csv
+
+
+def test_run_an_fmu_alone_with_inputs_and_set(tmp_path, probe, capsys):
+    (tmp_path / "in.csv").write_text("time,u_real,u_int\n0,0,1\n1,2,5\n")
+    out = tmp_path / "out"
+    rc = main(["run", str(probe), "--inputs", str(tmp_path / "in.csv"), "--set", "terminate_time=0.75",
+               "--step", "0.05", "--no-plot", "--out", str(out)])
+    assert rc == 0
+    said = capsys.readouterr().out
+    assert "start_time = 0 s from the DefaultExperiment of Probe" in said
+    assert "stop_time = 1 s from the DefaultExperiment of Probe" in said
+    t, values, _units = read_csv(out / "results.csv")
+    sig = np.array([(0.0, 0.0, 1), (1.0, 2.0, 5)], dtype=[("time", float), ("u_real", float), ("u_int", np.int32)])
+    ref = simulate_fmu(str(probe), output_interval=0.05, input=sig, start_values={"terminate_time": 0.75})
+    assert sorted(values) == ["Probe.ramp", "Probe.y_bool", "Probe.y_int", "Probe.y_real"]
+    np.testing.assert_allclose(t, ref["time"], rtol=1e-12)
+    np.testing.assert_allclose(values["Probe.y_real"], ref["y_real"], rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(values["Probe.y_int"], ref["y_int"])
+    info = json.loads((out / "metrics.json").read_text())
+    assert info["status"] == "terminated" and info["ended_by"] == "Probe" and info["ended_at"] == ref["time"][-1]
+
+
+def test_a_bad_input_table_is_exit_2_naming_file_row_and_column(tmp_path, probe, capsys):
+    (tmp_path / "in.csv").write_text("time,u_real\n0,1\n0.5,x\n")
+    assert main(["run", str(probe), "--inputs", str(tmp_path / "in.csv"), "--no-plot",
+                 "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "in.csv" in err and "row 3, column 2 ('u_real')" in err and "Traceback" not in err
