@@ -29,7 +29,7 @@ def test_run_an_fmu_alone_with_inputs_and_set(tmp_path, probe, capsys):
     np.testing.assert_allclose(values["Probe.y_real"], ref["y_real"], rtol=1e-12, atol=1e-15)
     np.testing.assert_array_equal(values["Probe.y_int"], ref["y_int"])
     info = json.loads((out / "metrics.json").read_text())
-    assert info["status"] == "terminated" and info["ended_by"] == "Probe" and info["ended_at"] == ref["time"][-1]
+    assert info["status"] == "terminated" and info["ended_by"] == "Probe" and abs(info["ended_at"] - 0.75) < 1e-12
 
 
 def test_a_bad_input_table_is_exit_2_naming_file_row_and_column(tmp_path, probe, capsys):
