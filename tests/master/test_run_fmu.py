@@ -2,6 +2,7 @@
 file, its DefaultExperiment, every output recorded, like `fmpy simulate`."""
 from __future__ import annotations
 
+import csv
 import json
 
 import numpy as np
@@ -9,7 +10,6 @@ from fmpy import simulate_fmu
 
 from fmus_src.testfmus import probe  # noqa: F401 - a fixture
 from vsj_cosim.cli import main
-from vsj_cosim.output.results import read_csv
 
 
 def test_run_an_fmu_alone_with_inputs_and_set(tmp_path, probe, capsys):
@@ -21,7 +21,12 @@ def test_run_an_fmu_alone_with_inputs_and_set(tmp_path, probe, capsys):
     said = capsys.readouterr().out
     assert "start_time = 0 s from the DefaultExperiment of Probe" in said
     assert "stop_time = 1 s from the DefaultExperiment of Probe" in said
-    t, values, _units = read_csv(out / "results.csv")
+    rows = list(csv.reader((out / "results.csv").open()))
+    names = [h.rsplit(" [", 1)[0] for h in rows[0]]
+    values = {n: [r[j] for r in rows[1:]] for j, n in enumerate(names)}
+    assert set(values.pop("Probe.y_str")) == {""}  # a String output, recorded (the input is not driven)
+    values = {n: np.array(v, dtype=float) for n, v in values.items()}
+    t = values.pop("time")
     sig = np.array([(0.0, 0.0, 1), (1.0, 2.0, 5)], dtype=[("time", float), ("u_real", float), ("u_int", np.int32)])
     ref = simulate_fmu(str(probe), output_interval=0.05, input=sig, start_values={"terminate_time": 0.75})
     assert sorted(values) == ["Probe.ramp", "Probe.y_bool", "Probe.y_int", "Probe.y_real"]

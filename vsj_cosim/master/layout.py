@@ -13,7 +13,9 @@ import numpy as np
 from ..fmi.fmpy_adapter import function
 from ..fmi.types import FMI3_KINDS, KINDS, STEPPED, STORAGE
 from ..system.scenario import Scenario
-from .plan import CompiledPlan, _type_code, check_arguments, compile_plan, input_tables, scenario_tables
+from .plan import (CompiledPlan, _type_code, check_arguments, compile_plan, input_tables, numeric_record,
+                   scenario_tables)
+from .strings import StringExchange
 
 if TYPE_CHECKING:
     from ..fmi.slaves import LoadedInstance
@@ -32,6 +34,7 @@ class Layout:
     table_init: np.ndarray = None                 # (m,) values set in initialization mode
     table_rows: np.ndarray = None                 # (n_steps, m) values set before each step
     feed: list = None                             # Python stepper: (store_np, slots, rows) per store type
+    strings: StringExchange | None = None         # String connections and records, if any
 
     def set_table_row(self, values: np.ndarray) -> None:
         """Write one row of input-table values into their store slots (before initialization)."""
@@ -47,7 +50,7 @@ def plan_layout(scenario: Scenario, order: list[str]) -> Layout:
     table, init, rows = input_tables(scenario, order)
     plan = compile_plan(conns, order_idx, rec, [(i, vr, _type_code(k, "input table")) for i, vr, k in table])
     size = dict(zip(STEPPED, plan.sizes))
-    column = {ref: (STEPPED[typ], idx) for ref, (typ, idx) in zip(scenario.record, plan.columns)}
+    column = {ref: (STEPPED[typ], idx) for ref, (typ, idx) in zip(numeric_record(scenario), plan.columns)}
     store = {t: (STORAGE[t][0] * max(size[t], 1))() for t in STEPPED}
     store_np = {t: np.ctypeslib.as_array(store[t]) for t in STEPPED}
     feed = []
@@ -58,7 +61,8 @@ def plan_layout(scenario: Scenario, order: list[str]) -> Layout:
             feed.append((store_np[t], slots, rows[:, cols].astype(np.dtype(STORAGE[t][0]))))
     return Layout(plan, column, store, store_np,
                   {t: np.zeros((scenario.n_steps + 1, size[t]), dtype=np.dtype(STORAGE[t][0])) for t in STEPPED},
-                  [t for t in STEPPED if size[t]], table, init, rows, feed)
+                  [t for t in STEPPED if size[t]], table, init, rows, feed,
+                  strings if (strings := StringExchange(scenario, order)).active else None)
 
 
 def prebuild_calls(rt: LoadedInstance, position: int, lay: Layout) -> None:

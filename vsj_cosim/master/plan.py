@@ -140,6 +140,12 @@ def compile_plan(connections: list, order: list[int], record: list, table: Seque
                         sizes=sizes, columns=columns, table_slots=slots)
 
 
+def numeric_record(scenario) -> list[str]:
+    """The recorded variables the numeric stores hold: every one but the Strings (vsj_cosim.master.strings)."""
+    return [ref for ref in scenario.record
+            if scenario.variables[ref.split(".", 1)[0]][ref.split(".", 1)[1]].type != "String"]
+
+
 def scenario_tables(scenario, order: Sequence[str]) -> tuple[list[Connection], list[RecordEntry]]:
     """run_plan's connection and record tables for a vsj_cosim.system.scenario.Scenario, with slave index
     i = position of the instance in `order` (the master's stepping order); record columns follow
@@ -149,10 +155,12 @@ def scenario_tables(scenario, order: Sequence[str]) -> tuple[list[Connection], l
     conns: list[Connection] = []
     for c in scenario.connections:
         s, d = var[c.src_instance][c.src_variable], var[c.dst_instance][c.dst_variable]
+        if s.type == "String":  # exchanged by vsj_cosim.master.strings
+            continue
         conns.append((index[c.src_instance], s.vr, index[c.dst_instance], d.vr,
                       s.kind if s.kind == d.kind else (s.kind, d.kind)))
     record = []
-    for ref in scenario.record:
+    for ref in numeric_record(scenario):
         inst, name = ref.split(".", 1)
         record.append((index[inst], var[inst][name].vr, var[inst][name].kind))
     return conns, record

@@ -43,6 +43,7 @@ from ..fmi.types import KINDS, WARNING
 from .step_compiled import compiled_loop_available, rows_written, run_compiled
 from ..result import RunResult
 from .step_python import LoopEnd, StepFailure, run_python
+from .strings import StringFailure
 from ..system.scenario import Scenario
 from ..fmi.fmpy_adapter import FMU2SlaveCached
 from ..fmi.slaves import LoadedInstance
@@ -80,37 +81,48 @@ def plan_order(scenario: Scenario) -> tuple[list[str], str]:
     return order, reason
 
 
-def _initialize(seq: list[LoadedInstance], messages: FmuLog, t0: float) -> None:
+def _initialize(seq: list[LoadedInstance], messages: FmuLog, t0: float, strings=None) -> None:
     """Enter initialization, fetch every source value, pass outputs to inputs (once per instance, so chains
     settle), exit, and fetch the values of t0."""
     for rt in seq:
         slaves.call(messages, rt.name, t0, f"{rt.prefix}EnterInitializationMode", rt.enter_initialization_mode)
     for rt in seq:  # every source value first, so no input is set from an empty store
-        _fetch(messages, rt, t0)
+        _fetch(messages, rt, t0, strings)
     for _ in range(len(seq)):
         for rt in seq:
-            _push_then_fetch(messages, rt, t0)
+            _push_then_fetch(messages, rt, t0, strings)
     for rt in seq:
         slaves.call(messages, rt.name, t0, f"{rt.prefix}ExitInitializationMode", rt.slave.exitInitializationMode)
     for rt in seq:
-        _push_then_fetch(messages, rt, t0)
+        _push_then_fetch(messages, rt, t0, strings)
 
 
-def _push_then_fetch(messages: FmuLog, rt: LoadedInstance, t: float) -> None:
+def _push_then_fetch(messages: FmuLog, rt: LoadedInstance, t: float, strings=None) -> None:
     """Set this instance's inputs from the store, then fetch its outputs into it (initialization)."""
     for fn, c, vr, n, buf, src, idx, view in rt.pushes:
         np.take(src, idx, out=view)
         st = fn(c, vr, n, buf)
         if st > WARNING:
             raise messages.failure(rt.name, fn.__name__, t, st)
-    _fetch(messages, rt, t)
+    if strings is not None:
+        _string_call(messages, strings.push, rt, t)
+    _fetch(messages, rt, t, strings)
 
 
-def _fetch(messages: FmuLog, rt: LoadedInstance, t: float) -> None:
+def _fetch(messages: FmuLog, rt: LoadedInstance, t: float, strings=None) -> None:
     for fn, c, vr, n, buf in rt.fetches:
         st = fn(c, vr, n, buf)
         if st > WARNING:
             raise messages.failure(rt.name, fn.__name__, t, st)
+    if strings is not None:
+        _string_call(messages, strings.fetch, rt, t)
+
+
+def _string_call(messages: FmuLog, call, rt: LoadedInstance, t: float) -> None:
+    try:
+        call(rt.position)
+    except StringFailure as f:
+        raise messages.failure(rt.name, f.function, t, f.status) from None
 
 
 def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = None,
@@ -145,11 +157,16 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
             runtimes.append(slaves.instantiate(scenario, inst, callbacks, messages))
         for position, rt in enumerate(runtimes):
             prebuild_calls(rt, position, lay)
+            rt.position = position
+        if lay.strings is not None:
+            lay.strings.seq = runtimes
         if lay.table:  # input tables: the values at start_time, set in initialization mode
             lay.set_table_row(lay.table_init)
-        _initialize(runtimes, messages, scenario.start_time)
+        _initialize(runtimes, messages, scenario.start_time, lay.strings)
         for t in lay.active_types:
             lay.records[t][0] = lay.store_np[t]
+        if lay.strings is not None:
+            lay.strings.record(0)
         k_done = 0
         loop_start = _time.perf_counter()
         try:
@@ -192,6 +209,9 @@ def _result(scenario: Scenario, lay: Layout, k_done: int, order: list[str], reas
     time = scenario.start_time + keep * scenario.step
     values = {}
     for ref in scenario.record:
+        if ref not in lay.column:  # a String: an object array of str
+            values[ref] = lay.strings.records[ref][keep]
+            continue
         t, j = lay.column[ref]
         col = lay.records[t][keep, j]
         values[ref] = col.astype(bool) if t == "Boolean" else col

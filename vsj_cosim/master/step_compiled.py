@@ -13,6 +13,8 @@ from .step_python import LoopEnd, StepFailure
 from ..system.scenario import Scenario
 from ..fmi.slaves import LoadedInstance
 from .layout import Layout
+from .plan import numeric_record
+from .strings import StringFailure
 
 PROGRESS_INTERVAL = 0.1  # s between progress reports while the compiled loop runs
 
@@ -78,13 +80,19 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     watcher = _ProgressWatcher(out, n_steps, progress) if progress is not None and len(rec) else None
     if watcher is not None:
         watcher.start()
+    failure: list[StringFailure] = []
+    hook = _string_hook(lay.strings, failure) if lay.strings is not None else None
     try:
         res = run_plan([rt.slave for rt in seq], conns, range(len(seq)), algorithm=scenario.algorithm,
                        start_time=scenario.start_time, step=scenario.step, n_steps=n_steps, record=rec, out=out,
-                       check_nonfinite=scenario.on_nonfinite == "stop", table=lay.table, table_values=lay.table_rows)
+                       check_nonfinite=scenario.on_nonfinite == "stop", table=lay.table, table_values=lay.table_rows,
+                       hook=hook)
     except LoopError as err:
         _count_warnings(log, err.n_warnings)
         _copy_record(scenario, lay, err.values)
+        if failure:
+            f = failure[0]
+            raise StepFailure(seq[f.position].name, f.function, err.time, f.status, err.steps_done + 1) from None
         raise StepFailure(seq[err.instance].name, err.function, err.time, err.status, err.steps_done + 1) from None
     finally:
         if watcher is not None:
@@ -99,10 +107,25 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     return LoopEnd(done)
 
 
+def _string_hook(strings, failure: list):
+    """The compiled loop's String hook (fastloop.h): the exchange in Python, a failure kept for the caller."""
+    calls = (lambda oi, _row: strings.push(oi), lambda oi, _row: strings.fetch(oi),
+             lambda _oi, row: strings.record(row))
+
+    def hook(phase: int, oi: int, row: int) -> int:
+        try:
+            calls[phase](oi, row)
+            return 0
+        except StringFailure as exc:
+            failure.append(exc)
+            return 1
+    return hook
+
+
 def _copy_record(scenario: Scenario, lay: Layout, values: np.ndarray) -> None:
     """The compiled loop's record (float64, Integer/Boolean as exact 0/1/n doubles) into the per-type arrays."""
     rows = values.shape[0]
-    for j, ref in enumerate(scenario.record):
+    for j, ref in enumerate(numeric_record(scenario)):
         t, col = lay.column[ref]
         lay.records[t][:rows, col] = values[:, j]
 

@@ -14,6 +14,7 @@ from ..fmi.slaves import TERMINATED, LoadedInstance
 from ..fmi.types import DISCARD, WARNING
 from ..system.scenario import Scenario
 from .layout import Layout
+from .strings import StringFailure
 
 
 class StepFailure(Exception):
@@ -54,18 +55,29 @@ def run_python(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     try:
         _check_finite(real, scenario.start_time, 0)
         steps = loop(seq, lay.records, lay.store_np, lay.active_types, n_steps, scenario.start_time, scenario.step,
-                     progress, max(1, n_steps // 100), log, real, lay.feed or None)
+                     progress, max(1, n_steps // 100), log, real, lay.feed or None, lay.strings)
     except _Terminated as end:
         for fn, c, vr, n, buf in end.rt.fetches:  # the values the FMU ended with, as the C loop records them
             st = fn(c, vr, n, buf)
             if st > WARNING:
                 raise StepFailure(end.rt.name, fn.__name__, end.time + scenario.step, st, end.k) from None
+        if lay.strings is not None:
+            _strings(lay.strings.fetch, end.rt, end.time + scenario.step, end.k)
         for t in lay.active_types:
             lay.records[t][end.k] = lay.store_np[t]
+        if lay.strings is not None:
+            lay.strings.record(end.k)
         return LoopEnd(end.k, "terminated", end.rt.name, end.time)
     except _NonFinite as bad:
         return LoopEnd(bad.k, "nonfinite", time=bad.time, store_index=bad.index)
     return LoopEnd(steps)
+
+
+def _strings(call, rt: LoadedInstance, t: float, k: int) -> None:
+    try:
+        call(rt.position)
+    except StringFailure as f:
+        raise StepFailure(rt.name, f.function, t, f.status, k) from None
 
 
 def _check_finite(real, t: float, k: int) -> None:
@@ -75,7 +87,7 @@ def _check_finite(real, t: float, k: int) -> None:
 
 # Two flat loops on purpose: one loop over groups of instances (one group per instance for Gauss-Seidel,
 # one of all for Jacobi) makes the same calls but measured about 3 % slower per step (4 instances).
-def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, every, log, real, feed) -> int:
+def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, every, log, real, feed, strings) -> int:
     take = np.take
     rec = [(records[t], store_np[t]) for t in types]
     countdown = every
@@ -90,6 +102,8 @@ def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, 
                 st = fn(c, vr, n, buf)
                 if st:
                     _check(st, log, rt, fn.__name__, t, k)
+            if strings is not None:
+                _strings(strings.push, rt, t, k)
             st = rt.do_step(rt.c, t, h, 1)
             if st:
                 _check(st, log, rt, "DoStep", t, k)
@@ -97,8 +111,12 @@ def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, 
                 st = fn(c, vr, n, buf)
                 if st:
                     _check(st, log, rt, fn.__name__, t0 + k * h, k)
+            if strings is not None:
+                _strings(strings.fetch, rt, t0 + k * h, k)
         for r, s in rec:
             r[k] = s
+        if strings is not None:
+            strings.record(k)
         if real is not None:
             _check_finite(real, t0 + k * h, k)
         countdown -= 1
@@ -109,7 +127,7 @@ def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, 
     return n_steps
 
 
-def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every, log, real, feed) -> int:
+def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every, log, real, feed, strings) -> int:
     take = np.take
     rec = [(records[t], store_np[t]) for t in types]
     countdown = every
@@ -124,6 +142,8 @@ def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every,
                 st = fn(c, vr, n, buf)
                 if st:
                     _check(st, log, rt, fn.__name__, t, k)
+            if strings is not None:
+                _strings(strings.push, rt, t, k)
         for rt in seq:
             st = rt.do_step(rt.c, t, h, 1)
             if st:
@@ -133,8 +153,12 @@ def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every,
                 st = fn(c, vr, n, buf)
                 if st:
                     _check(st, log, rt, fn.__name__, t0 + k * h, k)
+            if strings is not None:
+                _strings(strings.fetch, rt, t0 + k * h, k)
         for r, s in rec:
             r[k] = s
+        if strings is not None:
+            strings.record(k)
         if real is not None:
             _check_finite(real, t0 + k * h, k)
         countdown -= 1

@@ -21,12 +21,27 @@ from ..system.scenario import Scenario
 
 def write_csv(path: Path, result: Result) -> None:
     names = list(result.values)
+    if any(np.asarray(result.values[n]).dtype == object for n in names):
+        return _write_csv_with_strings(path, result, names)
     header = ["time [s]"] + [f"{n} [{result.units.get(n) or '-'}]" for n in names]
     cols = [result.time] + [np.asarray(result.values[n], dtype=float) for n in names]
     table = np.column_stack(cols) if len(result.time) else np.zeros((0, len(cols)))
     buf = io.StringIO()
     buf.write(",".join(header) + "\n")
     np.savetxt(buf, table, delimiter=",", fmt="%.12g")
+    write_text(path, buf.getvalue())
+
+
+def _write_csv_with_strings(path: Path, result: Result, names: list[str]) -> None:
+    """String columns (object arrays) CSV-quoted by the csv module; numbers as write_csv formats them."""
+    import csv  # noqa: PLC0415 - only runs with String columns need it
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["time [s]"] + [f"{n} [{result.units.get(n) or '-'}]" for n in names])
+    cols = [result.values[n] for n in names]
+    for i, t in enumerate(result.time):
+        w.writerow(["%.12g" % t] + [c[i] if c.dtype == object else "%.12g" % float(c[i]) for c in cols])
     write_text(path, buf.getvalue())
 
 

@@ -160,6 +160,8 @@ def parse_connections(items: list, path: Path, variables: Variables) -> list[Con
         if d.causality != "input":
             raise ScenarioError(path, where, f"bad connection {ends}: the destination {t['to']} is "
                                 f"{article(d.causality)} {d.causality}, not an input")
+        if s.type == "Binary" or d.type == "Binary":
+            raise ScenarioError(path, where, f"bad connection {ends}: Binary variables cannot be connected")
         if base_type(s.type) != base_type(d.type):
             raise ScenarioError(path, where, f"bad connection {ends}: type mismatch, {t['from']} is {s.type} but "
                                 f"{t['to']} is {d.type}")
@@ -265,9 +267,9 @@ def parse_plot(raw: Any, path: Path, where: str, variables: Variables) -> PlotSp
 
 
 def parse_record(items: list | None, path: Path, variables: Variables) -> list[str]:
-    if items is None:  # default: every (non-String) output of every instance
+    if items is None:  # default: every output of every instance (Binary ones excepted)
         return [f"{i}.{v}" for i, table in variables.items() for v, info in table.items()
-                if info.causality == "output" and info.type != "String"]
+                if info.causality == "output" and info.type != "Binary"]
     out: list[str] = []
     for i, ref in enumerate(items):
         where = f"record[{i}]"
@@ -276,11 +278,10 @@ def parse_record(items: list | None, path: Path, variables: Variables) -> list[s
             if inst not in variables:
                 raise ScenarioError(path, where, f"unknown instance '{inst}' in '{ref}'")
             out += [f"{inst}.{v}" for v, info in variables[inst].items()
-                    if info.causality == "output" and info.type != "String"]
+                    if info.causality == "output" and info.type != "Binary"]
             continue
         inst, var = split_ref(ref, path, where, variables)
-        if variables[inst][var].type == "String":
-            raise ScenarioError(path, where, f"'{ref}' is a String variable; only Real, Integer, Boolean and "
-                                "Enumeration variables can be recorded")
+        if variables[inst][var].type == "Binary":
+            raise ScenarioError(path, where, f"'{ref}' is a Binary variable; Binary values are not recorded")
         out.append(ref)
     return list(dict.fromkeys(out))

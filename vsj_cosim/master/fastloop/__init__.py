@@ -109,6 +109,9 @@ class _Variable(ctypes.Structure):
     _fields_ = [("instance", ctypes.c_int), ("vr", ctypes.c_uint), ("kind", ctypes.c_int)]
 
 
+_HOOK = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_long)
+
+
 class _Plan(ctypes.Structure):
     _fields_ = [("n_instances", ctypes.c_int), ("instances", ctypes.POINTER(_Instance)),
                 ("n_connections", ctypes.c_int), ("connections", ctypes.POINTER(_Connection)),
@@ -116,7 +119,7 @@ class _Plan(ctypes.Structure):
                 ("algorithm", ctypes.c_int), ("start_time", ctypes.c_double), ("step", ctypes.c_double),
                 ("n_steps", ctypes.c_long), ("n_record", ctypes.c_int), ("record", ctypes.POINTER(_Variable)),
                 ("check_nonfinite", ctypes.c_int), ("n_table", ctypes.c_int), ("table", ctypes.POINTER(_Variable)),
-                ("table_values", ctypes.POINTER(ctypes.c_double))]
+                ("table_values", ctypes.POINTER(ctypes.c_double)), ("hook", _HOOK)]
 
 
 class _Outcome(ctypes.Structure):
@@ -189,7 +192,8 @@ def _fill_instance(entry: _Instance, slave, i: int, gets: set[int], sets: set[in
 
 def run_plan(slaves: Sequence, connections, order, *, algorithm: str = "gauss-seidel", start_time: float,
              step: float, n_steps: int, record, out: np.ndarray | None = None,
-             check_nonfinite: bool = False, table=(), table_values: np.ndarray | None = None) -> LoopResult:
+             check_nonfinite: bool = False, table=(), table_values: np.ndarray | None = None,
+             hook=None) -> LoopResult:
     """Step initialized fmpy FMU2Slave / FMU3Slave objects; see the module docstring for the full contract."""
     conns, order, alg, rec = check_arguments(len(slaves), connections, order, algorithm, step, n_steps, record)
     *_, tab = check_arguments(len(slaves), [], order, algorithm, step, n_steps, table)
@@ -213,7 +217,8 @@ def run_plan(slaves: Sequence, connections, order, *, algorithm: str = "gauss-se
     c_tab = (_Variable * max(1, len(tab)))(*[_Variable(*r) for r in tab])
     c_tab_values = table_values.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) if tab else None
     plan = _Plan(len(slaves), instances, len(conns), c_conns, len(order), c_order, alg, float(start_time),
-                 float(step), int(n_steps), len(rec), c_rec, int(bool(check_nonfinite)), len(tab), c_tab, c_tab_values)
+                 float(step), int(n_steps), len(rec), c_rec, int(bool(check_nonfinite)), len(tab), c_tab, c_tab_values,
+                 _HOOK(hook) if hook is not None else _HOOK())
     outcome = _Outcome()
     errbuf = ctypes.create_string_buffer(512)
     rc = load_library().fastloop_run(ctypes.byref(plan), values.ctypes.data, ctypes.byref(outcome), errbuf,

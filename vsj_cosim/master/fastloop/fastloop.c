@@ -347,6 +347,17 @@ static int set_batch(const FastLoopInstance *in, Batch *b)
     return ((SetAny3 *)in->set[b->kind])(in->component, b->vr, (size_t)b->n, b->native, (size_t)b->n);
 }
 
+/* The caller's String exchange (see fastloop.h); 1 if it failed (outcome filled). */
+static int string_hook(Run *r, int phase, int oi, long row, double t)
+{
+    if (!r->plan->hook || r->plan->hook(phase, oi, row) == 0) return 0;
+    r->out->instance = phase == 2 ? -1 : r->plan->order[oi];
+    r->out->time = t;
+    r->out->status = fmi2Error;
+    snprintf(r->out->function, sizeof r->out->function, "string exchange");
+    return 1;
+}
+
 static int fetch(Run *r, int oi, double t)
 {
     int kind;
@@ -359,7 +370,7 @@ static int fetch(Run *r, int oi, double t)
                    b->inst, t, "Get", kind))
             return 1;
     }
-    return 0;
+    return string_hook(r, 1, oi, 0, t);
 }
 
 static int push(Run *r, int oi, double t)
@@ -377,7 +388,7 @@ static int push(Run *r, int oi, double t)
         }
         if (failed(r, set_batch(&r->plan->instances[b->inst], b), b->inst, t, "Set", kind)) return 1;
     }
-    return 0;
+    return string_hook(r, 0, oi, 0, t);
 }
 
 /* 0: stepped; FASTLOOP_FMU_FAILED; FASTLOOP_TERMINATED: the FMU asked to end the run (outcome names it). */
@@ -454,6 +465,7 @@ static int end_step(Run *r, int rc, int oi, long k, double t_next, double *recor
         *r->out = keep;
         r->out->steps_done = k + 1;
         record_row(r, record + (size_t)(k + 1) * width);
+        if (string_hook(r, 2, 0, k + 1, t_next)) return FASTLOOP_FMU_FAILED;
     }
     return rc;
 }
@@ -467,6 +479,7 @@ static int run_loop(Run *r, double *record)
     for (oi = 0; oi < n; oi++)
         if (fetch(r, oi, pl->start_time)) return FASTLOOP_FMU_FAILED;
     record_row(r, record);
+    if (string_hook(r, 2, 0, 0, pl->start_time)) return FASTLOOP_FMU_FAILED;
     if (nonfinite(r, pl->start_time)) return FASTLOOP_NONFINITE;
     for (k = 0; k < pl->n_steps; k++) {
         double t = pl->start_time + (double)k * pl->step, t_next = pl->start_time + (double)(k + 1) * pl->step;
@@ -487,6 +500,7 @@ static int run_loop(Run *r, double *record)
         }
         r->out->steps_done = k + 1;
         record_row(r, record + (size_t)(k + 1) * width);
+        if (string_hook(r, 2, 0, k + 1, t_next)) return FASTLOOP_FMU_FAILED;
         if (nonfinite(r, t_next)) return FASTLOOP_NONFINITE;
     }
     return FASTLOOP_OK;

@@ -93,6 +93,10 @@ typedef struct {
     int n_table;
     const FastLoopVariable *table;
     const double *table_values;
+    /* String variables (exchanged by the caller): hook(0, oi, 0) after the push into the instance at order
+     * position oi, hook(1, oi, 0) after its fetch, hook(2, 0, row) after a row is recorded; non-zero ends
+     * the run (FASTLOOP_FMU_FAILED, function "string exchange"). NULL: no String connections or records. */
+    int (*hook)(int phase, int oi, long row);
 } FastLoopPlan;
 
 typedef struct {
