@@ -43,6 +43,7 @@ from ..fmi.types import KINDS, WARNING
 from .step_compiled import compiled_loop_available, rows_written, run_compiled
 from ..result import RunResult
 from .step_python import LoopEnd, StepFailure, run_python
+from .pacing import describe as describe_pacing
 from .strings import StringFailure
 from ..system.scenario import Scenario
 from ..fmi.fmpy_adapter import FMU2SlaveCached
@@ -185,6 +186,9 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
             progress(1.0)
         res = result("", keep_last=end.status == "terminated")
         res.loop_time = loop_time
+        if end.pacing is not None:
+            res.pacing = end.pacing
+            messages.log(describe_pacing(end.pacing))
         if end.status == "terminated":
             res.status, res.status_instance, res.status_time = "terminated", end.instance, t_end
             res.time[-1] = t_end

@@ -86,7 +86,7 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
         res = run_plan([rt.slave for rt in seq], conns, range(len(seq)), algorithm=scenario.algorithm,
                        start_time=scenario.start_time, step=scenario.step, n_steps=n_steps, record=rec, out=out,
                        check_nonfinite=scenario.on_nonfinite == "stop", table=lay.table, table_values=lay.table_rows,
-                       hook=hook)
+                       hook=hook, real_time=scenario.real_time or 0.0)
     except LoopError as err:
         _count_warnings(log, err.n_warnings)
         _copy_record(scenario, lay, err.values)
@@ -104,7 +104,7 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
         return LoopEnd(done, "terminated", seq[res.instance].name, res.at_time)
     if res.status == "nonfinite":
         return LoopEnd(done, "nonfinite", time=res.at_time, store_index=res.store_index)
-    return LoopEnd(done)
+    return LoopEnd(done, pacing=res.pacing)
 
 
 def _string_hook(strings, failure: list):

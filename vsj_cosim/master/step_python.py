@@ -14,6 +14,7 @@ from ..fmi.slaves import TERMINATED, LoadedInstance
 from ..fmi.types import DISCARD, WARNING
 from ..system.scenario import Scenario
 from .layout import Layout
+from .pacing import Pacer
 from .strings import StringFailure
 
 
@@ -34,6 +35,7 @@ class LoopEnd:
     instance: str = ""
     time: float = 0.0
     store_index: int = -1
+    pacing: dict | None = None  # --real-time: master.pacing's report
 
 
 class _Terminated(Exception):
@@ -52,10 +54,11 @@ def run_python(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     n_steps = scenario.n_steps
     loop = _loop_jacobi if scenario.algorithm == "jacobi" else _loop_gauss_seidel
     real = lay.store_np["Real"] if scenario.on_nonfinite == "stop" and "Real" in lay.active_types else None
+    pacer = Pacer(scenario.real_time, scenario.start_time) if scenario.real_time else None
     try:
         _check_finite(real, scenario.start_time, 0)
         steps = loop(seq, lay.records, lay.store_np, lay.active_types, n_steps, scenario.start_time, scenario.step,
-                     progress, max(1, n_steps // 100), log, real, lay.feed or None, lay.strings)
+                     progress, max(1, n_steps // 100), log, real, lay.feed or None, lay.strings, pacer)
     except _Terminated as end:
         for fn, c, vr, n, buf in end.rt.fetches:  # the values the FMU ended with, as the C loop records them
             st = fn(c, vr, n, buf)
@@ -70,7 +73,7 @@ def run_python(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
         return LoopEnd(end.k, "terminated", end.rt.name, end.time)
     except _NonFinite as bad:
         return LoopEnd(bad.k, "nonfinite", time=bad.time, store_index=bad.index)
-    return LoopEnd(steps)
+    return LoopEnd(steps, pacing=pacer.report() if pacer is not None else None)
 
 
 def _strings(call, rt: LoadedInstance, t: float, k: int) -> None:
@@ -87,7 +90,7 @@ def _check_finite(real, t: float, k: int) -> None:
 
 # Two flat loops on purpose: one loop over groups of instances (one group per instance for Gauss-Seidel,
 # one of all for Jacobi) makes the same calls but measured about 3 % slower per step (4 instances).
-def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, every, log, real, feed, strings) -> int:
+def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, every, log, real, feed, strings, pacer) -> int:
     take = np.take
     rec = [(records[t], store_np[t]) for t in types]
     countdown = every
@@ -119,6 +122,8 @@ def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, 
             strings.record(k)
         if real is not None:
             _check_finite(real, t0 + k * h, k)
+        if pacer is not None:
+            pacer(t0 + k * h)
         countdown -= 1
         if not countdown:
             countdown = every
@@ -127,7 +132,7 @@ def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, 
     return n_steps
 
 
-def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every, log, real, feed, strings) -> int:
+def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every, log, real, feed, strings, pacer) -> int:
     take = np.take
     rec = [(records[t], store_np[t]) for t in types]
     countdown = every
@@ -161,6 +166,8 @@ def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every,
             strings.record(k)
         if real is not None:
             _check_finite(real, t0 + k * h, k)
+        if pacer is not None:
+            pacer(t0 + k * h)
         countdown -= 1
         if not countdown:
             countdown = every

@@ -62,6 +62,7 @@ class Scenario:
     origins: dict[str, str] = field(default_factory=dict)  # experiment key -> where its value came from
     tolerances: dict[str, float | None] = field(default_factory=dict)  # instance -> tolerance it is given
     record_interval: float | None = None  # record every record_interval / step-th row (None: every row)
+    real_time: float | None = None  # `vsj-cosim run --real-time FACTOR`: pace the stepping (not a file key)
 
     def tolerance_of(self, inst: str) -> float | None:
         """The tolerance instance `inst` is set up with: the scenario's, else its FMU's default."""

@@ -21,6 +21,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/<scenario name>/)")
     add_scenario_options(p)
     p.add_argument("--no-plot", action="store_true", help="do not write PNG plots")
+    p.add_argument("--real-time", nargs="?", type=float, const=1.0, metavar="FACTOR",
+                   help="pace the stepping against the wall clock (1 = real time, 2 = twice as fast; default 1); "
+                        "reports the achieved factor, the worst lag and the steps that overran")
     p.add_argument("--jobs", type=int, metavar="N", help="parallel workers for a sweep (default: all cores)")
     p.add_argument("--engine", choices=BACKENDS, default="c",
                    help="stepping loop: c = compiled (default; falls back to python, with a notice, if it cannot "
@@ -44,7 +47,11 @@ def run(args: argparse.Namespace) -> int:
     if args.ship_fmus and not args.scheduler:
         print("vsj-cosim: error: --ship-fmus needs --scheduler ADDRESS", file=sys.stderr)
         return 2
+    if args.real_time is not None and not args.real_time > 0:
+        print(f"vsj-cosim: error: --real-time: the factor must be > 0, got {args.real_time:g}", file=sys.stderr)
+        return 2
     sc = load(args.scenario, overrides_of(args), inputs=args.inputs)
+    sc.real_time = args.real_time
     out = args.out or Path("results") / sc.name
     try:
         return execute(sc, out, make_plots=not args.no_plot, jobs=args.jobs, engine=args.engine,

@@ -92,6 +92,7 @@ class LoopResult:
     instance: int = -1
     at_time: float = 0.0
     store_index: int = -1
+    pacing: dict | None = None  # real_time > 0: {"factor", "achieved", "worst_lag_s", "overruns", "steps"}
 
 
 class _Instance(ctypes.Structure):
@@ -119,13 +120,14 @@ class _Plan(ctypes.Structure):
                 ("algorithm", ctypes.c_int), ("start_time", ctypes.c_double), ("step", ctypes.c_double),
                 ("n_steps", ctypes.c_long), ("n_record", ctypes.c_int), ("record", ctypes.POINTER(_Variable)),
                 ("check_nonfinite", ctypes.c_int), ("n_table", ctypes.c_int), ("table", ctypes.POINTER(_Variable)),
-                ("table_values", ctypes.POINTER(ctypes.c_double)), ("hook", _HOOK)]
+                ("table_values", ctypes.POINTER(ctypes.c_double)), ("hook", _HOOK), ("real_time", ctypes.c_double)]
 
 
 class _Outcome(ctypes.Structure):
     _fields_ = [("steps_done", ctypes.c_long), ("instance", ctypes.c_int), ("time", ctypes.c_double),
                 ("status", ctypes.c_int), ("n_warnings", ctypes.c_int), ("function", ctypes.c_char * 24),
-                ("store_index", ctypes.c_int)]
+                ("store_index", ctypes.c_int), ("worst_lag", ctypes.c_double), ("overruns", ctypes.c_long),
+                ("wall", ctypes.c_double)]
 
 
 _LIB: ctypes.CDLL | None = None
@@ -193,7 +195,7 @@ def _fill_instance(entry: _Instance, slave, i: int, gets: set[int], sets: set[in
 def run_plan(slaves: Sequence, connections, order, *, algorithm: str = "gauss-seidel", start_time: float,
              step: float, n_steps: int, record, out: np.ndarray | None = None,
              check_nonfinite: bool = False, table=(), table_values: np.ndarray | None = None,
-             hook=None) -> LoopResult:
+             hook=None, real_time: float = 0.0) -> LoopResult:
     """Step initialized fmpy FMU2Slave / FMU3Slave objects; see the module docstring for the full contract."""
     conns, order, alg, rec = check_arguments(len(slaves), connections, order, algorithm, step, n_steps, record)
     *_, tab = check_arguments(len(slaves), [], order, algorithm, step, n_steps, table)
@@ -218,7 +220,7 @@ def run_plan(slaves: Sequence, connections, order, *, algorithm: str = "gauss-se
     c_tab_values = table_values.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) if tab else None
     plan = _Plan(len(slaves), instances, len(conns), c_conns, len(order), c_order, alg, float(start_time),
                  float(step), int(n_steps), len(rec), c_rec, int(bool(check_nonfinite)), len(tab), c_tab, c_tab_values,
-                 _HOOK(hook) if hook is not None else _HOOK())
+                 _HOOK(hook) if hook is not None else _HOOK(), float(real_time or 0.0))
     outcome = _Outcome()
     errbuf = ctypes.create_string_buffer(512)
     rc = load_library().fastloop_run(ctypes.byref(plan), values.ctypes.data, ctypes.byref(outcome), errbuf,
@@ -235,7 +237,12 @@ def run_plan(slaves: Sequence, connections, order, *, algorithm: str = "gauss-se
                           n_warnings=int(outcome.n_warnings), status="terminated" if rc == 2 else "nonfinite",
                           instance=int(outcome.instance), at_time=float(outcome.time),
                           store_index=int(outcome.store_index))
-    return LoopResult(time=_time_axis(start_time, step, n_steps), values=values, n_warnings=int(outcome.n_warnings))
+    pacing = None
+    if real_time:
+        pacing = {"factor": float(real_time), "achieved": n_steps * step / outcome.wall if outcome.wall > 0 else 0.0,
+                  "worst_lag_s": float(outcome.worst_lag), "overruns": int(outcome.overruns), "steps": int(n_steps)}
+    return LoopResult(time=_time_axis(start_time, step, n_steps), values=values, n_warnings=int(outcome.n_warnings),
+                      pacing=pacing)
 
 
 def _time_axis(start_time: float, step: float, n_steps: int) -> np.ndarray:

@@ -2,12 +2,14 @@
  * The plan is first compiled into batches (one fmi2Get/Set call each) over a value store, so that
  * the loop itself is nothing but the FMU calls and a few copies. No globals: all state lives in
  * the Program and the Run. */
+#define _POSIX_C_SOURCE 199309L /* clock_gettime, nanosleep: real-time pacing */
 #include <limits.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "fastloop.h"
 
@@ -429,6 +431,32 @@ static void record_row(const Run *r, double *row)
     }
 }
 
+static double wall_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* Real-time pacing after the step that reached t: sleep until its wall-clock time, or count the lag. */
+static void pace(Run *r, double wall0, double t)
+{
+    double target = wall0 + (t - r->plan->start_time) / r->plan->real_time, now = wall_now();
+    if (now > target) {
+        r->out->overruns++;
+        if (now - target > r->out->worst_lag) r->out->worst_lag = now - target;
+        return;
+    }
+    {
+        double wait = target - now;
+        struct timespec ts;
+        ts.tv_sec = (time_t)wait;
+        ts.tv_nsec = (long)((wait - (double)ts.tv_sec) * 1e9);
+        while (nanosleep(&ts, &ts) != 0) {
+        }
+    }
+}
+
 /* The input tables' values before step k into their store slots. */
 static void feed_tables(Run *r, long k)
 {
@@ -476,6 +504,7 @@ static int run_loop(Run *r, double *record)
     long k;
     int oi, n = pl->n_order, rc;
     size_t width = (size_t)pl->n_record;
+    double wall0 = pl->real_time > 0.0 ? wall_now() : 0.0;
     for (oi = 0; oi < n; oi++)
         if (fetch(r, oi, pl->start_time)) return FASTLOOP_FMU_FAILED;
     record_row(r, record);
@@ -502,6 +531,10 @@ static int run_loop(Run *r, double *record)
         record_row(r, record + (size_t)(k + 1) * width);
         if (string_hook(r, 2, 0, k + 1, t_next)) return FASTLOOP_FMU_FAILED;
         if (nonfinite(r, t_next)) return FASTLOOP_NONFINITE;
+        if (pl->real_time > 0.0) {
+            pace(r, wall0, t_next);
+            r->out->wall = wall_now() - wall0;
+        }
     }
     return FASTLOOP_OK;
 }

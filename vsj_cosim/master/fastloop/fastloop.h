@@ -97,6 +97,9 @@ typedef struct {
      * position oi, hook(1, oi, 0) after its fetch, hook(2, 0, row) after a row is recorded; non-zero ends
      * the run (FASTLOOP_FMU_FAILED, function "string exchange"). NULL: no String connections or records. */
     int (*hook)(int phase, int oi, long row);
+    /* Real-time pacing: > 0 waits after each step until the wall clock reaches (t - start_time) / real_time
+     * from the start of the loop (1 = real time); 0 runs as fast as it can. */
+    double real_time;
 } FastLoopPlan;
 
 typedef struct {
@@ -107,6 +110,9 @@ typedef struct {
     int n_warnings;    /* calls that returned fmi2Warning (the loop goes on after a warning) */
     char function[24]; /* name of the failing fmi2/fmi3 function */
     int store_index;   /* FASTLOOP_NONFINITE: index of the first non-finite value in the Real store */
+    double worst_lag;  /* real-time pacing: the largest lag of a step's end behind its wall-clock time (s) */
+    long overruns;     /* real-time pacing: steps that ended after their wall-clock time */
+    double wall;       /* real-time pacing: wall time of the loop (s) */
 } FastLoopOutcome;
 
 /* Steps the plan and writes (n_steps + 1) x n_record doubles, row-major, into record.
