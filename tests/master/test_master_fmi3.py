@@ -79,3 +79,29 @@ def test_bad_fmi_version_is_a_scenario_error(fmi3_built, tmp_path):
                     'fmi_version = 3\n')
     with pytest.raises(ScenarioError, match="is an FMI 2.0 FMU, not FMI 3.0"):
         load_scenario(path)
+
+
+def test_ssp_export_carries_fmi3_fmus(fmi3_built, tmp_path):
+    """The SSP package of an all-FMI 3.0 scenario: components of type application/x-fmu-sharedlibrary, connectors
+    typed per SSP 1.0 (Float64 -> ssc:Real), the FMI 3.0 FMUs inside; read back by our SSP reader and run, it
+    gives the FMI 2.0 results bit for bit. (libcosim crashes on FMI 3.0 FMUs; fmpy.ssp and ECOS are not run.)"""
+    import zipfile
+
+    from vsj_cosim.interop.ssp import load_ssp
+    from vsj_cosim.interop.ssp_export import write_ssp
+
+    sc = load_scenario(at_fmi3("paper_sine", tmp_path))
+    pkg = write_ssp(sc, tmp_path / "sine3.ssp")
+    with zipfile.ZipFile(pkg) as z:
+        ssd = z.read("SystemStructure.ssd").decode()
+        plant_md = z.read("resources/VSJPlant.fmu")
+    assert 'type="application/x-fmu-sharedlibrary"' in ssd and "<ssc:Real" in ssd and "Float64" not in ssd
+    with zipfile.ZipFile(__import__("io").BytesIO(plant_md)) as fmu:
+        assert 'fmiVersion="3.0"' in fmu.read("modelDescription.xml").decode()
+    back = load_ssp(pkg)
+    assert {v.fmi_version for t in back.variables.values() for v in t.values()} == {3}
+    ref = run_scenario(load_scenario(shipped_scenarios() / "paper_sine.toml"))
+    res = run_scenario(back)
+    for key in ref.values:
+        if key in res.values:
+            np.testing.assert_array_equal(res.values[key], ref.values[key], err_msg=key)

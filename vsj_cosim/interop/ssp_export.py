@@ -12,6 +12,7 @@ from xml.etree import ElementTree as ET
 from ..output.atomic import write_bytes
 from ..errors import ScenarioError
 from ..fmi.fmus import model_description
+from ..fmi.types import base_type
 from .ssp_names import OSP_ANNOTATION, PARAMETER_SET, SSD_NAME, VSJ_ANNOTATION, qname
 
 if TYPE_CHECKING:
@@ -19,6 +20,14 @@ if TYPE_CHECKING:
 
 KINDS = {"input": "input", "output": "output", "parameter": "parameter",
          "calculatedParameter": "calculatedParameter"}
+
+
+def ssp_type(fmi_type: str) -> str:
+    """The SSP 1.0 type element (ssc:/ssv:) of an FMI 2.0 or 3.0 variable type: SSP 1.0 knows Real, Integer,
+    Boolean, String, Enumeration and Binary, so FMI 3.0's Float64/Float32 are Real and Int8..UInt64 Integer;
+    Enumerations are written as Integer (see enumerations_as_integers)."""
+    base = base_type(fmi_type)
+    return base if base in ("Real", "Integer", "Boolean", "String", "Binary") else "Integer"
 
 
 def _fmt(value: float | int | bool) -> str:
@@ -42,7 +51,7 @@ def _ssv(instance: str, parameters: dict[str, float | int | bool], variables: di
             raise ScenarioError(None, f"instances.{instance}.parameters.{name}",
                                 f"{fmu.name} has no variable '{name}'")
         p = ET.SubElement(params, qname("ssv:Parameter"), {"name": name})
-        typ = var.type if var.type in ("Real", "Integer", "Boolean", "String") else "Integer"
+        typ = ssp_type(var.type)
         ET.SubElement(p, qname(f"ssv:{typ}"), {"value": _fmt(value) if typ != "String" else str(value)})
     return _xml_bytes(root)
 
@@ -98,7 +107,7 @@ def build_ssd(scenario: "Scenario", sources: dict[str, str]) -> bytes:
                                         f"{spec.fmu.name} has no variable '{var}'")
                 v = variables[var]
                 el = ET.SubElement(conns, qname("ssd:Connector"), {"name": var, "kind": KINDS[v.causality]})
-                ET.SubElement(el, qname(f"ssc:{v.type if v.type != 'Enumeration' else 'Integer'}"))
+                ET.SubElement(el, qname(f"ssc:{ssp_type(v.type)}"))
         if spec.parameters:
             bindings = ET.SubElement(comp, qname("ssd:ParameterBindings"))
             ET.SubElement(bindings, qname("ssd:ParameterBinding"), {"source": f"resources/{name}.ssv"})
