@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import ctypes
 
-from fmpy import fmi2, fmi3
+import fmpy
+
+from fmpy import fmi1, fmi2, fmi3
 
 
 def function(slave: fmi2.FMU2Slave, name: str):
@@ -17,9 +19,16 @@ def function(slave: fmi2.FMU2Slave, name: str):
     return slave._functions[name]
 
 
+def symbol(slave, name: str) -> str:
+    """The library symbol of an FMI function: FMI 1.0 prefixes the model identifier ("lag1_fmiDoStep")."""
+    if name.startswith("fmi1"):
+        return f"{slave.modelIdentifier}_fmi{name[4:]}"
+    return name
+
+
 def function_address(slave: fmi2.FMU2Slave, name: str) -> int:
     """The address of `name` in the slave's library; ValueError if it is not there."""
-    address = ctypes.cast(getattr(slave.dll, name), ctypes.c_void_p).value
+    address = ctypes.cast(getattr(slave.dll, symbol(slave, name)), ctypes.c_void_p).value
     if not address:
         raise ValueError(f"{name} not found in {getattr(slave, 'modelIdentifier', slave)}'s library")
     return address
@@ -90,6 +99,17 @@ class FMU2SlaveCached(_CachedFunctions, fmi2.FMU2Slave):
 class FMU3SlaveCached(_CachedFunctions, fmi3.FMU3Slave):
     """fmpy's FMU3Slave with the same per-process caching (fmi3 functions; the name starts with "FMU3")."""
     _signatures = None
+
+
+def fmi1_callbacks(on_message):
+    """fmi1CallbackFunctions whose logger calls on_message(instance name, status, category, message) (bytes)."""
+    callbacks = fmi1.fmi1CallbackFunctions()
+    callbacks.logger = fmi1.fmi1CallbackLoggerTYPE(lambda _c, name, status, category, message:
+                                                   on_message(name, status, category, message))
+    callbacks.allocateMemory = fmi1.fmi1CallbackAllocateMemoryTYPE(fmpy.calloc)
+    callbacks.freeMemory = fmi1.fmi1CallbackFreeMemoryTYPE(fmpy.free)
+    callbacks.stepFinished = None
+    return callbacks
 
 
 def fmi3_log_callback(on_message):

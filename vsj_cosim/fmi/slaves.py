@@ -10,7 +10,7 @@ import ctypes
 from fmpy import fmi1, fmi2
 
 from . import fmus
-from .fmpy_adapter import FMU2SlaveCached, FMU3SlaveCached, fmi3_log_callback, function
+from .fmpy_adapter import FMU2SlaveCached, FMU3SlaveCached, fmi1_callbacks, fmi3_log_callback, function
 from .log import FmuLog
 from .types import BASE_TYPE, ERROR, FMI3_KINDS, OK, WARNING
 from ..system.scenario import Scenario
@@ -35,27 +35,45 @@ class LoadedInstance:
         self.slave = slave
         self.c = slave.component
         self.fmi_version = fmi_version
-        self.prefix = "fmi3" if fmi_version >= 3 else "fmi2"
+        self.prefix = f"fmi{fmi_version}"
         self.tolerance, self.start_time, self.stop_time = tolerance, start_time, stop_time
-        self.do_step = function(slave, "fmi2DoStep") if fmi_version < 3 else _fmi3_do_step(slave)
+        self.do_step = {1: _fmi1_do_step, 2: lambda s: function(s, "fmi2DoStep"), 3: _fmi3_do_step}[fmi_version](slave)
         self.pushes: list[tuple] = []   # (fn, c, vr, n, buf, store, idx, view)
         self.fetches: list[tuple] = []   # (fn, c, vr, n, buf)
         self.callback = None            # FMI 3.0: this instance's log callback, kept alive with it
 
     def enter_initialization_mode(self) -> None:
+        if self.fmi_version == 1:  # FMI 1.0 has no initialization mode: inputs are set before fmi1InitializeSlave
+            return
         if self.fmi_version < 3:
             self.slave.enterInitializationMode()
         else:  # FMI 3.0 takes the experiment here (FMI 2.0 took it in fmi2SetupExperiment)
             self.slave.enterInitializationMode(tolerance=self.tolerance, startTime=self.start_time,
                                                stopTime=self.stop_time)
 
+    def exit_initialization_mode(self) -> None:
+        if self.fmi_version == 1:
+            self.slave.initialize(tStart=self.start_time, stopTime=self.stop_time)
+        else:
+            self.slave.exitInitializationMode()
+
     def terminated(self) -> bool:
         """FMI 2.0, after fmi2Discard: whether the FMU asks to end the run (fmi2Terminated)."""
-        if self.fmi_version >= 3:
+        if self.fmi_version != 2:
             return False
         value = fmi2.fmi2Boolean()
         st = function(self.slave, "fmi2GetBooleanStatus")(self.c, fmi2.fmi2Terminated, ctypes.byref(value))
         return st == OK and bool(value.value)
+
+
+def _fmi1_do_step(slave):
+    """fmi1DoStep as do_step(c, t, h, newStep) -> status (fmi1Boolean is a char)."""
+    f1 = function(slave, "fmi1DoStep")
+
+    def do_step(c, t, h, new_step):
+        return f1(c, t, h, b"\x01" if new_step else b"\x00")
+    do_step.__name__ = "fmi1DoStep"
+    return do_step
 
 
 def _fmi3_do_step(slave):
@@ -84,8 +102,8 @@ def instantiate(scenario: Scenario, inst: str, callbacks, log: FmuLog) -> Loaded
     spec = scenario.instances[inst]
     t0 = scenario.start_time
     md = fmus.model_description(spec.fmu)
-    version = 3 if md.fmiVersion.startswith("3") else 2
-    cls = FMU3SlaveCached if version == 3 else FMU2SlaveCached
+    version = int(md.fmiVersion[0])
+    cls = {1: fmi1.FMU1Slave, 2: FMU2SlaveCached, 3: FMU3SlaveCached}[version]
     prefix = f"fmi{version}"
     slave = cls(guid=md.guid, unzipDirectory=str(fmus.unzipped(spec.fmu)),
                 modelIdentifier=md.coSimulation.modelIdentifier, instanceName=inst)
@@ -98,6 +116,11 @@ def instantiate(scenario: Scenario, inst: str, callbacks, log: FmuLog) -> Loaded
             name = inst.encode()
             callback = fmi3_log_callback(lambda st, cat, msg: log._on_message(None, name, st, cat, msg))
             slave.instantiate(loggingOn=False, logMessage=callback)
+        elif version == 1:
+            callback = fmi1_callbacks(lambda name, st, cat, msg: log._on_message(None, name, st, cat, msg))
+            slave.instantiate(functions=callback, loggingOn=False)
+            if not slave.component:
+                raise RuntimeError("fmi1InstantiateSlave returned NULL")
         else:
             slave.instantiate(callbacks=callbacks, loggingOn=False)
     except Exception:
@@ -105,9 +128,9 @@ def instantiate(scenario: Scenario, inst: str, callbacks, log: FmuLog) -> Loaded
     tolerance = scenario.tolerance_of(inst)
     rt = LoadedInstance(inst, slave, version, tolerance, t0, scenario.stop_time)
     rt.callback = callback
-    if categories:
+    if categories and version > 1:  # FMI 1.0 has no log categories
         call(log, inst, t0, f"{prefix}SetDebugLogging", slave.setDebugLogging, True, categories)
-    if version < 3:
+    if version == 2:
         call(log, inst, t0, "fmi2SetupExperiment", slave.setupExperiment, tolerance, t0, scenario.stop_time)
     _set_parameters(log, rt, spec.parameters, scenario.variables[inst], t0)
     return rt
@@ -129,7 +152,7 @@ def _set_parameters(log: FmuLog, rt: LoadedInstance, params: dict, table: dict, 
 def terminate(instances: list[LoadedInstance], log: FmuLog, t: float) -> None:
     """fmi2Terminate every instance; a status worse than fmi2Warning is a SimulationError."""
     for rt in instances:
-        st = function(rt.slave, f"{rt.prefix}Terminate")(rt.c)
+        st = function(rt.slave, "fmi1TerminateSlave" if rt.fmi_version == 1 else f"{rt.prefix}Terminate")(rt.c)
         if st > WARNING:
             raise log.failure(rt.name, f"{rt.prefix}Terminate", t, st)
 
@@ -138,7 +161,7 @@ def free(instances: list[LoadedInstance]) -> None:
     """Free every instance and drop its library reference, whatever state it is in."""
     for rt in instances:
         try:
-            function(rt.slave, f"{rt.prefix}FreeInstance")(rt.c)
+            function(rt.slave, "fmi1FreeSlaveInstance" if rt.fmi_version == 1 else f"{rt.prefix}FreeInstance")(rt.c)
             rt.slave.freeLibrary()
         except Exception:
             pass

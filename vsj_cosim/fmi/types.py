@@ -59,6 +59,6 @@ def base_type(t: str) -> str:
 
 def kind_of(t: str, fmi_version: int) -> str:
     """The kind (native call type) of a stepped variable of FMI type `t` in an FMU of `fmi_version`."""
-    if fmi_version < 3:
+    if fmi_version < 3:  # FMI 1.0 and 2.0: Real, Integer, Boolean (FMI 1.0's fmi1Boolean is a char)
         return BASE_TYPE[t]
     return {"Float64": "Real", "Int32": "Integer", "Enumeration": "Int64"}.get(t, t)

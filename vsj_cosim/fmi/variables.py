@@ -54,8 +54,8 @@ def _number(text, typ: str):
 @functools.lru_cache(maxsize=64)
 def _table(path: str, mtime: float) -> dict[str, VariableInfo]:
     md = fmus.model_description(Path(path))
-    if md.fmiVersion not in ("2.0", "3.0"):
-        raise ValueError(f"FMI version {md.fmiVersion}: only FMI 2.0 and 3.0 are supported")
+    if md.fmiVersion not in ("1.0", "2.0", "3.0"):
+        raise ValueError(f"FMI version {md.fmiVersion}: only FMI 1.0, 2.0 and 3.0 are supported")
     version = int(md.fmiVersion[0])
     if md.coSimulation is None:
         raise ValueError("the FMU does not support co-simulation")

@@ -74,14 +74,16 @@ def prebuild_calls(rt: LoadedInstance, position: int, lay: Layout) -> None:
         ctype, get_name, _set_name = STORAGE[t]
         vr = (ctypes.c_uint * len(b.vrs))(*b.vrs)
         buf = (ctype * len(b.vrs)).from_buffer(lay.store[t], b.offset * ctypes.sizeof(ctype))
-        fn = function(rt.slave, get_name) if rt.fmi_version < 3 else fmi3_get(rt, KINDS[b.kind], len(b.vrs))
+        fn = (function(rt.slave, get_name) if rt.fmi_version == 2 else fmi3_get(rt, KINDS[b.kind], len(b.vrs))
+              if rt.fmi_version == 3 else fmi1_call(rt, "Get", t))
         rt.fetches.append((fn, rt.c, vr, len(b.vrs), buf))
     for b in lay.plan.push[position]:
         t = STEPPED[b.type]
         ctype, _get_name, set_name = STORAGE[t]
         vr = (ctypes.c_uint * len(b.vrs))(*b.vrs)
         buf = (ctype * len(b.vrs))()
-        fn = function(rt.slave, set_name) if rt.fmi_version < 3 else fmi3_set(rt, KINDS[b.kind], len(b.vrs))
+        fn = (function(rt.slave, set_name) if rt.fmi_version == 2 else fmi3_set(rt, KINDS[b.kind], len(b.vrs))
+              if rt.fmi_version == 3 else fmi1_call(rt, "Set", t))
         rt.pushes.append((fn, rt.c, vr, len(b.vrs), buf, lay.store_np[t],
                            np.array(b.src, dtype=np.intp), np.ctypeslib.as_array(buf)))
 
@@ -89,6 +91,26 @@ def prebuild_calls(rt: LoadedInstance, position: int, lay: Layout) -> None:
 # The int store's range: FMI 3.0 integers outside it (UInt32, Int64, UInt64) stop the run, as in fastloop.c.
 INT_MIN, INT_MAX = -2**31, 2**31 - 1
 RANGE_ERROR = 3  # reported as fmi3Error of the get call, as fastloop.c does
+
+
+def fmi1_call(rt: LoadedInstance, direction: str, t: str):
+    """fn(c, vr, n, buf) for an FMI 1.0 instance: fmi1Get/SetReal and -Integer take the store's own types;
+    fmi1Boolean is a char, so Booleans pass through a native buffer."""
+    f1 = function(rt.slave, f"fmi1{direction}{t}")
+    if t != "Boolean":
+        return f1
+    as_chars = ctypes.POINTER(ctypes.c_char)
+
+    def call(c, vr, n_, buf):
+        native = (ctypes.c_int8 * n_)()
+        if direction == "Set":
+            native[:] = [1 if v else 0 for v in buf]
+        st = f1(c, vr, n_, ctypes.cast(native, as_chars))
+        if direction == "Get":
+            buf[:] = [1 if v else 0 for v in native]
+        return st
+    call.__name__ = f"fmi1{direction}Boolean"
+    return call
 
 
 def fmi3_get(rt: LoadedInstance, kind: str, n: int):

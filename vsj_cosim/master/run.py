@@ -93,7 +93,8 @@ def _initialize(seq: list[LoadedInstance], messages: FmuLog, t0: float, strings=
         for rt in seq:
             _push_then_fetch(messages, rt, t0, strings)
     for rt in seq:
-        slaves.call(messages, rt.name, t0, f"{rt.prefix}ExitInitializationMode", rt.slave.exitInitializationMode)
+        slaves.call(messages, rt.name, t0, "fmi1InitializeSlave" if rt.fmi_version == 1 else
+                    f"{rt.prefix}ExitInitializationMode", rt.exit_initialization_mode)
     for rt in seq:
         _push_then_fetch(messages, rt, t0, strings)
 

@@ -175,7 +175,7 @@ def _kinds_used(conns, rec) -> tuple[dict[int, set[int]], dict[int, set[int]]]:
 def _fill_instance(entry: _Instance, slave, i: int, gets: set[int], sets: set[int]) -> None:
     """The component and function addresses of one slave (FMI 3.0 if it is an fmpy FMU3Slave): the
     get/set functions of the kinds it is exchanged in only (an FMU need not export the others)."""
-    version = 3 if type(slave).__name__.startswith("FMU3") else 2
+    version = int(type(slave).__name__[3]) if type(slave).__name__[:3] == "FMU" else 2
     entry.component = slave.component
     entry.fmi_version = version
     entry.do_step = function_address(slave, f"fmi{version}DoStep")
@@ -186,9 +186,10 @@ def _fill_instance(entry: _Instance, slave, i: int, gets: set[int], sets: set[in
             entry.get_boolean_status = None
     for direction, used in (("Get", gets), ("Set", sets)):
         for k in used:
-            if version == 2 and k >= len(_FMI2_KINDS):
-                raise ValueError(f"run_plan: slave {i} is an FMI 2.0 FMU; kind {KINDS[k]} is FMI 3.0 only")
-            name = f"fmi2{direction}{_FMI2_KINDS[k]}" if version == 2 else f"fmi3{direction}{FMI3_KINDS[KINDS[k]][1]}"
+            if version < 3 and k >= len(_FMI2_KINDS):
+                raise ValueError(f"run_plan: slave {i} is an FMI {version}.0 FMU; kind {KINDS[k]} is FMI 3.0 only")
+            name = (f"fmi{version}{direction}{_FMI2_KINDS[k]}" if version < 3
+                    else f"fmi3{direction}{FMI3_KINDS[KINDS[k]][1]}")
             getattr(entry, direction.lower())[k] = function_address(slave, name)
 
 

@@ -50,7 +50,7 @@ def library_path() -> Path:
     digest = hashlib.sha256()
     for src in SOURCES:
         digest.update(src.read_bytes())
-    for header in ("fmi2FunctionTypes.h", "fmi3FunctionTypes.h"):
+    for header in ("fmi1Functions.h", "fmi2FunctionTypes.h", "fmi3FunctionTypes.h"):
         digest.update((include / header).read_bytes())
     digest.update(" ".join([cc, *FLAGS]).encode())
     out_dir = build_dir()

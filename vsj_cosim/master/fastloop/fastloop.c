@@ -12,6 +12,7 @@
 #include <time.h>
 
 #include "fastloop.h"
+#include "fmi1Functions.h"
 
 #define NK FASTLOOP_N_KINDS
 
@@ -107,8 +108,8 @@ static int check_plan(const FastLoopPlan *pl, char *errbuf, size_t errlen)
         const FastLoopInstance *in = &pl->instances[i];
         if (!in->component || !in->do_step)
             return bad_plan(errbuf, errlen, "instance with a NULL component or function", i);
-        if (in->fmi_version != 2 && in->fmi_version != 3)
-            return bad_plan(errbuf, errlen, "instance with an FMI version other than 2 or 3", i);
+        if (in->fmi_version < 1 || in->fmi_version > 3)
+            return bad_plan(errbuf, errlen, "instance with an FMI version other than 1, 2 or 3", i);
     }
     for (i = 0; i < pl->n_connections; i++) {
         const FastLoopConnection *c = &pl->connections[i];
@@ -131,8 +132,8 @@ static int check_plan(const FastLoopPlan *pl, char *errbuf, size_t errlen)
             !pl->instances[r->instance].set[r->kind])
             return bad_plan(errbuf, errlen, "input-table entry with an unknown instance, type or function", i);
     }
-    for (i = 0; i < pl->n_instances; i++) /* FMI 2.0 has the first three kinds only */
-        if (pl->instances[i].fmi_version == 2) {
+    for (i = 0; i < pl->n_instances; i++) /* FMI 1.0 and 2.0 have the first three kinds only */
+        if (pl->instances[i].fmi_version < 3) {
             int k;
             for (k = KIND_FLOAT32; k < NK; k++)
                 if (pl->instances[i].get[k] || pl->instances[i].set[k])
@@ -196,10 +197,11 @@ static int compile_plan(const FastLoopPlan *pl, Program *p)
     for (oi = 0; oi < n; oi++) position[pl->order[oi]] = oi;
     for (oi = 0; oi < n; oi++) {
         int inst = pl->order[oi];
-        int native_needed = pl->instances[inst].fmi_version == 3;
+        int version = pl->instances[inst].fmi_version;
         for (kind = 0; kind < NK; kind++) {
             Batch *f = &p->fetch[NK * oi + kind];
-            int store = KIND_STORE[kind], native = native_needed && kind != KIND_REAL;
+            int store = KIND_STORE[kind];
+            int native = (version == 3 && kind != KIND_REAL) || (version == 1 && kind == KIND_BOOLEAN);
             if (alloc_batch(f, inst, kind, capacity, 0, native) ||
                 alloc_batch(&p->push[NK * oi + kind], inst, kind, capacity, 1, native)) {
                 free(position);
@@ -249,9 +251,9 @@ typedef struct {
 
 static void name_function(Run *r, int inst, const char *what, int kind)
 {
-    int v3 = r->plan->instances[inst].fmi_version == 3;
-    const char *type = kind < 0 ? "" : v3 ? KIND_NAMES3[kind] : KIND_NAMES2[kind];
-    snprintf(r->out->function, sizeof r->out->function, "fmi%d%s%s", v3 ? 3 : 2, what, type);
+    int version = r->plan->instances[inst].fmi_version;
+    const char *type = kind < 0 ? "" : version == 3 ? KIND_NAMES3[kind] : KIND_NAMES2[kind];
+    snprintf(r->out->function, sizeof r->out->function, "fmi%d%s%s", version, what, type);
 }
 
 /* Non-zero (and outcome filled) if status ends the run; warnings are counted and passed over. */
@@ -320,6 +322,15 @@ typedef fmi3Status SetAny3(fmi3Instance, const fmi3ValueReference[], size_t, con
 
 static int get_batch(const FastLoopInstance *in, const Batch *b, double *real, int *integer)
 {
+    if (in->fmi_version == 1) { /* fmi1Real and fmi1Integer are the store's types; fmi1Boolean is a char */
+        int j, s;
+        if (b->kind == KIND_REAL) return ((fmi1GetRealTYPE *)in->get[0])(in->component, b->vr, (size_t)b->n, real);
+        if (b->kind == KIND_INTEGER)
+            return ((fmi1GetIntegerTYPE *)in->get[1])(in->component, b->vr, (size_t)b->n, integer);
+        s = ((fmi1GetBooleanTYPE *)in->get[2])(in->component, b->vr, (size_t)b->n, (fmi1Boolean *)b->native);
+        for (j = 0; j < b->n; j++) integer[j] = ((const fmi1Boolean *)b->native)[j] ? 1 : 0;
+        return s;
+    }
     if (in->fmi_version == 2) {
         if (b->kind == KIND_REAL) return ((fmi2GetRealTYPE *)in->get[0])(in->component, b->vr, (size_t)b->n, real);
         if (b->kind == KIND_INTEGER)
@@ -337,6 +348,14 @@ static int get_batch(const FastLoopInstance *in, const Batch *b, double *real, i
 
 static int set_batch(const FastLoopInstance *in, Batch *b)
 {
+    if (in->fmi_version == 1) {
+        int j;
+        if (b->kind == KIND_REAL) return ((fmi1SetRealTYPE *)in->set[0])(in->component, b->vr, (size_t)b->n, b->real);
+        if (b->kind == KIND_INTEGER)
+            return ((fmi1SetIntegerTYPE *)in->set[1])(in->component, b->vr, (size_t)b->n, b->integer);
+        for (j = 0; j < b->n; j++) ((fmi1Boolean *)b->native)[j] = b->integer[j] ? fmi1True : fmi1False;
+        return ((fmi1SetBooleanTYPE *)in->set[2])(in->component, b->vr, (size_t)b->n, (const fmi1Boolean *)b->native);
+    }
     if (in->fmi_version == 2) {
         if (b->kind == KIND_REAL) return ((fmi2SetRealTYPE *)in->set[0])(in->component, b->vr, (size_t)b->n, b->real);
         if (b->kind == KIND_INTEGER)
@@ -398,7 +417,9 @@ static int step(Run *r, int oi, double t)
 {
     int inst = r->plan->order[oi], status, terminate = 0;
     const FastLoopInstance *in = &r->plan->instances[inst];
-    if (in->fmi_version == 2) {
+    if (in->fmi_version == 1) {
+        status = ((fmi1DoStepTYPE *)in->do_step)(in->component, t, r->plan->step, fmi1True);
+    } else if (in->fmi_version == 2) {
         status = ((fmi2DoStepTYPE *)in->do_step)(in->component, t, r->plan->step, fmi2True);
         if (status == fmi2Discard && in->get_boolean_status) {
             fmi2Boolean value = fmi2False;

@@ -1,0 +1,57 @@
+"""FMI 1.0 co-simulation FMUs (tests/fmus_src/Lag1, a first-order lag with Real, Integer and Boolean outputs)
+in both backends, alone against fmpy.simulate_fmu and mixed with FMI 2.0 (Probe) and FMI 3.0 (VSJSignal)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+
+from fmus_src.testfmus import build_test_fmu, probe  # noqa: F401 - a fixture
+from scenario_files import write_scenario
+from vsj_cosim.fmi import fmus
+from vsj_cosim.master.run import run_scenario
+from vsj_cosim.system.scenario import load_scenario
+
+
+@pytest.fixture(scope="module")
+def lag1(tmp_path_factory):
+    return build_test_fmu("Lag1", tmp_path_factory.mktemp("lag1"))
+
+
+@pytest.mark.parametrize("engine", ["c", "python"])
+def test_fmi1_fmu_alone_equals_fmpy(tmp_path, lag1, engine):
+    f = write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=1.0, step=0.05),
+                       instances={"lag": (lag1, {"tau": 0.2, "u": 1.0})})
+    res = run_scenario(load_scenario(f), engine=engine)
+    ref = simulate_fmu(str(lag1), stop_time=1.0, output_interval=0.05, start_values={"tau": 0.2, "u": 1.0})
+    np.testing.assert_array_equal(res.time, ref["time"])
+    for v in ("above", "steps"):
+        np.testing.assert_array_equal(res.values[f"lag.{v}"], ref[v], err_msg=v)
+    # y depends on h: fmpy passes h_k = t_(k+1) - t_k, the master the constant step (last-bit differences)
+    np.testing.assert_allclose(res.values["lag.y"], ref["y"], rtol=4e-16, atol=0)
+    assert res.values["lag.above"].dtype == bool and res.values["lag.above"].any()
+    a = math.exp(-0.05 / 0.2)  # the closed form of the exact discretization
+    np.testing.assert_allclose(res.values["lag.y"], 1 - a ** np.arange(21), rtol=1e-12)
+
+
+@pytest.mark.parametrize("engine", ["c", "python"])
+def test_fmi1_fmi2_and_fmi3_in_one_scenario(tmp_path, lag1, probe, engine):
+    fmus.build(["VSJSignal"], fmi_version=3, log=lambda _m: None)
+    f = write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=1.0, step=0.01),
+                       instances={"sig": ("VSJSignal", {"mode": "step", "offset": 0.0, "stepHeight": 1.0,
+                                                        "stepTime": 0.2}),
+                                  "feed": (probe, {}), "lag": (lag1, {"tau": 0.1})},
+                       connections=[("sig.y", "feed.u_real"), ("feed.y_real", "lag.u")],
+                       record=["sig.y", "feed.y_real", "lag.y"])
+    f.write_text(f.read_text().replace('fmu = "VSJSignal"', 'fmu = "VSJSignal"\nfmi_version = 3'))
+    sc = load_scenario(f)
+    assert [next(iter(sc.variables[i].values())).fmi_version for i in ("sig", "feed", "lag")] == [3, 2, 1]
+    res = run_scenario(sc, engine=engine)
+    np.testing.assert_array_equal(res.values["feed.y_real"], res.values["sig.y"])
+    # Gauss-Seidel: the lag sees the step in the same communication step it appears in
+    y, u, a = np.zeros(101), res.values["sig.y"], math.exp(-0.01 / 0.1)
+    for k in range(100):
+        y[k + 1] = a * y[k] + (1 - a) * u[k + 1]
+    np.testing.assert_allclose(res.values["lag.y"], y, rtol=1e-12, atol=1e-15)
