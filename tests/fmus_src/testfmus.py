@@ -2,6 +2,7 @@
 machine's C compiler and fmpy's FMI headers, into a folder of the test cache."""
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 import zipfile
@@ -14,21 +15,46 @@ HERE = Path(__file__).resolve().parent
 FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-fPIC", "-shared"]
 
 
+def fmi3_stubs(source: str, header: Path) -> str:
+    """C definitions, returning fmi3Error (NULL, nothing), of every function fmi3FunctionTypes.h declares that
+    `source` does not define: fmpy's FMU3Slave looks every one of them up when it loads the library."""
+    out = ['#include "fmi3Functions.h"\n']
+    for ret, name, args in re.findall(r"typedef\s+([\w ]+?\**)\s*(fmi3\w+)TYPE\s*\((.*?)\);", header.read_text(), re.S):
+        if re.search(rf"\b{name}\s*\(", source):
+            continue
+        params = [a.strip() for a in args.split(",") if a.strip() and a.strip() != "void"]
+        names = [re.findall(r"(\w+)\s*(?:\[\])?$", p)[0] for p in params]
+        body = "".join(f" (void){n};" for n in names)
+        result = {"void": "", "fmi3Instance": " return NULL;"}.get(ret.strip(), " return fmi3Error;")
+        if ret.strip() != "fmi3Status" and ret.strip() not in ("void", "fmi3Instance"):
+            result = " return NULL;"
+        out.append(f"{ret} {name}({args.strip() or 'void'}) {{{body}{result} }}\n")
+    return "".join(out)
+
+
 def build_test_fmu(name: str, out_dir: Path) -> Path:
-    """tests/fmus_src/<name> -> out_dir/<name>.fmu (linux64 binary named by the model identifier)."""
+    """tests/fmus_src/<name> -> out_dir/<name>.fmu (the platform's binary folder of its FMI version, the
+    library named by the model identifier)."""
     src = HERE / name
     xml = (src / "modelDescription.xml").read_text()
     ident = xml.split('modelIdentifier="', 1)[1].split('"', 1)[0]
+    fmi3 = 'fmiVersion="3.0"' in xml
     out_dir.mkdir(parents=True, exist_ok=True)
     lib = out_dir / f"{ident}.so"
     cc = shutil.which("cc") or shutil.which("gcc")
     include = Path(fmpy.__file__).parent / "c-code"
-    subprocess.run([cc, *FLAGS, f"-I{include}", "-o", str(lib), *map(str, sorted(src.glob("*.c"))), "-lm"],
-                   check=True, capture_output=True)
+    sources = [str(p) for p in sorted(src.glob("*.c"))]
+    if fmi3:
+        stubs = out_dir / f"{ident}_stubs.c"
+        expanded = "".join(subprocess.run([cc, "-E", f"-I{include}", p], check=True, capture_output=True,
+                                          text=True).stdout for p in sources)  # the functions macros define too
+        stubs.write_text(fmi3_stubs(expanded, include / "fmi3FunctionTypes.h"))
+        sources.append(str(stubs))
+    subprocess.run([cc, *FLAGS, f"-I{include}", "-o", str(lib), *sources, "-lm"], check=True, capture_output=True)
     fmu = out_dir / f"{name}.fmu"
     with zipfile.ZipFile(fmu, "w") as z:
         z.writestr("modelDescription.xml", xml)
-        z.write(lib, f"binaries/linux64/{ident}.so")
+        z.write(lib, f"binaries/{'x86_64-linux' if fmi3 else 'linux64'}/{ident}.so")
     return fmu
 
 

@@ -1,0 +1,63 @@
+"""FMI 3.0's scalar types in the master (tests/fmus_src/Types3 feeds every one through), both backends: the
+columns they map to (Float32 -> float64, Int8..UInt64 -> int32, Boolean -> bool), the values fmpy gives,
+connections across kinds and FMI versions (Int64 -> Int32, Float32 -> an FMI 2.0 Real), and an integer
+outside the int32 store stopping the run."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+
+from fmus_src.testfmus import build_test_fmu, probe  # noqa: F401 - a fixture
+from scenario_files import write_scenario
+from vsj_cosim.errors import SimulationError
+from vsj_cosim.master.run import run_scenario
+from vsj_cosim.system.scenario import load_scenario
+
+TYPES = ["f64", "f32", "i8", "u8", "i16", "u16", "i32", "u32", "i64", "u64", "bool"]
+START = {"u_f64": 0.1, "u_f32": 0.1, "u_i8": -128, "u_u8": 255, "u_i16": -32768, "u_u16": 65535,
+         "u_i32": -2147483648, "u_u32": 2147483647, "u_i64": -5, "u_u64": 7, "u_bool": True}
+ENGINES = ["c", "python"]
+
+
+@pytest.fixture(scope="module")
+def types3(tmp_path_factory):
+    return build_test_fmu("Types3", tmp_path_factory.mktemp("types3"))
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_every_fmi3_type_is_recorded_as_fmpy_gives_it(tmp_path, types3, engine):
+    f = write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=0.3, step=0.1),
+                       instances={"t": (types3, START)})
+    res = run_scenario(load_scenario(f), engine=engine)
+    ref = simulate_fmu(str(types3), stop_time=0.3, output_interval=0.1, start_values=START)
+    for name in TYPES:
+        got, want = res.values[f"t.y_{name}"], ref[f"y_{name}"]
+        assert got.dtype == {"f64": np.float64, "f32": np.float64, "bool": bool}.get(name, np.int32), name
+        np.testing.assert_array_equal(got, want.astype(got.dtype), err_msg=name)
+    assert res.values["t.y_f32"][0] == float(np.float32(0.1)) != 0.1
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_connections_across_kinds_and_fmi_versions(tmp_path, types3, probe, engine):
+    f = write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=0.3, step=0.1),
+                       instances={"a": (types3, START), "b": (types3, {}), "p": (probe, {})},
+                       connections=[("a.y_i64", "b.u_i32"), ("a.y_u16", "b.u_u8"), ("a.y_bool", "b.u_bool"),
+                                    ("a.y_f32", "p.u_real"), ("a.y_i8", "p.u_int"), ("a.y_bool", "p.u_bool")],
+                       record=["b.y_i32", "b.y_u8", "b.y_bool", "p.y_real", "p.y_int", "p.y_bool"])
+    res = run_scenario(load_scenario(f), engine=engine)
+    # Types3 computes y when it leaves initialization and in each step, so b's row 0 holds what a's outputs
+    # were during initialization mode (not computed yet: 0)
+    assert list(res.values["b.y_i32"]) == [0, -5, -5, -5]
+    assert list(res.values["b.y_u8"]) == [0, 255, 255, 255]  # 65535 into a UInt8: the cast keeps the low byte
+    assert list(res.values["p.y_real"]) == [float(np.float32(0.1))] * 4
+    assert list(res.values["p.y_int"]) == [-128] * 4 and res.values["p.y_bool"].all() and res.values["b.y_bool"][1:].all()
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_an_integer_outside_the_int32_store_stops_the_run(tmp_path, types3, engine):
+    f = write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=0.3, step=0.1),
+                       instances={"t": (types3, {"u_i64": 2 ** 40})}, record=["t.y_i64"])
+    with pytest.raises(SimulationError) as info:
+        run_scenario(load_scenario(f), engine=engine, log=lambda _m: None)
+    assert info.value.function == "fmi3GetInt64" and info.value.instance == "t"
