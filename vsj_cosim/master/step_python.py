@@ -90,9 +90,11 @@ def _check_finite(real, t: float, k: int) -> None:
 
 # Two flat loops on purpose: one loop over groups of instances (one group per instance for Gauss-Seidel,
 # one of all for Jacobi) makes the same calls but measured about 3 % slower per step (4 instances).
-def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, every, log, real, feed, strings, pacer) -> int:
+def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, every, log, real, feed, strings,
+                       pacer) -> int:
     take = np.take
     rec = [(records[t], store_np[t]) for t in types]
+    zeros = np.zeros_like(real) if real is not None else None
     countdown = every
     for k in range(1, n_steps + 1):
         t = t0 + (k - 1) * h
@@ -120,7 +122,7 @@ def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, 
             r[k] = s
         if strings is not None:
             strings.record(k)
-        if real is not None:
+        if real is not None and real.dot(zeros) != 0.0:  # NaN iff a value is NaN or Inf (0 * Inf = NaN)
             _check_finite(real, t0 + k * h, k)
         if pacer is not None:
             pacer(t0 + k * h)
@@ -132,9 +134,11 @@ def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, 
     return n_steps
 
 
-def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every, log, real, feed, strings, pacer) -> int:
+def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every, log, real, feed, strings,
+                 pacer) -> int:
     take = np.take
     rec = [(records[t], store_np[t]) for t in types]
+    zeros = np.zeros_like(real) if real is not None else None
     countdown = every
     for k in range(1, n_steps + 1):
         t = t0 + (k - 1) * h
@@ -164,7 +168,7 @@ def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every,
             r[k] = s
         if strings is not None:
             strings.record(k)
-        if real is not None:
+        if real is not None and real.dot(zeros) != 0.0:  # NaN iff a value is NaN or Inf (0 * Inf = NaN)
             _check_finite(real, t0 + k * h, k)
         if pacer is not None:
             pacer(t0 + k * h)
