@@ -61,3 +61,15 @@ def test_an_integer_outside_the_int32_store_stops_the_run(tmp_path, types3, engi
     with pytest.raises(SimulationError) as info:
         run_scenario(load_scenario(f), engine=engine, log=lambda _m: None)
     assert info.value.function == "fmi3GetInt64" and info.value.instance == "t"
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_fmi3_terminate_simulation_ends_the_run_as_fmpy_does(tmp_path, types3, engine):
+    f = write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=1.0, step=0.1),
+                       instances={"t": (types3, {"terminate_time": 0.45, "u_i32": 3})}, record=["t.y_i32"])
+    res = run_scenario(load_scenario(f), engine=engine, log=lambda _m: None)
+    ref = simulate_fmu(str(types3), stop_time=1.0, output_interval=0.1,
+                       start_values={"terminate_time": 0.45, "u_i32": 3}, output=["y_i32"])
+    assert res.status == "terminated" and res.status_instance == "t" and res.status_time == 0.5
+    np.testing.assert_array_equal(res.time, ref["time"])  # fmpy: the row after the terminating step is the last
+    np.testing.assert_array_equal(res.values["t.y_i32"], ref["y_i32"])

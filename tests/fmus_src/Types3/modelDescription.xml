@@ -27,6 +27,7 @@
     <Int64 name="y_i64" valueReference="109" causality="output" variability="discrete"/>
     <UInt64 name="y_u64" valueReference="110" causality="output" variability="discrete"/>
     <Boolean name="y_bool" valueReference="111" causality="output" variability="discrete"/>
+    <Float64 name="terminate_time" valueReference="200" causality="parameter" variability="fixed" start="1e300"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="101"/>

@@ -1,6 +1,7 @@
 /* Types3: an FMI 3.0 co-simulation test FMU for the master's tests (not a model of the joint): every FMI 3.0
  * scalar type but String and Binary is fed through, y_<t> = u_<t>, so a run shows how each type is
- * exchanged and recorded. The API functions it does not need are generated at build time as stubs that
+ * exchanged and recorded; the parameter terminate_time (value reference 200) makes fmi3DoStep ask to end
+ * the run (terminateSimulation) with the step that passes it. The API functions it does not need are generated at build time as stubs that
  * return fmi3Error (tests/fmus_src/testfmus.py). All state lives in the instance. */
 #include <stdlib.h>
 #include <string.h>
@@ -22,6 +23,7 @@ typedef struct {
     int64_t i64[2];
     uint64_t u64[2];
     bool b[2];
+    double terminate_time;
 } Types;
 
 /* (type, slot: 0 = u, 1 = y) of a value reference; -1 if unknown */
@@ -63,7 +65,11 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
 {
     (void)name; (void)token; (void)resources; (void)visible; (void)logging; (void)eventMode; (void)earlyReturn;
     (void)required; (void)nRequired; (void)env; (void)log; (void)update;
-    return calloc(1, sizeof(Types));
+    {
+        Types *m = (Types *)calloc(1, sizeof(Types));
+        if (m) m->terminate_time = 1e300;
+        return m;
+    }
 }
 
 void fmi3FreeInstance(fmi3Instance c) { free(c); }
@@ -87,7 +93,7 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
     (void)noSetPrior;
     feed((Types *)c);
     *event = fmi3False;
-    *terminate = fmi3False;
+    *terminate = t + h > ((Types *)c)->terminate_time + 1e-12;
     *early = fmi3False;
     *last = t + h;
     return fmi3OK;
@@ -117,7 +123,32 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
         }                                                                                                      \
         return fmi3OK;                                                                                         \
     }
-ACCESS(Float64, f64, F64)
+fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Float64 v[], size_t nv)
+{
+    size_t i;
+    int slot;
+    if (nv != n) return fmi3Error;
+    for (i = 0; i < n; i++) {
+        if (vr[i] == 200) v[i] = ((Types *)c)->terminate_time;
+        else if (decode(vr[i], &slot) == F64) v[i] = ((Types *)c)->f64[slot];
+        else return fmi3Error;
+    }
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Float64 v[], size_t nv)
+{
+    size_t i;
+    int slot;
+    if (nv != n) return fmi3Error;
+    for (i = 0; i < n; i++) {
+        if (vr[i] == 200) ((Types *)c)->terminate_time = v[i];
+        else if (decode(vr[i], &slot) == F64 && slot == 0) ((Types *)c)->f64[0] = v[i];
+        else return fmi3Error;
+    }
+    return fmi3OK;
+}
+
 ACCESS(Float32, f32, F32)
 ACCESS(Int8, i8, I8)
 ACCESS(UInt8, u8, U8)
