@@ -6,6 +6,7 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from fmus_src.testfmus import probe  # noqa: F401 - a fixture
@@ -42,3 +43,21 @@ def test_every_way_a_run_ends_is_a_run_result(tmp_path, probe, engine):
     assert set(r.status for r in ends.values()) <= set(STATUSES)
     assert ends["error"].status_instance == "p" and ends["error"].error and not ends["error"].complete
     assert ends["terminated"].complete and ends["terminated"].status_time == 0.2
+
+
+def test_ctrl_c_in_the_python_loop_keeps_the_rows_as_interrupted(tmp_path, probe):
+    from vsj_cosim.master.run import Interrupted
+
+    f = write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=10.0, step=0.01),
+                       instances={"p": (probe, {})}, record=["p.ramp"])
+
+    def progress(fraction: float) -> None:
+        if fraction >= 0.5:
+            raise KeyboardInterrupt  # as Ctrl-C would, half-way
+
+    with pytest.raises(Interrupted) as info:
+        run_scenario(load_scenario(f), engine="python", progress=progress)
+    part = info.value.partial
+    assert part.status == "interrupted" and not part.complete and "interrupted at t = " in str(info.value)
+    assert 400 < len(part.time) <= 501
+    np.testing.assert_allclose(part.values["p.ramp"], part.time, rtol=1e-12)  # every kept row is complete

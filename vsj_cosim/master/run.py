@@ -1,4 +1,4 @@
-"""The co-simulation master: runs any FMI 2.0 co-simulation FMUs wired by a Scenario.
+"""The co-simulation master: runs FMI 1.0, 2.0 and 3.0 co-simulation FMUs, mixed, wired by a Scenario.
 
 Sampling convention (as fmpy.simulate_fmu): one row at start_time, right after initialization, then one
 row after every communication step, so a run has n_steps + 1 rows at t_k = start_time + k * step.
@@ -13,7 +13,7 @@ Algorithms:
 Backends (`engine=`, `vsj-cosim run --engine`; the stepping loop only: fmpy reads, extracts, loads and
 instantiates, and the master initializes, in both). Both step the one plan of vsj_cosim.master.plan
 (fetch and push batches over one store per type):
-- "c" (default): vsj_cosim.master.fastloop's compiled loop calls the FMUs' fmi2 functions directly.
+- "c" (default): vsj_cosim.master.fastloop's compiled loop calls the FMUs' fmi1/fmi2/fmi3 functions directly.
 - "python": vsj_cosim.master.step_python, ctypes calls on prebuilt arrays plus one numpy take (with out=) per
   push batch; for debugging. Both make the same fmi2 calls in the same order, with the same
   arguments, so their records are identical bit for bit (tests/master/test_master_engine.py).
@@ -22,6 +22,12 @@ Setup: model descriptions come from vsj_cosim.fmi.fmus' per-process cache and ea
 into a persistent cache keyed by the file's content hash (vsj_cosim.fmi.fmus.unzipped), so a run does not
 unzip or delete anything; each FMU library stays loaded, with its function signatures, for the
 process (vsj_cosim.fmi.fmpy_adapter.FMU2SlaveCached). docs/performance.md, "Setup", has the figures.
+
+How a run ends (vsj_cosim.result.RunResult.status): "complete"; "terminated" when an FMU asks to end it
+(fmi2Discard + fmi2Terminated, fmi3DoStep's terminateSimulation: the rows so far, a normal end); "error"
+(SimulationError, whose .partial keeps the rows) for a failed call or a NaN/Inf output
+(experiment.on_nonfinite = "stop"). Input tables (vsj_cosim.system.inputs) are store slots written before
+each step; String variables go through vsj_cosim.master.strings at the same call points in both backends.
 
 This module orchestrates a run; the parts live in vsj_cosim.master.plan and .layout (the plan, where
 values are kept and recorded), vsj_cosim.fmi.slaves (loading and instantiating FMUs), vsj_cosim.fmi.log
@@ -181,6 +187,8 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
         loop_time = _time.perf_counter() - loop_start
         if end.status == "nonfinite":
             raise _nonfinite_error(scenario, lay, order, end)
+        if end.status == "interrupted":
+            raise Interrupted(end.time)
         t_end = _end_time(scenario, runtimes, end)
         slaves.terminate(runtimes, messages, t_end)
         if progress is not None:
@@ -199,6 +207,8 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
         return res
     except SimulationError as exc:
         exc.partial = result(str(exc)) if k_done >= 0 else None
+        if isinstance(exc, Interrupted) and exc.partial is not None:
+            exc.partial.status = "interrupted"
         if exc.partial is not None and getattr(exc, "time", None) is not None:
             exc.partial.status_instance, exc.partial.status_time = getattr(exc, "instance", ""), exc.time
         raise
@@ -260,6 +270,14 @@ def _nonfinite_name(scenario: Scenario, lay: Layout, order: list[str], index: in
                 name = next(v.name for v in scenario.variables[inst].values() if v.vr == vr and v.kind == KINDS[b.kind])
                 return f"{inst}.{name}"
     return f"Real store index {index}"
+
+
+class Interrupted(SimulationError):
+    """Ctrl-C stopped the Python loop; `partial` keeps the rows (status "interrupted")."""
+
+    def __init__(self, time: float):
+        Exception.__init__(self, f"interrupted at t = {time!r} s")
+        self.instance, self.function, self.time, self.status, self.log, self.partial = "", "", time, 0, [], None
 
 
 class NonFiniteError(SimulationError):

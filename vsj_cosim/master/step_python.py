@@ -28,8 +28,9 @@ class StepFailure(Exception):
 @dataclass
 class LoopEnd:
     """How a stepping loop ended (both backends): `steps` done (rows 0..steps recorded), status
-    "complete", "terminated" (instance = the one that asked, time = the step's start) or "nonfinite"
-    (time = the row's time, store_index = the value's index in the Real store)."""
+    "complete", "terminated" (instance = the one that asked, time = the step's start), "nonfinite"
+    (time = the row's time, store_index = the value's index in the Real store) or "interrupted" (Ctrl-C in
+    the Python loop; the compiled loop, which holds no GIL while it steps, sees it only when it returns)."""
     steps: int
     status: str = "complete"
     instance: str = ""
@@ -41,6 +42,11 @@ class LoopEnd:
 class _Terminated(Exception):
     def __init__(self, rt: LoadedInstance, time: float, k: int):
         self.rt, self.time, self.k = rt, time, k
+
+
+class _Interrupted(Exception):
+    def __init__(self, k: int, time: float):
+        self.k, self.time = k, time
 
 
 class _NonFinite(Exception):
@@ -73,6 +79,8 @@ def run_python(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
         return LoopEnd(end.k, "terminated", end.rt.name, end.time)
     except _NonFinite as bad:
         return LoopEnd(bad.k, "nonfinite", time=bad.time, store_index=bad.index)
+    except _Interrupted as stop:
+        return LoopEnd(max(stop.k, 0), "interrupted", time=stop.time)
     return LoopEnd(steps, pacing=pacer.report() if pacer is not None else None)
 
 
@@ -96,41 +104,45 @@ def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, 
     rec = [(records[t], store_np[t]) for t in types]
     zeros = np.zeros_like(real) if real is not None else None
     countdown = every
-    for k in range(1, n_steps + 1):
-        t = t0 + (k - 1) * h
-        if feed is not None:  # the input tables' values at t, into their store slots
-            for s, slots, rows in feed:
-                s[slots] = rows[k - 1]
-        for rt in seq:
-            for fn, c, vr, n, buf, src, idx, view in rt.pushes:
-                take(src, idx, out=view)
-                st = fn(c, vr, n, buf)
+    k = 0
+    try:  # Ctrl-C: the rows 0 .. k - 1 are complete
+        for k in range(1, n_steps + 1):
+            t = t0 + (k - 1) * h
+            if feed is not None:  # the input tables' values at t, into their store slots
+                for s, slots, rows in feed:
+                    s[slots] = rows[k - 1]
+            for rt in seq:
+                for fn, c, vr, n, buf, src, idx, view in rt.pushes:
+                    take(src, idx, out=view)
+                    st = fn(c, vr, n, buf)
+                    if st:
+                        _check(st, log, rt, fn.__name__, t, k)
+                if strings is not None:
+                    _strings(strings.push, rt, t, k)
+                st = rt.do_step(rt.c, t, h, 1)
                 if st:
-                    _check(st, log, rt, fn.__name__, t, k)
+                    _check(st, log, rt, "DoStep", t, k)
+                for fn, c, vr, n, buf in rt.fetches:
+                    st = fn(c, vr, n, buf)
+                    if st:
+                        _check(st, log, rt, fn.__name__, t0 + k * h, k)
+                if strings is not None:
+                    _strings(strings.fetch, rt, t0 + k * h, k)
+            for r, s in rec:
+                r[k] = s
             if strings is not None:
-                _strings(strings.push, rt, t, k)
-            st = rt.do_step(rt.c, t, h, 1)
-            if st:
-                _check(st, log, rt, "DoStep", t, k)
-            for fn, c, vr, n, buf in rt.fetches:
-                st = fn(c, vr, n, buf)
-                if st:
-                    _check(st, log, rt, fn.__name__, t0 + k * h, k)
-            if strings is not None:
-                _strings(strings.fetch, rt, t0 + k * h, k)
-        for r, s in rec:
-            r[k] = s
-        if strings is not None:
-            strings.record(k)
-        if real is not None and real.dot(zeros) != 0.0:  # NaN iff a value is NaN or Inf (0 * Inf = NaN)
-            _check_finite(real, t0 + k * h, k)
-        if pacer is not None:
-            pacer(t0 + k * h)
-        countdown -= 1
-        if not countdown:
-            countdown = every
-            if progress is not None:
-                progress(k / n_steps)
+                strings.record(k)
+            if real is not None and real.dot(zeros) != 0.0:  # NaN iff a value is NaN or Inf (0 * Inf = NaN)
+                _check_finite(real, t0 + k * h, k)
+            if pacer is not None:
+                pacer(t0 + k * h)
+            countdown -= 1
+            if not countdown:
+                countdown = every
+                if progress is not None:
+                    progress(k / n_steps)
+    except KeyboardInterrupt:
+        raise _Interrupted(k - 1, t0 + (k - 1) * h) from None
     return n_steps
 
 
@@ -140,43 +152,47 @@ def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every,
     rec = [(records[t], store_np[t]) for t in types]
     zeros = np.zeros_like(real) if real is not None else None
     countdown = every
-    for k in range(1, n_steps + 1):
-        t = t0 + (k - 1) * h
-        if feed is not None:  # the input tables' values at t, into their store slots
-            for s, slots, rows in feed:
-                s[slots] = rows[k - 1]
-        for rt in seq:  # every instance reads the outputs of t before anyone steps
-            for fn, c, vr, n, buf, src, idx, view in rt.pushes:
-                take(src, idx, out=view)
-                st = fn(c, vr, n, buf)
+    k = 0
+    try:  # Ctrl-C: the rows 0 .. k - 1 are complete
+        for k in range(1, n_steps + 1):
+            t = t0 + (k - 1) * h
+            if feed is not None:  # the input tables' values at t, into their store slots
+                for s, slots, rows in feed:
+                    s[slots] = rows[k - 1]
+            for rt in seq:  # every instance reads the outputs of t before anyone steps
+                for fn, c, vr, n, buf, src, idx, view in rt.pushes:
+                    take(src, idx, out=view)
+                    st = fn(c, vr, n, buf)
+                    if st:
+                        _check(st, log, rt, fn.__name__, t, k)
+                if strings is not None:
+                    _strings(strings.push, rt, t, k)
+            for rt in seq:
+                st = rt.do_step(rt.c, t, h, 1)
                 if st:
-                    _check(st, log, rt, fn.__name__, t, k)
+                    _check(st, log, rt, "DoStep", t, k)
+            for rt in seq:
+                for fn, c, vr, n, buf in rt.fetches:
+                    st = fn(c, vr, n, buf)
+                    if st:
+                        _check(st, log, rt, fn.__name__, t0 + k * h, k)
+                if strings is not None:
+                    _strings(strings.fetch, rt, t0 + k * h, k)
+            for r, s in rec:
+                r[k] = s
             if strings is not None:
-                _strings(strings.push, rt, t, k)
-        for rt in seq:
-            st = rt.do_step(rt.c, t, h, 1)
-            if st:
-                _check(st, log, rt, "DoStep", t, k)
-        for rt in seq:
-            for fn, c, vr, n, buf in rt.fetches:
-                st = fn(c, vr, n, buf)
-                if st:
-                    _check(st, log, rt, fn.__name__, t0 + k * h, k)
-            if strings is not None:
-                _strings(strings.fetch, rt, t0 + k * h, k)
-        for r, s in rec:
-            r[k] = s
-        if strings is not None:
-            strings.record(k)
-        if real is not None and real.dot(zeros) != 0.0:  # NaN iff a value is NaN or Inf (0 * Inf = NaN)
-            _check_finite(real, t0 + k * h, k)
-        if pacer is not None:
-            pacer(t0 + k * h)
-        countdown -= 1
-        if not countdown:
-            countdown = every
-            if progress is not None:
-                progress(k / n_steps)
+                strings.record(k)
+            if real is not None and real.dot(zeros) != 0.0:  # NaN iff a value is NaN or Inf (0 * Inf = NaN)
+                _check_finite(real, t0 + k * h, k)
+            if pacer is not None:
+                pacer(t0 + k * h)
+            countdown -= 1
+            if not countdown:
+                countdown = every
+                if progress is not None:
+                    progress(k / n_steps)
+    except KeyboardInterrupt:
+        raise _Interrupted(k - 1, t0 + (k - 1) * h) from None
     return n_steps
 
 

@@ -1,8 +1,8 @@
-"""The compiled stepper (backend "c") over fmpy-loaded FMI 2.0 co-simulation slaves.
+"""The compiled stepper (backend "c") over fmpy-loaded FMI 1.0, 2.0 and 3.0 co-simulation slaves.
 
 fmpy still extracts, loads, instantiates and initializes the FMUs; run_plan then steps them in C,
-calling each FMU's fmi2DoStep / fmi2Get* / fmi2Set* through function pointers taken from the
-slave's shared library, and records into a numpy array. Its pure-Python twin is the master's
+calling each FMU's fmi2DoStep / fmi2Get* / fmi2Set* (fmi1..., fmi3DoStep / fmi3GetFloat64 ...) through
+function pointers taken from the slave's shared library, and records into a numpy array. Its pure-Python twin is the master's
 Python backend (vsj_cosim.master.step_python over vsj_cosim.master.layout): the same plan
 (vsj_cosim.master.plan.compile_plan, mirrored in fastloop.c), the same calls in the same order,
 the same result bit for bit (tests/master/test_master_engine.py).
@@ -14,8 +14,10 @@ Python API (what vsj_cosim.master.run calls):
     result = run_plan(
         slaves,                  # Sequence[fmpy.fmi2.FMU2Slave], instantiated and initialized
                                  #   (fmi2ExitInitializationMode done); index i = position here
-        connections,             # Sequence[(src_index, src_vr, dst_index, dst_vr, type)],
-                                 #   type "Real" | "Integer" | "Boolean" ("Enumeration" = Integer)
+        connections,             # Sequence[(src_index, src_vr, dst_index, dst_vr, kind)], kind one of
+                                 #   vsj_cosim.fmi.types.KINDS ("Real", "Integer", "Boolean", FMI 3.0's
+                                 #   "Float32", "Int8" .. "UInt64"; "Enumeration" = Integer), or a pair
+                                 #   (source kind, destination kind) sharing a store
         order,                   # Sequence[int]: every slave index once, the stepping order
         algorithm="gauss-seidel",  # or "jacobi"
         start_time=0.0,          # t_k = start_time + k * step is passed to fmi2DoStep (no drift)
@@ -23,11 +25,16 @@ Python API (what vsj_cosim.master.run calls):
         n_steps=2000,            # number of communication steps
         record=[(0, vr, "Real"), ...],  # Sequence[(instance_index, vr, type)] = the columns
         out=None,                # optional preallocated float64 C-contiguous (n_steps+1, len(record))
+        check_nonfinite=False,   # a NaN/Inf fetched ends the run (result.status "nonfinite")
+        table=(), table_values=None,  # input-table columns (inst, vr, kind) and their (n_steps, m) values
+        hook=None,               # hook(phase, position, row) -> 0: the caller's String exchange
+        real_time=0.0,           # > 0: pace against the wall clock (result.pacing)
     )
     result.time       # ndarray (n_steps + 1,): start_time + k * step
     result.values     # ndarray (n_steps + 1, len(record)): row 0 at start_time (before any step),
                       #   row k + 1 after step k; Integer/Boolean columns as 0/1 floats
     result.n_warnings # number of calls that returned fmi2Warning (the run goes on after those)
+    result.status     # "complete", "terminated" (an FMU asked to end the run) or "nonfinite"
 
     On fmi2Discard / fmi2Error / fmi2Fatal from any call the run stops and LoopError is raised with
     .instance (slave index), .time (communication point), .function ("fmi2DoStep", "fmi2GetReal",
