@@ -88,7 +88,7 @@ def _execute(sc: Scenario, rs: ResultSet, make_plots: bool, jobs: int | None, en
              ship_fmus: bool, quiet: bool, overrides: list[str], out_note: str) -> int:
     combos = sc.combinations()
     tell = (lambda _msg="": None) if quiet else say
-    for line in report.header(sc, len(combos), overrides):
+    for line in report.header(sc, len(combos), overrides) + sc.origin_lines():
         tell(line)
     if out_note:
         tell(f"  output: {out_note}")

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import ctypes
 
-from fmpy import fmi2
+import fmpy
+
+from fmpy import fmi1, fmi2, fmi3
 
 
 def function(slave: fmi2.FMU2Slave, name: str):
@@ -17,9 +19,16 @@ def function(slave: fmi2.FMU2Slave, name: str):
     return slave._functions[name]
 
 
+def symbol(slave, name: str) -> str:
+    """The library symbol of an FMI function: FMI 1.0 prefixes the model identifier ("lag1_fmiDoStep")."""
+    if name.startswith("fmi1"):
+        return f"{slave.modelIdentifier}_fmi{name[4:]}"
+    return name
+
+
 def function_address(slave: fmi2.FMU2Slave, name: str) -> int:
     """The address of `name` in the slave's library; ValueError if it is not there."""
-    address = ctypes.cast(getattr(slave.dll, name), ctypes.c_void_p).value
+    address = ctypes.cast(getattr(slave.dll, symbol(slave, name)), ctypes.c_void_p).value
     if not address:
         raise ValueError(f"{name} not found in {getattr(slave, 'modelIdentifier', slave)}'s library")
     return address
@@ -55,7 +64,7 @@ class _LazyFunctions(dict):
 _LIBRARIES: dict[str, _Library] = {}
 
 
-class FMU2SlaveCached(fmi2.FMU2Slave):
+class _CachedFunctions:
     """fmpy's FMU2Slave, with the ctypes signatures of its fmi2 functions worked out once per process
     and its library's functions shared by every instance of that library (see _Library).
 
@@ -71,7 +80,7 @@ class FMU2SlaveCached(fmi2.FMU2Slave):
     def _loadFunctions(self) -> None:
         cls = type(self)
         if cls._signatures is None:
-            super()._loadFunctions()
+            super()._loadFunctions()  # type: ignore[misc]
             cls._signatures = {name: (f.argnames, f.argtypes, f.restype) for name, f in self._functions.items()}
         path = self.dll._name
         lib = _LIBRARIES.get(path)
@@ -80,3 +89,29 @@ class FMU2SlaveCached(fmi2.FMU2Slave):
         # Same loaded object, same handle: freeLibrary's dlclose still drops this instance's reference.
         self.dll = lib.dll
         self._functions = lib.functions
+
+
+class FMU2SlaveCached(_CachedFunctions, fmi2.FMU2Slave):
+    __doc__ = _CachedFunctions.__doc__
+    _signatures = None
+
+
+class FMU3SlaveCached(_CachedFunctions, fmi3.FMU3Slave):
+    """fmpy's FMU3Slave with the same per-process caching (fmi3 functions; the name starts with "FMU3")."""
+    _signatures = None
+
+
+def fmi1_callbacks(on_message):
+    """fmi1CallbackFunctions whose logger calls on_message(instance name, status, category, message) (bytes)."""
+    callbacks = fmi1.fmi1CallbackFunctions()
+    callbacks.logger = fmi1.fmi1CallbackLoggerTYPE(lambda _c, name, status, category, message:
+                                                   on_message(name, status, category, message))
+    callbacks.allocateMemory = fmi1.fmi1CallbackAllocateMemoryTYPE(fmpy.calloc)
+    callbacks.freeMemory = fmi1.fmi1CallbackFreeMemoryTYPE(fmpy.free)
+    callbacks.stepFinished = None
+    return callbacks
+
+
+def fmi3_log_callback(on_message):
+    """A ctypes fmi3LogMessageCallback calling on_message(status, category, message) (bytes)."""
+    return fmi3.fmi3LogMessageCallback(lambda _env, status, category, message: on_message(status, category, message))

@@ -9,10 +9,12 @@ from typing import Callable
 import numpy as np
 
 from ..fmi.log import FmuLog
-from .step_python import StepFailure
+from .step_python import LoopEnd, StepFailure
 from ..system.scenario import Scenario
 from ..fmi.slaves import LoadedInstance
 from .layout import Layout
+from .plan import numeric_record
+from .strings import StringFailure
 
 PROGRESS_INTERVAL = 0.1  # s between progress reports while the compiled loop runs
 
@@ -67,9 +69,9 @@ class _ProgressWatcher(threading.Thread):
 
 
 def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
-                 progress: Callable[[float], None] | None, log: FmuLog) -> int:
-    """Step in vsj_cosim.master.fastloop (same calls as vsj_cosim.master.step_python), copy its record into lay.records;
-    returns the number of steps done. Raises StepFailure (after copying the rows recorded until then)."""
+                 progress: Callable[[float], None] | None, log: FmuLog) -> LoopEnd:
+    """Step in vsj_cosim.master.fastloop (same calls as vsj_cosim.master.step_python), copy its record into
+    lay.records. Raises StepFailure (after copying the rows recorded until then)."""
     from .fastloop import LoopError, run_plan, scenario_tables  # noqa: PLC0415
 
     conns, rec = scenario_tables(scenario, [rt.name for rt in seq])
@@ -78,25 +80,52 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     watcher = _ProgressWatcher(out, n_steps, progress) if progress is not None and len(rec) else None
     if watcher is not None:
         watcher.start()
+    failure: list[StringFailure] = []
+    hook = _string_hook(lay.strings, failure) if lay.strings is not None else None
     try:
         res = run_plan([rt.slave for rt in seq], conns, range(len(seq)), algorithm=scenario.algorithm,
-                       start_time=scenario.start_time, step=scenario.step, n_steps=n_steps, record=rec, out=out)
+                       start_time=scenario.start_time, step=scenario.step, n_steps=n_steps, record=rec, out=out,
+                       check_nonfinite=scenario.on_nonfinite == "stop", table=lay.table, table_values=lay.table_rows,
+                       hook=hook, real_time=scenario.real_time or 0.0)
     except LoopError as err:
         _count_warnings(log, err.n_warnings)
         _copy_record(scenario, lay, err.values)
+        if failure:
+            f = failure[0]
+            raise StepFailure(seq[f.position].name, f.function, err.time, f.status, err.steps_done + 1) from None
         raise StepFailure(seq[err.instance].name, err.function, err.time, err.status, err.steps_done + 1) from None
     finally:
         if watcher is not None:
             watcher.stop()
     _count_warnings(log, res.n_warnings)
     _copy_record(scenario, lay, res.values)
-    return n_steps
+    done = len(res.time) - 1
+    if res.status == "terminated":
+        return LoopEnd(done, "terminated", seq[res.instance].name, res.at_time)
+    if res.status == "nonfinite":
+        return LoopEnd(done, "nonfinite", time=res.at_time, store_index=res.store_index)
+    return LoopEnd(done, pacing=res.pacing)
+
+
+def _string_hook(strings, failure: list):
+    """The compiled loop's String hook (fastloop.h): the exchange in Python, a failure kept for the caller."""
+    calls = (lambda oi, _row: strings.push(oi), lambda oi, _row: strings.fetch(oi),
+             lambda _oi, row: strings.record(row))
+
+    def hook(phase: int, oi: int, row: int) -> int:
+        try:
+            calls[phase](oi, row)
+            return 0
+        except StringFailure as exc:
+            failure.append(exc)
+            return 1
+    return hook
 
 
 def _copy_record(scenario: Scenario, lay: Layout, values: np.ndarray) -> None:
     """The compiled loop's record (float64, Integer/Boolean as exact 0/1/n doubles) into the per-type arrays."""
     rows = values.shape[0]
-    for j, ref in enumerate(scenario.record):
+    for j, ref in enumerate(numeric_record(scenario)):
         t, col = lay.column[ref]
         lay.records[t][:rows, col] = values[:, j]
 

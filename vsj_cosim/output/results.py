@@ -21,12 +21,27 @@ from ..system.scenario import Scenario
 
 def write_csv(path: Path, result: Result) -> None:
     names = list(result.values)
+    if any(np.asarray(result.values[n]).dtype == object for n in names):
+        return _write_csv_with_strings(path, result, names)
     header = ["time [s]"] + [f"{n} [{result.units.get(n) or '-'}]" for n in names]
     cols = [result.time] + [np.asarray(result.values[n], dtype=float) for n in names]
     table = np.column_stack(cols) if len(result.time) else np.zeros((0, len(cols)))
     buf = io.StringIO()
     buf.write(",".join(header) + "\n")
     np.savetxt(buf, table, delimiter=",", fmt="%.12g")
+    write_text(path, buf.getvalue())
+
+
+def _write_csv_with_strings(path: Path, result: Result, names: list[str]) -> None:
+    """String columns (object arrays) CSV-quoted by the csv module; numbers as write_csv formats them."""
+    import csv  # noqa: PLC0415 - only runs with String columns need it
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["time [s]"] + [f"{n} [{result.units.get(n) or '-'}]" for n in names])
+    cols = [result.values[n] for n in names]
+    for i, t in enumerate(result.time):
+        w.writerow(["%.12g" % t] + [c[i] if c.dtype == object else "%.12g" % float(c[i]) for c in cols])
     write_text(path, buf.getvalue())
 
 
@@ -59,7 +74,9 @@ def run_info(scenario: Scenario, result: Result) -> dict:
             "source": str(scenario.path), "algorithm": result.algorithm, "order": result.order,
             "order_reason": result.order_reason, "start_time": scenario.start_time,
             "stop_time": scenario.stop_time, "step": scenario.step, "steps_done": result.steps,
-            "status": "complete" if result.complete else "failed", "error": result.error,
+            "status": {"error": "failed"}.get(result.status, result.status), "error": result.error,
+            **({"ended_by": result.status_instance, "ended_at": result.status_time}
+               if result.status != "complete" and result.status_instance else {}),
             "warnings": result.warnings, "wall_time_s": result.wall_time,
             "sampling": "one row at start_time after initialization, then one after every communication step",
             "notes": scenario.notes}
@@ -86,9 +103,15 @@ def resolved_dict(sc: Scenario) -> dict:
         exp["order"] = list(sc.order)
     if sc.tolerance is not None:
         exp["tolerance"] = sc.tolerance
+    if getattr(sc, "record_interval", None) is not None:
+        exp["record_interval"] = sc.record_interval
+    if getattr(sc, "on_nonfinite", "stop") != "stop":
+        exp["on_nonfinite"] = sc.on_nonfinite
     d["experiment"] = exp
     d["instances"] = {n: {"fmu": str(i.fmu), "parameters": dict(i.parameters),
-                          **({"logging": list(i.logging)} if i.logging else {})} for n, i in sc.instances.items()}
+                          **({"logging": list(i.logging)} if i.logging else {}),
+                          **({"inputs": str(i.inputs)} if getattr(i, "inputs", None) else {})}
+                      for n, i in sc.instances.items()}
     d["record"] = list(sc.record)
     if sc.sweep:
         d["sweep"] = {"mode": sc.sweep_mode, "parameters": {k: list(v) for k, v in sc.sweep.items()},

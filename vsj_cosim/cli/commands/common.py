@@ -24,22 +24,28 @@ def locate(text: str) -> Path:
     if p.exists():
         return p
     shipped = scenarios_dir() / f"{text}.toml"
-    if p.suffix not in (".toml", ".ssp") and "/" not in text and shipped.is_file():
+    if p.suffix not in (".toml", ".ssp", ".fmu") and "/" not in text and shipped.is_file():
         return shipped
     import difflib  # noqa: PLC0415
     names = sorted(q.stem for q in scenarios_dir().glob("*.toml"))
     close = difflib.get_close_matches(p.stem, names, n=3, cutoff=0.6)
     hint = f"; did you mean {' or '.join(close)}?" if close else f" (shipped scenarios: {', '.join(names)})"
-    kind = "file" if p.suffix in (".toml", ".ssp") or "/" in text else "file, nor a shipped scenario"
+    kind = "file" if p.suffix in (".toml", ".ssp", ".fmu") or "/" in text else "file, nor a shipped scenario"
     raise ScenarioError(None, "", f"{text}: no such scenario {kind}{hint} (vsj-cosim list shows them)")
 
 
-def load(text: str, overrides: list[str] | None = None) -> Scenario:
+def load(text: str, overrides: list[str] | None = None, inputs: Path | None = None) -> Scenario:
     from ...fmi import fmus  # noqa: PLC0415 - imported on use: `vsj-cosim --help` and `list` stay light
-    from ...system.scenario import load_scenario, override_scenario, own_fmus_of  # noqa: PLC0415
+    from ...system.scenario import (load_scenario, override_scenario, own_fmu_builds,  # noqa: PLC0415
+                                    single_fmu_scenario)
 
     path = locate(text)
     overrides = list(overrides or [])
+    if path.suffix == ".fmu":  # one FMU, no scenario file: its DefaultExperiment (`vsj-cosim run X.fmu`)
+        return single_fmu_scenario(path, overrides, inputs)
+    if inputs is not None:
+        raise ScenarioError(path, "--inputs", "--inputs applies to `vsj-cosim run X.fmu`; in a scenario file, "
+                            "give `inputs = \"file.csv\"` in the instance's table")
     if path.suffix == ".ssp":
         try:
             ssp = importlib.import_module("vsj_cosim.interop.ssp")
@@ -50,7 +56,8 @@ def load(text: str, overrides: list[str] | None = None) -> Scenario:
         if not path.is_file():
             raise ScenarioError(path, "", "no such SSP file")
         return override_scenario(ssp.load_ssp(path.resolve()), overrides)  # names the override itself
-    fmus.ensure_built(own_fmus_of(path))  # the explicit, incremental build step: loading never builds
+    for version, names in own_fmu_builds(path).items():  # the explicit, incremental build step: loading never builds
+        fmus.ensure_built(names, fmi_version=version)
     try:
         return load_scenario(path, overrides)
     except ScenarioError as exc:
