@@ -81,6 +81,25 @@ def suggest(var: str, table: dict) -> str:
     return f" (did you mean {', '.join(close)}?)" if close else ""
 
 
+# The range of each integer type (an int outside it would overflow the C call that sets it).
+INT_RANGES = {"Integer": 32, "Enumeration": 32, "Int32": 32, "Int8": 8, "Int16": 16, "Int64": 64,
+              "UInt8": -8, "UInt16": -16, "UInt32": -32, "UInt64": -64}
+
+
+def int_range(var_type: str) -> tuple[int, int]:
+    bits = INT_RANGES.get(var_type, 32)
+    return (0, 2 ** -bits - 1) if bits < 0 else (-2 ** (bits - 1), 2 ** (bits - 1) - 1)
+
+
+def as_float(value: Any, path: Path | None, where: str) -> float:
+    """A TOML number as a float; an integer too large for a double (`1000...0`, 400 digits) is an error."""
+    try:
+        return float(value)
+    except OverflowError:
+        raise ScenarioError(path, where, f"the integer of {len(str(abs(value)))} digits is too large "
+                            "for a number (at most about 1.8e308)") from None
+
+
 def check_value(info: VariableInfo, value: Any, path: Path, where: str) -> Value:
     """Type and min/max of one parameter / input start value."""
     if info.causality not in ("parameter", "input"):
@@ -101,9 +120,17 @@ def check_value(info: VariableInfo, value: Any, path: Path, where: str) -> Value
                     "Boolean": "true or false", "String": "a string"}.get(t, t)
         raise ScenarioError(path, where, f"'{info.name}' is {info.type}: expected {expected}, got {describe(value)}")
     if t == "Real":
-        value = float(value)
+        value = as_float(value, path, where)
         if not math.isfinite(value):
             raise ScenarioError(path, where, f"'{info.name}': {value} is not a finite number")
+    if t == "String" and "\0" in value:
+        raise ScenarioError(path, where, f"'{info.name}': a string may not contain a NUL character")
+    if t in ("Integer", "Enumeration"):
+        lo, hi = int_range("Int64" if info.type == "Enumeration" and info.fmi_version >= 3 else info.type)
+        if not lo <= value <= hi:
+            shown = value if len(str(value)) < 30 else f"an integer of {len(str(abs(value)))} digits"
+            raise ScenarioError(path, where, f"'{info.name}' is {info.type}: {shown} is outside its range "
+                                f"{lo} .. {hi}")
     if t in NUMERIC:
         unit = f" {info.unit}" if info.unit else ""
         if info.min is not None and value < info.min:
@@ -135,6 +162,9 @@ def check_times(start: float, stop: float, step: float, path: Path) -> None:
     if stop <= start:
         raise ScenarioError(path, "experiment.stop_time", f"stop_time {stop:g} s must be after start_time {start:g} s")
     n = (stop - start) / step
+    if not math.isfinite(n) or n >= 2 ** 62:
+        raise ScenarioError(path, "experiment.step", f"the run from {start:g} s to {stop:g} s in steps of {step:g} s "
+                            "has too many steps to count")
     if step > stop - start + 1e-12 * abs(stop - start):
         raise ScenarioError(path, "experiment.step", f"step {step:g} s is longer than the run ({stop - start:g} s)")
     if abs(n - round(n)) > 1e-6:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import itertools
+import math
 import re
 import tomllib
 from dataclasses import dataclass, field
@@ -17,9 +18,10 @@ from pathlib import Path
 from ..errors import ScenarioError
 from ..fmi import fmus
 from .defaults import fill_experiment, tolerances
-from .checks import Value, Variables, check_sampling, check_table, check_times, check_value, describe, suggest
+from .checks import (Value, Variables, as_float, check_sampling, check_table, check_times, check_value, describe,
+                     suggest)
 # The section specs are part of this module's interface (vsj_cosim.study.metrics, .plots, .runner use them).
-from .sections import (NAME_RE, Connection, InstanceSpec, MetricSpec, PlotSpec, parse_connections,
+from .sections import (NAME_RE, Connection, check_metric_times, InstanceSpec, MetricSpec, PlotSpec, parse_connections,
                                 parse_instances, parse_metric, parse_plot, parse_record, parse_sweep,
                        read_inputs)
 
@@ -134,14 +136,25 @@ def load_scenario(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> Sc
     path = Path(path).resolve()
     if not path.is_file():
         raise ScenarioError(path, "", "no such scenario file")
+    data = read_toml(path)
+    apply_overrides(data, overrides, path)
+    return validate(data, path)
+
+
+def read_toml(path: Path) -> dict:
+    """The file's TOML table; ScenarioError for a file that is not UTF-8, not TOML, or nested so deeply that
+    the parser (tomllib recurses once per level) cannot read it."""
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(path, "", f"not valid TOML: {exc}") from None
     except UnicodeDecodeError as exc:
         raise ScenarioError(path, "", f"not UTF-8 text: {exc}") from None
-    apply_overrides(data, overrides, path)
-    return validate(data, path)
+    except RecursionError:
+        raise ScenarioError(path, "", "arrays or tables nested too deeply to read (a scenario needs at most "
+                            "a few levels)") from None
+    except OSError as exc:
+        raise ScenarioError(path, "", f"cannot read the file: {exc.strerror}") from None
 
 
 def own_fmus_of(path: Path) -> list[str]:
@@ -149,7 +162,7 @@ def own_fmus_of(path: Path) -> list[str]:
     [] for a file that cannot be read (load_scenario then reports what is wrong with it)."""
     try:
         instances = tomllib.loads(Path(path).read_text(encoding="utf-8")).get("instances", {})
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, RecursionError):
         return []
     if not isinstance(instances, dict):
         return []
@@ -187,7 +200,7 @@ def own_fmu_builds(path: Path) -> dict[int, list[str]]:
     (`fmi_version = 3` on an instance picks the FMI 3.0 build); {} for a file that cannot be read."""
     try:
         instances = tomllib.loads(Path(path).read_text(encoding="utf-8")).get("instances", {})
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, RecursionError):
         return {}
     if not isinstance(instances, dict):
         return {}
@@ -206,6 +219,8 @@ def parse_value(text: str) -> Value:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text
+    except RecursionError:
+        raise ScenarioError(None, f"--set ...={text[:20]}...", "the value is nested too deeply") from None
 
 
 def split_override(item: str, path: Path | None) -> tuple[str, str, Value]:
@@ -224,13 +239,24 @@ def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...], path: Pa
         head, name, value = split_override(item, path)
         key = f"{head}.{name}"
         if head == "experiment":
-            data.setdefault("experiment", {})[name] = value
+            exp = data.setdefault("experiment", {})
+            if not isinstance(exp, dict):
+                raise ScenarioError(path, "experiment", f"expected a table, got {describe(exp)} (--set {key} "
+                                    "sets a key of it)")
+            exp[name] = value
         else:
             instances = data.get("instances")
             if not isinstance(instances, dict) or head not in instances:
                 known = ", ".join(sorted(instances)) if isinstance(instances, dict) else "none"
                 raise ScenarioError(path, f"--set {key}", f"unknown instance '{head}' (instances: {known})")
-            instances[head].setdefault("parameters", {})[name] = value
+            if not isinstance(instances[head], dict):
+                raise ScenarioError(path, f"instances.{head}", f"expected a table, got "
+                                    f"{describe(instances[head])} (--set {key} sets one of its parameters)")
+            params = instances[head].setdefault("parameters", {})
+            if not isinstance(params, dict):
+                raise ScenarioError(path, f"instances.{head}.parameters", f"expected a table, got "
+                                    f"{describe(params)} (--set {key} sets a key of it)")
+            params[name] = value
 
 
 # ----------------------------------------------------------------------------------------- validation
@@ -253,16 +279,22 @@ def validate(data: dict, path: Path) -> Scenario:
 
     instances, variables = parse_instances(top["instances"], path)
     origins = fill_experiment(exp, instances, path)
-    start, stop, step = float(exp["start_time"]), float(exp["stop_time"]), float(exp["step"])
+    start, stop, step = (as_float(exp[k], path, f"experiment.{k}") for k in ("start_time", "stop_time", "step"))
     check_times(start, stop, step, path)
     record_interval = exp["record_interval"]
     if record_interval is not None:
-        ratio = float(record_interval) / step
-        if not ratio >= 1 or abs(ratio - round(ratio)) > 1e-6 or round(ratio) > round((stop - start) / step):
+        record_interval = as_float(record_interval, path, "experiment.record_interval")
+        ratio = record_interval / step
+        if not 1 <= ratio < 1e15 or abs(ratio - round(ratio)) > 1e-6 or round(ratio) > round((stop - start) / step):
             raise ScenarioError(path, "experiment.record_interval", f"{record_interval:g} s must be a whole "
                                 f"multiple of the step {step:g} s, and not longer than the run")
     connections = parse_connections(top["connections"], path, variables)
     read_inputs(instances, connections, variables)
+    tolerance = None
+    if exp["tolerance"] is not None:
+        tolerance = as_float(exp["tolerance"], path, "experiment.tolerance")
+        if not (math.isfinite(tolerance) and tolerance > 0):
+            raise ScenarioError(path, "experiment.tolerance", f"expected a positive finite number, got {tolerance:g}")
     order = exp["order"]
     if order is not None:
         if sorted(map(str, order)) != sorted(instances) or len(set(order)) != len(order):
@@ -273,6 +305,7 @@ def validate(data: dict, path: Path) -> Scenario:
     if top["sweep"] is not None:
         sweep, sweep_mode, sweep_labels = parse_sweep(top["sweep"], path, variables)
     metrics = [parse_metric(m, path, f"metrics[{i}]", variables) for i, m in enumerate(top["metrics"])]
+    check_metric_times(metrics, start, stop, path)
     plots = [parse_plot(p, path, f"plots[{i}]", variables) for i, p in enumerate(top["plots"])]
 
     record = parse_record(top["record"], path, variables)
@@ -284,12 +317,12 @@ def validate(data: dict, path: Path) -> Scenario:
     return Scenario(name=name, description=top["description"], path=path, start_time=start, stop_time=stop,
                     step=step, algorithm=exp["algorithm"], instances=instances, connections=connections,
                     record=record, order=list(order) if order else None,
-                    tolerance=None if exp["tolerance"] is None else float(exp["tolerance"]),
+                    tolerance=tolerance,
                     paper=top["paper"], notes=list(top["notes"]), sweep=sweep, sweep_mode=sweep_mode,
                     metrics=metrics, plots=plots, sweep_labels=sweep_labels,
                     variables=variables, on_nonfinite=exp["on_nonfinite"], origins=origins,
-                    tolerances=tolerances(None if exp["tolerance"] is None else float(exp["tolerance"]), instances),
-                    record_interval=None if record_interval is None else float(record_interval))
+                    tolerances=tolerances(tolerance, instances),
+                    record_interval=record_interval)
 
 
 def override_scenario(sc: Scenario, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
@@ -308,7 +341,7 @@ def override_scenario(sc: Scenario, overrides: list[str] | tuple[str, ...] = ())
                 raise ScenarioError(sc.path, where, "only start_time, stop_time, step and algorithm can be overridden")
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ScenarioError(sc.path, where, f"expected a number, got {describe(value)}")
-            setattr(sc, name, float(value))
+            setattr(sc, name, as_float(value, sc.path, where))
             continue
         if head not in sc.instances:
             raise ScenarioError(sc.path, where, f"unknown instance '{head}' (instances: {', '.join(sc.instances)})")

@@ -15,7 +15,7 @@ from typing import Any
 from ..fmi import fmus
 from ..errors import ScenarioError
 from ..fmi.types import base_type
-from .checks import (Value, Variables, article, check_table, check_value, describe, join_key,
+from .checks import (Value, Variables, article, as_float, check_table, check_value, describe, join_key,
                               only_once, split_ref, suggest)
 from ..fmi.variables import log_categories, variable_table
 
@@ -98,6 +98,9 @@ def parse_instances(table: dict, path: Path) -> tuple[dict[str, InstanceSpec], V
             raise ScenarioError(path, where, "instance names must be letters, digits and _ (no dots)")
         t = check_table(raw, INSTANCE_KEYS, path, where)
         ref = t["fmu"]
+        for key in ("fmu", "inputs"):
+            if t[key] is not None and "\0" in t[key]:
+                raise ScenarioError(path, f"{where}.{key}", f"the path {t[key]!r} contains a NUL character")
         version = t["fmi_version"]
         if version is not None and version not in FMI_VERSIONS:
             raise ScenarioError(path, f"{where}.fmi_version", f"expected 2 or 3, got {describe(version)}")
@@ -142,7 +145,7 @@ def parse_instances(table: dict, path: Path) -> tuple[dict[str, InstanceSpec], V
             spec.parameters[key] = check_value(variables[name][key], value, path, where)
         cats = set(log_categories(spec.fmu))
         for i, cat in enumerate(spec.logging):
-            if cat not in cats:
+            if not isinstance(cat, str) or cat not in cats:
                 raise ScenarioError(path, f"instances.{name}.logging[{i}]",
                                     f"unknown log category {cat!r} (the FMU declares: {', '.join(sorted(cats)) or 'none'})")
     return specs, variables
@@ -218,7 +221,7 @@ def parse_metric(raw: Any, path: Path, where: str, variables: Variables) -> Metr
     if not isinstance(raw, dict):
         raise ScenarioError(path, where, f"expected a table, got {describe(raw)}")
     kind = raw.get("kind")
-    if kind not in METRIC_KINDS:
+    if not isinstance(kind, str) or kind not in METRIC_KINDS:
         raise ScenarioError(path, f"{where}.kind", f"expected one of {', '.join(METRIC_KINDS)}, got {describe(kind)}")
     allowed = METRIC_KINDS[kind] | METRIC_COMMON
     for key in raw:
@@ -237,6 +240,10 @@ def parse_metric(raw: Any, path: Path, where: str, variables: Variables) -> Metr
             split_ref(value, path, f"{where}.reference", variables)
         elif isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ScenarioError(path, f"{where}.{key}", f"expected a number, got {describe(value)}")
+        else:
+            value = as_float(value, path, f"{where}.{key}")
+            if not math.isfinite(value):
+                raise ScenarioError(path, f"{where}.{key}", f"expected a finite number, got {value}")
         options[key] = value
     if kind in ("tracking", "step") and "reference" not in options:
         raise ScenarioError(path, f"{where}.reference", "required key is missing")
@@ -255,6 +262,24 @@ def parse_metric(raw: Any, path: Path, where: str, variables: Variables) -> Metr
     return MetricSpec(kind=kind, name=name, signal=raw["signal"], options=options, paper=dict(paper), note=note)
 
 
+def check_metric_times(metrics: list[MetricSpec], start: float, stop: float, path: Path) -> None:
+    """Metric options against the run: times inside it, a rise between its two fractions, a positive band."""
+    for i, m in enumerate(metrics):
+        o, where = m.options, f"metrics[{i}]"
+        for key in ("time", "from_time"):
+            if key in o and not start <= o[key] <= stop:
+                raise ScenarioError(path, f"{where}.{key}", f"{o[key]:g} s is outside the run ({start:g} s .. {stop:g} s)")
+        if "window" in o and not o["window"] >= 0:  # longer than the run: the whole run
+            raise ScenarioError(path, f"{where}.window", f"expected a duration >= 0 s, got {o['window']:g} s")
+        if m.kind == "step":
+            low, high = o.get("rise_low", 0.1), o.get("rise_high", 0.9)
+            if not 0 <= low < high <= 1:
+                raise ScenarioError(path, f"{where}.rise_low", f"the rise is measured from rise_low to rise_high, "
+                                    f"0 <= rise_low < rise_high <= 1; got {low:g} and {high:g}")
+            if "band" in o and not o["band"] > 0:
+                raise ScenarioError(path, f"{where}.band", f"expected a positive fraction, got {o['band']:g}")
+
+
 def parse_plot(raw: Any, path: Path, where: str, variables: Variables) -> PlotSpec:
     t = check_table(raw, PLOT_KEYS, path, where)
     for i, ref in enumerate(t["series"]):
@@ -268,7 +293,11 @@ def parse_plot(raw: Any, path: Path, where: str, variables: Variables) -> PlotSp
     if t["normalize"] is not None and t["normalize"] not in t["series"]:
         raise ScenarioError(path, f"{where}.normalize", f"'{t['normalize']}' must be one of the series "
                             f"({', '.join(t['series'])}): the curves are normalised to its step")
+    if t["labels"] is not None and not all(isinstance(x, str) for x in t["labels"]):
+        raise ScenarioError(path, f"{where}.labels", "expected an array of strings")
     ramp = t["subtract_ramp"]
+    if ramp is not None:
+        ramp = as_float(ramp, path, f"{where}.subtract_ramp")
     if ramp is not None and (not math.isfinite(ramp) or t["normalize"] is not None):
         raise ScenarioError(path, f"{where}.subtract_ramp", "expected a finite number, and not together with normalize")
     return PlotSpec(title=t["title"], series=list(t["series"]), figure=t["figure"], labels=t["labels"],

@@ -34,7 +34,16 @@ def locate(text: str) -> Path:
     raise ScenarioError(None, "", f"{text}: no such scenario {kind}{hint} (vsj-cosim list shows them)")
 
 
-def load(text: str, overrides: list[str] | None = None, inputs: Path | None = None) -> Scenario:
+def load(text: str, overrides: list[str] | None = None, inputs: Path | None = None,
+         allow_large: bool = False) -> Scenario:
+    """The checked scenario, its size included (vsj_cosim.system.limits; `allow_large` lifts the limits)."""
+    from ...system.limits import check_limits  # noqa: PLC0415
+    sc = _load(text, overrides, inputs)
+    check_limits(sc, allow_large)
+    return sc
+
+
+def _load(text: str, overrides: list[str] | None, inputs: Path | None) -> Scenario:
     from ...fmi import fmus  # noqa: PLC0415 - imported on use: `vsj-cosim --help` and `list` stay light
     from ...system.scenario import (load_scenario, override_scenario, own_fmu_builds,  # noqa: PLC0415
                                     single_fmu_scenario)
@@ -71,6 +80,9 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--stop-time", type=float, metavar="T", help="override experiment.stop_time [s]")
     p.add_argument("--step", type=float, metavar="H", help="override the communication step experiment.step [s]")
     p.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], help="override experiment.algorithm")
+    p.add_argument("--allow-large", action="store_true",
+                   help="run a scenario whose estimated memory, disk or number of sweep combinations is above "
+                        "the limits (docs/reliability.md); without it such a scenario is refused before it runs")
 
 
 def add_quiet_option(p: argparse.ArgumentParser) -> None:

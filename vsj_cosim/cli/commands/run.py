@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
         return 2
     from ..overrides import default_out, describe  # noqa: PLC0415
     overrides = overrides_of(args)
-    sc = load(args.scenario, overrides, inputs=args.inputs)
+    sc = load(args.scenario, overrides, inputs=args.inputs, allow_large=args.allow_large)
     sc.real_time = args.real_time
     out, note = (args.out, "") if args.out else default_out(sc.name, overrides)
     try:

@@ -2,26 +2,63 @@
 from __future__ import annotations
 
 import argparse
+import copy
+from typing import TYPE_CHECKING
+
+from ...errors import ScenarioError
 from .common import add_scenario_options, load, overrides_of
+
+if TYPE_CHECKING:
+    from ...system.scenario import Scenario
+
+PROBED_COMBINATIONS = 64  # a larger sweep probes its first combinations only (each is a few milliseconds)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("validate", help="check a scenario file without running it (exit status 2 if invalid)",
                        description="Check keys, types, FMUs, variables, value ranges, connections (type and "
-                                   "unit) and step sizes. Prints what would run.")
+                                   "unit), step sizes, metrics and the estimated size; then instantiate and "
+                                   "initialize the FMUs with the scenario's parameters, so that their own "
+                                   "cross-parameter checks run too. Prints what would run.")
     p.add_argument("scenario", help="scenario file, or the name of a shipped one")
     add_scenario_options(p)
     p.set_defaults(func=run)
 
 
+def check_initialization(sc: "Scenario") -> None:
+    """Instantiate and initialize every FMU with the scenario's (each combination's) parameters; a failure
+    there (an FMU's cross-parameter check: crank range, bandwidth x Ts, ...) is a ScenarioError naming the
+    instance and quoting the FMU's logged reason. Failures later in a run are not the file's to answer for."""
+    from ...errors import SimulationError  # noqa: PLC0415
+    from ...master.run import run_scenario  # noqa: PLC0415
+
+    for label, combo in sc.combinations()[:PROBED_COMBINATIONS]:
+        probe = copy.copy(combo)
+        probe.stop_time, probe.real_time = probe.start_time + probe.step, None
+        try:
+            run_scenario(probe, log=lambda _msg: None, engine="python")
+        except SimulationError as exc:
+            if exc.partial is not None:  # it failed while stepping, after initialization succeeded
+                continue
+            reason = " | ".join(exc.log) or str(exc)
+            where = f"instances.{exc.instance}.parameters" if exc.instance else "instances"
+            combo_text = f" (sweep combination {label})" if label else ""
+            raise ScenarioError(sc.path, where, f"the FMU refuses these parameters in initialization"
+                                f"{combo_text}: {reason}") from None
+
+
 def run(args: argparse.Namespace) -> int:
     # Imported here, not at the top: `vsj-cosim --help` and `list` load no simulation code.
     from ...output import report  # noqa: PLC0415
-    sc = load(args.scenario, overrides_of(args))
+    from ...system.limits import count_combinations, estimate, size  # noqa: PLC0415
+    sc = load(args.scenario, overrides_of(args), allow_large=args.allow_large)
+    check_initialization(sc)
     for line in report.header(sc, len(sc.combinations())):
         print(line)
     print(f"  instances: {', '.join(f'{n} ({i.fmu.name})' for n, i in sc.instances.items())}")
     print(f"  connections: {len(sc.connections)}, recorded variables: {len(sc.record)}, "
           f"metrics: {len(sc.metrics)}, plots: {len(sc.plots)}")
+    est = estimate(sc, count_combinations(sc))
+    print(f"  estimated size: {size(est.memory(1))} of memory per run, {size(est.disk)} of results on disk")
     print(f"{sc.path}: valid")
     return 0
