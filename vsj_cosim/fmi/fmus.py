@@ -9,6 +9,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import zipfile
 from contextlib import redirect_stdout
 from pathlib import Path
 from typing import Callable
@@ -17,7 +18,7 @@ import fmpy
 from fmpy.model_description import ModelDescription
 
 from .. import fmubuild
-from ..errors import BuildFailed
+from ..errors import BuildFailed, ScenarioError
 from ..resources import cache_dir
 
 
@@ -120,7 +121,37 @@ def unzipped(fmu: Path) -> Path:
     return target
 
 
+# Archives (.fmu, .ssp) are checked before anything is extracted: a zip bomb declares its sizes in the
+# central directory, and zipfile never inflates a member past the size declared there.
+ARCHIVE_MAX_BYTES = 4 * 2 ** 30   # total uncompressed size
+ARCHIVE_MAX_MEMBERS = 20_000
+
+
+def check_archive(path: Path, max_bytes: int | None = None, max_members: int | None = None) -> None:
+    """ScenarioError (naming the file) for a zip that is not one, holds too many members or unpacks to
+    more than max_bytes, or has a member whose name leaves the folder it is extracted into."""
+    try:
+        with zipfile.ZipFile(path) as zf:
+            members = zf.infolist()
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise ScenarioError(path, "", f"not a readable zip archive: {exc}") from None
+    max_bytes = ARCHIVE_MAX_BYTES if max_bytes is None else max_bytes
+    max_members = ARCHIVE_MAX_MEMBERS if max_members is None else max_members
+    if len(members) > max_members:
+        raise ScenarioError(path, "", f"the archive holds {len(members)} files, more than the limit of {max_members}")
+    total = sum(m.file_size for m in members)
+    if total > max_bytes:
+        raise ScenarioError(path, "", f"the archive unpacks to {total / 2 ** 20:.0f} MiB, more than the limit of "
+                            f"{max_bytes / 2 ** 20:.0f} MiB")
+    for m in members:
+        name = m.filename.replace("\\", "/")
+        if name.startswith("/") or ".." in name.split("/") or "\0" in name:
+            raise ScenarioError(path, "", f"the archive member {m.filename!r} would leave the folder it is "
+                                "extracted into")
+
+
 def _extract_into(fmu: Path, cache: Path, target: Path) -> None:
+    check_archive(fmu)
     cache.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name[:16]}.", dir=cache))
     try:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import re
+import shutil
 import tempfile
 import zipfile
 from dataclasses import dataclass, field
@@ -221,18 +222,42 @@ def extract_dir(path: Path) -> Path:
     path = Path(path)
     if path.is_dir():
         return path.resolve()
+    from ..fmi.fmus import check_archive  # noqa: PLC0415
+    from ..resources import cache_dir  # noqa: PLC0415
+
     digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
-    target = Path(tempfile.gettempdir()) / "vsj-cosim-ssp" / digest
+    target = cache_dir("ssp") / digest  # private to the user: the packages' binaries are loaded from here
     if not (target / SSD_NAME).is_file():
-        target.parent.mkdir(parents=True, exist_ok=True)
+        check_archive(path)  # size and member names before anything is written
         tmp = Path(tempfile.mkdtemp(prefix=f".{digest}.", dir=target.parent))
-        with zipfile.ZipFile(path) as zf:
-            zf.extractall(tmp)
         try:
-            tmp.rename(target)
-        except OSError:  # another process extracted it first
-            pass
+            with zipfile.ZipFile(path) as zf:
+                zf.extractall(tmp)
+            try:
+                tmp.rename(target)
+            except OSError:
+                if not (target / SSD_NAME).is_file():  # not a lost race with another process: a real failure
+                    raise
+        finally:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
     return target
+
+
+def component_source(package: Path, root: Path, name: str, source: str) -> Path:
+    """The FMU a component's `source` names, which must be a file inside the package: no absolute path, no
+    `..`, no URI scheme, and no link that resolves outside it (its native code would be loaded)."""
+    where = f"ssd:Component '{name}'"
+    if "\0" in source or "://" in source or source.startswith(("/", "\\")) or re.match(r"^[A-Za-z]:", source):
+        raise ScenarioError(package, where, f"source {source!r} must be a relative path inside the package")
+    if ".." in re.split(r"[\\/]", source):
+        raise ScenarioError(package, where, f"source {source!r} leaves the package (..)")
+    fmu = (root / source).resolve()
+    if not fmu.is_relative_to(root.resolve()):
+        raise ScenarioError(package, where, f"source {source!r} resolves outside the package (a link to {fmu})")
+    if not fmu.is_file():
+        raise ScenarioError(package, where, f"source {source} is not in the package")
+    return fmu
 
 
 def load_ssp(path: Path, step: float | None = None, algorithm: str | None = None) -> "Scenario":
@@ -257,9 +282,7 @@ def load_ssp(path: Path, step: float | None = None, algorithm: str | None = None
         raise ScenarioError(path, "ssd:DefaultExperiment", "no stopTime attribute")
     instances = {}
     for name, comp in system.components.items():
-        fmu = (root / comp.source).resolve()
-        if not fmu.is_file():
-            raise ScenarioError(path, f"ssd:Component '{name}'", f"source {comp.source} is not in the package")
+        fmu = component_source(path, root, name, comp.source)
         params: dict[str, float | int | bool | str] = {}
         # libcosim applies the first bound set when none is named; do the same.
         for values in list(comp.parameter_sets.values())[:1]:
