@@ -10,7 +10,7 @@ from typing import Callable
 from ..output import plots, report
 from ..output.atomic import write_text
 from ..errors import SimulationError
-from ..master.run import Result, compiled_loop_available, run_scenario
+from ..master.run import Interrupted, Result, compiled_loop_available, run_scenario
 from ..study.metrics import MetricResult, evaluate_all
 from ..output.progress import Progress
 from ..output.resultset import ResultSet, safe_name, unique_names
@@ -113,11 +113,13 @@ def _progress_stream(quiet: bool):
 
 def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, extra: dict | None, quiet: bool) -> int:
     bar = Progress(f"running {sc.name}", stream=_progress_stream(quiet))
+    interrupted = False
     try:
         result = run_scenario(sc, progress=bar, engine=engine)
         error = ""
     except SimulationError as exc:
         result, error = exc.partial, str(exc)
+        interrupted = isinstance(exc, Interrupted)  # Ctrl-C while stepping: the rows so far are kept
     finally:
         bar.done()
     if result is None:
@@ -136,6 +138,10 @@ def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, extra: d
         for line in report.metrics_table(metrics):
             say(line)
     say(f"wrote {shown}/ (complete): {', '.join(names)}")
+    if interrupted:
+        print(f"vsj-cosim: {error}: the {len(result.time)} rows recorded until then are in "
+              f"{shown / 'results.csv'} (metrics.json says status \"interrupted\")", file=sys.stderr)
+        return 130
     if error:
         print(f"vsj-cosim: error: {error}", file=sys.stderr)
         print(f"  the {len(result.time)} rows recorded up to the failure are in {shown / 'results.csv'} "

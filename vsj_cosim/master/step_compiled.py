@@ -3,8 +3,13 @@ loaded, running it with progress reports from a helper thread, and moving its re
 count into the run's own."""
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import os
+import select
+import signal
 import threading
-from typing import Callable
+from typing import Callable, Iterator
 
 import numpy as np
 
@@ -68,6 +73,45 @@ class _ProgressWatcher(threading.Thread):
         self.join()
 
 
+@contextlib.contextmanager
+def sigint_to_flag() -> Iterator[ctypes.c_int | None]:
+    """While the compiled loop runs (it holds no GIL, so no Python handler can run), Ctrl-C sets a C int the
+    loop reads after every step: Python's C-level handler writes the signal number to the wakeup fd, a thread
+    reading it sets the int. Yields None (Ctrl-C as before) off the main thread or where SIGINT is not
+    Python's default (e.g. ignored in a sweep's worker)."""
+    if threading.current_thread() is not threading.main_thread() \
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield None
+        return
+    flag = ctypes.c_int(0)
+    r, w = os.pipe()
+    os.set_blocking(w, False)
+    done = threading.Event()
+
+    def forward() -> None:
+        while not done.is_set():
+            ready, _, _ = select.select([r], [], [], 0.05)
+            if ready and signal.SIGINT in os.read(r, 64):
+                flag.value = 1
+
+    def note(_sig, _frame) -> None:  # runs once the loop has returned: the flag already tells it
+        flag.value = 1
+
+    old_fd = signal.set_wakeup_fd(w, warn_on_full_buffer=False)
+    old_handler = signal.signal(signal.SIGINT, note)
+    thread = threading.Thread(target=forward, name="vsj-cosim-sigint", daemon=True)
+    thread.start()
+    try:
+        yield flag
+    finally:
+        signal.signal(signal.SIGINT, old_handler)
+        signal.set_wakeup_fd(old_fd)
+        done.set()
+        thread.join()
+        os.close(r)
+        os.close(w)
+
+
 def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
                  progress: Callable[[float], None] | None, log: FmuLog) -> LoopEnd:
     """Step in vsj_cosim.master.fastloop (same calls as vsj_cosim.master.step_python), copy its record into
@@ -83,10 +127,11 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     failure: list[StringFailure] = []
     hook = _string_hook(lay.strings, failure) if lay.strings is not None else None
     try:
-        res = run_plan([rt.slave for rt in seq], conns, range(len(seq)), algorithm=scenario.algorithm,
-                       start_time=scenario.start_time, step=scenario.step, n_steps=n_steps, record=rec, out=out,
-                       check_nonfinite=scenario.on_nonfinite == "stop", table=lay.table, table_values=lay.table_rows,
-                       hook=hook, real_time=scenario.real_time or 0.0)
+        with sigint_to_flag() as stop:
+            res = run_plan([rt.slave for rt in seq], conns, range(len(seq)), algorithm=scenario.algorithm,
+                           start_time=scenario.start_time, step=scenario.step, n_steps=n_steps, record=rec, out=out,
+                           check_nonfinite=scenario.on_nonfinite == "stop", table=lay.table,
+                           table_values=lay.table_rows, hook=hook, real_time=scenario.real_time or 0.0, stop=stop)
     except LoopError as err:
         _count_warnings(log, err.n_warnings)
         _copy_record(scenario, lay, err.values)
@@ -104,6 +149,8 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
         return LoopEnd(done, "terminated", seq[res.instance].name, res.at_time)
     if res.status == "nonfinite":
         return LoopEnd(done, "nonfinite", time=res.at_time, store_index=res.store_index)
+    if res.status == "interrupted":  # as the Python loop reports it: rows 0 .. done are complete
+        return LoopEnd(done, "interrupted", time=scenario.start_time + done * scenario.step)
     return LoopEnd(done, pacing=res.pacing)
 
 

@@ -29,8 +29,8 @@ class StepFailure(Exception):
 class LoopEnd:
     """How a stepping loop ended (both backends): `steps` done (rows 0..steps recorded), status
     "complete", "terminated" (instance = the one that asked, time = the step's start), "nonfinite"
-    (time = the row's time, store_index = the value's index in the Real store) or "interrupted" (Ctrl-C in
-    the Python loop; the compiled loop, which holds no GIL while it steps, sees it only when it returns)."""
+    (time = the row's time, store_index = the value's index in the Real store) or "interrupted" (Ctrl-C;
+    the compiled loop, which holds no GIL while it steps, reads a flag set by step_compiled.sigint_to_flag)."""
     steps: int
     status: str = "complete"
     instance: str = ""

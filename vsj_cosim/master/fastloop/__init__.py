@@ -29,12 +29,14 @@ Python API (what vsj_cosim.master.run calls):
         table=(), table_values=None,  # input-table columns (inst, vr, kind) and their (n_steps, m) values
         hook=None,               # hook(phase, position, row) -> 0: the caller's String exchange
         real_time=0.0,           # > 0: pace against the wall clock (result.pacing)
+        stop=None,               # a ctypes.c_int: set non-zero (from any thread) to end the run after the
+                                 #   current step (result.status "interrupted"; Ctrl-C, step_compiled.py)
     )
     result.time       # ndarray (n_steps + 1,): start_time + k * step
     result.values     # ndarray (n_steps + 1, len(record)): row 0 at start_time (before any step),
                       #   row k + 1 after step k; Integer/Boolean columns as 0/1 floats
     result.n_warnings # number of calls that returned fmi2Warning (the run goes on after those)
-    result.status     # "complete", "terminated" (an FMU asked to end the run) or "nonfinite"
+    result.status     # "complete", "terminated" (an FMU asked to end the run), "nonfinite" or "interrupted"
 
     On fmi2Discard / fmi2Error / fmi2Fatal from any call the run stops and LoopError is raised with
     .instance (slave index), .time (communication point), .function ("fmi2DoStep", "fmi2GetReal",
@@ -127,7 +129,8 @@ class _Plan(ctypes.Structure):
                 ("algorithm", ctypes.c_int), ("start_time", ctypes.c_double), ("step", ctypes.c_double),
                 ("n_steps", ctypes.c_long), ("n_record", ctypes.c_int), ("record", ctypes.POINTER(_Variable)),
                 ("check_nonfinite", ctypes.c_int), ("n_table", ctypes.c_int), ("table", ctypes.POINTER(_Variable)),
-                ("table_values", ctypes.POINTER(ctypes.c_double)), ("hook", _HOOK), ("real_time", ctypes.c_double)]
+                ("table_values", ctypes.POINTER(ctypes.c_double)), ("hook", _HOOK), ("real_time", ctypes.c_double),
+                ("stop", ctypes.POINTER(ctypes.c_int))]
 
 
 class _Outcome(ctypes.Structure):
@@ -203,7 +206,7 @@ def _fill_instance(entry: _Instance, slave, i: int, gets: set[int], sets: set[in
 def run_plan(slaves: Sequence, connections, order, *, algorithm: str = "gauss-seidel", start_time: float,
              step: float, n_steps: int, record, out: np.ndarray | None = None,
              check_nonfinite: bool = False, table=(), table_values: np.ndarray | None = None,
-             hook=None, real_time: float = 0.0) -> LoopResult:
+             hook=None, real_time: float = 0.0, stop: ctypes.c_int | None = None) -> LoopResult:
     """Step initialized fmpy FMU2Slave / FMU3Slave objects; see the module docstring for the full contract."""
     conns, order, alg, rec = check_arguments(len(slaves), connections, order, algorithm, step, n_steps, record)
     *_, tab = check_arguments(len(slaves), [], order, algorithm, step, n_steps, table)
@@ -228,7 +231,8 @@ def run_plan(slaves: Sequence, connections, order, *, algorithm: str = "gauss-se
     c_tab_values = table_values.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) if tab else None
     plan = _Plan(len(slaves), instances, len(conns), c_conns, len(order), c_order, alg, float(start_time),
                  float(step), int(n_steps), len(rec), c_rec, int(bool(check_nonfinite)), len(tab), c_tab, c_tab_values,
-                 _HOOK(hook) if hook is not None else _HOOK(), float(real_time or 0.0))
+                 _HOOK(hook) if hook is not None else _HOOK(), float(real_time or 0.0),
+                 ctypes.pointer(stop) if stop is not None else None)
     outcome = _Outcome()
     errbuf = ctypes.create_string_buffer(512)
     rc = load_library().fastloop_run(ctypes.byref(plan), values.ctypes.data, ctypes.byref(outcome), errbuf,
@@ -239,10 +243,11 @@ def run_plan(slaves: Sequence, connections, order, *, algorithm: str = "gauss-se
         done = int(outcome.steps_done)
         raise LoopError(outcome.instance, outcome.time, outcome.function.decode(), outcome.status, done,
                         _time_axis(start_time, step, done), values[: done + 1].copy(), outcome.n_warnings)
-    if rc in (2, 3):
+    if rc in (2, 3, 4):
         done = int(outcome.steps_done)
         return LoopResult(time=_time_axis(start_time, step, done), values=values[: done + 1],
-                          n_warnings=int(outcome.n_warnings), status="terminated" if rc == 2 else "nonfinite",
+                          n_warnings=int(outcome.n_warnings),
+                          status={2: "terminated", 3: "nonfinite", 4: "interrupted"}[rc],
                           instance=int(outcome.instance), at_time=float(outcome.time),
                           store_index=int(outcome.store_index))
     pacing = None

@@ -556,6 +556,7 @@ static int run_loop(Run *r, double *record)
             pace(r, wall0, t_next);
             r->out->wall = wall_now() - wall0;
         }
+        if (pl->stop && *pl->stop) return FASTLOOP_INTERRUPTED;
     }
     return FASTLOOP_OK;
 }

@@ -27,7 +27,7 @@
 #include "fmi2FunctionTypes.h"
 #include "fmi3FunctionTypes.h"
 
-#define FASTLOOP_ABI_VERSION 2
+#define FASTLOOP_ABI_VERSION 3
 
 /* Stores: one per exchanged base type. */
 enum { FASTLOOP_REAL = 0, FASTLOOP_INTEGER = 1, FASTLOOP_BOOLEAN = 2 };
@@ -42,7 +42,7 @@ enum { FASTLOOP_GAUSS_SEIDEL = 0, FASTLOOP_JACOBI = 1 };
 
 /* Return codes of fastloop_run. */
 enum {
-    FASTLOOP_OK = 0, FASTLOOP_FMU_FAILED = 1, FASTLOOP_TERMINATED = 2, FASTLOOP_NONFINITE = 3,
+    FASTLOOP_OK = 0, FASTLOOP_FMU_FAILED = 1, FASTLOOP_TERMINATED = 2, FASTLOOP_NONFINITE = 3, FASTLOOP_INTERRUPTED = 4,
     FASTLOOP_BAD_PLAN = -1, FASTLOOP_NO_MEMORY = -2
 };
 
@@ -100,6 +100,9 @@ typedef struct {
     /* Real-time pacing: > 0 waits after each step until the wall clock reaches (t - start_time) / real_time
      * from the start of the loop (1 = real time); 0 runs as fast as it can. */
     double real_time;
+    /* Ctrl-C: the caller sets *stop non-zero (from another thread: a signal arrives while this loop holds no
+     * GIL); the loop ends after the step it is in, its row recorded (FASTLOOP_INTERRUPTED). NULL: never. */
+    const volatile int *stop;
 } FastLoopPlan;
 
 typedef struct {
@@ -119,7 +122,7 @@ typedef struct {
  * Returns FASTLOOP_OK, FASTLOOP_FMU_FAILED (see outcome), FASTLOOP_TERMINATED (an FMU asked to end the run:
  * fmi2Discard with fmi2Terminated, or fmi3DoStep's terminateSimulation; that instance is fetched and the row
  * of the step recorded, steps_done includes it), FASTLOOP_NONFINITE (the row with the value is recorded),
- * or a negative code with errbuf set. */
+ * FASTLOOP_INTERRUPTED (*stop was set; rows 0..steps_done are recorded), or a negative code with errbuf set. */
 int fastloop_run(const FastLoopPlan *plan, double *record, FastLoopOutcome *outcome, char *errbuf, size_t errlen);
 
 int fastloop_abi_version(void);

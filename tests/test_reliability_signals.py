@@ -1,0 +1,45 @@
+"""Issue 14, defect 3 (remainder): Ctrl-C while a run steps keeps the rows so far, in either backend: the
+result set is written with status "interrupted" and the command exits 130. The compiled loop holds no GIL
+while it steps, so before the fix it lost every row (KeyboardInterrupt only once the loop had finished)."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from conftest import ROOT
+
+STOP = 40.0  # s of simulated time, paced at real time: the run would take 40 s
+
+
+def start(out: Path, engine: str) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.Popen([sys.executable, "-m", "vsj_cosim.cli", "run", "paper_sine", "--stop-time", str(STOP),
+                             "--real-time", "--no-plot", "-q", "--engine", engine, "--out", str(out)], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+@pytest.mark.parametrize("engine", ["c", "python"])
+def test_ctrl_c_while_stepping_keeps_the_rows(tmp_path, engine):
+    out = tmp_path / "out"
+    proc = start(out, engine)
+    time.sleep(5.0)  # start-up (about 2 s), then stepping in real time
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    _stdout, err = proc.communicate(timeout=30)
+    assert time.monotonic() - sent < 10, "the run went on after Ctrl-C"
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "interrupted" in err, err
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["status"] == "interrupted", metrics
+    rows = (out / "results.csv").read_text().splitlines()[1:]
+    assert 100 < len(rows) < STOP / 1e-3, len(rows)  # some seconds of rows, not the whole run
+    times = [float(r.split(",", 1)[0]) for r in rows]
+    assert times == sorted(times) and abs(times[1] - times[0] - 1e-3) < 1e-12
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no staging folder left
