@@ -1,52 +1,74 @@
 """`vsj-cosim run`: run a scenario (or its sweep) and write every output into one folder."""
 from __future__ import annotations
 
+import functools
 import json
 import re
 import sys
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
-from ..output import plots, report
+from ..output import report
 from ..output.atomic import write_text
 from ..errors import SimulationError
 from ..master.run import Result, compiled_loop_available, run_scenario
-from ..study.metrics import MetricResult, evaluate_all
 from ..output.progress import Progress
-from ..output.results import _clean, run_info, write_csv, write_metrics, write_resolved
+from ..output.results import _clean, run_info, write_metrics, write_resolved
+from ..output.writers import write_results
 from ..system.scenario import PlotSpec, Scenario
 from ..study.sweep_dask import run_sweep_anywhere
+
+if TYPE_CHECKING:
+    from ..study.metrics import MetricResult
 
 
 def say(msg: str = "") -> None:
     print(msg, flush=True)
 
 
-def write_run(out: Path, sc: Scenario, result: Result, metrics: list[MetricResult], make_plots: bool) -> list[str]:
+def write_run(out: Path, sc: Scenario, result: Result, metrics: list[MetricResult], make_plots: bool,
+              formats: tuple[str, ...] = ("csv",), quiet: bool = True) -> list[str]:
     """All outputs of one run into `out`; returns the file names written."""
     out.mkdir(parents=True, exist_ok=True)
-    write_csv(out / "results.csv", result)
+    with Progress(f"writing {out.name}", quiet=quiet) as bar:
+        names = write_results(out, result, list(formats), sc.name, progress=bar)
     write_metrics(out / "metrics.json", sc, result, metrics)
     write_resolved(out / "scenario.resolved.toml", sc)
-    names = ["results.csv", "metrics.json", "scenario.resolved.toml"]
+    names += ["metrics.json", "scenario.resolved.toml"]
     if make_plots and len(result.time):
-        names += write_plots(out, sc.plots, lambda spec, path: plots.plot_run(spec, result, sc.name, path))
+        from ..output import plots  # noqa: PLC0415 - matplotlib only when plotting
+
+        names += write_plots(out, sc.plots, lambda spec, path: plots.plot_run(spec, result, sc.name, path), quiet)
     remove_stale_plots(out, names)
     return names
 
 
-def write_plots(out: Path, specs: list[PlotSpec], draw: Callable[[PlotSpec, Path], None]) -> list[str]:
+def write_plots(out: Path, specs: list[PlotSpec], draw: Callable[[PlotSpec, Path], None],
+                quiet: bool = True) -> list[str]:
     """draw(spec, path) for every plot of the scenario, each under its own file name; returns the names."""
+    from ..output import plots  # noqa: PLC0415
+
     names = []
-    for i, spec in enumerate(specs):
-        names.append(plots.file_name(spec, i))
-        draw(spec, out / names[-1])
+    with Progress("plots", total=len(specs), unit="plot", quiet=quiet) as bar:
+        for i, spec in enumerate(specs):
+            names.append(plots.file_name(spec, i))
+            draw(spec, out / names[-1])
+            bar.advance()
     return names
 
 
-def metrics_of(sc: Scenario, result: Result) -> list[MetricResult]:
+def metrics_of(sc: Scenario, result: Result, quiet: bool = True) -> list[MetricResult]:
     """The scenario's metrics; none for a run that failed before its first step (one row)."""
-    return evaluate_all(sc.metrics, result) if len(result.time) > 1 else []
+    from ..study.metrics import evaluate_all  # noqa: PLC0415 - imported when a run has finished
+
+    if len(result.time) <= 1:
+        return []
+    with Progress("metrics", total=len(sc.metrics), unit="metric", quiet=quiet) as bar:
+        out = []
+        for spec in sc.metrics:
+            out += evaluate_all([spec], result)
+            bar.advance()
+        return out
 
 
 def remove_stale_plots(out: Path, written: list[str]) -> None:
@@ -76,9 +98,11 @@ ENGINE_TEXT = {"c": "c (compiled stepping loop, vsj_cosim.master.fastloop)", "py
 
 
 def execute(sc: Scenario, out: Path, make_plots: bool = True, jobs: int | None = None, engine: str = "c",
-            scheduler: str | None = None, ship_fmus: bool = False) -> int:
+            scheduler: str | None = None, ship_fmus: bool = False, formats: tuple[str, ...] = ("csv",),
+            quiet: bool = False) -> int:
     """Run the scenario (a sweep: every combination, on this machine's cores or on the Dask scheduler
-    at `scheduler`) and write every output under `out`; returns the exit status."""
+    at `scheduler`) and write every output under `out`; returns the exit status. formats: the results
+    files (vsj_cosim.output.writers); quiet: no progress bars."""
     combos = sc.combinations()
     for line in report.header(sc, len(combos)):
         say(line)
@@ -88,15 +112,16 @@ def execute(sc: Scenario, out: Path, make_plots: bool = True, jobs: int | None =
     if len(combos) == 1:
         if scheduler:
             say("  note: --scheduler applies to sweeps; this single run runs here")
-        return _single(sc, out, make_plots, engine)
+        return _single(sc, out, make_plots, engine, formats, quiet)
     where = f"Dask scheduler {scheduler}" + (" (FMUs shipped)" if ship_fmus else "") if scheduler else \
         f"local worker processes ({jobs or 'one per core'})"
     say(f"  sweep runs on: {where}")
-    return _sweep(sc, combos, out, make_plots, jobs, engine, scheduler, ship_fmus)
+    return _sweep(sc, combos, out, make_plots, jobs, engine, scheduler, ship_fmus, formats, quiet)
 
 
-def _single(sc: Scenario, out: Path, make_plots: bool, engine: str) -> int:
-    bar = Progress(f"running {sc.name}")
+def _single(sc: Scenario, out: Path, make_plots: bool, engine: str, formats: tuple[str, ...] = ("csv",),
+            quiet: bool = False) -> int:
+    bar = Progress(f"stepping {sc.name}", quiet=quiet)
     try:
         result = run_scenario(sc, progress=bar, engine=engine)
         error = ""
@@ -108,8 +133,8 @@ def _single(sc: Scenario, out: Path, make_plots: bool, engine: str) -> int:
         print(f"vsj-cosim: error: {error}", file=sys.stderr)
         print("  nothing was recorded (the failure happened before the first sample)", file=sys.stderr)
         return 1
-    metrics = metrics_of(sc, result)
-    names = write_run(out, sc, result, metrics, make_plots)
+    metrics = metrics_of(sc, result, quiet)
+    names = write_run(out, sc, result, metrics, make_plots, formats, quiet)
     say(f"  run: {result.steps} steps in {result.wall_time:.2f} s wall time ({result.engine} loop)"
         + (f", {result.warnings} FMU warning(s)" if result.warnings else ""))
     if metrics:
@@ -125,22 +150,35 @@ def _single(sc: Scenario, out: Path, make_plots: bool, engine: str) -> int:
     return 0
 
 
+def finish_combination(out: Path, folders: list[str], make_plots: bool, formats: tuple[str, ...], index: int,
+                       label: str, combo: Scenario, result: Result | None, error: str):
+    """A sweep worker's last step for one combination: its sub-folder's files written where it ran;
+    returns (metrics, the result reduced to the plotted series) or None when nothing was recorded."""
+    if result is None:
+        return None
+    metrics = metrics_of(combo, result)
+    write_run(out / folders[index], combo, result, metrics, make_plots, formats)
+    plotted = {ref for spec in combo.plots for ref in spec.series} if make_plots else set()
+    result.values = {k: v for k, v in result.values.items() if k in plotted}
+    result.units = {k: v for k, v in result.units.items() if k in plotted}
+    return metrics, result
+
+
 def _sweep(sc: Scenario, combos, out: Path, make_plots: bool, jobs: int | None, engine: str,
-           scheduler: str | None, ship_fmus: bool) -> int:
-    bar = Progress(f"sweep {sc.name}", delay=0.0)
-    results = run_sweep_anywhere(combos, scheduler=scheduler, jobs=jobs, engine=engine, ship_fmus=ship_fmus,
-                                 progress=lambda done, n, label: bar(done / n, f"{done}/{n} ({label})"))
-    bar.done()
-    rows, runs, failed = [], [], 0
+           scheduler: str | None, ship_fmus: bool, formats: tuple[str, ...] = ("csv",), quiet: bool = False) -> int:
     folders = unique_folders([label for label, _sc in combos])
-    for (label, combo), (_l, result, error), folder in zip(combos, results, folders):
-        sub = out / folder
-        if result is None:
+    with Progress(f"sweep {sc.name}", total=len(combos), unit="run", quiet=quiet, delay=0.0) as bar:
+        results = run_sweep_anywhere(combos, scheduler=scheduler, jobs=jobs, engine=engine, ship_fmus=ship_fmus,
+                                     progress=lambda done, n, label: bar.advance(detail=label),
+                                     finish=functools.partial(finish_combination, out, folders, make_plots,
+                                                              formats))
+    rows, runs, failed = [], [], 0
+    for (label, _combo), (_l, finished, error) in zip(combos, results):
+        if finished is None:
             rows.append((label, [], error))
             failed += 1
             continue
-        metrics = metrics_of(combo, result)
-        write_run(sub, combo, result, metrics, make_plots)
+        metrics, result = finished
         rows.append((label, metrics, error))
         runs.append((label, result))
         failed += bool(error)
@@ -156,7 +194,9 @@ def _sweep(sc: Scenario, combos, out: Path, make_plots: bool, jobs: int | None, 
     names = ["summary.json", "summary.txt", "scenario.resolved.toml"]
     if make_plots and runs:
         drawn = [r for r in runs if len(r[1].time)]
-        names += write_plots(out, sc.plots, lambda spec, path: plots.plot_sweep(spec, drawn, sc.name, path))
+        from ..output import plots  # noqa: PLC0415
+
+        names += write_plots(out, sc.plots, lambda spec, path: plots.plot_sweep(spec, drawn, sc.name, path), quiet)
     remove_stale_plots(out, names)
     say("metrics per combination:")
     for line in report.sweep_table(rows):

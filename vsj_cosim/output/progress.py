@@ -1,43 +1,64 @@
-"""Plain stderr progress: a bar redrawn in place on a terminal, a few lines otherwise; silent on short runs."""
+"""Progress of the long phases of a command (building, stepping, writing, metrics, plots, a sweep's
+post-processing) on stderr, drawn by tqdm: a bar with the rate and the time left, redrawn in place.
+
+It appears only for a phase still running after DELAY seconds, only when stderr is a terminal (a log
+file or a pipe gets none), and never with quiet=True (`--quiet`). tqdm earns its place over the
+hand-written bar it replaced: terminal width, rate and ETA smoothing, redraw throttling and safe
+updates from the compiled loop's watcher thread come with it, for one small pure-Python package.
+"""
 from __future__ import annotations
 
 import sys
-import time
+from typing import IO
+
+DELAY = 1.0  # s: shorter phases show nothing
 
 
 class Progress:
-    def __init__(self, label: str, stream=None, delay: float = 0.5):
-        self.label = label
-        self.stream = stream or sys.stderr
-        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
-        self.start = time.perf_counter()
-        self.delay = delay          # nothing is shown for runs shorter than this
-        self.last_draw = 0.0
-        self.last_quarter = 0
-        self.shown = False
+    """One phase: `bar(fraction)` sets how far it is (0..1, e.g. run_scenario's progress callback),
+    `bar.advance(n)` counts n more of `total` items; `done()` (or leaving a with-block) ends it."""
+
+    def __init__(self, label: str, total: int | None = None, unit: str = "", quiet: bool = False,
+                 stream: IO | None = None, delay: float = DELAY):
+        stream = stream or sys.stderr
+        self.total = total
+        self.bar = None
+        if quiet or not (hasattr(stream, "isatty") and stream.isatty()):
+            return
+        from tqdm import tqdm  # noqa: PLC0415 - only when a terminal will show it
+
+        if total is None:  # a fraction: shown as a percentage
+            self.bar = tqdm(total=100.0, desc=label, file=stream, delay=delay, leave=False, unit="%",
+                            bar_format="{desc}: {percentage:3.0f}%|{bar}| [{elapsed}<{remaining}]")
+        else:
+            self.bar = tqdm(total=total, desc=label, file=stream, delay=delay, leave=False, unit=unit or "it")
+
+    @property
+    def shown(self) -> bool:
+        return self.bar is not None
 
     def __call__(self, fraction: float, detail: str = "") -> None:
-        now = time.perf_counter()
-        if now - self.start < self.delay:
+        if self.bar is None:
             return
-        if self.tty:
-            if now - self.last_draw < 0.1 and fraction < 1.0:
-                return
-            self.last_draw = now
-            n = int(30 * fraction)
-            eta = (now - self.start) * (1 - fraction) / fraction if fraction > 0 else 0.0
-            self.stream.write(f"\r{self.label} [{'#' * n}{'.' * (30 - n)}] {100 * fraction:5.1f} % "
-                              f"{detail} eta {eta:.0f} s ")
-            self.stream.flush()
-            self.shown = True
-        else:
-            quarter = int(4 * fraction)
-            if quarter > self.last_quarter:
-                self.last_quarter = quarter
-                self.stream.write(f"{self.label}: {100 * fraction:.0f} % {detail}\n")
-                self.stream.flush()
+        target = max(0.0, min(fraction, 1.0)) * (100.0 if self.total is None else self.total)
+        if detail:
+            self.bar.set_postfix_str(detail, refresh=False)
+        self.bar.update(target - self.bar.n)
+
+    def advance(self, n: int = 1, detail: str = "") -> None:
+        if self.bar is None:
+            return
+        if detail:
+            self.bar.set_postfix_str(detail, refresh=False)
+        self.bar.update(n)
 
     def done(self) -> None:
-        if self.tty and self.shown:
-            self.stream.write("\n")
-            self.stream.flush()
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        self.done()

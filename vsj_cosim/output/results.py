@@ -1,47 +1,28 @@
-"""Writing a run's outputs: results.csv (units in the header), metrics.json, scenario.resolved.toml.
+"""Writing a run's metrics.json and scenario.resolved.toml (results.csv: vsj_cosim.output.csv_writer,
+results.mat: .mat_writer, results.parquet: .parquet_writer; read_csv and write_csv are re-exported here).
 
 Every file is written atomically (temporary file + rename), so a failed or interrupted run never leaves
-a half-written file under a final name.
+a half-written file under a final name. The resolved scenario is written by tomli-w: the standard
+library reads TOML but does not write it.
 """
 from __future__ import annotations
 
-import io
 import json
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
+import tomli_w
 
-from . import tomlwrite
 from .atomic import write_text
-from ..master.run import Result
-from ..study.metrics import MetricResult
-from ..system.scenario import Scenario
+from .csv_writer import read_csv, write_csv
 
+if TYPE_CHECKING:
+    from ..master.run import Result
+    from ..study.metrics import MetricResult
+    from ..system.scenario import Scenario
 
-def write_csv(path: Path, result: Result) -> None:
-    names = list(result.values)
-    header = ["time [s]"] + [f"{n} [{result.units.get(n) or '-'}]" for n in names]
-    cols = [result.time] + [np.asarray(result.values[n], dtype=float) for n in names]
-    table = np.column_stack(cols) if len(result.time) else np.zeros((0, len(cols)))
-    buf = io.StringIO()
-    buf.write(",".join(header) + "\n")
-    np.savetxt(buf, table, delimiter=",", fmt="%.12g")
-    write_text(path, buf.getvalue())
-
-
-def read_csv(path: Path) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, str]]:
-    """Inverse of write_csv: (time, values, units), as the tests read a run back."""
-    lines = Path(path).read_text().splitlines()
-    header = lines[0].split(",")
-    data = np.loadtxt(lines[1:], delimiter=",", ndmin=2) if len(lines) > 1 else np.zeros((0, len(header)))
-    values, units = {}, {}
-    for j, h in enumerate(header[1:], start=1):
-        name, _, unit = h.rpartition(" [")
-        values[name] = data[:, j]
-        unit = unit.rstrip("]")
-        units[name] = "" if unit == "-" else unit
-    return data[:, 0], values, units
+__all__ = ["read_csv", "resolved_dict", "run_info", "write_csv", "write_metrics", "write_resolved"]
 
 
 def _clean(obj):
@@ -105,4 +86,13 @@ def resolved_dict(sc: Scenario) -> dict:
 
 def write_resolved(path: Path, sc: Scenario) -> None:
     text = f"# Resolved from {sc.path}: the scenario exactly as run (vsj-cosim validate/run accept it).\n"
-    write_text(path, text + tomlwrite.dumps(resolved_dict(sc)))
+    write_text(path, text + tomli_w.dumps(_toml_safe(resolved_dict(sc))))
+
+
+def _toml_safe(obj):
+    """tomli-w writes lists, dicts and scalars; tuples (e.g. a sweep's values) become lists."""
+    if isinstance(obj, dict):
+        return {k: _toml_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_toml_safe(v) for v in obj]
+    return obj

@@ -123,13 +123,19 @@ def _safe(label: str) -> str:
 
 def run_sweep_anywhere(combos: list[tuple[str, Scenario]], scheduler=None, jobs: int | None = None,
                        progress: Callable[[int, int, str], None] | None = None, ship_fmus: bool = False,
-                       engine: str = "c") -> list[Outcome]:
-    """This machine's cores (vsj_cosim.study.sweep.run_sweep) unless a Dask scheduler is given."""
+                       engine: str = "c", finish: Callable | None = None) -> list[Outcome]:
+    """This machine's cores (vsj_cosim.study.sweep.run_sweep) unless a Dask scheduler is given.
+    finish(index, label, scenario, result, error): see run_sweep; on this machine the workers call it,
+    with Dask this process does, as each result arrives (the workers may not see this file system)."""
     if scheduler is None:
         from .sweep import run_sweep  # noqa: PLC0415
 
-        return run_sweep(combos, jobs=jobs, progress=progress, engine=engine)
-    return run_sweep_dask(combos, scheduler, ship_fmus=ship_fmus, progress=progress, engine=engine)
+        return run_sweep(combos, jobs=jobs, progress=progress, engine=engine, finish=finish)
+    if finish is None:
+        return run_sweep_dask(combos, scheduler, ship_fmus=ship_fmus, progress=progress, engine=engine)
+    out = run_sweep_dask(combos, scheduler, ship_fmus=ship_fmus, progress=progress, engine=engine)
+    return [(label, finish(i, label, sc, result, error), error)
+            for i, ((label, result, error), (_l, sc)) in enumerate(zip(out, combos))]
 
 
 def seed_combinations(scenario: Scenario, seeds: Iterable[int], parameter: str = "dist.seed"

@@ -26,8 +26,9 @@ def locate(text: str) -> Path:
     return shipped if shipped.is_file() else p
 
 
-def load(text: str, overrides: list[str] | None = None) -> Scenario:
+def load(text: str, overrides: list[str] | None = None, quiet: bool = False) -> Scenario:
     from ...fmi import fmus  # noqa: PLC0415 - imported on use: `vsj-cosim --help` and `list` stay light
+    from ...output.progress import Progress  # noqa: PLC0415
     from ...system.scenario import load_scenario, override_scenario, own_fmus_of  # noqa: PLC0415
 
     path = locate(text)
@@ -42,7 +43,9 @@ def load(text: str, overrides: list[str] | None = None) -> Scenario:
         if not path.is_file():
             raise ScenarioError(path, "", "no such SSP file")
         return override_scenario(ssp.load_ssp(path.resolve()), overrides)
-    fmus.ensure_built(own_fmus_of(path))  # the explicit, incremental build step: loading never builds
+    names = sorted(set(own_fmus_of(path)))
+    with Progress("building FMUs", total=len(names), unit="FMU", quiet=quiet) as bar:
+        fmus.ensure_built(names, log=lambda _msg: bar.advance())  # the explicit step: loading never builds
     return load_scenario(path, overrides)
 
 
@@ -52,6 +55,8 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--stop-time", type=float, metavar="T", help="override experiment.stop_time [s]")
     p.add_argument("--step", type=float, metavar="H", help="override the communication step experiment.step [s]")
     p.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], help="override experiment.algorithm")
+    p.add_argument("--quiet", "-q", action="store_true",
+                   help="no progress bars and no NOTE paragraphs (results, metrics and errors are still printed)")
 
 
 def overrides_of(args: argparse.Namespace) -> list[str]:

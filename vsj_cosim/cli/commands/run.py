@@ -18,6 +18,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/<scenario name>/)")
     add_scenario_options(p)
     p.add_argument("--no-plot", action="store_true", help="do not write PNG plots")
+    p.add_argument("--format", dest="formats", action="append", metavar="FORMAT",
+                   help="results file format: csv (default; every double exact), mat (MATLAB/Simulink, via "
+                        "scipy), parquet (needs pyarrow: pip install 'vsj-cosim[parquet]'); several allowed: "
+                        "--format csv,mat or --format csv --format mat")
     p.add_argument("--jobs", type=int, metavar="N", help="parallel workers for a sweep (default: all cores)")
     p.add_argument("--engine", choices=BACKENDS, default="c",
                    help="stepping loop: c = compiled (default; falls back to python, with a notice, if it cannot "
@@ -41,11 +45,19 @@ def run(args: argparse.Namespace) -> int:
     if args.ship_fmus and not args.scheduler:
         print("vsj-cosim: error: --ship-fmus needs --scheduler ADDRESS", file=sys.stderr)
         return 2
-    sc = load(args.scenario, overrides_of(args))
+    from ...output.writers import check_available, parse_formats  # noqa: PLC0415
+    try:
+        formats = parse_formats(args.formats)
+        check_available(formats)  # before the run, not after it
+    except (ValueError, ImportError) as exc:
+        print(f"vsj-cosim: error: {exc}", file=sys.stderr)
+        return 2
+    sc = load(args.scenario, overrides_of(args), quiet=args.quiet)
     out = args.out or Path("results") / sc.name
     try:
         return execute(sc, out, make_plots=not args.no_plot, jobs=args.jobs, engine=args.engine,
-                       scheduler=args.scheduler, ship_fmus=args.ship_fmus)
+                       scheduler=args.scheduler, ship_fmus=args.ship_fmus, formats=tuple(formats),
+                       quiet=args.quiet)
     except (DaskNotInstalled, SchedulerUnreachable) as exc:
         print(f"vsj-cosim: error: --scheduler: {exc}", file=sys.stderr)
         return 2
