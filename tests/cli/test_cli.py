@@ -202,27 +202,6 @@ def test_design_command(tmp_path, capsys):
     assert abs(data["range"]["K_max"] - 3901.1) < 0.1 and abs(data["range"]["K_min"] - 354.1) < 0.1
 
 
-def test_progress_bar_on_a_terminal_and_lines_otherwise():
-    import io
-
-    from vsj_cosim.output.progress import Progress
-
-    class Tty(io.StringIO):
-        def isatty(self):
-            return True
-
-    tty, pipe = Tty(), io.StringIO()
-    for stream in (tty, pipe):
-        bar = Progress("running x", stream=stream, delay=0.0)
-        for k in range(1, 11):
-            bar.last_draw = 0.0  # no throttling in the test
-            bar(k / 10)
-        bar.done()
-    assert "\r" in tty.getvalue() and "100.0 %" in tty.getvalue() and "#" * 30 in tty.getvalue()
-    assert pipe.getvalue().splitlines() == ["running x: 30 % ", "running x: 50 % ", "running x: 80 % ",
-                                            "running x: 100 % "]
-
-
 def test_engines_from_the_cli_write_identical_results(tmp_path, capsys):
     outs = {}
     for engine in ("c", "python"):

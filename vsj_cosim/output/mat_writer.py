@@ -13,6 +13,7 @@ before it; an instance whose name clashes with one of the variables above gets a
 """
 from __future__ import annotations
 
+import io
 import keyword
 import re
 from pathlib import Path
@@ -79,9 +80,18 @@ def variables(result: Result) -> dict:
             "columns": cells, "column_units": unit_cells}
 
 
+HEADER_TEXT = 116  # bytes of descriptive text at the start of a MAT 5 file
+
+
 def write_mat(path: Path, result: Result) -> None:
+    """Write results.mat atomically. scipy puts the creation time into the file's descriptive header;
+    it is replaced by a fixed text, so the same run always gives the same bytes (as results.csv)."""
     from scipy.io import savemat  # noqa: PLC0415 - only when MAT output is asked for
 
+    buf = io.BytesIO()
+    savemat(buf, variables(result), format="5", oned_as="column", do_compression=False, long_field_names=True)
+    data = buf.getbuffer()
+    header = "MATLAB 5.0 MAT-file, Platform: posix, written by vsj-cosim".ljust(HEADER_TEXT).encode("ascii")
     with atomic_open(path, "wb") as fh:
-        savemat(fh, variables(result), format="5", oned_as="column", do_compression=False,
-                long_field_names=True)
+        fh.write(header)
+        fh.write(data[HEADER_TEXT:])

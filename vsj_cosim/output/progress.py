@@ -19,7 +19,7 @@ class Progress:
     `bar.advance(n)` counts n more of `total` items; `done()` (or leaving a with-block) ends it."""
 
     def __init__(self, label: str, total: int | None = None, unit: str = "", quiet: bool = False,
-                 stream: IO | None = None, delay: float = DELAY):
+                 stream: IO | None = None, delay: float = DELAY, mininterval: float = 0.1):
         stream = stream or sys.stderr
         self.total = total
         self.bar = None
@@ -29,9 +29,10 @@ class Progress:
 
         if total is None:  # a fraction: shown as a percentage
             self.bar = tqdm(total=100.0, desc=label, file=stream, delay=delay, leave=False, unit="%",
-                            bar_format="{desc}: {percentage:3.0f}%|{bar}| [{elapsed}<{remaining}]")
+                            mininterval=mininterval, bar_format="{desc}: {percentage:3.0f}%|{bar}| [{elapsed}<{remaining}]")
         else:
-            self.bar = tqdm(total=total, desc=label, file=stream, delay=delay, leave=False, unit=unit or "it")
+            self.bar = tqdm(total=total, desc=label, file=stream, delay=delay, leave=False, unit=unit or "it",
+                            mininterval=mininterval)
 
     @property
     def shown(self) -> bool:

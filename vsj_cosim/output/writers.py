@@ -16,7 +16,7 @@ FORMATS = {"csv": "results.csv", "mat": "results.mat", "parquet": "results.parqu
 
 
 def parse_formats(values: list[str] | None) -> list[str]:
-    """`--format csv --format mat` or `--format csv,mat` -> ["csv", "mat"] (order kept, no repeats).
+    """`--format mat --format csv` or `--format mat,csv` -> ["csv", "mat"] (in FORMATS' order, once each).
     Raises ValueError naming an unknown format."""
     out: list[str] = []
     for value in values or ["csv"]:
@@ -26,7 +26,7 @@ def parse_formats(values: list[str] | None) -> list[str]:
                                  "--format csv,mat)")
             if name not in out:
                 out.append(name)
-    return out
+    return [name for name in FORMATS if name in out]
 
 
 def check_available(formats: list[str]) -> None:

@@ -80,4 +80,5 @@ def why_not() -> str:
 def format_double(lib: ctypes.CDLL, value: float) -> str:
     """One value through the C formatter (for the tests, which compare it with repr)."""
     buf = ctypes.create_string_buffer(MAX_FIELD + 1)
-    return buf.raw[: lib.csvfmt_double(value, buf)].decode("ascii")
+    n = lib.csvfmt_double(value, buf)
+    return buf.raw[:n].decode("ascii")
