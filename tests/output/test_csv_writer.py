@@ -106,3 +106,37 @@ def test_a_run_reads_back_as_recorded(tmp_path):
     for name, recorded in result.values.items():
         assert same_bits(values[name], recorded), name
     assert any(len(field) > 14 for field in (tmp_path / "results.csv").read_text().splitlines()[5].split(","))
+
+
+def test_streamed_while_stepping_equals_written_after(tmp_path, monkeypatch):
+    from vsj_cosim.master import step_compiled
+    from vsj_cosim.output.csv_writer import StreamingCsv
+
+    monkeypatch.setattr(step_compiled, "PROGRESS_INTERVAL", 0.002)
+    sc = load_scenario(ROOT / "scenarios" / "paper_sine.toml", ["experiment.step=1e-4"])
+    stream = StreamingCsv(tmp_path / "streamed.csv", list(sc.record), {r: sc.unit(r) for r in sc.record},
+                          sc.start_time, sc.step)
+    result = run_scenario(sc, log=lambda _m: None, stream=stream.feed)
+    assert stream.rows > 0  # some rows were written while stepping
+    assert any(v.dtype == bool for v in result.values.values())  # Boolean columns: same digits as doubles
+    stream.finish(result)
+    write_csv(tmp_path / "after.csv", result)
+    assert (tmp_path / "streamed.csv").read_bytes() == (tmp_path / "after.csv").read_bytes()
+
+
+def test_a_stream_that_disagrees_with_the_result_is_rewritten_and_an_abandoned_one_leaves_nothing(tmp_path):
+    from vsj_cosim.output.csv_writer import StreamingCsv
+
+    result = table(3_000)
+    names = list(result.values)
+    record = np.column_stack([np.asarray(v, dtype=np.float64) for v in result.values.values()])
+    record[5, 0] += 1.0  # not what the run recorded
+    stream = StreamingCsv(tmp_path / "r.csv", names, result.units, 0.0, 1e-4)
+    stream.feed(record, 1_000)
+    stream.finish(result)
+    write_csv(tmp_path / "direct.csv", result)
+    assert (tmp_path / "r.csv").read_bytes() == (tmp_path / "direct.csv").read_bytes()
+    stream = StreamingCsv(tmp_path / "gone.csv", names, result.units, 0.0, 1e-4)
+    stream.feed(record, 10)
+    stream.abort()
+    assert not (tmp_path / "gone.csv").exists() and not list(tmp_path.glob(".gone.csv*"))

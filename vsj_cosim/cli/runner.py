@@ -27,11 +27,12 @@ def say(msg: str = "") -> None:
 
 
 def write_run(out: Path, sc: Scenario, result: Result, metrics: list[MetricResult], make_plots: bool,
-              formats: tuple[str, ...] = ("csv",), quiet: bool = True) -> list[str]:
-    """All outputs of one run into `out`; returns the file names written."""
+              formats: tuple[str, ...] = ("csv",), quiet: bool = True, csv_stream=None) -> list[str]:
+    """All outputs of one run into `out`; returns the file names written. csv_stream: results.csv as
+    written during the run (output.csv_writer.StreamingCsv), finished here."""
     out.mkdir(parents=True, exist_ok=True)
     with Progress(f"writing {out.name}", quiet=quiet) as bar:
-        names = write_results(out, result, list(formats), sc.name, progress=bar)
+        names = write_results(out, result, list(formats), sc.name, progress=bar, csv_stream=csv_stream)
     write_metrics(out / "metrics.json", sc, result, metrics)
     write_resolved(out / "scenario.resolved.toml", sc)
     names += ["metrics.json", "scenario.resolved.toml"]
@@ -119,22 +120,38 @@ def execute(sc: Scenario, out: Path, make_plots: bool = True, jobs: int | None =
     return _sweep(sc, combos, out, make_plots, jobs, engine, scheduler, ship_fmus, formats, quiet)
 
 
+def _csv_stream(out: Path, sc: Scenario):
+    """results.csv written from the compiled loop's record while it steps (on the second core)."""
+    from ..output.csv_writer import StreamingCsv  # noqa: PLC0415
+
+    out.mkdir(parents=True, exist_ok=True)
+    return StreamingCsv(out / "results.csv", list(sc.record), {r: sc.unit(r) for r in sc.record},
+                        sc.start_time, sc.step)
+
+
 def _single(sc: Scenario, out: Path, make_plots: bool, engine: str, formats: tuple[str, ...] = ("csv",),
             quiet: bool = False) -> int:
     bar = Progress(f"stepping {sc.name}", quiet=quiet)
+    stream = _csv_stream(out, sc) if "csv" in formats and engine == "c" else None
     try:
-        result = run_scenario(sc, progress=bar, engine=engine)
+        result = run_scenario(sc, progress=bar, engine=engine, stream=stream.feed if stream else None)
         error = ""
     except SimulationError as exc:
         result, error = exc.partial, str(exc)
+    except BaseException:
+        if stream is not None:
+            stream.abort()
+        raise
     finally:
         bar.done()
+    if result is None and stream is not None:
+        stream.abort()
     if result is None:
         print(f"vsj-cosim: error: {error}", file=sys.stderr)
         print("  nothing was recorded (the failure happened before the first sample)", file=sys.stderr)
         return 1
     metrics = metrics_of(sc, result, quiet)
-    names = write_run(out, sc, result, metrics, make_plots, formats, quiet)
+    names = write_run(out, sc, result, metrics, make_plots, formats, quiet, csv_stream=stream)
     say(f"  run: {result.steps} steps in {result.wall_time:.2f} s wall time ({result.engine} loop)"
         + (f", {result.warnings} FMU warning(s)" if result.warnings else ""))
     if metrics:

@@ -129,12 +129,15 @@ def _fetch(messages: FmuLog, rt: LoadedInstance, t: float) -> None:
 
 
 def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = None,
-                 log: Callable[[str], None] | None = None, engine: str = "c") -> Result:
+                 log: Callable[[str], None] | None = None, engine: str = "c",
+                 stream: Callable[[np.ndarray, int], None] | None = None) -> Result:
     """Run one scenario (no sweep). Raises SimulationError, whose .partial holds the rows recorded so far.
 
     engine: "c" steps in the compiled loop (falls back to "python", with a one-line notice through
     `log`, if it cannot be compiled), "python" in the pure-Python loop. progress(fraction) is called
-    during the run and with 1.0 at its end (from a helper thread while the compiled loop runs)."""
+    during the run and with 1.0 at its end (from a helper thread while the compiled loop runs).
+    stream(record, n): the compiled loop's rows while it steps (vsj_cosim.master.step_compiled); the
+    Python loop does not call it."""
     if engine not in BACKENDS:
         raise ValueError(f"engine {engine!r} must be one of {', '.join(BACKENDS)}")
     log = log or (lambda msg: print(msg, file=sys.stderr))
@@ -164,8 +167,10 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
         k_done = 0
         loop_start = _time.perf_counter()
         try:
-            loop = run_compiled if engine == "c" else run_python
-            k_done = loop(scenario, runtimes, lay, progress, messages)
+            if engine == "c":
+                k_done = run_compiled(scenario, runtimes, lay, progress, messages, stream)
+            else:
+                k_done = run_python(scenario, runtimes, lay, progress, messages)
         except StepFailure as f:
             k_done = f.k - 1
             raise messages.failure(f.inst, f.function, f.time, f.status) from None

@@ -35,6 +35,34 @@ def compiled_loop_available(log: Callable[[str], None] | None = None) -> bool:
     return _COMPILED[0] is None
 
 
+# Fill of a record array that is read while the compiled loop writes it: a NaN with a payload that no
+# arithmetic produces (computations give the quiet NaN 0x7ff8...), so a written NaN is never taken for it.
+UNWRITTEN_BITS = np.uint64(0x7FF4_5653_4A00_0001)
+
+
+def unwritten(shape: tuple[int, int]) -> np.ndarray:
+    out = np.empty(shape, dtype=np.float64)
+    out.view(np.uint64).fill(UNWRITTEN_BITS)  # through the integer view: a float fill could quiet the NaN
+    return out
+
+
+def rows_complete(values: np.ndarray) -> int:
+    """Leading rows of an unwritten() record array that the compiled loop has finished writing: those
+    before the first row whose last column is still unwritten, less one (the loop writes a row's
+    values in one go between FMU calls, not necessarily in column order)."""
+    if values.shape[1] == 0:
+        return 0
+    last = values[:, -1].view(np.uint64)
+    lo, hi = 0, len(last)
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if last[mid] == UNWRITTEN_BITS:
+            hi = mid
+        else:
+            lo = mid + 1
+    return max(lo - 1, 0)
+
+
 def rows_written(values: np.ndarray) -> int:
     """Leading rows of a NaN-prefilled record array that the compiled loop has written (it writes row
     after row). A row counts as written when any of its values is not NaN; used for progress only."""
@@ -49,17 +77,22 @@ def rows_written(values: np.ndarray) -> int:
 
 
 class _ProgressWatcher(threading.Thread):
-    """Reports progress while the compiled loop, which releases the GIL, writes the record array."""
+    """Reports progress while the compiled loop, which releases the GIL, writes the record array, and
+    hands the rows written so far to `stream` (e.g. results.csv written while stepping, on another core)."""
 
-    def __init__(self, values: np.ndarray, n_steps: int, progress: Callable[[float], None]):
+    def __init__(self, values: np.ndarray, n_steps: int, progress: Callable[[float], None] | None,
+                 stream: Callable[[np.ndarray, int], None] | None = None):
         super().__init__(name="vsj-cosim-progress", daemon=True)
-        self.values, self.n_steps, self.progress = values, n_steps, progress
+        self.values, self.n_steps, self.progress, self.stream = values, n_steps, progress, stream
         self.finished = threading.Event()
 
     def run(self) -> None:
         while not self.finished.wait(PROGRESS_INTERVAL):
-            done = max(rows_written(self.values) - 1, 0)
-            self.progress(min(done / max(self.n_steps, 1), 1.0))
+            if self.progress is not None:
+                done = max(rows_written(self.values) - 1, 0)
+                self.progress(min(done / max(self.n_steps, 1), 1.0))
+            if self.stream is not None:
+                self.stream(self.values, rows_complete(self.values))
 
     def stop(self) -> None:
         self.finished.set()
@@ -67,15 +100,19 @@ class _ProgressWatcher(threading.Thread):
 
 
 def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
-                 progress: Callable[[float], None] | None, log: FmuLog) -> int:
+                 progress: Callable[[float], None] | None, log: FmuLog,
+                 stream: Callable[[np.ndarray, int], None] | None = None) -> int:
     """Step in vsj_cosim.master.fastloop (same calls as vsj_cosim.master.step_python), copy its record into lay.records;
-    returns the number of steps done. Raises StepFailure (after copying the rows recorded until then)."""
+    returns the number of steps done. Raises StepFailure (after copying the rows recorded until then).
+    stream(record, n) is called from a helper thread with the first n rows of the record complete
+    (float64, columns as scenario.record); the rows after the last call are the caller's business."""
     from .fastloop import LoopError, run_plan, scenario_tables  # noqa: PLC0415
 
     conns, rec = scenario_tables(scenario, [rt.name for rt in seq])
     n_steps = scenario.n_steps
-    out = np.full((n_steps + 1, len(rec)), np.nan) if progress is not None else None
-    watcher = _ProgressWatcher(out, n_steps, progress) if progress is not None and len(rec) else None
+    watched = (progress is not None or stream is not None) and len(rec) > 0
+    out = unwritten((n_steps + 1, len(rec))) if watched else None
+    watcher = _ProgressWatcher(out, n_steps, progress, stream) if watched else None
     if watcher is not None:
         watcher.start()
     try:

@@ -28,7 +28,11 @@ _KINDS = {np.dtype(np.float64): csvfmt.REAL, np.dtype(np.int32): csvfmt.INT32, n
 
 
 def header(result: Result) -> str:
-    return ",".join(["time [s]"] + [f"{n} [{result.units.get(n) or '-'}]" for n in result.values]) + "\n"
+    return header_of(list(result.values), result.units)
+
+
+def header_of(names: list[str], units: dict[str, str]) -> str:
+    return ",".join(["time [s]"] + [f"{n} [{units.get(n) or '-'}]" for n in names]) + "\n"
 
 
 def columns(result: Result) -> list[np.ndarray]:
@@ -71,6 +75,68 @@ def _write_compiled(fh, lib, cols: list[np.ndarray], progress) -> None:
         fh.write(view[:written])
         if progress is not None:
             progress(row1 / n)
+
+
+class StreamingCsv:
+    """results.csv written while the compiled loop steps: feed(record, n) (the loop's watcher thread
+    calls it, vsj_cosim.master.run.run_scenario's `stream`) formats the rows not yet written of the
+    first n, on that thread (the formatter releases the GIL, so it runs beside the stepping);
+    finish(result) writes the rest and puts the file in place. The text is write_csv's byte for byte:
+    the record holds Integer and Boolean values as exact doubles, which format as the same digits.
+    finish() checks the streamed rows against the result and rewrites the file if they differ."""
+
+    def __init__(self, path: Path, names: list[str], units: dict[str, str], start_time: float, step: float):
+        self.path, self.names, self.start_time, self.step = Path(path), names, start_time, step
+        self.lib = csvfmt.load()
+        self.rows = 0
+        self.record: np.ndarray | None = None
+        self._ctx = atomic_open(self.path, "wb")
+        self.fh = self._ctx.__enter__()
+        self.fh.write(header_of(names, units).encode())
+
+    def feed(self, record: np.ndarray, n_complete: int) -> None:
+        if self.lib is None or n_complete <= self.rows:
+            return
+        self.record = record
+        for row0 in range(self.rows, n_complete, CHUNK_ROWS):
+            row1 = min(row0 + CHUNK_ROWS, n_complete)
+            time = self.start_time + np.arange(row0, row1, dtype=np.float64) * self.step  # as Result.time
+            block = np.ascontiguousarray(record[row0:row1].T)
+            _write_compiled(self.fh, self.lib, [time, *block], None)
+            self.rows = row1
+
+    def finish(self, result: Result, progress: Callable[[float], None] | None = None) -> None:
+        """The remaining rows from the result (all of them if the streamed ones do not match it)."""
+        n = self.rows
+        if n and not self._matches(result, n):
+            self.fh.seek(0)
+            self.fh.truncate()
+            self.fh.write(header(result).encode())
+            n = 0
+        cols = [c[n:] for c in columns(result)]
+        if len(cols[0]):
+            lib = csvfmt.load() if all(c.dtype in _KINDS for c in cols) else None
+            if lib is not None:
+                _write_compiled(self.fh, lib, [np.ascontiguousarray(c) for c in cols], progress)
+            else:
+                _write_python(self.fh, cols, progress)
+        self._ctx.__exit__(None, None, None)
+
+    def _matches(self, result: Result, n: int) -> bool:
+        if len(result.time) < n or list(result.values) != self.names or self.record is None:
+            return False
+        if not np.array_equal(result.time[:n], self.start_time + np.arange(n, dtype=np.float64) * self.step):
+            return False
+        return all(np.array_equal(np.asarray(v[:n], dtype=np.float64), self.record[:n, j], equal_nan=True)
+                   for j, v in enumerate(result.values.values()))
+
+    def abort(self) -> None:
+        """No file: the temporary one is removed."""
+        error = RuntimeError("results.csv abandoned")
+        try:
+            self._ctx.__exit__(RuntimeError, error, None)
+        except RuntimeError:
+            pass
 
 
 def format_value(v) -> str:

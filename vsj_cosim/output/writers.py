@@ -38,12 +38,15 @@ def check_available(formats: list[str]) -> None:
 
 
 def write_results(out: Path, result: Result, formats: list[str], scenario_name: str = "",
-                  progress: Callable[[float], None] | None = None) -> list[str]:
-    """Every asked-for results file into `out`; returns the file names. progress: the CSV's rows."""
+                  progress: Callable[[float], None] | None = None, csv_stream=None) -> list[str]:
+    """Every asked-for results file into `out`; returns the file names. progress: the CSV's rows;
+    csv_stream: the csv_writer.StreamingCsv that wrote results.csv during the run, to finish."""
     names = []
     for fmt in formats:
         path = out / FORMATS[fmt]
-        if fmt == "csv":
+        if fmt == "csv" and csv_stream is not None:
+            csv_stream.finish(result, progress)
+        elif fmt == "csv":
             from .csv_writer import write_csv  # noqa: PLC0415
 
             write_csv(path, result, progress)

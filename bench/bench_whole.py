@@ -1,0 +1,120 @@
+"""The whole process of a run as a user starts it, side by side with ECOS writing the same CSV.
+
+    python bench/bench_whole.py [--rounds 5] [--stop 20] [--step 1e-4] [--write-doc]
+
+Three commands, each a fresh process, interleaved round by round, timed by wall clock (median):
+  ours          vsj-cosim run paper_sine --stop-time S --step H --no-plot -q --out TMP
+                (build check, load, run, metrics, results.csv + metrics.json + scenario.resolved.toml)
+  ecos          python bench/ecos_csv.py: ECOS (ecospy) on the exported SSP, its CSV writer on the same
+                11 variables, init, step, terminate (the SSP is exported once, before timing)
+  ours, 1M steps  the same vsj-cosim run with 1 000 000 steps (20 s at 20 us), against its own stepping
+                time (the run's "N steps in X s" line, the stepping loop alone)
+Targets (issue 15): ours <= 0.5x ecos; the 1M-step run's whole process <= 1.5x its stepping time.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
+SINE = ROOT / "scenarios" / "paper_sine.toml"
+
+
+def vsj_cosim() -> str:
+    exe = Path(sys.executable).parent / "vsj-cosim"
+    return str(exe) if exe.is_file() else "vsj-cosim"
+
+
+def timed(cmd: list[str]) -> tuple[float, str]:
+    t0 = time.perf_counter()
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    elapsed = time.perf_counter() - t0
+    if done.returncode != 0:
+        raise RuntimeError(f"$ {' '.join(cmd)}\nexit {done.returncode}\n{done.stdout[-2000:]}{done.stderr[-2000:]}")
+    return elapsed, done.stdout
+
+
+def stepping_time(stdout: str) -> float:
+    m = re.search(r"run: \d+ steps in ([0-9.]+) s wall time", stdout)
+    if not m:
+        raise RuntimeError(f"no 'run: N steps in X s' line in:\n{stdout[-1500:]}")
+    return float(m.group(1))
+
+
+def main(argv: list[str] | None = None) -> str:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--rounds", type=int, default=5)
+    p.add_argument("--stop", type=float, default=20.0)
+    p.add_argument("--step", type=float, default=1e-4)
+    p.add_argument("--no-ecos", action="store_true")
+    p.add_argument("--no-million", action="store_true")
+    p.add_argument("--write-doc", action="store_true")
+    args = p.parse_args(argv)
+    from vsj_cosim.fmi import fmus
+    from vsj_cosim.system.scenario import load_scenario, own_fmus_of
+
+    fmus.ensure_built(own_fmus_of(SINE))
+    sc = load_scenario(SINE, [f"experiment.stop_time={args.stop!r}", f"experiment.step={args.step!r}"])
+    times: dict[str, list[float]] = {"ours": [], "ecos": [], "ours 1M": []}
+    stepping: list[float] = []
+    with tempfile.TemporaryDirectory(prefix="vsj_bench_whole_") as tmp:
+        tmp = Path(tmp)
+        commands = {"ours": [vsj_cosim(), "run", str(SINE), "--stop-time", repr(args.stop), "--step", repr(args.step),
+                             "--no-plot", "-q", "--out", str(tmp / "ours")]}
+        if not args.no_ecos:
+            from vsj_cosim.interop.ssp import write_ssp
+
+            ssp = write_ssp(sc, tmp / "paper_sine.ssp")
+            commands["ecos"] = [sys.executable, str(ROOT / "bench" / "ecos_csv.py"), str(ssp), repr(args.step),
+                                str(sc.n_steps), str(tmp / "ecos.csv"), *sc.record]
+        if not args.no_million:
+            commands["ours 1M"] = [vsj_cosim(), "run", str(SINE), "--stop-time", "20.0", "--step", "2e-05",
+                                   "--no-plot", "-q", "--out", str(tmp / "million")]
+        for cmd in commands.values():  # warm-up: file cache, .pyc files, the compiled libraries
+            timed(cmd)
+        for _ in range(args.rounds):
+            for name, cmd in commands.items():
+                elapsed, out = timed(cmd)
+                times[name].append(elapsed)
+                if name == "ours 1M":
+                    stepping.append(stepping_time(out))
+        size = {n: (tmp / f).stat().st_size for n, f in (("ours", "ours/results.csv"), ("ecos", "ecos.csv"))
+                if (tmp / f).is_file()}
+    med = {k: statistics.median(v) for k, v in times.items() if v}
+    lines = [f"Whole process, fresh processes, median of {args.rounds} interleaved rounds after one warm-up "
+             f"[min - max]; paper_sine at stop {args.stop:g} s, step {args.step:g} s ({sc.n_steps} steps, "
+             f"{len(sc.record)} variables to CSV).", "",
+             "| command | wall time [min - max] | ratio | target |", "|---|---|---|---|"]
+    if "ecos" in med:
+        lines.append(f"| ECOS on the exported SSP, its CSV writer ({size.get('ecos', 0) / 1e6:.0f} MB) | "
+                     f"{med['ecos']:.2f} s [{min(times['ecos']):.2f} - {max(times['ecos']):.2f}] | 1.00 | |")
+    ratio = med["ours"] / med["ecos"] if "ecos" in med else float("nan")
+    lines.append(f"| `vsj-cosim run` ({size.get('ours', 0) / 1e6:.0f} MB results.csv, full precision) | "
+                 f"{med['ours']:.2f} s [{min(times['ours']):.2f} - {max(times['ours']):.2f}] | "
+                 f"{ratio:.2f} of ECOS's | <= 0.5 ({'met' if ratio <= 0.5 else 'MISSED'}) |")
+    if stepping:
+        s = statistics.median(stepping)
+        r = med["ours 1M"] / s
+        lines.append(f"| `vsj-cosim run`, 1 000 000 steps (20 s at 20 us) | {med['ours 1M']:.2f} s "
+                     f"[{min(times['ours 1M']):.2f} - {max(times['ours 1M']):.2f}] | {r:.2f} of its stepping "
+                     f"({s:.2f} s) | <= 1.5 ({'met' if r <= 1.5 else 'MISSED'}) |")
+    lines += ["", f"Load average (1 min) at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores."]
+    text = "\n".join(lines)
+    print(text)
+    if args.write_doc:
+        from doc_block import write_block  # noqa: PLC0415
+
+        write_block("whole", text, "python bench/bench_whole.py " + " ".join(sys.argv[1:]))
+    return text
+
+
+if __name__ == "__main__":
+    main()
