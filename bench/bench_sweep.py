@@ -1,11 +1,15 @@
 """Speed-up of a 2-core sweep over a serial one: Monte Carlo over the disturbance seed of the sine run.
 
     python bench/bench_sweep.py [--seeds 8] [--stop 2] [--step 1e-4] [--rounds 3] [--engine c|python]
+    python bench/bench_sweep.py --cli [--seeds 16] [--stop 20] [--rounds 3] [--write-doc]
 
-Runs the same combinations serially (vsj_cosim.study.sweep.run_sweep, jobs=1), on a 2-process pool
-(run_sweep, jobs=2) and on a Dask LocalCluster of 2 single-threaded worker processes
+In memory: runs the same combinations serially (vsj_cosim.study.sweep.run_sweep, jobs=1), on a
+2-process pool (run_sweep, jobs=2) and on a Dask LocalCluster of 2 single-threaded worker processes
 (vsj_cosim.study.sweep_dask), checks that all three give identical results, and prints the wall times
 (median of --rounds; the cluster's start-up is timed separately) and the speed-ups.
+--cli: the sweep as a user runs it, `vsj-cosim run SEEDS.toml --no-plot -q` with --jobs 1 and --jobs 2
+(fresh processes, interleaved, whole process: runs, results.csv of every combination, summary), and
+checks that both write the same files byte for byte (metrics.json up to its wall time).
 """
 from __future__ import annotations
 
@@ -35,6 +39,70 @@ def identical(a, b) -> bool:
                for (la, ra, ea), (lb, rb, eb) in zip(a, b))
 
 
+def _files(folder: Path) -> dict[str, bytes]:
+    import json  # noqa: PLC0415
+
+    out = {}
+    for p in sorted(folder.rglob("*")):
+        if p.is_file():
+            data = p.read_bytes()
+            if p.name == "metrics.json":  # its wall time differs from run to run
+                d = json.loads(data)
+                d.pop("wall_time_s", None)
+                data = json.dumps(d).encode()
+            out[str(p.relative_to(folder))] = data
+    return out
+
+
+def main_cli(args) -> str:
+    import subprocess  # noqa: PLC0415
+    import tempfile  # noqa: PLC0415
+
+    exe = Path(sys.executable).parent / "vsj-cosim"
+    seeds = ", ".join(str(s) for s in range(1, args.seeds + 1))
+    times: dict[str, list[float]] = {"serial (--jobs 1)": [], "pool (--jobs 2)": []}
+    with tempfile.TemporaryDirectory(prefix="vsj_bench_sweep_") as tmp:
+        tmp = Path(tmp)
+        scen = tmp / "seeds.toml"
+        scen.write_text((ROOT / "scenarios" / "paper_sine.toml").read_text()
+                        + f'\n[sweep]\nparameters = {{ "dist.seed" = [{seeds}] }}\n')
+        base = [str(exe), "run", str(scen), "--stop-time", repr(args.stop), "--step", repr(args.step), "--no-plot",
+                "-q", "--engine", args.engine]
+        cmds = {"serial (--jobs 1)": base + ["--jobs", "1", "--out", str(tmp / "serial")],
+                "pool (--jobs 2)": base + ["--jobs", "2", "--out", str(tmp / "pool")]}
+        for cmd in cmds.values():  # warm-up
+            subprocess.run(cmd, check=True, capture_output=True)
+        for _round in range(args.rounds):
+            for name, cmd in cmds.items():
+                t0 = time.perf_counter()
+                subprocess.run(cmd, check=True, capture_output=True)
+                times[name].append(time.perf_counter() - t0)
+        same = _files(tmp / "serial") == _files(tmp / "pool")
+        n_files = len(_files(tmp / "serial"))
+    if not same:
+        raise RuntimeError("the 2-process sweep wrote different files from the serial one")
+    serial = statistics.median(times["serial (--jobs 1)"])
+    n_steps = int(round(args.stop / args.step))
+    lines = [f"Whole `vsj-cosim run` of a Monte Carlo sweep: {args.seeds} seeds of dist.seed, paper_sine at stop "
+             f"{args.stop:g} s, step {args.step:g} s ({n_steps} steps per run), --no-plot, engine {args.engine}; "
+             f"fresh processes, median of {args.rounds} interleaved rounds after a warm-up; both write the same "
+             f"{n_files} files byte for byte (metrics.json up to its wall time).", "",
+             "| command | wall time [min - max] | speed-up vs serial |", "|---|---|---|"]
+    for name, values in times.items():
+        m = statistics.median(values)
+        lines.append(f"| {name} | {m:.2f} s [{min(values):.2f} - {max(values):.2f}] | {serial / m:.2f} |")
+    lines += ["", f"Target (issue 15): >= 1.8. Load average (1 min) at the end: {os.getloadavg()[0]:.1f} on "
+              f"{os.cpu_count()} cores (other work on the machine takes cores from the pool, not from the "
+              "serial run)."]
+    text = "\n".join(lines)
+    print(text)
+    if args.write_doc:
+        from doc_block import write_block  # noqa: PLC0415
+
+        write_block("sweepcli", text, "python bench/bench_sweep.py " + " ".join(sys.argv[1:]))
+    return text
+
+
 def main() -> str:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, default=8)
@@ -43,7 +111,10 @@ def main() -> str:
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--engine", choices=["c", "python"], default="c", help="the master's stepping loop")
     p.add_argument("--write-doc", action="store_true", help="rewrite the sweep block of docs/performance.md")
+    p.add_argument("--cli", action="store_true", help="time the whole command line, --jobs 1 against --jobs 2")
     args = p.parse_args()
+    if args.cli:
+        return main_cli(args)
     from distributed import LocalCluster
 
     fmus.ensure_built(own_fmus_of(ROOT / "scenarios" / "paper_sine.toml"))

@@ -3,7 +3,7 @@
 Reals are written as the shortest decimal that reads back to the same double (Python's repr without a
 trailing ".0"), so the file shows bit-for-bit agreement (issue 12) and `float(text)` recovers the
 recorded array exactly; Integer and Boolean columns as integers. The text comes from the compiled
-formatter (vsj_cosim.output.csvfmt, about 20x faster than np.savetxt's "%.17g") in chunks of rows;
+formatter (vsj_cosim.output.csvfmt; docs/performance.md, "Writing results", has its cost) in chunks of rows;
 without a C compiler the same text is formatted in Python. String columns are CSV-quoted.
 """
 from __future__ import annotations
