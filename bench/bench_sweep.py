@@ -60,7 +60,10 @@ def main_cli(args) -> str:
 
     exe = Path(sys.executable).parent / "vsj-cosim"
     seeds = ", ".join(str(s) for s in range(1, args.seeds + 1))
+    import resource  # noqa: PLC0415
+
     times: dict[str, list[float]] = {"serial (--jobs 1)": [], "pool (--jobs 2)": []}
+    cpu: dict[str, list[float]] = {name: [] for name in times}
     with tempfile.TemporaryDirectory(prefix="vsj_bench_sweep_") as tmp:
         tmp = Path(tmp)
         scen = tmp / "seeds.toml"
@@ -74,9 +77,12 @@ def main_cli(args) -> str:
             subprocess.run(cmd, check=True, capture_output=True)
         for _round in range(args.rounds):
             for name, cmd in cmds.items():
+                r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
                 t0 = time.perf_counter()
                 subprocess.run(cmd, check=True, capture_output=True)
                 times[name].append(time.perf_counter() - t0)
+                r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+                cpu[name].append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
         same = _files(tmp / "serial") == _files(tmp / "pool")
         n_files = len(_files(tmp / "serial"))
     if not same:
@@ -87,10 +93,12 @@ def main_cli(args) -> str:
              f"{args.stop:g} s, step {args.step:g} s ({n_steps} steps per run), --no-plot, engine {args.engine}; "
              f"fresh processes, median of {args.rounds} interleaved rounds after a warm-up; both write the same "
              f"{n_files} files byte for byte (metrics.json up to its wall time).", "",
-             "| command | wall time [min - max] | speed-up vs serial |", "|---|---|---|"]
+             "| command | wall time [min - max] | speed-up vs serial | CPU time (all processes) |",
+             "|---|---|---|---|"]
     for name, values in times.items():
         m = statistics.median(values)
-        lines.append(f"| {name} | {m:.2f} s [{min(values):.2f} - {max(values):.2f}] | {serial / m:.2f} |")
+        lines.append(f"| {name} | {m:.2f} s [{min(values):.2f} - {max(values):.2f}] | {serial / m:.2f} | "
+                     f"{statistics.median(cpu[name]):.2f} s |")
     lines += ["", f"Target (issue 15): >= 1.8. Load average (1 min) at the end: {os.getloadavg()[0]:.1f} on "
               f"{os.cpu_count()} cores (other work on the machine takes cores from the pool, not from the "
               "serial run)."]

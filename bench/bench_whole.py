@@ -33,10 +33,18 @@ def vsj_cosim() -> str:
     return str(exe) if exe.is_file() else "vsj-cosim"
 
 
-def timed(cmd: list[str]) -> tuple[float, str]:
+CPU: dict[str, list[float]] = {}
+
+
+def timed(cmd: list[str], name: str = "") -> tuple[float, str]:
+    import resource  # noqa: PLC0415
+
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     done = subprocess.run(cmd, capture_output=True, text=True)
     elapsed = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    CPU.setdefault(name, []).append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
     if done.returncode != 0:
         raise RuntimeError(f"$ {' '.join(cmd)}\nexit {done.returncode}\n{done.stdout[-2000:]}{done.stderr[-2000:]}")
     return elapsed, done.stdout
@@ -82,29 +90,34 @@ def main(argv: list[str] | None = None) -> str:
             timed(cmd)
         for _ in range(args.rounds):
             for name, cmd in commands.items():
-                elapsed, out = timed(cmd)
+                elapsed, out = timed(cmd, name)
                 times[name].append(elapsed)
                 if name == "ours 1M":
                     stepping.append(stepping_time(out))
         size = {n: (tmp / f).stat().st_size for n, f in (("ours", "ours/results.csv"), ("ecos", "ecos.csv"))
                 if (tmp / f).is_file()}
     med = {k: statistics.median(v) for k, v in times.items() if v}
+
+    def cpu(name: str) -> str:  # user + system time of the process and its children, median
+        return f"{statistics.median(CPU[name]):.2f} s" if CPU.get(name) else "-"
+
     lines = [f"Whole process, fresh processes, median of {args.rounds} interleaved rounds after one warm-up "
              f"[min - max]; paper_sine at stop {args.stop:g} s, step {args.step:g} s ({sc.n_steps} steps, "
              f"{len(sc.record)} variables to CSV).", "",
-             "| command | wall time [min - max] | ratio | target |", "|---|---|---|---|"]
+             "| command | wall time [min - max] | CPU time | ratio | target |", "|---|---|---|---|---|"]
     if "ecos" in med:
         lines.append(f"| ECOS on the exported SSP, its CSV writer ({size.get('ecos', 0) / 1e6:.0f} MB) | "
-                     f"{med['ecos']:.2f} s [{min(times['ecos']):.2f} - {max(times['ecos']):.2f}] | 1.00 | |")
+                     f"{med['ecos']:.2f} s [{min(times['ecos']):.2f} - {max(times['ecos']):.2f}] | {cpu('ecos')} | 1.00 | |")
     ratio = med["ours"] / med["ecos"] if "ecos" in med else float("nan")
     lines.append(f"| `vsj-cosim run` ({size.get('ours', 0) / 1e6:.0f} MB results.csv, full precision) | "
-                 f"{med['ours']:.2f} s [{min(times['ours']):.2f} - {max(times['ours']):.2f}] | "
+                 f"{med['ours']:.2f} s [{min(times['ours']):.2f} - {max(times['ours']):.2f}] | {cpu('ours')} | "
                  f"{ratio:.2f} of ECOS's | <= 0.5 ({'met' if ratio <= 0.5 else 'MISSED'}) |")
     if stepping:
         s = statistics.median(stepping)
         r = med["ours 1M"] / s
         lines.append(f"| `vsj-cosim run`, 1 000 000 steps (20 s at 20 us) | {med['ours 1M']:.2f} s "
-                     f"[{min(times['ours 1M']):.2f} - {max(times['ours 1M']):.2f}] | {r:.2f} of its stepping "
+                     f"[{min(times['ours 1M']):.2f} - {max(times['ours 1M']):.2f}] | {cpu('ours 1M')} | "
+                     f"{r:.2f} of its stepping "
                      f"({s:.2f} s) | <= 1.5 ({'met' if r <= 1.5 else 'MISSED'}) |")
     lines += ["", f"Load average (1 min) at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores."]
     text = "\n".join(lines)
