@@ -140,3 +140,16 @@ def test_a_stream_that_disagrees_with_the_result_is_rewritten_and_an_abandoned_o
     stream.feed(record, 10)
     stream.abort()
     assert not (tmp_path / "gone.csv").exists() and not list(tmp_path.glob(".gone.csv*"))
+
+
+def test_other_numeric_types_and_strings(tmp_path):
+    n = 4
+    values = {"a.f32": np.array([0.1, 1.5, -2.0, 3e38], dtype=np.float32),
+              "a.u8": np.array([0, 1, 200, 255], dtype=np.uint8),
+              "a.u64": np.array([0, 1, 2**63, 2**64 - 1], dtype=np.uint64),
+              "a.s": np.array(["x", "a,b", 'say "hi"', ""], dtype=object)}
+    write_csv(tmp_path / "r.csv", Result(time=np.arange(n) * 0.5, values=values, units={}))
+    lines = (tmp_path / "r.csv").read_text().splitlines()[1:]
+    assert lines[2] == '1,-2,200,9223372036854775808,"say ""hi"""'
+    assert lines[3] == f"1.5,{float(np.float32(3e38))!r},255,18446744073709551615,"
+    assert float(lines[0].split(",")[1]) == float(np.float32(0.1))  # the float32's exact value

@@ -42,8 +42,8 @@ def columns(result: Result) -> list[np.ndarray]:
         a = np.asarray(values)
         if a.dtype.kind == "f" and a.dtype != np.float64:
             a = a.astype(np.float64)
-        elif a.dtype.kind in "iu" and a.dtype not in _KINDS:
-            a = a.astype(np.int64)
+        elif a.dtype.kind in "iu" and a.dtype not in _KINDS and a.dtype != np.uint64:
+            a = a.astype(np.int64)  # exact for every integer type but uint64, which Python formats
         out.append(np.ascontiguousarray(a))
     return out
 
@@ -148,6 +148,8 @@ def format_value(v) -> str:
     if isinstance(v, (float, np.floating)):
         text = repr(float(v))
         return text[:-2] if text.endswith(".0") else text
+    if v == "":
+        return ""  # csv.writer would write "" for a row of one empty field
     buf = io.StringIO()
     csv.writer(buf, lineterminator="").writerow([v])  # quoted where CSV needs it
     return buf.getvalue()
