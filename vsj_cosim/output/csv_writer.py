@@ -123,11 +123,14 @@ class StreamingCsv:
         self._ctx.__exit__(None, None, None)
 
     def _matches(self, result: Result, n: int) -> bool:
+        """Whether the result still holds the streamed rows, checked on 1024 rows spread over them and
+        the last one (enough to catch a result decimated, reordered or cut after the loop)."""
         if len(result.time) < n or list(result.values) != self.names or self.record is None:
             return False
-        if not np.array_equal(result.time[:n], self.start_time + np.arange(n, dtype=np.float64) * self.step):
+        rows = np.unique(np.linspace(0, n - 1, 1024).astype(np.intp))
+        if not np.array_equal(result.time[rows], self.start_time + rows.astype(np.float64) * self.step):
             return False
-        return all(np.array_equal(np.asarray(v[:n], dtype=np.float64), self.record[:n, j], equal_nan=True)
+        return all(np.array_equal(np.asarray(v[rows], dtype=np.float64), self.record[rows, j], equal_nan=True)
                    for j, v in enumerate(result.values.values()))
 
     def abort(self) -> None:

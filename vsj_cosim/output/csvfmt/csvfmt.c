@@ -151,8 +151,8 @@ static int scaled(uint64_t M, u128 pow5p, int sh, uint64_t *q, int *has_frac, in
 /* The exact fast path for a positive normal double; 0 if v is outside its range. */
 static int shortest_fast(double v, Decimal *out)
 {
-    uint64_t bits, frac, m, q_lo, q_v, q_hi, lo, hi, pow10j = 1u, d, r, q;
-    int biased, e, p, sh, j = 0, f_lo, f_v, f_hi, h_lo, h_v, h_hi, even, up;
+    uint64_t bits, frac, m, q_lo, q_v, q_hi, lo, hi, d, q, last = 0u;
+    int biased, e, p, sh, j = 0, f_lo, f_v, f_hi, h_lo, h_v, h_hi, even, up, below = 0;
     u128 pow5p;
     memcpy(&bits, &v, sizeof bits);
     biased = (int)((bits >> 52) & 0x7ffu);
@@ -183,6 +183,8 @@ static int shortest_fast(double v, Decimal *out)
     if (!f_hi && !even) {
         hi -= 1u;
     }
+    /* drop digits while an integer stays in [lo, hi]; v's digits go along (constant divisions only) */
+    q = q_v;
     for (;;) {
         uint64_t lo10 = (lo + 9u) / 10u, hi10 = hi / 10u;
         if (lo10 > hi10) {
@@ -190,17 +192,15 @@ static int shortest_fast(double v, Decimal *out)
         }
         lo = lo10;
         hi = hi10;
-        pow10j *= 10u;
+        below |= last != 0u;
+        last = q % 10u;
+        q /= 10u;
         j++;
     }
-    q = q_v / pow10j;
-    r = q_v % pow10j;
     if (j == 0) {
         up = h_v > 0 || (h_v == 0 && (q & 1u));
-    } else if (2u * r != pow10j) {
-        up = 2u * r > pow10j;
     } else {
-        up = f_v || (q & 1u);
+        up = last > 5u || (last == 5u && (below || f_v || (q & 1u)));  /* an exact half: to even */
     }
     d = q + (uint64_t)up;
     d = d < lo ? lo : (d > hi ? hi : d);
