@@ -31,7 +31,7 @@ def write_run(out: Path, sc: Scenario, result: Result, metrics: list[MetricResul
     """All outputs of one run into `out`; returns the file names written. csv_stream: results.csv as
     written during the run (output.csv_writer.StreamingCsv), finished here."""
     out.mkdir(parents=True, exist_ok=True)
-    with Progress(f"writing {out.name}", quiet=quiet) as bar:
+    with Progress(f"writing {out.name}", total=len(result.time), unit="row", quiet=quiet) as bar:
         names = write_results(out, result, list(formats), sc.name, progress=bar, csv_stream=csv_stream)
     write_metrics(out / "metrics.json", sc, result, metrics)
     write_resolved(out / "scenario.resolved.toml", sc)
@@ -131,7 +131,7 @@ def _csv_stream(out: Path, sc: Scenario):
 
 def _single(sc: Scenario, out: Path, make_plots: bool, engine: str, formats: tuple[str, ...] = ("csv",),
             quiet: bool = False) -> int:
-    bar = Progress(f"stepping {sc.name}", quiet=quiet)
+    bar = Progress(f"stepping {sc.name}", total=sc.n_steps, unit="step", quiet=quiet)
     stream = _csv_stream(out, sc) if "csv" in formats and engine == "c" else None
     try:
         result = run_scenario(sc, progress=bar, engine=engine, stream=stream.feed if stream else None)

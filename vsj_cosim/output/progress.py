@@ -42,6 +42,8 @@ class Progress:
         if self.bar is None:
             return
         target = max(0.0, min(fraction, 1.0)) * (100.0 if self.total is None else self.total)
+        if self.total is not None:
+            target = int(target)  # whole steps or rows
         if detail:
             self.bar.set_postfix_str(detail, refresh=False)
         self.bar.update(target - self.bar.n)
