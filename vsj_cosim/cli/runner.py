@@ -178,6 +178,8 @@ def finish_combination(out: Path, folders: list[str], make_plots: bool, formats:
     plotted = {ref for spec in combo.plots for ref in spec.series} if make_plots else set()
     result.values = {k: v for k, v in result.values.items() if k in plotted}
     result.units = {k: v for k, v in result.units.items() if k in plotted}
+    if not make_plots:
+        result.time = result.time[:1].copy()  # the summary needs the run's order, not its samples
     return metrics, result
 
 
