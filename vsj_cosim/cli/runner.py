@@ -1,6 +1,7 @@
 """`vsj-cosim run`: run a scenario (or its sweep) and write every output into one folder."""
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 import re
@@ -38,8 +39,10 @@ def write_run(out: Path, sc: Scenario, result: Result, metrics: list[MetricResul
     names += ["metrics.json", "scenario.resolved.toml"]
     if make_plots and len(result.time):
         from ..output import plots  # noqa: PLC0415 - matplotlib only when plotting
+        from ..output.decimate import for_plots  # noqa: PLC0415
 
-        names += write_plots(out, sc.plots, lambda spec, path: plots.plot_run(spec, result, sc.name, path), quiet)
+        drawn = for_plots(result, [ref for spec in sc.plots for ref in spec.series])
+        names += write_plots(out, sc.plots, lambda spec, path: plots.plot_run(spec, drawn, sc.name, path), quiet)
     remove_stale_plots(out, names)
     return names
 
@@ -175,12 +178,11 @@ def finish_combination(out: Path, folders: list[str], make_plots: bool, formats:
         return None
     metrics = metrics_of(combo, result)
     write_run(out / folders[index], combo, result, metrics, make_plots, formats)
-    plotted = {ref for spec in combo.plots for ref in spec.series} if make_plots else set()
-    result.values = {k: v for k, v in result.values.items() if k in plotted}
-    result.units = {k: v for k, v in result.units.items() if k in plotted}
-    if not make_plots:
-        result.time = result.time[:1].copy()  # the summary needs the run's order, not its samples
-    return metrics, result
+    if not make_plots:  # the summary needs the run's order, not its samples
+        return metrics, dataclasses.replace(result, time=result.time[:1].copy(), values={}, units={})
+    from ..output.decimate import for_plots  # noqa: PLC0415
+
+    return metrics, for_plots(result, [ref for spec in combo.plots for ref in spec.series])
 
 
 def _sweep(sc: Scenario, combos, out: Path, make_plots: bool, jobs: int | None, engine: str,
