@@ -7,8 +7,9 @@ Three commands, each a fresh process, interleaved round by round, timed by wall 
                 (build check, load, run, metrics, results.csv + metrics.json + scenario.resolved.toml)
   ecos          python bench/ecos_csv.py: ECOS (ecospy) on the exported SSP, its CSV writer on the same
                 11 variables, init, step, terminate (the SSP is exported once, before timing)
-  ours, 1M steps  the same vsj-cosim run with 1 000 000 steps (20 s at 20 us), against its own stepping
-                time (the run's "N steps in X s" line, the stepping loop alone)
+  ours, 1M steps  the same vsj-cosim run with 1 000 000 steps (20 s at 20 us), with --no-plot and with
+                the scenario's 5 plots, against its own stepping time (the run's "N steps in X s" line:
+                run_scenario, i.e. instantiation, initialization and the stepping loop)
 Targets (issue 15): ours <= 0.5x ecos; the 1M-step run's whole process <= 1.5x its stepping time.
 """
 from __future__ import annotations
@@ -71,8 +72,8 @@ def main(argv: list[str] | None = None) -> str:
 
     fmus.ensure_built(own_fmus_of(SINE))
     sc = load_scenario(SINE, [f"experiment.stop_time={args.stop!r}", f"experiment.step={args.step!r}"])
-    times: dict[str, list[float]] = {"ours": [], "ecos": [], "ours 1M": []}
-    stepping: list[float] = []
+    times: dict[str, list[float]] = {"ours": [], "ecos": [], "ours 1M": [], "ours 1M + plots": []}
+    stepping: dict[str, list[float]] = {"ours 1M": [], "ours 1M + plots": []}
     with tempfile.TemporaryDirectory(prefix="vsj_bench_whole_") as tmp:
         tmp = Path(tmp)
         commands = {"ours": [vsj_cosim(), "run", str(SINE), "--stop-time", repr(args.stop), "--step", repr(args.step),
@@ -84,16 +85,17 @@ def main(argv: list[str] | None = None) -> str:
             commands["ecos"] = [sys.executable, str(ROOT / "bench" / "ecos_csv.py"), str(ssp), repr(args.step),
                                 str(sc.n_steps), str(tmp / "ecos.csv"), *sc.record]
         if not args.no_million:
-            commands["ours 1M"] = [vsj_cosim(), "run", str(SINE), "--stop-time", "20.0", "--step", "2e-05",
-                                   "--no-plot", "-q", "--out", str(tmp / "million")]
+            million = [vsj_cosim(), "run", str(SINE), "--stop-time", "20.0", "--step", "2e-05", "-q"]
+            commands["ours 1M"] = million + ["--no-plot", "--out", str(tmp / "million")]
+            commands["ours 1M + plots"] = million + ["--out", str(tmp / "million_plots")]
         for cmd in commands.values():  # warm-up: file cache, .pyc files, the compiled libraries
             timed(cmd)
         for _ in range(args.rounds):
             for name, cmd in commands.items():
                 elapsed, out = timed(cmd, name)
                 times[name].append(elapsed)
-                if name == "ours 1M":
-                    stepping.append(stepping_time(out))
+                if name in stepping:
+                    stepping[name].append(stepping_time(out))
         size = {n: (tmp / f).stat().st_size for n, f in (("ours", "ours/results.csv"), ("ecos", "ecos.csv"))
                 if (tmp / f).is_file()}
     med = {k: statistics.median(v) for k, v in times.items() if v}
@@ -112,13 +114,13 @@ def main(argv: list[str] | None = None) -> str:
     lines.append(f"| `vsj-cosim run` ({size.get('ours', 0) / 1e6:.0f} MB results.csv, full precision) | "
                  f"{med['ours']:.2f} s [{min(times['ours']):.2f} - {max(times['ours']):.2f}] | {cpu('ours')} | "
                  f"{ratio:.2f} of ECOS's | <= 0.5 ({'met' if ratio <= 0.5 else 'MISSED'}) |")
-    if stepping:
-        s = statistics.median(stepping)
-        r = med["ours 1M"] / s
-        lines.append(f"| `vsj-cosim run`, 1 000 000 steps (20 s at 20 us) | {med['ours 1M']:.2f} s "
-                     f"[{min(times['ours 1M']):.2f} - {max(times['ours 1M']):.2f}] | {cpu('ours 1M')} | "
-                     f"{r:.2f} of its stepping "
-                     f"({s:.2f} s) | <= 1.5 ({'met' if r <= 1.5 else 'MISSED'}) |")
+    for name, what in (("ours 1M", "--no-plot"), ("ours 1M + plots", "with its 5 plots")):
+        if stepping[name]:
+            st = statistics.median(stepping[name])
+            r = med[name] / st
+            lines.append(f"| `vsj-cosim run`, 1 000 000 steps (20 s at 20 us), {what} | {med[name]:.2f} s "
+                         f"[{min(times[name]):.2f} - {max(times[name]):.2f}] | {cpu(name)} | "
+                         f"{r:.2f} of its stepping ({st:.2f} s) | <= 1.5 ({'met' if r <= 1.5 else 'MISSED'}) |")
     lines += ["", f"Load average (1 min) at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores."]
     text = "\n".join(lines)
     print(text)
