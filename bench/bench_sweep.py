@@ -54,6 +54,27 @@ def _files(folder: Path) -> dict[str, bytes]:
     return out
 
 
+def _spin(n: int) -> int:
+    s = 0
+    for i in range(n):
+        s += i * i
+    return s
+
+
+def parallel_ceiling(tasks: int = 8, n: int = 3_000_000) -> float:
+    """Speed-up of 2 processes over 1 on a pure-CPU toy, right now: what the machine's other work
+    leaves of its second core (2.0 on an idle 2-core machine)."""
+    from concurrent.futures import ProcessPoolExecutor  # noqa: PLC0415
+
+    t0 = time.perf_counter()
+    for _ in range(tasks):
+        _spin(n)
+    t1 = time.perf_counter()
+    with ProcessPoolExecutor(2) as pool:
+        list(pool.map(_spin, [n] * tasks))
+    return (t1 - t0) / (time.perf_counter() - t1)
+
+
 def main_cli(args) -> str:
     import subprocess  # noqa: PLC0415
     import tempfile  # noqa: PLC0415
@@ -75,7 +96,9 @@ def main_cli(args) -> str:
                 "pool (--jobs 2)": base + ["--jobs", "2", "--out", str(tmp / "pool")]}
         for cmd in cmds.values():  # warm-up
             subprocess.run(cmd, check=True, capture_output=True)
+        ceilings = []
         for _round in range(args.rounds):
+            ceilings.append(parallel_ceiling())
             for name, cmd in cmds.items():
                 r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
                 t0 = time.perf_counter()
@@ -99,7 +122,9 @@ def main_cli(args) -> str:
         m = statistics.median(values)
         lines.append(f"| {name} | {m:.2f} s [{min(values):.2f} - {max(values):.2f}] | {serial / m:.2f} | "
                      f"{statistics.median(cpu[name]):.2f} s |")
-    lines += ["", f"Target (issue 15): >= 1.8. Load average (1 min) at the end: {os.getloadavg()[0]:.1f} on "
+    lines += ["", f"Target (issue 15): >= 1.8. The same machine at the same time: 2 processes of a pure-CPU toy ran "
+              f"{statistics.median(ceilings):.2f}x [{min(ceilings):.2f} - {max(ceilings):.2f}] faster than one (2.0 "
+              f"when the second core is free): the ceiling any sweep had here. Load average (1 min) at the end: {os.getloadavg()[0]:.1f} on "
               f"{os.cpu_count()} cores (other work on the machine takes cores from the pool, not from the "
               "serial run)."]
     text = "\n".join(lines)
@@ -136,7 +161,9 @@ def main() -> str:
     startup = time.perf_counter() - t0
     try:
         reference = None
+        ceilings = []
         for _round in range(args.rounds):
+            ceilings.append(parallel_ceiling())
             for name in times:
                 t0 = time.perf_counter()
                 if name == "serial":
@@ -163,6 +190,8 @@ def main() -> str:
         m = statistics.median(values)
         lines.append(f"| {name} | {m:.2f} s [{min(values):.2f} - {max(values):.2f}] | {serial / m:.2f} |")
     lines += ["", f"Dask LocalCluster start-up (2 worker processes), not included above: {startup:.2f} s. "
+              f"The same machine at the same time: 2 processes of a pure-CPU toy ran {statistics.median(ceilings):.2f}x "
+              f"[{min(ceilings):.2f} - {max(ceilings):.2f}] faster than one (2.0 when the second core is free). "
               f"Load average (1 min) at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores."]
     text = "\n".join(lines)
     print(text)

@@ -132,10 +132,28 @@ def _csv_stream(out: Path, sc: Scenario):
                         sc.start_time, sc.step)
 
 
+def _import_in_background(module: str):
+    """Import `module` (matplotlib: about half a second) on a helper thread while the compiled loop,
+    which releases the GIL, steps; returns the thread, to be joined after the run."""
+    import importlib  # noqa: PLC0415
+    import threading  # noqa: PLC0415
+
+    def target() -> None:
+        try:
+            importlib.import_module(module)
+        except Exception:  # noqa: BLE001 - the plotting code imports it again and reports the error there
+            pass
+
+    thread = threading.Thread(target=target, name="vsj-cosim-import", daemon=True)
+    thread.start()
+    return thread
+
+
 def _single(sc: Scenario, out: Path, make_plots: bool, engine: str, formats: tuple[str, ...] = ("csv",),
             quiet: bool = False) -> int:
     bar = Progress(f"stepping {sc.name}", total=sc.n_steps, unit="step", quiet=quiet)
     stream = _csv_stream(out, sc) if "csv" in formats and engine == "c" else None
+    prefetch = _import_in_background("vsj_cosim.output.plots") if make_plots and sc.plots and engine == "c" else None
     try:
         result = run_scenario(sc, progress=bar, engine=engine, stream=stream.feed if stream else None)
         error = ""
@@ -147,6 +165,8 @@ def _single(sc: Scenario, out: Path, make_plots: bool, engine: str, formats: tup
         raise
     finally:
         bar.done()
+        if prefetch is not None:
+            prefetch.join()
     if result is None and stream is not None:
         stream.abort()
     if result is None:
