@@ -27,6 +27,9 @@ class Progress:
             return
         from tqdm import tqdm  # noqa: PLC0415 - only when a terminal will show it
 
+        # no monitor thread: it only retunes bars that stall, and it warns (TqdmSynchronisationWarning)
+        # when bars open and close while it looks at them, as ours do from the stepping loop's watcher
+        tqdm.monitor_interval = 0
         if total is None:  # a fraction: shown as a percentage
             self.bar = tqdm(total=100.0, desc=label, file=stream, delay=delay, leave=False, unit="%",
                             mininterval=mininterval, bar_format="{desc}: {percentage:3.0f}%|{bar}| [{elapsed}<{remaining}]")
