@@ -34,8 +34,9 @@ def locate(text: str) -> Path:
     raise ScenarioError(None, "", f"{text}: no such scenario {kind}{hint} (vsj-cosim list shows them)")
 
 
-def load(text: str, overrides: list[str] | None = None, inputs: Path | None = None) -> Scenario:
+def load(text: str, overrides: list[str] | None = None, inputs: Path | None = None, quiet: bool = False) -> Scenario:
     from ...fmi import fmus  # noqa: PLC0415 - imported on use: `vsj-cosim --help` and `list` stay light
+    from ...output.progress import Progress  # noqa: PLC0415
     from ...system.scenario import (load_scenario, override_scenario, own_fmu_builds,  # noqa: PLC0415
                                     single_fmu_scenario)
 
@@ -56,8 +57,10 @@ def load(text: str, overrides: list[str] | None = None, inputs: Path | None = No
         if not path.is_file():
             raise ScenarioError(path, "", "no such SSP file")
         return override_scenario(ssp.load_ssp(path.resolve()), overrides)  # names the override itself
-    for version, names in own_fmu_builds(path).items():  # the explicit, incremental build step: loading never builds
-        fmus.ensure_built(names, fmi_version=version)
+    builds = own_fmu_builds(path)  # the explicit, incremental build step: loading never builds
+    with Progress("building FMUs", total=sum(len(set(n)) for n in builds.values()), unit="FMU", quiet=quiet) as bar:
+        for version, names in builds.items():
+            fmus.ensure_built(names, log=lambda _msg: bar.advance(), fmi_version=version)
     try:
         return load_scenario(path, overrides)
     except ScenarioError as exc:
@@ -71,6 +74,8 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--stop-time", type=float, metavar="T", help="override experiment.stop_time [s]")
     p.add_argument("--step", type=float, metavar="H", help="override the communication step experiment.step [s]")
     p.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], help="override experiment.algorithm")
+    p.add_argument("--quiet", "-q", action="store_true",
+                   help="no progress bars and no NOTE paragraphs (results, metrics and errors are still printed)")
 
 
 def add_quiet_option(p: argparse.ArgumentParser) -> None:

@@ -28,6 +28,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--real-time", nargs="?", type=float, const=1.0, metavar="FACTOR",
                    help="pace the stepping against the wall clock (1 = real time, 2 = twice as fast; default 1); "
                         "reports the achieved factor, the worst lag and the steps that overran")
+    p.add_argument("--format", dest="formats", action="append", metavar="FORMAT",
+                   help="results file format: csv (default; every double exact), mat (MATLAB/Simulink, via "
+                        "scipy), parquet (needs pyarrow: pip install 'vsj-cosim[parquet]'); several allowed: "
+                        "--format csv,mat or --format csv --format mat")
     p.add_argument("--jobs", type=int, metavar="N", help="parallel workers for a sweep (default: all cores)")
     p.add_argument("--engine", choices=BACKENDS, default="c",
                    help="stepping loop: c = compiled (default; falls back to python, with a notice, if it cannot "
@@ -54,15 +58,22 @@ def run(args: argparse.Namespace) -> int:
     if args.real_time is not None and not args.real_time > 0:
         print(f"vsj-cosim: error: --real-time: the factor must be > 0, got {args.real_time:g}", file=sys.stderr)
         return 2
+    from ...output.writers import check_available, parse_formats  # noqa: PLC0415
+    try:
+        formats = parse_formats(args.formats)
+        check_available(formats)  # before the run, not after it
+    except (ValueError, ImportError) as exc:
+        print(f"vsj-cosim: error: {exc}", file=sys.stderr)
+        return 2
     from ..overrides import default_out, describe  # noqa: PLC0415
     overrides = overrides_of(args)
-    sc = load(args.scenario, overrides, inputs=args.inputs)
+    sc = load(args.scenario, overrides, inputs=args.inputs, quiet=args.quiet)
     sc.real_time = args.real_time
     out, note = (args.out, "") if args.out else default_out(sc.name, overrides)
     try:
         return execute(sc, out, make_plots=not args.no_plot, jobs=args.jobs, engine=args.engine,
-                       scheduler=args.scheduler, ship_fmus=args.ship_fmus, quiet=getattr(args, "quiet", False),
-                       overrides=describe(overrides, sc.path, sc.variables), out_note=note)
+                       scheduler=args.scheduler, ship_fmus=args.ship_fmus, formats=tuple(formats),
+                       quiet=args.quiet, overrides=describe(overrides, sc.path, sc.variables), out_note=note)
     except (DaskNotInstalled, SchedulerUnreachable) as exc:
         print(f"vsj-cosim: error: --scheduler: {exc}", file=sys.stderr)
         return 2
