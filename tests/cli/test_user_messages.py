@@ -2,6 +2,7 @@
 the effective values and one line per note, and --quiet."""
 from __future__ import annotations
 
+import io
 import tomllib
 
 import pytest
@@ -54,10 +55,21 @@ def test_quiet_leaves_out_header_and_notes(tmp_path, capsys):
     assert "stiffness tracking" in out and "wrote " in out  # the results remain
 
 
-def test_quiet_sweep_draws_no_progress(tmp_path, capsys):
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:  # progress is drawn only on a terminal
+        return True
+
+
+def test_quiet_sweep_draws_no_progress(tmp_path, capsys, monkeypatch):
+    import vsj_cosim.output.progress as progress
+
     common = ["run", "paper_open_loop", "--stop-time", "0.02", "--no-plot", "--jobs", "1"]
+    loud = _Terminal()
+    monkeypatch.setattr(progress.sys, "stderr", loud)
     assert main([*common, "--out", str(tmp_path / "loud")]) == 0
-    assert "sweep paper_open_loop: 100 %" in capsys.readouterr().err  # what -q leaves out
+    assert "sweep paper_open_loop" in loud.getvalue()  # what -q leaves out
+    quiet = _Terminal()
+    monkeypatch.setattr(progress.sys, "stderr", quiet)
     assert main([*common, "--out", str(tmp_path / "quiet"), "-q"]) == 0
     captured = capsys.readouterr()
-    assert captured.err == "" and "metrics per combination" in captured.out
+    assert quiet.getvalue() == "" and "metrics per combination" in captured.out

@@ -14,7 +14,7 @@ def test_every_bucket_keeps_each_series_extremes():
     a = np.cumsum(rng.standard_normal(n))
     b = np.sin(40 * t) + (np.arange(n) == 777_777) * 9.0  # a one-sample spike
     r = Result(time=t, values={"x.a": a, "x.b": b, "x.c": t > 3}, units={"x.a": "m", "x.b": "", "x.c": ""},
-               complete=False)
+               status="error")
     d = for_plots(r, ["x.a", "x.b", "x.a", "x.missing"], buckets=buckets)
     assert list(d.values) == ["x.a", "x.b"] and d.units == {"x.a": "m", "x.b": ""} and not d.complete
     assert len(d.time) <= 2 + 2 * 2 * buckets + n % buckets and d.time[0] == t[0] and d.time[-1] == t[-1]
