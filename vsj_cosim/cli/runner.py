@@ -4,6 +4,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
+import shutil
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable
@@ -250,13 +251,27 @@ def _sweep(sc: Scenario, combos, rs: ResultSet, make_plots: bool, jobs: int | No
     folders = unique_folders([label for label, _sc in combos], plot_names)
     for folder in folders:
         rs.path(f"{folder}/metrics.json")  # reserve each sub-folder in the set (checked, no duplicates)
-    with Progress(f"sweep {sc.name}", total=len(combos), unit="run", quiet=quiet, delay=0.0) as bar:
-        results = run_sweep_anywhere(combos, scheduler=scheduler, jobs=jobs, engine=engine, ship_fmus=ship_fmus,
-                                     progress=lambda done, n, label: bar.advance(detail=label),
-                                     finish=functools.partial(finish_combination, rs.stage, folders, make_plots,
-                                                              formats, extra))
+    from ..study.sweep import SweepInterrupted  # noqa: PLC0415
+
+    interrupted = False
+    try:
+        with Progress(f"sweep {sc.name}", total=len(combos), unit="run", quiet=quiet, delay=0.0) as bar:
+            results = run_sweep_anywhere(combos, scheduler=scheduler, jobs=jobs, engine=engine, ship_fmus=ship_fmus,
+                                         progress=lambda done, n, label: bar.advance(detail=label),
+                                         finish=functools.partial(finish_combination, rs.stage, folders, make_plots,
+                                                                  formats, extra))
+    except SweepInterrupted as stop:  # Ctrl-C: keep the combinations that finished, say which did not
+        interrupted, results = True, stop.partial
+        for i, entry in enumerate(results):
+            if entry is None:
+                shutil.rmtree(rs.stage / folders[i], ignore_errors=True)  # whatever a killed worker left
+    ran = [entry is not None for entry in results]
     rows, runs, failed = [], [], 0
-    for (label, _combo), (_l, finished, error) in zip(combos, results):
+    for (label, _combo), entry in zip(combos, results):
+        if entry is None:
+            rows.append((label, [], "not run (the sweep was interrupted)"))
+            continue
+        _l, finished, error = entry
         if finished is None:
             rows.append((label, [], error))
             failed += 1
@@ -266,10 +281,11 @@ def _sweep(sc: Scenario, combos, rs: ResultSet, make_plots: bool, jobs: int | No
         runs.append((label, result))
         failed += bool(error)
     summary = {"scenario": sc.name, "paper": sc.paper, "notes": sc.notes, "algorithm": sc.algorithm,
+               "status": "interrupted" if interrupted else "complete",
                **(extra or {}),
-               "combinations": [{"label": label, "folder": folder, "error": err,
+               "combinations": [{"label": label, "folder": folder if did else None, "ran": did, "error": err,
                                  "metrics": [m.as_dict() for m in metrics]}
-                                for (label, metrics, err), folder in zip(rows, folders)]}
+                                for (label, metrics, err), folder, did in zip(rows, folders, ran)]}
     if runs:
         summary.update({k: v for k, v in run_info(sc, runs[0][1]).items() if k in ("order", "order_reason")})
     write_text(rs.path("summary.json"), json.dumps(_clean(summary), indent=2) + "\n")
@@ -284,6 +300,12 @@ def _sweep(sc: Scenario, combos, rs: ResultSet, make_plots: bool, jobs: int | No
     say("metrics per combination:")
     for line in report.sweep_table(rows):
         say(line)
+    if interrupted:
+        say(f"wrote {rs.shown}/: {', '.join(names)} and the sub-folders of the {sum(ran)} of {len(ran)} "
+            "combinations that finished")
+        print(f"vsj-cosim: interrupted: {sum(ran)} of {len(ran)} combinations ran; summary.json says which "
+              "(\"ran\": false for the others)", file=sys.stderr)
+        return 130
     say(f"wrote {rs.shown}/ (complete): {', '.join(names)} and one sub-folder per combination")
     for label, _m, err in rows:
         if err:

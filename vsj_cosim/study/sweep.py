@@ -7,18 +7,78 @@ send back (200 001 rows x 11 columns = 18 MB for a 20 s run at 0.1 ms), so a cal
 a summary passes `finish`: the worker calls finish(index, label, scenario, result, error) itself,
 e.g. to write the combination's files into its sub-folder, and sends back only what finish returns.
 The serial path (jobs=1) calls the same finish in-process, so both write the same files.
+
+Signals (docs/reliability.md): the workers ignore SIGINT (Ctrl-C reaches the whole process group; the
+parent decides) and die with their parent (prctl PR_SET_PDEATHSIG on Linux, and a thread watching the
+parent's pid everywhere). Ctrl-C in the parent stops the sweep: queued combinations are cancelled, running
+ones killed, and SweepInterrupted carries what had finished.
 """
 from __future__ import annotations
 
+import ctypes
 import os
+import signal
+import sys
+import threading
+import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Callable
 
 from ..errors import SimulationError
-from ..master.run import Result, run_scenario
+from ..master.run import Interrupted, Result, run_scenario
 from ..system.scenario import Scenario
 
 Finish = Callable[[int, str, Scenario, "Result | None", str], Any]
+
+
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+PARENT_POLL = 0.5     # s between the watchdog's looks at the parent pid
+WORKER_DIED = "the worker process running it died (killed, or out of memory)"
+
+
+class SweepInterrupted(Exception):
+    """Ctrl-C stopped the sweep. `partial`: per combination (label, result, error) for those that finished,
+    None for those that did not run to the end."""
+
+    def __init__(self, partial: list):
+        super().__init__("sweep interrupted")
+        self.partial = partial
+
+
+def _worker_init(parent: int) -> None:
+    """In each worker: ignore Ctrl-C, and exit as soon as the parent is gone (a worker blocked on its task
+    queue would otherwise wait forever)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(PARENT_POLL)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="vsj-cosim-parent-watch", daemon=True).start()
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Cancel what is queued and kill what runs (shutdown alone would wait for every running combination)."""
+    processes = list(getattr(pool, "_processes", {}).values())  # the executor keeps no public handle on them
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        try:
+            proc.kill()
+        except (OSError, ValueError):
+            pass
+    for proc in processes:
+        proc.join(5)
 
 
 def run_combination(scenario: Scenario, engine: str = "c") -> tuple[Result | None, str]:
@@ -26,6 +86,8 @@ def run_combination(scenario: Scenario, engine: str = "c") -> tuple[Result | Non
     The worker of both the local pool and the Dask tasks (vsj_cosim.study.sweep_dask.run_one)."""
     try:
         return run_scenario(scenario, log=lambda _msg: None, engine=engine), ""
+    except Interrupted:  # Ctrl-C in a serial sweep: the sweep stops, not just this combination
+        raise KeyboardInterrupt from None
     except SimulationError as exc:
         return exc.partial, str(exc)
 
@@ -44,20 +106,31 @@ def run_sweep(combos: list[tuple[str, Scenario]], jobs: int | None = None,
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(combos)))
     out: list[tuple[str, Any, str] | None] = [None] * len(combos)
     if jobs == 1:
-        for i, (label, sc) in enumerate(combos):
-            res, err = _task(i, label, sc, engine, finish)
-            out[i] = (label, res, err)
-            if progress:
-                progress(i + 1, len(combos), label)
+        try:
+            for i, (label, sc) in enumerate(combos):
+                res, err = _task(i, label, sc, engine, finish)
+                out[i] = (label, res, err)
+                if progress:
+                    progress(i + 1, len(combos), label)
+        except KeyboardInterrupt:
+            raise SweepInterrupted(out) from None
         return out  # type: ignore[return-value]
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
+    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init, initargs=(os.getpid(),))
+    try:
         futures = {pool.submit(_task, i, label, sc, engine, finish): i for i, (label, sc) in enumerate(combos)}
         done = 0
         for fut in as_completed(futures):
             i = futures[fut]
-            res, err = fut.result()
+            try:
+                res, err = fut.result()
+            except BrokenProcessPool:
+                res, err = None, WORKER_DIED
             out[i] = (combos[i][0], res, err)
             done += 1
             if progress:
                 progress(done, len(combos), combos[i][0])
+    except KeyboardInterrupt:
+        _stop(pool)
+        raise SweepInterrupted(out) from None
+    pool.shutdown()
     return out  # type: ignore[return-value]

@@ -1,0 +1,132 @@
+"""Issue 14, defects 4 and 9: a sweep's workers die with their parent; SIGINT to the parent stops the sweep
+(exit 130, the finished combinations kept and the summary saying which ran); an early SIGINT gives no
+traceback; a killed sweep leaves the output folder holding one complete set."""
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from conftest import ROOT
+
+# Six combinations paced at real time (1.5 s each), two workers: about 4.5 s of stepping after start-up.
+SWEEP = '''name = "slow"
+[experiment]
+stop_time = 1.5
+step = 0.001
+[instances.plant]
+fmu = "VSJPlant"
+parameters = { tau_M = 0.64, theta_R_start = 3.0 }
+[sweep.parameters]
+"plant.tau_L" = [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
+'''
+
+
+def children_of(pid: int) -> set[int]:
+    """Every live descendant of pid (from /proc)."""
+    parents: dict[int, int] = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            fields = stat.rsplit(")", 1)[1].split()
+            if fields[0] != "Z":
+                parents[int(entry.name)] = int(fields[1])
+    out, frontier = set(), {pid}
+    while frontier:
+        frontier = {c for c, p in parents.items() if p in frontier} - out
+        out |= frontier
+    return out
+
+
+def alive(pid: int) -> bool:
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+
+def start(scen: Path, out: Path, *extra: str) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.Popen([sys.executable, "-m", "vsj_cosim.cli", "run", str(scen), "--out", str(out), "--jobs", "2",
+                             "--no-plot", "-q", *extra], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+
+
+def wait_for_workers(proc: subprocess.Popen, n: int = 2, timeout: float = 20.0) -> set[int]:
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        kids = children_of(proc.pid)
+        if len(kids) >= n:
+            return kids
+        time.sleep(0.05)
+    raise AssertionError("the sweep started no workers")
+
+
+def test_sigint_to_the_parent_stops_the_sweep_and_keeps_what_finished(tmp_path):
+    scen = tmp_path / "slow.toml"
+    scen.write_text(SWEEP)
+    out = tmp_path / "out"
+    proc = start(scen, out, "--real-time")
+    workers = wait_for_workers(proc)
+    time.sleep(2.5)  # the first two combinations finish after about 1.5 s of stepping
+    proc.send_signal(signal.SIGINT)  # to the parent alone, as `kill -INT` does
+    _out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "interrupted" in err, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    ran = [c for c in summary["combinations"] if c["ran"]]
+    skipped = [c for c in summary["combinations"] if not c["ran"]]
+    assert ran and skipped, summary["combinations"]
+    for c in ran:
+        assert json.loads((out / c["folder"] / "metrics.json").read_text())["status"] == "complete"
+        assert len((out / c["folder"] / "results.csv").read_text().splitlines()) == 1502
+    assert all(c["folder"] is None for c in skipped)
+    assert sorted(p.name for p in out.iterdir()) == sorted(["summary.json", "summary.txt", "scenario.resolved.toml",
+                                                             *(c["folder"] for c in ran)])
+    time.sleep(0.5)
+    assert not [w for w in workers if alive(w)], "a worker outlived the interrupted sweep"
+
+
+def test_a_killed_sweep_leaves_one_complete_set_and_no_worker(tmp_path):
+    scen = tmp_path / "slow.toml"
+    scen.write_text(SWEEP.replace("stop_time = 1.5", "stop_time = 0.5"))
+    out = tmp_path / "runs" / "out"
+    first = start(scen, out)
+    first.communicate(timeout=120)
+    assert first.returncode == 0
+    before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    rng = random.Random(14)
+    for trial in range(2):
+        proc = start(scen, out, "--real-time")
+        workers = wait_for_workers(proc)
+        time.sleep(rng.uniform(0.2, 2.0))
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        deadline = time.monotonic() + 3
+        while time.monotonic() < deadline and any(alive(w) for w in workers):
+            time.sleep(0.05)
+        assert not [w for w in workers if alive(w)], f"trial {trial}: workers outlived their killed parent"
+        now = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+        assert now == before, f"trial {trial}: the folder no longer holds the complete previous set"
+
+
+def test_an_early_sigint_gives_no_traceback(tmp_path):
+    scen = tmp_path / "slow.toml"
+    scen.write_text(SWEEP)
+    for delay in (0.3, 0.8, 1.5):
+        proc = start(scen, tmp_path / f"out{delay}", "--real-time")
+        time.sleep(delay)
+        proc.send_signal(signal.SIGINT)
+        _out, err = proc.communicate(timeout=60)
+        assert proc.returncode in (130, -signal.SIGINT), (delay, proc.returncode, err)
+        assert "Traceback" not in err and "KeyboardInterrupt" not in err, (delay, err)
