@@ -61,6 +61,16 @@ def start(scen: Path, out: Path, *extra: str) -> subprocess.Popen:
                             text=True)
 
 
+def reap(workers: set[int]) -> None:
+    """A test that fails must not leave workers behind (before the fix they waited forever)."""
+    for w in workers:
+        if alive(w):
+            try:
+                os.kill(w, signal.SIGKILL)
+            except OSError:
+                pass
+
+
 def wait_for_workers(proc: subprocess.Popen, n: int = 2, timeout: float = 20.0) -> set[int]:
     t0 = time.monotonic()
     while time.monotonic() - t0 < timeout:
@@ -94,7 +104,9 @@ def test_sigint_to_the_parent_stops_the_sweep_and_keeps_what_finished(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == sorted(["summary.json", "summary.txt", "scenario.resolved.toml",
                                                              *(c["folder"] for c in ran)])
     time.sleep(0.5)
-    assert not [w for w in workers if alive(w)], "a worker outlived the interrupted sweep"
+    survivors = [w for w in workers if alive(w)]
+    reap(workers)
+    assert not survivors, "a worker outlived the interrupted sweep"
 
 
 def test_a_killed_sweep_leaves_one_complete_set_and_no_worker(tmp_path):
@@ -115,7 +127,9 @@ def test_a_killed_sweep_leaves_one_complete_set_and_no_worker(tmp_path):
         deadline = time.monotonic() + 3
         while time.monotonic() < deadline and any(alive(w) for w in workers):
             time.sleep(0.05)
-        assert not [w for w in workers if alive(w)], f"trial {trial}: workers outlived their killed parent"
+        survivors = [w for w in workers if alive(w)]
+        reap(workers)
+        assert not survivors, f"trial {trial}: workers outlived their killed parent"
         now = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
         assert now == before, f"trial {trial}: the folder no longer holds the complete previous set"
 

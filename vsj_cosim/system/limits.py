@@ -5,7 +5,7 @@ is made from the scenario alone, so `validate` reports it too; `--allow-large` r
 The estimate (docs/reliability.md): a run keeps every communication point of every fetched value as a
 float64 (the master's record arrays; the compiled loop a second copy), and writes the kept rows as CSV text
 of about 14 bytes per value (also built in memory before it is written). A sweep's parent process holds
-every finished combination's kept rows until the result set is written.
+every finished combination's metrics and plotted series (decimated) until the result set is written.
 """
 from __future__ import annotations
 
@@ -23,6 +23,7 @@ GiB = 2 ** 30
 MEMORY_LIMIT = 4 * GiB        # estimated peak memory of the runs in flight plus what the parent holds
 DISK_LIMIT = 20 * GiB         # estimated size of the result set
 COMBINATION_LIMIT = 10_000    # sweep combinations
+PLOT_POINTS = 20_000          # at most this many points per plotted series (an upper bound of output.decimate)
 CSV_BYTES_PER_VALUE = 14      # "%.12g" plus the comma, on average over typical values
 ALLOW_LARGE = "--allow-large"
 
@@ -45,7 +46,10 @@ def estimate(sc: "Scenario", combinations: int) -> Estimate:
     width = len(sc.record) + len(sc.connections)  # the values fetched after every step (an upper bound)
     tables = sum(len(i.input_table.columns) for i in sc.instances.values() if i.input_table is not None)
     run_memory = rows * (2 * width + tables) * 8 + kept * (len(sc.record) + 1) * CSV_BYTES_PER_VALUE
-    kept_memory = kept * (len(sc.record) + 1) * 8
+    # a sweep's parent keeps a combination's metrics and its plotted series decimated for drawing; the workers
+    # write the rows into the combination's folder themselves (vsj_cosim.study.sweep)
+    plotted = len({ref for p in sc.plots for ref in p.series})
+    kept_memory = min(kept, PLOT_POINTS) * (plotted + 1) * 8 * 2 + 4096
     disk = combinations * kept * (len(sc.record) + 1) * CSV_BYTES_PER_VALUE
     return Estimate(combinations, run_memory, kept_memory, disk)
 
