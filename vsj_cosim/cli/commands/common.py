@@ -21,6 +21,8 @@ def locate(text: str) -> Path:
     """A path, or the bare name of a shipped scenario ("paper_sine" -> scenarios/paper_sine.toml).
     Neither: ScenarioError with the closest shipped names ("did you mean paper_sine?")."""
     p = Path(text)
+    if "\0" in text:
+        raise ScenarioError(None, "", f"{text!r}: a path may not contain a NUL character")
     if p.exists():
         return p
     shipped = scenarios_dir() / f"{text}.toml"

@@ -61,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     if args.rtol is not None and not args.rtol >= 0:
         raise ScenarioError(None, "--rtol", f"expected a number >= 0, got {args.rtol}")
     overrides = overrides_of(args)
-    sc = load(args.scenario, overrides)
+    sc = load(args.scenario, overrides, allow_large=args.allow_large)
     sc, chosen = chosen_combination(sc, args.combination, str(sc.path))  # a sweep needs --combination K
     default = f"{sc.name}-{folder_suffix(overrides)}" if overrides else sc.name
     rs = ResultSet(args.out or Path("results") / f"{default}-compare")  # checked before anything runs

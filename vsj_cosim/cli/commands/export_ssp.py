@@ -58,7 +58,7 @@ def chosen_combination(sc: Scenario, k: int | None, source: str) -> tuple[Scenar
 def run(args: argparse.Namespace) -> int:
     # Imported here, not at the top: `vsj-cosim --help` and `list` load no simulation code.
     from ...interop.ssp import read_ssp, write_ssp  # noqa: PLC0415
-    sc = load(args.scenario, overrides_of(args))
+    sc = load(args.scenario, overrides_of(args), allow_large=args.allow_large)
     sc, chosen = chosen_combination(sc, args.combination, str(sc.path))
     out = args.output or Path(f"{sc.name}.ssp")
     if out.suffix != ".ssp":
