@@ -25,11 +25,19 @@ def start(out: Path, engine: str) -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
+def wait_for(condition, timeout: float = 60.0) -> None:
+    t0 = time.monotonic()
+    while not condition():
+        assert time.monotonic() - t0 < timeout, "timed out"
+        time.sleep(0.05)
+
+
 @pytest.mark.parametrize("engine", ["c", "python"])
 def test_ctrl_c_while_stepping_keeps_the_rows(tmp_path, engine):
     out = tmp_path / "out"
     proc = start(out, engine)
-    time.sleep(5.0)  # start-up (about 2 s), then stepping in real time
+    wait_for(lambda: list(tmp_path.glob(".out.tmp-*")))  # the result set is staged just before the run starts
+    time.sleep(2.0)  # stepping in real time
     sent = time.monotonic()
     proc.send_signal(signal.SIGINT)
     _stdout, err = proc.communicate(timeout=30)

@@ -87,7 +87,10 @@ def test_sigint_to_the_parent_stops_the_sweep_and_keeps_what_finished(tmp_path):
     out = tmp_path / "out"
     proc = start(scen, out, "--real-time")
     workers = wait_for_workers(proc)
-    time.sleep(2.5)  # the first two combinations finish after about 1.5 s of stepping
+    t0 = time.monotonic()
+    while not list(tmp_path.glob(".out.tmp-*/*/metrics.json")):  # until a worker has finished a combination
+        assert time.monotonic() - t0 < 60
+        time.sleep(0.05)
     proc.send_signal(signal.SIGINT)  # to the parent alone, as `kill -INT` does
     _out, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, err
