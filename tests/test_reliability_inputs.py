@@ -51,6 +51,8 @@ CASES = [
     ("NUL in the FMU path", sub('fmu = "VSJPlant"', 'fmu = "a\\u0000b.fmu"'), (), ["instances.plant.fmu", "NUL"]),
     ("NUL in the inputs path", sub('fmu = "VSJPlant"', 'fmu = "VSJPlant"\ninputs = "a\\u0000b.csv"'), (),
      ["instances.plant.inputs", "NUL"]),
+    ("an FMU path too long for the file system", sub('fmu = "VSJPlant"', f'fmu = "{"a" * 3000}.fmu"'), (),
+     ["instances.plant.fmu", "too long"]),
     ("metric kind an array", BASE + '[[metrics]]\nkind = [1]\nsignal = "plant.K"\n', (), ["metrics[0].kind", "array"]),
     ("metric kind a table", BASE + '[[metrics]]\nkind = { a = 1 }\nsignal = "plant.K"\n', (),
      ["metrics[0].kind", "table"]),
@@ -116,3 +118,13 @@ def test_a_sweep_with_too_many_combinations_is_refused_before_it_runs(capsys, tm
 def test_the_probe_leaves_a_valid_scenario_valid(capsys, tmp_path):
     code, out, err = cli(capsys, tmp_path, BASE)
     assert code == 0 and "valid" in out and not err
+
+
+def test_a_binary_or_unnameable_input_table_exits_2(capsys, tmp_path):
+    """Input-table errors name the table's file (and the instance), as every other input-table error does."""
+    (tmp_path / "in.csv").write_bytes(bytes(range(256)) * 4)
+    for name, fragments in (("in.csv", ["in.csv", "UTF-8", "plant"]), ("a" * 3000, ["too long", "plant"])):
+        code, _out, err = cli(capsys, tmp_path, sub('fmu = "VSJPlant"', f'fmu = "VSJPlant"\ninputs = "{name}"'))
+        assert code == 2 and "Traceback" not in err and err.count("\n") == 1, err
+        for frag in fragments:
+            assert frag in err, err

@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[2]
 HOSTILE: list[Any] = [
     0, -1, 1, 2 ** 31, -2 ** 31 - 1, 2 ** 63, 10 ** 400, -10 ** 400, 0.0, -0.0, 1e-300, 1e-12, 1e308, -1e308,
     math.inf, -math.inf, math.nan, True, False, "", "a\u0000b", "..", "../../x", "/etc/passwd", "a/b", "x" * 5000,
-    "plant.tau_L", "plant.", ".x", "a.b.c", "ctl.*", "\u00e9\u4e2d\U0001f600", "VSJPlant", "nowhere.fmu",
+    "a" * 3000 + ".fmu", "/bin/ls", "plant.tau_L", "plant.", ".x", "a.b.c", "ctl.*", "\u00e9\u4e2d\U0001f600", "VSJPlant", "nowhere.fmu",
     [], [1], [[1]], ["a", 1], [None], {}, {"a": 1}, {"kind": "step"}, [{"a": [1]}],
 ]
 

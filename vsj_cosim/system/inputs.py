@@ -98,10 +98,21 @@ def _cell(text: str, info: VariableInfo, path: Path, where: str) -> float:
 def read_input_table(path: Path, instance: str, table: dict[str, VariableInfo], driven: set[str]) -> InputTable:
     """The checked table; ScenarioError naming the CSV file, row and column for anything wrong.
     `driven`: the instance's inputs that a connection sets (a table column may not drive them too)."""
-    if not path.is_file():
+    try:
+        found = path.is_file()
+    except OSError as exc:
+        raise ScenarioError(path, "", f"cannot use the path of instance '{instance}''s inputs: {exc.strerror}") from None
+    if not found:
         raise ScenarioError(path, "", f"no such input table (inputs of instance '{instance}')")
-    with open(path, newline="", encoding="utf-8") as f:
-        rows = [r for r in csv.reader(f) if r and any(c.strip() for c in r)]
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = [r for r in csv.reader(f) if r and any(c.strip() for c in r)]
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(path, "", f"not a UTF-8 text file (inputs of instance '{instance}'): {exc}") from None
+    except csv.Error as exc:
+        raise ScenarioError(path, "", f"not a readable CSV file (inputs of instance '{instance}'): {exc}") from None
+    except OSError as exc:
+        raise ScenarioError(path, "", f"cannot read the input table of instance '{instance}': {exc.strerror}") from None
     if not rows:
         raise ScenarioError(path, "row 1", "empty input table: expected a header `time,<input>,...`")
     header = [h.strip() for h in rows[0]]

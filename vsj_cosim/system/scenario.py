@@ -133,8 +133,12 @@ class Scenario:
 def load_scenario(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
     """Read, override and validate a scenario file. Raises ScenarioError (file + key path).
     Our FMUs must be built already (own_fmus_of + fmus.build; the CLI does that first)."""
-    path = Path(path).resolve()
-    if not path.is_file():
+    try:
+        path = Path(path).resolve()
+        found = path.is_file()
+    except OSError as exc:
+        raise ScenarioError(path, "", f"cannot use the path: {exc.strerror}") from None
+    if not found:
         raise ScenarioError(path, "", "no such scenario file")
     data = read_toml(path)
     apply_overrides(data, overrides, path)

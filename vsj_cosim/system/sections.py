@@ -105,8 +105,12 @@ def parse_instances(table: dict, path: Path) -> tuple[dict[str, InstanceSpec], V
         if version is not None and version not in FMI_VERSIONS:
             raise ScenarioError(path, f"{where}.fmi_version", f"expected 2 or 3, got {describe(version)}")
         if ref.endswith(".fmu"):
-            fmu = fmus.resolve_fmu(ref, path)
-            if not fmu.is_file():
+            try:
+                fmu = fmus.resolve_fmu(ref, path)
+                found = fmu.is_file()
+            except OSError as exc:  # e.g. a name too long for the file system
+                raise ScenarioError(path, f"{where}.fmu", f"cannot use the path: {exc.strerror}") from None
+            if not found:
                 raise ScenarioError(path, f"{where}.fmu", f"missing FMU: {fmu} does not exist")
         elif ref in own:
             fmu = fmus.own_fmu_path(ref, fmi_version=version or 2)
@@ -119,7 +123,10 @@ def parse_instances(table: dict, path: Path) -> tuple[dict[str, InstanceSpec], V
                                 f"of this repository's FMUs ({', '.join(own) or 'none under fmu_src/'})")
         inputs = None
         if t["inputs"] is not None:
-            inputs = Path(t["inputs"]) if Path(t["inputs"]).is_absolute() else (path.parent / t["inputs"]).resolve()
+            try:
+                inputs = Path(t["inputs"]) if Path(t["inputs"]).is_absolute() else (path.parent / t["inputs"]).resolve()
+            except OSError as exc:
+                raise ScenarioError(path, f"{where}.inputs", f"cannot use the path: {exc.strerror}") from None
         specs[name] = InstanceSpec(fmu=fmu, parameters=dict(t["parameters"]), fmu_ref=ref, logging=list(t["logging"]),
                                    fmi_version=version, inputs=inputs)
     variables: Variables = {}

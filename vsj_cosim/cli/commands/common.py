@@ -23,7 +23,11 @@ def locate(text: str) -> Path:
     p = Path(text)
     if "\0" in text:
         raise ScenarioError(None, "", f"{text!r}: a path may not contain a NUL character")
-    if p.exists():
+    try:
+        exists = p.exists()
+    except OSError as exc:  # e.g. a name too long for the file system
+        raise ScenarioError(None, "", f"{text[:80]}: {exc.strerror}") from None
+    if exists:
         return p
     shipped = scenarios_dir() / f"{text}.toml"
     if p.suffix not in (".toml", ".ssp", ".fmu") and "/" not in text and shipped.is_file():
