@@ -1,0 +1,196 @@
+"""vsj-cosim tune SCENARIO...: vary parameters within bounds to minimize a metric of the scenario(s), with
+constraints on other metrics; writes the tuned scenario file(s), history.json/.csv and convergence.png."""
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from .common import add_scenario_options, load, overrides_of
+
+EPILOG = """\
+examples:
+  vsj-cosim tune rated_sine --vary controller.pid.Kp=0.2:20:log --vary controller.pid.Ki=5:1000:log \\
+      --objective tracking.mean --max-evals 300
+  vsj-cosim tune rated_sine rated_random rated_step --objective tracking.mean --combine max \\
+      --constraint "step.overshoot<=0.103" --vary controller.pid.Kp=0.2:20:log --method global --seed 1
+
+METRIC is a [[metrics]] name of the scenario or its kind (tracking, step, final_value, value_at) when
+the scenario has one metric of that kind; QUANTITY is mean/rms/max (tracking), overshoot/rise_time/
+settling_time/final_error (step; rise and settling are accepted), value/spread/relative_error.
+A term without SCENARIO: prefix applies to every scenario that has the metric. docs/cli.md, "tune".
+"""
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("tune", help="tune parameters of any scenario's FMUs to minimize a metric (scipy.optimize)",
+                       description="Minimize a metric of one or more scenarios over named parameters of their "
+                                   "instances; every evaluation is one in-process master run per scenario.",
+                       epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("scenarios", nargs="+", metavar="SCENARIO",
+                   help="scenario file(s), or the name(s) of shipped ones (see vsj-cosim list)")
+    p.add_argument("--vary", action="append", default=[], metavar="INST.VAR=LO:HI[:log]", required=True,
+                   help="a Real parameter to tune within [LO, HI] (log: searched on log scale, LO > 0); repeatable")
+    p.add_argument("--objective", action="append", default=[], metavar="[W*][SCENARIO:]METRIC.QUANTITY",
+                   required=True, help="a term of the objective to minimize (weight W, default 1); repeatable")
+    p.add_argument("--combine", choices=["sum", "max"], default="sum",
+                   help="objective over the terms (one per scenario with the metric): weighted sum (default) or "
+                        "the largest weighted term")
+    p.add_argument("--constraint", action="append", default=[], metavar="[SCENARIO:]METRIC.QUANTITY<=BOUND",
+                   help="a constraint (<=, >=, <, >) on a metric; repeatable. Handled by a penalty (see --penalty); "
+                        "the reported best point is the best one that meets every constraint")
+    p.add_argument("--penalty", type=float, default=10.0, metavar="W",
+                   help="score = objective + W * |objective at the start| * sum of relative violations (default 10)")
+    p.add_argument("--method", choices=["local", "powell", "global"], default="local",
+                   help="local: Nelder-Mead with bounds and restarts (default); powell: Powell with bounds; "
+                        "global: differential evolution, parallel over --jobs processes or a Dask --scheduler")
+    p.add_argument("--max-evals", type=int, default=200, metavar="N", help="evaluation budget (default 200)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the global method (default 0); local methods "
+                   "are deterministic without one")
+    p.add_argument("--start", action="append", default=[], metavar="INST.VAR=VALUE",
+                   help="start value of a varied parameter (default: the scenario's value)")
+    p.add_argument("--popsize", type=int, default=8, metavar="M",
+                   help="global: population of M times the number of parameters (default 8)")
+    p.add_argument("--ftol", type=float, default=1e-4, help="relative score change at which a local search stops")
+    p.add_argument("--jobs", type=int, metavar="N", help="global: worker processes (default: all cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="global: evaluate each generation on this Dask cluster")
+    p.add_argument("--suffix", default="_tuned", help="appended to each scenario's name for the tuned file "
+                   "(default _tuned)")
+    p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/tune_<scenario name>/)")
+    p.add_argument("--engine", choices=["c", "python"], default="c", help="the master's stepping loop")
+    add_scenario_options(p)
+    p.set_defaults(func=run)
+
+
+def _fail(message: str) -> int:
+    print(f"vsj-cosim: error: {message}", file=sys.stderr)
+    return 2
+
+
+class Progress:
+    """Evaluation count, best objective, rate and ETA on stderr, redrawn in place; silent unless a terminal."""
+
+    def __init__(self, stream=None):
+        self.stream = stream or sys.stderr
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.last = 0.0
+        self.shown = False
+
+    def __call__(self, evals: int, budget: int, best: float, elapsed: float) -> None:
+        if not self.tty or (elapsed - self.last < 0.2 and evals < budget):
+            return
+        self.last = elapsed
+        rate = evals / elapsed if elapsed > 0 else 0.0
+        eta = (budget - evals) / rate if rate > 0 else 0.0
+        self.stream.write(f"\rtune: eval {evals}/{budget}  best {best:.6g}  {rate:.1f} eval/s  "
+                          f"eta {eta:.0f} s (at most) ")
+        self.stream.flush()
+        self.shown = True
+
+    def done(self) -> None:
+        if self.shown:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def run(args: argparse.Namespace) -> int:
+    from ...study import tune_spec  # noqa: PLC0415 - simulation code loads only when the command runs
+    from ...study.sweep_dask import DaskNotInstalled, SchedulerUnreachable  # noqa: PLC0415
+    from ...study.tune import Settings, Tuner  # noqa: PLC0415
+    from ...study.tune_eval import Problem  # noqa: PLC0415
+    from ...study.tune_output import write_all  # noqa: PLC0415
+
+    if args.max_evals < 1:
+        return _fail(f"--max-evals must be >= 1, got {args.max_evals}")
+    if args.jobs is not None and args.jobs < 1:
+        return _fail(f"--jobs must be >= 1, got {args.jobs}")
+    if args.popsize < 2:
+        return _fail(f"--popsize must be >= 2, got {args.popsize}")
+    if args.penalty < 0:
+        return _fail(f"--penalty must be >= 0, got {args.penalty:g}")
+    if args.scheduler and args.method != "global":
+        return _fail("--scheduler needs --method global (the local methods evaluate one point at a time)")
+    overrides = overrides_of(args)
+    scenarios = [load(text, overrides) for text in args.scenarios]
+    names = [sc.name for sc in scenarios]
+    for sc in scenarios:
+        if sc.sweep:
+            return _fail(f"{sc.path}: has a [sweep]; tune one combination (remove the sweep or fix its values "
+                         "with --set)")
+    if len(set(names)) != len(names):
+        return _fail(f"two scenarios have the same name ({', '.join(names)}): the tuned files would clash")
+    params = [tune_spec.parse_vary(item, scenarios) for item in args.vary]
+    if len({p.key for p in params}) != len(params):
+        return _fail("a parameter is given twice with --vary")
+    terms = [t for item in args.objective for t in tune_spec.parse_objective(item, scenarios)]
+    constraints = [c for item in args.constraint for c in tune_spec.parse_constraint(item, scenarios)]
+    problem = Problem(scenarios, params, terms, constraints, args.combine, args.engine)
+    unused = [sc.name for i, sc in enumerate(scenarios) if i not in problem.used_scenarios()]
+    if unused:
+        return _fail(f"scenario(s) {', '.join(unused)} have none of the objective's or constraints' metrics")
+    start = problem.start_point()
+    for item in args.start:
+        p, value = tune_spec.parse_start(item, params)
+        start[params.index(p)] = value
+    for p, x in zip(params, start):
+        if not p.lo <= x <= p.hi:
+            print(f"note: the start value {x:g} of {p.key} lies outside [{p.lo:g}, {p.hi:g}]; the search starts "
+                  "at the nearest bound", file=sys.stderr)
+    settings = Settings(method=args.method, max_evals=args.max_evals, seed=args.seed, penalty=args.penalty,
+                        ftol=args.ftol, popsize=args.popsize, jobs=args.jobs, scheduler=args.scheduler,
+                        start=start)
+    command = "vsj-cosim tune " + shlex.join(sys.argv[2:] if _invoked_as_tune() else _argv_of(args))
+    out = args.out or Path("results") / f"tune_{names[0]}"
+    print(f"tune {', '.join(names)}: {len(params)} parameter(s), {len(terms)} objective term(s) ({args.combine}), "
+          f"{len(constraints)} constraint(s); method {args.method}, at most {args.max_evals} evaluations")
+    bar = Progress()
+    started = time.perf_counter()
+    try:
+        outcome = Tuner(problem, settings, progress=bar).run()
+    except (DaskNotInstalled, SchedulerUnreachable) as exc:
+        bar.done()
+        return _fail(f"--scheduler: {exc}")
+    finally:
+        bar.done()
+    files = write_all(out, problem, settings, outcome, command, overrides, args.suffix)
+    _report(outcome, time.perf_counter() - started, out, files)
+    if outcome.best_evaluation.failed:
+        return _fail_run("every evaluation failed; the first error: " + outcome.history[0].error)
+    return 0 if outcome.feasible else 1
+
+
+def _invoked_as_tune() -> bool:
+    return len(sys.argv) > 1 and sys.argv[1] == "tune"
+
+
+def _argv_of(args: argparse.Namespace) -> list[str]:
+    """The command line rebuilt from the options (when called through main(argv), not from a shell)."""
+    out = list(args.scenarios)
+    for flag, items in (("--vary", args.vary), ("--objective", args.objective), ("--constraint", args.constraint),
+                        ("--start", args.start), ("--set", overrides_of(args))):
+        for item in items:
+            out += [flag, item]
+    out += ["--combine", args.combine, "--method", args.method, "--max-evals", str(args.max_evals),
+            "--seed", str(args.seed)]
+    return out
+
+
+def _fail_run(message: str) -> int:
+    print(f"vsj-cosim: error: {message}", file=sys.stderr)
+    return 1
+
+
+def _report(outcome, wall: float, out: Path, files: list[str]) -> None:
+    start, best = outcome.history[outcome.start], outcome.best_evaluation
+    n = len(outcome.history)
+    print(f"  {n} evaluations in {wall:.1f} s ({n / wall if wall > 0 else 0:.1f} eval/s); {outcome.stopped}")
+    print(f"  start (eval 1): objective {start.objective:.6g}" + ("" if start.feasible else " (infeasible)"))
+    print(f"  best (eval {outcome.best + 1}): objective {best.objective!r}"
+          + ("" if outcome.feasible else " -- NO evaluation met every constraint"))
+    for key, value in best.params.items():
+        print(f"    {key} = {value!r}")
+    for label, value in list(best.terms.items()) + list(best.constraints.items()):
+        print(f"    {label}: {value:.6g}")
+    print(f"wrote {out}/: {', '.join(files)}")

@@ -1,0 +1,140 @@
+"""What `vsj-cosim tune` writes into its output folder:
+
+- <name><suffix>.toml per scenario: the scenario file as given (with the command's --set overrides
+  applied) and the best values written in, plus a note saying how they were found. Values are written
+  with repr(), so loading the file gives the very floats that were evaluated, and running it gives the
+  reported metrics bit for bit.
+- history.json (the set-up, the start and best points, every evaluation) and history.csv (one row per
+  evaluation: parameters, objective, score, feasibility, every term and constraint value, wall times).
+- convergence.png: every evaluation's objective and the best feasible objective so far.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import tomllib
+from pathlib import Path
+
+from ..output import tomlwrite
+from ..output.atomic import write_png, write_text
+from ..output.results import _clean
+from ..system.scenario import apply_overrides
+from .tune import Outcome, Settings
+from .tune_eval import Evaluation, Problem
+
+
+def tuned_scenario_text(problem: Problem, index: int, best: Evaluation, overrides: list[str], suffix: str,
+                        note: str) -> tuple[str, str]:
+    """(file name, TOML text) of scenario `index` with the best values."""
+    sc = problem.scenarios[index]
+    data = tomllib.loads(sc.path.read_text(encoding="utf-8"))
+    apply_overrides(data, overrides, sc.path)
+    name = f"{sc.name}{suffix}"
+    data["name"] = name
+    for inst, table in data["instances"].items():
+        ref = table.get("fmu", "")
+        if ref.endswith(".fmu") and not Path(ref).is_absolute():
+            table["fmu"] = str(sc.instances[inst].fmu)  # relative to the original file: keep it findable
+    for p in problem.params:
+        if p.inst in data["instances"]:
+            data["instances"][p.inst].setdefault("parameters", {})[p.var] = best.params[p.key]
+    data["notes"] = list(data.get("notes", [])) + [note]
+    ordered = {k: data[k] for k in ("name", "description", "paper", "notes") if k in data}
+    ordered.update({k: v for k, v in data.items() if k not in ordered})
+    header = f"# Tuned from {sc.path.name} by vsj-cosim tune (see the last note).\n"
+    return f"{name}.toml", header + tomlwrite.dumps(ordered)
+
+
+def describe_best(problem: Problem, outcome: Outcome, command: str) -> str:
+    best = outcome.best_evaluation
+    values = ", ".join(f"{k} = {v!r}" for k, v in best.params.items())
+    terms = ", ".join(f"{k} = {v:.6g}" for k, v in best.terms.items())
+    state = "feasible" if outcome.feasible else "NO evaluation met every constraint; this is the least infeasible"
+    return (f"Tuned with `{command}`: {values}; objective {outcome.best_evaluation.objective!r} ({terms}); "
+            f"evaluation {outcome.best + 1} of {len(outcome.history)}, {state}.")
+
+
+def history_dict(problem: Problem, settings: Settings, outcome: Outcome, command: str) -> dict:
+    def row(i: int, ev: Evaluation) -> dict:
+        return {"eval": i + 1, "params": ev.params, "objective": ev.objective, "score": outcome.scores[i],
+                "feasible": ev.feasible, "violation": ev.violation, "terms": ev.terms,
+                "constraints": ev.constraints, "seconds": ev.seconds, "warnings": ev.warnings, "error": ev.error}
+
+    return {"command": command, "method": settings.method, "seed": settings.seed, "max_evals": settings.max_evals,
+            "penalty": settings.penalty, "objective_scale": outcome.objective_scale, "combine": problem.combine,
+            "scenarios": [str(problem.scenarios[i].path) for i in problem.used_scenarios()],
+            "parameters": [{"name": p.key, "lo": p.lo, "hi": p.hi, "log": p.log} for p in problem.params],
+            "terms": [{"weight": t.weight, "metric": t.ref.label} for t in problem.terms],
+            "constraints": [c.label for c in problem.constraints],
+            "evaluations_run": len(outcome.history), "stopped": outcome.stopped, "wall_time_s": outcome.wall_time,
+            "start": row(outcome.start, outcome.history[outcome.start]),
+            "best": row(outcome.best, outcome.best_evaluation), "best_feasible": outcome.feasible,
+            "history": [row(i, ev) for i, ev in enumerate(outcome.history)]}
+
+
+def history_csv(problem: Problem, outcome: Outcome) -> str:
+    terms = [t.ref.label for t in problem.terms]
+    cons = [c.label for c in problem.constraints]
+    buf = io.StringIO()
+    out = csv.writer(buf, lineterminator="\n")
+    out.writerow(["eval", "elapsed_s", "eval_s", *[p.key for p in problem.params], "objective", "score",
+                  "feasible", *terms, *cons, "error"])
+    elapsed = 0.0
+    for i, ev in enumerate(outcome.history):
+        elapsed += ev.seconds
+        out.writerow([i + 1, f"{elapsed:.4f}", f"{ev.seconds:.4f}", *[repr(ev.params[p.key]) for p in problem.params],
+                      repr(ev.objective), repr(outcome.scores[i]), int(ev.feasible),
+                      *[repr(ev.terms.get(k, float("nan"))) for k in terms],
+                      *[repr(ev.constraints.get(k, float("nan"))) for k in cons], ev.error])
+    return buf.getvalue()
+
+
+def plot_convergence(outcome: Outcome, title: str, path: Path) -> None:
+    import matplotlib  # noqa: PLC0415
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    n = range(1, len(outcome.history) + 1)
+    obj = [ev.objective for ev in outcome.history]
+    feas = [ev.feasible for ev in outcome.history]
+    best, running = [], float("nan")
+    for ev in outcome.history:
+        if ev.feasible and not ev.objective >= running:
+            running = ev.objective
+        best.append(running)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot([i for i, f in zip(n, feas) if f], [o for o, f in zip(obj, feas) if f], ".", ms=4, color="tab:blue",
+            label="evaluation (feasible)")
+    ax.plot([i for i, f in zip(n, feas) if not f], [o for o, f in zip(obj, feas) if not f], "x", ms=4,
+            color="tab:gray", label="evaluation (constraint violated)")
+    ax.plot(list(n), best, "-", color="tab:red", label="best feasible so far")
+    finite = [o for o in obj if o == o]
+    if finite and min(finite) > 0 and max(finite) / min(finite) > 20:
+        ax.set_yscale("log")
+    ax.set_xlabel("evaluation")
+    ax.set_ylabel("objective")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    write_png(fig, path)
+
+
+def write_all(out: Path, problem: Problem, settings: Settings, outcome: Outcome, command: str,
+              overrides: list[str], suffix: str = "_tuned") -> list[str]:
+    """Every output file into `out`; returns their names."""
+    out.mkdir(parents=True, exist_ok=True)
+    note = describe_best(problem, outcome, command)
+    names = []
+    for i in problem.used_scenarios():
+        name, text = tuned_scenario_text(problem, i, outcome.best_evaluation, overrides, suffix, note)
+        write_text(out / name, text)
+        names.append(name)
+    write_text(out / "history.json", json.dumps(_clean(history_dict(problem, settings, outcome, command)),
+                                                indent=2) + "\n")
+    write_text(out / "history.csv", history_csv(problem, outcome))
+    labels = " + ".join(t.ref.label for t in problem.terms) if problem.combine == "sum" else \
+        "max(" + ", ".join(t.ref.label for t in problem.terms) + ")"
+    plot_convergence(outcome, f"vsj-cosim tune ({settings.method}): {labels}"[:90], out / "convergence.png")
+    return names + ["history.json", "history.csv", "convergence.png"]
