@@ -1,0 +1,188 @@
+"""`vsj-cosim tune`: it recovers a known optimum on a third-party FMU (pythonfmu Lag, closed form), its
+tuned scenario reproduces the reported objective bit for bit, constraints hold at the reported best,
+results do not depend on the number of worker processes, and bad options exit 2 with one line."""
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from conftest import ROOT
+from vsj_cosim.cli.app import main
+from vsj_cosim.master.run import run_scenario
+from vsj_cosim.study.metrics import evaluate_all
+from vsj_cosim.system.scenario import load_scenario
+
+SINE = ROOT / "scenarios" / "paper_sine.toml"
+U, TAU_TRUE, T_END = 2.0, 0.25, 0.25
+TARGET = U * (1.0 - math.exp(-T_END / TAU_TRUE))  # the lag's exact value at T_END for the true tau
+
+
+def lag_scenario(path: Path, lag_fmu: Path, tau: float = 1.5) -> Path:
+    """Lag y' = (u - y)/tau with u = 2 held: y(t) = 2 (1 - exp(-t/tau)) exactly at every step (pythonfmu_models)."""
+    path.write_text(f"""
+name = "lag_fit"
+record = ["lag.y"]
+[experiment]
+stop_time = {T_END!r}
+step = 0.005
+[instances.lag]
+fmu = "{lag_fmu}"
+parameters = {{ u = {U!r}, tau = {tau!r} }}
+[[metrics]]
+kind = "final_value"
+name = "end"
+signal = "lag.y"
+target = {TARGET!r}
+[[metrics]]
+kind = "value_at"
+name = "early"
+signal = "lag.y"
+time = 0.05
+""")
+    return path
+
+
+def rerun_metric(path: Path, name: str, quantity: str) -> float:
+    sc = load_scenario(path)
+    metrics = {m.name: m.values for m in evaluate_all(sc.metrics, run_scenario(sc))}
+    return metrics[name][quantity]
+
+
+def history(out: Path) -> dict:
+    return json.loads((out / "history.json").read_text())
+
+
+def test_tunes_the_time_constant_of_a_pythonfmu_lag(lag_fmu, tmp_path, capsys):
+    sc = lag_scenario(tmp_path / "lag.toml", lag_fmu)
+    out = tmp_path / "out"
+    code = main(["tune", str(sc), "--vary", "lag.tau=0.01:10:log", "--objective", "end.relative_error",
+                 "--max-evals", "80", "--out", str(out)])
+    assert code == 0, capsys.readouterr().err
+    h = history(out)
+    tau = h["best"]["params"]["lag.tau"]
+    assert abs(tau / TAU_TRUE - 1) < 1e-3, tau
+    assert h["history"][0]["params"]["lag.tau"] == 1.5  # the scenario's own value, exactly
+    assert len(h["history"]) <= 80
+    tuned = out / "lag_fit_tuned.toml"
+    assert rerun_metric(tuned, "end", "relative_error") == h["best"]["objective"]  # bit for bit
+    rows = list(csv.DictReader((out / "history.csv").open()))
+    assert len(rows) == len(h["history"]) and float(rows[0]["lag.tau"]) == 1.5
+    assert (out / "convergence.png").stat().st_size > 1000
+
+
+def test_a_constraint_holds_at_the_reported_best(lag_fmu, tmp_path, capsys):
+    """early.value <= y(0.05) at tau = 0.4 forces tau >= 0.4: the constrained optimum is that bound."""
+    sc = lag_scenario(tmp_path / "lag.toml", lag_fmu)
+    bound = U * (1.0 - math.exp(-0.05 / 0.4))
+    out = tmp_path / "out"
+    code = main(["tune", str(sc), "--vary", "lag.tau=0.01:10:log", "--objective", "end.relative_error",
+                 "--constraint", f"early.value<={bound!r}", "--max-evals", "120", "--out", str(out)])
+    assert code == 0, capsys.readouterr().err
+    h = history(out)
+    best = h["best"]
+    assert best["feasible"] and best["constraints"][f"early.value<={bound:g}"] <= bound
+    assert 0.4 <= best["params"]["lag.tau"] < 0.4 * 1.01
+    assert any(not e["feasible"] for e in h["history"])  # the search did see the infeasible side
+    assert rerun_metric(out / "lag_fit_tuned.toml", "early", "value") <= bound
+
+
+def test_tuned_controller_scenario_reproduces_the_objective(tmp_path, capsys):
+    out = tmp_path / "out"
+    code = main(["tune", str(SINE), "--stop-time", "0.4", "--vary", "controller.pid.Kp=0.5:10:log",
+                 "--vary", "controller.pid.Ki=5:500:log", "--objective", "tracking.mean", "--max-evals", "25",
+                 "--out", str(out)])
+    assert code == 0, capsys.readouterr().err
+    h = history(out)
+    assert len(h["history"]) <= 25 and h["best"]["objective"] < h["history"][0]["objective"]
+    tuned = out / "paper_sine_tuned.toml"
+    assert "vsj-cosim tune" in load_scenario(tuned).notes[-1]
+    assert rerun_metric(tuned, "stiffness tracking |K - K_e|/K_e", "mean") == h["best"]["objective"]
+
+
+def test_global_search_does_not_depend_on_the_worker_count(tmp_path, lag_fmu):
+    sc = lag_scenario(tmp_path / "lag.toml", lag_fmu)
+    runs = {}
+    for label, extra in (("one", ["--jobs", "1"]), ("two", ["--jobs", "2"]), ("seed", ["--jobs", "1", "--seed", "5"])):
+        out = tmp_path / label
+        assert main(["tune", str(sc), "--vary", "lag.tau=0.01:10:log", "--vary", "lag.u=1:3",
+                     "--objective", "end.relative_error", "--method", "global", "--popsize", "4", "--max-evals", "30",
+                     "--out", str(out), *extra]) == 0
+        runs[label] = [(e["params"], e["objective"]) for e in history(out)["history"]]
+    assert runs["one"] == runs["two"] and len(runs["one"]) == 30
+    assert runs["seed"] != runs["one"]
+
+
+def test_powell_and_multiple_scenarios_with_the_max(lag_fmu, tmp_path):
+    """Two copies of the lag with different targets: the max objective balances them (tau between both)."""
+    a = lag_scenario(tmp_path / "a.toml", lag_fmu)
+    b = tmp_path / "b.toml"
+    b.write_text(a.read_text().replace('"lag_fit"', '"lag_far"').replace(f"target = {TARGET!r}",
+                                                                          f"target = {0.9 * TARGET!r}"))
+    out = tmp_path / "out"
+    assert main(["tune", str(a), str(b), "--vary", "lag.tau=0.01:10:log", "--objective", "end.relative_error",
+                 "--combine", "max", "--method", "powell", "--max-evals", "60", "--out", str(out)]) == 0
+    best = history(out)["best"]
+    ta, tb = best["terms"]["lag_fit:end.relative_error"], best["terms"]["lag_far:end.relative_error"]
+    assert abs(ta - tb) < 1e-3 * max(ta, tb) and best["objective"] == max(ta, tb)
+    assert (out / "lag_fit_tuned.toml").is_file() and (out / "lag_far_tuned.toml").is_file()
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["--vary", "controller.pid.Kpx=1:2"], "instance 'controller' (VSJStiffnessController.fmu) has no variable 'pid.Kpx' (did you mean pid.Kp"),
+    (["--vary", "controller.Kp=1:2"], "has no variable 'Kp' (did you mean pid.Kp"),
+    (["--vary", "ctrl.pid.Kp=1:2"], "unknown instance 'ctrl' (instances: controller, dist, kref, plant)"),
+    (["--vary", "controller.pid.Kp=2:1"], "the lower bound 2 must be below the upper bound 1"),
+    (["--vary", "controller.pid.Kp=2:2"], "must be below"),
+    (["--vary", "controller.pid.Kp=0:1:log"], "a log scale needs a positive lower bound, got 0"),
+    (["--vary", "controller.pid.Kp=1:2:lin"], "expected bounds LO:HI or LO:HI:log"),
+    (["--vary", "controller.mode=1:2"], "only Real variables can be tuned"),
+    (["--vary", "controller.K_est=1:2"], "only parameters and input start values can be tuned"),
+    (["--vary", "controller.pid.Kp=1:2", "--objective", "trackin.mean"], "unknown metric 'trackin'"),
+    (["--vary", "controller.pid.Kp=1:2", "--objective", "tracking.median"], "has no quantity 'median'"),
+    (["--vary", "controller.pid.Kp=1:2", "--constraint", "step.overshoot<=0.1"], "unknown metric 'step'"),
+    (["--vary", "controller.pid.Kp=1:2", "--constraint", "tracking.max=0.1"], "expected [SCENARIO:]METRIC"),
+])
+def test_bad_options_exit_2_with_one_line(args, expected, tmp_path, capsys):
+    argv = ["tune", str(SINE), *args, "--max-evals", "2", "--out", str(tmp_path)]
+    if "--objective" not in args:
+        argv += ["--objective", "tracking.mean"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert expected in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not (tmp_path / "history.json").exists()
+
+
+def test_global_search_on_a_dask_cluster_equals_the_local_one(tmp_path, lag_fmu):
+    distributed = pytest.importorskip("distributed")
+    sc = lag_scenario(tmp_path / "lag.toml", lag_fmu)
+    common = ["tune", str(sc), "--vary", "lag.tau=0.01:10:log", "--objective", "end.relative_error",
+              "--method", "global", "--popsize", "4", "--max-evals", "12"]
+    assert main([*common, "--jobs", "1", "--out", str(tmp_path / "local")]) == 0
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  silence_logs=40) as cluster:
+        assert main([*common, "--scheduler", cluster.scheduler_address, "--out", str(tmp_path / "dask")]) == 0
+    local, remote = (history(tmp_path / k)["history"] for k in ("local", "dask"))
+    assert [(e["params"], e["objective"]) for e in local] == [(e["params"], e["objective"]) for e in remote]
+
+
+def test_progress_only_on_a_terminal():
+    import io
+
+    from vsj_cosim.cli.commands.tune import Progress
+
+    class Tty(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    quiet, tty = io.StringIO(), Tty()
+    for stream in (quiet, tty):
+        bar = Progress(stream)
+        bar(10, 100, 0.0123, 2.0)
+        bar.done()
+    assert quiet.getvalue() == ""
+    assert "eval 10/100" in tty.getvalue() and "best 0.0123" in tty.getvalue() and "5.0 eval/s" in tty.getvalue()
+    assert "eta 18 s" in tty.getvalue()
