@@ -47,12 +47,12 @@ def tuned_scenario_text(problem: Problem, index: int, best: Evaluation, override
 
 
 def describe_best(problem: Problem, outcome: Outcome, command: str) -> str:
+    """The note of a tuned file: how its values were found (the values themselves are in its parameters)."""
     best = outcome.best_evaluation
-    values = ", ".join(f"{k} = {v!r}" for k, v in best.params.items())
     terms = ", ".join(f"{k} = {v:.6g}" for k, v in best.terms.items())
-    state = "feasible" if outcome.feasible else "NO evaluation met every constraint; this is the least infeasible"
-    return (f"Tuned with `{command}`: {values}; objective {outcome.best_evaluation.objective!r} ({terms}); "
-            f"evaluation {outcome.best + 1} of {len(outcome.history)}, {state}.")
+    state = "" if outcome.feasible else " (NO evaluation met every constraint: the least infeasible one)"
+    return (f"Parameters {', '.join(best.params)} tuned with `{command}`: objective {best.objective!r} ({terms}), "
+            f"evaluation {outcome.best + 1} of {len(outcome.history)}{state}.")
 
 
 def history_dict(problem: Problem, settings: Settings, outcome: Outcome, command: str) -> dict:
