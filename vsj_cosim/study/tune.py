@@ -20,13 +20,16 @@ Methods:
 - powell: Powell's method with bounds (scipy), restarted the same way;
 - global: differential_evolution (scipy, seeded by --seed, the start point in the initial population,
   updating="deferred": a whole generation is evaluated as one batch, on a process pool over the
-  machine's cores or on a Dask cluster, with the same result as one process; no gradient polish).
+  machine's cores or on a Dask cluster, with the same result as one process) for 75 % of the budget
+  (global_share), then the local method from its best point for the rest (a derivative-free polish:
+  scipy's own polish needs gradients, which a friction-limited loop does not have).
 
 The budget max_evals counts simulations of distinct points (the start point included); a point seen
 before is not run again. Everything is deterministic: the same command gives the same history.
 """
 from __future__ import annotations
 
+import inspect
 import math
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -49,6 +52,7 @@ class Settings:
     ftol: float = 1e-4        # relative: local methods stop when the score changes less than this
     xtol: float = 1e-4        # on the unit cube
     popsize: int = 8          # global: population = popsize * number of parameters
+    global_share: float = 0.75  # global: share of the budget for differential evolution; the rest polishes
     jobs: int | None = None   # global: worker processes (default: all cores)
     scheduler: str | None = None  # global: Dask scheduler address instead of local processes
     start: list[float] | None = None
@@ -195,12 +199,18 @@ class Tuner:
 
         n = len(u0)
         per_generation = self.settings.popsize * n
-        maxiter = max(1, math.ceil((self.settings.max_evals - 1) / per_generation))
+        share = self.settings.global_share * (self.settings.max_evals - 1)
+        maxiter = max(1, math.floor(share / per_generation) - 1)  # the initial population is one generation
         self._mapper = self._make_mapper()
+        rng = {"rng": self.settings.seed} if "rng" in inspect.signature(differential_evolution).parameters \
+            else {"seed": self.settings.seed}
         differential_evolution(lambda u: self.score(u), [(0.0, 1.0)] * n, maxiter=maxiter,
-                               popsize=self.settings.popsize, tol=self.settings.ftol, seed=self.settings.seed,
+                               popsize=self.settings.popsize, tol=self.settings.ftol, **rng,
                                workers=lambda _func, us: self.evaluate_batch(list(us)), updating="deferred",
                                polish=False, x0=u0, init="latinhypercube")
+        self._close()
+        best, _feasible = self.best_index()
+        self._local(np.array([p.to_unit(self.history[best].params[p.key]) for p in self.problem.params]))
 
     # ---------------------------------------------------------------------- parallel evaluation
 
