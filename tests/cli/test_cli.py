@@ -80,7 +80,11 @@ def test_random_meets_the_tracking_bound(tmp_path):
 
 @pytest.mark.parametrize("height", [None, "-0.17453292519943295"], ids=["shipped +10 deg", "-10 deg"])
 def test_step_meets_the_papers_tuned_response(tmp_path, capsys, height):
-    extra = ["--set", f"cmd.stepHeight={height}"] if height else []
+    # the ideal-fast gains (the FMU's defaults; paper_step.toml itself runs the `paper` set, which reproduces
+    # Fig. 18 instead of beating it: tests/test_closed_loop.py::test_paper_step_reproduces_fig_18)
+    extra = ["--set", "controller.pid.Kp=1.9", "--set", "controller.pid.Ki=36.0", "--set", "controller.pid.Kd=0.018",
+             "--set", "controller.pid.Tf=3.5e-4"]
+    extra += ["--set", f"cmd.stepHeight={height}"] if height else []
     assert main(["run", str(SCEN / "paper_step.toml"), "--out", str(tmp_path), "--no-plot", *extra]) == 0
     out = capsys.readouterr().out
     m = metrics_of(tmp_path)["crank angle step"]
@@ -103,6 +107,23 @@ def test_open_loop_settles_at_1_586_rad_s(tmp_path, capsys):
     np.testing.assert_allclose(ks, [368, 1000, 2000, 3901.06], rtol=1e-4)
     assert {"fig14", "fig15", "fig16"} <= {p.name.split("_")[0] for p in tmp_path.glob("*.png")}
     assert "K = 368 N.m/rad" in out and "paper" in out
+    # what the scenario notes and docs/scenarios.md ("Figures") state about Figs. 14-16, measured here
+    from scipy.signal import find_peaks
+    peaks, rates = [], []
+    for combo in summary["combinations"]:
+        t, v, _u = read_csv(tmp_path / combo["folder"] / "results.csv")
+        tau = v["plant.tau_J"]
+        peaks.append(tau.max())
+        ring = np.abs(tau - tau[t > 1.5].mean())
+        k, _ = find_peaks(ring)
+        k = k[(t[k] > 0.05) & (t[k] < 1.5)]
+        rates.append(-np.polyfit(t[k], np.log(ring[k]), 1)[0])  # envelope exp(-rate t)
+        deviation = v["plant.phi_2"] - 1.586 * t  # Fig. 14 as plotted: minus the steady ramp
+        combo["offset"] = deviation[-1]
+    assert np.all(np.diff(peaks) > 0.1), peaks  # Fig. 16: the peak grows with K (opposite of the caption)
+    assert np.ptp(rates) < 0.15 and all(2.25 < r < 2.6 for r in rates), rates  # the same ~2.4 /s for every K
+    offsets = [c["offset"] for c in summary["combinations"]]
+    assert np.all(np.diff(offsets) > 0) and np.ptp(offsets) > 0.004, offsets  # the curves separate
 
 
 def test_default_output_folder_and_overrides(tmp_path, monkeypatch, capsys):
@@ -110,12 +131,24 @@ def test_default_output_folder_and_overrides(tmp_path, monkeypatch, capsys):
     code = main(["run", str(SCEN / "paper_open_loop.toml"), "--stop-time", "0.05", "--step", "0.0005",
                  "--set", "plant.tau_L=1.0", "--no-plot", "--jobs", "1"])
     assert code == 0
-    out = tmp_path / "results" / "paper_open_loop"
+    # a run with overrides goes to its own folder, named by the overrides, and says so: the baseline's
+    # results/paper_open_loop/ is not touched
+    (out,) = (tmp_path / "results").iterdir()
+    assert out.name.startswith("paper_open_loop-") and len(out.name) == len("paper_open_loop-") + 8
     resolved = (out / "scenario.resolved.toml").read_text()
     assert "stop_time = 0.05" in resolved and "step = 0.0005" in resolved and "tau_L = 1.0" in resolved
     t, _v, _u = read_csv(next(out.glob("K_368*")) / "results.csv")
     assert len(t) == 101
-    assert "order plant" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "order plant" in text and f"output: results/{out.name}/" in text
+    # the header gives the effective values beside the file's
+    assert "experiment.stop_time = 0.05 (file: 2.0)" in text and "plant.tau_L = 1.0 (file: 2.0)" in text
+    assert json.loads((out / "summary.json").read_text())["overrides"]
+    # the same overrides in another order and spelling name the same folder; others another one
+    from vsj_cosim.cli.overrides import folder_suffix
+    assert folder_suffix(["experiment.stop_time=0.05", "plant.tau_L=1.0"]) == \
+        folder_suffix(["plant.tau_L=1", "experiment.stop_time=0.05"])
+    assert folder_suffix(["plant.tau_L=1.0"]) != folder_suffix(["plant.tau_L=1.5"])
 
 
 def test_list_and_help(capsys):
