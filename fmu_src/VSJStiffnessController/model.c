@@ -34,6 +34,76 @@ static double encoder(double x, int counts, double ratio)
     return res * floor(x / res + 0.5);
 }
 
+/* ---- modes beyond the paper (docs/controller.md section 7): reference-motion feed-forward and the
+ * online stiffness-scale estimate. State in ModelInternal (ffw_*, est_*), plain data like the rest. */
+
+/* Crank speed and acceleration that the reference demands: backward differences of theta_R_ref, each
+ * through a first-order low-pass of time constant ff.Tf (backward Euler). The first sample has no past. */
+static void reference_motion(const ModelVariables *v, ModelInternal *m, double theta_ref, int first)
+{
+    double a = v->Ts / (v->ff_Tf + v->Ts), w_prev = m->ffw_w;
+    if (first) {
+        m->ffw_theta = theta_ref;
+        m->ffw_w = m->ffw_a = 0.0;
+        return;
+    }
+    m->ffw_w += a * ((theta_ref - m->ffw_theta) / v->Ts - m->ffw_w);
+    m->ffw_a += a * ((m->ffw_w - w_prev) / v->Ts - m->ffw_a);
+    m->ffw_theta = theta_ref;
+}
+
+/* Motor torque that moves the crank as the reference does (Eq. 30 of the adjustment drive seen from the
+ * motor shaft): inertia and damping at the crank, J = J_R N_R and B = B_R N_R (ff.J, ff.B), plus the clamp
+ * friction 2 T_f / (N_R eta_R), T_f = f F_B(|T_J|, l) L3 (Eqs. 28-29), signed by the demanded speed w
+ * (linear within +-ff.wSmooth, so the feed-forward does not chatter around a reversal). */
+static double feedforward_torque(const ModelVariables *v, const VsjGeometry *g, double l, double T_J, double w,
+                                 double acc)
+{
+    double T_f = v->ff_f * vsj_clamp_force(g, l, T_J) * g->L3;
+    double dir = v->ff_wSmooth > 0.0 ? clamp(w / v->ff_wSmooth, -1.0, 1.0) : (w > 0.0) - (w < 0.0);
+    return v->ff_J * acc + v->ff_B * w + dir * 2.0 * T_f / (v->adjGear_ratio * v->ff_eta);
+}
+
+/* Scale c of the real stiffness against the controller's model, K_real = c K_model(l, psi), from the
+ * measured joint torque tau_J (a torque sensor) and the psi encoder. A quantized psi says little while it
+ * stays on one count (the error is up to half a count, about 20 % of psi at 2 N.m and 2000 N.m/rad with
+ * 14 bits, and it does not average out while psi is steady). But when the reading moves to the next count,
+ * the true psi has just crossed the edge between the two counts, a known angle psi_b: such an edge event
+ * gives tau_J at a known psi. Each event is accepted only if tau_J changed by less than est.tol (relative, default 10 %)
+ * over the sample, so that the torque at the crossing is known that well, and only if |psi_b| >=
+ * est.psiMin (near psi = 0 the ratio is undefined: an unloaded joint gives no information). Then
+ *   N = lambda N + tau_J,b sgn(T_model),   D = lambda D + |T_model(l, psi_b)|,   c = N / D,
+ * lambda = exp(-(time since the last event) / est.T): old events fade, and without events (joint at rest,
+ * or psi steady) c is held. With an ideal psi sensor (counts 0) every sample is an event at the measured psi.
+ * The sums start as one event that agrees with the model (c = 1). */
+static void estimate_scale(const ModelVariables *v, ModelInternal *m, const VsjGeometry *g, double l, double psi,
+                           double t_k)
+{
+    double q = v->psiSensor_counts > 0 ? TWO_PI / (double)v->psiSensor_counts : 0.0;
+    double n = q > 0.0 ? floor(psi / q + 0.5) : 0.0, psi_b = psi, tau_b = v->tau_J, T_model, lambda;
+    int first = !m->est_started, event = q == 0.0;
+    if (!first && q > 0.0 && fabs(n - m->est_count) == 1.0) {
+        psi_b = 0.5 * (n + m->est_count) * q;
+        tau_b = 0.5 * (v->tau_J + m->est_tau);
+        event = fabs(v->tau_J - m->est_tau) <= v->est_tol * fabs(tau_b);
+    }
+    m->est_started = 1;
+    m->est_count = n;
+    m->est_tau = v->tau_J;
+    T_model = vsj_spring_torque(g, l, psi_b);
+    if (!event || fabs(psi_b) < v->est_psiMin || !(fabs(T_model) > 0.0) || !isfinite(tau_b)) return;
+    if (!(m->est_D > 0.0)) {
+        m->est_N = m->est_D = fabs(T_model);
+    } else {
+        lambda = exp(-(t_k - m->est_t) / v->est_T);
+        m->est_N = lambda * m->est_N + tau_b * (T_model > 0.0 ? 1.0 : -1.0);
+        m->est_D = lambda * m->est_D + fabs(T_model);
+    }
+    m->est_t = t_k;
+    if (m->est_N > 0.0) m->est_c = clamp(m->est_N / m->est_D, v->est_cMin, v->est_cMax);
+    m->est_events++;
+}
+
 /* One sample instant: reads the inputs in inst->s.v, writes the outputs there and advances *m.
  * `preview` (initialization) computes the outputs without logging; the caller discards *m. */
 static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int preview)
@@ -47,12 +117,16 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
     double K_lo, K_hi, K_t, slope, set, e, ed, u, u_sat, d_int;
     ModelStatus status = MODEL_OK;
     int limited, sat;
+    /* modes beyond the paper: stiffnessFF adds the feed-forward, stiffnessEst also the stiffness scale c */
+    int stiff = v->mode != ControlMode_crankAngle, ffw = stiff && v->mode != ControlMode_stiffness;
+    double c = v->mode == ControlMode_stiffnessEst ? m->est_c : 1.0, l_meas = vsj_length(g, th, NULL);
 
     if (!(cos(psi) > 0.0)) {
         fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR, "t = %.9g s: input psi = %g rad is not in (-pi/2, pi/2)", t_k, v->psi);
         return MODEL_ERROR;
     }
-    v->K_est = vsj_stiffness_at_angle(g, th, psi, &slope);
+    v->K_est = c * vsj_stiffness_at_angle(g, th, psi, &slope);
+    slope *= c;
     if (!isfinite(v->K_est) || !(slope < 0.0)) {
         fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR,
                 "t = %.9g s: input theta_R = %g rad (%g deg) is outside the domain of Eq. 24/27 for this geometry",
@@ -60,12 +134,12 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
         return MODEL_ERROR;
     }
     /* Reachable range at the measured deflection: l(theta_R) rises, so K falls, with theta_R. */
-    K_lo = vsj_stiffness(g, vsj_length(g, hi, NULL), psi, NULL);
-    K_hi = vsj_stiffness(g, vsj_length(g, lo, NULL), psi, NULL);
+    K_lo = c * vsj_stiffness(g, vsj_length(g, hi, NULL), psi, NULL);
+    K_hi = c * vsj_stiffness(g, vsj_length(g, lo, NULL), psi, NULL);
     K_t = clamp(v->K_ref, K_lo, K_hi);
     limited = K_t != v->K_ref;
     v->K_ref_limited = limited;
-    if (limited && v->mode == ControlMode_stiffness && !preview && !m->limit_logged) {
+    if (limited && stiff && !preview && !m->limit_logged) {
         m->limit_logged = 1;
         status = MODEL_WARNING;
         fmu_log(inst, MODEL_WARNING, LOG_STATUS_WARNING,
@@ -73,11 +147,14 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
                 "the nearest reachable stiffness %g is used while this lasts (output K_ref_limited; logged once)",
                 t_k, v->K_ref, K_lo, K_hi, psi, K_t);
     }
-    v->l_ref = vsj_length_for_stiffness(g, K_t, psi);
+    v->l_ref = vsj_length_for_stiffness(g, K_t / c, psi);
     v->theta_R_ref = vsj_angle_for_length(g, v->l_ref, lo, hi);
     v->e_K = K_t - v->K_est;
 
-    set = v->mode == ControlMode_stiffness ? clamp(v->theta_R_ref + m->dtheta, lo, hi) : clamp(v->theta_R_cmd, lo, hi);
+    if (ffw) reference_motion(v, m, v->theta_R_ref, preview || m->k_next == 0);
+    v->w_ref = ffw ? m->ffw_w : 0.0;
+    set = stiff ? clamp(v->theta_R_ref + m->dtheta + (ffw ? v->ff_lead * m->ffw_w : 0.0), lo, hi)
+                : clamp(v->theta_R_cmd, lo, hi);
     if (v->slewRate > 0.0 && !(preview || m->k_next == 0)) {
         double dmax = v->slewRate * v->Ts;
         set = clamp(set, m->set_prev - dmax, m->set_prev + dmax);
@@ -89,13 +166,16 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
     m->deriv = v->pid_Tf > 0.0 ? (v->pid_Tf * m->deriv + v->pid_Kd * (ed - m->ed_prev)) / (v->pid_Tf + v->Ts)
                                : v->pid_Kd * (ed - m->ed_prev) / v->Ts;
     m->ed_prev = ed;
-    u = v->pid_Kp * e + m->integ + m->deriv;
+    v->tau_ff = ffw ? feedforward_torque(v, g, l_meas, v->mode == ControlMode_stiffnessEst ? v->tau_J :
+                                         vsj_spring_torque(g, l_meas, psi), m->ffw_w + v->ff_lead * m->ffw_a,
+                                         m->ffw_a) : 0.0;
+    u = v->pid_Kp * e + m->integ + m->deriv + v->tau_ff;
     u_sat = clamp(u, -v->tauMax, v->tauMax);
     sat = u_sat != u;
     /* Anti-windup by conditional integration: no integration that would deepen the saturation. */
     d_int = v->pid_Ki * v->Ts * e;
     if (!(sat && d_int * u > 0.0)) m->integ = clamp(m->integ + d_int, -v->tauMax, v->tauMax);
-    if (v->mode == ControlMode_stiffness) {
+    if (stiff) {
         /* e_K / (dK/dtheta_R) is the angle error that explains the stiffness error to first order.
          * The correction pauses while the motor saturates (it would only wind up) or the set point
          * is held at a crank end stop. */
@@ -103,6 +183,9 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
         int pushes_stop = (set <= lo && d_corr < 0.0) || (set >= hi && d_corr > 0.0);
         if (!(sat && d_corr * u > 0.0) && !pushes_stop) m->dtheta = clamp(m->dtheta + d_corr, -v->corr_max, v->corr_max);
     }
+    if (v->mode == ControlMode_stiffnessEst && !preview) estimate_scale(v, m, g, l_meas, psi, t_k);
+    v->K_scale = c;
+    v->est_events = (int)m->est_events;
     v->theta_R_set = set;
     v->e_theta = e;
     if (v->delaySamples > 0) {
@@ -140,6 +223,7 @@ ModelStatus model_initialize(ModelInstance *inst)
     ModelVariables *v = &inst->s.v;
     ModelInternal *m = &inst->s.x, preview;
     memset(m, 0, sizeof *m);
+    m->est_c = 1.0;
     VSJ_GEOMETRY_FROM_PARAMETERS(&inst->s.x.geo, &inst->s.v);
     v->K_min = vsj_stiffness(&m->geo, vsj_length(&m->geo, v->crank_theta_R_max, NULL), 0.0, NULL);
     v->K_max = vsj_stiffness(&m->geo, vsj_length(&m->geo, v->crank_theta_R_min, NULL), 0.0, NULL);

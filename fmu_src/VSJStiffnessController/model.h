@@ -16,6 +16,16 @@ typedef struct {
     double set_prev;     /* theta_R_set of the previous sample, for the slew-rate limit */
     double dtheta;       /* integrating stiffness-error correction added to theta_R_ref (rad) */
     double tau_pipe[DELAY_MAX]; /* torques computed but not yet applied: slot k mod delaySamples holds sample k - d */
+    double ffw_theta;    /* theta_R_ref of the previous sample (feed-forward modes) */
+    double ffw_w;        /* filtered crank speed the reference demands (rad/s) */
+    double ffw_a;        /* filtered crank acceleration the reference demands (rad/s^2) */
+    double est_N, est_D; /* forgotten sums of |tau_J| and |T_model| (mode stiffnessEst); est_D = 0: no data yet */
+    double est_c;        /* estimated stiffness scale K_real / K_model (1 until data arrive) */
+    double est_count;    /* psi encoder reading of the previous sample, in counts */
+    double est_tau;      /* tau_J of the previous sample */
+    double est_t;        /* time of the last accepted edge event */
+    long long est_events; /* accepted edge events (output est_events) */
+    int est_started;     /* a previous sample exists */
     int limit_logged;    /* the K_ref range warning is issued once per instance */
     int was_saturated;   /* for LOG_EVENTS messages on saturation changes */
 } ModelInternal;
