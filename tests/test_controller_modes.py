@@ -126,3 +126,41 @@ def test_edge_events_during_fast_torque_changes_are_ignored(controller_dir: str)
     loose = drive(controller_dir, estimator_inputs(0.9, psi_of_k), 300, mode=MODES["stiffnessEst"],
                   psiSensor__counts=16384, est__tol=1.0)
     assert loose["est_events"][-1] > 10 and abs(loose["K_scale"][-1] - 0.9) < 0.05
+
+
+# ---------------------------------------------------------------- closed loop on the rated joint (issue 11)
+
+from conftest import ROOT  # noqa: E402
+from vsj_cosim.master.run import run_scenario  # noqa: E402
+from vsj_cosim.study.metrics import tracking  # noqa: E402
+from vsj_cosim.system.scenario import load_scenario  # noqa: E402
+
+SCEN = ROOT / "scenarios"
+MISMATCH = ["controller.spring.E=210.12e9", "controller.spring.d_T=3.03e-3"]  # +2 % E, +1 % d_T
+
+
+def tracking_error(path, overrides=()) -> dict[str, float]:
+    r = run_scenario(load_scenario(path, list(overrides)), log=lambda _m: None)
+    return tracking(r.time, r.values["plant.K"], r.values["kref.y"], r.time[0])
+
+
+@pytest.mark.parametrize("name, bound", [("rated_sine_best", 0.002), ("rated_random_best", 0.005)])
+def test_best_mode_tracks_the_rated_joint(name: str, bound: float) -> None:
+    import tomllib
+    data = tomllib.loads((SCEN / f"{name}.toml").read_text())
+    assert data["instances"]["controller"]["parameters"]["mode"] == "stiffnessFF"
+    assert "vsj-cosim tune" in data["notes"][-1] and data["instances"]["plant"]["parameters"]["adjMotor.drive"] == "rated"
+    base = tracking_error(SCEN / f"{name.removesuffix('_best')}.toml")
+    best = tracking_error(SCEN / f"{name}.toml")
+    assert best["mean"] < bound < base["mean"], (best, base)
+    assert best["max"] < base["max"]
+
+
+def test_estimating_mode_corrects_a_wrong_model(tmp_path) -> None:
+    """+2 % E, +1 % d_T in the controller: the model structure shows the 6 % model error, the estimate does not."""
+    f = tmp_path / "est.toml"
+    f.write_text((SCEN / "rated_sine_best.toml").read_text()
+                 + '\n[[connections]]\nfrom = "plant.tau_J"\nto = "controller.tau_J"\n')
+    paper = tracking_error(SCEN / "rated_sine.toml", MISMATCH)
+    est = tracking_error(f, ['controller.mode="stiffnessEst"', *MISMATCH])
+    assert paper["mean"] > 0.05 and est["mean"] < 0.01, (paper, est)
