@@ -32,6 +32,7 @@ def tuned_scenario_text(problem: Problem, index: int, best: Evaluation, override
     apply_overrides(data, overrides, sc.path)
     name = f"{sc.name}{suffix}"
     data["name"] = name
+    data["description"] = f"{data.get('description') or sc.name} [tuned by vsj-cosim tune]"
     for inst, table in data["instances"].items():
         ref = table.get("fmu", "")
         if ref.endswith(".fmu") and not Path(ref).is_absolute():
