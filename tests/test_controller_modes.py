@@ -152,6 +152,9 @@ def test_best_mode_tracks_the_rated_joint(name: str, bound: float) -> None:
     assert "vsj-cosim tune" in data["notes"][-1] and data["instances"]["plant"]["parameters"]["adjMotor.drive"] == "rated"
     base = tracking_error(SCEN / f"{name.removesuffix('_best')}.toml")
     best = tracking_error(SCEN / f"{name}.toml")
+    # the file is the tuner's output: running it gives the mean error its note reports (6 digits there)
+    reported = data["notes"][-1].split(f"{name.removesuffix('_best')}:stiffness tracking |K - K_e|/K_e.mean = ")[1]
+    assert best["mean"] == pytest.approx(float(reported.split(",")[0].split(")")[0]), rel=1e-5)
     assert best["mean"] < bound < base["mean"], (best, base)
     assert best["max"] < base["max"]
 
