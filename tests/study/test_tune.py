@@ -186,3 +186,25 @@ def test_progress_only_on_a_terminal():
     assert quiet.getvalue() == ""
     assert "eval 10/100" in tty.getvalue() and "best 0.0123" in tty.getvalue() and "5.0 eval/s" in tty.getvalue()
     assert "eta 18 s" in tty.getvalue()
+
+
+def test_an_interrupted_search_keeps_what_it_evaluated(lag_fmu, tmp_path, monkeypatch, capsys):
+    from vsj_cosim.study import tune_eval
+
+    sc = lag_scenario(tmp_path / "lag.toml", lag_fmu)
+    real = tune_eval.Problem.evaluate
+    calls = []
+
+    def evaluate(self, x):
+        calls.append(x)
+        if len(calls) == 6:
+            raise KeyboardInterrupt
+        return real(self, x)
+
+    monkeypatch.setattr(tune_eval.Problem, "evaluate", evaluate)
+    out = tmp_path / "out"
+    assert main(["tune", str(sc), "--vary", "lag.tau=0.01:10:log", "--objective", "end.relative_error",
+                 "--max-evals", "50", "--out", str(out)]) == 130
+    h = history(out)
+    assert h["stopped"] == "interrupted" and len(h["history"]) == 5
+    assert "interrupted" in capsys.readouterr().err

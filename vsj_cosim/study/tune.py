@@ -158,6 +158,10 @@ class Tuner:
                 self._local(u0)
         except BudgetExhausted:
             stopped = f"budget of {self.settings.max_evals} evaluations used"
+        except KeyboardInterrupt:
+            if not self.history:
+                raise
+            stopped = "interrupted"  # what was evaluated is kept and written
         finally:
             self._close()
         best, feasible = self.best_index()

@@ -156,6 +156,9 @@ def run(args: argparse.Namespace) -> int:
         bar.done()
     files = write_all(out, problem, settings, outcome, command, overrides, args.suffix)
     _report(outcome, time.perf_counter() - started, out, files)
+    if outcome.stopped == "interrupted":
+        print("vsj-cosim: interrupted (the evaluations so far are written)", file=sys.stderr)
+        return 130
     if outcome.best_evaluation.failed:
         return _fail_run("every evaluation failed; the first error: " + outcome.history[0].error)
     return 0 if outcome.feasible else 1
