@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import textwrap
 import tomllib
 from pathlib import Path
 
@@ -107,15 +108,16 @@ def plot_convergence(outcome: Outcome, title: str, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot([i for i, f in zip(n, feas) if f], [o for o, f in zip(obj, feas) if f], ".", ms=4, color="tab:blue",
             label="evaluation (feasible)")
-    ax.plot([i for i, f in zip(n, feas) if not f], [o for o, f in zip(obj, feas) if not f], "x", ms=4,
-            color="tab:gray", label="evaluation (constraint violated)")
+    if not all(feas):
+        ax.plot([i for i, f in zip(n, feas) if not f], [o for o, f in zip(obj, feas) if not f], "x", ms=4,
+                color="tab:gray", label="evaluation (constraint violated or failed)")
     ax.plot(list(n), best, "-", color="tab:red", label="best feasible so far")
     finite = [o for o in obj if o == o]
     if finite and min(finite) > 0 and max(finite) / min(finite) > 20:
         ax.set_yscale("log")
     ax.set_xlabel("evaluation")
     ax.set_ylabel("objective")
-    ax.set_title(title)
+    ax.set_title("\n".join(textwrap.wrap(title, 80)[:3]), fontsize=9)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -137,5 +139,5 @@ def write_all(out: Path, problem: Problem, settings: Settings, outcome: Outcome,
     write_text(out / "history.csv", history_csv(problem, outcome))
     labels = " + ".join(t.ref.label for t in problem.terms) if problem.combine == "sum" else \
         "max(" + ", ".join(t.ref.label for t in problem.terms) + ")"
-    plot_convergence(outcome, f"vsj-cosim tune ({settings.method}): {labels}"[:90], out / "convergence.png")
+    plot_convergence(outcome, f"vsj-cosim tune ({settings.method}): {labels}", out / "convergence.png")
     return names + ["history.json", "history.csv", "convergence.png"]
