@@ -167,3 +167,17 @@ def test_estimating_mode_corrects_a_wrong_model(tmp_path) -> None:
     paper = tracking_error(SCEN / "rated_sine.toml", MISMATCH)
     est = tracking_error(f, ['controller.mode="stiffnessEst"', *MISMATCH])
     assert paper["mean"] > 0.05 and est["mean"] < 0.01, (paper, est)
+
+
+def test_an_unconnected_torque_input_is_reported_and_ignored(controller_dir: str) -> None:
+    """tau_J left at its start value 0 while psi sweeps counts: one warning, no event, the model's scale kept."""
+    ctl = Slave(controller_dir, "controller")
+    ctl.fmu.setDebugLogging(True, ["logStatusWarning"])
+    ctl.initialize(0.0, mode=MODES["stiffnessEst"], psiSensor__counts=16384, K_ref=1500.0)
+    for k in range(600):
+        ctl.set(psi=1e-3 + 1.5e-3 * k / 600, theta_R=135 * DEG)
+        ctl.fmu.doStep(k * TS, TS)
+    warnings = [m.message for m in ctl.messages if "tau_J" in m.message]
+    assert len(warnings) == 1 and "is tau_J connected" in warnings[0]
+    assert ctl.get("K_scale") == 1.0 and ctl.get("est_events") == 0.0
+    ctl.close()

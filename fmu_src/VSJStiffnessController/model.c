@@ -76,8 +76,8 @@ static double feedforward_torque(const ModelVariables *v, const VsjGeometry *g, 
  * lambda = exp(-(time since the last event) / est.T): old events fade, and without events (joint at rest,
  * or psi steady) c is held. With an ideal psi sensor (counts 0) every sample is an event at the measured psi.
  * The sums start as one event that agrees with the model (c = 1). */
-static void estimate_scale(const ModelVariables *v, ModelInternal *m, const VsjGeometry *g, double l, double psi,
-                           double t_k)
+static int estimate_scale(const ModelVariables *v, ModelInternal *m, const VsjGeometry *g, double l, double psi,
+                          double t_k)
 {
     double q = v->psiSensor_counts > 0 ? TWO_PI / (double)v->psiSensor_counts : 0.0;
     double n = q > 0.0 ? floor(psi / q + 0.5) : 0.0, psi_b = psi, tau_b = v->tau_J, T_model, lambda;
@@ -91,7 +91,10 @@ static void estimate_scale(const ModelVariables *v, ModelInternal *m, const VsjG
     m->est_count = n;
     m->est_tau = v->tau_J;
     T_model = vsj_spring_torque(g, l, psi_b);
-    if (!event || fabs(psi_b) < v->est_psiMin || !(fabs(T_model) > 0.0) || !isfinite(tau_b)) return;
+    if (!event || fabs(psi_b) < v->est_psiMin || !(fabs(T_model) > 0.0) || !isfinite(tau_b)) return 0;
+    /* A torque of the wrong sign (or none) at a clear deflection is not a measurement: most likely tau_J
+     * is not connected. Ignored, and reported to the caller. */
+    if (!(tau_b * T_model > 0.0)) return 1;
     if (!(m->est_D > 0.0)) {
         m->est_N = m->est_D = fabs(T_model);
     } else {
@@ -102,6 +105,7 @@ static void estimate_scale(const ModelVariables *v, ModelInternal *m, const VsjG
     m->est_t = t_k;
     if (m->est_N > 0.0) m->est_c = clamp(m->est_N / m->est_D, v->est_cMin, v->est_cMax);
     m->est_events++;
+    return 0;
 }
 
 /* One sample instant: reads the inputs in inst->s.v, writes the outputs there and advances *m.
@@ -183,7 +187,15 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
         int pushes_stop = (set <= lo && d_corr < 0.0) || (set >= hi && d_corr > 0.0);
         if (!(sat && d_corr * u > 0.0) && !pushes_stop) m->dtheta = clamp(m->dtheta + d_corr, -v->corr_max, v->corr_max);
     }
-    if (v->mode == ControlMode_stiffnessEst && !preview) estimate_scale(v, m, g, l_meas, psi, t_k);
+    if (v->mode == ControlMode_stiffnessEst && !preview && estimate_scale(v, m, g, l_meas, psi, t_k)
+        && !m->est_warned) {
+        m->est_warned = 1;
+        status = MODEL_WARNING;
+        fmu_log(inst, MODEL_WARNING, LOG_STATUS_WARNING,
+                "t = %.9g s: mode stiffnessEst: the measured joint torque tau_J = %g N.m does not have the sign of "
+                "the deflection psi = %g rad; such samples are ignored by the stiffness estimate (is tau_J connected "
+                "to the joint torque, e.g. VSJPlant.tau_J?) (logged once)", t_k, v->tau_J, psi);
+    }
     v->K_scale = c;
     v->est_events = (int)m->est_events;
     v->theta_R_set = set;

@@ -26,6 +26,7 @@ typedef struct {
     double est_t;        /* time of the last accepted edge event */
     long long est_events; /* accepted edge events (output est_events) */
     int est_started;     /* a previous sample exists */
+    int est_warned;      /* the implausible-torque warning is issued once per instance */
     int limit_logged;    /* the K_ref range warning is issued once per instance */
     int was_saturated;   /* for LOG_EVENTS messages on saturation changes */
 } ModelInternal;
