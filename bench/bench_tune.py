@@ -2,6 +2,7 @@
 
     python bench/bench_tune.py            # all sections (about 1-2 min on one core)
     python bench/bench_tune.py --quick    # skip the tuning runs of section 3
+    python bench/bench_tune.py --regenerate   # first re-run the tuning behind scenarios/rated_*_best.toml
 
 1. The best mode on the rated joint (rated drive, encoders, 1-sample delay): scenarios/rated_sine_best.toml
    and rated_random_best.toml (mode stiffnessFF) against the paper's structure with the `rated` gain set
@@ -159,11 +160,52 @@ def section_scheduling() -> None:
         print(f"  {name}: " + "; ".join(parts).replace("1e+09", "inf"))
 
 
+BEST_COMMAND = [
+    "tune", "rated_sine", "rated_random", "--set", "controller.mode=stiffnessFF",
+    "--vary", "controller.pid.Kp=0.3:30:log", "--vary", "controller.pid.Ki=10:10000:log",
+    "--vary", "controller.pid.Kd=1e-3:0.2:log", "--vary", "controller.pid.Tf=1e-5:1e-2:log",
+    "--vary", "controller.ff.lead=-0.005:0.005", "--vary", "controller.ff.Tf=1e-4:5e-2:log",
+    "--vary", "controller.ff.wSmooth=1e-3:1:log", "--vary", "controller.ff.f=0.05:0.2",
+    "--vary", "controller.corr.k=0.5:200:log", "--objective", "tracking.mean", "--method", "global", "--seed", "1",
+    "--max-evals", "2000", "--suffix", "_best"]
+STALE_NOTE = ('"Gains: the `rated` set of gain_sets.toml, tuned for this drive, sensors and delay (docs/controller.md '
+              'section 5.3), not the ideal-fast defaults."')
+
+
+def regenerate(folder: Path) -> None:
+    """Run the tuning command of docs/controller.md 7.5 and write scenarios/rated_{sine,random}_best.toml: the
+    tuner's files, with the source's note on the gains (no longer true) replaced by one on the mode."""
+    out = folder / "best"
+    code = cli([*BEST_COMMAND, "--out", str(out)])
+    if code != 0:
+        raise SystemExit(f"the tuning command failed (exit {code})")
+    for name in ("sine", "random"):
+        text = (out / f"rated_{name}_best.toml").read_text()
+        if STALE_NOTE not in text:
+            raise SystemExit(f"rated_{name}.toml no longer has the note this script replaces: update STALE_NOTE")
+        note = ('"Controller: mode stiffnessFF (feed-forward of the reference motion, beyond the paper; docs/controller.md '
+                'section 7) with PID, feed-forward and correction gains tuned for this drive, sensors and delay by the '
+                'command in the last note (not a gain set of gain_sets.toml; the paper\'s structure with the `rated` '
+                f'set is rated_{name}.toml)."')
+        text = text.replace(STALE_NOTE, note).replace(
+            f"# Tuned from rated_{name}.toml by vsj-cosim tune (see the last note).\n",
+            f"# Tuned from rated_{name}.toml by vsj-cosim tune (the command is the last note; docs/controller.md section "
+            "7).\n# Written by python bench/bench_tune.py --regenerate: the tuner's output, the note on the controller "
+            "rewritten.\n")
+        (SCEN / f"rated_{name}_best.toml").write_text(text)
+        print(f"wrote {SCEN / f'rated_{name}_best.toml'}")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="skip the tuning runs (section 3)")
+    parser.add_argument("--regenerate", action="store_true", help="re-run the tuning behind rated_*_best.toml "
+                        "(about 90 s) and rewrite those two files, then print the figures")
     args = parser.parse_args(argv)
     fmubuild.build_all(log=lambda msg: print(msg, file=sys.stderr))
+    if args.regenerate:
+        with tempfile.TemporaryDirectory() as tmp:
+            regenerate(Path(tmp))
     started = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)

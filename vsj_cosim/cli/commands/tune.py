@@ -141,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
     settings = Settings(method=args.method, max_evals=args.max_evals, seed=args.seed, penalty=args.penalty,
                         ftol=args.ftol, popsize=args.popsize, jobs=args.jobs, scheduler=args.scheduler,
                         start=start)
-    command = "vsj-cosim tune " + shlex.join(sys.argv[2:] if _invoked_as_tune() else _argv_of(args))
+    command = "vsj-cosim tune " + shlex.join(_argv_of(args))
     out = args.out or Path("results") / f"tune_{names[0]}"
     print(f"tune {', '.join(names)}: {len(params)} parameter(s), {len(terms)} objective term(s) ({args.combine}), "
           f"{len(constraints)} constraint(s); method {args.method}, at most {args.max_evals} evaluations")
@@ -164,19 +164,20 @@ def run(args: argparse.Namespace) -> int:
     return 0 if outcome.feasible else 1
 
 
-def _invoked_as_tune() -> bool:
-    return len(sys.argv) > 1 and sys.argv[1] == "tune"
-
-
 def _argv_of(args: argparse.Namespace) -> list[str]:
-    """The command line rebuilt from the options (when called through main(argv), not from a shell)."""
+    """The command line in one canonical order, options at their defaults left out (and --out, which does not
+    change the result): the same tuning gives the same text in the tuned file's note however it was typed."""
     out = list(args.scenarios)
-    for flag, items in (("--vary", args.vary), ("--objective", args.objective), ("--constraint", args.constraint),
-                        ("--start", args.start), ("--set", overrides_of(args))):
+    for flag, items in (("--set", overrides_of(args)), ("--vary", args.vary), ("--start", args.start),
+                        ("--objective", args.objective), ("--constraint", args.constraint)):
         for item in items:
             out += [flag, item]
-    out += ["--combine", args.combine, "--method", args.method, "--max-evals", str(args.max_evals),
-            "--seed", str(args.seed)]
+    defaults = {"combine": "sum", "penalty": 10.0, "method": "local", "seed": 0, "max_evals": 200, "popsize": 8,
+                "ftol": 1e-4, "engine": "c", "suffix": "_tuned"}
+    for key, default in defaults.items():
+        value = getattr(args, key)
+        if value != default or key in ("method", "max_evals"):
+            out += [f"--{key.replace('_', '-')}", str(value)]
     return out
 
 
