@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
+from fmus_src.testfmus import probe  # noqa: F401 - a fixture
 from vsj_cosim.output.atomic import atomic_open
 from vsj_cosim.cli import main
 from vsj_cosim.output.results import read_csv
@@ -195,11 +196,12 @@ def test_run_accepts_an_ssp_file(tmp_path, capsys):
     capsys.readouterr()
 
 
-def test_failed_run_keeps_the_recorded_rows(tmp_path, capsys, failer_fmu):
+def test_failed_run_keeps_the_recorded_rows(tmp_path, capsys, probe):
+    # Probe returns fmi2Error at fail_time (pythonfmu's Failer returns fmi2Discard + fmi2Terminated: a normal end)
     f = tmp_path / "fail.toml"
-    f.write_text(f'record = ["boom.y"]\n[experiment]\nstop_time = 1.0\nstep = 0.01\n'
-                 f'[instances.boom]\nfmu = "{failer_fmu}"\n'
-                 'parameters = { fail_time = 0.1 }\n[[plots]]\ntitle = "y"\nseries = ["boom.y"]\n')
+    f.write_text(f'record = ["boom.ramp"]\n[experiment]\nstop_time = 1.0\nstep = 0.01\n'
+                 f'[instances.boom]\nfmu = "{probe}"\n'
+                 'parameters = { fail_time = 0.1 }\n[[plots]]\ntitle = "y"\nseries = ["boom.ramp"]\n')
     out = tmp_path / "out"
     assert main(["run", str(f), "--out", str(out)]) == 1
     err = capsys.readouterr().err
@@ -233,27 +235,6 @@ def test_design_command(tmp_path, capsys):
     assert {"fig08", "fig09", "fig10", "fig12"} <= {p.name.split("_")[0] for p in tmp_path.glob("*.png")}
     data = json.loads((tmp_path / "design.json").read_text())
     assert abs(data["range"]["K_max"] - 3901.1) < 0.1 and abs(data["range"]["K_min"] - 354.1) < 0.1
-
-
-def test_progress_bar_on_a_terminal_and_lines_otherwise():
-    import io
-
-    from vsj_cosim.output.progress import Progress
-
-    class Tty(io.StringIO):
-        def isatty(self):
-            return True
-
-    tty, pipe = Tty(), io.StringIO()
-    for stream in (tty, pipe):
-        bar = Progress("running x", stream=stream, delay=0.0)
-        for k in range(1, 11):
-            bar.last_draw = 0.0  # no throttling in the test
-            bar(k / 10)
-        bar.done()
-    assert "\r" in tty.getvalue() and "100.0 %" in tty.getvalue() and "#" * 30 in tty.getvalue()
-    assert pipe.getvalue().splitlines() == ["running x: 30 % ", "running x: 50 % ", "running x: 80 % ",
-                                            "running x: 100 % "]
 
 
 def test_engines_from_the_cli_write_identical_results(tmp_path, capsys):

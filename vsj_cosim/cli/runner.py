@@ -1,22 +1,26 @@
-"""`vsj-cosim run`: run a scenario (or its sweep) and write every output into one folder."""
+"""`vsj-cosim run`: run a scenario (or its sweep) and write every output into one folder, swapped in whole."""
 from __future__ import annotations
 
-import io
+import dataclasses
+import functools
 import json
 import sys
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
-from ..output import plots, report
+from ..output import report
 from ..output.atomic import write_text
 from ..errors import SimulationError
 from ..master.run import Result, compiled_loop_available, run_scenario
-from ..study.metrics import MetricResult, evaluate_all
 from ..output.progress import Progress
 from ..output.resultset import ResultSet, safe_name, unique_names
-from ..output.results import _clean, run_info, write_csv, write_metrics, write_resolved
+from ..output.results import _clean, run_info, write_metrics, write_resolved
+from ..output.writers import write_results
 from ..system.scenario import PlotSpec, Scenario
 from ..study.sweep_dask import run_sweep_anywhere
+
+if TYPE_CHECKING:
+    from ..study.metrics import MetricResult
 
 
 def say(msg: str = "") -> None:
@@ -27,30 +31,50 @@ Place = Callable[[str], Path]
 
 
 def write_run(place: Place, sc: Scenario, result: Result, metrics: list[MetricResult], make_plots: bool,
-              combination: str = "", extra: dict | None = None) -> list[str]:
-    """All outputs of one run, each at place(name) (a checked path inside the result set); returns the names."""
-    write_csv(place("results.csv"), result)
+              formats: tuple[str, ...] = ("csv",), quiet: bool = True, csv_stream=None, combination: str = "",
+              extra: dict | None = None) -> list[str]:
+    """All outputs of one run, each at place(name) (a checked path inside the result set); returns the names.
+    csv_stream: results.csv as written during the run (output.csv_writer.StreamingCsv), finished here."""
+    with Progress("writing results", total=len(result.time), unit="row", quiet=quiet) as bar:
+        names = write_results(place, result, list(formats), sc.name, progress=bar, csv_stream=csv_stream)
     write_metrics(place("metrics.json"), sc, result, metrics, extra)
     write_resolved(place("scenario.resolved.toml"), sc)
-    names = ["results.csv", "metrics.json", "scenario.resolved.toml"]
+    names += ["metrics.json", "scenario.resolved.toml"]
     if make_plots and len(result.time):
+        from ..output import plots  # noqa: PLC0415 - matplotlib only when plotting
+        from ..output.decimate import for_plots  # noqa: PLC0415
+
+        drawn = for_plots(result, [ref for spec in sc.plots for ref in spec.series])
         names += write_plots(place, sc.plots, names,
-                             lambda spec, path: plots.plot_run(spec, result, sc.name, path, combination))
+                             lambda spec, path: plots.plot_run(spec, drawn, sc.name, path, combination), quiet)
     return names
 
 
-def write_plots(place: Place, specs: list[PlotSpec], taken: list[str],
-                draw: Callable[[PlotSpec, Path], None]) -> list[str]:
+def write_plots(place: Place, specs: list[PlotSpec], taken: list[str], draw: Callable[[PlotSpec, Path], None],
+                quiet: bool = True) -> list[str]:
     """draw(spec, path) for every plot of the scenario, each under its own file name; returns the names."""
+    from ..output import plots  # noqa: PLC0415
+
     names = plots.file_names(specs, {n.lower() for n in taken})
-    for spec, name in zip(specs, names):
-        draw(spec, place(name))
+    with Progress("plots", total=len(specs), unit="plot", quiet=quiet) as bar:
+        for spec, name in zip(specs, names):
+            draw(spec, place(name))
+            bar.advance()
     return names
 
 
-def metrics_of(sc: Scenario, result: Result) -> list[MetricResult]:
+def metrics_of(sc: Scenario, result: Result, quiet: bool = True) -> list[MetricResult]:
     """The scenario's metrics; none for a run that failed before its first step (one row)."""
-    return evaluate_all(sc.metrics, result) if len(result.time) > 1 else []
+    from ..study.metrics import evaluate_all  # noqa: PLC0415 - imported when a run has finished
+
+    if len(result.time) <= 1:
+        return []
+    with Progress("metrics", total=len(sc.metrics), unit="metric", quiet=quiet) as bar:
+        out = []
+        for spec in sc.metrics:
+            out += evaluate_all([spec], result)
+            bar.advance()
+        return out
 
 
 SWEEP_FILES = ("summary.json", "summary.txt", "scenario.resolved.toml")
@@ -67,28 +91,43 @@ def placer(rs: ResultSet, sub: str = "") -> Place:
     return lambda name: rs.path(f"{sub}/{name}" if sub else name)
 
 
+def folder_placer(folder: Path) -> Place:
+    """Checked paths inside one combination's folder of a staged result set, for a sweep worker (which has
+    no ResultSet of its own): the folder name is already safe, the file names are the writers' own."""
+    root = folder.resolve()
+
+    def place(name: str) -> Path:
+        target = (root / name).resolve()
+        if not target.is_relative_to(root) or target == root:
+            raise ValueError(f"{name}: not a path inside {folder}")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        return target
+    return place
+
+
 ENGINE_TEXT = {"c": "c (compiled stepping loop, vsj_cosim.master.fastloop)", "python": "python (pure-Python stepping loop)"}
 
 
 def execute(sc: Scenario, out: Path, make_plots: bool = True, jobs: int | None = None, engine: str = "c",
-            scheduler: str | None = None, ship_fmus: bool = False, quiet: bool = False,
-            overrides: list[str] | None = None, out_note: str = "") -> int:
+            scheduler: str | None = None, ship_fmus: bool = False, formats: tuple[str, ...] = ("csv",),
+            quiet: bool = False, overrides: list[str] | None = None, out_note: str = "") -> int:
     """Run the scenario (a sweep: every combination, on this machine's cores or on the Dask scheduler
     at `scheduler`) and write every output under `out` as one result set; returns the exit status.
+    formats: the results files (vsj_cosim.output.writers); quiet: no header, notes or progress bars;
     `overrides` are printed in the header and stored in metrics.json ("overrides")."""
     rs = ResultSet(out)  # --out is checked before anything runs (exit status 2)
     try:
-        return _execute(sc, rs, make_plots, jobs, engine, scheduler, ship_fmus, quiet, list(overrides or []),
-                        out_note)
+        return _execute(sc, rs, make_plots, jobs, engine, scheduler, ship_fmus, formats, quiet,
+                        list(overrides or []), out_note)
     finally:
         rs.discard()  # a failure or Ctrl-C leaves the output folder as it was
 
 
 def _execute(sc: Scenario, rs: ResultSet, make_plots: bool, jobs: int | None, engine: str, scheduler: str | None,
-             ship_fmus: bool, quiet: bool, overrides: list[str], out_note: str) -> int:
+             ship_fmus: bool, formats: tuple[str, ...], quiet: bool, overrides: list[str], out_note: str) -> int:
     combos = sc.combinations()
     tell = (lambda _msg="": None) if quiet else say
-    for line in report.header(sc, len(combos), overrides):
+    for line in report.header(sc, len(combos), overrides) + sc.origin_lines():
         tell(line)
     if out_note:
         tell(f"  output: {out_note}")
@@ -99,34 +138,67 @@ def _execute(sc: Scenario, rs: ResultSet, make_plots: bool, jobs: int | None, en
     if len(combos) == 1:
         if scheduler:
             tell("  note: --scheduler applies to sweeps; this single run runs here")
-        return _single(sc, rs, make_plots, engine, extra, quiet)
+        return _single(sc, rs, make_plots, engine, formats, extra, quiet)
     where = f"Dask scheduler {scheduler}" + (" (FMUs shipped)" if ship_fmus else "") if scheduler else \
         f"local worker processes ({jobs or 'one per core'})"
     tell(f"  sweep runs on: {where}")
-    return _sweep(sc, combos, rs, make_plots, jobs, engine, scheduler, ship_fmus, extra, quiet)
+    return _sweep(sc, combos, rs, make_plots, jobs, engine, scheduler, ship_fmus, formats, extra, quiet)
 
 
-def _progress_stream(quiet: bool):
-    """--quiet: the progress bar draws into nothing."""
-    return io.StringIO() if quiet else None
+def _csv_stream(path: Path, sc: Scenario):
+    """results.csv written from the compiled loop's record while it steps (on the second core)."""
+    from ..output.csv_writer import StreamingCsv  # noqa: PLC0415
+
+    return StreamingCsv(path, list(sc.record), {r: sc.unit(r) for r in sc.record}, sc.start_time, sc.step)
 
 
-def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, extra: dict | None, quiet: bool) -> int:
-    bar = Progress(f"running {sc.name}", stream=_progress_stream(quiet))
+def _import_in_background(module: str):
+    """Import `module` (matplotlib: about half a second) on a helper thread while the compiled loop,
+    which releases the GIL, steps; returns the thread, to be joined after the run."""
+    import importlib  # noqa: PLC0415
+    import threading  # noqa: PLC0415
+
+    def target() -> None:
+        try:
+            importlib.import_module(module)
+        except Exception:  # noqa: BLE001 - the plotting code imports it again and reports the error there
+            pass
+
+    thread = threading.Thread(target=target, name="vsj-cosim-import", daemon=True)
+    thread.start()
+    return thread
+
+
+def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, formats: tuple[str, ...],
+            extra: dict | None, quiet: bool) -> int:
+    bar = Progress(f"stepping {sc.name}", total=sc.n_steps, unit="step", quiet=quiet)
+    # Streaming needs every recorded column in the compiled loop's record: String columns are not there.
+    streamable = "csv" in formats and engine == "c" and not any(
+        sc.variables[ref.split(".", 1)[0]][ref.split(".", 1)[1]].type == "String" for ref in sc.record)
+    stream = _csv_stream(rs.path("results.csv"), sc) if streamable else None
+    prefetch = _import_in_background("vsj_cosim.output.plots") if make_plots and sc.plots and engine == "c" else None
     try:
-        result = run_scenario(sc, progress=bar, engine=engine)
+        result = run_scenario(sc, progress=bar, engine=engine, stream=stream.feed if stream else None)
         error = ""
     except SimulationError as exc:
         result, error = exc.partial, str(exc)
+    except BaseException:
+        if stream is not None:
+            stream.abort()
+        raise
     finally:
         bar.done()
+        if prefetch is not None:
+            prefetch.join()
+    if result is None and stream is not None:
+        stream.abort()
     if result is None:
         print(f"vsj-cosim: error: {error}", file=sys.stderr)
         print(f"  nothing was recorded (the failure happened before the first sample); {rs.shown} is unchanged",
               file=sys.stderr)
         return 1
-    metrics = metrics_of(sc, result)
-    names = write_run(placer(rs), sc, result, metrics, make_plots, extra=extra)
+    metrics = metrics_of(sc, result, quiet)
+    names = write_run(placer(rs), sc, result, metrics, make_plots, formats, quiet, csv_stream=stream, extra=extra)
     rs.commit()
     shown = rs.shown
     say(f"  run: {result.steps} steps in {result.wall_time:.2f} s wall time ({result.engine} loop)"
@@ -144,22 +216,46 @@ def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, extra: d
     return 0
 
 
+def finish_combination(stage: Path, folders: list[str], make_plots: bool, formats: tuple[str, ...],
+                       extra: dict | None, index: int, label: str, combo: Scenario, result: Result | None,
+                       error: str):
+    """A sweep worker's last step for one combination: its sub-folder's files written into the staged result
+    set where it ran; returns (metrics, the result reduced to the plotted series) or None when nothing was
+    recorded."""
+    if result is None:
+        return None
+    metrics = metrics_of(combo, result)
+    write_run(folder_placer(stage / folders[index]), combo, result, metrics, make_plots, formats,
+              combination=label, extra=extra)
+    if not make_plots:  # the summary needs the run's order, not its samples
+        return metrics, dataclasses.replace(result, time=result.time[:1].copy(), values={}, units={})
+    from ..output.decimate import for_plots  # noqa: PLC0415
+
+    return metrics, for_plots(result, [ref for spec in combo.plots for ref in spec.series])
+
+
 def _sweep(sc: Scenario, combos, rs: ResultSet, make_plots: bool, jobs: int | None, engine: str,
-           scheduler: str | None, ship_fmus: bool, extra: dict | None, quiet: bool) -> int:
-    bar = Progress(f"sweep {sc.name}", stream=_progress_stream(quiet), delay=0.0)
-    results = run_sweep_anywhere(combos, scheduler=scheduler, jobs=jobs, engine=engine, ship_fmus=ship_fmus,
-                                 progress=lambda done, n, label: bar(done / n, f"{done}/{n} ({label})"))
-    bar.done()
-    rows, runs, failed = [], [], 0
-    plot_names = plots.file_names(sc.plots) if make_plots else []
+           scheduler: str | None, ship_fmus: bool, formats: tuple[str, ...], extra: dict | None, quiet: bool) -> int:
+    plot_names: list[str] = []
+    if make_plots:
+        from ..output import plots  # noqa: PLC0415 - matplotlib only when plotting
+
+        plot_names = plots.file_names(sc.plots)
     folders = unique_folders([label for label, _sc in combos], plot_names)
-    for (label, combo), (_l, result, error), folder in zip(combos, results, folders):
-        if result is None:
+    for folder in folders:
+        rs.path(f"{folder}/metrics.json")  # reserve each sub-folder in the set (checked, no duplicates)
+    with Progress(f"sweep {sc.name}", total=len(combos), unit="run", quiet=quiet, delay=0.0) as bar:
+        results = run_sweep_anywhere(combos, scheduler=scheduler, jobs=jobs, engine=engine, ship_fmus=ship_fmus,
+                                     progress=lambda done, n, label: bar.advance(detail=label),
+                                     finish=functools.partial(finish_combination, rs.stage, folders, make_plots,
+                                                              formats, extra))
+    rows, runs, failed = [], [], 0
+    for (label, _combo), (_l, finished, error) in zip(combos, results):
+        if finished is None:
             rows.append((label, [], error))
             failed += 1
             continue
-        metrics = metrics_of(combo, result)
-        write_run(placer(rs, folder), combo, result, metrics, make_plots, combination=label, extra=extra)
+        metrics, result = finished
         rows.append((label, metrics, error))
         runs.append((label, result))
         failed += bool(error)
@@ -177,7 +273,7 @@ def _sweep(sc: Scenario, combos, rs: ResultSet, make_plots: bool, jobs: int | No
     if make_plots and runs:
         drawn = [r for r in runs if len(r[1].time)]
         names += write_plots(placer(rs), sc.plots, names,
-                             lambda spec, path: plots.plot_sweep(spec, drawn, sc.name, path))
+                             lambda spec, path: plots.plot_sweep(spec, drawn, sc.name, path), quiet)
     rs.commit()
     say("metrics per combination:")
     for line in report.sweep_table(rows):

@@ -9,10 +9,12 @@ from typing import Callable
 import numpy as np
 
 from ..fmi.log import FmuLog
-from .step_python import StepFailure
+from .step_python import LoopEnd, StepFailure
 from ..system.scenario import Scenario
 from ..fmi.slaves import LoadedInstance
 from .layout import Layout
+from .plan import numeric_record
+from .strings import StringFailure
 
 PROGRESS_INTERVAL = 0.1  # s between progress reports while the compiled loop runs
 
@@ -35,6 +37,34 @@ def compiled_loop_available(log: Callable[[str], None] | None = None) -> bool:
     return _COMPILED[0] is None
 
 
+# Fill of a record array that is read while the compiled loop writes it: a NaN with a payload that no
+# arithmetic produces (computations give the quiet NaN 0x7ff8...), so a written NaN is never taken for it.
+UNWRITTEN_BITS = np.uint64(0x7FF4_5653_4A00_0001)
+
+
+def unwritten(shape: tuple[int, int]) -> np.ndarray:
+    out = np.empty(shape, dtype=np.float64)
+    out.view(np.uint64).fill(UNWRITTEN_BITS)  # through the integer view: a float fill could quiet the NaN
+    return out
+
+
+def rows_complete(values: np.ndarray) -> int:
+    """Leading rows of an unwritten() record array that the compiled loop has finished writing: those
+    before the first row whose last column is still unwritten, less one (the loop writes a row's
+    values in one go between FMU calls, not necessarily in column order)."""
+    if values.shape[1] == 0:
+        return 0
+    last = values[:, -1].view(np.uint64)
+    lo, hi = 0, len(last)
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if last[mid] == UNWRITTEN_BITS:
+            hi = mid
+        else:
+            lo = mid + 1
+    return max(lo - 1, 0)
+
+
 def rows_written(values: np.ndarray) -> int:
     """Leading rows of a NaN-prefilled record array that the compiled loop has written (it writes row
     after row). A row counts as written when any of its values is not NaN; used for progress only."""
@@ -49,17 +79,22 @@ def rows_written(values: np.ndarray) -> int:
 
 
 class _ProgressWatcher(threading.Thread):
-    """Reports progress while the compiled loop, which releases the GIL, writes the record array."""
+    """Reports progress while the compiled loop, which releases the GIL, writes the record array, and
+    hands the rows written so far to `stream` (e.g. results.csv written while stepping, on another core)."""
 
-    def __init__(self, values: np.ndarray, n_steps: int, progress: Callable[[float], None]):
+    def __init__(self, values: np.ndarray, n_steps: int, progress: Callable[[float], None] | None,
+                 stream: Callable[[np.ndarray, int], None] | None = None):
         super().__init__(name="vsj-cosim-progress", daemon=True)
-        self.values, self.n_steps, self.progress = values, n_steps, progress
+        self.values, self.n_steps, self.progress, self.stream = values, n_steps, progress, stream
         self.finished = threading.Event()
 
     def run(self) -> None:
         while not self.finished.wait(PROGRESS_INTERVAL):
-            done = max(rows_written(self.values) - 1, 0)
-            self.progress(min(done / max(self.n_steps, 1), 1.0))
+            if self.progress is not None:
+                done = max(rows_written(self.values) - 1, 0)
+                self.progress(min(done / max(self.n_steps, 1), 1.0))
+            if self.stream is not None:
+                self.stream(self.values, rows_complete(self.values))
 
     def stop(self) -> None:
         self.finished.set()
@@ -67,36 +102,67 @@ class _ProgressWatcher(threading.Thread):
 
 
 def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
-                 progress: Callable[[float], None] | None, log: FmuLog) -> int:
-    """Step in vsj_cosim.master.fastloop (same calls as vsj_cosim.master.step_python), copy its record into lay.records;
-    returns the number of steps done. Raises StepFailure (after copying the rows recorded until then)."""
+                 progress: Callable[[float], None] | None, log: FmuLog,
+                 stream: Callable[[np.ndarray, int], None] | None = None) -> LoopEnd:
+    """Step in vsj_cosim.master.fastloop (same calls as vsj_cosim.master.step_python), copy its record into
+    lay.records. Raises StepFailure (after copying the rows recorded until then).
+    stream(record, n) is called from a helper thread with the first n rows of the record complete
+    (float64, columns as the numeric record); the rows after the last call are the caller's business."""
     from .fastloop import LoopError, run_plan, scenario_tables  # noqa: PLC0415
 
     conns, rec = scenario_tables(scenario, [rt.name for rt in seq])
     n_steps = scenario.n_steps
-    out = np.full((n_steps + 1, len(rec)), np.nan) if progress is not None else None
-    watcher = _ProgressWatcher(out, n_steps, progress) if progress is not None and len(rec) else None
+    watched = (progress is not None or stream is not None) and len(rec) > 0
+    out = unwritten((n_steps + 1, len(rec))) if watched else None
+    watcher = _ProgressWatcher(out, n_steps, progress, stream) if watched else None
     if watcher is not None:
         watcher.start()
+    failure: list[StringFailure] = []
+    hook = _string_hook(lay.strings, failure) if lay.strings is not None else None
     try:
         res = run_plan([rt.slave for rt in seq], conns, range(len(seq)), algorithm=scenario.algorithm,
-                       start_time=scenario.start_time, step=scenario.step, n_steps=n_steps, record=rec, out=out)
+                       start_time=scenario.start_time, step=scenario.step, n_steps=n_steps, record=rec, out=out,
+                       check_nonfinite=scenario.on_nonfinite == "stop", table=lay.table, table_values=lay.table_rows,
+                       hook=hook, real_time=scenario.real_time or 0.0)
     except LoopError as err:
         _count_warnings(log, err.n_warnings)
         _copy_record(scenario, lay, err.values)
+        if failure:
+            f = failure[0]
+            raise StepFailure(seq[f.position].name, f.function, err.time, f.status, err.steps_done + 1) from None
         raise StepFailure(seq[err.instance].name, err.function, err.time, err.status, err.steps_done + 1) from None
     finally:
         if watcher is not None:
             watcher.stop()
     _count_warnings(log, res.n_warnings)
     _copy_record(scenario, lay, res.values)
-    return n_steps
+    done = len(res.time) - 1
+    if res.status == "terminated":
+        return LoopEnd(done, "terminated", seq[res.instance].name, res.at_time)
+    if res.status == "nonfinite":
+        return LoopEnd(done, "nonfinite", time=res.at_time, store_index=res.store_index)
+    return LoopEnd(done, pacing=res.pacing)
+
+
+def _string_hook(strings, failure: list):
+    """The compiled loop's String hook (fastloop.h): the exchange in Python, a failure kept for the caller."""
+    calls = (lambda oi, _row: strings.push(oi), lambda oi, _row: strings.fetch(oi),
+             lambda _oi, row: strings.record(row))
+
+    def hook(phase: int, oi: int, row: int) -> int:
+        try:
+            calls[phase](oi, row)
+            return 0
+        except StringFailure as exc:
+            failure.append(exc)
+            return 1
+    return hook
 
 
 def _copy_record(scenario: Scenario, lay: Layout, values: np.ndarray) -> None:
     """The compiled loop's record (float64, Integer/Boolean as exact 0/1/n doubles) into the per-type arrays."""
     rows = values.shape[0]
-    for j, ref in enumerate(scenario.record):
+    for j, ref in enumerate(numeric_record(scenario)):
         t, col = lay.column[ref]
         lay.records[t][:rows, col] = values[:, j]
 

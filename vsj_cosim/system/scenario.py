@@ -7,17 +7,21 @@ scenario has been checked. docs/scenarios.md documents every key.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import itertools
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import ScenarioError
 from ..fmi import fmus
+from .defaults import fill_experiment, tolerances
 from .checks import Value, Variables, check_sampling, check_table, check_times, check_value, describe, suggest
 # The section specs are part of this module's interface (vsj_cosim.study.metrics, .plots, .runner use them).
 from .sections import (NAME_RE, Connection, InstanceSpec, MetricSpec, PlotSpec, parse_connections,
-                                parse_instances, parse_metric, parse_plot, parse_record, parse_sweep)
+                                parse_instances, parse_metric, parse_plot, parse_record, parse_sweep,
+                       read_inputs)
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 
@@ -25,9 +29,11 @@ ALGORITHMS = ("gauss-seidel", "jacobi")
 TOP_KEYS = {"name": (str, None), "description": (str, ""), "paper": (str, ""), "notes": (list, []),
             "experiment": (dict, ...), "instances": (dict, ...), "connections": (list, []),
             "record": (list, None), "sweep": (dict, None), "metrics": (list, []), "plots": (list, [])}
-EXPERIMENT_KEYS = {"start_time": ((int, float), 0.0), "stop_time": ((int, float), ...),
-                   "step": ((int, float), ...), "algorithm": (str, "gauss-seidel"),
-                   "order": (list, None), "tolerance": ((int, float), None)}
+EXPERIMENT_KEYS = {"start_time": ((int, float), None), "stop_time": ((int, float), None),
+                   "step": ((int, float), None), "algorithm": (str, "gauss-seidel"),
+                   "order": (list, None), "tolerance": ((int, float), None), "on_nonfinite": (str, "stop"),
+                   "record_interval": ((int, float), None)}
+ON_NONFINITE = ("stop", "warn")
 
 
 @dataclass
@@ -52,6 +58,31 @@ class Scenario:
     plots: list[PlotSpec] = field(default_factory=list)
     sweep_labels: list[str] | None = None
     variables: Variables = field(default_factory=dict, repr=False)
+    on_nonfinite: str = "stop"   # a NaN/Inf output: "stop" the run (exit 1) or "warn" and carry on
+    origins: dict[str, str] = field(default_factory=dict)  # experiment key -> where its value came from
+    tolerances: dict[str, float | None] = field(default_factory=dict)  # instance -> tolerance it is given
+    record_interval: float | None = None  # record every record_interval / step-th row (None: every row)
+    real_time: float | None = None  # `vsj-cosim run --real-time FACTOR`: pace the stepping (not a file key)
+
+    def tolerance_of(self, inst: str) -> float | None:
+        """The tolerance instance `inst` is set up with: the scenario's, else its FMU's default."""
+        return self.tolerance if self.tolerance is not None else self.tolerances.get(inst)
+
+    @property
+    def record_every(self) -> int:
+        """Rows kept: every record_every-th communication point (record_interval / step)."""
+        return 1 if self.record_interval is None else int(round(self.record_interval / self.step))
+
+    def origin_lines(self) -> list[str]:
+        """For the run header: experiment values not written in the scenario, and where they came from."""
+        lines = [f"  {key} = {getattr(self, key):g} s from the {origin}"
+                 for key, origin in self.origins.items() if origin != "scenario"]
+        if self.tolerance is None:
+            own = {n: t for n, t in self.tolerances.items() if t is not None}
+            if own:
+                lines.append("  tolerance: each FMU's DefaultExperiment tolerance (" +
+                             ", ".join(f"{n}: {t:g}" for n, t in own.items()) + ")")
+        return lines
 
     @property
     def n_steps(self) -> int:
@@ -80,7 +111,7 @@ class Scenario:
         out = []
         for n_row, row in enumerate(rows):
             sc = copy.copy(self)
-            sc.instances = {n: InstanceSpec(i.fmu, dict(i.parameters), i.fmu_ref, list(i.logging))
+            sc.instances = {n: dataclasses.replace(i, parameters=dict(i.parameters), logging=list(i.logging))
                             for n, i in self.instances.items()}
             parts = []
             for key, value in zip(keys, row):
@@ -126,6 +157,49 @@ def own_fmus_of(path: Path) -> list[str]:
     return sorted(r for r in refs if isinstance(r, str) and r in fmus.own_fmu_names())
 
 
+def single_fmu_scenario(fmu: Path, overrides: list[str] | tuple[str, ...] = (), inputs: Path | None = None) -> Scenario:
+    """`vsj-cosim run X.fmu`: the FMU alone, with its DefaultExperiment, every output recorded, like
+    `fmpy simulate`. Overrides are `var=value` (a variable of the FMU; names may contain dots) or
+    `experiment.key=value`; `inputs` an input table (a path relative to the working folder)."""
+    fmu = Path(fmu).resolve()
+    if not fmu.is_file():
+        raise ScenarioError(fmu, "", "no such FMU file")
+    inst = re.sub(r"[^A-Za-z0-9_]", "_", fmu.stem)
+    inst = inst if NAME_RE.match(inst) else f"fmu_{inst}"
+    table: dict = {"fmu": str(fmu), "parameters": {}}
+    if inputs is not None:
+        table["inputs"] = str(Path(inputs).resolve())
+    data: dict = {"name": inst, "experiment": {}, "instances": {inst: table}}
+    for item in overrides:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ScenarioError(fmu, f"--set {item}", "expected var=value or experiment.key=value")
+        if key.startswith("experiment."):
+            data["experiment"][key.split(".", 1)[1]] = parse_value(text.strip())
+        else:
+            table["parameters"][key.removeprefix(f"{inst}.")] = parse_value(text.strip())
+    return validate(data, fmu)
+
+
+def own_fmu_builds(path: Path) -> dict[int, list[str]]:
+    """FMI version -> the names of this package's FMUs a scenario file uses in that version
+    (`fmi_version = 3` on an instance picks the FMI 3.0 build); {} for a file that cannot be read."""
+    try:
+        instances = tomllib.loads(Path(path).read_text(encoding="utf-8")).get("instances", {})
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return {}
+    if not isinstance(instances, dict):
+        return {}
+    own = set(fmus.own_fmu_names())
+    out: dict[int, set[str]] = {}
+    for t in instances.values():
+        if isinstance(t, dict) and isinstance(t.get("fmu"), str) and t["fmu"] in own:
+            version = t.get("fmi_version", 2)
+            out.setdefault(version if version in (2, 3) else 2, set()).add(t["fmu"])
+    return {v: sorted(names) for v, names in sorted(out.items())}
+
+
 def parse_value(text: str) -> Value:
     """A --set value: TOML syntax (1e-3, true, "s"), else the raw text as a string."""
     try:
@@ -168,8 +242,9 @@ def validate(data: dict, path: Path) -> Scenario:
     name = top["name"] or path.stem
     if not NAME_RE.match(name):
         raise ScenarioError(path, "name", f"'{name}' must be letters, digits and _ (it names the output folder)")
-    start, stop, step = float(exp["start_time"]), float(exp["stop_time"]), float(exp["step"])
-    check_times(start, stop, step, path)
+    if exp["on_nonfinite"] not in ON_NONFINITE:
+        raise ScenarioError(path, "experiment.on_nonfinite", f"'{exp['on_nonfinite']}' is not one of "
+                            f"{', '.join(ON_NONFINITE)}")
     if exp["algorithm"] not in ALGORITHMS:
         raise ScenarioError(path, "experiment.algorithm", f"'{exp['algorithm']}' is not one of {', '.join(ALGORITHMS)}")
     for i, note in enumerate(top["notes"]):
@@ -177,7 +252,17 @@ def validate(data: dict, path: Path) -> Scenario:
             raise ScenarioError(path, f"notes[{i}]", f"expected a string, got {describe(note)}")
 
     instances, variables = parse_instances(top["instances"], path)
+    origins = fill_experiment(exp, instances, path)
+    start, stop, step = float(exp["start_time"]), float(exp["stop_time"]), float(exp["step"])
+    check_times(start, stop, step, path)
+    record_interval = exp["record_interval"]
+    if record_interval is not None:
+        ratio = float(record_interval) / step
+        if not ratio >= 1 or abs(ratio - round(ratio)) > 1e-6 or round(ratio) > round((stop - start) / step):
+            raise ScenarioError(path, "experiment.record_interval", f"{record_interval:g} s must be a whole "
+                                f"multiple of the step {step:g} s, and not longer than the run")
     connections = parse_connections(top["connections"], path, variables)
+    read_inputs(instances, connections, variables)
     order = exp["order"]
     if order is not None:
         if sorted(map(str, order)) != sorted(instances) or len(set(order)) != len(order):
@@ -202,7 +287,9 @@ def validate(data: dict, path: Path) -> Scenario:
                     tolerance=None if exp["tolerance"] is None else float(exp["tolerance"]),
                     paper=top["paper"], notes=list(top["notes"]), sweep=sweep, sweep_mode=sweep_mode,
                     metrics=metrics, plots=plots, sweep_labels=sweep_labels,
-                    variables=variables)
+                    variables=variables, on_nonfinite=exp["on_nonfinite"], origins=origins,
+                    tolerances=tolerances(None if exp["tolerance"] is None else float(exp["tolerance"]), instances),
+                    record_interval=None if record_interval is None else float(record_interval))
 
 
 def override_scenario(sc: Scenario, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
