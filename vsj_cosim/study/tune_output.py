@@ -17,7 +17,8 @@ import textwrap
 import tomllib
 from pathlib import Path
 
-from ..output import tomlwrite
+import tomli_w
+
 from ..output.atomic import write_png, write_text
 from ..output.results import _clean
 from ..system.scenario import apply_overrides
@@ -45,7 +46,7 @@ def tuned_scenario_text(problem: Problem, index: int, best: Evaluation, override
     ordered = {k: data[k] for k in ("name", "description", "paper", "notes") if k in data}
     ordered.update({k: v for k, v in data.items() if k not in ordered})
     header = f"# Tuned from {sc.path.name} by vsj-cosim tune (see the last note).\n"
-    return f"{name}.toml", header + tomlwrite.dumps(ordered)
+    return f"{name}.toml", header + tomli_w.dumps(ordered)
 
 
 def describe_best(problem: Problem, outcome: Outcome, command: str) -> str:
