@@ -43,7 +43,6 @@ from vsj_cosim.system.scenario import load_scenario  # noqa: E402
 SCEN = ROOT / "scenarios"
 MISMATCH = ["controller.spring.E=210.12e9", "controller.spring.d_T=3.03e-3"]  # +2 % E, +1 % d_T
 PID = ("pid.Kp", "pid.Ki", "pid.Kd", "pid.Tf")
-TAU_J = '\n[[connections]]\nfrom = "plant.tau_J"\nto = "controller.tau_J"\n'
 
 
 def run(path: Path, overrides: list[str] = (), record: tuple[str, ...] = ()) -> tuple[Result, dict]:
@@ -73,8 +72,13 @@ def controller_params(path: Path) -> dict:
 
 def with_tau_j(path: Path, folder: Path) -> Path:
     """The scenario with the plant's joint torque wired to the controller's tau_J (mode stiffnessEst)."""
+    import tomllib
+
+    import tomli_w
+    data = tomllib.loads(path.read_text())
+    data["connections"].append({"from": "plant.tau_J", "to": "controller.tau_J"})
     out = folder / path.name
-    out.write_text(path.read_text() + TAU_J)
+    out.write_text(tomli_w.dumps(data))
     return out
 
 

@@ -161,9 +161,13 @@ def test_best_mode_tracks_the_rated_joint(name: str, bound: float) -> None:
 
 def test_estimating_mode_corrects_a_wrong_model(tmp_path) -> None:
     """+2 % E, +1 % d_T in the controller: the model structure shows the 6 % model error, the estimate does not."""
+    import tomllib
+
+    import tomli_w
+    data = tomllib.loads((SCEN / "rated_sine_best.toml").read_text())
+    data["connections"].append({"from": "plant.tau_J", "to": "controller.tau_J"})
     f = tmp_path / "est.toml"
-    f.write_text((SCEN / "rated_sine_best.toml").read_text()
-                 + '\n[[connections]]\nfrom = "plant.tau_J"\nto = "controller.tau_J"\n')
+    f.write_text(tomli_w.dumps(data))
     paper = tracking_error(SCEN / "rated_sine.toml", MISMATCH)
     est = tracking_error(f, ['controller.mode="stiffnessEst"', *MISMATCH])
     assert paper["mean"] > 0.05 and est["mean"] < 0.01, (paper, est)
