@@ -14,11 +14,21 @@
  * end stop), and touches the crank on either side of the play or not at all; mode changes are located
  * as events inside the step. */
 #include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "model_api.h"
 
 #define MAX_EVENTS_PER_STEP 10000
+/* Work cap of one doStep (docs/reliability.md): integrator steps, accepted or rejected, over all the
+ * events of the step; about 1-2 s of work. */
+#define MAX_STEPS_PER_STEP ODE_MAX_STEPS_PER_CALL
+/* Deepest penetration of the elastic deflection stop a working joint reaches (5.7 deg: at the
+ * default stop.c that takes 1e4 N.m beyond what the spring bar holds); deeper, or |psi| >= pi/2,
+ * where the spring law (periodic in psi) stops meaning anything, is an error. */
+#define STOP_PENETRATION_MAX 0.1
+#define HALF_PI 1.5707963267948966
 #define RAD2DEG 57.29577951308232
 
 typedef struct {
@@ -364,6 +374,16 @@ static void update_outputs(ModelInstance *inst)
     v->solver_nEvents = (int)m->n_events;
 }
 
+/* NULL if |psi| lies within the deflection stop range (plus STOP_PENETRATION_MAX) and below pi/2. */
+static const char *psi_out_of_range(const ModelVariables *v, double psi)
+{
+    if (!(fabs(psi) < HALF_PI)) return "|psi| must stay below pi/2, where the spring law (periodic in psi) holds";
+    if (!(fabs(psi) <= v->stop_psi_max + STOP_PENETRATION_MAX))
+        return "|psi| is beyond the deflection stop range (stop.psi_max + 0.1 rad of stop penetration): the torque "
+               "exceeds what the elastic stop (stop.c) can hold";
+    return NULL;
+}
+
 ModelStatus model_check_parameters(ModelInstance *inst)
 {
     const ModelVariables *v = &inst->s.v;
@@ -381,6 +401,12 @@ ModelStatus model_check_parameters(ModelInstance *inst)
         fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR,
                 "parameters: adjMotor.w_noLoad (%g rad/s) must exceed adjMotor.w_rated (%g rad/s): the rated point "
                 "lies on the back-EMF line below the no-load speed", v->adjMotor_w_noLoad, v->adjMotor_w_rated);
+        return MODEL_ERROR;
+    }
+    bad = psi_out_of_range(v, v->phi_1_start - v->phi_2_start);
+    if (bad) {
+        fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR, "parameters: phi_1_start - phi_2_start = %g rad: %s",
+                v->phi_1_start - v->phi_2_start, bad);
         return MODEL_ERROR;
     }
     return MODEL_OK;
@@ -444,11 +470,20 @@ ModelStatus model_do_step(ModelInstance *inst, double h)
     double t = inst->s.time, t_end = t + h;
     long steps0 = m->ode.n_steps, rej0 = m->ode.n_rejected;
     int count = 0;
+    const char *bad;
     m->ode.t_resolution = 1e-12 * fmax(1.0, fabs(t));
     settle_crank(inst);
     for (;;) {
         int which = -1;
         OdeResult r = ode_advance(&m->ode, rhs, events, inst, &t, m->x, t_end, &which);
+        if (r == ODE_FAIL_STEPS || m->ode.n_steps - steps0 + m->ode.n_rejected - rej0 > MAX_STEPS_PER_STEP) {
+            fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR,
+                    "doStep: more than %ld integrator steps in one communication step (the cap of work per doStep) "
+                    "at t = %.17g s of the step to %.17g s: use shorter communication steps (the steps so far "
+                    "averaged %g s) or a looser solver.tolerance", (long)MAX_STEPS_PER_STEP, t, t_end,
+                    (t - inst->s.time) / (double)(m->ode.n_steps - steps0 + m->ode.n_rejected - rej0 + 1));
+            return MODEL_ERROR;
+        }
         if (r == ODE_DONE) break;
         if (r != ODE_EVENT) {
             static const char *why[] = {"", "step size underflow", "non-finite derivative", "too many steps"};
@@ -462,8 +497,62 @@ ModelStatus model_do_step(ModelInstance *inst, double h)
             return MODEL_ERROR;
         }
     }
+    bad = psi_out_of_range(&inst->s.v, m->x[X_PSI]);
+    if (bad) {
+        fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR, "doStep: psi = %g rad (%g deg) at t = %.17g s: %s", m->x[X_PSI],
+                m->x[X_PSI] * RAD2DEG, t_end, bad);
+        return MODEL_ERROR;
+    }
     update_outputs(inst);
     fmu_log(inst, MODEL_OK, LOG_SOLVER, "t = %.9f s: %ld steps, %ld rejected, %d events", t_end,
             m->ode.n_steps - steps0, m->ode.n_rejected - rej0, count);
+    return MODEL_OK;
+}
+
+/* A restored state: the integrator's sizes and tolerances those of the parameters (ode.c sizes its
+ * stack buffers by ODE_MAX_STATES / ODE_MAX_EVENTS), finite states, the hybrid modes within their
+ * enumerations, psi and theta_R within range, the geometry that of the parameters. */
+ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
+{
+    const ModelVariables *v = &s->v;
+    const ModelInternal *m = &s->x;
+    VsjGeometry geo;
+    const char *bad;
+    int i;
+    if (m->ode.n != (v->adjGear_backlash > 0.0 ? NX : NX - 1) || m->ode.n_events != N_EVENTS) {
+        snprintf(why, n, "integrator size %d states, %d events (expected %d, %d)", m->ode.n, m->ode.n_events,
+                 v->adjGear_backlash > 0.0 ? NX : NX - 1, N_EVENTS);
+        return MODEL_ERROR;
+    }
+    if (m->ode.rtol != v->solver_tolerance || !(m->ode.h_next >= 0.0) ||
+        !(m->ode.t_resolution >= 0.0 && isfinite(m->ode.t_resolution)) || m->ode.n_steps < 0 ||
+        m->ode.n_rejected < 0 || m->ode.n_rhs < 0 || m->n_events < 0) {
+        snprintf(why, n, "integrator tolerance, step proposal or counters out of range");
+        return MODEL_ERROR;
+    }
+    for (i = 0; i < NX; i++) {
+        if (!isfinite(m->x[i]) || !(m->ode.atol[i] > 0.0 && m->ode.atol[i] < 1.0)) {
+            snprintf(why, n, "state %d (%g) or its absolute tolerance (%g) out of range", i, m->x[i], m->ode.atol[i]);
+            return MODEL_ERROR;
+        }
+    }
+    if (abs((int)m->crank_mode) > 1 || abs((int)m->crank_stop) > 1 || abs((int)m->gear) > 1 ||
+        abs((int)m->psi_contact) > 1 || (int)m->drive_branch < 0 || (int)m->drive_branch > (int)DRIVE_VOLTAGE_LO) {
+        snprintf(why, n, "hybrid mode out of its enumeration");
+        return MODEL_ERROR;
+    }
+    bad = psi_out_of_range(v, m->x[X_PSI]);
+    if (!bad && !(m->x[X_THETA_R] >= v->crank_theta_R_min - 1e-6 && m->x[X_THETA_R] <= v->crank_theta_R_max + 1e-6))
+        bad = "theta_R is outside the crank end stops";
+    if (!bad && !(fabs(m->x[X_GAP]) <= 0.5 * v->adjGear_backlash + 1e-6)) bad = "the gear play exceeds the backlash";
+    if (bad) {
+        snprintf(why, n, "%s (psi %g rad, theta_R %g rad)", bad, m->x[X_PSI], m->x[X_THETA_R]);
+        return MODEL_ERROR;
+    }
+    VSJ_GEOMETRY_FROM_PARAMETERS(&geo, v);
+    if (memcmp(&geo, &m->geo, sizeof geo) != 0 || !isfinite(m->tau_max) || !isfinite(m->tau_stall)) {
+        snprintf(why, n, "geometry or drive does not match the parameters");
+        return MODEL_ERROR;
+    }
     return MODEL_OK;
 }

@@ -10,12 +10,18 @@
  * Only +, -, *, / and sqrt (correctly rounded in IEEE 754) touch the random path: exp is a fixed
  * Horner polynomial here, so the numbers do not depend on the platform's libm. */
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "model_api.h"
 
 #define TWO_PI 6.283185307179586
 #define GRID_TOL 1e-6 /* a time within 1e-6 Ts of a sample instant is that instant */
+/* Work cap of one doStep in random mode (docs/reliability.md): about 0.5 s of sampling. A step that
+ * needs more samples is refused, so a call's time stays bounded whatever h/Ts. */
+#define MAX_SAMPLES_PER_STEP 10000000.0
+/* Sample indices up to 2^53: exact in a double, far from the long long limit. */
+#define MAX_SAMPLE_INDEX 9007199254740992.0
 
 static uint64_t splitmix64(uint64_t *state)
 {
@@ -74,12 +80,20 @@ static void random_advance(ModelInternal *m)
     m->k++;
 }
 
-static double random_value(ModelInstance *inst, double t)
+static ModelStatus random_value(ModelInstance *inst, double t, double *y)
 {
     const ModelVariables *v = &inst->s.v;
     ModelInternal *m = &inst->s.x;
     double r = (t - inst->s.start_time) / v->Ts, frac;
-    long long k = (long long)floor(r);
+    long long k;
+    if (!(r > -MAX_SAMPLE_INDEX && r < MAX_SAMPLE_INDEX && r - (double)m->k <= MAX_SAMPLES_PER_STEP)) {
+        fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR,
+                "doStep: the step to t = %.17g s needs %.4g samples of the random signal (Ts = %g s), more than the "
+                "cap of %.0f samples per doStep (or sample index %.4g beyond 2^53): use communication steps of at "
+                "most %g s", t, r - (double)m->k, v->Ts, MAX_SAMPLES_PER_STEP, r, MAX_SAMPLES_PER_STEP * v->Ts);
+        return MODEL_ERROR;
+    }
+    k = (long long)floor(r);
     frac = r - (double)k;
     if (frac > 1.0 - GRID_TOL) {
         k++;
@@ -88,21 +102,25 @@ static double random_value(ModelInstance *inst, double t)
         frac = 0.0;
     }
     while (m->k < k) random_advance(m);
-    return v->mean + sqrt(v->variance) * (m->X_k + frac * (m->X_next - m->X_k));
+    *y = v->mean + sqrt(v->variance) * (m->X_k + frac * (m->X_next - m->X_k));
+    return MODEL_OK;
 }
 
-static double value_at(ModelInstance *inst, double t)
+static ModelStatus value_at(ModelInstance *inst, double t, double *y)
 {
     const ModelVariables *v = &inst->s.v;
     switch (v->mode) {
     case SignalShape_step:
-        return v->offset + (t >= v->stepTime - 1e-9 * fmax(1.0, fabs(t)) ? v->stepHeight : 0.0);
+        *y = v->offset + (t >= v->stepTime - 1e-9 * fmax(1.0, fabs(t)) ? v->stepHeight : 0.0);
+        return MODEL_OK;
     case SignalShape_sine:
-        return v->offset + v->amplitude * sin(TWO_PI * v->frequency * t + v->phase);
+        *y = v->offset + v->amplitude * sin(TWO_PI * v->frequency * t + v->phase);
+        return MODEL_OK;
     case SignalShape_random:
-        return random_value(inst, t);
+        return random_value(inst, t, y);
     default:
-        return v->offset;
+        *y = v->offset;
+        return MODEL_OK;
     }
 }
 
@@ -123,12 +141,35 @@ ModelStatus model_initialize(ModelInstance *inst)
 {
     if (inst->s.v.mode == SignalShape_random) random_init(inst);
     else memset(&inst->s.x, 0, sizeof inst->s.x);
-    inst->s.v.y = value_at(inst, inst->s.time);
-    return MODEL_OK;
+    return value_at(inst, inst->s.time, &inst->s.v.y);
 }
 
 ModelStatus model_do_step(ModelInstance *inst, double h)
 {
-    inst->s.v.y = value_at(inst, inst->s.time + h);
+    return value_at(inst, inst->s.time + h, &inst->s.v.y);
+}
+
+/* Random mode only (the other modes keep no state): the filter coefficients are those of the
+ * parameters, the samples finite and the sample index where the time puts it. */
+ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
+{
+    const ModelInternal *m = &s->x;
+    double fc, a, r;
+    if (s->v.mode != SignalShape_random) return MODEL_OK;
+    fc = s->v.bandwidth / sqrt(sqrt(2.0) - 1.0);
+    a = exp_neg_small(TWO_PI * fc * s->v.Ts);
+    if (m->a != a || m->b != (1.0 - a * a) / sqrt(1.0 + a * a) || m->s1 != sqrt(1.0 - a * a)) {
+        snprintf(why, n, "filter coefficients do not match bandwidth and Ts");
+        return MODEL_ERROR;
+    }
+    if (!isfinite(m->x1_next) || !isfinite(m->X_k) || !isfinite(m->X_next)) {
+        snprintf(why, n, "random samples are not finite");
+        return MODEL_ERROR;
+    }
+    r = (s->time - s->start_time) / s->v.Ts;
+    if (!(r > -MAX_SAMPLE_INDEX && r < MAX_SAMPLE_INDEX) || (double)m->k < floor(r) - 1.0 || (double)m->k > floor(r) + 2.0) {
+        snprintf(why, n, "sample index %lld does not match time %.17g s (Ts %g s)", m->k, s->time, s->v.Ts);
+        return MODEL_ERROR;
+    }
     return MODEL_OK;
 }

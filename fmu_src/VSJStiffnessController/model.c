@@ -11,11 +11,16 @@
  * Timing convention: the sample at t_k reads the inputs present at t_k and its outputs are reported at
  * every communication point in (t_k, t_k+1]; a doStep(t, h) executes the instants in [t, t + h). */
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "model_api.h"
 
 #define RAD2DEG 57.29577951308232
+/* Work cap of one doStep (docs/reliability.md): about 1 s of sampling. */
+#define MAX_SAMPLES_PER_STEP 1000000L
+
+static ModelStatus cap_exceeded(ModelInstance *inst, double h);
 
 static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
 
@@ -30,7 +35,7 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
     ModelStatus status = MODEL_OK;
     int limited, sat;
 
-    if (!(cos(psi) > 0.0)) {
+    if (!(fabs(v->psi) < 1.5707963267948966)) { /* cos(psi) alone took psi = 2 pi for 0 */
         fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR, "t = %.9g s: input psi = %g rad is not in (-pi/2, pi/2)", t_k, psi);
         return MODEL_ERROR;
     }
@@ -127,11 +132,51 @@ ModelStatus model_do_step(ModelInstance *inst, double h)
      * there, whatever rounding the master's time arithmetic carries. */
     double tol = 1e-6 * Ts;
     ModelStatus status = MODEL_OK;
+    long n_samples = 0;
+    if ((t_end - tol - t0) / Ts - (double)m->k_next > (double)MAX_SAMPLES_PER_STEP) return cap_exceeded(inst, h);
     while (t0 + (double)m->k_next * Ts < t_end - tol) {
-        ModelStatus s = sample(inst, m, t0 + (double)m->k_next * Ts, 0);
+        ModelStatus s;
+        if (++n_samples > MAX_SAMPLES_PER_STEP) return cap_exceeded(inst, h);
+        s = sample(inst, m, t0 + (double)m->k_next * Ts, 0);
         if (s > status) status = s;
         if (s > MODEL_WARNING) return s;
         m->k_next++;
     }
     return status;
+}
+
+static ModelStatus cap_exceeded(ModelInstance *inst, double h)
+{
+    fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR,
+            "doStep: the step of %g s at t = %.17g s needs %.4g sample instants (Ts = %g s), more than the cap of %ld "
+            "per doStep: use communication steps of at most %g s", h, inst->s.time, h / inst->s.v.Ts, inst->s.v.Ts,
+            MAX_SAMPLES_PER_STEP, (double)MAX_SAMPLES_PER_STEP * inst->s.v.Ts);
+    return MODEL_ERROR;
+}
+
+/* A restored state: the sample index where the time puts it (a crafted one would make a step loop
+ * over it), finite PID terms within their limits, flags 0 or 1, the geometry that of the parameters. */
+ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
+{
+    const ModelVariables *v = &s->v;
+    const ModelInternal *m = &s->x;
+    double k_now = (s->time - s->start_time) / v->Ts;
+    double slack = 2.0 + 2e-9 * fmax(1.0, fabs(s->time)) / v->Ts; /* the core adopts the master's time within 1e-9 |t| */
+    VsjGeometry geo;
+    if (!(m->k_next >= 0 && (double)m->k_next <= k_now + slack && (double)m->k_next >= k_now - slack)) {
+        snprintf(why, n, "sample index %lld does not match time %.17g s (Ts %g s)", m->k_next, s->time, v->Ts);
+        return MODEL_ERROR;
+    }
+    if (!(fabs(m->integ) <= v->tauMax) || !(fabs(m->dtheta) <= 6.283185307179586) /* corr.max is tunable: its max */ || !isfinite(m->deriv) ||
+        !isfinite(m->ed_prev) || (m->limit_logged != 0 && m->limit_logged != 1) ||
+        (m->was_saturated != 0 && m->was_saturated != 1)) {
+        snprintf(why, n, "PID state or flags out of range");
+        return MODEL_ERROR;
+    }
+    VSJ_GEOMETRY_FROM_PARAMETERS(&geo, v);
+    if (memcmp(&geo, &m->geo, sizeof geo) != 0) {
+        snprintf(why, n, "geometry does not match the parameters");
+        return MODEL_ERROR;
+    }
+    return MODEL_OK;
 }

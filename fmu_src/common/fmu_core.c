@@ -14,13 +14,29 @@
 static const VarInfo VARIABLES[N_VARIABLES] = MODEL_VARIABLE_TABLE;
 static const char *LOG_NAMES[N_LOG_CATEGORIES] = LOG_CATEGORY_NAMES;
 
-/* Serialized FMU state: this header followed by the Snapshot's bytes (same build, same layout). */
+/* Serialized FMU state: this header followed by the Snapshot's bytes (same build, same layout). The
+ * header names the model twice (name and GUID, the digest of its model.toml) and, by `magic`, the FMI
+ * version's layer that wrote it; docs/reliability.md documents the layout (tests/fuzz crafts states). */
+#define SERIAL_FORMAT 3u
 typedef struct {
-    unsigned int magic;
-    unsigned int size;
-    char guid[40];
+    uint32_t magic;  /* "VSJ2" / "VSJ3": the FMI 2.0 / 3.0 layer */
+    uint32_t format; /* SERIAL_FORMAT: layout of this header */
+    uint64_t size;   /* sizeof(Snapshot) */
+    char model[48];  /* MODEL_NAME */
+    char guid[48];   /* MODEL_GUID */
     uint64_t checksum; /* FNV-1a of the Snapshot bytes: rejects corrupted or truncated data */
 } SerialHeader;
+
+/* An FMU state handed to the host (fmi2GetFMUstate, fmi3GetFMUState, deserialization): the Snapshot
+ * behind a header naming the model, so that a state pointer of another model (whose Snapshot has
+ * another size) is refused instead of being copied over this instance. */
+#define STATE_MAGIC 0x4D4A5356u /* "VSJM" */
+typedef struct {
+    uint32_t magic;
+    uint32_t size; /* sizeof(Snapshot) */
+    char guid[48];
+    Snapshot s;
+} StateBlock;
 
 static uint64_t fnv1a(const unsigned char *p, size_t n)
 {
@@ -177,18 +193,40 @@ static ModelStatus check_all_parameters(ModelInstance *inst)
     return model_check_parameters(inst);
 }
 
+/* Non-finite values are never reported with OK: after initialization and every step, every Real
+ * variable the model computes must be finite (one pass over the table, cheap beside a step). */
+static ModelStatus outputs_finite(ModelInstance *inst, const char *when)
+{
+    int i;
+    for (i = 0; i < N_VARIABLES; i++) {
+        const VarInfo *vi = &VARIABLES[i];
+        double value;
+        if (vi->type != VT_REAL || vi->settable != SET_NEVER) continue;
+        value = *(const double *)((const char *)&inst->s.v + vi->offset);
+        if (!isfinite(value))
+            return core_fail(inst, "%s: %s = %s is not finite at t = %.17g s (the model left its valid range: check "
+                             "the inputs, parameters and times)", when, vi->name,
+                             isnan(value) ? "NaN" : (value > 0.0 ? "+inf" : "-inf"), inst->s.time);
+    }
+    return MODEL_OK;
+}
+
 /* The initial outputs depend on the start values: computed once they are final. */
 static ModelStatus ensure_outputs(ModelInstance *inst)
 {
     ModelStatus status;
     if (inst->s.outputs_valid) return MODEL_OK;
     status = check_all_parameters(inst);
-    if (status != MODEL_OK) return status;
+    if (status != MODEL_OK) {
+        inst->s.state = ST_ERROR; /* a failed initialization check is an error like any other (FMI 2.0 4.2.1) */
+        return MODEL_ERROR;
+    }
     status = model_initialize(inst);
     if (status > MODEL_WARNING) {
         inst->s.state = ST_ERROR;
         return status;
     }
+    if (outputs_finite(inst, "initialization") != MODEL_OK) return MODEL_ERROR;
     inst->s.outputs_valid = 1;
     return status;
 }
@@ -397,6 +435,7 @@ ModelStatus core_do_step(void *c, double t, double h, const char *fn)
         return status;
     }
     inst->s.time = t + h;
+    if (outputs_finite(inst, fn) != MODEL_OK) return MODEL_ERROR;
     return status;
 }
 
@@ -404,25 +443,134 @@ ModelInstance *core_query(void *c, int allowed, const char *fn) { return core_en
 
 /* ---------------------------------------------------------------- FMU state */
 
+/* Exactly one FmiState bit, of those an instance can be in. */
+static int valid_state_value(int state)
+{
+    return state > 0 && (state & ANY_STATE) == state && (state & (state - 1)) == 0;
+}
+
+/* Every check a restored Snapshot must pass before it replaces the instance's: the state machine
+ * value, finite times, every variable finite and within its [min, max] (outputs may be non-finite
+ * only in the error state, where they are never reported as valid), then the model's own fields
+ * (model_check_state). On failure `why` holds the reason. */
+static int snapshot_ok(const Snapshot *snap, char *why, size_t n)
+{
+    int i;
+    double eps;
+    if (!valid_state_value(snap->state)) {
+        snprintf(why, n, "state machine value 0x%x is not a state", (unsigned)snap->state);
+        return 0;
+    }
+    if ((snap->outputs_valid != 0 && snap->outputs_valid != 1) ||
+        (snap->stop_time_defined != 0 && snap->stop_time_defined != 1)) {
+        snprintf(why, n, "flags outputs_valid = %d, stop_time_defined = %d are not 0 or 1", snap->outputs_valid,
+                 snap->stop_time_defined);
+        return 0;
+    }
+    if ((snap->state & (ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED)) && !snap->outputs_valid) {
+        snprintf(why, n, "state 0x%x after initialization without initialized outputs", (unsigned)snap->state);
+        return 0;
+    }
+    if (!isfinite(snap->time) || !isfinite(snap->start_time) ||
+        (snap->stop_time_defined && !(isfinite(snap->stop_time) && snap->stop_time >= snap->start_time))) {
+        snprintf(why, n, "times are not finite or ordered (start %g, time %g, stop %g)", snap->start_time, snap->time,
+                 snap->stop_time);
+        return 0;
+    }
+    eps = 1e-9 * (fabs(snap->start_time) > 1.0 ? fabs(snap->start_time) : 1.0);
+    if (snap->time < snap->start_time - eps) {
+        snprintf(why, n, "time %.17g lies before startTime %.17g", snap->time, snap->start_time);
+        return 0;
+    }
+    for (i = 0; i < N_VARIABLES; i++) {
+        const VarInfo *vi = &VARIABLES[i];
+        const char *p = (const char *)&snap->v + vi->offset;
+        double value = vi->type == VT_REAL ? *(const double *)p : (double)*(const int *)p;
+        if (vi->type == VT_BOOLEAN && value != 0.0 && value != 1.0) {
+            snprintf(why, n, "Boolean %s = %g is not 0 or 1", vi->name, value);
+            return 0;
+        }
+        if (!isfinite(value) && (vi->settable != SET_NEVER || snap->state != ST_ERROR)) {
+            snprintf(why, n, "%s = %g is not finite", vi->name, value);
+            return 0;
+        }
+        if ((vi->has_min && value < vi->min) || (vi->has_max && value > vi->max)) {
+            snprintf(why, n, "%s = %.17g is outside [%.17g, %.17g]", vi->name, value, vi->min, vi->max);
+            return 0;
+        }
+    }
+    why[0] = '\0';
+    /* The model's fields matter once initialized, and not in the error state (only fmi2Reset, which
+     * derives them anew, leads out of it). */
+    if (!snap->outputs_valid || snap->state == ST_ERROR) return 1;
+    return model_check_state(snap, why, n) == MODEL_OK;
+}
+
+static ModelStatus check_snapshot(ModelInstance *inst, const Snapshot *snap, const char *what, const char *fn)
+{
+    char why[512];
+    if (snapshot_ok(snap, why, sizeof why)) return MODEL_OK;
+    return core_fail(inst, "%s: %s is not a valid %s state: %s", fn, what, MODEL_NAME, why[0] ? why : "(no reason)");
+}
+
+/* The host's state pointer as one of this model's StateBlocks, or NULL (logged) if another model
+ * (or another build's layout) made it. */
+static StateBlock *own_block(ModelInstance *inst, const void *state, const char *fn)
+{
+    StateBlock *b = (StateBlock *)state;
+    char guid[sizeof b->guid];
+    if (b->magic != STATE_MAGIC) {
+        core_fail(inst, "%s: FMUstate was not made by a VSJ FMU's GetFMUstate or DeSerializeFMUstate", fn);
+        return NULL;
+    }
+    memcpy(guid, b->guid, sizeof guid);
+    guid[sizeof guid - 1] = '\0';
+    if (b->size != sizeof(Snapshot) || strcmp(guid, MODEL_GUID) != 0) {
+        core_fail(inst, "%s: FMUstate belongs to another model (GUID %s, %u bytes), not to %s (GUID %s, %u bytes)",
+                  fn, guid, (unsigned)b->size, MODEL_NAME, MODEL_GUID, (unsigned)sizeof(Snapshot));
+        return NULL;
+    }
+    return b;
+}
+
+/* *state as a StateBlock to write into: a new one if NULL, else the host's, which must be ours. */
+static StateBlock *block_for_writing(ModelInstance *inst, void **state, const char *fn)
+{
+    StateBlock *b;
+    if (*state) return own_block(inst, *state, fn);
+    b = (StateBlock *)calloc(1, sizeof *b);
+    if (!b) {
+        core_fail(inst, "%s: out of memory", fn);
+        return NULL;
+    }
+    b->magic = STATE_MAGIC;
+    b->size = (uint32_t)sizeof(Snapshot);
+    snprintf(b->guid, sizeof b->guid, "%s", MODEL_GUID);
+    *state = b;
+    return b;
+}
+
 ModelStatus core_get_state(void *c, void **state, const char *fn)
 {
+    StateBlock *b;
     ModelInstance *inst = core_enter(c, ANY_STATE, fn);
     if (!inst) return MODEL_ERROR;
     if (!state) return core_fail(inst, "%s: FMUstate pointer is NULL", fn);
-    if (!*state) {
-        *state = malloc(sizeof(Snapshot));
-        if (!*state) return core_fail(inst, "%s: out of memory", fn);
-    }
-    memcpy(*state, &inst->s, sizeof(Snapshot));
+    b = block_for_writing(inst, state, fn);
+    if (!b) return MODEL_ERROR;
+    memcpy(&b->s, &inst->s, sizeof(Snapshot));
     return MODEL_OK;
 }
 
 ModelStatus core_set_state(void *c, const void *state, const char *fn)
 {
+    const StateBlock *b;
     ModelInstance *inst = core_enter(c, ANY_STATE, fn);
     if (!inst) return MODEL_ERROR;
     if (!state) return core_fail(inst, "%s: FMUstate is NULL", fn);
-    memcpy(&inst->s, state, sizeof(Snapshot));
+    b = own_block(inst, state, fn);
+    if (!b || check_snapshot(inst, &b->s, "FMUstate", fn) != MODEL_OK) return MODEL_ERROR;
+    memcpy(&inst->s, &b->s, sizeof(Snapshot));
     return MODEL_OK;
 }
 
@@ -431,6 +579,7 @@ ModelStatus core_free_state(void *c, void **state, const char *fn)
     ModelInstance *inst = core_enter(c, ANY_STATE, fn);
     if (!inst) return MODEL_ERROR;
     if (!state) return core_fail(inst, "%s: FMUstate pointer is NULL", fn);
+    if (*state && !own_block(inst, *state, fn)) return MODEL_ERROR;
     free(*state);
     *state = NULL;
     return MODEL_OK;
@@ -441,6 +590,7 @@ ModelStatus core_serialized_size(void *c, const void *state, size_t *size, const
     ModelInstance *inst = core_enter(c, ANY_STATE, fn);
     if (!inst) return MODEL_ERROR;
     if (!state || !size) return core_fail(inst, "%s: NULL argument", fn);
+    if (!own_block(inst, state, fn)) return MODEL_ERROR;
     *size = sizeof(SerialHeader) + sizeof(Snapshot);
     return MODEL_OK;
 }
@@ -449,19 +599,24 @@ ModelStatus core_serialize(void *c, const void *state, unsigned char bytes[], si
                            const char *fn)
 {
     SerialHeader h;
+    const StateBlock *b;
     ModelInstance *inst = core_enter(c, ANY_STATE, fn);
     if (!inst) return MODEL_ERROR;
     if (!state || !bytes) return core_fail(inst, "%s: NULL argument", fn);
+    b = own_block(inst, state, fn);
+    if (!b) return MODEL_ERROR;
     if (size < sizeof h + sizeof(Snapshot))
         return core_fail(inst, "%s: buffer of %u bytes is too small (%u needed)", fn, (unsigned)size,
                          (unsigned)(sizeof h + sizeof(Snapshot)));
     memset(&h, 0, sizeof h);
     h.magic = magic;
-    h.size = (unsigned)sizeof(Snapshot);
+    h.format = SERIAL_FORMAT;
+    h.size = sizeof(Snapshot);
+    snprintf(h.model, sizeof h.model, "%s", MODEL_NAME);
     snprintf(h.guid, sizeof h.guid, "%s", MODEL_GUID);
-    h.checksum = fnv1a((const unsigned char *)state, sizeof(Snapshot));
+    h.checksum = fnv1a((const unsigned char *)&b->s, sizeof(Snapshot));
     memcpy(bytes, &h, sizeof h);
-    memcpy(bytes + sizeof h, state, sizeof(Snapshot));
+    memcpy(bytes + sizeof h, &b->s, sizeof(Snapshot));
     return MODEL_OK;
 }
 
@@ -470,6 +625,7 @@ ModelStatus core_deserialize(void *c, const unsigned char bytes[], size_t size, 
 {
     SerialHeader h;
     Snapshot snap;
+    StateBlock *b;
     ModelInstance *inst = core_enter(c, ANY_STATE, fn);
     if (!inst) return MODEL_ERROR;
     if (!bytes || !state) return core_fail(inst, "%s: NULL argument", fn);
@@ -477,18 +633,18 @@ ModelStatus core_deserialize(void *c, const unsigned char bytes[], size_t size, 
         return core_fail(inst, "%s: %u bytes given, a %s state has %u", fn, (unsigned)size, MODEL_NAME,
                          (unsigned)(sizeof h + sizeof(Snapshot)));
     memcpy(&h, bytes, sizeof h);
+    h.model[sizeof h.model - 1] = '\0';
     h.guid[sizeof h.guid - 1] = '\0';
-    if (h.magic != magic || h.size != sizeof(Snapshot) || strcmp(h.guid, MODEL_GUID) != 0)
+    if (h.magic != magic || h.format != SERIAL_FORMAT || h.size != sizeof(Snapshot) ||
+        strcmp(h.model, MODEL_NAME) != 0 || strcmp(h.guid, MODEL_GUID) != 0)
         return core_fail(inst, "%s: bytes are not a serialized %s state of this version", fn, MODEL_NAME);
     memcpy(&snap, bytes + sizeof h, sizeof snap);
     if (fnv1a((const unsigned char *)&snap, sizeof snap) != h.checksum)
         return core_fail(inst, "%s: checksum mismatch, the serialized %s state is corrupted", fn, MODEL_NAME);
-    if (!(snap.state & ANY_STATE)) return core_fail(inst, "%s: corrupt state", fn);
-    if (!*state) {
-        *state = malloc(sizeof(Snapshot));
-        if (!*state) return core_fail(inst, "%s: out of memory", fn);
-    }
-    memcpy(*state, &snap, sizeof snap);
+    if (check_snapshot(inst, &snap, "the serialized state", fn) != MODEL_OK) return MODEL_ERROR;
+    b = block_for_writing(inst, state, fn);
+    if (!b) return MODEL_ERROR;
+    memcpy(&b->s, &snap, sizeof snap);
     return MODEL_OK;
 }
 

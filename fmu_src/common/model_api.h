@@ -79,5 +79,12 @@ ModelStatus model_initialize(ModelInstance *inst);
 ModelStatus model_do_step(ModelInstance *inst, double h);
 /* Cross-parameter checks that a per-variable [min, max] cannot express. */
 ModelStatus model_check_parameters(ModelInstance *inst);
+/* A restored FMU state (fmi2SetFMUstate, fmi2DeSerializeFMUstate and their FMI 3.0 twins) that has
+ * passed the core's checks (state machine value, finite times, every variable finite and within its
+ * [min, max]): check the model's own part s->x. Called only when s->outputs_valid and not in the error
+ * state (otherwise model_initialize or fmi2Reset derives s->x anew). Returns MODEL_OK, or MODEL_ERROR
+ * with the reason in why[n]. Range checks of every field that sizes, indexes or counts anything, so
+ * that no crafted state overflows a buffer or makes a step loop without bound. */
+ModelStatus model_check_state(const Snapshot *s, char *why, size_t n);
 
 #endif

@@ -7,8 +7,6 @@
 
 #include "ode.h"
 
-#define MAX_STEPS_PER_CALL 1000000L
-
 static const double C2 = 1.0 / 5, C3 = 3.0 / 10, C4 = 4.0 / 5, C5 = 8.0 / 9;
 static const double A21 = 1.0 / 5;
 static const double A31 = 3.0 / 40, A32 = 9.0 / 40;
@@ -144,7 +142,7 @@ OdeResult ode_advance(OdeSolver *s, OdeRhs f, OdeEvents g, void *ctx, double *t,
     while (*t < t_end) {
         double h = s->h_next, proposal = s->h_next, err;
         int last = 0;
-        if (++steps > MAX_STEPS_PER_CALL) return ODE_FAIL_STEPS;
+        if (++steps > ODE_MAX_STEPS_PER_CALL) return ODE_FAIL_STEPS;
         if (h >= t_end - *t) {
             h = t_end - *t;
             last = 1;

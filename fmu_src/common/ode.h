@@ -5,6 +5,8 @@
 
 #define ODE_MAX_STATES 16
 #define ODE_MAX_EVENTS 8
+/* Attempted steps (accepted or rejected) in one ode_advance call before ODE_FAIL_STEPS. */
+#define ODE_MAX_STEPS_PER_CALL 1000000L
 
 typedef void (*OdeRhs)(void *ctx, double t, const double *x, double *dxdt);
 /* Event functions: an event fires when g_i goes from >= 0 to < 0 within a step. */
