@@ -167,7 +167,8 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
         return MODEL_ERROR;
     }
     r = (s->time - s->start_time) / s->v.Ts;
-    if (!(r > -MAX_SAMPLE_INDEX && r < MAX_SAMPLE_INDEX) || (double)m->k < floor(r) - 1.0 || (double)m->k > floor(r) + 2.0) {
+    if (!(r > -MAX_SAMPLE_INDEX && r < MAX_SAMPLE_INDEX) || (double)m->k < floor(r) - 1.0 ||
+        (double)m->k > floor(r) + 2.0) {
         snprintf(why, n, "sample index %lld does not match time %.17g s (Ts %g s)", m->k, s->time, s->v.Ts);
         return MODEL_ERROR;
     }

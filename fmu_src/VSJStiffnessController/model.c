@@ -161,13 +161,15 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
     const ModelVariables *v = &s->v;
     const ModelInternal *m = &s->x;
     double k_now = (s->time - s->start_time) / v->Ts;
-    double slack = 2.0 + 2e-9 * fmax(1.0, fabs(s->time)) / v->Ts; /* the core adopts the master's time within 1e-9 |t| */
+    /* the core adopts the master's time within 1e-9 |t| */
+    double slack = 2.0 + 2e-9 * fmax(1.0, fabs(s->time)) / v->Ts;
     VsjGeometry geo;
     if (!(m->k_next >= 0 && (double)m->k_next <= k_now + slack && (double)m->k_next >= k_now - slack)) {
         snprintf(why, n, "sample index %lld does not match time %.17g s (Ts %g s)", m->k_next, s->time, v->Ts);
         return MODEL_ERROR;
     }
-    if (!(fabs(m->integ) <= v->tauMax) || !(fabs(m->dtheta) <= 6.283185307179586) /* corr.max is tunable: its max */ || !isfinite(m->deriv) ||
+    /* corr.max is tunable: delta_theta is bounded by its largest value */
+    if (!(fabs(m->integ) <= v->tauMax) || !(fabs(m->dtheta) <= 6.283185307179586) || !isfinite(m->deriv) ||
         !isfinite(m->ed_prev) || (m->limit_logged != 0 && m->limit_logged != 1) ||
         (m->was_saturated != 0 && m->was_saturated != 1)) {
         snprintf(why, n, "PID state or flags out of range");

@@ -74,8 +74,10 @@ ModelStatus core_do_step(void *c, double t, double h, const char *fn);
 /* The instance's time, for the status queries (NULL if not in `allowed`). */
 ModelInstance *core_query(void *c, int allowed, const char *fn);
 
-/* ---- FMU state: a plain copy of the Snapshot; serialized with a header carrying `magic` (which
- * FMI version's layer wrote it), the GUID and a checksum ---- */
+/* ---- FMU state: a plain copy of the Snapshot behind a header naming the model (GUID, size), so a
+ * state pointer of another model is refused; serialized with a header carrying `magic` (which FMI
+ * version's layer wrote it), the model's name and GUID and a checksum. Every restored Snapshot is
+ * range-checked (the core's fields, every variable, then model_check_state) before it is used. ---- */
 ModelStatus core_get_state(void *c, void **state, const char *fn);
 ModelStatus core_set_state(void *c, const void *state, const char *fn);
 ModelStatus core_free_state(void *c, void **state, const char *fn);
