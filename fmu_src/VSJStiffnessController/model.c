@@ -8,6 +8,10 @@
  *   set       = theta_ref + delta;  e_theta = set - theta_R            (e_theta of Eq. 32)
  * (mode 2: set = theta_R_cmd) and then a discrete PID (derivative on c set - theta_R, filtered),
  * saturation at +-tauMax and conditional-integration anti-windup gives tau_R.
+ * Sensors and timing: psi and theta_R are read through encoders (nearest count, psiSensor.counts and
+ * thetaSensor.counts; 0 = ideal), and the torque computed at sample k is output from sample
+ * k + delaySamples on (0 before the first computed torque arrives). slewRate > 0 limits how fast the set
+ * point moves (from sample 1 on), so that a speed-limited drive is not asked for more than it can give.
  * Timing convention: the sample at t_k reads the inputs present at t_k and its outputs are reported at
  * every communication point in (t_k, t_k+1]; a doStep(t, h) executes the instants in [t, t + h). */
 #include <math.h>
@@ -17,6 +21,7 @@
 #include "model_api.h"
 
 #define RAD2DEG 57.29577951308232
+#define TWO_PI 6.283185307179586
 /* Work cap of one doStep (docs/reliability.md): about 1 s of sampling. */
 #define MAX_SAMPLES_PER_STEP 1000000L
 
@@ -24,26 +29,39 @@ static ModelStatus cap_exceeded(ModelInstance *inst, double h);
 
 static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
 
+/* An encoder of `counts` per revolution of a shaft turning `ratio` times per revolution of the measured
+ * angle reports the nearest count; counts = 0 is an ideal sensor (the value passes unchanged, bit for bit). */
+static double encoder(double x, int counts, double ratio)
+{
+    double res;
+    if (counts <= 0) return x;
+    res = TWO_PI / ((double)counts * ratio);
+    return res * floor(x / res + 0.5);
+}
+
 /* One sample instant: reads the inputs in inst->s.v, writes the outputs there and advances *m.
  * `preview` (initialization) computes the outputs without logging; the caller discards *m. */
 static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int preview)
 {
     ModelVariables *v = &inst->s.v;
     const VsjGeometry *g = &m->geo;
-    double lo = v->crank_theta_R_min, hi = v->crank_theta_R_max, psi = v->psi, th = v->theta_R;
+    double lo = v->crank_theta_R_min, hi = v->crank_theta_R_max;
+    double psi = encoder(v->psi, v->psiSensor_counts, 1.0);
+    double th = encoder(v->theta_R, v->thetaSensor_counts,
+                        v->thetaSensor_mount == EncoderMount_motorShaft ? v->adjGear_ratio : 1.0);
     double K_lo, K_hi, K_t, slope, set, e, ed, u, u_sat, d_int;
     ModelStatus status = MODEL_OK;
     int limited, sat;
 
-    if (!(fabs(v->psi) < 1.5707963267948966)) { /* cos(psi) alone took psi = 2 pi for 0 */
-        fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR, "t = %.9g s: input psi = %g rad is not in (-pi/2, pi/2)", t_k, psi);
+    if (!(fabs(v->psi) < 1.5707963267948966) || !(cos(psi) > 0.0)) { /* cos(psi) alone took psi = 2 pi for 0 */
+        fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR, "t = %.9g s: input psi = %g rad is not in (-pi/2, pi/2)", t_k, v->psi);
         return MODEL_ERROR;
     }
     v->K_est = vsj_stiffness_at_angle(g, th, psi, &slope);
     if (!isfinite(v->K_est) || !(slope < 0.0)) {
         fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR,
                 "t = %.9g s: input theta_R = %g rad (%g deg) is outside the domain of Eq. 24/27 for this geometry",
-                t_k, th, th * RAD2DEG);
+                t_k, v->theta_R, v->theta_R * RAD2DEG);
         return MODEL_ERROR;
     }
     /* Reachable range at the measured deflection: l(theta_R) rises, so K falls, with theta_R. */
@@ -65,6 +83,11 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
     v->e_K = K_t - v->K_est;
 
     set = v->mode == ControlMode_stiffness ? clamp(v->theta_R_ref + m->dtheta, lo, hi) : clamp(v->theta_R_cmd, lo, hi);
+    if (v->slewRate > 0.0 && !(preview || m->k_next == 0)) {
+        double dmax = v->slewRate * v->Ts;
+        set = clamp(set, m->set_prev - dmax, m->set_prev + dmax);
+    }
+    m->set_prev = set;
     e = set - th;
     ed = v->pid_c * set - th;
     if (preview || m->k_next == 0) m->ed_prev = ed; /* no derivative kick from an undefined past */
@@ -87,7 +110,14 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
     }
     v->theta_R_set = set;
     v->e_theta = e;
-    v->tau_R = u_sat;
+    if (v->delaySamples > 0) {
+        /* Slot k mod d holds the torque of sample k - d (0 while k < d): output it, store this one. */
+        int slot = (int)(m->k_next % v->delaySamples);
+        v->tau_R = m->tau_pipe[slot];
+        m->tau_pipe[slot] = u_sat;
+    } else {
+        v->tau_R = u_sat;
+    }
     v->saturated = sat;
     if (!preview && sat != m->was_saturated)
         fmu_log(inst, MODEL_OK, LOG_EVENTS, "t = %.9g s: tau_R %s (PID output %g N.m, limit %g N.m)", t_k,
@@ -155,7 +185,8 @@ static ModelStatus cap_exceeded(ModelInstance *inst, double h)
 }
 
 /* A restored state: the sample index where the time puts it (a crafted one would make a step loop
- * over it), finite PID terms within their limits, flags 0 or 1, the geometry that of the parameters. */
+ * over it, a negative one index the delay pipeline out of bounds), finite PID terms and delayed torques
+ * within their limits, flags 0 or 1, the geometry that of the parameters. */
 ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
 {
     const ModelVariables *v = &s->v;
@@ -164,6 +195,7 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
     /* the core adopts the master's time within 1e-9 |t| */
     double slack = 2.0 + 2e-9 * fmax(1.0, fabs(s->time)) / v->Ts;
     VsjGeometry geo;
+    int i;
     if (!(m->k_next >= 0 && (double)m->k_next <= k_now + slack && (double)m->k_next >= k_now - slack)) {
         snprintf(why, n, "sample index %lld does not match time %.17g s (Ts %g s)", m->k_next, s->time, v->Ts);
         return MODEL_ERROR;
@@ -173,6 +205,16 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
         !isfinite(m->ed_prev) || (m->limit_logged != 0 && m->limit_logged != 1) ||
         (m->was_saturated != 0 && m->was_saturated != 1)) {
         snprintf(why, n, "PID state or flags out of range");
+        return MODEL_ERROR;
+    }
+    for (i = 0; i < DELAY_MAX; i++) { /* the delay pipeline holds saturated torques (slot: k_next mod delaySamples) */
+        if (!(fabs(m->tau_pipe[i]) <= v->tauMax)) {
+            snprintf(why, n, "delayed torque %d (%g N.m) is beyond tauMax", i, m->tau_pipe[i]);
+            return MODEL_ERROR;
+        }
+    }
+    if (!isfinite(m->set_prev)) {
+        snprintf(why, n, "previous set point is not finite");
         return MODEL_ERROR;
     }
     VSJ_GEOMETRY_FROM_PARAMETERS(&geo, v);
