@@ -265,7 +265,7 @@ def test_fuzzer_finds_nothing_under_the_sanitizers(tmp_path):
     if any(sanitizer_runtime(n) is None for n in ("libasan.so", "libubsan.so")):
         pytest.skip("sanitizer runtime not found by the C compiler")
     dirs = fmi_fuzz.build(sanitize=True, versions=[2, 3])
-    report = fmi_fuzz.fuzz(dirs, fmi_fuzz.NAMES, seed=14, sequences=200, env=fmi_fuzz.sanitizer_env(), timeout=600,
+    report = fmi_fuzz.fuzz(dirs, fmi_fuzz.NAMES, seed=14, sequences=200, env=fmi_fuzz.sanitizer_env(), seq_timeout=120,
                            log=lambda _m: None)
     assert report.sequences == 2 * 3 * 200
     assert report.findings == [], "\n".join(f"{f.version} {f.fmu} {f.sequence} {f.kind}: {f.detail}"

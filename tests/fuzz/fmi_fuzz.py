@@ -358,8 +358,11 @@ class Sequence:
                 is_int = key in self.int_fields
             else:  # anywhere in the model's internal struct (or the variables)
                 lo = self.offsets["x"] if roll < 0.8 else self.offsets["v"]
+                lo = lo if lo < len(data) - 8 else HEADER.size
                 at = rng.randrange(lo, len(data) - 8) & ~3
                 is_int = rng.random() < 0.5
+            if at + 8 > len(data):
+                continue
             if is_int:
                 data[at:at + 4] = struct.pack("<i", wrap(rng.choice(STATE_INTS), 32))
             elif at % 8 == 0 and at + 8 <= len(data):
@@ -485,6 +488,7 @@ def child(fmu_dir: Path, version: int, target: str, seed: int, first: int, count
         seq = Sequence(seeded(seed, version, target, i), dirs[target], mds[target], version, pools)
         try:
             seq.run(calls)
+            print(f"END {i}", flush=True)
         except Violation as exc:
             print(f"VIOLATION {i}: {exc}\n  last calls: {seq.log[-8:]}", flush=True)
             return 3
@@ -499,7 +503,7 @@ class Finding:
     version: int
     fmu: str
     sequence: int
-    kind: str  # "crash", "violation", "timeout"
+    kind: str  # "crash", "violation", "hang"
     detail: str
 
 
@@ -522,10 +526,43 @@ def sanitizer_env() -> dict[str, str]:
     return env
 
 
+def run_batch(cmd: list[str], env: dict[str, str] | None, seq_timeout: float) -> tuple[str, str, int | None]:
+    """Run a child; kill it when no sequence starts or ends for `seq_timeout` s (a hang). Returns its
+    stdout, stderr and exit code (None: killed as hung)."""
+    import queue
+    import tempfile
+    import threading
+    lines: queue.Queue[str | None] = queue.Queue()
+    with tempfile.TemporaryFile(mode="w+") as err:
+        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=err, text=True)
+
+        def pump() -> None:
+            for line in proc.stdout:
+                lines.put(line)
+            lines.put(None)
+
+        threading.Thread(target=pump, daemon=True).start()
+        out: list[str] = []
+        while True:
+            try:
+                line = lines.get(timeout=seq_timeout)
+            except queue.Empty:
+                proc.kill()
+                proc.wait()
+                err.seek(0)
+                return "".join(out), err.read(), None
+            if line is None:
+                break
+            out.append(line)
+        rc = proc.wait()
+        err.seek(0)
+        return "".join(out), err.read(), rc
+
+
 def fuzz(fmu_dirs: dict[int, Path], names: list[str], seed: int, sequences: int, calls: int = 30,
-         env: dict[str, str] | None = None, timeout: float = 3600.0, log=print) -> Report:  # noqa: ANN001
+         env: dict[str, str] | None = None, seq_timeout: float = 300.0, log=print) -> Report:  # noqa: ANN001
     """Run `sequences` sequences per (version in fmu_dirs, FMU in names), each batch in a child process
-    (restarted after a crash, from the next sequence)."""
+    (restarted after a crash or a hang, from the next sequence)."""
     report, t0 = Report(), time.perf_counter()
     for version, folder in fmu_dirs.items():
         for name in names:
@@ -534,12 +571,7 @@ def fuzz(fmu_dirs: dict[int, Path], names: list[str], seed: int, sequences: int,
                 cmd = [sys.executable, __file__, "--child", "--fmu-dir", str(folder), "--fmi-version", str(version),
                        "--fmu", name, "--seed", str(seed), "--first", str(first),
                        "--sequences", str(sequences - first), "--calls", str(calls)]
-                try:
-                    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout)
-                    out, err, rc = proc.stdout, proc.stderr, proc.returncode
-                except subprocess.TimeoutExpired as exc:
-                    out = exc.stdout.decode() if isinstance(exc.stdout, bytes) else (exc.stdout or "")
-                    err, rc = "timeout", None
+                out, err, rc = run_batch(cmd, env, seq_timeout)
                 seqs = [int(line.split()[1]) for line in out.splitlines() if line.startswith("SEQ ")]
                 last = seqs[-1] if seqs else first
                 for line in out.splitlines():
@@ -553,11 +585,13 @@ def fuzz(fmu_dirs: dict[int, Path], names: list[str], seed: int, sequences: int,
                     kind, detail = "violation", next(ln for ln in out.splitlines() if ln.startswith("VIOLATION"))
                     detail += "\n" + out.split(detail, 1)[1][:1500]
                 elif rc is None:
-                    kind, detail = "timeout", f"no progress within {timeout} s"
+                    kind, detail = "hang", f"sequence {last} made no progress within {seq_timeout} s"
                 else:
-                    kind, detail = "crash", f"exit {rc}\n{err[-3000:]}"
+                    summary = next((ln.strip() for ln in err.splitlines() if "SUMMARY:" in ln or "runtime error" in ln),
+                                   err.strip().splitlines()[-1] if err.strip() else "")
+                    kind, detail = "crash", f"exit {rc}: {summary}\n{err[-3000:]}"
                 report.findings.append(Finding(version, name, last, kind, detail))
-                log(f"FMI {version} {name} sequence {last}: {kind}: {detail[:400]}")
+                log(f"FMI {version} {name} sequence {last}: {kind}: {detail.splitlines()[0][:300]}")
                 first = last + 1
             log(f"FMI {version} {name}: {sequences} sequences, {time.perf_counter() - t0:.0f} s so far")
     report.seconds = time.perf_counter() - t0
