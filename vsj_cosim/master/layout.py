@@ -11,9 +11,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..fmi.fmpy_adapter import function
-from ..fmi.types import STEPPED, STORAGE
+from ..fmi.types import FMI3_KINDS, KINDS, STEPPED, STORAGE
 from ..system.scenario import Scenario
-from .plan import CompiledPlan, check_arguments, compile_plan, scenario_tables
+from .plan import (CompiledPlan, _type_code, check_arguments, compile_plan, input_tables, numeric_record,
+                   scenario_tables)
+from .strings import StringExchange
 
 if TYPE_CHECKING:
     from ..fmi.slaves import LoadedInstance
@@ -28,6 +30,16 @@ class Layout:
     store_np: dict[str, np.ndarray]
     records: dict[str, np.ndarray]                # type -> (n_steps + 1, store size)
     active_types: list[str]
+    table: list = None                            # input-table columns (slave index, vr, kind name)
+    table_init: np.ndarray = None                 # (m,) values set in initialization mode
+    table_rows: np.ndarray = None                 # (n_steps, m) values set before each step
+    feed: list = None                             # Python stepper: (store_np, slots, rows) per store type
+    strings: StringExchange | None = None         # String connections and records, if any
+
+    def set_table_row(self, values: np.ndarray) -> None:
+        """Write one row of input-table values into their store slots (before initialization)."""
+        for j, (store, idx) in enumerate(self.plan.table_slots):
+            self.store_np[STEPPED[store]][idx] = values[j]
 
 
 def plan_layout(scenario: Scenario, order: list[str]) -> Layout:
@@ -35,28 +47,106 @@ def plan_layout(scenario: Scenario, order: list[str]) -> Layout:
     conns, rec = scenario_tables(scenario, order)
     conns, order_idx, _alg, rec = check_arguments(len(order), conns, range(len(order)), scenario.algorithm,
                                                   scenario.step, scenario.n_steps, rec)
-    plan = compile_plan(conns, order_idx, rec)
+    table, init, rows = input_tables(scenario, order)
+    plan = compile_plan(conns, order_idx, rec, [(i, vr, _type_code(k, "input table")) for i, vr, k in table])
     size = dict(zip(STEPPED, plan.sizes))
-    column = {ref: (STEPPED[typ], idx) for ref, (typ, idx) in zip(scenario.record, plan.columns)}
+    column = {ref: (STEPPED[typ], idx) for ref, (typ, idx) in zip(numeric_record(scenario), plan.columns)}
     store = {t: (STORAGE[t][0] * max(size[t], 1))() for t in STEPPED}
-    return Layout(plan, column, store, {t: np.ctypeslib.as_array(store[t]) for t in STEPPED},
+    store_np = {t: np.ctypeslib.as_array(store[t]) for t in STEPPED}
+    feed = []
+    for code, t in enumerate(STEPPED):
+        cols = [j for j, (st, _i) in enumerate(plan.table_slots) if st == code]
+        if cols:
+            slots = np.array([plan.table_slots[j][1] for j in cols], dtype=np.intp)
+            feed.append((store_np[t], slots, rows[:, cols].astype(np.dtype(STORAGE[t][0]))))
+    return Layout(plan, column, store, store_np,
                   {t: np.zeros((scenario.n_steps + 1, size[t]), dtype=np.dtype(STORAGE[t][0])) for t in STEPPED},
-                  [t for t in STEPPED if size[t]])
+                  [t for t in STEPPED if size[t]], table, init, rows, feed,
+                  strings if (strings := StringExchange(scenario, order)).active else None)
 
 
 def prebuild_calls(rt: LoadedInstance, position: int, lay: Layout) -> None:
-    """The per-step calls of the instance at `position` in the stepping order: one fmi2Get<T> per fetch
-    batch (into its slice of the store), one fmi2Set<T> per push batch (gathered from the store)."""
+    """The per-step calls of the instance at `position` in the stepping order: one get call per fetch
+    batch (into its slice of the store), one set call per push batch (gathered from the store). Each is
+    called fn(c, vr, n, buf) whatever the FMI version (fmi3_get / fmi3_set adapt the FMI 3.0 calls)."""
     for b in lay.plan.fetch[position]:
         t = STEPPED[b.type]
         ctype, get_name, _set_name = STORAGE[t]
         vr = (ctypes.c_uint * len(b.vrs))(*b.vrs)
         buf = (ctype * len(b.vrs)).from_buffer(lay.store[t], b.offset * ctypes.sizeof(ctype))
-        rt.fetches.append((function(rt.slave, get_name), rt.c, vr, len(b.vrs), buf))
+        fn = (function(rt.slave, get_name) if rt.fmi_version == 2 else fmi3_get(rt, KINDS[b.kind], len(b.vrs))
+              if rt.fmi_version == 3 else fmi1_call(rt, "Get", t))
+        rt.fetches.append((fn, rt.c, vr, len(b.vrs), buf))
     for b in lay.plan.push[position]:
         t = STEPPED[b.type]
         ctype, _get_name, set_name = STORAGE[t]
         vr = (ctypes.c_uint * len(b.vrs))(*b.vrs)
         buf = (ctype * len(b.vrs))()
-        rt.pushes.append((function(rt.slave, set_name), rt.c, vr, len(b.vrs), buf, lay.store_np[t],
+        fn = (function(rt.slave, set_name) if rt.fmi_version == 2 else fmi3_set(rt, KINDS[b.kind], len(b.vrs))
+              if rt.fmi_version == 3 else fmi1_call(rt, "Set", t))
+        rt.pushes.append((fn, rt.c, vr, len(b.vrs), buf, lay.store_np[t],
                            np.array(b.src, dtype=np.intp), np.ctypeslib.as_array(buf)))
+
+
+# The int store's range: FMI 3.0 integers outside it (UInt32, Int64, UInt64) stop the run, as in fastloop.c.
+INT_MIN, INT_MAX = -2**31, 2**31 - 1
+RANGE_ERROR = 3  # reported as fmi3Error of the get call, as fastloop.c does
+
+
+def fmi1_call(rt: LoadedInstance, direction: str, t: str):
+    """fn(c, vr, n, buf) for an FMI 1.0 instance: fmi1Get/SetReal and -Integer take the store's own types;
+    fmi1Boolean is a char, so Booleans pass through a native buffer."""
+    f1 = function(rt.slave, f"fmi1{direction}{t}")
+    if t != "Boolean":
+        return f1
+    as_chars = ctypes.POINTER(ctypes.c_char)
+
+    def call(c, vr, n_, buf):
+        native = (ctypes.c_int8 * n_)()
+        if direction == "Set":
+            native[:] = [1 if v else 0 for v in buf]
+        st = f1(c, vr, n_, ctypes.cast(native, as_chars))
+        if direction == "Get":
+            buf[:] = [1 if v else 0 for v in native]
+        return st
+    call.__name__ = f"fmi1{direction}Boolean"
+    return call
+
+
+def fmi3_get(rt: LoadedInstance, kind: str, n: int):
+    """fn(c, vr, n, buf): fmi3Get<kind> into a native buffer, then into the store's slice `buf`."""
+    ctype, name = FMI3_KINDS[kind]
+    f3 = function(rt.slave, f"fmi3Get{name}")
+    if kind == "Real":  # Float64 is the store's own type: straight into it
+        def get(c, vr, n_, buf):
+            return f3(c, vr, n_, buf, n_)
+    else:
+        native = (ctype * n)()
+        check = kind in ("UInt32", "Int64", "UInt64")
+
+        def get(c, vr, n_, buf):
+            st = f3(c, vr, n_, native, n_)
+            values = native[:]
+            if check and any(v < INT_MIN or v > INT_MAX for v in values):
+                return RANGE_ERROR
+            buf[:] = [int(v) for v in values] if kind != "Float32" else values
+            return st
+    get.__name__ = f"fmi3Get{name}"
+    return get
+
+
+def fmi3_set(rt: LoadedInstance, kind: str, n: int):
+    """fn(c, vr, n, buf): the store's values in `buf` converted to the native type, then fmi3Set<kind>."""
+    ctype, name = FMI3_KINDS[kind]
+    f3 = function(rt.slave, f"fmi3Set{name}")
+    if kind == "Real":
+        def set_(c, vr, n_, buf):
+            return f3(c, vr, n_, buf, n_)
+    else:
+        native = (ctype * n)()
+
+        def set_(c, vr, n_, buf):
+            native[:] = [bool(v) for v in buf] if kind == "Boolean" else buf[:]
+            return f3(c, vr, n_, native, n_)
+    set_.__name__ = f"fmi3Set{name}"
+    return set_

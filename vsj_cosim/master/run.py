@@ -1,4 +1,4 @@
-"""The co-simulation master: runs any FMI 2.0 co-simulation FMUs wired by a Scenario.
+"""The co-simulation master: runs FMI 1.0, 2.0 and 3.0 co-simulation FMUs, mixed, wired by a Scenario.
 
 Sampling convention (as fmpy.simulate_fmu): one row at start_time, right after initialization, then one
 row after every communication step, so a run has n_steps + 1 rows at t_k = start_time + k * step.
@@ -13,7 +13,7 @@ Algorithms:
 Backends (`engine=`, `vsj-cosim run --engine`; the stepping loop only: fmpy reads, extracts, loads and
 instantiates, and the master initializes, in both). Both step the one plan of vsj_cosim.master.plan
 (fetch and push batches over one store per type):
-- "c" (default): vsj_cosim.master.fastloop's compiled loop calls the FMUs' fmi2 functions directly.
+- "c" (default): vsj_cosim.master.fastloop's compiled loop calls the FMUs' fmi1/fmi2/fmi3 functions directly.
 - "python": vsj_cosim.master.step_python, ctypes calls on prebuilt arrays plus one numpy take (with out=) per
   push batch; for debugging. Both make the same fmi2 calls in the same order, with the same
   arguments, so their records are identical bit for bit (tests/master/test_master_engine.py).
@@ -23,6 +23,12 @@ into a persistent cache keyed by the file's content hash (vsj_cosim.fmi.fmus.unz
 unzip or delete anything; each FMU library stays loaded, with its function signatures, for the
 process (vsj_cosim.fmi.fmpy_adapter.FMU2SlaveCached). docs/performance.md, "Setup", has the figures.
 
+How a run ends (vsj_cosim.result.RunResult.status): "complete"; "terminated" when an FMU asks to end it
+(fmi2Discard + fmi2Terminated, fmi3DoStep's terminateSimulation: the rows so far, a normal end); "error"
+(SimulationError, whose .partial keeps the rows) for a failed call or a NaN/Inf output
+(experiment.on_nonfinite = "stop"). Input tables (vsj_cosim.system.inputs) are store slots written before
+each step; String variables go through vsj_cosim.master.strings at the same call points in both backends.
+
 This module orchestrates a run; the parts live in vsj_cosim.master.plan and .layout (the plan, where
 values are kept and recorded), vsj_cosim.fmi.slaves (loading and instantiating FMUs), vsj_cosim.fmi.log
 (the FMUs' messages), vsj_cosim.master.step_python and .step_compiled (the two backends).
@@ -31,7 +37,6 @@ from __future__ import annotations
 
 import sys
 import time as _time
-from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -40,9 +45,12 @@ from ..fmi import log as fmu_log, slaves
 from . import BACKENDS
 from ..errors import SimulationError
 from ..fmi.log import FmuLog
-from ..fmi.types import WARNING
+from ..fmi.types import KINDS, WARNING
 from .step_compiled import compiled_loop_available, rows_written, run_compiled
-from .step_python import StepFailure, run_python
+from ..result import RunResult
+from .step_python import LoopEnd, StepFailure, run_python
+from .pacing import describe as describe_pacing
+from .strings import StringFailure
 from ..system.scenario import Scenario
 from ..fmi.fmpy_adapter import FMU2SlaveCached
 from ..fmi.slaves import LoadedInstance
@@ -53,22 +61,7 @@ __all__ = ["BACKENDS", "FMU2SlaveCached", "Result", "compiled_loop_available", "
 
 
 
-@dataclass
-class Result:
-    """Recorded values: time (n,) and values["inst.var"] (n,), with units["inst.var"] ("" if none)."""
-    time: np.ndarray
-    values: dict[str, np.ndarray]
-    units: dict[str, str]
-    algorithm: str = "gauss-seidel"
-    order: list[str] = field(default_factory=list)
-    order_reason: str = ""
-    complete: bool = True
-    error: str = ""
-    warnings: int = 0
-    wall_time: float = 0.0
-    steps: int = 0
-    loop_time: float = 0.0      # wall time of the stepping loop alone (s)
-    engine: str = "c"           # the stepping loop that ran: "c" (compiled) or "python"
+Result = RunResult  # the one result type of a run (vsj_cosim.master.result)
 
 
 def plan_order(scenario: Scenario) -> tuple[list[str], str]:
@@ -95,46 +88,61 @@ def plan_order(scenario: Scenario) -> tuple[list[str], str]:
     return order, reason
 
 
-def _initialize(seq: list[LoadedInstance], messages: FmuLog, t0: float) -> None:
+def _initialize(seq: list[LoadedInstance], messages: FmuLog, t0: float, strings=None) -> None:
     """Enter initialization, fetch every source value, pass outputs to inputs (once per instance, so chains
     settle), exit, and fetch the values of t0."""
     for rt in seq:
-        slaves.call(messages, rt.name, t0, "fmi2EnterInitializationMode", rt.slave.enterInitializationMode)
+        slaves.call(messages, rt.name, t0, f"{rt.prefix}EnterInitializationMode", rt.enter_initialization_mode)
     for rt in seq:  # every source value first, so no input is set from an empty store
-        _fetch(messages, rt, t0)
+        _fetch(messages, rt, t0, strings)
     for _ in range(len(seq)):
         for rt in seq:
-            _push_then_fetch(messages, rt, t0)
+            _push_then_fetch(messages, rt, t0, strings)
     for rt in seq:
-        slaves.call(messages, rt.name, t0, "fmi2ExitInitializationMode", rt.slave.exitInitializationMode)
+        slaves.call(messages, rt.name, t0, "fmi1InitializeSlave" if rt.fmi_version == 1 else
+                    f"{rt.prefix}ExitInitializationMode", rt.exit_initialization_mode)
     for rt in seq:
-        _push_then_fetch(messages, rt, t0)
+        _push_then_fetch(messages, rt, t0, strings)
 
 
-def _push_then_fetch(messages: FmuLog, rt: LoadedInstance, t: float) -> None:
+def _push_then_fetch(messages: FmuLog, rt: LoadedInstance, t: float, strings=None) -> None:
     """Set this instance's inputs from the store, then fetch its outputs into it (initialization)."""
     for fn, c, vr, n, buf, src, idx, view in rt.pushes:
         np.take(src, idx, out=view)
         st = fn(c, vr, n, buf)
         if st > WARNING:
             raise messages.failure(rt.name, fn.__name__, t, st)
-    _fetch(messages, rt, t)
+    if strings is not None:
+        _string_call(messages, strings.push, rt, t)
+    _fetch(messages, rt, t, strings)
 
 
-def _fetch(messages: FmuLog, rt: LoadedInstance, t: float) -> None:
+def _fetch(messages: FmuLog, rt: LoadedInstance, t: float, strings=None) -> None:
     for fn, c, vr, n, buf in rt.fetches:
         st = fn(c, vr, n, buf)
         if st > WARNING:
             raise messages.failure(rt.name, fn.__name__, t, st)
+    if strings is not None:
+        _string_call(messages, strings.fetch, rt, t)
+
+
+def _string_call(messages: FmuLog, call, rt: LoadedInstance, t: float) -> None:
+    try:
+        call(rt.position)
+    except StringFailure as f:
+        raise messages.failure(rt.name, f.function, t, f.status) from None
 
 
 def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = None,
-                 log: Callable[[str], None] | None = None, engine: str = "c") -> Result:
+                 log: Callable[[str], None] | None = None, engine: str = "c",
+                 stream: Callable[[np.ndarray, int], None] | None = None) -> Result:
     """Run one scenario (no sweep). Raises SimulationError, whose .partial holds the rows recorded so far.
 
     engine: "c" steps in the compiled loop (falls back to "python", with a one-line notice through
     `log`, if it cannot be compiled), "python" in the pure-Python loop. progress(fraction) is called
-    during the run and with 1.0 at its end (from a helper thread while the compiled loop runs)."""
+    during the run and with 1.0 at its end (from a helper thread while the compiled loop runs).
+    stream(record, n): the compiled loop's rows while it steps (vsj_cosim.master.step_compiled); the
+    Python loop does not call it."""
     if engine not in BACKENDS:
         raise ValueError(f"engine {engine!r} must be one of {', '.join(BACKENDS)}")
     log = log or (lambda msg: print(msg, file=sys.stderr))
@@ -148,36 +156,66 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
     k_done = -1
     started = _time.perf_counter()
 
-    def result(error: str) -> Result:
-        res = _result(scenario, lay, k_done, order, reason, messages, started, error)
+    def result(error: str, keep_last: bool = False) -> Result:
+        res = _result(scenario, lay, k_done, order, reason, messages, started, error, keep_last or bool(error))
         res.engine = engine
         return res
+
+    end: LoopEnd | None = None
 
     try:
         for inst in order:
             runtimes.append(slaves.instantiate(scenario, inst, callbacks, messages))
         for position, rt in enumerate(runtimes):
             prebuild_calls(rt, position, lay)
-        _initialize(runtimes, messages, scenario.start_time)
+            rt.position = position
+        if lay.strings is not None:
+            lay.strings.seq = runtimes
+        if lay.table:  # input tables: the values at start_time, set in initialization mode
+            lay.set_table_row(lay.table_init)
+        _initialize(runtimes, messages, scenario.start_time, lay.strings)
         for t in lay.active_types:
             lay.records[t][0] = lay.store_np[t]
+        if lay.strings is not None:
+            lay.strings.record(0)
         k_done = 0
         loop_start = _time.perf_counter()
         try:
-            loop = run_compiled if engine == "c" else run_python
-            k_done = loop(scenario, runtimes, lay, progress, messages)
+            if engine == "c":
+                end = run_compiled(scenario, runtimes, lay, progress, messages, stream)
+            else:
+                end = run_python(scenario, runtimes, lay, progress, messages)
+            k_done = end.steps
         except StepFailure as f:
             k_done = f.k - 1
             raise messages.failure(f.inst, f.function, f.time, f.status) from None
         loop_time = _time.perf_counter() - loop_start
-        slaves.terminate(runtimes, messages, scenario.stop_time)
+        if end.status == "nonfinite":
+            raise _nonfinite_error(scenario, lay, order, end)
+        if end.status == "interrupted":
+            raise Interrupted(end.time)
+        t_end = _end_time(scenario, runtimes, end)
+        slaves.terminate(runtimes, messages, t_end)
         if progress is not None:
             progress(1.0)
-        res = result("")
+        res = result("", keep_last=end.status == "terminated")
         res.loop_time = loop_time
+        if end.pacing is not None:
+            res.pacing = end.pacing
+            messages.log(describe_pacing(end.pacing))
+        if end.status == "terminated":
+            res.status, res.status_instance, res.status_time = "terminated", end.instance, t_end
+            res.time[-1] = t_end
+            messages.log(f"note: {end.instance} ended the run at t = {t_end!r} s (the FMU asked to terminate)")
+        elif scenario.on_nonfinite == "warn":
+            _warn_nonfinite(res, messages)
         return res
     except SimulationError as exc:
         exc.partial = result(str(exc)) if k_done >= 0 else None
+        if isinstance(exc, Interrupted) and exc.partial is not None:
+            exc.partial.status = "interrupted"
+        if exc.partial is not None and getattr(exc, "time", None) is not None:
+            exc.partial.status_instance, exc.partial.status_time = getattr(exc, "instance", ""), exc.time
         raise
     finally:
         slaves.free(runtimes)
@@ -185,15 +223,87 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
 
 
 def _result(scenario: Scenario, lay: Layout, k_done: int, order: list[str], reason: str, messages: FmuLog,
-            started: float, error: str) -> Result:
+            started: float, error: str, keep_last: bool) -> Result:
     rows = max(k_done + 1, 0)
-    time = scenario.start_time + np.arange(rows) * scenario.step
+    keep = _kept_rows(rows, scenario.record_every, keep_last)
+    time = scenario.start_time + keep * scenario.step
     values = {}
     for ref in scenario.record:
+        if ref not in lay.column:  # a String: an object array of str
+            values[ref] = lay.strings.records[ref][keep]
+            continue
         t, j = lay.column[ref]
-        col = lay.records[t][:rows, j]
-        values[ref] = col.astype(bool) if t == "Boolean" else col.copy()
+        col = lay.records[t][keep, j]
+        values[ref] = col.astype(bool) if t == "Boolean" else col
     units = {ref: scenario.unit(ref) for ref in scenario.record}
     return Result(time=time, values=values, units=units, algorithm=scenario.algorithm, order=list(order),
-                  order_reason=reason, complete=not error, error=error, warnings=sum(messages.warnings.values()),
-                  wall_time=_time.perf_counter() - started, steps=max(k_done, 0))
+                  order_reason=reason, status="error" if error else "complete", error=error,
+                  warnings=sum(messages.warnings.values()), wall_time=_time.perf_counter() - started,
+                  steps=max(k_done, 0))
+
+
+def _kept_rows(rows: int, every: int, keep_last: bool) -> np.ndarray:
+    """Row indices kept with experiment.record_interval (every `every`-th row, as fmpy's output_interval);
+    all rows without it. The last row of a run that failed or was terminated is always kept."""
+    keep = np.arange(0, rows, every)
+    if rows and keep[-1] != rows - 1 and keep_last:
+        keep = np.append(keep, rows - 1)
+    return keep
+
+
+def _end_time(scenario: Scenario, runtimes: list[LoadedInstance], end: LoopEnd) -> float:
+    """Where the run ended: stop_time; for a terminated run, the time the FMU reached (FMI 2.0:
+    fmi2LastSuccessfulTime, as fmpy.simulate_fmu records it; FMI 3.0: the end of the step)."""
+    if end.status != "terminated":
+        return scenario.stop_time
+    t_next = scenario.start_time + end.steps * scenario.step
+    rt = next(r for r in runtimes if r.name == end.instance)
+    if rt.fmi_version >= 3:
+        return t_next
+    try:
+        return float(rt.slave.getRealStatus(slaves.fmi2.fmi2LastSuccessfulTime))
+    except Exception:  # an FMU that does not report it: the end of the step
+        return t_next
+
+
+def _nonfinite_name(scenario: Scenario, lay: Layout, order: list[str], index: int) -> str:
+    """The "inst.var" at `index` of the Real store."""
+    for position, batches in enumerate(lay.plan.fetch):
+        for b in batches:
+            if b.type == 0 and b.offset <= index < b.offset + len(b.vrs):
+                inst, vr = order[position], b.vrs[index - b.offset]
+                name = next(v.name for v in scenario.variables[inst].values() if v.vr == vr and v.kind == KINDS[b.kind])
+                return f"{inst}.{name}"
+    return f"Real store index {index}"
+
+
+class Interrupted(SimulationError):
+    """Ctrl-C stopped the Python loop; `partial` keeps the rows (status "interrupted")."""
+
+    def __init__(self, time: float):
+        Exception.__init__(self, f"interrupted at t = {time!r} s")
+        self.instance, self.function, self.time, self.status, self.log, self.partial = "", "", time, 0, [], None
+
+
+class NonFiniteError(SimulationError):
+    """An output became NaN or Inf (experiment.on_nonfinite = "stop"); `partial` keeps the rows, that one last."""
+
+    def __init__(self, ref: str, time: float):
+        inst = ref.split(".", 1)[0]
+        Exception.__init__(self, f"{ref} is not finite at t = {time!r} s (the run stops on a NaN or Inf output; "
+                                 "experiment.on_nonfinite = \"warn\" carries on)")
+        self.instance, self.function, self.time, self.status, self.log, self.partial = inst, "", time, 0, [], None
+        self.variable = ref
+
+
+def _nonfinite_error(scenario: Scenario, lay: Layout, order: list[str], end: LoopEnd) -> NonFiniteError:
+    return NonFiniteError(_nonfinite_name(scenario, lay, order, end.store_index), end.time)
+
+
+def _warn_nonfinite(res: Result, messages: FmuLog) -> None:
+    """on_nonfinite = "warn": one warning per recorded variable that was NaN or Inf, with its first time."""
+    for ref, col in res.values.items():
+        if col.dtype.kind == "f" and not np.isfinite(col).all():
+            k = int(np.flatnonzero(~np.isfinite(col))[0])
+            messages.warn(ref.split(".", 1)[0], f"{ref} is not finite from t = {float(res.time[k])!r} s on")
+    res.warnings = sum(messages.warnings.values())

@@ -20,7 +20,9 @@ from .checks import (Value, Variables, article, check_table, check_value, descri
 from ..fmi.variables import log_categories, variable_table
 
 # Allowed keys per table: key -> (python types, default). `...` marks a required key.
-INSTANCE_KEYS = {"fmu": (str, ...), "parameters": (dict, {}), "logging": (list, [])}
+INSTANCE_KEYS = {"fmu": (str, ...), "parameters": (dict, {}), "logging": (list, []), "fmi_version": (int, None),
+                 "inputs": (str, None)}
+FMI_VERSIONS = (2, 3)
 CONNECTION_KEYS = {"from": (str, ...), "to": (str, ...)}
 SWEEP_KEYS = {"parameters": (dict, ...), "mode": (str, "product"), "labels": (list, None)}
 METRIC_KINDS = {
@@ -42,6 +44,9 @@ class InstanceSpec:
     parameters: dict[str, Value] = field(default_factory=dict)
     fmu_ref: str = ""            # as written in the file ("VSJPlant" or "path/x.fmu")
     logging: list[str] = field(default_factory=list)
+    fmi_version: int | None = None  # as written (`fmi_version = 3` picks our FMI 3.0 build); None = not given
+    inputs: Path | None = None      # the input table (`inputs = "file.csv"`, resolved against the scenario file)
+    input_table: Any = None         # its checked content (vsj_cosim.system.inputs.InputTable)
 
 
 @dataclass(frozen=True)
@@ -93,19 +98,27 @@ def parse_instances(table: dict, path: Path) -> tuple[dict[str, InstanceSpec], V
             raise ScenarioError(path, where, "instance names must be letters, digits and _ (no dots)")
         t = check_table(raw, INSTANCE_KEYS, path, where)
         ref = t["fmu"]
+        version = t["fmi_version"]
+        if version is not None and version not in FMI_VERSIONS:
+            raise ScenarioError(path, f"{where}.fmi_version", f"expected 2 or 3, got {describe(version)}")
         if ref.endswith(".fmu"):
             fmu = fmus.resolve_fmu(ref, path)
             if not fmu.is_file():
                 raise ScenarioError(path, f"{where}.fmu", f"missing FMU: {fmu} does not exist")
         elif ref in own:
-            fmu = fmus.own_fmu_path(ref)
+            fmu = fmus.own_fmu_path(ref, fmi_version=version or 2)
             if not fmu.is_file():  # building is an explicit step (fmus.build), never a side effect of parsing
-                raise ScenarioError(path, f"{where}.fmu", f"FMU '{ref}' is not built yet: run `vsj-cosim build {ref}` "
+                flag = " --fmi-version 3" if version == 3 else ""
+                raise ScenarioError(path, f"{where}.fmu", f"FMU '{ref}' is not built yet: run `vsj-cosim build{flag} {ref}` "
                                     "(`vsj-cosim run` and `validate` build what a scenario needs first)")
         else:
             raise ScenarioError(path, f"{where}.fmu", f"missing FMU: '{ref}' is neither a path ending in .fmu nor one "
                                 f"of this repository's FMUs ({', '.join(own) or 'none under fmu_src/'})")
-        specs[name] = InstanceSpec(fmu=fmu, parameters=dict(t["parameters"]), fmu_ref=ref, logging=list(t["logging"]))
+        inputs = None
+        if t["inputs"] is not None:
+            inputs = Path(t["inputs"]) if Path(t["inputs"]).is_absolute() else (path.parent / t["inputs"]).resolve()
+        specs[name] = InstanceSpec(fmu=fmu, parameters=dict(t["parameters"]), fmu_ref=ref, logging=list(t["logging"]),
+                                   fmi_version=version, inputs=inputs)
     variables: Variables = {}
     once: dict[Path, str] = {}
     for name, spec in specs.items():
@@ -117,6 +130,10 @@ def parse_instances(table: dict, path: Path) -> tuple[dict[str, InstanceSpec], V
             variables[name] = variable_table(spec.fmu)
         except Exception as exc:  # a corrupt or non-FMI-2.0-CS file
             raise ScenarioError(path, f"instances.{name}.fmu", f"cannot read {spec.fmu}: {exc}") from None
+        actual = next(iter(variables[name].values())).fmi_version if variables[name] else None
+        if spec.fmi_version is not None and actual is not None and actual != spec.fmi_version:
+            raise ScenarioError(path, f"instances.{name}.fmi_version", f"{spec.fmu.name} is an FMI {actual}.0 FMU, "
+                                f"not FMI {spec.fmi_version}.0 (fmi_version picks a build of this repository's FMUs)")
         for key, value in spec.parameters.items():
             where = join_key(f"instances.{name}.parameters", key)
             if key not in variables[name]:
@@ -146,6 +163,8 @@ def parse_connections(items: list, path: Path, variables: Variables) -> list[Con
         if d.causality != "input":
             raise ScenarioError(path, where, f"bad connection {ends}: the destination {t['to']} is "
                                 f"{article(d.causality)} {d.causality}, not an input")
+        if s.type == "Binary" or d.type == "Binary":
+            raise ScenarioError(path, where, f"bad connection {ends}: Binary variables cannot be connected")
         if base_type(s.type) != base_type(d.type):
             raise ScenarioError(path, where, f"bad connection {ends}: type mismatch, {t['from']} is {s.type} but "
                                 f"{t['to']} is {d.type}")
@@ -158,6 +177,17 @@ def parse_connections(items: list, path: Path, variables: Variables) -> list[Con
         seen[t["to"]] = t["from"]
         out.append(Connection(si, sv, di, dv))
     return out
+
+
+def read_inputs(instances: dict[str, InstanceSpec], connections: list[Connection], variables: Variables) -> None:
+    """Each instance's input table, checked against its variables and the connections (ScenarioError naming the
+    CSV file, row and column)."""
+    from .inputs import read_input_table  # noqa: PLC0415 - only scenarios with tables need it
+
+    for name, spec in instances.items():
+        if spec.inputs is not None:
+            driven = {c.dst_variable for c in connections if c.dst_instance == name}
+            spec.input_table = read_input_table(spec.inputs, name, variables[name], driven)
 
 
 def parse_sweep(table: dict, path: Path, variables: Variables
@@ -247,9 +277,9 @@ def parse_plot(raw: Any, path: Path, where: str, variables: Variables) -> PlotSp
 
 
 def parse_record(items: list | None, path: Path, variables: Variables) -> list[str]:
-    if items is None:  # default: every (non-String) output of every instance
+    if items is None:  # default: every output of every instance (Binary ones excepted)
         return [f"{i}.{v}" for i, table in variables.items() for v, info in table.items()
-                if info.causality == "output" and info.type != "String"]
+                if info.causality == "output" and info.type != "Binary"]
     out: list[str] = []
     for i, ref in enumerate(items):
         where = f"record[{i}]"
@@ -258,11 +288,10 @@ def parse_record(items: list | None, path: Path, variables: Variables) -> list[s
             if inst not in variables:
                 raise ScenarioError(path, where, f"unknown instance '{inst}' in '{ref}'")
             out += [f"{inst}.{v}" for v, info in variables[inst].items()
-                    if info.causality == "output" and info.type != "String"]
+                    if info.causality == "output" and info.type != "Binary"]
             continue
         inst, var = split_ref(ref, path, where, variables)
-        if variables[inst][var].type == "String":
-            raise ScenarioError(path, where, f"'{ref}' is a String variable; only Real, Integer, Boolean and "
-                                "Enumeration variables can be recorded")
+        if variables[inst][var].type == "Binary":
+            raise ScenarioError(path, where, f"'{ref}' is a Binary variable; Binary values are not recorded")
         out.append(ref)
     return list(dict.fromkeys(out))

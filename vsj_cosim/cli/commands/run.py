@@ -14,7 +14,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        description="Run a scenario and write results.csv (units in the header), metrics.json, "
                                    "PNG plots and scenario.resolved.toml into the output folder. A sweep runs "
                                    "every combination in parallel, one sub-folder each, plus a summary.")
-    p.add_argument("scenario", help="scenario file, or the name of a shipped one (see vsj-cosim list)")
+    p.add_argument("scenario", help="scenario file, or the name of a shipped one (see vsj-cosim list), or an .fmu "
+                                    "to run alone with its DefaultExperiment (--set var=value, --inputs)")
+    p.add_argument("--inputs", type=Path, metavar="CSV",
+                   help="with an .fmu: an input table (first column time, then the FMU's inputs by name)")
     p.add_argument("--out", type=Path, metavar="DIR",
                    help="output folder (default results/<scenario name>/; with overrides "
                         "results/<scenario name>-<8 hex digits naming the overrides>/). It is replaced as a whole "
@@ -22,6 +25,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add_scenario_options(p)
     add_quiet_option(p)
     p.add_argument("--no-plot", action="store_true", help="do not write PNG plots")
+    p.add_argument("--real-time", nargs="?", type=float, const=1.0, metavar="FACTOR",
+                   help="pace the stepping against the wall clock (1 = real time, 2 = twice as fast; default 1); "
+                        "reports the achieved factor, the worst lag and the steps that overran")
+    p.add_argument("--format", dest="formats", action="append", metavar="FORMAT",
+                   help="results file format: csv (default; every double exact), mat (MATLAB/Simulink, via "
+                        "scipy), parquet (needs pyarrow: pip install 'vsj-cosim[parquet]'); several allowed: "
+                        "--format csv,mat or --format csv --format mat")
     p.add_argument("--jobs", type=int, metavar="N", help="parallel workers for a sweep (default: all cores)")
     p.add_argument("--engine", choices=BACKENDS, default="c",
                    help="stepping loop: c = compiled (default; falls back to python, with a notice, if it cannot "
@@ -45,14 +55,25 @@ def run(args: argparse.Namespace) -> int:
     if args.ship_fmus and not args.scheduler:
         print("vsj-cosim: error: --ship-fmus needs --scheduler ADDRESS", file=sys.stderr)
         return 2
+    if args.real_time is not None and not args.real_time > 0:
+        print(f"vsj-cosim: error: --real-time: the factor must be > 0, got {args.real_time:g}", file=sys.stderr)
+        return 2
+    from ...output.writers import check_available, parse_formats  # noqa: PLC0415
+    try:
+        formats = parse_formats(args.formats)
+        check_available(formats)  # before the run, not after it
+    except (ValueError, ImportError) as exc:
+        print(f"vsj-cosim: error: {exc}", file=sys.stderr)
+        return 2
     from ..overrides import default_out, describe  # noqa: PLC0415
     overrides = overrides_of(args)
-    sc = load(args.scenario, overrides)
+    sc = load(args.scenario, overrides, inputs=args.inputs, quiet=args.quiet)
+    sc.real_time = args.real_time
     out, note = (args.out, "") if args.out else default_out(sc.name, overrides)
     try:
         return execute(sc, out, make_plots=not args.no_plot, jobs=args.jobs, engine=args.engine,
-                       scheduler=args.scheduler, ship_fmus=args.ship_fmus, quiet=getattr(args, "quiet", False),
-                       overrides=describe(overrides, sc.path, sc.variables), out_note=note)
+                       scheduler=args.scheduler, ship_fmus=args.ship_fmus, formats=tuple(formats),
+                       quiet=args.quiet, overrides=describe(overrides, sc.path, sc.variables), out_note=note)
     except (DaskNotInstalled, SchedulerUnreachable) as exc:
         print(f"vsj-cosim: error: --scheduler: {exc}", file=sys.stderr)
         return 2
