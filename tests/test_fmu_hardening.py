@@ -257,6 +257,18 @@ def test_fuzzer_helpers_match_the_fmu(dirs):
     assert fmi_fuzz.reseal(data) == data
 
 
+@pytest.mark.parametrize("code, rc", [("import os; print('SEQ 0', flush=True); os.abort()", -6),
+                                      ("import time; print('SEQ 0', flush=True); time.sleep(60)", None),
+                                      ("print('SEQ 0'); print('DONE')", 0)])
+def test_fuzzer_counts_a_crash_or_a_hang_of_the_child(code, rc):
+    """The watchdog and the crash plumbing the fuzzer's verdict rests on: a child killed by a signal
+    returns its negative exit code, one without progress for seq_timeout is killed (None)."""
+    import sys
+    t0 = time.perf_counter()
+    out, _err, got = fmi_fuzz.run_batch([sys.executable, "-c", code], None, seq_timeout=2.0)
+    assert got == rc and out.startswith("SEQ 0") and time.perf_counter() - t0 < 30
+
+
 def test_fuzzer_finds_nothing_under_the_sanitizers(tmp_path):
     """200 seeded sequences of 30 calls per FMU and FMI version against the ASan + UBSan build; a
     crash, a sanitizer report, a hang or a broken invariant fails (the harness's own test that the
