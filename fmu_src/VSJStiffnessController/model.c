@@ -313,6 +313,15 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
         snprintf(why, n, "previous set point is not finite");
         return MODEL_ERROR;
     }
+    /* the modes beyond the paper: finite feed-forward state, a scale inside its limits (1 before data), sums >= 0 */
+    if (!isfinite(m->ffw_theta) || !isfinite(m->ffw_w) || !isfinite(m->ffw_a) || !isfinite(m->est_N) ||
+        !(m->est_D >= 0.0) || !isfinite(m->est_D) || !isfinite(m->est_count) || !isfinite(m->est_tau) ||
+        !isfinite(m->est_t) || m->est_events < 0 || (m->est_started != 0 && m->est_started != 1) ||
+        (m->est_warned != 0 && m->est_warned != 1) ||
+        !(m->est_c == 1.0 || (m->est_c >= v->est_cMin && m->est_c <= v->est_cMax))) {
+        snprintf(why, n, "feed-forward or stiffness-estimate state out of range");
+        return MODEL_ERROR;
+    }
     VSJ_GEOMETRY_FROM_PARAMETERS(&geo, v);
     if (memcmp(&geo, &m->geo, sizeof geo) != 0) {
         snprintf(why, n, "geometry does not match the parameters");
