@@ -128,14 +128,7 @@ def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, 
                         _check(st, log, rt, fn.__name__, t0 + k * h, k)
                 if strings is not None:
                     _strings(strings.fetch, rt, t0 + k * h, k)
-            for r, s in rec:
-                r[k] = s
-            if strings is not None:
-                strings.record(k)
-            if real is not None and real.dot(zeros) != 0.0:  # NaN iff a value is NaN or Inf (0 * Inf = NaN)
-                _check_finite(real, t0 + k * h, k)
-            if pacer is not None:
-                pacer(t0 + k * h)
+            _end_of_step(k, t0 + k * h, rec, strings, real, zeros, pacer)
             countdown -= 1
             if not countdown:
                 countdown = every
@@ -178,14 +171,7 @@ def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every,
                         _check(st, log, rt, fn.__name__, t0 + k * h, k)
                 if strings is not None:
                     _strings(strings.fetch, rt, t0 + k * h, k)
-            for r, s in rec:
-                r[k] = s
-            if strings is not None:
-                strings.record(k)
-            if real is not None and real.dot(zeros) != 0.0:  # NaN iff a value is NaN or Inf (0 * Inf = NaN)
-                _check_finite(real, t0 + k * h, k)
-            if pacer is not None:
-                pacer(t0 + k * h)
+            _end_of_step(k, t0 + k * h, rec, strings, real, zeros, pacer)
             countdown -= 1
             if not countdown:
                 countdown = every
@@ -194,6 +180,19 @@ def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every,
     except KeyboardInterrupt:
         raise _Interrupted(k - 1, t0 + (k - 1) * h) from None
     return n_steps
+
+
+def _end_of_step(k: int, t: float, rec, strings, real, zeros, pacer) -> None:
+    """What both algorithms do once step k has ended at time t: record the row, check that it is finite,
+    keep the real-time pace."""
+    for r, s in rec:
+        r[k] = s
+    if strings is not None:
+        strings.record(k)
+    if real is not None and real.dot(zeros) != 0.0:  # NaN iff a value is NaN or Inf (0 * Inf = NaN)
+        _check_finite(real, t, k)
+    if pacer is not None:
+        pacer(t)
 
 
 def _check(status: int, log: FmuLog, rt: LoadedInstance, function: str, t: float, k: int) -> None:
