@@ -15,12 +15,17 @@
  * Timing convention: the sample at t_k reads the inputs present at t_k and its outputs are reported at
  * every communication point in (t_k, t_k+1]; a doStep(t, h) executes the instants in [t, t + h). */
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "model_api.h"
 
 #define RAD2DEG 57.29577951308232
 #define TWO_PI 6.283185307179586
+/* Work cap of one doStep (docs/reliability.md): about 1 s of sampling. */
+#define MAX_SAMPLES_PER_STEP 1000000L
+
+static ModelStatus cap_exceeded(ModelInstance *inst, double h);
 
 static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
 
@@ -32,6 +37,80 @@ static double encoder(double x, int counts, double ratio)
     if (counts <= 0) return x;
     res = TWO_PI / ((double)counts * ratio);
     return res * floor(x / res + 0.5);
+}
+
+/* ---- modes beyond the paper (docs/controller.md section 7): reference-motion feed-forward and the
+ * online stiffness-scale estimate. State in ModelInternal (ffw_*, est_*), plain data like the rest. */
+
+/* Crank speed and acceleration that the reference demands: backward differences of theta_R_ref, each
+ * through a first-order low-pass of time constant ff.Tf (backward Euler). The first sample has no past. */
+static void reference_motion(const ModelVariables *v, ModelInternal *m, double theta_ref, int first)
+{
+    double a = v->Ts / (v->ff_Tf + v->Ts), w_prev = m->ffw_w;
+    if (first) {
+        m->ffw_theta = theta_ref;
+        m->ffw_w = m->ffw_a = 0.0;
+        return;
+    }
+    m->ffw_w += a * ((theta_ref - m->ffw_theta) / v->Ts - m->ffw_w);
+    m->ffw_a += a * ((m->ffw_w - w_prev) / v->Ts - m->ffw_a);
+    m->ffw_theta = theta_ref;
+}
+
+/* Motor torque that moves the crank as the reference does (Eq. 30 of the adjustment drive seen from the
+ * motor shaft): inertia and damping at the crank, J = J_R N_R and B = B_R N_R (ff.J, ff.B), plus the clamp
+ * friction 2 T_f / (N_R eta_R), T_f = f F_B(|T_J|, l) L3 (Eqs. 28-29), signed by the demanded speed w
+ * (linear within +-ff.wSmooth, so the feed-forward does not chatter around a reversal). */
+static double feedforward_torque(const ModelVariables *v, const VsjGeometry *g, double l, double T_J, double w,
+                                 double acc)
+{
+    double T_f = v->ff_f * vsj_clamp_force(g, l, T_J) * g->L3;
+    double dir = v->ff_wSmooth > 0.0 ? clamp(w / v->ff_wSmooth, -1.0, 1.0) : (w > 0.0) - (w < 0.0);
+    return v->ff_J * acc + v->ff_B * w + dir * 2.0 * T_f / (v->adjGear_ratio * v->ff_eta);
+}
+
+/* Scale c of the real stiffness against the controller's model, K_real = c K_model(l, psi), from the
+ * measured joint torque tau_J (a torque sensor) and the psi encoder. A quantized psi says little while it
+ * stays on one count (the error is up to half a count, about 20 % of psi at 2 N.m and 2000 N.m/rad with
+ * 14 bits, and it does not average out while psi is steady). But when the reading moves to the next count,
+ * the true psi has just crossed the edge between the two counts, a known angle psi_b: such an edge event
+ * gives tau_J at a known psi. Each event is accepted only if tau_J changed by less than est.tol (relative, default 10 %)
+ * over the sample, so that the torque at the crossing is known that well, and only if |psi_b| >=
+ * est.psiMin (near psi = 0 the ratio is undefined: an unloaded joint gives no information). Then
+ *   N = lambda N + tau_J,b sgn(T_model),   D = lambda D + |T_model(l, psi_b)|,   c = N / D,
+ * lambda = exp(-(time since the last event) / est.T): old events fade, and without events (joint at rest,
+ * or psi steady) c is held. With an ideal psi sensor (counts 0) every sample is an event at the measured psi.
+ * The sums start as one event that agrees with the model (c = 1). */
+static int estimate_scale(const ModelVariables *v, ModelInternal *m, const VsjGeometry *g, double l, double psi,
+                          double t_k)
+{
+    double q = v->psiSensor_counts > 0 ? TWO_PI / (double)v->psiSensor_counts : 0.0;
+    double n = q > 0.0 ? floor(psi / q + 0.5) : 0.0, psi_b = psi, tau_b = v->tau_J, T_model, lambda;
+    int first = !m->est_started, event = q == 0.0;
+    if (!first && q > 0.0 && fabs(n - m->est_count) == 1.0) {
+        psi_b = 0.5 * (n + m->est_count) * q;
+        tau_b = 0.5 * (v->tau_J + m->est_tau);
+        event = fabs(v->tau_J - m->est_tau) <= v->est_tol * fabs(tau_b);
+    }
+    m->est_started = 1;
+    m->est_count = n;
+    m->est_tau = v->tau_J;
+    T_model = vsj_spring_torque(g, l, psi_b);
+    if (!event || fabs(psi_b) < v->est_psiMin || !(fabs(T_model) > 0.0) || !isfinite(tau_b)) return 0;
+    /* A torque of the wrong sign (or none) at a clear deflection is not a measurement: most likely tau_J
+     * is not connected. Ignored, and reported to the caller. */
+    if (!(tau_b * T_model > 0.0)) return 1;
+    if (!(m->est_D > 0.0)) {
+        m->est_N = m->est_D = fabs(T_model);
+    } else {
+        lambda = exp(-(t_k - m->est_t) / v->est_T);
+        m->est_N = lambda * m->est_N + tau_b * (T_model > 0.0 ? 1.0 : -1.0);
+        m->est_D = lambda * m->est_D + fabs(T_model);
+    }
+    m->est_t = t_k;
+    if (m->est_N > 0.0) m->est_c = clamp(m->est_N / m->est_D, v->est_cMin, v->est_cMax);
+    m->est_events++;
+    return 0;
 }
 
 /* One sample instant: reads the inputs in inst->s.v, writes the outputs there and advances *m.
@@ -47,12 +126,16 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
     double K_lo, K_hi, K_t, slope, set, e, ed, u, u_sat, d_int;
     ModelStatus status = MODEL_OK;
     int limited, sat;
+    /* modes beyond the paper: stiffnessFF adds the feed-forward, stiffnessEst also the stiffness scale c */
+    int stiff = v->mode != ControlMode_crankAngle, ffw = stiff && v->mode != ControlMode_stiffness;
+    double c = v->mode == ControlMode_stiffnessEst ? m->est_c : 1.0, l_meas = vsj_length(g, th, NULL);
 
-    if (!(cos(psi) > 0.0)) {
+    if (!(fabs(v->psi) < 1.5707963267948966) || !(cos(psi) > 0.0)) { /* cos(psi) alone took psi = 2 pi for 0 */
         fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR, "t = %.9g s: input psi = %g rad is not in (-pi/2, pi/2)", t_k, v->psi);
         return MODEL_ERROR;
     }
-    v->K_est = vsj_stiffness_at_angle(g, th, psi, &slope);
+    v->K_est = c * vsj_stiffness_at_angle(g, th, psi, &slope);
+    slope *= c;
     if (!isfinite(v->K_est) || !(slope < 0.0)) {
         fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR,
                 "t = %.9g s: input theta_R = %g rad (%g deg) is outside the domain of Eq. 24/27 for this geometry",
@@ -60,12 +143,12 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
         return MODEL_ERROR;
     }
     /* Reachable range at the measured deflection: l(theta_R) rises, so K falls, with theta_R. */
-    K_lo = vsj_stiffness(g, vsj_length(g, hi, NULL), psi, NULL);
-    K_hi = vsj_stiffness(g, vsj_length(g, lo, NULL), psi, NULL);
+    K_lo = c * vsj_stiffness(g, vsj_length(g, hi, NULL), psi, NULL);
+    K_hi = c * vsj_stiffness(g, vsj_length(g, lo, NULL), psi, NULL);
     K_t = clamp(v->K_ref, K_lo, K_hi);
     limited = K_t != v->K_ref;
     v->K_ref_limited = limited;
-    if (limited && v->mode == ControlMode_stiffness && !preview && !m->limit_logged) {
+    if (limited && stiff && !preview && !m->limit_logged) {
         m->limit_logged = 1;
         status = MODEL_WARNING;
         fmu_log(inst, MODEL_WARNING, LOG_STATUS_WARNING,
@@ -73,11 +156,14 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
                 "the nearest reachable stiffness %g is used while this lasts (output K_ref_limited; logged once)",
                 t_k, v->K_ref, K_lo, K_hi, psi, K_t);
     }
-    v->l_ref = vsj_length_for_stiffness(g, K_t, psi);
+    v->l_ref = vsj_length_for_stiffness(g, K_t / c, psi);
     v->theta_R_ref = vsj_angle_for_length(g, v->l_ref, lo, hi);
     v->e_K = K_t - v->K_est;
 
-    set = v->mode == ControlMode_stiffness ? clamp(v->theta_R_ref + m->dtheta, lo, hi) : clamp(v->theta_R_cmd, lo, hi);
+    if (ffw) reference_motion(v, m, v->theta_R_ref, preview || m->k_next == 0);
+    v->w_ref = ffw ? m->ffw_w : 0.0;
+    set = stiff ? clamp(v->theta_R_ref + m->dtheta + (ffw ? v->ff_lead * m->ffw_w : 0.0), lo, hi)
+                : clamp(v->theta_R_cmd, lo, hi);
     if (v->slewRate > 0.0 && !(preview || m->k_next == 0)) {
         double dmax = v->slewRate * v->Ts;
         set = clamp(set, m->set_prev - dmax, m->set_prev + dmax);
@@ -89,13 +175,16 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
     m->deriv = v->pid_Tf > 0.0 ? (v->pid_Tf * m->deriv + v->pid_Kd * (ed - m->ed_prev)) / (v->pid_Tf + v->Ts)
                                : v->pid_Kd * (ed - m->ed_prev) / v->Ts;
     m->ed_prev = ed;
-    u = v->pid_Kp * e + m->integ + m->deriv;
+    v->tau_ff = ffw ? feedforward_torque(v, g, l_meas, v->mode == ControlMode_stiffnessEst ? v->tau_J :
+                                         vsj_spring_torque(g, l_meas, psi), m->ffw_w + v->ff_lead * m->ffw_a,
+                                         m->ffw_a) : 0.0;
+    u = v->pid_Kp * e + m->integ + m->deriv + v->tau_ff;
     u_sat = clamp(u, -v->tauMax, v->tauMax);
     sat = u_sat != u;
     /* Anti-windup by conditional integration: no integration that would deepen the saturation. */
     d_int = v->pid_Ki * v->Ts * e;
     if (!(sat && d_int * u > 0.0)) m->integ = clamp(m->integ + d_int, -v->tauMax, v->tauMax);
-    if (v->mode == ControlMode_stiffness) {
+    if (stiff) {
         /* e_K / (dK/dtheta_R) is the angle error that explains the stiffness error to first order.
          * The correction pauses while the motor saturates (it would only wind up) or the set point
          * is held at a crank end stop. */
@@ -103,6 +192,17 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
         int pushes_stop = (set <= lo && d_corr < 0.0) || (set >= hi && d_corr > 0.0);
         if (!(sat && d_corr * u > 0.0) && !pushes_stop) m->dtheta = clamp(m->dtheta + d_corr, -v->corr_max, v->corr_max);
     }
+    if (v->mode == ControlMode_stiffnessEst && !preview && estimate_scale(v, m, g, l_meas, psi, t_k)
+        && !m->est_warned) {
+        m->est_warned = 1;
+        status = MODEL_WARNING;
+        fmu_log(inst, MODEL_WARNING, LOG_STATUS_WARNING,
+                "t = %.9g s: mode stiffnessEst: the measured joint torque tau_J = %g N.m does not have the sign of "
+                "the deflection psi = %g rad; such samples are ignored by the stiffness estimate (is tau_J connected "
+                "to the joint torque, e.g. VSJPlant.tau_J?) (logged once)", t_k, v->tau_J, psi);
+    }
+    v->K_scale = c;
+    v->est_events = (int)m->est_events;
     v->theta_R_set = set;
     v->e_theta = e;
     if (v->delaySamples > 0) {
@@ -140,6 +240,7 @@ ModelStatus model_initialize(ModelInstance *inst)
     ModelVariables *v = &inst->s.v;
     ModelInternal *m = &inst->s.x, preview;
     memset(m, 0, sizeof *m);
+    m->est_c = 1.0;
     VSJ_GEOMETRY_FROM_PARAMETERS(&inst->s.x.geo, &inst->s.v);
     v->K_min = vsj_stiffness(&m->geo, vsj_length(&m->geo, v->crank_theta_R_max, NULL), 0.0, NULL);
     v->K_max = vsj_stiffness(&m->geo, vsj_length(&m->geo, v->crank_theta_R_min, NULL), 0.0, NULL);
@@ -157,11 +258,74 @@ ModelStatus model_do_step(ModelInstance *inst, double h)
      * there, whatever rounding the master's time arithmetic carries. */
     double tol = 1e-6 * Ts;
     ModelStatus status = MODEL_OK;
+    long n_samples = 0;
+    if ((t_end - tol - t0) / Ts - (double)m->k_next > (double)MAX_SAMPLES_PER_STEP) return cap_exceeded(inst, h);
     while (t0 + (double)m->k_next * Ts < t_end - tol) {
-        ModelStatus s = sample(inst, m, t0 + (double)m->k_next * Ts, 0);
+        ModelStatus s;
+        if (++n_samples > MAX_SAMPLES_PER_STEP) return cap_exceeded(inst, h);
+        s = sample(inst, m, t0 + (double)m->k_next * Ts, 0);
         if (s > status) status = s;
         if (s > MODEL_WARNING) return s;
         m->k_next++;
     }
     return status;
+}
+
+static ModelStatus cap_exceeded(ModelInstance *inst, double h)
+{
+    fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR,
+            "doStep: the step of %g s at t = %.17g s needs %.4g sample instants (Ts = %g s), more than the cap of %ld "
+            "per doStep: use communication steps of at most %g s", h, inst->s.time, h / inst->s.v.Ts, inst->s.v.Ts,
+            MAX_SAMPLES_PER_STEP, (double)MAX_SAMPLES_PER_STEP * inst->s.v.Ts);
+    return MODEL_ERROR;
+}
+
+/* A restored state: the sample index where the time puts it (a crafted one would make a step loop
+ * over it, a negative one index the delay pipeline out of bounds), finite PID terms and delayed torques
+ * within their limits, flags 0 or 1, the geometry that of the parameters. */
+ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
+{
+    const ModelVariables *v = &s->v;
+    const ModelInternal *m = &s->x;
+    double k_now = (s->time - s->start_time) / v->Ts;
+    /* the core adopts the master's time within 1e-9 |t| */
+    double slack = 2.0 + 2e-9 * fmax(1.0, fabs(s->time)) / v->Ts;
+    VsjGeometry geo;
+    int i;
+    if (!(m->k_next >= 0 && (double)m->k_next <= k_now + slack && (double)m->k_next >= k_now - slack)) {
+        snprintf(why, n, "sample index %lld does not match time %.17g s (Ts %g s)", m->k_next, s->time, v->Ts);
+        return MODEL_ERROR;
+    }
+    /* corr.max is tunable: delta_theta is bounded by its largest value */
+    if (!(fabs(m->integ) <= v->tauMax) || !(fabs(m->dtheta) <= 6.283185307179586) || !isfinite(m->deriv) ||
+        !isfinite(m->ed_prev) || (m->limit_logged != 0 && m->limit_logged != 1) ||
+        (m->was_saturated != 0 && m->was_saturated != 1)) {
+        snprintf(why, n, "PID state or flags out of range");
+        return MODEL_ERROR;
+    }
+    for (i = 0; i < DELAY_MAX; i++) { /* the delay pipeline holds saturated torques (slot: k_next mod delaySamples) */
+        if (!(fabs(m->tau_pipe[i]) <= v->tauMax)) {
+            snprintf(why, n, "delayed torque %d (%g N.m) is beyond tauMax", i, m->tau_pipe[i]);
+            return MODEL_ERROR;
+        }
+    }
+    if (!isfinite(m->set_prev)) {
+        snprintf(why, n, "previous set point is not finite");
+        return MODEL_ERROR;
+    }
+    /* the modes beyond the paper: finite feed-forward state, a scale inside its limits (1 before data), sums >= 0 */
+    if (!isfinite(m->ffw_theta) || !isfinite(m->ffw_w) || !isfinite(m->ffw_a) || !isfinite(m->est_N) ||
+        !(m->est_D >= 0.0) || !isfinite(m->est_D) || !isfinite(m->est_count) || !isfinite(m->est_tau) ||
+        !isfinite(m->est_t) || m->est_events < 0 || (m->est_started != 0 && m->est_started != 1) ||
+        (m->est_warned != 0 && m->est_warned != 1) ||
+        !(m->est_c == 1.0 || (m->est_c >= v->est_cMin && m->est_c <= v->est_cMax))) {
+        snprintf(why, n, "feed-forward or stiffness-estimate state out of range");
+        return MODEL_ERROR;
+    }
+    VSJ_GEOMETRY_FROM_PARAMETERS(&geo, v);
+    if (memcmp(&geo, &m->geo, sizeof geo) != 0) {
+        snprintf(why, n, "geometry does not match the parameters");
+        return MODEL_ERROR;
+    }
+    return MODEL_OK;
 }
