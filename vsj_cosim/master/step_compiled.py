@@ -123,7 +123,7 @@ def sigint_to_flag() -> Iterator[ctypes.c_int | None]:
 
     def forward() -> None:
         while not done.is_set():
-            ready, _, _ = select.select([r], [], [], 0.05)
+            ready, _, _ = select.select([r], [], [], 0.5)
             if ready and signal.SIGINT in os.read(r, 64):
                 flag.value = 1
 
@@ -140,6 +140,10 @@ def sigint_to_flag() -> Iterator[ctypes.c_int | None]:
         signal.signal(signal.SIGINT, old_handler)
         signal.set_wakeup_fd(old_fd)
         done.set()
+        try:
+            os.write(w, b"\0")  # wake the thread now rather than at its next timeout
+        except OSError:
+            pass
         thread.join()
         os.close(r)
         os.close(w)
