@@ -12,6 +12,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from conftest import ROOT
 
 # Six combinations paced at real time (1.5 s each), two workers: about 4.5 s of stepping after start-up.
@@ -54,9 +56,9 @@ def alive(pid: int) -> bool:
     return stat.rsplit(")", 1)[1].split()[0] != "Z"
 
 
-def start(scen: Path, out: Path, *extra: str) -> subprocess.Popen:
+def start(scen: Path, out: Path, *extra: str, jobs: str = "2") -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.Popen([sys.executable, "-m", "vsj_cosim.cli", "run", str(scen), "--out", str(out), "--jobs", "2",
+    return subprocess.Popen([sys.executable, "-m", "vsj_cosim.cli", "run", str(scen), "--out", str(out), "--jobs", jobs,
                              "--no-plot", "-q", *extra], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
 
@@ -81,12 +83,13 @@ def wait_for_workers(proc: subprocess.Popen, n: int = 2, timeout: float = 20.0) 
     raise AssertionError("the sweep started no workers")
 
 
-def test_sigint_to_the_parent_stops_the_sweep_and_keeps_what_finished(tmp_path):
+@pytest.mark.parametrize("jobs", ["2", "1"])  # worker processes; in-process (the compiled loop's stop flag)
+def test_sigint_to_the_parent_stops_the_sweep_and_keeps_what_finished(tmp_path, jobs):
     scen = tmp_path / "slow.toml"
     scen.write_text(SWEEP)
     out = tmp_path / "out"
-    proc = start(scen, out, "--real-time")
-    workers = wait_for_workers(proc)
+    proc = start(scen, out, "--real-time", jobs=jobs)
+    workers = wait_for_workers(proc) if jobs != "1" else set()
     t0 = time.monotonic()
     while not list(tmp_path.glob(".out.tmp-*/*/metrics.json")):  # until a worker has finished a combination
         assert time.monotonic() - t0 < 60
