@@ -113,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
     if args.scheduler and args.method != "global":
         return _fail("--scheduler needs --method global (the local methods evaluate one point at a time)")
     overrides = overrides_of(args)
-    scenarios = [load(text, overrides) for text in args.scenarios]
+    scenarios = [load(text, overrides, allow_large=args.allow_large) for text in args.scenarios]
     names = [sc.name for sc in scenarios]
     for sc in scenarios:
         if sc.sweep:
