@@ -15,6 +15,7 @@ from vsj_cosim.cli import main
 from vsj_cosim.fmi import fmus
 from vsj_cosim.interop import ssp as ssp_mod
 from vsj_cosim.interop.ssp import write_ssp
+from vsj_cosim.resources import cache_dir
 from vsj_cosim.system.scenario import load_scenario
 
 
@@ -101,6 +102,6 @@ def test_an_fmu_bomb_is_refused_before_extraction(tmp_path, monkeypatch):
 
 def test_ssp_packages_are_extracted_into_the_private_cache(package):
     root = ssp_mod.extract_dir(package)
-    cache = Path(os.environ["VSJ_COSIM_CACHE"])
+    cache = cache_dir()  # $VSJ_COSIM_CACHE, or the per-user default
     assert root.is_relative_to(cache) and (root / "SystemStructure.ssd").is_file()
     assert stat.S_IMODE(root.parent.stat().st_mode) == 0o700
