@@ -4,6 +4,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
+import os
 import shutil
 import sys
 from pathlib import Path
@@ -47,21 +48,53 @@ def write_run(place: Place, sc: Scenario, result: Result, metrics: list[MetricRe
 
         drawn = for_plots(result, [ref for spec in sc.plots for ref in spec.series])
         names += write_plots(place, sc.plots, names,
-                             lambda spec, path: plots.plot_run(spec, drawn, sc.name, path, combination), quiet)
+                             lambda spec, path: plots.plot_run(spec, drawn, sc.name, path, combination), quiet,
+                             rows=len(result.time))
     return names
+
+
+# A long run's figures are drawn in two processes: matplotlib costs about 0.2 s a figure whatever the run's
+# length, which made plotting the larger part of a 1M-step run's wall time. Below this many rows forking
+# costs more than it saves.
+PARALLEL_PLOT_ROWS = 200_000
 
 
 def write_plots(place: Place, specs: list[PlotSpec], taken: list[str], draw: Callable[[PlotSpec, Path], None],
-                quiet: bool = True) -> list[str]:
-    """draw(spec, path) for every plot of the scenario, each under its own file name; returns the names."""
+                quiet: bool = True, rows: int = 0) -> list[str]:
+    """draw(spec, path) for every plot of the scenario, each under its own file name; returns the names.
+    For a run of `rows` >= PARALLEL_PLOT_ROWS, a forked child draws half of them meanwhile."""
     from ..output import plots  # noqa: PLC0415
 
     names = plots.file_names(specs, {n.lower() for n in taken})
+    jobs = [(spec, place(name)) for spec, name in zip(specs, names)]  # every path checked here, in the parent
+    child, theirs = None, []
+    if rows >= PARALLEL_PLOT_ROWS and len(jobs) > 1 and hasattr(os, "fork"):
+        import multiprocessing  # noqa: PLC0415
+
+        theirs, jobs = jobs[:len(jobs) // 2], jobs[len(jobs) // 2:]
+        child = multiprocessing.get_context("fork").Process(target=_draw_all, args=(draw, theirs),
+                                                            name="vsj-cosim-plots", daemon=True)
+        child.start()
     with Progress("plots", total=len(specs), unit="plot", quiet=quiet) as bar:
-        for spec, name in zip(specs, names):
-            draw(spec, place(name))
+        for spec, path in jobs:
+            draw(spec, path)
             bar.advance()
+        if child is not None:
+            child.join()
+            if child.exitcode != 0:  # draw them here, so that an error is reported as in a serial run
+                for spec, path in theirs:
+                    draw(spec, path)
+            bar.advance(len(theirs))
     return names
+
+
+def _draw_all(draw: Callable[[PlotSpec, Path], None], jobs: list[tuple[PlotSpec, Path]]) -> None:
+    """The forked child's share: any failure only sets the exit status (the parent redraws and reports)."""
+    try:
+        for spec, path in jobs:
+            draw(spec, path)
+    except BaseException:  # noqa: BLE001 - silent here on purpose: the parent draws these again
+        os._exit(1)
 
 
 def metrics_of(sc: Scenario, result: Result, quiet: bool = True) -> list[MetricResult]:
