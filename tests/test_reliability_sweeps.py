@@ -91,9 +91,12 @@ def test_sigint_to_the_parent_stops_the_sweep_and_keeps_what_finished(tmp_path, 
     proc = start(scen, out, "--real-time", jobs=jobs)
     workers = wait_for_workers(proc) if jobs != "1" else set()
     t0 = time.monotonic()
-    while not list(tmp_path.glob(".out.tmp-*/*/metrics.json")):  # until a worker has finished a combination
+    # Until a worker has written a combination's last file; then a moment for its result to reach the parent
+    # (a pickle of a few kB), far shorter than the 1.5 s of real time the next combinations still run.
+    while not list(tmp_path.glob(".out.tmp-*/*/scenario.resolved.toml")):
         assert time.monotonic() - t0 < 60
         time.sleep(0.05)
+    time.sleep(0.3)
     proc.send_signal(signal.SIGINT)  # to the parent alone, as `kill -INT` does
     _out, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, err
