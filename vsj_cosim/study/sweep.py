@@ -117,7 +117,17 @@ def run_sweep(combos: list[tuple[str, Scenario]], jobs: int | None = None,
         return out  # type: ignore[return-value]
     pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init, initargs=(os.getpid(),))
     try:
-        futures = {pool.submit(_task, i, label, sc, engine, finish): i for i, (label, sc) in enumerate(combos)}
+        # SIGINT is held while the first submit forks the workers: a KeyboardInterrupt raised inside the
+        # fork's at-fork handlers is only printed ("Exception ignored in ... _releaseLock") and the sweep
+        # would run to its end. Unblocked, a pending SIGINT is raised here, where it stops the sweep.
+        hold = hasattr(signal, "pthread_sigmask")
+        if hold:
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            futures = {pool.submit(_task, i, label, sc, engine, finish): i for i, (label, sc) in enumerate(combos)}
+        finally:
+            if hold:
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
         done = 0
         for fut in as_completed(futures):
             i = futures[fut]
