@@ -36,17 +36,53 @@ def test_a_failing_child_leaves_its_figures_to_the_parent(tmp_path, monkeypatch)
 
     specs = [object()] * 4
     monkeypatch.setattr("vsj_cosim.output.plots.file_names", lambda s, taken=(): [f"fig{i}.png" for i in range(4)])
-    names = runner.write_plots(lambda name: tmp_path / name, specs, [], draw, rows=runner.PARALLEL_PLOT_ROWS)
+    names = runner.write_plots(lambda name: tmp_path / name, specs, [], draw, parallel=True)
     assert names == [f"fig{i}.png" for i in range(4)] and sorted(drawn) == names
     assert all((tmp_path / n).read_bytes() == b"png" for n in names)
 
 
-@pytest.mark.parametrize("rows", [0, runner.PARALLEL_PLOT_ROWS - 1])
-def test_short_runs_draw_in_this_process(tmp_path, monkeypatch, rows):
+def test_a_killed_child_leaves_the_figure_it_had_taken(tmp_path, monkeypatch):
+    """The helper dies (SIGKILL) in the middle of its second figure: that one and the rest are drawn here,
+    the one it finished is not drawn twice."""
     import os
+    import signal
 
-    pids: set[int] = set()
-    monkeypatch.setattr("vsj_cosim.output.plots.file_names", lambda s, taken=(): ["a.png", "b.png"])
-    runner.write_plots(lambda name: tmp_path / name, [object(), object()], [],
-                       lambda spec, path: pids.add(os.getpid()), rows=rows)
-    assert pids == {os.getpid()}
+    parent = os.getpid()
+    here: list[str] = []
+
+    def draw(spec, path: Path) -> None:
+        if os.getpid() != parent:
+            if any(tmp_path.glob("*.png")):
+                os.kill(os.getpid(), signal.SIGKILL)
+            path.write_bytes(b"child")
+            return
+        here.append(path.name)
+        path.write_bytes(b"parent")
+
+    monkeypatch.setattr("vsj_cosim.output.plots.file_names", lambda s, taken=(): [f"fig{i}.png" for i in range(6)])
+    names = runner.write_plots(lambda name: tmp_path / name, [object()] * 6, [], draw, parallel=True)
+    contents = {n: (tmp_path / n).read_bytes() for n in names}
+    assert sorted(contents) == sorted(names) and list(contents.values()).count(b"child") <= 1
+    assert sorted(here) == sorted(n for n, c in contents.items() if c == b"parent")
+
+
+@pytest.mark.parametrize("threshold, helper", [(10**9, False), (0, True)])
+def test_only_long_runs_fork_a_helper(tmp_path, monkeypatch, threshold, helper):
+    """A run of fewer rows than PARALLEL_PLOT_ROWS draws every figure in this process; a longer one also
+    in the helper, which starts while this process writes the results."""
+    import os
+    import time
+
+    parent = os.getpid()
+
+    def plot_run(spec, result, name, path, combination=""):
+        (path.parent / f"{path.name}.{os.getpid()}").write_bytes(b"")  # the helper's memory is its own
+        time.sleep(0.3 if os.getpid() == parent else 0.01)  # so that the helper surely takes some
+        path.write_bytes(b"png")
+
+    monkeypatch.setattr("vsj_cosim.output.plots.plot_run", plot_run)
+    monkeypatch.setattr(runner, "PARALLEL_PLOT_ROWS", threshold)
+    assert main(["run", "paper_sine", "--stop-time", "0.05", "-q", "--out", str(tmp_path / "r")]) == 0
+    drawers = {p.suffix for p in (tmp_path / "r").glob("*.png.*")}
+    assert len(drawers) == (2 if helper else 1) and (helper or drawers == {f".{parent}"})
+    assert len(list((tmp_path / "r").glob("*.png"))) == 5

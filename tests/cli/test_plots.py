@@ -33,7 +33,7 @@ def test_file_names_are_cut_at_word_boundaries_and_safe():
 def drawn(monkeypatch):
     """The figures plots would write, kept open for inspection instead of written."""
     figures = []
-    monkeypatch.setattr(plots, "write_png", lambda fig, path: figures.append(fig))
+    monkeypatch.setattr(plots, "_write", lambda fig, ax, path: figures.append(fig))
     yield figures
     import matplotlib.pyplot as plt
     for fig in figures:
@@ -80,3 +80,42 @@ def test_plot_keys_are_checked(tmp_path, capsys, extra, message):
     assert main(["validate", str(f)]) == 2
     err = capsys.readouterr().err
     assert message in err and str(f) in err
+
+
+def _draws(monkeypatch) -> list[bool]:
+    """How each figure was drawn: False = the fixed margins, True = constrained layout."""
+    calls: list[bool] = []
+    real = plots._png
+    monkeypatch.setattr(plots, "_png", lambda fig, ax, constrained: calls.append(constrained)
+                        or real(fig, ax, constrained=constrained))
+    return calls
+
+
+def test_a_figure_whose_labels_fit_the_fixed_margins_is_drawn_once(monkeypatch, tmp_path):
+    calls = _draws(monkeypatch)
+    spec = PlotSpec(title="Stiffness adjustment motor torque during stiffness tracking (sine reference)",
+                    series=["p.w"], figure="22a", ylabel="torque")
+    plots.plot_run(spec, result(**{"p.w": lambda t: 3500.0 * t - 0.04}), "rated_sine", tmp_path / "x.png")
+    assert calls == [False]
+    assert (tmp_path / "x.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("how", ["wide tick labels", "long title"])
+def test_labels_outside_the_fixed_margins_get_constrained_layout(monkeypatch, tmp_path, how):
+    """A label the fixed margins would cut off is detected after the first draw and laid out again."""
+    import matplotlib.pyplot as plt
+    calls = _draws(monkeypatch)
+    kept = []
+    monkeypatch.setattr(plt, "close", lambda fig: kept.append(fig))
+    if how == "wide tick labels":
+        spec, values = PlotSpec(title="w", series=["p.w"]), lambda t: -555555.5 + 1111111.0 * t  # ticks like -400000
+    else:  # the title's lines are counted, but one word longer than the figure is wide is not wrapped
+        spec, values = PlotSpec(title="x" * 150, series=["p.w"]), lambda t: t
+    plots.plot_run(spec, result(**{"p.w": values}), "s", tmp_path / "x.png")
+    assert calls == [False, True]
+    fig = kept[0]
+    assert fig.get_layout_engine() is not None
+    renderer = fig.canvas.get_renderer()
+    ax = fig.axes[0]
+    label = ax.yaxis.label if how == "wide tick labels" else ax.title
+    assert label.get_window_extent(renderer).x0 >= -0.5  # inside the figure now

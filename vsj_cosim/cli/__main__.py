@@ -1,6 +1,4 @@
 """python -m vsj_cosim.cli: the same as the `vsj-cosim` command."""
-import sys
+from .app import entry
 
-from .app import main
-
-sys.exit(main())
+entry()

@@ -3,6 +3,7 @@ add_parser(subparsers) and run(args) -> int. User errors exit with status 2 and 
 from __future__ import annotations
 
 import argparse
+import atexit
 import importlib
 import os
 import sys
@@ -66,5 +67,26 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def entry() -> None:
+    """The `vsj-cosim` console script: main(), then the exit handlers, then the process ends without
+    tearing the interpreter down. After a long run, releasing its millions of objects one by one (the
+    record arrays, matplotlib's caches, every module) took 0.2-0.4 s after the last line was printed.
+    Every results file is closed and in place by then; the standard streams are flushed here."""
+    code = main()
+    if "threading" in sys.modules:  # as the interpreter would: wait for the threads that are not daemons
+        import threading  # noqa: PLC0415
+
+        for thread in threading.enumerate():
+            if thread is not threading.main_thread() and not thread.daemon:
+                thread.join()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (BrokenPipeError, ValueError):  # a reader that went away, or a stream already closed
+            code = code or 1
+    atexit._run_exitfuncs()  # what the interpreter would run at exit (multiprocessing, Dask, tqdm)
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -17,7 +17,7 @@ from ..master.run import Interrupted, Result, compiled_loop_available, run_scena
 from ..output.progress import Progress
 from ..output.resultset import ResultSet, safe_name, unique_names
 from ..output.results import _clean, run_info, write_metrics, write_resolved
-from ..output.writers import write_results
+from ..output.writers import FORMATS, write_results
 from ..system.scenario import PlotSpec, Scenario
 from ..study.sweep_dask import run_sweep_anywhere
 
@@ -32,69 +32,72 @@ def say(msg: str = "") -> None:
 Place = Callable[[str], Path]
 
 
-def write_run(place: Place, sc: Scenario, result: Result, metrics: list[MetricResult], make_plots: bool,
-              formats: tuple[str, ...] = ("csv",), quiet: bool = True, csv_stream=None, combination: str = "",
-              extra: dict | None = None) -> list[str]:
-    """All outputs of one run, each at place(name) (a checked path inside the result set); returns the names.
-    csv_stream: results.csv as written during the run (output.csv_writer.StreamingCsv), finished here."""
-    with Progress("writing results", total=len(result.time), unit="row", quiet=quiet) as bar:
-        names = write_results(place, result, list(formats), sc.name, progress=bar, csv_stream=csv_stream)
-    write_metrics(place("metrics.json"), sc, result, metrics, extra)
-    write_resolved(place("scenario.resolved.toml"), sc)
-    names += ["metrics.json", "scenario.resolved.toml"]
-    if make_plots and len(result.time):
-        from ..output import plots  # noqa: PLC0415 - matplotlib only when plotting
-        from ..output.decimate import for_plots  # noqa: PLC0415
+def write_run(place: Place, sc: Scenario, result: Result, make_plots: bool, formats: tuple[str, ...] = ("csv",),
+              quiet: bool = True, csv_stream=None, combination: str = "", extra: dict | None = None,
+              parallel_plots: bool = False) -> tuple[list[str], list[MetricResult]]:
+    """All outputs of one run, each at place(name) (a checked path inside the result set); returns the names
+    and the metrics. csv_stream: results.csv as written during the run (output.csv_writer.StreamingCsv),
+    finished here. parallel_plots: a long run's figures are begun by a forked helper (output.plot_pool)
+    while this process writes the other files."""
+    files = [FORMATS[f] for f in formats] + ["metrics.json", "scenario.resolved.toml"]
+    plotting = _plot_pool(place, sc, result, files, combination,
+                          parallel_plots and len(result.time) >= PARALLEL_PLOT_ROWS) if make_plots else None
+    try:
+        metrics = metrics_of(sc, result, quiet)
+        with Progress("writing results", total=len(result.time), unit="row", quiet=quiet) as bar:
+            names = write_results(place, result, list(formats), sc.name, progress=bar, csv_stream=csv_stream)
+        write_metrics(place("metrics.json"), sc, result, metrics, extra)
+        write_resolved(place("scenario.resolved.toml"), sc)
+        names += ["metrics.json", "scenario.resolved.toml"]
+        if plotting is not None:
+            with Progress("plots", total=len(plotting.jobs), unit="plot", quiet=quiet) as bar:
+                plotting.finish(bar.advance)
+            names += [path.name for _spec, path in plotting.jobs]
+    finally:
+        if plotting is not None:
+            plotting.close()
+    return names, metrics
 
-        drawn = for_plots(result, [ref for spec in sc.plots for ref in spec.series])
-        names += write_plots(place, sc.plots, names,
-                             lambda spec, path: plots.plot_run(spec, drawn, sc.name, path, combination), quiet,
-                             rows=len(result.time))
-    return names
 
-
-# A long run's figures are drawn in two processes: matplotlib costs about 0.2 s a figure whatever the run's
-# length, which made plotting the larger part of a 1M-step run's wall time. Below this many rows forking
-# costs more than it saves.
+# A long run's figures are drawn in two processes: matplotlib costs about 0.1 s a figure whatever the run's
+# length, which made plotting the larger part of a 1M-step run's time after stepping. Below this many rows
+# forking costs more than it saves.
 PARALLEL_PLOT_ROWS = 200_000
 
 
-def write_plots(place: Place, specs: list[PlotSpec], taken: list[str], draw: Callable[[PlotSpec, Path], None],
-                quiet: bool = True, rows: int = 0) -> list[str]:
-    """draw(spec, path) for every plot of the scenario, each under its own file name; returns the names.
-    For a run of `rows` >= PARALLEL_PLOT_ROWS, a forked child draws half of them meanwhile."""
+def _plot_pool(place: Place, sc: Scenario, result: Result, taken: list[str], combination: str, parallel: bool):
+    """The run's figures as a PlotPool (none for a run without rows or plots), the helper forked already."""
+    if not len(result.time) or not sc.plots:
+        return None
+    from ..output import plots  # noqa: PLC0415 - matplotlib only when plotting
+    from ..output.decimate import for_plots  # noqa: PLC0415
+
+    drawn: list[Result] = []  # decimated on first use: by the helper while this process writes the results
+
+    def draw(spec: PlotSpec, path: Path) -> None:
+        if not drawn:
+            drawn.append(for_plots(result, [ref for s in sc.plots for ref in s.series]))
+        plots.plot_run(spec, drawn[0], sc.name, path, combination)
+    return _pool(place, sc.plots, taken, draw, parallel)
+
+
+def _pool(place: Place, specs: list[PlotSpec], taken: list[str], draw: Callable[[PlotSpec, Path], None],
+          parallel: bool):
     from ..output import plots  # noqa: PLC0415
+    from ..output.plot_pool import PlotPool  # noqa: PLC0415
 
     names = plots.file_names(specs, {n.lower() for n in taken})
-    jobs = [(spec, place(name)) for spec, name in zip(specs, names)]  # every path checked here, in the parent
-    child, theirs = None, []
-    if rows >= PARALLEL_PLOT_ROWS and len(jobs) > 1 and hasattr(os, "fork"):
-        import multiprocessing  # noqa: PLC0415
-
-        theirs, jobs = jobs[:len(jobs) // 2], jobs[len(jobs) // 2:]
-        child = multiprocessing.get_context("fork").Process(target=_draw_all, args=(draw, theirs),
-                                                            name="vsj-cosim-plots", daemon=True)
-        child.start()
-    with Progress("plots", total=len(specs), unit="plot", quiet=quiet) as bar:
-        for spec, path in jobs:
-            draw(spec, path)
-            bar.advance()
-        if child is not None:
-            child.join()
-            if child.exitcode != 0:  # draw them here, so that an error is reported as in a serial run
-                for spec, path in theirs:
-                    draw(spec, path)
-            bar.advance(len(theirs))
-    return names
+    return PlotPool(draw, [(spec, place(name)) for spec, name in zip(specs, names)], parallel)  # paths checked here
 
 
-def _draw_all(draw: Callable[[PlotSpec, Path], None], jobs: list[tuple[PlotSpec, Path]]) -> None:
-    """The forked child's share: any failure only sets the exit status (the parent redraws and reports)."""
-    try:
-        for spec, path in jobs:
-            draw(spec, path)
-    except BaseException:  # noqa: BLE001 - silent here on purpose: the parent draws these again
-        os._exit(1)
+def write_plots(place: Place, specs: list[PlotSpec], taken: list[str], draw: Callable[[PlotSpec, Path], None],
+                quiet: bool = True, parallel: bool = False) -> list[str]:
+    """draw(spec, path) for every plot, each under its own file name; returns the names. parallel: a forked
+    helper draws some of them (output.plot_pool)."""
+    with _pool(place, specs, taken, draw, parallel) as pool, \
+            Progress("plots", total=len(specs), unit="plot", quiet=quiet) as bar:
+        pool.finish(bar.advance)
+        return [path.name for _spec, path in pool.jobs]
 
 
 def metrics_of(sc: Scenario, result: Result, quiet: bool = True) -> list[MetricResult]:
@@ -233,8 +236,8 @@ def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, formats:
         print(f"  nothing was recorded (the failure happened before the first sample); {rs.shown} is unchanged",
               file=sys.stderr)
         return 1
-    metrics = metrics_of(sc, result, quiet)
-    names = write_run(placer(rs), sc, result, metrics, make_plots, formats, quiet, csv_stream=stream, extra=extra)
+    names, metrics = write_run(placer(rs), sc, result, make_plots, formats, quiet, csv_stream=stream, extra=extra,
+                               parallel_plots=True)
     rs.commit()
     shown = rs.shown
     say(f"  run: {result.steps} steps in {result.wall_time:.2f} s wall time ({result.engine} loop)"
@@ -264,9 +267,8 @@ def finish_combination(stage: Path, folders: list[str], make_plots: bool, format
     recorded."""
     if result is None:
         return None
-    metrics = metrics_of(combo, result)
-    write_run(folder_placer(stage / folders[index]), combo, result, metrics, make_plots, formats,
-              combination=label, extra=extra)
+    _names, metrics = write_run(folder_placer(stage / folders[index]), combo, result, make_plots, formats,
+                                combination=label, extra=extra)
     if not make_plots:  # the summary needs the run's order, not its samples
         return metrics, dataclasses.replace(result, time=result.time[:1].copy(), values={}, units={})
     from ..output.decimate import for_plots  # noqa: PLC0415

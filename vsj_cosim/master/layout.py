@@ -28,13 +28,25 @@ class Layout:
     column: dict[str, tuple[str, int]]            # "inst.var" -> (type, index in the store)
     store: dict[str, ctypes.Array]
     store_np: dict[str, np.ndarray]
-    records: dict[str, np.ndarray]                # type -> (n_steps + 1, store size)
+    records: dict[str, np.ndarray]                # type -> (rows, store size): every row for the Python
+                                                  #   stepper, row 0 only for the compiled one
     active_types: list[str]
     table: list = None                            # input-table columns (slave index, vr, kind name)
     table_init: np.ndarray = None                 # (m,) values set in initialization mode
     table_rows: np.ndarray = None                 # (n_steps, m) values set before each step
     feed: list = None                             # Python stepper: (store_np, slots, rows) per store type
     strings: StringExchange | None = None         # String connections and records, if any
+    numeric_column: dict[str, int] = None         # "inst.var" -> its column in `numeric` (scenario.record order)
+    numeric: np.ndarray | None = None             # the compiled loop's record (rows, numeric_record columns),
+                                                  #   read in place: no per-type copy of a long run
+
+    def recorded(self, ref: str, rows: slice | np.ndarray) -> np.ndarray:
+        """The recorded values of `ref` at `rows`, in its type's dtype (a view where no cast is needed)."""
+        t, j = self.column[ref]
+        col = self.records[t][rows, j] if self.numeric is None else self.numeric[rows, self.numeric_column[ref]]
+        if t == "Boolean":
+            return col.astype(bool)
+        return col.astype(self.records[t].dtype, copy=False)
 
     def set_table_row(self, values: np.ndarray) -> None:
         """Write one row of input-table values into their store slots (before initialization)."""
@@ -42,8 +54,9 @@ class Layout:
             self.store_np[STEPPED[store]][idx] = values[j]
 
 
-def plan_layout(scenario: Scenario, order: list[str]) -> Layout:
-    """The store and record arrays of the scenario's plan (slave index = position in `order`)."""
+def plan_layout(scenario: Scenario, order: list[str], every_row: bool = True) -> Layout:
+    """The store and record arrays of the scenario's plan (slave index = position in `order`).
+    every_row=False (the compiled stepper, which records into its own array): row 0 only."""
     conns, rec = scenario_tables(scenario, order)
     conns, order_idx, _alg, rec = check_arguments(len(order), conns, range(len(order)), scenario.algorithm,
                                                   scenario.step, scenario.n_steps, rec)
@@ -59,10 +72,12 @@ def plan_layout(scenario: Scenario, order: list[str]) -> Layout:
         if cols:
             slots = np.array([plan.table_slots[j][1] for j in cols], dtype=np.intp)
             feed.append((store_np[t], slots, rows[:, cols].astype(np.dtype(STORAGE[t][0]))))
+    n_rows = scenario.n_steps + 1 if every_row else 1
     return Layout(plan, column, store, store_np,
-                  {t: np.zeros((scenario.n_steps + 1, size[t]), dtype=np.dtype(STORAGE[t][0])) for t in STEPPED},
+                  {t: np.zeros((n_rows, size[t]), dtype=np.dtype(STORAGE[t][0])) for t in STEPPED},
                   [t for t in STEPPED if size[t]], table, init, rows, feed,
-                  strings if (strings := StringExchange(scenario, order)).active else None)
+                  strings if (strings := StringExchange(scenario, order)).active else None,
+                  {ref: j for j, ref in enumerate(numeric_record(scenario))})
 
 
 def prebuild_calls(rt: LoadedInstance, position: int, lay: Layout) -> None:

@@ -151,7 +151,7 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
     order, reason = plan_order(scenario)
     messages = FmuLog(log)
     callbacks = fmu_log.activate(messages)
-    lay = plan_layout(scenario, order)
+    lay = plan_layout(scenario, order, every_row=engine == "python")
     runtimes: list[LoadedInstance] = []
     k_done = -1
     started = _time.perf_counter()
@@ -227,14 +227,14 @@ def _result(scenario: Scenario, lay: Layout, k_done: int, order: list[str], reas
     rows = max(k_done + 1, 0)
     keep = _kept_rows(rows, scenario.record_every, keep_last)
     time = scenario.start_time + keep * scenario.step
+    if len(keep) == 0 or (keep[-1] - keep[0]) == (len(keep) - 1) * scenario.record_every:
+        keep = slice(0, len(keep) * scenario.record_every, scenario.record_every)  # evenly spaced: views, no copy
     values = {}
     for ref in scenario.record:
         if ref not in lay.column:  # a String: an object array of str
             values[ref] = lay.strings.records[ref][keep]
             continue
-        t, j = lay.column[ref]
-        col = lay.records[t][keep, j]
-        values[ref] = col.astype(bool) if t == "Boolean" else col
+        values[ref] = lay.recorded(ref, keep)
     units = {ref: scenario.unit(ref) for ref in scenario.record}
     return Result(time=time, values=values, units=units, algorithm=scenario.algorithm, order=list(order),
                   order_reason=reason, status="error" if error else "complete", error=error,

@@ -152,8 +152,8 @@ def sigint_to_flag() -> Iterator[ctypes.c_int | None]:
 def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
                  progress: Callable[[float], None] | None, log: FmuLog,
                  stream: Callable[[np.ndarray, int], None] | None = None) -> LoopEnd:
-    """Step in vsj_cosim.master.fastloop (same calls as vsj_cosim.master.step_python), copy its record into
-    lay.records. Raises StepFailure (after copying the rows recorded until then).
+    """Step in vsj_cosim.master.fastloop (same calls as vsj_cosim.master.step_python); its record becomes
+    lay.numeric. Raises StepFailure (after keeping the rows recorded until then).
     stream(record, n) is called from a helper thread with the first n rows of the record complete
     (float64, columns as the numeric record); the rows after the last call are the caller's business."""
     from .fastloop import LoopError, run_plan, scenario_tables  # noqa: PLC0415
@@ -175,7 +175,7 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
                            table_values=lay.table_rows, hook=hook, real_time=scenario.real_time or 0.0, stop=stop)
     except LoopError as err:
         _count_warnings(log, err.n_warnings)
-        _copy_record(scenario, lay, err.values)
+        lay.numeric = err.values
         if failure:
             f = failure[0]
             raise StepFailure(seq[f.position].name, f.function, err.time, f.status, err.steps_done + 1) from None
@@ -184,7 +184,7 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
         if watcher is not None:
             watcher.stop()
     _count_warnings(log, res.n_warnings)
-    _copy_record(scenario, lay, res.values)
+    lay.numeric = res.values
     done = len(res.time) - 1
     if res.status == "terminated":
         return LoopEnd(done, "terminated", seq[res.instance].name, res.at_time)
@@ -208,14 +208,6 @@ def _string_hook(strings, failure: list):
             failure.append(exc)
             return 1
     return hook
-
-
-def _copy_record(scenario: Scenario, lay: Layout, values: np.ndarray) -> None:
-    """The compiled loop's record (float64, Integer/Boolean as exact 0/1/n doubles) into the per-type arrays."""
-    rows = values.shape[0]
-    for j, ref in enumerate(numeric_record(scenario)):
-        t, col = lay.column[ref]
-        lay.records[t][:rows, col] = values[:, j]
 
 
 def _count_warnings(log: FmuLog, n: int) -> None:

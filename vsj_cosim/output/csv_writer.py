@@ -35,11 +35,12 @@ def header_of(names: list[str], units: dict[str, str]) -> str:
     return ",".join(["time [s]"] + [f"{n} [{units.get(n) or '-'}]" for n in names]) + "\n"
 
 
-def columns(result: Result) -> list[np.ndarray]:
-    """time, then each recorded column, contiguous; Real columns of other float types as float64."""
-    out = [np.ascontiguousarray(result.time, dtype=np.float64)]
+def columns(result: Result, first_row: int = 0) -> list[np.ndarray]:
+    """time, then each recorded column from `first_row` on, contiguous; Real columns of other float types as
+    float64. (The master's columns are views into its record: only the rows asked for are copied.)"""
+    out = [np.ascontiguousarray(result.time[first_row:], dtype=np.float64)]
     for values in result.values.values():
-        a = np.asarray(values)
+        a = np.asarray(values)[first_row:]
         if a.dtype.kind == "f" and a.dtype != np.float64:
             a = a.astype(np.float64)
         elif a.dtype.kind in "iu" and a.dtype not in _KINDS and a.dtype != np.uint64:
@@ -113,11 +114,11 @@ class StreamingCsv:
             self.fh.truncate()
             self.fh.write(header(result).encode())
             n = 0
-        cols = [c[n:] for c in columns(result)]
+        cols = columns(result, n)
         if len(cols[0]):
             lib = csvfmt.load() if all(c.dtype in _KINDS for c in cols) else None
             if lib is not None:
-                _write_compiled(self.fh, lib, [np.ascontiguousarray(c) for c in cols], progress)
+                _write_compiled(self.fh, lib, cols, progress)
             else:
                 _write_python(self.fh, cols, progress)
         self._ctx.__exit__(None, None, None)

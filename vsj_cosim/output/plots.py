@@ -1,6 +1,7 @@
 """PNG plots of a run (or of a sweep, one curve per combination), titled with the paper's figure."""
 from __future__ import annotations
 
+import io
 import re
 import textwrap
 from pathlib import Path
@@ -11,13 +12,20 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .atomic import write_png  # noqa: E402
+from .atomic import write_bytes  # noqa: E402
 from ..master.run import Result  # noqa: E402
 from ..system.scenario import PlotSpec  # noqa: E402
 from .units import convert  # noqa: E402
 
 
 MAX_TITLE_CHARS = 60
+FIGSIZE = (8.0, 4.5)       # inches
+DPI = 110
+# Fixed margins in inches (left, right, bottom, top before the title's lines): matplotlib's constrained
+# layout measures every label with a second full draw, about 40 % of a figure's cost. A figure whose
+# labels do not fit these margins (measured after the one draw) is drawn again with constrained layout.
+MARGINS = (0.85, 0.2, 0.55, 0.12)
+TITLE_LINE = 0.215         # inches per title line at the default 12 pt
 
 
 def file_name(spec: PlotSpec, index: int) -> str:
@@ -71,7 +79,7 @@ def _series(spec: PlotSpec, result: Result, ref: str) -> tuple[np.ndarray, str]:
 
 def plot_run(spec: PlotSpec, result: Result, scenario_name: str, path: Path, combination: str = "") -> None:
     """The plot of one run; `combination` names the sweep combination it belongs to (in the title)."""
-    fig, ax = plt.subplots(figsize=(8, 4.5), layout="constrained")
+    fig, ax = plt.subplots(figsize=FIGSIZE)
     units = set()
     for i, ref in enumerate(spec.series):
         y, unit = _series(spec, result, ref)
@@ -83,7 +91,7 @@ def plot_run(spec: PlotSpec, result: Result, scenario_name: str, path: Path, com
         ax.text(0.5, 0.5, "RUN FAILED - partial results", transform=ax.transAxes, ha="center", color="red",
                 fontsize=14, alpha=0.6)
     ax.set_title(_title(spec, scenario_name, combination))
-    write_png(fig, path)
+    _write(fig, ax, path)
 
 
 def _common_series(spec: PlotSpec, runs: list[tuple[str, Result]]) -> set[str]:
@@ -98,7 +106,7 @@ def _common_series(spec: PlotSpec, runs: list[tuple[str, Result]]) -> set[str]:
 
 def plot_sweep(spec: PlotSpec, runs: list[tuple[str, Result]], scenario_name: str, path: Path) -> None:
     """Every combination's curves overlaid; a series common to all of them appears once in the legend."""
-    fig, ax = plt.subplots(figsize=(8, 4.5), layout="constrained")
+    fig, ax = plt.subplots(figsize=FIGSIZE)
     units = set()
     common = _common_series(spec, runs) if len(spec.series) > 1 else set()
     for i, ref in enumerate(spec.series):
@@ -114,7 +122,7 @@ def plot_sweep(spec: PlotSpec, runs: list[tuple[str, Result]], scenario_name: st
             ax.plot(result.time, y, label=label if len(spec.series) == 1 else f"{label}: {name}", lw=0.9, alpha=0.9)
     _finish(ax, spec, units)
     ax.set_title(_title(spec, scenario_name))
-    write_png(fig, path)
+    _write(fig, ax, path)
 
 
 def _finish(ax, spec: PlotSpec, units: set[str]) -> None:
@@ -129,3 +137,49 @@ def _finish(ax, spec: PlotSpec, units: set[str]) -> None:
     ax.set_ylabel(f"{quantity} [{unit}]" if quantity else f"[{unit}]")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="best")
+
+
+def _write(fig, ax, path: Path) -> None:
+    """Draw once with the fixed margins; again with constrained layout if a label does not fit them."""
+    try:
+        png = _png(fig, ax, constrained=False)
+        if _overflows(fig, ax):
+            png = _png(fig, ax, constrained=True)
+    finally:
+        plt.close(fig)  # pyplot keeps every open figure alive until closed
+    write_bytes(path, png)
+
+
+def _png(fig, ax, constrained: bool) -> bytes:
+    if constrained:
+        fig.set_layout_engine("constrained")
+    else:
+        (width, height), (left, right, bottom, top) = FIGSIZE, MARGINS
+        top += TITLE_LINE * (ax.get_title().count("\n") + 1)
+        fig.subplots_adjust(left=left / width, right=1 - right / width, bottom=bottom / height, top=1 - top / height)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI)
+    return buf.getvalue()
+
+
+def _overflows(fig, ax) -> bool:
+    """Whether a tick label, axis label or the title drawn last lies (partly) outside the figure. The texts'
+    extents come from the draw's layout cache, so this costs little against drawing again. Tick labels
+    beyond the axis limits are not drawn: those are skipped."""
+    renderer = fig.canvas.get_renderer()
+    box, axes = fig.bbox, ax.bbox
+    texts = [ax.title, ax.xaxis.label, ax.yaxis.label, ax.yaxis.get_offset_text(), ax.xaxis.get_offset_text()]
+    texts += [t for t in ax.get_xticklabels() if axes.x0 - 1 <= _centre(t, renderer)[0] <= axes.x1 + 1]
+    texts += [t for t in ax.get_yticklabels() if axes.y0 - 1 <= _centre(t, renderer)[1] <= axes.y1 + 1]
+    for text in texts:
+        if not text.get_visible() or not text.get_text():
+            continue
+        ext = text.get_window_extent(renderer)
+        if ext.x0 < box.x0 - 0.5 or ext.y0 < box.y0 - 0.5 or ext.x1 > box.x1 + 0.5 or ext.y1 > box.y1 + 0.5:
+            return True
+    return False
+
+
+def _centre(text, renderer) -> tuple[float, float]:
+    ext = text.get_window_extent(renderer)
+    return (ext.x0 + ext.x1) / 2, (ext.y0 + ext.y1) / 2

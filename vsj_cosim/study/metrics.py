@@ -79,14 +79,14 @@ def step_response(t: np.ndarray, y: np.ndarray, ref: np.ndarray, band: float = 0
 
 def evaluate(spec: MetricSpec, result: Result) -> MetricResult:
     t = result.time
-    y = result.values[spec.signal].astype(float)
+    y = np.asarray(result.values[spec.signal], dtype=float)  # no copy of a float64 column
     unit = result.units.get(spec.signal, "")
     o = spec.options
     if spec.kind == "tracking":
-        values = tracking(t, y, result.values[o["reference"]].astype(float), float(o.get("from_time", t[0])))
+        values = tracking(t, y, np.asarray(result.values[o["reference"]], dtype=float), float(o.get("from_time", t[0])))
         units = {k: "1" for k in values}
     elif spec.kind == "step":
-        values = step_response(t, y, result.values[o["reference"]].astype(float), float(o.get("band", 0.02)),
+        values = step_response(t, y, np.asarray(result.values[o["reference"]], dtype=float), float(o.get("band", 0.02)),
                                float(o.get("rise_low", 0.1)), float(o.get("rise_high", 0.9)))
         units = {"overshoot": "1", "rise_time": "s", "settling_time": "s", "step_time": "s", "step_size": unit,
                  "final_error": unit}
