@@ -86,3 +86,19 @@ def test_only_long_runs_fork_a_helper(tmp_path, monkeypatch, threshold, helper):
     drawers = {p.suffix for p in (tmp_path / "r").glob("*.png.*")}
     assert len(drawers) == (2 if helper else 1) and (helper or drawers == {f".{parent}"})
     assert len(list((tmp_path / "r").glob("*.png"))) == 5
+
+
+def test_figures_decimated_while_stepping_equal_those_decimated_after(tmp_path, monkeypatch):
+    """A run long enough to be decimated for its figures (10 001 rows): the envelope found by the loop's
+    watcher thread is used, and the PNGs are those of the decimation after the run, byte for byte."""
+    used = []
+    monkeypatch.setattr("vsj_cosim.master.step_compiled.PROGRESS_INTERVAL", 1e-3)  # fed while this short run steps
+    real = runner.write_run
+    monkeypatch.setattr(runner, "write_run", lambda *a, **k: used.append(k.get("plot_rows")) or real(*a, **k))
+    args = ["run", "paper_sine", "--stop-time", "1.0", "--step", "1e-4", "-q"]
+    assert main([*args, "--out", str(tmp_path / "streamed")]) == 0
+    monkeypatch.setattr(runner, "_envelope", lambda sc: None)
+    assert main([*args, "--out", str(tmp_path / "after")]) == 0
+    assert used[0] is not None and 2 < len(used[0]) < 10_001 and used[1] is None
+    streamed, after = _pngs(tmp_path / "streamed"), _pngs(tmp_path / "after")
+    assert len(streamed) == 5 and streamed == after

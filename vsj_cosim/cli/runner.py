@@ -34,14 +34,15 @@ Place = Callable[[str], Path]
 
 def write_run(place: Place, sc: Scenario, result: Result, make_plots: bool, formats: tuple[str, ...] = ("csv",),
               quiet: bool = True, csv_stream=None, combination: str = "", extra: dict | None = None,
-              parallel_plots: bool = False) -> tuple[list[str], list[MetricResult]]:
+              parallel_plots: bool = False, plot_rows=None) -> tuple[list[str], list[MetricResult]]:
     """All outputs of one run, each at place(name) (a checked path inside the result set); returns the names
     and the metrics. csv_stream: results.csv as written during the run (output.csv_writer.StreamingCsv),
     finished here. parallel_plots: a long run's figures are begun by a forked helper (output.plot_pool)
-    while this process writes the other files."""
+    while this process writes the other files. plot_rows: the rows the figures keep, found while stepping
+    (output.decimate.StreamingEnvelope), if they were."""
     files = [FORMATS[f] for f in formats] + ["metrics.json", "scenario.resolved.toml"]
     plotting = _plot_pool(place, sc, result, files, combination,
-                          parallel_plots and len(result.time) >= PARALLEL_PLOT_ROWS) if make_plots else None
+                          parallel_plots and len(result.time) >= PARALLEL_PLOT_ROWS, plot_rows) if make_plots else None
     try:
         metrics = metrics_of(sc, result, quiet)
         with Progress("writing results", total=len(result.time), unit="row", quiet=quiet) as bar:
@@ -65,7 +66,8 @@ def write_run(place: Place, sc: Scenario, result: Result, make_plots: bool, form
 PARALLEL_PLOT_ROWS = 200_000
 
 
-def _plot_pool(place: Place, sc: Scenario, result: Result, taken: list[str], combination: str, parallel: bool):
+def _plot_pool(place: Place, sc: Scenario, result: Result, taken: list[str], combination: str, parallel: bool,
+               rows=None):
     """The run's figures as a PlotPool (none for a run without rows or plots), the helper forked already."""
     if not len(result.time) or not sc.plots:
         return None
@@ -76,7 +78,7 @@ def _plot_pool(place: Place, sc: Scenario, result: Result, taken: list[str], com
 
     def draw(spec: PlotSpec, path: Path) -> None:
         if not drawn:
-            drawn.append(for_plots(result, [ref for s in sc.plots for ref in s.series]))
+            drawn.append(for_plots(result, _plotted(sc), keep=rows))
         plots.plot_run(spec, drawn[0], sc.name, path, combination)
     return _pool(place, sc.plots, taken, draw, parallel)
 
@@ -206,6 +208,35 @@ def _import_in_background(module: str):
     return thread
 
 
+def _plotted(sc: Scenario) -> list[str]:
+    return [ref for spec in sc.plots for ref in spec.series]
+
+
+def _envelope(sc: Scenario):
+    """The plots' decimation (output.decimate) done while the compiled loop steps; None where the loop's
+    record is not the result row for row (record_interval) or a plotted series is not in it."""
+    from ..master.plan import numeric_record  # noqa: PLC0415
+    from ..output.decimate import StreamingEnvelope  # noqa: PLC0415
+
+    columns = {ref: j for j, ref in enumerate(numeric_record(sc))}
+    refs = [r for r in dict.fromkeys(_plotted(sc)) if r in sc.record]
+    if sc.record_every != 1 or not refs or not all(r in columns for r in refs):
+        return None
+    return StreamingEnvelope([columns[r] for r in refs], sc.n_steps + 1)
+
+
+def _feeds(*consumers):
+    """One stream callback for the compiled loop's watcher thread, feeding every consumer given."""
+    active = [c.feed for c in consumers if c is not None]
+    if not active:
+        return None
+
+    def feed(record, n_complete: int) -> None:
+        for f in active:
+            f(record, n_complete)
+    return feed
+
+
 def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, formats: tuple[str, ...],
             extra: dict | None, quiet: bool) -> int:
     bar = Progress(f"stepping {sc.name}", total=sc.n_steps, unit="step", quiet=quiet)
@@ -213,10 +244,11 @@ def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, formats:
     streamable = "csv" in formats and engine == "c" and not any(
         sc.variables[ref.split(".", 1)[0]][ref.split(".", 1)[1]].type == "String" for ref in sc.record)
     stream = _csv_stream(rs.path("results.csv"), sc) if streamable else None
-    prefetch = _import_in_background("vsj_cosim.output.plots") if make_plots and sc.plots and engine == "c" else None
+    envelope = _envelope(sc) if make_plots and sc.plots and engine == "c" else None
+    prefetch = _import_in_background("vsj_cosim.output.plots") if envelope is not None else None
     interrupted = False
     try:
-        result = run_scenario(sc, progress=bar, engine=engine, stream=stream.feed if stream else None)
+        result = run_scenario(sc, progress=bar, engine=engine, stream=_feeds(stream, envelope))
         error = ""
     except SimulationError as exc:
         result, error = exc.partial, str(exc)
@@ -236,8 +268,9 @@ def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, formats:
         print(f"  nothing was recorded (the failure happened before the first sample); {rs.shown} is unchanged",
               file=sys.stderr)
         return 1
+    keep = envelope.indices(result, _plotted(sc)) if envelope is not None else None
     names, metrics = write_run(placer(rs), sc, result, make_plots, formats, quiet, csv_stream=stream, extra=extra,
-                               parallel_plots=True)
+                               parallel_plots=True, plot_rows=keep)
     rs.commit()
     shown = rs.shown
     say(f"  run: {result.steps} steps in {result.wall_time:.2f} s wall time ({result.engine} loop)"

@@ -31,14 +31,55 @@ def keep_indices(series: list[np.ndarray], n: int, buckets: int = BUCKETS) -> np
     return np.unique(np.concatenate(keep))
 
 
-def for_plots(result: Result, refs: Iterable[str], buckets: int = BUCKETS) -> Result:
-    """The result reduced to the series `refs`, at the samples that keep their envelopes."""
+def for_plots(result: Result, refs: Iterable[str], buckets: int = BUCKETS, keep: np.ndarray | None = None) -> Result:
+    """The result reduced to the series `refs`, at the samples that keep their envelopes (`keep`: those
+    indices as StreamingEnvelope found them while the run stepped)."""
     refs = [r for r in dict.fromkeys(refs) if r in result.values]
     n = len(result.time)
     values = {r: result.values[r] for r in refs}
     units = {r: result.units.get(r, "") for r in refs}
     if n <= 4 * buckets:
         return dataclasses.replace(result, values=values, units=units)
-    idx = keep_indices([values[r] for r in refs], n, buckets)
+    idx = keep if keep is not None else keep_indices([values[r] for r in refs], n, buckets)
     return dataclasses.replace(result, time=result.time[idx], values={r: v[idx] for r, v in values.items()},
                                units=units)
+
+
+class StreamingEnvelope:
+    """keep_indices of a run's plotted series, computed bucket by bucket while the compiled loop steps
+    (feed(record, n) from its watcher thread, on the second core; numpy's argmin releases the GIL), so that
+    the figures can start as soon as the run ends. `columns`: the series' columns in the loop's record;
+    `rows`: the rows of the complete run (n_steps + 1, every row recorded)."""
+
+    def __init__(self, columns: list[int], rows: int, buckets: int = BUCKETS):
+        self.columns, self.rows, self.buckets = columns, rows, buckets
+        self.width = rows // buckets
+        self.done = 0  # buckets reduced so far
+        self.parts: list[np.ndarray] = []
+        self.record: np.ndarray | None = None
+
+    def feed(self, record: np.ndarray, n_complete: int) -> None:
+        if self.rows <= 4 * self.buckets:
+            return
+        self.record = record
+        upto = min(n_complete // self.width, self.buckets)
+        if upto <= self.done:
+            return
+        starts = np.arange(self.done, upto, dtype=np.intp) * self.width
+        for j in self.columns:
+            blocks = record[self.done * self.width:upto * self.width, j].reshape(upto - self.done, self.width)
+            self.parts += [starts + np.argmin(blocks, axis=1), starts + np.argmax(blocks, axis=1)]
+        self.done = upto
+
+    def indices(self, result: Result, refs: Iterable[str]) -> np.ndarray | None:
+        """keep_indices for the finished run, or None where they must be computed from the result: a run
+        cut short or decimated, or series that are not the streamed record's columns."""
+        refs = [r for r in dict.fromkeys(refs) if r in result.values]
+        if (self.record is None or len(result.time) != self.rows or self.rows <= 4 * self.buckets
+                or len(refs) != len(self.columns)
+                or not all(np.may_share_memory(result.values[r], self.record) for r in refs)):
+            return None
+        self.feed(self.record, self.rows)  # the buckets completed after the watcher's last call
+        whole = self.width * self.buckets
+        fixed = [np.array([0, self.rows - 1], dtype=np.intp), np.arange(whole, self.rows, dtype=np.intp)]
+        return np.unique(np.concatenate(fixed + self.parts))
