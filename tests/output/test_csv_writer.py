@@ -109,15 +109,21 @@ def test_a_run_reads_back_as_recorded(tmp_path):
 
 
 def test_streamed_while_stepping_equals_written_after(tmp_path, monkeypatch):
+    import os
+
     from vsj_cosim.master import step_compiled
+    from vsj_cosim.output import csv_writer
     from vsj_cosim.output.csv_writer import StreamingCsv
 
     monkeypatch.setattr(step_compiled, "PROGRESS_INTERVAL", 0.002)
+    synced = []
+    monkeypatch.setattr(csv_writer, "SYNC_BYTES", 1)  # the part written so far synced at every call
+    monkeypatch.setattr(csv_writer.os, "fdatasync", lambda fd: synced.append(fd) or os.fsync(fd))
     sc = load_scenario(ROOT / "scenarios" / "paper_sine.toml", ["experiment.step=1e-4"])
     stream = StreamingCsv(tmp_path / "streamed.csv", list(sc.record), {r: sc.unit(r) for r in sc.record},
                           sc.start_time, sc.step)
     result = run_scenario(sc, log=lambda _m: None, stream=stream.feed)
-    assert stream.rows > 0  # some rows were written while stepping
+    assert stream.rows > 0 and synced  # some rows were written and synced while stepping
     assert any(v.dtype == bool for v in result.values.values())  # Boolean columns: same digits as doubles
     stream.finish(result)
     write_csv(tmp_path / "after.csv", result)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import ctypes
 import io
+import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable
 
@@ -78,6 +79,11 @@ def _write_compiled(fh, lib, cols: list[np.ndarray], progress) -> None:
             progress(row1 / n)
 
 
+# While streaming, the written part is synced to disk every this many bytes: the atomic rename at the end
+# must wait for the whole file to be on disk, and 40 MB of dirty pages made that wait 0.05-0.1 s.
+SYNC_BYTES = 8 << 20
+
+
 class StreamingCsv:
     """results.csv written while the compiled loop steps: feed(record, n) (the loop's watcher thread
     calls it, vsj_cosim.master.run.run_scenario's `stream`) formats the rows not yet written of the
@@ -90,6 +96,7 @@ class StreamingCsv:
         self.path, self.names, self.start_time, self.step = Path(path), names, start_time, step
         self.lib = csvfmt.load()
         self.rows = 0
+        self.unsynced = 0  # bytes written since the last fdatasync
         self.record: np.ndarray | None = None
         self._ctx = atomic_open(self.path, "wb")
         self.fh = self._ctx.__enter__()
@@ -103,8 +110,14 @@ class StreamingCsv:
             row1 = min(row0 + CHUNK_ROWS, n_complete)
             time = self.start_time + np.arange(row0, row1, dtype=np.float64) * self.step  # as Result.time
             block = np.ascontiguousarray(record[row0:row1].T)
+            before = self.fh.tell()
             _write_compiled(self.fh, self.lib, [time, *block], None)
+            self.unsynced += self.fh.tell() - before
             self.rows = row1
+        if self.unsynced >= SYNC_BYTES:  # on this (the watcher's) thread, so that the fsync at the end is short
+            self.fh.flush()
+            os.fdatasync(self.fh.fileno())
+            self.unsynced = 0
 
     def finish(self, result: Result, progress: Callable[[float], None] | None = None) -> None:
         """The remaining rows from the result (all of them if the streamed ones do not match it)."""
