@@ -173,7 +173,8 @@ BEST_COMMAND = [
     "--vary", "controller.corr.k=0.5:200:log", "--objective", "tracking.mean", "--method", "global", "--seed", "1",
     "--max-evals", "2000", "--suffix", "_best"]
 STALE_NOTE = ('"Gains: the `rated` set of gain_sets.toml, tuned for this drive, sensors and delay (docs/controller.md '
-              'section 5.3), not the ideal-fast defaults."')
+              'section 5.3). Drive, sensors, delay, slew limit and gains are the FMUs\' defaults, stated here; the '
+              'paper\'s idealised joint is set explicitly by the paper_* files."')
 
 
 def regenerate(folder: Path) -> None:

@@ -8,7 +8,9 @@ Coupling, at every communication point t (step h = 1 ms = Ts):
      executes the sample instant t and returns tau_R_k, which holds over [t, t + Ts) (docs/controller.md);
   3. set the plant inputs tau_R = tau_R_k and tau_R_dist = R_e(t), doStep the plant; doStep the signals.
 The controller is thus stepped before the plant (Gauss-Seidel on that link), which is what a digital
-controller with negligible computation time does; everything else is Jacobi."""
+controller with negligible computation time does; everything else is Jacobi. The joint is the paper's
+idealised one, as in the paper_*.toml files: the ideal adjustment drive (LOAD) and the idealised controller
+(IDEAL_CONTROLLER: ideal-fast gains, ideal sensors, no delay), set explicitly over the FMUs' defaults."""
 from __future__ import annotations
 
 import math
@@ -18,11 +20,15 @@ import numpy as np
 import pytest
 
 import plant_oracle as o
+from controller_config import ideal_controller, on_top
 from fmu_helpers import Slave
 
 TS = 1e-3
 DEG = math.pi / 180.0
 LOAD = {"tau_M": 0.64, "tau_L": 2.0, "adjMotor.drive": 1}  # the paper's ideal adjustment drive, as paper_*.toml
+# the paper's idealised controller, as paper_sine.toml: ideal-fast gains, ideal sensors, no delay, no slew limit
+# (the FMU's defaults are the joint as built)
+IDEAL_CONTROLLER = ideal_controller("ideal-fast")
 R_E = dict(mode=4, mean=0.0, variance=0.005 ** 2, bandwidth=10.0, seed=7)  # docs/signal.md
 SINE_K = dict(mode=3, offset=2000.0, amplitude=1000.0, frequency=1.0)
 RANDOM_K = dict(mode=4, mean=2000.0, variance=1e4, bandwidth=2.0, seed=1)
@@ -50,7 +56,7 @@ def closed_loop(fmus: dict[str, str], t_end: float, h: float = TS, kref: dict | 
                 dist: dict | None = None, ctrl: dict | None = None, plant: dict | None = None) -> Trace:
     stop = t_end + 1.0
     P = open_slave(fmus["VSJPlant"], "plant", 0.0, stop, {**LOAD, **(plant or {})})
-    C = open_slave(fmus["VSJStiffnessController"], "controller", 0.0, stop, ctrl or {})
+    C = open_slave(fmus["VSJStiffnessController"], "controller", 0.0, stop, on_top(IDEAL_CONTROLLER, ctrl or {}))
     sources = {k: open_slave(fmus["VSJSignal"], k, 0.0, stop, p)
                for k, p in (("kref", kref), ("cmd", cmd), ("dist", dist)) if p is not None}
     units = [P, C, *sources.values()]

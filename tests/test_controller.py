@@ -1,6 +1,7 @@
 """VSJStiffnessController in open loop: packaging, the feed-forward inversions against an independent
 implementation of Eqs. 22 and 27, range limiting, the sample-instant convention, the PID difference
-equations, saturation with anti-windup, and the linear stability margins of the default gains."""
+equations, saturation with anti-windup, the linear stability margins of the gain sets, and the FMU's defaults
+being the joint as built (the `rated` configuration of scenarios/rated_sine.toml)."""
 from __future__ import annotations
 
 import math
@@ -12,6 +13,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 import plant_oracle as o
+from controller_config import gain_set, ideal_controller, on_top
 from fmu_helpers import Slave, fmpy_compiled_copy, unzip
 
 TS = 1e-3
@@ -23,10 +25,12 @@ TH_MIN, TH_MAX = o.P.theta_min, o.P.theta_max
 
 def open_controller(controller_dir: str, start: float = 0.0, **params: float | int) -> Slave:
     """One initialized controller instance logging its warnings; inputs are set by name and held until
-    changed, as a master does."""
+    changed, as a master does. The equations are checked on exact inputs: the paper's idealised controller
+    (ideal-fast gains, ideal sensors, no delay, no slew limit; the FMU's defaults are the rated joint's), with
+    `params` on top."""
     ctl = Slave(controller_dir, "controller")
     ctl.fmu.setDebugLogging(True, ["logStatusWarning"])
-    ctl.initialize(start, **params)
+    ctl.initialize(start, **on_top(ideal_controller(), params))
     return ctl
 
 
@@ -233,11 +237,13 @@ def test_saturation_and_anti_windup(controller_dir: str) -> None:
     ctl.close()
 
 
-# ---------------------------------------------------------------- linear design check of the default gains
+# ---------------------------------------------------------------- linear design check of the gain sets
 
 def default_gains(controller_dir: str) -> dict[str, float]:
+    """The built FMU's start values of the PID gains, Ts and delaySamples."""
     md = read_model_description(controller_dir)
-    return {v.name: float(v.start) for v in md.modelVariables if v.name.startswith("pid.") or v.name == "Ts"}
+    return {v.name: float(v.start) for v in md.modelVariables
+            if v.name.startswith("pid.") or v.name in ("Ts", "delaySamples")}
 
 
 def loop_gain(w: np.ndarray, g: dict[str, float], extra_delay: int = 0) -> np.ndarray:
@@ -252,18 +258,33 @@ def loop_gain(w: np.ndarray, g: dict[str, float], extra_delay: int = 0) -> np.nd
     return pid * plant * zi ** extra_delay
 
 
-def test_default_gains_have_robust_margins(controller_dir: str) -> None:
-    """Phase margin >= 45 deg and peak sensitivity <= 1.6 with the Gauss-Seidel coupling the gains were
-    tuned for; still stable (Ms <= 2.5) with one extra step of delay (a Jacobi master)."""
-    g = default_gains(controller_dir)
+def peak_sensitivity_and_phase_margin(g: dict[str, float], delay: int) -> tuple[float, float]:
     w = np.logspace(0, math.log10(math.pi / g["Ts"]) - 1e-9, 40000)
-    for delay, ms_max in ((0, 1.6), (1, 2.5)):
-        L_ = loop_gain(w, g, delay)
-        assert np.max(1 / np.abs(1 + L_)) <= ms_max
-    L_ = loop_gain(w, g)
+    L_ = loop_gain(w, g, delay)
     i = np.nonzero(np.diff(np.sign(np.abs(L_) - 1.0)))[0][0]
-    phase_margin = 180.0 + math.degrees(np.angle(L_[i]))
-    assert phase_margin >= 45.0
+    return float(np.max(1 / np.abs(1 + L_))), 180.0 + math.degrees(np.angle(L_[i]))
+
+
+def test_ideal_fast_gains_have_robust_margins(controller_dir: str) -> None:
+    """The `ideal-fast` set without delay (the paper's idealised controller): phase margin >= 45 deg and peak
+    sensitivity <= 1.6 with the Gauss-Seidel coupling the gains were tuned for; still stable (Ms <= 2.5)
+    with one extra step of delay (a Jacobi master)."""
+    g = {"Ts": default_gains(controller_dir)["Ts"], **gain_set("ideal-fast")}
+    for delay, ms_max in ((0, 1.6), (1, 2.5)):
+        assert peak_sensitivity_and_phase_margin(g, delay)[0] <= ms_max
+    assert peak_sensitivity_and_phase_margin(g, 0)[1] >= 45.0
+
+
+def test_default_gains_have_the_margins_of_their_tuning(controller_dir: str) -> None:
+    """The defaults (the `rated` set) with the default computation delay of one sample: phase margin >= 35 deg
+    and Ms <= 2.5, and Ms <= 4 with one sample more (a Jacobi master): the constraints they were tuned
+    under (docs/controller.md 5.3: 36.9 deg, Ms 2.06; 3.99)."""
+    g = default_gains(controller_dir)
+    delay = int(g["delaySamples"])
+    assert delay == 1
+    ms, pm = peak_sensitivity_and_phase_margin(g, delay)
+    assert ms <= 2.5 and pm >= 35.0, (ms, pm)
+    assert peak_sensitivity_and_phase_margin(g, delay + 1)[0] <= 4.0
 
 
 # ---------------------------------------------------------------- sensors and timing
@@ -344,35 +365,3 @@ def test_slew_rate_limits_the_set_point_and_nothing_else(controller_dir: str) ->
             n_ramp = int(math.ceil((cmd - th0) / (rate * TS)))  # 88 samples
             np.testing.assert_allclose(np.diff(sets[9:10 + n_ramp - 1]), rate * TS, rtol=1e-9)
             assert np.all(sets[10 + n_ramp:] == cmd) and sets[10 + n_ramp - 2] < cmd
-
-
-# ---------------------------------------------------------------- shipped gain sets
-
-GAIN_SETS = Path(__file__).resolve().parents[1] / "fmu_src" / "VSJStiffnessController" / "gain_sets.toml"
-SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
-# scenario file -> the gain set its controller must use exactly (None: the FMU's defaults, ideal-fast)
-SCENARIO_GAINS = {"paper_sine": None, "paper_random": None, "paper_step": "paper", "rated_sine": "rated",
-                  "rated_random": "rated", "rated_step": "rated"}
-
-
-def test_model_defaults_are_the_ideal_fast_set(controller_dir: str) -> None:
-    import tomllib
-    sets = tomllib.loads(GAIN_SETS.read_text())
-    assert set(sets) == {"ideal-fast", "paper", "rated"}
-    g = default_gains(controller_dir)
-    assert {k: v for k, v in sets["ideal-fast"].items() if k.startswith("pid.")} == {
-        k: g[k] for k in ("pid.Kp", "pid.Ki", "pid.Kd", "pid.Tf")}
-    assert {s["drive"] for s in sets.values()} == {"ideal", "rated"}
-
-
-@pytest.mark.parametrize("scenario", sorted(SCENARIO_GAINS))
-def test_scenarios_use_a_shipped_gain_set_exactly(scenario: str) -> None:
-    import tomllib
-    sets = tomllib.loads(GAIN_SETS.read_text())
-    params = tomllib.loads((SCENARIOS / f"{scenario}.toml").read_text())["instances"]["controller"]["parameters"]
-    name = SCENARIO_GAINS[scenario]
-    if name is None:
-        assert not any(k.startswith("pid.") for k in params), params
-    else:
-        keys = ("pid.Kp", "pid.Ki", "pid.Kd", "pid.Tf", "slewRate")
-        assert {k: params.get(k, 0.0) for k in keys} == {k: sets[name].get(k, 0.0) for k in keys}

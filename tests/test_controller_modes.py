@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import plant_oracle as o
+from controller_config import ideal_controller, on_top
 from fmu_helpers import Slave
 
 TS = 1e-3
@@ -19,9 +20,11 @@ OUT = ["tau_R", "theta_R_ref", "theta_R_set", "w_ref", "tau_ff", "K_scale", "K_e
 
 
 def drive(controller_dir: str, inputs, n: int, **params) -> dict[str, np.ndarray]:
-    """Open loop, h = Ts: inputs(k) -> dict of input values held over [t_k, t_k+1); outputs after each step."""
+    """Open loop, h = Ts: inputs(k) -> dict of input values held over [t_k, t_k+1); outputs after each step.
+    The equations are checked on exact inputs: the paper's idealised controller (ideal-fast gains, ideal
+    sensors, no delay; the FMU's defaults are the rated joint's), with `params` on top."""
     ctl = Slave(controller_dir, "controller")
-    ctl.initialize(0.0, **params)
+    ctl.initialize(0.0, **on_top(ideal_controller(), params))
     rec: dict[str, list] = {name: [] for name in OUT + ["est_events"]}
     for k in range(n):
         ctl.set(**inputs(k))
@@ -177,7 +180,8 @@ def test_an_unconnected_torque_input_is_reported_and_ignored(controller_dir: str
     """tau_J left at its start value 0 while psi sweeps counts: one warning, no event, the model's scale kept."""
     ctl = Slave(controller_dir, "controller")
     ctl.fmu.setDebugLogging(True, ["logStatusWarning"])
-    ctl.initialize(0.0, mode=MODES["stiffnessEst"], psiSensor__counts=16384, K_ref=1500.0)
+    ctl.initialize(0.0, **on_top(ideal_controller(), dict(mode=MODES["stiffnessEst"], psiSensor__counts=16384,
+                                                          K_ref=1500.0)))
     for k in range(600):
         ctl.set(psi=1e-3 + 1.5e-3 * k / 600, theta_R=135 * DEG)
         ctl.fmu.doStep(k * TS, TS)

@@ -170,10 +170,11 @@ def crossing(t: np.ndarray, x: np.ndarray, level: float) -> float:
 @pytest.mark.parametrize("height_deg", [10.0, -10.0])
 def test_crank_step_rise_time_respects_the_speed_limit(plant_dir, controller_dir, signal_dir, height_deg):
     """The crank cannot turn faster than w_noLoad / N_R, so a step of height h needs at least
-    0.8 |h| N_R / w_noLoad = 54.5 ms from 10 % to 90 % (closed form). The controller's fast gains
-    (tuned on the ideal drive) on the rated drive: the rise time respects the bound and is within 30 %
-    of it (the loop runs at the speed limit); on the ideal drive the same loop beats the bound, so the
-    bound is a property of the drive."""
+    0.8 |h| N_R / w_noLoad = 54.5 ms from 10 % to 90 % (closed form). The paper's idealised controller
+    (ideal-fast gains, tuned on the ideal drive; no slew limit, ideal sensors, no delay) on the rated drive:
+    the rise time respects the bound and is within 30 % of it (the loop runs at the speed limit); on the
+    ideal drive the same loop beats the bound, so the bound is a property of the drive."""
+    from controller_config import ideal_controller
     from test_closed_loop import closed_loop
 
     fmus = {"VSJPlant": plant_dir, "VSJStiffnessController": controller_dir, "VSJSignal": signal_dir}
@@ -182,7 +183,7 @@ def test_crank_step_rise_time_respects_the_speed_limit(plant_dir, controller_dir
     rise = {}
     for drive in (1, 2):
         tr = closed_loop(fmus, 1.0, cmd=dict(mode=2, offset=theta0, stepHeight=height, stepTime=t_step),
-                         ctrl=dict(mode=2, theta_R=theta0, theta_R_cmd=theta0),
+                         ctrl={**ideal_controller("ideal-fast"), "mode": 2, "theta_R": theta0, "theta_R_cmd": theta0},
                          plant={"theta_R_start": theta0, "adjMotor.drive": drive})
         after = tr.t >= t_step
         x = (tr.theta_R[after] - theta0) / height

@@ -81,8 +81,9 @@ def test_random_meets_the_tracking_bound(tmp_path):
 
 @pytest.mark.parametrize("height", [None, "-0.17453292519943295"], ids=["shipped +10 deg", "-10 deg"])
 def test_step_meets_the_papers_tuned_response(tmp_path, capsys, height):
-    # the ideal-fast gains (the FMU's defaults; paper_step.toml itself runs the `paper` set, which reproduces
-    # Fig. 18 instead of beating it: tests/test_closed_loop.py::test_paper_step_reproduces_fig_18)
+    # the ideal-fast gains on paper_step.toml's idealised joint (ideal drive and sensors, no delay, no slew limit,
+    # all set by the file); the file itself runs the `paper` set, which reproduces Fig. 18 instead of beating
+    # it: tests/test_closed_loop.py::test_paper_step_reproduces_fig_18
     extra = ["--set", "controller.pid.Kp=1.9", "--set", "controller.pid.Ki=36.0", "--set", "controller.pid.Kd=0.018",
              "--set", "controller.pid.Tf=3.5e-4"]
     extra += ["--set", f"cmd.stepHeight={height}"] if height else []

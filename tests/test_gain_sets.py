@@ -1,0 +1,150 @@
+"""The controller's configurations. The shipped gain sets (gain_sets.toml); the FMUs' defaults are the joint as
+built, i.e. what scenarios/rated_sine.toml sets (checked on model.toml, and by running the FMUs with nothing but
+the operating point set against the rated_* scenarios, bit for bit); every shipped scenario uses one gain set
+exactly, with the drive, sensors and delay the set was tuned for."""
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from controller_config import GAIN_KEYS, IDEAL_SENSORS, gain_set, gain_sets
+from scenario_files import write_scenario
+from vsj_cosim.master.run import run_scenario
+from vsj_cosim.result import RunResult
+from vsj_cosim.system.scenario import load_scenario
+
+SCEN = ROOT / "scenarios"
+FMU_OF = {"controller": "VSJStiffnessController", "plant": "VSJPlant"}
+# shipped scenario (path under scenarios/, no suffix) -> the gain set its controller uses exactly
+SCENARIO_GAINS = {"paper_sine": "ideal-fast", "paper_random": "ideal-fast", "paper_step": "paper",
+                  "rated_sine": "rated", "rated_random": "rated", "rated_step": "rated",
+                  "robustness/mismatch_sine": "ideal-fast", "robustness/moving_sine": "rated"}
+# written by vsj-cosim tune (docs/controller.md 7.5): gains of their own, not a shipped set
+TUNED = {"rated_sine_best", "rated_random_best"}
+NO_CONTROLLER = {"paper_open_loop"}
+# What a scenario sets beyond the joint: its operating point -- the load case (the inputs tau_M, tau_L), where
+# the crank starts, and what the controller follows (rated_step: a crank angle command). These stay at the
+# FMUs' neutral defaults (an unloaded joint at rest at 135 deg, stiffness control).
+OPERATING_POINT = {"plant": ("tau_M", "tau_L", "theta_R_start"), "controller": ("mode",)}
+
+
+def variables(fmu: str) -> dict[str, dict]:
+    data = tomllib.loads((ROOT / "fmu_src" / fmu / "model.toml").read_text(encoding="utf-8"))
+    return {v["name"]: v for v in data["variable"]}
+
+
+def scenario(name: str) -> dict:
+    return tomllib.loads((SCEN / f"{name}.toml").read_text(encoding="utf-8"))
+
+
+def effective(name: str, inst: str) -> dict:
+    """The start values an instance of a shipped scenario runs with: its FMU's defaults, then the file's."""
+    starts = {k: v["start"] for k, v in variables(FMU_OF[inst]).items() if "start" in v}
+    return {**starts, **scenario(name)["instances"][inst].get("parameters", {})}
+
+
+def test_every_shipped_scenario_is_classified() -> None:
+    shipped = {str(p.relative_to(SCEN).with_suffix("")) for p in SCEN.rglob("*.toml")}
+    assert shipped == set(SCENARIO_GAINS) | TUNED | NO_CONTROLLER
+    assert all(FMU_OF["controller"] not in (SCEN / f"{n}.toml").read_text() for n in NO_CONTROLLER)
+
+
+def test_the_three_gain_sets_and_their_drives() -> None:
+    sets = gain_sets()
+    assert set(sets) == {"ideal-fast", "paper", "rated"}
+    assert {k: s["drive"] for k, s in sets.items()} == {"ideal-fast": "ideal", "paper": "ideal", "rated": "rated"}
+
+
+def test_model_defaults_are_the_rated_joint_of_rated_sine() -> None:
+    """model.toml's start values are what rated_sine.toml sets on the controller and the plant: the `rated`
+    gain set with its slew limit, the encoders and their mounting, the one sample of delay, the rated drive and
+    the crank angle measured at the motor. Not compared: the operating point and the input start values (the
+    connections overwrite these before the first sample)."""
+    controller = variables("VSJStiffnessController")
+    assert {k: float(controller[k]["start"]) for k in GAIN_KEYS} == gain_set("rated")
+    for inst, fmu in FMU_OF.items():
+        var = variables(fmu)
+        params = scenario("rated_sine")["instances"][inst]["parameters"]
+        joint = {k: v for k, v in params.items()
+                 if var[k]["causality"] == "parameter" and k not in OPERATING_POINT[inst]}
+        assert joint == {k: var[k]["start"] for k in joint}, inst
+    ctl = scenario("rated_sine")["instances"]["controller"]["parameters"]
+    assert {*GAIN_KEYS, *IDEAL_SENSORS, "thetaSensor.mount"} <= ctl.keys()  # all of it was compared
+
+
+@pytest.mark.parametrize("name", sorted(SCENARIO_GAINS))
+def test_scenarios_use_a_shipped_gain_set_exactly(name: str) -> None:
+    """With the drive and sensors the set was tuned for: an `ideal` set with the ideal drive, ideal sensors
+    and no delay (which the file must set, the defaults being the rated joint's), the `rated` set with the
+    rated drive and rated_sine's encoders and delay."""
+    ctl, plant = effective(name, "controller"), effective(name, "plant")
+    set_name = SCENARIO_GAINS[name]
+    assert {k: ctl[k] for k in GAIN_KEYS} == gain_set(set_name)
+    drive = gain_sets()[set_name]["drive"]
+    assert plant["adjMotor.drive"] == drive
+    rated = effective("rated_sine", "controller")
+    sensors = IDEAL_SENSORS if drive == "ideal" else {k: rated[k] for k in IDEAL_SENSORS}
+    assert {k: ctl[k] for k in IDEAL_SENSORS} == sensors
+    assert drive == "ideal" or (min(sensors.values()) > 0 and ctl["thetaSensor.mount"] == rated["thetaSensor.mount"])
+
+
+@pytest.mark.parametrize("name", sorted(TUNED))
+def test_tuned_scenarios_state_their_whole_controller(name: str) -> None:
+    """Their gains are the tuner's and their joint the rated one, each stated in the file (no default taken)."""
+    ctl = scenario(name)["instances"]["controller"]["parameters"]
+    assert {*GAIN_KEYS, *IDEAL_SENSORS, "thetaSensor.mount"} <= ctl.keys()
+    assert scenario(name)["instances"]["plant"]["parameters"]["adjMotor.drive"] == "rated"
+
+
+# ---------------------------------------------------------------- the FMUs with their defaults, run
+
+def run(path: Path, overrides: tuple[str, ...] = ()) -> RunResult:
+    result = run_scenario(load_scenario(path, list(overrides)), log=lambda _m: None)
+    assert result.complete
+    return result
+
+
+def assert_same_record(a: RunResult, b: RunResult) -> None:
+    assert a.time.tobytes() == b.time.tobytes()
+    assert a.values.keys() == b.values.keys()
+    for key in a.values:
+        assert a.values[key].dtype == b.values[key].dtype, key
+        assert a.values[key].tobytes() == b.values[key].tobytes(), key
+
+
+def with_defaults(name: str, path: Path, keep: dict[str, tuple[str, ...]]) -> Path:
+    """The scenario `name` with its signals, wiring and record, but on the plant and the controller only the
+    parameters in `keep` (the rest left at the FMUs' defaults)."""
+    sc = scenario(name)
+    instances = {}
+    for inst, spec in sc["instances"].items():
+        params = spec.get("parameters", {})
+        if inst in FMU_OF:
+            params = {k: v for k, v in params.items() if k in keep.get(inst, ())}
+        instances[inst] = (spec["fmu"], params)
+    return write_scenario(path, experiment=sc["experiment"], instances=instances, record=sc["record"],
+                          connections=[(c["from"], c["to"]) for c in sc["connections"]], name=f"{name}_defaults")
+
+
+@pytest.mark.parametrize("name", ["rated_sine", "rated_random", "rated_step"])
+def test_the_defaults_at_the_operating_point_are_the_rated_scenario(name: str, tmp_path: Path) -> None:
+    """Plant and controller with nothing set but the operating point record what the rated_* file records,
+    bit for bit: everything else the file sets on them is the FMUs' default."""
+    defaults = run(with_defaults(name, tmp_path / "defaults.toml", dict(OPERATING_POINT)))
+    assert_same_record(defaults, run(SCEN / f"{name}.toml"))
+    assert np.ptp(defaults.values["plant.theta_R"]) > 0.05  # the crank moved: not a comparison of idle runs
+
+
+def test_no_parameter_at_all_is_rated_sine_at_the_fmus_operating_point(tmp_path: Path) -> None:
+    """No parameter on the plant or the controller: rated_sine with its operating point moved to the FMUs'
+    defaults (no joint motor torque, no load, the crank starting at 135 deg), bit for bit. The controller's
+    input start value theta_R (rated_sine: 132.7 deg) is not moved: the connection overwrites it."""
+    plant = variables("VSJPlant")
+    bare = run(with_defaults("rated_sine", tmp_path / "bare.toml", {}))
+    moved = run(SCEN / "rated_sine.toml", tuple(f"plant.{k}={plant[k]['start']!r}" for k in OPERATING_POINT["plant"]))
+    assert_same_record(bare, moved)
+    assert np.ptp(bare.values["plant.K"]) > 1000.0  # the stiffness followed the sine
