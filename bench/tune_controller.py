@@ -1,16 +1,19 @@
-"""Reproduce the tuning of the stiffness controller's default PID gains (docs/controller.md, section 5).
+"""Reproduce the tuning of the stiffness controller's PID gain sets `ideal-fast` and `rated` (docs/controller.md,
+section 5).
 
-    python bench/tune_controller.py [--evaluate]            # the shipped defaults: metrics, paper bounds, margins
+    python bench/tune_controller.py [--evaluate]            # the FMU's defaults (the `rated` set) on their drive
+    python bench/tune_controller.py --gain-set ideal-fast   # a set of gain_sets.toml, on its drive
     python bench/tune_controller.py --optimize [--start Kp,Ki,Kd,Tf] [--max-evaluations 250] [--drive rated]
-    python bench/tune_controller.py --gain-set rated        # a set of gain_sets.toml, on its drive
 
---drive rated tunes the `rated` set on scenarios/rated_step.toml and rated_sine.toml (rated drive, encoders,
-one sample of delay, set point slew-limited; see Drive below for its limits); the `paper` set has its own
-script, bench/pid_tuner.py.
+--optimize tunes `ideal-fast` on scenarios/paper_step.toml and paper_sine.toml (the paper's idealised joint:
+ideal drive and sensors, no delay); with --drive rated the `rated` set on scenarios/rated_step.toml and
+rated_sine.toml (rated drive, encoders, one sample of delay, set point slew-limited; see Drive below for its
+limits). The `paper` set has its own script, bench/pid_tuner.py. An evaluation prints the step metrics next to
+the paper's bounds, the sine tracking errors and the linear margins.
 
-Both modes build the FMUs (fmubuild.build_all) and run the closed loop with the project's master on
-scenarios/paper_step.toml (+-10 deg crank steps, controller mode 2) and scenarios/paper_sine.toml
-(stiffness tracking with R_e, mode 1), the gains passed as `--set`-style overrides. The coupling is the
+Both modes build the FMUs (fmubuild.build_all) and run the closed loop with the project's master on the drive's
+step file (+-10 deg crank steps, controller mode 2) and sine file (stiffness tracking with R_e, mode 1), the
+gains passed as `--set`-style overrides (the files set the rest of the controller: sensors, delay, slew limit). The coupling is the
 one the gains were tuned with (tests/test_closed_loop.py): controller, then plant, then the signals, so
 the controller and the plant see the signal values of the current communication point;
 `--scenario-order` uses the scenario files' own order instead (signals first: one step of look-ahead).
@@ -119,6 +122,15 @@ class Gains:
     def shipped(cls) -> "Gains":
         s = toml_starts(CONTROLLER_TOML)
         return cls(*(float(s[name]) for name in TUNED))
+
+    @classmethod
+    def shipped_set(cls) -> str:
+        """The gain set model.toml's start values are (docs/controller.md 5: `rated`)."""
+        names = [n for n in gain_sets() if cls.from_set(n) == cls.shipped()]
+        if not names:
+            raise SystemExit(f"the PID start values of {CONTROLLER_TOML.relative_to(ROOT)} are none of the sets "
+                             f"of {GAIN_SETS.relative_to(ROOT)}")
+        return names[0]
 
     @classmethod
     def from_set(cls, name: str) -> "Gains":
@@ -340,7 +352,7 @@ def rounded(g: Gains, digits: int = 4) -> Gains:
 
 
 def model_toml_lines(g: Gains) -> str:
-    """The [[variable]] start values for fmu_src/VSJStiffnessController/model.toml."""
+    """The gains as gain_sets.toml's keys (and, for the `rated` set, model.toml's start values)."""
     return "\n".join(f'name = "{name}"  ->  start = {value!r}' for name, value in zip(TUNED, g.values()))
 
 
@@ -360,7 +372,8 @@ def parse_start(text: str) -> Gains:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     action = parser.add_mutually_exclusive_group()
-    action.add_argument("--evaluate", action="store_true", help="evaluate the gains in model.toml (default)")
+    action.add_argument("--evaluate", action="store_true",
+                        help="evaluate the gains in model.toml, the FMU's defaults (default), on their set's drive")
     action.add_argument("--gain-set", choices=sorted(gain_sets()), help="evaluate a set of gain_sets.toml on its drive")
     action.add_argument("--optimize", action="store_true", help="Nelder-Mead from --start, then evaluate the best")
     parser.add_argument("--start", type=parse_start, help="Kp,Ki,Kd,Tf to start from (default: pole placement "
@@ -368,12 +381,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-evaluations", type=int, default=250, help="bound on cost evaluations (default 250)")
     parser.add_argument("--scenario-order", action="store_true",
                         help="couple in the scenario files' own order (signals stepped first) instead of the tuning's")
-    parser.add_argument("--drive", choices=sorted(DRIVES), default="ideal",
-                        help="what --optimize tunes for: ideal (paper_step/paper_sine, the ideal-fast set) or rated "
-                        "(rated_step/rated_sine: rated drive, encoders, 1 sample delay)")
+    parser.add_argument("--drive", choices=sorted(DRIVES),
+                        help="what --optimize tunes for: ideal (the default; paper_step/paper_sine, the ideal-fast set) "
+                        "or rated (rated_step/rated_sine: rated drive, encoders, 1 sample delay); what --evaluate "
+                        "runs on (default: the drive of the set the gains are)")
     args = parser.parse_args(argv)
     if args.gain_set:
         args.drive = gain_sets()[args.gain_set]["drive"]
+    elif args.drive is None:
+        args.drive = "ideal" if args.optimize else gain_sets()[Gains.shipped_set()]["drive"]
     drive = DRIVES[args.drive]
     started = time.perf_counter()
     fmubuild.build_all(FMUS, log=lambda msg: print(msg, file=sys.stderr))
@@ -384,7 +400,9 @@ def main(argv: list[str] | None = None) -> int:
                         args.max_evaluations)
         ship = rounded(best)
         print(f"cost of the best gains rounded to 4 digits: {Objective(runner, crank).cost(ship):.4f}")
-        print(f"\nbest gains for {CONTROLLER_TOML.relative_to(ROOT)} (4 digits):\n{model_toml_lines(ship)}\n")
+        target = ("gain_sets.toml [ideal-fast]" if drive is IDEAL
+                  else "gain_sets.toml [rated] and the start values of model.toml (the FMU's defaults)")
+        print(f"\nbest gains (4 digits) for {target}:\n{model_toml_lines(ship)}\n")
         report(ship, runner, crank)
     else:
         report(Gains.from_set(args.gain_set) if args.gain_set else Gains.shipped(), runner, crank)
