@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from controller_config import GAIN_KEYS, IDEAL_SENSORS, gain_set, gain_sets
+from controller_config import GAIN_KEYS, IDEAL_SENSORS, gain_set, gain_sets, ideal_controller
 from scenario_files import write_scenario
 from vsj_cosim.master.run import run_scenario
 from vsj_cosim.result import RunResult
@@ -148,3 +148,16 @@ def test_no_parameter_at_all_is_rated_sine_at_the_fmus_operating_point(tmp_path:
     moved = run(SCEN / "rated_sine.toml", tuple(f"plant.{k}={plant[k]['start']!r}" for k in OPERATING_POINT["plant"]))
     assert_same_record(bare, moved)
     assert np.ptp(bare.values["plant.K"]) > 1000.0  # the stiffness followed the sine
+
+
+def test_the_idealised_controller_turns_rated_sine_into_paper_sine() -> None:
+    """docs/controller.md 5.0: the ideal drive and ideal_controller() (ideal-fast, ideal sensors, no delay, no
+    slew limit) as --set overrides make rated_sine paper_sine, bit for bit on every signal both record (the
+    files differ otherwise only in the wiring plant.theta_R_meas / plant.theta_R, equal without backlash)."""
+    overrides = ("plant.adjMotor.drive=ideal", *(f"controller.{k}={v!r}" for k, v in ideal_controller().items()))
+    ideal, paper = run(SCEN / "rated_sine.toml", overrides), run(SCEN / "paper_sine.toml")
+    shared = ideal.values.keys() & paper.values.keys()
+    assert {"plant.K", "controller.tau_R", "plant.theta_R"} <= shared
+    assert ideal.time.tobytes() == paper.time.tobytes()
+    for key in shared:
+        assert ideal.values[key].tobytes() == paper.values[key].tobytes(), key
