@@ -142,7 +142,8 @@ def test_the_defaults_at_the_operating_point_are_the_rated_scenario(name: str, t
 def test_no_parameter_at_all_is_rated_sine_at_the_fmus_operating_point(tmp_path: Path) -> None:
     """No parameter on the plant or the controller: rated_sine with its operating point moved to the FMUs'
     defaults (no joint motor torque, no load, the crank starting at 135 deg), bit for bit. The controller's
-    input start value theta_R (rated_sine: 132.7 deg) is not moved: the connection overwrites it."""
+    input start value theta_R (rated_sine: 132.7 deg) is not moved: the master passes the connected outputs
+    to the inputs during initialization (a tool that does not, fmpy.ssp, starts from the start value)."""
     plant = variables("VSJPlant")
     bare = run(with_defaults("rated_sine", tmp_path / "bare.toml", {}))
     moved = run(SCEN / "rated_sine.toml", tuple(f"plant.{k}={plant[k]['start']!r}" for k in OPERATING_POINT["plant"]))

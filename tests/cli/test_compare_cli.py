@@ -21,9 +21,8 @@ def test_compare_exits_1_and_names_the_first_disagreement_and_its_likely_cause(t
     # the user's own copy of paper_sine without the controller's input start values: fmpy.ssp exchanges
     # nothing during initialization, so its controller starts from its own theta_R = 135 deg
     text = (ROOT / "scenarios" / "paper_sine.toml").read_text()
-    text = text.replace('parameters = { mode = "stiffness", theta_R = 2.3161094530728743, K_ref = 2000.0 }',
-                        'parameters = { mode = "stiffness" }')
-    assert 'parameters = { mode = "stiffness" }' in text
+    text = text.replace('mode = "stiffness", theta_R = 2.3161094530728743, K_ref = 2000.0 }', 'mode = "stiffness" }')
+    assert 'slewRate = 0.0, mode = "stiffness" }' in text  # only the input start values went
     mine = tmp_path / "mine.toml"
     mine.write_text(text)
     code = main(["compare", str(mine), "--tool", "fmpy-ssp", "--stop-time", "0.2", "--out", str(tmp_path / "c")])
