@@ -58,13 +58,14 @@ def run_python(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
                progress: Callable[[float], None] | None, log: FmuLog) -> LoopEnd:
     """Step every instance scenario.n_steps times into lay.records. Raises StepFailure."""
     n_steps = scenario.n_steps
-    loop = _loop_jacobi if scenario.algorithm == "jacobi" else _loop_gauss_seidel
+    step = _jacobi if scenario.algorithm == "jacobi" else _gauss_seidel
     real = lay.store_np["Real"] if scenario.on_nonfinite == "stop" and "Real" in lay.active_types else None
     pacer = Pacer(scenario.real_time, scenario.start_time) if scenario.real_time else None
     try:
         _check_finite(real, scenario.start_time, 0)
-        steps = loop(seq, lay.records, lay.store_np, lay.active_types, n_steps, scenario.start_time, scenario.step,
-                     progress, max(1, n_steps // 100), log, real, lay.feed or None, lay.strings, pacer)
+        steps = _loop(step, seq, lay.records, lay.store_np, lay.active_types, n_steps, scenario.start_time,
+                      scenario.step, progress, max(1, n_steps // 100), log, real, lay.feed or None, lay.strings,
+                      pacer)
     except _Terminated as end:
         for fn, c, vr, n, buf in end.rt.fetches:  # the values the FMU ended with, as the C loop records them
             st = fn(c, vr, n, buf)
@@ -96,11 +97,9 @@ def _check_finite(real, t: float, k: int) -> None:
         raise _NonFinite(t, k, int(np.flatnonzero(~np.isfinite(real))[0]))
 
 
-# Two flat loops on purpose: one loop over groups of instances (one group per instance for Gauss-Seidel,
-# one of all for Jacobi) makes the same calls but measured about 3 % slower per step (4 instances).
-def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, every, log, real, feed, strings,
-                       pacer) -> int:
-    take = np.take
+def _loop(step, seq, records, store_np, types, n_steps, t0, h, progress, every, log, real, feed, strings,
+          pacer) -> int:
+    """The steps of both algorithms: step (_gauss_seidel or _jacobi) exchanges and steps every instance once."""
     rec = [(records[t], store_np[t]) for t in types]
     zeros = np.zeros_like(real) if real is not None else None
     countdown = every
@@ -111,23 +110,7 @@ def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, 
             if feed is not None:  # the input tables' values at t, into their store slots
                 for s, slots, rows in feed:
                     s[slots] = rows[k - 1]
-            for rt in seq:
-                for fn, c, vr, n, buf, src, idx, view in rt.pushes:
-                    take(src, idx, out=view)
-                    st = fn(c, vr, n, buf)
-                    if st:
-                        _check(st, log, rt, fn.__name__, t, k)
-                if strings is not None:
-                    _strings(strings.push, rt, t, k)
-                st = rt.do_step(rt.c, t, h, 1)
-                if st:
-                    _check(st, log, rt, "DoStep", t, k)
-                for fn, c, vr, n, buf in rt.fetches:
-                    st = fn(c, vr, n, buf)
-                    if st:
-                        _check(st, log, rt, fn.__name__, t0 + k * h, k)
-                if strings is not None:
-                    _strings(strings.fetch, rt, t0 + k * h, k)
+            step(seq, t, h, t0 + k * h, k, log, strings)
             _end_of_step(k, t0 + k * h, rec, strings, real, zeros, pacer)
             countdown -= 1
             if not countdown:
@@ -139,47 +122,50 @@ def _loop_gauss_seidel(seq, records, store_np, types, n_steps, t0, h, progress, 
     return n_steps
 
 
-def _loop_jacobi(seq, records, store_np, types, n_steps, t0, h, progress, every, log, real, feed, strings,
-                 pacer) -> int:
-    take = np.take
-    rec = [(records[t], store_np[t]) for t in types]
-    zeros = np.zeros_like(real) if real is not None else None
-    countdown = every
-    k = 0
-    try:  # Ctrl-C: the rows 0 .. k - 1 are complete
-        for k in range(1, n_steps + 1):
-            t = t0 + (k - 1) * h
-            if feed is not None:  # the input tables' values at t, into their store slots
-                for s, slots, rows in feed:
-                    s[slots] = rows[k - 1]
-            for rt in seq:  # every instance reads the outputs of t before anyone steps
-                for fn, c, vr, n, buf, src, idx, view in rt.pushes:
-                    take(src, idx, out=view)
-                    st = fn(c, vr, n, buf)
-                    if st:
-                        _check(st, log, rt, fn.__name__, t, k)
-                if strings is not None:
-                    _strings(strings.push, rt, t, k)
-            for rt in seq:
-                st = rt.do_step(rt.c, t, h, 1)
-                if st:
-                    _check(st, log, rt, "DoStep", t, k)
-            for rt in seq:
-                for fn, c, vr, n, buf in rt.fetches:
-                    st = fn(c, vr, n, buf)
-                    if st:
-                        _check(st, log, rt, fn.__name__, t0 + k * h, k)
-                if strings is not None:
-                    _strings(strings.fetch, rt, t0 + k * h, k)
-            _end_of_step(k, t0 + k * h, rec, strings, real, zeros, pacer)
-            countdown -= 1
-            if not countdown:
-                countdown = every
-                if progress is not None:
-                    progress(k / n_steps)
-    except KeyboardInterrupt:
-        raise _Interrupted(k - 1, t0 + (k - 1) * h) from None
-    return n_steps
+# One push and one fetch helper for both algorithms: the two calls an instance and step cost about 3 % of the
+# Python loop's time against the blocks written out in each loop (paper_sine, 4 instances, 2 s, both algorithms).
+def _gauss_seidel(seq, t, h, t_end, k, log, strings) -> None:
+    for rt in seq:  # each instance reads what the ones before it have just computed
+        _push(rt, t, k, log, strings)
+        st = rt.do_step(rt.c, t, h, 1)
+        if st:
+            _check(st, log, rt, "DoStep", t, k)
+        _fetch(rt, t_end, k, log, strings)
+
+
+def _jacobi(seq, t, h, t_end, k, log, strings) -> None:
+    for rt in seq:  # every instance reads the outputs of t before anyone steps
+        _push(rt, t, k, log, strings)
+    for rt in seq:
+        st = rt.do_step(rt.c, t, h, 1)
+        if st:
+            _check(st, log, rt, "DoStep", t, k)
+    for rt in seq:
+        _fetch(rt, t_end, k, log, strings)
+
+
+def _push(rt: LoadedInstance, t: float, k: int, log: FmuLog, strings) -> None:
+    """The instance's inputs at time t, gathered from the stores (one take per batch) and set."""
+    for fn, c, vr, n, buf, src, idx, view in rt.pushes:
+        _take(src, idx, out=view)
+        st = fn(c, vr, n, buf)
+        if st:
+            _check(st, log, rt, fn.__name__, t, k)
+    if strings is not None:
+        _strings(strings.push, rt, t, k)
+
+
+def _fetch(rt: LoadedInstance, t: float, k: int, log: FmuLog, strings) -> None:
+    """The instance's outputs at the end of its step (time t), read into the stores."""
+    for fn, c, vr, n, buf in rt.fetches:
+        st = fn(c, vr, n, buf)
+        if st:
+            _check(st, log, rt, fn.__name__, t, k)
+    if strings is not None:
+        _strings(strings.fetch, rt, t, k)
+
+
+_take = np.take
 
 
 def _end_of_step(k: int, t: float, rec, strings, real, zeros, pacer) -> None:
