@@ -1,9 +1,11 @@
 """fmpy plumbing for the FMI 3.0 builds: the FMU folder (VSJ_FMU3_DIR points it at the sanitized
 build), one FMU3Slave instance driven by variable name with every logged message kept, and a
-version-neutral co-simulation instance (FMI 2.0 or 3.0) for comparing the two builds."""
+version-neutral co-simulation instance (FMI 2.0 or 3.0) for comparing the two builds and for test
+bodies that serve both versions (FMU state, reset, logging)."""
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import os
 from pathlib import Path
 
@@ -89,13 +91,31 @@ class Slave3:
         self.fmu.freeInstance()
 
 
+# fmpy's names of the FMU state calls, and the C functions' (in logged messages), by FMI version
+STATE_CALLS = {2: ("getFMUstate", "setFMUstate", "freeFMUstate", "serializeFMUstate", "deSerializeFMUstate"),
+               3: ("getFMUState", "setFMUState", "freeFMUState", "serializeFMUState", "deserializeFMUState")}
+
+
 class AnyVersion:
     """The same instance calls for an FMI 2.0 (fmu_helpers.Slave) or FMI 3.0 (Slave3) instance:
-    start values by name, initialize, step, read values by name."""
+    start values by name, initialize, step, read values by name, FMU states; `messages` is the
+    instance's log."""
 
     def __init__(self, unzipdir: str, fmi_version: int, name: str) -> None:
         self.fmi_version = fmi_version
         self.slave = Slave3(unzipdir, name) if fmi_version == 3 else Slave(unzipdir, name)
+        self.fmu = self.slave.fmu
+        self.md = self.slave.md
+        self.messages = self.slave.messages
+        self._get, self._set, self._free, self._serialize, self._deserialize = (
+            getattr(self.fmu, n) for n in STATE_CALLS[fmi_version])
+
+    def c_name(self, function: str) -> str:
+        """The C name of an FMI function as this version spells it: "DoStep" -> "fmi2DoStep",
+        "DeserializeFMUState" -> "fmi2DeSerializeFMUstate" / "fmi3DeserializeFMUState"."""
+        if self.fmi_version == 2:
+            function = function.replace("FMUState", "FMUstate").replace("Deserialize", "DeSerialize")
+        return f"fmi{self.fmi_version}{function}"
 
     def initialize(self, **params: float | int) -> None:
         if self.fmi_version == 3:
@@ -114,6 +134,29 @@ class AnyVersion:
 
     def step(self, t: float, h: float) -> None:
         self.slave.fmu.doStep(t, h)
+
+    def get_state(self, into: ctypes.c_void_p | None = None) -> ctypes.c_void_p:
+        """A new FMU state, or the instance's state copied into the existing state `into`."""
+        if into is None:
+            return self._get()
+        getattr(self.fmu, self.c_name("GetFMUState"))(self.fmu.component, ctypes.byref(into))
+        return into
+
+    def set_state(self, state: ctypes.c_void_p) -> None:
+        self._set(state)
+
+    def free_state(self, state: ctypes.c_void_p) -> None:
+        self._free(state)
+
+    def deserialize(self, data: bytes) -> ctypes.c_void_p:
+        return self._deserialize(data)
+
+    def serialized(self) -> bytes:
+        """The instance's current state, serialized (the state itself freed)."""
+        state = self._get()
+        data = self._serialize(state)
+        self._free(state)
+        return data
 
     def close(self) -> None:
         self.slave.close()

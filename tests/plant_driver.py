@@ -6,13 +6,16 @@ import shutil
 import tempfile
 from pathlib import Path
 
+import math
+
 import numpy as np
 from fmpy import read_model_description
 
+import plant_oracle as o
 from fmu_helpers import LogRecord, Slave, unzip
 
-__all__ = ["BOOL_OUTPUTS", "IDEAL_DRIVE", "INT_OUTPUTS", "LogRecord", "Plant", "PlantFactory", "REAL_OUTPUTS", "joined",
-           "run_segments"]
+__all__ = ["BOOL_OUTPUTS", "IDEAL_DRIVE", "INT_OUTPUTS", "LogRecord", "Plant", "PlantFactory", "REAL_OUTPUTS",
+           "crank_case", "joined", "run_segments"]
 
 # The paper's unlimited torque source (adjMotor.drive = ideal); the FMU's default is the rated DC motor.
 # Tests whose premise is Eq. 30 as printed (the oracle's ideal drive, torques beyond the motor's speed
@@ -25,6 +28,14 @@ REAL_OUTPUTS = ["phi_1", "phi_2", "w_1", "w_2", "psi", "tau_J", "theta_R", "w_R"
                 "theta_R_meas", "theta_Rm", "w_Rm", "tau_Rm", "tau_Rm_max", "tau_Rm_min"]
 INT_OUTPUTS = ["theta_R_stop", "psi_stop"]
 BOOL_OUTPUTS = ["crank_stuck", "drive_saturated", "gear_free"]
+
+
+def crank_case(plant) -> None:  # noqa: ANN001 - anything with initialize(**parameters): Plant, AnyVersion
+    """Initialized for a run with every kind of internal state: stick-slip of the crank under load
+    (the spring pre-deflected to carry tau_L), then an end stop when the crank drive reverses."""
+    theta = math.radians(150)
+    plant.initialize(theta_R_start=theta, phi_1_start=o.deflection_for_torque(20.0, o.length(theta)), tau_M=0.5,
+                     tau_L=20.0, tau_R=0.112, solver__tolerance=1e-8, **IDEAL_DRIVE)
 
 
 class Plant(Slave):

@@ -2,7 +2,7 @@
 validate clean; the modelDescription carries the FMI 2.0 one's variables in FMI 3.0 form; each FMU
 alone (fmpy.simulate_fmu) and the closed loop of all three (stepped here with FMU3Slave) equal the
 FMI 2.0 builds bit for bit; the FMI 3.0 layer refuses misuse with fmi3Error and a logged reason
-(never a crash), and FMU state get/set/serialization reproduce trajectories bit for bit. Run again
+(never a crash); FMU state, reset and logging: tests/test_plant_state.py, for both versions. Run again
 against the sanitized builds by tests/test_sanitizers.py (VSJ_FMU_DIR, VSJ_FMU3_DIR)."""
 from __future__ import annotations
 
@@ -21,16 +21,13 @@ import pytest
 
 from vsj_cosim import fmubuild
 from fmpy import read_model_description
-from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import (FMU3Slave, fmi3ClockUpdateCallback, fmi3LockPreemptionCallback, fmi3LogMessageCallback,
                         fmi3UnlockPreemptionCallback)
 from fmpy.validation import validate_fmu
 
-import plant_oracle as o
-from plant_driver import IDEAL_DRIVE
 from fmi3_driver import AnyVersion, Slave3, fmi3_fmu
 from fmu_helpers import unzip
-from test_plant_fmi import expect_error  # same contract: fmi3Error (3) with a logStatusError reason
+from test_plant_fmi import expect_error_then_recovery  # same contract: fmi3Error (3), a logStatusError reason
 
 NAMES = ["VSJPlant", "VSJSignal", "VSJStiffnessController"]
 TYPE_FMI3 = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "Enumeration": "Enumeration"}
@@ -258,13 +255,7 @@ MISUSE = {
 @pytest.mark.parametrize("case", sorted(MISUSE))
 def test_misuse_returns_error_with_reason(plant, case):
     action, reason = MISUSE[case]
-    expect_error(plant, lambda: action(plant), reason)
-    # The instance is now in the error state: stepping is refused, fmi3Reset recovers it.
-    expect_error(plant, lambda: plant.fmu.doStep(plant.time, 1e-3), "illegal call")
-    plant.fmu.reset()
-    init(plant, tau_M=0.64, tau_L=2.0)
-    plant.step(1e-3)
-    assert plant.get("w_1") > 0.0
+    expect_error_then_recovery(plant, lambda: action(plant), reason)
 
 
 @pytest.mark.parametrize("case", ["wrong token", "eventModeUsed", "intermediate variables", "empty name",
@@ -305,7 +296,7 @@ def test_instantiation_is_refused_with_a_reason(dirs3, case):
     assert any(expected in m.decode() for m in messages), messages
 
 
-# ---------------------------------------------------------------- stepping, FMU state, logging
+# ---------------------------------------------------------------- stepping
 
 def test_do_step_out_arguments_and_time(plant):
     init(plant, tau_M=0.64, tau_L=2.0)
@@ -330,116 +321,6 @@ def test_initialization_mode_outputs_equal_fmi2(dirs3, plant_dir):
     finally:
         a.fmu.freeInstance()
         b.fmu.freeInstance()
-
-
-def crank_case(p: Slave3) -> None:
-    """Stick-slip of the crank under load, then the lower end stop (every kind of internal state)."""
-    theta = math.radians(150)
-    p.initialize(theta_R_start=theta, phi_1_start=o.deflection_for_torque(20.0, o.length(theta)), tau_M=0.5,
-                 tau_L=20.0, tau_R=0.112, solver__tolerance=1e-8, **IDEAL_DRIVE)
-
-
-def record(p: Slave3, t0: float, n: int, h: float = 1e-3) -> np.ndarray:
-    outputs = [v.valueReference for v in p.md.modelVariables if v.causality == "output" and v.type == "Float64"]
-    rows = []
-    for k in range(n):
-        if k == n // 2:
-            p.set(tau_R=-0.2 if t0 == 0.0 else 0.09)
-        p.fmu.doStep(t0 + k * h, h)
-        rows.append(p.fmu.getFloat64(outputs) + [p.get("solver.nEvents"), p.get("crank_stuck"),
-                                                  p.get("theta_R_stop")])
-    p.time = t0 + n * h
-    return np.array(rows)
-
-
-def test_get_set_fmu_state_reproduces_bit_for_bit(plant):
-    crank_case(plant)
-    record(plant, 0.0, 80)
-    state = plant.fmu.getFMUState()
-    first = record(plant, 0.08, 200)
-    assert first[-1, -3] - first[0, -3] >= 2  # crank events happen after the state was taken
-    plant.fmu.setFMUState(state)
-    assert np.array_equal(first, record(plant, 0.08, 200))
-    plant.fmu.freeFMUState(state)
-
-
-def serialized(p: Slave3) -> bytes:
-    state = p.fmu.getFMUState()
-    data = p.fmu.serializeFMUState(state)
-    p.fmu.freeFMUState(state)
-    return data
-
-
-def test_serialized_state_restores_in_another_instance(dirs3):
-    a, b = Slave3(dirs3["VSJPlant"], "a"), Slave3(dirs3["VSJPlant"], "b")
-    try:
-        crank_case(a)
-        record(a, 0.0, 80)
-        data = serialized(a)
-        first = record(a, 0.08, 200)
-        state = b.fmu.deserializeFMUState(data)  # b is only instantiated: the state carries everything
-        b.fmu.setFMUState(state)
-        b.fmu.freeFMUState(state)
-        assert np.array_equal(first, record(b, 0.08, 200))
-    finally:
-        a.close()
-        b.close()
-
-
-@pytest.mark.parametrize("corruption", ["flip a byte in the body", "flip a byte in the header", "truncate",
-                                        "other model version", "FMI 2.0 state of the same model",
-                                        "another model's state"])
-def test_deserialize_rejects_corrupted_or_foreign_bytes(plant, plant_dir, dirs3, corruption):
-    crank_case(plant)
-    record(plant, 0.0, 10)
-    data = bytearray(serialized(plant))
-    reason = "fmi3DeserializeFMUState"
-    if corruption == "flip a byte in the body":
-        data[len(data) // 2] ^= 0x5A
-        reason = "checksum mismatch"
-    elif corruption == "flip a byte in the header":
-        data[1] ^= 0x01
-    elif corruption == "truncate":
-        data = data[:-8]
-    elif corruption == "other model version":
-        i = bytes(data).index(plant.md.guid.encode()[:9])
-        data[i + 1] = ord("0") if data[i + 1] != ord("0") else ord("1")
-        reason = "not a serialized VSJPlant state of this version"
-    elif corruption == "FMI 2.0 state of the same model":
-        other = AnyVersion(plant_dir, 2, "fmi2").slave
-        other.initialize()
-        state = other.fmu.getFMUstate()
-        data = bytearray(other.fmu.serializeFMUstate(state))
-        other.fmu.freeFMUstate(state)
-        other.close()
-        assert len(data) == len(serialized(plant))  # same layout: only the header tells them apart
-        reason = "not a serialized VSJPlant state of this version"
-    else:
-        signal = Slave3(dirs3["VSJSignal"], "signal")
-        signal.initialize()
-        data = bytearray(serialized(signal))
-        signal.close()
-    expect_error(plant, lambda: plant.fmu.deserializeFMUState(bytes(data)), reason)
-
-
-def test_reset_gives_a_fresh_instance(plant):
-    crank_case(plant)
-    first = record(plant, 0.0, 150)
-    plant.fmu.reset()
-    crank_case(plant)
-    assert np.array_equal(first, record(plant, 0.0, 150))
-
-
-def test_logging_categories(plant):
-    plant.fmu.setDebugLogging(True, ["logEvents"])
-    crank_case(plant)
-    record(plant, 0.0, 200)
-    events = [m for m in plant.messages if m.category == "logEvents"]
-    assert any("crank hits the lower stop at 120.000 deg" in m.message for m in events)
-    assert not any(m.category in ("logSolver", "logCalls") for m in plant.messages)
-    plant.fmu.setDebugLogging(True, [])
-    plant.step(1e-3)
-    assert any(m.category == "logCalls" and m.message == "fmi3DoStep" for m in plant.messages)
 
 
 def test_fmpy_compile_from_sources_gives_the_same_results(fmu3, tmp_path):

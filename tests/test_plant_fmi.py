@@ -1,16 +1,11 @@
 """VSJPlant's FMI 2.0 behaviour: misuse returns fmi2Error with a logged reason (never a crash),
-FMU state get/set and serialization reproduce trajectories bit for bit (also in another process),
-fmi2Reset, communication-step independence and no time drift. Run again against the sanitized
-build by tests/test_sanitizers.py (VSJ_FMU_DIR)."""
+communication-step independence and no time drift (FMU state, reset and logging, FMI 2.0 and 3.0:
+tests/test_plant_state.py). Run again against the sanitized build by tests/test_sanitizers.py
+(VSJ_FMU_DIR)."""
 from __future__ import annotations
 
 import ctypes
 import math
-import os
-import subprocess
-import sys
-import textwrap
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,7 +13,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2LastSuccessfulTime
 
 import plant_oracle as o
-from plant_driver import IDEAL_DRIVE, Plant, PlantFactory
+from plant_driver import Plant, PlantFactory, crank_case
 
 FMI2_ERROR = 3
 
@@ -47,6 +42,17 @@ def expect_error(plant: Plant, action, reason: str) -> None:
     assert logged, "no error message was logged"
     assert any(reason in m.message for m in logged), [m.message for m in logged]
     assert all(m.category == "logStatusError" for m in logged)
+
+
+def expect_error_then_recovery(plant, action, reason: str) -> None:  # noqa: ANN001 - Plant or fmi3_driver.Slave3
+    """`action` fails as in expect_error; the instance is then in the error state: stepping is refused,
+    fmi2Reset / fmi3Reset recovers it."""
+    expect_error(plant, action, reason)
+    expect_error(plant, lambda: plant.fmu.doStep(plant.time, 1e-3), "illegal call")
+    plant.fmu.reset()
+    plant.initialize(tau_M=0.64, tau_L=2.0)
+    plant.step(1e-3)
+    assert plant.get("w_1") > 0.0 and plant.errors() == [m.message for m in plant.messages if m.status >= 3]
 
 
 def initialized(plant: Plant, **parameters) -> Plant:
@@ -123,40 +129,7 @@ MISUSE = {
 @pytest.mark.parametrize("case", sorted(MISUSE))
 def test_misuse_returns_error_with_reason(plant, case):
     action, reason = MISUSE[case]
-    expect_error(plant, lambda: action(plant), reason)
-    # The instance is now in the error state: stepping is refused, fmi2Reset recovers it.
-    expect_error(plant, lambda: plant.fmu.doStep(plant.time, 1e-3), "illegal call")
-    plant.fmu.reset()
-    initialized(plant, tau_M=0.64, tau_L=2.0)
-    plant.step(1e-3)
-    assert plant.get("w_1") > 0.0 and plant.errors() == [m.message for m in plant.messages if m.status >= 3]
-
-
-def serialized_state(plant: Plant) -> bytes:
-    state = plant.fmu.getFMUstate()
-    data = plant.fmu.serializeFMUstate(state)
-    plant.fmu.freeFMUstate(state)
-    return data
-
-
-@pytest.mark.parametrize("corruption", ["flip a byte in the body", "flip a byte in the header", "truncate",
-                                        "other model version", "random bytes of the right size"])
-def test_deserialize_rejects_corrupted_bytes(plant, corruption):
-    initialized(plant, tau_M=0.64)
-    plant.step(0.01)
-    good = bytearray(serialized_state(plant))
-    if corruption == "flip a byte in the body":
-        good[len(good) // 2] ^= 0x5A
-    elif corruption == "flip a byte in the header":
-        good[1] ^= 0x01
-    elif corruption == "truncate":
-        good = good[:-8]
-    elif corruption == "random bytes of the right size":
-        good = bytearray(np.random.default_rng(3).integers(0, 256, len(good), dtype=np.uint8).tobytes())
-    else:
-        i = bytes(good).index(plant.fmu.guid.encode()[:9])
-        good[i + 1] = ord("0") if good[i + 1] != ord("0") else ord("1")
-    expect_error(plant, lambda: plant.fmu.deSerializeFMUstate(bytes(good)), "fmi2DeSerializeFMUstate")
+    expect_error_then_recovery(plant, lambda: action(plant), reason)
 
 
 def test_extreme_inputs_and_step_sizes_never_crash(factory):
@@ -182,114 +155,6 @@ def test_extreme_inputs_and_step_sizes_never_crash(factory):
                 assert o.P.theta_min - 1e-12 <= plant.get("theta_R") <= o.P.theta_max + 1e-12
         finally:
             plant.fmu.freeInstance()
-
-
-# ---------------------------------------------------------------- FMU state
-
-def crank_case(plant: Plant) -> None:
-    """A run with every kind of internal state: stick-slip of the crank under load, end stop."""
-    theta = math.radians(150)
-    psi = o.deflection_for_torque(20.0, o.length(theta))
-    plant.initialize(theta_R_start=theta, phi_1_start=psi, tau_M=0.5, tau_L=20.0, tau_R=0.112,
-                     solver__tolerance=1e-8, **IDEAL_DRIVE)
-
-
-def record(plant: Plant, t0: float, n: int, h: float = 1e-3) -> np.ndarray:
-    """n steps; halfway the crank drive is reversed (into the lower stop from 0 s, away from it and
-    up through stick-slip from 0.08 s), so a restored state has to carry the hybrid modes."""
-    rows = []
-    for k in range(n):
-        if k == n // 2:
-            plant.set(tau_R=-0.2 if t0 == 0.0 else 0.09)
-        plant.fmu.doStep(t0 + k * h, h)
-        out = plant.outputs()
-        rows.append([out[name] for name in sorted(out)] + [plant.get("solver.nEvents")])
-    plant.time = t0 + n * h
-    return np.array(rows)
-
-
-def test_get_set_fmu_state_reproduces_bit_for_bit(plant):
-    crank_case(plant)
-    record(plant, 0.0, 80)
-    state = plant.fmu.getFMUstate()
-    first = record(plant, 0.08, 200)
-    assert first[-1, -1] - first[0, -1] >= 2  # crank events happen after the state was taken
-    plant.fmu.setFMUstate(state)
-    second = record(plant, 0.08, 200)
-    assert np.array_equal(first, second)
-    # The state can be re-used (fmi2GetFMUstate into an existing state) and is independent of later steps.
-    plant.fmu.fmi2GetFMUstate(plant.fmu.component, ctypes.byref(state))
-    plant.fmu.setFMUstate(state)
-    plant.fmu.freeFMUstate(state)
-
-
-def test_serialized_state_restores_in_another_instance(factory):
-    a, b = factory.open("a"), factory.open("b")
-    try:
-        crank_case(a)
-        record(a, 0.0, 80)
-        data = serialized_state(a)
-        first = record(a, 0.08, 200)
-        state = b.fmu.deSerializeFMUstate(data)  # b is only instantiated: the state carries everything
-        b.fmu.setFMUstate(state)
-        b.fmu.freeFMUstate(state)
-        second = record(b, 0.08, 200)
-        assert np.array_equal(first, second)
-    finally:
-        a.close()
-        b.close()
-
-
-CHILD = textwrap.dedent("""
-    import sys
-    import numpy as np
-    sys.path.insert(0, sys.argv[1])
-    import test_plant_fmi as t
-    from plant_driver import PlantFactory
-    factory = PlantFactory(sys.argv[2])
-    plant = factory.open("child")
-    state = plant.fmu.deSerializeFMUstate(open(sys.argv[3], "rb").read())
-    plant.fmu.setFMUstate(state)
-    np.save(sys.argv[4], t.record(plant, 0.08, 200))
-    plant.close()
-    factory.cleanup()
-""")
-
-
-def test_serialized_state_restores_in_another_process(factory, plant_fmu, tmp_path):
-    plant = factory.open()
-    try:
-        crank_case(plant)
-        record(plant, 0.0, 80)
-        (tmp_path / "state.bin").write_bytes(serialized_state(plant))
-        first = record(plant, 0.08, 200)
-    finally:
-        plant.close()
-    subprocess.run([sys.executable, "-c", CHILD, str(Path(__file__).parent), str(plant_fmu),
-                    str(tmp_path / "state.bin"), str(tmp_path / "child.npy")], check=True, env=os.environ.copy())
-    assert np.array_equal(first, np.load(tmp_path / "child.npy"))
-
-
-def test_reset_gives_a_fresh_instance(plant):
-    crank_case(plant)
-    first = record(plant, 0.0, 150)
-    plant.fmu.reset()
-    crank_case(plant)
-    assert np.array_equal(first, record(plant, 0.0, 150))
-
-
-def test_logging_categories_and_preformatted_messages(plant):
-    plant.fmu.setDebugLogging(True, ["logEvents"])
-    crank_case(plant)
-    record(plant, 0.0, 200)
-    events = [m for m in plant.messages if m.category == "logEvents"]
-    assert events and all(m.status == 0 for m in events)
-    assert any("crank hits the lower stop at 120.000 deg" in m.message for m in events)
-    assert not any(m.category in ("logSolver", "logCalls") for m in plant.messages)
-    plant.fmu.setDebugLogging(True, [])
-    plant.step(1e-3)
-    assert any(m.category == "logSolver" for m in plant.messages)
-    assert any(m.category == "logCalls" and m.message == "fmi2DoStep" for m in plant.messages)
 
 
 # ---------------------------------------------------------------- communication steps and time

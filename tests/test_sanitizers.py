@@ -1,10 +1,11 @@
 """The VSJPlant C code under AddressSanitizer + UndefinedBehaviorSanitizer: `build_fmu.py --sanitize`
-builds build/fmus-asan/, and a child pytest drives that build through the FMI/misuse/state cases
+builds build/fmus-asan/, and a child pytest drives that build through the FMI/misuse cases
 (test_plant_fmi.py) and crank dynamics against the oracle; likewise the FMI 3.0 layer
-(`--fmi-version 3 --sanitize`, test_fmi3.py). The ASan runtime must be preloaded into
-the (uninstrumented) Python process; libubsan is a NEEDED dependency of the sanitized binary.
-Leak detection is off: CPython itself does not free everything at exit. UBSan does not recover
-(-fno-sanitize-recover=all), so any finding aborts the child and fails this test."""
+(`--fmi-version 3 --sanitize`, test_fmi3.py) and the FMU state cases of both versions
+(test_plant_state.py). The ASan runtime must be preloaded into the (uninstrumented) Python process;
+libubsan is a NEEDED dependency of the sanitized binary. Leak detection is off: CPython itself does
+not free everything at exit. UBSan does not recover (-fno-sanitize-recover=all), so any finding
+aborts the child and fails this test."""
 from __future__ import annotations
 
 import os
@@ -108,10 +109,12 @@ def test_fmi_cases_and_dynamics_under_asan_and_ubsan(asan_build):
 
 
 def test_fmi3_cases_and_dynamics_under_asan_and_ubsan(asan_build, asan_build_fmi3):
-    """test_fmi3.py whole (misuse of every kind, FMU state, closed loop, simulate_fmu) against the
-    sanitized FMI 3.0 build, compared with the sanitized FMI 2.0 build."""
+    """test_fmi3.py whole (misuse of every kind, closed loop, simulate_fmu) against the sanitized FMI 3.0
+    build, compared with the sanitized FMI 2.0 build, and test_plant_state.py (FMU states, reset,
+    logging) against both."""
     env = sanitizer_env(VSJ_FMU_DIR=str(asan_build), VSJ_FMU3_DIR=str(asan_build_fmi3))
-    result = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/test_fmi3.py"],
+    result = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/test_fmi3.py",
+                             "tests/test_plant_state.py"],
                             cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     report = result.stdout[-3000:] + result.stderr[-3000:]
     assert result.returncode == 0, report
