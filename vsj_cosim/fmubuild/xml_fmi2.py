@@ -4,7 +4,7 @@ from __future__ import annotations
 from xml.sax.saxutils import quoteattr
 
 from .c_header import LOG_CATEGORIES
-from .spec import EnumType, Model, Variable
+from .spec import Model, Variable
 
 LAYER_SOURCES = ["fmu_core.c", "fmi2_layer.c"]
 
@@ -29,20 +29,24 @@ def unit_definitions(model: Model, units: dict, indent: str = "    ", extra: tup
     return out
 
 
-def enum_items(enum: EnumType, indent: str) -> list[str]:
-    return [f'{indent}<Item name="{i.name}" value="{i.value}" description={quoteattr(i.description)}/>'
-            for i in enum.items]
-
-
-def _type_definitions(model: Model) -> list[str]:
+def type_definitions(model: Model, elements: tuple[str, ...]) -> list[str]:
+    """<TypeDefinitions>: each [[type]] (an Enumeration) as the nested `elements`, the first named and
+    described, the innermost holding the items (FMI 2.0: SimpleType, Enumeration; FMI 3.0:
+    EnumerationType)."""
     if not model.types:
         return []
     out = ["  <TypeDefinitions>"]
     for enum in model.types:
-        out.append(f"    <SimpleType name={quoteattr(enum.name)} description={quoteattr(enum.description)}>")
-        out.append("      <Enumeration>")
-        out += enum_items(enum, "        ")
-        out += ["      </Enumeration>", "    </SimpleType>"]
+        indent = "    "
+        for i, tag in enumerate(elements):
+            named = f" name={quoteattr(enum.name)} description={quoteattr(enum.description)}" if i == 0 else ""
+            out.append(f"{indent}<{tag}{named}>")
+            indent += "  "
+        out += [f'{indent}<Item name="{i.name}" value="{i.value}" description={quoteattr(i.description)}/>'
+                for i in enum.items]
+        for tag in reversed(elements):
+            indent = indent[:-2]
+            out.append(f"{indent}</{tag}>")
     out.append("  </TypeDefinitions>")
     return out
 
@@ -108,7 +112,7 @@ def generate_model_description(model: Model, units: dict) -> str:
     out += ["    </SourceFiles>", "  </CoSimulation>", "  <UnitDefinitions>"]
     out += unit_definitions(model, units)
     out += ["  </UnitDefinitions>"]
-    out += _type_definitions(model)
+    out += type_definitions(model, ("SimpleType", "Enumeration"))
     out += log_categories_and_experiment(model, "fmi2")
     out += ["  <ModelVariables>"]
     for v in model.variables:

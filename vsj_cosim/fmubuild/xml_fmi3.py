@@ -8,7 +8,8 @@ from __future__ import annotations
 from xml.sax.saxutils import quoteattr
 
 from .spec import Model, Variable
-from .xml_fmi2 import enum_items, log_categories_and_experiment, unit_definitions, value_attributes, variable_attributes
+from .xml_fmi2 import (log_categories_and_experiment, type_definitions, unit_definitions, value_attributes,
+                       variable_attributes)
 
 LAYER_SOURCES = ["fmu_core.c", "fmi3_layer.c"]
 FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
@@ -20,18 +21,6 @@ def time_vr(model: Model) -> int:
 
 def _element(v: Variable) -> str:
     return "Enumeration" if v.enum else FMI3_TYPES[v.type]
-
-
-def _type_definitions(model: Model) -> list[str]:
-    if not model.types:
-        return []
-    out = ["  <TypeDefinitions>"]
-    for enum in model.types:
-        out.append(f"    <EnumerationType name={quoteattr(enum.name)} description={quoteattr(enum.description)}>")
-        out += enum_items(enum, "      ")
-        out.append("    </EnumerationType>")
-    out.append("  </TypeDefinitions>")
-    return out
 
 
 def _variable(v: Variable, units: dict) -> str:
@@ -52,7 +41,7 @@ def generate_model_description(model: Model, units: dict) -> str:
            "  <UnitDefinitions>"]
     out += unit_definitions(model, units, extra=("s",))
     out += ["  </UnitDefinitions>"]
-    out += _type_definitions(model)
+    out += type_definitions(model, ("EnumerationType",))
     out += log_categories_and_experiment(model, "fmi3")
     out += ["  <ModelVariables>",
             f'    <Float64 name="time" valueReference="{time_vr(model)}" causality="independent" '
