@@ -1,4 +1,4 @@
-"""Write small scenario TOML files for the master tests from Python values, so that a test states only
+"""Small scenario TOML files (and texts) for the tests from Python values, so that a test states only
 what its scenario is made of (the file format itself is tested through vsj_cosim.system.scenario)."""
 from __future__ import annotations
 
@@ -23,11 +23,12 @@ def toml_key(key: str) -> str:
     return key if key.replace("_", "").isalnum() else json.dumps(key)
 
 
-def write_scenario(path: Path, experiment: Mapping[str, Value], instances: Mapping[str, tuple[str | Path, Mapping]],
-                   connections: Sequence[tuple[str, str]] = (), record: Sequence[str] | None = None,
-                   name: str | None = None) -> Path:
-    """Write the scenario to `path`: `instances` maps an instance name to (FMU, parameters), in the
-    order they are declared; `connections` are (from, to) pairs of "instance.variable"."""
+def scenario_text(experiment: Mapping[str, Value], instances: Mapping[str, tuple[str | Path, Mapping]],
+                  connections: Sequence[tuple[str, str]] = (), record: Sequence[str] | None = None,
+                  name: str | None = None) -> str:
+    """The scenario as TOML text: `instances` maps an instance name to (FMU, parameters), in the order
+    they are declared; `connections` are (from, to) pairs of "instance.variable". Tests that add
+    sections of their own append them to this text."""
     lines = []
     if name is not None:
         lines.append(f"name = {toml_value(name)}")
@@ -42,5 +43,12 @@ def write_scenario(path: Path, experiment: Mapping[str, Value], instances: Mappi
                                                        for k, v in parameters.items()) + " }")
     for source, target in connections:
         lines += ["[[connections]]", f"from = {toml_value(source)}", f"to = {toml_value(target)}"]
-    path.write_text("\n".join(lines) + "\n")
+    return "\n".join(lines) + "\n"
+
+
+def write_scenario(path: Path, experiment: Mapping[str, Value], instances: Mapping[str, tuple[str | Path, Mapping]],
+                   connections: Sequence[tuple[str, str]] = (), record: Sequence[str] | None = None,
+                   name: str | None = None) -> Path:
+    """Write scenario_text(...) to `path`."""
+    path.write_text(scenario_text(experiment, instances, connections, record, name))
     return path

@@ -7,16 +7,10 @@ from pathlib import Path
 
 import pytest
 
+from scenario_files import scenario_text
 from vsj_cosim.cli import main
 
-BASE = '''name = "v"
-[experiment]
-stop_time = 0.01
-step = 0.001
-[instances.plant]
-fmu = "VSJPlant"
-parameters = { tau_M = 0.64 }
-'''
+BASE = scenario_text({"stop_time": 0.01, "step": 0.001}, {"plant": ("VSJPlant", {"tau_M": 0.64})}, name="v")
 BIG = "1" + "0" * 400
 DEEP_ARRAY = "[" * 100_000 + "]" * 100_000
 DEEP_TABLE = "{a = " * 100_000 + "}" * 100_000

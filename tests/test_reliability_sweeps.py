@@ -15,15 +15,11 @@ from pathlib import Path
 import pytest
 
 from conftest import ROOT
+from scenario_files import scenario_text
 
 # Six combinations paced at real time (1.5 s each), two workers: about 4.5 s of stepping after start-up.
-SWEEP = '''name = "slow"
-[experiment]
-stop_time = 1.5
-step = 0.001
-[instances.plant]
-fmu = "VSJPlant"
-parameters = { tau_M = 0.64, theta_R_start = 3.0 }
+SWEEP = scenario_text({"stop_time": 1.5, "step": 0.001},
+                      {"plant": ("VSJPlant", {"tau_M": 0.64, "theta_R_start": 3.0})}, name="slow") + '''\
 [sweep.parameters]
 "plant.tau_L" = [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
 '''

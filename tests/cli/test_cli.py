@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
+from scenario_files import scenario_text
 from fmus_src.testfmus import probe  # noqa: F401 - a fixture
 from vsj_cosim.output.atomic import atomic_open
 from vsj_cosim.cli import main
@@ -182,8 +183,8 @@ def test_run_accepts_an_ssp_file(tmp_path, capsys):
         assert "vsj_cosim.interop.ssp" in capsys.readouterr().err
         return
     toml = tmp_path / "ol.toml"
-    toml.write_text('name = "ol"\n[experiment]\nstop_time = 0.1\nstep = 0.001\n[instances.plant]\nfmu = "VSJPlant"\n'
-                    'parameters = { tau_M = 0.64, tau_L = 2.0, theta_R_start = 3.0 }\n')
+    toml.write_text(scenario_text({"stop_time": 0.1, "step": 0.001},
+                                  {"plant": ("VSJPlant", {"tau_M": 0.64, "tau_L": 2.0, "theta_R_start": 3.0})}, name="ol"))
     ssp = tmp_path / "ol.ssp"
     assert main(["export-ssp", str(toml), "-o", str(ssp)]) == 0
     assert main(["run", str(ssp), "--out", str(tmp_path / "a"), "--no-plot", "--set", "plant.tau_L=1.5"]) == 0

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from scenario_files import scenario_text
 from vsj_cosim.master.run import Result
 from vsj_cosim.output import plots
 from vsj_cosim.system.scenario import PlotSpec
@@ -75,8 +76,8 @@ def test_normalised_and_ramp_free_curves():
 def test_plot_keys_are_checked(tmp_path, capsys, extra, message):
     from vsj_cosim.cli import main
     f = tmp_path / "p.toml"
-    f.write_text('[experiment]\nstop_time = 0.01\nstep = 0.001\n[instances.plant]\nfmu = "VSJPlant"\n'
-                 f'[[plots]]\ntitle = "w"\nseries = ["plant.w_2"]\n{extra}\n')
+    f.write_text(scenario_text({"stop_time": 0.01, "step": 0.001}, {"plant": ("VSJPlant", {})})
+                 + f'[[plots]]\ntitle = "w"\nseries = ["plant.w_2"]\n{extra}\n')
     assert main(["validate", str(f)]) == 2
     err = capsys.readouterr().err
     assert message in err and str(f) in err

@@ -16,18 +16,14 @@ from pathlib import Path
 import pytest
 
 from conftest import ROOT
+from scenario_files import scenario_text
 from vsj_cosim.cli import main
 from vsj_cosim.output import resultset
 
 # a short open-loop sweep whose labels and figure name try to leave the output folder
-ESCAPING = '''name = "escape"
-[experiment]
-stop_time = 0.01
-step = 0.001
-[instances.plant]
-fmu = "VSJPlant"
-parameters = {{ tau_M = 0.64, theta_R_start = 3.0 }}
-[sweep]
+OPEN_LOOP = scenario_text({"stop_time": 0.01, "step": 0.001},
+                          {"plant": ("VSJPlant", {"tau_M": 0.64, "theta_R_start": 3.0})}, name="escape")
+SWEEP_AND_PLOTS = '''[sweep]
 mode = "zip"
 labels = {labels}
 [sweep.parameters]
@@ -43,6 +39,10 @@ series = ["plant.phi_2"]
 '''
 
 
+def escaping(labels: str, values: list[float], figure: str) -> str:
+    return OPEN_LOOP + SWEEP_AND_PLOTS.format(labels=labels, values=values, figure=figure)
+
+
 def tree(folder: Path) -> set[str]:
     return {p.relative_to(folder).as_posix() for p in folder.rglob("*")}
 
@@ -50,8 +50,8 @@ def tree(folder: Path) -> set[str]:
 def test_sweep_labels_and_figure_names_cannot_leave_the_output_folder(tmp_path, capsys):
     labels = ["..", "a/b", "summary.json", "../../x", "a_b"]
     scen = tmp_path / "escape.toml"
-    scen.write_text(ESCAPING.format(labels=json.dumps(labels), values=[1.0, 1.5, 2.0, 2.5, 3.0],
-                                    figure="../../../evil"))
+    scen.write_text(escaping(labels=json.dumps(labels), values=[1.0, 1.5, 2.0, 2.5, 3.0],
+                             figure="../../../evil"))
     work = tmp_path / "work"
     out = work / "out"
     work.mkdir()
@@ -203,7 +203,7 @@ def test_a_run_killed_at_random_moments_leaves_one_complete_set(tmp_path):
 def test_files_follow_the_umask(tmp_path, umask, file_mode, dir_mode):
     out = tmp_path / "out"
     scen = tmp_path / "small.toml"  # a two-combination sweep: files in sub-folders too
-    scen.write_text(ESCAPING.format(labels='["a", "b"]', values=[1.0, 2.0], figure="1").split("[[plots]]")[0]
+    scen.write_text(escaping(labels='["a", "b"]', values=[1.0, 2.0], figure="1").split("[[plots]]")[0]
                     + '[[plots]]\ntitle = "w"\nseries = ["plant.w_2"]\n')
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     proc = subprocess.run([sys.executable, "-m", "vsj_cosim.cli", "run", str(scen), "--out", str(out), "--jobs", "1",

@@ -5,19 +5,11 @@ from pathlib import Path
 
 import pytest
 
+from scenario_files import scenario_text
 from vsj_cosim.cli import main
 
-BASE = '''
-name = "v"
-[experiment]
-stop_time = 0.01
-step = 0.001
-[instances.plant]
-fmu = "VSJPlant"
-parameters = { tau_M = 0.64 }
-[instances.other]
-fmu = "VSJPlant"
-'''
+BASE = scenario_text({"stop_time": 0.01, "step": 0.001},
+                     {"plant": ("VSJPlant", {"tau_M": 0.64}), "other": ("VSJPlant", {})}, name="v")
 
 
 def run_cli(capsys, tmp_path: Path, text: str, *extra: str, command: str = "validate") -> tuple[int, str]:
