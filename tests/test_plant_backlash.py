@@ -108,16 +108,7 @@ def test_energy_balance_with_backlash(factory):
     [measured in docs/model.md], with the motor stopped dead when it meets the crank on its stop."""
     import test_plant_energy as energy
 
-    plant = factory.open()
-    try:
-        plant.initialize(theta_R_start=math.radians(150), tau_M=energy.TAU_M, tau_L=energy.TAU_L,
-                         solver__tolerance=1e-10, adjGear__backlash=B, adjMotor__drive=1)
-        schedule = [(energy.TAU_R if k % 2 == 0 else -energy.TAU_R, energy.SEGMENT) for k in range(8)]
-        schedule[5] = (0.003, energy.SEGMENT)
-        segments = run_segments(plant, schedule, energy.SEGMENT / 150)
-    finally:
-        plant.close()
-    residual, out = energy.balance(segments)
+    residual, out = energy.balance(energy.run(factory, adjGear__backlash=B))
     assert np.any(out["gear_free"] == 1.0) and np.any(out["theta_R_stop"] != 0.0)
     assert np.max(np.abs(residual)) <= 1e-10 * out["W_M_py"][-1]
     assert np.max(np.abs(out["W_R"] - out["W_R_py"])) <= 1e-10 * out["W_M_py"][-1]

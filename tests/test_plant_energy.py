@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 import plant_oracle as o
-from plant_driver import IDEAL_DRIVE, PlantFactory
+from plant_driver import IDEAL_DRIVE, PlantFactory, run_segments
 
 TAU_M, TAU_L = 0.64, 2.0
 SEGMENT = 0.15  # s, tau_R switches sign every segment
@@ -34,26 +34,20 @@ def factory(plant_fmu):
     f.cleanup()
 
 
-def run(factory: PlantFactory, efficiency_mode: int, tol: float = 1e-10) -> list[dict[str, np.ndarray]]:
-    """Segments of 0.15 s with piecewise-constant tau_R (each segment's first sample repeats the
-    previous segment's last one)."""
+def run(factory: PlantFactory, efficiency_mode: int = 1, tol: float = 1e-10,
+        **parameters: float | int) -> list[dict[str, np.ndarray]]:
+    """Eight segments of 0.15 s with piecewise-constant tau_R (plant_driver.run_segments: each segment's
+    first sample repeats the previous segment's last one), from the crank at 150 deg with the ideal
+    drive; `parameters` on top (the backlash and friction tests run the same balance with theirs)."""
     plant = factory.open()
-    rows: list[dict[str, np.ndarray]] = []
     try:
         plant.initialize(theta_R_start=math.radians(150), tau_M=TAU_M, tau_L=TAU_L, solver__tolerance=tol,
-                         reducer__efficiencyMode=efficiency_mode, **IDEAL_DRIVE)
-        for k in range(8):
-            tau_R = TAU_R if k % 2 == 0 else -TAU_R
-            if k == 5:
-                tau_R = 0.003  # small drive: the crank sticks and stays
-            plant.set(tau_R=tau_R)
-            t = np.linspace(k * SEGMENT, (k + 1) * SEGMENT, 151)
-            seg = plant.run(t)
-            seg["t"], seg["tau_R"] = t, np.full_like(t, tau_R)
-            rows.append(seg)
+                         reducer__efficiencyMode=efficiency_mode, **(IDEAL_DRIVE | parameters))
+        schedule = [(TAU_R if k % 2 == 0 else -TAU_R, SEGMENT) for k in range(8)]
+        schedule[5] = (0.003, SEGMENT)  # small drive: the crank sticks and stays
+        return run_segments(plant, schedule, SEGMENT / 150)
     finally:
         plant.close()
-    return rows
 
 
 def balance(segments: list[dict[str, np.ndarray]], W_R: np.ndarray | None = None, tau_M: float = TAU_M,

@@ -140,15 +140,6 @@ def test_energy_balance_with_friction_option(factory, option):
     closes to the same 1e-10 W_M."""
     import test_plant_energy as energy
 
-    plant = factory.open()
-    try:
-        plant.initialize(theta_R_start=math.radians(150), tau_M=energy.TAU_M, tau_L=energy.TAU_L,
-                         solver__tolerance=1e-10, adjMotor__drive=1, **OPTIONS[option][0])
-        sched = [(energy.TAU_R if k % 2 == 0 else -energy.TAU_R, energy.SEGMENT) for k in range(8)]
-        sched[5] = (0.003, energy.SEGMENT)
-        segments = run_segments(plant, sched, energy.SEGMENT / 150)
-    finally:
-        plant.close()
-    residual, out = energy.balance(segments)
+    residual, out = energy.balance(energy.run(factory, **OPTIONS[option][0]))
     assert np.any(out["crank_stuck"] == 1.0) and np.ptp(out["theta_R"]) > math.radians(20)
     assert np.max(np.abs(residual)) <= 1e-10 * out["W_M_py"][-1]

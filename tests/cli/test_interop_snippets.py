@@ -50,17 +50,9 @@ def test_fmpy_snippet(by_fmpy):
     assert 1.0 < by_fmpy["VSJPlant.w_2"] < 1.586  # spinning up towards the 1.586 rad/s of Eq. 30
 
 
-@pytest.mark.needs_engine("ecos")
-def test_ecos_snippet_agrees_with_fmpy(fmu_dir, by_fmpy):
-    got = run_snippet("ecos", fmu_dir)
-    assert len(got) == 3
-    for key, value in got.items():
-        assert value == pytest.approx(by_fmpy[key], rel=1e-9, abs=1e-12), key
-
-
-@pytest.mark.needs_engine("libcosim")
-def test_libcosim_snippet_agrees_with_fmpy(fmu_dir, by_fmpy):
-    got = run_snippet("libcosim", fmu_dir)
+@pytest.mark.parametrize("engine", ["ecos", "libcosim"])  # skipped where the engine cannot run (conftest)
+def test_engine_snippet_agrees_with_fmpy(fmu_dir, by_fmpy, engine):
+    got = run_snippet(engine, fmu_dir)
     assert len(got) == 3
     for key, value in got.items():
         assert value == pytest.approx(by_fmpy[key], rel=1e-9, abs=1e-12), key
