@@ -1,8 +1,9 @@
-"""fmpy plumbing shared by the tests: extract an FMU, drive one FMI 2.0 co-simulation instance by
-variable name with every logged message kept, and rebuild an FMU's binary from its own sources/
-with `fmpy compile`."""
+"""fmpy plumbing shared by the tests: extract an FMU (and read its build fingerprint), drive one FMI 2.0
+co-simulation instance by variable name with every logged message kept, and rebuild an FMU's binary
+from its own sources/ with `fmpy compile`."""
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 import sys
@@ -20,6 +21,12 @@ from fmpy.model_description import ModelDescription
 def unzip(fmu: Path | str, folder: Path | str) -> str:
     """Extract `fmu` into `folder` (which may exist); returns the folder as fmpy wants it."""
     return extract(str(fmu), unzipdir=str(folder))
+
+
+def build_fingerprint(unzipdir: Path | str) -> str:
+    """MODEL_FINGERPRINT of an extracted FMU of ours, from its sources/model_id.h (vsj_cosim.fmubuild.fingerprint)."""
+    text = (Path(unzipdir) / "sources" / "model_id.h").read_text()
+    return re.search(r'#define MODEL_FINGERPRINT "([0-9a-f]{64})"', text).group(1)
 
 
 @dataclass

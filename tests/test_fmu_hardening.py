@@ -13,7 +13,7 @@ import pytest
 from fmpy import read_model_description
 
 from fmi3_driver import Slave3, fmi3_fmu
-from fmu_helpers import Slave, unzip
+from fmu_helpers import Slave, build_fingerprint, unzip
 from fuzz import fmi_fuzz
 from test_plant_fmi import expect_error
 
@@ -166,13 +166,15 @@ def test_signal_never_returns_nan_with_ok(open_fmu, version):
 # ---------------------------------------------------------------- defect 8: FMU states and initialization
 
 @pytest.mark.parametrize("version", VERSIONS)
-def test_serialized_state_names_model_and_fmi_version(open_fmu, version):
+def test_serialized_state_names_model_and_fmi_version(dirs, open_fmu, version):
     """Before: the header held a magic, the size and the GUID, not the model's name. Now it also
-    names the model (and keeps the FMI version's magic, the GUID and the checksum)."""
+    names the model (and keeps the FMI version's magic and the checksum); format 4 carries the build's
+    fingerprint where format 3 had the GUID (tests/test_state_fingerprint.py)."""
     s = init(open_fmu("VSJSignal", version))
-    magic, fmt, size, model, guid, _ = fmi_fuzz.HEADER.unpack_from(serialized(s, version))
-    assert struct.pack("<I", magic) == f"VSJ{version}".encode() and fmt == 3
-    assert model.rstrip(b"\0") == b"VSJSignal" and guid.rstrip(b"\0").decode() == s.md.guid
+    magic, fmt, size, model, fingerprint, _ = fmi_fuzz.HEADER.unpack_from(serialized(s, version))
+    assert struct.pack("<I", magic) == f"VSJ{version}".encode() and fmt == 4
+    assert model.rstrip(b"\0") == b"VSJSignal"
+    assert fingerprint.rstrip(b"\0").decode() == build_fingerprint(dirs[version]["VSJSignal"])
     assert size == len(serialized(s, version)) - fmi_fuzz.HEADER.size
 
 
@@ -215,7 +217,8 @@ def test_crafted_controller_state_is_refused(open_fmu, version, field, fmt, valu
 def test_another_models_state_is_refused(open_fmu, version):
     """Before: fmi2SetFMUstate copied sizeof(its Snapshot) bytes from whatever state it was given, so
     the plant reading the (smaller) signal's state overflowed the heap, and GetFMUstate into another
-    model's state wrote past it. States now carry a header with the model's GUID and size."""
+    model's state wrote past it. States now carry a header with the model's name, its build's
+    fingerprint and the size."""
     get, put = state_fns(version)
     p = init(open_fmu("VSJPlant", version))
     s = init(open_fmu("VSJSignal", version))

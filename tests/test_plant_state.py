@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from fmi3_driver import AnyVersion, fmi3_fmu
-from fmu_helpers import unzip
+from fmu_helpers import build_fingerprint, unzip
 from plant_driver import crank_case
 from test_plant_fmi import expect_error  # fmi2Error / fmi3Error (3) with a logStatusError reason
 
@@ -124,9 +124,9 @@ def foreign_state(dirs: dict[int, dict[str, str]], version: int, name: str) -> b
         other.close()
 
 
-CORRUPTIONS = ["flip a byte in the body", "flip a byte in the header", "truncate", "other model version",
-               "random bytes of the right size", "the other FMI version's state of the same model",
-               "another model's state"]
+CORRUPTIONS = ["flip a byte in the body", "flip a byte in the header", "truncate", "another build's fingerprint",
+               "a fingerprint that is not hex digits", "random bytes of the right size",
+               "the other FMI version's state of the same model", "another model's state"]
 
 
 @VERSIONS
@@ -143,9 +143,15 @@ def test_deserialize_rejects_corrupted_or_foreign_bytes(plant, dirs, version, co
         data[1] ^= 0x01
     elif corruption == "truncate":
         data = data[:-8]
-    elif corruption == "other model version":
-        i = bytes(data).index(plant.md.guid.encode()[:9])
-        data[i + 1] = ord("0") if data[i + 1] != ord("0") else ord("1")
+    elif corruption == "another build's fingerprint":  # (tests/test_state_fingerprint.py builds one)
+        own = build_fingerprint(dirs[version]["VSJPlant"])
+        i = bytes(data).index(own.encode())
+        data[i] = ord("0") if data[i] != ord("0") else ord("1")
+        other = bytes(data[i:i + 64]).decode()
+        reason += f": the state was serialized by another build of VSJPlant (fingerprint {other}), not by this one"
+    elif corruption == "a fingerprint that is not hex digits":
+        i = bytes(data).index(build_fingerprint(dirs[version]["VSJPlant"]).encode())
+        data[i] = ord("%")
         reason += ": bytes are not a serialized VSJPlant state of this version"
     elif corruption == "random bytes of the right size":
         data = bytearray(np.random.default_rng(3).integers(0, 256, len(data), dtype=np.uint8).tobytes())

@@ -34,8 +34,9 @@ NAMES = ["VSJPlant", "VSJSignal", "VSJStiffnessController"]
 CALL_LIMIT = 60.0  # s per FMI call, generous for the sanitizer build (caps: ~1-2 s in the release build)
 
 # ---------------------------------------------------------------- the serialized state (fmu_core.c)
-# SerialHeader: magic, format, size, model[48], guid[48], checksum (FNV-1a of the Snapshot bytes).
-HEADER = struct.Struct("<IIQ48s48sQ")
+# SerialHeader: magic, format, size, model[48], fingerprint[72] (64 hex digits), checksum (FNV-1a of the
+# Snapshot bytes).
+HEADER = struct.Struct("<IIQ48s72sQ")
 CHECKSUM_AT = HEADER.size - 8
 
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from ..resources import cache_dir, fmu_sources
-from . import c_header, doc_html, doc_md, spec, toolchain, xml_fmi2, xml_fmi3
+from . import c_header, doc_html, doc_md, fingerprint, spec, toolchain, xml_fmi2, xml_fmi3
 from .spec import BuildError, Model
 
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)
@@ -77,6 +77,8 @@ def stage_sources(model: Model, dest: Path, version: FmiVersion) -> dict[str, by
         if path.suffix in (".c", ".h"):
             files[path.name] = path.read_bytes()
     files["model_vars.h"] = c_header.generate_header(model).encode()
+    value = fingerprint.fingerprint((model.folder / "model.toml").read_bytes(), files)
+    files[fingerprint.HEADER] = fingerprint.generate_header(model, value).encode()
     if dest.exists():
         shutil.rmtree(dest)
     dest.mkdir(parents=True)
