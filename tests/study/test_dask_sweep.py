@@ -1,13 +1,21 @@
 """Sweeps and Monte Carlo seed runs on a Dask LocalCluster give exactly the local results."""
 from __future__ import annotations
 
+import dataclasses
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
 import numpy as np
 import pytest
 
 import distributed  # the [test] extra installs it (through [dask])
 
 from conftest import ROOT
-from vsj_cosim.study.sweep import run_sweep
+from vsj_cosim.study.sweep import SweepInterrupted, run_sweep
 from vsj_cosim.study.sweep_dask import run_sweep_anywhere, run_sweep_dask, seed_combinations
 from vsj_cosim.system.scenario import load_scenario
 
@@ -92,3 +100,96 @@ def test_engines_agree_on_dask_and_locally(cluster, short_sine):
     assert_same(python_local, compiled_remote)
     assert [r.engine for _l, r, _e in python_local] == ["python", "python"]
     assert [r.engine for _l, r, _e in compiled_remote] == ["c", "c"]
+
+
+def _worker_taken() -> int:
+    from vsj_cosim.study.sweep import WORKER_INSTANCES  # noqa: PLC0415 - on the worker
+
+    return WORKER_INSTANCES.taken
+
+
+def test_dask_workers_reset_their_instances_and_give_the_fresh_results(cluster, short_sine):
+    combos = seed_combinations(short_sine, [21, 22, 23, 24, 25])
+    with distributed.Client(cluster) as client:
+        before = sum(client.run(_worker_taken).values())
+        remote = run_sweep_dask(combos, client)
+        after = sum(client.run(_worker_taken).values())
+    assert after > before  # five combinations on two workers: some ran on reset instances
+    fresh = [(label, dataclasses.replace(sc, reuse_instances=False)) for label, sc in combos]
+    assert_same(run_sweep(fresh, jobs=1), remote)
+
+
+def test_finish_is_called_here_as_each_result_arrives(cluster, short_sine):
+    combos = seed_combinations(short_sine, [31, 32])
+    seen = []
+
+    def finish(index, label, scenario, result, error):
+        seen.append(index)
+        return float(result.values["dist.y"][-1]), scenario is combos[index][1]
+
+    out = run_sweep_dask(combos, cluster.scheduler_address, finish=finish)
+    local = run_sweep(combos, jobs=1)
+    assert sorted(seen) == [0, 1]
+    assert [o[1] for o in out] == [(float(r.values["dist.y"][-1]), True) for _l, r, _e in local]
+
+
+@pytest.fixture
+def sigint_raises():
+    """SIGINT raises KeyboardInterrupt here, even where the test runner was started with it ignored."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_ctrl_c_cancels_the_dask_tasks_and_keeps_what_finished(cluster, short_sine, sigint_raises):
+    """The last tests on this cluster: its workers go on with a cancelled 2 s combination for a while."""
+    fast = seed_combinations(short_sine, [41])
+    slow = seed_combinations(load_scenario(SINE, ["experiment.stop_time=2.0"]), [42, 43, 44, 45])
+    for _label, sc in slow:
+        sc.real_time = 1.0  # paced: 2 s of wall time each, whatever the machine's load
+    calls = []
+
+    def progress(done, total, label):
+        calls.append(label)
+        os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C once the first combination is in
+
+    t0 = time.monotonic()
+    try:
+        run_sweep_dask(fast + slow, cluster.scheduler_address, progress=progress)
+        pytest.fail("the sweep was not interrupted")
+    except SweepInterrupted as stop:
+        partial = stop.partial
+    except KeyboardInterrupt:
+        pytest.fail("Ctrl-C escaped from run_sweep_dask instead of stopping the sweep")
+    assert time.monotonic() - t0 < 4.0  # the four slow ones would take 4 s on two workers
+    assert calls == [fast[0][0]] and partial[1:] == [None] * 4
+    assert_same(run_sweep(fast, jobs=1), [partial[0]])
+
+
+def test_ctrl_c_in_a_dask_sweep_of_the_cli_exits_130_with_the_finished_combinations(cluster, tmp_path):
+    scen = tmp_path / "slow.toml"
+    scen.write_text('name = "slow"\n[experiment]\nstop_time = 1.5\nstep = 0.001\n[instances.plant]\nfmu = "VSJPlant"\n'
+                    'parameters = { tau_M = 0.64, theta_R_start = 3.0 }\n[sweep.parameters]\n'
+                    '"plant.tau_L" = [0.5, 0.6, 0.7, 0.8]\n')
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "vsj_cosim.cli", "run", str(scen), "--out", str(out), "--no-plot",
+                             "-q", "--scheduler", cluster.scheduler_address, "--real-time"],
+                            env=dict(os.environ, PYTHONPATH=str(ROOT)), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    t0 = time.monotonic()
+    while not list(tmp_path.glob(".out.tmp-*/*/scenario.resolved.toml")):  # the first combination written here
+        assert time.monotonic() - t0 < 60 and proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "interrupted" in err, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    ran = [c for c in summary["combinations"] if c["ran"]]
+    assert ran and len(ran) < 4, summary["combinations"]
+    for c in ran:
+        assert json.loads((out / c["folder"] / "metrics.json").read_text())["status"] == "complete"
+        assert len((out / c["folder"] / "results.csv").read_text().splitlines()) == 1502
+    assert sorted(p.name for p in out.iterdir()) == sorted(["summary.json", "summary.txt", "scenario.resolved.toml",
+                                                             *(c["folder"] for c in ran)])

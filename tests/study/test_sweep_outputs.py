@@ -41,3 +41,27 @@ def test_pool_and_serial_sweeps_write_identical_files(tmp_path, capsys):
             assert without_wall_time(serial[name]) == without_wall_time(pool[name]), name
         else:
             assert serial[name] == pool[name], name
+
+
+def test_fresh_instances_write_the_same_files(tmp_path, capsys):
+    """--fresh-instances (experiment.reuse_instances = false): every combination on new instances, the same
+    bytes as the default, which resets the previous combination's; the resolved scenario keeps the setting."""
+    scenario = sweep_file(tmp_path)
+    common = ["--stop-time", "0.3", "--no-plot", "--jobs", "1"]
+    assert main(["run", str(scenario), "--out", str(tmp_path / "reused"), *common]) == 0
+    assert "afresh" not in capsys.readouterr().out
+    assert main(["run", str(scenario), "--out", str(tmp_path / "fresh"), "--fresh-instances", *common]) == 0
+    assert "sweep runs on: local worker processes (1); every FMU instantiated afresh" in capsys.readouterr().out
+    reused, fresh = files(tmp_path / "reused"), files(tmp_path / "fresh")
+    assert reused.keys() == fresh.keys() and sum(name.endswith("results.csv") for name in reused) == 3
+    for name in reused:
+        if name.endswith("metrics.json"):
+            assert without_wall_time(reused[name]) == without_wall_time(fresh[name]), name
+        elif name.endswith("scenario.resolved.toml"):
+            assert b"reuse_instances" not in reused[name]
+            assert fresh[name] == reused[name].replace(b'algorithm = "gauss-seidel"\n',
+                                                       b'algorithm = "gauss-seidel"\nreuse_instances = false\n')
+        else:
+            assert reused[name] == fresh[name], name
+    assert main(["validate", str(tmp_path / "fresh" / "scenario.resolved.toml")]) == 0
+    capsys.readouterr()

@@ -178,6 +178,8 @@ def _execute(sc: Scenario, rs: ResultSet, make_plots: bool, jobs: int | None, en
         return _single(sc, rs, make_plots, engine, formats, extra, quiet)
     where = f"Dask scheduler {scheduler}" + (" (FMUs shipped)" if ship_fmus else "") if scheduler else \
         f"local worker processes ({jobs or 'one per core'})"
+    if not sc.reuse_instances:
+        where += "; every FMU instantiated afresh per combination"
     tell(f"  sweep runs on: {where}")
     return _sweep(sc, combos, rs, make_plots, jobs, engine, scheduler, ship_fmus, formats, extra, quiet)
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ctypes
 from collections import deque
+from contextlib import contextmanager
 from typing import Callable
 
 import fmpy
@@ -84,3 +85,13 @@ def activate(log: FmuLog) -> fmi2.fmi2CallbackFunctions:
 def deactivate() -> None:
     """Drop messages from now on (the run is over)."""
     _ACTIVE_LOG[0] = None
+
+
+@contextmanager
+def redirected(log: FmuLog | None):
+    """Messages to `log` (None: dropped) for the duration, then to the active run's again."""
+    previous, _ACTIVE_LOG[0] = _ACTIVE_LOG[0], log
+    try:
+        yield
+    finally:
+        _ACTIVE_LOG[0] = previous

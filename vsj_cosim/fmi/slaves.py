@@ -1,6 +1,8 @@
 """Loading and instantiating the FMUs of a run: each FMU library stays loaded, with its fmi2 functions'
 ctypes signatures, for the process (fmpy_adapter.FMU2SlaveCached); an instance is instantiated from the cached
-extraction (vsj_cosim.fmi.fmus.unzipped), set up and given its parameters."""
+extraction (vsj_cosim.fmi.fmus.unzipped), set up and given its parameters. In a sweep worker an instance
+kept from the previous combination (vsj_cosim.fmi.instance_cache) is reset instead, then set up and given
+its parameters by the same calls as a new one."""
 from __future__ import annotations
 
 from typing import Any, Callable
@@ -9,8 +11,9 @@ import ctypes
 
 from fmpy import fmi1, fmi2
 
-from . import fmus
+from . import fmus, log as fmu_log
 from .fmpy_adapter import FMU2SlaveCached, FMU3SlaveCached, fmi1_callbacks, fmi3_log_callback, function
+from .instance_cache import InstanceCache, Kept, free_slave, key_of
 from .log import FmuLog
 from .types import BASE_TYPE, ERROR, FMI3_KINDS, OK, WARNING
 from ..system.scenario import Scenario
@@ -41,6 +44,7 @@ class LoadedInstance:
         self.pushes: list[tuple] = []   # (fn, c, vr, n, buf, store, idx, view)
         self.fetches: list[tuple] = []   # (fn, c, vr, n, buf)
         self.callback = None            # FMI 3.0: this instance's log callback, kept alive with it
+        self.kept: Kept | None = None   # in a sweep worker: what the instance cache keeps after the run
 
     def enter_initialization_mode(self) -> None:
         if self.fmi_version == 1:  # FMI 1.0 has no initialization mode: inputs are set before fmi1InitializeSlave
@@ -97,43 +101,87 @@ def call(log: FmuLog, inst: str, t: float, function: str, fn: Callable[..., Any]
         raise log.failure(inst, function, t, exc.status) from None
 
 
-def instantiate(scenario: Scenario, inst: str, callbacks, log: FmuLog) -> LoadedInstance:
-    """Instantiate (from the cached extraction), switch on the status log categories, set up, set parameters."""
+def instantiate(scenario: Scenario, inst: str, callbacks, log: FmuLog,
+                cache: InstanceCache | None = None) -> LoadedInstance:
+    """Instantiate (from the cached extraction) or reset an instance kept in `cache`, switch on the status
+    log categories, set up, set parameters."""
     spec = scenario.instances[inst]
     t0 = scenario.start_time
     md = fmus.model_description(spec.fmu)
     version = int(md.fmiVersion[0])
-    cls = {1: fmi1.FMU1Slave, 2: FMU2SlaveCached, 3: FMU3SlaveCached}[version]
     prefix = f"fmi{version}"
-    slave = cls(guid=md.guid, unzipDirectory=str(fmus.unzipped(spec.fmu)),
-                modelIdentifier=md.coSimulation.modelIdentifier, instanceName=inst)
+    key = key_of(inst, spec.fmu) if cache is not None and version > 1 else None  # FMI 1.0 has no reset
+    kept = cache.take(key) if key is not None else None
+    if kept is not None and not _reset(kept):
+        free_slave(kept.slave, kept.version)
+        kept = None
+    if kept is None:
+        kept = _new_instance(md, spec.fmu, inst, version, callbacks, log, t0)
+        kept.key = key
+    kept.log_target[0] = log
+    slave = kept.slave
     categories = list(spec.logging) or [c.name for c in md.logCategories if c.name in STATUS_CATEGORIES]
-    callback = None
+    tolerance = scenario.tolerance_of(inst)
+    rt = LoadedInstance(inst, slave, version, tolerance, t0, scenario.stop_time)
+    rt.callback = kept.callback
+    rt.kept = kept if key is not None else None
+    try:
+        if categories and version > 1:  # FMI 1.0 has no log categories
+            call(log, inst, t0, f"{prefix}SetDebugLogging", slave.setDebugLogging, True, categories)
+        if version == 2:
+            call(log, inst, t0, "fmi2SetupExperiment", slave.setupExperiment, tolerance, t0, scenario.stop_time)
+        _set_parameters(log, rt, spec.parameters, scenario.variables[inst], t0)
+    except BaseException:  # the run never sees this instance, so it would not free it
+        free_slave(slave, version)
+        raise
+    return rt
+
+
+def _new_instance(md, fmu, inst: str, version: int, callbacks, log: FmuLog, t0: float) -> Kept:
+    cls = {1: fmi1.FMU1Slave, 2: FMU2SlaveCached, 3: FMU3SlaveCached}[version]
+    slave = cls(guid=md.guid, unzipDirectory=str(fmus.unzipped(fmu)),
+                modelIdentifier=md.coSimulation.modelIdentifier, instanceName=inst)
+    kept = Kept(None, slave, version)  # type: ignore[arg-type]
     try:
         # loggingOn=False, then only the wanted categories: some FMUs switch on every category (even
         # per-call logging) with loggingOn, which would cost a Python callback per FMI call.
         if version == 3:
-            name = inst.encode()
-            callback = fmi3_log_callback(lambda st, cat, msg: log._on_message(None, name, st, cat, msg))
-            slave.instantiate(loggingOn=False, logMessage=callback)
+            kept.callback = fmi3_log_callback(_fmi3_forward(kept.log_target, inst.encode()))
+            slave.instantiate(loggingOn=False, logMessage=kept.callback)
         elif version == 1:
-            callback = fmi1_callbacks(lambda name, st, cat, msg: log._on_message(None, name, st, cat, msg))
-            slave.instantiate(functions=callback, loggingOn=False)
+            kept.callback = fmi1_callbacks(lambda name, st, cat, msg: log._on_message(None, name, st, cat, msg))
+            slave.instantiate(functions=kept.callback, loggingOn=False)
             if not slave.component:
                 raise RuntimeError("fmi1InstantiateSlave returned NULL")
         else:
             slave.instantiate(callbacks=callbacks, loggingOn=False)
     except Exception:
-        raise log.failure(inst, f"{prefix}Instantiate", t0, ERROR) from None
-    tolerance = scenario.tolerance_of(inst)
-    rt = LoadedInstance(inst, slave, version, tolerance, t0, scenario.stop_time)
-    rt.callback = callback
-    if categories and version > 1:  # FMI 1.0 has no log categories
-        call(log, inst, t0, f"{prefix}SetDebugLogging", slave.setDebugLogging, True, categories)
-    if version == 2:
-        call(log, inst, t0, "fmi2SetupExperiment", slave.setupExperiment, tolerance, t0, scenario.stop_time)
-    _set_parameters(log, rt, spec.parameters, scenario.variables[inst], t0)
-    return rt
+        raise log.failure(inst, f"fmi{version}Instantiate", t0, ERROR) from None
+    return kept
+
+
+def _fmi3_forward(target: list, name: bytes):
+    """FMI 3.0 messages to target[0], the FmuLog of the run the instance is in (None: dropped): an instance
+    kept for the next combination keeps its callback, so the callback must follow it from run to run."""
+    def forward(status, category, message) -> None:
+        if target[0] is not None:
+            target[0]._on_message(None, name, status, category, message)
+    return forward
+
+
+def _reset(kept: Kept) -> bool:
+    """fmi2Reset / fmi3Reset, then every log category off, as fmi2Instantiate with loggingOn = False left
+    it; True if both returned OK. Their messages go nowhere: a failed reset only means a new instance."""
+    slave, prefix = kept.slave, f"fmi{kept.version}"
+    target, kept.log_target[0] = kept.log_target[0], None
+    try:
+        with fmu_log.redirected(None):
+            return function(slave, f"{prefix}Reset")(slave.component) == OK and \
+                function(slave, f"{prefix}SetDebugLogging")(slave.component, False, 0, None) == OK
+    except Exception:  # e.g. a library without the function
+        return False
+    finally:
+        kept.log_target[0] = target
 
 
 def _set_parameters(log: FmuLog, rt: LoadedInstance, params: dict, table: dict, t0: float) -> None:
@@ -160,9 +208,14 @@ def terminate(instances: list[LoadedInstance], log: FmuLog, t: float) -> None:
 def free(instances: list[LoadedInstance]) -> None:
     """Free every instance and drop its library reference, whatever state it is in."""
     for rt in instances:
-        try:
-            function(rt.slave, "fmi1FreeSlaveInstance" if rt.fmi_version == 1 else f"{rt.prefix}FreeInstance")(rt.c)
-            rt.slave.freeLibrary()
-        except Exception:
-            pass
+        free_slave(rt.slave, rt.fmi_version)
 
+
+def release(instances: list[LoadedInstance], cache: InstanceCache | None) -> None:
+    """After a run: keep each instance in `cache` for the next run of the worker (a run that ended
+    "complete" only: its instances are all terminated without error), or free it (cache None)."""
+    for rt in instances:
+        if cache is not None and rt.kept is not None:
+            cache.keep(rt.kept)
+        else:
+            free_slave(rt.slave, rt.fmi_version)

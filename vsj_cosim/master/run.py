@@ -21,7 +21,8 @@ instantiates, and the master initializes, in both). Both step the one plan of vs
 Setup: model descriptions come from vsj_cosim.fmi.fmus' per-process cache and each FMU is extracted once
 into a persistent cache keyed by the file's content hash (vsj_cosim.fmi.fmus.unzipped), so a run does not
 unzip or delete anything; each FMU library stays loaded, with its function signatures, for the
-process (vsj_cosim.fmi.fmpy_adapter.FMU2SlaveCached). docs/performance.md, "Setup", has the figures.
+process (vsj_cosim.fmi.fmpy_adapter.FMU2SlaveCached). docs/performance.md, "Setup", has the figures. A
+sweep worker passes `instances`: the previous combination's instances, reset instead of instantiated anew.
 
 How a run ends (vsj_cosim.result.RunResult.status): "complete"; "terminated" when an FMU asks to end it
 (fmi2Discard + fmi2Terminated, fmi3DoStep's terminateSimulation: the rows so far, a normal end); "error"
@@ -53,6 +54,7 @@ from .pacing import describe as describe_pacing
 from .strings import StringFailure
 from ..system.scenario import Scenario
 from ..fmi.fmpy_adapter import FMU2SlaveCached
+from ..fmi.instance_cache import InstanceCache
 from ..fmi.slaves import LoadedInstance
 from .layout import Layout, plan_layout, prebuild_calls
 
@@ -135,14 +137,16 @@ def _string_call(messages: FmuLog, call, rt: LoadedInstance, t: float) -> None:
 
 def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = None,
                  log: Callable[[str], None] | None = None, engine: str = "c",
-                 stream: Callable[[np.ndarray, int], None] | None = None) -> Result:
+                 stream: Callable[[np.ndarray, int], None] | None = None,
+                 instances: InstanceCache | None = None) -> Result:
     """Run one scenario (no sweep). Raises SimulationError, whose .partial holds the rows recorded so far.
 
     engine: "c" steps in the compiled loop (falls back to "python", with a one-line notice through
     `log`, if it cannot be compiled), "python" in the pure-Python loop. progress(fraction) is called
     during the run and with 1.0 at its end (from a helper thread while the compiled loop runs).
     stream(record, n): the compiled loop's rows while it steps (vsj_cosim.master.step_compiled); the
-    Python loop does not call it."""
+    Python loop does not call it. instances: a sweep worker's kept instances (vsj_cosim.fmi.instance_cache),
+    reset and reused where they fit; this run's are kept there afterwards if it ends "complete"."""
     if engine not in BACKENDS:
         raise ValueError(f"engine {engine!r} must be one of {', '.join(BACKENDS)}")
     log = log or (lambda msg: print(msg, file=sys.stderr))
@@ -162,10 +166,11 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
         return res
 
     end: LoopEnd | None = None
+    clean = False  # every instance terminated after a complete run: fit to be reset for the next one
 
     try:
         for inst in order:
-            runtimes.append(slaves.instantiate(scenario, inst, callbacks, messages))
+            runtimes.append(slaves.instantiate(scenario, inst, callbacks, messages, instances))
         for position, rt in enumerate(runtimes):
             prebuild_calls(rt, position, lay)
             rt.position = position
@@ -196,6 +201,7 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
             raise Interrupted(end.time)
         t_end = _end_time(scenario, runtimes, end)
         slaves.terminate(runtimes, messages, t_end)
+        clean = end.status == "complete"
         if progress is not None:
             progress(1.0)
         res = result("", keep_last=end.status == "terminated")
@@ -218,7 +224,7 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
             exc.partial.status_instance, exc.partial.status_time = getattr(exc, "instance", ""), exc.time
         raise
     finally:
-        slaves.free(runtimes)
+        slaves.release(runtimes, instances if clean else None)
         fmu_log.deactivate()
 
 

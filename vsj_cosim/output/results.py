@@ -73,6 +73,8 @@ def resolved_dict(sc: Scenario) -> dict:
         exp["record_interval"] = sc.record_interval
     if getattr(sc, "on_nonfinite", "stop") != "stop":
         exp["on_nonfinite"] = sc.on_nonfinite
+    if not getattr(sc, "reuse_instances", True):
+        exp["reuse_instances"] = False
     d["experiment"] = exp
     d["instances"] = {n: {"fmu": str(i.fmu), "parameters": dict(i.parameters),
                           **({"logging": list(i.logging)} if i.logging else {}),

@@ -8,6 +8,12 @@ a summary passes `finish`: the worker calls finish(index, label, scenario, resul
 e.g. to write the combination's files into its sub-folder, and sends back only what finish returns.
 The serial path (jobs=1) calls the same finish in-process, so both write the same files.
 
+Instances: a worker keeps the FMU instances of a combination that ran to its end and resets them
+(fmi2Reset / fmi3Reset) for its next combination instead of instantiating afresh
+(vsj_cosim.fmi.instance_cache; same instance name and FMU file only). The results are the same bit
+for bit (tests/study/test_instance_reuse.py); experiment.reuse_instances = false, or `vsj-cosim run
+--fresh-instances`, instantiates every combination afresh, for FMUs whose reset cannot be trusted.
+
 Signals (docs/reliability.md): the workers ignore SIGINT (Ctrl-C reaches the whole process group; the
 parent decides) and die with their parent (prctl PR_SET_PDEATHSIG on Linux, and a thread watching the
 parent's pid everywhere). Ctrl-C in the parent stops the sweep: queued combinations are cancelled, running
@@ -16,6 +22,7 @@ ones killed, and SweepInterrupted carries what had finished.
 from __future__ import annotations
 
 import ctypes
+import multiprocessing.util
 import os
 import signal
 import sys
@@ -26,6 +33,7 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Callable
 
 from ..errors import SimulationError
+from ..fmi.instance_cache import InstanceCache
 from ..master.run import Interrupted, Result, run_scenario
 from ..system.scenario import Scenario
 
@@ -35,6 +43,9 @@ Finish = Callable[[int, str, Scenario, "Result | None", str], Any]
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
 PARENT_POLL = 0.5     # s between the watchdog's looks at the parent pid
 WORKER_DIED = "the worker process running it died (killed, or out of memory)"
+
+# The instances a worker process keeps between its combinations (a pool worker's, a Dask worker's).
+WORKER_INSTANCES = InstanceCache()
 
 
 class SweepInterrupted(Exception):
@@ -66,6 +77,8 @@ def _worker_init(parent: int) -> None:
                 os._exit(1)
 
     threading.Thread(target=watch, name="vsj-cosim-parent-watch", daemon=True).start()
+    # A worker told to exit frees its kept instances (an FMU may hold files or memory outside the process).
+    multiprocessing.util.Finalize(WORKER_INSTANCES, WORKER_INSTANCES.clear, exitpriority=10)
 
 
 def _stop(pool: ProcessPoolExecutor) -> None:
@@ -81,19 +94,23 @@ def _stop(pool: ProcessPoolExecutor) -> None:
         proc.join(5)
 
 
-def run_combination(scenario: Scenario, engine: str = "c") -> tuple[Result | None, str]:
+def run_combination(scenario: Scenario, engine: str = "c",
+                    instances: InstanceCache | None = None) -> tuple[Result | None, str]:
     """(result, "") or (partial result or None, error message): exceptions do not cross processes intact.
-    The worker of both the local pool and the Dask tasks (vsj_cosim.study.sweep_dask.run_one)."""
+    The worker of both the local pool and the Dask tasks (vsj_cosim.study.sweep_dask.run_one). instances:
+    the worker's kept instances, used unless the scenario says experiment.reuse_instances = false."""
     try:
-        return run_scenario(scenario, log=lambda _msg: None, engine=engine), ""
+        return run_scenario(scenario, log=lambda _msg: None, engine=engine,
+                            instances=instances if scenario.reuse_instances else None), ""
     except Interrupted:  # Ctrl-C in a serial sweep: the sweep stops, not just this combination
         raise KeyboardInterrupt from None
     except SimulationError as exc:
         return exc.partial, str(exc)
 
 
-def _task(index: int, label: str, scenario: Scenario, engine: str, finish: Finish | None) -> tuple[Any, str]:
-    result, error = run_combination(scenario, engine)
+def _task(index: int, label: str, scenario: Scenario, engine: str, finish: Finish | None,
+          instances: InstanceCache | None = None) -> tuple[Any, str]:
+    result, error = run_combination(scenario, engine, instances if instances is not None else WORKER_INSTANCES)
     return (finish(index, label, scenario, result, error) if finish is not None else result), error
 
 
@@ -106,14 +123,17 @@ def run_sweep(combos: list[tuple[str, Scenario]], jobs: int | None = None,
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(combos)))
     out: list[tuple[str, Any, str] | None] = [None] * len(combos)
     if jobs == 1:
+        kept = InstanceCache()  # this sweep's: freed at its end, whatever the process does next
         try:
             for i, (label, sc) in enumerate(combos):
-                res, err = _task(i, label, sc, engine, finish)
+                res, err = _task(i, label, sc, engine, finish, kept)
                 out[i] = (label, res, err)
                 if progress:
                     progress(i + 1, len(combos), label)
         except KeyboardInterrupt:
             raise SweepInterrupted(out) from None
+        finally:
+            kept.clear()
         return out  # type: ignore[return-value]
     pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init, initargs=(os.getpid(),))
     try:

@@ -12,18 +12,25 @@ instance (those are not picklable); the worker loads, instantiates and runs its 
 vsj_cosim.master.run.run_scenario. The workers must therefore see the FMU files at the same paths (a
 shared file system, or a LocalCluster), or be sent the files with ship_fmus=True: the client then
 scatters each FMU's bytes once to every worker, which keeps a private copy per content hash.
-The result of a combination does not depend on where it ran: same FMUs, same call sequence.
+The result of a combination does not depend on where it ran: same FMUs, same call sequence. A
+worker keeps the instances of a combination that ran to its end and resets them for its next one, as the
+local pool's workers do (vsj_cosim.study.sweep, "Instances").
+
+Ctrl-C in this process cancels the tasks not yet finished and raises SweepInterrupted with what had
+finished, as a local sweep does (a task already running on a worker runs to its end there; its result is
+dropped).
 """
 from __future__ import annotations
 
 import copy
+import dataclasses
 import hashlib
 import os
 import tempfile
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
-from ..system.scenario import InstanceSpec, Scenario
+from ..system.scenario import Scenario
 
 Outcome = tuple[str, Any, str]  # (label, Result | None, error message)
 CONNECT_TIMEOUT_S = 10.0  # a wrong address fails after this, not after distributed's default 30 s
@@ -57,11 +64,11 @@ def _client(scheduler):
 
 def run_one(scenario: Scenario, fmu_blobs: dict[str, bytes] | None = None, engine: str = "c") -> tuple[Any, str]:
     """Worker side: (result, "") or (partial result or None, error), as vsj_cosim.study.sweep's workers return."""
-    from .sweep import run_combination  # noqa: PLC0415 - imported on the worker
+    from .sweep import WORKER_INSTANCES, run_combination  # noqa: PLC0415 - imported on the worker
 
     if fmu_blobs:
         scenario = _with_local_fmus(scenario, fmu_blobs)
-    return run_combination(scenario, engine)
+    return run_combination(scenario, engine, WORKER_INSTANCES)
 
 
 def _digest(data: bytes) -> str:
@@ -82,19 +89,29 @@ def _with_local_fmus(scenario: Scenario, blobs: dict[str, bytes]) -> Scenario:
             os.replace(tmp, target)  # atomic: concurrent tasks on one worker machine may race here
         local[key] = target
     sc = copy.copy(scenario)
-    sc.instances = {n: InstanceSpec(local.get(str(i.fmu), i.fmu), dict(i.parameters), i.fmu_ref, list(i.logging))
+    sc.instances = {n: dataclasses.replace(i, fmu=local.get(str(i.fmu), i.fmu), parameters=dict(i.parameters),
+                                           logging=list(i.logging))
                     for n, i in scenario.instances.items()}
     return sc
 
 
 def run_sweep_dask(combos: list[tuple[str, Scenario]], scheduler, *, ship_fmus: bool = False,
-                   progress: Callable[[int, int, str], None] | None = None, engine: str = "c") -> list[Outcome]:
+                   progress: Callable[[int, int, str], None] | None = None, engine: str = "c",
+                   finish: Callable | None = None) -> list[Outcome]:
     """Run every (label, scenario) as one Dask task; returns (label, result, error) in input order.
 
-    scheduler: an address ("tcp://host:8786"), a distributed.Client, or a cluster object."""
+    scheduler: an address ("tcp://host:8786"), a distributed.Client, or a cluster object.
+    finish(index, label, scenario, result, error): called here as each result arrives; its value takes the
+    result's place, and the result (the whole record) is let go, here and on the worker. Without it every
+    record is held until the sweep ends.
+    Ctrl-C: the unfinished tasks are cancelled; SweepInterrupted.partial has None for them."""
     from distributed import as_completed  # noqa: PLC0415 - optional dependency
 
+    from .sweep import SweepInterrupted  # noqa: PLC0415
+
     client, owned = _client(scheduler)
+    out: list[Outcome | None] = [None] * len(combos)
+    futures: list = []
     try:
         blobs = None
         if ship_fmus:
@@ -104,17 +121,29 @@ def run_sweep_dask(combos: list[tuple[str, Scenario]], scheduler, *, ship_fmus: 
         futures = [client.submit(run_one, sc, blobs, engine, pure=False, key=f"vsj-{i}-{_safe(label)}")
                    for i, (label, sc) in enumerate(combos)]
         index = {f.key: i for i, f in enumerate(futures)}
-        out: list[Outcome | None] = [None] * len(combos)
         for done, fut in enumerate(as_completed(futures), start=1):
             i = index[fut.key]
             result, error = fut.result()
-            out[i] = (combos[i][0], result, error)
+            futures[i] = fut = None  # the last reference: the cluster may forget the result
+            label, sc = combos[i]
+            out[i] = (label, finish(i, label, sc, result, error) if finish is not None else result, error)
             if progress:
-                progress(done, len(combos), combos[i][0])
+                progress(done, len(combos), label)
         return out  # type: ignore[return-value]
+    except KeyboardInterrupt:
+        _cancel(client, futures)
+        raise SweepInterrupted(out) from None
     finally:
         if owned:
             client.close()
+
+
+def _cancel(client, futures: list) -> None:
+    pending = [f for f in futures if f is not None and not f.done()]
+    try:
+        client.cancel(pending, force=True)
+    except Exception:  # noqa: BLE001 - a lost connection: closing the client drops the tasks as well
+        pass
 
 
 def _safe(label: str) -> str:
@@ -126,16 +155,13 @@ def run_sweep_anywhere(combos: list[tuple[str, Scenario]], scheduler=None, jobs:
                        engine: str = "c", finish: Callable | None = None) -> list[Outcome]:
     """This machine's cores (vsj_cosim.study.sweep.run_sweep) unless a Dask scheduler is given.
     finish(index, label, scenario, result, error): see run_sweep; on this machine the workers call it,
-    with Dask this process does, as each result arrives (the workers may not see this file system)."""
+    with Dask this process does, as each result arrives (the workers may not see this file system).
+    Ctrl-C raises vsj_cosim.study.sweep.SweepInterrupted either way."""
     if scheduler is None:
         from .sweep import run_sweep  # noqa: PLC0415
 
         return run_sweep(combos, jobs=jobs, progress=progress, engine=engine, finish=finish)
-    if finish is None:
-        return run_sweep_dask(combos, scheduler, ship_fmus=ship_fmus, progress=progress, engine=engine)
-    out = run_sweep_dask(combos, scheduler, ship_fmus=ship_fmus, progress=progress, engine=engine)
-    return [(label, finish(i, label, sc, result, error), error)
-            for i, ((label, result, error), (_l, sc)) in enumerate(zip(out, combos))]
+    return run_sweep_dask(combos, scheduler, ship_fmus=ship_fmus, progress=progress, engine=engine, finish=finish)
 
 
 def seed_combinations(scenario: Scenario, seeds: Iterable[int], parameter: str = "dist.seed"

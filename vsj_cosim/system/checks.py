@@ -18,7 +18,8 @@ Variables = dict[str, dict[str, VariableInfo]]  # instance -> variable name -> i
 
 
 def type_name(types) -> str:
-    names = {str: "a string", dict: "a table", list: "an array", int: "a number", float: "a number"}
+    names = {str: "a string", dict: "a table", list: "an array", int: "a number", float: "a number",
+             bool: "true or false"}
     if isinstance(types, tuple):
         return " or ".join(sorted({names[t] for t in types}))
     return names[types]
@@ -39,7 +40,8 @@ def check_table(data: Any, spec: dict, path: Path, where: str) -> dict:
             out[key] = copy.deepcopy(default)
             continue
         value = data[key]
-        if isinstance(value, bool) or not isinstance(value, types):
+        wants_bool = types is bool or (isinstance(types, tuple) and bool in types)
+        if isinstance(value, bool) != wants_bool or not isinstance(value, types):
             raise ScenarioError(path, join_key(where, key), f"expected {type_name(types)}, got {describe(value)}")
         out[key] = value
     return out

@@ -34,7 +34,7 @@ TOP_KEYS = {"name": (str, None), "description": (str, ""), "paper": (str, ""), "
 EXPERIMENT_KEYS = {"start_time": ((int, float), None), "stop_time": ((int, float), None),
                    "step": ((int, float), None), "algorithm": (str, "gauss-seidel"),
                    "order": (list, None), "tolerance": ((int, float), None), "on_nonfinite": (str, "stop"),
-                   "record_interval": ((int, float), None)}
+                   "record_interval": ((int, float), None), "reuse_instances": (bool, True)}
 ON_NONFINITE = ("stop", "warn")
 
 
@@ -65,6 +65,7 @@ class Scenario:
     tolerances: dict[str, float | None] = field(default_factory=dict)  # instance -> tolerance it is given
     record_interval: float | None = None  # record every record_interval / step-th row (None: every row)
     real_time: float | None = None  # `vsj-cosim run --real-time FACTOR`: pace the stepping (not a file key)
+    reuse_instances: bool = True  # a sweep worker resets the previous combination's instances (fmi2Reset)
 
     def tolerance_of(self, inst: str) -> float | None:
         """The tolerance instance `inst` is set up with: the scenario's, else its FMU's default."""
@@ -326,7 +327,7 @@ def validate(data: dict, path: Path) -> Scenario:
                     metrics=metrics, plots=plots, sweep_labels=sweep_labels,
                     variables=variables, on_nonfinite=exp["on_nonfinite"], origins=origins,
                     tolerances=tolerances(tolerance, instances),
-                    record_interval=record_interval)
+                    record_interval=record_interval, reuse_instances=exp["reuse_instances"])
 
 
 def override_scenario(sc: Scenario, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:

@@ -39,6 +39,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run a sweep's combinations on the Dask cluster with this scheduler address (e.g. "
                         "tcp://10.0.0.5:8786; needs dask.distributed) instead of local worker processes")
+    p.add_argument("--fresh-instances", action="store_true",
+                   help="a sweep's workers instantiate every FMU afresh for each combination instead of resetting "
+                        "the instance of their previous one (fmi2Reset / fmi3Reset); for FMUs whose reset is "
+                        "unreliable (the same as experiment.reuse_instances = false)")
     p.add_argument("--ship-fmus", action="store_true",
                    help="with --scheduler: send the FMU files to the workers (for clusters without a shared "
                         "file system)")
@@ -69,6 +73,8 @@ def run(args: argparse.Namespace) -> int:
     overrides = overrides_of(args)
     sc = load(args.scenario, overrides, inputs=args.inputs, quiet=args.quiet, allow_large=args.allow_large)
     sc.real_time = args.real_time
+    if args.fresh_instances:
+        sc.reuse_instances = False
     out, note = (args.out, "") if args.out else default_out(sc.name, overrides)
     try:
         return execute(sc, out, make_plots=not args.no_plot, jobs=args.jobs, engine=args.engine,
