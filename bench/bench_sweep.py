@@ -1,19 +1,23 @@
 """Speed-up of a 2-core sweep over a serial one: Monte Carlo over the disturbance seed of the sine run.
 
     python bench/bench_sweep.py [--seeds 8] [--stop 2] [--step 1e-4] [--rounds 3] [--engine c|python]
-    python bench/bench_sweep.py --cli [--seeds 16] [--stop 20] [--rounds 3] [--write-doc]
+    python bench/bench_sweep.py --cli [--seeds 16] [--stop 20] [--rounds 3] [--write-doc [--block NAME]]
 
 In memory: runs the same combinations serially (vsj_cosim.study.sweep.run_sweep, jobs=1), on a
 2-process pool (run_sweep, jobs=2) and on a Dask LocalCluster of 2 single-threaded worker processes
-(vsj_cosim.study.sweep_dask), checks that all three give identical results, and prints the wall times
-(median of --rounds; the cluster's start-up is timed separately) and the speed-ups.
---cli: the sweep as a user runs it, `vsj-cosim run SEEDS.toml --no-plot -q` with --jobs 1 and --jobs 2
-(fresh processes, interleaved, whole process: runs, results.csv of every combination, summary), and
-checks that both write the same files byte for byte (metrics.json up to its wall time).
+(vsj_cosim.study.sweep_dask), and serially and on the pool again with every instance made afresh
+(experiment.reuse_instances = false) instead of reset between combinations; checks that all give
+identical results, and prints the wall times (median of --rounds; the cluster's start-up is timed
+separately) and the speed-ups.
+--cli: the sweep as a user runs it, `vsj-cosim run SEEDS.toml --no-plot -q` with --jobs 1 and --jobs 2,
+each with and without --fresh-instances (fresh processes, interleaved, whole process: runs, results.csv of
+every combination, summary), and checks that all write the same files byte for byte (metrics.json up to
+its wall time, scenario.resolved.toml up to the reuse_instances line).
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import statistics
 import sys
@@ -50,6 +54,8 @@ def _files(folder: Path) -> dict[str, bytes]:
                 d = json.loads(data)
                 d.pop("wall_time_s", None)
                 data = json.dumps(d).encode()
+            if p.name == "scenario.resolved.toml":  # --fresh-instances is written down there
+                data = data.replace(b"reuse_instances = false\n", b"")
             out[str(p.relative_to(folder))] = data
     return out
 
@@ -83,7 +89,9 @@ def main_cli(args) -> str:
     seeds = ", ".join(str(s) for s in range(1, args.seeds + 1))
     import resource  # noqa: PLC0415
 
-    times: dict[str, list[float]] = {"serial (--jobs 1)": [], "pool (--jobs 2)": []}
+    cmds_extra = {"serial (--jobs 1)": ["--jobs", "1"], "serial, --fresh-instances": ["--jobs", "1", "--fresh-instances"],
+                  "pool (--jobs 2)": ["--jobs", "2"], "pool, --fresh-instances": ["--jobs", "2", "--fresh-instances"]}
+    times: dict[str, list[float]] = {name: [] for name in cmds_extra}
     cpu: dict[str, list[float]] = {name: [] for name in times}
     with tempfile.TemporaryDirectory(prefix="vsj_bench_sweep_") as tmp:
         tmp = Path(tmp)
@@ -92,8 +100,7 @@ def main_cli(args) -> str:
                         + f'\n[sweep]\nparameters = {{ "dist.seed" = [{seeds}] }}\n')
         base = [str(exe), "run", str(scen), "--stop-time", repr(args.stop), "--step", repr(args.step), "--no-plot",
                 "-q", "--engine", args.engine]
-        cmds = {"serial (--jobs 1)": base + ["--jobs", "1", "--out", str(tmp / "serial")],
-                "pool (--jobs 2)": base + ["--jobs", "2", "--out", str(tmp / "pool")]}
+        cmds = {name: base + extra + ["--out", str(tmp / f"out{i}")] for i, (name, extra) in enumerate(cmds_extra.items())}
         for cmd in cmds.values():  # warm-up
             subprocess.run(cmd, check=True, capture_output=True)
         ceilings = []
@@ -106,23 +113,31 @@ def main_cli(args) -> str:
                 times[name].append(time.perf_counter() - t0)
                 r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
                 cpu[name].append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
-        same = _files(tmp / "serial") == _files(tmp / "pool")
-        n_files = len(_files(tmp / "serial"))
-    if not same:
-        raise RuntimeError("the 2-process sweep wrote different files from the serial one")
-    serial = statistics.median(times["serial (--jobs 1)"])
+        outs = [_files(tmp / f"out{i}") for i in range(len(cmds))]
+        n_files = len(outs[0])
+    if any(o != outs[0] for o in outs[1:]):
+        raise RuntimeError("the sweeps wrote different files")
+    med = {name: statistics.median(values) for name, values in times.items()}
+    serial = med["serial (--jobs 1)"]
     n_steps = int(round(args.stop / args.step))
+    fresh_of = {"serial (--jobs 1)": "serial, --fresh-instances", "pool (--jobs 2)": "pool, --fresh-instances"}
     lines = [f"Whole `vsj-cosim run` of a Monte Carlo sweep: {args.seeds} seeds of dist.seed, paper_sine at stop "
              f"{args.stop:g} s, step {args.step:g} s ({n_steps} steps per run), --no-plot, engine {args.engine}; "
-             f"fresh processes, median of {args.rounds} interleaved rounds after a warm-up; both write the same "
-             f"{n_files} files byte for byte (metrics.json up to its wall time).", "",
-             "| command | wall time [min - max] | speed-up vs serial | CPU time (all processes) |",
-             "|---|---|---|---|"]
+             f"fresh processes, median of {args.rounds} interleaved rounds after a warm-up; all write the same "
+             f"{n_files} files byte for byte (metrics.json up to its wall time). By default a worker resets the "
+             "instances of its previous combination (fmi2Reset); --fresh-instances makes them anew.", "",
+             "| command | wall time [min - max] | speed-up vs serial | fresh instances' time / this | "
+             "CPU time (all processes) |",
+             "|---|---|---|---|---|"]
     for name, values in times.items():
-        m = statistics.median(values)
+        m = med[name]
+        vs_fresh = f"{med[fresh_of[name]] / m:.3f}" if name in fresh_of else "-"
         lines.append(f"| {name} | {m:.2f} s [{min(values):.2f} - {max(values):.2f}] | {serial / m:.2f} | "
-                     f"{statistics.median(cpu[name]):.2f} s |")
-    lines += ["", f"Target (issue 15): >= 1.8. The same machine at the same time: 2 processes of a pure-CPU toy ran "
+                     f"{vs_fresh} | {statistics.median(cpu[name]):.2f} s |")
+    per_combo = (med["serial, --fresh-instances"] - serial) / args.seeds * 1e3
+    lines += ["", f"Reset instead of new instances saves {per_combo:.1f} ms per combination in the serial sweep "
+              "(the difference of the medians over the combinations).",
+              "", f"Target (issue 15): >= 1.8. The same machine at the same time: 2 processes of a pure-CPU toy ran "
               f"{statistics.median(ceilings):.2f}x [{min(ceilings):.2f} - {max(ceilings):.2f}] faster than one (2.0 "
               f"when the second core is free): the ceiling any sweep had here. Load average (1 min) at the end: {os.getloadavg()[0]:.1f} on "
               f"{os.cpu_count()} cores (other work on the machine takes cores from the pool, not from the "
@@ -132,7 +147,7 @@ def main_cli(args) -> str:
     if args.write_doc:
         from doc_block import write_block  # noqa: PLC0415
 
-        write_block("sweepcli", text, "python bench/bench_sweep.py " + " ".join(sys.argv[1:]))
+        write_block(args.block or "sweepcli", text, "python bench/bench_sweep.py " + " ".join(sys.argv[1:]))
     return text
 
 
@@ -145,6 +160,8 @@ def main() -> str:
     p.add_argument("--engine", choices=["c", "python"], default="c", help="the master's stepping loop")
     p.add_argument("--write-doc", action="store_true", help="rewrite the sweep block of docs/performance.md")
     p.add_argument("--cli", action="store_true", help="time the whole command line, --jobs 1 against --jobs 2")
+    p.add_argument("--block", help="the block of docs/performance.md --write-doc rewrites (default: sweepcli with "
+                                   "--cli, else sweep)")
     args = p.parse_args()
     if args.cli:
         return main_cli(args)
@@ -154,7 +171,9 @@ def main() -> str:
     scenario = load_scenario(ROOT / "scenarios" / "paper_sine.toml",
                              [f"experiment.stop_time={args.stop!r}", f"experiment.step={args.step!r}"])
     combos = seed_combinations(scenario, range(1, args.seeds + 1))
-    times: dict[str, list[float]] = {"serial": [], "pool-2": [], "dask-2": []}
+    fresh = [(label, dataclasses.replace(sc, reuse_instances=False)) for label, sc in combos]
+    times: dict[str, list[float]] = {"serial": [], "serial, fresh instances": [], "pool-2": [],
+                                     "pool-2, fresh instances": [], "dask-2": []}
     t0 = time.perf_counter()
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                            silence_logs=40)
@@ -162,14 +181,15 @@ def main() -> str:
     try:
         reference = None
         ceilings = []
+        run_sweep(combos[:2], jobs=1, engine=args.engine)  # untimed: the process's one-off loads and compiles
         for _round in range(args.rounds):
             ceilings.append(parallel_ceiling())
             for name in times:
                 t0 = time.perf_counter()
-                if name == "serial":
-                    out = run_sweep(combos, jobs=1, engine=args.engine)
-                elif name == "pool-2":
-                    out = run_sweep(combos, jobs=2, engine=args.engine)
+                if name.startswith("serial"):
+                    out = run_sweep(fresh if "fresh" in name else combos, jobs=1, engine=args.engine)
+                elif name.startswith("pool-2"):
+                    out = run_sweep(fresh if "fresh" in name else combos, jobs=2, engine=args.engine)
                 else:
                     out = run_sweep_dask(combos, cluster.scheduler_address, engine=args.engine)
                 times[name].append(time.perf_counter() - t0)
@@ -184,11 +204,16 @@ def main() -> str:
     loops = ", ".join(LOOP_NAMES[e] for e in sorted({r.engine for _l, r, _e in reference}))  # as they ran
     lines = [f"Monte Carlo sweep: {args.seeds} seeds of dist.seed, scenarios/paper_sine.toml at stop {args.stop:g} s, "
              f"step {args.step:g} s ({scenario.n_steps} steps per run), master's {loops}; median of "
-             f"{args.rounds} rounds; all three give identical results.", "",
-             "| runner | wall time [min - max] | speed-up vs serial |", "|---|---|---|"]
+             f"{args.rounds} rounds; all give identical results. A worker resets the instances of its previous "
+             "combination (fmi2Reset) unless \"fresh instances\" (experiment.reuse_instances = false).", "",
+             "| runner | wall time [min - max] | speed-up vs serial | fresh instances' time / this |", "|---|---|---|---|"]
+    med = {name: statistics.median(values) for name, values in times.items()}
     for name, values in times.items():
-        m = statistics.median(values)
-        lines.append(f"| {name} | {m:.2f} s [{min(values):.2f} - {max(values):.2f}] | {serial / m:.2f} |")
+        m = med[name]
+        vs_fresh = f"{med[name + ', fresh instances'] / m:.3f}" if name + ", fresh instances" in med else "-"
+        lines.append(f"| {name} | {m:.3f} s [{min(values):.3f} - {max(values):.3f}] | {serial / m:.2f} | {vs_fresh} |")
+    lines += ["", f"Reset instead of new instances saves {(med['serial, fresh instances'] - serial) / args.seeds * 1e3:.2f} "
+              "ms per combination in the serial sweep."]
     lines += ["", f"Dask LocalCluster start-up (2 worker processes), not included above: {startup:.2f} s. "
               f"The same machine at the same time: 2 processes of a pure-CPU toy ran {statistics.median(ceilings):.2f}x "
               f"[{min(ceilings):.2f} - {max(ceilings):.2f}] faster than one (2.0 when the second core is free). "
@@ -198,7 +223,7 @@ def main() -> str:
     if args.write_doc:
         from doc_block import write_block
 
-        write_block("sweep", text, "python bench/bench_sweep.py " + " ".join(sys.argv[1:]))
+        write_block(args.block or "sweep", text, "python bench/bench_sweep.py " + " ".join(sys.argv[1:]))
     return text
 
 
