@@ -60,6 +60,14 @@ def _files(folder: Path) -> dict[str, bytes]:
     return out
 
 
+def _cpu() -> float:
+    """CPU seconds of this process and of its reaped children."""
+    import resource  # noqa: PLC0415
+
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def _spin(n: int) -> int:
     s = 0
     for i in range(n):
@@ -104,9 +112,9 @@ def main_cli(args) -> str:
         for cmd in cmds.values():  # warm-up
             subprocess.run(cmd, check=True, capture_output=True)
         ceilings = []
-        for _round in range(args.rounds):
+        for r in range(args.rounds):
             ceilings.append(parallel_ceiling())
-            for name, cmd in cmds.items():
+            for name, cmd in (list(cmds.items()) if r % 2 == 0 else list(cmds.items())[::-1]):  # no order bias
                 r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
                 t0 = time.perf_counter()
                 subprocess.run(cmd, check=True, capture_output=True)
@@ -134,10 +142,13 @@ def main_cli(args) -> str:
         vs_fresh = f"{med[fresh_of[name]] / m:.3f}" if name in fresh_of else "-"
         lines.append(f"| {name} | {m:.2f} s [{min(values):.2f} - {max(values):.2f}] | {serial / m:.2f} | "
                      f"{vs_fresh} | {statistics.median(cpu[name]):.2f} s |")
-    per_combo = (med["serial, --fresh-instances"] - serial) / args.seeds * 1e3
-    lines += ["", f"Reset instead of new instances saves {per_combo:.1f} ms per combination in the serial sweep "
-              "(the difference of the medians over the combinations).",
-              "", f"Target (issue 15): >= 1.8. The same machine at the same time: 2 processes of a pure-CPU toy ran "
+    mcpu = {name: statistics.median(values) for name, values in cpu.items()}
+    lines += ["", "Reset instead of new instances saves "
+              f"{(med['serial, --fresh-instances'] - serial) / args.seeds * 1e3:.1f} ms of wall time and "
+              f"{(mcpu['serial, --fresh-instances'] - mcpu['serial (--jobs 1)']) / args.seeds * 1e3:.1f} ms of CPU "
+              "time per combination in the serial sweep (differences of the medians, over the combinations).",
+              "", ("Target (issue 15): >= 1.8. " if (args.seeds, args.stop) == (16, 20.0) else "")
+              + "The same machine at the same time: 2 processes of a pure-CPU toy ran "
               f"{statistics.median(ceilings):.2f}x [{min(ceilings):.2f} - {max(ceilings):.2f}] faster than one (2.0 "
               f"when the second core is free): the ceiling any sweep had here. Load average (1 min) at the end: {os.getloadavg()[0]:.1f} on "
               f"{os.cpu_count()} cores (other work on the machine takes cores from the pool, not from the "
@@ -174,6 +185,7 @@ def main() -> str:
     fresh = [(label, dataclasses.replace(sc, reuse_instances=False)) for label, sc in combos]
     times: dict[str, list[float]] = {"serial": [], "serial, fresh instances": [], "pool-2": [],
                                      "pool-2, fresh instances": [], "dask-2": []}
+    cpu: dict[str, list[float]] = {name: [] for name in times}
     t0 = time.perf_counter()
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                            silence_logs=40)
@@ -182,10 +194,10 @@ def main() -> str:
         reference = None
         ceilings = []
         run_sweep(combos[:2], jobs=1, engine=args.engine)  # untimed: the process's one-off loads and compiles
-        for _round in range(args.rounds):
+        for r in range(args.rounds):
             ceilings.append(parallel_ceiling())
-            for name in times:
-                t0 = time.perf_counter()
+            for name in (list(times) if r % 2 == 0 else list(times)[::-1]):  # no order bias
+                t0, c0 = time.perf_counter(), _cpu()
                 if name.startswith("serial"):
                     out = run_sweep(fresh if "fresh" in name else combos, jobs=1, engine=args.engine)
                 elif name.startswith("pool-2"):
@@ -193,6 +205,7 @@ def main() -> str:
                 else:
                     out = run_sweep_dask(combos, cluster.scheduler_address, engine=args.engine)
                 times[name].append(time.perf_counter() - t0)
+                cpu[name].append(_cpu() - c0)  # the pool's workers have been reaped by now; Dask's have not
                 if any(err for _l, _r, err in out):
                     raise RuntimeError(f"{name}: a combination failed: {[e for _l, _r, e in out if e][:1]}")
                 reference = reference or out
@@ -206,14 +219,20 @@ def main() -> str:
              f"step {args.step:g} s ({scenario.n_steps} steps per run), master's {loops}; median of "
              f"{args.rounds} rounds; all give identical results. A worker resets the instances of its previous "
              "combination (fmi2Reset) unless \"fresh instances\" (experiment.reuse_instances = false).", "",
-             "| runner | wall time [min - max] | speed-up vs serial | fresh instances' time / this |", "|---|---|---|---|"]
+             "| runner | wall time [min - max] | speed-up vs serial | fresh instances' time / this | CPU time "
+             "(this process and the pool's) | fresh instances' CPU time / this |", "|---|---|---|---|---|---|"]
     med = {name: statistics.median(values) for name, values in times.items()}
+    mcpu = {name: statistics.median(values) for name, values in cpu.items()}
     for name, values in times.items():
-        m = med[name]
-        vs_fresh = f"{med[name + ', fresh instances'] / m:.3f}" if name + ", fresh instances" in med else "-"
-        lines.append(f"| {name} | {m:.3f} s [{min(values):.3f} - {max(values):.3f}] | {serial / m:.2f} | {vs_fresh} |")
-    lines += ["", f"Reset instead of new instances saves {(med['serial, fresh instances'] - serial) / args.seeds * 1e3:.2f} "
-              "ms per combination in the serial sweep."]
+        m, fresh_name = med[name], name + ", fresh instances"
+        vs_fresh = f"{med[fresh_name] / m:.3f}" if fresh_name in med else "-"
+        cpu_fresh = f"{mcpu[fresh_name] / mcpu[name]:.3f}" if fresh_name in med else "-"
+        lines.append(f"| {name} | {m:.3f} s [{min(values):.3f} - {max(values):.3f}] | {serial / m:.2f} | {vs_fresh} | "
+                     + (f"{mcpu[name]:.3f} s | {cpu_fresh} |" if not name.startswith("dask") else "- | - |"))
+    lines += ["", "Reset instead of new instances saves "
+              f"{(med['serial, fresh instances'] - serial) / args.seeds * 1e3:.2f} ms of wall time and "
+              f"{(mcpu['serial, fresh instances'] - mcpu['serial']) / args.seeds * 1e3:.2f} ms of CPU time per "
+              "combination in the serial sweep (differences of the medians, over the combinations)."]
     lines += ["", f"Dask LocalCluster start-up (2 worker processes), not included above: {startup:.2f} s. "
               f"The same machine at the same time: 2 processes of a pure-CPU toy ran {statistics.median(ceilings):.2f}x "
               f"[{min(ceilings):.2f} - {max(ceilings):.2f}] faster than one (2.0 when the second core is free). "
