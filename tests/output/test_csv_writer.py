@@ -42,6 +42,23 @@ def test_compiled_formatter_writes_what_repr_writes(lib):
     assert not mismatches, mismatches[:5]
 
 
+def test_compiled_formatter_writes_integers_as_str_does(lib):
+    """Every digit count and its edges (0 has one digit), both signs, the int32 and int64 extremes."""
+    import io
+
+    from vsj_cosim.output.csv_writer import _write_compiled
+
+    edges = [0, 1, 2**31 - 1, -2**31, 2**63 - 1, -2**63] + [s * (10**k + d) for k in range(19)
+                                                            for d in (-1, 0, 1) for s in (1, -1)]
+    ints = np.array([v for v in edges if -2**63 <= v < 2**63], dtype=np.int64)
+    small = ints[(ints >= -2**31) & (ints < 2**31)].astype(np.int32)
+    for column in (ints, small):
+        buf = io.BytesIO()
+        _write_compiled(buf, lib, [column, column[::-1].copy()], None)
+        assert buf.getvalue().decode().splitlines() == [f"{a},{b}" for a, b in zip(column.tolist(),
+                                                                                 column[::-1].tolist())]
+
+
 def test_format_value_is_repr_without_the_trailing_dot_zero():
     assert [format_value(v) for v in (2000.0, -0.0, 0.0001, 1e-5, 1e16, 0.1 + 0.2, math.inf, math.nan)] == \
         ["2000", "-0", "0.0001", "1e-05", "1e+16", "0.30000000000000004", "inf", "nan"]

@@ -17,7 +17,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 SOURCES = [HERE / "csvfmt.c", HERE / "csvfmt.h"]
-FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-fPIC", "-shared"]
+FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O3", "-fPIC", "-shared"]
 REAL, INT32, INT64, BOOL = 0, 1, 2, 3
 MAX_FIELD = 25  # characters per value at most (csvfmt.h)
 

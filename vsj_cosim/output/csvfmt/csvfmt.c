@@ -73,44 +73,64 @@ static const char PAIRS[] = "000102030405060708091011121314151617181920212223242
                             "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
                             "8081828384858687888990919293949596979899";
 
-/* Exactly 8 digits of x < 10^8, zero-padded, written backwards ending at end. */
+/* Exactly 8 digits of x < 10^8, zero-padded, written backwards ending at end: two halves of 4 digits
+ * whose divisions do not wait on each other. */
 static void eight_digits(uint32_t x, char *end)
 {
-    int i;
-    for (i = 0; i < 4; i++) {
-        uint32_t r = x % 100u;
-        x /= 100u;
-        *--end = PAIRS[2 * r + 1];
-        *--end = PAIRS[2 * r];
-    }
+    uint32_t hi = x / 10000u, lo = x % 10000u;
+    uint32_t a = hi / 100u, b = hi % 100u, c = lo / 100u, d = lo % 100u;
+    end[-8] = PAIRS[2 * a];
+    end[-7] = PAIRS[2 * a + 1];
+    end[-6] = PAIRS[2 * b];
+    end[-5] = PAIRS[2 * b + 1];
+    end[-4] = PAIRS[2 * c];
+    end[-3] = PAIRS[2 * c + 1];
+    end[-2] = PAIRS[2 * d];
+    end[-1] = PAIRS[2 * d + 1];
 }
 
-/* The decimal digits of d (32-bit arithmetic on groups of 8 digits: cheaper than 64-bit divisions). */
+static const uint64_t POW10[20] = {
+    UINT64_C(1), UINT64_C(10), UINT64_C(100), UINT64_C(1000), UINT64_C(10000), UINT64_C(100000),
+    UINT64_C(1000000), UINT64_C(10000000), UINT64_C(100000000), UINT64_C(1000000000),
+    UINT64_C(10000000000), UINT64_C(100000000000), UINT64_C(1000000000000), UINT64_C(10000000000000),
+    UINT64_C(100000000000000), UINT64_C(1000000000000000), UINT64_C(10000000000000000),
+    UINT64_C(100000000000000000), UINT64_C(1000000000000000000), UINT64_C(10000000000000000000),
+};
+
+/* The number of decimal digits of d (at least 1): log10 estimated from the bit length, then one
+ * comparison (bits * 1233 / 4096 is floor(log10(2^bits)) for every bit length up to 64). */
+static int digit_count(uint64_t d)
+{
+    uint64_t x = d | 1u;  /* 0 has one digit; no power of ten >= 10 is odd, so no count changes */
+    int t = ((64 - __builtin_clzll(x)) * 1233) >> 12;
+    return t + (x >= POW10[t]);
+}
+
+/* The decimal digits of d, written in place from the end (32-bit arithmetic on groups of 8 digits:
+ * cheaper than 64-bit divisions; no scratch buffer to copy from). */
 static int u64_digits(uint64_t d, char *out)
 {
-    char tmp[24];
-    int n = 24, len;
+    int len = digit_count(d);
+    char *end = out + len;
     uint32_t top;
     while (d >= UINT64_C(100000000)) {
-        eight_digits((uint32_t)(d % UINT64_C(100000000)), tmp + n);
+        eight_digits((uint32_t)(d % UINT64_C(100000000)), end);
         d /= UINT64_C(100000000);
-        n -= 8;
+        end -= 8;
     }
     top = (uint32_t)d;
     while (top >= 100u) {
         uint32_t r = top % 100u;
         top /= 100u;
-        tmp[--n] = PAIRS[2 * r + 1];
-        tmp[--n] = PAIRS[2 * r];
+        *--end = PAIRS[2 * r + 1];
+        *--end = PAIRS[2 * r];
     }
     if (top >= 10u) {
-        tmp[--n] = PAIRS[2 * top + 1];
-        tmp[--n] = PAIRS[2 * top];
+        *--end = PAIRS[2 * top + 1];
+        *--end = PAIRS[2 * top];
     } else {
-        tmp[--n] = (char)('0' + top);
+        *--end = (char)('0' + top);
     }
-    len = 24 - n;
-    memcpy(out, tmp + n, (size_t)len);
     return len;
 }
 
@@ -303,7 +323,7 @@ static size_t render(const Decimal *dec, int negative, char *out)
 
 size_t csvfmt_double(double v, char *out)
 {
-    Decimal dec;
+    Decimal dec = {{0}, 0, 0};  /* always filled below; initialized for the compiler's flow analysis */
     int negative = signbit(v) != 0;
     if (isnan(v)) {
         memcpy(out, "nan", 3);
