@@ -26,6 +26,10 @@ DPI = 110
 # labels do not fit these margins (measured after the one draw) is drawn again with constrained layout.
 MARGINS = (0.85, 0.2, 0.55, 0.12)
 TITLE_LINE = 0.215         # inches per title line at the default 12 pt
+# zlib level of the PNGs: with Pillow's default 6 the encoding took a third of a figure's time; level 3
+# halves it for files about 10 % larger (the five figures of paper_sine: 0.54 s against 0.63 s, 561 kB
+# against 515 kB, medians of 6 interleaved rounds)
+PNG_COMPRESS_LEVEL = 3
 
 
 def file_name(spec: PlotSpec, index: int) -> str:
@@ -158,7 +162,7 @@ def _png(fig, ax, constrained: bool) -> bytes:
         top += TITLE_LINE * (ax.get_title().count("\n") + 1)
         fig.subplots_adjust(left=left / width, right=1 - right / width, bottom=bottom / height, top=1 - top / height)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI)
+    fig.savefig(buf, format="png", dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
     return buf.getvalue()
 
 
