@@ -193,15 +193,18 @@ def _csv_stream(path: Path, sc: Scenario):
     return StreamingCsv(path, list(sc.record), {r: sc.unit(r) for r in sc.record}, sc.start_time, sc.step)
 
 
-def _import_in_background(module: str):
-    """Import `module` (matplotlib: about half a second) on a helper thread while the compiled loop,
-    which releases the GIL, steps; returns the thread, to be joined after the run."""
+def _import_in_background(module: str, then: str = ""):
+    """Import `module` (matplotlib: about half a second) and call its function `then` (a warm-up) on a
+    helper thread while the compiled loop, which releases the GIL, steps; returns the thread, to be
+    joined after the run."""
     import importlib  # noqa: PLC0415
     import threading  # noqa: PLC0415
 
     def target() -> None:
         try:
-            importlib.import_module(module)
+            loaded = importlib.import_module(module)
+            if then:
+                getattr(loaded, then)()
         except Exception:  # noqa: BLE001 - the plotting code imports it again and reports the error there
             pass
 
@@ -247,7 +250,7 @@ def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, formats:
         sc.variables[ref.split(".", 1)[0]][ref.split(".", 1)[1]].type == "String" for ref in sc.record)
     stream = _csv_stream(rs.path("results.csv"), sc) if streamable else None
     envelope = _envelope(sc) if make_plots and sc.plots and engine == "c" else None
-    prefetch = _import_in_background("vsj_cosim.output.plots") if envelope is not None else None
+    prefetch = _import_in_background("vsj_cosim.output.plots", "warm_up") if envelope is not None else None
     interrupted = False
     try:
         result = run_scenario(sc, progress=bar, engine=engine, stream=_feeds(stream, envelope))

@@ -143,6 +143,23 @@ def _finish(ax, spec: PlotSpec, units: set[str]) -> None:
     ax.legend(fontsize=8, loc="best")
 
 
+def warm_up() -> None:
+    """Draw a small figure of the same kind to memory: the first figure a process draws also loads the
+    fonts and fills matplotlib's text caches (about 60 ms). Called on a helper thread while a long run
+    steps, so that this process and the plot helper it forks start warm."""
+    fig, ax = plt.subplots(figsize=(2.0, 1.5))
+    try:
+        ax.plot([0.0, 1.0], [0.0, 1.0], label="x", ls="--")
+        ax.set_title("Fig. 0\nscenario")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("[1]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="best")
+        fig.savefig(io.BytesIO(), format="png", dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
+    finally:
+        plt.close(fig)
+
+
 def _write(fig, ax, path: Path) -> None:
     """Draw once with the fixed margins; again with constrained layout if a label does not fit them."""
     try:
@@ -167,23 +184,15 @@ def _png(fig, ax, constrained: bool) -> bytes:
 
 
 def _overflows(fig, ax) -> bool:
-    """Whether a tick label, axis label or the title drawn last lies (partly) outside the figure. The texts'
-    extents come from the draw's layout cache, so this costs little against drawing again. Tick labels
-    beyond the axis limits are not drawn: those are skipped."""
+    """Whether the title, an axis label or an axis' offset text drawn last lies (partly) outside the
+    figure. matplotlib places each axis label beyond that axis' tick labels, so tick labels too wide for
+    the margin push the label out. The extents come from the draw's layout cache: this costs little."""
     renderer = fig.canvas.get_renderer()
-    box, axes = fig.bbox, ax.bbox
-    texts = [ax.title, ax.xaxis.label, ax.yaxis.label, ax.yaxis.get_offset_text(), ax.xaxis.get_offset_text()]
-    texts += [t for t in ax.get_xticklabels() if axes.x0 - 1 <= _centre(t, renderer)[0] <= axes.x1 + 1]
-    texts += [t for t in ax.get_yticklabels() if axes.y0 - 1 <= _centre(t, renderer)[1] <= axes.y1 + 1]
-    for text in texts:
+    box = fig.bbox
+    for text in (ax.title, ax.xaxis.label, ax.yaxis.label, ax.yaxis.get_offset_text(), ax.xaxis.get_offset_text()):
         if not text.get_visible() or not text.get_text():
             continue
         ext = text.get_window_extent(renderer)
         if ext.x0 < box.x0 - 0.5 or ext.y0 < box.y0 - 0.5 or ext.x1 > box.x1 + 0.5 or ext.y1 > box.y1 + 0.5:
             return True
     return False
-
-
-def _centre(text, renderer) -> tuple[float, float]:
-    ext = text.get_window_extent(renderer)
-    return (ext.x0 + ext.x1) / 2, (ext.y0 + ext.y1) / 2
