@@ -1,10 +1,17 @@
 """modelDescription.xml for FMI 2.0 co-simulation, generated from the model spec."""
 from __future__ import annotations
 
-from xml.sax.saxutils import quoteattr
-
 from .c_header import LOG_CATEGORIES
 from .spec import Model, Variable
+
+
+def quoteattr(text: str) -> str:
+    """xml.sax.saxutils.quoteattr, imported only when a description is written: its import pulls in
+    urllib, about 20 ms of every command's start (the build check imports this module)."""
+    from xml.sax.saxutils import quoteattr as quote  # noqa: PLC0415
+
+    return quote(text)
+
 
 LAYER_SOURCES = ["fmu_core.c", "fmi2_layer.c"]
 

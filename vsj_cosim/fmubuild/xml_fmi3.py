@@ -5,11 +5,9 @@ to variables by value reference in ModelStructure, and requires one independent 
 with the value reference after the model's variables (fmi3_layer.c reads it as the FMU's time)."""
 from __future__ import annotations
 
-from xml.sax.saxutils import quoteattr
-
 from .spec import Model, Variable
-from .xml_fmi2 import (log_categories_and_experiment, type_definitions, unit_definitions, value_attributes,
-                       variable_attributes)
+from .xml_fmi2 import (log_categories_and_experiment, quoteattr, type_definitions, unit_definitions,
+                       value_attributes, variable_attributes)
 
 LAYER_SOURCES = ["fmu_core.c", "fmi3_layer.c"]
 FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}

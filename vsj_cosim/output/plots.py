@@ -94,7 +94,7 @@ def plot_run(spec: PlotSpec, result: Result, scenario_name: str, path: Path, com
     if not result.complete:
         ax.text(0.5, 0.5, "RUN FAILED - partial results", transform=ax.transAxes, ha="center", color="red",
                 fontsize=14, alpha=0.6)
-    ax.set_title(_title(spec, scenario_name, combination))
+    ax.set_title(_title(spec, scenario_name, combination), y=1.0)  # y given: no search for top-axis ticks
     _write(fig, ax, path)
 
 
@@ -125,7 +125,7 @@ def plot_sweep(spec: PlotSpec, runs: list[tuple[str, Result]], scenario_name: st
             units.add(unit)
             ax.plot(result.time, y, label=label if len(spec.series) == 1 else f"{label}: {name}", lw=0.9, alpha=0.9)
     _finish(ax, spec, units)
-    ax.set_title(_title(spec, scenario_name))
+    ax.set_title(_title(spec, scenario_name), y=1.0)
     _write(fig, ax, path)
 
 
