@@ -29,8 +29,8 @@ class MetricResult:
 
 def tracking(t: np.ndarray, y: np.ndarray, ref: np.ndarray, from_time: float) -> dict[str, float]:
     """mean, RMS and max of |y - ref| / |ref| over t >= from_time."""
-    mask = t >= from_time - 1e-12
-    e = np.abs(y[mask] - ref[mask]) / np.abs(ref[mask])
+    first = int(np.searchsorted(t, from_time - 1e-12))  # t rises: the samples from there on, as views
+    e = np.abs(y[first:] - ref[first:]) / np.abs(ref[first:])
     return {"mean": float(np.mean(e)), "rms": float(np.sqrt(np.mean(e * e))), "max": float(np.max(e))}
 
 
