@@ -3,7 +3,6 @@
 traceback; a killed sweep leaves the output folder holding one complete set."""
 from __future__ import annotations
 
-import json
 import os
 import random
 import signal
@@ -16,6 +15,7 @@ import pytest
 
 from conftest import ROOT
 from scenario_files import scenario_text
+from sweep_checks import check_interrupted_sweep
 
 # Six combinations paced at real time (1.5 s each), two workers: about 4.5 s of stepping after start-up.
 SWEEP = scenario_text({"stop_time": 1.5, "step": 0.001},
@@ -94,20 +94,8 @@ def test_sigint_to_the_parent_stops_the_sweep_and_keeps_what_finished(tmp_path, 
         time.sleep(0.05)
     time.sleep(0.3)
     proc.send_signal(signal.SIGINT)  # to the parent alone, as `kill -INT` does
-    _out, err = proc.communicate(timeout=30)
-    assert proc.returncode == 130, err
-    assert "Traceback" not in err and "interrupted" in err, err
-    summary = json.loads((out / "summary.json").read_text())
-    assert summary["status"] == "interrupted"
-    ran = [c for c in summary["combinations"] if c["ran"]]
-    skipped = [c for c in summary["combinations"] if not c["ran"]]
-    assert ran and skipped, summary["combinations"]
-    for c in ran:
-        assert json.loads((out / c["folder"] / "metrics.json").read_text())["status"] == "complete"
-        assert len((out / c["folder"] / "results.csv").read_text().splitlines()) == 1502
-    assert all(c["folder"] is None for c in skipped)
-    assert sorted(p.name for p in out.iterdir()) == sorted(["summary.json", "summary.txt", "scenario.resolved.toml",
-                                                             *(c["folder"] for c in ran)])
+    combinations = check_interrupted_sweep(proc, out, rows=1502)
+    assert not all(c["ran"] for c in combinations), combinations
     time.sleep(0.5)
     survivors = [w for w in workers if alive(w)]
     reap(workers)

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import signal
 import subprocess
@@ -15,6 +14,7 @@ import pytest
 import distributed  # the [test] extra installs it (through [dask])
 
 from conftest import ROOT
+from sweep_checks import check_interrupted_sweep
 from vsj_cosim.study.sweep import SweepInterrupted, run_sweep
 from vsj_cosim.study.sweep_dask import run_sweep_anywhere, run_sweep_dask, seed_combinations
 from vsj_cosim.system.scenario import load_scenario
@@ -181,15 +181,5 @@ def test_ctrl_c_in_a_dask_sweep_of_the_cli_exits_130_with_the_finished_combinati
         assert time.monotonic() - t0 < 60 and proc.poll() is None, proc.communicate()
         time.sleep(0.05)
     proc.send_signal(signal.SIGINT)
-    _out, err = proc.communicate(timeout=30)
-    assert proc.returncode == 130, err
-    assert "Traceback" not in err and "interrupted" in err, err
-    summary = json.loads((out / "summary.json").read_text())
-    assert summary["status"] == "interrupted"
-    ran = [c for c in summary["combinations"] if c["ran"]]
-    assert ran and len(ran) < 4, summary["combinations"]
-    for c in ran:
-        assert json.loads((out / c["folder"] / "metrics.json").read_text())["status"] == "complete"
-        assert len((out / c["folder"] / "results.csv").read_text().splitlines()) == 1502
-    assert sorted(p.name for p in out.iterdir()) == sorted(["summary.json", "summary.txt", "scenario.resolved.toml",
-                                                             *(c["folder"] for c in ran)])
+    combinations = check_interrupted_sweep(proc, out, rows=1502)
+    assert sum(c["ran"] for c in combinations) < 4, combinations
