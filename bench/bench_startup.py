@@ -38,14 +38,18 @@ def main(argv: list[str] | None = None) -> str:
     commands = {"python -c \"import numpy\"": [sys.executable, "-c", "import numpy"],
                 "vsj-cosim list": [script, "list"],
                 "python -c \"pass\"": [sys.executable, "-c", "pass"]}
-    for cmd in commands.values():  # warm the file cache and the .pyc files
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from bytecode import NOTE, compile_package
+
+    compile_package()
+    for cmd in commands.values():  # warm the file cache
         _time(cmd)
     times: dict[str, list[float]] = {name: [] for name in commands}
     for _ in range(args.rounds):
         for name, cmd in commands.items():
             times[name].append(_time(cmd))
     numpy_s = statistics.median(times["python -c \"import numpy\""])
-    lines = [f"Start-up, median of {args.rounds} interleaved rounds (fresh processes, wall clock); "
+    lines = [f"Start-up, median of {args.rounds} interleaved rounds (fresh processes, wall clock; {NOTE}); "
              f"target: `vsj-cosim list` <= {TARGET:g}x `import numpy`.", "",
              "| command | wall time [min - max] | vs import numpy |", "|---|---|---|"]
     for name, values in times.items():

@@ -93,6 +93,10 @@ def main_cli(args) -> str:
     import subprocess  # noqa: PLC0415
     import tempfile  # noqa: PLC0415
 
+    from bytecode import NOTE, compile_package  # noqa: PLC0415
+
+    compile_package()
+
     exe = Path(sys.executable).parent / "vsj-cosim"
     seeds = ", ".join(str(s) for s in range(1, args.seeds + 1))
     import resource  # noqa: PLC0415
@@ -131,7 +135,7 @@ def main_cli(args) -> str:
     fresh_of = {"serial (--jobs 1)": "serial, --fresh-instances", "pool (--jobs 2)": "pool, --fresh-instances"}
     lines = [f"Whole `vsj-cosim run` of a Monte Carlo sweep: {args.seeds} seeds of dist.seed, paper_sine at stop "
              f"{args.stop:g} s, step {args.step:g} s ({n_steps} steps per run), --no-plot, engine {args.engine}; "
-             f"fresh processes, median of {args.rounds} interleaved rounds after a warm-up; all write the same "
+             f"fresh processes ({NOTE}), median of {args.rounds} interleaved rounds after a warm-up; all write the same "
              f"{n_files} files byte for byte (metrics.json up to its wall time). By default a worker resets the "
              "instances of its previous combination (fmi2Reset); --fresh-instances makes them anew.", "",
              "| command | wall time [min - max] | speed-up vs serial | fresh instances' time / this | "

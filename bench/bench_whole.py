@@ -67,9 +67,11 @@ def main(argv: list[str] | None = None) -> str:
     p.add_argument("--no-million", action="store_true")
     p.add_argument("--write-doc", action="store_true")
     args = p.parse_args(argv)
+    from bytecode import NOTE, compile_package
     from vsj_cosim.fmi import fmus
     from vsj_cosim.system.scenario import load_scenario, own_fmus_of
 
+    compile_package()
     fmus.ensure_built(own_fmus_of(SINE))
     sc = load_scenario(SINE, [f"experiment.stop_time={args.stop!r}", f"experiment.step={args.step!r}"])
     times: dict[str, list[float]] = {"ours": [], "ecos": [], "ours 1M": [], "ours 1M + plots": []}
@@ -105,7 +107,7 @@ def main(argv: list[str] | None = None) -> str:
 
     lines = [f"Whole process, fresh processes, median of {args.rounds} interleaved rounds after one warm-up "
              f"[min - max]; paper_sine at stop {args.stop:g} s, step {args.step:g} s ({sc.n_steps} steps, "
-             f"{len(sc.record)} variables to CSV).", "",
+             f"{len(sc.record)} variables to CSV); {NOTE}.", "",
              "| command | wall time [min - max] | CPU time | ratio | target |", "|---|---|---|---|---|"]
     if "ecos" in med:
         lines.append(f"| ECOS on the exported SSP, its CSV writer ({size.get('ecos', 0) / 1e6:.0f} MB) | "
