@@ -1,0 +1,33 @@
+"""The console script (cli/app.entry) ends the process without tearing the interpreter down: its output
+must still be complete, its exit status main()'s, and the exit handlers must still run."""
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from conftest import ROOT
+
+SCRIPT = ("import atexit, sys\n"
+          "from vsj_cosim.cli.app import entry\n"
+          "atexit.register(lambda: print('exit handler ran', file=sys.stderr))\n"
+          "sys.argv = ['vsj-cosim', *sys.argv[1:]]\n"
+          "entry()\n")
+
+
+def _entry(*args: str, stdout=subprocess.PIPE) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", SCRIPT, *args], cwd=ROOT, stdout=stdout,
+                          stderr=subprocess.PIPE, text=True, timeout=120)
+
+
+def test_output_to_a_file_is_complete_and_the_exit_handlers_run(tmp_path):
+    with open(tmp_path / "out.txt", "w") as fh:  # a file is block-buffered: lost without the flush
+        done = _entry("list", stdout=fh)
+    text = (tmp_path / "out.txt").read_text()
+    assert done.returncode == 0, done.stderr
+    assert "rated_sine" in text and "paper_sine" in text and text.endswith("\n")
+    assert "exit handler ran" in done.stderr
+
+
+def test_the_exit_status_is_mains():
+    done = _entry("run", "no_such_scenario")
+    assert done.returncode == 2 and "no_such_scenario" in done.stderr and "exit handler ran" in done.stderr
