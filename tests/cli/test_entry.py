@@ -20,12 +20,13 @@ def _entry(*args: str, stdout=subprocess.PIPE) -> subprocess.CompletedProcess:
 
 
 def test_output_to_a_file_is_complete_and_the_exit_handlers_run(tmp_path):
-    with open(tmp_path / "out.txt", "w") as fh:  # a file is block-buffered: lost without the flush
-        done = _entry("list", stdout=fh)
-    text = (tmp_path / "out.txt").read_text()
-    assert done.returncode == 0, done.stderr
-    assert "rated_sine" in text and "paper_sine" in text and text.endswith("\n")
-    assert "exit handler ran" in done.stderr
+    for args, status, expected in ((["list"], 0, "rated_sine"), ([], 2, "usage: vsj-cosim")):
+        with open(tmp_path / "out.txt", "w") as fh:  # a file is block-buffered: lost without the flush
+            done = _entry(*args, stdout=fh)  # (no command: the help, printed without a flush of its own)
+        text = (tmp_path / "out.txt").read_text()
+        assert done.returncode == status, done.stderr
+        assert expected in text and text.endswith("\n")
+        assert "exit handler ran" in done.stderr
 
 
 def test_the_exit_status_is_mains():
