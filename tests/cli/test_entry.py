@@ -2,6 +2,7 @@
 must still be complete, its exit status main()'s, and the exit handlers must still run."""
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -15,8 +16,9 @@ SCRIPT = ("import atexit, sys\n"
 
 
 def _entry(*args: str, stdout=subprocess.PIPE) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}  # buffered, as usual
     return subprocess.run([sys.executable, "-c", SCRIPT, *args], cwd=ROOT, stdout=stdout,
-                          stderr=subprocess.PIPE, text=True, timeout=120)
+                          stderr=subprocess.PIPE, text=True, timeout=120, env=env)
 
 
 def test_output_to_a_file_is_complete_and_the_exit_handlers_run(tmp_path):
