@@ -8,6 +8,12 @@ a summary passes `finish`: the worker calls finish(index, label, scenario, resul
 e.g. to write the combination's files into its sub-folder, and sends back only what finish returns.
 The serial path (jobs=1) calls the same finish in-process, so both write the same files.
 
+Tasks: forked workers (the default on Linux) hold a copy of the parent's memory as it was when they
+were forked, which is after the combinations exist, so a task carries only the sweep's token and the
+combination's index and the worker reads the Scenario, the engine and finish from its copy of `_SWEEPS`
+(pickling a Scenario there and back cost about 0.9 ms a combination). Where workers are spawned
+instead (macOS, Windows, a forkserver default), the task carries the Scenario as before.
+
 Instances: a worker keeps the FMU instances of a combination that ran to its end and resets them
 (fmi2Reset / fmi3Reset) for its next combination instead of instantiating afresh
 (vsj_cosim.fmi.instance_cache; same instance name and FMU file only). The results are the same bit
@@ -22,6 +28,8 @@ ones killed, and SweepInterrupted carries what had finished.
 from __future__ import annotations
 
 import ctypes
+import itertools
+import multiprocessing
 import multiprocessing.util
 import os
 import signal
@@ -46,6 +54,11 @@ WORKER_DIED = "the worker process running it died (killed, or out of memory)"
 
 # The instances a worker process keeps between its combinations (a pool worker's, a Dask worker's).
 WORKER_INSTANCES = InstanceCache()
+
+# The running pool sweeps of this process by token: (combinations, engine, finish). A forked worker reads
+# its sweep's from its copy; the parent drops the entry when the sweep ends.
+_SWEEPS: dict[int, tuple[list[tuple[str, Scenario]], str, "Finish | None"]] = {}
+_TOKENS = itertools.count()
 
 
 class SweepInterrupted(Exception):
@@ -114,6 +127,20 @@ def _task(index: int, label: str, scenario: Scenario, engine: str, finish: Finis
     return (finish(index, label, scenario, result, error) if finish is not None else result), error
 
 
+def _forked_task(token: int, index: int) -> tuple[Any, str]:
+    """A forked worker's task: the combination, engine and finish from the parent's memory at the fork."""
+    combos, engine, finish = _SWEEPS[token]
+    label, scenario = combos[index]
+    return _task(index, label, scenario, engine, finish)
+
+
+def _submit(pool: ProcessPoolExecutor, combos: list[tuple[str, Scenario]], engine: str,
+            finish: Finish | None, token: int) -> dict:
+    if multiprocessing.get_start_method() == "fork":
+        return {pool.submit(_forked_task, token, i): i for i in range(len(combos))}
+    return {pool.submit(_task, i, label, sc, engine, finish): i for i, (label, sc) in enumerate(combos)}
+
+
 def run_sweep(combos: list[tuple[str, Scenario]], jobs: int | None = None,
               progress: Callable[[int, int, str], None] | None = None, engine: str = "c",
               finish: Finish | None = None) -> list[tuple[str, Any, str]]:
@@ -135,6 +162,8 @@ def run_sweep(combos: list[tuple[str, Scenario]], jobs: int | None = None,
         finally:
             kept.clear()
         return out  # type: ignore[return-value]
+    token = next(_TOKENS)
+    _SWEEPS[token] = (combos, engine, finish)  # before the first submit forks the workers
     pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init, initargs=(os.getpid(),))
     try:
         # SIGINT is held while the first submit forks the workers: a KeyboardInterrupt raised inside the
@@ -144,7 +173,7 @@ def run_sweep(combos: list[tuple[str, Scenario]], jobs: int | None = None,
         if hold:
             signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         try:
-            futures = {pool.submit(_task, i, label, sc, engine, finish): i for i, (label, sc) in enumerate(combos)}
+            futures = _submit(pool, combos, engine, finish, token)
         finally:
             if hold:
                 signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
@@ -162,5 +191,7 @@ def run_sweep(combos: list[tuple[str, Scenario]], jobs: int | None = None,
     except KeyboardInterrupt:
         _stop(pool)
         raise SweepInterrupted(out) from None
+    finally:
+        _SWEEPS.pop(token, None)
     pool.shutdown()
     return out  # type: ignore[return-value]
