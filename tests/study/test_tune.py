@@ -195,11 +195,11 @@ def test_an_interrupted_search_keeps_what_it_evaluated(lag_fmu, tmp_path, monkey
     real = tune_eval.Problem.evaluate
     calls = []
 
-    def evaluate(self, x):
+    def evaluate(self, x, **kwargs):
         calls.append(x)
         if len(calls) == 6:
             raise KeyboardInterrupt
-        return real(self, x)
+        return real(self, x, **kwargs)
 
     monkeypatch.setattr(tune_eval.Problem, "evaluate", evaluate)
     out = tmp_path / "out"

@@ -38,6 +38,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..fmi.instance_cache import InstanceCache
 from .tune_eval import Evaluation, Problem, evaluate_remote
 
 METHODS = ("local", "powell", "global")
@@ -90,6 +91,7 @@ class Tuner:
     _started: float = 0.0
     _mapper: Callable | None = None
     _exact: dict[tuple[float, ...], list[float]] = field(default_factory=dict)
+    _instances: InstanceCache = field(default_factory=InstanceCache)  # the serial evaluations' (tune_eval)
 
     # ------------------------------------------------------------------ evaluation and bookkeeping
 
@@ -122,7 +124,7 @@ class Tuner:
 
     def _run(self, xs: list[tuple[float, ...]]) -> list[Evaluation]:
         if self._mapper is None or len(xs) < 2:
-            return [self.problem.evaluate(list(x)) for x in xs]
+            return [self.problem.evaluate(list(x), instances=self._instances) for x in xs]
         return self._mapper(xs)
 
     def score(self, u) -> float:
@@ -164,6 +166,7 @@ class Tuner:
             stopped = "interrupted"  # what was evaluated is kept and written
         finally:
             self._close()
+            self._instances.clear()
         best, feasible = self.best_index()
         return Outcome(self.history, self.scores, best, 0, feasible, stopped, time.perf_counter() - self._started,
                        self._scale)
@@ -235,10 +238,19 @@ class Tuner:
             self._mapper = None
 
 
+def _pool_worker_init() -> None:
+    """A tuning worker told to exit frees its kept instances (as a sweep worker does)."""
+    import multiprocessing.util  # noqa: PLC0415
+
+    from .sweep import WORKER_INSTANCES  # noqa: PLC0415
+
+    multiprocessing.util.Finalize(WORKER_INSTANCES, WORKER_INSTANCES.clear, exitpriority=10)
+
+
 class _PoolMapper:
     def __init__(self, problem: Problem, jobs: int):
         self.problem = problem
-        self.pool = ProcessPoolExecutor(max_workers=jobs)
+        self.pool = ProcessPoolExecutor(max_workers=jobs, initializer=_pool_worker_init)
 
     def __call__(self, xs: list[tuple[float, ...]]) -> list[Evaluation]:
         return list(self.pool.map(evaluate_remote, [self.problem] * len(xs), [list(x) for x in xs]))

@@ -8,6 +8,12 @@ the result does not depend on where or in which order it runs.
 Objective: combine = "sum" gives sum_i w_i m_i, "max" gives max_i w_i m_i over every term i (one per
 scenario that has the term's metric). A run that fails, or a term that cannot be computed (NaN), makes the
 evaluation failed: objective NaN.
+
+Instances: the evaluations run the same scenarios one after another, so each process keeps the instances
+of a run that ended complete and resets them (fmi2Reset / fmi3Reset) for its next evaluation instead of
+instantiating afresh, as a sweep worker does (vsj_cosim.fmi.instance_cache; the Tuner's own store in the
+serial search, vsj_cosim.study.sweep.WORKER_INSTANCES in a pool or Dask worker). The results are the same
+bit for bit; experiment.reuse_instances = false in a scenario turns it off for that scenario.
 """
 from __future__ import annotations
 
@@ -17,6 +23,7 @@ import time
 from dataclasses import dataclass, field
 
 from ..errors import SimulationError
+from ..fmi.instance_cache import InstanceCache
 from ..master.run import run_scenario
 from ..system.scenario import InstanceSpec, Scenario
 from .metrics import evaluate
@@ -88,7 +95,8 @@ class Problem:
             return float("nan")
         return max(weighted) if self.combine == "max" else math.fsum(weighted)
 
-    def evaluate(self, x: list[float]) -> Evaluation:
+    def evaluate(self, x: list[float], instances: InstanceCache | None = None) -> Evaluation:
+        """instances: the process's kept instances to reset (None: every run instantiates afresh)."""
         started = time.perf_counter()
         x = [float(v) for v in x]
         metrics: dict[tuple[int, int, str], float] = {}
@@ -97,7 +105,8 @@ class Problem:
             sc = self.scenario_at(i, x)
             messages: list[str] = []
             try:
-                result = run_scenario(sc, log=messages.append, engine=self.engine)
+                result = run_scenario(sc, log=messages.append, engine=self.engine,
+                                      instances=instances if sc.reuse_instances else None)
             except SimulationError as exc:
                 errors.append(f"{sc.name}: {exc}")
                 continue
@@ -128,5 +137,8 @@ class Problem:
 
 
 def evaluate_remote(problem: Problem, x: list[float]) -> Evaluation:
-    """The task of a Dask worker (a module-level function: it pickles by reference)."""
-    return problem.evaluate(x)
+    """The task of a pool or Dask worker (a module-level function: it pickles by reference), with the
+    worker's kept instances."""
+    from .sweep import WORKER_INSTANCES  # noqa: PLC0415 - the one store of a worker process
+
+    return problem.evaluate(x, instances=WORKER_INSTANCES)

@@ -1,0 +1,35 @@
+"""Tuning evaluations reset the instances of the previous evaluation instead of instantiating afresh
+(vsj_cosim.fmi.instance_cache): at points that move the controller's gains, every evaluation (objective,
+terms, warnings) equals the fresh-instance one bit for bit, and the store does hand instances out again."""
+from __future__ import annotations
+
+from conftest import ROOT
+from vsj_cosim.fmi.instance_cache import InstanceCache
+from vsj_cosim.study.tune_eval import Problem
+from vsj_cosim.study.tune_spec import parse_objective, parse_vary
+from vsj_cosim.system.scenario import load_scenario
+
+SINE = ROOT / "scenarios" / "paper_sine.toml"
+POINTS = [[1.48, 50.0], [3.0, 20.0], [0.7, 300.0], [1.48, 50.0], [9.0, 5.0]]
+
+
+def sine_problem() -> Problem:
+    scenarios = [load_scenario(SINE, ["experiment.stop_time=0.2"])]
+    params = [parse_vary("controller.pid.Kp=0.5:10:log", scenarios), parse_vary("controller.pid.Ki=5:500:log", scenarios)]
+    return Problem(scenarios, params, parse_objective("tracking.mean", scenarios) + parse_objective("tracking.max", scenarios),
+                   [], "sum", "c")
+
+
+def test_evaluations_with_reset_instances_equal_fresh_ones():
+    problem, kept = sine_problem(), InstanceCache()
+    try:
+        reused = [problem.evaluate(x, instances=kept) for x in POINTS]
+        assert kept.taken >= len(problem.scenarios[0].instances) * (len(POINTS) - 1)
+    finally:
+        kept.clear()
+    fresh = [problem.evaluate(x) for x in POINTS]
+    for a, b in zip(reused, fresh):
+        assert not a.failed and a.error == ""
+        assert (a.objective, a.terms, a.constraints, a.violation, a.warnings) == \
+            (b.objective, b.terms, b.constraints, b.violation, b.warnings)
+    assert len({e.objective for e in fresh}) == len(POINTS) - 1  # the points give different objectives
