@@ -30,7 +30,9 @@ before is not run again. Everything is deterministic: the same command gives the
 from __future__ import annotations
 
 import inspect
+import itertools
 import math
+import multiprocessing
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -247,16 +249,34 @@ def _pool_worker_init() -> None:
     multiprocessing.util.Finalize(WORKER_INSTANCES, WORKER_INSTANCES.clear, exitpriority=10)
 
 
+# The problems of this process's running pools by token. Forked workers (the default on Linux) are made
+# at the first batch, after the problem exists, and read it from their copy of the parent's memory: a task
+# carries the token and the point, not the pickled problem (its scenarios, about 45 kB each). Where
+# workers are spawned instead, each task carries the problem.
+_PROBLEMS: dict[int, Problem] = {}
+_TOKENS = itertools.count()
+
+
+def _evaluate_forked(token: int, x: list[float]) -> Evaluation:
+    return evaluate_remote(_PROBLEMS[token], x)
+
+
 class _PoolMapper:
     def __init__(self, problem: Problem, jobs: int):
         self.problem = problem
+        self.token = next(_TOKENS)
+        _PROBLEMS[self.token] = problem  # before the first batch forks the workers
         self.pool = ProcessPoolExecutor(max_workers=jobs, initializer=_pool_worker_init)
 
     def __call__(self, xs: list[tuple[float, ...]]) -> list[Evaluation]:
-        return list(self.pool.map(evaluate_remote, [self.problem] * len(xs), [list(x) for x in xs]))
+        points = [list(x) for x in xs]
+        if multiprocessing.get_start_method() == "fork":
+            return list(self.pool.map(_evaluate_forked, [self.token] * len(xs), points))
+        return list(self.pool.map(evaluate_remote, [self.problem] * len(xs), points))
 
     def close(self) -> None:
         self.pool.shutdown()
+        _PROBLEMS.pop(self.token, None)
 
 
 class _DaskMapper:
