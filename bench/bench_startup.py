@@ -10,7 +10,6 @@ figure is the median of --rounds rounds. Target: `vsj-cosim list` within 2x of i
 from __future__ import annotations
 
 import argparse
-import os
 import shutil
 import statistics
 import subprocess
@@ -39,7 +38,8 @@ def main(argv: list[str] | None = None) -> str:
                 "vsj-cosim list": [script, "list"],
                 "python -c \"pass\"": [sys.executable, "-c", "pass"]}
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from bytecode import NOTE, compile_package
+    from bytecode import NOTE, compile_package  # noqa: PLC0415
+    from doc_block import load_note, publish  # noqa: PLC0415
 
     compile_package()
     for cmd in commands.values():  # warm the file cache
@@ -58,15 +58,8 @@ def main(argv: list[str] | None = None) -> str:
                      f"{m / numpy_s:.2f} |")
     ratio = statistics.median(times["vsj-cosim list"]) / numpy_s
     lines += ["", f"`vsj-cosim list` / `import numpy` = {ratio:.2f} ({'within' if ratio <= TARGET else 'ABOVE'} the "
-              f"target). Load average (1 min) at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores."]
-    text = "\n".join(lines)
-    print(text)
-    if args.write_doc:
-        sys.path.insert(0, str(Path(__file__).resolve().parent))
-        from doc_block import write_block  # noqa: PLC0415
-
-        write_block("startup", text, "python bench/bench_startup.py " + " ".join(sys.argv[1:]))
-    return text
+              f"target). {load_note()}."]
+    return publish("startup", lines, args.write_doc, "bench_startup.py")
 
 
 if __name__ == "__main__":

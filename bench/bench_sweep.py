@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import os
 import statistics
 import sys
 import time
@@ -26,6 +25,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
+
+from doc_block import load_note, publish  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -154,16 +155,10 @@ def main_cli(args) -> str:
               "", ("Target (issue 15): >= 1.8. " if (args.seeds, args.stop) == (16, 20.0) else "")
               + "The same machine at the same time: 2 processes of a pure-CPU toy ran "
               f"{statistics.median(ceilings):.2f}x [{min(ceilings):.2f} - {max(ceilings):.2f}] faster than one (2.0 "
-              f"when the second core is free): the ceiling any sweep had here. Load average (1 min) at the end: {os.getloadavg()[0]:.1f} on "
-              f"{os.cpu_count()} cores (other work on the machine takes cores from the pool, not from the "
+              f"when the second core is free): the ceiling any sweep had here. {load_note()} (other work on the "
+              "machine takes cores from the pool, not from the "
               "serial run)."]
-    text = "\n".join(lines)
-    print(text)
-    if args.write_doc:
-        from doc_block import write_block  # noqa: PLC0415
-
-        write_block(args.block or "sweepcli", text, "python bench/bench_sweep.py " + " ".join(sys.argv[1:]))
-    return text
+    return publish(args.block or "sweepcli", lines, args.write_doc, "bench_sweep.py")
 
 
 def main() -> str:
@@ -240,14 +235,8 @@ def main() -> str:
     lines += ["", f"Dask LocalCluster start-up (2 worker processes), not included above: {startup:.2f} s. "
               f"The same machine at the same time: 2 processes of a pure-CPU toy ran {statistics.median(ceilings):.2f}x "
               f"[{min(ceilings):.2f} - {max(ceilings):.2f}] faster than one (2.0 when the second core is free). "
-              f"Load average (1 min) at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores."]
-    text = "\n".join(lines)
-    print(text)
-    if args.write_doc:
-        from doc_block import write_block
-
-        write_block(args.block or "sweep", text, "python bench/bench_sweep.py " + " ".join(sys.argv[1:]))
-    return text
+              f"{load_note()}."]
+    return publish(args.block or "sweep", lines, args.write_doc, "bench_sweep.py")
 
 
 if __name__ == "__main__":

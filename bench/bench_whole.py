@@ -15,7 +15,6 @@ Targets (issue 15): ours <= 0.5x ecos; the 1M-step run's whole process <= 1.5x i
 from __future__ import annotations
 
 import argparse
-import os
 import re
 import statistics
 import subprocess
@@ -26,6 +25,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
+
+from doc_block import load_note, publish  # noqa: E402
+
 SINE = ROOT / "scenarios" / "paper_sine.toml"
 
 
@@ -123,14 +125,8 @@ def main(argv: list[str] | None = None) -> str:
             lines.append(f"| `vsj-cosim run`, 1 000 000 steps (20 s at 20 us), {what} | {med[name]:.2f} s "
                          f"[{min(times[name]):.2f} - {max(times[name]):.2f}] | {cpu(name)} | "
                          f"{r:.2f} of its stepping ({st:.2f} s) | <= 1.5 ({'met' if r <= 1.5 else 'MISSED'}) |")
-    lines += ["", f"Load average (1 min) at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores."]
-    text = "\n".join(lines)
-    print(text)
-    if args.write_doc:
-        from doc_block import write_block  # noqa: PLC0415
-
-        write_block("whole", text, "python bench/bench_whole.py " + " ".join(sys.argv[1:]))
-    return text
+    lines += ["", f"{load_note()}."]
+    return publish("whole", lines, args.write_doc, "bench_whole.py")
 
 
 if __name__ == "__main__":

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import io
-import os
 import statistics
 import sys
 import tempfile
@@ -23,6 +22,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
+
+from doc_block import load_note, publish  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -88,14 +89,8 @@ def main(argv: list[str] | None = None) -> str:
         m = statistics.median(values)
         lines.append(f"| {name} | {m:.3f} s [{min(values):.3f} - {max(values):.3f}] | {m / n_values * 1e9:.0f} ns | "
                      f"{m / ref:.2f} | {sizes[name] / 1e6:.1f} MB |")
-    lines += ["", f"Load average (1 min) at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores."]
-    text = "\n".join(lines)
-    print(text)
-    if args.write_doc:
-        from doc_block import write_block  # noqa: PLC0415
-
-        write_block("writers", text, "python bench/bench_writers.py " + " ".join(sys.argv[1:]))
-    return text
+    lines += ["", f"{load_note()}."]
+    return publish("writers", lines, args.write_doc, "bench_writers.py")
 
 
 if __name__ == "__main__":
