@@ -30,6 +30,7 @@ def say(msg: str = "") -> None:
 
 
 Place = Callable[[str], Path]
+RUN_FILES = ("metrics.json", "scenario.resolved.toml")  # beside the results files of every run
 
 
 def write_run(place: Place, sc: Scenario, result: Result, make_plots: bool, formats: tuple[str, ...] = ("csv",),
@@ -40,7 +41,7 @@ def write_run(place: Place, sc: Scenario, result: Result, make_plots: bool, form
     finished here. parallel_plots: a long run's figures are begun by a forked helper (output.plot_pool)
     while this process writes the other files. plot_rows: the rows the figures keep, found while stepping
     (output.decimate.StreamingEnvelope), if they were."""
-    files = [FORMATS[f] for f in formats] + ["metrics.json", "scenario.resolved.toml"]
+    files = [FORMATS[f] for f in formats] + list(RUN_FILES)
     plotting = _plot_pool(place, sc, result, files, combination,
                           parallel_plots and len(result.time) >= PARALLEL_PLOT_ROWS, plot_rows) if make_plots else None
     try:
@@ -49,7 +50,7 @@ def write_run(place: Place, sc: Scenario, result: Result, make_plots: bool, form
             names = write_results(place, result, list(formats), sc.name, progress=bar, csv_stream=csv_stream)
         write_metrics(place("metrics.json"), sc, result, metrics, extra)
         write_resolved(place("scenario.resolved.toml"), sc)
-        names += ["metrics.json", "scenario.resolved.toml"]
+        names += list(RUN_FILES)
         if plotting is not None:
             with Progress("plots", total=len(plotting.jobs), unit="plot", quiet=quiet) as bar:
                 plotting.finish(bar.advance)
@@ -221,10 +222,10 @@ def _envelope(sc: Scenario):
     """The plots' decimation (output.decimate) done while the compiled loop steps; None where the loop's
     record is not the result row for row (record_interval) or a plotted series is not in it."""
     from ..master.plan import numeric_record  # noqa: PLC0415
-    from ..output.decimate import StreamingEnvelope  # noqa: PLC0415
+    from ..output.decimate import StreamingEnvelope, series_of  # noqa: PLC0415
 
     columns = {ref: j for j, ref in enumerate(numeric_record(sc))}
-    refs = [r for r in dict.fromkeys(_plotted(sc)) if r in sc.record]
+    refs = series_of(_plotted(sc), sc.record)
     if sc.record_every != 1 or not refs or not all(r in columns for r in refs):
         return None
     return StreamingEnvelope([columns[r] for r in refs], sc.n_steps + 1)
@@ -311,7 +312,7 @@ def finish_combination(stage: Path, folders: list[str], make_plots: bool, format
         return metrics, dataclasses.replace(result, time=result.time[:1].copy(), values={}, units={})
     from ..output.decimate import for_plots  # noqa: PLC0415
 
-    return metrics, for_plots(result, [ref for spec in combo.plots for ref in spec.series])
+    return metrics, for_plots(result, _plotted(combo))
 
 
 def _sweep(sc: Scenario, combos, rs: ResultSet, make_plots: bool, jobs: int | None, engine: str,

@@ -205,15 +205,10 @@ def terminate(instances: list[LoadedInstance], log: FmuLog, t: float) -> None:
             raise log.failure(rt.name, f"{rt.prefix}Terminate", t, st)
 
 
-def free(instances: list[LoadedInstance]) -> None:
-    """Free every instance and drop its library reference, whatever state it is in."""
-    for rt in instances:
-        free_slave(rt.slave, rt.fmi_version)
-
-
 def release(instances: list[LoadedInstance], cache: InstanceCache | None) -> None:
     """After a run: keep each instance in `cache` for the next run of the worker (a run that ended
-    "complete" only: its instances are all terminated without error), or free it (cache None)."""
+    "complete" only: its instances are all terminated without error), or free it and drop its library
+    reference, whatever state it is in (cache None)."""
     for rt in instances:
         if cache is not None and rt.kept is not None:
             cache.keep(rt.kept)

@@ -19,6 +19,11 @@ if TYPE_CHECKING:
 BUCKETS = 2000  # a few per pixel column of an 8 in figure at 110 dpi
 
 
+def series_of(refs: Iterable[str], available) -> list[str]:
+    """The plotted series: each of `refs` once, in order, those in `available` only."""
+    return [r for r in dict.fromkeys(refs) if r in available]
+
+
 def keep_indices(series: list[np.ndarray], n: int, buckets: int = BUCKETS) -> np.ndarray:
     """Sorted sample indices holding each series' minimum and maximum of every bucket."""
     width = n // buckets
@@ -34,7 +39,7 @@ def keep_indices(series: list[np.ndarray], n: int, buckets: int = BUCKETS) -> np
 def for_plots(result: Result, refs: Iterable[str], buckets: int = BUCKETS, keep: np.ndarray | None = None) -> Result:
     """The result reduced to the series `refs`, at the samples that keep their envelopes (`keep`: those
     indices as StreamingEnvelope found them while the run stepped)."""
-    refs = [r for r in dict.fromkeys(refs) if r in result.values]
+    refs = series_of(refs, result.values)
     n = len(result.time)
     values = {r: result.values[r] for r in refs}
     units = {r: result.units.get(r, "") for r in refs}
@@ -74,7 +79,7 @@ class StreamingEnvelope:
     def indices(self, result: Result, refs: Iterable[str]) -> np.ndarray | None:
         """keep_indices for the finished run, or None where they must be computed from the result: a run
         cut short or decimated, or series that are not the streamed record's columns."""
-        refs = [r for r in dict.fromkeys(refs) if r in result.values]
+        refs = series_of(refs, result.values)
         if (self.record is None or len(result.time) != self.rows or self.rows <= 4 * self.buckets
                 or len(refs) != len(self.columns)
                 or not all(np.may_share_memory(result.values[r], self.record) for r in refs)):

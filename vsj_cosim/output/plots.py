@@ -155,7 +155,7 @@ def warm_up() -> None:
         ax.set_ylabel("[1]")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8, loc="best")
-        fig.savefig(io.BytesIO(), format="png", dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
+        _encode(fig)
     finally:
         plt.close(fig)
 
@@ -178,6 +178,10 @@ def _png(fig, ax, constrained: bool) -> bytes:
         (width, height), (left, right, bottom, top) = FIGSIZE, MARGINS
         top += TITLE_LINE * (ax.get_title().count("\n") + 1)
         fig.subplots_adjust(left=left / width, right=1 - right / width, bottom=bottom / height, top=1 - top / height)
+    return _encode(fig)
+
+
+def _encode(fig) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
     return buf.getvalue()
