@@ -232,9 +232,7 @@ def _result(scenario: Scenario, lay: Layout, k_done: int, order: list[str], reas
             started: float, error: str, keep_last: bool) -> Result:
     rows = max(k_done + 1, 0)
     keep = _kept_rows(rows, scenario.record_every, keep_last)
-    time = scenario.start_time + keep * scenario.step
-    if len(keep) == 0 or (keep[-1] - keep[0]) == (len(keep) - 1) * scenario.record_every:
-        keep = slice(0, len(keep) * scenario.record_every, scenario.record_every)  # evenly spaced: views, no copy
+    time = scenario.start_time + np.arange(rows)[keep] * scenario.step
     values = {}
     for ref in scenario.record:
         if ref not in lay.column:  # a String: an object array of str
@@ -248,13 +246,13 @@ def _result(scenario: Scenario, lay: Layout, k_done: int, order: list[str], reas
                   steps=max(k_done, 0))
 
 
-def _kept_rows(rows: int, every: int, keep_last: bool) -> np.ndarray:
-    """Row indices kept with experiment.record_interval (every `every`-th row, as fmpy's output_interval);
-    all rows without it. The last row of a run that failed or was terminated is always kept."""
-    keep = np.arange(0, rows, every)
-    if rows and keep[-1] != rows - 1 and keep_last:
-        keep = np.append(keep, rows - 1)
-    return keep
+def _kept_rows(rows: int, every: int, keep_last: bool) -> slice | np.ndarray:
+    """The rows kept with experiment.record_interval (every `every`-th row, as fmpy's output_interval);
+    all rows without it. The last row of a run that failed or was terminated is always kept. A slice
+    (the result's columns are then views of the record) unless that last row is out of step."""
+    if rows and (rows - 1) % every and keep_last:
+        return np.append(np.arange(0, rows, every), rows - 1)
+    return slice(0, rows, every)
 
 
 def _end_time(scenario: Scenario, runtimes: list[LoadedInstance], end: LoopEnd) -> float:
