@@ -273,12 +273,22 @@ def _event(fun, direction: int):
     return fun
 
 
+def stiff_safe_method(p: Params) -> str:
+    """The solve_ivp method for these parameters. The rated drive's voltage-limited motor has a mechanical
+    time constant of about 0.1 ms near its no-load speed: stiff for an explicit method, whose step control
+    then jitters around that equilibrium (4e-8 rad/s in w_R with DOP853 at rtol 1e-13) and whose crank angle
+    drifts with it (3e-9 rad over 0.3 s, depending on the scipy version). Radau is implicit and stays on the
+    equilibrium; the ideal drive is not stiff and DOP853 is the more accurate there."""
+    return "Radau" if p.drive == "rated" else "DOP853"
+
+
 class CrankModel:
     """Eq. 30 as a hybrid system (see Modes). Each mode change is a terminal solve_ivp event
     (direction-filtered, so that a restart on the event surface does not fire it again)."""
 
-    def __init__(self, p: Params = P, rtol: float = 1e-12, atol: float = 1e-14, method: str = "DOP853") -> None:
-        self.p, self.rtol, self.atol, self.method = p, rtol, atol, method
+    def __init__(self, p: Params = P, rtol: float = 1e-12, atol: float = 1e-14, method: str | None = None) -> None:
+        self.p, self.rtol, self.atol = p, rtol, atol
+        self.method = method or stiff_safe_method(p)
 
     def _engaged(self, m: Modes, direction: int) -> bool:
         """Motion of the motor in `direction` moves the crank: always without backlash."""

@@ -3,14 +3,13 @@ a dead band at the crank inside which the motor turns freely while the inertia-f
 by the clamp friction; taking up the play is an event, and a motor that meets a crank resting on
 its end stop is stopped dead.
 
-Against the independent oracle (its own motor-angle state and engage/rest/stop/breakaway events;
-DOP853 at rtol 1e-13, the FMU at solver.tolerance 1e-13), each drive, 1 deg of backlash, with the
-bounds of test_plant_dynamics: |theta_R, theta_Rm| <= 2e-11 rad [4.6e-12], |w_R| <= 3e-9 rad/s
-[8.6e-11] (rated drive: 1e-7 [4.2e-8]: the oracle's explicit DOP853 jitters by 4e-8 rad/s around the
-stiff no-load equilibrium of the voltage-limited motor crossing the play, where the FMU stays put),
-|w_2| <= 5e-10 rad/s [4.4e-12], |psi| <= 2e-12 rad [5.6e-14], and the same sequence of events.
-Taking up the play is located to 1e-12 s; the FMU hands the located overshoot to the crank and
-corrects the speed for the clamp friction over it (without that correction: 5e-11 rad)."""
+Against the independent oracle (its own motor-angle state and engage/rest/stop/breakaway events; the
+FMU at solver.tolerance 1e-13; the oracle DOP853 at rtol 1e-13 for the ideal drive, Radau at 1e-11 for
+the stiff rated drive, plant_oracle.stiff_safe_method), each drive, 1 deg of backlash: every signal
+within tolerances.bound of the two tolerances, the signal's scale and the 1e-12 s event location, and
+the same sequence of events. Taking up the play is located to 1e-12 s; the FMU hands the located
+overshoot to the crank and corrects the speed for the clamp friction over it (without that correction
+the crank angle is off by 5e-11 rad, still inside the bound: test_plant_dynamics' event tests cover it)."""
 from __future__ import annotations
 
 import math
@@ -21,6 +20,7 @@ import pytest
 
 import plant_oracle as o
 from plant_driver import PlantFactory, joined, run_segments
+from tolerances import FMU_EVENT_TOL, assert_within
 
 B = math.radians(1.0)
 THETA0 = math.radians(150)
@@ -54,10 +54,15 @@ def run(factory: PlantFactory, start: dict, schedule, tol: float = 1e-13, dt: fl
         plant.close()
 
 
+FMU_TOL = 1e-13
+ORACLE_RTOL = {"ideal": 1e-13, "rated": 1e-11}  # Radau (rated) at 1e-13 takes 30 s a case
+
+
 def oracle(segments, start: dict, p: o.Params):
     y0 = o.initial_state(start["theta_R_start"], start.get("phi_1_start", 0.0))
     segs = [(o.Inputs(start["tau_M"], start["tau_L"], s["tau_R"][0]), s["t"]) for s in segments]
-    return o.CrankModel(p, rtol=1e-13, atol=1e-15).simulate_segments(y0, segs)
+    rtol = ORACLE_RTOL[p.drive]
+    return o.CrankModel(p, rtol=rtol, atol=rtol * 1e-2).simulate_segments(y0, segs)
 
 
 @pytest.mark.parametrize("drive", ["ideal", "rated"])
@@ -70,11 +75,12 @@ def test_backlash_matches_oracle(factory, case, drive):
     kinds = [name for _, name in ref.events]
     assert "engage" in kinds and "rest" in kinds
     assert np.array_equal(ref.t, fmu["t"])
-    assert np.max(np.abs(fmu["theta_R"] - ref.y[4])) <= 2e-11
-    assert np.max(np.abs(fmu["theta_Rm"] - ref.y[6])) <= 2e-11
-    assert np.max(np.abs(fmu["w_Rm"] / o.P.N_R - ref.y[5])) <= (3e-9 if drive == "ideal" else 1e-7)
-    assert np.max(np.abs(fmu["w_2"] - ref.y[3])) <= 5e-10
-    assert np.max(np.abs(fmu["psi"] - (ref.y[0] - ref.y[2]))) <= 2e-12
+    tols, ev = (FMU_TOL, ORACLE_RTOL[drive]), dict(t=ref.t, event_tol=FMU_EVENT_TOL)
+    assert_within("theta_R", fmu["theta_R"], ref.y[4], tols, nominal=0.1, **ev)
+    assert_within("theta_Rm", fmu["theta_Rm"], ref.y[6], tols, nominal=0.1, **ev)
+    assert_within("w_R", fmu["w_Rm"] / o.P.N_R, ref.y[5], tols, nominal=1.0, **ev)
+    assert_within("w_2", fmu["w_2"], ref.y[3], tols, nominal=1.0, **ev)
+    assert_within("psi", fmu["psi"], ref.y[0] - ref.y[2], tols, nominal=1e-3, **ev)
     # Mode by mode: inside the play (gear_free) the oracle's motor is off the crank too.
     gap = ref.y[6] - ref.y[4]
     inside = np.abs(np.abs(gap) - B / 2) > 1e-9

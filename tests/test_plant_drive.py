@@ -1,11 +1,10 @@
 """The rated adjustment drive (adjMotor.drive = rated, the FMU's default): a permanent-magnet DC motor
 with a current limit and a back-EMF line through Table 1's rating (docs/model.md, section 2).
 
-Against the independent oracle (plant_oracle: np.clip of the two limit lines, DOP853 at rtol 1e-13;
-the FMU at solver.tolerance 1e-12, since the voltage-limited branch adds a fast pole of about 0.1 ms
-that an explicit integrator at 1e-10 resolves only to ~1e-7 rad/s): the bounds of
-test_plant_dynamics, |theta_R| <= 2e-11 rad [2.6e-13], |w_R| <= 3e-9 rad/s [1.5e-9],
-|w_2| <= 5e-10 rad/s [2.0e-12], |psi| <= 2e-12 rad. The envelope is checked on the recorded outputs
+Against the independent oracle (plant_oracle: np.clip of the two limit lines, Radau at rtol 1e-11, as
+the voltage-limited branch adds a fast pole of about 0.1 ms: plant_oracle.stiff_safe_method; the FMU at
+solver.tolerance 1e-12): every signal within tolerances.bound of the two tolerances and the signal's
+scale (the drive's saturation switches are not events of either solver). The envelope is checked on the recorded outputs
 of runs that saturate in both directions, and a closed-loop crank step against the closed-form
 rise-time bound of the speed limit."""
 from __future__ import annotations
@@ -19,8 +18,10 @@ import pytest
 import plant_oracle as o
 from fmu_helpers import Slave
 from plant_driver import PlantFactory, joined, run_segments
+from tolerances import assert_within
 
 RATED = replace(o.P, drive="rated")
+FMU_TOL, ORACLE_RTOL = 1e-12, 1e-11
 THETA0 = math.radians(150)
 # +-0.5 N.m commands beyond the 0.2 N.m current limit, and 0.15 N.m inside it: the crank runs up
 # and down at the speed limit (voltage branch) after accelerating at the current limit.
@@ -34,7 +35,7 @@ def factory(plant_fmu):
     f.cleanup()
 
 
-def rated_run(factory: PlantFactory, schedule=SCHEDULE, dt: float = 1e-4, tol: float = 1e-12, **params):
+def rated_run(factory: PlantFactory, schedule=SCHEDULE, dt: float = 1e-4, tol: float = FMU_TOL, **params):
     plant = factory.open()
     try:
         # the first command is set at initialization: outputs are computed there and after each step
@@ -47,7 +48,8 @@ def rated_run(factory: PlantFactory, schedule=SCHEDULE, dt: float = 1e-4, tol: f
 
 def oracle_run(segments, p: o.Params = RATED, psi0: float = 0.0, tau_M: float = 0.64, tau_L: float = 2.0):
     segs = [(o.Inputs(tau_M, tau_L, s["tau_R"][0]), s["t"]) for s in segments]
-    return o.CrankModel(p, rtol=1e-13, atol=1e-15).simulate_segments(o.initial_state(THETA0, psi0), segs)
+    return o.CrankModel(p, rtol=ORACLE_RTOL, atol=ORACLE_RTOL * 1e-2).simulate_segments(o.initial_state(THETA0, psi0),
+                                                                                       segs)
 
 
 def test_rated_point_lies_on_the_torque_speed_line(factory):
@@ -83,10 +85,11 @@ def test_rated_drive_matches_oracle(factory):
     segments = rated_run(factory)
     fmu, ref = joined(segments), oracle_run(segments)
     assert np.array_equal(ref.t, fmu["t"])
-    assert np.max(np.abs(fmu["theta_R"] - ref.y[4])) <= 2e-11
-    assert np.max(np.abs(fmu["w_Rm"] / o.P.N_R - ref.y[5])) <= 3e-9
-    assert np.max(np.abs(fmu["w_2"] - ref.y[3])) <= 5e-10
-    assert np.max(np.abs(fmu["psi"] - (ref.y[0] - ref.y[2]))) <= 2e-12
+    tols = (FMU_TOL, ORACLE_RTOL)
+    assert_within("theta_R", fmu["theta_R"], ref.y[4], tols, nominal=0.1)
+    assert_within("w_R", fmu["w_Rm"] / o.P.N_R, ref.y[5], tols, nominal=1.0)
+    assert_within("w_2", fmu["w_2"], ref.y[3], tols, nominal=1.0)
+    assert_within("psi", fmu["psi"], ref.y[0] - ref.y[2], tols, nominal=1e-3)
     # The run is one of saturation: the speed limit, not the command, sets the crank's speed.
     assert np.max(np.abs(fmu["w_R"])) > 0.98 * o.P.w_noload / o.P.N_R
     assert np.mean(fmu["drive_saturated"]) > 0.9

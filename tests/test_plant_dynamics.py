@@ -1,12 +1,10 @@
 """VSJPlant dynamics against the independent scipy oracle (tests/plant_oracle.py, DOP853 at
 rtol 1e-12), with the FMU's embedded integrator at solver.tolerance = 1e-10.
 
-Error bounds asserted (measured maxima in brackets, see docs/model.md):
-  open loop, 2 s:  |w_1, w_2 - oracle| <= 1e-8 rad/s [3.4e-9], |psi, phi_1, phi_2 - oracle| <= 5e-11 rad [1.5e-11];
-  crank, 0.3 s:    |theta_R| <= 2e-11 rad [3.3e-12], |w_R| <= 3e-9 rad/s [3.0e-10], |w_2| <= 5e-10 rad/s [4.8e-11],
-                   |psi| <= 2e-12 rad [2.9e-13], and the same number of events;
-  ringing:         frequency from zero crossings within 1e-4 relative of the linearization [8e-6].
-The oracle's own error (DOP853 vs Radau at rtol 1e-12) is 3e-11 rad/s in w_2.
+Every signal is held to tolerances.bound of the two tolerances, the signal's scale and (for the crank's
+stick-slip and stop events) the 1e-12 s event location; the ringing frequency from zero crossings to
+1e-4 relative of the linearization (a 2001-sample record resolves a period to 1e-5). The oracle's own
+error (DOP853 vs Radau at rtol 1e-12) is 3e-11 rad/s in w_2, inside its share of the bound.
 """
 from __future__ import annotations
 
@@ -17,8 +15,10 @@ import pytest
 
 import plant_oracle as o
 from plant_driver import IDEAL_DRIVE, PlantFactory
+from tolerances import FMU_EVENT_TOL, assert_within
 
 TOL = 1e-10
+TOLS = (TOL, 1e-12)  # the FMU's, the oracle's (CrankModel's default rtol)
 T_OPEN = np.linspace(0.0, 2.0, 4001)
 OPEN_LOOP_K = [368.0, 1000.0, 2000.0, "max"]
 
@@ -54,11 +54,11 @@ def test_open_loop_matches_oracle(factory, K):
     if K != "max":
         assert fmu["K"][0] == pytest.approx(K, rel=1e-9)
     assert np.all(fmu["theta_R"] == theta) and np.all(fmu["crank_stuck"] == 1.0)
-    assert np.max(np.abs(fmu["w_1"] - ref.y[1])) <= 1e-8
-    assert np.max(np.abs(fmu["w_2"] - ref.y[3])) <= 1e-8
-    assert np.max(np.abs(fmu["psi"] - (ref.y[0] - ref.y[2]))) <= 5e-11
-    assert np.max(np.abs(fmu["phi_2"] - ref.y[2])) <= 5e-11
-    assert np.max(np.abs(fmu["phi_1"] - ref.y[0])) <= 5e-11
+    assert_within("w_1", fmu["w_1"], ref.y[1], TOLS, nominal=1.0)
+    assert_within("w_2", fmu["w_2"], ref.y[3], TOLS, nominal=1.0)
+    assert_within("psi", fmu["psi"], ref.y[0] - ref.y[2], TOLS, nominal=1e-3)
+    assert_within("phi_2", fmu["phi_2"], ref.y[2], TOLS, nominal=1.0)
+    assert_within("phi_1", fmu["phi_1"], ref.y[0], TOLS, nominal=1.0)
     # Final speed 1.586 rad/s for every K: the ringing (decay rate 2.4/s) is averaged out over the
     # last 0.5 s; what remains is far below the 5e-4 of the printed value's last digit.
     last = T_OPEN >= 1.5
@@ -137,10 +137,11 @@ def test_crank_under_load_matches_oracle(factory, factor, expect):
         assert fmu["theta_R_stop"][-1] == (1.0 if expect == "upper stop" else -1.0)
         assert fmu["theta_R"][-1] == pytest.approx(o.P.theta_max if factor > 0 else o.P.theta_min, abs=1e-15)
     assert n_events == len(ref.events)
-    assert np.max(np.abs(fmu["theta_R"] - ref.y[4])) <= 2e-11
-    assert np.max(np.abs(fmu["w_R"] - ref.y[5])) <= 3e-9
-    assert np.max(np.abs(fmu["w_2"] - ref.y[3])) <= 5e-10
-    assert np.max(np.abs(fmu["psi"] - (ref.y[0] - ref.y[2]))) <= 2e-12
+    ev = dict(t=ref.t, event_tol=FMU_EVENT_TOL)
+    assert_within("theta_R", fmu["theta_R"], ref.y[4], TOLS, nominal=0.1, **ev)
+    assert_within("w_R", fmu["w_R"], ref.y[5], TOLS, nominal=1.0, **ev)
+    assert_within("w_2", fmu["w_2"], ref.y[3], TOLS, nominal=1.0, **ev)
+    assert_within("psi", fmu["psi"], ref.y[0] - ref.y[2], TOLS, nominal=1e-3, **ev)
     assert np.all(fmu["theta_R"] >= o.P.theta_min - 1e-15) and np.all(fmu["theta_R"] <= o.P.theta_max + 1e-15)
     # Held intervals (stuck in both) are exactly constant in the FMU.
     stuck = fmu["crank_stuck"] == 1.0
@@ -183,7 +184,7 @@ def test_coasting_crank_comes_to_rest_and_stays(factory):
     after = times > t_rest + 1e-5
     assert fmu["crank_stuck"][0] == 0.0 and np.all(fmu["crank_stuck"][after] == 1.0)
     assert np.all(fmu["theta_R"][after] == fmu["theta_R"][after][0])
-    assert np.max(np.abs(fmu["theta_R"] - ref.y[4])) <= 2e-11
+    assert_within("theta_R", fmu["theta_R"], ref.y[4], TOLS, nominal=0.1, t=ref.t, event_tol=FMU_EVENT_TOL)
     assert fmu["theta_R"][-1] - theta > 1e-4
 
 

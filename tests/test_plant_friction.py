@@ -3,10 +3,10 @@ the clamp friction's lever |dl/dtheta_R| from the kinematics instead of L3 (clam
 friction above kinetic with a Stribeck decay (clamp.staticRatio, clamp.w_stribeck), and the
 gearbox no-load Coulomb torque at the motor (adjGear.tau_noLoad).
 
-Against the independent oracle (DOP853 at rtol 1e-13; the FMU at solver.tolerance 1e-12), with
-today's bounds of test_plant_dynamics: |theta_R| <= 2e-11 rad, |w_R| <= 3e-9 rad/s,
-|w_2| <= 5e-10 rad/s, |psi| <= 2e-12 rad (measured maxima in docs/model.md); the stiction
-thresholds of each option hold bit for bit, and the energy balance closes to 1e-10 W_M."""
+Against the independent oracle (Radau at rtol 1e-11, as the rated drive is stiff:
+plant_oracle.stiff_safe_method; the FMU at solver.tolerance 1e-12): every signal within
+tolerances.bound of the two tolerances, the signal's scale and the 1e-12 s event location; the
+stiction thresholds of each option hold bit for bit, and the energy balance closes to 1e-10 W_M."""
 from __future__ import annotations
 
 import math
@@ -17,8 +17,10 @@ import pytest
 
 import plant_oracle as o
 from plant_driver import PlantFactory, joined, run_segments
+from tolerances import FMU_EVENT_TOL, assert_within
 
 THETA0 = math.radians(150)
+FMU_TOL, ORACLE_RTOL = 1e-12, 1e-11
 PSI20 = o.deflection_for_torque(20.0, o.length(THETA0))
 OPTIONS = {
     # name: (FMU parameters, oracle parameters)
@@ -62,20 +64,21 @@ def test_friction_option_matches_oracle(factory, option, load):
     st, sched = start(load), schedule(load, p)
     plant = factory.open()
     try:
-        plant.initialize(solver__tolerance=1e-12, tau_R=sched[0][0], **st, **fmu_params)
+        plant.initialize(solver__tolerance=FMU_TOL, tau_R=sched[0][0], **st, **fmu_params)
         segments = run_segments(plant, sched, 1e-4)
     finally:
         plant.close()
     fmu = joined(segments)
     y0 = o.initial_state(st["theta_R_start"], st.get("phi_1_start", 0.0))
-    ref = o.CrankModel(p, rtol=1e-13, atol=1e-15).simulate_segments(
+    ref = o.CrankModel(p, rtol=ORACLE_RTOL, atol=ORACLE_RTOL * 1e-2).simulate_segments(
         y0, [(o.Inputs(st["tau_M"], st["tau_L"], s["tau_R"][0]), s["t"]) for s in segments])
     kinds = [name for _, name in ref.events]
     assert "rest" in kinds and np.any(fmu["crank_stuck"] == 1.0) and np.any(fmu["crank_stuck"] == 0.0)
-    assert np.max(np.abs(fmu["theta_R"] - ref.y[4])) <= 2e-11
-    assert np.max(np.abs(fmu["w_Rm"] / o.P.N_R - ref.y[5])) <= 3e-9
-    assert np.max(np.abs(fmu["w_2"] - ref.y[3])) <= 5e-10
-    assert np.max(np.abs(fmu["psi"] - (ref.y[0] - ref.y[2]))) <= 2e-12
+    tols, ev = (FMU_TOL, ORACLE_RTOL), dict(t=ref.t, event_tol=FMU_EVENT_TOL)
+    assert_within("theta_R", fmu["theta_R"], ref.y[4], tols, nominal=0.1, **ev)
+    assert_within("w_R", fmu["w_Rm"] / o.P.N_R, ref.y[5], tols, nominal=1.0, **ev)
+    assert_within("w_2", fmu["w_2"], ref.y[3], tols, nominal=1.0, **ev)
+    assert_within("psi", fmu["psi"], ref.y[0] - ref.y[2], tols, nominal=1e-3, **ev)
     # the option matters: the paper's friction gives a visibly different crank path
     plain = o.CrankModel(replace(o.P, drive="rated"), rtol=1e-10, atol=1e-12).simulate_segments(
         y0, [(o.Inputs(st["tau_M"], st["tau_L"], s["tau_R"][0]), s["t"]) for s in segments])

@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import plant_oracle as o
+
 from conftest import ROOT
 from scenario_files import scenario_text
 from fmus_src.testfmus import probe  # noqa: F401 - a fixture
@@ -107,7 +109,10 @@ def test_open_loop_settles_at_1_586_rad_s(tmp_path, capsys):
         assert abs(by["final output speed"]["value"] - 1.586) < 0.002, combo
         ks.append(by["stiffness at t = 0"]["value"])
         assert (tmp_path / combo["folder"] / "results.csv").is_file()
-    np.testing.assert_allclose(ks, [368, 1000, 2000, 3901.06], rtol=1e-4)
+    # the scenario's K values, the last the crank's lower stop: Eq. 22 at l(120 deg) in closed form; the plant
+    # starts at the crank angle the controller's cubic inverse gives, so 1e-4 is the inversion's tolerance
+    k_max = o.stiffness(o.length(o.P.theta_min))
+    np.testing.assert_allclose(ks, [368, 1000, 2000, k_max], rtol=1e-4)
     assert {"fig14", "fig15", "fig16"} <= {p.name.split("_")[0] for p in tmp_path.glob("*.png")}
     assert "K = 368 N.m/rad" in out and "paper" in out
     # what the scenario notes and docs/scenarios.md ("Figures") state about Figs. 14-16, measured here

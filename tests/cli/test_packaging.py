@@ -3,6 +3,7 @@ lists and runs the shipped scenarios by name from an unrelated folder; its cache
 folder; and `vsj-cosim list` / `--help` load no simulation code."""
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -82,8 +83,14 @@ def test_wheel_lists_and_runs_the_shipped_scenarios_from_anywhere(installed):
     assert names == SHIPPED and {"paper_sine", "paper_random", "paper_step", "paper_open_loop", "rated_sine"} <= set(names)
     run = _run(installed, "run", "paper_sine", "--no-plot")
     assert run.returncode == 0, run.stderr
-    assert "mean  0.746 %" in run.stdout  # the figure of the checkout, unchanged by installing
     out = installed["cwd"] / "results" / "paper_sine"
+    # the figures of the checkout, unchanged by installing: the same sources and compiler, so the same metrics
+    # bit for bit as this checkout's own run
+    from vsj_cosim.cli import main  # noqa: PLC0415
+    here = installed["cwd"].parent / "checkout_run"
+    assert main(["run", "paper_sine", "--no-plot", "--quiet", "--out", str(here)]) == 0
+    assert json.loads((out / "metrics.json").read_text())["metrics"] == \
+        json.loads((here / "metrics.json").read_text())["metrics"]
     assert {p.name for p in out.iterdir()} >= {"results.csv", "metrics.json", "scenario.resolved.toml"}
     # Builds and caches went to the private per-user cache folder, none into the working folder.
     assert any(installed["cache"].rglob("VSJPlant.fmu")) and any(installed["cache"].rglob("libfastloop-*.so"))
