@@ -114,6 +114,35 @@ def test_bad_output_folders_fail_before_any_simulation(tmp_path, capsys):
     assert a_file.read_text() == "not a folder"
 
 
+def test_a_folder_of_the_users_own_files_is_never_replaced(tmp_path, capsys):
+    """Issue 25's probe: a folder holding a file named metrics.json beside the user's own work was taken for a
+    result folder and swapped whole (thesis.tex and data/ deleted, exit 0). Only the manifest vsj-cosim writes,
+    matching the folder's contents exactly, makes a folder replaceable; a file added to a real result folder,
+    or a result file changed, makes it the user's again."""
+    thesis = tmp_path / "thesis"
+    (thesis / "data").mkdir(parents=True)
+    (thesis / "thesis.tex").write_text("a user's own work")
+    (thesis / "data" / "x.csv").write_text("1,2\n")
+    (thesis / "metrics.json").write_text("{}")
+    assert main(["run", "paper_sine", "--no-plot", "--stop-time", "0.01", "--out", str(thesis)]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and resultset.MANIFEST in err and "Traceback" not in err
+    assert sorted(p.relative_to(thesis).as_posix() for p in thesis.rglob("*")) == \
+        ["data", "data/x.csv", "metrics.json", "thesis.tex"]
+
+    out = tmp_path / "run"
+    run = ["run", "paper_sine", "--no-plot", "--stop-time", "0.01", "--out", str(out)]
+    assert main(run) == 0 and (out / resultset.MANIFEST).is_file()
+    assert main(run) == 0  # an unchanged result folder is ours: replaced
+    (out / "notes.txt").write_text("mine")
+    assert main(run) == 2 and "notes.txt" in capsys.readouterr().err
+    assert (out / "notes.txt").read_text() == "mine"
+    (out / "notes.txt").unlink()
+    with open(out / "results.csv", "a") as f:
+        f.write("edited by hand\n")
+    assert main(run) == 2 and "results.csv" in capsys.readouterr().err
+
+
 def test_the_swap_without_an_atomic_exchange(tmp_path, monkeypatch):
     """Where renameat2 is missing (old kernels, some network file systems) two renames do the swap; a kill
     between them leaves the old set aside, and the next run puts it back before anything else."""
@@ -161,13 +190,18 @@ def _run(out: Path, tau_l: float, umask: int = 0o022) -> subprocess.Popen:
 
 
 def _snapshot(folder: Path) -> dict[str, bytes]:
-    """Every file's bytes; metrics.json without the wall time (the one value that differs between runs)."""
+    """Every file's bytes; metrics.json without the wall time (the one value that differs between runs), the
+    manifest without metrics.json's size (which the wall time's digits change)."""
     snap = {}
     for rel in sorted(tree(folder)):
         data = (folder / rel).read_bytes()
         if rel == "metrics.json":
             d = json.loads(data)
             d.pop("wall_time_s")
+            data = json.dumps(d).encode()
+        elif rel == resultset.MANIFEST:
+            d = json.loads(data)
+            d["files"].pop("metrics.json")
             data = json.dumps(d).encode()
         snap[rel] = data
     return snap

@@ -12,6 +12,7 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import errno
+import json
 import os
 import re
 import shutil
@@ -21,9 +22,11 @@ from pathlib import Path
 from ..errors import ScenarioError
 from .atomic import umask
 
-# Files that identify an output folder as one written by vsj-cosim (a single run, a sweep, design, compare):
-# only such a folder, or an empty one, is ever replaced.
-MARKERS = ("metrics.json", "summary.json", "design.json", "compare.md")
+# The manifest every result set carries: the name and size of each file in it, written when the set is
+# committed. Only a folder whose contents are exactly what its manifest lists (a folder this tool wrote and
+# nobody added to since), or an empty one, is ever replaced: a file name alone (metrics.json) proves nothing.
+MANIFEST = ".vsj-cosim-manifest.json"
+_MANIFEST_FORMAT = 1
 _SAFE = re.compile(r"[^A-Za-z0-9.+-]+")
 _RENAME_EXCHANGE = 2  # linux/fs.h
 
@@ -55,8 +58,45 @@ def unique_names(names: list[str], taken: set[str] | frozenset[str] = frozenset(
     return out
 
 
-def _is_result_folder(path: Path) -> bool:
-    return any((path / m).is_file() for m in MARKERS)
+def _contents(folder: Path) -> dict[str, int]:
+    """Every file below `folder` (relative POSIX path -> size), the manifest itself left out; a symbolic link or
+    anything but a plain file or folder counts as a file of size -1, so that it never matches a manifest."""
+    out: dict[str, int] = {}
+    for root, dirs, files in os.walk(folder):
+        base = Path(root)
+        for name in files + [d for d in dirs if (base / d).is_symlink()]:
+            path = base / name
+            rel = path.relative_to(folder).as_posix()
+            if rel != MANIFEST:
+                out[rel] = path.stat(follow_symlinks=False).st_size if path.is_file() and not path.is_symlink() else -1
+        dirs[:] = [d for d in dirs if not (base / d).is_symlink()]
+    return out
+
+
+def write_manifest(folder: Path) -> None:
+    """Record what the set holds (called on the staging folder just before it is swapped in)."""
+    data = {"tool": "vsj-cosim", "format": _MANIFEST_FORMAT, "files": _contents(folder)}
+    (folder / MANIFEST).write_text(json.dumps(data, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+    follow_umask(folder / MANIFEST)
+
+
+def not_ours(folder: Path) -> str | None:
+    """Why `folder` (non-empty) is not a result set this tool wrote, or None when it is one, unchanged."""
+    try:
+        data = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
+        listed = data["files"] if data.get("tool") == "vsj-cosim" else None
+    except (OSError, ValueError, KeyError, TypeError):
+        listed = None
+    if not isinstance(listed, dict):
+        return f"it has no valid {MANIFEST} (the list of files vsj-cosim wrote there)"
+    found = _contents(folder)
+    extra = sorted(set(found) - set(listed))
+    if extra:
+        return f"it holds files vsj-cosim did not write: {', '.join(extra[:5])}{' ...' if len(extra) > 5 else ''}"
+    changed = sorted(k for k in found if found[k] != listed[k])
+    if changed:
+        return f"files were changed since vsj-cosim wrote them: {', '.join(changed[:5])}"
+    return None
 
 
 def check_output_folder(out: Path) -> Path:
@@ -72,10 +112,11 @@ def check_output_folder(out: Path) -> Path:
     if final.resolve() == cwd or final.resolve() in cwd.parents:
         raise ScenarioError(None, "--out", f"{out} is the current folder or one of its parents; results replace "
                                            "their folder as a whole: name a sub-folder, e.g. --out results/x")
-    if final.is_dir() and any(final.iterdir()) and not _is_result_folder(final):
-        raise ScenarioError(None, "--out", f"{out} holds files that vsj-cosim did not write (no "
-                                           f"{' / '.join(MARKERS)}); results replace their folder as a whole: "
-                                           "name a new or empty folder")
+    why = not_ours(final) if final.is_dir() and any(final.iterdir()) else None
+    if why:
+        raise ScenarioError(None, "--out", f"{out} is not a result folder of vsj-cosim: {why}; results replace "
+                                           "their folder as a whole, so nothing was written: name a new or empty "
+                                           "folder (or remove this one yourself)")
     parent = final.parent
     probe = parent
     while not probe.exists():
@@ -122,6 +163,7 @@ class ResultSet:
 
     def commit(self) -> Path:
         """Swap the new set in for the old one (atomically where the file system allows); returns the folder."""
+        write_manifest(self.stage)
         if self.final.exists():
             try:
                 _exchange(self.stage, self.final)
