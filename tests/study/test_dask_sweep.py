@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -183,3 +184,39 @@ def test_ctrl_c_in_a_dask_sweep_of_the_cli_exits_130_with_the_finished_combinati
     proc.send_signal(signal.SIGINT)
     combinations = check_interrupted_sweep(proc, out, rows=1502)
     assert sum(c["ran"] for c in combinations) < 4, combinations
+
+
+def test_shipped_fmus_are_verified_before_use(short_sine, tmp_path, monkeypatch):
+    """Issue 25's probe: a file planted at the worker's cache path (predictable: the content hash) was loaded
+    and its code ran. The copies live in the user's private cache (0700) and a copy there is used only when
+    its SHA-256 is the shipped bytes'; a planted or damaged file is replaced. Threads of one worker writing
+    the same FMU at once each use a temporary file of their own (FileNotFoundError in 2 of 4 first runs)."""
+    import hashlib
+    import threading
+
+    from vsj_cosim.study import sweep_dask
+
+    monkeypatch.setenv("VSJ_COSIM_CACHE", str(tmp_path / "cache"))
+    key = str(next(iter(short_sine.instances.values())).fmu)
+    data = Path(key).read_bytes()
+    folder = tmp_path / "cache" / "dask-fmus" / hashlib.sha256(data).hexdigest()[:32]
+    folder.mkdir(parents=True)
+    (folder / Path(key).name).write_bytes(b"planted: not the shipped FMU")
+    errors: list[BaseException] = []
+
+    def ship() -> None:
+        try:
+            sc = sweep_dask._with_local_fmus(short_sine, {key: data})
+            assert {i.fmu for i in sc.instances.values()} >= {folder / Path(key).name}
+        except BaseException as exc:  # noqa: BLE001 - reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=ship) for _ in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors, errors
+    assert (folder / Path(key).name).read_bytes() == data
+    assert sorted(p.name for p in folder.iterdir()) == [Path(key).name]  # no temporary file left
+    assert (tmp_path / "cache").stat().st_mode & 0o777 == 0o700

@@ -11,7 +11,8 @@ Each task carries one Scenario: plain data (FMU paths, parameter values, wiring)
 instance (those are not picklable); the worker loads, instantiates and runs its own FMUs with
 vsj_cosim.master.run.run_scenario. The workers must therefore see the FMU files at the same paths (a
 shared file system, or a LocalCluster), or be sent the files with ship_fmus=True: the client then
-scatters each FMU's bytes once to every worker, which keeps a private copy per content hash.
+scatters each FMU's bytes once to every worker, which keeps a private copy per content hash
+(verified by its SHA-256 before every use, in the worker user's private cache).
 The result of a combination does not depend on where it ran: same FMUs, same call sequence. A
 worker keeps the instances of a combination that ran to its end and resets them for its next one, as the
 local pool's workers do (vsj_cosim.study.sweep, "Instances").
@@ -30,6 +31,7 @@ import tempfile
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
+from ..resources import cache_dir
 from ..system.scenario import Scenario
 
 Outcome = tuple[str, Any, str]  # (label, Result | None, error message)
@@ -71,22 +73,35 @@ def run_one(scenario: Scenario, fmu_blobs: dict[str, bytes] | None = None, engin
     return run_combination(scenario, engine, WORKER_INSTANCES)
 
 
-def _digest(data: bytes) -> str:
-    return hashlib.sha256(data).hexdigest()[:20]
+def _sha256_of_file(path: Path) -> str | None:
+    try:
+        with open(path, "rb") as f:
+            return hashlib.file_digest(f, "sha256").hexdigest()
+    except OSError:
+        return None
 
 
 def _with_local_fmus(scenario: Scenario, blobs: dict[str, bytes]) -> Scenario:
-    """The scenario with each FMU path replaced by a worker-local copy of the shipped bytes."""
-    cache = Path(tempfile.gettempdir()) / "vsj_cosim_dask_fmus"
-    cache.mkdir(parents=True, exist_ok=True)
+    """The scenario with each FMU path replaced by a worker-local copy of the shipped bytes.
+
+    The copies live in this user's private cache (resources.cache_dir: 0700, owned by this user), one folder
+    per content hash; a copy already there is used only if its SHA-256 is the shipped bytes' (a file planted
+    or damaged there is replaced, never loaded), and every write goes to a temporary file of its own (tasks
+    on several threads of one worker race here) that is renamed into place."""
     local: dict[str, Path] = {}
     for key, data in blobs.items():
-        target = cache / _digest(data) / Path(key).name
-        if not target.is_file():
-            target.parent.mkdir(parents=True, exist_ok=True)
-            tmp = target.with_suffix(f".{os.getpid()}.tmp")
-            tmp.write_bytes(data)
-            os.replace(tmp, target)  # atomic: concurrent tasks on one worker machine may race here
+        digest = hashlib.sha256(data).hexdigest()
+        folder = cache_dir("dask-fmus", digest[:32])
+        target = folder / Path(key).name
+        if target.is_symlink() or _sha256_of_file(target) != digest:
+            fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+            try:
+                with os.fdopen(fd, "wb") as f:
+                    f.write(data)
+                os.replace(tmp, target)
+            except BaseException:
+                Path(tmp).unlink(missing_ok=True)
+                raise
         local[key] = target
     sc = copy.copy(scenario)
     sc.instances = {n: dataclasses.replace(i, fmu=local.get(str(i.fmu), i.fmu), parameters=dict(i.parameters),
