@@ -105,3 +105,20 @@ def test_ssp_packages_are_extracted_into_the_private_cache(package):
     cache = cache_dir()  # $VSJ_COSIM_CACHE, or the per-user default
     assert root.is_relative_to(cache) and (root / "SystemStructure.ssd").is_file()
     assert stat.S_IMODE(root.parent.stat().st_mode) == 0o700
+
+
+@pytest.mark.parametrize("ident", ["../../outside/VSJSignal", "/tmp/VSJSignal", "VSJ Signal", ""])
+def test_a_model_identifier_that_is_not_a_c_name_is_refused(capsys, tmp_path, ident):
+    """Issue 25's probe: a modelIdentifier with ../ or an absolute path made fmpy load a library from outside
+    the FMU archive (an FMU with no binary at all ran). Refused when the model description is read, before
+    anything is extracted or loaded, naming the file and the key."""
+    fmu = fmus.own_fmu_path("VSJSignal")
+
+    def edit(name: str, data: bytes) -> bytes:
+        return data.replace(b'modelIdentifier="VSJSignal"', f'modelIdentifier="{ident}"'.encode()) \
+            if name == "modelDescription.xml" else data
+
+    bad = rewrite(fmu, tmp_path / "Bad.fmu", edit)
+    code, err = run_cli(capsys, "run", str(bad), "--no-plot", "--out", str(tmp_path / "out"))
+    assert code == 2 and "modelIdentifier" in err and "Bad.fmu" in err and "Traceback" not in err, err
+    assert not (tmp_path / "out").exists()

@@ -6,6 +6,7 @@ import functools
 import hashlib
 import io
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -57,11 +58,25 @@ def ensure_built(names: list[str], log: Callable[[str], None] = lambda _msg: Non
         build(sorted(set(names)), log=log, fmi_version=fmi_version)
 
 
+# The FMI standards make modelIdentifier a C identifier: it prefixes the function names and names the binary.
+# fmpy joins it to the binaries folder as it stands, so "../x" or "/abs/x" would load a library from outside
+# the archive the user named.
+_MODEL_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
 @functools.lru_cache(maxsize=64)
 def _read(path: str, mtime_ns: int, size: int) -> ModelDescription:
     # fmpy prints validation chatter for some FMUs; keep the CLI output clean.
     with redirect_stdout(io.StringIO()):
-        return fmpy.read_model_description(path, validate=False)
+        md = fmpy.read_model_description(path, validate=False)
+    for kind in ("coSimulation", "modelExchange"):
+        interface = getattr(md, kind, None)
+        ident = getattr(interface, "modelIdentifier", None) if interface is not None else None
+        if ident is not None and not _MODEL_IDENTIFIER.fullmatch(ident):
+            raise ScenarioError(Path(path), f"modelDescription.xml {kind} modelIdentifier",
+                                f"{ident!r} is not a C identifier (letters, digits, _): the FMU's binary is "
+                                "named by it and must lie inside the archive; not loaded")
+    return md
 
 
 def model_description(path: Path) -> ModelDescription:
