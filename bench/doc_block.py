@@ -2,11 +2,31 @@
 from __future__ import annotations
 
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "performance.md"
+
+
+def commit() -> str:
+    """The checkout's commit, with '+changes' when the work tree differs from it: what a figure measured."""
+    root = DOC.parents[1]
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short=10", "HEAD"], cwd=root, capture_output=True, text=True,
+                              check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+                               capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown commit"
+    return f"commit {head}{' +changes' if dirty else ''}"
+
+
+def stamp() -> str:
+    """When, at which commit and under which load a figure was made."""
+    when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    return f"{when}, {commit()}, {load_note().lower()}"
 
 
 def write_block(name: str, text: str, command: str, doc: Path = DOC) -> None:
@@ -16,8 +36,14 @@ def write_block(name: str, text: str, command: str, doc: Path = DOC) -> None:
         content = content.rstrip("\n") + f"\n\n{begin}\n{end}\n"
     head, rest = content.split(begin, 1)
     _old, tail = rest.split(end, 1)
-    stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
-    doc.write_text(f"{head}{begin}\nLatest run ({stamp}), made by `{command}`:\n\n{text}\n{end}{tail}")
+    doc.write_text(f"{head}{begin}\nLatest run ({stamp()}), made by `{command}`:\n\n{text}\n{end}{tail}")
+    print(f"rewrote the block {name} of {doc.relative_to(DOC.parents[1]) if doc.is_relative_to(DOC.parents[1]) else doc}")
+
+
+def verdict(value: float, target: float, better: str = "lower") -> str:
+    """'met' or 'missed', computed from the figure and its target, never typed."""
+    ok = value <= target if better == "lower" else value >= target
+    return "met" if ok else "missed"
 
 
 def load_note() -> str:

@@ -1,6 +1,8 @@
 """Robustness study of the stiffness controller (issue 10, item 6): writes docs/robustness.md.
 
-    python bench/robustness.py [--seeds 8] [--jobs 2] [--keep DIR] [--out docs/robustness.md]
+    python bench/robustness.py [--seeds 8] [--jobs 2] [--keep DIR] [--write-doc | --out FILE]
+
+The report is printed; docs/robustness.md is rewritten only with --write-doc.
 
 Every run goes through the command line, `vsj-cosim run FILE --set ... --out DIR --no-plot`, in at most
 `--jobs` concurrent subprocesses (each `--jobs 1`); figures are read back from each run's metrics.json,
@@ -144,7 +146,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=8, help="random references per case (default 8)")
     parser.add_argument("--jobs", type=int, default=2, help="concurrent vsj-cosim processes (default 2)")
     parser.add_argument("--keep", type=Path, help="keep every run's output folder here (default: a removed temp dir)")
-    parser.add_argument("--out", type=Path, default=rc.ROOT / "docs" / "robustness.md")
+    parser.add_argument("--write-doc", action="store_true", help="rewrite docs/robustness.md with the report")
+    parser.add_argument("--out", type=Path, help="write the report to this file instead")
     args = parser.parse_args(argv)
     if args.seeds < 2:
         parser.error("--seeds must be at least 2 (a confidence interval needs two)")
@@ -162,8 +165,13 @@ def main(argv: list[str] | None = None) -> int:
         if args.keep is None:
             shutil.rmtree(work, ignore_errors=True)
     text = report.markdown(res, moving, seeds, ci95, time.perf_counter() - started, args)
-    args.out.write_text(text, encoding="utf-8")
-    print(f"wrote {args.out} ({time.perf_counter() - started:.0f} s)")
+    target = args.out or (rc.ROOT / "docs" / "robustness.md" if args.write_doc else None)
+    if target is None:
+        print(text)
+        print(f"({time.perf_counter() - started:.0f} s; --write-doc rewrites docs/robustness.md)")
+    else:
+        target.write_text(text, encoding="utf-8")
+        print(f"wrote {target} ({time.perf_counter() - started:.0f} s)")
     return 0
 
 

@@ -6,6 +6,8 @@ import json
 import subprocess
 from pathlib import Path
 
+from vsj_cosim.output.resultset import MANIFEST
+
 
 def check_interrupted_sweep(proc: subprocess.Popen, out: Path, rows: int) -> list[dict]:
     """After SIGINT to `proc`: the checks above (each finished combination's results.csv has `rows` lines);
@@ -22,5 +24,5 @@ def check_interrupted_sweep(proc: subprocess.Popen, out: Path, rows: int) -> lis
         assert len((out / c["folder"] / "results.csv").read_text().splitlines()) == rows
     assert all(c["folder"] is None for c in summary["combinations"] if not c["ran"])
     assert sorted(p.name for p in out.iterdir()) == sorted(["summary.json", "summary.txt", "scenario.resolved.toml",
-                                                             *(c["folder"] for c in ran)])
+                                                             MANIFEST, *(c["folder"] for c in ran)])
     return summary["combinations"]
