@@ -272,6 +272,7 @@ def test_fuzzer_counts_a_crash_or_a_hang_of_the_child(code, rc):
     assert got == rc and out.startswith("SEQ 0") and time.perf_counter() - t0 < 30
 
 
+@pytest.mark.slow
 def test_fuzzer_finds_nothing_under_the_sanitizers(tmp_path):
     """200 seeded sequences of 30 calls per FMU and FMI version against the ASan + UBSan build; a
     crash, a sanitizer report, a hang or a broken invariant fails (the harness's own test that the

@@ -56,6 +56,7 @@ def schedule(load: str, p: o.Params) -> list[tuple[float, float]]:
     return [(0.03, 0.05), (-0.03, 0.08), (0.025, 0.05), (-0.01, 0.05)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("load", ["20 N.m", "2 N.m"])
 @pytest.mark.parametrize("option", sorted(OPTIONS))
 def test_friction_option_matches_oracle(factory, option, load):

@@ -3,11 +3,14 @@ of a shipped scenario exits 0 or 2 through `vsj-cosim validate`, never with a tr
 Longer runs: `python tests/fuzz/scenario_fuzz.py --mutations 5000 --seed N` (docs/reliability.md)."""
 from __future__ import annotations
 
-from fuzz.scenario_fuzz import check, document, fuzz
-
 import tomllib
 
+import pytest
 
+from fuzz.scenario_fuzz import check, document, fuzz
+
+
+@pytest.mark.slow
 def test_mutated_scenarios_exit_0_or_2_without_a_traceback(tmp_path):
     report = fuzz(150, seed=14, workdir=tmp_path)
     assert report.tried == 150

@@ -95,6 +95,7 @@ def test_the_harness_catches_a_deliberate_bug(asan_build, tmp_path, call, findin
     assert result.returncode != 0 and any(f in result.stderr for f in findings), result.stderr[-2000:]
 
 
+@pytest.mark.slow
 def test_fmi_cases_and_dynamics_under_asan_and_ubsan(asan_build):
     env = sanitizer_env(VSJ_FMU_DIR=str(asan_build))
     tests = ["tests/test_plant_fmi.py", "tests/test_plant_dynamics.py::test_crank_under_load_matches_oracle",
@@ -108,6 +109,7 @@ def test_fmi_cases_and_dynamics_under_asan_and_ubsan(asan_build):
     assert " passed" in result.stdout and "skipped" not in result.stdout.split("\n")[-2], report
 
 
+@pytest.mark.slow
 def test_fmi3_cases_and_dynamics_under_asan_and_ubsan(asan_build, asan_build_fmi3):
     """test_fmi3.py whole (misuse of every kind, closed loop, simulate_fmu) against the sanitized FMI 3.0
     build, compared with the sanitized FMI 2.0 build, and test_plant_state.py (FMU states, reset,

@@ -196,6 +196,7 @@ def test_random_long_run_mean_variance_and_correlation(signal_dir: str) -> None:
     assert abs(r_hat - r_exp) < 0.2, (r_hat, r_exp)
 
 
+@pytest.mark.slow
 def test_random_is_stationary_from_the_start(signal_dir: str) -> None:
     """Across seeds, y(t0) already has the full variance (the filter starts in its stationary law)."""
     y0 = []

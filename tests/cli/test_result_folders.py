@@ -118,7 +118,7 @@ def test_a_folder_of_the_users_own_files_is_never_replaced(tmp_path, capsys):
     """Issue 25's probe: a folder holding a file named metrics.json beside the user's own work was taken for a
     result folder and swapped whole (thesis.tex and data/ deleted, exit 0). Only the manifest vsj-cosim writes,
     matching the folder's contents exactly, makes a folder replaceable; a file added to a real result folder,
-    or a result file changed, makes it the user's again."""
+    or a link put there, makes it the user's again."""
     thesis = tmp_path / "thesis"
     (thesis / "data").mkdir(parents=True)
     (thesis / "thesis.tex").write_text("a user's own work")
@@ -138,9 +138,9 @@ def test_a_folder_of_the_users_own_files_is_never_replaced(tmp_path, capsys):
     assert main(run) == 2 and "notes.txt" in capsys.readouterr().err
     assert (out / "notes.txt").read_text() == "mine"
     (out / "notes.txt").unlink()
-    with open(out / "results.csv", "a") as f:
-        f.write("edited by hand\n")
-    assert main(run) == 2 and "results.csv" in capsys.readouterr().err
+    (out / "link").symlink_to(thesis)  # not a file vsj-cosim writes
+    assert main(run) == 2 and "link" in capsys.readouterr().err
+    assert (thesis / "thesis.tex").is_file()
 
 
 def test_the_swap_without_an_atomic_exchange(tmp_path, monkeypatch):
@@ -190,8 +190,7 @@ def _run(out: Path, tau_l: float, umask: int = 0o022) -> subprocess.Popen:
 
 
 def _snapshot(folder: Path) -> dict[str, bytes]:
-    """Every file's bytes; metrics.json without the wall time (the one value that differs between runs), the
-    manifest without metrics.json's size (which the wall time's digits change)."""
+    """Every file's bytes; metrics.json without the wall time (the one value that differs between runs)."""
     snap = {}
     for rel in sorted(tree(folder)):
         data = (folder / rel).read_bytes()
@@ -199,14 +198,11 @@ def _snapshot(folder: Path) -> dict[str, bytes]:
             d = json.loads(data)
             d.pop("wall_time_s")
             data = json.dumps(d).encode()
-        elif rel == resultset.MANIFEST:
-            d = json.loads(data)
-            d["files"].pop("metrics.json")
-            data = json.dumps(d).encode()
         snap[rel] = data
     return snap
 
 
+@pytest.mark.slow
 def test_a_run_killed_at_random_moments_leaves_one_complete_set(tmp_path):
     refs = {}
     for tau in (2.0, 1.0):

@@ -35,6 +35,7 @@ def awkward_doubles(n: int = 200_000) -> np.ndarray:
     return np.concatenate([bits, scaled, pow2, -pow2[::7], near, decimal, special])
 
 
+@pytest.mark.slow
 def test_compiled_formatter_writes_what_repr_writes(lib):
     values = awkward_doubles()
     mismatches = [(v, csvfmt.format_double(lib, v), format_value(v)) for v in values.tolist()

@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
+
 from conftest import ROOT
 from vsj_cosim.cli import main
 
@@ -26,6 +28,7 @@ def without_wall_time(data: bytes) -> dict:
     return d
 
 
+@pytest.mark.slow
 def test_pool_and_serial_sweeps_write_identical_files(tmp_path, capsys):
     scenario = sweep_file(tmp_path)
     common = ["--stop-time", "0.3", "--format", "csv,mat", "-q"]

@@ -22,10 +22,11 @@ from pathlib import Path
 from ..errors import ScenarioError
 from .atomic import umask
 
-# The manifest every result set carries: the name and size of each file in it, written when the set is
-# committed. Only a folder whose contents are exactly what its manifest lists (a folder this tool wrote and
-# nobody added to since), or an empty one, is ever replaced: a file name alone (metrics.json) proves nothing.
-MANIFEST = ".vsj-cosim-manifest.json"
+# The manifest every result set carries: the name of each file in it, written when the set is committed. Only a
+# folder whose files are exactly those its manifest lists (a folder this tool wrote and nobody added to since), or
+# an empty one, is ever replaced: a file name alone (metrics.json) proves nothing. Names only, no sizes or hashes:
+# two runs of the same scenario still write identical sets.
+MANIFEST = "vsj-cosim-manifest.json"
 _MANIFEST_FORMAT = 1
 _SAFE = re.compile(r"[^A-Za-z0-9.+-]+")
 _RENAME_EXCHANGE = 2  # linux/fs.h
@@ -58,44 +59,41 @@ def unique_names(names: list[str], taken: set[str] | frozenset[str] = frozenset(
     return out
 
 
-def _contents(folder: Path) -> dict[str, int]:
-    """Every file below `folder` (relative POSIX path -> size), the manifest itself left out; a symbolic link or
-    anything but a plain file or folder counts as a file of size -1, so that it never matches a manifest."""
-    out: dict[str, int] = {}
-    for root, dirs, files in os.walk(folder):
+def _contents(folder: Path) -> tuple[list[str], list[str]]:
+    """(plain files, anything else: links, devices...) below `folder` as relative POSIX paths, sorted; the
+    manifest itself left out."""
+    files, other = [], []
+    for root, dirs, names in os.walk(folder):
         base = Path(root)
-        for name in files + [d for d in dirs if (base / d).is_symlink()]:
+        for name in names + [d for d in dirs if (base / d).is_symlink()]:
             path = base / name
             rel = path.relative_to(folder).as_posix()
             if rel != MANIFEST:
-                out[rel] = path.stat(follow_symlinks=False).st_size if path.is_file() and not path.is_symlink() else -1
+                (files if path.is_file() and not path.is_symlink() else other).append(rel)
         dirs[:] = [d for d in dirs if not (base / d).is_symlink()]
-    return out
+    return sorted(files), sorted(other)
 
 
 def write_manifest(folder: Path) -> None:
     """Record what the set holds (called on the staging folder just before it is swapped in)."""
-    data = {"tool": "vsj-cosim", "format": _MANIFEST_FORMAT, "files": _contents(folder)}
-    (folder / MANIFEST).write_text(json.dumps(data, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+    data = {"tool": "vsj-cosim", "format": _MANIFEST_FORMAT, "files": _contents(folder)[0]}
+    (folder / MANIFEST).write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
     follow_umask(folder / MANIFEST)
 
 
 def not_ours(folder: Path) -> str | None:
-    """Why `folder` (non-empty) is not a result set this tool wrote, or None when it is one, unchanged."""
+    """Why `folder` (non-empty) is not a result set this tool wrote, or None when it is one, as it was written."""
     try:
         data = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
         listed = data["files"] if data.get("tool") == "vsj-cosim" else None
-    except (OSError, ValueError, KeyError, TypeError):
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
         listed = None
-    if not isinstance(listed, dict):
+    if not isinstance(listed, list):
         return f"it has no valid {MANIFEST} (the list of files vsj-cosim wrote there)"
-    found = _contents(folder)
-    extra = sorted(set(found) - set(listed))
+    files, other = _contents(folder)
+    extra = sorted(set(files) - set(map(str, listed))) + other
     if extra:
         return f"it holds files vsj-cosim did not write: {', '.join(extra[:5])}{' ...' if len(extra) > 5 else ''}"
-    changed = sorted(k for k in found if found[k] != listed[k])
-    if changed:
-        return f"files were changed since vsj-cosim wrote them: {', '.join(changed[:5])}"
     return None
 
 
