@@ -78,6 +78,7 @@ def crank_run(fmu_path: Path) -> np.ndarray:
         factory.cleanup()
 
 
+@pytest.mark.slow
 def test_fmpy_compile_from_sources_gives_the_same_results(plant_fmu, tmp_path):
     """`fmpy compile` (CMake, Release, all warnings as errors) rebuilds the binary from sources/
     alone; it must give the same results as build_fmu.py's -O2 binary. Measured: bit-identical."""
@@ -90,6 +91,7 @@ def test_fmpy_compile_from_sources_gives_the_same_results(plant_fmu, tmp_path):
         assert np.max(np.abs(new - ref)) <= 1e-12 * max(1.0, np.max(np.abs(ref)))
 
 
+@pytest.mark.slow
 def test_rebuild_is_byte_identical_and_incremental(tmp_path):
     messages: list[str] = []
     first = fmubuild.build_all(["VSJPlant"], out_dir=tmp_path / "a", force=True, log=messages.append)[0]

@@ -323,6 +323,7 @@ def test_initialization_mode_outputs_equal_fmi2(dirs3, plant_dir):
         b.fmu.freeInstance()
 
 
+@pytest.mark.slow
 def test_fmpy_compile_from_sources_gives_the_same_results(fmu3, tmp_path):
     """`fmpy compile` builds the FMI 3.0 binary from sources/buildDescription.xml alone (CMake,
     all warnings as errors); the random signal (every arithmetic path of VSJSignal) is unchanged."""

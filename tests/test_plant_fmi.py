@@ -234,6 +234,7 @@ def test_tiny_communication_steps_are_accepted(factory):
         plant.close()
 
 
+@pytest.mark.slow
 def test_no_time_drift_over_a_long_run(factory):
     """1e5 steps of 1e-3 s with the master accumulating t += h: the FMU's time is the master's,
     and phi_2(100 s) agrees with the oracle (a drifting clock would integrate w_2 = 1.586 rad/s over

@@ -79,6 +79,7 @@ def wait_for_workers(proc: subprocess.Popen, n: int = 2, timeout: float = 20.0) 
     raise AssertionError("the sweep started no workers")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("jobs", ["2", "1"])  # worker processes; in-process (the compiled loop's stop flag)
 def test_sigint_to_the_parent_stops_the_sweep_and_keeps_what_finished(tmp_path, jobs):
     scen = tmp_path / "slow.toml"
@@ -102,6 +103,7 @@ def test_sigint_to_the_parent_stops_the_sweep_and_keeps_what_finished(tmp_path, 
     assert not survivors, "a worker outlived the interrupted sweep"
 
 
+@pytest.mark.slow
 def test_a_killed_sweep_leaves_one_complete_set_and_no_worker(tmp_path):
     scen = tmp_path / "slow.toml"
     scen.write_text(SWEEP.replace("stop_time = 1.5", "stop_time = 0.5"))

@@ -105,6 +105,7 @@ def test_validates(signal_fmu: Path) -> None:
     assert validate_fmu(str(signal_fmu)) == []
 
 
+@pytest.mark.slow
 def test_rebuilds_from_sources_with_fmpy_compile(signal_fmu: Path, signal_dir: str, tmp_path: Path) -> None:
     rebuilt = unzip(fmpy_compiled_copy(signal_fmu, tmp_path), tmp_path / "unzipped")
     for params in (RANDOM_K, dict(mode=3, offset=2000.0, amplitude=1000.0, frequency=1.0)):

@@ -17,6 +17,8 @@ from test_plant_fmi import expect_error
 from vsj_cosim.fmubuild import builder
 from vsj_cosim.resources import fmu_sources
 
+pytestmark = pytest.mark.slow  # builds FMU variants: the full tier only
+
 NAME = "VSJSignal"
 # a variant: (file under the copied fmu_src/, text appended to it); None: the copy as it is
 VARIANTS = {"unchanged copy": None,

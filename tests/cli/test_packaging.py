@@ -70,12 +70,14 @@ def _run(inst: dict, *args: str) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=600)
 
 
+@pytest.mark.slow  # builds and installs the wheel
 def test_the_installed_package_is_the_wheel_not_the_checkout(installed):
     out = subprocess.run([str(installed["python"]), "-c", "import vsj_cosim; print(vsj_cosim.__file__)"],
                          cwd=installed["cwd"], env=installed["env"], capture_output=True, text=True, check=True)
     assert Path(out.stdout.strip()).is_relative_to(installed["venv"]), out.stdout
 
 
+@pytest.mark.slow  # builds and installs the wheel
 def test_wheel_lists_and_runs_the_shipped_scenarios_from_anywhere(installed):
     listed = _run(installed, "list")
     assert listed.returncode == 0, listed.stderr

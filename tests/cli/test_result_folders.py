@@ -229,6 +229,7 @@ def test_a_run_killed_at_random_moments_leaves_one_complete_set(tmp_path):
     assert sorted(p.name for p in out.parent.iterdir()) == ["out"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("umask, file_mode, dir_mode", [(0o022, 0o644, 0o755), (0o077, 0o600, 0o700)])
 def test_files_follow_the_umask(tmp_path, umask, file_mode, dir_mode):
     out = tmp_path / "out"

@@ -85,6 +85,7 @@ def same_bits(a: np.ndarray, b: np.ndarray) -> bool:
                                                                     b[~nan].view(np.uint64)))
 
 
+@pytest.mark.slow
 def test_every_value_reads_back_bit_for_bit(tmp_path, lib):
     result = table(20_000)
     write_csv(tmp_path / "r.csv", result)

@@ -167,6 +167,7 @@ def test_ctrl_c_cancels_the_dask_tasks_and_keeps_what_finished(cluster, short_si
     assert_same(run_sweep(fast, jobs=1), [partial[0]])
 
 
+@pytest.mark.slow
 def test_ctrl_c_in_a_dask_sweep_of_the_cli_exits_130_with_the_finished_combinations(cluster, tmp_path):
     scen = tmp_path / "slow.toml"
     scen.write_text('name = "slow"\n[experiment]\nstop_time = 1.5\nstep = 0.001\n[instances.plant]\nfmu = "VSJPlant"\n'
