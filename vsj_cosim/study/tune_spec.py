@@ -109,44 +109,46 @@ def _number(text: str, option: str, item: str, what: str) -> float:
     return value
 
 
-def parse_vary(item: str, scenarios: list[Scenario]) -> Param:
-    """`inst.var=LO:HI[:log]`, checked against every scenario that has the instance."""
+def parse_vary(item: str, scenarios: list[Scenario], option: str = "--vary") -> Param:
+    """`inst.var=LO:HI[:log]`, checked against every scenario that has the instance; errors name `option`
+    (`vsj-cosim fit --estimate` takes the same form)."""
+    verb = "tuned" if option == "--vary" else "estimated"
     key, sep, rng = item.partition("=")
     key = key.strip()
     if not sep or "." not in key:
-        raise _error("--vary", item, "expected inst.var=LO:HI or inst.var=LO:HI:log")
+        raise _error(option, item, "expected inst.var=LO:HI or inst.var=LO:HI:log")
     inst, var = key.split(".", 1)
     parts = [p.strip() for p in rng.split(":")]
     if len(parts) not in (2, 3) or (len(parts) == 3 and parts[2] != "log"):
-        raise _error("--vary", item, "expected bounds LO:HI or LO:HI:log")
-    lo = _number(parts[0], "--vary", item, "lower bound")
-    hi = _number(parts[1], "--vary", item, "upper bound")
+        raise _error(option, item, "expected bounds LO:HI or LO:HI:log")
+    lo = _number(parts[0], option, item, "lower bound")
+    hi = _number(parts[1], option, item, "upper bound")
     log = len(parts) == 3
     if not lo < hi:
-        raise _error("--vary", item, f"the lower bound {lo:g} must be below the upper bound {hi:g}")
+        raise _error(option, item, f"the lower bound {lo:g} must be below the upper bound {hi:g}")
     if log and lo <= 0:
-        raise _error("--vary", item, f"a log scale needs a positive lower bound, got {lo:g}")
+        raise _error(option, item, f"a log scale needs a positive lower bound, got {lo:g}")
     having = [sc for sc in scenarios if inst in sc.instances]
     if not having:
         names = sorted({n for sc in scenarios for n in sc.instances})
-        raise _error("--vary", item, f"unknown instance '{inst}' (instances: {', '.join(names)})")
+        raise _error(option, item, f"unknown instance '{inst}' (instances: {', '.join(names)})")
     for sc in having:
         table = sc.variables[inst]
         info = table.get(var)
         if info is None:
-            raise _error("--vary", item, f"instance '{inst}' ({sc.instances[inst].fmu.name}) has no variable "
+            raise _error(option, item, f"instance '{inst}' ({sc.instances[inst].fmu.name}) has no variable "
                          f"'{var}'{suggest(var, table) or _similar(var, table)}")
         if info.causality not in ("parameter", "input") or info.variability == "constant":
-            raise _error("--vary", item, f"'{inst}.{var}' is {info.variability} {info.causality}; only parameters "
-                         "and input start values can be tuned")
+            raise _error(option, item, f"'{inst}.{var}' is {info.variability} {info.causality}; only parameters "
+                         f"and input start values can be {verb}")
         if info.type != "Real":
-            raise _error("--vary", item, f"'{inst}.{var}' is {info.type}; only Real variables can be tuned")
+            raise _error(option, item, f"'{inst}.{var}' is {info.type}; only Real variables can be {verb}")
         unit = f" {info.unit}" if info.unit else ""
         if info.min is not None and lo < info.min:
-            raise _error("--vary", item, f"the lower bound {lo:g}{unit} is below the minimum {info.min:g}{unit} "
+            raise _error(option, item, f"the lower bound {lo:g}{unit} is below the minimum {info.min:g}{unit} "
                          f"that {sc.instances[inst].fmu.name} declares for '{var}'")
         if info.max is not None and hi > info.max:
-            raise _error("--vary", item, f"the upper bound {hi:g}{unit} is above the maximum {info.max:g}{unit} "
+            raise _error(option, item, f"the upper bound {hi:g}{unit} is above the maximum {info.max:g}{unit} "
                          f"that {sc.instances[inst].fmu.name} declares for '{var}'")
     return Param(inst, var, lo, hi, log)
 
