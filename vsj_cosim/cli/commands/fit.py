@@ -34,7 +34,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="a Real parameter to estimate within [LO, HI] (log: searched on log scale); repeatable")
     p.add_argument("--match", action="append", default=[], metavar="INST.VAR[=COLUMN]",
                    help="compare this variable with the recording's column (default: the column of its name); "
-                        "repeatable. Default: every column named as a variable and not driven")
+                        "repeatable. Default: every column named as a variable that is not an input")
     p.add_argument("--drive", action="append", default=[], metavar="INST.VAR[=COLUMN]",
                    help="a recorded input: the column drives this input (its connection is replaced); row k is "
                         "the value applied from t_k to t_k+1; repeatable")
@@ -70,7 +70,7 @@ def _pairs(items: list[str]) -> list[tuple[str, str]]:
 def run(args: argparse.Namespace) -> int:
     from ...errors import ScenarioError  # noqa: PLC0415
     from ...study import recording as rec_mod  # noqa: PLC0415 - simulation code loads only when the command runs
-    from ...study.driven import drive  # noqa: PLC0415
+    from ...study.driven import check_input, drive  # noqa: PLC0415
     from ...study.fit import FitFailed, Fitter, FitProblem, Match  # noqa: PLC0415
     from ...study.fit_output import column_rms, write_all  # noqa: PLC0415
     from ...study.tune_spec import parse_start, parse_vary  # noqa: PLC0415
@@ -90,12 +90,15 @@ def run(args: argparse.Namespace) -> int:
     if len({p.key for p in params}) != len(params):
         return _fail("a parameter is given twice with --estimate")
     drives = _pairs(args.drive)
+    for key, _column in drives:
+        check_input(sc, key, "--drive")
     rec_mod.check_columns(recording, sc, drives, "--drive")
     driven_columns = {c for _k, c in drives}
     matches = _pairs(args.match) if args.match else [
         (c, c) for c in recording.columns
         if c not in driven_columns and "." in c and c.split(".", 1)[0] in sc.instances
-        and c.split(".", 1)[1] in sc.variables[c.split(".", 1)[0]]]
+        and c.split(".", 1)[1] in sc.variables[c.split(".", 1)[0]]
+        and sc.variables[c.split(".", 1)[0]][c.split(".", 1)[1]].causality != "input"]
     if not matches:
         raise ScenarioError(recording.path, "--match", "no column is named as a variable of the scenario: name the "
                             f"compared variables with --match INST.VAR=COLUMN (columns: {', '.join(recording.columns)})")
