@@ -149,3 +149,11 @@ def test_bad_options_exit_2_with_one_line(lag_fmu, tmp_path, capsys):
         assert main(base + extra) == 2, extra
         err = capsys.readouterr().err
         assert message in err and err.count("\n") == 1, (extra, err)
+
+
+def test_both_commands_have_help(capsys):
+    for cmd in ("fit", "freqresp"):
+        with pytest.raises(SystemExit) as info:
+            main([cmd, "--help"])
+        assert info.value.code == 0
+        assert f"usage: vsj-cosim {cmd}" in capsys.readouterr().out

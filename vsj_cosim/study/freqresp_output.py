@@ -5,8 +5,9 @@
   amplitude (`bandwidth_hz`: of the first output; `bandwidth_hz_by_output`: of each);
 - freqresp.csv: the points, one row each;
 - bode.png: gain (dB) and phase against frequency, one curve per amplitude (and output), the -3 dB level of
-  each amplitude, and with --rate-limit R the gain R / (2 pi f A) that an output limited to the rate R can at
-  most reach at amplitude A (dashed).
+  each amplitude, and with --rate-limit R the largest first-harmonic gain that an output whose rate of change
+  stays within R can have at amplitude A (dashed): 4 R / (pi 2 pi f A). (The fundamental of y' is at most
+  4 R / pi, reached by a square wave of +-R, i.e. y a triangle; a sine of the same rate reaches only R.)
 """
 from __future__ import annotations
 
@@ -92,10 +93,10 @@ def plot_bode(problem: FreqrespProblem, table: list[dict], path: Path, title: st
             ax_g.axhline(pts[0]["gain_db"] - 3.0103, color=color, lw=0.6, ls=":")
             if rate_limit and j == 0:
                 fine = np.geomspace(f[0], f[-1], 200)
-                bound = 20.0 * np.log10(rate_limit / (2.0 * math.pi * fine * a))
+                bound = 20.0 * np.log10(4.0 * rate_limit / (math.pi * 2.0 * math.pi * fine * a))
                 keep = bound < pts[0]["gain_db"] + 6.0
                 ax_g.semilogx(fine[keep], bound[keep], "--", lw=1.0, color=color,
-                              label=f"rate limit {rate_limit:g}/s at A = {a:g}")
+                              label=f"bound for a rate within {rate_limit:g}/s, A = {a:g}")
     ax_g.set_ylabel("gain [dB]")
     ax_p.set_ylabel("phase [deg]")
     ax_p.set_xlabel("frequency [Hz]")

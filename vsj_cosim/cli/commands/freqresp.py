@@ -38,7 +38,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--settle", type=float, default=0.5, metavar="T",
                    help="transient skipped before them: at least T seconds and one period (default 0.5 s)")
     p.add_argument("--rate-limit", type=float, metavar="R",
-                   help="draw the gain R / (2 pi f A) an output limited to the rate R (output unit/s) can reach")
+                   help="draw the largest first-harmonic gain, 4 R / (pi 2 pi f A), of an output whose rate of change "
+                        "stays within R (output unit/s)")
     p.add_argument("--jobs", type=int, metavar="N", help="worker processes (default: all cores)")
     p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/freqresp_<scenario>/)")
     p.add_argument("--engine", choices=["c", "python"], default="c", help="the master's stepping loop")
