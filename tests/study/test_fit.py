@@ -120,21 +120,43 @@ def test_fit_interpolates_a_recording_off_the_grid_and_says_so(lag_fmu, tmp_path
     assert result["estimates"]["lag.tau"]["value"] == pytest.approx(TAU_TRUE, rel=1e-6)
 
 
-def test_fit_warns_when_two_parameters_cannot_be_told_apart(tmp_path, capsys):
-    """The clamp friction f and the gearbox efficiency eta enter the drive only as the friction torque at the
-    motor, 2 tau_f(f) / (N eta): from an open-loop replay they are one combination (correlation near -1 or
-    singular). Estimated together, fit must say so."""
-    hidden = {"adjMotor.J": 4.5e-6, "clamp.f": 0.13}
-    data = joint_recording(tmp_path / "rec.csv", hidden, seed=3)
-    code = main(["fit", "rated_step", "--stop-time", "0.8", "--data", str(data), "--drive", "plant.tau_R",
-                 "--match", "plant.theta_R=theta_R", "--estimate", "plant.clamp.f=0.01:0.5:log",
-                 "--estimate", "plant.adjGear.eta=0.3:1.0", "--jobs", "2", "--max-evals", "60",
-                 "--out", str(tmp_path / "o")])
+def test_fit_warns_when_two_parameters_cannot_be_told_apart(lag_fmu, tmp_path, capsys):
+    """Two lags in series, both time constants estimated: a chain of lags commutes, so from the chain's output
+    the data determine little more than tau_a + tau_b, and at the symmetric optimum tau_a = tau_b the two
+    Jacobian columns are all but equal. fit must warn (|correlation| > 0.95 or a singular direction), and
+    report standard errors far larger than the estimates instead of pretending precision."""
+    sc = tmp_path / "two.toml"
+    sc.write_text(f"""
+name = "two_lags"
+record = ["b.y"]
+[experiment]
+stop_time = {T_END!r}
+step = {H!r}
+[instances.a]
+fmu = "{lag_fmu}"
+parameters = {{ u = 0.0, tau = 0.3 }}
+[instances.b]
+fmu = "{lag_fmu}"
+parameters = {{ u = 0.0, tau = 0.05 }}
+[[connections]]
+from = "a.y"
+to = "b.u"
+""")
+    t = np.arange(int(round(T_END / H)) + 1) * H
+    u = lag_input(t)
+    y = lag_closed_form(t, lag_closed_form(t, u, 0.1), 0.1) + np.random.default_rng(2).normal(0.0, SIGMA, t.size)
+    rec = write_csv(tmp_path / "rec.csv", {"time": t, "a.u": u, "y_meas": y})
+    out = tmp_path / "o"
+    code = main(["fit", str(sc), "--data", str(rec), "--drive", "a.u", "--match", "b.y=y_meas", "--noise",
+                 f"y_meas={SIGMA!r}", "--estimate", "a.tau=0.01:1:log", "--estimate", "b.tau=0.01:1:log",
+                 "--jobs", "2", "--out", str(out)])
     captured = capsys.readouterr()
     assert code == 0, captured.err
-    warnings = fit_json(tmp_path / "o")["warnings"]
-    assert any("correlated" in w or "cannot identify" in w for w in warnings), warnings
+    result = fit_json(out)
+    assert any("correlated" in w or "cannot identify" in w for w in result["warnings"]), result["warnings"]
     assert "warning:" in captured.err
+    for est in result["estimates"].values():
+        assert est["stderr"] is None or est["stderr"] > est["value"], est  # None: infinite in JSON
 
 
 # ------------------------------------------------------------------------------------------- the joint

@@ -286,7 +286,10 @@ def _statistics(problem: FitProblem, u: np.ndarray, r: np.ndarray, jac: np.ndarr
     ci = []
     for p, xi, su in zip(params, x, se_u):
         half = tq * su * (math.log(p.hi / p.lo) if p.log else p.hi - p.lo)
-        ci.append((xi * math.exp(-half), xi * math.exp(half)) if p.log else (xi - half, xi + half))
+        if p.log:  # exp() overflows for an unbounded interval: it spans (0, inf) then
+            ci.append((xi * math.exp(-half), xi * math.exp(half)) if half < 700.0 else (0.0, math.inf))
+        else:
+            ci.append((xi - half, xi + half))
     for i in range(n):
         for j in range(i + 1, n):
             if abs(corr[i, j]) > CORRELATION_WARNING and math.isfinite(corr[i, j]):
