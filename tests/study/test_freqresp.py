@@ -157,3 +157,26 @@ def test_both_commands_have_help(capsys):
             main([cmd, "--help"])
         assert info.value.code == 0
         assert f"usage: vsj-cosim {cmd}" in capsys.readouterr().out
+
+
+def test_both_commands_on_a_dask_cluster_equal_the_local_pool(lag_fmu, tmp_path):
+    """Every evaluation depends only on its point: the Dask workers give the same numbers bit for bit."""
+    distributed = pytest.importorskip("distributed")
+    from test_fit import lag_recording, lag_scenario as fit_lag_scenario  # noqa: PLC0415 - the fit test's lag
+
+    sc = lag_scenario(tmp_path / "lag.toml", lag_fmu)
+    bode = ["freqresp", str(sc), "--input", "lag.u", "--output", "lag.y", "--offset", "0", "--amplitudes", "1",
+            "--frequencies", "1:20:3:log", "--periods", "2"]
+    fit_sc = fit_lag_scenario(tmp_path / "fit.toml", lag_fmu)
+    fit = ["fit", str(fit_sc), "--data", str(lag_recording(tmp_path / "rec.csv")), "--estimate",
+           "lag.tau=0.01:10:log", "--drive", "lag.u", "--match", "lag.y=y_meas", "--noise", "y_meas=0.01"]
+    assert main([*bode, "--jobs", "2", "--out", str(tmp_path / "bl")]) == 0
+    assert main([*fit, "--jobs", "2", "--out", str(tmp_path / "fl")]) == 0
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  silence_logs=40) as cluster:
+        assert main([*bode, "--scheduler", cluster.scheduler_address, "--out", str(tmp_path / "bd")]) == 0
+        assert main([*fit, "--scheduler", cluster.scheduler_address, "--out", str(tmp_path / "fd")]) == 0
+    local, remote = points(tmp_path / "bl")[1], points(tmp_path / "bd")[1]
+    assert [(p["gain"], p["phase_deg"]) for p in local] == [(p["gain"], p["phase_deg"]) for p in remote]
+    fl, fd = (json.loads((tmp_path / k / "fit.json").read_text()) for k in ("fl", "fd"))
+    assert fl["estimates"] == fd["estimates"] and fl["evaluations"] == fd["evaluations"]

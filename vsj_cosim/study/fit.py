@@ -37,7 +37,7 @@ from ..errors import SimulationError
 from ..fmi.instance_cache import InstanceCache
 from ..master.run import run_scenario
 from ..system.scenario import Scenario
-from .forked_pool import EvaluationPool
+from .forked_pool import make_pool
 from .recording import Grid, Recording, place_on_grid
 from .tune_spec import Param
 
@@ -154,6 +154,7 @@ class FitFailed(Exception):
 class Fitter:
     problem: FitProblem
     jobs: int | None = None
+    scheduler: object = None         # a Dask scheduler address (or Client): the Jacobian's runs go there
     diff_step: float = DIFF_STEP
     max_evals: int = 400
     start: list[float] | None = None
@@ -209,7 +210,7 @@ class Fitter:
         x0 = self.start or _start_point(self.problem)
         x0 = [min(p.hi, max(p.lo, v)) for p, v in zip(params, x0)]
         u0 = np.array([p.to_unit(v) for p, v in zip(params, x0)])
-        self._pool = EvaluationPool(self.problem, self.jobs)
+        self._pool = make_pool(self.problem, self.jobs, self.scheduler)
         message = ""
         try:
             r0 = self._residuals(u0)

@@ -11,6 +11,10 @@ memory, so a task carries a token and the point, not the pickled problem (its sc
 where workers are spawned, each task carries the problem. Each worker keeps its FMU instances between
 evaluations and resets them (vsj_cosim.study.sweep.WORKER_INSTANCES), ignores Ctrl-C (the parent decides)
 and dies with its parent. jobs <= 1: the evaluations run in this process, on the pool's own kept instances.
+
+DaskEvaluationPool does the same on a Dask cluster (`--scheduler ADDRESS`): the problem is scattered to
+every worker once, each task carries only its point, and a Dask worker keeps its instances as a sweep's
+(vsj_cosim.study.sweep_dask). Evaluations depend only on their point, so the results are the same.
 """
 from __future__ import annotations
 
@@ -101,3 +105,40 @@ class EvaluationPool:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+class DaskEvaluationPool:
+    """EvaluationPool's interface over a Dask cluster (an address, a Client or a cluster object)."""
+
+    def __init__(self, problem: Evaluable, scheduler: Any):
+        from .sweep_dask import _client  # noqa: PLC0415 - optional dependency
+
+        self.problem = problem
+        self.kept = InstanceCache()
+        self.client, self.owned = _client(scheduler)
+        self.remote = self.client.scatter(problem, broadcast=True)
+
+    def evaluate(self, point: Any) -> Any:
+        return self.problem.evaluate(point, instances=self.kept)
+
+    def map(self, points: Sequence[Any]) -> list[Any]:
+        if len(points) < 2:
+            return [self.evaluate(p) for p in points]
+        futures = self.client.map(_evaluate_spawned, [self.remote] * len(points), list(points), pure=False)
+        return self.client.gather(futures)
+
+    def close(self) -> None:
+        if self.owned:
+            self.client.close()
+        self.kept.clear()
+
+    def __enter__(self) -> "DaskEvaluationPool":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def make_pool(problem: Evaluable, jobs: int | None = None, scheduler: Any = None) -> EvaluationPool | DaskEvaluationPool:
+    """A Dask pool when a scheduler is given, else the local process pool."""
+    return DaskEvaluationPool(problem, scheduler) if scheduler else EvaluationPool(problem, jobs)

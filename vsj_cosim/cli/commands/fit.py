@@ -48,6 +48,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--diff-step", type=float, default=1e-3, metavar="H",
                    help="forward-difference step on the unit cube of the bounds (default 1e-3)")
     p.add_argument("--jobs", type=int, metavar="N", help="worker processes for the Jacobian (default: all cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run the Jacobian's simulations on this Dask cluster")
     p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/fit_<scenario name>/)")
     p.add_argument("--engine", choices=["c", "python"], default="c", help="the master's stepping loop")
     add_scenario_options(p)
@@ -73,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
     from ...study.driven import check_input, drive  # noqa: PLC0415
     from ...study.fit import FitFailed, Fitter, FitProblem, Match  # noqa: PLC0415
     from ...study.fit_output import column_rms, write_all  # noqa: PLC0415
+    from ...study.sweep_dask import DaskNotInstalled, SchedulerUnreachable  # noqa: PLC0415
     from ...study.tune_spec import parse_start, parse_vary  # noqa: PLC0415
 
     if args.max_evals < 1:
@@ -160,8 +162,10 @@ def run(args: argparse.Namespace) -> int:
             print(f"  note: {note}")
     started = time.perf_counter()
     try:
-        result = Fitter(problem, jobs=args.jobs, diff_step=args.diff_step, max_evals=args.max_evals,
-                        start=start).run()
+        result = Fitter(problem, jobs=args.jobs, scheduler=args.scheduler, diff_step=args.diff_step,
+                        max_evals=args.max_evals, start=start).run()
+    except (DaskNotInstalled, SchedulerUnreachable) as exc:
+        return _fail(f"--scheduler: {exc}")
     except FitFailed as exc:
         print(f"vsj-cosim: error: the simulation at the start point failed: {exc}", file=sys.stderr)
         return 1

@@ -41,6 +41,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="draw the largest first-harmonic gain, 4 R / (pi 2 pi f A), of an output whose rate of change "
                         "stays within R (output unit/s)")
     p.add_argument("--jobs", type=int, metavar="N", help="worker processes (default: all cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run the points on this Dask cluster instead")
     p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/freqresp_<scenario>/)")
     p.add_argument("--engine", choices=["c", "python"], default="c", help="the master's stepping loop")
     add_scenario_options(p)
@@ -81,7 +82,8 @@ def parse_frequencies(text: str) -> tuple[float, float, int, bool]:
 def run(args: argparse.Namespace) -> int:
     from ...errors import ScenarioError  # noqa: PLC0415 - simulation code loads only when the command runs
     from ...study.driven import check_input  # noqa: PLC0415
-    from ...study.forked_pool import EvaluationPool  # noqa: PLC0415
+    from ...study.forked_pool import make_pool  # noqa: PLC0415
+    from ...study.sweep_dask import DaskNotInstalled, SchedulerUnreachable  # noqa: PLC0415
     from ...study.freqresp import FreqrespProblem, Point, frequencies  # noqa: PLC0415
     from ...study.freqresp_output import bandwidths, write_all  # noqa: PLC0415
 
@@ -133,8 +135,11 @@ def run(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     # The longest runs (lowest frequencies) first, so that the pool's workers finish together.
     order = sorted(range(len(points)), key=lambda i: -problem.timing(points[i].frequency)[0])
-    with EvaluationPool(problem, args.jobs) as pool:
-        done = pool.map([points[i] for i in order])
+    try:
+        with make_pool(problem, args.jobs, args.scheduler) as pool:
+            done = pool.map([points[i] for i in order])
+    except (DaskNotInstalled, SchedulerUnreachable) as exc:
+        return _fail(f"--scheduler: {exc}")
     results = [None] * len(points)
     for i, r in zip(order, done):
         results[i] = r
