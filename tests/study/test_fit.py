@@ -109,12 +109,14 @@ def test_fit_interpolates_a_recording_off_the_grid_and_says_so(lag_fmu, tmp_path
         t, np.arange(int(round(T_END / H)) + 1) * H,
         lag_closed_form(np.arange(int(round(T_END / H)) + 1) * H, np.ones(int(round(T_END / H)) + 1), TAU_TRUE))})
     code = main(["fit", str(sc), "--set", "lag.u=1.0", "--data", str(rec), "--estimate", "lag.tau=0.01:10:log",
-                 "--match", "lag.y=y_meas", "--noise", "y_meas=0.01", "--jobs", "1", "--out", str(tmp_path / "o")])
+                 "--match", "lag.y=y_meas", "--noise", "y_meas=0.01", "--start", "lag.tau=2.0", "--jobs", "1",
+                 "--out", str(tmp_path / "o")])
     captured = capsys.readouterr()
     assert code == 0, captured.err
     assert "interpolated linearly" in captured.out
     result = fit_json(tmp_path / "o")
     assert any("interpolated" in n for n in result["notes"])
+    assert result["estimates"]["lag.tau"]["start"] == 2.0  # --start, not the scenario's 0.5
     # Noiseless data made by the same interpolation of the exact response: the fit is exact to the
     # optimizer's tolerance; 1e-6 relative is far above it and far below any systematic error worth noting.
     assert result["estimates"]["lag.tau"]["value"] == pytest.approx(TAU_TRUE, rel=1e-6)

@@ -30,6 +30,7 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -158,7 +159,7 @@ class Fitter:
     diff_step: float = DIFF_STEP
     max_evals: int = 400
     start: list[float] | None = None
-    progress: object = None          # callable(evaluations, cost) or None
+    progress: Callable[[int, float], None] | None = None   # (simulations so far, cost of the latest)
     evaluations: int = 0
     failed: int = 0
     jacobians: int = 0
@@ -207,7 +208,7 @@ class Fitter:
 
         started = time.perf_counter()
         params = self.problem.params
-        x0 = self.start or _start_point(self.problem)
+        x0 = self.start or start_point(self.problem)
         x0 = [min(p.hi, max(p.lo, v)) for p, v in zip(params, x0)]
         u0 = np.array([p.to_unit(v) for p, v in zip(params, x0)])
         self._pool = make_pool(self.problem, self.jobs, self.scheduler)
@@ -240,7 +241,7 @@ class _Budget(Exception):
     pass
 
 
-def _start_point(problem: FitProblem) -> list[float]:
+def start_point(problem: FitProblem) -> list[float]:
     out = []
     for p in problem.params:
         spec = problem.scenario.instances[p.inst]

@@ -60,6 +60,32 @@ def _fail(message: str) -> int:
     return 2
 
 
+class Progress:
+    """Simulations so far and the lowest cost seen, on stderr, redrawn in place; silent unless a terminal."""
+
+    def __init__(self, stream=None):
+        self.stream = stream or sys.stderr
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.best = math.inf
+        self.last = 0.0
+        self.shown = False
+
+    def __call__(self, evaluations: int, cost: float) -> None:
+        self.best = min(self.best, cost)
+        now = time.perf_counter()
+        if not self.tty or now - self.last < 0.2:
+            return
+        self.last = now
+        self.stream.write(f"\rfit: simulation {evaluations}  lowest cost {self.best:.6g} ")
+        self.stream.flush()
+        self.shown = True
+
+    def done(self) -> None:
+        if self.shown:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
 def _pairs(items: list[str]) -> list[tuple[str, str]]:
     out = []
     for item in items:
@@ -72,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
     from ...errors import ScenarioError  # noqa: PLC0415
     from ...study import recording as rec_mod  # noqa: PLC0415 - simulation code loads only when the command runs
     from ...study.driven import check_input, drive  # noqa: PLC0415
-    from ...study.fit import FitFailed, Fitter, FitProblem, Match  # noqa: PLC0415
+    from ...study.fit import FitFailed, Fitter, FitProblem, Match, start_point  # noqa: PLC0415
     from ...study.fit_output import column_rms, write_all  # noqa: PLC0415
     from ...study.sweep_dask import DaskNotInstalled, SchedulerUnreachable  # noqa: PLC0415
     from ...study.tune_spec import parse_start, parse_vary  # noqa: PLC0415
@@ -144,8 +170,7 @@ def run(args: argparse.Namespace) -> int:
         notes.append(problem.grid.note)
     start = None
     if args.start:
-        from ...study.fit import _start_point  # noqa: PLC0415
-        start = _start_point(problem)
+        start = start_point(problem)
         for item in args.start:
             p, value = parse_start(item, params)
             start[params.index(p)] = value
@@ -161,14 +186,17 @@ def run(args: argparse.Namespace) -> int:
         for note in notes:
             print(f"  note: {note}")
     started = time.perf_counter()
+    bar = Progress()
     try:
         result = Fitter(problem, jobs=args.jobs, scheduler=args.scheduler, diff_step=args.diff_step,
-                        max_evals=args.max_evals, start=start).run()
+                        max_evals=args.max_evals, start=start, progress=bar).run()
     except (DaskNotInstalled, SchedulerUnreachable) as exc:
         return _fail(f"--scheduler: {exc}")
     except FitFailed as exc:
         print(f"vsj-cosim: error: the simulation at the start point failed: {exc}", file=sys.stderr)
         return 1
+    finally:
+        bar.done()
     files = write_all(out, problem, result, sc, command, overrides, notes)
     wall = time.perf_counter() - started
     print(f"  {result.evaluations} simulations ({result.jacobians} Jacobians) in {wall:.1f} s; {result.message}")
