@@ -31,7 +31,6 @@ sys.path.insert(0, str(ROOT / "bench"))
 import make_fit_recording  # noqa: E402
 from doc_block import load_note, write_block  # noqa: E402
 
-from vsj_cosim import fmubuild  # noqa: E402, F401 - the FMUs are built before the first timed run
 from vsj_cosim.cli.app import main as cli  # noqa: E402
 
 HIDDEN = {"adjMotor.J": 4.5e-6, "adjMotor.d": 1.0e-4, "clamp.f": 0.13, "adjMotor.w_noLoad": 45.0}

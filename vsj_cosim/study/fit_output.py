@@ -16,7 +16,6 @@ import textwrap
 import tomllib
 from pathlib import Path
 
-import numpy as np
 import tomli_w
 
 from ..output.atomic import write_png, write_text
