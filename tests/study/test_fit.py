@@ -253,3 +253,34 @@ def test_noise_scale_estimates_white_noise_on_a_smooth_signal():
     t = np.linspace(0.0, 2.0, 20001)
     y = np.sin(2 * math.pi * t) + np.random.default_rng(5).normal(0.0, 0.01, t.size)
     assert noise_scale(y) == pytest.approx(0.01, rel=0.05)
+
+
+def _stats(jac: np.ndarray, r: np.ndarray, params):
+    from types import SimpleNamespace
+
+    from vsj_cosim.study.fit import _statistics
+
+    counters = SimpleNamespace(evaluations=0, jacobians=0, failed=0)
+    u = np.array([p.to_unit(0.5 * (p.lo + p.hi)) for p in params])
+    return _statistics(SimpleNamespace(params=params), u, r, jac, [0.0] * len(params), 0.0, "", counters, 0.0)
+
+
+def test_statistics_are_linear_regressions_and_name_what_cannot_be_identified():
+    """On a given Jacobian (the unit cube = the parameters' units for bounds 0..1 and 0..2: dx/du = 1 and 2), the
+    covariance is s^2 (J^T J)^-1 as numpy's inverse gives it, scaled by the chain rule; two equal columns are a
+    singular direction, named, with unbounded standard errors."""
+    from vsj_cosim.study.tune_spec import Param
+
+    rng = np.random.default_rng(4)
+    jac = rng.normal(size=(50, 2))
+    r = rng.normal(size=50)
+    params = [Param("a", "x", 0.0, 1.0), Param("a", "y", 0.0, 2.0)]
+    res = _stats(jac, r, params)
+    cov = float(r @ r) / 48 * np.linalg.inv(jac.T @ jac)
+    assert res.stderr[0] == pytest.approx(math.sqrt(cov[0, 0]), rel=1e-12)
+    assert res.stderr[1] == pytest.approx(2.0 * math.sqrt(cov[1, 1]), rel=1e-12)  # dx/du = hi - lo = 2
+    assert res.correlation[0, 1] == pytest.approx(cov[0, 1] / math.sqrt(cov[0, 0] * cov[1, 1]), rel=1e-12)
+    assert res.warnings == []
+    singular = _stats(np.column_stack([jac[:, 0], jac[:, 0]]), r, params)
+    assert any("cannot identify" in w and "a.x" in w and "a.y" in w for w in singular.warnings), singular.warnings
+    assert singular.stderr == [math.inf, math.inf]
