@@ -10,11 +10,13 @@ from vsj_cosim.output.resultset import MANIFEST
 
 
 def check_interrupted_sweep(proc: subprocess.Popen, out: Path, rows: int) -> list[dict]:
-    """After SIGINT to `proc`: the checks above (each finished combination's results.csv has `rows` lines);
+    """After SIGINT to `proc` running into `out`: the checks above, on <out>-interrupted/ (each finished combination's results.csv has `rows` lines);
     returns summary.json's combinations."""
     _out, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "interrupted" in err, err
+    assert f"{out} was left as it was" in err, err
+    out = out.with_name(out.name + "-interrupted")  # what finished never takes the output folder's place
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
     ran = [c for c in summary["combinations"] if c["ran"]]

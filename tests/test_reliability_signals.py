@@ -18,11 +18,11 @@ from conftest import ROOT
 STOP = 40.0  # s of simulated time, paced at real time: the run would take 40 s
 
 
-def start(out: Path, engine: str) -> subprocess.Popen:
+def start(out: Path, engine: str, plots: bool = False) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     return subprocess.Popen([sys.executable, "-m", "vsj_cosim.cli", "run", "paper_sine", "--stop-time", str(STOP),
-                             "--real-time", "--no-plot", "-q", "--engine", engine, "--out", str(out)], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             "--real-time", *([] if plots else ["--no-plot"]), "-q", "--engine", engine,
+                             "--out", str(out)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 def wait_for(condition, timeout: float = 60.0) -> None:
@@ -44,10 +44,36 @@ def test_ctrl_c_while_stepping_keeps_the_rows(tmp_path, engine):
     assert time.monotonic() - sent < 10, "the run went on after Ctrl-C"
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "interrupted" in err, err
-    metrics = json.loads((out / "metrics.json").read_text())
+    kept = tmp_path / "out-interrupted"  # the partial rows never take the output folder's place
+    assert f"{kept / 'results.csv'}" in err and f"{out} was left as it was" in err, err
+    metrics = json.loads((kept / "metrics.json").read_text())
     assert metrics["status"] == "interrupted", metrics
-    rows = (out / "results.csv").read_text().splitlines()[1:]
+    rows = (kept / "results.csv").read_text().splitlines()[1:]
     assert 100 < len(rows) < STOP / 1e-3, len(rows)  # some seconds of rows, not the whole run
     times = [float(r.split(",", 1)[0]) for r in rows]
     assert times == sorted(times) and abs(times[1] - times[0] - 1e-3) < 1e-12
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no staging folder left
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out-interrupted"]  # no staging folder left
+
+
+def test_ctrl_c_never_replaces_a_complete_set_and_plots_nothing(tmp_path):
+    """Issue 25's probe: an interrupted run replaced the previous complete set with its partial rows, printed
+    `wrote ... (complete)` and spent seconds plotting after Ctrl-C. The complete set stays as it was, byte for
+    byte; the partial rows go to <out>-interrupted/, without plots."""
+    from vsj_cosim.cli import main
+
+    out = tmp_path / "out"
+    assert main(["run", "paper_sine", "--stop-time", "0.05", "-q", "--out", str(out)]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert any(name.endswith(".png") for name in before)
+    proc = start(out, "c", plots=True)
+    wait_for(lambda: list(tmp_path.glob(".out.tmp-*")))
+    time.sleep(2.0)
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    stdout, err = proc.communicate(timeout=30)
+    assert time.monotonic() - sent < 10 and proc.returncode == 130, err
+    assert "(complete)" not in stdout and "interrupted" in stdout, stdout
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    kept = tmp_path / "out-interrupted"
+    assert json.loads((kept / "metrics.json").read_text())["status"] == "interrupted"
+    assert not list(kept.glob("*.png"))

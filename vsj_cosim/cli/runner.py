@@ -145,6 +145,9 @@ def folder_placer(folder: Path) -> Place:
     return place
 
 
+INTERRUPTED_SUFFIX = "-interrupted"
+
+
 ENGINE_TEXT = {"c": "c (compiled stepping loop, vsj_cosim.master.fastloop)", "python": "python (pure-Python stepping loop)"}
 
 
@@ -274,7 +277,10 @@ def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, formats:
         print(f"  nothing was recorded (the failure happened before the first sample); {rs.shown} is unchanged",
               file=sys.stderr)
         return 1
-    keep = envelope.indices(result, _plotted(sc)) if envelope is not None else None
+    if interrupted:  # the rows so far never replace a complete set, and the user asked to stop: no plots
+        rs.divert(INTERRUPTED_SUFFIX)
+        make_plots = False
+    keep = envelope.indices(result, _plotted(sc)) if envelope is not None and make_plots else None
     names, metrics = write_run(placer(rs), sc, result, make_plots, formats, quiet, csv_stream=stream, extra=extra,
                                parallel_plots=True, plot_rows=keep)
     rs.commit()
@@ -285,11 +291,13 @@ def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, formats:
         say("metrics (paper values beside ours):")
         for line in report.metrics_table(metrics):
             say(line)
-    say(f"wrote {shown}/ (complete): {', '.join(names)}")
     if interrupted:
+        say(f"wrote {shown}/ (interrupted: the rows until Ctrl-C, no plots): {', '.join(names)}")
         print(f"vsj-cosim: {error}: the {len(result.time)} rows recorded until then are in "
-              f"{shown / 'results.csv'} (metrics.json says status \"interrupted\")", file=sys.stderr)
+              f"{shown / 'results.csv'} (metrics.json says status \"interrupted\"); {rs.requested} was left as it was",
+              file=sys.stderr)
         return 130
+    say(f"wrote {shown}/ (complete): {', '.join(names)}")
     if error:
         print(f"vsj-cosim: error: {error}", file=sys.stderr)
         print(f"  the {len(result.time)} rows recorded up to the failure are in {shown / 'results.csv'} "
@@ -366,6 +374,9 @@ def _sweep(sc: Scenario, combos, rs: ResultSet, make_plots: bool, jobs: int | No
     write_text(rs.path("summary.txt"), "\n".join(report.sweep_table(rows)) + "\n")
     write_resolved(rs.path("scenario.resolved.toml"), sc)
     names = list(SWEEP_FILES)
+    if interrupted:  # as a single run: what finished never replaces a complete sweep, and no overlay plots
+        rs.divert(INTERRUPTED_SUFFIX)
+        make_plots = False
     if make_plots and runs:
         drawn = [r for r in runs if len(r[1].time)]
         names += write_plots(placer(rs), sc.plots, names,
@@ -378,7 +389,7 @@ def _sweep(sc: Scenario, combos, rs: ResultSet, make_plots: bool, jobs: int | No
         say(f"wrote {rs.shown}/: {', '.join(names)} and the sub-folders of the {sum(ran)} of {len(ran)} "
             "combinations that finished")
         print(f"vsj-cosim: interrupted: {sum(ran)} of {len(ran)} combinations ran; summary.json says which "
-              "(\"ran\": false for the others)", file=sys.stderr)
+              f"(\"ran\": false for the others); {rs.requested} was left as it was", file=sys.stderr)
         return 130
     say(f"wrote {rs.shown}/ (complete): {', '.join(names)} and one sub-folder per combination")
     for label, _m, err in rows:

@@ -129,6 +129,7 @@ class ResultSet:
 
     def __init__(self, out: Path):
         self.shown = Path(out)  # as the user gave it, for messages
+        self.requested = self.shown  # --out, whatever divert() chose instead
         self.final = check_output_folder(out)
         parent = self.final.parent
         try:
@@ -179,6 +180,20 @@ class ResultSet:
         self.committed = True
         _sync_folder(self.final.parent)
         return self.final
+
+    def divert(self, suffix: str) -> None:
+        """Commit into the sibling `<name><suffix>` instead (an interrupted run's partial rows: they must never
+        replace a complete set). A sibling that is not a result folder of ours gets a numbered name instead."""
+        for n in range(1, 1000):
+            tail = suffix if n == 1 else f"{suffix}-{n}"
+            candidate = self.final.with_name(self.final.name + tail)
+            if not candidate.exists() or not candidate.is_dir() or not any(candidate.iterdir()) \
+                    or not_ours(candidate) is None:
+                if candidate.exists() and not candidate.is_dir():
+                    continue
+                self.final, self.shown = candidate, self.shown.with_name(self.shown.name + tail)
+                return
+        raise ScenarioError(None, "--out", f"no free name {self.final.name}{suffix}-N beside {self.final}")
 
     def discard(self) -> None:
         if not self.committed:
