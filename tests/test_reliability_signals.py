@@ -77,3 +77,30 @@ def test_ctrl_c_never_replaces_a_complete_set_and_plots_nothing(tmp_path):
     kept = tmp_path / "out-interrupted"
     assert json.loads((kept / "metrics.json").read_text())["status"] == "interrupted"
     assert not list(kept.glob("*.png"))
+
+
+def _cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime + stime
+
+
+@pytest.mark.parametrize("engine", ["c", "python"])
+def test_a_tiny_real_time_factor_waits_quietly_and_ctrl_c_ends_it(tmp_path, engine):
+    """Issue 25's probe: --real-time 1e-308 made the compiled loop's wait overflow time_t; nanosleep failed with
+    EINVAL and the loop spun at 100 % CPU forever, ignoring Ctrl-C; the Python loop raised OverflowError. The
+    wait is now slept in slices of 0.05 s: the process sleeps (its CPU time grows by far less than the wall
+    time) and Ctrl-C ends it within a slice and the shutdown."""
+    out = tmp_path / "out"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen([sys.executable, "-m", "vsj_cosim.cli", "run", "paper_sine", "--real-time", "1e-308",
+                             "--no-plot", "-q", "--engine", engine, "--out", str(out)], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_for(lambda: list(tmp_path.glob(".out.tmp-*")))
+    time.sleep(1.0)  # past start-up: the first step's wait has begun
+    cpu0, wall0 = _cpu_seconds(proc.pid), time.monotonic()
+    time.sleep(2.0)
+    spent, elapsed = _cpu_seconds(proc.pid) - cpu0, time.monotonic() - wall0
+    assert proc.poll() is None and spent < 0.25 * elapsed, (spent, elapsed)  # spinning would be ~1.0 x
+    proc.send_signal(signal.SIGINT)
+    _stdout, err = proc.communicate(timeout=20)
+    assert proc.returncode == 130 and "Traceback" not in err, err

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import time
 
+SLICE_S = 0.05  # the longest single sleep
+
 
 class Pacer:
     def __init__(self, factor: float, start_time: float):
@@ -22,7 +24,10 @@ class Pacer:
             self.overruns += 1
             self.worst_lag = max(self.worst_lag, now - target)
         else:
-            time.sleep(target - now)
+            # in slices: a tiny factor makes the wait overflow time.sleep (OverflowError at 1e-308)
+            while now < target:
+                time.sleep(min(target - now, SLICE_S))
+                now = time.perf_counter()
 
     def report(self) -> dict:
         wall = time.perf_counter() - self.wall0

@@ -190,7 +190,9 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
         return LoopEnd(done, "terminated", seq[res.instance].name, res.at_time)
     if res.status == "nonfinite":
         return LoopEnd(done, "nonfinite", time=res.at_time, store_index=res.store_index)
-    if res.status == "interrupted":  # as the Python loop reports it: rows 0 .. done are complete
+    # As the Python loop reports it: rows 0 .. done are complete. A Ctrl-C that reached the flag only after the
+    # loop's last check (the forwarding thread polls) is an interrupt all the same, not a silent exit 0.
+    if res.status == "interrupted" or (res.status == "complete" and stop is not None and stop.value):
         return LoopEnd(done, "interrupted", time=scenario.start_time + done * scenario.step)
     return LoopEnd(done, pacing=res.pacing)
 

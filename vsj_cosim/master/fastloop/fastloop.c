@@ -3,6 +3,7 @@
  * the loop itself is nothing but the FMU calls and a few copies. No globals: all state lives in
  * the Program and the Run. */
 #define _POSIX_C_SOURCE 199309L /* clock_gettime, nanosleep: real-time pacing */
+#include <errno.h>
 #include <limits.h>
 #include <math.h>
 #include <stdint.h>
@@ -459,6 +460,8 @@ static double wall_now(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+#define PACE_SLICE_S 0.05
+
 /* Real-time pacing after the step that reached t: sleep until its wall-clock time, or count the lag. */
 static void pace(Run *r, double wall0, double t)
 {
@@ -468,13 +471,16 @@ static void pace(Run *r, double wall0, double t)
         if (now - target > r->out->worst_lag) r->out->worst_lag = now - target;
         return;
     }
-    {
-        double wait = target - now;
+    /* Sleep in slices of at most PACE_SLICE_S, so that Ctrl-C (*stop) is seen within one slice and no wait,
+     * however long a tiny factor makes it (1e-308: inf), overflows time_t; a failing nanosleep other than a
+     * signal's EINTR ends the wait instead of spinning. */
+    while (now < target && !(r->plan->stop && *r->plan->stop)) {
+        double wait = target - now < PACE_SLICE_S ? target - now : PACE_SLICE_S;
         struct timespec ts;
         ts.tv_sec = (time_t)wait;
         ts.tv_nsec = (long)((wait - (double)ts.tv_sec) * 1e9);
-        while (nanosleep(&ts, &ts) != 0) {
-        }
+        if (nanosleep(&ts, NULL) != 0 && errno != EINTR) break;
+        now = wall_now();
     }
 }
 
