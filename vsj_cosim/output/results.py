@@ -84,6 +84,8 @@ def resolved_dict(sc: Scenario) -> dict:
     if sc.sweep:
         d["sweep"] = {"mode": sc.sweep_mode, "parameters": {k: list(v) for k, v in sc.sweep.items()},
                       **({"labels": list(sc.sweep_labels)} if sc.sweep_labels else {})}
+    if getattr(sc, "uncertainty", None):  # resolved: absolute spreads, as sampled
+        d["uncertainty"] = {k: u.parameters() for k, u in sc.uncertainty.items()}
     d["connections"] = [{"from": c.src, "to": c.dst} for c in sc.connections]
     d["metrics"] = [{"kind": m.kind, "name": m.name, "signal": m.signal, **dict(sorted(m.options.items())),
                      **({"paper": m.paper} if m.paper else {}), **({"note": m.note} if m.note else {})}

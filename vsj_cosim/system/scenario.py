@@ -21,6 +21,7 @@ from .defaults import fill_experiment, tolerances
 from .checks import (Value, Variables, as_float, check_sampling, check_table, check_times, check_value, describe,
                      suggest)
 # The section specs are part of this module's interface (vsj_cosim.study.metrics, .plots, .runner use them).
+from .uncertainty import Uncertain, check_against_sweep, parse_uncertainty
 from .sections import (NAME_RE, Connection, check_metric_times, InstanceSpec, MetricSpec, PlotSpec, parse_connections,
                                 parse_instances, parse_metric, parse_plot, parse_record, parse_sweep,
                        read_inputs)
@@ -30,7 +31,8 @@ ALGORITHMS = ("gauss-seidel", "jacobi")
 # Allowed keys per table: key -> (python types, default). `...` marks a required key.
 TOP_KEYS = {"name": (str, None), "description": (str, ""), "paper": (str, ""), "notes": (list, []),
             "experiment": (dict, ...), "instances": (dict, ...), "connections": (list, []),
-            "record": (list, None), "sweep": (dict, None), "metrics": (list, []), "plots": (list, [])}
+            "record": (list, None), "sweep": (dict, None), "metrics": (list, []), "plots": (list, []),
+            "uncertainty": (dict, None)}
 EXPERIMENT_KEYS = {"start_time": ((int, float), None), "stop_time": ((int, float), None),
                    "step": ((int, float), None), "algorithm": (str, "gauss-seidel"),
                    "order": (list, None), "tolerance": ((int, float), None), "on_nonfinite": (str, "stop"),
@@ -66,6 +68,8 @@ class Scenario:
     record_interval: float | None = None  # record every record_interval / step-th row (None: every row)
     real_time: float | None = None  # `vsj-cosim run --real-time FACTOR`: pace the stepping (not a file key)
     reuse_instances: bool = True  # a sweep worker resets the previous combination's instances (fmi2Reset)
+    # [uncertainty]: "inst.var" -> its distribution (sampled by `run --monte-carlo`; a plain run uses the nominal)
+    uncertainty: dict[str, Uncertain] = field(default_factory=dict)
 
     def tolerance_of(self, inst: str) -> float | None:
         """The tolerance instance `inst` is set up with: the scenario's, else its FMU's default."""
@@ -309,6 +313,11 @@ def validate(data: dict, path: Path) -> Scenario:
     sweep, sweep_mode, sweep_labels = {}, "product", None
     if top["sweep"] is not None:
         sweep, sweep_mode, sweep_labels = parse_sweep(top["sweep"], path, variables)
+    uncertainty: dict[str, Uncertain] = {}
+    if top["uncertainty"] is not None:
+        uncertainty = parse_uncertainty(top["uncertainty"], path, variables,
+                                        {n: i.parameters for n, i in instances.items()})
+        check_against_sweep(uncertainty, sweep, path)
     metrics = [parse_metric(m, path, f"metrics[{i}]", variables) for i, m in enumerate(top["metrics"])]
     check_metric_times(metrics, start, stop, path)
     plots = [parse_plot(p, path, f"plots[{i}]", variables) for i, p in enumerate(top["plots"])]
@@ -327,7 +336,8 @@ def validate(data: dict, path: Path) -> Scenario:
                     metrics=metrics, plots=plots, sweep_labels=sweep_labels,
                     variables=variables, on_nonfinite=exp["on_nonfinite"], origins=origins,
                     tolerances=tolerances(tolerance, instances),
-                    record_interval=record_interval, reuse_instances=exp["reuse_instances"])
+                    record_interval=record_interval, reuse_instances=exp["reuse_instances"],
+                    uncertainty=uncertainty)
 
 
 def override_scenario(sc: Scenario, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
