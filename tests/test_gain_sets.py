@@ -22,7 +22,8 @@ FMU_OF = {"controller": "VSJStiffnessController", "plant": "VSJPlant"}
 # shipped scenario (path under scenarios/, no suffix) -> the gain set its controller uses exactly
 SCENARIO_GAINS = {"paper_sine": "ideal-fast", "paper_random": "ideal-fast", "paper_step": "paper",
                   "rated_sine": "rated", "rated_random": "rated", "rated_step": "rated",
-                  "robustness/mismatch_sine": "ideal-fast", "robustness/moving_sine": "rated"}
+                  "robustness/mismatch_sine": "ideal-fast", "robustness/moving_sine": "rated",
+                  "rated_sine_uncertain": "rated", "rated_random_uncertain": "rated"}
 # written by vsj-cosim tune (docs/controller.md 7.5): gains of their own, not a shipped set
 TUNED = {"rated_sine_best", "rated_random_best"}
 NO_CONTROLLER = {"paper_open_loop"}

@@ -23,7 +23,7 @@ from .atomic import umask
 
 # Files that identify an output folder as one written by vsj-cosim (a single run, a sweep, design, compare):
 # only such a folder, or an empty one, is ever replaced.
-MARKERS = ("metrics.json", "summary.json", "design.json", "compare.md")
+MARKERS = ("metrics.json", "summary.json", "design.json", "compare.md", "montecarlo.json")
 _SAFE = re.compile(r"[^A-Za-z0-9.+-]+")
 _RENAME_EXCHANGE = 2  # linux/fs.h
 

@@ -69,22 +69,24 @@ def count_combinations(sc: "Scenario") -> int:
     return lengths[0] if sc.sweep_mode == "zip" else math.prod(lengths)
 
 
-def check_limits(sc: "Scenario", allow_large: bool = False, jobs: int | None = None) -> Estimate:
+def check_limits(sc: "Scenario", allow_large: bool = False, jobs: int | None = None,
+                 combinations: int | None = None, where: str = "sweep.parameters") -> Estimate:
     """ScenarioError (exit status 2) if the scenario's estimated memory, disk or number of combinations is
-    above the limits, unless allow_large."""
-    n = count_combinations(sc)
+    above the limits, unless allow_large. combinations: the number of runs when it is not the sweep's (the
+    samples of `run --monte-carlo N`, then `where` names the option)."""
+    n = count_combinations(sc) if combinations is None else combinations
     est = estimate(sc, n)
     if allow_large:
         return est
     jobs = jobs or os.cpu_count() or 1
     hint = f"; {ALLOW_LARGE} runs it anyway"
     if n > COMBINATION_LIMIT:
-        raise ScenarioError(sc.path, "sweep.parameters", f"{n} combinations are more than the limit of "
+        raise ScenarioError(sc.path, where, f"{n} combinations are more than the limit of "
                             f"{COMBINATION_LIMIT}{hint}")
     rows = f"{sc.n_steps + 1} rows x {len(sc.record)} recorded variables"
     if est.memory(jobs) > MEMORY_LIMIT:
-        where = "experiment.step" if n == 1 else "sweep.parameters"
-        raise ScenarioError(sc.path, where, f"the run needs about {size(est.memory(jobs))} of memory ({rows}"
+        key = "experiment.step" if n == 1 else where
+        raise ScenarioError(sc.path, key, f"the run needs about {size(est.memory(jobs))} of memory ({rows}"
                             + (f", {n} combinations" if n > 1 else "") + f"), more than the limit of "
                             f"{size(MEMORY_LIMIT)}: use a longer step, experiment.record_interval or fewer "
                             f"recorded variables{hint}")

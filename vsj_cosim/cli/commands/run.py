@@ -46,6 +46,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ship-fmus", action="store_true",
                    help="with --scheduler: send the FMU files to the workers (for clusters without a shared "
                         "file system)")
+    p.add_argument("--monte-carlo", type=int, metavar="N",
+                   help="sample the scenario's [uncertainty] section N times and run every sample (in parallel "
+                        "like a sweep: --jobs, --scheduler); writes montecarlo.json (statistics of every metric), "
+                        "samples.csv and a histogram per metric, one sub-folder per sample (docs/cli.md)")
+    p.add_argument("--seed", type=int, metavar="S",
+                   help="with --monte-carlo: the seed of the samples and of the bootstrap (default 0); the same "
+                        "seed gives the same samples and results")
     p.set_defaults(func=run)
 
 
@@ -69,17 +76,58 @@ def run(args: argparse.Namespace) -> int:
     except (ValueError, ImportError) as exc:
         print(f"vsj-cosim: error: {exc}", file=sys.stderr)
         return 2
+    if args.seed is not None and args.monte_carlo is None:
+        print("vsj-cosim: error: --seed applies to --monte-carlo N", file=sys.stderr)
+        return 2
+    if args.monte_carlo is not None and args.monte_carlo < 1:
+        print(f"vsj-cosim: error: --monte-carlo must be >= 1, got {args.monte_carlo}", file=sys.stderr)
+        return 2
+    if args.monte_carlo is not None and args.real_time is not None:
+        print("vsj-cosim: error: --real-time paces one run; it does not apply to --monte-carlo", file=sys.stderr)
+        return 2
+    if args.seed is not None and args.seed < 0:
+        print(f"vsj-cosim: error: --seed must be >= 0, got {args.seed}", file=sys.stderr)
+        return 2
     from ..overrides import default_out, describe  # noqa: PLC0415
     overrides = overrides_of(args)
     sc = load(args.scenario, overrides, inputs=args.inputs, quiet=args.quiet, allow_large=args.allow_large)
     sc.real_time = args.real_time
     if args.fresh_instances:
         sc.reuse_instances = False
+    if args.monte_carlo is not None:
+        return _monte_carlo(args, sc, overrides, tuple(formats))
+    if sc.uncertainty and not args.quiet:
+        print(f"  note: {sc.name} has an [uncertainty] section; this run uses the nominal values "
+              "(--monte-carlo N samples it)")
     out, note = (args.out, "") if args.out else default_out(sc.name, overrides)
     try:
         return execute(sc, out, make_plots=not args.no_plot, jobs=args.jobs, engine=args.engine,
                        scheduler=args.scheduler, ship_fmus=args.ship_fmus, formats=tuple(formats),
                        quiet=args.quiet, overrides=describe(overrides, sc.path, sc.variables), out_note=note)
+    except (DaskNotInstalled, SchedulerUnreachable) as exc:
+        print(f"vsj-cosim: error: --scheduler: {exc}", file=sys.stderr)
+        return 2
+
+
+def _monte_carlo(args: argparse.Namespace, sc, overrides: list[str], formats: tuple[str, ...]) -> int:
+    from ..montecarlo import execute_monte_carlo  # noqa: PLC0415
+    from ..overrides import default_out, describe  # noqa: PLC0415
+    from ...errors import ScenarioError  # noqa: PLC0415
+    from ...study.sweep_dask import DaskNotInstalled, SchedulerUnreachable  # noqa: PLC0415
+    from ...system.limits import check_limits  # noqa: PLC0415
+
+    if not sc.uncertainty:
+        raise ScenarioError(sc.path, "uncertainty", "--monte-carlo needs an [uncertainty] section (docs/scenarios.md)")
+    if sc.sweep:
+        raise ScenarioError(sc.path, "sweep", "--monte-carlo samples one scenario: remove the [sweep] or fix its "
+                            "values with --set")
+    check_limits(sc, args.allow_large, jobs=args.jobs, combinations=args.monte_carlo, where="--monte-carlo")
+    out, note = (args.out, "") if args.out else default_out(f"{sc.name}_montecarlo", overrides)
+    try:
+        return execute_monte_carlo(sc, out, args.monte_carlo, args.seed or 0, make_plots=not args.no_plot,
+                                   jobs=args.jobs, engine=args.engine, scheduler=args.scheduler,
+                                   ship_fmus=args.ship_fmus, formats=formats, quiet=args.quiet,
+                                   overrides=describe(overrides, sc.path, sc.variables), out_note=note)
     except (DaskNotInstalled, SchedulerUnreachable) as exc:
         print(f"vsj-cosim: error: --scheduler: {exc}", file=sys.stderr)
         return 2

@@ -58,6 +58,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"  instances: {', '.join(f'{n} ({i.fmu.name})' for n, i in sc.instances.items())}")
     print(f"  connections: {len(sc.connections)}, recorded variables: {len(sc.record)}, "
           f"metrics: {len(sc.metrics)}, plots: {len(sc.plots)}")
+    if sc.uncertainty:
+        print(f"  uncertainty: {', '.join(f'{k} ({u.dist})' for k, u in sc.uncertainty.items())}; "
+              "`run --monte-carlo N` samples it")
     est = estimate(sc, count_combinations(sc))
     print(f"  estimated size: {size(est.memory(1))} of memory per run, {size(est.disk)} of results on disk")
     print(f"{sc.path}: valid")

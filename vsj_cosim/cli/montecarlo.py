@@ -1,0 +1,241 @@
+"""`vsj-cosim run SCENARIO --monte-carlo N --seed S`: sample the scenario's [uncertainty] section, run every
+sample through the sweep machinery (local worker processes or a Dask scheduler; each sample's files in its
+own sub-folder, as a sweep combination's), and write into the output folder
+
+- montecarlo.json: {"samples": N, "seed": S, "metrics": {"<metric>.<quantity>": {"mean", "std", "p05", "p50",
+  "p95", "ci95": [lo, hi], "n", "unit"}}, the distributions as resolved, the failed samples with their reasons};
+- samples.csv: one row per sample: its number, status, the sampled values, then every metric quantity;
+- hist_<metric>.png: one histogram figure per metric (unless --no-plot);
+- scenario.resolved.toml: the scenario with its [uncertainty] resolved to absolute spreads.
+
+A sample that fails (its run stops with an error, or a drawn value lies outside its variable's range) is
+recorded as failed with its reason; the statistics are those of the others. The statistics and the sampling
+are in vsj_cosim.study.montecarlo.
+"""
+from __future__ import annotations
+
+import csv
+import functools
+import io
+import json
+import shutil
+import sys
+from pathlib import Path
+
+from ..output import report
+from ..output.atomic import write_text
+from ..output.resultset import ResultSet, safe_name, unique_names
+from ..output.results import _clean, write_resolved
+from ..study.metrics import MetricResult, fmt
+from ..study.montecarlo import METHOD, Sample, draw_samples, statistics
+from ..study.sweep_dask import run_sweep_anywhere
+from ..system.scenario import Scenario
+from .runner import ENGINE_TEXT, folder_placer, say, unique_folders, write_run
+from ..master.run import Result, compiled_loop_available
+from ..output.progress import Progress
+
+MC_FILES = ("montecarlo.json", "samples.csv", "scenario.resolved.toml")
+
+
+def finish_sample(stage: Path, folders: dict[int, str], formats: tuple[str, ...], extra: dict | None, index: int,
+                  label: str, combo: Scenario, result: Result | None, error: str) -> list[MetricResult] | None:
+    """A worker's last step for one sample: its sub-folder's files (results, metrics.json, the sample's
+    resolved scenario; no figures); returns its metrics, or None when nothing was recorded."""
+    if result is None:
+        return None
+    _names, metrics = write_run(folder_placer(stage / folders[index]), combo, result, False, formats,
+                                combination=label, extra=extra)
+    return metrics
+
+
+def execute_monte_carlo(sc: Scenario, out: Path, n: int, seed: int, make_plots: bool = True, jobs: int | None = None,
+                        engine: str = "c", scheduler: str | None = None, ship_fmus: bool = False,
+                        formats: tuple[str, ...] = ("csv",), quiet: bool = False, overrides: list[str] | None = None,
+                        out_note: str = "") -> int:
+    """Run n samples of the scenario's [uncertainty] and write the result set under `out`; the exit status."""
+    rs = ResultSet(out)
+    try:
+        return _execute(sc, rs, n, seed, make_plots, jobs, engine, scheduler, ship_fmus, formats, quiet,
+                        list(overrides or []), out_note)
+    finally:
+        rs.discard()
+
+
+def _execute(sc: Scenario, rs: ResultSet, n: int, seed: int, make_plots: bool, jobs: int | None, engine: str,
+             scheduler: str | None, ship_fmus: bool, formats: tuple[str, ...], quiet: bool, overrides: list[str],
+             out_note: str) -> int:
+    samples = draw_samples(sc, n, seed)
+    tell = (lambda _msg="": None) if quiet else say
+    for line in report.header(sc, 1, overrides) + sc.origin_lines():
+        tell(line)
+    tell(f"  monte carlo: {n} samples, seed {seed}, of {len(sc.uncertainty)} uncertain value(s):")
+    for key, spec in sc.uncertainty.items():
+        params = ", ".join(f"{k} = {v}" for k, v in spec.parameters().items() if k not in ("dist", "note"))
+        tell(f"    {key}: {spec.dist} ({params}; nominal {spec.nominal_text})")
+    if out_note:
+        tell(f"  output: {out_note}")
+    if engine == "c" and not compiled_loop_available(lambda msg: say(f"  {msg}")):
+        engine = "python"
+    tell(f"  engine: {ENGINE_TEXT[engine]}")
+    where = f"Dask scheduler {scheduler}" + (" (FMUs shipped)" if ship_fmus else "") if scheduler else \
+        f"local worker processes ({jobs or 'one per core'})"
+    tell(f"  samples run on: {where}")
+
+    runnable = [s for s in samples if s.scenario is not None]
+    hist_names = _histogram_names(sc) if make_plots else []
+    names = unique_folders([s.label for s in samples], [*MC_FILES, *hist_names])
+    folders = {i: names[s.index] for i, s in enumerate(runnable)}
+    for folder in folders.values():
+        rs.path(f"{folder}/metrics.json")  # reserve each sub-folder in the set
+    extra = {"overrides": overrides} if overrides else None
+    from ..study.sweep import SweepInterrupted  # noqa: PLC0415
+
+    interrupted = False
+    outcomes: list = []
+    if runnable:
+        combos = [(s.label, s.scenario) for s in runnable]
+        try:
+            with Progress(f"monte carlo {sc.name}", total=len(combos), unit="run", quiet=quiet, delay=0.0) as bar:
+                outcomes = run_sweep_anywhere(combos, scheduler=scheduler, jobs=jobs, engine=engine, ship_fmus=ship_fmus,
+                                              progress=lambda done, total, label: bar.advance(detail=label),
+                                              finish=functools.partial(finish_sample, rs.stage, folders, formats, extra))
+        except SweepInterrupted as stop:
+            interrupted, outcomes = True, stop.partial
+            for i, entry in enumerate(outcomes):
+                if entry is None:
+                    shutil.rmtree(rs.stage / folders[i], ignore_errors=True)
+    status: dict[int, tuple[list[MetricResult] | None, str, str | None]] = {}  # index -> metrics, error, folder
+    for s in samples:
+        if s.scenario is None:
+            status[s.index] = (None, s.error, None)
+    for i, (s, entry) in enumerate(zip(runnable, outcomes)):
+        if entry is None:
+            status[s.index] = (None, "not run (interrupted)", None)
+            continue
+        _label, metrics, error = entry
+        status[s.index] = (metrics if not error else None, error, folders[i] if metrics is not None else None)
+
+    columns, units = _metric_columns([status[s.index][0] for s in samples])
+    table = {col: [_value(status[s.index][0], col) for s in samples] for col in columns}
+    stats = {f"{name}.{q}": {**statistics([v for v in table[(name, q)] if v is not None], seed),
+                             "unit": units[(name, q)]} for name, q in columns}
+    failed = [{"sample": s.index + 1, "label": s.label, "error": status[s.index][1]} for s in samples
+              if status[s.index][1]]
+    data = {"scenario": sc.name, "source": str(sc.path), "samples": n, "seed": seed,
+            "status": "interrupted" if interrupted else "complete",
+            "completed": n - len(failed), "failed": failed,
+            "parameters": {k: {**u.parameters(), "nominal": u.nominal_text if u.labels else u.nominal}
+                           for k, u in sc.uncertainty.items()},
+            "metrics": stats, "method": METHOD, "notes": sc.notes, **(extra or {}),
+            "folders": {s.label: status[s.index][2] for s in samples}}
+    write_text(rs.path("montecarlo.json"), json.dumps(_clean(data), indent=2) + "\n")
+    write_text(rs.path("samples.csv"), samples_csv(sc, samples, status, columns, units, table))
+    write_resolved(rs.path("scenario.resolved.toml"), sc)
+    files = list(MC_FILES)
+    if make_plots and any(st["n"] for st in stats.values()):
+        files += _write_histograms(rs, sc, n, seed, columns, units, table, stats, hist_names)
+    rs.commit()
+    for line in stats_table(stats):
+        say(line)
+    state = "interrupted" if interrupted else "complete"
+    if failed:
+        state += f"; {len(failed)} of {n} samples failed, the statistics are those of the others"
+    say(f"wrote {rs.shown}/ ({state}): {', '.join(files)} and one sub-folder per sample run")
+    for entry in failed:
+        print(f"vsj-cosim: error: {entry['label']}: {entry['error']}", file=sys.stderr)
+    if interrupted:
+        return 130
+    return 1 if failed else 0
+
+
+def _metric_columns(per_sample: list[list[MetricResult] | None]) -> tuple[list[tuple[str, str]], dict]:
+    """(metric name, quantity) in the order of the first sample that has them, and their units."""
+    columns: list[tuple[str, str]] = []
+    units: dict[tuple[str, str], str] = {}
+    for metrics in per_sample:
+        for m in metrics or []:
+            for q in m.values:
+                if (m.name, q) not in units:
+                    columns.append((m.name, q))
+                    units[(m.name, q)] = m.units.get(q, "")
+    return columns, units
+
+
+def _value(metrics: list[MetricResult] | None, col: tuple[str, str]) -> float | None:
+    for m in metrics or []:
+        if m.name == col[0] and col[1] in m.values:
+            return float(m.values[col[1]])
+    return None
+
+
+def _text(value) -> str:
+    if isinstance(value, bool):
+        return str(int(value))
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def samples_csv(sc: Scenario, samples: list[Sample], status: dict, columns: list[tuple[str, str]], units: dict,
+                table: dict) -> str:
+    """One row per sample: sample (1-based), status, every sampled value (Enumeration items by name; floats as
+    repr, which reads back to the same double), every metric quantity (empty when not computed), error."""
+    keys = list(sc.uncertainty)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    head = ["sample", "status"]
+    for key in keys:
+        inst, var = key.split(".", 1)
+        unit = sc.variables[inst][var].unit
+        head.append(f"{key} [{unit}]" if unit else key)
+    head += [f"{name}.{q} [{units[(name, q)]}]" if units[(name, q)] else f"{name}.{q}" for name, q in columns]
+    w.writerow(head + ["error"])
+    for s in samples:
+        _metrics, error, _folder = status[s.index]
+        row = [s.index + 1, "failed" if error else "complete"]
+        for key in keys:
+            spec = sc.uncertainty[key]
+            value = s.values[key]
+            if spec.labels:  # an Enumeration: its item name
+                value = dict(zip(spec.values, spec.labels)).get(value, value)
+            row.append(_text(value))
+        row += ["" if table[c][s.index] is None else repr(table[c][s.index]) for c in columns]
+        w.writerow(row + [error])
+    return buf.getvalue()
+
+
+def stats_table(stats: dict[str, dict]) -> list[str]:
+    rows = [("metric", "mean", "std", "p05", "p50", "p95", "ci95 of the mean", "n")]
+    for label, st in stats.items():
+        unit = st["unit"]
+        if st["mean"] is None:
+            rows.append((label, "n/a", "", "", "", "", "", "0"))
+            continue
+        rows.append((label, *(fmt(st[k], unit) for k in ("mean", "std", "p05", "p50", "p95")),
+                     f"[{fmt(st['ci95'][0], unit)}, {fmt(st['ci95'][1], unit)}]", str(st["n"])))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    lines = ["  " + "  ".join(c.ljust(widths[i]) for i, c in enumerate(r)).rstrip() for r in rows]
+    lines.insert(1, "  " + "-" * (sum(widths) + 2 * len(widths)))
+    return ["metrics over the samples:"] + lines
+
+
+def _histogram_names(sc: Scenario) -> list[str]:
+    names = list(dict.fromkeys(m.name for m in sc.metrics))
+    return unique_names([f"hist_{safe_name(name.lower(), 'metric')}.png" for name in names], set(MC_FILES))
+
+
+def _write_histograms(rs: ResultSet, sc: Scenario, n: int, seed: int, columns, units, table, stats,
+                      file_names: list[str]) -> list[str]:
+    from ..output.histograms import plot_metric_histograms  # noqa: PLC0415 - matplotlib only when plotting
+
+    written = []
+    metric_names = list(dict.fromkeys(m.name for m in sc.metrics))
+    for name, file_name in zip(metric_names, file_names):
+        quantities = [(q, [v for v in table[(m, q)] if v is not None and v == v], units[(m, q)], stats[f"{m}.{q}"])
+                      for m, q in columns if m == name]
+        quantities = [item for item in quantities if item[1]]
+        if not quantities:
+            continue
+        done = sum(1 for v in table[columns[0]] if v is not None)
+        plot_metric_histograms(f"{sc.name}: {name} over {done} of {n} Monte Carlo samples (seed {seed})",
+                               quantities, rs.path(file_name))
+        written.append(file_name)
+    return written
