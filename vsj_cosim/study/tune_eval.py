@@ -9,6 +9,14 @@ Objective: combine = "sum" gives sum_i w_i m_i, "max" gives max_i w_i m_i over e
 scenario that has the term's metric). A run that fails, or a term that cannot be computed (NaN), makes the
 evaluation failed: objective NaN.
 
+Robust (`tune --robust`): with cases (named corner cases, or a fixed seeded sample set of the scenarios'
+[uncertainty]: the same cases at every point, common random numbers, so the objective the search sees is a
+smooth function of the point), every case runs the used scenarios with its values set; the case's objective
+is the combination above, and the evaluation's objective is the robust combination over the cases
+(vsj_cosim.study.tune_spec.robust_value: the worst, the mean, or a percentile). Each constraint's value is
+combined over the cases the same way, on its own side (worst: the largest value for <=, the smallest for
+>=; pNN: the NN-th percentile for <=, the (100 - NN)-th for >=). Evaluation.cases keeps every case's values.
+
 Instances: the evaluations run the same scenarios one after another, so each process keeps the instances
 of a run that ended complete and resets them (fmi2Reset / fmi3Reset) for its next evaluation instead of
 instantiating afresh, as a sweep worker does (vsj_cosim.fmi.instance_cache; the Tuner's own store in the
@@ -18,6 +26,7 @@ bit for bit; experiment.reuse_instances = false in a scenario turns it off for t
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -25,9 +34,9 @@ from dataclasses import dataclass, field
 from ..errors import SimulationError
 from ..fmi.instance_cache import InstanceCache
 from ..master.run import run_scenario
-from ..system.scenario import InstanceSpec, Scenario
+from ..system.scenario import Scenario
 from .metrics import evaluate
-from .tune_spec import Constraint, Param, Term
+from .tune_spec import Case, Constraint, Param, Term, robust_value
 
 COMBINE = ("sum", "max")
 
@@ -44,6 +53,8 @@ class Evaluation:
     error: str = ""
     seconds: float = 0.0
     warnings: int = 0
+    # robust: case name -> {"objective", "terms", "constraints"} of that case (empty without cases)
+    cases: dict[str, dict] = field(default_factory=dict)
 
     @property
     def failed(self) -> bool:
@@ -62,6 +73,8 @@ class Problem:
     constraints: list[Constraint]
     combine: str = "sum"
     engine: str = "c"
+    cases: list[Case] = field(default_factory=list)  # robust: the uncertainty set (empty: the nominal only)
+    robust: str = "worst"                            # worst | mean | pNN, over the cases
 
     def used_scenarios(self) -> list[int]:
         return sorted({t.ref.scenario for t in self.terms} | {c.ref.scenario for c in self.constraints})
@@ -73,7 +86,7 @@ class Problem:
         """Scenario i with the varied values set (a copy: the loaded scenarios stay as they are)."""
         base = self.scenarios[i]
         sc = copy.copy(base)
-        sc.instances = {n: InstanceSpec(s.fmu, dict(s.parameters), s.fmu_ref, list(s.logging))
+        sc.instances = {n: dataclasses.replace(s, parameters=dict(s.parameters), logging=list(s.logging))
                         for n, s in base.instances.items()}
         for p, v in zip(self.params, x):
             if p.inst in sc.instances:
@@ -99,10 +112,49 @@ class Problem:
         """instances: the process's kept instances to reset (None: every run instantiates afresh)."""
         started = time.perf_counter()
         x = [float(v) for v in x]
+        if not self.cases:
+            metrics, warnings, errors = self._run(x, None, instances)
+            term_values, con_values = self._values(metrics)
+            return Evaluation(params=self.values_at(x), objective=self.combine_terms(term_values),
+                              terms={t.ref.label: v for t, v in zip(self.terms, term_values)},
+                              constraints={c.label: v for c, v in zip(self.constraints, con_values)},
+                              violation=math.fsum(c.violation(v) for c, v in zip(self.constraints, con_values)),
+                              error="; ".join(errors), seconds=time.perf_counter() - started, warnings=warnings)
+        per_case: dict[str, dict] = {}
+        term_rows, con_rows, errors, warnings = [], [], [], 0
+        for case in self.cases:
+            metrics, w, errs = self._run(x, case, instances)
+            warnings += w
+            errors += [f"case {case.name}: {e}" for e in errs]
+            term_values, con_values = self._values(metrics)
+            term_rows.append(term_values)
+            con_rows.append(con_values)
+            per_case[case.name] = {"objective": self.combine_terms(term_values),
+                                   "terms": {t.ref.label: v for t, v in zip(self.terms, term_values)},
+                                   "constraints": {c.label: v for c, v in zip(self.constraints, con_values)}}
+        objective = robust_value([c["objective"] for c in per_case.values()], self.robust)
+        terms = {t.ref.label: robust_value([row[j] for row in term_rows], self.robust)
+                 for j, t in enumerate(self.terms)}
+        cons = [robust_value([row[j] for row in con_rows], self.robust, upper=c.op in ("<=", "<"))
+                for j, c in enumerate(self.constraints)]
+        return Evaluation(params=self.values_at(x), objective=objective, terms=terms,
+                          constraints={c.label: v for c, v in zip(self.constraints, cons)},
+                          violation=math.fsum(c.violation(v) for c, v in zip(self.constraints, cons)),
+                          error="; ".join(errors), seconds=time.perf_counter() - started, warnings=warnings,
+                          cases=per_case)
+
+    def _run(self, x: list[float], case: Case | None, instances: InstanceCache | None
+             ) -> tuple[dict[tuple[int, int, str], float], int, list[str]]:
+        """Every used scenario at x (with the case's values set): (metric values by reference, FMU messages,
+        errors)."""
         metrics: dict[tuple[int, int, str], float] = {}
         warnings, errors = 0, []
         for i in self.used_scenarios():
             sc = self.scenario_at(i, x)
+            if case is not None:
+                for key, value in case.values.get(i, {}).items():
+                    inst, var = key.split(".", 1)
+                    sc.instances[inst].parameters[var] = value
             messages: list[str] = []
             try:
                 result = run_scenario(sc, log=messages.append, engine=self.engine,
@@ -122,18 +174,15 @@ class Problem:
                 except (ValueError, IndexError, ZeroDivisionError):
                     value = float("nan")
                 metrics[(ref.scenario, ref.index, ref.quantity)] = value
+        return metrics, warnings, errors
+
+    def _values(self, metrics: dict[tuple[int, int, str], float]) -> tuple[list[float], list[float]]:
         nan = float("nan")
 
         def value_of(ref) -> float:
             return metrics.get((ref.scenario, ref.index, ref.quantity), nan)
 
-        term_values = [value_of(t.ref) for t in self.terms]
-        con_values = [value_of(c.ref) for c in self.constraints]
-        return Evaluation(params=self.values_at(x), objective=self.combine_terms(term_values),
-                          terms={t.ref.label: v for t, v in zip(self.terms, term_values)},
-                          constraints={c.label: v for c, v in zip(self.constraints, con_values)},
-                          violation=math.fsum(c.violation(v) for c, v in zip(self.constraints, con_values)),
-                          error="; ".join(errors), seconds=time.perf_counter() - started, warnings=warnings)
+        return [value_of(t.ref) for t in self.terms], [value_of(c.ref) for c in self.constraints]
 
 
 def evaluate_remote(problem: Problem, x: list[float]) -> Evaluation:

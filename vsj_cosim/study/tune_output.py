@@ -54,15 +54,18 @@ def describe_best(problem: Problem, outcome: Outcome, command: str) -> str:
     best = outcome.best_evaluation
     terms = ", ".join(f"{k} = {v:.6g}" for k, v in best.terms.items())
     state = "" if outcome.feasible else " (NO evaluation met every constraint: the least infeasible one)"
-    return (f"Parameters {', '.join(best.params)} tuned with `{command}`: objective {best.objective!r} ({terms}), "
-            f"evaluation {outcome.best + 1} of {len(outcome.history)}{state}.")
+    robust = f" ({problem.robust} over {len(problem.cases)} cases, each case's value in history.json)" \
+        if problem.cases else ""
+    return (f"Parameters {', '.join(best.params)} tuned with `{command}`: objective {best.objective!r}{robust} "
+            f"({terms}), evaluation {outcome.best + 1} of {len(outcome.history)}{state}.")
 
 
 def history_dict(problem: Problem, settings: Settings, outcome: Outcome, command: str) -> dict:
     def row(i: int, ev: Evaluation) -> dict:
         return {"eval": i + 1, "params": ev.params, "objective": ev.objective, "score": outcome.scores[i],
                 "feasible": ev.feasible, "violation": ev.violation, "terms": ev.terms,
-                "constraints": ev.constraints, "seconds": ev.seconds, "warnings": ev.warnings, "error": ev.error}
+                "constraints": ev.constraints, "seconds": ev.seconds, "warnings": ev.warnings, "error": ev.error,
+                **({"cases": ev.cases} if ev.cases else {})}
 
     return {"command": command, "method": settings.method, "seed": settings.seed, "max_evals": settings.max_evals,
             "penalty": settings.penalty, "objective_scale": outcome.objective_scale, "combine": problem.combine,
@@ -70,6 +73,8 @@ def history_dict(problem: Problem, settings: Settings, outcome: Outcome, command
             "parameters": [{"name": p.key, "lo": p.lo, "hi": p.hi, "log": p.log} for p in problem.params],
             "terms": [{"weight": t.weight, "metric": t.ref.label} for t in problem.terms],
             "constraints": [c.label for c in problem.constraints],
+            **({"robust": problem.robust, "cases": [{"name": c.name, "values": c.flat()} for c in problem.cases]}
+               if problem.cases else {}),
             "evaluations_run": len(outcome.history), "stopped": outcome.stopped, "wall_time_s": outcome.wall_time,
             "start": row(outcome.start, outcome.history[outcome.start]),
             "best": row(outcome.best, outcome.best_evaluation), "best_feasible": outcome.feasible,
@@ -81,15 +86,17 @@ def history_csv(problem: Problem, outcome: Outcome) -> str:
     cons = [c.label for c in problem.constraints]
     buf = io.StringIO()
     out = csv.writer(buf, lineterminator="\n")
+    cases = [c.name for c in problem.cases]  # robust: each case's objective, after the combined terms
     out.writerow(["eval", "elapsed_s", "eval_s", *[p.key for p in problem.params], "objective", "score",
-                  "feasible", *terms, *cons, "error"])
+                  "feasible", *terms, *cons, *[f"case {name}" for name in cases], "error"])
     elapsed = 0.0
     for i, ev in enumerate(outcome.history):
         elapsed += ev.seconds
         out.writerow([i + 1, f"{elapsed:.4f}", f"{ev.seconds:.4f}", *[repr(ev.params[p.key]) for p in problem.params],
                       repr(ev.objective), repr(outcome.scores[i]), int(ev.feasible),
                       *[repr(ev.terms.get(k, float("nan"))) for k in terms],
-                      *[repr(ev.constraints.get(k, float("nan"))) for k in cons], ev.error])
+                      *[repr(ev.constraints.get(k, float("nan"))) for k in cons],
+                      *[repr(ev.cases.get(name, {}).get("objective", float("nan"))) for name in cases], ev.error])
     return buf.getvalue()
 
 

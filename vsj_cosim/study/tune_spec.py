@@ -4,6 +4,8 @@ against the loaded scenarios.
     --vary inst.var=LO:HI[:log]                     a Real parameter (or input start value) within bounds
     --objective [W*][SCENARIO:]METRIC.QUANTITY      a term of the objective, repeatable
     --constraint "[SCENARIO:]METRIC.QUANTITY<=BOUND"   (also >=, <, >), repeatable
+    --robust [worst|mean|pNN]                       the objective over an uncertainty set (the cases below)
+    --case NAME:INST.VAR=V[,INST.VAR=V...]          a named corner case of that set, repeatable
 
 METRIC is the `name` of a [[metrics]] entry of the scenario, or its `kind` (tracking, step, final_value,
 value_at) when the scenario has exactly one metric of that kind; QUANTITY is one of the values that kind
@@ -14,10 +16,12 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+
+import numpy as np
 
 from ..errors import ScenarioError
-from ..system.checks import suggest
+from ..system.checks import Value, check_value, suggest
 from ..system.scenario import MetricSpec, Scenario
 
 # The values each metric kind computes (vsj_cosim.study.metrics.evaluate) and short aliases.
@@ -234,3 +238,81 @@ def parse_start(item: str, params: list[Param]) -> tuple[Param, float]:
     if not p.lo <= value <= p.hi:
         raise _error("--start", item, f"{value:g} lies outside the bounds [{p.lo:g}, {p.hi:g}] of {p.key}")
     return p, value
+
+
+# ------------------------------------------------------------------------------- robust tuning
+
+ROBUST = ("worst", "mean", "pNN")
+_PERCENTILE_RE = re.compile(r"^p(?P<q>[0-9]+(\.[0-9]*)?)$")
+
+
+@dataclass(frozen=True)
+class Case:
+    """One member of the uncertainty set: the values it sets, per scenario index ("inst.var" -> value)."""
+    name: str
+    values: dict[int, dict[str, Value]] = field(default_factory=dict)
+
+    def flat(self) -> dict[str, Value]:
+        """"inst.var" -> value over the scenarios (history.json; a value set in several scenarios once)."""
+        out: dict[str, Value] = {}
+        for values in self.values.values():
+            out.update(values)
+        return out
+
+
+def parse_robust(text: str) -> str:
+    """worst | mean | pNN (0 < NN <= 100, e.g. p95 or p97.5)."""
+    text = text.strip()
+    m = _PERCENTILE_RE.match(text)
+    if text in ("worst", "mean") or (m and 0 < float(m["q"]) <= 100):
+        return text
+    raise _error("--robust", text, "expected worst, mean or pNN with 0 < NN <= 100 (e.g. p95)")
+
+
+def robust_value(values: list[float], how: str, upper: bool = True) -> float:
+    """The values of the cases combined: worst (the largest; the smallest when upper is False: the worst side
+    of a >= constraint), mean, or the pNN percentile (numpy's linear interpolation; p(100 - NN) when upper is
+    False). Any NaN (a failed case) gives NaN."""
+    if not values or any(v != v for v in values):
+        return float("nan")
+    if how == "mean":
+        return math.fsum(values) / len(values)
+    if how == "worst":
+        return max(values) if upper else min(values)
+    q = float(how[1:])
+    return float(np.percentile(values, q if upper else 100.0 - q))
+
+
+def parse_case(item: str, scenarios: list[Scenario]) -> Case:
+    """`NAME:INST.VAR=V,INST.VAR=V`: a named corner case; each value set in every scenario that has the
+    instance and checked like a parameter value (type, Enumeration item names, min/max). `NAME:` alone is
+    the nominal joint."""
+    name, sep, rest = item.partition(":")
+    name = name.strip()
+    if not sep or not re.fullmatch(r"[A-Za-z0-9_.+-]+", name or "-") or not name:
+        raise _error("--case", item, "expected NAME:INST.VAR=VALUE[,INST.VAR=VALUE...] (NAME: letters, digits, "
+                     "_ . + -)")
+    from ..system.scenario import parse_value  # noqa: PLC0415 - TOML syntax, as --set
+
+    values: dict[int, dict[str, Value]] = {}
+    for part in [p for p in rest.split(",") if p.strip()]:
+        key, eq, text = part.partition("=")
+        key = key.strip()
+        if not eq or "." not in key:
+            raise _error("--case", item, f"expected INST.VAR=VALUE, got {part.strip()!r}")
+        inst, var = key.split(".", 1)
+        having = [(i, sc) for i, sc in enumerate(scenarios) if inst in sc.instances]
+        if not having:
+            names = sorted({n for sc in scenarios for n in sc.instances})
+            raise _error("--case", item, f"unknown instance '{inst}' (instances: {', '.join(names)})")
+        for i, sc in having:
+            table = sc.variables[inst]
+            if var not in table:
+                raise _error("--case", item, f"instance '{inst}' has no variable '{var}'"
+                             f"{suggest(var, table) or _similar(var, table)}")
+            try:
+                value = check_value(table[var], parse_value(text.strip()), sc.path, key)
+            except ScenarioError as exc:
+                raise _error("--case", item, f"{key}: {exc.message}") from None
+            values.setdefault(i, {})[key] = value
+    return Case(name, values)

@@ -56,6 +56,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ftol", type=float, default=1e-4, help="relative score change at which a local search stops")
     p.add_argument("--jobs", type=int, metavar="N", help="global: worker processes (default: all cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="global: evaluate each generation on this Dask cluster")
+    p.add_argument("--robust", nargs="?", const="worst", metavar="worst|mean|pNN",
+                   help="minimize the objective over an uncertainty set instead of at the nominal joint: the worst "
+                        "case (default when given alone), the mean, or a percentile such as p95; the set is the "
+                        "--case list, else --samples seeded samples of the scenarios' [uncertainty] (the same at "
+                        "every point: common random numbers). docs/tune.md, \"Robust tuning\"")
+    p.add_argument("--case", action="append", default=[], metavar="NAME:INST.VAR=V[,INST.VAR=V...]",
+                   help="with --robust: a named corner case (repeatable); `NAME:` alone is the nominal joint")
+    p.add_argument("--samples", type=int, metavar="N",
+                   help="with --robust and no --case: the number of [uncertainty] samples (default 16), drawn "
+                        "with --seed")
     p.add_argument("--suffix", default="_tuned", help="appended to each scenario's name for the tuned file "
                    "(default _tuned)")
     p.add_argument("--out", type=Path, metavar="DIR", help="output folder (default results/tune_<scenario name>/)")
@@ -130,6 +140,14 @@ def run(args: argparse.Namespace) -> int:
     unused = [sc.name for i, sc in enumerate(scenarios) if i not in problem.used_scenarios()]
     if unused:
         return _fail(f"scenario(s) {', '.join(unused)} have none of the objective's or constraints' metrics")
+    if args.robust is None and (args.case or args.samples is not None):
+        return _fail("--case and --samples need --robust [worst|mean|pNN]")
+    if args.robust is not None:
+        problem.robust = tune_spec.parse_robust(args.robust)
+        cases = _robust_cases(args, problem)
+        if isinstance(cases, str):
+            return _fail(cases)
+        problem.cases = cases
     start = problem.start_point()
     for item in args.start:
         p, value = tune_spec.parse_start(item, params)
@@ -145,6 +163,10 @@ def run(args: argparse.Namespace) -> int:
     out = args.out or Path("results") / f"tune_{names[0]}"
     print(f"tune {', '.join(names)}: {len(params)} parameter(s), {len(terms)} objective term(s) ({args.combine}), "
           f"{len(constraints)} constraint(s); method {args.method}, at most {args.max_evals} evaluations")
+    if problem.cases:
+        source = "named cases" if args.case else f"samples of [uncertainty] (seed {args.seed})"
+        print(f"  robust: {problem.robust} over {len(problem.cases)} {source}; every evaluation runs each case "
+              f"({len(problem.cases) * len(problem.used_scenarios())} runs)")
     bar = Progress()
     started = time.perf_counter()
     try:
@@ -164,16 +186,51 @@ def run(args: argparse.Namespace) -> int:
     return 0 if outcome.feasible else 1
 
 
+def _robust_cases(args: argparse.Namespace, problem) -> list | str:
+    """The uncertainty set of --robust: the --case list, else --samples samples of each used scenario's
+    [uncertainty] (sample k of every scenario together make case k); a message when it cannot be made."""
+    from ...study import tune_spec  # noqa: PLC0415
+    from ...study.montecarlo import draw_samples  # noqa: PLC0415
+
+    if args.case:
+        if args.samples is not None:
+            return "--samples draws from [uncertainty]; with --case the cases are the set"
+        cases = [tune_spec.parse_case(item, problem.scenarios) for item in args.case]
+        if len({c.name for c in cases}) != len(cases):
+            return "two --case options have the same name"
+    else:
+        n = 16 if args.samples is None else args.samples
+        if n < 1:
+            return f"--samples must be >= 1, got {n}"
+        used = problem.used_scenarios()
+        missing = [problem.scenarios[i].name for i in used if not problem.scenarios[i].uncertainty]
+        if missing:
+            return (f"--robust without --case samples the scenarios' [uncertainty], which {', '.join(missing)} "
+                    "lacks (add the section, or give --case NAME:INST.VAR=V,...)")
+        drawn = {i: draw_samples(problem.scenarios[i], n, args.seed) for i in used}
+        for i, samples in drawn.items():
+            bad = next((s for s in samples if s.error), None)
+            if bad is not None:
+                return f"{problem.scenarios[i].name}: {bad.label} {bad.error} (another --seed draws other samples)"
+        cases = [tune_spec.Case(drawn[used[0]][k].label, {i: dict(drawn[i][k].values) for i in used})
+                 for k in range(n)]
+    varied = {p.key for p in problem.params}
+    clash = sorted(varied & {key for c in cases for key in c.flat()})
+    if clash:
+        return f"{', '.join(clash)} is both varied (--vary) and uncertain (--case or [uncertainty])"
+    return cases
+
+
 def _argv_of(args: argparse.Namespace) -> list[str]:
     """The command line in one canonical order, options at their defaults left out (and --out, which does not
     change the result): the same tuning gives the same text in the tuned file's note however it was typed."""
     out = list(args.scenarios)
     for flag, items in (("--set", overrides_of(args)), ("--vary", args.vary), ("--start", args.start),
-                        ("--objective", args.objective), ("--constraint", args.constraint)):
+                        ("--objective", args.objective), ("--constraint", args.constraint), ("--case", args.case)):
         for item in items:
             out += [flag, item]
     defaults = {"combine": "sum", "penalty": 10.0, "method": "local", "seed": 0, "max_evals": 200, "popsize": 8,
-                "ftol": 1e-4, "engine": "c", "suffix": "_tuned"}
+                "ftol": 1e-4, "engine": "c", "suffix": "_tuned", "robust": None, "samples": None}
     for key, default in defaults.items():
         value = getattr(args, key)
         if value != default or key in ("method", "max_evals"):
@@ -197,4 +254,7 @@ def _report(outcome, wall: float, out: Path, files: list[str]) -> None:
         print(f"    {key} = {value!r}")
     for label, value in list(best.terms.items()) + list(best.constraints.items()):
         print(f"    {label}: {value:.6g}")
+    if best.cases:
+        worst = max(best.cases, key=lambda name: best.cases[name]["objective"])
+        print(f"    cases: {len(best.cases)}, the worst {worst} ({best.cases[worst]['objective']:.6g})")
     print(f"wrote {out}/: {', '.join(files)}")
