@@ -139,3 +139,18 @@ def test_robust_without_uncertainty_or_cases_is_refused(tmp_path, capsys):
     assert main(["tune", str(f), "--vary", "a.offset=0.5:4", "--objective", "gap.mean", "--robust",
                  "--out", str(tmp_path / "o")]) == 2
     assert "lacks (add the section, or give --case" in capsys.readouterr().err
+
+
+def test_an_evaluation_keeps_the_input_tables(tmp_path):
+    """Problem.scenario_at copies each instance whole (it once rebuilt them from four fields and dropped the
+    input table): a tuned scenario with `inputs = "x.csv"` runs with its table."""
+    from vsj_cosim.study.tune_eval import Problem
+
+    (tmp_path / "in.csv").write_text("time,tau_L\n0,1.5\n")
+    f = tmp_path / "p.toml"
+    f.write_text('[experiment]\nstop_time = 0.002\nstep = 0.001\n[instances.plant]\nfmu = "VSJPlant"\n'
+                 'inputs = "in.csv"\n')
+    sc = load_scenario(f)
+    copy = Problem([sc], [], [], []).scenario_at(0, [])
+    assert copy.instances["plant"].input_table is sc.instances["plant"].input_table is not None
+    assert copy.instances["plant"].inputs == sc.instances["plant"].inputs

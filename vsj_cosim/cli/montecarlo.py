@@ -22,8 +22,10 @@ import shutil
 import sys
 from pathlib import Path
 
+from ..master.run import Result, compiled_loop_available
 from ..output import report
 from ..output.atomic import write_text
+from ..output.progress import Progress
 from ..output.resultset import ResultSet, safe_name, unique_names
 from ..output.results import _clean, write_resolved
 from ..study.metrics import MetricResult, fmt
@@ -31,8 +33,6 @@ from ..study.montecarlo import METHOD, Sample, draw_samples, statistics
 from ..study.sweep_dask import run_sweep_anywhere
 from ..system.scenario import Scenario
 from .runner import ENGINE_TEXT, folder_placer, say, unique_folders, write_run
-from ..master.run import Result, compiled_loop_available
-from ..output.progress import Progress
 
 MC_FILES = ("montecarlo.json", "samples.csv", "scenario.resolved.toml")
 
@@ -94,11 +94,12 @@ def _execute(sc: Scenario, rs: ResultSet, n: int, seed: int, make_plots: bool, j
     outcomes: list = []
     if runnable:
         combos = [(s.label, s.scenario) for s in runnable]
+        finish = functools.partial(finish_sample, rs.stage, folders, formats, extra)
         try:
             with Progress(f"monte carlo {sc.name}", total=len(combos), unit="run", quiet=quiet, delay=0.0) as bar:
-                outcomes = run_sweep_anywhere(combos, scheduler=scheduler, jobs=jobs, engine=engine, ship_fmus=ship_fmus,
-                                              progress=lambda done, total, label: bar.advance(detail=label),
-                                              finish=functools.partial(finish_sample, rs.stage, folders, formats, extra))
+                outcomes = run_sweep_anywhere(combos, scheduler=scheduler, jobs=jobs, engine=engine,
+                                              ship_fmus=ship_fmus, finish=finish,
+                                              progress=lambda done, total, label: bar.advance(detail=label))
         except SweepInterrupted as stop:
             interrupted, outcomes = True, stop.partial
             for i, entry in enumerate(outcomes):
