@@ -184,6 +184,7 @@ def test_a_failing_sample_is_recorded_and_the_others_kept(tmp_path, capsys):
     (["rated_sine_uncertain", "--monte-carlo", "2", "--seed", "-1"], "--seed must be >= 0"),
     (["rated_sine_uncertain", "--monte-carlo", "2", "--real-time"], "--real-time"),
     (["paper_open_loop", "--monte-carlo", "2"], "[uncertainty]"),
+    (["rated_sine_uncertain", "--monte-carlo", "10001"], "--monte-carlo: 10001 samples are more than the limit"),
 ])
 def test_misuse_is_refused(args, fragment, capsys, tmp_path):
     assert main(["run", *args, "--out", str(tmp_path / "o")]) == 2

@@ -81,7 +81,8 @@ def check_limits(sc: "Scenario", allow_large: bool = False, jobs: int | None = N
     jobs = jobs or os.cpu_count() or 1
     hint = f"; {ALLOW_LARGE} runs it anyway"
     if n > COMBINATION_LIMIT:
-        raise ScenarioError(sc.path, where, f"{n} combinations are more than the limit of "
+        runs = "samples" if where == "--monte-carlo" else "combinations"
+        raise ScenarioError(sc.path, where, f"{n} {runs} are more than the limit of "
                             f"{COMBINATION_LIMIT}{hint}")
     rows = f"{sc.n_steps + 1} rows x {len(sc.record)} recorded variables"
     if est.memory(jobs) > MEMORY_LIMIT:
