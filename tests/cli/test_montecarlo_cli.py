@@ -70,6 +70,15 @@ def test_statistics_match_samples_csv(shipped_runs):
         lo, hi = st["ci95"]
         assert lo < st["mean"] < hi
         assert (hi - lo) == pytest.approx(2 * 1.96 * np.std(x, ddof=1) / math.sqrt(24), rel=0.3)
+    # what was drawn, beside what was asked for: the same numbers as the CSV's columns
+    params = json.loads((a / "montecarlo.json").read_text())["parameters"]
+    for key in ("plant.adjMotor.J", "plant.clamp.f", "plant.adjGear.backlash", "plant.spring.E", "plant.spring.d_T"):
+        x = np.array([float(v) for v in column(table, key)])
+        assert params[key]["drawn"]["mean"] == pytest.approx(np.mean(x), rel=1e-15)
+        assert params[key]["drawn"]["std"] == pytest.approx(np.std(x, ddof=1), rel=1e-12)
+    readings = column(table, "plant.adjMotor.ratingAt")
+    assert params["plant.adjMotor.ratingAt"]["drawn"]["counts"] == {r: readings.count(r)
+                                                                   for r in ("motorShaft", "gearboxOutput")}
 
 
 def test_sampled_values_are_recorded_and_applied(shipped_runs, tmp_path):

@@ -22,6 +22,8 @@ import shutil
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from ..master.run import Result, compiled_loop_available
 from ..output import report
 from ..output.atomic import write_text
@@ -125,7 +127,8 @@ def _execute(sc: Scenario, rs: ResultSet, n: int, seed: int, make_plots: bool, j
     data = {"scenario": sc.name, "source": str(sc.path), "samples": n, "seed": seed,
             "status": "interrupted" if interrupted else "complete",
             "completed": n - len(failed), "failed": failed,
-            "parameters": {k: {**u.parameters(), "nominal": u.nominal_text if u.labels else u.nominal}
+            "parameters": {k: {**u.parameters(), "nominal": u.nominal_text if u.labels else u.nominal,
+                               "drawn": _drawn(u, [s.values[k] for s in samples])}
                            for k, u in sc.uncertainty.items()},
             "metrics": stats, "method": METHOD, "notes": sc.notes, **(extra or {}),
             "folders": {s.label: status[s.index][2] for s in samples}}
@@ -147,6 +150,17 @@ def _execute(sc: Scenario, rs: ResultSet, n: int, seed: int, make_plots: bool, j
     if interrupted:
         return 130
     return 1 if failed else 0
+
+
+def _drawn(spec, values: list) -> dict:
+    """What the samples hold beside what was asked: mean and std (ddof 1) against the distribution's, or
+    for a choice how often each value was drawn."""
+    if spec.dist == "choice":
+        labels = dict(zip(spec.values, spec.labels or [str(v) for v in spec.values]))
+        return {"counts": {labels[v]: values.count(v) for v in spec.values}}
+    x = np.asarray(values, dtype=float)
+    return {"mean": float(np.mean(x)), "std": float(np.std(x, ddof=1)) if len(x) > 1 else None,
+            "expected_mean": spec.expected_mean(), "expected_std": spec.expected_std()}
 
 
 def _metric_columns(per_sample: list[list[MetricResult] | None]) -> tuple[list[tuple[str, str]], dict]:
@@ -191,7 +205,7 @@ def samples_csv(sc: Scenario, samples: list[Sample], status: dict, columns: list
     w.writerow(head + ["error"])
     for s in samples:
         _metrics, error, _folder = status[s.index]
-        row = [s.index + 1, "failed" if error else "complete"]
+        row = [s.index + 1, ("not run" if error.startswith("not run (") else "failed") if error else "complete"]
         for key in keys:
             spec = sc.uncertainty[key]
             value = s.values[key]
