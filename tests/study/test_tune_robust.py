@@ -154,3 +154,20 @@ def test_an_evaluation_keeps_the_input_tables(tmp_path):
     copy = Problem([sc], [], [], []).scenario_at(0, [])
     assert copy.instances["plant"].input_table is sc.instances["plant"].input_table is not None
     assert copy.instances["plant"].inputs == sc.instances["plant"].inputs
+
+
+def test_local_robust_search_runs_its_cases_in_parallel_with_the_same_result(vee, tmp_path, monkeypatch):
+    """With --jobs 2 a local search spreads each point's cases over two processes; the history is the serial
+    one (each case's runs depend only on the point and the case)."""
+    from vsj_cosim.study import tune as tune_module
+
+    pooled = []
+    evaluate = tune_module._CasePool.evaluate
+    monkeypatch.setattr(tune_module._CasePool, "evaluate", lambda pool, x: pooled.append(x) or evaluate(pool, x))
+    common = ["--robust", "--samples", "4", "--max-evals", "30"]
+    one = tune(vee, tmp_path / "one", *common, "--jobs", "1")
+    assert not pooled
+    two = tune(vee, tmp_path / "two", *common, "--jobs", "2")
+    assert len(pooled) == len(two["history"])  # every point's cases went through the pool
+    strip = [{k: v for k, v in row.items() if k != "seconds"} for row in one["history"]]
+    assert strip == [{k: v for k, v in row.items() if k != "seconds"} for row in two["history"]]

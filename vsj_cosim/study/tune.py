@@ -41,7 +41,7 @@ from typing import Callable
 import numpy as np
 
 from ..fmi.instance_cache import InstanceCache
-from .tune_eval import Evaluation, Problem, evaluate_remote
+from .tune_eval import Evaluation, Problem, evaluate_remote, run_case_remote
 
 METHODS = ("local", "powell", "global")
 
@@ -92,6 +92,7 @@ class Tuner:
     _scale: float = 1.0
     _started: float = 0.0
     _mapper: Callable | None = None
+    _case_pool: "_CasePool | None" = None   # robust: one point's cases over worker processes
     _exact: dict[tuple[float, ...], list[float]] = field(default_factory=dict)
     _instances: InstanceCache = field(default_factory=InstanceCache)  # the serial evaluations' (tune_eval)
 
@@ -125,9 +126,22 @@ class Tuner:
         return [self.scores[self._seen[x]] for x in xs]
 
     def _run(self, xs: list[tuple[float, ...]]) -> list[Evaluation]:
-        if self._mapper is None or len(xs) < 2:
-            return [self.problem.evaluate(list(x), instances=self._instances) for x in xs]
-        return self._mapper(xs)
+        if self._mapper is not None and len(xs) >= 2:
+            return self._mapper(xs)
+        jobs = self._jobs()
+        if len(self.problem.cases) > 1 and jobs > 1 and not self.settings.scheduler:
+            # a robust search that evaluates one point at a time (local, powell, the global polish): its cases
+            # run in parallel instead
+            if self._case_pool is None:
+                self._case_pool = _CasePool(self.problem, min(jobs, len(self.problem.cases)))
+            return [self._case_pool.evaluate(list(x)) for x in xs]
+        return [self.problem.evaluate(list(x), instances=self._instances) for x in xs]
+
+    def _jobs(self) -> int:
+        if self.settings.jobs is not None:
+            return self.settings.jobs
+        import os  # noqa: PLC0415
+        return os.cpu_count() or 1
 
     def score(self, u) -> float:
         return self.evaluate_batch([u])[0]
@@ -226,10 +240,7 @@ class Tuner:
     def _make_mapper(self) -> Callable | None:
         if self.settings.scheduler:
             return _DaskMapper(self.problem, self.settings.scheduler)
-        jobs = self.settings.jobs
-        if jobs is None:
-            import os  # noqa: PLC0415
-            jobs = os.cpu_count() or 1
+        jobs = self._jobs()
         if jobs <= 1:
             return None
         return _PoolMapper(self.problem, jobs)
@@ -238,6 +249,9 @@ class Tuner:
         if self._mapper is not None:
             self._mapper.close()
             self._mapper = None
+        if self._case_pool is not None:
+            self._case_pool.close()
+            self._case_pool = None
 
 
 def _pool_worker_init() -> None:
@@ -273,6 +287,35 @@ class _PoolMapper:
         if multiprocessing.get_start_method() == "fork":
             return list(self.pool.map(_evaluate_forked, [self.token] * len(xs), points))
         return list(self.pool.map(evaluate_remote, [self.problem] * len(xs), points))
+
+    def close(self) -> None:
+        self.pool.shutdown()
+        _PROBLEMS.pop(self.token, None)
+
+
+def _run_case_forked(token: int, x: list[float], k: int):
+    return run_case_remote(_PROBLEMS[token], x, k)
+
+
+class _CasePool:
+    """The cases of one point over worker processes (robust tuning with a method that evaluates one point at
+    a time); the evaluation is combined here from the cases' runs, in the cases' order, so it is the one a
+    single process computes."""
+
+    def __init__(self, problem: Problem, jobs: int):
+        self.problem = problem
+        self.token = next(_TOKENS)
+        _PROBLEMS[self.token] = problem  # before the first task forks the workers
+        self.pool = ProcessPoolExecutor(max_workers=jobs, initializer=_pool_worker_init)
+
+    def evaluate(self, x: list[float]) -> Evaluation:
+        started = time.perf_counter()
+        n = len(self.problem.cases)
+        if multiprocessing.get_start_method() == "fork":
+            runs = list(self.pool.map(_run_case_forked, [self.token] * n, [x] * n, range(n)))
+        else:
+            runs = list(self.pool.map(run_case_remote, [self.problem] * n, [x] * n, range(n)))
+        return self.problem.combine_cases(x, runs, time.perf_counter() - started)
 
     def close(self) -> None:
         self.pool.shutdown()

@@ -39,6 +39,8 @@ from .metrics import evaluate
 from .tune_spec import Case, Constraint, Param, Term, robust_value
 
 COMBINE = ("sum", "max")
+# One case's runs: metric value by (scenario, metric index, quantity), FMU messages, errors.
+CaseRun = tuple[dict[tuple[int, int, str], float], int, list[str]]
 
 
 @dataclass
@@ -120,10 +122,19 @@ class Problem:
                               constraints={c.label: v for c, v in zip(self.constraints, con_values)},
                               violation=math.fsum(c.violation(v) for c, v in zip(self.constraints, con_values)),
                               error="; ".join(errors), seconds=time.perf_counter() - started, warnings=warnings)
+        runs = [self.run_case(x, k, instances) for k in range(len(self.cases))]
+        return self.combine_cases(x, runs, time.perf_counter() - started)
+
+    def run_case(self, x: list[float], k: int, instances: InstanceCache | None = None) -> CaseRun:
+        """The runs of case k at x: (metric values by reference, FMU messages, errors). The unit of work a
+        robust local search spreads over its worker processes (vsj_cosim.study.tune)."""
+        return self._run([float(v) for v in x], self.cases[k], instances)
+
+    def combine_cases(self, x: list[float], runs: list[CaseRun], seconds: float) -> Evaluation:
+        """The evaluation at x from every case's runs (in the order of self.cases)."""
         per_case: dict[str, dict] = {}
         term_rows, con_rows, errors, warnings = [], [], [], 0
-        for case in self.cases:
-            metrics, w, errs = self._run(x, case, instances)
+        for case, (metrics, w, errs) in zip(self.cases, runs):
             warnings += w
             errors += [f"case {case.name}: {e}" for e in errs]
             term_values, con_values = self._values(metrics)
@@ -137,14 +148,12 @@ class Problem:
                  for j, t in enumerate(self.terms)}
         cons = [robust_value([row[j] for row in con_rows], self.robust, upper=c.op in ("<=", "<"))
                 for j, c in enumerate(self.constraints)]
-        return Evaluation(params=self.values_at(x), objective=objective, terms=terms,
+        return Evaluation(params=self.values_at([float(v) for v in x]), objective=objective, terms=terms,
                           constraints={c.label: v for c, v in zip(self.constraints, cons)},
                           violation=math.fsum(c.violation(v) for c, v in zip(self.constraints, cons)),
-                          error="; ".join(errors), seconds=time.perf_counter() - started, warnings=warnings,
-                          cases=per_case)
+                          error="; ".join(errors), seconds=seconds, warnings=warnings, cases=per_case)
 
-    def _run(self, x: list[float], case: Case | None, instances: InstanceCache | None
-             ) -> tuple[dict[tuple[int, int, str], float], int, list[str]]:
+    def _run(self, x: list[float], case: Case | None, instances: InstanceCache | None) -> CaseRun:
         """Every used scenario at x (with the case's values set): (metric values by reference, FMU messages,
         errors)."""
         metrics: dict[tuple[int, int, str], float] = {}
@@ -183,6 +192,13 @@ class Problem:
             return metrics.get((ref.scenario, ref.index, ref.quantity), nan)
 
         return [value_of(t.ref) for t in self.terms], [value_of(c.ref) for c in self.constraints]
+
+
+def run_case_remote(problem: Problem, x: list[float], k: int) -> CaseRun:
+    """A pool worker's task in a robust local search: one case of one point."""
+    from .sweep import WORKER_INSTANCES  # noqa: PLC0415
+
+    return problem.run_case(x, k, instances=WORKER_INSTANCES)
 
 
 def evaluate_remote(problem: Problem, x: list[float]) -> Evaluation:

@@ -54,7 +54,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--popsize", type=int, default=8, metavar="M",
                    help="global: population of M times the number of parameters (default 8)")
     p.add_argument("--ftol", type=float, default=1e-4, help="relative score change at which a local search stops")
-    p.add_argument("--jobs", type=int, metavar="N", help="global: worker processes (default: all cores)")
+    p.add_argument("--jobs", type=int, metavar="N", help="global: worker processes for a generation's points; "
+                   "--robust with the other methods: for a point's cases (default: all cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="global: evaluate each generation on this Dask cluster")
     p.add_argument("--robust", nargs="?", const="worst", metavar="worst|mean|pNN",
                    help="minimize the objective over an uncertainty set instead of at the nominal joint: the worst "
