@@ -47,8 +47,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="local: Nelder-Mead with bounds and restarts (default); powell: Powell with bounds; "
                         "global: differential evolution, parallel over --jobs processes or a Dask --scheduler")
     p.add_argument("--max-evals", type=int, default=200, metavar="N", help="evaluation budget (default 200)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the global method (default 0); local methods "
-                   "are deterministic without one")
+    p.add_argument("--seed", type=int, default=0, help="seed of the global method and of the --robust samples "
+                   "of [uncertainty] (default 0); local methods are deterministic without one")
     p.add_argument("--start", action="append", default=[], metavar="INST.VAR=VALUE",
                    help="start value of a varied parameter (default: the scenario's value)")
     p.add_argument("--popsize", type=int, default=8, metavar="M",
