@@ -139,3 +139,12 @@ def test_resolved_scenario_keeps_the_distributions(tmp_path):
     write_resolved(tmp_path / "r.toml", sc)
     again = load_scenario(tmp_path / "r.toml")
     assert again.uncertainty == sc.uncertainty
+
+
+def test_validate_lists_the_uncertain_values(tmp_path, capsys):
+    f = tmp_path / "s.toml"
+    f.write_text(section('"plant.clamp.f" = { dist = "uniform", rel = 0.25 }',
+                         '"plant.adjMotor.ratingAt" = { dist = "choice", values = ["motorShaft", "gearboxOutput"] }'))
+    assert main(["validate", str(f)]) == 0
+    out = capsys.readouterr().out
+    assert "uncertainty: plant.clamp.f (uniform), plant.adjMotor.ratingAt (choice)" in out
