@@ -173,7 +173,7 @@ def test_a_failing_sample_is_recorded_and_the_others_kept(tmp_path, capsys):
     table = rows(out)
     starts = [float(v) for v in column(table, "plant.theta_R_start")]
     below = [s < 2.0943951023931953 for s in starts]
-    assert any(below) and not all(below)  # the seed draws both (P of neither ~ 1e-3 at 12 draws of 0.39)
+    assert any(below) and not all(below)  # P(below) = 0.39 a draw: 12 draws miss one side with P 3e-3
     for r, low in zip(table, below):
         assert r["status"] == ("failed" if low else "complete")
         if low:

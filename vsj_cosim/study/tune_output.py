@@ -114,6 +114,11 @@ def plot_convergence(outcome: Outcome, title: str, path: Path) -> None:
             running = ev.objective
         best.append(running)
     fig, ax = plt.subplots(figsize=(7, 4))
+    spans = [(i, [c["objective"] for c in ev.cases.values() if c["objective"] == c["objective"]])
+             for i, ev in zip(n, outcome.history) if ev.cases]
+    if spans:  # robust: the range of the case objectives behind each evaluation's combined objective
+        ax.vlines([i for i, v in spans if v], [min(v) for _i, v in spans if v], [max(v) for _i, v in spans if v],
+                  color="tab:gray", alpha=0.35, lw=1, label="cases (lowest .. highest)")
     ax.plot([i for i, f in zip(n, feas) if f], [o for o, f in zip(obj, feas) if f], ".", ms=4, color="tab:blue",
             label="evaluation (feasible)")
     if not all(feas):
@@ -147,5 +152,7 @@ def write_all(out: Path, problem: Problem, settings: Settings, outcome: Outcome,
     write_text(out / "history.csv", history_csv(problem, outcome))
     labels = " + ".join(t.ref.label for t in problem.terms) if problem.combine == "sum" else \
         "max(" + ", ".join(t.ref.label for t in problem.terms) + ")"
+    if problem.cases:
+        labels = f"{problem.robust} over {len(problem.cases)} cases of {labels}"
     plot_convergence(outcome, f"vsj-cosim tune ({settings.method}): {labels}", out / "convergence.png")
     return names + ["history.json", "history.csv", "convergence.png"]
