@@ -69,6 +69,13 @@ CASES = [
      ['"plant.tau_L".median', "positive median"]),
     ("lognormal beyond the range", section('"plant.clamp.f" = { dist = "lognormal", sigma = 0.5 }'),
      ['"plant.clamp.f"', "above the maximum 1"]),
+    ("lognormal too wide for a double", section('"plant.adjMotor.J" = { dist = "lognormal", sigma = 200.0 }'),
+     ['"plant.adjMotor.J"', "the lognormal reaches 0 kg.m2", "below the minimum"]),
+    ("lognormal relative spread too wide for a double",
+     section('"plant.adjMotor.J" = { dist = "lognormal", rel_std = 1e308 }'),
+     ['"plant.adjMotor.J"', "the lognormal reaches", "below the minimum"]),
+    ("normal too wide for a double", section('"plant.spring.E" = { dist = "normal", std = 1e308 }'),
+     ['"plant.spring.E"', "the normal reaches -inf Pa", "below the minimum"]),
     ("continuous on an Enumeration", section('"plant.adjMotor.ratingAt" = { dist = "uniform", lo = 1.0, hi = 2.0 }'),
      ['"plant.adjMotor.ratingAt".dist', "Enumeration", 'dist = "choice"']),
     ("continuous on an Integer", section('"sig.seed" = { dist = "normal", std = 2.0 }'),
@@ -125,6 +132,12 @@ def test_spreads_resolve_about_the_nominal(tmp_path):
     r = u["plant.adjMotor.ratingAt"]
     assert r.values == (1, 2) and r.weights == (0.75, 0.25) and r.labels == ("motorShaft", "gearboxOutput")
     assert r.nominal_text == "motorShaft"
+
+
+def test_huge_weights_are_normalised(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text(section('"sig.seed" = { dist = "choice", values = [1, 2], weights = [1e308, 1e308] }'))
+    assert load_scenario(f).uncertainty["sig.seed"].weights == (0.5, 0.5)
 
 
 def test_resolved_scenario_keeps_the_distributions(tmp_path):

@@ -171,12 +171,18 @@ def _parse_entry(raw: Any, key: str, info: VariableInfo, nominal: Value | None, 
         raise ScenarioError(path, f"{where}.median", f"a lognormal needs a positive median; '{key}' has {shown}"
                             + (" (give median)" if "median" not in numbers else ""))
     sigma = _one_spread(numbers, "sigma", "rel_std", path, where)
-    if "rel_std" in numbers:  # the coefficient of variation std/mean of x
-        sigma = math.sqrt(math.log1p(numbers["rel_std"] ** 2))
+    if "rel_std" in numbers:  # the coefficient of variation std/mean of x: sigma^2 = ln(1 + rel_std^2)
+        r = numbers["rel_std"]
+        sigma = math.sqrt(math.log1p(r * r) if r < 1e150 else 2 * math.log(r))  # r * r would overflow beyond
     check_value(info, median, path, f"{where}.median" if "median" in numbers else where)
-    _check_tails(info, median * math.exp(-TAIL_SIGMAS * sigma), median * math.exp(TAIL_SIGMAS * sigma), "lognormal",
-                 path, where)
+    _check_tails(info, _exp(math.log(median) - TAIL_SIGMAS * sigma), _exp(math.log(median) + TAIL_SIGMAS * sigma),
+                 "lognormal", path, where)
     return Uncertain(key, dist, nominal, median=median, sigma=sigma, note=note)
+
+
+def _exp(x: float) -> float:
+    """exp(x), 0 or inf where it under- or overflows (a spread as wide as sigma = 200 is refused, not a crash)."""
+    return 0.0 if x < -745.0 else math.inf if x > 709.0 else math.exp(x)
 
 
 def _positive_or_number(value: Any, name: str, path: Path, where: str) -> float:
@@ -249,9 +255,10 @@ def _choice(raw: dict, key: str, info: VariableInfo, nominal: Value | None, note
         if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(float(x)) or x < 0:
             raise ScenarioError(path, f"{where}.weights[{i}]", f"expected a number >= 0, got {describe(x)}")
         w.append(float(x))
-    total = math.fsum(w)
-    if not total > 0:
+    if not max(w) > 0:
         raise ScenarioError(path, f"{where}.weights", "the weights must not all be 0")
+    w = [x / max(w) for x in w]  # scaled first: a sum of weights near 1e308 would overflow
+    total = math.fsum(w)
     names = {value: item for item, value in info.items}  # an Enumeration's values by item name, as written
     labels = tuple(names.get(v, str(v)) for v in checked) if info.type == "Enumeration" else ()
     return Uncertain(key, "choice", nominal, values=checked, weights=tuple(x / total for x in w), note=note,
