@@ -60,7 +60,8 @@ def from_uniforms(spec: Uncertain, u: np.ndarray) -> list[Value]:
         from scipy.special import ndtri  # noqa: PLC0415 - scipy loads only when sampling
 
         z = ndtri(u)
-        x = spec.mean + spec.std * z if spec.dist == "normal" else spec.median * np.exp(spec.sigma * z)
+        with np.errstate(over="ignore"):  # a draw beyond a double is inf, and its sample is refused as out of range
+            x = spec.mean + spec.std * z if spec.dist == "normal" else spec.median * np.exp(spec.sigma * z)
         return [float(v) for v in x]
     edges = np.cumsum(spec.weights)
     edges[-1] = 1.0  # the weights sum to 1 up to rounding: every u falls in some value's cell
