@@ -171,3 +171,30 @@ def test_local_robust_search_runs_its_cases_in_parallel_with_the_same_result(vee
     assert len(pooled) == len(two["history"])  # every point's cases went through the pool
     strip = [{k: v for k, v in row.items() if k != "seconds"} for row in one["history"]]
     assert strip == [{k: v for k, v in row.items() if k != "seconds"} for row in two["history"]]
+
+
+def test_constraints_combine_over_the_cases_on_their_own_side(vee):
+    """Three cases' metric values, given: a <= constraint takes the largest (worst) or the NN-th percentile, a
+    >= constraint the smallest or the (100 - NN)-th; the objective the largest case objective."""
+    from vsj_cosim.study import tune_spec
+    from vsj_cosim.study.tune_eval import Problem
+
+    sc = load_scenario(vee)
+    terms = tune_spec.parse_objective("gap.mean", [sc])
+    upper = tune_spec.parse_constraint("gap.max<=0.5", [sc])
+    lower = tune_spec.parse_constraint("gap.rms>=0.2", [sc])
+    cases = [tune_spec.Case(f"c{k}", {0: {"b.offset": float(k + 1)}}) for k in range(3)]
+    runs = [({(0, 0, "mean"): m, (0, 0, "max"): mx, (0, 0, "rms"): r}, 0, []) for m, mx, r in
+            ((0.1, 0.3, 0.25), (0.4, 0.6, 0.1), (0.2, 0.45, 0.3))]
+    worst = Problem([sc], [], terms, upper + lower, cases=cases, robust="worst").combine_cases([], runs, 0.0)
+    assert worst.objective == 0.4
+    assert worst.constraints == {"gap.max<=0.5": 0.6, "gap.rms>=0.2": 0.1}
+    assert worst.violation == pytest.approx((0.6 - 0.5) / 0.5 + (0.2 - 0.1) / 0.2)
+    p90 = Problem([sc], [], terms, upper + lower, cases=cases, robust="p90").combine_cases([], runs, 0.0)
+    # numpy's linear percentile of three values: p90 of (0.3, 0.45, 0.6) is 0.45 + 0.8 * 0.15; p10 of
+    # (0.1, 0.25, 0.3) is 0.1 + 0.2 * 0.15
+    assert p90.constraints["gap.max<=0.5"] == pytest.approx(0.57)
+    assert p90.constraints["gap.rms>=0.2"] == pytest.approx(0.13)
+    assert set(p90.cases) == {"c0", "c1", "c2"} and p90.cases["c1"]["objective"] == 0.4
+    failed = Problem([sc], [], terms, [], cases=cases).combine_cases([], [runs[0], ({}, 0, ["boom"]), runs[2]], 0.0)
+    assert failed.failed and "case c1: boom" in failed.error

@@ -143,6 +143,9 @@ def run(args: argparse.Namespace) -> int:
         return _fail(f"scenario(s) {', '.join(unused)} have none of the objective's or constraints' metrics")
     if args.robust is None and (args.case or args.samples is not None):
         return _fail("--case and --samples need --robust [worst|mean|pNN]")
+    if args.robust is None and any(scenarios[i].uncertainty for i in problem.used_scenarios()):
+        print("note: the scenario's [uncertainty] is not used: this tunes the nominal joint (--robust tunes over "
+              "it)", file=sys.stderr)
     if args.robust is not None:
         problem.robust = tune_spec.parse_robust(args.robust)
         cases = _robust_cases(args, problem)
