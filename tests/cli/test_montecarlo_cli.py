@@ -229,3 +229,18 @@ def test_dask_gives_the_local_samples_and_statistics(tmp_path):
                      "--scheduler", lc.scheduler_address]) == 0
     assert (local / "samples.csv").read_text() == (remote / "samples.csv").read_text()
     assert (local / "montecarlo.json").read_text() == (remote / "montecarlo.json").read_text()
+
+
+def test_a_sample_folder_reruns_that_sample(shipped_runs):
+    """A sample's scenario.resolved.toml is the nominal file with the drawn values and no [uncertainty]: run
+    alone it gives that sample's metric bit for bit (the values are written as repr)."""
+    from vsj_cosim.master.run import run_scenario
+    from vsj_cosim.study.metrics import evaluate_all
+    from vsj_cosim.system.scenario import load_scenario
+
+    a, _b = shipped_runs
+    row = rows(a)[6]
+    sc = load_scenario(a / "sample_07" / "scenario.resolved.toml")
+    assert not sc.uncertainty
+    values = evaluate_all(sc.metrics, run_scenario(sc))[0].values
+    assert values["mean"] == float(column([row], f"{TRACKING}.mean")[0])
