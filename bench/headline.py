@@ -35,6 +35,13 @@ ROWS = [
     ("rated_sine_best", "the joint as built, mode tuned by `vsj-cosim tune`"),
     ("rated_random_best", "the same on the random reference"),
 ]
+# (scenario, what): run with --monte-carlo MC_SAMPLES --seed MC_SEED over the scenario's [uncertainty]
+MONTE_CARLO = [
+    ("rated_sine_uncertain", "rated_sine over what the evidence leaves open (`[uncertainty]`: drive rating "
+                             "reading, J_R, clamp friction, backlash, the spring bar off the controller's model)"),
+    ("rated_random_uncertain", "the same on the random reference"),
+]
+MC_SAMPLES, MC_SEED = 24, 3
 
 
 def _pct(x: float) -> str:
@@ -56,11 +63,19 @@ def _figures(metric: dict) -> tuple[str, str]:
     return ours, theirs
 
 
-def run(name: str, work: Path) -> dict:
+def run(name: str, work: Path, *extra: str, result: str = "metrics.json") -> dict:
     out = work / name
-    subprocess.run([CLI, "run", name, "--no-plot", "--quiet", "--out", str(out)], check=True,
+    subprocess.run([CLI, "run", name, "--no-plot", "--quiet", *extra, "--out", str(out)], check=True,
                    stdout=subprocess.DEVNULL)
-    return json.loads((out / "metrics.json").read_text())
+    return json.loads((out / result).read_text())
+
+
+def _monte_carlo_figures(data: dict) -> str:
+    """The first metric's mean over the samples (the tracking mean), with its spread."""
+    name = next(k for k in data["metrics"] if k.endswith(".mean"))
+    st = data["metrics"][name]
+    return (f"mean over {st['n']} samples {_pct(st['mean'])} (p50 {_pct(st['p50'])}, p95 {_pct(st['p95'])}; "
+            f"ci95 of the mean {_pct(st['ci95'][0])}-{_pct(st['ci95'][1])})")
 
 
 def table(work: Path) -> str:
@@ -69,6 +84,10 @@ def table(work: Path) -> str:
         data = run(name, work)
         ours, theirs = _figures(data["metrics"][0])
         lines.append(f"| `vsj-cosim run {name}` | {what} | {ours} | {theirs} |")
+    mc = ("--monte-carlo", str(MC_SAMPLES), "--seed", str(MC_SEED))
+    for name, what in MONTE_CARLO:
+        data = run(name, work, *mc, result="montecarlo.json")
+        lines.append(f"| `vsj-cosim run {name} {' '.join(mc)}` | {what} | {_monte_carlo_figures(data)} | |")
     return "\n".join(lines)
 
 
