@@ -79,3 +79,16 @@ def test_parquet_without_pyarrow_exits_2_naming_the_extra(tmp_path, capsys, monk
     err = capsys.readouterr().err
     assert "pip install 'vsj-cosim[parquet]'" in err and "Traceback" not in err and len(err.splitlines()) == 1
     assert not (tmp_path / "o").exists()  # refused before running
+
+
+def test_mat_file_keeps_string_variables_as_cell_arrays(tmp_path):
+    """Issue 25's probe: --format mat with a String variable recorded raised ValueError after stepping (every
+    column went into the double matrix `data`). A String is an n x 1 cell array of char in its instance's
+    struct; `data`, `columns` and `column_units` hold the numeric signals only."""
+    r = result()
+    r.values["probe.label"] = np.array([f"row {i}" for i in range(len(r.time))], dtype=object)
+    r.units["probe.label"] = ""
+    write_mat(tmp_path / "results.mat", r)
+    m = scipy.io.loadmat(tmp_path / "results.mat", squeeze_me=True, struct_as_record=False)
+    assert list(m["probe"].label) == [f"row {i}" for i in range(len(r.time))]
+    assert "probe.label" not in list(m["columns"]) and m["data"].shape == (101, 6)

@@ -5,7 +5,8 @@ Variables, every signal as a column vector (n x 1):
     <instance>.<var>      one struct per instance, a field per recorded variable (plant.psi)
     units.<instance>.<var>  each signal's unit as text ('' if it has none)
     data                  [time, signal 1, signal 2, ...] as one double matrix: the form Simulink's
-                          From Workspace block reads
+                          From Workspace block reads (numeric signals only: a String variable is a cell
+                          array of char in its instance's struct)
     columns, column_units cell arrays naming data's columns ('time', 'plant.psi', ...) and their units
 Names that MATLAB does not accept as identifiers (dots inside an FMU's variable names, leading digits)
 are changed into ones it does: every other character becomes '_', a leading non-letter gets 'x'
@@ -51,6 +52,10 @@ def _unique(name: str, taken: set[str]) -> str:
     return name
 
 
+def _is_text(a: np.ndarray) -> bool:
+    return a.dtype == object or a.dtype.kind in "US"
+
+
 def variables(result: Result) -> dict:
     """The MAT file's variables (see the module docstring)."""
     structs: dict[str, dict] = {}
@@ -66,9 +71,13 @@ def variables(result: Result) -> dict:
         top = top_names[inst]
         field = _unique(identifier(var or "value"), field_taken[inst])
         a = np.asarray(values)
+        if _is_text(a):  # a String variable: an n x 1 cell array of char (MATLAB's form for text per row)
+            cells_of = np.empty((len(a), 1), dtype=object)
+            cells_of[:, 0] = [str(v) for v in a]
+            a = cells_of
         structs.setdefault(top, {})[field] = a.astype(np.uint8) if a.dtype == np.bool_ else a
         unit_structs.setdefault(top, {})[field] = result.units.get(ref, "")
-    refs = list(result.values)
+    refs = [r for r in result.values if not _is_text(np.asarray(result.values[r]))]  # data: numbers only
     data = np.column_stack([np.asarray(result.time, dtype=np.float64)]
                            + [np.asarray(result.values[r], dtype=np.float64) for r in refs]) \
         if len(result.time) else np.zeros((0, len(refs) + 1))
