@@ -73,3 +73,24 @@ def test_fmi3_terminate_simulation_ends_the_run_as_fmpy_does(tmp_path, types3, e
     assert res.status == "terminated" and res.status_instance == "t" and res.status_time == 0.5
     np.testing.assert_array_equal(res.time, ref["time"])  # fmpy: the row after the terminating step is the last
     np.testing.assert_array_equal(res.values["t.y_i32"], ref["y_i32"])
+
+
+@pytest.mark.parametrize("column, value, message", [
+    ("u_i64", "-9223372036854775808", "outside [-2147483648, 2147483647] (the master carries integers as 32-bit"),
+    ("u_u64", "18446744073709551615", "outside [0, 2147483647]"),
+    ("u_u32", "4294967296", "outside [0, 2147483647]"),
+    ("u_u32", "-1", "outside [0, 2147483647]"),
+])
+def test_integer_table_values_beyond_the_int_store_are_refused_at_load(tmp_path, types3, column, value, message):
+    """Issue 25's probe: Int64/UInt64 limits in an input table crashed the master with OverflowError in
+    layout.set_table_row (traceback, no folder). The values are checked against the variable's type and the
+    master's 32-bit integer store when the table is read, naming the file, row and column."""
+    from vsj_cosim.errors import ScenarioError
+
+    (tmp_path / "in.csv").write_text(f"time,{column}\n0,{value}\n")
+    f = write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=0.3, step=0.1), instances={"t": (types3, {})})
+    f.write_text(f.read_text() + 'inputs = "in.csv"\n')
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(f)
+    text = str(info.value)
+    assert "in.csv" in text and f"row 2, column 2 ('{column}')" in text and message in text, text

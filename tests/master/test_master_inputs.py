@@ -65,6 +65,12 @@ def test_table_driven_feedthrough_equals_fmpy_bit_for_bit(tmp_path, probe, engin
     ("time,u_real [m]\n0,1\n", "row 1, column 2 ('u_real')", "unit mismatch"),
     ("t,u_real\n0,1\n", "row 1, column 1", "must be 'time'"),
     ("time,u_real\n0\n", "row 2", "expected 2 values"),
+    # issue 25's probes: 2^31 in a later row was fed as -2^31; in the first row, or inf, a traceback; hours as s
+    ("time,u_int\n0,1\n0.5,2147483648\n", "row 3, column 2 ('u_int')", "outside [-2147483648, 2147483647]"),
+    ("time,u_int\n0,-2147483649\n", "row 2, column 2 ('u_int')", "outside [-2147483648, 2147483647]"),
+    ("time,u_int\n0,inf\n", "row 2, column 2 ('u_int')", "expected an integer"),
+    ("time,u_int\n0,9223372036854775808\n", "row 2, column 2 ('u_int')", "outside"),
+    ("time [h],u_real\n0,1\n", "row 1, column 1", "time must be in seconds"),
 ])
 def test_bad_tables_name_file_row_and_column(tmp_path, probe, table, where, message):
     (tmp_path / "in.csv").write_text(table)
@@ -83,4 +89,15 @@ def test_a_column_for_a_connected_input_is_refused(tmp_path, probe):
     text = f.read_text().replace('[instances.q]', 'inputs = "in.csv"\n[instances.q]')
     f.write_text(text)
     with pytest.raises(ScenarioError, match=r"p\.u_real' is already driven by a connection"):
+        load_scenario(f)
+
+
+def test_an_input_table_beyond_the_size_limit_is_refused_before_reading(tmp_path, probe, monkeypatch):
+    from vsj_cosim.system import inputs
+
+    (tmp_path / "in.csv").write_text("time,u_real\n" + "0,1\n" * 1000)
+    monkeypatch.setattr(inputs, "MAX_TABLE_BYTES", 1000)
+    f = write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=1.0, step=0.1), instances={"p": (probe, {})})
+    f.write_text(f.read_text() + 'inputs = "in.csv"\n')
+    with pytest.raises(ScenarioError, match="more than the limit"):
         load_scenario(f)

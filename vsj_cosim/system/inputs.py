@@ -68,9 +68,45 @@ def _value(t: np.ndarray, v: np.ndarray, time: float, continuous: bool, after_ev
     return float(w0 * v[i0] + w1 * v[i0 + 1])
 
 
+# The master's integer store is a C int (types.STORAGE): an integer input is carried in it whatever its FMI type.
+INT_STORE_RANGE = (-2 ** 31, 2 ** 31 - 1)
+# The range of each integer type (FMI 2.0's Integer is an Int32; an Enumeration is one too in FMI 2.0).
+INT_RANGES = {"Integer": (-2 ** 31, 2 ** 31 - 1), "Int32": (-2 ** 31, 2 ** 31 - 1), "Enumeration": (-2 ** 31, 2 ** 31 - 1),
+              "Int8": (-2 ** 7, 2 ** 7 - 1), "UInt8": (0, 2 ** 8 - 1), "Int16": (-2 ** 15, 2 ** 15 - 1),
+              "UInt16": (0, 2 ** 16 - 1), "UInt32": (0, 2 ** 32 - 1), "Int64": (-2 ** 63, 2 ** 63 - 1),
+              "UInt64": (0, 2 ** 64 - 1)}
+# An input table is read whole into memory (about 20 times its size as Python numbers): larger files are refused
+# before reading rather than exhausting the machine.
+MAX_TABLE_BYTES = 64 * 2 ** 20
+
+
+def _integer(s: str) -> int:
+    """An integer cell: plain digits, or a float notation with an integral value ("1e3"); ValueError else."""
+    try:
+        return int(s)
+    except ValueError:
+        f = float(s)  # ValueError for text
+        if not math.isfinite(f) or f != int(f):
+            raise ValueError from None
+        return int(f)
+
+
 def _cell(text: str, info: VariableInfo, path: Path, where: str) -> float:
     kind = "Enumeration" if info.type == "Enumeration" else base_type(info.type)
     s = text.strip()
+    if kind in ("Integer", "Enumeration"):
+        try:
+            value = _integer(s)
+        except ValueError:
+            raise ScenarioError(path, where, f"'{info.name}' is {info.type}: expected an integer, got {text!r}") \
+                from None
+        lo, hi = INT_RANGES.get(info.type, INT_RANGES["Integer"])
+        lo, hi = max(lo, INT_STORE_RANGE[0]), min(hi, INT_STORE_RANGE[1])
+        if not lo <= value <= hi:
+            limit = "" if (lo, hi) == INT_RANGES.get(info.type) else \
+                " (the master carries integers as 32-bit C ints)"
+            raise ScenarioError(path, where, f"'{info.name}' is {info.type}: {value} is outside [{lo}, {hi}]{limit}")
+        return float(value)
     try:
         if kind == "Real":
             value = float(s)
@@ -83,11 +119,6 @@ def _cell(text: str, info: VariableInfo, path: Path, where: str) -> float:
             if s.lower() in ("false", "0", "0.0"):
                 return 0.0
             raise ValueError
-        if kind in ("Integer", "Enumeration"):
-            f = float(s)
-            if f != int(f):
-                raise ValueError
-            return float(int(f))
     except ValueError:
         pass
     expected = {"Real": "a finite number", "Boolean": "true, false, 1 or 0",
@@ -104,6 +135,11 @@ def read_input_table(path: Path, instance: str, table: dict[str, VariableInfo], 
         raise ScenarioError(path, "", f"cannot use the path of instance '{instance}''s inputs: {exc.strerror}") from None
     if not found:
         raise ScenarioError(path, "", f"no such input table (inputs of instance '{instance}')")
+    size = path.stat().st_size
+    if size > MAX_TABLE_BYTES:
+        raise ScenarioError(path, "", f"the input table of instance '{instance}' is {size / 2 ** 20:.0f} MiB, more "
+                            f"than the limit of {MAX_TABLE_BYTES / 2 ** 20:.0f} MiB (it is read whole into memory): "
+                            "thin it out, or split the run")
     try:
         with open(path, newline="", encoding="utf-8") as f:
             rows = [r for r in csv.reader(f) if r and any(c.strip() for c in r)]
@@ -116,8 +152,12 @@ def read_input_table(path: Path, instance: str, table: dict[str, VariableInfo], 
     if not rows:
         raise ScenarioError(path, "row 1", "empty input table: expected a header `time,<input>,...`")
     header = [h.strip() for h in rows[0]]
-    if header[0].split(" [")[0] != "time":
+    time_name, _, time_unit = header[0].partition(" [")
+    if time_name != "time":
         raise ScenarioError(path, "row 1, column 1", f"the first column must be 'time', got {header[0]!r}")
+    if time_unit.rstrip("]").strip() not in ("", "s"):
+        raise ScenarioError(path, "row 1, column 1", f"time must be in seconds ('time' or 'time [s]'), got "
+                            f"{header[0]!r}: convert the column")
     infos: list[VariableInfo] = []
     for j, h in enumerate(header[1:], start=2):
         name, _, unit = h.partition(" [")
