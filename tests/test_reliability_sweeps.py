@@ -139,3 +139,25 @@ def test_an_early_sigint_gives_no_traceback(tmp_path):
         _out, err = proc.communicate(timeout=60)
         assert proc.returncode in (130, -signal.SIGINT), (delay, proc.returncode, err)
         assert "Traceback" not in err and "KeyboardInterrupt" not in err, (delay, err)
+
+
+@pytest.mark.slow
+def test_workers_of_a_killed_tune_exit_with_it(tmp_path):
+    """Issue 25's probe: kill -9 of `vsj-cosim tune` left its pool workers alive for minutes, holding the
+    caller's pipes. Its workers are set up as a sweep's: they exit when the parent is gone."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen([sys.executable, "-m", "vsj_cosim.cli", "tune", str(ROOT / "scenarios" / "paper_sine.toml"),
+                             "--vary", "controller.pid.Kp=0.3:30:log", "--objective", "tracking.mean",
+                             "--method", "global", "--jobs", "2", "--max-evals", "400", "--stop-time", "0.5",
+                             "--out", str(tmp_path / "out")], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    workers = wait_for_workers(proc, timeout=60.0)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and any(alive(w) for w in workers):
+        time.sleep(0.05)
+    survivors = [w for w in workers if alive(w)]
+    reap(workers)
+    assert not survivors, "tune workers outlived their killed parent"

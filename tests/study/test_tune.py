@@ -145,6 +145,10 @@ def test_powell_and_multiple_scenarios_with_the_max(lag_fmu, tmp_path):
     (["--vary", "controller.pid.Kp=1:2", "--objective", "tracking.median"], "has no quantity 'median'"),
     (["--vary", "controller.pid.Kp=1:2", "--constraint", "step.overshoot<=0.1"], "unknown metric 'step'"),
     (["--vary", "controller.pid.Kp=1:2", "--constraint", "tracking.max=0.1"], "expected [SCENARIO:]METRIC"),
+    # issue 25's probes: each was a traceback, a 24 GB allocation or a file outside --out
+    (["--vary", "controller.pid.Kp=1:2", "--popsize", "100000000"], "--popsize must be between 2 and 1000"),
+    (["--vary", "controller.pid.Kp=1:2", "--seed", "-1"], "--seed must be >= 0"),
+    (["--vary", "controller.pid.Kp=1:2", "--suffix", "/../../../evil"], "--suffix '/../../../evil': only letters"),
 ])
 def test_bad_options_exit_2_with_one_line(args, expected, tmp_path, capsys):
     argv = ["tune", str(SINE), *args, "--max-evals", "2", "--out", str(tmp_path)]
@@ -154,6 +158,17 @@ def test_bad_options_exit_2_with_one_line(args, expected, tmp_path, capsys):
     err = capsys.readouterr().err
     assert expected in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert not (tmp_path / "history.json").exists()
+
+
+def test_an_out_that_is_a_file_is_refused_before_the_search(tmp_path, capsys):
+    """Issue 25's probe: found only after the whole search (traceback, the results lost)."""
+    a_file = tmp_path / "file"
+    a_file.write_text("mine")
+    assert main(["tune", str(SINE), "--vary", "controller.pid.Kp=1:2", "--objective", "tracking.mean",
+                 "--max-evals", "2", "--out", str(a_file)]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "is a file" in err and "tune " not in capsys.readouterr().out
+    assert a_file.read_text() == "mine"
 
 
 def test_global_search_on_a_dask_cluster_equals_the_local_one(tmp_path, lag_fmu):

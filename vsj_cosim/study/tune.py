@@ -33,6 +33,7 @@ import inspect
 import itertools
 import math
 import multiprocessing
+import os
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -254,13 +255,13 @@ class Tuner:
             self._case_pool = None
 
 
-def _pool_worker_init() -> None:
-    """A tuning worker told to exit frees its kept instances (as a sweep worker does)."""
-    import multiprocessing.util  # noqa: PLC0415
+def _pool_worker_init(parent: int) -> None:
+    """A tuning worker is set up as a sweep worker is: Ctrl-C is the parent's, it exits as soon as the parent is
+    gone (kill -9 of `vsj-cosim tune` left its workers running for minutes, holding the caller's pipes), and
+    when told to exit it frees its kept instances."""
+    from .sweep import _worker_init  # noqa: PLC0415
 
-    from .sweep import WORKER_INSTANCES  # noqa: PLC0415
-
-    multiprocessing.util.Finalize(WORKER_INSTANCES, WORKER_INSTANCES.clear, exitpriority=10)
+    _worker_init(parent)
 
 
 # The problems of this process's running pools by token. Forked workers (the default on Linux) are made
@@ -280,7 +281,7 @@ class _PoolMapper:
         self.problem = problem
         self.token = next(_TOKENS)
         _PROBLEMS[self.token] = problem  # before the first batch forks the workers
-        self.pool = ProcessPoolExecutor(max_workers=jobs, initializer=_pool_worker_init)
+        self.pool = ProcessPoolExecutor(max_workers=jobs, initializer=_pool_worker_init, initargs=(os.getpid(),))
 
     def __call__(self, xs: list[tuple[float, ...]]) -> list[Evaluation]:
         points = [list(x) for x in xs]
@@ -306,7 +307,7 @@ class _CasePool:
         self.problem = problem
         self.token = next(_TOKENS)
         _PROBLEMS[self.token] = problem  # before the first task forks the workers
-        self.pool = ProcessPoolExecutor(max_workers=jobs, initializer=_pool_worker_init)
+        self.pool = ProcessPoolExecutor(max_workers=jobs, initializer=_pool_worker_init, initargs=(os.getpid(),))
 
     def evaluate(self, x: list[float]) -> Evaluation:
         started = time.perf_counter()

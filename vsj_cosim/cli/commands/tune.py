@@ -3,6 +3,8 @@ constraints on other metrics; writes the tuned scenario file(s), history.json/.c
 from __future__ import annotations
 
 import argparse
+import os
+import re
 import shlex
 import sys
 import time
@@ -75,6 +77,22 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+MAX_POPSIZE = 1000
+SAFE_SUFFIX = re.compile(r"[A-Za-z0-9_.+-]*")
+
+
+def _unwritable(out: Path) -> str | None:
+    """Why the output folder cannot be written, or None (it may not exist yet)."""
+    if out.exists() and not out.is_dir():
+        return f"{out} is a file, not a folder"
+    probe = out
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+        return f"cannot write into {probe}"
+    return None
+
+
 def _fail(message: str) -> int:
     print(f"vsj-cosim: error: {message}", file=sys.stderr)
     return 2
@@ -117,8 +135,16 @@ def run(args: argparse.Namespace) -> int:
         return _fail(f"--max-evals must be >= 1, got {args.max_evals}")
     if args.jobs is not None and args.jobs < 1:
         return _fail(f"--jobs must be >= 1, got {args.jobs}")
-    if args.popsize < 2:
-        return _fail(f"--popsize must be >= 2, got {args.popsize}")
+    if not 2 <= args.popsize <= MAX_POPSIZE:  # scipy holds popsize x parameters points: 1e8 took 24 GB
+        return _fail(f"--popsize must be between 2 and {MAX_POPSIZE}, got {args.popsize}")
+    if args.seed < 0:
+        return _fail(f"--seed must be >= 0 (a numpy seed), got {args.seed}")
+    if not SAFE_SUFFIX.fullmatch(args.suffix) or ".." in args.suffix:
+        return _fail(f"--suffix {args.suffix!r}: only letters, digits and _ . + - (it is part of a file name in "
+                     "--out)")
+    out_problem = _unwritable(args.out or Path("results"))
+    if out_problem:  # found before the search, not after it
+        return _fail(f"--out: {out_problem}")
     if args.penalty < 0:
         return _fail(f"--penalty must be >= 0, got {args.penalty:g}")
     if args.scheduler and args.method != "global":
