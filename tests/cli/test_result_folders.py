@@ -93,7 +93,7 @@ def test_bad_output_folders_fail_before_any_simulation(tmp_path, capsys):
     foreign = tmp_path / "mine"
     foreign.mkdir()
     (foreign / "thesis.tex").write_text("a user's own work")
-    cases = [str(a_file), str(foreign), "/proc/vsj-cosim-test/out"]
+    cases = [str(a_file), str(foreign), "/proc/vsj-cosim-test/out", "/proc/x", "/sys/x"]  # the last two: issue 25
     if os.geteuid() != 0:  # root writes anywhere: the permission case needs an ordinary user
         locked = tmp_path / "locked"
         locked.mkdir(mode=0o500)

@@ -137,7 +137,10 @@ class ResultSet:
         except OSError as exc:
             raise ScenarioError(None, "--out", f"cannot create {parent}: {exc.strerror}") from None
         self._remove_leftovers()
-        self.stage = Path(tempfile.mkdtemp(prefix=f".{self.final.name}.tmp-{os.getpid()}-", dir=parent))
+        try:
+            self.stage = Path(tempfile.mkdtemp(prefix=f".{self.final.name}.tmp-{os.getpid()}-", dir=parent))
+        except OSError as exc:  # /proc, /sys, a read-only or full file system: os.access cannot tell
+            raise ScenarioError(None, "--out", f"cannot create a folder in {parent}: {exc.strerror}") from None
         follow_umask(self.stage, directory=True)
         self.committed = False
         self._names: set[str] = set()
