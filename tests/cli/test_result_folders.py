@@ -245,3 +245,17 @@ def test_files_follow_the_umask(tmp_path, umask, file_mode, dir_mode):
     for p in paths:
         mode = stat.S_IMODE(p.stat().st_mode)
         assert mode == (dir_mode if p.is_dir() else file_mode), (p, oct(mode))
+
+
+def test_paths_the_system_refuses_are_errors_not_tracebacks(tmp_path, capsys):
+    """Issue 25's probes: an --out link loop, an over-long name and export-ssp -o "" were tracebacks."""
+    (tmp_path / "a").symlink_to(tmp_path / "b")
+    (tmp_path / "b").symlink_to(tmp_path / "a")
+    for out in (str(tmp_path / "a"), str(tmp_path / ("x" * 300))):
+        assert main(["run", "paper_sine", "--no-plot", "--stop-time", "0.01", "--out", out]) == 2, out
+        err = capsys.readouterr().err
+        assert "--out" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    for target in ("", str(tmp_path)):
+        assert main(["export-ssp", "paper_sine", "-o", target]) == 2
+        err = capsys.readouterr().err
+        assert "-o" in err and "not a file name" in err and "Traceback" not in err, err

@@ -100,7 +100,17 @@ def not_ours(folder: Path) -> str | None:
 def check_output_folder(out: Path) -> Path:
     """The absolute output folder, checked before anything runs: not a file, not the current folder or one
     of its parents, not a non-empty folder that vsj-cosim did not write, and its parent writable.
-    Raises ScenarioError (exit status 2)."""
+    Raises ScenarioError (exit status 2), also for a path the system refuses (a link loop, a name too long)."""
+    try:
+        return _check_output_folder(out)
+    except (OSError, RuntimeError) as exc:  # RuntimeError: pathlib's "Symlink loop"
+        why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise ScenarioError(None, "--out", f"{str(out)[:200]}: cannot be used as an output folder: {why}") from None
+
+
+def _check_output_folder(out: Path) -> Path:
+    if not str(out).strip():
+        raise ScenarioError(None, "--out", "an empty path: name a folder, e.g. --out results/x")
     final = Path(os.path.abspath(out))
     if final.is_symlink():  # swap the folder it names, not the link
         final = final.resolve()

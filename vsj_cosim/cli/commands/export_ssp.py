@@ -61,6 +61,10 @@ def run(args: argparse.Namespace) -> int:
     sc = load(args.scenario, overrides_of(args), allow_large=args.allow_large)
     sc, chosen = chosen_combination(sc, args.combination, str(sc.path))
     out = args.output or Path(f"{sc.name}.ssp")
+    if args.output is not None and (not str(args.output).strip() or not out.name or out.is_dir()):
+        from ...errors import ScenarioError  # noqa: PLC0415
+        raise ScenarioError(None, "-o", f"{str(args.output)!r} is not a file name: give the package to write, "
+                                        "e.g. -o sine.ssp")
     if out.suffix != ".ssp":
         out = out.with_suffix(out.suffix + ".ssp") if out.suffix else out.with_suffix(".ssp")
     write_ssp(sc, out, enumerations_as_integer=not args.keep_enumerations)
