@@ -159,8 +159,19 @@ def test_signal_never_returns_nan_with_ok(open_fmu, version):
     expect_error(s, lambda: init(s, start=-1e308, mode=3), "y = NaN is not finite")
     for mode in (1, 2, 4):
         s2 = init(open_fmu("VSJSignal", version), start=-1e308, mode=mode)
-        s2.fmu.doStep(-1e308, 1.0)
         assert math.isfinite(s2.get("y"))
+        if mode != 4:  # a step that moves the time (1 s rounds to nothing at -1e308); random mode's sample cap
+            s2.fmu.doStep(-1e308, 1e300)  # refuses any such step (test_signal_refuses_a_step_beyond_its_sample_cap)
+            assert math.isfinite(s2.get("y"))
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+@pytest.mark.parametrize("start, h", [(1e308, 1e308), (1e308, 1.0)])
+def test_a_step_whose_end_overflows_or_rounds_to_its_start_is_refused(open_fmu, version, start, h):
+    """Issue 25's probe: doStep(1e308, 1e308) returned OK with the FMU time +inf. A step must reach a finite
+    later time (t + h overflows to inf, or rounds back to t when h is below t's last digit)."""
+    s = init(open_fmu("VSJSignal", version), start=start, mode=1)
+    expect_error(s, lambda: s.fmu.doStep(start, h), "does not reach a finite later time")
 
 
 # ---------------------------------------------------------------- defect 8: FMU states and initialization

@@ -429,6 +429,9 @@ ModelStatus core_do_step(void *c, double t, double h, const char *fn)
     if (!inst) return MODEL_ERROR;
     if (!isfinite(t) || !isfinite(h) || !(h > 0.0))
         return core_fail(inst, "%s: communicationStepSize %g must be finite and > 0", fn, h);
+    /* t + h can overflow (1e308 + 1e308 = inf) or round to t (1e308 + 1): time would end or stand still. */
+    if (!isfinite(t + h) || !(t + h > t))
+        return core_fail(inst, "%s: a step of %g from %.17g does not reach a finite later time", fn, h, t);
     /* Accept the master's communication point within rounding, then adopt it: no drift. */
     eps = 1e-9 * (fabs(t) > 1.0 ? fabs(t) : 1.0);
     if (fabs(t - inst->s.time) > eps)
