@@ -4,10 +4,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .fmi.types import status_name
-
 if TYPE_CHECKING:
-    from .master.run import Result
+    from .result import RunResult
 
 
 class ScenarioError(Exception):
@@ -22,23 +20,19 @@ class ScenarioError(Exception):
 
 
 class SimulationError(Exception):
-    """An FMU returned fmi2Discard/fmi2Error/fmi2Fatal. `partial` holds what was recorded up to then."""
+    """A run failed: an FMU returned fmi2Discard/fmi2Error/fmi2Fatal (vsj_cosim.fmi.log.FmuLog.failure words
+    the message, naming the status), an output was not finite, or the run was interrupted. `partial` holds
+    what was recorded up to then."""
 
-    def __init__(self, instance: str, function: str, time: float, status: int, log: list[str],
-                 partial: "Result | None" = None):
+    def __init__(self, message: str, instance: str = "", function: str = "", time: float | None = None,
+                 status: int = 0, log: list[str] | None = None, partial: "RunResult | None" = None):
         self.instance = instance
         self.function = function
         self.time = time
         self.status = status
-        self.log = log
+        self.log = list(log or [])
         self.partial = partial
-        label = status_name(status)
-        msg = f"instance '{instance}': {function} returned {label} at t = {time:.9g} s"
-        if log:
-            msg += "; FMU log: " + " | ".join(log)
-        else:
-            msg += " (the FMU logged no message)"
-        super().__init__(msg)
+        super().__init__(message)
 
 
 class BuildFailed(Exception):

@@ -1,4 +1,4 @@
-"""The one result type of a run (beside the layers, like errors.py): the master's, either backend, and the
+"""The one result type of a run, and of a metric evaluated on it (MetricResult, vsj_cosim.study.metrics) (beside the layers, like errors.py): the master's, either backend, and the
 third-party tools' (vsj_cosim.interop.tools: ECOS, libcosim, fmpy.ssp), so outputs and comparisons work on one type."""
 from __future__ import annotations
 
@@ -50,3 +50,20 @@ class RunResult:
     def complete(self) -> bool:
         """The run ended normally: every step done, or an FMU ended it (status "terminated")."""
         return self.status in ("complete", "terminated")
+
+
+@dataclass
+class MetricResult:
+    """One metric of a run (vsj_cosim.study.metrics.evaluate): its values by quantity, in SI units, beside the
+    paper's where it gives them; `note` says why it was not computed."""
+    name: str
+    kind: str
+    signal: str
+    values: dict[str, float]
+    units: dict[str, str]
+    paper: dict[str, float | str] = field(default_factory=dict)
+    note: str = ""
+
+    def as_dict(self) -> dict:
+        return {"name": self.name, "kind": self.kind, "signal": self.signal, "values": self.values,
+                "units": self.units, "paper": self.paper, "note": self.note}

@@ -6,7 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from vsj_cosim.study.metrics import fmt, step_response, tracking
+from vsj_cosim.study.metrics import step_response, tracking
+from vsj_cosim.units import format_value as fmt
 
 
 def test_tracking_error_of_a_known_offset():

@@ -22,7 +22,7 @@ from ..system.scenario import PlotSpec, Scenario
 from ..study.sweep_dask import run_sweep_anywhere
 
 if TYPE_CHECKING:
-    from ..study.metrics import MetricResult
+    from ..result import MetricResult
 
 
 def say(msg: str = "") -> None:

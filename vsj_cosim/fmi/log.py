@@ -11,7 +11,7 @@ import fmpy
 from fmpy import fmi2
 
 from ..errors import SimulationError
-from .types import WARNING
+from .types import WARNING, status_name
 
 MAX_PRINTED_WARNINGS = 10
 
@@ -48,7 +48,10 @@ class FmuLog:
 
     def failure(self, inst: str, function: str, t: float, status: int) -> SimulationError:
         """The error for a failed fmi2 call, quoting the instance's last messages."""
-        return SimulationError(inst, function, t, status, self.report(inst))
+        log = self.report(inst)
+        message = f"instance '{inst}': {function} returned {status_name(status)} at t = {t:.9g} s"
+        message += "; FMU log: " + " | ".join(log) if log else " (the FMU logged no message)"
+        return SimulationError(message, inst, function, t, status, log)
 
 
 # fmpy's native logger proxy keeps ONE process-wide pointer to the last Python logger registered.

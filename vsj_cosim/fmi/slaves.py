@@ -5,6 +5,8 @@ kept from the previous combination (vsj_cosim.fmi.instance_cache) is reset inste
 its parameters by the same calls as a new one."""
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Callable
 
 import ctypes
@@ -16,8 +18,6 @@ from .fmpy_adapter import FMU2SlaveCached, FMU3SlaveCached, fmi1_callbacks, fmi3
 from .instance_cache import InstanceCache, Kept, free_slave, key_of
 from .log import FmuLog
 from .types import BASE_TYPE, ERROR, FMI3_KINDS, OK, WARNING
-from ..system.scenario import Scenario
-
 STATUS_CATEGORIES = ("logStatusWarning", "logStatusError", "logStatusDiscard", "logStatusFatal")
 
 
@@ -101,36 +101,51 @@ def call(log: FmuLog, inst: str, t: float, function: str, fn: Callable[..., Any]
         raise log.failure(inst, function, t, exc.status) from None
 
 
-def instantiate(scenario: Scenario, inst: str, callbacks, log: FmuLog,
+@dataclass
+class InstanceSetup:
+    """What instantiating one FMU instance needs (the master takes it from its scenario): the FMU file,
+    the variables' table (vsj_cosim.fmi.variables) and parameter values by variable name, the log categories
+    to switch on (none given: the status categories the FMU has), the tolerance and the experiment's times (s)."""
+    name: str
+    fmu: Path
+    variables: dict
+    parameters: dict = field(default_factory=dict)
+    logging: list[str] = field(default_factory=list)
+    tolerance: float | None = None
+    start_time: float = 0.0
+    stop_time: float | None = None
+
+
+def instantiate(setup: InstanceSetup, callbacks, log: FmuLog,
                 cache: InstanceCache | None = None) -> LoadedInstance:
     """Instantiate (from the cached extraction) or reset an instance kept in `cache`, switch on the status
     log categories, set up, set parameters."""
-    spec = scenario.instances[inst]
-    t0 = scenario.start_time
-    md = fmus.model_description(spec.fmu)
+    inst = setup.name
+    t0 = setup.start_time
+    md = fmus.model_description(setup.fmu)
     version = int(md.fmiVersion[0])
     prefix = f"fmi{version}"
-    key = key_of(inst, spec.fmu) if cache is not None and version > 1 else None  # FMI 1.0 has no reset
+    key = key_of(inst, setup.fmu) if cache is not None and version > 1 else None  # FMI 1.0 has no reset
     kept = cache.take(key) if key is not None else None
     if kept is not None and not _reset(kept):
         free_slave(kept.slave, kept.version)
         kept = None
     if kept is None:
-        kept = _new_instance(md, spec.fmu, inst, version, callbacks, log, t0)
+        kept = _new_instance(md, setup.fmu, inst, version, callbacks, log, t0)
         kept.key = key
     kept.log_target[0] = log
     slave = kept.slave
-    categories = list(spec.logging) or [c.name for c in md.logCategories if c.name in STATUS_CATEGORIES]
-    tolerance = scenario.tolerance_of(inst)
-    rt = LoadedInstance(inst, slave, version, tolerance, t0, scenario.stop_time)
+    categories = list(setup.logging) or [c.name for c in md.logCategories if c.name in STATUS_CATEGORIES]
+    tolerance = setup.tolerance
+    rt = LoadedInstance(inst, slave, version, tolerance, t0, setup.stop_time)
     rt.callback = kept.callback
     rt.kept = kept if key is not None else None
     try:
         if categories and version > 1:  # FMI 1.0 has no log categories
             call(log, inst, t0, f"{prefix}SetDebugLogging", slave.setDebugLogging, True, categories)
         if version == 2:
-            call(log, inst, t0, "fmi2SetupExperiment", slave.setupExperiment, tolerance, t0, scenario.stop_time)
-        _set_parameters(log, rt, spec.parameters, scenario.variables[inst], t0)
+            call(log, inst, t0, "fmi2SetupExperiment", slave.setupExperiment, tolerance, t0, setup.stop_time)
+        _set_parameters(log, rt, setup.parameters, setup.variables, t0)
     except BaseException:  # the run never sees this instance, so it would not free it
         free_slave(slave, version)
         raise

@@ -90,6 +90,13 @@ def plan_order(scenario: Scenario) -> tuple[list[str], str]:
     return order, reason
 
 
+def _setup(scenario: Scenario, inst: str) -> slaves.InstanceSetup:
+    """What fmi.slaves needs to instantiate instance `inst` of the scenario."""
+    spec = scenario.instances[inst]
+    return slaves.InstanceSetup(inst, spec.fmu, scenario.variables[inst], spec.parameters, list(spec.logging),
+                                scenario.tolerance_of(inst), scenario.start_time, scenario.stop_time)
+
+
 def _initialize(seq: list[LoadedInstance], messages: FmuLog, t0: float, strings=None) -> None:
     """Enter initialization, fetch every source value, pass outputs to inputs (once per instance, so chains
     settle), exit, and fetch the values of t0."""
@@ -170,7 +177,7 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
 
     try:
         for inst in order:
-            runtimes.append(slaves.instantiate(scenario, inst, callbacks, messages, instances))
+            runtimes.append(slaves.instantiate(_setup(scenario, inst), callbacks, messages, instances))
         for position, rt in enumerate(runtimes):
             prebuild_calls(rt, position, lay)
             rt.position = position

@@ -15,7 +15,7 @@ import numpy as np  # noqa: E402
 from .atomic import write_bytes  # noqa: E402
 from ..master.run import Result  # noqa: E402
 from ..system.scenario import PlotSpec  # noqa: E402
-from .units import convert  # noqa: E402
+from ..units import convert  # noqa: E402
 
 
 MAX_TITLE_CHARS = 60

@@ -2,7 +2,8 @@
 from __future__ import annotations
 
 from ..master.run import plan_order
-from ..study.metrics import MetricResult, fmt
+from ..result import MetricResult
+from ..units import format_value as fmt
 from ..system.scenario import Scenario
 
 MAIN_QUANTITIES = {"tracking": ["mean", "rms", "max"], "step": ["overshoot", "rise_time", "settling_time"],

@@ -19,7 +19,7 @@ from .csv_writer import read_csv, write_csv
 
 if TYPE_CHECKING:
     from ..master.run import Result
-    from ..study.metrics import MetricResult
+    from ..result import MetricResult
     from ..system.scenario import Scenario
 
 __all__ = ["read_csv", "resolved_dict", "run_info", "write_csv", "write_metrics", "write_resolved"]

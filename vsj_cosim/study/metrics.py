@@ -4,27 +4,11 @@ Fractions (tracking errors, overshoot) are plain numbers (0.01 = 1 %); times are
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
 from ..master.run import Result
+from ..result import MetricResult
 from ..system.scenario import MetricSpec
-
-
-@dataclass
-class MetricResult:
-    name: str
-    kind: str
-    signal: str
-    values: dict[str, float]
-    units: dict[str, str]
-    paper: dict[str, float | str] = field(default_factory=dict)
-    note: str = ""
-
-    def as_dict(self) -> dict:
-        return {"name": self.name, "kind": self.kind, "signal": self.signal, "values": self.values,
-                "units": self.units, "paper": self.paper, "note": self.note}
 
 
 def tracking(t: np.ndarray, y: np.ndarray, ref: np.ndarray, from_time: float) -> dict[str, float]:
@@ -117,15 +101,3 @@ def evaluate_all(specs: list[MetricSpec], result: Result) -> list[MetricResult]:
                                     f"not computed: {exc}"))
     return out
 
-
-def fmt(value: float | str, unit: str) -> str:
-    """Human display: fractions as %, times in ms below 1 s."""
-    if isinstance(value, str):
-        return value
-    if value != value:
-        return "n/a"
-    if unit == "1":
-        return f"{100 * value:.3g} %"
-    if unit == "s" and abs(value) < 1:
-        return f"{1e3 * value:.4g} ms"
-    return f"{value:.5g} {unit}".strip()

@@ -293,7 +293,7 @@ def parse_plot(raw: Any, path: Path, where: str, variables: Variables) -> PlotSp
         split_ref(ref, path, f"{where}.series[{i}]", variables)
     if t["labels"] is not None and len(t["labels"]) != len(t["series"]):
         raise ScenarioError(path, f"{where}.labels", "needs one label per series")
-    from ..output.units import DISPLAY_UNITS
+    from ..units import DISPLAY_UNITS
     if t["display_unit"] is not None and t["display_unit"] not in DISPLAY_UNITS:
         raise ScenarioError(path, f"{where}.display_unit", f"unknown display unit '{t['display_unit']}' "
                             f"(known: {', '.join(DISPLAY_UNITS)})")
