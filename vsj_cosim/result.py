@@ -51,6 +51,39 @@ class RunResult:
         """The run ended normally: every step done, or an FMU ended it (status "terminated")."""
         return self.status in ("complete", "terminated")
 
+    @property
+    def names(self) -> list[str]:
+        """The recorded variables ("inst.var"), in the results file's column order (after "time")."""
+        return list(self.values)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """The samples of "inst.var" (or "time"), one per row; KeyError naming the recorded ones otherwise."""
+        if name == "time":
+            return self.time
+        try:
+            return self.values[name]
+        except KeyError:
+            raise KeyError(f"{name!r} is not recorded (recorded: time, {', '.join(self.values)})") from None
+
+    def unit(self, name: str) -> str:
+        """The unit of "inst.var" ("s" for "time", "" for a variable without one)."""
+        if name == "time":
+            return "s"
+        self[name]  # the KeyError for a name that is not recorded
+        return self.units.get(name, "")
+
+    def to_pandas(self):
+        """A pandas DataFrame: one column per recorded variable, indexed by time (s); the units in
+        .attrs["units"]. ImportError if pandas is not installed (it is not a dependency of vsj-cosim)."""
+        try:
+            import pandas  # noqa: PLC0415 - optional
+        except ImportError:
+            raise ImportError("RunResult.to_pandas needs pandas, which is not installed (pip install pandas); "
+                              "result[name] and result.time give the same samples as numpy arrays") from None
+        frame = pandas.DataFrame(dict(self.values), index=pandas.Index(self.time, name="time"))
+        frame.attrs["units"] = {"time": "s", **{n: self.units.get(n, "") for n in self.values}}
+        return frame
+
 
 @dataclass
 class MetricResult:

@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import sys
 import time as _time
-from typing import Callable
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -57,6 +57,8 @@ from ..fmi.fmpy_adapter import FMU2SlaveCached
 from ..fmi.instance_cache import InstanceCache
 from ..fmi.slaves import LoadedInstance
 from .layout import Layout, plan_layout, prebuild_calls
+from .observer import Observer, RunStart, progress_to, stream_to
+from .plan import numeric_record
 
 __all__ = ["BACKENDS", "FMU2SlaveCached", "Result", "compiled_loop_available", "plan_order", "rows_written",
            "run_scenario"]
@@ -88,6 +90,14 @@ def plan_order(scenario: Scenario) -> tuple[list[str], str]:
         reason += "; feedback loop broken at " + ", ".join(broken) + " (declared first: it steps on the previous " \
                   "outputs of its upstream instances)"
     return order, reason
+
+
+def _started(observers: list[Observer], scenario: Scenario, engine: str) -> None:
+    start = RunStart(scenario.name, tuple(scenario.record), tuple(numeric_record(scenario)),
+                     {ref: scenario.unit(ref) for ref in scenario.record}, scenario.start_time, scenario.step,
+                     scenario.n_steps, engine)
+    for observer in observers:
+        observer.run_started(start)
 
 
 def _setup(scenario: Scenario, inst: str) -> slaves.InstanceSetup:
@@ -145,7 +155,7 @@ def _string_call(messages: FmuLog, call, rt: LoadedInstance, t: float) -> None:
 def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = None,
                  log: Callable[[str], None] | None = None, engine: str = "c",
                  stream: Callable[[np.ndarray, int], None] | None = None,
-                 instances: InstanceCache | None = None) -> Result:
+                 instances: InstanceCache | None = None, observers: Sequence[Observer] = ()) -> Result:
     """Run one scenario (no sweep). Raises SimulationError, whose .partial holds the rows recorded so far.
 
     engine: "c" steps in the compiled loop (falls back to "python", with a one-line notice through
@@ -153,12 +163,16 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
     during the run and with 1.0 at its end (from a helper thread while the compiled loop runs).
     stream(record, n): the compiled loop's rows while it steps (vsj_cosim.master.step_compiled); the
     Python loop does not call it. instances: a sweep worker's kept instances (vsj_cosim.fmi.instance_cache),
-    reset and reused where they fit; this run's are kept there afterwards if it ends "complete"."""
+    reset and reused where they fit; this run's are kept there afterwards if it ends "complete".
+    observers: vsj_cosim.master.observer.Observer objects told of the run's start, progress, rows and end."""
     if engine not in BACKENDS:
         raise ValueError(f"engine {engine!r} must be one of {', '.join(BACKENDS)}")
     log = log or (lambda msg: print(msg, file=sys.stderr))
     if engine == "c" and not compiled_loop_available(log):
         engine = "python"
+    observers = list(observers)
+    if observers:  # none: the callbacks are the caller's own, as they always were
+        progress, stream = progress_to(progress, observers), stream_to(stream, observers)
     order, reason = plan_order(scenario)
     messages = FmuLog(log)
     callbacks = fmu_log.activate(messages)
@@ -173,6 +187,7 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
         return res
 
     end: LoopEnd | None = None
+    told: list[Observer] = []  # the observers told that the run started, to be told that it ended
     clean = False  # every instance terminated after a complete run: fit to be reset for the next one
 
     try:
@@ -191,6 +206,9 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
         if lay.strings is not None:
             lay.strings.record(0)
         k_done = 0
+        if observers:
+            _started(observers, scenario, engine)
+            told = observers
         loop_start = _time.perf_counter()
         try:
             if engine == "c":
@@ -222,6 +240,9 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
             messages.log(f"note: {end.instance} ended the run at t = {t_end!r} s (the FMU asked to terminate)")
         elif scenario.on_nonfinite == "warn":
             _warn_nonfinite(res, messages)
+        ended, told = told, []  # an observer that raises here is not told again that the run ended
+        for observer in ended:
+            observer.run_ended(res)
         return res
     except SimulationError as exc:
         exc.partial = result(str(exc)) if k_done >= 0 else None
@@ -229,6 +250,12 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
             exc.partial.status = "interrupted"
         if exc.partial is not None and getattr(exc, "time", None) is not None:
             exc.partial.status_instance, exc.partial.status_time = getattr(exc, "instance", ""), exc.time
+        for observer in told:
+            observer.run_ended(exc.partial)
+        raise
+    except BaseException:  # not a failure of the run's (e.g. MemoryError): no result, but files to close
+        for observer in told:
+            observer.run_ended(None)
         raise
     finally:
         slaves.release(runtimes, instances if clean else None)

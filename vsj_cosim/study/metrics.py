@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..master.observer import Observer
 from ..master.run import Result
 from ..result import MetricResult
 from ..system.scenario import MetricSpec
@@ -101,3 +102,22 @@ def evaluate_all(specs: list[MetricSpec], result: Result) -> list[MetricResult]:
                                     f"not computed: {exc}"))
     return out
 
+
+
+def metrics_of_run(specs: list[MetricSpec], result: Result | None) -> list[MetricResult]:
+    """The metrics of a run; none for a run that failed before its first step (one row, or no result)."""
+    if result is None or len(result.time) <= 1:
+        return []
+    return evaluate_all(specs, result)
+
+
+class MetricsObserver(Observer):
+    """A scenario's metrics (its `[[metrics]]` specs, vsj_cosim.system.sections.MetricSpec) as an observer of
+    the run: evaluated when it ends, then in `metrics` (the values `vsj-cosim run` writes to metrics.json)."""
+
+    def __init__(self, specs: list[MetricSpec]):
+        self.specs = list(specs)
+        self.metrics: list[MetricResult] = []
+
+    def run_ended(self, result: Result | None) -> None:
+        self.metrics = metrics_of_run(self.specs, result)

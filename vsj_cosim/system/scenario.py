@@ -207,6 +207,11 @@ def own_fmu_builds(path: Path) -> dict[int, list[str]]:
         instances = tomllib.loads(Path(path).read_text(encoding="utf-8")).get("instances", {})
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, RecursionError):
         return {}
+    return fmu_builds_of(instances)
+
+
+def fmu_builds_of(instances: object) -> dict[int, list[str]]:
+    """own_fmu_builds for a scenario's `instances` table, as read (anything not a table of tables: {})."""
     if not isinstance(instances, dict):
         return {}
     own = set(fmus.own_fmu_names())

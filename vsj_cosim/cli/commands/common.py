@@ -2,12 +2,10 @@
 from __future__ import annotations
 
 import argparse
-import importlib
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ...resources import shipped_scenarios
-from ...errors import ScenarioError
 
 if TYPE_CHECKING:
     from ...system.scenario import Scenario
@@ -18,26 +16,10 @@ def scenarios_dir() -> Path:
 
 
 def locate(text: str) -> Path:
-    """A path, or the bare name of a shipped scenario ("paper_sine" -> scenarios/paper_sine.toml).
-    Neither: ScenarioError with the closest shipped names ("did you mean paper_sine?")."""
-    p = Path(text)
-    if "\0" in text:
-        raise ScenarioError(None, "", f"{text!r}: a path may not contain a NUL character")
-    try:
-        exists = p.exists()
-    except OSError as exc:  # e.g. a name too long for the file system
-        raise ScenarioError(None, "", f"{text[:80]}: {exc.strerror}") from None
-    if exists:
-        return p
-    shipped = scenarios_dir() / f"{text}.toml"
-    if p.suffix not in (".toml", ".ssp", ".fmu") and "/" not in text and shipped.is_file():
-        return shipped
-    import difflib  # noqa: PLC0415
-    names = sorted(q.stem for q in scenarios_dir().glob("*.toml"))
-    close = difflib.get_close_matches(p.stem, names, n=3, cutoff=0.6)
-    hint = f"; did you mean {' or '.join(close)}?" if close else f" (shipped scenarios: {', '.join(names)})"
-    kind = "file" if p.suffix in (".toml", ".ssp", ".fmu") or "/" in text else "file, nor a shipped scenario"
-    raise ScenarioError(None, "", f"{text}: no such scenario {kind}{hint} (vsj-cosim list shows them)")
+    """A path, or the bare name of a shipped scenario (vsj_cosim.api.loading.locate)."""
+    from ...api.loading import locate as find  # noqa: PLC0415
+
+    return find(text)
 
 
 def load(text: str, overrides: list[str] | None = None, inputs: Path | None = None, quiet: bool = False,
@@ -50,37 +32,10 @@ def load(text: str, overrides: list[str] | None = None, inputs: Path | None = No
 
 
 def _load(text: str, overrides: list[str] | None, inputs: Path | None, quiet: bool) -> Scenario:
-    from ...fmi import fmus  # noqa: PLC0415 - imported on use: `vsj-cosim --help` and `list` stay light
-    from ...output.progress import Progress  # noqa: PLC0415
-    from ...system.scenario import (load_scenario, override_scenario, own_fmu_builds,  # noqa: PLC0415
-                                    single_fmu_scenario)
+    from ...api.loading import load_source  # noqa: PLC0415 - imported on use: `--help` and `list` stay light
+    from ..overrides import blame_override  # noqa: PLC0415
 
-    path = locate(text)
-    overrides = list(overrides or [])
-    if path.suffix == ".fmu":  # one FMU, no scenario file: its DefaultExperiment (`vsj-cosim run X.fmu`)
-        return single_fmu_scenario(path, overrides, inputs)
-    if inputs is not None:
-        raise ScenarioError(path, "--inputs", "--inputs applies to `vsj-cosim run X.fmu`; in a scenario file, "
-                            "give `inputs = \"file.csv\"` in the instance's table")
-    if path.suffix == ".ssp":
-        try:
-            ssp = importlib.import_module("vsj_cosim.interop.ssp")
-        except ModuleNotFoundError as exc:
-            if exc.name != "vsj_cosim.interop.ssp":
-                raise
-            raise ScenarioError(path, "", "reading .ssp files needs vsj_cosim.interop.ssp, which is not installed") from None
-        if not path.is_file():
-            raise ScenarioError(path, "", "no such SSP file")
-        return override_scenario(ssp.load_ssp(path.resolve()), overrides)  # names the override itself
-    builds = own_fmu_builds(path)  # the explicit, incremental build step: loading never builds
-    with Progress("building FMUs", total=sum(len(set(n)) for n in builds.values()), unit="FMU", quiet=quiet) as bar:
-        for version, names in builds.items():
-            fmus.ensure_built(names, log=lambda _msg: bar.advance(), fmi_version=version)
-    try:
-        return load_scenario(path, overrides)
-    except ScenarioError as exc:
-        from ..overrides import blame_override  # noqa: PLC0415
-        raise blame_override(exc, overrides) from None
+    return load_source(text, overrides, inputs, quiet, on_override_error=blame_override)
 
 
 def add_scenario_options(p: argparse.ArgumentParser) -> None:
