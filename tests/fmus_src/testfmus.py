@@ -63,3 +63,10 @@ def probe(tmp_path_factory) -> Path:
     """Probe.fmu: every FMI 2.0 type fed through, fmi2Error / Discard + terminated / NaN at set times
     (import this fixture into a test module: `from fmus_src.testfmus import probe`)."""
     return build_test_fmu("Probe", tmp_path_factory.mktemp("probe"))
+
+
+@pytest.fixture(scope="session")
+def gain(tmp_path_factory) -> Path:
+    """Gain.fmu: y = k u + b with the direct feed-through declared in ModelStructure, clock = t without;
+    its state can be got and set (`from fmus_src.testfmus import gain`)."""
+    return build_test_fmu("Gain", tmp_path_factory.mktemp("gain"))

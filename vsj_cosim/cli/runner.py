@@ -184,6 +184,10 @@ def _execute(sc: Scenario, rs: ResultSet, make_plots: bool, jobs: int | None, en
     if not sc.reuse_instances:
         where += "; every FMU instantiated afresh per combination"
     tell(f"  sweep runs on: {where}")
+    from ..master.loops import algebraic_loops  # noqa: PLC0415 - the workers' runs say nothing: said once here
+
+    for loop in algebraic_loops(sc):
+        print(loop.warning(), file=sys.stderr)
     return _sweep(sc, combos, rs, make_plots, jobs, engine, scheduler, ship_fmus, formats, extra, quiet)
 
 

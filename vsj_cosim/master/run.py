@@ -57,6 +57,7 @@ from ..fmi.fmpy_adapter import FMU2SlaveCached
 from ..fmi.instance_cache import InstanceCache
 from ..fmi.slaves import LoadedInstance
 from .layout import Layout, plan_layout, prebuild_calls
+from .loops import algebraic_loops
 from .observer import Observer, RunStart, progress_to, stream_to
 from .plan import numeric_record
 
@@ -174,6 +175,8 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
     if observers:  # none: the callbacks are the caller's own, as they always were
         progress, stream = progress_to(progress, observers), stream_to(stream, observers)
     order, reason = plan_order(scenario)
+    for loop in algebraic_loops(scenario):  # said once per run; a sweep's workers run with their log silenced
+        log(loop.warning())
     messages = FmuLog(log)
     callbacks = fmu_log.activate(messages)
     lay = plan_layout(scenario, order, every_row=engine == "python")

@@ -55,6 +55,10 @@ def run(args: argparse.Namespace) -> int:
     check_initialization(sc)
     for line in report.header(sc, len(sc.combinations())):
         print(line)
+    from ...master.loops import algebraic_loops  # noqa: PLC0415
+
+    for loop in algebraic_loops(sc):
+        print(f"  {loop.warning()}")
     print(f"  instances: {', '.join(f'{n} ({i.fmu.name})' for n, i in sc.instances.items())}")
     print(f"  connections: {len(sc.connections)}, recorded variables: {len(sc.record)}, "
           f"metrics: {len(sc.metrics)}, plots: {len(sc.plots)}")

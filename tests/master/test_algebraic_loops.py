@@ -1,0 +1,108 @@
+"""Algebraic loops (issue 20, item 6): feedthrough FMUs wired in a ring are found from their ModelStructure
+(FMI 2.0 and 3.0; no dependency information = feed-through, as the standard says) and the master says so once,
+in `run` and `validate`; a ring that passes through an output without feed-through, or FMUs that declare none
+(ours), is no loop. The lag the warning announces is checked against the gains' own equations."""
+from __future__ import annotations
+
+import tomllib
+
+import numpy as np
+import pytest
+
+from fmus_src.testfmus import build_test_fmu, gain, probe  # noqa: F401 - fixtures
+from scenario_files import write_scenario
+from vsj_cosim import api
+from vsj_cosim.cli import main
+from vsj_cosim.fmi.structure import feedthrough
+from vsj_cosim.master.loops import algebraic_loops
+from vsj_cosim.master.run import run_scenario
+from vsj_cosim.resources import shipped_scenarios
+from vsj_cosim.system.scenario import load_scenario
+
+RING = [("a.y", "b.u"), ("b.y", "a.u")]
+GAINS = {"a": {"k": 0.5, "b": 1.0}, "b": {"k": -0.25, "b": 2.0}}
+
+
+@pytest.fixture(scope="module")
+def lag1(tmp_path_factory):
+    return build_test_fmu("Lag1", tmp_path_factory.mktemp("lag1"))
+
+
+@pytest.fixture(scope="module")
+def types3(tmp_path_factory):
+    return build_test_fmu("Types3", tmp_path_factory.mktemp("types3"))
+
+
+def ring_file(tmp_path, gain_fmu, connections=RING, name="ring"):
+    return write_scenario(tmp_path / f"{name}.toml", experiment=dict(stop_time=0.05, step=0.01),
+                          instances={n: (gain_fmu, p) for n, p in GAINS.items()}, connections=connections,
+                          record=["a.y", "b.y", "a.u", "b.u"], name=name)
+
+
+def test_the_gain_declares_its_feedthrough(gain):
+    assert feedthrough(gain) == {"y": frozenset({"u"}), "clock": frozenset()}
+
+
+def test_a_ring_of_feedthrough_gains_is_found_and_said_once(tmp_path, gain):
+    sc = load_scenario(ring_file(tmp_path, gain))
+    loops = algebraic_loops(sc)
+    assert [(loop.instances, loop.connections) for loop in loops] == [(("a", "b"), ("a.y -> b.u", "b.y -> a.u"))]
+    said: list[str] = []
+    res = run_scenario(sc, log=said.append)
+    warnings = [m for m in said if "algebraic loop" in m]
+    assert len(warnings) == 1 and "a, b" in warnings[0] and "a.y -> b.u" in warnings[0] and "one-step lag" in warnings[0]
+    # the lag it announces: Gauss-Seidel steps a first, on b's output of the previous point, then b on a's new one
+    # (y = k u + b, the same two IEEE operations in the FMU (C99, no contraction) and here: equal bit for bit)
+    ya, yb = res.values["a.y"], res.values["b.y"]
+    assert np.array_equal(ya[1:], 0.5 * yb[:-1] + 1.0)
+    assert np.array_equal(yb[1:], -0.25 * ya[1:] + 2.0)
+    # ... and not the loop's consistent solution, where a's output would follow b's output of the same point
+    assert np.max(np.abs(ya[1:] - (0.5 * yb[1:] + 1.0))) > 0
+
+
+def test_validate_lists_the_loop(tmp_path, gain, capsys):
+    assert main(["validate", str(ring_file(tmp_path, gain))]) == 0
+    out = capsys.readouterr().out
+    assert out.count("algebraic loop through instances a, b") == 1
+
+
+def test_a_ring_through_an_output_without_feedthrough_is_no_loop(tmp_path, gain):
+    # b.y depends on b.u, but a.clock (= t) on no input: the ring is broken inside a
+    sc = load_scenario(ring_file(tmp_path, gain, [("a.clock", "b.u"), ("b.y", "a.u")], "clock_ring"))
+    assert algebraic_loops(sc) == []
+    said: list[str] = []
+    run_scenario(sc, log=said.append)
+    assert not [m for m in said if "algebraic loop" in m]
+
+
+def test_a_chain_is_no_loop(tmp_path, gain):
+    assert algebraic_loops(load_scenario(ring_file(tmp_path, gain, [("a.y", "b.u")], "chain"))) == []
+
+
+def test_undeclared_dependencies_are_taken_as_feedthrough(tmp_path, probe, lag1, types3):
+    # Probe (FMI 2.0: <Unknown> without dependencies), Lag1 (FMI 1.0: no ModelStructure), Types3 (FMI 3.0:
+    # <Output> without dependencies): every output may depend on every input
+    assert feedthrough(probe)["y_real"] is None and feedthrough(lag1)["y"] is None
+    assert feedthrough(types3)["y_f64"] is None
+    for fmu, out, inp in ((probe, "y_real", "u_real"), (lag1, "y", "u"), (types3, "y_f64", "u_f64")):
+        f = write_scenario(tmp_path / f"{fmu.stem}.toml", experiment=dict(stop_time=0.02, step=0.01),
+                           instances={"p": (fmu, {}), "q": (fmu, {})},
+                           connections=[(f"p.{out}", f"q.{inp}"), (f"q.{out}", f"p.{inp}")])
+        loops = algebraic_loops(load_scenario(f))
+        assert [loop.instances for loop in loops] == [("p", "q")], fmu.stem
+
+
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_our_feedback_loop_is_no_algebraic_loop(fmi_version):
+    """The plant and the controller are wired both ways (paper_sine), but our FMUs declare that no output depends
+    directly on an input (dependencies="", FMI 2.0 and 3.0 builds): no warning."""
+    data = tomllib.loads((shipped_scenarios() / "paper_sine.toml").read_text())
+    for inst in data["instances"].values():
+        inst["fmi_version"] = fmi_version
+    data["experiment"]["stop_time"] = 0.01
+    sim = api.from_dict(data, base_dir=shipped_scenarios())
+    assert all(set(feedthrough(spec.fmu).values()) == {frozenset()} for spec in sim.scenario.instances.values())
+    assert algebraic_loops(sim.scenario) == []
+    said: list[str] = []
+    sim.run(log=said.append)
+    assert not [m for m in said if "algebraic loop" in m]
