@@ -67,6 +67,6 @@ def probe(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def gain(tmp_path_factory) -> Path:
-    """Gain.fmu: y = k u + b with the direct feed-through declared in ModelStructure, clock = t without;
+    """Gain.fmu: y = k u + b + c t with the direct feed-through declared in ModelStructure, clock = t without;
     its state can be got and set (`from fmus_src.testfmus import gain`)."""
     return build_test_fmu("Gain", tmp_path_factory.mktemp("gain"))

@@ -106,3 +106,76 @@ def test_our_feedback_loop_is_no_algebraic_loop(fmi_version):
     said: list[str] = []
     sim.run(log=said.append)
     assert not [m for m in said if "algebraic loop" in m]
+
+
+# ---- [experiment.iterate] (the Python loop): the ring solved at every point
+
+SLOPES = {"a": {"k": 0.5, "b": 1.0, "c": 3.0}, "b": {"k": -0.25, "b": 2.0, "c": -1.0}}
+
+
+def fixed_point(t):
+    """y_a = k_a y_b + b_a + c_a t, y_b = k_b y_a + b_b + c_b t, solved: the ring's consistent values."""
+    (ka, ba, ca), (kb, bb, cb) = ([SLOPES[n][q] for q in "kbc"] for n in "ab")
+    ya = (ba + ca * t + ka * (bb + cb * t)) / (1 - ka * kb)
+    return ya, kb * ya + bb + cb * t
+
+
+def iterated_ring(tmp_path, gain_fmu, gains=SLOPES, iterate="tolerance = 1e-12", name="iterated", algorithm="gauss-seidel"):
+    f = write_scenario(tmp_path / f"{name}.toml", experiment=dict(stop_time=0.2, step=0.01, algorithm=algorithm),
+                       instances={n: (gain_fmu, p) for n, p in gains.items()}, connections=RING,
+                       record=["a.y", "b.y"], name=name)
+    f.write_text(f.read_text() + f"[experiment.iterate]\n{iterate}\n")
+    return f
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_an_iterated_ring_is_at_its_fixed_point_at_every_row(tmp_path, gain, algorithm):
+    sc = load_scenario(iterated_ring(tmp_path, gain, algorithm=algorithm))
+    said: list[str] = []
+    res = run_scenario(sc, engine="python", log=said.append)
+    ya, yb = fixed_point(res.time)
+    # the iteration stops when no input changes by more than 1e-12 relative (|u| <= 3 here); the loop gain is
+    # |k_a k_b| = 0.125, so the values left are within 0.125 / (1 - 0.125) of that change: < 1e-12 * 3 * 0.15,
+    # far inside the 1e-9 asked for; row 0 is initialization's (iterated too)
+    assert np.max(np.abs(res.values["a.y"] - ya)) < 1e-9 and np.max(np.abs(res.values["b.y"] - yb)) < 1e-9
+    assert not [m for m in said if "algebraic loop" in m]  # iterated, the loop is solved: no warning
+    # without iterating, the same ring lags: a's output misses the fixed point by about k_a c_b h = 0.005
+    lagged = run_scenario(load_scenario(_without_iterate(iterated_ring(tmp_path, gain, name="lagged"))),
+                          engine="python", log=lambda _m: None)
+    assert np.max(np.abs(lagged.values["a.y"][1:] - fixed_point(lagged.time[1:])[0])) > 1e-3
+
+
+def _without_iterate(path):
+    path.write_text(path.read_text().split("[experiment.iterate]")[0])
+    return path
+
+
+def test_iterating_asks_for_the_python_loop(tmp_path, gain):
+    sc = load_scenario(iterated_ring(tmp_path, gain))
+    with pytest.raises(api.ScenarioError, match="experiment.iterate: .*Python stepping loop only.*--engine python"):
+        run_scenario(sc, engine="c")
+
+
+def test_a_diverging_iteration_is_an_error_naming_the_setting(tmp_path, gain):
+    gains = {"a": {"k": 2.0, "b": 1.0}, "b": {"k": -0.75, "b": 2.0}}  # loop gain 1.5: the iteration diverges
+    sc = load_scenario(iterated_ring(tmp_path, gain, gains, "tolerance = 1e-12\nmax_iterations = 20", "diverges"))
+    with pytest.raises(api.SimulationError, match="did not converge .* max_iterations = 20"):
+        run_scenario(sc, engine="python", log=lambda _m: None)
+
+
+def test_iterating_needs_fmus_that_restore_their_state(tmp_path, probe):
+    f = write_scenario(tmp_path / "stateless.toml", experiment=dict(stop_time=0.02, step=0.01),
+                       instances={"p": (probe, {}), "q": (probe, {})},
+                       connections=[("p.y_real", "q.u_real"), ("q.y_real", "p.u_real")])
+    f.write_text(f.read_text() + "[experiment.iterate]\ntolerance = 1e-9\n")
+    with pytest.raises(api.ScenarioError, match="experiment.iterate: instance 'p' .*canGetAndSetFMUstate"):
+        load_scenario(f)
+
+
+@pytest.mark.parametrize("body, key", [("tolerance = -1.0", "experiment.iterate.tolerance"),
+                                       ("tolerance = 1e-9\nmax_iterations = 0", "experiment.iterate.max_iterations"),
+                                       ("max_iterations = 3", "experiment.iterate.tolerance"),
+                                       ("tolerance = 1e-9\ntol = 1", "experiment.iterate.tol")])
+def test_bad_iterate_settings_name_the_key(tmp_path, gain, body, key):
+    with pytest.raises(api.ScenarioError, match=key.replace(".", r"\.")):
+        load_scenario(iterated_ring(tmp_path, gain, iterate=body))

@@ -44,12 +44,12 @@ import numpy as np
 
 from ..fmi import log as fmu_log, slaves
 from . import BACKENDS
-from ..errors import SimulationError
+from ..errors import ScenarioError, SimulationError
 from ..fmi.log import FmuLog
-from ..fmi.types import KINDS, WARNING
+from ..fmi.types import ERROR, KINDS, WARNING
 from .step_compiled import compiled_loop_available, rows_written, run_compiled
 from ..result import RunResult
-from .step_python import LoopEnd, StepFailure, run_python
+from .step_python import LoopEnd, StepFailure, input_change, not_converged, run_python
 from .pacing import describe as describe_pacing
 from .strings import StringFailure
 from ..system.scenario import Scenario
@@ -108,9 +108,9 @@ def _setup(scenario: Scenario, inst: str) -> slaves.InstanceSetup:
                                 scenario.tolerance_of(inst), scenario.start_time, scenario.stop_time)
 
 
-def _initialize(seq: list[LoadedInstance], messages: FmuLog, t0: float, strings=None) -> None:
+def _initialize(seq: list[LoadedInstance], messages: FmuLog, t0: float, strings=None, iterate=None) -> None:
     """Enter initialization, fetch every source value, pass outputs to inputs (once per instance, so chains
-    settle), exit, and fetch the values of t0."""
+    settle; with [experiment.iterate], then until the inputs converge), exit, and fetch the values of t0."""
     for rt in seq:
         slaves.call(messages, rt.name, t0, f"{rt.prefix}EnterInitializationMode", rt.enter_initialization_mode)
     for rt in seq:  # every source value first, so no input is set from an empty store
@@ -118,11 +118,30 @@ def _initialize(seq: list[LoadedInstance], messages: FmuLog, t0: float, strings=
     for _ in range(len(seq)):
         for rt in seq:
             _push_then_fetch(messages, rt, t0, strings)
+    if iterate is not None:
+        _iterate_initialization(seq, messages, t0, strings, iterate)
     for rt in seq:
         slaves.call(messages, rt.name, t0, "fmi1InitializeSlave" if rt.fmi_version == 1 else
                     f"{rt.prefix}ExitInitializationMode", rt.exit_initialization_mode)
     for rt in seq:
         _push_then_fetch(messages, rt, t0, strings)
+
+
+def _iterate_initialization(seq: list[LoadedInstance], messages: FmuLog, t0: float, strings, iterate) -> None:
+    """More passes of _push_then_fetch until no connected input changes by more than the tolerance."""
+    pushes = [(src, idx, view) for rt in seq for (_fn, _c, _vr, _n, _buf, src, idx, view) in rt.pushes]
+    owners = [rt.name for rt in seq for _push in rt.pushes]
+    for _ in range(iterate.max_iterations):
+        change, where = input_change(pushes)
+        if change <= iterate.tolerance:
+            return
+        for rt in seq:
+            _push_then_fetch(messages, rt, t0, strings)
+    change, where = input_change(pushes)
+    if not change <= iterate.tolerance:
+        inst = owners[where] if where >= 0 else ""
+        raise SimulationError(not_converged(iterate, t0, change, inst) + " (in initialization)", inst,
+                              "experiment.iterate", t0, ERROR)
 
 
 def _push_then_fetch(messages: FmuLog, rt: LoadedInstance, t: float, strings=None) -> None:
@@ -168,6 +187,10 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
     observers: vsj_cosim.master.observer.Observer objects told of the run's start, progress, rows and end."""
     if engine not in BACKENDS:
         raise ValueError(f"engine {engine!r} must be one of {', '.join(BACKENDS)}")
+    if scenario.iterate is not None and engine != "python":
+        raise ScenarioError(scenario.path, "experiment.iterate", "iterating algebraic loops is done by the Python "
+                            "stepping loop only: run with --engine python (engine=\"python\"), or remove "
+                            "[experiment.iterate] to step the loop with a one-step lag in the compiled loop")
     log = log or (lambda msg: print(msg, file=sys.stderr))
     if engine == "c" and not compiled_loop_available(log):
         engine = "python"
@@ -175,8 +198,9 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
     if observers:  # none: the callbacks are the caller's own, as they always were
         progress, stream = progress_to(progress, observers), stream_to(stream, observers)
     order, reason = plan_order(scenario)
-    for loop in algebraic_loops(scenario):  # said once per run; a sweep's workers run with their log silenced
-        log(loop.warning())
+    if scenario.iterate is None:  # iterated, a loop is solved: nothing to warn of
+        for loop in algebraic_loops(scenario):  # said once per run; a sweep's workers run with their log silenced
+            log(loop.warning())
     messages = FmuLog(log)
     callbacks = fmu_log.activate(messages)
     lay = plan_layout(scenario, order, every_row=engine == "python")
@@ -203,7 +227,7 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
             lay.strings.seq = runtimes
         if lay.table:  # input tables: the values at start_time, set in initialization mode
             lay.set_table_row(lay.table_init)
-        _initialize(runtimes, messages, scenario.start_time, lay.strings)
+        _initialize(runtimes, messages, scenario.start_time, lay.strings, scenario.iterate)
         for t in lay.active_types:
             lay.records[t][0] = lay.store_np[t]
         if lay.strings is not None:
@@ -221,6 +245,8 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
             k_done = end.steps
         except StepFailure as f:
             k_done = f.k - 1
+            if f.message:
+                raise SimulationError(f.message, f.inst, f.function, f.time, f.status) from None
             raise messages.failure(f.inst, f.function, f.time, f.status) from None
         loop_time = _time.perf_counter() - loop_start
         if end.status == "nonfinite":

@@ -7,11 +7,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
+import ctypes
+
 import numpy as np
 
+from ..fmi.fmpy_adapter import function
 from ..fmi.log import FmuLog
 from ..fmi.slaves import TERMINATED, LoadedInstance
-from ..fmi.types import DISCARD, WARNING
+from ..fmi.types import DISCARD, ERROR, WARNING
 from ..system.scenario import Scenario
 from .layout import Layout
 from .pacing import Pacer
@@ -19,10 +22,12 @@ from .strings import StringFailure
 
 
 class StepFailure(Exception):
-    """An FMI call in the stepping loop returned worse than fmi2Warning; k is the step it failed in."""
+    """An FMI call in the stepping loop returned worse than fmi2Warning; k is the step it failed in. `message`:
+    the failure's own wording where it is not an FMI call's (an iteration that did not converge)."""
 
-    def __init__(self, inst: str, function: str, time: float, status: int, k: int):
+    def __init__(self, inst: str, function: str, time: float, status: int, k: int, message: str = ""):
         self.inst, self.function, self.time, self.status, self.k = inst, function, time, status, k
+        self.message = message
 
 
 @dataclass
@@ -61,11 +66,12 @@ def run_python(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     step = _jacobi if scenario.algorithm == "jacobi" else _gauss_seidel
     real = lay.store_np["Real"] if scenario.on_nonfinite == "stop" and "Real" in lay.active_types else None
     pacer = Pacer(scenario.real_time, scenario.start_time) if scenario.real_time else None
+    iteration = Iteration(step, seq, scenario.iterate) if scenario.iterate is not None else None
     try:
         _check_finite(real, scenario.start_time, 0)
-        steps = _loop(step, seq, lay.records, lay.store_np, lay.active_types, n_steps, scenario.start_time,
-                      scenario.step, progress, max(1, n_steps // 100), log, real, lay.feed or None, lay.strings,
-                      pacer)
+        steps = _loop(iteration or step, seq, lay.records, lay.store_np, lay.active_types, n_steps,
+                      scenario.start_time, scenario.step, progress, max(1, n_steps // 100), log, real,
+                      lay.feed or None, lay.strings, pacer)
     except _Terminated as end:
         for fn, c, vr, n, buf in end.rt.fetches:  # the values the FMU ended with, as the C loop records them
             st = fn(c, vr, n, buf)
@@ -82,7 +88,74 @@ def run_python(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
         return LoopEnd(bad.k, "nonfinite", time=bad.time, store_index=bad.index)
     except _Interrupted as stop:
         return LoopEnd(max(stop.k, 0), "interrupted", time=stop.time)
+    finally:
+        if iteration is not None:
+            iteration.release()
     return LoopEnd(steps, pacing=pacer.report() if pacer is not None else None)
+
+
+def input_change(pushes) -> tuple[float, int]:
+    """The largest change of a connected input between the value it was set to (the push's view) and the one it
+    would be set to now, relative to max(1, |value|); and the push it is in (its index in `pushes`)."""
+    worst, where = 0.0, -1
+    for i, (src, idx, view) in enumerate(pushes):
+        now = np.take(src, idx).astype(np.float64)
+        change = float(np.max(np.abs(now - view) / np.maximum(1.0, np.abs(now)))) if len(now) else 0.0
+        if not change <= worst:  # a NaN change is the worst
+            worst, where = change, i
+    return worst, where
+
+
+class Iteration:
+    """[experiment.iterate] around one algorithm's step: every instance's state is saved (fmi2GetFMUstate /
+    fmi3GetFMUState, into one state per instance, overwritten step after step), the step is taken, and while
+    a connected input would now be set to a value more than tolerance * max(1, |value|) away from the one
+    it stepped on, the states are restored and the step taken again on the newest outputs (a fixed-point
+    iteration: it converges where the loop's gain is below 1). `passes` counts the steps taken."""
+
+    def __init__(self, step, seq: list[LoadedInstance], spec):
+        self.step, self.seq, self.spec = step, seq, spec
+        names = [("fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate") if rt.fmi_version == 2 else
+                 ("fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState") for rt in seq]
+        self.calls = [tuple(function(rt.slave, n) for n in trio) for rt, trio in zip(seq, names)]
+        self.names = names
+        self.states = [ctypes.c_void_p() for _ in seq]
+        self.pushes = [(src, idx, view) for rt in seq for (_fn, _c, _vr, _n, _buf, src, idx, view) in rt.pushes]
+        self.owners = [rt.name for rt in seq for _push in rt.pushes]
+        self.passes = 0
+
+    def __call__(self, seq, t, h, t_end, k, log, strings) -> None:
+        for rt, (get, _set, _free), state, (name, _s, _f) in zip(seq, self.calls, self.states, self.names):
+            st = get(rt.c, ctypes.byref(state))
+            if st > WARNING:
+                raise StepFailure(rt.name, name, t, st, k)
+        change, where = 0.0, -1
+        for n in range(1, self.spec.max_iterations + 1):
+            if n > 1:
+                for rt, (_get, set_state, _free), state, (_g, name, _f) in zip(seq, self.calls, self.states,
+                                                                              self.names):
+                    st = set_state(rt.c, state)
+                    if st > WARNING:
+                        raise StepFailure(rt.name, name, t, st, k)
+            self.step(seq, t, h, t_end, k, log, strings)
+            self.passes += 1
+            change, where = input_change(self.pushes)
+            if change <= self.spec.tolerance:
+                return
+        inst = self.owners[where] if where >= 0 else ""
+        raise StepFailure(inst, "experiment.iterate", t, ERROR, k, not_converged(self.spec, t, change, inst))
+
+    def release(self) -> None:
+        for rt, (_get, _set, free), state in zip(self.seq, self.calls, self.states):
+            if state.value:
+                free(rt.c, ctypes.byref(state))
+
+
+def not_converged(spec, t: float, change: float, inst: str) -> str:
+    return (f"experiment.iterate: the coupled inputs did not converge at t = {t:.9g} s within max_iterations = "
+            f"{spec.max_iterations} passes (the largest change of an input, of instance '{inst}', was {change:.3g} "
+            f"relative, above the tolerance {spec.tolerance:g}): the loop's gain may be 1 or more, where a fixed-point "
+            "iteration diverges")
 
 
 def _strings(call, rt: LoadedInstance, t: float, k: int) -> None:

@@ -75,6 +75,8 @@ def resolved_dict(sc: Scenario) -> dict:
         exp["on_nonfinite"] = sc.on_nonfinite
     if not getattr(sc, "reuse_instances", True):
         exp["reuse_instances"] = False
+    if getattr(sc, "iterate", None) is not None:
+        exp["iterate"] = {"tolerance": sc.iterate.tolerance, "max_iterations": sc.iterate.max_iterations}
     d["experiment"] = exp
     d["instances"] = {n: {"fmu": str(i.fmu), "parameters": dict(i.parameters),
                           **({"logging": list(i.logging)} if i.logging else {}),

@@ -21,9 +21,9 @@ from .defaults import fill_experiment, tolerances
 from .checks import (Value, Variables, as_float, check_sampling, check_table, check_times, check_value, describe,
                      suggest)
 # The section specs are part of this module's interface (vsj_cosim.study.metrics, .plots, .runner use them).
-from .sections import (NAME_RE, Connection, check_metric_times, InstanceSpec, MetricSpec, PlotSpec, parse_connections,
-                                parse_instances, parse_metric, parse_plot, parse_record, parse_sweep,
-                       read_inputs)
+from .sections import (NAME_RE, Connection, check_metric_times, InstanceSpec, IterateSpec, MetricSpec, PlotSpec,
+                       parse_connections, parse_instances, parse_iterate, parse_metric, parse_plot, parse_record,
+                       parse_sweep, read_inputs)
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 
@@ -34,7 +34,8 @@ TOP_KEYS = {"name": (str, None), "description": (str, ""), "paper": (str, ""), "
 EXPERIMENT_KEYS = {"start_time": ((int, float), None), "stop_time": ((int, float), None),
                    "step": ((int, float), None), "algorithm": (str, "gauss-seidel"),
                    "order": (list, None), "tolerance": ((int, float), None), "on_nonfinite": (str, "stop"),
-                   "record_interval": ((int, float), None), "reuse_instances": (bool, True)}
+                   "record_interval": ((int, float), None), "reuse_instances": (bool, True),
+                   "iterate": (dict, None)}
 ON_NONFINITE = ("stop", "warn")
 
 
@@ -66,6 +67,7 @@ class Scenario:
     record_interval: float | None = None  # record every record_interval / step-th row (None: every row)
     real_time: float | None = None  # `vsj-cosim run --real-time FACTOR`: pace the stepping (not a file key)
     reuse_instances: bool = True  # a sweep worker resets the previous combination's instances (fmi2Reset)
+    iterate: IterateSpec | None = None  # [experiment.iterate]: algebraic loops iterated (Python loop only)
 
     def tolerance_of(self, inst: str) -> float | None:
         """The tolerance instance `inst` is set up with: the scenario's, else its FMU's default."""
@@ -324,6 +326,15 @@ def validate(data: dict, path: Path) -> Scenario:
         if ref not in record:
             record.append(ref)
 
+    iterate = parse_iterate(exp["iterate"], path) if exp["iterate"] is not None else None
+    if iterate is not None:
+        for inst, spec in instances.items():
+            cs = fmus.model_description(spec.fmu).coSimulation
+            if not getattr(cs, "canGetAndSetFMUstate", False):
+                raise ScenarioError(path, "experiment.iterate", f"instance '{inst}' ({spec.fmu.name}) cannot get and "
+                                    "set its state (its model description does not say canGetAndSetFMUstate = "
+                                    "true): an iterated step restores every instance's state")
+
     return Scenario(name=name, description=top["description"], path=path, start_time=start, stop_time=stop,
                     step=step, algorithm=exp["algorithm"], instances=instances, connections=connections,
                     record=record, order=list(order) if order else None,
@@ -332,7 +343,8 @@ def validate(data: dict, path: Path) -> Scenario:
                     metrics=metrics, plots=plots, sweep_labels=sweep_labels,
                     variables=variables, on_nonfinite=exp["on_nonfinite"], origins=origins,
                     tolerances=tolerances(tolerance, instances),
-                    record_interval=record_interval, reuse_instances=exp["reuse_instances"])
+                    record_interval=record_interval, reuse_instances=exp["reuse_instances"],
+                    iterate=iterate)
 
 
 def override_scenario(sc: Scenario, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:

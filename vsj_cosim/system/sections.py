@@ -65,6 +65,28 @@ class Connection:
         return f"{self.dst_instance}.{self.dst_variable}"
 
 
+@dataclass(frozen=True)
+class IterateSpec:
+    """[experiment.iterate]: each communication step is repeated, the FMUs' states restored, until every
+    connected input changes by at most tolerance * max(1, |value|) from one pass to the next (at most
+    max_iterations passes); initialization too. The Python stepping loop only."""
+    tolerance: float
+    max_iterations: int
+
+
+ITERATE_KEYS = {"tolerance": ((int, float), ...), "max_iterations": (int, 50)}
+
+
+def parse_iterate(raw: Any, path: Path) -> IterateSpec:
+    t = check_table(raw, ITERATE_KEYS, path, "experiment.iterate")
+    tolerance = as_float(t["tolerance"], path, "experiment.iterate.tolerance")
+    if not (math.isfinite(tolerance) and tolerance > 0):
+        raise ScenarioError(path, "experiment.iterate.tolerance", f"expected a positive finite number, got {tolerance:g}")
+    if t["max_iterations"] < 1:
+        raise ScenarioError(path, "experiment.iterate.max_iterations", f"expected at least 1, got {t['max_iterations']}")
+    return IterateSpec(tolerance, t["max_iterations"])
+
+
 @dataclass
 class MetricSpec:
     kind: str

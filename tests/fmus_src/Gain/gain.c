@@ -1,5 +1,5 @@
 /* Gain: a FMI 2.0 co-simulation test FMU with direct feed-through, for the master's algebraic-loop tests (not a
- * model of the joint): y = k u + b at every point (set an input and y follows at once, as a declared
+ * model of the joint): y = k u + b + c t at every point (set an input and y follows at once, as a declared
  * `dependencies` of y on u says), clock = t (no feed-through). Its state (values and time) can be got, set and
  * freed. All state lives in the instance. */
 #include <stdlib.h>
@@ -7,7 +7,7 @@
 
 #include "fmi2Functions.h"
 
-enum { VR_U = 0, VR_Y, VR_CLOCK, VR_K, VR_B, N_VR };
+enum { VR_U = 0, VR_Y, VR_CLOCK, VR_K, VR_B, VR_C, N_VR };
 
 typedef struct {
     double real[N_VR];
@@ -27,7 +27,7 @@ static void say(Gain *g, const char *msg)
 
 static void update(Gain *g)
 {
-    g->s.real[VR_Y] = g->s.real[VR_K] * g->s.real[VR_U] + g->s.real[VR_B];
+    g->s.real[VR_Y] = g->s.real[VR_K] * g->s.real[VR_U] + g->s.real[VR_B] + g->s.real[VR_C] * g->s.time;
     g->s.real[VR_CLOCK] = g->s.time;
 }
 
@@ -92,8 +92,8 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
     Gain *g = (Gain *)c;
     size_t i;
     for (i = 0; i < n; i++) {
-        if (vr[i] != VR_U && vr[i] != VR_K && vr[i] != VR_B) {
-            say(g, "only u, k and b can be set");
+        if (vr[i] != VR_U && vr[i] != VR_K && vr[i] != VR_B && vr[i] != VR_C) {
+            say(g, "only u, k, b and c can be set");
             return fmi2Error;
         }
         g->s.real[vr[i]] = v[i];
