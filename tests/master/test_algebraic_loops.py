@@ -64,6 +64,9 @@ def test_validate_lists_the_loop(tmp_path, gain, capsys):
     assert main(["validate", str(ring_file(tmp_path, gain))]) == 0
     out = capsys.readouterr().out
     assert out.count("algebraic loop through instances a, b") == 1
+    assert main(["validate", str(iterated_ring(tmp_path, gain))]) == 0
+    out = capsys.readouterr().out
+    assert "algebraic loop through instances a, b: iterated" in out and "one-step lag" not in out
 
 
 def test_a_ring_through_an_output_without_feedthrough_is_no_loop(tmp_path, gain):

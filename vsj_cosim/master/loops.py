@@ -28,6 +28,8 @@ def algebraic_loops(scenario) -> list[AlgebraicLoop]:
     feed-through between connected variables), each once, in a stable order."""
     names = list(scenario.instances)
     tables = {inst: feedthrough(spec.fmu) for inst, spec in scenario.instances.items()}
+    if not any(deps is None or deps for table in tables.values() for deps in table.values()):
+        return []  # no output feeds through (our FMUs): no loop can be algebraic; a run pays only this
     edges: dict[str, set[str]] = {}
     outputs_of: dict[str, set[str]] = {}  # instance -> its outputs that feed a connection
     inputs_of: dict[str, set[str]] = {}   # instance -> its inputs a connection feeds

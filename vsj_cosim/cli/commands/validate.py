@@ -58,7 +58,8 @@ def run(args: argparse.Namespace) -> int:
     from ...master.loops import algebraic_loops  # noqa: PLC0415
 
     for loop in algebraic_loops(sc):
-        print(f"  {loop.warning()}")
+        print(f"  {loop.warning()}" if sc.iterate is None else
+              f"  algebraic loop through instances {', '.join(loop.instances)}: iterated ([experiment.iterate])")
     print(f"  instances: {', '.join(f'{n} ({i.fmu.name})' for n, i in sc.instances.items())}")
     print(f"  connections: {len(sc.connections)}, recorded variables: {len(sc.record)}, "
           f"metrics: {len(sc.metrics)}, plots: {len(sc.plots)}")
