@@ -1,9 +1,12 @@
 """The machine's C compiler, the FMI headers of the installed fmpy, the platform folder, the flags."""
 from __future__ import annotations
 
+import fcntl
+import hashlib
 import os
 import platform
 import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -60,3 +63,47 @@ def platform_dir(fmi_version: int = 2) -> tuple[str, str]:
         arch = {"amd64": "x86_64", "arm64": "aarch64"}.get(machine, machine)
         folder = f"{arch}-{system}"
     return folder, ext
+
+
+def any_compiler() -> str | None:
+    """The C compiler of the run-time builds (the compiled stepping loop, the CSV formatter): $CC if it is on
+    PATH, else cc, gcc or clang; None if there is none. Unlike find_compiler (our FMUs' explicit build step), a
+    $CC that is not found falls back to the others: these builds are conveniences with a Python fallback."""
+    for candidate in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if candidate and shutil.which(candidate):
+            return shutil.which(candidate)
+    return None
+
+
+class CompileFailed(Exception):
+    """The compiler refused a run-time library's source: `command` and `output` say what it was told and said."""
+
+    def __init__(self, command: list[str], output: str):
+        super().__init__(f"$ {' '.join(command)}\n{output}")
+        self.command, self.output = command, output
+
+
+def cached_library(out_dir: Path, stem: str, cc: str, flags: list[str], source: Path, includes: list[Path],
+                   inputs: list[bytes]) -> Path:
+    """out_dir/lib<stem>-<hash>.so compiled from `source` once per (compiler, flags, the bytes of `inputs`: the
+    sources and headers it is made of), the one compile-and-cache step of every run-time C library. Several
+    processes (test workers, sweep and Dask workers) may get here at once: the compile runs under a file lock
+    into a temporary file moved into place, so a library in place is always complete. Raises CompileFailed."""
+    digest = hashlib.sha256(" ".join([cc, *flags]).encode())
+    for data in inputs:
+        digest.update(data)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    lib = out_dir / f"lib{stem}-{digest.hexdigest()[:16]}.so"
+    if lib.is_file():
+        return lib
+    with open(out_dir / ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if lib.is_file():
+            return lib
+        tmp = lib.with_suffix(f".{os.getpid()}.tmp")
+        cmd = [cc, *flags, *(f"-I{d}" for d in includes), "-o", str(tmp), str(source)]
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        if done.returncode != 0:
+            raise CompileFailed(cmd, done.stdout + done.stderr)
+        os.replace(tmp, lib)
+    return lib

@@ -8,12 +8,9 @@ CSV writer then formats the same text in Python (vsj_cosim.output.csv_writer.for
 from __future__ import annotations
 
 import ctypes
-import fcntl
-import hashlib
-import os
-import shutil
-import subprocess
 from pathlib import Path
+
+from ...fmubuild.toolchain import CompileFailed, any_compiler, cached_library
 
 HERE = Path(__file__).resolve().parent
 SOURCES = [HERE / "csvfmt.c", HERE / "csvfmt.h"]
@@ -24,36 +21,17 @@ MAX_FIELD = 25  # characters per value at most (csvfmt.h)
 _LIB: list = []  # [] = not tried; [CDLL] or [reason it is unavailable]
 
 
-def _compiler() -> str | None:
-    for candidate in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if candidate and shutil.which(candidate):
-            return shutil.which(candidate)
-    return None
-
-
 def _library_path() -> Path:
     from ...resources import cache_dir  # noqa: PLC0415
 
-    cc = _compiler()
+    cc = any_compiler()
     if cc is None:
         raise OSError("no C compiler found (tried $CC, cc, gcc, clang)")
-    digest = hashlib.sha256(" ".join([cc, *FLAGS]).encode())
-    for src in SOURCES:
-        digest.update(src.read_bytes())
-    out_dir = cache_dir("csvfmt")
-    lib = out_dir / f"libcsvfmt-{digest.hexdigest()[:16]}.so"
-    if lib.is_file():
-        return lib
-    with open(out_dir / ".lock", "w") as lock:  # sweep workers may get here at once
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        if not lib.is_file():
-            tmp = lib.with_suffix(f".{os.getpid()}.tmp")
-            cmd = [cc, *FLAGS, f"-I{HERE}", "-o", str(tmp), str(HERE / "csvfmt.c")]
-            done = subprocess.run(cmd, capture_output=True, text=True)
-            if done.returncode != 0:
-                raise OSError(f"compiling csvfmt failed: {done.stderr.strip().splitlines()[:1]}")
-            os.replace(tmp, lib)
-    return lib
+    try:
+        return cached_library(cache_dir("csvfmt"), "csvfmt", cc, FLAGS, HERE / "csvfmt.c", [HERE],
+                              [src.read_bytes() for src in SOURCES])
+    except CompileFailed as exc:
+        raise OSError(f"compiling csvfmt failed: {exc.output.strip().splitlines()[:1]}") from None
 
 
 def load() -> ctypes.CDLL | None:
