@@ -153,10 +153,17 @@ def _without_iterate(path):
     return path
 
 
-def test_iterating_asks_for_the_python_loop(tmp_path, gain):
-    sc = load_scenario(iterated_ring(tmp_path, gain))
+def test_iterating_asks_for_the_python_loop(tmp_path, gain, capsys):
+    f = iterated_ring(tmp_path, gain)
     with pytest.raises(api.ScenarioError, match="experiment.iterate: .*Python stepping loop only.*--engine python"):
-        run_scenario(sc, engine="c")
+        run_scenario(load_scenario(f), engine="c")
+    # the command line says so before running (exit 2), and runs it with --engine python
+    assert main(["run", str(f), "--no-plot", "-q", "--out", str(tmp_path / "c")]) == 2
+    assert "--engine python" in capsys.readouterr().err and not (tmp_path / "c").exists()
+    assert main(["run", str(f), "--no-plot", "-q", "--engine", "python", "--out", str(tmp_path / "py")]) == 0
+    assert (tmp_path / "py" / "results.csv").is_file()
+    resolved = tmp_path / "py" / "scenario.resolved.toml"  # the scenario as run keeps its iterate settings
+    assert load_scenario(resolved).iterate == load_scenario(f).iterate
 
 
 def test_a_diverging_iteration_is_an_error_naming_the_setting(tmp_path, gain):

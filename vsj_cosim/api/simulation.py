@@ -121,6 +121,7 @@ class Simulation:
         """Every combination of the scenario's [sweep], or of `parameters` ({"plant.K_set": [500.0, 1000.0]},
         mode "product" or "zip", as the file's [sweep] table), on `jobs` worker processes (default: one per
         core; 1: in this process). A combination's failure is in its SweepRun.error, not raised."""
+        from ..master.run import check_engine  # noqa: PLC0415
         from ..study.metrics import metrics_of_run  # noqa: PLC0415
         from ..study.sweep import run_sweep  # noqa: PLC0415
         from ..system.sections import parse_sweep  # noqa: PLC0415
@@ -132,6 +133,7 @@ class Simulation:
             sc.sweep, sc.sweep_mode, sc.sweep_labels = parse_sweep(table, sc.path, sc.variables)
         if not sc.sweep:
             raise ScenarioError(sc.path, "sweep", "the scenario has no [sweep]: give sweep(parameters), or run()")
+        check_engine(sc, engine)
         runs = run_sweep(sc.combinations(), jobs=jobs, engine=engine)
         return [SweepRun(label, result, error, metrics_of_run(sc.metrics, result)) for label, result, error in runs]
 

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Callable
 from ..output import report
 from ..output.atomic import write_text
 from ..errors import SimulationError
-from ..master.run import Interrupted, Result, compiled_loop_available, run_scenario
+from ..master.run import Interrupted, Result, check_engine, compiled_loop_available, run_scenario
 from ..output.progress import Progress
 from ..output.resultset import ResultSet, safe_name, unique_names
 from ..output.results import _clean, run_info, write_metrics, write_resolved
@@ -165,6 +165,7 @@ def execute(sc: Scenario, out: Path, make_plots: bool = True, jobs: int | None =
 
 def _execute(sc: Scenario, rs: ResultSet, make_plots: bool, jobs: int | None, engine: str, scheduler: str | None,
              ship_fmus: bool, formats: tuple[str, ...], quiet: bool, overrides: list[str], out_note: str) -> int:
+    check_engine(sc, engine)  # before the header: a scenario the engine cannot run is the file's error (exit 2)
     combos = sc.combinations()
     tell = (lambda _msg="": None) if quiet else say
     for line in report.header(sc, len(combos), overrides) + sc.origin_lines():

@@ -172,6 +172,14 @@ def _string_call(messages: FmuLog, call, rt: LoadedInstance, t: float) -> None:
         raise messages.failure(rt.name, f.function, t, f.status) from None
 
 
+def check_engine(scenario: Scenario, engine: str) -> None:
+    """ScenarioError if the scenario asks for what the engine does not do (before anything runs, a sweep's too)."""
+    if scenario.iterate is not None and engine != "python":
+        raise ScenarioError(scenario.path, "experiment.iterate", "iterating algebraic loops is done by the Python "
+                            "stepping loop only: run with --engine python (engine=\"python\"), or remove "
+                            "[experiment.iterate] to step the loop with a one-step lag in the compiled loop")
+
+
 def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = None,
                  log: Callable[[str], None] | None = None, engine: str = "c",
                  stream: Callable[[np.ndarray, int], None] | None = None,
@@ -187,10 +195,7 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
     observers: vsj_cosim.master.observer.Observer objects told of the run's start, progress, rows and end."""
     if engine not in BACKENDS:
         raise ValueError(f"engine {engine!r} must be one of {', '.join(BACKENDS)}")
-    if scenario.iterate is not None and engine != "python":
-        raise ScenarioError(scenario.path, "experiment.iterate", "iterating algebraic loops is done by the Python "
-                            "stepping loop only: run with --engine python (engine=\"python\"), or remove "
-                            "[experiment.iterate] to step the loop with a one-step lag in the compiled loop")
+    check_engine(scenario, engine)
     log = log or (lambda msg: print(msg, file=sys.stderr))
     if engine == "c" and not compiled_loop_available(log):
         engine = "python"
