@@ -64,6 +64,10 @@ def test_bad_values_name_what_is_wrong():
         api.load("paper_sin")
     with pytest.raises(api.ScenarioError, match="not a TOML value"):
         api.load("paper_sine").set("plant.tau_L", object())
+    sim = api.load("paper_sine", SHORT)
+    with pytest.raises(api.ScenarioError, match="tau_L"):  # refused at set(), and nothing of it kept
+        sim.set({"experiment.step": 2e-3, "plant.tau_L": "heavy"})
+    assert sim.scenario.step == 1e-3 and len(sim.run(log=lambda _m: None).time) == 301
     with pytest.raises(KeyError, match="'plant.nope' is not recorded"):
         api.load("paper_sine", SHORT).run(log=lambda _m: None)["plant.nope"]
 

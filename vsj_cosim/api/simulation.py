@@ -21,7 +21,7 @@ if TYPE_CHECKING:
 def load(scenario: str | Path, values: Mapping[str, object] | None = None, *, inputs: Path | str | None = None,
          allow_large: bool = False, quiet: bool = True) -> "Simulation":
     """A shipped scenario by name ("paper_sine"), or a .toml, .ssp or .fmu file, with `values` set
-    ({"plant.K_set": 1000.0, "experiment.stop_time": 2.0}, as `vsj-cosim run --set`). Raises ScenarioError
+    ({"plant.tau_L": 1.5, "experiment.stop_time": 2.0}, as `vsj-cosim run --set`). Raises ScenarioError
     naming the file and key. inputs: an input table (CSV) for a single .fmu. allow_large: lift the size limits
     (docs/reliability.md). quiet: no progress bar while our FMUs are built."""
     text = str(scenario)
@@ -40,7 +40,7 @@ def from_dict(data: dict, values: Mapping[str, object] | None = None, *, base_di
 
 @dataclass
 class SweepRun:
-    """One combination of a sweep: its label ("K_set=1000"), its result (None if it failed before its first
+    """One combination of a sweep: its label ("tau_L=2"), its result (None if it failed before its first
     sample), the error that ended it ("" if none) and the scenario's metrics of it."""
     label: str
     result: RunResult | None
@@ -59,7 +59,7 @@ class Simulation:
         self._allow_large = allow_large
         self._scenario: Scenario | None = None
         self.set(dict(values or {}))
-        _ = self.scenario  # errors in the file or the values now, not at the first run
+        _ = self.scenario  # errors in the file now, not at the first run
 
     @property
     def scenario(self) -> Scenario:
@@ -83,15 +83,24 @@ class Simulation:
 
     def set(self, values: Mapping[str, object] | str, value: object = None) -> "Simulation":
         """Set parameter or input start values ("inst.var") and experiment keys ("experiment.stop_time"):
-        set("plant.K_set", 1000.0) or set({"plant.K_set": 1000.0, "experiment.step": 1e-3}). Returns self.
-        The value's type is its TOML type (1000.0 a Real, 3 an Integer, True a Boolean, "x" a String)."""
+        set("plant.tau_L", 1.5) or set({"plant.tau_L": 1.5, "experiment.step": 1e-3}). Returns self. The
+        scenario is checked with them at once (ScenarioError, and nothing set, for a bad one). The value's type
+        is its TOML type (1.5 a Real, 3 an Integer, True a Boolean, "x" a String)."""
         items = {values: value} if isinstance(values, str) else dict(values)
+        added = []
         for name, v in items.items():
             if not isinstance(name, str) or "." not in name:
                 raise ScenarioError(None, f"set({name!r})", "expected \"inst.var\" or \"experiment.key\"")
-            self._overrides.append(f"{name}={_toml_literal(name, v)}")
-        if items:
+            added.append(f"{name}={_toml_literal(name, v)}")
+        if added:
+            kept, scenario = list(self._overrides), self._scenario
+            self._overrides += added
             self._scenario = None
+            try:
+                _ = self.scenario  # checked now: a bad value is refused here and the Simulation stays as it was
+            except ScenarioError:
+                self._overrides, self._scenario = kept, scenario
+                raise
         return self
 
     def run(self, *, engine: str = "c", observers: Sequence[Observer] = (),
@@ -106,8 +115,8 @@ class Simulation:
 
         sc = self.scenario
         if sc.sweep:
-            raise ScenarioError(sc.path, "sweep", f"the scenario sweeps {len(sc.combinations())} combinations: "
-                                "run them with sweep(), or set() a value for the swept parameters' scenario")
+            raise ScenarioError(sc.path, "sweep", f"the scenario has a sweep of {len(sc.combinations())} "
+                                "combinations: sweep() runs them (run() runs a scenario without one)")
         return run_scenario(sc, progress=progress, log=log, engine=engine, observers=observers)
 
     def metrics(self, result: RunResult | None) -> list[MetricResult]:
@@ -118,12 +127,13 @@ class Simulation:
 
     def sweep(self, parameters: Mapping[str, Iterable[object]] | None = None, *, mode: str = "product",
               jobs: int | None = None, engine: str = "c") -> list[SweepRun]:
-        """Every combination of the scenario's [sweep], or of `parameters` ({"plant.K_set": [500.0, 1000.0]},
+        """Every combination of the scenario's [sweep], or of `parameters` ({"plant.tau_L": [1.0, 2.0]},
         mode "product" or "zip", as the file's [sweep] table), on `jobs` worker processes (default: one per
         core; 1: in this process). A combination's failure is in its SweepRun.error, not raised."""
         from ..master.run import check_engine  # noqa: PLC0415
         from ..study.metrics import metrics_of_run  # noqa: PLC0415
         from ..study.sweep import run_sweep  # noqa: PLC0415
+        from ..system.limits import check_limits  # noqa: PLC0415
         from ..system.sections import parse_sweep  # noqa: PLC0415
 
         sc = self.scenario
@@ -131,6 +141,7 @@ class Simulation:
             sc = copy.copy(sc)
             table = {"parameters": {k: list(v) for k, v in parameters.items()}, "mode": mode}
             sc.sweep, sc.sweep_mode, sc.sweep_labels = parse_sweep(table, sc.path, sc.variables)
+            check_limits(sc, self._allow_large)  # the number of combinations, as for a file's [sweep]
         if not sc.sweep:
             raise ScenarioError(sc.path, "sweep", "the scenario has no [sweep]: give sweep(parameters), or run()")
         check_engine(sc, engine)
