@@ -170,3 +170,4 @@ def test_importing_the_package_loads_no_simulation_code():
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
     assert out.strip() == "[]"
     assert vsj_cosim.load is api.load and "load" in dir(vsj_cosim)
+    assert sorted(vsj_cosim._API) == sorted(api.__all__)  # the package re-exports the API's names, all of them
