@@ -189,3 +189,14 @@ def test_iterating_needs_fmus_that_restore_their_state(tmp_path, probe):
 def test_bad_iterate_settings_name_the_key(tmp_path, gain, body, key):
     with pytest.raises(api.ScenarioError, match=key.replace(".", r"\.")):
         load_scenario(iterated_ring(tmp_path, gain, iterate=body))
+
+
+def test_iterating_changes_nothing_without_an_algebraic_loop():
+    """Only the outputs closing algebraic loops are iterated: the paper's controller-plant loop (no feed-through)
+    keeps its one-step coupling, so the run is the one without [experiment.iterate], bit for bit."""
+    data = tomllib.loads((shipped_scenarios() / "paper_sine.toml").read_text())
+    data["experiment"]["stop_time"] = 0.2
+    plain = api.from_dict(data, base_dir=shipped_scenarios()).run(engine="python", log=lambda _m: None)
+    data["experiment"]["iterate"] = {"tolerance": 1e-10}
+    iterated = api.from_dict(data, base_dir=shipped_scenarios()).run(engine="python", log=lambda _m: None)
+    assert all(np.array_equal(plain[n], iterated[n]) for n in plain.names)

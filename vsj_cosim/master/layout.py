@@ -48,6 +48,14 @@ class Layout:
             return col.astype(bool)
         return col.astype(self.records[t].dtype, copy=False)
 
+    def output_slot(self, position: int, vr: int, kind: str) -> tuple[str, int]:
+        """(store type, index) where the fetches keep output `vr` (of kind `kind`) of the instance at `position`
+        of the stepping order; KeyError if no connection or record fetches it."""
+        for b in self.plan.fetch[position]:
+            if KINDS[b.kind] == kind and vr in b.vrs:
+                return STEPPED[b.type], b.offset + b.vrs.index(vr)
+        raise KeyError((position, vr, kind))
+
     def set_table_row(self, values: np.ndarray) -> None:
         """Write one row of input-table values into their store slots (before initialization)."""
         for j, (store, idx) in enumerate(self.plan.table_slots):

@@ -12,9 +12,13 @@ from ..fmi.structure import depends_on, feedthrough
 
 @dataclass(frozen=True)
 class AlgebraicLoop:
-    """One loop: its instances (in the scenario's order) and connections ("a.y -> b.u")."""
+    """One loop: its instances (in the scenario's order) and connections ((source, destination) "inst.var")."""
     instances: tuple[str, ...]
-    connections: tuple[str, ...]
+    links: tuple[tuple[str, str], ...]
+
+    @property
+    def connections(self) -> tuple[str, ...]:
+        return tuple(f"{src} -> {dst}" for src, dst in self.links)
 
     def warning(self) -> str:
         return (f"warning: algebraic loop through instances {', '.join(self.instances)} "
@@ -48,10 +52,10 @@ def algebraic_loops(scenario) -> list[AlgebraicLoop]:
             continue
         members = set(part)
         insts = sorted({ref.split(".", 1)[0] for ref in part}, key=names.index)
-        conns = [f"{c.src_instance}.{c.src_variable} -> {c.dst_instance}.{c.dst_variable}"
+        links = [(f"{c.src_instance}.{c.src_variable}", f"{c.dst_instance}.{c.dst_variable}")
                  for c in scenario.connections
                  if f"{c.src_instance}.{c.src_variable}" in members and f"{c.dst_instance}.{c.dst_variable}" in members]
-        loops.append(AlgebraicLoop(tuple(insts), tuple(conns)))
+        loops.append(AlgebraicLoop(tuple(insts), tuple(links)))
     return sorted(loops, key=lambda loop: [names.index(i) for i in loop.instances])
 
 

@@ -49,7 +49,7 @@ from ..fmi.log import FmuLog
 from ..fmi.types import ERROR, KINDS, WARNING
 from .step_compiled import compiled_loop_available, rows_written, run_compiled
 from ..result import RunResult
-from .step_python import LoopEnd, StepFailure, input_change, not_converged, run_python
+from .step_python import LoopEnd, StepFailure, loop_change, not_converged, run_python, slot_values
 from .pacing import describe as describe_pacing
 from .strings import StringFailure
 from ..system.scenario import Scenario
@@ -108,7 +108,8 @@ def _setup(scenario: Scenario, inst: str) -> slaves.InstanceSetup:
                                 scenario.tolerance_of(inst), scenario.start_time, scenario.stop_time)
 
 
-def _initialize(seq: list[LoadedInstance], messages: FmuLog, t0: float, strings=None, iterate=None) -> None:
+def _initialize(seq: list[LoadedInstance], messages: FmuLog, t0: float, strings=None, iterate=None,
+                slots: dict | None = None, store_np: dict | None = None) -> None:
     """Enter initialization, fetch every source value, pass outputs to inputs (once per instance, so chains
     settle; with [experiment.iterate], then until the inputs converge), exit, and fetch the values of t0."""
     for rt in seq:
@@ -118,8 +119,8 @@ def _initialize(seq: list[LoadedInstance], messages: FmuLog, t0: float, strings=
     for _ in range(len(seq)):
         for rt in seq:
             _push_then_fetch(messages, rt, t0, strings)
-    if iterate is not None:
-        _iterate_initialization(seq, messages, t0, strings, iterate)
+    if iterate is not None and slots:
+        _iterate_initialization(seq, messages, t0, strings, iterate, slots, store_np)
     for rt in seq:
         slaves.call(messages, rt.name, t0, "fmi1InitializeSlave" if rt.fmi_version == 1 else
                     f"{rt.prefix}ExitInitializationMode", rt.exit_initialization_mode)
@@ -127,21 +128,32 @@ def _initialize(seq: list[LoadedInstance], messages: FmuLog, t0: float, strings=
         _push_then_fetch(messages, rt, t0, strings)
 
 
-def _iterate_initialization(seq: list[LoadedInstance], messages: FmuLog, t0: float, strings, iterate) -> None:
-    """More passes of _push_then_fetch until no connected input changes by more than the tolerance."""
-    pushes = [(src, idx, view) for rt in seq for (_fn, _c, _vr, _n, _buf, src, idx, view) in rt.pushes]
-    owners = [rt.name for rt in seq for _push in rt.pushes]
+def _iterate_initialization(seq: list[LoadedInstance], messages: FmuLog, t0: float, strings, iterate,
+                            slots: dict, store_np: dict) -> None:
+    """More passes of _push_then_fetch until no output closing an algebraic loop changes by more than the
+    tolerance from one pass to the next."""
     for _ in range(iterate.max_iterations):
-        change, where = input_change(pushes)
-        if change <= iterate.tolerance:
-            return
+        before = slot_values(store_np, slots)
         for rt in seq:
             _push_then_fetch(messages, rt, t0, strings)
-    change, where = input_change(pushes)
-    if not change <= iterate.tolerance:
-        inst = owners[where] if where >= 0 else ""
-        raise SimulationError(not_converged(iterate, t0, change, inst) + " (in initialization)", inst,
-                              "experiment.iterate", t0, ERROR)
+        change, where = loop_change(store_np, slots, before)
+        if change <= iterate.tolerance:
+            return
+    raise SimulationError(not_converged(iterate, t0, change, where) + " (in initialization)", "",
+                          "experiment.iterate", t0, ERROR)
+
+
+def loop_slots(scenario: Scenario, order: list[str], lay: Layout) -> dict:
+    """Store type -> the store indices of the outputs that close the scenario's algebraic loops."""
+    out: dict[str, list[int]] = {}
+    for loop in algebraic_loops(scenario):
+        for src, _dst in loop.links:
+            inst, var = src.split(".", 1)
+            info = scenario.variables[inst][var]
+            t, index = lay.output_slot(order.index(inst), info.vr, info.kind)
+            if index not in out.setdefault(t, []):
+                out[t].append(index)
+    return {t: np.array(sorted(idx), dtype=np.intp) for t, idx in out.items()}
 
 
 def _push_then_fetch(messages: FmuLog, rt: LoadedInstance, t: float, strings=None) -> None:
@@ -232,7 +244,8 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
             lay.strings.seq = runtimes
         if lay.table:  # input tables: the values at start_time, set in initialization mode
             lay.set_table_row(lay.table_init)
-        _initialize(runtimes, messages, scenario.start_time, lay.strings, scenario.iterate)
+        slots = loop_slots(scenario, order, lay) if scenario.iterate is not None else {}
+        _initialize(runtimes, messages, scenario.start_time, lay.strings, scenario.iterate, slots, lay.store_np)
         for t in lay.active_types:
             lay.records[t][0] = lay.store_np[t]
         if lay.strings is not None:
@@ -246,7 +259,7 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
             if engine == "c":
                 end = run_compiled(scenario, runtimes, lay, progress, messages, stream)
             else:
-                end = run_python(scenario, runtimes, lay, progress, messages)
+                end = run_python(scenario, runtimes, lay, progress, messages, slots)
             k_done = end.steps
         except StepFailure as f:
             k_done = f.k - 1

@@ -60,13 +60,15 @@ class _NonFinite(Exception):
 
 
 def run_python(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
-               progress: Callable[[float], None] | None, log: FmuLog) -> LoopEnd:
-    """Step every instance scenario.n_steps times into lay.records. Raises StepFailure."""
+               progress: Callable[[float], None] | None, log: FmuLog, loop_slots: LoopSlots | None = None) -> LoopEnd:
+    """Step every instance scenario.n_steps times into lay.records. Raises StepFailure. loop_slots: with
+    [experiment.iterate], the store slots of the outputs that close algebraic loops (none: nothing iterated)."""
     n_steps = scenario.n_steps
     step = _jacobi if scenario.algorithm == "jacobi" else _gauss_seidel
     real = lay.store_np["Real"] if scenario.on_nonfinite == "stop" and "Real" in lay.active_types else None
     pacer = Pacer(scenario.real_time, scenario.start_time) if scenario.real_time else None
-    iteration = Iteration(step, seq, scenario.iterate) if scenario.iterate is not None else None
+    iteration = Iteration(step, seq, scenario.iterate, loop_slots, lay.store_np) \
+        if scenario.iterate is not None and loop_slots else None
     try:
         _check_finite(real, scenario.start_time, 0)
         steps = _loop(iteration or step, seq, lay.records, lay.store_np, lay.active_types, n_steps,
@@ -94,34 +96,42 @@ def run_python(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     return LoopEnd(steps, pacing=pacer.report() if pacer is not None else None)
 
 
-def input_change(pushes) -> tuple[float, int]:
-    """The largest change of a connected input between the value it was set to (the push's view) and the one it
-    would be set to now, relative to max(1, |value|); and the push it is in (its index in `pushes`)."""
-    worst, where = 0.0, -1
-    for i, (src, idx, view) in enumerate(pushes):
-        now = np.take(src, idx).astype(np.float64)
-        change = float(np.max(np.abs(now - view) / np.maximum(1.0, np.abs(now)))) if len(now) else 0.0
-        if not change <= worst:  # a NaN change is the worst
-            worst, where = change, i
+LoopSlots = dict  # store type -> np.ndarray of the store indices of the algebraic loops' source outputs
+
+
+def loop_change(store_np: dict, slots: LoopSlots, before: dict) -> tuple[float, str]:
+    """The largest change of a loop's source output from `before` (type -> its values at `slots`) to the store
+    now, relative to max(1, |value|), and the store type it is in (NaN counts as the largest)."""
+    worst, where = 0.0, ""
+    for t, idx in slots.items():
+        now = store_np[t][idx].astype(np.float64)
+        change = float(np.max(np.abs(now - before[t]) / np.maximum(1.0, np.abs(now))))
+        if not change <= worst:
+            worst, where = change, t
     return worst, where
 
 
-class Iteration:
-    """[experiment.iterate] around one algorithm's step: every instance's state is saved (fmi2GetFMUstate /
-    fmi3GetFMUState, into one state per instance, overwritten step after step), the step is taken, and while
-    a connected input would now be set to a value more than tolerance * max(1, |value|) away from the one
-    it stepped on, the states are restored and the step taken again on the newest outputs (a fixed-point
-    iteration: it converges where the loop's gain is below 1). `passes` counts the steps taken."""
+def slot_values(store_np: dict, slots: LoopSlots) -> dict:
+    return {t: store_np[t][idx].astype(np.float64) for t, idx in slots.items()}
 
-    def __init__(self, step, seq: list[LoadedInstance], spec):
-        self.step, self.seq, self.spec = step, seq, spec
+
+class Iteration:
+    """[experiment.iterate] around one algorithm's step, for the outputs that close algebraic loops (`slots`):
+    every instance's state is saved (fmi2GetFMUstate / fmi3GetFMUState, into one state per instance,
+    overwritten step after step), and the stores as they are at the step's start. The step is taken; while a
+    loop's source output ends more than tolerance * max(1, |value|) away from the value its destinations
+    stepped on, the states and the stores are restored, the loop's outputs set to their newest values, and the
+    step taken again (a fixed-point iteration: it converges where the loop's gain is below 1). Every other
+    input steps on what it would without iterating, so a loop without feed-through keeps its one-step coupling.
+    `passes` counts the steps taken."""
+
+    def __init__(self, step, seq: list[LoadedInstance], spec, slots: LoopSlots, store_np: dict):
+        self.step, self.seq, self.spec, self.slots, self.store_np = step, seq, spec, slots, store_np
         names = [("fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate") if rt.fmi_version == 2 else
                  ("fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState") for rt in seq]
         self.calls = [tuple(function(rt.slave, n) for n in trio) for rt, trio in zip(seq, names)]
         self.names = names
         self.states = [ctypes.c_void_p() for _ in seq]
-        self.pushes = [(src, idx, view) for rt in seq for (_fn, _c, _vr, _n, _buf, src, idx, view) in rt.pushes]
-        self.owners = [rt.name for rt in seq for _push in rt.pushes]
         self.passes = 0
 
     def __call__(self, seq, t, h, t_end, k, log, strings) -> None:
@@ -129,7 +139,9 @@ class Iteration:
             st = get(rt.c, ctypes.byref(state))
             if st > WARNING:
                 raise StepFailure(rt.name, name, t, st, k)
-        change, where = 0.0, -1
+        start = {t_: s.copy() for t_, s in self.store_np.items()}
+        used = slot_values(self.store_np, self.slots)
+        change, where = 0.0, ""
         for n in range(1, self.spec.max_iterations + 1):
             if n > 1:
                 for rt, (_get, set_state, _free), state, (_g, name, _f) in zip(seq, self.calls, self.states,
@@ -137,13 +149,18 @@ class Iteration:
                     st = set_state(rt.c, state)
                     if st > WARNING:
                         raise StepFailure(rt.name, name, t, st, k)
+                newest = slot_values(self.store_np, self.slots)
+                for t_, s in self.store_np.items():
+                    s[:] = start[t_]
+                for t_, idx in self.slots.items():
+                    self.store_np[t_][idx] = newest[t_]
+                used = newest
             self.step(seq, t, h, t_end, k, log, strings)
             self.passes += 1
-            change, where = input_change(self.pushes)
+            change, where = loop_change(self.store_np, self.slots, used)
             if change <= self.spec.tolerance:
                 return
-        inst = self.owners[where] if where >= 0 else ""
-        raise StepFailure(inst, "experiment.iterate", t, ERROR, k, not_converged(self.spec, t, change, inst))
+        raise StepFailure("", "experiment.iterate", t, ERROR, k, not_converged(self.spec, t, change, where))
 
     def release(self) -> None:
         for rt, (_get, _set, free), state in zip(self.seq, self.calls, self.states):
@@ -151,11 +168,11 @@ class Iteration:
                 free(rt.c, ctypes.byref(state))
 
 
-def not_converged(spec, t: float, change: float, inst: str) -> str:
-    return (f"experiment.iterate: the coupled inputs did not converge at t = {t:.9g} s within max_iterations = "
-            f"{spec.max_iterations} passes (the largest change of an input, of instance '{inst}', was {change:.3g} "
-            f"relative, above the tolerance {spec.tolerance:g}): the loop's gain may be 1 or more, where a fixed-point "
-            "iteration diverges")
+def not_converged(spec, t: float, change: float, store: str) -> str:
+    return (f"experiment.iterate: the algebraic loops' values did not converge at t = {t:.9g} s within "
+            f"max_iterations = {spec.max_iterations} passes (the largest change of a {store} output closing a loop "
+            f"was {change:.3g} relative, above the tolerance {spec.tolerance:g}): the loop's gain may be 1 or more, "
+            "where a fixed-point iteration diverges")
 
 
 def _strings(call, rt: LoadedInstance, t: float, k: int) -> None:
