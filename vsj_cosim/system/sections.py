@@ -67,9 +67,9 @@ class Connection:
 
 @dataclass(frozen=True)
 class IterateSpec:
-    """[experiment.iterate]: each communication step is repeated, the FMUs' states restored, until every
-    connected input changes by at most tolerance * max(1, |value|) from one pass to the next (at most
-    max_iterations passes); initialization too. The Python stepping loop only."""
+    """[experiment.iterate]: each communication step is repeated, the FMUs' states restored, until no output
+    closing an algebraic loop (vsj_cosim.master.loops) changes by more than tolerance * max(1, |value|) from one
+    pass to the next (at most max_iterations passes); initialization too. The Python stepping loop only."""
     tolerance: float
     max_iterations: int
 
