@@ -30,7 +30,8 @@ from ..output.atomic import write_text
 from ..output.progress import Progress
 from ..output.resultset import ResultSet, safe_name, unique_names
 from ..output.results import _clean, write_resolved
-from ..study.metrics import MetricResult, fmt
+from ..result import MetricResult
+from ..units import format_value as fmt
 from ..study.montecarlo import METHOD, Sample, draw_samples, statistics
 from ..study.sweep_dask import run_sweep_anywhere
 from ..system.scenario import Scenario

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Callable
 from ..output import report
 from ..output.atomic import write_text
 from ..errors import SimulationError
-from ..master.run import Interrupted, Result, compiled_loop_available, run_scenario
+from ..master.run import Interrupted, Result, check_engine, compiled_loop_available, run_scenario
 from ..output.progress import Progress
 from ..output.resultset import ResultSet, safe_name, unique_names
 from ..output.results import _clean, run_info, write_metrics, write_resolved
@@ -22,7 +22,7 @@ from ..system.scenario import PlotSpec, Scenario
 from ..study.sweep_dask import run_sweep_anywhere
 
 if TYPE_CHECKING:
-    from ..study.metrics import MetricResult
+    from ..result import MetricResult
 
 
 def say(msg: str = "") -> None:
@@ -168,6 +168,7 @@ def execute(sc: Scenario, out: Path, make_plots: bool = True, jobs: int | None =
 
 def _execute(sc: Scenario, rs: ResultSet, make_plots: bool, jobs: int | None, engine: str, scheduler: str | None,
              ship_fmus: bool, formats: tuple[str, ...], quiet: bool, overrides: list[str], out_note: str) -> int:
+    check_engine(sc, engine)  # before the header: a scenario the engine cannot run is the file's error (exit 2)
     combos = sc.combinations()
     tell = (lambda _msg="": None) if quiet else say
     for line in report.header(sc, len(combos), overrides) + sc.origin_lines():
@@ -187,6 +188,10 @@ def _execute(sc: Scenario, rs: ResultSet, make_plots: bool, jobs: int | None, en
     if not sc.reuse_instances:
         where += "; every FMU instantiated afresh per combination"
     tell(f"  sweep runs on: {where}")
+    from ..master.loops import algebraic_loops  # noqa: PLC0415 - the workers' runs say nothing: said once here
+
+    for loop in algebraic_loops(sc):
+        print(loop.warning(), file=sys.stderr)
     return _sweep(sc, combos, rs, make_plots, jobs, engine, scheduler, ship_fmus, formats, extra, quiet)
 
 

@@ -38,18 +38,18 @@ from __future__ import annotations
 
 import sys
 import time as _time
-from typing import Callable
+from typing import Callable, Sequence
 
 import numpy as np
 
 from ..fmi import log as fmu_log, slaves
 from . import BACKENDS
-from ..errors import SimulationError
+from ..errors import ScenarioError, SimulationError
 from ..fmi.log import FmuLog
-from ..fmi.types import KINDS, WARNING
+from ..fmi.types import ERROR, KINDS, WARNING
 from .step_compiled import compiled_loop_available, rows_written, run_compiled
 from ..result import RunResult
-from .step_python import LoopEnd, StepFailure, run_python
+from .step_python import LoopEnd, StepFailure, loop_change, not_converged, run_python, slot_values
 from .pacing import describe as describe_pacing
 from .strings import StringFailure
 from ..system.scenario import Scenario
@@ -57,6 +57,9 @@ from ..fmi.fmpy_adapter import FMU2SlaveCached
 from ..fmi.instance_cache import InstanceCache
 from ..fmi.slaves import LoadedInstance
 from .layout import Layout, plan_layout, prebuild_calls
+from .loops import algebraic_loops
+from .observer import Observer, RunStart, progress_to, stream_to
+from .plan import numeric_record
 
 __all__ = ["BACKENDS", "FMU2SlaveCached", "Result", "compiled_loop_available", "plan_order", "rows_written",
            "run_scenario"]
@@ -90,9 +93,25 @@ def plan_order(scenario: Scenario) -> tuple[list[str], str]:
     return order, reason
 
 
-def _initialize(seq: list[LoadedInstance], messages: FmuLog, t0: float, strings=None) -> None:
+def _started(observers: list[Observer], scenario: Scenario, engine: str) -> None:
+    start = RunStart(scenario.name, tuple(scenario.record), tuple(numeric_record(scenario)),
+                     {ref: scenario.unit(ref) for ref in scenario.record}, scenario.start_time, scenario.step,
+                     scenario.n_steps, engine)
+    for observer in observers:
+        observer.run_started(start)
+
+
+def _setup(scenario: Scenario, inst: str) -> slaves.InstanceSetup:
+    """What fmi.slaves needs to instantiate instance `inst` of the scenario."""
+    spec = scenario.instances[inst]
+    return slaves.InstanceSetup(inst, spec.fmu, scenario.variables[inst], spec.parameters, list(spec.logging),
+                                scenario.tolerance_of(inst), scenario.start_time, scenario.stop_time)
+
+
+def _initialize(seq: list[LoadedInstance], messages: FmuLog, t0: float, strings=None, iterate=None,
+                slots: dict | None = None, store_np: dict | None = None) -> None:
     """Enter initialization, fetch every source value, pass outputs to inputs (once per instance, so chains
-    settle), exit, and fetch the values of t0."""
+    settle; with [experiment.iterate], then until the inputs converge), exit, and fetch the values of t0."""
     for rt in seq:
         slaves.call(messages, rt.name, t0, f"{rt.prefix}EnterInitializationMode", rt.enter_initialization_mode)
     for rt in seq:  # every source value first, so no input is set from an empty store
@@ -100,11 +119,41 @@ def _initialize(seq: list[LoadedInstance], messages: FmuLog, t0: float, strings=
     for _ in range(len(seq)):
         for rt in seq:
             _push_then_fetch(messages, rt, t0, strings)
+    if iterate is not None and slots:
+        _iterate_initialization(seq, messages, t0, strings, iterate, slots, store_np)
     for rt in seq:
         slaves.call(messages, rt.name, t0, "fmi1InitializeSlave" if rt.fmi_version == 1 else
                     f"{rt.prefix}ExitInitializationMode", rt.exit_initialization_mode)
     for rt in seq:
         _push_then_fetch(messages, rt, t0, strings)
+
+
+def _iterate_initialization(seq: list[LoadedInstance], messages: FmuLog, t0: float, strings, iterate,
+                            slots: dict, store_np: dict) -> None:
+    """More passes of _push_then_fetch until no output closing an algebraic loop changes by more than the
+    tolerance from one pass to the next."""
+    for _ in range(iterate.max_iterations):
+        before = slot_values(store_np, slots)
+        for rt in seq:
+            _push_then_fetch(messages, rt, t0, strings)
+        change, where = loop_change(store_np, slots, before)
+        if change <= iterate.tolerance:
+            return
+    raise SimulationError(not_converged(iterate, t0, change, where) + " (in initialization)", "",
+                          "experiment.iterate", t0, ERROR)
+
+
+def loop_slots(scenario: Scenario, order: list[str], lay: Layout) -> dict:
+    """Store type -> the store indices of the outputs that close the scenario's algebraic loops."""
+    out: dict[str, list[int]] = {}
+    for loop in algebraic_loops(scenario):
+        for src, _dst in loop.links:
+            inst, var = src.split(".", 1)
+            info = scenario.variables[inst][var]
+            t, index = lay.output_slot(order.index(inst), info.vr, info.kind)
+            if index not in out.setdefault(t, []):
+                out[t].append(index)
+    return {t: np.array(sorted(idx), dtype=np.intp) for t, idx in out.items()}
 
 
 def _push_then_fetch(messages: FmuLog, rt: LoadedInstance, t: float, strings=None) -> None:
@@ -135,10 +184,18 @@ def _string_call(messages: FmuLog, call, rt: LoadedInstance, t: float) -> None:
         raise messages.failure(rt.name, f.function, t, f.status) from None
 
 
+def check_engine(scenario: Scenario, engine: str) -> None:
+    """ScenarioError if the scenario asks for what the engine does not do (before anything runs, a sweep's too)."""
+    if scenario.iterate is not None and engine != "python":
+        raise ScenarioError(scenario.path, "experiment.iterate", "iterating algebraic loops is done by the Python "
+                            "stepping loop only: run with --engine python (engine=\"python\"), or remove "
+                            "[experiment.iterate] to step the loop with a one-step lag in the compiled loop")
+
+
 def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = None,
                  log: Callable[[str], None] | None = None, engine: str = "c",
                  stream: Callable[[np.ndarray, int], None] | None = None,
-                 instances: InstanceCache | None = None) -> Result:
+                 instances: InstanceCache | None = None, observers: Sequence[Observer] = ()) -> Result:
     """Run one scenario (no sweep). Raises SimulationError, whose .partial holds the rows recorded so far.
 
     engine: "c" steps in the compiled loop (falls back to "python", with a one-line notice through
@@ -146,13 +203,21 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
     during the run and with 1.0 at its end (from a helper thread while the compiled loop runs).
     stream(record, n): the compiled loop's rows while it steps (vsj_cosim.master.step_compiled); the
     Python loop does not call it. instances: a sweep worker's kept instances (vsj_cosim.fmi.instance_cache),
-    reset and reused where they fit; this run's are kept there afterwards if it ends "complete"."""
+    reset and reused where they fit; this run's are kept there afterwards if it ends "complete".
+    observers: vsj_cosim.master.observer.Observer objects told of the run's start, progress, rows and end."""
     if engine not in BACKENDS:
         raise ValueError(f"engine {engine!r} must be one of {', '.join(BACKENDS)}")
+    check_engine(scenario, engine)
     log = log or (lambda msg: print(msg, file=sys.stderr))
     if engine == "c" and not compiled_loop_available(log):
         engine = "python"
+    observers = list(observers)
+    if observers:  # none: the callbacks are the caller's own, as they always were
+        progress, stream = progress_to(progress, observers), stream_to(stream, observers)
     order, reason = plan_order(scenario)
+    if scenario.iterate is None:  # iterated, a loop is solved: nothing to warn of
+        for loop in algebraic_loops(scenario):  # said once per run; a sweep's workers run with their log silenced
+            log(loop.warning())
     messages = FmuLog(log)
     callbacks = fmu_log.activate(messages)
     lay = plan_layout(scenario, order, every_row=engine == "python")
@@ -166,11 +231,12 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
         return res
 
     end: LoopEnd | None = None
+    told: list[Observer] = []  # the observers told that the run started, to be told that it ended
     clean = False  # every instance terminated after a complete run: fit to be reset for the next one
 
     try:
         for inst in order:
-            runtimes.append(slaves.instantiate(scenario, inst, callbacks, messages, instances))
+            runtimes.append(slaves.instantiate(_setup(scenario, inst), callbacks, messages, instances))
         for position, rt in enumerate(runtimes):
             prebuild_calls(rt, position, lay)
             rt.position = position
@@ -178,21 +244,27 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
             lay.strings.seq = runtimes
         if lay.table:  # input tables: the values at start_time, set in initialization mode
             lay.set_table_row(lay.table_init)
-        _initialize(runtimes, messages, scenario.start_time, lay.strings)
+        slots = loop_slots(scenario, order, lay) if scenario.iterate is not None else {}
+        _initialize(runtimes, messages, scenario.start_time, lay.strings, scenario.iterate, slots, lay.store_np)
         for t in lay.active_types:
             lay.records[t][0] = lay.store_np[t]
         if lay.strings is not None:
             lay.strings.record(0)
         k_done = 0
+        if observers:
+            _started(observers, scenario, engine)
+            told = observers
         loop_start = _time.perf_counter()
         try:
             if engine == "c":
                 end = run_compiled(scenario, runtimes, lay, progress, messages, stream)
             else:
-                end = run_python(scenario, runtimes, lay, progress, messages)
+                end = run_python(scenario, runtimes, lay, progress, messages, slots)
             k_done = end.steps
         except StepFailure as f:
             k_done = f.k - 1
+            if f.message:
+                raise SimulationError(f.message, f.inst, f.function, f.time, f.status) from None
             raise messages.failure(f.inst, f.function, f.time, f.status) from None
         loop_time = _time.perf_counter() - loop_start
         if end.status == "nonfinite":
@@ -215,6 +287,9 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
             messages.log(f"note: {end.instance} ended the run at t = {t_end!r} s (the FMU asked to terminate)")
         elif scenario.on_nonfinite == "warn":
             _warn_nonfinite(res, messages)
+        ended, told = told, []  # an observer that raises here is not told again that the run ended
+        for observer in ended:
+            observer.run_ended(res)
         return res
     except SimulationError as exc:
         exc.partial = result(str(exc)) if k_done >= 0 else None
@@ -222,6 +297,12 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
             exc.partial.status = "interrupted"
         if exc.partial is not None and getattr(exc, "time", None) is not None:
             exc.partial.status_instance, exc.partial.status_time = getattr(exc, "instance", ""), exc.time
+        for observer in told:
+            observer.run_ended(exc.partial)
+        raise
+    except BaseException:  # not a failure of the run's (e.g. MemoryError): no result, but files to close
+        for observer in told:
+            observer.run_ended(None)
         raise
     finally:
         slaves.release(runtimes, instances if clean else None)

@@ -7,11 +7,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
+import ctypes
+
 import numpy as np
 
+from ..fmi.fmpy_adapter import function
 from ..fmi.log import FmuLog
 from ..fmi.slaves import TERMINATED, LoadedInstance
-from ..fmi.types import DISCARD, WARNING
+from ..fmi.types import DISCARD, ERROR, WARNING
 from ..system.scenario import Scenario
 from .layout import Layout
 from .pacing import Pacer
@@ -19,10 +22,12 @@ from .strings import StringFailure
 
 
 class StepFailure(Exception):
-    """An FMI call in the stepping loop returned worse than fmi2Warning; k is the step it failed in."""
+    """An FMI call in the stepping loop returned worse than fmi2Warning; k is the step it failed in. `message`:
+    the failure's own wording where it is not an FMI call's (an iteration that did not converge)."""
 
-    def __init__(self, inst: str, function: str, time: float, status: int, k: int):
+    def __init__(self, inst: str, function: str, time: float, status: int, k: int, message: str = ""):
         self.inst, self.function, self.time, self.status, self.k = inst, function, time, status, k
+        self.message = message
 
 
 @dataclass
@@ -55,17 +60,20 @@ class _NonFinite(Exception):
 
 
 def run_python(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
-               progress: Callable[[float], None] | None, log: FmuLog) -> LoopEnd:
-    """Step every instance scenario.n_steps times into lay.records. Raises StepFailure."""
+               progress: Callable[[float], None] | None, log: FmuLog, loop_slots: LoopSlots | None = None) -> LoopEnd:
+    """Step every instance scenario.n_steps times into lay.records. Raises StepFailure. loop_slots: with
+    [experiment.iterate], the store slots of the outputs that close algebraic loops (none: nothing iterated)."""
     n_steps = scenario.n_steps
     step = _jacobi if scenario.algorithm == "jacobi" else _gauss_seidel
     real = lay.store_np["Real"] if scenario.on_nonfinite == "stop" and "Real" in lay.active_types else None
     pacer = Pacer(scenario.real_time, scenario.start_time) if scenario.real_time else None
+    iteration = Iteration(step, seq, scenario.iterate, loop_slots, lay.store_np) \
+        if scenario.iterate is not None and loop_slots else None
     try:
         _check_finite(real, scenario.start_time, 0)
-        steps = _loop(step, seq, lay.records, lay.store_np, lay.active_types, n_steps, scenario.start_time,
-                      scenario.step, progress, max(1, n_steps // 100), log, real, lay.feed or None, lay.strings,
-                      pacer)
+        steps = _loop(iteration or step, seq, lay.records, lay.store_np, lay.active_types, n_steps,
+                      scenario.start_time, scenario.step, progress, max(1, n_steps // 100), log, real,
+                      lay.feed or None, lay.strings, pacer)
     except _Terminated as end:
         for fn, c, vr, n, buf in end.rt.fetches:  # the values the FMU ended with, as the C loop records them
             st = fn(c, vr, n, buf)
@@ -82,7 +90,89 @@ def run_python(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
         return LoopEnd(bad.k, "nonfinite", time=bad.time, store_index=bad.index)
     except _Interrupted as stop:
         return LoopEnd(max(stop.k, 0), "interrupted", time=stop.time)
+    finally:
+        if iteration is not None:
+            iteration.release()
     return LoopEnd(steps, pacing=pacer.report() if pacer is not None else None)
+
+
+LoopSlots = dict  # store type -> np.ndarray of the store indices of the algebraic loops' source outputs
+
+
+def loop_change(store_np: dict, slots: LoopSlots, before: dict) -> tuple[float, str]:
+    """The largest change of a loop's source output from `before` (type -> its values at `slots`) to the store
+    now, relative to max(1, |value|), and the store type it is in (NaN counts as the largest)."""
+    worst, where = 0.0, ""
+    for t, idx in slots.items():
+        now = store_np[t][idx].astype(np.float64)
+        change = float(np.max(np.abs(now - before[t]) / np.maximum(1.0, np.abs(now))))
+        if not change <= worst:
+            worst, where = change, t
+    return worst, where
+
+
+def slot_values(store_np: dict, slots: LoopSlots) -> dict:
+    return {t: store_np[t][idx].astype(np.float64) for t, idx in slots.items()}
+
+
+class Iteration:
+    """[experiment.iterate] around one algorithm's step, for the outputs that close algebraic loops (`slots`):
+    every instance's state is saved (fmi2GetFMUstate / fmi3GetFMUState, into one state per instance,
+    overwritten step after step), and the stores as they are at the step's start. The step is taken; while a
+    loop's source output ends more than tolerance * max(1, |value|) away from the value its destinations
+    stepped on, the states and the stores are restored, the loop's outputs set to their newest values, and the
+    step taken again (a fixed-point iteration: it converges where the loop's gain is below 1). Every other
+    input steps on what it would without iterating, so a loop without feed-through keeps its one-step coupling.
+    `passes` counts the steps taken."""
+
+    def __init__(self, step, seq: list[LoadedInstance], spec, slots: LoopSlots, store_np: dict):
+        self.step, self.seq, self.spec, self.slots, self.store_np = step, seq, spec, slots, store_np
+        names = [("fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate") if rt.fmi_version == 2 else
+                 ("fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState") for rt in seq]
+        self.calls = [tuple(function(rt.slave, n) for n in trio) for rt, trio in zip(seq, names)]
+        self.names = names
+        self.states = [ctypes.c_void_p() for _ in seq]
+        self.passes = 0
+
+    def __call__(self, seq, t, h, t_end, k, log, strings) -> None:
+        for rt, (get, _set, _free), state, (name, _s, _f) in zip(seq, self.calls, self.states, self.names):
+            st = get(rt.c, ctypes.byref(state))
+            if st > WARNING:
+                raise StepFailure(rt.name, name, t, st, k)
+        start = {t_: s.copy() for t_, s in self.store_np.items()}
+        used = slot_values(self.store_np, self.slots)
+        change, where = 0.0, ""
+        for n in range(1, self.spec.max_iterations + 1):
+            if n > 1:
+                for rt, (_get, set_state, _free), state, (_g, name, _f) in zip(seq, self.calls, self.states,
+                                                                              self.names):
+                    st = set_state(rt.c, state)
+                    if st > WARNING:
+                        raise StepFailure(rt.name, name, t, st, k)
+                newest = slot_values(self.store_np, self.slots)
+                for t_, s in self.store_np.items():
+                    s[:] = start[t_]
+                for t_, idx in self.slots.items():
+                    self.store_np[t_][idx] = newest[t_]
+                used = newest
+            self.step(seq, t, h, t_end, k, log, strings)
+            self.passes += 1
+            change, where = loop_change(self.store_np, self.slots, used)
+            if change <= self.spec.tolerance:
+                return
+        raise StepFailure("", "experiment.iterate", t, ERROR, k, not_converged(self.spec, t, change, where))
+
+    def release(self) -> None:
+        for rt, (_get, _set, free), state in zip(self.seq, self.calls, self.states):
+            if state.value:
+                free(rt.c, ctypes.byref(state))
+
+
+def not_converged(spec, t: float, change: float, store: str) -> str:
+    return (f"experiment.iterate: the algebraic loops' values did not converge at t = {t:.9g} s within "
+            f"max_iterations = {spec.max_iterations} passes (the largest change of a {store} output closing a loop "
+            f"was {change:.3g} relative, above the tolerance {spec.tolerance:g}): the loop's gain may be 1 or more, "
+            "where a fixed-point iteration diverges")
 
 
 def _strings(call, rt: LoadedInstance, t: float, k: int) -> None:

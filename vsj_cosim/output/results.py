@@ -19,7 +19,7 @@ from .csv_writer import read_csv, write_csv
 
 if TYPE_CHECKING:
     from ..master.run import Result
-    from ..study.metrics import MetricResult
+    from ..result import MetricResult
     from ..system.scenario import Scenario
 
 __all__ = ["read_csv", "resolved_dict", "run_info", "write_csv", "write_metrics", "write_resolved"]
@@ -75,6 +75,8 @@ def resolved_dict(sc: Scenario) -> dict:
         exp["on_nonfinite"] = sc.on_nonfinite
     if not getattr(sc, "reuse_instances", True):
         exp["reuse_instances"] = False
+    if getattr(sc, "iterate", None) is not None:
+        exp["iterate"] = {"tolerance": sc.iterate.tolerance, "max_iterations": sc.iterate.max_iterations}
     d["experiment"] = exp
     d["instances"] = {n: {"fmu": str(i.fmu), "parameters": dict(i.parameters),
                           **({"logging": list(i.logging)} if i.logging else {}),

@@ -4,27 +4,12 @@ Fractions (tracking errors, overshoot) are plain numbers (0.01 = 1 %); times are
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
+from ..master.observer import Observer
 from ..master.run import Result
+from ..result import MetricResult
 from ..system.scenario import MetricSpec
-
-
-@dataclass
-class MetricResult:
-    name: str
-    kind: str
-    signal: str
-    values: dict[str, float]
-    units: dict[str, str]
-    paper: dict[str, float | str] = field(default_factory=dict)
-    note: str = ""
-
-    def as_dict(self) -> dict:
-        return {"name": self.name, "kind": self.kind, "signal": self.signal, "values": self.values,
-                "units": self.units, "paper": self.paper, "note": self.note}
 
 
 def tracking(t: np.ndarray, y: np.ndarray, ref: np.ndarray, from_time: float) -> dict[str, float]:
@@ -118,14 +103,21 @@ def evaluate_all(specs: list[MetricSpec], result: Result) -> list[MetricResult]:
     return out
 
 
-def fmt(value: float | str, unit: str) -> str:
-    """Human display: fractions as %, times in ms below 1 s."""
-    if isinstance(value, str):
-        return value
-    if value != value:
-        return "n/a"
-    if unit == "1":
-        return f"{100 * value:.3g} %"
-    if unit == "s" and abs(value) < 1:
-        return f"{1e3 * value:.4g} ms"
-    return f"{value:.5g} {unit}".strip()
+
+def metrics_of_run(specs: list[MetricSpec], result: Result | None) -> list[MetricResult]:
+    """The metrics of a run; none for a run that failed before its first step (one row, or no result)."""
+    if result is None or len(result.time) <= 1:
+        return []
+    return evaluate_all(specs, result)
+
+
+class MetricsObserver(Observer):
+    """A scenario's metrics (its `[[metrics]]` specs, vsj_cosim.system.sections.MetricSpec) as an observer of
+    the run: evaluated when it ends, then in `metrics` (the values `vsj-cosim run` writes to metrics.json)."""
+
+    def __init__(self, specs: list[MetricSpec]):
+        self.specs = list(specs)
+        self.metrics: list[MetricResult] = []
+
+    def run_ended(self, result: Result | None) -> None:
+        self.metrics = metrics_of_run(self.specs, result)

@@ -22,9 +22,9 @@ from .checks import (Value, Variables, as_float, check_sampling, check_table, ch
                      suggest)
 # The section specs are part of this module's interface (vsj_cosim.study.metrics, .plots, .runner use them).
 from .uncertainty import Uncertain, check_against_sweep, parse_uncertainty
-from .sections import (NAME_RE, Connection, check_metric_times, InstanceSpec, MetricSpec, PlotSpec, parse_connections,
-                                parse_instances, parse_metric, parse_plot, parse_record, parse_sweep,
-                       read_inputs)
+from .sections import (NAME_RE, Connection, check_metric_times, InstanceSpec, IterateSpec, MetricSpec, PlotSpec,
+                       parse_connections, parse_instances, parse_iterate, parse_metric, parse_plot, parse_record,
+                       parse_sweep, read_inputs)
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 
@@ -36,7 +36,8 @@ TOP_KEYS = {"name": (str, None), "description": (str, ""), "paper": (str, ""), "
 EXPERIMENT_KEYS = {"start_time": ((int, float), None), "stop_time": ((int, float), None),
                    "step": ((int, float), None), "algorithm": (str, "gauss-seidel"),
                    "order": (list, None), "tolerance": ((int, float), None), "on_nonfinite": (str, "stop"),
-                   "record_interval": ((int, float), None), "reuse_instances": (bool, True)}
+                   "record_interval": ((int, float), None), "reuse_instances": (bool, True),
+                   "iterate": (dict, None)}
 ON_NONFINITE = ("stop", "warn")
 
 
@@ -70,6 +71,7 @@ class Scenario:
     reuse_instances: bool = True  # a sweep worker resets the previous combination's instances (fmi2Reset)
     # [uncertainty]: "inst.var" -> its distribution (sampled by `run --monte-carlo`; a plain run uses the nominal)
     uncertainty: dict[str, Uncertain] = field(default_factory=dict)
+    iterate: IterateSpec | None = None  # [experiment.iterate]: algebraic loops iterated (Python loop only)
 
     def tolerance_of(self, inst: str) -> float | None:
         """The tolerance instance `inst` is set up with: the scenario's, else its FMU's default."""
@@ -211,6 +213,11 @@ def own_fmu_builds(path: Path) -> dict[int, list[str]]:
         instances = tomllib.loads(Path(path).read_text(encoding="utf-8")).get("instances", {})
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, RecursionError):
         return {}
+    return fmu_builds_of(instances)
+
+
+def fmu_builds_of(instances: object) -> dict[int, list[str]]:
+    """own_fmu_builds for a scenario's `instances` table, as read (anything not a table of tables: {})."""
     if not isinstance(instances, dict):
         return {}
     own = set(fmus.own_fmu_names())
@@ -328,6 +335,15 @@ def validate(data: dict, path: Path) -> Scenario:
         if ref not in record:
             record.append(ref)
 
+    iterate = parse_iterate(exp["iterate"], path) if exp["iterate"] is not None else None
+    if iterate is not None:
+        for inst, spec in instances.items():
+            cs = fmus.model_description(spec.fmu).coSimulation
+            if not getattr(cs, "canGetAndSetFMUstate", False):
+                raise ScenarioError(path, "experiment.iterate", f"instance '{inst}' ({spec.fmu.name}) cannot get and "
+                                    "set its state (its model description does not say canGetAndSetFMUstate = "
+                                    "true): an iterated step restores every instance's state")
+
     return Scenario(name=name, description=top["description"], path=path, start_time=start, stop_time=stop,
                     step=step, algorithm=exp["algorithm"], instances=instances, connections=connections,
                     record=record, order=list(order) if order else None,
@@ -337,7 +353,7 @@ def validate(data: dict, path: Path) -> Scenario:
                     variables=variables, on_nonfinite=exp["on_nonfinite"], origins=origins,
                     tolerances=tolerances(tolerance, instances),
                     record_interval=record_interval, reuse_instances=exp["reuse_instances"],
-                    uncertainty=uncertainty)
+                    uncertainty=uncertainty, iterate=iterate)
 
 
 def override_scenario(sc: Scenario, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:

@@ -65,6 +65,28 @@ class Connection:
         return f"{self.dst_instance}.{self.dst_variable}"
 
 
+@dataclass(frozen=True)
+class IterateSpec:
+    """[experiment.iterate]: each communication step is repeated, the FMUs' states restored, until no output
+    closing an algebraic loop (vsj_cosim.master.loops) changes by more than tolerance * max(1, |value|) from one
+    pass to the next (at most max_iterations passes); initialization too. The Python stepping loop only."""
+    tolerance: float
+    max_iterations: int
+
+
+ITERATE_KEYS = {"tolerance": ((int, float), ...), "max_iterations": (int, 50)}
+
+
+def parse_iterate(raw: Any, path: Path) -> IterateSpec:
+    t = check_table(raw, ITERATE_KEYS, path, "experiment.iterate")
+    tolerance = as_float(t["tolerance"], path, "experiment.iterate.tolerance")
+    if not (math.isfinite(tolerance) and tolerance > 0):
+        raise ScenarioError(path, "experiment.iterate.tolerance", f"expected a positive finite number, got {tolerance:g}")
+    if t["max_iterations"] < 1:
+        raise ScenarioError(path, "experiment.iterate.max_iterations", f"expected at least 1, got {t['max_iterations']}")
+    return IterateSpec(tolerance, t["max_iterations"])
+
+
 @dataclass
 class MetricSpec:
     kind: str
@@ -293,7 +315,7 @@ def parse_plot(raw: Any, path: Path, where: str, variables: Variables) -> PlotSp
         split_ref(ref, path, f"{where}.series[{i}]", variables)
     if t["labels"] is not None and len(t["labels"]) != len(t["series"]):
         raise ScenarioError(path, f"{where}.labels", "needs one label per series")
-    from ..output.units import DISPLAY_UNITS
+    from ..units import DISPLAY_UNITS
     if t["display_unit"] is not None and t["display_unit"] not in DISPLAY_UNITS:
         raise ScenarioError(path, f"{where}.display_unit", f"unknown display unit '{t['display_unit']}' "
                             f"(known: {', '.join(DISPLAY_UNITS)})")
