@@ -352,6 +352,11 @@ def _sweep(sc: Scenario, combos, rs: ResultSet, make_plots: bool, jobs: int | No
         for i, entry in enumerate(results):
             if entry is None:
                 shutil.rmtree(rs.stage / folders[i], ignore_errors=True)  # whatever a killed worker left
+    for i, entry in enumerate(results):  # a combination that failed while writing, or whose worker died
+        if entry is not None and entry[1] is None:  # mid-write, keeps no half-written folder
+            shutil.rmtree(rs.stage / folders[i], ignore_errors=True)
+    for part in rs.stage.rglob(".*.part"):  # a killed write's temporary file (atomic writes)
+        part.unlink(missing_ok=True)
     ran = [entry is not None for entry in results]
     rows, runs, failed = [], [], 0
     for (label, _combo), entry in zip(combos, results):
@@ -370,7 +375,8 @@ def _sweep(sc: Scenario, combos, rs: ResultSet, make_plots: bool, jobs: int | No
     summary = {"scenario": sc.name, "paper": sc.paper, "notes": sc.notes, "algorithm": sc.algorithm,
                "status": "interrupted" if interrupted else "complete",
                **(extra or {}),
-               "combinations": [{"label": label, "folder": folder if did else None, "ran": did, "error": err,
+               "combinations": [{"label": label, "folder": folder if did and (rs.stage / folder).is_dir() else None,
+                                 "ran": did, "error": err,
                                  "metrics": [m.as_dict() for m in metrics]}
                                 for (label, metrics, err), folder, did in zip(rows, folders, ran)]}
     if runs:

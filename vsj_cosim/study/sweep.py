@@ -123,8 +123,15 @@ def run_combination(scenario: Scenario, engine: str = "c",
 
 def _task(index: int, label: str, scenario: Scenario, engine: str, finish: Finish | None,
           instances: InstanceCache | None = None) -> tuple[Any, str]:
-    result, error = run_combination(scenario, engine, instances if instances is not None else WORKER_INSTANCES)
-    return (finish(index, label, scenario, result, error) if finish is not None else result), error
+    """One combination, run and finished (its files written); any failure of either is this combination's
+    error, never the sweep's: a full disk, a writer's error or an overflow cost only this combination."""
+    try:
+        result, error = run_combination(scenario, engine, instances if instances is not None else WORKER_INSTANCES)
+        return (finish(index, label, scenario, result, error) if finish is not None else result), error
+    except KeyboardInterrupt:
+        raise
+    except Exception as exc:  # noqa: BLE001 - recorded as this combination's failure, with its reason
+        return None, f"{type(exc).__name__}: {exc}"
 
 
 def _forked_task(token: int, index: int) -> tuple[Any, str]:
@@ -134,11 +141,70 @@ def _forked_task(token: int, index: int) -> tuple[Any, str]:
     return _task(index, label, scenario, engine, finish)
 
 
-def _submit(pool: ProcessPoolExecutor, combos: list[tuple[str, Scenario]], engine: str,
+def _submit(pool: ProcessPoolExecutor, combos: list[tuple[str, Scenario]], indices: list[int], engine: str,
             finish: Finish | None, token: int) -> dict:
     if multiprocessing.get_start_method() == "fork":
-        return {pool.submit(_forked_task, token, i): i for i in range(len(combos))}
-    return {pool.submit(_task, i, label, sc, engine, finish): i for i, (label, sc) in enumerate(combos)}
+        return {pool.submit(_forked_task, token, i): i for i in indices}
+    return {pool.submit(_task, i, combos[i][0], combos[i][1], engine, finish): i for i in indices}
+
+
+def _pool_round(combos, indices: list[int], jobs: int, engine: str, finish: Finish | None, token: int,
+                record: Callable[[int, Any, str], None]) -> tuple[list[int], str]:
+    """Run the combinations `indices` on a pool of `jobs` workers, recording each that ends; returns those lost
+    to a broken pool (in order) and, if a worker died of a signal, a message naming it."""
+    pool = ProcessPoolExecutor(max_workers=max(1, min(jobs, len(indices))), initializer=_worker_init,
+                               initargs=(os.getpid(),))
+    lost: list[int] = []
+    try:
+        # SIGINT is held while the first submit forks the workers: a KeyboardInterrupt raised inside the
+        # fork's at-fork handlers is only printed ("Exception ignored in ... _releaseLock") and the sweep
+        # would run to its end. Unblocked, a pending SIGINT is raised here, where it stops the sweep.
+        hold = hasattr(signal, "pthread_sigmask")
+        if hold:
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            futures = _submit(pool, combos, indices, engine, finish, token)
+        finally:
+            if hold:
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        workers = list(getattr(pool, "_processes", {}).values())  # a broken pool forgets them
+        for fut in as_completed(futures):
+            i = futures[fut]
+            try:
+                res, err = fut.result()
+            except BrokenProcessPool:
+                lost.append(i)
+                continue
+            except Exception as exc:  # noqa: BLE001 - a result that cannot be returned: this combination's
+                res, err = None, f"{type(exc).__name__}: {exc}"
+            record(i, res, err)
+    except BaseException:
+        _stop(pool)
+        raise
+    if not lost:
+        pool.shutdown()
+        return [], ""
+    _stop(pool)
+    return sorted(lost), _death_of(workers)
+
+
+def _death_of(workers: list) -> str:
+    """How the worker of a broken pool died, where a signal ended it: a crash's signal (SIGSEGV: a crash inside
+    an FMU) before the SIGTERM/SIGKILL with which the pool ends the others."""
+    signals = []
+    for proc in workers:
+        proc.join(1)
+        if proc.exitcode is not None and proc.exitcode < 0:
+            signals.append(-proc.exitcode)
+    if not signals:
+        return ""
+    sig = min(signals, key=lambda n: n in (signal.SIGTERM, signal.SIGKILL))
+    try:
+        name = signal.Signals(sig).name
+    except ValueError:
+        name = f"signal {sig}"
+    cause = "a kill" if sig in (signal.SIGTERM, signal.SIGKILL) else "a crash inside an FMU"
+    return f"the worker process running it died of {name} ({cause})"
 
 
 def run_sweep(combos: list[tuple[str, Scenario]], jobs: int | None = None,
@@ -164,34 +230,29 @@ def run_sweep(combos: list[tuple[str, Scenario]], jobs: int | None = None,
         return out  # type: ignore[return-value]
     token = next(_TOKENS)
     _SWEEPS[token] = (combos, engine, finish)  # before the first submit forks the workers
-    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init, initargs=(os.getpid(),))
+    done = [0]
+
+    def record(i: int, res: Any, err: str) -> None:
+        out[i] = (combos[i][0], res, err)
+        done[0] += 1
+        if progress:
+            progress(done[0], len(combos), combos[i][0])
+
     try:
-        # SIGINT is held while the first submit forks the workers: a KeyboardInterrupt raised inside the
-        # fork's at-fork handlers is only printed ("Exception ignored in ... _releaseLock") and the sweep
-        # would run to its end. Unblocked, a pending SIGINT is raised here, where it stops the sweep.
-        hold = hasattr(signal, "pthread_sigmask")
-        if hold:
-            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-        try:
-            futures = _submit(pool, combos, engine, finish, token)
-        finally:
-            if hold:
-                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
-        done = 0
-        for fut in as_completed(futures):
-            i = futures[fut]
-            try:
-                res, err = fut.result()
-            except BrokenProcessPool:
-                res, err = None, WORKER_DIED
-            out[i] = (combos[i][0], res, err)
-            done += 1
-            if progress:
-                progress(done, len(combos), combos[i][0])
+        # A worker that dies (a crash inside an FMU, a kill) breaks the whole pool: every combination still
+        # running or queued then fails with BrokenProcessPool. Those are run again; the ones a second pool
+        # also loses are run one at a time, where the one that breaks the pool is the one running (the lowest
+        # index left: one worker takes them in order). Only that one is recorded as died.
+        pending, alone = list(range(len(combos))), False
+        while pending:
+            lost, died = _pool_round(combos, pending, 1 if alone else jobs, engine, finish, token, record)
+            if alone and lost:
+                culprit = min(lost)
+                record(culprit, None, died or WORKER_DIED)
+                lost.remove(culprit)
+            pending, alone = lost, bool(lost) and not alone
     except KeyboardInterrupt:
-        _stop(pool)
         raise SweepInterrupted(out) from None
     finally:
         _SWEEPS.pop(token, None)
-    pool.shutdown()
     return out  # type: ignore[return-value]

@@ -2,15 +2,17 @@
  * Outputs follow inputs (every FMI 2.0 type: y_real = u_real, y_int = u_int, y_bool = u_bool,
  * y_str = u_str), plus ramp = t. Parameters make it misbehave at a set time: fail_time (fmi2DoStep
  * returns fmi2Error), terminate_time (fmi2Discard with fmi2Terminated = true, lastSuccessfulTime = t),
- * nan_time (ramp becomes NaN). All state lives in the instance. */
+ * nan_time (ramp becomes NaN), crash_time (the process dies of SIGSEGV, as a crashing FMU's would). All state
+ * lives in the instance. */
 #include <math.h>
+#include <signal.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi2Functions.h"
 
 enum { VR_U_REAL = 0, VR_U_INT, VR_U_BOOL, VR_U_STR, VR_Y_REAL, VR_Y_INT, VR_Y_BOOL, VR_Y_STR, VR_RAMP,
-       VR_FAIL, VR_TERM, VR_NAN, N_VR };
+       VR_FAIL, VR_TERM, VR_NAN, VR_CRASH, N_VR };
 
 typedef struct {
     fmi2CallbackFunctions cb;
@@ -53,7 +55,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     if (!p) return NULL;
     p->cb = *cb;
     strncpy(p->name, name ? name : "", sizeof p->name - 1);
-    p->real[VR_FAIL] = p->real[VR_TERM] = p->real[VR_NAN] = 1e300;
+    p->real[VR_FAIL] = p->real[VR_TERM] = p->real[VR_NAN] = p->real[VR_CRASH] = 1e300;
     return p;
 }
 
@@ -125,6 +127,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     Probe *p = (Probe *)c;
     (void)noSetPrior;
     if (p->terminated) return fmi2Error;
+    if (t + h > p->real[VR_CRASH] + 1e-12) raise(SIGSEGV);
     if (t + h > p->real[VR_FAIL] + 1e-12) {
         say(p, fmi2Error, "deliberate failure: fail_time reached");
         return fmi2Error;
