@@ -41,6 +41,9 @@ CASES = [
      ["instances.other.fmu", "missing FMU", "VSJPlantt"]),
     ("unknown parameter", BASE.replace("tau_M = 0.64", "tau_MM = 0.64"),
      ["instances.plant.parameters.tau_MM", "unknown variable", "did you mean tau_M"]),
+    # issue 25's probe: suggestions were case-sensitive (plant.k got no "did you mean K")
+    ("a name in the wrong case", BASE.replace("tau_M = 0.64", "tau_M = 0.64, k = 1.0"),
+     ["instances.plant.parameters.k", "unknown variable", "did you mean K"]),
     ("unknown recorded variable", 'record = ["plant.Kx"]\n' + BASE, ["record[0]", "unknown variable 'Kx'"]),
     ("unknown connection end", BASE + '[[connections]]\nfrom = "plant.tau_J"\nto = "ghost.tau_L"\n',
      ["connections[0].to", "unknown instance 'ghost'"]),

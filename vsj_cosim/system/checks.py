@@ -79,8 +79,16 @@ def split_ref(ref: Any, path: Path, where: str, variables: Variables) -> tuple[s
 
 
 def suggest(var: str, table: dict) -> str:
-    close = difflib.get_close_matches(var, list(table), n=3)
-    return f" (did you mean {', '.join(close)}?)" if close else ""
+    """Names like `var`: the same name in another case first (plant.k -> K: difflib finds no match for one
+    letter), then difflib's closest, compared without case."""
+    names = list(table)
+    same = [n for n in names if n.lower() == var.lower()]
+    lowered: dict[str, list[str]] = {}
+    for n in names:
+        lowered.setdefault(n.lower(), []).append(n)
+    close = [n for low in difflib.get_close_matches(var.lower(), list(lowered), n=3) for n in lowered[low]]
+    hits = list(dict.fromkeys(same + close))[:3]
+    return f" (did you mean {', '.join(hits)}?)" if hits else ""
 
 
 # The range of each integer type (an int outside it would overflow the C call that sets it).
