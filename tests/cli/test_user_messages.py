@@ -73,3 +73,11 @@ def test_quiet_sweep_draws_no_progress(tmp_path, capsys, monkeypatch):
     assert main([*common, "--out", str(tmp_path / "quiet"), "-q"]) == 0
     captured = capsys.readouterr()
     assert quiet.getvalue() == "" and "metrics per combination" in captured.out
+
+
+def test_quiet_prints_metrics_and_files_only(tmp_path, capsys):
+    """Issue 25's probe: -q still printed the `run:` timing line."""
+    assert main(["run", "paper_sine", "--stop-time", "0.05", "--no-plot", "-q", "--out", str(tmp_path / "o")]) == 0
+    out = capsys.readouterr().out
+    assert "  run: " not in out and "engine:" not in out
+    assert "stiffness tracking" in out and "wrote " in out

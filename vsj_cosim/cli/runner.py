@@ -290,8 +290,9 @@ def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, formats:
                                parallel_plots=True, plot_rows=keep)
     rs.commit()
     shown = rs.shown
-    say(f"  run: {result.steps} steps in {result.wall_time:.2f} s wall time ({result.engine} loop)"
-        + (f", {result.warnings} FMU warning(s)" if result.warnings else ""))
+    if not quiet:  # -q: the metrics, the files written and the errors only
+        say(f"  run: {result.steps} steps in {result.wall_time:.2f} s wall time ({result.engine} loop)"
+            + (f", {result.warnings} FMU warning(s)" if result.warnings else ""))
     if metrics:
         say("metrics (paper values beside ours):")
         for line in report.metrics_table(metrics):

@@ -48,7 +48,8 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
                    help="run a scenario whose estimated memory, disk or number of sweep combinations is above "
                         "the limits (docs/reliability.md); without it such a scenario is refused before it runs")
     p.add_argument("--quiet", "-q", action="store_true",
-                   help="no progress bars and no NOTE paragraphs (results, metrics and errors are still printed)")
+                   help="no progress bars, NOTE paragraphs or timing lines (the metrics, the files written and the "
+                        "errors are still printed)")
 
 
 def add_quiet_option(p: argparse.ArgumentParser) -> None:
