@@ -96,7 +96,15 @@ class MetricResult:
     units: dict[str, str]
     paper: dict[str, float | str] = field(default_factory=dict)
     note: str = ""
+    bound: dict[str, float] = field(default_factory=dict)  # the scenario's own pass bounds (value <= bound)
+
+    def passed(self) -> dict[str, bool]:
+        """Per bounded quantity: whether the value is within its bound (a quantity not computed fails)."""
+        return {q: q in self.values and self.values[q] <= b for q, b in self.bound.items()}
 
     def as_dict(self) -> dict:
-        return {"name": self.name, "kind": self.kind, "signal": self.signal, "values": self.values,
-                "units": self.units, "paper": self.paper, "note": self.note}
+        out = {"name": self.name, "kind": self.kind, "signal": self.signal, "values": self.values,
+               "units": self.units, "paper": self.paper, "note": self.note}
+        if self.bound:
+            out["bound"], out["pass"] = self.bound, self.passed()
+        return out

@@ -81,3 +81,22 @@ def test_quiet_prints_metrics_and_files_only(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "  run: " not in out and "engine:" not in out
     assert "stiffness tracking" in out and "wrote " in out
+
+
+def test_a_metric_beyond_its_bound_says_fail(tmp_path, capsys):
+    """Issue 25's probe: "this project's bound is < 1 %" was printed beside a failing 1.06 % without saying it
+    fails. A metric's `bound` is checked: pass/FAIL in the table, `bound` and `pass` in metrics.json."""
+    import json
+
+    out = tmp_path / "o"
+    assert main(["run", "paper_sine", "--no-plot", "-q", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    m = json.loads((out / "metrics.json").read_text())["metrics"][0]
+    assert m["bound"] == {"mean": 0.01} and m["pass"] == {"mean": m["values"]["mean"] <= 0.01}
+    assert ("pass (<= 1 %)" if m["pass"]["mean"] else "FAIL (> 1 %)") in text
+    strict = tmp_path / "strict.toml"  # the same run held to a bound below what it achieves
+    resolved = (out / "scenario.resolved.toml").read_text()
+    strict.write_text(resolved.replace("[metrics.bound]\nmean = 0.01", f"[metrics.bound]\nmean = {m['values']['mean'] / 2!r}"))
+    assert main(["run", str(strict), "--no-plot", "-q", "--out", str(tmp_path / "s")]) == 0
+    assert "FAIL (> " in capsys.readouterr().out
+    assert json.loads((tmp_path / "s" / "metrics.json").read_text())["metrics"][0]["pass"] == {"mean": False}

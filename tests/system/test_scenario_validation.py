@@ -81,6 +81,11 @@ CASES = [
     ("missing experiment", '[instances.plant]\nfmu = "VSJPlant"\n', ["experiment", "required key is missing"]),
     ("metric on unknown signal", BASE + '[[metrics]]\nkind = "final_value"\nsignal = "plant.nope"\n',
      ["metrics[0].signal", "unknown variable 'nope'"]),
+    ("bound on a quantity the kind lacks", BASE + '[[metrics]]\nkind = "final_value"\nsignal = "plant.K"\n'
+                                              'bound = { mean = 0.01 }\n',
+     ["metrics[0].bound.mean", "a final_value metric has no quantity 'mean'"]),
+    ("bound not a number", BASE + '[[metrics]]\nkind = "final_value"\nsignal = "plant.K"\nbound = { value = "x" }\n',
+     ["metrics[0].bound.value", "expected a finite number"]),
     ("sweep value outside range", BASE + '[sweep.parameters]\n"plant.clamp.f" = [0.1, 2.0]\n',
      ['sweep.parameters."plant.clamp.f"[1]', "above the maximum"]),
 ]

@@ -50,22 +50,33 @@ def header(sc: Scenario, n_runs: int = 1, overrides: list[str] | tuple[str, ...]
     return lines
 
 
+def _verdict(m: MetricResult, q: str) -> str:
+    """'pass (<= 1 %)' / 'FAIL (> 1 %)' against the scenario's bound, '' where it states none."""
+    if q not in m.bound:
+        return ""
+    bound = fmt(m.bound[q], m.units.get(q, ""))
+    return f"pass (<= {bound})" if m.passed()[q] else f"FAIL (> {bound})"
+
+
 def metrics_table(metrics: list[MetricResult]) -> list[str]:
-    rows = [("metric", "ours", "paper")]
+    rows = [("metric", "ours", "paper", "bound")]
     for m in metrics:
         if not m.values:
-            rows.append((m.name, m.note or "n/a", ""))
+            rows.append((m.name, m.note or "n/a", "", "FAIL (not computed)" if m.bound else ""))
             continue
         for q in MAIN_QUANTITIES.get(m.kind, list(m.values)):
             if q not in m.values:
                 continue
             paper = m.paper.get(q, "")
             rows.append((f"{m.name}: {q}", fmt(m.values[q], m.units.get(q, "")),
-                         fmt(paper, m.units.get(q, "")) if paper != "" else "-"))
+                         fmt(paper, m.units.get(q, "")) if paper != "" else "-", _verdict(m, q)))
+    bounded = any(m.bound for m in metrics)
     w0 = max(len(r[0]) for r in rows)
     w1 = max(len(r[1]) for r in rows)
-    lines = [f"  {a:<{w0}}  {b:>{w1}}  {c}" for a, b, c in rows]
-    lines.insert(1, "  " + "-" * (w0 + w1 + 12))
+    w2 = max(len(r[2]) for r in rows)
+    lines = [f"  {a:<{w0}}  {b:>{w1}}  {c:<{w2}}  {d}".rstrip() if bounded else f"  {a:<{w0}}  {b:>{w1}}  {c}".rstrip()
+             for a, b, c, d in rows]
+    lines.insert(1, "  " + "-" * (w0 + w1 + w2 + (22 if bounded else 6)))
     notes = [f"  note: {m.name}: {m.note}" for m in metrics if m.note and m.values]
     return lines + notes
 

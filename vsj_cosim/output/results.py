@@ -90,7 +90,8 @@ def resolved_dict(sc: Scenario) -> dict:
         d["uncertainty"] = {k: u.parameters() for k, u in sc.uncertainty.items()}
     d["connections"] = [{"from": c.src, "to": c.dst} for c in sc.connections]
     d["metrics"] = [{"kind": m.kind, "name": m.name, "signal": m.signal, **dict(sorted(m.options.items())),
-                     **({"paper": m.paper} if m.paper else {}), **({"note": m.note} if m.note else {})}
+                     **({"paper": m.paper} if m.paper else {}), **({"note": m.note} if m.note else {}),
+                     **({"bound": m.bound} if m.bound else {})}
                     for m in sc.metrics]
     d["plots"] = [{k: v for k, v in (("figure", p.figure), ("title", p.title), ("series", p.series),
                                      ("labels", p.labels), ("display_unit", p.display_unit),

@@ -89,7 +89,8 @@ def evaluate(spec: MetricSpec, result: Result) -> MetricResult:
         units = {"value": unit}
     else:  # validated earlier
         raise ValueError(spec.kind)
-    return MetricResult(spec.name, spec.kind, spec.signal, values, units, dict(spec.paper), spec.note)
+    return MetricResult(spec.name, spec.kind, spec.signal, values, units, dict(spec.paper), spec.note,
+                        dict(spec.bound))
 
 
 def evaluate_all(specs: list[MetricSpec], result: Result) -> list[MetricResult]:
@@ -99,7 +100,7 @@ def evaluate_all(specs: list[MetricSpec], result: Result) -> list[MetricResult]:
             out.append(evaluate(spec, result))
         except (ValueError, IndexError, ZeroDivisionError) as exc:
             out.append(MetricResult(spec.name, spec.kind, spec.signal, {}, {}, dict(spec.paper),
-                                    f"not computed: {exc}"))
+                                    f"not computed: {exc}", dict(spec.bound)))
     return out
 
 

@@ -31,7 +31,10 @@ METRIC_KINDS = {
     "final_value": {"signal", "window", "target"},
     "value_at": {"signal", "time"},
 }
-METRIC_COMMON = {"kind", "name", "paper", "note"}
+METRIC_COMMON = {"kind", "name", "paper", "note", "bound"}
+# The quantities each kind computes: a bound may name only these (study/metrics.py computes them).
+METRIC_QUANTITIES = {"tracking": ("mean", "rms", "max"), "step": ("overshoot", "rise_time", "settling_time", "final_error"),
+                     "final_value": ("value", "relative_error"), "value_at": ("value",)}
 PLOT_KEYS = {"figure": (str, ""), "title": (str, ...), "series": (list, ...), "labels": (list, None),
              "display_unit": (str, None), "ylabel": (str, None), "normalize": (str, None),
              "subtract_ramp": ((int, float), None)}
@@ -95,6 +98,7 @@ class MetricSpec:
     options: dict[str, Any]
     paper: dict[str, Value]
     note: str = ""
+    bound: dict[str, float] = field(default_factory=dict)  # quantity -> the largest value that passes (SI)
 
 
 @dataclass
@@ -288,7 +292,17 @@ def parse_metric(raw: Any, path: Path, where: str, variables: Variables) -> Metr
     name = raw.get("name", f"{kind} {raw['signal']}")
     if not isinstance(name, str):
         raise ScenarioError(path, f"{where}.name", f"expected a string, got {describe(name)}")
-    return MetricSpec(kind=kind, name=name, signal=raw["signal"], options=options, paper=dict(paper), note=note)
+    bound = raw.get("bound", {})
+    if not isinstance(bound, dict):
+        raise ScenarioError(path, f"{where}.bound", f"expected a table quantity = largest value, got {describe(bound)}")
+    for q, v in bound.items():
+        if q not in METRIC_QUANTITIES[kind]:
+            raise ScenarioError(path, f"{where}.bound.{q}", f"a {kind} metric has no quantity {q!r} (it has "
+                                f"{', '.join(METRIC_QUANTITIES[kind])})")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ScenarioError(path, f"{where}.bound.{q}", f"expected a finite number (SI units), got {describe(v)}")
+    return MetricSpec(kind=kind, name=name, signal=raw["signal"], options=options, paper=dict(paper), note=note,
+                      bound={q: float(v) for q, v in bound.items()})
 
 
 def check_metric_times(metrics: list[MetricSpec], start: float, stop: float, path: Path) -> None:
