@@ -103,3 +103,20 @@ def test_fmu_warnings_are_logged_and_the_run_continues(tmp_path, warner_fmu):
     res = run_scenario(load_scenario(f), log=messages.append)
     assert res.complete and len(res.time) == 6
     assert any("w" in m and "deliberate warning" in m and m.startswith("warning:") for m in messages), messages
+
+
+@pytest.mark.parametrize("engine", ["c", "python"])
+def test_a_percent_n_in_an_fmu_message_is_shown_not_formatted(tmp_path, probe, engine):
+    """Issue 25's probe: an FMU whose message holds "%n" crashed the master (fmpy's logger proxy formats it and
+    %n writes through a pointer nobody passed). The master's own proxy (fmi/logproxy.c) shows such a message as
+    it stands; an ordinary message is still formatted."""
+    f = write_scenario(tmp_path / "n.toml", experiment=dict(stop_time=0.02, step=0.01),
+                       instances={"p": (probe, {"u_str": "log:wrote %n bytes %s%n%d"})})
+    messages: list[str] = []
+    res = run_scenario(load_scenario(f), log=messages.append, engine=engine)
+    assert res.complete
+    assert any("wrote %n bytes %s%n%d" in m for m in messages), messages
+    g = write_scenario(tmp_path / "ok.toml", experiment=dict(stop_time=0.01, step=0.01),
+                       instances={"p": (probe, {"fail_time": 0.005})})
+    with pytest.raises(SimulationError, match="deliberate failure: fail_time reached"):  # "%s" formatted
+        run_scenario(load_scenario(g), log=lambda _m: None, engine=engine)

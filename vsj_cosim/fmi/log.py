@@ -77,7 +77,11 @@ def activate(log: FmuLog) -> fmi2.fmi2CallbackFunctions:
     callbacks.logger = _LOGGER_CALLBACK
     callbacks.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
     callbacks.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmpy.free)
-    try:  # fmpy's native proxy formats printf-style messages before they reach Python
+    from .logproxy import install  # noqa: PLC0415 - compiles the proxy on first use
+
+    if install(callbacks, _dispatch):  # formats printf-style messages in C, refusing %n (logproxy.c)
+        return callbacks
+    try:  # no C compiler: fmpy's native proxy (which formats a %n too)
         from fmpy.logging import addLoggerProxy
         addLoggerProxy(ctypes.byref(callbacks))
     except Exception:  # pragma: no cover - platform without the proxy library

@@ -117,6 +117,10 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     for (i = 0; i < n; i++) {
         if (vr[i] >= N_VR || !is_str(vr[i]) || !v[i] || strlen(v[i]) >= sizeof p->text[0]) return fmi2Error;
         strcpy(p->text[vr[i]], v[i]);
+        /* A careless FMU: u_str starting "log:" is logged with the text as the format (as some FMUs pass a
+         * message they did not write), so that the master's logger meets a "%n" it must not format. */
+        if (vr[i] == VR_U_STR && strncmp(v[i], "log:", 4) == 0 && p->cb.logger)
+            p->cb.logger(p->cb.componentEnvironment, p->name, fmi2Warning, "logStatusWarning", v[i] + 4);
     }
     update(p);
     return fmi2OK;
