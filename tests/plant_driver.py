@@ -25,7 +25,7 @@ IDEAL_DRIVE = {"adjMotor__drive": 1}
 # Outputs every dynamics test reads; the Boolean/Integer outputs are read separately.
 REAL_OUTPUTS = ["phi_1", "phi_2", "w_1", "w_2", "psi", "tau_J", "theta_R", "w_R", "l", "K", "F_B", "tau_f",
                 "tau_spring", "tau_stop", "w_M", "E_kin", "E_spring", "W_M", "W_R", "W_L", "E_diss", "W_param",
-                "theta_R_meas", "theta_Rm", "w_Rm", "tau_Rm", "tau_Rm_max", "tau_Rm_min"]
+                "theta_R_meas", "theta_Rm", "w_Rm", "tau_Rm", "tau_Rm_max", "tau_Rm_min", "i_M", "v_M", "W_el", "E_cu"]
 INT_OUTPUTS = ["theta_R_stop", "psi_stop"]
 BOOL_OUTPUTS = ["crank_stuck", "drive_saturated", "gear_free"]
 

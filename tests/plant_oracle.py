@@ -10,6 +10,9 @@ inertia-free crank, gearbox no-load friction, static/Stribeck clamp friction, th
 are written from their documented equations too: the motor angle is a state of its own (not the
 play), the lever dl/dtheta_R is a complex-step derivative of Eq. 27 (not its closed form) and the
 envelope is np.clip of the two limit lines (its kinks are left to DOP853's error control).
+The electrical drive (docs/model.md section 2a) is written from its documented equations: the
+armature current and the PI integrator are states 7 and 8 (electrical drive only), the motor constants are derived here from the torque-speed line and the supply,
+the voltage saturation is np.clip (again left to the error control).
 SI units.
 """
 from __future__ import annotations
@@ -53,9 +56,9 @@ class Params:
     stop_c: float = 1e5   # deflection stop contact stiffness (project addition, not in the paper)
     stop_d: float = 100.0  # and damping
     # adjustment train (docs/model.md; the defaults are the paper's idealised model)
-    drive: str = "ideal"          # or "rated": DC motor envelope
+    drive: str = "ideal"          # or "rated": DC motor envelope; or "electrical": armature + current loop
     tau_rated: float = 0.2        # Table 1, N.m
-    rating_at: str = "motor"      # or "gearbox": the motor shaft sees tau_rated / (N_R eta_R)
+    rating_at: str = "motor"      # or "gearbox": the motor shaft sees tau_rated / (N_R eta_R) at N_R x the speeds
     w_rated: float = 395 * math.pi / 30   # Table 1, speed before the gearbox, rad/s
     w_noload: float = 465 * math.pi / 30  # project assumption: rated speed at 85 % of no-load
     current_limit: float = 1.0    # tau_max = current_limit * rated torque at the motor shaft
@@ -64,10 +67,37 @@ class Params:
     lever: str = "L3"             # or "kinematic": |dl/dtheta_R|
     static_ratio: float = 1.0     # f_s / f
     w_stribeck: float = 0.1       # rad/s at the crank
+    # electrical drive (project assumptions, docs/model.md section 2a): supply, inductance, loop bandwidth;
+    # k, R, i_max of None are derived from the torque-speed line through the rating
+    V: float = 12.0
+    L_a: float = 5e-4
+    f_c: float = 1000.0
+    k_t: float | None = None
+    R_a: float | None = None
+    i_max: float | None = None
 
     @property
     def tau_motor_rated(self) -> float:
         return self.tau_rated if self.rating_at == "motor" else self.tau_rated / (self.N_R * self.eta_R)
+
+    @property
+    def w_noload_shaft(self) -> float:
+        """No-load speed at the motor shaft: w_noload there, or N_R times it if the rating is the gearbox output's."""
+        return self.w_noload * (1.0 if self.rating_at == "motor" else self.N_R)
+
+    @property
+    def k(self) -> float:
+        """Torque constant: at full voltage the no-load speed is V / k."""
+        return self.k_t if self.k_t is not None else self.V / self.w_noload_shaft
+
+    @property
+    def R(self) -> float:
+        """Armature resistance: at full voltage the stall torque is k V / R."""
+        return self.R_a if self.R_a is not None else self.k * self.V / self.tau_stall
+
+    @property
+    def current_max(self) -> float:
+        return self.i_max if self.i_max is not None else self.tau_max / self.k
 
     @property
     def tau_max(self) -> float:
@@ -180,7 +210,8 @@ def steady_output_speed(tau_M: float, tau_L: float, p: Params = P) -> float:
 class Inputs:
     tau_M: float = 0.0
     tau_L: float = 0.0
-    tau_R: float = 0.0  # adjustment motor torque incl. the disturbance
+    tau_R: float = 0.0  # adjustment motor torque command (ideal, rated: the disturbance may be added here)
+    tau_R_dist: float = 0.0  # disturbance torque at the motor shaft
 
 
 # state: theta_1, w_1, theta_2, w_2, theta_R (crank), w_R (motor speed / N_R), theta_m (motor angle / N_R)
@@ -219,23 +250,35 @@ def crank_friction_at_motor(y: np.ndarray, p: Params, moving: bool = True) -> fl
 def drive_envelope(w_motor: float, p: Params) -> tuple[float, float]:
     """(lowest, highest) torque of the rated drive at motor shaft speed w_motor: the current limit
     +-tau_max and the back-EMF lines tau_stall (1 -+ w/w_noload) of full +-voltage."""
-    hi = min(p.tau_max, p.tau_stall * (1 - w_motor / p.w_noload))
-    lo = -min(p.tau_max, p.tau_stall * (1 + w_motor / p.w_noload))
+    hi = min(p.tau_max, p.tau_stall * (1 - w_motor / p.w_noload_shaft))
+    lo = -min(p.tau_max, p.tau_stall * (1 + w_motor / p.w_noload_shaft))
     return lo, hi
 
 
+def current_loop(y: np.ndarray, u: Inputs, p: Params) -> tuple[float, float, float]:
+    """The driver of the electrical drive: (current error, terminal voltage, PI output before the clip).
+    i_ref = tau_R / k within +-i_max; PI with Kp = 2 pi f_c L, Ki = 2 pi f_c R (cancelling R / L)."""
+    wc = 2 * math.pi * p.f_c
+    error = float(np.clip(u.tau_R / p.k, -p.current_max, p.current_max)) - y[7]
+    v_u = wc * p.L_a * error + y[8]
+    return error, float(np.clip(v_u, -p.V, p.V)), v_u
+
+
 def motor_torque(y: np.ndarray, u: Inputs, p: Params) -> float:
-    """The torque the drive delivers: the command, clipped to the envelope for the rated drive."""
+    """The torque at the motor shaft: the command (ideal), clipped to the envelope (rated), or the
+    armature's k i plus the shaft disturbance (electrical)."""
     if p.drive == "ideal":
-        return u.tau_R
+        return u.tau_R + u.tau_R_dist
+    if p.drive == "electrical":
+        return p.k * y[7] + u.tau_R_dist
     lo, hi = drive_envelope(p.N_R * y[5], p)
-    return float(np.clip(u.tau_R, lo, hi))
+    return float(np.clip(u.tau_R + u.tau_R_dist, lo, hi))
 
 
 def derivatives(y: np.ndarray, u: Inputs, mode: int, p: Params, side: int = 0, engaged: bool = True) -> np.ndarray:
     """mode: motion of the motor (+1/-1/0); engaged: the motor drives the crank (always without backlash)."""
     T_1 = joint_torque(y, p) + deflection_stop_torque(y, side, p)
-    dy = np.zeros(7)
+    dy = np.zeros(len(y))
     dy[0] = y[1]
     dy[1] = (u.tau_M - p.B_M * p.N * y[1] - T_1 / (p.N * p.eta)) / (p.J_M * p.N)
     dy[2] = y[3]
@@ -245,6 +288,12 @@ def derivatives(y: np.ndarray, u: Inputs, mode: int, p: Params, side: int = 0, e
         dy[6] = y[5]
         dy[4] = y[5] if engaged else 0.0
         dy[5] = (motor_torque(y, u, p) - p.B_R * p.N_R * y[5] - mode * friction) / (p.J_R * p.N_R)
+    if p.drive == "electrical":
+        error, v, v_u = current_loop(y, u, p)
+        wc = 2 * math.pi * p.f_c
+        # armature L di/dt = v - R i - k w (w = 0 while held); back-calculation anti-windup with Tt = L / R
+        dy[7] = (v - p.R * y[7] - p.k * p.N_R * y[5]) / p.L_a
+        dy[8] = wc * p.R * error + (v - v_u) * p.R / p.L_a
     return dy
 
 
@@ -263,7 +312,7 @@ class Modes:
 @dataclass
 class Trajectory:
     t: np.ndarray
-    y: np.ndarray  # shape (7, len(t))
+    y: np.ndarray  # shape (7, len(t)): theta_1, w_1, theta_2, w_2, theta_R, w_R, theta_m; electrical drive: + i, z
     events: list[tuple[float, str]]
     modes: Modes | None = None
 
@@ -350,6 +399,15 @@ class CrankModel:
         y = np.array(y0, dtype=float)
         if len(y) == 6:
             y = np.r_[y, y[4]]
+        # the drive's states only for the electrical drive (so that the other drives' error norm, an
+        # RMS over the states, is what it was before it existed)
+        if p.drive != "electrical":
+            y = y[:7]
+        elif len(y) == 7:
+            y = np.r_[y, 0.0, 0.0]
+        if modes is None and p.drive == "electrical":  # the driver settled on the initial command
+            y[7] = float(np.clip(u.tau_R / p.k, -p.current_max, p.current_max))
+            y[8] = p.R * y[7] + p.k * p.N_R * y[5]
         if modes is None:
             m = self.initial_modes(y, u)
         else:
@@ -430,7 +488,7 @@ class CrankModel:
 
 def initial_state(theta_R: float, psi: float = 0.0, w: float = 0.0) -> np.ndarray:
     """Joint at speed w with deflection psi, crank at theta_R at rest, motor centred in the play."""
-    return np.array([psi, w, 0.0, w, theta_R, 0.0, theta_R])
+    return np.array([psi, w, 0.0, w, theta_R, 0.0, theta_R, 0.0, 0.0])
 
 
 def with_params(**changes: float) -> Params:

@@ -192,7 +192,8 @@ def test_crafted_plant_state_cannot_overflow_the_integrator(open_fmu, version):
     p = init(open_fmu("VSJPlant", version), tau_M=0.5, tau_L=2.0)
     p.fmu.doStep(0.0, 1e-3)
     offsets = fmi_fuzz.snapshot_offsets(p.md)
-    assert struct.unpack_from("<ii", serialized(p, version), offsets["x"]) == (11, 5)  # ode.n, ode.n_events
+    # ode.n, ode.n_events: the electrical drive (the default) integrates all 16 states (VSJPlant/model.h)
+    assert struct.unpack_from("<ii", serialized(p, version), offsets["x"]) == (16, 5)
     data = crafted(p, version, "x", "<i", 1000)
     expect_error(p, lambda: deserialize(p, version, data), "integrator size 1000 states")
 

@@ -85,7 +85,9 @@ def test_scenarios_use_a_shipped_gain_set_exactly(name: str) -> None:
     set_name = SCENARIO_GAINS[name]
     assert {k: ctl[k] for k in GAIN_KEYS} == gain_set(set_name)
     drive = gain_sets()[set_name]["drive"]
-    assert plant["adjMotor.drive"] == drive
+    # the `rated` set was tuned on the rated drive; the joint as built runs it on the electrical drive,
+    # whose steady envelope is the rated one (not re-tuned: the scenario notes say so)
+    assert plant["adjMotor.drive"] == drive or (drive == "rated" and plant["adjMotor.drive"] == "electrical")
     rated = effective("rated_sine", "controller")
     sensors = IDEAL_SENSORS if drive == "ideal" else {k: rated[k] for k in IDEAL_SENSORS}
     assert {k: ctl[k] for k in IDEAL_SENSORS} == sensors

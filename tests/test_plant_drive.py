@@ -1,4 +1,4 @@
-"""The rated adjustment drive (adjMotor.drive = rated, the FMU's default): a permanent-magnet DC motor
+"""The rated adjustment drive (adjMotor.drive = rated): a permanent-magnet DC motor
 with a current limit and a back-EMF line through Table 1's rating (docs/model.md, section 2).
 
 Against the independent oracle (plant_oracle: np.clip of the two limit lines, DOP853 at rtol 1e-13;
@@ -35,6 +35,7 @@ def factory(plant_fmu):
 
 
 def rated_run(factory: PlantFactory, schedule=SCHEDULE, dt: float = 1e-4, tol: float = 1e-12, **params):
+    params = {"adjMotor__drive": 2} | params
     plant = factory.open()
     try:
         # the first command is set at initialization: outputs are computed there and after each step
@@ -56,9 +57,10 @@ def test_rated_point_lies_on_the_torque_speed_line(factory):
     for reading, p in ((1, RATED), (2, replace(RATED, rating_at="gearbox"))):
         plant = factory.open()
         try:
-            plant.initialize(adjMotor__ratingAt=reading)
+            plant.initialize(adjMotor__ratingAt=reading, adjMotor__drive=2)
             tau_max, tau_stall = plant.get("adjMotor.tau_max"), plant.get("adjMotor.tau_stall")
             w0, w_r = plant.get("adjMotor.w_noLoad"), plant.get("adjMotor.w_rated")
+            plant_w0 = plant.get("adjMotor.w_noLoad_shaft")
         finally:
             plant.close()
         rated = 0.2 if reading == 1 else 0.2 / (19 * 0.8)
@@ -66,6 +68,8 @@ def test_rated_point_lies_on_the_torque_speed_line(factory):
         assert tau_stall == pytest.approx(p.tau_stall, rel=1e-14)
         assert tau_stall * (1 - w_r / w0) == pytest.approx(rated, rel=1e-13)
         assert w_r * 30 / math.pi == pytest.approx(395.0, rel=1e-14) and w0 * 30 / math.pi == pytest.approx(465.0)
+        # the speeds are read where the torque is: at the gearbox output the motor turns N_R times faster
+        assert plant_w0 == pytest.approx(w0 * (1 if reading == 1 else 19), rel=1e-15)
 
 
 def test_no_load_speed_must_exceed_the_rated_speed(factory):
@@ -94,7 +98,10 @@ def test_rated_drive_matches_oracle(factory):
 
 ENVELOPE_CASES = {
     "rating at the motor shaft": ({}, SCHEDULE, RATED),
-    "rating at the gearbox output": ({"adjMotor__ratingAt": 2}, [(0.05, 0.15), (-0.05, 0.25), (0.01, 0.1)],
+    # torque and speeds at the gearbox output: the motor's no-load speed is 19 x 465 r/min, which the
+    # 13 mN.m motor cannot reach within the crank's 70 deg stroke (about 4 rad of crank travel needed):
+    # the envelope holds, but only its current limit is reached
+    "rating at the gearbox output": ({"adjMotor__ratingAt": 2}, [(0.05, 0.03), (-0.05, 0.05), (0.01, 0.03)],
                                      replace(RATED, rating_at="gearbox")),
     "current limit 2 x rated": ({"adjMotor__currentLimit": 2.0}, [(0.5, 0.1), (-0.5, 0.2), (0.3, 0.1)],
                                 replace(RATED, current_limit=2.0)),
@@ -110,7 +117,7 @@ def test_envelope_holds_on_the_recorded_outputs(factory, case):
     out = joined(rated_run(factory, schedule, tol=1e-8, **params))
     w, tau, cmd = out["w_Rm"], out["tau_Rm"], out["tau_R"]
     lo, hi = np.array([o.drive_envelope(x, p) for x in w]).T
-    assert np.max(np.abs(w)) <= p.w_noload * (1 + 1e-12)
+    assert np.max(np.abs(w)) <= p.w_noload_shaft * (1 + 1e-12)
     assert np.allclose(out["tau_Rm_max"], hi, rtol=1e-12, atol=1e-15)
     assert np.allclose(out["tau_Rm_min"], lo, rtol=1e-12, atol=1e-15)
     assert np.all(out["tau_Rm_min"] <= tau) and np.all(tau <= out["tau_Rm_max"])
@@ -120,8 +127,10 @@ def test_envelope_holds_on_the_recorded_outputs(factory, case):
     for sign in (1, -1):
         side = sat & (sign * cmd > 0)
         assert np.any(side & (sign * tau == p.tau_max)), "current limit not reached"
+        if p.rating_at == "gearbox":
+            continue
         assert np.any(side & (sign * tau < p.tau_max - 1e-3 * p.tau_max)), "back-EMF line not reached"
-        assert np.max(sign * w) > 0.9 * p.w_noload
+        assert np.max(sign * w) > 0.9 * p.w_noload_shaft
 
 
 def test_ideal_drive_is_not_speed_limited(factory):

@@ -171,7 +171,7 @@ def test_coasting_crank_comes_to_rest_and_stays(factory):
     times = np.linspace(0.0, 0.02, 2001)
     plant = factory.open()
     try:
-        plant.initialize(solver__tolerance=TOL, w_R_start=2.0, **start)
+        plant.initialize(solver__tolerance=TOL, w_R_start=2.0, **start, **IDEAL_DRIVE)
         fmu = plant.run(times)
     finally:
         plant.close()

@@ -62,7 +62,7 @@ def test_friction_option_matches_oracle(factory, option, load):
     st, sched = start(load), schedule(load, p)
     plant = factory.open()
     try:
-        plant.initialize(solver__tolerance=1e-12, tau_R=sched[0][0], **st, **fmu_params)
+        plant.initialize(solver__tolerance=1e-12, tau_R=sched[0][0], adjMotor__drive=2, **st, **fmu_params)
         segments = run_segments(plant, sched, 1e-4)
     finally:
         plant.close()

@@ -8,7 +8,9 @@
  * (Coulomb terms opposing the motion) with l = l(theta_R) (Eq. 27), tau_spring from Eq. 20 and
  * tau_f [T_f] = clamp.f [f] F_B(|tau_spring + module.d psi'|, l) crank.L3 [L_3] (Eqs. 28-29), tau_Rm the
  * drive's torque (the command tau_R [T_R] + tau_R_dist [R_e], clipped to the DC motor's envelope for the
- * rated drive). The crank has no inertia of its own (all of [J_R] is the motor's); with backlash the
+ * rated drive; for the electrical drive k i + tau_R_dist, with the armature current i of
+ *   adjMotor.L di/dt = v - R i - k w_Rm,  v = clip(Kp (i_ref - i) + z, +-V),  i_ref = clip(tau_R / k, +-i_max),
+ *   z' = Ki (i_ref - i) + (v - Kp (i_ref - i) - z) Ki / Kp   (PI current loop, back-calculation anti-windup)). The crank has no inertia of its own (all of [J_R] is the motor's); with backlash the
  * motor turns inside the gear play without moving the crank, which the clamp friction then holds. The
  * adjustment train is a hybrid system: the motor slides forward, backward or is held (stiction or an
  * end stop), and touches the crank on either side of the play or not at all; mode changes are located
@@ -36,6 +38,8 @@ typedef struct {
     double fric_clamp; /* clamp friction 2 T_f / (N_R eta_R) at the motor, when the gear drives the crank */
     double fric_gear;  /* gearbox no-load friction at the motor, always */
     double command, drive, drive_hi, drive_lo;
+    int saturated;       /* the drive cannot deliver the command (clipped; electrical: voltage or current limit) */
+    double i_err, v, v_u; /* electrical drive: current error, terminal voltage and the PI output before saturation */
     double pen, w_pen, dU_dl;
 } Terms;
 
@@ -61,7 +65,7 @@ static double friction(const ModelInstance *inst, const Terms *o, int dir)
 static void drive_limits(const ModelInstance *inst, double w, double *lo, double *hi)
 {
     const ModelInternal *m = &inst->s.x;
-    double w0 = inst->s.v.adjMotor_w_noLoad;
+    double w0 = m->w_noLoad;
     *hi = fmin(m->tau_max, m->tau_stall * (1.0 - w / w0));
     *lo = -fmin(m->tau_max, m->tau_stall * (1.0 + w / w0));
 }
@@ -71,7 +75,7 @@ static void drive_limits(const ModelInstance *inst, double w, double *lo, double
 static double branch_margin(const ModelInstance *inst, DriveBranch b, double c, double w)
 {
     const ModelInternal *m = &inst->s.x;
-    double w0 = inst->s.v.adjMotor_w_noLoad, slope = m->tau_stall / w0;
+    double w0 = m->w_noLoad, slope = m->tau_stall / w0;
     double w_c = w0 * (1.0 - m->tau_max / m->tau_stall); /* corner of the envelope */
     double lo, hi;
     switch (b) {
@@ -137,10 +141,23 @@ static void terms(const ModelInstance *inst, const double *x, Terms *o)
     o->fric_gear = v->adjGear_tau_noLoad;
     o->command = v->tau_R + v->tau_R_dist;
     o->drive = o->drive_hi = o->drive_lo = o->command;
+    o->i_err = o->v = o->v_u = 0.0;
     if (v->adjMotor_drive == AdjDrive_rated) {
         drive_limits(inst, v->adjGear_ratio * x[X_W_R], &o->drive_lo, &o->drive_hi);
         o->drive = fmax(o->drive_lo, fmin(o->drive_hi, o->command));
+    } else if (v->adjMotor_drive == AdjDrive_electrical) {
+        double w = v->adjGear_ratio * x[X_W_R], i_ref = fmax(-m->i_max, fmin(m->i_max, v->tau_R / m->k));
+        o->i_err = i_ref - x[X_I];
+        o->v_u = m->Kp * o->i_err + x[X_Z];
+        o->v = fmax(-v->adjMotor_V, fmin(v->adjMotor_V, o->v_u));
+        o->drive = m->k * x[X_I] + v->tau_R_dist;
+        /* the steady envelope (di/dt = 0 at full voltage, or the current limit), for the outputs only */
+        o->drive_hi = fmin(m->k * m->i_max, m->k * (v->adjMotor_V - m->k * w) / m->R) + v->tau_R_dist;
+        o->drive_lo = -fmin(m->k * m->i_max, m->k * (v->adjMotor_V + m->k * w) / m->R) + v->tau_R_dist;
     }
+    o->saturated = v->adjMotor_drive == AdjDrive_electrical
+                       ? fabs(o->v_u) > v->adjMotor_V || fabs(v->tau_R) > m->k * m->i_max
+                       : o->drive != o->command;
     o->T_0 = o->T_1 / (v->reducer_ratio * v->reducer_eta);
     if (v->reducer_efficiencyMode == EfficiencyMode_directional && o->T_1 * x[X_W1] < 0.0)
         o->T_0 = o->T_1 * v->reducer_eta / v->reducer_ratio; /* power flows back through the reducer */
@@ -180,6 +197,14 @@ static void rhs(void *ctx, double t, const double *x, double *dx)
     dx[X_DISS] = v->motor_d * w_M * w_M + v->module_d * w_psi * w_psi + v->load_d * x[X_W2] * x[X_W2] +
                  v->adjMotor_d * w_mR * w_mR + (o.T_0 * N - o.T_1) * x[X_W1] + fric_power + stop_loss;
     dx[X_PARAM] = o.dU_dl * o.dl * w_crank;
+    dx[X_I] = dx[X_Z] = dx[X_WORK_EL] = dx[X_E_CU] = 0.0;
+    if (v->adjMotor_drive == AdjDrive_electrical) {
+        double i = x[X_I];
+        dx[X_I] = (o.v - m->R * i - m->k * w_mR) / v->adjMotor_L;
+        dx[X_Z] = m->Ki * o.i_err + (o.v - o.v_u) * m->Ki / m->Kp;
+        dx[X_WORK_EL] = o.v * i;
+        dx[X_E_CU] = m->R * i * i;
+    }
 }
 
 /* Tiny hysteresis on the drive's branch margins (N.m), so that a branch selected just past its
@@ -348,7 +373,11 @@ static void update_outputs(ModelInstance *inst)
     v->tau_Rm = o.drive;
     v->tau_Rm_max = o.drive_hi;
     v->tau_Rm_min = o.drive_lo;
-    v->drive_saturated = o.drive != o.command;
+    v->drive_saturated = o.saturated;
+    v->i_M = v->adjMotor_drive == AdjDrive_electrical ? x[X_I] : o.drive / m->k;
+    v->v_M = o.v;
+    v->W_el = x[X_WORK_EL];
+    v->E_cu = x[X_E_CU];
     v->gear_free = v->adjGear_backlash > 0.0 && m->gear == SIDE_NONE;
     v->l = o.l;
     v->K = o.K;
@@ -412,25 +441,50 @@ ModelStatus model_check_parameters(ModelInstance *inst)
     return MODEL_OK;
 }
 
-/* Rated drive at the motor shaft: the rating read at the shaft or at the gearbox output, the
- * current limit as a multiple of it, and the stall torque of the line through the rated point. */
+/* The drive at the motor shaft: the rating (torque and speeds) read at the shaft or at the gearbox
+ * output, the current limit as a multiple of it, the stall torque of the line through the rated point;
+ * for the electrical drive the motor constants (given, or derived from that line and the supply: a
+ * PM DC motor at full voltage V has no-load speed V / k and stall torque k V / R) and the PI gains
+ * that cancel the armature pole R / L. */
 static void init_drive(ModelInstance *inst)
 {
     ModelVariables *v = &inst->s.v;
     ModelInternal *m = &inst->s.x;
-    double tau = v->adjMotor_tau_rated;
-    if (v->adjMotor_ratingAt == RatingAt_gearboxOutput) tau /= v->adjGear_ratio * v->adjGear_eta;
+    double tau = v->adjMotor_tau_rated, speed = 1.0, wc = 2.0 * 3.14159265358979323846 * v->adjMotor_currentLoopBandwidth;
+    if (v->adjMotor_ratingAt == RatingAt_gearboxOutput) {
+        tau /= v->adjGear_ratio * v->adjGear_eta;
+        speed = v->adjGear_ratio;
+    }
+    m->w_noLoad = speed * v->adjMotor_w_noLoad;
     m->tau_max = v->adjMotor_currentLimit * tau;
     m->tau_stall = tau * v->adjMotor_w_noLoad / (v->adjMotor_w_noLoad - v->adjMotor_w_rated);
+    m->k = v->adjMotor_k > 0.0 ? v->adjMotor_k : v->adjMotor_V / m->w_noLoad;
+    m->R = v->adjMotor_R > 0.0 ? v->adjMotor_R : m->k * v->adjMotor_V / m->tau_stall;
+    m->i_max = v->adjMotor_i_max > 0.0 ? v->adjMotor_i_max : m->tau_max / m->k;
+    m->Kp = wc * v->adjMotor_L;
+    m->Ki = wc * m->R;
     v->adjMotor_tau_max = m->tau_max;
     v->adjMotor_tau_stall = m->tau_stall;
+    v->adjMotor_w_noLoad_shaft = m->w_noLoad;
+    v->adjMotor_k_eff = m->k;
+    v->adjMotor_R_eff = m->R;
+    v->adjMotor_i_max_eff = m->i_max;
+}
+
+/* States the integrator advances: the electrical drive's (and then also the play's), else the play's
+ * only with backlash (see model.h). */
+static int integrated_states(const ModelVariables *v)
+{
+    if (v->adjMotor_drive == AdjDrive_electrical) return NX;
+    return v->adjGear_backlash > 0.0 ? X_GAP + 1 : X_GAP;
 }
 
 ModelStatus model_initialize(ModelInstance *inst)
 {
     ModelVariables *v = &inst->s.v;
     ModelInternal *m = &inst->s.x;
-    double nominal[NX] = {1e-3, 1.0, 1.0, 1.0, 1e-1, 1.0, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2};
+    /* ... psi, w_1, phi_2, w_2, theta_R, w_R, 5 energies, play; current (A), loop integrator (V), 2 energies */
+    double nominal[NX] = {1e-3, 1.0, 1.0, 1.0, 1e-1, 1.0, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2, 1.0, 1.0, 1e-2, 1e-2};
     int i;
     double psi0 = v->phi_1_start - v->phi_2_start;
     memset(m, 0, sizeof *m);
@@ -453,7 +507,11 @@ ModelStatus model_initialize(ModelInstance *inst)
         m->x[X_W_R] = 0.0;
     }
     m->psi_contact = psi0 > v->stop_psi_max ? SIDE_POS : (psi0 < -v->stop_psi_max ? SIDE_NEG : SIDE_NONE);
-    m->ode.n = v->adjGear_backlash > 0.0 ? NX : NX - 1;
+    if (v->adjMotor_drive == AdjDrive_electrical) { /* the driver has settled on the initial command */
+        m->x[X_I] = fmax(-m->i_max, fmin(m->i_max, v->tau_R / m->k));
+        m->x[X_Z] = m->R * m->x[X_I] + m->k * v->adjGear_ratio * m->x[X_W_R];
+    }
+    m->ode.n = integrated_states(v);
     m->ode.n_events = N_EVENTS;
     m->ode.rtol = v->solver_tolerance;
     for (i = 0; i < NX; i++) m->ode.atol[i] = v->solver_tolerance * nominal[i];
@@ -519,9 +577,9 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
     VsjGeometry geo;
     const char *bad;
     int i;
-    if (m->ode.n != (v->adjGear_backlash > 0.0 ? NX : NX - 1) || m->ode.n_events != N_EVENTS) {
+    if (m->ode.n != integrated_states(v) || m->ode.n_events != N_EVENTS) {
         snprintf(why, n, "integrator size %d states, %d events (expected %d, %d)", m->ode.n, m->ode.n_events,
-                 v->adjGear_backlash > 0.0 ? NX : NX - 1, N_EVENTS);
+                 integrated_states(v), N_EVENTS);
         return MODEL_ERROR;
     }
     if (m->ode.rtol != v->solver_tolerance || !(m->ode.h_next >= 0.0) ||
@@ -550,7 +608,10 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
         return MODEL_ERROR;
     }
     VSJ_GEOMETRY_FROM_PARAMETERS(&geo, v);
-    if (memcmp(&geo, &m->geo, sizeof geo) != 0 || !isfinite(m->tau_max) || !isfinite(m->tau_stall)) {
+    if (memcmp(&geo, &m->geo, sizeof geo) != 0 || !isfinite(m->tau_max) || !isfinite(m->tau_stall) ||
+        !(m->w_noLoad > 0.0 && isfinite(m->w_noLoad)) || !(m->k > 0.0 && isfinite(m->k)) ||
+        !(m->R > 0.0 && isfinite(m->R)) || !(m->i_max > 0.0 && isfinite(m->i_max)) ||
+        !(m->Kp > 0.0 && isfinite(m->Kp)) || !(m->Ki > 0.0 && isfinite(m->Ki))) {
         snprintf(why, n, "geometry or drive does not match the parameters");
         return MODEL_ERROR;
     }

@@ -9,8 +9,14 @@
  * adjustment motor's speed divided by adjGear.ratio (the crank speed while the gear drives the
  * crank). X_GAP, the motor's position inside the gearbox backlash (motor angle / N_R - theta_R), is
  * last: it is integrated only when adjGear.backlash > 0, so that without backlash the integrator
- * (whose error norm averages over its states) computes exactly what it did before backlash existed. */
-enum { X_PSI, X_W1, X_PHI2, X_W2, X_THETA_R, X_W_R, X_WORK_M, X_WORK_R, X_WORK_L, X_DISS, X_PARAM, X_GAP, NX };
+ * (whose error norm averages over its states) computes exactly what it did before backlash existed.
+ * The electrical drive's states follow it (armature current, the current loop's integrator, the
+ * electrical energy in and the copper loss): integrated, with X_GAP, only for adjMotor.drive =
+ * electrical, so that the other drives keep their integrator bit for bit. */
+enum {
+    X_PSI, X_W1, X_PHI2, X_W2, X_THETA_R, X_W_R, X_WORK_M, X_WORK_R, X_WORK_L, X_DISS, X_PARAM, X_GAP,
+    X_I, X_Z, X_WORK_EL, X_E_CU, NX
+};
 
 enum { EV_CRANK_A, EV_CRANK_B, EV_PSI_POS, EV_PSI_NEG, EV_DRIVE, N_EVENTS };
 
@@ -32,6 +38,9 @@ typedef struct {
     VsjGeometry geo;
     double x[NX];
     double tau_max, tau_stall; /* rated drive at the motor shaft (model_initialize) */
+    double w_noLoad;           /* no-load speed at the motor shaft, for the reading in force */
+    double k, R, i_max;        /* electrical drive: torque constant, resistance, current limit in use */
+    double Kp, Ki;             /* electrical drive: PI current loop gains (V/A, V/(A.s)) */
     Motion crank_mode;         /* motion of the adjustment motor (and of the crank while engaged) */
     Side crank_stop;           /* the crank rests against its lower / upper end stop */
     Side gear;                 /* with backlash: the side the motor touches the crank on, NONE inside the play */
