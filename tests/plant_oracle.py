@@ -67,6 +67,7 @@ class Params:
     lever: str = "L3"             # or "kinematic": |dl/dtheta_R|
     static_ratio: float = 1.0     # f_s / f
     w_stribeck: float = 0.1       # rad/s at the crank
+    spring_reaction: bool = True  # the bent bar's reaction -dU/dtheta_R on the crank (False: Eq. 30 as printed)
     # electrical drive (project assumptions, docs/model.md section 2a): supply, inductance, loop bandwidth;
     # k, R, i_max of None are derived from the torque-speed line through the rating
     V: float = 12.0
@@ -247,6 +248,22 @@ def crank_friction_at_motor(y: np.ndarray, p: Params, moving: bool = True) -> fl
     return 2 * T_f / (p.N_R * p.eta_R)
 
 
+def bar_reaction(y: np.ndarray, p: Params) -> float:
+    """The bent bar's torque on the crank, -dU/dtheta_R at constant psi: a complex-step derivative of
+    the spring energy through Eq. 27 (not the FMU's dU/dl times dl/dtheta_R in closed form)."""
+    if not p.spring_reaction:
+        return 0.0
+    h = 1e-30
+    return -float(np.imag(spring_energy(length(complex(y[4], h), p), y[0] - y[2], p)) / h)
+
+
+def reaction_at_motor(y: np.ndarray, direction: int, p: Params) -> float:
+    """The reaction seen at the motor moving in `direction`: the gearbox's efficiency against the power
+    flow (divide where the motor works against it, multiply where the bar back-drives the motor)."""
+    r = bar_reaction(y, p)
+    return r * p.eta_R / p.N_R if r * direction > 0 else r / (p.N_R * p.eta_R)
+
+
 def drive_envelope(w_motor: float, p: Params) -> tuple[float, float]:
     """(lowest, highest) torque of the rated drive at motor shaft speed w_motor: the current limit
     +-tau_max and the back-EMF lines tau_stall (1 -+ w/w_noload) of full +-voltage."""
@@ -285,9 +302,10 @@ def derivatives(y: np.ndarray, u: Inputs, mode: int, p: Params, side: int = 0, e
     dy[3] = (T_1 - p.B_2 * y[3] - u.tau_L) / p.J_2
     if mode != 0:
         friction = p.tau_gear0 + (crank_friction_at_motor(y, p) if engaged else 0.0)
+        reaction = reaction_at_motor(y, mode, p) if engaged else 0.0
         dy[6] = y[5]
         dy[4] = y[5] if engaged else 0.0
-        dy[5] = (motor_torque(y, u, p) - p.B_R * p.N_R * y[5] - mode * friction) / (p.J_R * p.N_R)
+        dy[5] = (motor_torque(y, u, p) + reaction - p.B_R * p.N_R * y[5] - mode * friction) / (p.J_R * p.N_R)
     if p.drive == "electrical":
         error, v, v_u = current_loop(y, u, p)
         wc = 2 * math.pi * p.f_c
@@ -338,14 +356,19 @@ class CrankModel:
         clamp = crank_friction_at_motor(y, self.p, moving=False) if self._engaged(m, direction) else 0.0
         return self.p.tau_gear0 + clamp
 
+    def _pull(self, y: np.ndarray, u: Inputs, m: Modes, direction: int) -> float:
+        """Drive plus the bar's reaction (where the gear pushes the crank) for a start in `direction`."""
+        reaction = reaction_at_motor(y, direction, self.p) if self._engaged(m, direction) else 0.0
+        return motor_torque(y, u, self.p) + reaction
+
     def _blocked(self, m: Modes, direction: int) -> bool:
         return m.at_stop == direction and self._engaged(m, direction)
 
     def _start(self, y: np.ndarray, u: Inputs, m: Modes) -> None:
         """A motor at rest starts to slide when the drive beats the static friction (not into a stop)."""
-        tau = motor_torque(y, u, self.p)
         for direction in (1, -1):
-            if direction * tau > self._threshold(y, m, direction) and not self._blocked(m, direction):
+            if direction * self._pull(y, u, m, direction) > self._threshold(y, m, direction) and \
+                    not self._blocked(m, direction):
                 if self._engaged(m, direction):
                     m.at_stop = 0
                 else:
@@ -361,9 +384,11 @@ class CrankModel:
         if mode == 0:
             frozen = Modes(**vars(m))
             if not self._blocked(m, 1):
-                evs["breakaway +"] = _event(lambda _t, z: self._threshold(z, frozen, 1) - motor_torque(z, u, p), -1)
+                evs["breakaway +"] = _event(lambda _t, z: self._threshold(z, frozen, 1) - self._pull(z, u, frozen, 1),
+                                            -1)
             if not self._blocked(m, -1):
-                evs["breakaway -"] = _event(lambda _t, z: self._threshold(z, frozen, -1) + motor_torque(z, u, p), -1)
+                evs["breakaway -"] = _event(lambda _t, z: self._threshold(z, frozen, -1) + self._pull(z, u, frozen, -1),
+                                            -1)
         else:
             # A motor that has just started from rest begins on this event's surface: the offset keeps
             # solve_ivp's root finder from returning the start itself when the motor stops again

@@ -102,8 +102,12 @@ def static_start(theta: float, torque: float = 20.0) -> dict[str, float]:
     return {"theta_R_start": theta, "phi_1_start": psi, "tau_M": torque / (50 * 0.8), "tau_L": torque}
 
 
-def breakaway_torque(theta: float, torque: float = 20.0) -> float:
-    return 2 * o.friction_moment(torque, o.length(theta)) / (o.P.N_R * o.P.eta_R)
+def breakaway_torque(theta: float, torque: float = 20.0, direction: int = 1) -> float:
+    """|tau_R| that starts the crank in `direction` from rest at joint torque `torque`: the clamp friction
+    at the motor less (forward) or plus (backward) the bar's reaction there (clamp.springReaction, default)."""
+    y = o.initial_state(theta, o.deflection_for_torque(torque, o.length(theta)))
+    friction = 2 * o.friction_moment(torque, o.length(theta)) / (o.P.N_R * o.P.eta_R)
+    return friction - direction * o.reaction_at_motor(y, direction, o.P)
 
 
 def run_crank_case(factory: PlantFactory, theta: float, tau_R: float, times: np.ndarray):
@@ -120,13 +124,13 @@ def run_crank_case(factory: PlantFactory, theta: float, tau_R: float, times: np.
     return fmu, ref, n_events
 
 
-@pytest.mark.parametrize("factor, expect", [(1.02, "stick-slip"), (1.1, "stick-slip"), (1.5, "upper stop"),
+@pytest.mark.parametrize("factor, expect", [(1.02, "stick-slip"), (1.1, "stick-slip"), (2.0, "upper stop"),
                                             (-1.02, "lower stop"), (-1.5, "lower stop")])
 def test_crank_under_load_matches_oracle(factory, factor, expect):
     """Crank under 20 N.m joint torque, tau_R a constant `factor` times the breakaway torque: slides,
     sticks again when the clamp friction grows (stick-slip), or runs into an end stop."""
     theta = math.radians(150)
-    tau_R = factor * breakaway_torque(theta)
+    tau_R = factor * breakaway_torque(theta, direction=1 if factor > 0 else -1)
     times = np.linspace(0.0, 0.3, 3001)
     fmu, ref, n_events = run_crank_case(factory, theta, tau_R, times)
     kinds = {name for _, name in ref.events}
@@ -155,7 +159,8 @@ def test_stiction_holds_exactly(factory, factor):
     for f in (factor, math.copysign(1.01, factor)):
         plant = factory.open()
         try:
-            plant.initialize(solver__tolerance=1e-6, tau_R=f * breakaway_torque(theta), **static_start(theta))
+            plant.initialize(solver__tolerance=1e-6, tau_R=f * breakaway_torque(theta, direction=1 if f >= 0 else -1),
+                             **static_start(theta))
             out = plant.run(np.linspace(0.0, 0.5, 501))
         finally:
             plant.close()

@@ -9,8 +9,9 @@ W_param come from the FMU's integrated outputs, so the balance checks them.
 
 Tolerance: |residual| <= 1e-10 W_M at solver.tolerance 1e-10 (measured 4e-13 W_M with the constant
 efficiency divisor, 8e-13 W_M with efficiencyMode 2; W_M = 58.5 J over 1.2 s).
-W_param is the work of changing l at constant psi: Eq. 30 has no reaction force on the slider, so
-the crank does not feel this exchange; it is reported separately and is not small here.
+With clamp.springReaction (the default) the bent bar pushes the slider and the crank does the work of
+changing l: the balance closes with W_param = 0. Without it (the paper's Eq. 30, no reaction force on
+the slider) the crank does not feel this exchange; W_param reports it, and it is not small here.
 """
 from __future__ import annotations
 
@@ -71,17 +72,20 @@ def balance(segments: list[dict[str, np.ndarray]], W_R: np.ndarray | None = None
                             "E_spring_py": E_spring}
 
 
+@pytest.mark.parametrize("reaction", [True, False])
 @pytest.mark.parametrize("efficiency_mode", [1, 2])
-def test_energy_balance(factory, efficiency_mode):
-    residual, out = balance(run(factory, efficiency_mode))
+def test_energy_balance(factory, efficiency_mode, reaction):
+    residual, out = balance(run(factory, efficiency_mode, clamp__springReaction=reaction))
     W_M = out["W_M_py"][-1]
     # The run must exercise what the balance is about: a moving crank, sticking and an end stop.
     assert np.ptp(out["theta_R"]) > math.radians(20)
     assert np.any(out["crank_stuck"] == 1.0) and np.any(out["crank_stuck"] == 0.0)
     assert np.any(out["theta_R_stop"] != 0.0)
     assert np.max(np.abs(residual)) <= 1e-10 * W_M
-    # W_param is a real term: leaving it out would break the balance by 1e5 x the tolerance.
-    assert np.ptp(out["W_param"]) > 1e5 * 1e-10 * W_M
+    if reaction:  # the crank does the work of changing l: nothing is left unbalanced
+        assert np.all(out["W_param"] == 0.0)
+    else:  # W_param is a real term: leaving it out would break the balance by 1e5 x the tolerance
+        assert np.ptp(out["W_param"]) > 1e5 * 1e-10 * W_M
     # The independent work integrals agree with the FMU's own.
     assert np.max(np.abs(out["W_M"] - out["W_M_py"])) <= 1e-10 * W_M
     assert np.max(np.abs(out["W_L"] - out["W_L_py"])) <= 1e-10 * W_M

@@ -35,10 +35,11 @@ def factory(plant_fmu):
     f.cleanup()
 
 
-def breakaway(p: o.Params, torque: float = 20.0, theta: float = THETA0) -> float:
+def breakaway(p: o.Params, torque: float = 20.0, theta: float = THETA0, direction: int = 1) -> float:
     """Static friction at the motor against starting, at a static joint torque (oracle formulas)."""
     y = o.initial_state(theta, o.deflection_for_torque(torque, o.length(theta)))
-    return p.tau_gear0 + o.crank_friction_at_motor(y, p, moving=False)
+    # the static friction less (forward) or plus (backward) the bar's reaction at the motor
+    return p.tau_gear0 + o.crank_friction_at_motor(y, p, moving=False) - direction * o.reaction_at_motor(y, direction, p)
 
 
 def start(load: str) -> dict:
@@ -49,8 +50,8 @@ def start(load: str) -> dict:
 
 def schedule(load: str, p: o.Params) -> list[tuple[float, float]]:
     if load == "20 N.m":  # stick-slip: just above the breakaway torque, both ways
-        b = breakaway(p)
-        return [(1.05 * b, 0.1), (-1.05 * b, 0.1), (1.02 * b, 0.1)]
+        b, b_back = breakaway(p), breakaway(p, direction=-1)
+        return [(1.05 * b, 0.1), (-1.05 * b_back, 0.1), (1.02 * b, 0.1)]
     return [(0.03, 0.05), (-0.03, 0.08), (0.025, 0.05), (-0.01, 0.05)]
 
 
@@ -88,15 +89,18 @@ def test_stiction_threshold_of_each_option(factory, option):
     1.01 x moves it. For the static/kinetic pair, 1.4 x the kinetic threshold (below static) holds."""
     fmu_params, oracle_params = OPTIONS[option]
     p = replace(o.P, **oracle_params)
-    b = breakaway(p)
     factors = [0.99, 1.01, -0.99, -1.01]
     if option.startswith("static"):
-        assert b == pytest.approx(1.5 * breakaway(o.P), rel=1e-12)
+        friction_only = replace(p, spring_reaction=False)
+        assert breakaway(friction_only) == pytest.approx(1.5 * breakaway(replace(o.P, spring_reaction=False)), rel=1e-12)
         factors += [1.4 / 1.5]
     for factor in factors:
         plant = factory.open()
         try:
-            plant.initialize(solver__tolerance=1e-8, tau_R=factor * b, **start("20 N.m"), **fmu_params)
+            b = breakaway(p, direction=1 if factor > 0 else -1)
+            # the ideal drive: the backward threshold (0.203 N.m with the reaction) exceeds the motor's 0.2 N.m
+            plant.initialize(solver__tolerance=1e-8, tau_R=factor * b, adjMotor__drive=1, **start("20 N.m"),
+                             **fmu_params)
             out = plant.run(np.linspace(0.0, 0.2, 201))
         finally:
             plant.close()
@@ -111,15 +115,16 @@ def test_sliding_below_static_friction_neither_chatters_nor_creeps(factory):
     """Static 1.5 x kinetic at 20 N.m, launched at 0.5 rad/s towards the lower stop (where the clamp
     friction falls with l) with a drive of 1.2 x the kinetic friction (above kinetic, below static):
     it keeps sliding without a single stick event until the stop. Launched upwards with 0.8 x it comes
-    to rest once and then stays exactly put: no chatter, no creep."""
+    to rest once and then stays exactly put: no chatter, no creep. The bar's reaction is off (the
+    premise is the friction alone; the reaction's own tests are test_plant_reaction.py)."""
     fmu_params, oracle_params = OPTIONS["static 1.5 x kinetic"]
-    kinetic = breakaway(o.P)
+    kinetic = breakaway(replace(o.P, spring_reaction=False))
     for factor, rests in ((-1.2, 0), (0.8, 1)):
         plant = factory.open(logging_on=True)
         try:
             plant.fmu.setDebugLogging(True, ["logEvents"])
             plant.initialize(solver__tolerance=1e-8, tau_R=factor * kinetic, w_R_start=math.copysign(0.5, factor),
-                             adjMotor__drive=1,
+                             adjMotor__drive=1, clamp__springReaction=False,
                              **start("20 N.m"), **fmu_params)
             out = plant.run(np.linspace(0.0, 0.3, 301))
         finally:

@@ -5,7 +5,9 @@
  *   load.J [J_2] w_2'          = tau_J - load.d [B_2] w_2 - tau_L,
  *                                tau_J [T_1] = tau_spring [T] + module.d [B] psi' + tau_stop
  *   adjMotor.J [J_R] N_R w_R'  = tau_Rm - adjMotor.d [B_R] N_R w_R - 2 tau_f / (N_R eta_R) - adjGear.tau_noLoad
- * (Coulomb terms opposing the motion) with l = l(theta_R) (Eq. 27), tau_spring from Eq. 20 and
+ *                                + tau_react(dir)
+ * (Coulomb terms opposing the motion; tau_react the bent bar's reaction on the slider, -dU/dl dl/dtheta_R at
+ * the crank, seen at the motor through the gearbox's efficiency against the power flow, clamp.springReaction) with l = l(theta_R) (Eq. 27), tau_spring from Eq. 20 and
  * tau_f [T_f] = clamp.f [f] F_B(|tau_spring + module.d psi'|, l) crank.L3 [L_3] (Eqs. 28-29), tau_Rm the
  * drive's torque (the command tau_R [T_R] + tau_R_dist [R_e], clipped to the DC motor's envelope for the
  * rated drive; for the electrical drive k i + tau_R_dist, with the armature current i of
@@ -41,6 +43,7 @@ typedef struct {
     int saturated;       /* the drive cannot deliver the command (clipped; electrical: voltage or current limit) */
     double i_err, v, v_u; /* electrical drive: current error, terminal voltage and the PI output before saturation */
     double pen, w_pen, dU_dl;
+    double react; /* the bent bar's reaction on the crank, -dU/dl dl/dtheta_R (>= 0: towards longer l) */
 } Terms;
 
 /* Motion in direction `dir` moves the crank: always without backlash, else only from the side touched. */
@@ -58,6 +61,16 @@ static int blocked(const ModelInstance *inst, int dir)
 static double friction(const ModelInstance *inst, const Terms *o, int dir)
 {
     return (pushes(inst, dir) ? o->fric_clamp : 0.0) + o->fric_gear;
+}
+
+/* The bar's reaction at the motor for motion in direction dir (0 where the gear does not push the
+ * crank): through the gearbox against the power flow, divided by eta_R where the motor drives against
+ * it (stiffening), multiplied by eta_R where it back-drives the motor (softening). */
+static double reaction(const ModelInstance *inst, const Terms *o, int dir)
+{
+    double NR = inst->s.v.adjGear_ratio, eta = inst->s.v.adjGear_eta;
+    if (!pushes(inst, dir)) return 0.0;
+    return o->react * dir > 0.0 ? o->react * eta / NR : o->react / (NR * eta);
 }
 
 /* The rated drive's envelope at motor shaft speed w: a current limit tau_max and the back-EMF line
@@ -125,6 +138,7 @@ static void terms(const ModelInstance *inst, const double *x, Terms *o)
     } else {
         o->pen = fmin(o->pen, 0.0);
     }
+    o->react = v->clamp_springReaction ? -o->dU_dl * o->dl : 0.0;
     T_bar = o->T_spring + v->module_d * w_psi;
     o->T_1 = T_bar + o->tau_stop;
     o->F_B = vsj_clamp_force(&m->geo, o->l, T_bar);
@@ -180,15 +194,16 @@ static void rhs(void *ctx, double t, const double *x, double *dx)
     dx[X_THETA_R] = dx[X_W_R] = dx[X_GAP] = 0.0;
     if (m->crank_mode != MOTION_HELD) {
         int dir = (int)m->crank_mode;
-        double fr = friction(inst, &o, dir);
-        dx[X_W_R] = (o.drive - v->adjMotor_d * w_mR + (dir > 0 ? -fr : fr)) / (v->adjMotor_J * NR);
+        double fr = friction(inst, &o, dir), re = reaction(inst, &o, dir);
+        dx[X_W_R] = (o.drive + re - v->adjMotor_d * w_mR + (dir > 0 ? -fr : fr)) / (v->adjMotor_J * NR);
         if (pushes(inst, dir)) {
             dx[X_THETA_R] = x[X_W_R];
             w_crank = x[X_W_R];
         } else {
             dx[X_GAP] = x[X_W_R];
         }
-        fric_power = fr * fabs(w_mR);
+        /* clamp and gear friction; the gearbox's loss on the reaction (what the bar gives minus what reaches the motor) */
+        fric_power = fr * fabs(w_mR) + o.react * w_crank - re * w_mR;
     }
     if (o.pen > 0.0) stop_loss = fabs(o.tau_stop) * o.w_pen - v->stop_c * o.pen * o.w_pen;
     dx[X_WORK_M] = v->tau_M * w_M;
@@ -196,7 +211,8 @@ static void rhs(void *ctx, double t, const double *x, double *dx)
     dx[X_WORK_L] = v->tau_L * x[X_W2];
     dx[X_DISS] = v->motor_d * w_M * w_M + v->module_d * w_psi * w_psi + v->load_d * x[X_W2] * x[X_W2] +
                  v->adjMotor_d * w_mR * w_mR + (o.T_0 * N - o.T_1) * x[X_W1] + fric_power + stop_loss;
-    dx[X_PARAM] = o.dU_dl * o.dl * w_crank;
+    /* the exchange through changing l that no force balances: only without the reaction (the paper's Eq. 30) */
+    dx[X_PARAM] = v->clamp_springReaction ? 0.0 : o.dU_dl * o.dl * w_crank;
     dx[X_I] = dx[X_Z] = dx[X_WORK_EL] = dx[X_E_CU] = 0.0;
     if (v->adjMotor_drive == AdjDrive_electrical) {
         double i = x[X_I];
@@ -227,8 +243,10 @@ static void events(void *ctx, double t, const double *x, double *g)
         else                             /* drives the crank into its end stop */
             g[EV_CRANK_B] = dir > 0 ? v->crank_theta_R_max - x[X_THETA_R] : x[X_THETA_R] - v->crank_theta_R_min;
     } else { /* breaks away once the drive exceeds the static friction */
-        g[EV_CRANK_A] = blocked(inst, SIDE_POS) ? 1.0 : friction(inst, &o, SIDE_POS) - o.drive;
-        g[EV_CRANK_B] = blocked(inst, SIDE_NEG) ? 1.0 : friction(inst, &o, SIDE_NEG) + o.drive;
+        g[EV_CRANK_A] =
+            blocked(inst, SIDE_POS) ? 1.0 : friction(inst, &o, SIDE_POS) - (o.drive + reaction(inst, &o, SIDE_POS));
+        g[EV_CRANK_B] =
+            blocked(inst, SIDE_NEG) ? 1.0 : friction(inst, &o, SIDE_NEG) + (o.drive + reaction(inst, &o, SIDE_NEG));
     }
     g[EV_PSI_POS] = m->psi_contact == SIDE_NEG ? 1.0
                                                : (m->psi_contact == SIDE_POS ? 1.0 : -1.0) * (x[X_PSI] - v->stop_psi_max);
@@ -257,7 +275,7 @@ static void start_motion(ModelInstance *inst, int dir)
         m->gear = SIDE_NONE;
 }
 
-/* A held motor starts to slide when the drive beats the friction (and does not push into a stop). */
+/* A held motor starts to slide when the drive and the bar's reaction beat the friction (and do not push into a stop). */
 static void settle_crank(ModelInstance *inst)
 {
     ModelInternal *m = &inst->s.x;
@@ -265,9 +283,9 @@ static void settle_crank(ModelInstance *inst)
     classify(inst);
     if (m->crank_mode != MOTION_HELD) return;
     terms(inst, m->x, &o);
-    if (o.drive > friction(inst, &o, SIDE_POS) && !blocked(inst, SIDE_POS))
+    if (o.drive + reaction(inst, &o, SIDE_POS) > friction(inst, &o, SIDE_POS) && !blocked(inst, SIDE_POS))
         start_motion(inst, SIDE_POS);
-    else if (o.drive < -friction(inst, &o, SIDE_NEG) && !blocked(inst, SIDE_NEG))
+    else if (o.drive + reaction(inst, &o, SIDE_NEG) < -friction(inst, &o, SIDE_NEG) && !blocked(inst, SIDE_NEG))
         start_motion(inst, SIDE_NEG);
     classify(inst);
 }
