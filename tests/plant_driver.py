@@ -32,10 +32,11 @@ BOOL_OUTPUTS = ["crank_stuck", "drive_saturated", "gear_free"]
 
 def crank_case(plant) -> None:  # noqa: ANN001 - anything with initialize(**parameters): Plant, AnyVersion
     """Initialized for a run with every kind of internal state: stick-slip of the crank under load
-    (the spring pre-deflected to carry tau_L), then an end stop when the crank drive reverses."""
+    (the spring pre-deflected to carry tau_L), then an end stop when the crank drive reverses. Eq. 29's lever
+    L3 (clamp.lever = 1), for which the 0.112 N.m drive was chosen."""
     theta = math.radians(150)
     plant.initialize(theta_R_start=theta, phi_1_start=o.deflection_for_torque(20.0, o.length(theta)), tau_M=0.5,
-                     tau_L=20.0, tau_R=0.112, solver__tolerance=1e-8, **IDEAL_DRIVE)
+                     tau_L=20.0, tau_R=0.112, solver__tolerance=1e-8, clamp__lever=1, **IDEAL_DRIVE)
 
 
 class Plant(Slave):

@@ -64,7 +64,7 @@ class Params:
     current_limit: float = 1.0    # tau_max = current_limit * rated torque at the motor shaft
     backlash: float = 0.0         # total dead band at the crank, rad
     tau_gear0: float = 0.0        # gearbox no-load Coulomb torque at the motor shaft
-    lever: str = "L3"             # or "kinematic": |dl/dtheta_R|
+    lever: str = "kinematic"      # |dl/dtheta_R| (the FMU's default, virtual work), or "L3" (Eq. 29)
     static_ratio: float = 1.0     # f_s / f
     w_stribeck: float = 0.1       # rad/s at the crank
     spring_reaction: bool = True  # the bent bar's reaction -dU/dtheta_R on the crank (False: Eq. 30 as printed)

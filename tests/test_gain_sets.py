@@ -154,11 +154,11 @@ def test_no_parameter_at_all_is_rated_sine_at_the_fmus_operating_point(tmp_path:
 
 
 def test_the_idealised_controller_turns_rated_sine_into_paper_sine() -> None:
-    """docs/controller.md 5.0: the ideal drive without the slider's spring reaction (Eq. 30) and
+    """docs/controller.md 5.0: the ideal drive without the slider's spring reaction (Eq. 30), Eq. 29's lever, and
     ideal_controller() (ideal-fast, ideal sensors, no delay, no slew limit) as --set overrides make rated_sine
     paper_sine, bit for bit on every signal both record (the
     files differ otherwise only in the wiring plant.theta_R_meas / plant.theta_R, equal without backlash)."""
-    overrides = ("plant.adjMotor.drive=ideal", "plant.clamp.springReaction=false",
+    overrides = ("plant.adjMotor.drive=ideal", "plant.clamp.springReaction=false", "plant.clamp.lever=eccentricity",
                  *(f"controller.{k}={v!r}" for k, v in ideal_controller().items()))
     ideal, paper = run(SCEN / "rated_sine.toml", overrides), run(SCEN / "paper_sine.toml")
     shared = ideal.values.keys() & paper.values.keys()

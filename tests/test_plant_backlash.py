@@ -25,13 +25,18 @@ from plant_driver import PlantFactory, joined, run_segments
 B = math.radians(1.0)
 THETA0 = math.radians(150)
 PSI20 = o.deflection_for_torque(20.0, o.length(THETA0))
-BREAKAWAY = 2 * o.friction_moment(20.0, o.length(THETA0)) / (o.P.N_R * o.P.eta_R)
+# Eq. 29's lever L3 in this module (clamp.lever = 1): with the default |dl/dtheta_R| (19 mm at 150 deg) the
+# backward breakaway at 20 N.m, friction plus the bar's reaction, exceeds the rated drive's 0.2 N.m.
+P_L3 = replace(o.P, lever="L3")
+Y20 = o.initial_state(THETA0, PSI20)
+BREAKAWAY = o.crank_friction_at_motor(Y20, P_L3, moving=False) - o.reaction_at_motor(Y20, 1, P_L3)
+BREAKAWAY_BACK = o.crank_friction_at_motor(Y20, P_L3, moving=False) + o.reaction_at_motor(Y20, -1, P_L3)
 CASES = {
     # name: (start, schedule of (tau_R, duration))
     "reversals at 2 N.m": (dict(theta_R_start=THETA0, tau_M=0.64, tau_L=2.0),
                            [(0.015, 0.05), (-0.015, 0.08), (0.013, 0.05), (-0.005, 0.05)]),
     "stick-slip at 20 N.m": (dict(theta_R_start=THETA0, phi_1_start=PSI20, tau_M=0.5, tau_L=20.0),
-                             [(1.1 * BREAKAWAY, 0.1), (-1.1 * BREAKAWAY, 0.1), (1.02 * BREAKAWAY, 0.1)]),
+                             [(1.1 * BREAKAWAY, 0.1), (-1.1 * BREAKAWAY_BACK, 0.1), (1.02 * BREAKAWAY, 0.1)]),
     "at the upper stop": (dict(theta_R_start=o.P.theta_max, tau_M=0.64, tau_L=2.0),
                           [(0.05, 0.05), (-0.005, 0.05), (0.02, 0.05)]),
 }
@@ -47,7 +52,8 @@ def factory(plant_fmu):
 def run(factory: PlantFactory, start: dict, schedule, tol: float = 1e-13, dt: float = 1e-4, **params):
     plant = factory.open()
     try:
-        plant.initialize(solver__tolerance=tol, tau_R=schedule[0][0], adjGear__backlash=B, **start, **params)
+        plant.initialize(solver__tolerance=tol, tau_R=schedule[0][0], adjGear__backlash=B, clamp__lever=1, **start,
+                         **params)
         segments = run_segments(plant, schedule, dt)
         return segments, plant.get("solver.nEvents")
     finally:
@@ -66,7 +72,7 @@ def test_backlash_matches_oracle(factory, case, drive):
     start, schedule = CASES[case]
     segments, _ = run(factory, start, schedule, adjMotor__drive=1 if drive == "ideal" else 2)
     fmu = joined(segments)
-    ref = oracle(segments, start, replace(o.P, backlash=B, drive=drive))
+    ref = oracle(segments, start, replace(P_L3, backlash=B, drive=drive))
     kinds = [name for _, name in ref.events]
     assert "engage" in kinds and "rest" in kinds
     assert np.array_equal(ref.t, fmu["t"])

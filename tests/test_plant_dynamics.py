@@ -11,6 +11,7 @@ The oracle's own error (DOP853 vs Radau at rtol 1e-12) is 3e-11 rad/s in w_2.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -96,6 +97,12 @@ def test_lightly_damped_mode(factory, K, paper_w):
 
 # ---------------------------------------------------------------- the crank
 
+# The crank cases below are set up on Eq. 29's friction lever L3 (clamp.lever = 1; the kinematic default is
+# covered by test_plant_friction.py): with the default |dl/dtheta_R|, 19 mm at 150 deg, the backward
+# breakaway at 20 N.m exceeds the electrical drive's 0.2 N.m.
+P_L3 = replace(o.P, lever="L3")
+
+
 def static_start(theta: float, torque: float = 20.0) -> dict[str, float]:
     """Start values of an exact static equilibrium at joint torque `torque`, crank at theta."""
     psi = o.deflection_for_torque(torque, o.length(theta))
@@ -106,21 +113,21 @@ def breakaway_torque(theta: float, torque: float = 20.0, direction: int = 1) -> 
     """|tau_R| that starts the crank in `direction` from rest at joint torque `torque`: the clamp friction
     at the motor less (forward) or plus (backward) the bar's reaction there (clamp.springReaction, default)."""
     y = o.initial_state(theta, o.deflection_for_torque(torque, o.length(theta)))
-    friction = 2 * o.friction_moment(torque, o.length(theta)) / (o.P.N_R * o.P.eta_R)
-    return friction - direction * o.reaction_at_motor(y, direction, o.P)
+    friction = o.crank_friction_at_motor(y, P_L3, moving=False)
+    return friction - direction * o.reaction_at_motor(y, direction, P_L3)
 
 
 def run_crank_case(factory: PlantFactory, theta: float, tau_R: float, times: np.ndarray):
     start = static_start(theta)
     plant = factory.open()
     try:
-        plant.initialize(solver__tolerance=TOL, tau_R=tau_R, **start, **IDEAL_DRIVE)
+        plant.initialize(solver__tolerance=TOL, tau_R=tau_R, clamp__lever=1, **start, **IDEAL_DRIVE)
         fmu = plant.run(times)
         n_events = plant.get("solver.nEvents")
     finally:
         plant.close()
     y0 = o.initial_state(theta, start["phi_1_start"])
-    ref = o.CrankModel().simulate(y0, o.Inputs(start["tau_M"], start["tau_L"], tau_R), times)
+    ref = o.CrankModel(P_L3).simulate(y0, o.Inputs(start["tau_M"], start["tau_L"], tau_R), times)
     return fmu, ref, n_events
 
 
@@ -160,7 +167,7 @@ def test_stiction_holds_exactly(factory, factor):
         plant = factory.open()
         try:
             plant.initialize(solver__tolerance=1e-6, tau_R=f * breakaway_torque(theta, direction=1 if f >= 0 else -1),
-                             **static_start(theta))
+                             clamp__lever=1, **static_start(theta))
             out = plant.run(np.linspace(0.0, 0.5, 501))
         finally:
             plant.close()

@@ -20,6 +20,10 @@ from plant_driver import PlantFactory, joined, run_segments
 
 THETA0 = math.radians(150)
 PSI20 = o.deflection_for_torque(20.0, o.length(THETA0))
+# The options are changes from the paper's Eq. 29 friction (lever L3, clamp.lever = 1), the base of this module:
+# on the default lever |dl/dtheta_R| (19 mm at 150 deg) the static 1.5 x case at 20 N.m exceeds the drive's 0.2 N.m.
+BASE = replace(o.P, lever="L3")
+BASE_FMU = {"clamp__lever": 1}
 OPTIONS = {
     # name: (FMU parameters, oracle parameters)
     "kinematic lever": ({"clamp__lever": 2}, {"lever": "kinematic"}),
@@ -59,11 +63,11 @@ def schedule(load: str, p: o.Params) -> list[tuple[float, float]]:
 @pytest.mark.parametrize("option", sorted(OPTIONS))
 def test_friction_option_matches_oracle(factory, option, load):
     fmu_params, oracle_params = OPTIONS[option]
-    p = replace(o.P, drive="rated", **oracle_params)
+    p = replace(BASE, drive="rated", **oracle_params)
     st, sched = start(load), schedule(load, p)
     plant = factory.open()
     try:
-        plant.initialize(solver__tolerance=1e-12, tau_R=sched[0][0], adjMotor__drive=2, **st, **fmu_params)
+        plant.initialize(solver__tolerance=1e-12, tau_R=sched[0][0], adjMotor__drive=2, **st, **(BASE_FMU | fmu_params))
         segments = run_segments(plant, sched, 1e-4)
     finally:
         plant.close()
@@ -78,7 +82,7 @@ def test_friction_option_matches_oracle(factory, option, load):
     assert np.max(np.abs(fmu["w_2"] - ref.y[3])) <= 5e-10
     assert np.max(np.abs(fmu["psi"] - (ref.y[0] - ref.y[2]))) <= 2e-12
     # the option matters: the paper's friction gives a visibly different crank path
-    plain = o.CrankModel(replace(o.P, drive="rated"), rtol=1e-10, atol=1e-12).simulate_segments(
+    plain = o.CrankModel(replace(BASE, drive="rated"), rtol=1e-10, atol=1e-12).simulate_segments(
         y0, [(o.Inputs(st["tau_M"], st["tau_L"], s["tau_R"][0]), s["t"]) for s in segments])
     assert np.max(np.abs(plain.y[4] - ref.y[4])) > 1e-4
 
@@ -88,11 +92,11 @@ def test_stiction_threshold_of_each_option(factory, option):
     """Crank at rest under a static 20 N.m: 0.99 x the option's breakaway torque holds it bit for bit,
     1.01 x moves it. For the static/kinetic pair, 1.4 x the kinetic threshold (below static) holds."""
     fmu_params, oracle_params = OPTIONS[option]
-    p = replace(o.P, **oracle_params)
+    p = replace(BASE, **oracle_params)
     factors = [0.99, 1.01, -0.99, -1.01]
     if option.startswith("static"):
         friction_only = replace(p, spring_reaction=False)
-        assert breakaway(friction_only) == pytest.approx(1.5 * breakaway(replace(o.P, spring_reaction=False)), rel=1e-12)
+        assert breakaway(friction_only) == pytest.approx(1.5 * breakaway(replace(BASE, spring_reaction=False)), rel=1e-12)
         factors += [1.4 / 1.5]
     for factor in factors:
         plant = factory.open()
@@ -100,7 +104,7 @@ def test_stiction_threshold_of_each_option(factory, option):
             b = breakaway(p, direction=1 if factor > 0 else -1)
             # the ideal drive: the backward threshold (0.203 N.m with the reaction) exceeds the motor's 0.2 N.m
             plant.initialize(solver__tolerance=1e-8, tau_R=factor * b, adjMotor__drive=1, **start("20 N.m"),
-                             **fmu_params)
+                             **(BASE_FMU | fmu_params))
             out = plant.run(np.linspace(0.0, 0.2, 201))
         finally:
             plant.close()
@@ -118,14 +122,14 @@ def test_sliding_below_static_friction_neither_chatters_nor_creeps(factory):
     to rest once and then stays exactly put: no chatter, no creep. The bar's reaction is off (the
     premise is the friction alone; the reaction's own tests are test_plant_reaction.py)."""
     fmu_params, oracle_params = OPTIONS["static 1.5 x kinetic"]
-    kinetic = breakaway(replace(o.P, spring_reaction=False))
+    kinetic = breakaway(replace(BASE, spring_reaction=False))
     for factor, rests in ((-1.2, 0), (0.8, 1)):
         plant = factory.open(logging_on=True)
         try:
             plant.fmu.setDebugLogging(True, ["logEvents"])
             plant.initialize(solver__tolerance=1e-8, tau_R=factor * kinetic, w_R_start=math.copysign(0.5, factor),
                              adjMotor__drive=1, clamp__springReaction=False,
-                             **start("20 N.m"), **fmu_params)
+                             **start("20 N.m"), **(BASE_FMU | fmu_params))
             out = plant.run(np.linspace(0.0, 0.3, 301))
         finally:
             plant.close()

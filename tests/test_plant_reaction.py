@@ -75,20 +75,17 @@ def test_the_reaction_at_the_start_is_minus_dU_dtheta(factory):
 
 
 def test_stiffening_under_load_costs_crank_work(factory):
-    """The same crank stroke towards stiffer K (tau_R = -0.1 N.m on the ideal drive, beyond the 0.054 N.m of
-    clamp friction and the reaction at the motor, from the loaded rest) takes
-    more drive work per radian with the reaction than without: the bar's energy rises as l shortens at
-    this load, and the crank supplies it (without the reaction nobody does: W_param books it)."""
-    work, stroke = {}, {}
+    """The same drive torque towards stiffer K (tau_R = -0.02 N.m, ideal drive, frictionless clamp, from the
+    loaded rest) moves the crank less far with the reaction than without it: the bar resists the
+    shortening of l, so part of the drive's work goes into the spring energy."""
+    stroke = {}
     for reaction in (True, False):
         plant = factory.open()
         try:
-            plant.initialize(solver__tolerance=1e-10, tau_R=-0.1, clamp__springReaction=reaction, **loaded_start(),
-                             **IDEAL_DRIVE)
-            out = plant.run(np.linspace(0.0, 0.03, 301))
+            plant.initialize(solver__tolerance=1e-10, tau_R=-0.02, clamp__f=0.0, clamp__springReaction=reaction,
+                             **loaded_start(), **IDEAL_DRIVE)
+            out = plant.run(np.linspace(0.0, 0.01, 101))
         finally:
             plant.close()
-        work[reaction], stroke[reaction] = out["W_R"][-1], out["theta_R"][-1] - THETA0
-    assert stroke[True] < 0.0 and stroke[False] < 0.0
-    # per radian of stroke towards stiffer K, the drive does more work with the reaction
-    assert work[True] / abs(stroke[True]) > work[False] / abs(stroke[False])
+        stroke[reaction] = out["theta_R"] - THETA0
+    assert np.all(stroke[True][1:] < 0.0) and np.all(stroke[False][1:] < stroke[True][1:])

@@ -85,7 +85,7 @@ def test_friction_moment_at_20_Nm_static_equilibrium(factory, target):
     plant = factory.open()
     try:
         plant.initialize(theta_R_start=theta, phi_1_start=psi, tau_M=20.0 / (50 * 0.8), tau_L=20.0,
-                         solver__tolerance=1e-10)
+                         solver__tolerance=1e-10, clamp__lever=1)  # Eq. 29's lever L3, as the closed form
         for k in range(2):
             out = plant.outputs()
             assert out["tau_J"] == pytest.approx(20.0, rel=1e-9)

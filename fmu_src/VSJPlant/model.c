@@ -317,20 +317,21 @@ static void handle_event(ModelInstance *inst, int which, double t)
     } else if (which == EV_CRANK_B && dir != MOTION_HELD && !pushes(inst, dir)) {
         /* Located just past the contact, the overshoot time (up to the event resolution) late: the
          * motor has already pushed the crank by the gap's overshoot, and done so without the clamp
-         * friction it meets from the contact on. Hand the overshoot to the crank (the motor angle is
-         * unchanged) and take the friction's first-order effect on the speed over that time (booked
-         * as dissipated), so that the located time's resolution does not become an error in w_R. */
+         * friction (and the bar's reaction) it meets from the contact on. Hand the overshoot to the crank
+         * (the motor angle is unchanged) and take their first-order effect on the speed over that time
+         * (the friction and the gearbox's loss on the reaction booked as dissipated), so that the located time's resolution does not become an error in w_R. */
         double over = x[X_GAP] - 0.5 * v->adjGear_backlash * dir;
         m->gear = dir > 0 ? SIDE_POS : SIDE_NEG;
         x[X_GAP] = 0.5 * v->adjGear_backlash * dir;
         if ((int)m->crank_stop != dir) x[X_THETA_R] += over;
         if ((int)m->crank_stop != dir && dir * x[X_W_R] > 0.0 && dir * over > 0.0) {
-            double late = over / x[X_W_R], w_mR = v->adjGear_ratio * x[X_W_R], dw;
+            double late = over / x[X_W_R], w_mR = v->adjGear_ratio * x[X_W_R], dw, re;
             terms(inst, x, &o);
-            dw = dir * o.fric_clamp / (v->adjMotor_J * v->adjGear_ratio) * late;
+            re = reaction(inst, &o, dir); /* the gear now pushes the crank: the bar's reaction acts too */
+            dw = (dir * o.fric_clamp - re) / (v->adjMotor_J * v->adjGear_ratio) * late;
             if (dir * dw < dir * x[X_W_R]) {
                 x[X_W_R] -= dw;
-                x[X_DISS] += o.fric_clamp * fabs(w_mR) * late;
+                x[X_DISS] += (o.fric_clamp * fabs(w_mR) + o.react * x[X_W_R] - re * w_mR) * late;
             }
         }
         if ((int)m->crank_stop == dir) { /* the crank sits at that stop: nothing gives way */
