@@ -168,7 +168,7 @@ def test_estimating_mode_corrects_a_wrong_model(tmp_path) -> None:
 
     import tomli_w
     data = tomllib.loads((SCEN / "rated_sine_best.toml").read_text())
-    data["connections"].append({"from": "plant.tau_J", "to": "controller.tau_J"})
+    data["connections"].append({"from": "plant.tau_J_meas", "to": "controller.tau_J"})  # the torque sensor
     f = tmp_path / "est.toml"
     f.write_text(tomli_w.dumps(data))
     paper = tracking_error(SCEN / "rated_sine.toml", MISMATCH)

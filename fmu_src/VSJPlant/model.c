@@ -18,6 +18,7 @@
  * end stop), and touches the crank on either side of the play or not at all; mode changes are located
  * as events inside the step. */
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -422,6 +423,40 @@ static void update_outputs(ModelInstance *inst)
     v->solver_nEvents = (int)m->n_events;
 }
 
+/* The joint torque sensor's noise: a standard normal sample that is a pure function of (seed, sample
+ * number), so that a run is reproducible and a restored FMU state continues the same sequence.
+ * Two splitmix64 outputs of a counter-based stream make two uniforms in (0, 1), Box-Muller one normal. */
+static uint64_t mix64(uint64_t z)
+{
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return z ^ (z >> 31);
+}
+
+static double sensor_normal(int seed, long n)
+{
+    uint64_t base = ((uint64_t)(int64_t)seed << 32) ^ (uint64_t)n, a = mix64(2 * base + 1), b = mix64(2 * base + 2);
+    double u1 = ((double)(a >> 11) + 0.5) * 0x1p-53, u2 = ((double)(b >> 11) + 0.5) * 0x1p-53;
+    return sqrt(-2.0 * log(u1)) * cos(2.0 * 3.14159265358979323846 * u2);
+}
+
+/* One sample of the joint torque sensor at the end of a communication step of length h (h = 0 at
+ * initialization, where the lag starts settled on tau_J): first-order lag of bandwidth f_b (exact for a
+ * torque constant over the step), then offset, white noise of the given rms, then the resolution. */
+static void sensor_sample(ModelInstance *inst, double h)
+{
+    ModelVariables *v = &inst->s.v;
+    ModelInternal *m = &inst->s.x;
+    double a = v->tauSensor_bandwidth > 0.0 ? 1.0 - exp(-2.0 * 3.14159265358979323846 * v->tauSensor_bandwidth * h) : 1.0;
+    double y;
+    if (h <= 0.0) a = 1.0;
+    m->tau_filt += a * (v->tau_J - m->tau_filt);
+    y = m->tau_filt + v->tauSensor_offset + v->tauSensor_noise * sensor_normal(v->tauSensor_seed, m->sensor_n);
+    if (v->tauSensor_resolution > 0.0) y = v->tauSensor_resolution * floor(y / v->tauSensor_resolution + 0.5);
+    v->tau_J_meas = y;
+    m->sensor_n++;
+}
+
 /* NULL if |psi| lies within the deflection stop range (plus STOP_PENETRATION_MAX) and below pi/2. */
 static const char *psi_out_of_range(const ModelVariables *v, double psi)
 {
@@ -538,6 +573,7 @@ ModelStatus model_initialize(ModelInstance *inst)
     v->K_min = vsj_stiffness(&m->geo, vsj_length(&m->geo, v->crank_theta_R_max, NULL), 0.0, NULL);
     v->K_max = vsj_stiffness(&m->geo, vsj_length(&m->geo, v->crank_theta_R_min, NULL), 0.0, NULL);
     update_outputs(inst);
+    sensor_sample(inst, 0.0);
     return MODEL_OK;
 }
 
@@ -581,6 +617,7 @@ ModelStatus model_do_step(ModelInstance *inst, double h)
         return MODEL_ERROR;
     }
     update_outputs(inst);
+    sensor_sample(inst, h);
     fmu_log(inst, MODEL_OK, LOG_SOLVER, "t = %.9f s: %ld steps, %ld rejected, %d events", t_end,
             m->ode.n_steps - steps0, m->ode.n_rejected - rej0, count);
     return MODEL_OK;
@@ -603,7 +640,7 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
     }
     if (m->ode.rtol != v->solver_tolerance || !(m->ode.h_next >= 0.0) ||
         !(m->ode.t_resolution >= 0.0 && isfinite(m->ode.t_resolution)) || m->ode.n_steps < 0 ||
-        m->ode.n_rejected < 0 || m->ode.n_rhs < 0 || m->n_events < 0) {
+        m->ode.n_rejected < 0 || m->ode.n_rhs < 0 || m->n_events < 0 || m->sensor_n < 0 || !isfinite(m->tau_filt)) {
         snprintf(why, n, "integrator tolerance, step proposal or counters out of range");
         return MODEL_ERROR;
     }

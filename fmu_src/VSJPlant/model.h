@@ -41,6 +41,8 @@ typedef struct {
     double w_noLoad;           /* no-load speed at the motor shaft, for the reading in force */
     double k, R, i_max;        /* electrical drive: torque constant, resistance, current limit in use */
     double Kp, Ki;             /* electrical drive: PI current loop gains (V/A, V/(A.s)) */
+    double tau_filt;           /* joint torque sensor: its first-order lag's output (N.m) */
+    long sensor_n;             /* joint torque sensor: samples taken (the noise's counter) */
     Motion crank_mode;         /* motion of the adjustment motor (and of the crank while engaged) */
     Side crank_stop;           /* the crank rests against its lower / upper end stop */
     Side gear;                 /* with backlash: the side the motor touches the crank on, NONE inside the play */
