@@ -175,3 +175,39 @@ def test_a_held_crank_keeps_its_current_loop_running(factory):
     i_ref = 0.005 / EL.k
     assert abs(out["i_M"][1] - i_ref * (1 - math.exp(-5))) <= 1e-6 * i_ref
     assert abs(out["i_M"][-1] - i_ref) <= 1e-6 * i_ref
+
+
+def test_state_restore_carries_the_armature_and_the_current_loop(factory):
+    """fmi2GetFMUstate / SetFMUstate and serialization in the middle of a current transient (the loop and the
+    voltage saturating, the crank sliding): the continuation is bit for bit, so the current, the loop's
+    integrator and the electrical energies are in the state."""
+    names = ["i_M", "v_M", "W_el", "E_cu", "theta_R", "w_Rm"]
+
+    def continue_run(plant, t0: float) -> list[float]:
+        values = []
+        for k in range(30):
+            plant.fmu.doStep(currentCommunicationPoint=t0 + k * 1e-4, communicationStepSize=1e-4)
+            values += [plant.get(n) for n in names]
+        return values
+
+    plant = factory.open()
+    try:
+        plant.initialize(theta_R_start=THETA0, tau_M=0.64, tau_L=2.0, tau_R=0.5, solver__tolerance=1e-8)
+        for k in range(20):
+            plant.fmu.doStep(currentCommunicationPoint=k * 1e-4, communicationStepSize=1e-4)
+        plant.set(tau_R=-0.5)  # reversal: current and voltage in transient
+        plant.fmu.doStep(currentCommunicationPoint=20e-4, communicationStepSize=1e-4)
+        state = plant.fmu.getFMUstate()
+        data = plant.fmu.serializeFMUstate(state)
+        first = continue_run(plant, 21e-4)
+        plant.fmu.setFMUstate(state)
+        again = continue_run(plant, 21e-4)
+        restored = plant.fmu.deSerializeFMUstate(data)
+        plant.fmu.setFMUstate(restored)
+        third = continue_run(plant, 21e-4)
+        plant.fmu.freeFMUstate(state)
+        plant.fmu.freeFMUstate(restored)
+    finally:
+        plant.close()
+    assert first == again == third
+    assert len(set(first[0::len(names)])) > 10  # the current moved over the continuation
