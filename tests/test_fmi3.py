@@ -378,8 +378,10 @@ np.save(sys.argv[2], np.array(rows))
 @pytest.mark.needs_engine("ecos")
 def test_ecos_runs_the_fmi3_plant_as_the_fmi2_one(fmu2, fmu3, tmp_path):
     """ECOS loads FMI 3.0 FMUs with its own loader: the open-loop plant (crank driven through its
-    range) equals the FMI 2.0 FMU in ECOS bit for bit and fmpy's FMI 3.0 run within 1e-9 relative
-    (ECOS accumulates t += h). Each run in its own process, as vsj_cosim/engines does."""
+    range) equals the FMI 2.0 FMU in ECOS bit for bit and fmpy's FMI 3.0 run within the plant's solver
+    tolerance (solver.tolerance 1e-6 relative: ECOS accumulates t += h, so the step sizes differ by rounding
+    and the adaptive integrator may take other steps; measured 5e-9 with the electrical drive, the default
+    since issue 21, 1e-9 with the rated drive). Each run in its own process, as vsj_cosim/engines does."""
     runs = {}
     for version, fmus in ((2, fmu2), (3, fmu3)):
         out = tmp_path / f"ecos{version}.npy"
@@ -392,5 +394,5 @@ def test_ecos_runs_the_fmi3_plant_as_the_fmi2_one(fmu2, fmu3, tmp_path):
     ref = np.array([ref[n] for n in ("theta_R", "w_2", "K", "psi")]).T
     assert runs[3].shape == ref.shape == (501, 4) and np.ptp(ref[:, 0]) > 0.5
     assert np.array_equal(runs[3], runs[2])
-    assert np.max(np.abs(runs[3] - ref) / np.max(np.abs(ref), axis=0)) <= 1e-9
+    assert np.max(np.abs(runs[3] - ref) / np.max(np.abs(ref), axis=0)) <= 1e-6
 

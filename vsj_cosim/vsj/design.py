@@ -107,6 +107,9 @@ class PlantProbe:
             params["crank.theta_R_min"] = theta_r_min
         try:
             self.slave.setReal([self.vr[k] for k in params], list(params.values()))
+            # Fig. 12 is Eq. 29, with the lever L3 (clamp.lever = eccentricity); the FMU's default is the
+            # kinematic lever |dl/dtheta_R| (docs/model.md section 2a)
+            self.slave.setInteger([self.vr["clamp.lever"]], [1])
             self.slave.setupExperiment(startTime=0.0)
             self.slave.enterInitializationMode()
             self.slave.exitInitializationMode()
