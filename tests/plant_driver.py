@@ -25,17 +25,18 @@ IDEAL_DRIVE = {"adjMotor__drive": 1}
 # Outputs every dynamics test reads; the Boolean/Integer outputs are read separately.
 REAL_OUTPUTS = ["phi_1", "phi_2", "w_1", "w_2", "psi", "tau_J", "theta_R", "w_R", "l", "K", "F_B", "tau_f",
                 "tau_spring", "tau_stop", "w_M", "E_kin", "E_spring", "W_M", "W_R", "W_L", "E_diss", "W_param",
-                "theta_R_meas", "theta_Rm", "w_Rm", "tau_Rm", "tau_Rm_max", "tau_Rm_min"]
+                "theta_R_meas", "theta_Rm", "w_Rm", "tau_Rm", "tau_Rm_max", "tau_Rm_min", "i_M", "v_M", "W_el", "E_cu"]
 INT_OUTPUTS = ["theta_R_stop", "psi_stop"]
 BOOL_OUTPUTS = ["crank_stuck", "drive_saturated", "gear_free"]
 
 
 def crank_case(plant) -> None:  # noqa: ANN001 - anything with initialize(**parameters): Plant, AnyVersion
     """Initialized for a run with every kind of internal state: stick-slip of the crank under load
-    (the spring pre-deflected to carry tau_L), then an end stop when the crank drive reverses."""
+    (the spring pre-deflected to carry tau_L), then an end stop when the crank drive reverses. Eq. 29's lever
+    L3 (clamp.lever = 1), for which the 0.112 N.m drive was chosen."""
     theta = math.radians(150)
     plant.initialize(theta_R_start=theta, phi_1_start=o.deflection_for_torque(20.0, o.length(theta)), tau_M=0.5,
-                     tau_L=20.0, tau_R=0.112, solver__tolerance=1e-8, **IDEAL_DRIVE)
+                     tau_L=20.0, tau_R=0.112, solver__tolerance=1e-8, clamp__lever=1, **IDEAL_DRIVE)
 
 
 class Plant(Slave):

@@ -86,7 +86,9 @@ def test_scenarios_use_a_shipped_gain_set_exactly(name: str) -> None:
     set_name = SCENARIO_GAINS[name]
     assert {k: ctl[k] for k in GAIN_KEYS} == gain_set(set_name)
     drive = gain_sets()[set_name]["drive"]
-    assert plant["adjMotor.drive"] == drive
+    # the `rated` set was tuned on the rated drive; the joint as built runs it on the electrical drive,
+    # whose steady envelope is the rated one (not re-tuned: the scenario notes say so)
+    assert plant["adjMotor.drive"] == drive or (drive == "rated" and plant["adjMotor.drive"] == "electrical")
     rated = effective("rated_sine", "controller")
     sensors = IDEAL_SENSORS if drive == "ideal" else {k: rated[k] for k in IDEAL_SENSORS}
     assert {k: ctl[k] for k in IDEAL_SENSORS} == sensors
@@ -153,10 +155,12 @@ def test_no_parameter_at_all_is_rated_sine_at_the_fmus_operating_point(tmp_path:
 
 
 def test_the_idealised_controller_turns_rated_sine_into_paper_sine() -> None:
-    """docs/controller.md 5.0: the ideal drive and ideal_controller() (ideal-fast, ideal sensors, no delay, no
-    slew limit) as --set overrides make rated_sine paper_sine, bit for bit on every signal both record (the
+    """docs/controller.md 5.0: the ideal drive without the slider's spring reaction (Eq. 30), Eq. 29's lever, and
+    ideal_controller() (ideal-fast, ideal sensors, no delay, no slew limit) as --set overrides make rated_sine
+    paper_sine, bit for bit on every signal both record (the
     files differ otherwise only in the wiring plant.theta_R_meas / plant.theta_R, equal without backlash)."""
-    overrides = ("plant.adjMotor.drive=ideal", *(f"controller.{k}={v!r}" for k, v in ideal_controller().items()))
+    overrides = ("plant.adjMotor.drive=ideal", "plant.clamp.springReaction=false", "plant.clamp.lever=eccentricity",
+                 *(f"controller.{k}={v!r}" for k, v in ideal_controller().items()))
     ideal, paper = run(SCEN / "rated_sine.toml", overrides), run(SCEN / "paper_sine.toml")
     shared = ideal.values.keys() & paper.values.keys()
     assert {"plant.K", "controller.tau_R", "plant.theta_R"} <= shared

@@ -5,15 +5,20 @@
  *   load.J [J_2] w_2'          = tau_J - load.d [B_2] w_2 - tau_L,
  *                                tau_J [T_1] = tau_spring [T] + module.d [B] psi' + tau_stop
  *   adjMotor.J [J_R] N_R w_R'  = tau_Rm - adjMotor.d [B_R] N_R w_R - 2 tau_f / (N_R eta_R) - adjGear.tau_noLoad
- * (Coulomb terms opposing the motion) with l = l(theta_R) (Eq. 27), tau_spring from Eq. 20 and
+ *                                + tau_react(dir)
+ * (Coulomb terms opposing the motion; tau_react the bent bar's reaction on the slider, -dU/dl dl/dtheta_R at
+ * the crank, seen at the motor through the gearbox's efficiency against the power flow, clamp.springReaction) with l = l(theta_R) (Eq. 27), tau_spring from Eq. 20 and
  * tau_f [T_f] = clamp.f [f] F_B(|tau_spring + module.d psi'|, l) crank.L3 [L_3] (Eqs. 28-29), tau_Rm the
  * drive's torque (the command tau_R [T_R] + tau_R_dist [R_e], clipped to the DC motor's envelope for the
- * rated drive). The crank has no inertia of its own (all of [J_R] is the motor's); with backlash the
+ * rated drive; for the electrical drive k i + tau_R_dist, with the armature current i of
+ *   adjMotor.L di/dt = v - R i - k w_Rm,  v = clip(Kp (i_ref - i) + z, +-V),  i_ref = clip(tau_R / k, +-i_max),
+ *   z' = Ki (i_ref - i) + (v - Kp (i_ref - i) - z) Ki / Kp   (PI current loop, back-calculation anti-windup)). The crank has no inertia of its own (all of [J_R] is the motor's); with backlash the
  * motor turns inside the gear play without moving the crank, which the clamp friction then holds. The
  * adjustment train is a hybrid system: the motor slides forward, backward or is held (stiction or an
  * end stop), and touches the crank on either side of the play or not at all; mode changes are located
  * as events inside the step. */
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -36,7 +41,10 @@ typedef struct {
     double fric_clamp; /* clamp friction 2 T_f / (N_R eta_R) at the motor, when the gear drives the crank */
     double fric_gear;  /* gearbox no-load friction at the motor, always */
     double command, drive, drive_hi, drive_lo;
+    int saturated;       /* the drive cannot deliver the command (clipped; electrical: voltage or current limit) */
+    double i_err, v, v_u; /* electrical drive: current error, terminal voltage and the PI output before saturation */
     double pen, w_pen, dU_dl;
+    double react; /* the bent bar's reaction on the crank, -dU/dl dl/dtheta_R (>= 0: towards longer l) */
 } Terms;
 
 /* Motion in direction `dir` moves the crank: always without backlash, else only from the side touched. */
@@ -56,12 +64,22 @@ static double friction(const ModelInstance *inst, const Terms *o, int dir)
     return (pushes(inst, dir) ? o->fric_clamp : 0.0) + o->fric_gear;
 }
 
+/* The bar's reaction at the motor for motion in direction dir (0 where the gear does not push the
+ * crank): through the gearbox against the power flow, divided by eta_R where the motor drives against
+ * it (stiffening), multiplied by eta_R where it back-drives the motor (softening). */
+static double reaction(const ModelInstance *inst, const Terms *o, int dir)
+{
+    double NR = inst->s.v.adjGear_ratio, eta = inst->s.v.adjGear_eta;
+    if (!pushes(inst, dir)) return 0.0;
+    return o->react * dir > 0.0 ? o->react * eta / NR : o->react / (NR * eta);
+}
+
 /* The rated drive's envelope at motor shaft speed w: a current limit tau_max and the back-EMF line
  * tau_stall (1 -+ w / w_noLoad) for full positive / negative voltage. */
 static void drive_limits(const ModelInstance *inst, double w, double *lo, double *hi)
 {
     const ModelInternal *m = &inst->s.x;
-    double w0 = inst->s.v.adjMotor_w_noLoad;
+    double w0 = m->w_noLoad;
     *hi = fmin(m->tau_max, m->tau_stall * (1.0 - w / w0));
     *lo = -fmin(m->tau_max, m->tau_stall * (1.0 + w / w0));
 }
@@ -71,7 +89,7 @@ static void drive_limits(const ModelInstance *inst, double w, double *lo, double
 static double branch_margin(const ModelInstance *inst, DriveBranch b, double c, double w)
 {
     const ModelInternal *m = &inst->s.x;
-    double w0 = inst->s.v.adjMotor_w_noLoad, slope = m->tau_stall / w0;
+    double w0 = m->w_noLoad, slope = m->tau_stall / w0;
     double w_c = w0 * (1.0 - m->tau_max / m->tau_stall); /* corner of the envelope */
     double lo, hi;
     switch (b) {
@@ -121,6 +139,7 @@ static void terms(const ModelInstance *inst, const double *x, Terms *o)
     } else {
         o->pen = fmin(o->pen, 0.0);
     }
+    o->react = v->clamp_springReaction ? -o->dU_dl * o->dl : 0.0;
     T_bar = o->T_spring + v->module_d * w_psi;
     o->T_1 = T_bar + o->tau_stop;
     o->F_B = vsj_clamp_force(&m->geo, o->l, T_bar);
@@ -137,10 +156,23 @@ static void terms(const ModelInstance *inst, const double *x, Terms *o)
     o->fric_gear = v->adjGear_tau_noLoad;
     o->command = v->tau_R + v->tau_R_dist;
     o->drive = o->drive_hi = o->drive_lo = o->command;
+    o->i_err = o->v = o->v_u = 0.0;
     if (v->adjMotor_drive == AdjDrive_rated) {
         drive_limits(inst, v->adjGear_ratio * x[X_W_R], &o->drive_lo, &o->drive_hi);
         o->drive = fmax(o->drive_lo, fmin(o->drive_hi, o->command));
+    } else if (v->adjMotor_drive == AdjDrive_electrical) {
+        double w = v->adjGear_ratio * x[X_W_R], i_ref = fmax(-m->i_max, fmin(m->i_max, v->tau_R / m->k));
+        o->i_err = i_ref - x[X_I];
+        o->v_u = m->Kp * o->i_err + x[X_Z];
+        o->v = fmax(-v->adjMotor_V, fmin(v->adjMotor_V, o->v_u));
+        o->drive = m->k * x[X_I] + v->tau_R_dist;
+        /* the steady envelope (di/dt = 0 at full voltage, or the current limit), for the outputs only */
+        o->drive_hi = fmin(m->k * m->i_max, m->k * (v->adjMotor_V - m->k * w) / m->R) + v->tau_R_dist;
+        o->drive_lo = -fmin(m->k * m->i_max, m->k * (v->adjMotor_V + m->k * w) / m->R) + v->tau_R_dist;
     }
+    o->saturated = v->adjMotor_drive == AdjDrive_electrical
+                       ? fabs(o->v_u) > v->adjMotor_V || fabs(v->tau_R) > m->k * m->i_max
+                       : o->drive != o->command;
     o->T_0 = o->T_1 / (v->reducer_ratio * v->reducer_eta);
     if (v->reducer_efficiencyMode == EfficiencyMode_directional && o->T_1 * x[X_W1] < 0.0)
         o->T_0 = o->T_1 * v->reducer_eta / v->reducer_ratio; /* power flows back through the reducer */
@@ -163,15 +195,16 @@ static void rhs(void *ctx, double t, const double *x, double *dx)
     dx[X_THETA_R] = dx[X_W_R] = dx[X_GAP] = 0.0;
     if (m->crank_mode != MOTION_HELD) {
         int dir = (int)m->crank_mode;
-        double fr = friction(inst, &o, dir);
-        dx[X_W_R] = (o.drive - v->adjMotor_d * w_mR + (dir > 0 ? -fr : fr)) / (v->adjMotor_J * NR);
+        double fr = friction(inst, &o, dir), re = reaction(inst, &o, dir);
+        dx[X_W_R] = (o.drive + re - v->adjMotor_d * w_mR + (dir > 0 ? -fr : fr)) / (v->adjMotor_J * NR);
         if (pushes(inst, dir)) {
             dx[X_THETA_R] = x[X_W_R];
             w_crank = x[X_W_R];
         } else {
             dx[X_GAP] = x[X_W_R];
         }
-        fric_power = fr * fabs(w_mR);
+        /* clamp and gear friction; the gearbox's loss on the reaction (what the bar gives minus what reaches the motor) */
+        fric_power = fr * fabs(w_mR) + o.react * w_crank - re * w_mR;
     }
     if (o.pen > 0.0) stop_loss = fabs(o.tau_stop) * o.w_pen - v->stop_c * o.pen * o.w_pen;
     dx[X_WORK_M] = v->tau_M * w_M;
@@ -179,7 +212,16 @@ static void rhs(void *ctx, double t, const double *x, double *dx)
     dx[X_WORK_L] = v->tau_L * x[X_W2];
     dx[X_DISS] = v->motor_d * w_M * w_M + v->module_d * w_psi * w_psi + v->load_d * x[X_W2] * x[X_W2] +
                  v->adjMotor_d * w_mR * w_mR + (o.T_0 * N - o.T_1) * x[X_W1] + fric_power + stop_loss;
-    dx[X_PARAM] = o.dU_dl * o.dl * w_crank;
+    /* the exchange through changing l that no force balances: only without the reaction (the paper's Eq. 30) */
+    dx[X_PARAM] = v->clamp_springReaction ? 0.0 : o.dU_dl * o.dl * w_crank;
+    dx[X_I] = dx[X_Z] = dx[X_WORK_EL] = dx[X_E_CU] = 0.0;
+    if (v->adjMotor_drive == AdjDrive_electrical) {
+        double i = x[X_I];
+        dx[X_I] = (o.v - m->R * i - m->k * w_mR) / v->adjMotor_L;
+        dx[X_Z] = m->Ki * o.i_err + (o.v - o.v_u) * m->Ki / m->Kp;
+        dx[X_WORK_EL] = o.v * i;
+        dx[X_E_CU] = m->R * i * i;
+    }
 }
 
 /* Tiny hysteresis on the drive's branch margins (N.m), so that a branch selected just past its
@@ -202,8 +244,10 @@ static void events(void *ctx, double t, const double *x, double *g)
         else                             /* drives the crank into its end stop */
             g[EV_CRANK_B] = dir > 0 ? v->crank_theta_R_max - x[X_THETA_R] : x[X_THETA_R] - v->crank_theta_R_min;
     } else { /* breaks away once the drive exceeds the static friction */
-        g[EV_CRANK_A] = blocked(inst, SIDE_POS) ? 1.0 : friction(inst, &o, SIDE_POS) - o.drive;
-        g[EV_CRANK_B] = blocked(inst, SIDE_NEG) ? 1.0 : friction(inst, &o, SIDE_NEG) + o.drive;
+        g[EV_CRANK_A] =
+            blocked(inst, SIDE_POS) ? 1.0 : friction(inst, &o, SIDE_POS) - (o.drive + reaction(inst, &o, SIDE_POS));
+        g[EV_CRANK_B] =
+            blocked(inst, SIDE_NEG) ? 1.0 : friction(inst, &o, SIDE_NEG) + (o.drive + reaction(inst, &o, SIDE_NEG));
     }
     g[EV_PSI_POS] = m->psi_contact == SIDE_NEG ? 1.0
                                                : (m->psi_contact == SIDE_POS ? 1.0 : -1.0) * (x[X_PSI] - v->stop_psi_max);
@@ -232,7 +276,7 @@ static void start_motion(ModelInstance *inst, int dir)
         m->gear = SIDE_NONE;
 }
 
-/* A held motor starts to slide when the drive beats the friction (and does not push into a stop). */
+/* A held motor starts to slide when the drive and the bar's reaction beat the friction (and do not push into a stop). */
 static void settle_crank(ModelInstance *inst)
 {
     ModelInternal *m = &inst->s.x;
@@ -240,9 +284,9 @@ static void settle_crank(ModelInstance *inst)
     classify(inst);
     if (m->crank_mode != MOTION_HELD) return;
     terms(inst, m->x, &o);
-    if (o.drive > friction(inst, &o, SIDE_POS) && !blocked(inst, SIDE_POS))
+    if (o.drive + reaction(inst, &o, SIDE_POS) > friction(inst, &o, SIDE_POS) && !blocked(inst, SIDE_POS))
         start_motion(inst, SIDE_POS);
-    else if (o.drive < -friction(inst, &o, SIDE_NEG) && !blocked(inst, SIDE_NEG))
+    else if (o.drive + reaction(inst, &o, SIDE_NEG) < -friction(inst, &o, SIDE_NEG) && !blocked(inst, SIDE_NEG))
         start_motion(inst, SIDE_NEG);
     classify(inst);
 }
@@ -274,20 +318,21 @@ static void handle_event(ModelInstance *inst, int which, double t)
     } else if (which == EV_CRANK_B && dir != MOTION_HELD && !pushes(inst, dir)) {
         /* Located just past the contact, the overshoot time (up to the event resolution) late: the
          * motor has already pushed the crank by the gap's overshoot, and done so without the clamp
-         * friction it meets from the contact on. Hand the overshoot to the crank (the motor angle is
-         * unchanged) and take the friction's first-order effect on the speed over that time (booked
-         * as dissipated), so that the located time's resolution does not become an error in w_R. */
+         * friction (and the bar's reaction) it meets from the contact on. Hand the overshoot to the crank
+         * (the motor angle is unchanged) and take their first-order effect on the speed over that time
+         * (the friction and the gearbox's loss on the reaction booked as dissipated), so that the located time's resolution does not become an error in w_R. */
         double over = x[X_GAP] - 0.5 * v->adjGear_backlash * dir;
         m->gear = dir > 0 ? SIDE_POS : SIDE_NEG;
         x[X_GAP] = 0.5 * v->adjGear_backlash * dir;
         if ((int)m->crank_stop != dir) x[X_THETA_R] += over;
         if ((int)m->crank_stop != dir && dir * x[X_W_R] > 0.0 && dir * over > 0.0) {
-            double late = over / x[X_W_R], w_mR = v->adjGear_ratio * x[X_W_R], dw;
+            double late = over / x[X_W_R], w_mR = v->adjGear_ratio * x[X_W_R], dw, re;
             terms(inst, x, &o);
-            dw = dir * o.fric_clamp / (v->adjMotor_J * v->adjGear_ratio) * late;
+            re = reaction(inst, &o, dir); /* the gear now pushes the crank: the bar's reaction acts too */
+            dw = (dir * o.fric_clamp - re) / (v->adjMotor_J * v->adjGear_ratio) * late;
             if (dir * dw < dir * x[X_W_R]) {
                 x[X_W_R] -= dw;
-                x[X_DISS] += o.fric_clamp * fabs(w_mR) * late;
+                x[X_DISS] += (o.fric_clamp * fabs(w_mR) + o.react * x[X_W_R] - re * w_mR) * late;
             }
         }
         if ((int)m->crank_stop == dir) { /* the crank sits at that stop: nothing gives way */
@@ -348,7 +393,11 @@ static void update_outputs(ModelInstance *inst)
     v->tau_Rm = o.drive;
     v->tau_Rm_max = o.drive_hi;
     v->tau_Rm_min = o.drive_lo;
-    v->drive_saturated = o.drive != o.command;
+    v->drive_saturated = o.saturated;
+    v->i_M = v->adjMotor_drive == AdjDrive_electrical ? x[X_I] : o.drive / m->k;
+    v->v_M = o.v;
+    v->W_el = x[X_WORK_EL];
+    v->E_cu = x[X_E_CU];
     v->gear_free = v->adjGear_backlash > 0.0 && m->gear == SIDE_NONE;
     v->l = o.l;
     v->K = o.K;
@@ -372,6 +421,40 @@ static void update_outputs(ModelInstance *inst)
     v->solver_nSteps = (int)m->ode.n_steps;
     v->solver_nRejected = (int)m->ode.n_rejected;
     v->solver_nEvents = (int)m->n_events;
+}
+
+/* The joint torque sensor's noise: a standard normal sample that is a pure function of (seed, sample
+ * number), so that a run is reproducible and a restored FMU state continues the same sequence.
+ * Two splitmix64 outputs of a counter-based stream make two uniforms in (0, 1), Box-Muller one normal. */
+static uint64_t mix64(uint64_t z)
+{
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return z ^ (z >> 31);
+}
+
+static double sensor_normal(int seed, long n)
+{
+    uint64_t base = ((uint64_t)(int64_t)seed << 32) ^ (uint64_t)n, a = mix64(2 * base + 1), b = mix64(2 * base + 2);
+    double u1 = ((double)(a >> 11) + 0.5) * 0x1p-53, u2 = ((double)(b >> 11) + 0.5) * 0x1p-53;
+    return sqrt(-2.0 * log(u1)) * cos(2.0 * 3.14159265358979323846 * u2);
+}
+
+/* One sample of the joint torque sensor at the end of a communication step of length h (h = 0 at
+ * initialization, where the lag starts settled on tau_J): first-order lag of bandwidth f_b (exact for a
+ * torque constant over the step), then offset, white noise of the given rms, then the resolution. */
+static void sensor_sample(ModelInstance *inst, double h)
+{
+    ModelVariables *v = &inst->s.v;
+    ModelInternal *m = &inst->s.x;
+    double a = v->tauSensor_bandwidth > 0.0 ? 1.0 - exp(-2.0 * 3.14159265358979323846 * v->tauSensor_bandwidth * h) : 1.0;
+    double y;
+    if (h <= 0.0) a = 1.0;
+    m->tau_filt += a * (v->tau_J - m->tau_filt);
+    y = m->tau_filt + v->tauSensor_offset + v->tauSensor_noise * sensor_normal(v->tauSensor_seed, m->sensor_n);
+    if (v->tauSensor_resolution > 0.0) y = v->tauSensor_resolution * floor(y / v->tauSensor_resolution + 0.5);
+    v->tau_J_meas = y;
+    m->sensor_n++;
 }
 
 /* NULL if |psi| lies within the deflection stop range (plus STOP_PENETRATION_MAX) and below pi/2. */
@@ -412,25 +495,50 @@ ModelStatus model_check_parameters(ModelInstance *inst)
     return MODEL_OK;
 }
 
-/* Rated drive at the motor shaft: the rating read at the shaft or at the gearbox output, the
- * current limit as a multiple of it, and the stall torque of the line through the rated point. */
+/* The drive at the motor shaft: the rating (torque and speeds) read at the shaft or at the gearbox
+ * output, the current limit as a multiple of it, the stall torque of the line through the rated point;
+ * for the electrical drive the motor constants (given, or derived from that line and the supply: a
+ * PM DC motor at full voltage V has no-load speed V / k and stall torque k V / R) and the PI gains
+ * that cancel the armature pole R / L. */
 static void init_drive(ModelInstance *inst)
 {
     ModelVariables *v = &inst->s.v;
     ModelInternal *m = &inst->s.x;
-    double tau = v->adjMotor_tau_rated;
-    if (v->adjMotor_ratingAt == RatingAt_gearboxOutput) tau /= v->adjGear_ratio * v->adjGear_eta;
+    double tau = v->adjMotor_tau_rated, speed = 1.0, wc = 2.0 * 3.14159265358979323846 * v->adjMotor_currentLoopBandwidth;
+    if (v->adjMotor_ratingAt == RatingAt_gearboxOutput) {
+        tau /= v->adjGear_ratio * v->adjGear_eta;
+        speed = v->adjGear_ratio;
+    }
+    m->w_noLoad = speed * v->adjMotor_w_noLoad;
     m->tau_max = v->adjMotor_currentLimit * tau;
     m->tau_stall = tau * v->adjMotor_w_noLoad / (v->adjMotor_w_noLoad - v->adjMotor_w_rated);
+    m->k = v->adjMotor_k > 0.0 ? v->adjMotor_k : v->adjMotor_V / m->w_noLoad;
+    m->R = v->adjMotor_R > 0.0 ? v->adjMotor_R : m->k * v->adjMotor_V / m->tau_stall;
+    m->i_max = v->adjMotor_i_max > 0.0 ? v->adjMotor_i_max : m->tau_max / m->k;
+    m->Kp = wc * v->adjMotor_L;
+    m->Ki = wc * m->R;
     v->adjMotor_tau_max = m->tau_max;
     v->adjMotor_tau_stall = m->tau_stall;
+    v->adjMotor_w_noLoad_shaft = m->w_noLoad;
+    v->adjMotor_k_eff = m->k;
+    v->adjMotor_R_eff = m->R;
+    v->adjMotor_i_max_eff = m->i_max;
+}
+
+/* States the integrator advances: the electrical drive's (and then also the play's), else the play's
+ * only with backlash (see model.h). */
+static int integrated_states(const ModelVariables *v)
+{
+    if (v->adjMotor_drive == AdjDrive_electrical) return NX;
+    return v->adjGear_backlash > 0.0 ? X_GAP + 1 : X_GAP;
 }
 
 ModelStatus model_initialize(ModelInstance *inst)
 {
     ModelVariables *v = &inst->s.v;
     ModelInternal *m = &inst->s.x;
-    double nominal[NX] = {1e-3, 1.0, 1.0, 1.0, 1e-1, 1.0, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2};
+    /* ... psi, w_1, phi_2, w_2, theta_R, w_R, 5 energies, play; current (A), loop integrator (V), 2 energies */
+    double nominal[NX] = {1e-3, 1.0, 1.0, 1.0, 1e-1, 1.0, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2, 1.0, 1.0, 1e-2, 1e-2};
     int i;
     double psi0 = v->phi_1_start - v->phi_2_start;
     memset(m, 0, sizeof *m);
@@ -453,7 +561,11 @@ ModelStatus model_initialize(ModelInstance *inst)
         m->x[X_W_R] = 0.0;
     }
     m->psi_contact = psi0 > v->stop_psi_max ? SIDE_POS : (psi0 < -v->stop_psi_max ? SIDE_NEG : SIDE_NONE);
-    m->ode.n = v->adjGear_backlash > 0.0 ? NX : NX - 1;
+    if (v->adjMotor_drive == AdjDrive_electrical) { /* the driver has settled on the initial command */
+        m->x[X_I] = fmax(-m->i_max, fmin(m->i_max, v->tau_R / m->k));
+        m->x[X_Z] = m->R * m->x[X_I] + m->k * v->adjGear_ratio * m->x[X_W_R];
+    }
+    m->ode.n = integrated_states(v);
     m->ode.n_events = N_EVENTS;
     m->ode.rtol = v->solver_tolerance;
     for (i = 0; i < NX; i++) m->ode.atol[i] = v->solver_tolerance * nominal[i];
@@ -461,6 +573,7 @@ ModelStatus model_initialize(ModelInstance *inst)
     v->K_min = vsj_stiffness(&m->geo, vsj_length(&m->geo, v->crank_theta_R_max, NULL), 0.0, NULL);
     v->K_max = vsj_stiffness(&m->geo, vsj_length(&m->geo, v->crank_theta_R_min, NULL), 0.0, NULL);
     update_outputs(inst);
+    sensor_sample(inst, 0.0);
     return MODEL_OK;
 }
 
@@ -504,6 +617,7 @@ ModelStatus model_do_step(ModelInstance *inst, double h)
         return MODEL_ERROR;
     }
     update_outputs(inst);
+    sensor_sample(inst, h);
     fmu_log(inst, MODEL_OK, LOG_SOLVER, "t = %.9f s: %ld steps, %ld rejected, %d events", t_end,
             m->ode.n_steps - steps0, m->ode.n_rejected - rej0, count);
     return MODEL_OK;
@@ -519,14 +633,14 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
     VsjGeometry geo;
     const char *bad;
     int i;
-    if (m->ode.n != (v->adjGear_backlash > 0.0 ? NX : NX - 1) || m->ode.n_events != N_EVENTS) {
+    if (m->ode.n != integrated_states(v) || m->ode.n_events != N_EVENTS) {
         snprintf(why, n, "integrator size %d states, %d events (expected %d, %d)", m->ode.n, m->ode.n_events,
-                 v->adjGear_backlash > 0.0 ? NX : NX - 1, N_EVENTS);
+                 integrated_states(v), N_EVENTS);
         return MODEL_ERROR;
     }
     if (m->ode.rtol != v->solver_tolerance || !(m->ode.h_next >= 0.0) ||
         !(m->ode.t_resolution >= 0.0 && isfinite(m->ode.t_resolution)) || m->ode.n_steps < 0 ||
-        m->ode.n_rejected < 0 || m->ode.n_rhs < 0 || m->n_events < 0) {
+        m->ode.n_rejected < 0 || m->ode.n_rhs < 0 || m->n_events < 0 || m->sensor_n < 0 || !isfinite(m->tau_filt)) {
         snprintf(why, n, "integrator tolerance, step proposal or counters out of range");
         return MODEL_ERROR;
     }
@@ -550,7 +664,10 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
         return MODEL_ERROR;
     }
     VSJ_GEOMETRY_FROM_PARAMETERS(&geo, v);
-    if (memcmp(&geo, &m->geo, sizeof geo) != 0 || !isfinite(m->tau_max) || !isfinite(m->tau_stall)) {
+    if (memcmp(&geo, &m->geo, sizeof geo) != 0 || !isfinite(m->tau_max) || !isfinite(m->tau_stall) ||
+        !(m->w_noLoad > 0.0 && isfinite(m->w_noLoad)) || !(m->k > 0.0 && isfinite(m->k)) ||
+        !(m->R > 0.0 && isfinite(m->R)) || !(m->i_max > 0.0 && isfinite(m->i_max)) ||
+        !(m->Kp > 0.0 && isfinite(m->Kp)) || !(m->Ki > 0.0 && isfinite(m->Ki))) {
         snprintf(why, n, "geometry or drive does not match the parameters");
         return MODEL_ERROR;
     }
