@@ -26,14 +26,26 @@ CLI = shutil.which("vsj-cosim", path=str(Path(sys.executable).parent)) or shutil
 # (scenario, what it is: as the README shows it). "reproduced" only where the figure follows from the paper's
 # data alone; "calibrated" where parameters were fitted to the very figure.
 ROWS = [
-    ("paper_sine", "Fig. 19a on the paper's idealised joint (ideal drive; `ideal-fast` gains, this project's tuning: "
-                   "the paper publishes none)"),
-    ("paper_step", "Fig. 18, **calibrated**: the `paper` gains were fitted to its three numbers "
-                   "(bench/pid_tuner.py), so agreement is by construction"),
-    ("rated_sine", "the joint as built, `rated` gains"),
-    ("rated_random", "the joint as built, seeded random reference"),
-    ("rated_sine_best", "the joint as built, mode tuned by `vsj-cosim tune`"),
-    ("rated_random_best", "the same on the random reference"),
+    ("paper_sine", (), "Fig. 19a on the paper's idealised joint (ideal drive; `ideal-fast` gains, this project's "
+                       "tuning: the paper publishes none)"),
+    ("paper_step", (), "Fig. 18, **calibrated**: the `paper` gains were fitted (bench/pid_tuner.py) to its three "
+                       "numbers on this 10 deg step, so agreement is by construction"),
+    ("paper_step", ("--set", "cmd.stepHeight=0.03490658503988659"), "the same gains on a 2 deg step"),
+    ("paper_step", ("--set", "cmd.stepHeight=-0.17453292519943295"), "the same gains on a -10 deg step"),
+    ("paper_open_loop", (), "Figs. 14-16, fixed stiffness: the final speed is **derived** from Eq. 30's steady "
+                            "state, not printed in the paper"),
+    ("rated_sine", (), "the joint as built (electrical drive, rating read at the motor shaft, spring reaction, "
+                       "kinematic friction lever), `rated` gains (tuned before these, not re-tuned)"),
+    ("rated_sine", ("--set", "plant.adjMotor.ratingAt=gearboxOutput"), "the same, the rating read at the gearbox "
+                                                                       "output (torque and speed)"),
+    ("rated_sine", ("--set", "plant.adjMotor.drive=rated"), "the torque-envelope drive (no armature, no current "
+                                                            "loop)"),
+    ("rated_random", (), "the joint as built, seeded random reference"),
+    ("rated_random", ("--set", "plant.adjMotor.ratingAt=gearboxOutput"), "the same, the rating at the gearbox "
+                                                                         "output"),
+    ("rated_sine_best", (), "the joint before issue 21 (rated drive, no spring reaction, lever L3: stated in the "
+                            "file), mode tuned by `vsj-cosim tune`"),
+    ("rated_random_best", (), "the same on the random reference"),
 ]
 # (scenario, what): run with --monte-carlo MC_SAMPLES --seed MC_SEED over the scenario's [uncertainty]
 MONTE_CARLO = [
@@ -48,6 +60,10 @@ def _pct(x: float) -> str:
     return f"{100 * x:.3g} %"
 
 
+def _ms(x: float | None, missing: str = "n/a") -> str:
+    return missing if x is None else f"{1e3 * x:.3g} ms"
+
+
 def _figures(metric: dict) -> tuple[str, str]:
     """(ours, the paper's) for one metric of metrics.json."""
     v, paper = metric["values"], metric.get("paper") or {}
@@ -55,7 +71,7 @@ def _figures(metric: dict) -> tuple[str, str]:
         ours = f"mean {_pct(v['mean'])}, max {_pct(v['max'])}"
         theirs = ", ".join(f"{k} {p}" for k, p in paper.items())
     elif metric["kind"] == "step":
-        ours = f"{_pct(v['overshoot'])} / {1e3 * v['rise_time']:.3g} ms / {1e3 * v['settling_time']:.3g} ms"
+        ours = f"{_pct(v['overshoot'])} / {_ms(v['rise_time'])} / {_ms(v['settling_time'], 'not settled')}"
         theirs = (f"{_pct(paper['overshoot'])} / {1e3 * paper['rise_time']:.3g} ms / "
                   f"{1e3 * paper['settling_time']:.3g} ms") if paper else ""
     else:
@@ -65,8 +81,12 @@ def _figures(metric: dict) -> tuple[str, str]:
 
 def run(name: str, work: Path, *extra: str, result: str = "metrics.json") -> dict:
     out = work / name
+    out.parent.mkdir(parents=True, exist_ok=True)
     subprocess.run([CLI, "run", name, "--no-plot", "--quiet", *extra, "--out", str(out)], check=True,
                    stdout=subprocess.DEVNULL)
+    if result == "metrics.json" and (out / "summary.json").is_file():  # a sweep: its combinations' first metric
+        combos = json.loads((out / "summary.json").read_text())["combinations"]
+        return {"sweep": [(c["label"], c["metrics"][0]) for c in combos]}
     return json.loads((out / result).read_text())
 
 
@@ -80,10 +100,19 @@ def _monte_carlo_figures(data: dict) -> str:
 
 def table(work: Path) -> str:
     lines = ["| command | what | result | paper |", "|---|---|---|---|"]
-    for name, what in ROWS:
-        data = run(name, work)
+    for k, (name, extra, what) in enumerate(ROWS):
+        data = run(name, work / str(k), *extra)
+        if "sweep" in data:
+            first = data["sweep"][0][1]
+            q = next(iter(first["values"]))
+            ours = f"{first['name']} ({q}): " + "; ".join(f"{label}: {m['values'][q]:.4g}" for label, m in data["sweep"])
+            lines.append(f"| `vsj-cosim run {' '.join([name, *extra])}` | {what} | {ours} | |")
+            continue
         ours, theirs = _figures(data["metrics"][0])
-        lines.append(f"| `vsj-cosim run {name}` | {what} | {ours} | {theirs} |")
+        verdict = data["metrics"][0].get("pass", {})
+        if verdict:
+            ours += "; " + ", ".join(f"bound {q}: {'pass' if ok else 'FAIL'}" for q, ok in verdict.items())
+        lines.append(f"| `vsj-cosim run {' '.join([name, *extra])}` | {what} | {ours} | {theirs} |")
     mc = ("--monte-carlo", str(MC_SAMPLES), "--seed", str(MC_SEED))
     for name, what in MONTE_CARLO:
         data = run(name, work, *mc, result="montecarlo.json")
