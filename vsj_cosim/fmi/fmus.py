@@ -28,6 +28,20 @@ def own_fmu_names() -> list[str]:
     return fmubuild.model_names()
 
 
+@functools.lru_cache(maxsize=16)
+def own_fmu_needs(name: str) -> dict[str, dict[int, tuple[str, ...]]]:
+    """What our FMU `name` declares in its model.toml about the inputs a setting reads as measurements:
+    Enumeration parameter -> item value -> the inputs that item `needs` (only items that need some)."""
+    model = fmubuild.load_model(next(f for f in fmubuild.model_folders([name])))
+    out: dict[str, dict[int, tuple[str, ...]]] = {}
+    for var in model.variables:
+        if var.causality == "parameter" and var.enum is not None:
+            needs = {item.value: item.needs for item in var.enum.items if item.needs}
+            if needs:
+                out[var.name] = needs
+    return out
+
+
 def build(names: list[str] | None = None, force: bool = False, log: Callable[[str], None] = print,
           fmi_version: int = 2) -> list[Path]:
     """Build our FMUs as FMI `fmi_version` FMUs into the per-user cache (incremental: up-to-date ones

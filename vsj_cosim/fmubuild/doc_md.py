@@ -72,7 +72,9 @@ def generate_markdown(model: Model) -> str:
         lines += ["## Enumeration types", ""]
         for t in model.types:
             lines.append(f"- `{t.name}`: {_cell(t.description)}")
-            lines += [f"  - {i.value} = `{i.name}`: {_cell(i.description)}" for i in t.items]
+            lines += [f"  - {i.value} = `{i.name}`: {_cell(i.description)}" +
+                      (f" Needs the inputs {', '.join(f'`{n}`' for n in i.needs)} connected." if i.needs else "")
+                      for i in t.items]
         lines.append("")
     return "\n".join(lines)
 

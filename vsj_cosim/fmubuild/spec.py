@@ -30,6 +30,9 @@ class EnumItem:
     name: str
     value: int
     description: str
+    # inputs this item (a mode) reads as measurements: a scenario must connect them or drive them from an
+    # input table (vsj_cosim.system.needs checks it; docs/scenarios.md)
+    needs: tuple[str, ...] = ()
 
 
 @dataclass
@@ -115,7 +118,12 @@ def _load_types(data: dict, where: str) -> list[EnumType]:
             if not _IDENT.match(iname) or not isinstance(value, int) or not item.get("description"):
                 raise BuildError(f"{here} '{name}': items[{k}] needs an identifier name, an integer value and a "
                                  "description")
-            items.append(EnumItem(iname, value, item["description"]))
+            unknown = set(item) - {"name", "value", "description", "needs"}
+            needs = item.get("needs", [])
+            if unknown or not isinstance(needs, list) or not all(isinstance(n, str) for n in needs):
+                raise BuildError(f"{here} '{name}': items[{k}] may only have name, value, description and needs "
+                                 "(an array of input names)")
+            items.append(EnumItem(iname, value, item["description"], tuple(needs)))
         if not items or len({i.name for i in items}) != len(items) or len({i.value for i in items}) != len(items):
             raise BuildError(f"{here} '{name}': items must be non-empty with unique names and values")
         if [i.value for i in items] != list(range(items[0].value, items[0].value + len(items))):
@@ -177,6 +185,13 @@ def load_model(folder: Path, common: Path) -> Model:
             raise BuildError(f"{where} '{var.name}': displayUnit '{var.display_unit}' is not a display unit of "
                              f"'{var.unit}'")
         model.variables.append(var)
+    inputs = {v.name for v in model.variables if v.causality == "input"}
+    for enum in model.types:
+        for item in enum.items:
+            for need in item.needs:
+                if need not in inputs:
+                    raise BuildError(f"{path}: type '{enum.name}' item '{item.name}': needs '{need}', which is not "
+                                     f"an input of this model (inputs: {sorted(inputs)})")
     digest = hashlib.sha256(path.read_bytes()).hexdigest()
     model.guid = "{" + str(uuid.uuid5(GUID_NAMESPACE, f"{model.name}:{digest}")) + "}"
     return model

@@ -18,6 +18,7 @@ from pathlib import Path
 from ..errors import ScenarioError
 from ..fmi import fmus
 from .defaults import fill_experiment, tolerances
+from .needs import check_needed_inputs
 from .checks import (Value, Variables, as_float, check_sampling, check_table, check_times, check_value, describe,
                      suggest)
 # The section specs are part of this module's interface (vsj_cosim.study.metrics, .plots, .runner use them).
@@ -309,6 +310,7 @@ def validate(data: dict, path: Path) -> Scenario:
     sweep, sweep_mode, sweep_labels = {}, "product", None
     if top["sweep"] is not None:
         sweep, sweep_mode, sweep_labels = parse_sweep(top["sweep"], path, variables)
+    check_needed_inputs(instances, connections, variables, sweep, path)
     metrics = [parse_metric(m, path, f"metrics[{i}]", variables) for i, m in enumerate(top["metrics"])]
     check_metric_times(metrics, start, stop, path)
     plots = [parse_plot(p, path, f"plots[{i}]", variables) for i, p in enumerate(top["plots"])]
