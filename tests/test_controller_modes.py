@@ -101,8 +101,10 @@ def test_the_estimate_recovers_a_wrong_model_and_holds_without_information(contr
             return 2.5e-3 + 1e-6 * math.sin(0.05 * k)  # far from a count edge: no event
         return 2e-5
 
+    # a perfect torque sensor: no offset to estimate (est.offsetPrior = 0, the ratio; the offset's line is
+    # test_torque_sensor.py's), so four edges of the 14-bit encoder fix the scale
     r = drive(controller_dir, estimator_inputs(c_true, psi_of_k), 2000, mode=MODES["stiffnessEst"],
-              psiSensor__counts=counts, est__T=0.2, est__tol=0.01, est__psiMin=1e-4)
+              psiSensor__counts=counts, est__T=0.2, est__tol=0.01, est__psiMin=1e-4, est__offsetPrior=0.0)
     c = r["K_scale"]
     assert abs(c[999] / c_true - 1) < 2e-3, c[999]
     hold = 1000 if counts else 1500  # an ideal sensor informs at every sample: it holds only below psiMin
@@ -185,7 +187,11 @@ def test_an_unconnected_torque_input_is_reported_and_ignored(controller_dir: str
     for k in range(600):
         ctl.set(psi=1e-3 + 1.5e-3 * k / 600, theta_R=135 * DEG)
         ctl.fmu.doStep(k * TS, TS)
-    warnings = [m.message for m in ctl.messages if "tau_J" in m.message]
-    assert len(warnings) == 1 and "is tau_J connected" in warnings[0]
+    # two symptoms, each reported once: a torque of the wrong sign, and one that never changes while psi moves
+    sign = [m.message for m in ctl.messages if "does not have the sign" in m.message]
+    stuck = [m.message for m in ctl.messages if "has stayed exactly" in m.message]
+    assert len(sign) == 1 and "is tau_J connected" in sign[0]
+    assert len(stuck) == 1 and "is tau_J connected" in stuck[0]
+    assert len([m for m in ctl.messages if "tau_J" in m.message]) == 2
     assert ctl.get("K_scale") == 1.0 and ctl.get("est_events") == 0.0
     ctl.close()

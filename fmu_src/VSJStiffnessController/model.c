@@ -69,48 +69,95 @@ static double feedforward_torque(const ModelVariables *v, const VsjGeometry *g, 
     return v->ff_J * acc + v->ff_B * w + dir * 2.0 * T_f / (v->adjGear_ratio * v->ff_eta);
 }
 
-/* Scale c of the real stiffness against the controller's model, K_real = c K_model(l, psi), from the
- * measured joint torque tau_J (a torque sensor) and the psi encoder. A quantized psi says little while it
- * stays on one count (the error is up to half a count, about 20 % of psi at 2 N.m and 2000 N.m/rad with
- * 14 bits, and it does not average out while psi is steady). But when the reading moves to the next count,
- * the true psi has just crossed the edge between the two counts, a known angle psi_b: such an edge event
- * gives tau_J at a known psi. Each event is accepted only if tau_J changed by less than est.tol (relative, default 10 %)
- * over the sample, so that the torque at the crossing is known that well, and only if |psi_b| >=
- * est.psiMin (near psi = 0 the ratio is undefined: an unloaded joint gives no information). Then
- *   N = lambda N + tau_J,b sgn(T_model),   D = lambda D + |T_model(l, psi_b)|,   c = N / D,
- * lambda = exp(-(time since the last event) / est.T): old events fade, and without events (joint at rest,
- * or psi steady) c is held. With an ideal psi sensor (counts 0) every sample is an event at the measured psi.
- * The sums start as one event that agrees with the model (c = 1). */
+/* Scale c of the real stiffness against the controller's model, K_real = c K_model(l, psi), and the offset o of
+ * the torque sensor, tau_J = c T_model(l, psi) + o + noise, from the measured joint torque tau_J and the psi
+ * encoder (docs/controller.md 7.2).
+ * Where: a quantized psi says little while it stays on one count (the error is up to half a count, about 20 % of
+ * psi at 2 N.m and 2000 N.m/rad with 14 bits, and it does not average out while psi is steady). But when the
+ * reading moves to the next count, the true psi has just crossed the edge between the two counts, a known angle
+ * psi_b: such an edge event gives tau_J at a known psi. An event is accepted only if tau_J changed by less than
+ * est.tol (relative, default 10 %) over the sample, so that the torque at the crossing is known that well, and
+ * only if |psi_b| >= est.psiMin (an unloaded joint gives no information). With an ideal psi sensor (counts 0)
+ * every sample is an event at the measured psi.
+ * How: (c, o) is the weighted least-squares line through the events (T_model,b, tau_b): an offset is the line's
+ * intercept, so it does not bias the slope c (a ratio tau / T_model would be off by o / tau). Each event is
+ * weighed by the inverse variance of its torque, w = 1 / (est.sigma^2 / 2 + dtau^2 / 12): the sensor's noise
+ * averaged over two samples, and the crossing anywhere in a sample over which tau_J changed by dtau. The
+ * weights decay as exp(-age / est.T), long against the event spacing, so that noise averages out (scale and
+ * offset are constants of joint and sensor). Two priors, never forgotten, keep the line defined when the torque
+ * does not vary (a line through one point): c ~ 1 +- est.cPrior (the model), o ~ 0 +- est.offsetPrior (the
+ * sensor's zero-offset spec). est.offsetPrior = 0 fixes o = 0 (the ratio estimate). Normal equations of
+ * sum w (tau_b - c T_b - o)^2 + (c - 1)^2 / cPrior^2 + o^2 / offsetPrior^2, with S_x = sum w x:
+ *   [S_TT + 1/cPrior^2   S_T                    ] [c]   [S_Ty + 1/cPrior^2]
+ *   [S_T                 S_1 + 1/offsetPrior^2  ] [o] = [S_y              ]
+ * Without events (joint at rest, or psi steady) nothing changes: c and o are held. */
 static int estimate_scale(const ModelVariables *v, ModelInternal *m, const VsjGeometry *g, double l, double psi,
                           double t_k)
 {
     double q = v->psiSensor_counts > 0 ? TWO_PI / (double)v->psiSensor_counts : 0.0;
-    double n = q > 0.0 ? floor(psi / q + 0.5) : 0.0, psi_b = psi, tau_b = v->tau_J, T_model, lambda;
+    double n = q > 0.0 ? floor(psi / q + 0.5) : 0.0, psi_b = psi, tau_b = v->tau_J, T_b, lambda;
+    double var_b = v->est_sigma * v->est_sigma, w, W_c, W_o, a11, a12, a22, b1, b2, det;
     int first = !m->est_started, event = q == 0.0;
     if (!first && q > 0.0 && fabs(n - m->est_count) == 1.0) {
+        double dtau = v->tau_J - m->est_tau;
         psi_b = 0.5 * (n + m->est_count) * q;
         tau_b = 0.5 * (v->tau_J + m->est_tau);
-        event = fabs(v->tau_J - m->est_tau) <= v->est_tol * fabs(tau_b);
+        event = fabs(dtau) <= v->est_tol * fabs(tau_b - m->est_o);
+        /* the crossing lies anywhere in the sample: tau at the crossing is tau_b +- dtau / 2, uniform (variance
+         * dtau^2 / 12); the sensor's noise is averaged over the two samples (variance sigma^2 / 2) */
+        var_b = 0.5 * v->est_sigma * v->est_sigma + dtau * dtau / 12.0;
     }
     m->est_started = 1;
     m->est_count = n;
     m->est_tau = v->tau_J;
-    T_model = vsj_spring_torque(g, l, psi_b);
-    if (!event || fabs(psi_b) < v->est_psiMin || !(fabs(T_model) > 0.0) || !isfinite(tau_b)) return 0;
+    T_b = vsj_spring_torque(g, l, psi_b);
+    if (!event || fabs(psi_b) < v->est_psiMin || !(fabs(T_b) > 0.0) || !isfinite(tau_b)) return 0;
     /* A torque of the wrong sign (or none) at a clear deflection is not a measurement: most likely tau_J
      * is not connected. Ignored, and reported to the caller. */
-    if (!(tau_b * T_model > 0.0)) return 1;
-    if (!(m->est_D > 0.0)) {
-        m->est_N = m->est_D = fabs(T_model);
-    } else {
-        lambda = exp(-(t_k - m->est_t) / v->est_T);
-        m->est_N = lambda * m->est_N + tau_b * (T_model > 0.0 ? 1.0 : -1.0);
-        m->est_D = lambda * m->est_D + fabs(T_model);
-    }
+    if (!((tau_b - m->est_o) * T_b > 0.0)) return 1;
+    /* each event weighed by the inverse variance of its torque; the sums forget with est.T */
+    lambda = m->est_events > 0 ? exp(-(t_k - m->est_t) / v->est_T) : 0.0;
+    w = 1.0 / fmax(var_b, 1e-12);
+    m->est_S1 = lambda * m->est_S1 + w;
+    m->est_ST = lambda * m->est_ST + w * T_b;
+    m->est_STT = lambda * m->est_STT + w * T_b * T_b;
+    m->est_Sy = lambda * m->est_Sy + w * tau_b;
+    m->est_STy = lambda * m->est_STy + w * T_b * tau_b;
     m->est_t = t_k;
-    if (m->est_N > 0.0) m->est_c = clamp(m->est_N / m->est_D, v->est_cMin, v->est_cMax);
     m->est_events++;
+    W_c = 1.0 / (v->est_cPrior * v->est_cPrior);
+    a11 = m->est_STT + W_c;
+    b1 = m->est_STy + W_c;
+    if (v->est_offsetPrior > 0.0) {
+        W_o = 1.0 / (v->est_offsetPrior * v->est_offsetPrior);
+        a12 = m->est_ST;
+        a22 = m->est_S1 + W_o;
+        b2 = m->est_Sy;
+        det = a11 * a22 - a12 * a12; /* > 0: the priors make the matrix positive definite */
+        m->est_c = clamp((a22 * b1 - a12 * b2) / det, v->est_cMin, v->est_cMax);
+        m->est_o = (b2 - a12 * m->est_c) / a22; /* the intercept that goes with the (limited) slope */
+    } else {
+        m->est_c = clamp(b1 / a11, v->est_cMin, v->est_cMax);
+        m->est_o = 0.0;
+    }
     return 0;
+}
+
+/* A tau_J that repeats the same value bit for bit over est.stuckT while the measured psi moves by more than
+ * est.psiMin is not a sensor (a real one has noise, and the torque follows psi): the input is most likely
+ * unconnected, or connected to a constant. Returns 1 the first time this holds (the caller warns once). */
+static int torque_input_stuck(const ModelVariables *v, ModelInternal *m, double psi, double t_k)
+{
+    if (!m->stuck_started || v->tau_J != m->stuck_tau) {
+        m->stuck_started = 1;
+        m->stuck_tau = v->tau_J;
+        m->stuck_t0 = t_k;
+        m->stuck_lo = m->stuck_hi = psi;
+        return 0;
+    }
+    m->stuck_lo = fmin(m->stuck_lo, psi);
+    m->stuck_hi = fmax(m->stuck_hi, psi);
+    return !m->stuck_warned && t_k - m->stuck_t0 >= v->est_stuckT && m->stuck_hi - m->stuck_lo > v->est_psiMin;
 }
 
 /* One sample instant: reads the inputs in inst->s.v, writes the outputs there and advances *m.
@@ -175,9 +222,10 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
     m->deriv = v->pid_Tf > 0.0 ? (v->pid_Tf * m->deriv + v->pid_Kd * (ed - m->ed_prev)) / (v->pid_Tf + v->Ts)
                                : v->pid_Kd * (ed - m->ed_prev) / v->Ts;
     m->ed_prev = ed;
-    v->tau_ff = ffw ? feedforward_torque(v, g, l_meas, v->mode == ControlMode_stiffnessEst ? v->tau_J :
-                                         vsj_spring_torque(g, l_meas, psi), m->ffw_w + v->ff_lead * m->ffw_a,
-                                         m->ffw_a) : 0.0;
+    /* the clamp friction needs the joint torque: the model's at the measured psi, scaled by c in stiffnessEst
+     * (the sensor's reading would bring its offset and noise into the torque command) */
+    v->tau_ff = ffw ? feedforward_torque(v, g, l_meas, c * vsj_spring_torque(g, l_meas, psi),
+                                         m->ffw_w + v->ff_lead * m->ffw_a, m->ffw_a) : 0.0;
     u = v->pid_Kp * e + m->integ + m->deriv + v->tau_ff;
     u_sat = clamp(u, -v->tauMax, v->tauMax);
     sat = u_sat != u;
@@ -201,7 +249,17 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
                 "the deflection psi = %g rad; such samples are ignored by the stiffness estimate (is tau_J connected "
                 "to the joint torque, e.g. VSJPlant.tau_J?) (logged once)", t_k, v->tau_J, psi);
     }
+    if (v->mode == ControlMode_stiffnessEst && !preview && torque_input_stuck(v, m, psi, t_k)) {
+        m->stuck_warned = 1;
+        status = MODEL_WARNING;
+        fmu_log(inst, MODEL_WARNING, LOG_STATUS_WARNING,
+                "t = %.9g s: mode stiffnessEst: the measured joint torque tau_J has stayed exactly %g N.m for %g s "
+                "(est.stuckT) while psi moved over [%g, %g] rad: this is not a torque sensor; is tau_J connected "
+                "(e.g. to VSJPlant.tau_J)? The stiffness estimate learns nothing from it (logged once)",
+                t_k, v->tau_J, t_k - m->stuck_t0, m->stuck_lo, m->stuck_hi);
+    }
     v->K_scale = c;
+    v->est_offset = v->mode == ControlMode_stiffnessEst ? m->est_o : 0.0;
     v->est_events = (int)m->est_events;
     v->theta_R_set = set;
     v->e_theta = e;
@@ -314,10 +372,14 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
         return MODEL_ERROR;
     }
     /* the modes beyond the paper: finite feed-forward state, a scale inside its limits (1 before data), sums >= 0 */
-    if (!isfinite(m->ffw_theta) || !isfinite(m->ffw_w) || !isfinite(m->ffw_a) || !isfinite(m->est_N) ||
-        !(m->est_D >= 0.0) || !isfinite(m->est_D) || !isfinite(m->est_count) || !isfinite(m->est_tau) ||
+    if (!isfinite(m->ffw_theta) || !isfinite(m->ffw_w) || !isfinite(m->ffw_a) || !(m->est_S1 >= 0.0) ||
+        !isfinite(m->est_S1) || !isfinite(m->est_ST) || !(m->est_STT >= 0.0) || !isfinite(m->est_STT) ||
+        !isfinite(m->est_Sy) || !isfinite(m->est_STy) || !isfinite(m->est_o) ||
+        !isfinite(m->est_count) || !isfinite(m->est_tau) ||
         !isfinite(m->est_t) || m->est_events < 0 || (m->est_started != 0 && m->est_started != 1) ||
-        (m->est_warned != 0 && m->est_warned != 1) ||
+        (m->est_warned != 0 && m->est_warned != 1) || (m->stuck_started != 0 && m->stuck_started != 1) ||
+        (m->stuck_warned != 0 && m->stuck_warned != 1) || !isfinite(m->stuck_tau) || !isfinite(m->stuck_t0) ||
+        !isfinite(m->stuck_lo) || !isfinite(m->stuck_hi) ||
         !(m->est_c == 1.0 || (m->est_c >= v->est_cMin && m->est_c <= v->est_cMax))) {
         snprintf(why, n, "feed-forward or stiffness-estimate state out of range");
         return MODEL_ERROR;

@@ -19,14 +19,22 @@ typedef struct {
     double ffw_theta;    /* theta_R_ref of the previous sample (feed-forward modes) */
     double ffw_w;        /* filtered crank speed the reference demands (rad/s) */
     double ffw_a;        /* filtered crank acceleration the reference demands (rad/s^2) */
-    double est_N, est_D; /* forgotten sums of |tau_J| and |T_model| (mode stiffnessEst); est_D = 0: no data yet */
+    /* mode stiffnessEst: forgotten sums over the accepted edge events of 1, T_model, T_model^2, tau_J and
+     * T_model tau_J (the least-squares line tau_J = c T_model + o) */
+    double est_S1, est_ST, est_STT, est_Sy, est_STy;
     double est_c;        /* estimated stiffness scale K_real / K_model (1 until data arrive) */
+    double est_o;        /* estimated torque sensor offset (N.m; 0 until data arrive) */
     double est_count;    /* psi encoder reading of the previous sample, in counts */
     double est_tau;      /* tau_J of the previous sample */
     double est_t;        /* time of the last accepted edge event */
     long long est_events; /* accepted edge events (output est_events) */
     int est_started;     /* a previous sample exists */
     int est_warned;      /* the implausible-torque warning is issued once per instance */
+    double stuck_tau;    /* tau_J value repeated bit for bit since stuck_t0 */
+    double stuck_t0;     /* time of the sample where tau_J took the value stuck_tau */
+    double stuck_lo, stuck_hi; /* range of the measured psi since stuck_t0 */
+    int stuck_started;   /* a previous tau_J exists */
+    int stuck_warned;    /* the constant-torque warning is issued once per instance */
     int limit_logged;    /* the K_ref range warning is issued once per instance */
     int was_saturated;   /* for LOG_EVENTS messages on saturation changes */
 } ModelInternal;
