@@ -154,10 +154,11 @@ def test_the_sensor_loop_is_the_masters_run(dirs, tmp_path) -> None:
 
 @pytest.mark.parametrize("scenario", ["rated_sine_best", "rated_random_best"])
 def test_tracking_with_a_sensor_offset(dirs, scenario: str) -> None:
-    """Controller model E +2 %, d_T +1 % and a 0.05 N.m sensor offset. The ratio tau_J / T_model (est.offsetPrior
-    = 0, the estimate before issue 23) is biased by o / m = 0.05 / 3.1 N.m = 1.6 % (m: the events' mean torque on
-    these references), which shows in the tracking (above 1.2 %); the line's intercept takes the offset out: the
-    error stays below issue 23's 1 % and below half the ratio's."""
+    """Controller model E +2 %, d_T +1 % and a 0.05 N.m sensor offset, no noise. The ratio tau_J / T_model
+    (est.offsetPrior = 0, the estimate before issue 23) is biased by o / m = 0.05 / 3.1 N.m = 1.6 % (m: the events'
+    mean torque on these references), which shows in the tracking (above 1.2 %); the line's intercept takes the
+    offset out, to within the crossings' error (no sensor noise): the error stays below issue 23's 1 % and below
+    half the ratio's."""
     model = loop.MISMATCH["E+2/dT+1"]
     ratio = loop.run(dirs, scenario, {**model, "est.offsetPrior": 0.0}, offset=0.05).tracking()["mean"]
     line = loop.run(dirs, scenario, model, offset=0.05)
@@ -165,12 +166,19 @@ def test_tracking_with_a_sensor_offset(dirs, scenario: str) -> None:
     assert abs(line.tau_offset[-1] - 0.05) < 0.02  # the intercept found (to the accuracy of ~100 edge events)
 
 
+# the scale's noise after the ~100 edge events of a 2 s run: sigma_e sqrt(1 + m^2/s^2) / (m sqrt N) with sigma_e
+# 0.05 N.m, m = 3.1 and s = 1.7 N.m (the events' torque mean and spread on these references)
+SIGMA_C = 0.05 * math.sqrt(1 + (3.1 / 1.7) ** 2) / (3.1 * math.sqrt(100))
+EXACT_SENSOR = 0.005  # the loop's error with an exact sensor and this model error (0.35-0.38 %, docs 7.2)
+
+
+@pytest.mark.parametrize("offset", [0.0, 0.05])
 @pytest.mark.parametrize("scenario", ["rated_sine_best", "rated_random_best"])
-def test_tracking_with_sensor_noise(dirs, scenario: str) -> None:
-    """0.05 N.m rms white noise per sample (seeded), controller model E +2 %, d_T +1 %: the scale's error after the
-    ~100 edge events of the run is about sigma_e sqrt(1 + m^2/s^2) / (m sqrt N) = 0.35 % (sigma_e 0.05 N.m, m 3.1,
-    s 1.7 N.m); on top of the 0.3-0.5 % of the exact-sensor loop that stays below issue 23's 1 %."""
-    r = loop.run(dirs, scenario, loop.MISMATCH["E+2/dT+1"], noise=0.05, seed=1)
-    assert r.tracking()["mean"] < 0.01, r.tracking()
+def test_tracking_with_sensor_noise(dirs, scenario: str, offset: float) -> None:
+    """0.05 N.m rms white noise per sample (one seeded draw), with and without the 0.05 N.m offset, controller model
+    E +2 %, d_T +1 %: the scale ends within 3 SIGMA_C (0.35 %) of the truth, and the tracking error stays below
+    the exact-sensor loop's plus that (1.5 %; issue 23's 1 % holds for the mean over noise draws, docs 7.2)."""
+    r = loop.run(dirs, scenario, loop.MISMATCH["E+2/dT+1"], offset=offset, noise=0.05, seed=1)
     c_true = 1 / (1.02 * 1.01 ** 4)
-    assert abs(r.K_scale[-1] / c_true - 1) < 3 * 0.0035
+    assert abs(r.K_scale[-1] / c_true - 1) < 3 * SIGMA_C, r.K_scale[-1]
+    assert r.tracking()["mean"] < EXACT_SENSOR + 3 * SIGMA_C, r.tracking()

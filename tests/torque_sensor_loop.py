@@ -116,7 +116,8 @@ def main() -> None:  # the table of docs/controller.md 7.2: python tests/torque_
     for scen in ("rated_sine_best", "rated_random_best"):
         for case, model in [("exact", {}), *MISMATCH.items()]:
             cells = []
-            for label, off, rms in (("ideal", 0.0, 0.0), ("offset", 0.05, 0.0), ("noise", 0.0, 0.05)):
+            for label, off, rms in (("ideal", 0.0, 0.0), ("offset", 0.05, 0.0), ("noise", 0.0, 0.05),
+                                    ("both", 0.05, 0.05)):
                 seeds = NOISE_SEEDS if rms > 0 else (1,)
                 means = [run(dirs, scen, {**model, **extra}, offset=off, noise=rms, seed=s).tracking()["mean"]
                          for s in seeds]
