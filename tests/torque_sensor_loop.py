@@ -84,9 +84,12 @@ def run(dirs: dict[str, str], scenario: str = "rated_sine_best", controller: dic
         steps = int(round(t_end / h))
         rec = np.empty((steps + 1, 5))
 
+        # an FMU from before issue 23 (the "before" figures) has no est_offset
+        has_offset = "est_offset" in s["controller"].vr
+
         def record(i: int) -> None:
             rec[i] = (s["plant"].get("K"), s["kref"].get("y"), s["controller"].get("K_scale"),
-                      s["controller"].get("est_offset") if "est_offset" in s["controller"].vr else np.nan, s["plant"].get("tau_J"))
+                      s["controller"].get("est_offset") if has_offset else np.nan, s["plant"].get("tau_J"))
         record(0)
         for i in range(steps):
             for n in order:
@@ -100,30 +103,33 @@ def run(dirs: dict[str, str], scenario: str = "rated_sine_best", controller: dic
     return Run(t, rec[:, 0], rec[:, 1], rec[:, 2], rec[:, 3], rec[:, 4])
 
 
-def main() -> None:  # the table of docs/controller.md 7.2: python tests/torque_sensor_loop.py [--legacy]
+def main() -> None:
+    """The table of docs/controller.md 7.2; `PARAM=VALUE` arguments set controller parameters on top
+    (`python tests/torque_sensor_loop.py est.offsetPrior=0`)."""
     import tempfile
 
     from fmu_helpers import unzip
     from vsj_cosim.fmi import fmus
-    fmus.ensure_built(["VSJPlant", "VSJSignal", "VSJStiffnessController"])
-    tmp = Path(tempfile.mkdtemp())
-    dirs = {n: unzip(fmus.own_fmu_path(n), tmp / n) for n in ("VSJPlant", "VSJSignal", "VSJStiffnessController")}
-    extra = {}
+    names = ("VSJPlant", "VSJSignal", "VSJStiffnessController")
+    fmus.ensure_built(list(names))
+    extra: dict[str, float] = {}
     for arg in sys.argv[1:]:
-        k, v = arg.split("=")
-        extra[k] = float(v)
+        key, _, value = arg.partition("=")
+        extra[key] = float(value)
     print("controller", extra)
-    for scen in ("rated_sine_best", "rated_random_best"):
-        for case, model in [("exact", {}), *MISMATCH.items()]:
-            cells = []
-            for label, off, rms in (("ideal", 0.0, 0.0), ("offset", 0.05, 0.0), ("noise", 0.0, 0.05),
-                                    ("both", 0.05, 0.05)):
-                seeds = NOISE_SEEDS if rms > 0 else (1,)
-                means = [run(dirs, scen, {**model, **extra}, offset=off, noise=rms, seed=s).tracking()["mean"]
-                         for s in seeds]
-                cells.append(f"{label} {100 * np.mean(means):.3f} %" +
-                             (f" (seeds {min(seeds)}-{max(seeds)}: max {100 * max(means):.3f} %)" if rms > 0 else ""))
-            print(f"{scen:18s} {case:9s} " + " | ".join(cells), flush=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        dirs = {n: unzip(fmus.own_fmu_path(n), Path(tmp) / n) for n in names}
+        for scen in ("rated_sine_best", "rated_random_best"):
+            for case, model in [("exact", {}), *MISMATCH.items()]:
+                cells = []
+                for label, off, rms in (("ideal", 0.0, 0.0), ("offset", 0.05, 0.0), ("noise", 0.0, 0.05),
+                                        ("both", 0.05, 0.05)):
+                    seeds = NOISE_SEEDS if rms > 0 else (1,)
+                    means = [run(dirs, scen, {**model, **extra}, offset=off, noise=rms, seed=seed).tracking()["mean"]
+                             for seed in seeds]
+                    cells.append(f"{label} {100 * np.mean(means):.3f} %" +
+                                 (f" (seeds {min(seeds)}-{max(seeds)}: max {100 * max(means):.3f} %)" if rms > 0 else ""))
+                print(f"{scen:18s} {case:9s} " + " | ".join(cells), flush=True)
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from ..errors import ScenarioError
 from ..fmi import fmus
+from ..fmi.variables import VariableInfo
 from .checks import Value, Variables, join_key
 from .sections import Connection, InstanceSpec
 
@@ -30,13 +31,14 @@ def check_needed_inputs(instances: dict[str, InstanceSpec], connections: list[Co
             where = f"sweep.parameters.\"{name}.{param}\"" if swept is not None else \
                 join_key(f"instances.{name}.parameters", param)
             for value in values:
-                missing = [i for i in needs.get(int(value), ()) if i not in provided]  # type: ignore[arg-type]
+                item = value if isinstance(value, int) and not isinstance(value, bool) else None
+                missing = [i for i in needs.get(item, ()) if i not in provided] if item is not None else []
                 if missing:
-                    raise ScenarioError(path, where, _message(name, param, info, int(value), missing,  # type: ignore[arg-type]
-                                                              variables, spec.parameters.get(param) is None))
+                    raise ScenarioError(path, where, _message(name, param, info, item, missing, variables,
+                                                              spec.parameters.get(param) is None))
 
 
-def _message(inst: str, param: str, info, value: int, missing: list[str], variables: Variables,
+def _message(inst: str, param: str, info: VariableInfo, value: int, missing: list[str], variables: Variables,
              by_default: bool) -> str:
     item = next((n for n, v in info.items if v == value), str(value))
     need = missing[0]
