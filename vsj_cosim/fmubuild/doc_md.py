@@ -73,7 +73,7 @@ def generate_markdown(model: Model) -> str:
         for t in model.types:
             lines.append(f"- `{t.name}`: {_cell(t.description)}")
             lines += [f"  - {i.value} = `{i.name}`: {_cell(i.description)}" +
-                      (f" Needs the inputs {', '.join(f'`{n}`' for n in i.needs)} connected." if i.needs else "")
+                      (f" (needs {', '.join(f'`{n}`' for n in i.needs)} connected)" if i.needs else "")
                       for i in t.items]
         lines.append("")
     return "\n".join(lines)
