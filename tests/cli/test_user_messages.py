@@ -100,3 +100,18 @@ def test_a_metric_beyond_its_bound_says_fail(tmp_path, capsys):
     assert main(["run", str(strict), "--no-plot", "-q", "--out", str(tmp_path / "s")]) == 0
     assert "FAIL (> " in capsys.readouterr().out
     assert json.loads((tmp_path / "s" / "metrics.json").read_text())["metrics"][0]["pass"] == {"mean": False}
+
+
+def test_the_model_settings_that_decide_the_figures_are_stated(tmp_path, capsys):
+    """Issue 21: the drive's reading decided the tracking tenfold, silently. VSJPlant's model.toml names the
+    settings every run states ([model].summary): in the header and in metrics.json, with the values run."""
+    import json
+
+    out = tmp_path / "o"
+    assert main(["run", "rated_sine", "--stop-time", "0.05", "--no-plot", "--set",
+                 "plant.adjMotor.ratingAt=gearboxOutput", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "plant: adjMotor.drive = electrical, adjMotor.ratingAt = gearboxOutput" in text
+    settings = json.loads((out / "metrics.json").read_text())["model_settings"]["plant"]
+    assert settings["adjMotor.ratingAt"] == "gearboxOutput" and settings["adjMotor.drive"] == "electrical"
+    assert set(settings) == {"adjMotor.drive", "adjMotor.ratingAt", "clamp.springReaction", "clamp.lever"}

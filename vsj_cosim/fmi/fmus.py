@@ -42,6 +42,12 @@ def own_fmu_needs(name: str) -> dict[str, dict[int, tuple[str, ...]]]:
     return out
 
 
+@functools.lru_cache(maxsize=16)
+def own_fmu_summary(name: str) -> list[str]:
+    """The parameters our FMU `name` asks every run to state with their values ([model].summary)."""
+    return list(fmubuild.load_model(next(f for f in fmubuild.model_folders([name]))).summary)
+
+
 def build(names: list[str] | None = None, force: bool = False, log: Callable[[str], None] = print,
           fmi_version: int = 2) -> list[Path]:
     """Build our FMUs as FMI `fmi_version` FMUs into the per-user cache (incremental: up-to-date ones

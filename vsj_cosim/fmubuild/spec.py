@@ -92,6 +92,9 @@ class Model:
     types: list[EnumType] = field(default_factory=list)
     variables: list[Variable] = field(default_factory=list)
     guid: str = ""
+    # [model].summary: the parameters a run's header and metrics.json name with their values, because they
+    # decide what the model is (which drive, which reading of the rating): a reader must not have to guess
+    summary: list[str] = field(default_factory=list)
 
     def model_sources(self) -> list[str]:
         """The C files every build of this model compiles, whatever its FMI version's layer."""
@@ -185,6 +188,11 @@ def load_model(folder: Path, common: Path) -> Model:
             raise BuildError(f"{where} '{var.name}': displayUnit '{var.display_unit}' is not a display unit of "
                              f"'{var.unit}'")
         model.variables.append(var)
+    model.summary = list(m.get("summary", []))
+    parameters = {v.name for v in model.variables if v.causality == "parameter"}
+    for name in model.summary:
+        if name not in parameters:
+            raise BuildError(f"{path}: [model].summary names '{name}', which is not a parameter of this model")
     inputs = {v.name for v in model.variables if v.causality == "input"}
     for enum in model.types:
         for item in enum.items:

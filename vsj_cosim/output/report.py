@@ -5,6 +5,7 @@ from ..master.run import plan_order
 from ..result import MetricResult
 from ..units import format_value as fmt
 from ..system.scenario import Scenario
+from ..system.settings import model_settings
 
 MAIN_QUANTITIES = {"tracking": ["mean", "rms", "max"], "step": ["overshoot", "rise_time", "settling_time"],
                    "final_value": ["value", "relative_error"], "value_at": ["value"]}
@@ -32,7 +33,7 @@ def header(sc: Scenario, n_runs: int = 1, overrides: list[str] | tuple[str, ...]
     if overrides:
         lines.append(f"  overridden: {'; '.join(overrides)}")
     if sc.paper:
-        lines.append(f"  reproduces: {sc.paper}" + (" (with the file's values)" if overrides else ""))
+        lines.append(f"  compare with the paper's: {sc.paper}" + (" (with the file's values)" if overrides else ""))
     lines.append(f"  time: {sc.start_time:g} .. {sc.stop_time:g} s, communication step {sc.step:g} s "
                  f"({sc.n_steps} steps)")
     if sc.algorithm == "jacobi":
@@ -40,6 +41,8 @@ def header(sc: Scenario, n_runs: int = 1, overrides: list[str] | tuple[str, ...]
                      f"instances: {', '.join(order)})")
     else:
         lines.append(f"  algorithm: gauss-seidel, order {' -> '.join(order)} ({reason})")
+    for inst, settings in model_settings(sc).items():  # what decides the model: stated, never guessed
+        lines.append(f"  {inst}: " + ", ".join(f"{k} = {v}" for k, v in settings.items()))
     if n_runs > 1:
         lines.append(f"  sweep: {n_runs} combinations ({sc.sweep_mode} of "
                      f"{', '.join(sc.sweep)})")

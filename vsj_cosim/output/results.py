@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 
 import tomli_w
 
+from ..system.settings import model_settings
 from .atomic import write_text
 from .csv_writer import read_csv, write_csv
 
@@ -45,6 +46,7 @@ def run_info(scenario: Scenario, result: Result) -> dict:
                if result.status != "complete" and result.status_instance else {}),
             "warnings": result.warnings, "wall_time_s": result.wall_time,
             "sampling": "one row at start_time after initialization, then one after every communication step",
+            **({"model_settings": settings} if (settings := model_settings(scenario)) else {}),
             "notes": scenario.notes}
 
 
