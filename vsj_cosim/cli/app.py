@@ -12,7 +12,7 @@ from .. import __version__
 from ..errors import BuildFailed, ScenarioError
 
 # Modules other contributors add (export_ssp, compare) are registered only if present.
-COMMAND_MODULES = ["run", "validate", "list_scenarios", "build", "design", "export_ssp", "compare", "tune", "fit",
+COMMAND_MODULES = ["run", "validate", "list_scenarios", "build", "info", "design", "export_ssp", "compare", "tune", "fit",
                    "freqresp"]
 OPTIONAL = {"export_ssp", "compare"}
 
