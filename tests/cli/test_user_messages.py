@@ -73,3 +73,31 @@ def test_quiet_sweep_draws_no_progress(tmp_path, capsys, monkeypatch):
     assert main([*common, "--out", str(tmp_path / "quiet"), "-q"]) == 0
     captured = capsys.readouterr()
     assert quiet.getvalue() == "" and "metrics per combination" in captured.out
+
+
+def test_list_shows_the_sub_folders_and_a_hint_that_works_from_any_folder(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)  # not the checkout: a path like scenarios/x.toml would not be found here
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    names = [p.relative_to(shipped_scenarios()).with_suffix("").as_posix()
+             for p in shipped_scenarios().rglob("*.toml")]
+    assert any("/" in n for n in names)  # robustness/...: the case the list used to leave out
+    rows = {line.split()[0] for line in out.splitlines() if line.strip()}
+    assert set(names) <= rows, set(names) - rows
+    hint = next(line for line in out.splitlines() if line.startswith("run one"))
+    assert "scenarios/<scenario>.toml" not in hint and "vsj-cosim run <scenario>" in hint
+    example = hint.split("e.g. vsj-cosim run ", 1)[1].split(";")[0]
+    assert main(["validate", example]) == 0  # the hint's own example, from this folder
+    sub = next(n for n in names if "/" in n)
+    assert main(["validate", sub]) == 0, sub  # a sub-folder's scenario by the name the list shows
+    capsys.readouterr()
+    assert main(["validate", sub[:-1]]) == 2
+    assert f"did you mean {sub}" in capsys.readouterr().err
+
+
+def test_help_names_every_fmi_version_the_master_runs(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    assert "FMI 1.0, 2.0 and 3.0" in out and "(FMI 2.0 FMUs" not in out
+    assert "vsj-cosim run paper_sine" in out and "vsj-cosim info" in out

@@ -43,3 +43,23 @@ def test_a_bad_input_table_is_exit_2_naming_file_row_and_column(tmp_path, probe,
                  "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "in.csv" in err and "row 3, column 2 ('u_real')" in err and "Traceback" not in err
+
+
+def test_a_stop_time_or_step_the_fmu_does_not_declare_names_no_folder_of_its_own(tmp_path, monkeypatch, capsys):
+    """Lag1's DefaultExperiment declares stopTime but no stepSize: `--step` is what the run needs, so the run
+    goes to results/Lag1/; a --stop-time, which changes the declared one, still names its own folder."""
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    from fmus_src.testfmus import build_test_fmu
+    lag1 = build_test_fmu("Lag1", tmp_path / "fmu")
+    de = ET.fromstring(zipfile.ZipFile(lag1).read("modelDescription.xml")).find("DefaultExperiment")
+    assert de.get("stepSize") is None and de.get("stopTime") is not None  # the case this test is about
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", str(lag1), "--step", "0.01", "--no-plot", "-q"]) == 0
+    assert [p.name for p in (tmp_path / "results").iterdir()] == ["Lag1"]
+    capsys.readouterr()
+    assert main(["run", str(lag1), "--step", "0.01", "--stop-time", "0.5", "--no-plot"]) == 0
+    out = capsys.readouterr().out
+    (hashed,) = [p for p in (tmp_path / "results").iterdir() if p.name != "Lag1"]
+    assert hashed.name.startswith("Lag1-") and f"output: results/{hashed.name}/" in out

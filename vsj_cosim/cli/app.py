@@ -32,8 +32,10 @@ def _commands():
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="vsj-cosim",
-        description="Co-simulation of the SCM-VSJ variable stiffness joint (FMI 2.0 FMUs, fmpy master).",
-        epilog="Start with: vsj-cosim list, then vsj-cosim run scenarios/paper_sine.toml")
+        description="Co-simulation of the SCM-VSJ variable stiffness joint: our FMUs (FMI 2.0 or 3.0) and a master "
+                    "that runs FMI 1.0, 2.0 and 3.0 co-simulation FMUs, ours or anyone's.",
+        epilog="Start with: vsj-cosim list, then vsj-cosim run paper_sine (a shipped scenario by name, from any "
+               "folder); vsj-cosim info X.fmu shows what an FMU declares")
     parser.add_argument("--version", action="version", version=f"vsj-cosim {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module in _commands():

@@ -38,13 +38,32 @@ def folder_suffix(overrides: list[str]) -> str:
     return hashlib.sha256(canonical.encode()).hexdigest()[:8]
 
 
-def default_out(name: str, overrides: list[str]) -> tuple[Path, str]:
-    """results/<name>/ without overrides, results/<name>-<hash>/ with them; and the line that says so."""
+def default_out(name: str, overrides: list[str], needed: frozenset[str] | set[str] = frozenset()) -> tuple[Path, str]:
+    """results/<name>/ without overrides, results/<name>-<hash>/ with them; and the line that says so.
+    `needed`: keys whose override the run cannot do without (a stop time or step an FMU run alone does not
+    declare): they define the run rather than change it, so they do not name a folder of their own."""
     base = Path("results") / name
-    if not overrides:
-        return base, ""
-    out = base.with_name(f"{name}-{folder_suffix(overrides)}")
+    keys = [item.partition("=")[0].strip() for item in overrides]
+    changing = [item for item, key in zip(overrides, keys) if key not in needed]
+    given = sorted({key for key in keys if key in needed})
+    if not changing:
+        return base, (f"{base}/ ({', '.join(given)} given where the FMU's DefaultExperiment declares none)"
+                      if given else "")
+    out = base.with_name(f"{name}-{folder_suffix(changing)}")
     return out, f"{out}/ (its own folder, named by the overrides; the file's values go to {base}/)"
+
+
+# An FMU run alone (`vsj-cosim run X.fmu`) takes these experiment keys from its DefaultExperiment attributes.
+DEFAULT_EXPERIMENT_KEYS = {"experiment.stop_time": "stopTime", "experiment.step": "stepSize"}
+
+
+def needed_by_fmu(fmu: Path) -> frozenset[str]:
+    """The experiment keys an FMU run alone must be given because its DefaultExperiment lacks them."""
+    from ..fmi import fmus  # noqa: PLC0415 - fmpy only when an FMU is run
+
+    de = fmus.model_description(fmu).defaultExperiment
+    return frozenset(key for key, attr in DEFAULT_EXPERIMENT_KEYS.items()
+                     if de is None or getattr(de, attr, None) is None)
 
 
 def _file_value(data: dict, key: str, variables: dict | None) -> str:

@@ -17,6 +17,12 @@ def scenarios_dir() -> Path:
     return shipped_scenarios()
 
 
+def shipped_names() -> list[str]:
+    """The shipped scenarios by the names `run` accepts: paper_sine, robustness/mismatch_sine, ..."""
+    root = scenarios_dir()
+    return sorted(p.relative_to(root).with_suffix("").as_posix() for p in root.rglob("*.toml"))
+
+
 def locate(text: str) -> Path:
     """A path, or the bare name of a shipped scenario ("paper_sine" -> scenarios/paper_sine.toml).
     Neither: ScenarioError with the closest shipped names ("did you mean paper_sine?")."""
@@ -29,14 +35,14 @@ def locate(text: str) -> Path:
         raise ScenarioError(None, "", f"{text[:80]}: {exc.strerror}") from None
     if exists:
         return p
-    shipped = scenarios_dir() / f"{text}.toml"
-    if p.suffix not in (".toml", ".ssp", ".fmu") and "/" not in text and shipped.is_file():
-        return shipped
+    names = shipped_names()
+    if p.suffix not in (".toml", ".ssp", ".fmu") and text in names:  # robustness/mismatch_sine too
+        return scenarios_dir() / f"{text}.toml"
     import difflib  # noqa: PLC0415
-    names = sorted(q.stem for q in scenarios_dir().glob("*.toml"))
-    close = difflib.get_close_matches(p.stem, names, n=3, cutoff=0.6)
+    stem = p.with_suffix("").as_posix() if p.suffix == ".toml" else text
+    close = difflib.get_close_matches(stem.removeprefix("scenarios/"), names, n=3, cutoff=0.6)
     hint = f"; did you mean {' or '.join(close)}?" if close else f" (shipped scenarios: {', '.join(names)})"
-    kind = "file" if p.suffix in (".toml", ".ssp", ".fmu") or "/" in text else "file, nor a shipped scenario"
+    kind = "file" if p.suffix in (".toml", ".ssp", ".fmu") else "file, nor a shipped scenario"
     raise ScenarioError(None, "", f"{text}: no such scenario {kind}{hint} (vsj-cosim list shows them)")
 
 

@@ -22,12 +22,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
                    help="with one of our FMU names: the FMI 2.0 (default) or 3.0 build")
     p.add_argument("--json", action="store_true", help="print the description as one JSON object")
+    p.add_argument("--path", action="store_true",
+                   help="print only the FMU file's path (for one of ours: where the build is, e.g. to copy it)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from ...fmi.describe import describe  # noqa: PLC0415 - fmpy only when used
-    data = describe(_locate(args.fmu, args.fmi_version))
+    path = _locate(args.fmu, args.fmi_version)
+    if args.path:
+        print(path.resolve())
+        return 0
+    data = describe(path)
     if args.json:
         print(json.dumps(data, indent=2))
     else:
@@ -69,7 +75,8 @@ def _unit(v: dict[str, Any]) -> str:
 
 def text_lines(data: dict[str, Any]) -> list[str]:
     """The description as the terminal shows it: a header block, then one table row per variable."""
-    lines = [f"{Path(data['file']).name}: FMI {data['fmiVersion']}, model {data['modelName']}"]
+    lines = [f"{Path(data['file']).name}: FMI {data['fmiVersion']}, model {data['modelName']}",
+             f"  file: {Path(data['file']).resolve()}"]
     for label, key in (("description", "description"), ("generation tool", "generationTool"),
                        ("generated", "generationDateAndTime"), ("author", "author"), ("version", "version"),
                        ("license", "license"), ("guid / instantiation token", "guid")):

@@ -69,13 +69,15 @@ def run(args: argparse.Namespace) -> int:
     except (ValueError, ImportError) as exc:
         print(f"vsj-cosim: error: {exc}", file=sys.stderr)
         return 2
-    from ..overrides import default_out, describe  # noqa: PLC0415
+    from ..overrides import default_out, describe, needed_by_fmu  # noqa: PLC0415
     overrides = overrides_of(args)
     sc = load(args.scenario, overrides, inputs=args.inputs, quiet=args.quiet, allow_large=args.allow_large)
     sc.real_time = args.real_time
     if args.fresh_instances:
         sc.reuse_instances = False
-    out, note = (args.out, "") if args.out else default_out(sc.name, overrides)
+    # an FMU run alone: a stop time or step its DefaultExperiment lacks defines the run, it changes nothing
+    needed = needed_by_fmu(sc.path) if sc.path is not None and Path(sc.path).suffix == ".fmu" else frozenset()
+    out, note = (args.out, "") if args.out else default_out(sc.name, overrides, needed)
     try:
         return execute(sc, out, make_plots=not args.no_plot, jobs=args.jobs, engine=args.engine,
                        scheduler=args.scheduler, ship_fmus=args.ship_fmus, formats=tuple(formats),
