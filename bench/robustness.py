@@ -1,6 +1,6 @@
 """Robustness study of the stiffness controller (issue 10, item 6): writes docs/robustness.md.
 
-    python bench/robustness.py [--seeds 8] [--jobs 2] [--keep DIR] [--write-doc | --out FILE]
+    .venv/bin/python bench/robustness.py [--seeds 8] [--jobs 2] [--keep DIR] [--write-doc | --out FILE]
 
 The report is printed; docs/robustness.md is rewritten only with --write-doc.
 
@@ -28,14 +28,17 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-from scipy import stats
+CLI = Path(sys.executable).parent / "vsj-cosim"
+if not CLI.is_file():  # before numpy: another python has neither the package nor its console script
+    sys.exit(f"bench/robustness.py: no vsj-cosim beside {sys.executable}; run it with the python of the "
+             "environment vsj-cosim is installed in: .venv/bin/python bench/robustness.py [--write-doc]")
+
+import numpy as np  # noqa: E402
+from scipy import stats  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import robustness_cases as rc  # noqa: E402
 import robustness_report as report  # noqa: E402
-
-CLI = Path(sys.executable).parent / "vsj-cosim"
 
 
 @dataclass(frozen=True)

@@ -71,7 +71,7 @@ def markdown(res: dict, moving: dict, seeds: list[int], ci95: CI, seconds: float
     lines = [
         "# Robustness of the stiffness controller",
         "",
-        "Produced by `python bench/robustness.py` (this file is its output; do not edit by hand): "
+        "Produced by `.venv/bin/python bench/robustness.py --write-doc` (this file is its output; do not edit by hand): "
         f"{n_runs} simulations in {n_calls} calls of `vsj-cosim run ... --no-plot`, {args.jobs} at a time, {seconds:.0f} s "
         f"on the machine that wrote it, {len(seeds)} random references per case.",
         "",
