@@ -9,6 +9,15 @@ import pytest
 from vsj_cosim.cli import main, runner
 
 
+def _figures_of_paper_sine() -> int:
+    """paper_sine's figures: its [[plots]] and one tracking-error figure per tracking metric."""
+    import tomllib
+
+    from vsj_cosim.resources import shipped_scenarios
+    data = tomllib.loads((shipped_scenarios() / "paper_sine.toml").read_text())
+    return len(data["plots"]) + sum(m["kind"] == "tracking" for m in data["metrics"])
+
+
 def _pngs(folder: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted(folder.glob("*.png"))}
 
@@ -19,7 +28,7 @@ def test_figures_drawn_in_two_processes_equal_those_drawn_in_one(tmp_path, monke
     monkeypatch.setattr(runner, "PARALLEL_PLOT_ROWS", 0)
     assert main([*args, "--out", str(tmp_path / "two")]) == 0
     one, two = _pngs(tmp_path / "one"), _pngs(tmp_path / "two")
-    assert len(one) == 5 and one == two
+    assert len(one) == _figures_of_paper_sine() and one == two
 
 
 def test_a_failing_child_leaves_its_figures_to_the_parent(tmp_path, monkeypatch):
@@ -85,7 +94,7 @@ def test_only_long_runs_fork_a_helper(tmp_path, monkeypatch, threshold, helper):
     assert main(["run", "paper_sine", "--stop-time", "0.05", "-q", "--out", str(tmp_path / "r")]) == 0
     drawers = {p.suffix for p in (tmp_path / "r").glob("*.png.*")}
     assert len(drawers) == (2 if helper else 1) and (helper or drawers == {f".{parent}"})
-    assert len(list((tmp_path / "r").glob("*.png"))) == 5
+    assert len(list((tmp_path / "r").glob("*.png"))) == _figures_of_paper_sine()
 
 
 def test_figures_decimated_while_stepping_equal_those_decimated_after(tmp_path, monkeypatch):
@@ -101,4 +110,4 @@ def test_figures_decimated_while_stepping_equal_those_decimated_after(tmp_path, 
     assert main([*args, "--out", str(tmp_path / "after")]) == 0
     assert used[0] is not None and 2 < len(used[0]) < 10_001 and used[1] is None
     streamed, after = _pngs(tmp_path / "streamed"), _pngs(tmp_path / "after")
-    assert len(streamed) == 5 and streamed == after
+    assert len(streamed) == _figures_of_paper_sine() and streamed == after

@@ -72,6 +72,7 @@ def test_normalised_and_ramp_free_curves():
     ("subtract_ramp = nan", "plots[0].subtract_ramp: expected a finite number"),
     ('normalize = "plant.w_2"\nsubtract_ramp = 1.0', "not together with normalize"),
     ('subtract_ramp = "fast"', "plots[0].subtract_ramp: expected a number"),
+    ('layout = "grid"', "plots[0].layout: expected one of overlay, panels, got 'grid'"),
 ])
 def test_plot_keys_are_checked(tmp_path, capsys, extra, message):
     from vsj_cosim.cli import main

@@ -14,6 +14,7 @@ from ..output import report
 from ..output.atomic import write_text
 from ..errors import SimulationError
 from ..master.run import Interrupted, Result, compiled_loop_available, run_scenario
+from ..output.plot_specs import plotted, run_plots
 from ..output.progress import Progress
 from ..output.resultset import ResultSet, safe_name, unique_names
 from ..output.results import _clean, run_info, write_metrics, write_resolved
@@ -70,7 +71,8 @@ PARALLEL_PLOT_ROWS = 200_000
 def _plot_pool(place: Place, sc: Scenario, result: Result, taken: list[str], combination: str, parallel: bool,
                rows=None):
     """The run's figures as a PlotPool (none for a run without rows or plots), the helper forked already."""
-    if not len(result.time) or not sc.plots:
+    specs = run_plots(sc)
+    if not len(result.time) or not specs:
         return None
     from ..output import plots  # noqa: PLC0415 - matplotlib only when plotting
     from ..output.decimate import for_plots  # noqa: PLC0415
@@ -81,7 +83,7 @@ def _plot_pool(place: Place, sc: Scenario, result: Result, taken: list[str], com
         if not drawn:
             drawn.append(for_plots(result, _plotted(sc), keep=rows))
         plots.plot_run(spec, drawn[0], sc.name, path, combination)
-    return _pool(place, sc.plots, taken, draw, parallel)
+    return _pool(place, specs, taken, draw, parallel)
 
 
 def _pool(place: Place, specs: list[PlotSpec], taken: list[str], draw: Callable[[PlotSpec, Path], None],
@@ -215,7 +217,7 @@ def _import_in_background(module: str, then: str = ""):
 
 
 def _plotted(sc: Scenario) -> list[str]:
-    return [ref for spec in sc.plots for ref in spec.series]
+    return plotted(sc)  # the figures' series, the tracking metrics' references, the saturation flags
 
 
 def _envelope(sc: Scenario):
@@ -250,7 +252,7 @@ def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, formats:
     streamable = "csv" in formats and engine == "c" and not any(
         sc.variables[ref.split(".", 1)[0]][ref.split(".", 1)[1]].type == "String" for ref in sc.record)
     stream = _csv_stream(rs.path("results.csv"), sc) if streamable else None
-    envelope = _envelope(sc) if make_plots and sc.plots and engine == "c" else None
+    envelope = _envelope(sc) if make_plots and run_plots(sc) and engine == "c" else None
     prefetch = _import_in_background("vsj_cosim.output.plots", "warm_up") if envelope is not None else None
     interrupted = False
     try:
@@ -321,7 +323,7 @@ def _sweep(sc: Scenario, combos, rs: ResultSet, make_plots: bool, jobs: int | No
     if make_plots:
         from ..output import plots  # noqa: PLC0415 - matplotlib only when plotting
 
-        plot_names = plots.file_names(sc.plots)
+        plot_names = plots.file_names(run_plots(sc))
     folders = unique_folders([label for label, _sc in combos], plot_names)
     for folder in folders:
         rs.path(f"{folder}/metrics.json")  # reserve each sub-folder in the set (checked, no duplicates)
@@ -368,7 +370,7 @@ def _sweep(sc: Scenario, combos, rs: ResultSet, make_plots: bool, jobs: int | No
     names = list(SWEEP_FILES)
     if make_plots and runs:
         drawn = [r for r in runs if len(r[1].time)]
-        names += write_plots(placer(rs), sc.plots, names,
+        names += write_plots(placer(rs), run_plots(sc), names,
                              lambda spec, path: plots.plot_sweep(spec, drawn, sc.name, path), quiet)
     rs.commit()
     say("metrics per combination:")

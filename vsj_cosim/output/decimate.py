@@ -80,9 +80,12 @@ class StreamingEnvelope:
         """keep_indices for the finished run, or None where they must be computed from the result: a run
         cut short or decimated, or series that are not the streamed record's columns."""
         refs = series_of(refs, result.values)
+        # a Boolean column (a saturation flag) is the record's 0/1 column converted, not a view of it:
+        # argmin/argmax, which take the first extreme, find the same samples in either
         if (self.record is None or len(result.time) != self.rows or self.rows <= 4 * self.buckets
                 or len(refs) != len(self.columns)
-                or not all(np.may_share_memory(result.values[r], self.record) for r in refs)):
+                or not all(np.may_share_memory(result.values[r], self.record) or result.values[r].dtype == bool
+                           for r in refs)):
             return None
         self.feed(self.record, self.rows)  # the buckets completed after the watcher's last call
         whole = self.width * self.buckets

@@ -91,7 +91,8 @@ def resolved_dict(sc: Scenario) -> dict:
     d["plots"] = [{k: v for k, v in (("figure", p.figure), ("title", p.title), ("series", p.series),
                                      ("labels", p.labels), ("display_unit", p.display_unit),
                                      ("ylabel", p.ylabel), ("normalize", p.normalize),
-                                     ("subtract_ramp", p.subtract_ramp)) if v} for p in sc.plots]
+                                     ("subtract_ramp", p.subtract_ramp),
+                                     ("layout", "" if p.layout == "overlay" else p.layout)) if v} for p in sc.plots]
     return {k: v for k, v in d.items() if v != []}
 
 

@@ -34,7 +34,8 @@ METRIC_KINDS = {
 METRIC_COMMON = {"kind", "name", "paper", "note"}
 PLOT_KEYS = {"figure": (str, ""), "title": (str, ...), "series": (list, ...), "labels": (list, None),
              "display_unit": (str, None), "ylabel": (str, None), "normalize": (str, None),
-             "subtract_ramp": ((int, float), None)}
+             "subtract_ramp": ((int, float), None), "layout": (str, "overlay")}
+PLOT_LAYOUTS = ("overlay", "panels")  # panels: a sweep's combinations (a run's series) one axes each
 NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
@@ -85,6 +86,7 @@ class PlotSpec:
     ylabel: str | None = None
     normalize: str | None = None          # a series: every curve as (y - r(t0)) / (r(end) - r(t0))
     subtract_ramp: float | None = None    # every curve minus subtract_ramp * (t - t0), SI units per second
+    layout: str = "overlay"               # PLOT_LAYOUTS
 
 
 def parse_instances(table: dict, path: Path) -> tuple[dict[str, InstanceSpec], Variables]:
@@ -302,6 +304,8 @@ def parse_plot(raw: Any, path: Path, where: str, variables: Variables) -> PlotSp
                             f"({', '.join(t['series'])}): the curves are normalised to its step")
     if t["labels"] is not None and not all(isinstance(x, str) for x in t["labels"]):
         raise ScenarioError(path, f"{where}.labels", "expected an array of strings")
+    if t["layout"] not in PLOT_LAYOUTS:
+        raise ScenarioError(path, f"{where}.layout", f"expected one of {', '.join(PLOT_LAYOUTS)}, got {t['layout']!r}")
     ramp = t["subtract_ramp"]
     if ramp is not None:
         ramp = as_float(ramp, path, f"{where}.subtract_ramp")
@@ -309,7 +313,7 @@ def parse_plot(raw: Any, path: Path, where: str, variables: Variables) -> PlotSp
         raise ScenarioError(path, f"{where}.subtract_ramp", "expected a finite number, and not together with normalize")
     return PlotSpec(title=t["title"], series=list(t["series"]), figure=t["figure"], labels=t["labels"],
                     display_unit=t["display_unit"], ylabel=t["ylabel"], normalize=t["normalize"],
-                    subtract_ramp=None if ramp is None else float(ramp))
+                    subtract_ramp=None if ramp is None else float(ramp), layout=t["layout"])
 
 
 def parse_record(items: list | None, path: Path, variables: Variables) -> list[str]:
