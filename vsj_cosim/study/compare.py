@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import csv
 import math
+import textwrap
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -199,9 +200,10 @@ def write_csv(comparisons: list[Comparison], path: Path) -> None:
 
 def overlay_plot(ref_time: np.ndarray, ref_values: dict[str, np.ndarray], reference: str,
                  engines: dict[str, tuple[np.ndarray, dict[str, np.ndarray]]], variables: list[str],
-                 path: Path, units: dict[str, str] | None = None, max_panels: int = 12) -> Path:
-    """Trajectories of `variables` (at most max_panels) from our master and every engine, overlaid,
-    with the engines' aligned values (NaN gaps left out)."""
+                 path: Path, units: dict[str, str] | None = None, max_panels: int = 6, title: str = "") -> Path:
+    """Trajectories of `variables` (at most max_panels, the first ones: the caller ranks them by difference)
+    from our master and every engine, overlaid, each above a panel of the differences engine - `reference`
+    on the same grid (the engines' values are aligned to it; NaN gaps left out), in the variables' SI units."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -209,22 +211,34 @@ def overlay_plot(ref_time: np.ndarray, ref_values: dict[str, np.ndarray], refere
     names = variables[:max_panels]
     cols = 3 if len(names) > 4 else max(1, len(names))
     rows = max(1, math.ceil(len(names) / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(5 * cols, 2.8 * rows), squeeze=False, sharex=True)
+    fig, axes = plt.subplots(2 * rows, cols, figsize=(5 * cols, 1.0 + 4.2 * rows), squeeze=False, sharex=True,
+                             gridspec_kw={"height_ratios": [2, 1] * rows}, layout="constrained")
     styles = ["--", ":", "-."]
-    for ax, name in zip(axes.flat, names):
-        ax.plot(ref_time, _as_float(ref_values[name]), "-", lw=2.0, color="0.6", label=reference)
+    for k, name in enumerate(names):
+        ax, diff = axes[2 * (k // cols), k % cols], axes[2 * (k // cols) + 1, k % cols]
+        ours = _as_float(ref_values[name])
+        ax.plot(ref_time, ours, "-", lw=2.0, color="0.6", label=reference)
         for (label, (t, vals)), ls in zip(engines.items(), styles * 4):
             if name in vals:
                 ax.plot(t[:len(vals[name])], vals[name], ls, lw=1.2, label=label)
-        unit = (units or {}).get(name, "")
-        ax.set_title(f"{name}" + (f" [{unit}]" if unit else ""), fontsize=9)
-        ax.grid(True, alpha=0.3)
-    for ax in list(axes.flat)[len(names):]:
-        ax.set_visible(False)
+                n = min(len(vals[name]), len(ours))
+                diff.plot(t[:n], _as_float(vals[name])[:n] - ours[:n], ls, lw=1.0, label=label)
+        unit = (units or {}).get(name, "") or "1"
+        ax.set_title(name, fontsize=9)
+        ax.set_ylabel(f"[{unit}]", fontsize=8)
+        diff.set_ylabel(f"difference [{unit}]", fontsize=8)
+        diff.axhline(0.0, color="0.6", lw=0.8)
+        for a in (ax, diff):
+            a.grid(True, alpha=0.3)
+    for k in range(len(names), rows * cols):
+        axes[2 * (k // cols), k % cols].set_visible(False)
+        axes[2 * (k // cols) + 1, k % cols].set_visible(False)
     for ax in axes[-1]:
-        ax.set_xlabel("t [s]")
-    axes.flat[0].legend(fontsize=7)
-    fig.tight_layout()
+        ax.set_xlabel("time [s]")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("\n".join(textwrap.wrap(title, 110)) if title else
+                 f"{', '.join(engines) or 'no engine'} against {reference}; below each: engine - {reference}",
+                 fontsize=10)
     path = Path(path)
     write_png(fig, path)
     return path

@@ -93,18 +93,32 @@ def history_csv(problem: Problem, outcome: Outcome) -> str:
     return buf.getvalue()
 
 
-def plot_convergence(outcome: Outcome, title: str, path: Path) -> None:
+# The metric quantities that are fractions (metrics.evaluate gives them unit "1"; the run's table prints them in %)
+FRACTIONS = {"tracking": {"mean", "rms", "max"}, "step": {"overshoot"}, "final_value": {"relative_error"}}
+
+
+def objective_is_fraction(problem: Problem) -> bool:
+    """Whether every objective term is a fraction, so that the objective (a weighted sum or max) is one too."""
+    return all(t.ref.quantity in FRACTIONS.get(problem.scenarios[t.ref.scenario].metrics[t.ref.index].kind, ())
+               for t in problem.terms)
+
+
+def plot_convergence(outcome: Outcome, title: str, path: Path, percent: bool = False) -> None:
+    """Objective per evaluation (integer ticks: evaluations are counted); in % when it is a fraction, as the
+    run's metrics table prints it."""
     import matplotlib  # noqa: PLC0415
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt  # noqa: PLC0415
+    from matplotlib.ticker import MaxNLocator  # noqa: PLC0415
 
     n = range(1, len(outcome.history) + 1)
-    obj = [ev.objective for ev in outcome.history]
+    scale = 100.0 if percent else 1.0
+    obj = [scale * ev.objective for ev in outcome.history]
     feas = [ev.feasible for ev in outcome.history]
     best, running = [], float("nan")
     for ev in outcome.history:
-        if ev.feasible and not ev.objective >= running:
-            running = ev.objective
+        if ev.feasible and not scale * ev.objective >= running:
+            running = scale * ev.objective
         best.append(running)
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot([i for i, f in zip(n, feas) if f], [o for o, f in zip(obj, feas) if f], ".", ms=4, color="tab:blue",
@@ -116,8 +130,9 @@ def plot_convergence(outcome: Outcome, title: str, path: Path) -> None:
     finite = [o for o in obj if o == o]
     if finite and min(finite) > 0 and max(finite) / min(finite) > 20:
         ax.set_yscale("log")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("evaluation")
-    ax.set_ylabel("objective")
+    ax.set_ylabel("objective [%]" if percent else "objective")
     ax.set_title("\n".join(textwrap.wrap(title, 80)[:3]), fontsize=9)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
@@ -140,5 +155,6 @@ def write_all(out: Path, problem: Problem, settings: Settings, outcome: Outcome,
     write_text(out / "history.csv", history_csv(problem, outcome))
     labels = " + ".join(t.ref.label for t in problem.terms) if problem.combine == "sum" else \
         "max(" + ", ".join(t.ref.label for t in problem.terms) + ")"
-    plot_convergence(outcome, f"vsj-cosim tune ({settings.method}): {labels}", out / "convergence.png")
+    plot_convergence(outcome, f"vsj-cosim tune ({settings.method}): {labels}", out / "convergence.png",
+                     percent=objective_is_fraction(problem))
     return names + ["history.json", "history.csv", "convergence.png"]

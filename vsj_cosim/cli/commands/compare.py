@@ -123,7 +123,9 @@ def _compare(args, cmp, run_scenario, write_ssp, rs, sc, chosen: str, tools: lis
     ranked = sorted(sc.record, key=lambda n: -max((r.max_rel for c in comparisons for r in c.rows
                                                    if r.name == n and r.max_rel == r.max_rel), default=0))
     cmp.overlay_plot(jacobi_run.time, jacobi_run.values, "vsj-cosim jacobi", traces, ranked, rs.path("compare.png"),
-                     units=jacobi_run.units)
+                     units=jacobi_run.units,
+                     title=f"{sc.name}: {', '.join(traces) or 'no engine'} against vsj-cosim (jacobi), the variables "
+                           "that differ most; below each, the difference engine - vsj-cosim")
     rs.commit()
     say(f"wrote {rs.shown}/ (complete): compare.md, compare.csv, compare.png, {ssp.name}")
     for v in failures:
