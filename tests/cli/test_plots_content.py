@@ -21,6 +21,7 @@ def figures(monkeypatch):
     kept: dict[str, object] = {}
     real_write, real_constrained = plots._write, plots._write_constrained
     close = plt.close
+    monkeypatch.setitem(plt.rcParams, "figure.max_open_warning", 0)  # a sweep's figures, all kept open here
     monkeypatch.setattr(plots.plt, "close", lambda fig=None: None)  # kept open for inspection
     monkeypatch.setattr(plots, "_write", lambda fig, ax, path: kept.update({path.name: fig}) or real_write(fig, ax, path))
     monkeypatch.setattr(plots, "_write_constrained",

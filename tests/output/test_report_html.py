@@ -1,0 +1,151 @@
+"""report.html: self-contained (nothing fetched: no src/href, no URL but the SVG namespace), the metrics table
+with pass/fail against the stated bound (checked against metrics.json), the notes, and the chart data equal to
+results.csv (every sample of a short run; every extreme of a long one); its script runs under node with a
+minimal DOM (tests/output/dom_shim.js) and draws every chart, also after zoom, pan and reset. A real browser's
+test is a later issue."""
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+import subprocess
+from html.parser import HTMLParser
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vsj_cosim.cli import main
+from vsj_cosim.output.report_html import HTML_BUCKETS, bound_verdict
+
+
+class Page(HTMLParser):
+    def __init__(self, text: str):
+        super().__init__()
+        self.links: list[tuple[str, str, str]] = []
+        self.rows: list[list[str]] = []
+        self.classes: list[str] = []
+        self.notes: list[str] = []
+        self.scripts: dict[str, str] = {}
+        self._cell: list[str] | None = None
+        self._where: list[str] = []
+        self._script: str | None = None
+        self.feed(text)
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        for key in ("src", "href"):
+            if key in a:
+                self.links.append((tag, key, a[key]))
+        self._where.append(a.get("class", "") if tag in ("table", "ul") else self._where[-1] if self._where else "")
+        if tag == "tr" and self._where[-1] == "metrics":
+            self.rows.append([])
+            self.classes.append(a.get("class", ""))
+        if tag == "td" and self._where[-1] == "metrics":
+            self._cell = []
+        if tag == "script":
+            self._script = a.get("id", "code")
+            self.scripts[self._script] = ""
+
+    def handle_endtag(self, tag):
+        if tag == "td" and self._cell is not None:
+            self.rows[-1].append("".join(self._cell))
+            self._cell = None
+        if tag == "script":
+            self._script = None
+        if self._where:
+            self._where.pop()
+
+    def handle_data(self, data):
+        if self._cell is not None:
+            self._cell.append(data)
+        if self._script is not None:
+            self.scripts[self._script] += data
+        if self._where and self._where[-1] == "notes" and data.strip():
+            self.notes.append(data)
+
+
+def columns(path: Path) -> dict[str, np.ndarray]:
+    rows = list(csv.reader(path.open()))
+    conv = {"true": 1.0, "false": 0.0}
+    return {h.split(" [")[0]: np.array([float(conv.get(r[j], r[j])) for r in rows[1:]]) for j, h in enumerate(rows[0])}
+
+
+@pytest.fixture(scope="module")
+def rated(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rated")
+    assert main(["run", "rated_sine", "--stop-time", "0.3", "-q", "--out", str(out)]) == 0
+    return out
+
+
+def test_the_page_is_self_contained_with_metrics_notes_and_every_sample(rated):
+    text = (rated / "report.html").read_text()
+    page = Page(text)
+    assert page.links == []  # no stylesheet, script or image fetched from anywhere
+    assert text.count("http") == text.count("http://www.w3.org/2000/svg")  # the SVG namespace name only
+    data = json.loads((rated / "metrics.json").read_text())
+    (tracking,) = [m for m in data["metrics"] if m["kind"] == "tracking"]
+    row = next(r for r, c in zip(page.rows, page.classes) if r[1:2] == ["mean"])
+    expected = "pass" if tracking["values"]["mean"] < 0.05 else "fail"  # the scenario states paper mean "< 5 %"
+    assert row[0] == tracking["name"] and row[3] == "< 5 %" and row[4] == expected
+    assert [r[1] for r in page.rows if r and r[0] == tracking["name"]] == ["mean", "rms", "max"]
+    for note in data["notes"]:
+        assert note in page.notes
+    charts = json.loads(page.scripts["chart-data"])
+    col = columns(rated / "results.csv")
+    titles = [c["title"] for c in charts]
+    assert "As the paper's Fig. 19a: Real-time stiffness tracking (sine reference)" in titles
+    assert "Tracking error over time" in titles
+    recorded = [h for h in col if h != "time"]
+    shown = {s["ref"] for c in charts for s in c["series"]} | {s["name"] for c in charts for s in c["shade"]}
+    assert set(recorded) - shown <= {"controller.saturated"}, set(recorded) - shown  # every recorded signal
+    # is on the page: as a curve, or as shading where a flag is true (controller.saturated never is here)
+    assert not col["controller.saturated"].any()
+    # rounded to DIGITS = 9 significant digits: within half a unit of the 9th, a relative 5e-9
+    for c in charts:  # 301 rows: below the decimation, every sample
+        np.testing.assert_allclose(c["t"], col["time"], rtol=5e-9, atol=0)
+    fig19 = charts[titles.index("As the paper's Fig. 19a: Real-time stiffness tracking (sine reference)")]
+    np.testing.assert_allclose(fig19["series"][0]["y"], col["plant.K"], rtol=5e-9)
+    shade = fig19["shade"][0]
+    assert shade["name"] == "plant.drive_saturated" and shade["on"] == [int(v) for v in col["plant.drive_saturated"]]
+
+
+def test_a_long_run_keeps_every_extreme(tmp_path):
+    # 50 001 rows, more than the 4 x HTML_BUCKETS below which nothing is decimated
+    assert main(["run", "paper_sine", "--stop-time", "0.5", "--step", "1e-5", "-q", "--out", str(tmp_path)]) == 0
+    charts = json.loads(Page((tmp_path / "report.html").read_text()).scripts["chart-data"])
+    col = columns(tmp_path / "results.csv")
+    n = len(col["time"])
+    assert n > 4 * HTML_BUCKETS
+    chart = next(c for c in charts if c["title"].startswith("As the paper's Fig. 20a"))
+    assert len(chart["t"]) < n
+    y = np.array(chart["series"][0]["y"])
+    # the envelope keeps each series' minimum and maximum of every slice, so the extremes of the run are there
+    assert y.max() == pytest.approx(col["plant.psi"].max(), rel=5e-9)
+    assert y.min() == pytest.approx(col["plant.psi"].min(), rel=5e-9, abs=1e-300)
+    assert chart["t"][0] == col["time"][0] and chart["t"][-1] == pytest.approx(col["time"][-1], rel=1e-12)
+
+
+@pytest.mark.parametrize("value, stated, verdict", [
+    (0.0499, "< 5 %", "pass"), (0.05, "< 5 %", "fail"), (0.05, "<= 5 %", "pass"), (0.03, "> 0.02", "pass"),
+    (0.0969, 0.103, ""),  # a bare number is the paper's published value: beside ours, not judged
+    (float("nan"), "< 5 %", ""),
+])
+def test_bounds(value, stated, verdict):
+    assert bound_verdict(value, stated)[0] == verdict
+
+
+@pytest.mark.skipif(shutil.which("node") is None, reason="needs node to run the page's script")
+def test_the_script_draws_every_chart_and_survives_zoom_pan_and_reset(rated):
+    page = Page((rated / "report.html").read_text())
+    charts = json.loads(page.scripts["chart-data"])
+    shim = Path(__file__).with_name("dom_shim.js")
+    proc = subprocess.run(["node", str(shim)], input=json.dumps({"data": charts, "script": page.scripts["code"]}),
+                          capture_output=True, text=True, timeout=60)
+    out = json.loads(proc.stdout)
+    assert "error" not in out, out.get("error")
+    assert len(out["charts"]) == len(charts)
+    for drawn, chart in zip(out["charts"], charts):
+        assert len(drawn["paths"]) == len(chart["series"]) and all(d > 10 for d in drawn["paths"]), chart["title"]
+    assert out["zoomed"]["paths"] and all(d > 10 for d in out["zoomed"]["paths"])
+    assert out["reset"] == out["charts"][0]

@@ -1,0 +1,218 @@
+"""report.html of one run: a single self-contained page (no network: the data and the small script that draws it
+are inline, no library) with the scenario summary, the metrics table with pass/fail against the bounds the
+scenario states, the notes, and zoomable charts of the recorded signals.
+
+Charts are drawn as SVG by the inline script from JSON embedded in the page. Each chart's samples are the
+envelope decimation of output.decimate (the samples where a series has its minimum or maximum in each of
+HTML_BUCKETS slices of the run, first and last included): every peak and edge of a long run stays where it
+was, at 2 x HTML_BUCKETS samples a series at most; zoomed in further than one slice, the chart shows those
+extremes joined by straight lines, and results.csv holds every sample."""
+from __future__ import annotations
+
+import html
+import json
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..master.run import Result
+from ..study.metrics import MetricResult, fmt
+from ..system.scenario import PlotSpec, Scenario
+from .atomic import write_text
+from .decimate import keep_indices
+from .plot_specs import TrackingErrorSpec, run_plots, saturation_flags
+from .report import MAIN_QUANTITIES
+
+# 10 000 slices: a 1 000 000-step run keeps one extreme pair every 100 samples, enough to see each slip of a
+# stick-slip cycle of a few ms at 1 ms steps; 2 x 10 000 numbers a series of about 10 characters each
+HTML_BUCKETS = 10_000
+DIGITS = 9  # significant digits of the embedded samples: far below a chart's resolution, exact enough to read off
+
+# "< 5 %", "<= 0.02", "> 1.5 rad/s": a bound the scenario's `paper` table states for a quantity
+BOUND_RE = re.compile(r"^\s*(<=|>=|<|>)\s*([-+0-9.eE]+)\s*(%?)\s*(.*)$")
+
+
+def bound_verdict(value: float, stated: Any) -> tuple[str, str]:
+    """("pass" | "fail" | "", the bound as read) for a stated `paper` value: an inequality ("< 5 %") is a bound
+    the value must meet; a bare number is the paper's published value, compared by eye, not judged."""
+    if not isinstance(stated, str):
+        return "", ""
+    m = BOUND_RE.match(stated)
+    if not m or value != value:
+        return "", ""
+    op, number, percent, _rest = m.groups()
+    try:
+        limit = float(number) / (100.0 if percent else 1.0)
+    except ValueError:
+        return "", ""
+    ok = {"<": value < limit, "<=": value <= limit, ">": value > limit, ">=": value >= limit}[op]
+    return ("pass" if ok else "fail"), stated.strip()
+
+
+def metric_rows(metrics: list[MetricResult]) -> list[dict[str, str]]:
+    rows = []
+    for m in metrics:
+        if not m.values:
+            rows.append({"metric": m.name, "quantity": "", "ours": m.note or "n/a", "paper": "", "verdict": ""})
+            continue
+        for q in MAIN_QUANTITIES.get(m.kind, list(m.values)):
+            if q not in m.values:
+                continue
+            stated = m.paper.get(q, "")
+            verdict, _bound = bound_verdict(m.values[q], stated)
+            paper = fmt(stated, m.units.get(q, "")) if stated != "" else ""
+            rows.append({"metric": m.name, "quantity": q, "ours": fmt(m.values[q], m.units.get(q, "")),
+                         "paper": paper, "verdict": verdict})
+    return rows
+
+
+def _samples(y: np.ndarray, idx: np.ndarray) -> list[float | None]:
+    out = []
+    for v in np.asarray(y, dtype=float)[idx]:
+        out.append(float(f"{v:.{DIGITS}g}") if math.isfinite(v) else None)  # JSON has no NaN
+    return out
+
+
+def _chart(spec: PlotSpec, result: Result, flags: list[str], idx: np.ndarray, t: list[float]) -> dict[str, Any]:
+    """One chart's JSON: its title, y label and series (SI units; a tracking error in %)."""
+    series = []
+    if isinstance(spec, TrackingErrorSpec):
+        y = np.asarray(result.values[spec.series[0]], dtype=float)
+        r = np.asarray(result.values[spec.reference], dtype=float)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            series.append({"name": spec.labels[0] if spec.labels else spec.series[0], "ref": spec.series[0],
+                           "y": _samples(100.0 * np.abs(y - r) / np.abs(r), idx)})
+        ylabel = "relative tracking error [%]"
+    else:
+        units = sorted({result.units.get(ref, "") for ref in spec.series if result.units.get(ref, "")})
+        for i, ref in enumerate(spec.series):
+            if ref in result.values:
+                series.append({"name": spec.labels[i] if spec.labels else ref, "ref": ref,
+                               "y": _samples(result.values[ref], idx)})
+        ylabel = f"{spec.ylabel or ''} [{' / '.join(units) or '1'}]".strip()
+    shade = [{"name": f, "on": [1 if v else 0 for v in _samples(result.values[f], idx)]} for f in flags
+             if f in result.values and np.any(np.asarray(result.values[f], dtype=float) > 0.5)]
+    title = (f"As the paper's Fig. {spec.figure}: " if spec.figure else "") + spec.title
+    return {"title": title, "ylabel": ylabel, "t": t, "series": series, "shade": shade}
+
+
+def charts(sc: Scenario, result: Result) -> list[dict[str, Any]]:
+    """The run's figures as charts, then one chart per recorded numeric signal no figure shows."""
+    flags = saturation_flags(sc)
+    specs = run_plots(sc)
+    shown = {ref for s in specs for ref in s.series}
+    rest = [ref for ref in sc.record if ref in result.values and ref not in shown and ref not in flags
+            and np.asarray(result.values[ref]).dtype.kind in "fiub"]
+    specs = specs + [PlotSpec(title=f"{ref} (recorded)", series=[ref]) for ref in rest]
+    numeric = [ref for ref in dict.fromkeys([r for s in specs for r in s.series] + flags
+                                            + [s.reference for s in specs if isinstance(s, TrackingErrorSpec)])
+               if ref in result.values]
+    n = len(result.time)
+    idx = keep_indices([result.values[r] for r in numeric], n, HTML_BUCKETS) if n > 4 * HTML_BUCKETS else np.arange(n)
+    t = _samples(np.asarray(result.time, dtype=float), idx)
+    return [_chart(s, result, flags, idx, t) for s in specs if all(r in result.values for r in s.series)]
+
+
+def page(sc: Scenario, result: Result, metrics: list[MetricResult], combination: str = "",
+         overrides: list[str] | None = None) -> str:
+    e = html.escape
+    status = {"error": "failed"}.get(result.status, result.status)
+    head = [("scenario", sc.name + (f", combination {combination}" if combination else "")),
+            ("description", sc.description), ("reproduces", sc.paper),
+            ("time", f"{sc.start_time:g} .. {sc.stop_time:g} s, communication step {sc.step:g} s, "
+                     f"{result.steps} steps done"),
+            ("algorithm", f"{result.algorithm}, order {' -> '.join(result.order)}"),
+            ("status", status + (f": {result.error}" if result.error else "")),
+            ("overridden", "; ".join(overrides or [])), ("wall time", f"{result.wall_time:.3g} s ({result.engine} loop)")]
+    summary = "".join(f"<tr><th>{e(k)}</th><td>{e(str(v))}</td></tr>" for k, v in head if v)
+    rows = metric_rows(metrics)
+    table = "".join(
+        f'<tr class="{r["verdict"]}"><td>{e(r["metric"])}</td><td>{e(r["quantity"])}</td><td>{e(r["ours"])}</td>'
+        f'<td>{e(r["paper"])}</td><td>{e(r["verdict"] or "-")}</td></tr>' for r in rows)
+    notes = [*sc.notes, *(f"{m.name}: {m.note}" for m in metrics if m.note)]
+    data = json.dumps(charts(sc, result), separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{e(sc.name)}: vsj-cosim run report</title>
+<style>{CSS}</style></head><body>
+<h1>{e(sc.name)}{e(f" ({combination})" if combination else "")}</h1>
+<table class="summary">{summary}</table>
+<h2>Metrics</h2>
+<p class="hint">pass/fail: against a bound the scenario states (<code>paper = {{ mean = "&lt; 5 %" }}</code>);
+a bare number is the paper's published value, beside ours, not judged.</p>
+<table class="metrics"><thead><tr><th>metric</th><th>quantity</th><th>ours</th><th>paper / bound</th><th>verdict</th></tr></thead>
+<tbody>{table or '<tr><td colspan="5">no metrics</td></tr>'}</tbody></table>
+<h2>Notes</h2>
+{"<ul class='notes'>" + "".join(f"<li>{e(n)}</li>" for n in notes) + "</ul>" if notes else "<p>none</p>"}
+<h2>Signals</h2>
+<p class="hint">Wheel: zoom the time axis at the pointer; drag: pan; double click: the whole run. Shaded: a
+saturation flag is true. Samples: every extreme of each of {HTML_BUCKETS} slices of the run (results.csv has all).</p>
+<div id="charts"></div>
+<script type="application/json" id="chart-data">{data}</script>
+<script>{SCRIPT}</script>
+</body></html>
+"""
+
+
+def write_report(path: Path, sc: Scenario, result: Result, metrics: list[MetricResult], combination: str = "",
+                 overrides: list[str] | None = None) -> None:
+    write_text(path, page(sc, result, metrics, combination, overrides))
+
+
+CSS = """body{font-family:sans-serif;margin:1.5em;max-width:1100px;color:#222}
+table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #ccc;padding:.25em .6em;text-align:left;
+vertical-align:top}table.summary th{background:#f4f4f4}tr.pass td:last-child{background:#d9f2d9}
+tr.fail td:last-child{background:#f7d4d4}.hint{color:#666;font-size:.9em}.chart{margin:1em 0}
+.chart h3{font-size:1em;margin:.2em 0}svg{border:1px solid #ddd;background:#fff;cursor:crosshair;
+user-select:none}.legend span{margin-right:1em;font-size:.85em}"""
+
+# Draws each chart as an SVG: axes with ticks, one polyline per series, shaded spans; zoom and pan on time.
+SCRIPT = r"""
+(function(){
+const W=1000,H=300,L=70,R=10,T=10,B=30,COLORS=['#1f77b4','#ff7f0e','#2ca02c','#d62728','#9467bd','#8c564b'];
+const NS='http://www.w3.org/2000/svg';
+function el(n,a,p){const e=document.createElementNS(NS,n);for(const k in a)e.setAttribute(k,a[k]);if(p)p.appendChild(e);return e;}
+function ticks(a,b,n){const s=Math.pow(10,Math.floor(Math.log10((b-a)/n||1)));let st=s;for(const m of [1,2,5,10]){if((b-a)/(s*m)<=n){st=s*m;break;}}
+ const out=[];for(let v=Math.ceil(a/st)*st;v<=b+st*1e-9;v+=st)out.push(+v.toPrecision(12));return out;}
+function draw(c,svg,x0,x1){
+ while(svg.firstChild)svg.removeChild(svg.firstChild);
+ const t=c.t;let lo=0,hi=t.length-1;while(lo<hi&&t[lo+1]<x0)lo++;while(hi>lo&&t[hi-1]>x1)hi--;
+ let y0=Infinity,y1=-Infinity;for(const s of c.series)for(let i=lo;i<=hi;i++){const v=s.y[i];if(v!==null){if(v<y0)y0=v;if(v>y1)y1=v;}}
+ if(!(y1>y0)){y0=(isFinite(y0)?y0:0)-1;y1=y0+2;}const pad=(y1-y0)*0.05;y0-=pad;y1+=pad;
+ const X=v=>L+(v-x0)/(x1-x0)*(W-L-R),Y=v=>T+(y1-v)/(y1-y0)*(H-T-B);
+ for(const s of c.shade){let start=null;for(let i=lo;i<=hi+1;i++){const on=i<=hi&&s.on[i];
+  if(on&&start===null)start=i;if(!on&&start!==null){const a=X(Math.max(t[start],x0)),b=X(Math.min(t[Math.min(i,t.length-1)],x1));
+  el('rect',{x:a,y:T,width:Math.max(b-a,1),height:H-T-B,fill:'#d62728','fill-opacity':0.15},svg);start=null;}}}
+ for(const v of ticks(x0,x1,10)){el('line',{x1:X(v),x2:X(v),y1:T,y2:H-B,stroke:'#eee'},svg);
+  el('text',{x:X(v),y:H-B+16,'text-anchor':'middle','font-size':11},svg).textContent=v;}
+ for(const v of ticks(y0,y1,6)){el('line',{x1:L,x2:W-R,y1:Y(v),y2:Y(v),stroke:'#eee'},svg);
+  el('text',{x:L-4,y:Y(v)+4,'text-anchor':'end','font-size':11},svg).textContent=+v.toPrecision(6);}
+ el('rect',{x:L,y:T,width:W-L-R,height:H-T-B,fill:'none',stroke:'#888'},svg);
+ el('text',{x:(L+W)/2,y:H-2,'text-anchor':'middle','font-size':12},svg).textContent='time [s]';
+ el('text',{x:12,y:(T+H-B)/2,'text-anchor':'middle','font-size':12,transform:'rotate(-90 12 '+(T+H-B)/2+')'},svg).textContent=c.ylabel;
+ c.series.forEach((s,k)=>{let d='',pen=false;for(let i=lo;i<=hi;i++){const v=s.y[i];if(v===null){pen=false;continue;}
+  d+=(pen?'L':'M')+X(t[i]).toFixed(1)+' '+Y(v).toFixed(1);pen=true;}
+  el('path',{d:d,fill:'none',stroke:COLORS[k%COLORS.length],'stroke-width':1.2},svg);});
+}
+const data=JSON.parse(document.getElementById('chart-data').textContent),root=document.getElementById('charts');
+data.forEach((c,n)=>{
+ const div=document.createElement('div');div.className='chart';root.appendChild(div);
+ const h=document.createElement('h3');h.textContent=c.title;div.appendChild(h);
+ const svg=el('svg',{viewBox:'0 0 '+W+' '+H,width:'100%'},div);
+ const leg=document.createElement('div');leg.className='legend';div.appendChild(leg);
+ c.series.forEach((s,k)=>{const sp=document.createElement('span');sp.style.color=COLORS[k%COLORS.length];sp.textContent='\u2014 '+s.name;leg.appendChild(sp);});
+ c.shade.forEach(s=>{const sp=document.createElement('span');sp.style.color='#d62728';sp.textContent='\u25a0 '+s.name+' true';leg.appendChild(sp);});
+ const full=[c.t[0],c.t[c.t.length-1]];let view=full.slice();draw(c,svg,view[0],view[1]);
+ const at=(ev,v)=>{const r=svg.getBoundingClientRect();return v[0]+((ev.clientX-r.left)/r.width*W-L)/(W-L-R)*(v[1]-v[0]);};
+ svg.addEventListener('wheel',ev=>{ev.preventDefault();const x=at(ev,view),f=ev.deltaY<0?0.8:1.25;
+  let a=x-(x-view[0])*f,b=x+(view[1]-x)*f;a=Math.max(a,full[0]);b=Math.min(b,full[1]);if(b-a>0){view=[a,b];draw(c,svg,a,b);}});
+ let drag=null;svg.addEventListener('mousedown',ev=>{drag={x:at(ev,view),v:view.slice()};});
+ window.addEventListener('mouseup',()=>{drag=null;});
+ svg.addEventListener('mousemove',ev=>{if(!drag)return;const dx=at(ev,drag.v)-drag.x;let a=drag.v[0]-dx,b=drag.v[1]-dx;
+  if(a<full[0]){b+=full[0]-a;a=full[0];}if(b>full[1]){a-=b-full[1];b=full[1];}view=[a,b];draw(c,svg,a,b);});
+ svg.addEventListener('dblclick',()=>{view=full.slice();draw(c,svg,view[0],view[1]);});
+});
+})();
+"""
