@@ -149,3 +149,32 @@ def test_the_script_draws_every_chart_and_survives_zoom_pan_and_reset(rated):
         assert len(drawn["paths"]) == len(chart["series"]) and all(d > 10 for d in drawn["paths"]), chart["title"]
     assert out["zoomed"]["paths"] and all(d > 10 for d in out["zoomed"]["paths"])
     assert out["reset"] == out["charts"][0]
+
+
+def run_script(page: Page) -> dict:
+    shim = Path(__file__).with_name("dom_shim.js")
+    proc = subprocess.run(["node", str(shim)], input=json.dumps({"data": json.loads(page.scripts["chart-data"]),
+                                                                "script": page.scripts["code"]}),
+                          capture_output=True, text=True, timeout=60)
+    return json.loads(proc.stdout)
+
+
+def test_a_sweep_gets_a_summary_page_linking_each_combination(tmp_path):
+    assert main(["run", "paper_open_loop", "--stop-time", "0.05", "-q", "--jobs", "1", "--out", str(tmp_path)]) == 0
+    text = (tmp_path / "report.html").read_text()
+    page = Page(text)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    links = [href for _tag, key, href in page.links if key == "href"]
+    assert [link.split("/")[0] for link in links] == [c["folder"] for c in summary["combinations"]]
+    assert all((tmp_path / link).is_file() for link in links)  # relative, offline: each combination's own page
+    assert text.count("http") == text.count("http://www.w3.org/2000/svg")
+    charts = json.loads(page.scripts["chart-data"])
+    fig16 = next(c for c in charts if c["title"].startswith("As the paper's Fig. 16"))
+    assert [s["name"] for s in fig16["series"]] == [c["label"] for c in summary["combinations"]]
+    for series, combo in zip(fig16["series"], summary["combinations"]):
+        col = columns(tmp_path / combo["folder"] / "results.csv")  # 51 rows: every sample
+        np.testing.assert_allclose(series["y"], col["plant.tau_J"], rtol=5e-9, atol=1e-300)
+    if shutil.which("node"):
+        out = run_script(page)
+        assert "error" not in out, out.get("error")
+        assert [len(c["paths"]) for c in out["charts"]] == [len(c["series"]) for c in charts]

@@ -329,7 +329,7 @@ def _sweep(sc: Scenario, combos, rs: ResultSet, make_plots: bool, jobs: int | No
         from ..output import plots  # noqa: PLC0415 - matplotlib only when plotting
 
         plot_names = plots.file_names(run_plots(sc))
-    folders = unique_folders([label for label, _sc in combos], plot_names)
+    folders = unique_folders([label for label, _sc in combos], plot_names + (["report.html"] if make_plots else []))
     for folder in folders:
         rs.path(f"{folder}/metrics.json")  # reserve each sub-folder in the set (checked, no duplicates)
     from ..study.sweep import SweepInterrupted  # noqa: PLC0415
@@ -373,6 +373,12 @@ def _sweep(sc: Scenario, combos, rs: ResultSet, make_plots: bool, jobs: int | No
     write_text(rs.path("summary.txt"), "\n".join(report.sweep_table(rows)) + "\n")
     write_resolved(rs.path("scenario.resolved.toml"), sc)
     names = list(SWEEP_FILES)
+    if make_plots:
+        from ..output.report_html import sweep_page  # noqa: PLC0415
+
+        write_text(rs.path("report.html"), sweep_page(sc, rows, [f if did else None for f, did in zip(folders, ran)],
+                                                      [r for r in runs if len(r[1].time)], (extra or {}).get("overrides")))
+        names.append("report.html")
     if make_plots and runs:
         drawn = [r for r in runs if len(r[1].time)]
         names += write_plots(placer(rs), run_plots(sc), names,

@@ -15,6 +15,7 @@ import math
 import re
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote
 
 import numpy as np
 
@@ -156,6 +157,82 @@ saturation flag is true. Samples: every extreme of each of {HTML_BUCKETS} slices
 """
 
 
+def sweep_page(sc: Scenario, rows: list[tuple[str, list[MetricResult], str]], folders: list[str | None],
+               runs: list[tuple[str, Result]], overrides: list[str] | None = None) -> str:
+    """The sweep's page: one row per combination (linked to its own report.html), each metric quantity with
+    its verdict, the notes, and the sweep's figures as charts, one curve per combination."""
+    e = html.escape
+    cols: list[tuple[str, str]] = []
+    for _label, metrics, _err in rows:
+        for r in metric_rows(metrics):
+            if r["quantity"] and (r["metric"], r["quantity"]) not in cols:
+                cols.append((r["metric"], r["quantity"]))
+    head = "".join(f"<th>{e(m)}: {e(q)}</th>" for m, q in cols)
+    body = []
+    for (label, metrics, err), folder in zip(rows, folders):
+        cells = {(r["metric"], r["quantity"]): r for r in metric_rows(metrics)}
+        name = f'<a href="{e(quote(folder))}/report.html">{e(label)}</a>' if folder else e(label)
+        tds = "".join(f'<td class="{cells[c]["verdict"]}">{e(cells[c]["ours"])}'
+                      f'{" (" + cells[c]["verdict"] + ")" if cells[c]["verdict"] else ""}</td>' if c in cells
+                      else "<td>n/a</td>" for c in cols)
+        body.append(f"<tr><td>{name}</td>{tds}<td>{e(err[:200]) if err else ''}</td></tr>")
+    bounds = {}
+    for _label, metrics, _err in rows:
+        for r in metric_rows(metrics):
+            if r["paper"]:
+                bounds[(r["metric"], r["quantity"])] = r["paper"]
+    paper = "<tr><td>paper / bound</td>" + "".join(f"<td>{e(bounds.get(c, '-'))}</td>" for c in cols) + "<td></td></tr>"
+    charts_ = []
+    for spec in run_plots(sc):
+        series = []
+        for label, result in runs:
+            if isinstance(spec, TrackingErrorSpec):
+                if spec.series[0] in result.values and spec.reference in result.values:
+                    y, r = (np.asarray(result.values[k], dtype=float) for k in (spec.series[0], spec.reference))
+                    with np.errstate(divide="ignore", invalid="ignore"):
+                        values = 100.0 * np.abs(y - r) / np.abs(r)
+                    series.append({"name": label, "ref": spec.series[0], "t": _samples(result.time, np.arange(len(y))),
+                                   "y": _samples(values, np.arange(len(y)))})
+                continue
+            for i, ref in enumerate(spec.series):
+                if ref in result.values:
+                    n = np.arange(len(result.time))
+                    name = label if len(spec.series) == 1 else f"{label}: {spec.labels[i] if spec.labels else ref}"
+                    series.append({"name": name, "ref": ref, "t": _samples(result.time, n),
+                                   "y": _samples(result.values[ref], n)})
+        if series:
+            units = sorted({r.units.get(ref, "") for _l, r in runs for ref in spec.series if r.units.get(ref, "")})
+            ylabel = "relative tracking error [%]" if isinstance(spec, TrackingErrorSpec) else \
+                f"{spec.ylabel or ''} [{' / '.join(units) or '1'}]".strip()
+            charts_.append({"title": (f"As the paper's Fig. {spec.figure}: " if spec.figure else "") + spec.title,
+                            "ylabel": ylabel, "t": series[0]["t"], "series": series, "shade": []})
+    data = json.dumps(charts_, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
+    summary = "".join(f"<tr><th>{e(k)}</th><td>{e(str(v))}</td></tr>" for k, v in (
+        ("scenario", sc.name), ("description", sc.description), ("reproduces", sc.paper),
+        ("sweep", f"{len(rows)} combinations ({sc.sweep_mode} of {', '.join(sc.sweep)})"),
+        ("overridden", "; ".join(overrides or []))) if v)
+    notes = "".join(f"<li>{e(n)}</li>" for n in sc.notes)
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{e(sc.name)}: vsj-cosim sweep report</title>
+<style>{CSS}</style></head><body>
+<h1>{e(sc.name)}: sweep</h1>
+<table class="summary">{summary}</table>
+<h2>Metrics per combination</h2>
+<p class="hint">Each combination's own page: its name. pass/fail: against a bound the scenario states.</p>
+<table class="metrics sweep"><thead><tr><th>combination</th>{head}<th>error</th></tr></thead>
+<tbody>{"".join(body)}{paper if bounds else ""}</tbody></table>
+<h2>Notes</h2>
+{"<ul class='notes'>" + notes + "</ul>" if notes else "<p>none</p>"}
+<h2>Figures</h2>
+<p class="hint">Wheel: zoom the time axis at the pointer; drag: pan; double click: the whole run. The samples
+are those the PNG figures use (every extreme of each slice of a long run).</p>
+<div id="charts"></div>
+<script type="application/json" id="chart-data">{data}</script>
+<script>{SCRIPT}</script>
+</body></html>
+"""
+
+
 def write_report(path: Path, sc: Scenario, result: Result, metrics: list[MetricResult], combination: str = "",
                  overrides: list[str] | None = None) -> None:
     write_text(path, page(sc, result, metrics, combination, overrides))
@@ -164,7 +241,7 @@ def write_report(path: Path, sc: Scenario, result: Result, metrics: list[MetricR
 CSS = """body{font-family:sans-serif;margin:1.5em;max-width:1100px;color:#222}
 table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #ccc;padding:.25em .6em;text-align:left;
 vertical-align:top}table.summary th{background:#f4f4f4}tr.pass td:last-child{background:#d9f2d9}
-tr.fail td:last-child{background:#f7d4d4}.hint{color:#666;font-size:.9em}.chart{margin:1em 0}
+tr.fail td:last-child{background:#f7d4d4}td.pass{background:#d9f2d9}td.fail{background:#f7d4d4}.hint{color:#666;font-size:.9em}.chart{margin:1em 0}
 .chart h3{font-size:1em;margin:.2em 0}svg{border:1px solid #ddd;background:#fff;cursor:crosshair;
 user-select:none}.legend span{margin-right:1em;font-size:.85em}"""
 
@@ -176,10 +253,12 @@ const NS='http://www.w3.org/2000/svg';
 function el(n,a,p){const e=document.createElementNS(NS,n);for(const k in a)e.setAttribute(k,a[k]);if(p)p.appendChild(e);return e;}
 function ticks(a,b,n){const s=Math.pow(10,Math.floor(Math.log10((b-a)/n||1)));let st=s;for(const m of [1,2,5,10]){if((b-a)/(s*m)<=n){st=s*m;break;}}
  const out=[];for(let v=Math.ceil(a/st)*st;v<=b+st*1e-9;v+=st)out.push(+v.toPrecision(12));return out;}
+function range(t,x0,x1){let lo=0,hi=t.length-1;while(lo<hi&&t[lo+1]<x0)lo++;while(hi>lo&&t[hi-1]>x1)hi--;return [lo,hi];}
 function draw(c,svg,x0,x1){
  while(svg.firstChild)svg.removeChild(svg.firstChild);
- const t=c.t;let lo=0,hi=t.length-1;while(lo<hi&&t[lo+1]<x0)lo++;while(hi>lo&&t[hi-1]>x1)hi--;
- let y0=Infinity,y1=-Infinity;for(const s of c.series)for(let i=lo;i<=hi;i++){const v=s.y[i];if(v!==null){if(v<y0)y0=v;if(v>y1)y1=v;}}
+ const t=c.t,[lo,hi]=range(t,x0,x1);
+ let y0=Infinity,y1=-Infinity;for(const s of c.series){const st=s.t||t,[a,b]=range(st,x0,x1);
+  for(let i=a;i<=b;i++){const v=s.y[i];if(v!==null){if(v<y0)y0=v;if(v>y1)y1=v;}}}
  if(!(y1>y0)){y0=(isFinite(y0)?y0:0)-1;y1=y0+2;}const pad=(y1-y0)*0.05;y0-=pad;y1+=pad;
  const X=v=>L+(v-x0)/(x1-x0)*(W-L-R),Y=v=>T+(y1-v)/(y1-y0)*(H-T-B);
  for(const s of c.shade){let start=null;for(let i=lo;i<=hi+1;i++){const on=i<=hi&&s.on[i];
@@ -192,8 +271,9 @@ function draw(c,svg,x0,x1){
  el('rect',{x:L,y:T,width:W-L-R,height:H-T-B,fill:'none',stroke:'#888'},svg);
  el('text',{x:(L+W)/2,y:H-2,'text-anchor':'middle','font-size':12},svg).textContent='time [s]';
  el('text',{x:12,y:(T+H-B)/2,'text-anchor':'middle','font-size':12,transform:'rotate(-90 12 '+(T+H-B)/2+')'},svg).textContent=c.ylabel;
- c.series.forEach((s,k)=>{let d='',pen=false;for(let i=lo;i<=hi;i++){const v=s.y[i];if(v===null){pen=false;continue;}
-  d+=(pen?'L':'M')+X(t[i]).toFixed(1)+' '+Y(v).toFixed(1);pen=true;}
+ c.series.forEach((s,k)=>{const st=s.t||t,[a,b]=range(st,x0,x1);let d='',pen=false;
+  for(let i=a;i<=b;i++){const v=s.y[i];if(v===null){pen=false;continue;}
+  d+=(pen?'L':'M')+X(st[i]).toFixed(1)+' '+Y(v).toFixed(1);pen=true;}
   el('path',{d:d,fill:'none',stroke:COLORS[k%COLORS.length],'stroke-width':1.2},svg);});
 }
 const data=JSON.parse(document.getElementById('chart-data').textContent),root=document.getElementById('charts');
@@ -204,7 +284,8 @@ data.forEach((c,n)=>{
  const leg=document.createElement('div');leg.className='legend';div.appendChild(leg);
  c.series.forEach((s,k)=>{const sp=document.createElement('span');sp.style.color=COLORS[k%COLORS.length];sp.textContent='\u2014 '+s.name;leg.appendChild(sp);});
  c.shade.forEach(s=>{const sp=document.createElement('span');sp.style.color='#d62728';sp.textContent='\u25a0 '+s.name+' true';leg.appendChild(sp);});
- const full=[c.t[0],c.t[c.t.length-1]];let view=full.slice();draw(c,svg,view[0],view[1]);
+ const full=[Math.min(...[c.t,...c.series.map(s=>s.t||c.t)].map(a=>a[0])),
+  Math.max(...[c.t,...c.series.map(s=>s.t||c.t)].map(a=>a[a.length-1]))];let view=full.slice();draw(c,svg,view[0],view[1]);
  const at=(ev,v)=>{const r=svg.getBoundingClientRect();return v[0]+((ev.clientX-r.left)/r.width*W-L)/(W-L-R)*(v[1]-v[0]);};
  svg.addEventListener('wheel',ev=>{ev.preventDefault();const x=at(ev,view),f=ev.deltaY<0?0.8:1.25;
   let a=x-(x-view[0])*f,b=x+(view[1]-x)*f;a=Math.max(a,full[0]);b=Math.min(b,full[1]);if(b-a>0){view=[a,b];draw(c,svg,a,b);}});
