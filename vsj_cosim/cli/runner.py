@@ -52,15 +52,16 @@ def write_run(place: Place, sc: Scenario, result: Result, make_plots: bool, form
         write_metrics(place("metrics.json"), sc, result, metrics, extra)
         write_resolved(place("scenario.resolved.toml"), sc)
         names += list(RUN_FILES)
-        if make_plots:  # the page is a figure of the run too: --no-plot leaves it out
-            from ..output.report_html import write_report  # noqa: PLC0415
-
-            write_report(place("report.html"), sc, result, metrics, combination, (extra or {}).get("overrides"))
-            names.append("report.html")
         if plotting is not None:
             with Progress("plots", total=len(plotting.jobs), unit="plot", quiet=quiet) as bar:
                 plotting.finish(bar.advance)
             names += [path.name for _spec, path in plotting.jobs]
+        if make_plots:  # the page is a figure of the run too (--no-plot leaves it out); written once the PNGs
+            # are, so that the plot helper forked above shares their drawing with this process as before
+            from ..output.report_html import write_report  # noqa: PLC0415
+
+            write_report(place("report.html"), sc, result, metrics, combination, (extra or {}).get("overrides"))
+            names.append("report.html")
     finally:
         if plotting is not None:
             plotting.close()

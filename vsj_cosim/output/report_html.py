@@ -3,10 +3,10 @@ are inline, no library) with the scenario summary, the metrics table with pass/f
 scenario states, the notes, and zoomable charts of the recorded signals.
 
 Charts are drawn as SVG by the inline script from JSON embedded in the page. Each chart's samples are the
-envelope decimation of output.decimate (the samples where a series has its minimum or maximum in each of
-HTML_BUCKETS slices of the run, first and last included): every peak and edge of a long run stays where it
-was, at 2 x HTML_BUCKETS samples a series at most; zoomed in further than one slice, the chart shows those
-extremes joined by straight lines, and results.csv holds every sample."""
+envelope decimation of output.decimate over that chart's own series (the samples where one of them has its
+minimum or maximum in each of HTML_BUCKETS slices of the run, first and last included): every peak and edge of
+a long run stays where it was, at 2 x HTML_BUCKETS samples per series of the chart at most; zoomed in further
+than one slice, the chart shows those extremes joined by straight lines, and results.csv holds every sample."""
 from __future__ import annotations
 
 import html
@@ -77,27 +77,37 @@ def _samples(y: np.ndarray, idx: np.ndarray) -> list[float | None]:
     return out
 
 
-def _chart(spec: PlotSpec, result: Result, flags: list[str], idx: np.ndarray, t: list[float]) -> dict[str, Any]:
-    """One chart's JSON: its title, y label and series (SI units; a tracking error in %)."""
+def _indices(n: int, arrays: list[np.ndarray]) -> np.ndarray:
+    """The samples one chart keeps: every extreme of its own series in each slice (the envelope)."""
+    return np.arange(n) if n <= 4 * HTML_BUCKETS else keep_indices(arrays, n, HTML_BUCKETS)
+
+
+def _chart(spec: PlotSpec, result: Result, flags: list[str]) -> dict[str, Any]:
+    """One chart's JSON: its title, y label, time samples and series (SI units; a tracking error in %), decimated
+    on its own series (a chart of one series keeps 2 x HTML_BUCKETS samples, not those of every other chart)."""
     series = []
+    shown = [f for f in flags if f in result.values and np.any(np.asarray(result.values[f], dtype=float) > 0.5)]
     if isinstance(spec, TrackingErrorSpec):
         y = np.asarray(result.values[spec.series[0]], dtype=float)
         r = np.asarray(result.values[spec.reference], dtype=float)
         with np.errstate(divide="ignore", invalid="ignore"):
-            series.append({"name": spec.labels[0] if spec.labels else spec.series[0], "ref": spec.series[0],
-                           "y": _samples(100.0 * np.abs(y - r) / np.abs(r), idx)})
+            error = 100.0 * np.abs(y - r) / np.abs(r)
+        idx = _indices(len(result.time), [error, *(result.values[f] for f in shown)])
+        series.append({"name": spec.labels[0] if spec.labels else spec.series[0], "ref": spec.series[0],
+                       "y": _samples(error, idx)})
         ylabel = "relative tracking error [%]"
     else:
+        idx = _indices(len(result.time), [result.values[r] for r in [*spec.series, *shown] if r in result.values])
         units = sorted({result.units.get(ref, "") for ref in spec.series if result.units.get(ref, "")})
         for i, ref in enumerate(spec.series):
             if ref in result.values:
                 series.append({"name": spec.labels[i] if spec.labels else ref, "ref": ref,
                                "y": _samples(result.values[ref], idx)})
         ylabel = f"{spec.ylabel or ''} [{' / '.join(units) or '1'}]".strip()
-    shade = [{"name": f, "on": [1 if v else 0 for v in _samples(result.values[f], idx)]} for f in flags
-             if f in result.values and np.any(np.asarray(result.values[f], dtype=float) > 0.5)]
+    shade = [{"name": f, "on": [1 if v else 0 for v in _samples(result.values[f], idx)]} for f in shown]
     title = (f"As the paper's Fig. {spec.figure}: " if spec.figure else "") + spec.title
-    return {"title": title, "ylabel": ylabel, "t": t, "series": series, "shade": shade}
+    return {"title": title, "ylabel": ylabel, "t": _samples(np.asarray(result.time, dtype=float), idx),
+            "series": series, "shade": shade}
 
 
 def charts(sc: Scenario, result: Result) -> list[dict[str, Any]]:
@@ -108,13 +118,7 @@ def charts(sc: Scenario, result: Result) -> list[dict[str, Any]]:
     rest = [ref for ref in sc.record if ref in result.values and ref not in shown and ref not in flags
             and np.asarray(result.values[ref]).dtype.kind in "fiub"]
     specs = specs + [PlotSpec(title=f"{ref} (recorded)", series=[ref]) for ref in rest]
-    numeric = [ref for ref in dict.fromkeys([r for s in specs for r in s.series] + flags
-                                            + [s.reference for s in specs if isinstance(s, TrackingErrorSpec)])
-               if ref in result.values]
-    n = len(result.time)
-    idx = keep_indices([result.values[r] for r in numeric], n, HTML_BUCKETS) if n > 4 * HTML_BUCKETS else np.arange(n)
-    t = _samples(np.asarray(result.time, dtype=float), idx)
-    return [_chart(s, result, flags, idx, t) for s in specs if all(r in result.values for r in s.series)]
+    return [_chart(s, result, flags) for s in specs if all(r in result.values for r in s.series)]
 
 
 def page(sc: Scenario, result: Result, metrics: list[MetricResult], combination: str = "",
