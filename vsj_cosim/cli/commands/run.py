@@ -12,7 +12,8 @@ from .common import add_quiet_option, add_scenario_options, load, overrides_of
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="run a scenario (.toml or .ssp) and write results, metrics and plots",
                        description="Run a scenario and write results.csv (units in the header), metrics.json, "
-                                   "PNG plots and scenario.resolved.toml into the output folder. A sweep runs "
+                                   "PNG plots, report.html (the run on one offline page) and scenario.resolved.toml "
+                                   "into the output folder. A sweep runs "
                                    "every combination in parallel, one sub-folder each, plus a summary.")
     p.add_argument("scenario", help="scenario file, or the name of a shipped one (see vsj-cosim list), or an .fmu "
                                     "to run alone with its DefaultExperiment (--set var=value, --inputs)")
@@ -24,7 +25,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "once the run has finished, so it always holds one complete set of results")
     add_scenario_options(p)
     add_quiet_option(p)
-    p.add_argument("--no-plot", action="store_true", help="do not write PNG plots")
+    p.add_argument("--no-plot", action="store_true", help="do not write the PNG plots nor report.html")
     p.add_argument("--real-time", nargs="?", type=float, const=1.0, metavar="FACTOR",
                    help="pace the stepping against the wall clock (1 = real time, 2 = twice as fast; default 1); "
                         "reports the achieved factor, the worst lag and the steps that overran")
