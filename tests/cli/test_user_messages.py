@@ -101,3 +101,21 @@ def test_help_names_every_fmi_version_the_master_runs(capsys):
     out = " ".join(capsys.readouterr().out.split())
     assert "FMI 1.0, 2.0 and 3.0" in out and "(FMI 2.0 FMUs" not in out
     assert "vsj-cosim run paper_sine" in out and "vsj-cosim info" in out
+
+
+def test_show_opens_the_report_where_a_display_exists(tmp_path, monkeypatch, capsys):
+    import webbrowser
+    opened = []
+    monkeypatch.setattr(webbrowser, "open", lambda url: opened.append(url) or True)
+    monkeypatch.setenv("DISPLAY", ":0")
+    args = ["run", "paper_sine", "--stop-time", "0.02", "-q", "--show", "--out", str(tmp_path / "a")]
+    assert main(args) == 0
+    assert opened == [(tmp_path / "a" / "report.html").resolve().as_uri()]
+    monkeypatch.delenv("DISPLAY")
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    capsys.readouterr()
+    assert main([*args[:-1], str(tmp_path / "b")]) == 0
+    assert len(opened) == 1  # no display: nothing opened, and the path said instead
+    assert f"the page is {(tmp_path / 'b' / 'report.html').resolve()}" in capsys.readouterr().err
+    assert main(["run", "paper_sine", "--show", "--no-plot"]) == 2
+    assert "--show opens report.html, which --no-plot leaves out" in capsys.readouterr().err

@@ -26,6 +26,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add_scenario_options(p)
     add_quiet_option(p)
     p.add_argument("--no-plot", action="store_true", help="do not write the PNG plots nor report.html")
+    p.add_argument("--show", action="store_true",
+                   help="open report.html in the web browser when the run is done (where a display exists; "
+                        "otherwise say where the page is)")
     p.add_argument("--real-time", nargs="?", type=float, const=1.0, metavar="FACTOR",
                    help="pace the stepping against the wall clock (1 = real time, 2 = twice as fast; default 1); "
                         "reports the achieved factor, the worst lag and the steps that overran")
@@ -79,10 +82,30 @@ def run(args: argparse.Namespace) -> int:
     # an FMU run alone: a stop time or step its DefaultExperiment lacks defines the run, it changes nothing
     needed = needed_by_fmu(sc.path) if sc.path is not None and Path(sc.path).suffix == ".fmu" else frozenset()
     out, note = (args.out, "") if args.out else default_out(sc.name, overrides, needed)
+    if args.show and args.no_plot:
+        print("vsj-cosim: error: --show opens report.html, which --no-plot leaves out", file=sys.stderr)
+        return 2
     try:
-        return execute(sc, out, make_plots=not args.no_plot, jobs=args.jobs, engine=args.engine,
+        code = execute(sc, out, make_plots=not args.no_plot, jobs=args.jobs, engine=args.engine,
                        scheduler=args.scheduler, ship_fmus=args.ship_fmus, formats=tuple(formats),
                        quiet=args.quiet, overrides=describe(overrides, sc.path, sc.variables), out_note=note)
     except (DaskNotInstalled, SchedulerUnreachable) as exc:
         print(f"vsj-cosim: error: --scheduler: {exc}", file=sys.stderr)
         return 2
+    if args.show:
+        show(Path(out) / "report.html")
+    return code
+
+
+def show(page: Path) -> None:
+    """Open the page in the user's browser, where there is a display to show it on; else say where it is."""
+    import os  # noqa: PLC0415
+    import webbrowser  # noqa: PLC0415
+
+    if not page.is_file():
+        print(f"  --show: no {page} to open (the run wrote none)", file=sys.stderr)
+        return
+    headless = sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    if headless or not webbrowser.open(page.resolve().as_uri()):
+        print(f"  --show: no display to open it on here; the page is {page.resolve()} (open it in any browser: it "
+              "needs no network)", file=sys.stderr)
