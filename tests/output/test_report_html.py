@@ -178,3 +178,18 @@ def test_a_sweep_gets_a_summary_page_linking_each_combination(tmp_path):
         out = run_script(page)
         assert "error" not in out, out.get("error")
         assert [len(c["paths"]) for c in out["charts"]] == [len(c["series"]) for c in charts]
+
+
+@pytest.mark.skipif(shutil.which("node") is None, reason="needs node to run the page's script")
+def test_a_run_that_failed_at_its_first_sample_still_gets_a_page_that_draws(tmp_path):
+    from vsj_cosim.master.run import Result
+    from vsj_cosim.output.report_html import page
+    from vsj_cosim.resources import shipped_scenarios
+    from vsj_cosim.system.scenario import load_scenario
+    sc = load_scenario(shipped_scenarios() / "paper_sine.toml")
+    one = Result(time=np.array([0.0]), values={ref: np.array([1.0]) for ref in sc.record},
+                 units={}, status="error", error="instance 'plant': fmi2DoStep returned fmi2Error at t = 0 s")
+    html_text = page(sc, one, [])
+    assert "fmi2DoStep returned fmi2Error" in html_text and "no metrics" in html_text
+    out = run_script(Page(html_text))
+    assert "error" not in out, out.get("error")

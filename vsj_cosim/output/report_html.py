@@ -289,7 +289,8 @@ data.forEach((c,n)=>{
  c.series.forEach((s,k)=>{const sp=document.createElement('span');sp.style.color=COLORS[k%COLORS.length];sp.textContent='\u2014 '+s.name;leg.appendChild(sp);});
  c.shade.forEach(s=>{const sp=document.createElement('span');sp.style.color='#d62728';sp.textContent='\u25a0 '+s.name+' true';leg.appendChild(sp);});
  const full=[Math.min(...[c.t,...c.series.map(s=>s.t||c.t)].map(a=>a[0])),
-  Math.max(...[c.t,...c.series.map(s=>s.t||c.t)].map(a=>a[a.length-1]))];let view=full.slice();draw(c,svg,view[0],view[1]);
+  Math.max(...[c.t,...c.series.map(s=>s.t||c.t)].map(a=>a[a.length-1]))];
+ if(!(full[1]>full[0]))full[1]=full[0]+1;/* one sample (a run that failed at its first step): a unit span */let view=full.slice();draw(c,svg,view[0],view[1]);
  const at=(ev,v)=>{const r=svg.getBoundingClientRect();return v[0]+((ev.clientX-r.left)/r.width*W-L)/(W-L-R)*(v[1]-v[0]);};
  svg.addEventListener('wheel',ev=>{ev.preventDefault();const x=at(ev,view),f=ev.deltaY<0?0.8:1.25;
   let a=x-(x-view[0])*f,b=x+(view[1]-x)*f;a=Math.max(a,full[0]);b=Math.min(b,full[1]);if(b-a>0){view=[a,b];draw(c,svg,a,b);}});
