@@ -45,3 +45,16 @@ def test_which_objectives_are_fractions():
     assert tune_output.objective_is_fraction(problem((0, "mean"), (1, "overshoot")))
     assert not tune_output.objective_is_fraction(problem((0, "mean"), (1, "rise_time")))  # seconds in the sum
     assert not tune_output.objective_is_fraction(problem((2, "value")))
+
+
+def test_the_tune_report_gives_a_fractional_objective_in_percent_too(capsys):
+    from vsj_cosim.cli.commands.tune import _report
+    out = NS(history=[NS(objective=0.0125, feasible=True, params={}, terms={}, constraints={}),
+                      NS(objective=0.005, feasible=True, params={}, terms={}, constraints={})],
+             start=0, best=1, feasible=True, stopped="max evaluations")
+    out.best_evaluation = out.history[1]
+    _report(out, 1.0, tune_output.Path("x"), [], fraction=True)
+    text = capsys.readouterr().out
+    assert "start (eval 1): objective 0.0125 (1.25 %)" in text and "best (eval 2): objective 0.005 (0.5 %)" in text
+    _report(out, 1.0, tune_output.Path("x"), [], fraction=False)
+    assert "%" not in capsys.readouterr().out.replace("eval/s", "")

@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
     from ...study.sweep_dask import DaskNotInstalled, SchedulerUnreachable  # noqa: PLC0415
     from ...study.tune import Settings, Tuner  # noqa: PLC0415
     from ...study.tune_eval import Problem  # noqa: PLC0415
-    from ...study.tune_output import write_all  # noqa: PLC0415
+    from ...study.tune_output import objective_is_fraction, write_all  # noqa: PLC0415
 
     if args.max_evals < 1:
         return _fail(f"--max-evals must be >= 1, got {args.max_evals}")
@@ -155,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         bar.done()
     files = write_all(out, problem, settings, outcome, command, overrides, args.suffix)
-    _report(outcome, time.perf_counter() - started, out, files)
+    _report(outcome, time.perf_counter() - started, out, files, objective_is_fraction(problem))
     if outcome.stopped == "interrupted":
         print("vsj-cosim: interrupted (the evaluations so far are written)", file=sys.stderr)
         return 130
@@ -186,12 +186,14 @@ def _fail_run(message: str) -> int:
     return 1
 
 
-def _report(outcome, wall: float, out: Path, files: list[str]) -> None:
+def _report(outcome, wall: float, out: Path, files: list[str], fraction: bool = False) -> None:
     start, best = outcome.history[outcome.start], outcome.best_evaluation
     n = len(outcome.history)
+    pct = (lambda v: f" ({100 * v:.4g} %)" if v == v else "") if fraction else (lambda _v: "")  # as run prints it
     print(f"  {n} evaluations in {wall:.1f} s ({n / wall if wall > 0 else 0:.1f} eval/s); {outcome.stopped}")
-    print(f"  start (eval 1): objective {start.objective:.6g}" + ("" if start.feasible else " (infeasible)"))
-    print(f"  best (eval {outcome.best + 1}): objective {best.objective!r}"
+    print(f"  start (eval 1): objective {start.objective:.6g}{pct(start.objective)}"
+          + ("" if start.feasible else " (infeasible)"))
+    print(f"  best (eval {outcome.best + 1}): objective {best.objective!r}{pct(best.objective)}"
           + ("" if outcome.feasible else " -- NO evaluation met every constraint"))
     for key, value in best.params.items():
         print(f"    {key} = {value!r}")
