@@ -86,8 +86,12 @@ def test_the_page_is_self_contained_with_metrics_notes_and_every_sample(rated):
     data = json.loads((rated / "metrics.json").read_text())
     (tracking,) = [m for m in data["metrics"] if m["kind"] == "tracking"]
     row = next(r for r, c in zip(page.rows, page.classes) if r[1:2] == ["mean"])
-    expected = "pass" if tracking["values"]["mean"] < 0.05 else "fail"  # the scenario states paper mean "< 5 %"
-    assert row[0] == tracking["name"] and row[3] == "< 5 %" and row[4] == expected
+    if "pass" in tracking:  # the scenario states a bound of its own: the verdict metrics.json gives
+        expected = "pass" if tracking["pass"]["mean"] else "fail"
+    else:  # only the paper's "< 5 %"
+        expected = "pass" if tracking["values"]["mean"] < 0.05 else "fail"
+        assert row[4] == "< 5 % (the paper's)"
+    assert row[0] == tracking["name"] and row[3] == "< 5 %" and row[5] == expected
     assert [r[1] for r in page.rows if r and r[0] == tracking["name"]] == ["mean", "rms", "max"]
     for note in data["notes"]:
         assert note in page.notes
@@ -193,3 +197,16 @@ def test_a_run_that_failed_at_its_first_sample_still_gets_a_page_that_draws(tmp_
     assert "fmi2DoStep returned fmi2Error" in html_text and "no metrics" in html_text
     out = run_script(Page(html_text))
     assert "error" not in out, out.get("error")
+
+
+def test_a_metrics_own_bound_comes_before_the_papers():
+    from types import SimpleNamespace as NS
+
+    from vsj_cosim.output.report_html import metric_rows
+    m = NS(name="tracking", kind="tracking", values={"mean": 0.0106, "rms": 0.02, "max": 0.04},
+           units={"mean": "1", "rms": "1", "max": "1"}, paper={"mean": "< 5 %"}, note="", bound={"mean": 0.01})
+    rows = {r["quantity"]: r for r in metric_rows([m])}
+    assert rows["mean"]["verdict"] == "fail" and rows["mean"]["bound"] == "<= 1 %"  # 1.06 % > 1 %, though < 5 %
+    assert rows["rms"]["verdict"] == "" and rows["rms"]["bound"] == ""
+    m.bound = {}
+    assert metric_rows([m])[0]["verdict"] == "pass"  # only the paper's < 5 % left

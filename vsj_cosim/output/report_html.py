@@ -54,19 +54,28 @@ def bound_verdict(value: float, stated: Any) -> tuple[str, str]:
 
 
 def metric_rows(metrics: list[MetricResult]) -> list[dict[str, str]]:
+    """One row per main quantity: ours, the paper's value, the bound it is judged against and the verdict. The
+    scenario's own bound (a metric's `bound`, value <= bound, where the metrics carry one) comes first; else
+    an inequality the `paper` table states ("< 5 %")."""
     rows = []
     for m in metrics:
+        own = getattr(m, "bound", None) or {}
         if not m.values:
-            rows.append({"metric": m.name, "quantity": "", "ours": m.note or "n/a", "paper": "", "verdict": ""})
+            rows.append({"metric": m.name, "quantity": "", "ours": m.note or "n/a", "paper": "", "bound": "",
+                         "verdict": "fail" if own else ""})
             continue
         for q in MAIN_QUANTITIES.get(m.kind, list(m.values)):
             if q not in m.values:
                 continue
+            unit = m.units.get(q, "")
             stated = m.paper.get(q, "")
-            verdict, _bound = bound_verdict(m.values[q], stated)
-            paper = fmt(stated, m.units.get(q, "")) if stated != "" else ""
-            rows.append({"metric": m.name, "quantity": q, "ours": fmt(m.values[q], m.units.get(q, "")),
-                         "paper": paper, "verdict": verdict})
+            if q in own:
+                verdict, bound = ("pass" if m.values[q] <= own[q] else "fail"), f"<= {fmt(own[q], unit)}"
+            else:
+                verdict, bound = bound_verdict(m.values[q], stated)
+                bound = f"{bound} (the paper's)" if bound else ""
+            rows.append({"metric": m.name, "quantity": q, "ours": fmt(m.values[q], unit),
+                         "paper": fmt(stated, unit) if stated != "" else "", "bound": bound, "verdict": verdict})
     return rows
 
 
@@ -136,7 +145,7 @@ def page(sc: Scenario, result: Result, metrics: list[MetricResult], combination:
     rows = metric_rows(metrics)
     table = "".join(
         f'<tr class="{r["verdict"]}"><td>{e(r["metric"])}</td><td>{e(r["quantity"])}</td><td>{e(r["ours"])}</td>'
-        f'<td>{e(r["paper"])}</td><td>{e(r["verdict"] or "-")}</td></tr>' for r in rows)
+        f'<td>{e(r["paper"])}</td><td>{e(r["bound"])}</td><td>{e(r["verdict"] or "-")}</td></tr>' for r in rows)
     notes = [*sc.notes, *(f"{m.name}: {m.note}" for m in metrics if m.note)]
     data = json.dumps(charts(sc, result), separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
     return f"""<!DOCTYPE html>
@@ -145,10 +154,12 @@ def page(sc: Scenario, result: Result, metrics: list[MetricResult], combination:
 <h1>{e(sc.name)}{e(f" ({combination})" if combination else "")}</h1>
 <table class="summary">{summary}</table>
 <h2>Metrics</h2>
-<p class="hint">pass/fail: against a bound the scenario states (<code>paper = {{ mean = "&lt; 5 %" }}</code>);
-a bare number is the paper's published value, beside ours, not judged.</p>
-<table class="metrics"><thead><tr><th>metric</th><th>quantity</th><th>ours</th><th>paper / bound</th><th>verdict</th></tr></thead>
-<tbody>{table or '<tr><td colspan="5">no metrics</td></tr>'}</tbody></table>
+<p class="hint">pass/fail: against the scenario's own bound, else an inequality its paper values state
+(<code>paper = {{ mean = "&lt; 5 %" }}</code>); a bare number is the paper's published value, beside ours, not
+judged.</p>
+<table class="metrics"><thead><tr><th>metric</th><th>quantity</th><th>ours</th><th>paper</th><th>bound</th>
+<th>verdict</th></tr></thead>
+<tbody>{table or '<tr><td colspan="6">no metrics</td></tr>'}</tbody></table>
 <h2>Notes</h2>
 {"<ul class='notes'>" + "".join(f"<li>{e(n)}</li>" for n in notes) + "</ul>" if notes else "<p>none</p>"}
 <h2>Signals</h2>
@@ -183,8 +194,8 @@ def sweep_page(sc: Scenario, rows: list[tuple[str, list[MetricResult], str]], fo
     bounds = {}
     for _label, metrics, _err in rows:
         for r in metric_rows(metrics):
-            if r["paper"]:
-                bounds[(r["metric"], r["quantity"])] = r["paper"]
+            if r["bound"] or r["paper"]:
+                bounds[(r["metric"], r["quantity"])] = r["bound"] or r["paper"]
     paper = "<tr><td>paper / bound</td>" + "".join(f"<td>{e(bounds.get(c, '-'))}</td>" for c in cols) + "<td></td></tr>"
     charts_ = []
     for spec in run_plots(sc):
