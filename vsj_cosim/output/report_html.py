@@ -20,12 +20,13 @@ from urllib.parse import quote
 import numpy as np
 
 from ..master.run import Result
-from ..study.metrics import MetricResult, fmt
 from ..system.scenario import PlotSpec, Scenario
 from .atomic import write_text
 from .decimate import keep_indices
 from .plot_specs import TrackingErrorSpec, run_plots, saturation_flags
-from .report import MAIN_QUANTITIES
+# the text report's own value formatting and metric type, wherever the package keeps them: the page says what
+# the terminal says
+from .report import MAIN_QUANTITIES, MetricResult, fmt
 
 # 10 000 slices: a 1 000 000-step run keeps one extreme pair every 100 samples, enough to see each slip of a
 # stick-slip cycle of a few ms at 1 ms steps; 2 x 10 000 numbers a series of about 10 characters each
