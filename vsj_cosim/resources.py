@@ -34,6 +34,12 @@ def shipped_scenarios() -> Path:
     return _data_dir("vsj_cosim.scenarios", "scenarios")
 
 
+def shipped_scenario_names() -> list[str]:
+    """The shipped scenarios by the names `run` takes: 'paper_sine', 'robustness/mismatch_sine' (sub-folders too)."""
+    root = shipped_scenarios()
+    return sorted(q.relative_to(root).with_suffix("").as_posix() for q in root.rglob("*.toml"))
+
+
 def cache_dir(*parts: str) -> Path:
     """A folder in the per-user cache ($VSJ_COSIM_CACHE overrides it, for tests and parallel checkouts).
     Every folder from the cache root down is created 0700 and must belong to this user."""

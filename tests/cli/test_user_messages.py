@@ -115,3 +115,49 @@ def test_the_model_settings_that_decide_the_figures_are_stated(tmp_path, capsys)
     settings = json.loads((out / "metrics.json").read_text())["model_settings"]["plant"]
     assert settings["adjMotor.ratingAt"] == "gearboxOutput" and settings["adjMotor.drive"] == "electrical"
     assert set(settings) == {"adjMotor.drive", "adjMotor.ratingAt", "clamp.springReaction", "clamp.lever"}
+
+
+def test_list_shows_the_sub_folders_and_a_hint_that_works_from_any_folder(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)  # not the checkout: a path like scenarios/x.toml would not be found here
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    names = [p.relative_to(shipped_scenarios()).with_suffix("").as_posix()
+             for p in shipped_scenarios().rglob("*.toml")]
+    assert any("/" in n for n in names)  # robustness/...: the case the list used to leave out
+    rows = {line.split()[0] for line in out.splitlines() if line.strip()}
+    assert set(names) <= rows, set(names) - rows
+    hint = next(line for line in out.splitlines() if line.startswith("run one"))
+    assert "scenarios/<scenario>.toml" not in hint and "vsj-cosim run <scenario>" in hint
+    example = hint.split("e.g. vsj-cosim run ", 1)[1].split(";")[0]
+    assert main(["validate", example]) == 0  # the hint's own example, from this folder
+    sub = next(n for n in names if "/" in n)
+    assert main(["validate", sub]) == 0, sub  # a sub-folder's scenario by the name the list shows
+    capsys.readouterr()
+    assert main(["validate", sub[:-1]]) == 2
+    assert f"did you mean {sub}" in capsys.readouterr().err
+
+
+def test_help_names_every_fmi_version_the_master_runs(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    assert "FMI 1.0, 2.0 and 3.0" in out and "(FMI 2.0 FMUs" not in out
+    assert "vsj-cosim run paper_sine" in out and "vsj-cosim info" in out
+
+
+def test_show_opens_the_report_where_a_display_exists(tmp_path, monkeypatch, capsys):
+    import webbrowser
+    opened = []
+    monkeypatch.setattr(webbrowser, "open", lambda url: opened.append(url) or True)
+    monkeypatch.setenv("DISPLAY", ":0")
+    args = ["run", "paper_sine", "--stop-time", "0.02", "-q", "--show", "--out", str(tmp_path / "a")]
+    assert main(args) == 0
+    assert opened == [(tmp_path / "a" / "report.html").resolve().as_uri()]
+    monkeypatch.delenv("DISPLAY")
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    capsys.readouterr()
+    assert main([*args[:-1], str(tmp_path / "b")]) == 0
+    assert len(opened) == 1  # no display: nothing opened, and the path said instead
+    assert f"the page is {(tmp_path / 'b' / 'report.html').resolve()}" in capsys.readouterr().err
+    assert main(["run", "paper_sine", "--show", "--no-plot"]) == 2
+    assert "--show opens report.html, which --no-plot leaves out" in capsys.readouterr().err

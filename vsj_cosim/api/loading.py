@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Callable
 
 from ..errors import ScenarioError
-from ..resources import shipped_scenarios
+from ..resources import shipped_scenario_names, shipped_scenarios
 if TYPE_CHECKING:
     from ..system.scenario import Scenario
 
@@ -29,14 +29,14 @@ def locate(text: str) -> Path:
         raise ScenarioError(None, "", f"{text[:80]}: {exc.strerror}") from None
     if exists:
         return p
-    shipped = shipped_scenarios() / f"{text}.toml"
-    if p.suffix not in (".toml", ".ssp", ".fmu") and "/" not in text and shipped.is_file():
-        return shipped
+    names = shipped_scenario_names()
+    if p.suffix not in (".toml", ".ssp", ".fmu") and text in names:  # robustness/mismatch_sine too
+        return shipped_scenarios() / f"{text}.toml"
     import difflib  # noqa: PLC0415
-    names = sorted(q.stem for q in shipped_scenarios().glob("*.toml"))
-    close = difflib.get_close_matches(p.stem, names, n=3, cutoff=0.6)
+    stem = p.with_suffix("").as_posix() if p.suffix == ".toml" else text
+    close = difflib.get_close_matches(stem.removeprefix("scenarios/"), names, n=3, cutoff=0.6)
     hint = f"; did you mean {' or '.join(close)}?" if close else f" (shipped scenarios: {', '.join(names)})"
-    kind = "file" if p.suffix in (".toml", ".ssp", ".fmu") or "/" in text else "file, nor a shipped scenario"
+    kind = "file" if p.suffix in (".toml", ".ssp", ".fmu") else "file, nor a shipped scenario"
     raise ScenarioError(None, "", f"{text}: no such scenario {kind}{hint} (vsj-cosim list shows them)")
 
 

@@ -5,7 +5,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ...resources import shipped_scenarios
+from ...resources import shipped_scenario_names, shipped_scenarios
 
 if TYPE_CHECKING:
     from ...system.scenario import Scenario
@@ -13,6 +13,11 @@ if TYPE_CHECKING:
 
 def scenarios_dir() -> Path:
     return shipped_scenarios()
+
+
+def shipped_names() -> list[str]:
+    """The shipped scenarios by the names `run` accepts: paper_sine, robustness/mismatch_sine, ..."""
+    return shipped_scenario_names()
 
 
 def locate(text: str) -> Path:
