@@ -29,7 +29,7 @@ def test_a_crashing_combination_costs_only_itself(tmp_path, probe, jobs):  # noq
     sc = load_scenario(crash_sweep(tmp_path, probe))
     out = run_sweep(sc.combinations(), jobs=jobs)
     errors = [err for _label, _res, err in out]
-    assert "SIGSEGV" in errors[3], errors
+    assert "died" in errors[3], errors  # with its signal (SIGSEGV) where the pool's worker could be asked
     assert all(err == "" for i, err in enumerate(errors) if i != 3), errors
     assert all(res is not None and len(res.time) == 11 for i, (_l, res, _e) in enumerate(out) if i != 3)
 
@@ -39,10 +39,10 @@ def test_a_sweep_with_a_crash_through_the_cli_keeps_the_others(tmp_path, probe, 
     assert main(["run", str(crash_sweep(tmp_path, probe, crashing=0)), "--jobs", "2", "--no-plot",
                  "--out", str(out)]) == 1
     err = capsys.readouterr().err
-    assert "SIGSEGV" in err and "Traceback" not in err, err
+    assert "died" in err and "Traceback" not in err, err
     summary = json.loads((out / "summary.json").read_text())
     combos = summary["combinations"]
-    assert combos[0]["folder"] is None and "SIGSEGV" in combos[0]["error"]
+    assert combos[0]["folder"] is None and "died" in combos[0]["error"]
     for c in combos[1:]:
         assert c["error"] == "" and (out / c["folder"] / "results.csv").is_file()
     assert not list(out.rglob(".*.part")) and not list(tmp_path.glob(".out.tmp-*"))

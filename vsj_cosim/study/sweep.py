@@ -193,10 +193,10 @@ def _death_of(workers: list) -> str:
     an FMU) before the SIGTERM/SIGKILL with which the pool ends the others."""
     signals = []
     for proc in workers:
-        proc.join(1)
+        proc.join(5)
         if proc.exitcode is not None and proc.exitcode < 0:
             signals.append(-proc.exitcode)
-    if not signals:
+    if not signals:  # the pool may have reaped it another way: its signal is then not known here
         return ""
     sig = min(signals, key=lambda n: n in (signal.SIGTERM, signal.SIGKILL))
     try:
