@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -9,6 +10,12 @@ from ...resources import shipped_scenario_names, shipped_scenarios
 
 if TYPE_CHECKING:
     from ...system.scenario import Scenario
+
+
+def fail(message: str) -> int:
+    """A usage error: one line on stderr, exit status 2."""
+    print(f"vsj-cosim: error: {message}", file=sys.stderr)
+    return 2
 
 
 def scenarios_dir() -> Path:

@@ -10,7 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-from .common import add_scenario_options, load, overrides_of
+from .common import add_scenario_options, fail, load, overrides_of
 
 EPILOG = """\
 examples:
@@ -53,11 +53,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--engine", choices=["c", "python"], default="c", help="the master's stepping loop")
     add_scenario_options(p)
     p.set_defaults(func=run)
-
-
-def _fail(message: str) -> int:
-    print(f"vsj-cosim: error: {message}", file=sys.stderr)
-    return 2
 
 
 class Progress:
@@ -104,19 +99,19 @@ def run(args: argparse.Namespace) -> int:
     from ...study.tune_spec import parse_start, parse_vary  # noqa: PLC0415
 
     if args.max_evals < 1:
-        return _fail(f"--max-evals must be >= 1, got {args.max_evals}")
+        return fail(f"--max-evals must be >= 1, got {args.max_evals}")
     if args.jobs is not None and args.jobs < 1:
-        return _fail(f"--jobs must be >= 1, got {args.jobs}")
+        return fail(f"--jobs must be >= 1, got {args.jobs}")
     if not 0 < args.diff_step < 0.5:
-        return _fail(f"--diff-step must lie in (0, 0.5), got {args.diff_step:g}")
+        return fail(f"--diff-step must lie in (0, 0.5), got {args.diff_step:g}")
     overrides = overrides_of(args)
     sc = load(args.scenario, overrides, allow_large=args.allow_large, quiet=args.quiet)
     if sc.sweep:
-        return _fail(f"{sc.path}: has a [sweep]; fit one combination (remove the sweep or fix its values with --set)")
+        return fail(f"{sc.path}: has a [sweep]; fit one combination (remove the sweep or fix its values with --set)")
     recording = rec_mod.read_recording(args.data)
     params = [parse_vary(item, [sc], "--estimate") for item in args.estimate]
     if len({p.key for p in params}) != len(params):
-        return _fail("a parameter is given twice with --estimate")
+        return fail("a parameter is given twice with --estimate")
     drives = _pairs(args.drive)
     for key, _column in drives:
         check_input(sc, key, "--drive")
@@ -144,9 +139,9 @@ def run(args: argparse.Namespace) -> int:
         except ValueError:
             value = math.nan
         if not sep or not math.isfinite(value) or value <= 0:
-            return _fail(f"--noise {item}: expected COLUMN=SIGMA with SIGMA > 0 (in the column's unit)")
+            return fail(f"--noise {item}: expected COLUMN=SIGMA with SIGMA > 0 (in the column's unit)")
         if column.strip() not in {c for _k, c in matches}:
-            return _fail(f"--noise {item}: '{column.strip()}' is not a matched column "
+            return fail(f"--noise {item}: '{column.strip()}' is not a matched column "
                          f"({', '.join(c for _k, c in matches)})")
         sigmas[column.strip()] = value
     match_specs = []
@@ -175,7 +170,7 @@ def run(args: argparse.Namespace) -> int:
             p, value = parse_start(item, params)
             start[params.index(p)] = value
     if problem.size <= len(params):
-        return _fail(f"{recording.path}: {problem.size} residuals cannot determine {len(params)} parameters")
+        return fail(f"{recording.path}: {problem.size} residuals cannot determine {len(params)} parameters")
     command = "vsj-cosim fit " + shlex.join(_argv_of(args))
     out = args.out or Path("results") / f"fit_{sc.name}"
     if not args.quiet:
@@ -191,7 +186,7 @@ def run(args: argparse.Namespace) -> int:
         result = Fitter(problem, jobs=args.jobs, scheduler=args.scheduler, diff_step=args.diff_step,
                         max_evals=args.max_evals, start=start, progress=bar).run()
     except (DaskNotInstalled, SchedulerUnreachable) as exc:
-        return _fail(f"--scheduler: {exc}")
+        return fail(f"--scheduler: {exc}")
     except FitFailed as exc:
         print(f"vsj-cosim: error: the simulation at the start point failed: {exc}", file=sys.stderr)
         return 1

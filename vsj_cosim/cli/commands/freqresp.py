@@ -10,7 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-from .common import add_scenario_options, load, overrides_of
+from .common import add_scenario_options, fail, load, overrides_of
 
 EPILOG = """\
 examples:
@@ -46,11 +46,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--engine", choices=["c", "python"], default="c", help="the master's stepping loop")
     add_scenario_options(p)
     p.set_defaults(func=run)
-
-
-def _fail(message: str) -> int:
-    print(f"vsj-cosim: error: {message}", file=sys.stderr)
-    return 2
 
 
 def _numbers(text: str, option: str) -> list[float]:
@@ -91,21 +86,21 @@ def run(args: argparse.Namespace) -> int:
         amplitudes = _numbers(args.amplitudes, "--amplitudes")
         lo, hi, n, log = parse_frequencies(args.frequencies)
     except ValueError as exc:
-        return _fail(str(exc))
+        return fail(str(exc))
     if any(a <= 0 for a in amplitudes) or len(set(amplitudes)) != len(amplitudes):
-        return _fail(f"--amplitudes {args.amplitudes}: expected distinct positive amplitudes")
+        return fail(f"--amplitudes {args.amplitudes}: expected distinct positive amplitudes")
     if args.periods < 1:
-        return _fail(f"--periods must be >= 1, got {args.periods}")
+        return fail(f"--periods must be >= 1, got {args.periods}")
     if not args.settle >= 0:
-        return _fail(f"--settle must be >= 0 s, got {args.settle:g}")
+        return fail(f"--settle must be >= 0 s, got {args.settle:g}")
     if args.jobs is not None and args.jobs < 1:
-        return _fail(f"--jobs must be >= 1, got {args.jobs}")
+        return fail(f"--jobs must be >= 1, got {args.jobs}")
     if args.rate_limit is not None and not args.rate_limit > 0:
-        return _fail(f"--rate-limit must be > 0, got {args.rate_limit:g}")
+        return fail(f"--rate-limit must be > 0, got {args.rate_limit:g}")
     overrides = overrides_of(args)
     sc = load(args.scenario, overrides, allow_large=args.allow_large, quiet=args.quiet)
     if sc.sweep:
-        return _fail(f"{sc.path}: has a [sweep]; measure one combination (remove the sweep or fix its values with "
+        return fail(f"{sc.path}: has a [sweep]; measure one combination (remove the sweep or fix its values with "
                      "--set)")
     check_input(sc, args.input, "--input")
     outputs = [o.strip() for o in args.output.split(",") if o.strip()]
@@ -118,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
             raise ScenarioError(sc.path, "--output", f"'{key}' is {info.type}: only numeric outputs can be analysed")
     nyquist = 0.5 / sc.step
     if hi >= nyquist:
-        return _fail(f"--frequencies {args.frequencies}: {hi:g} Hz is not below the Nyquist frequency {nyquist:g} Hz "
+        return fail(f"--frequencies {args.frequencies}: {hi:g} Hz is not below the Nyquist frequency {nyquist:g} Hz "
                      f"of the communication step {sc.step:g} s")
     connected = [c.src for c in sc.connections if c.dst == args.input]
     notes = [f"the connection {connected[0]} -> {args.input} is replaced by the sine"] if connected else []
@@ -139,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
         with make_pool(problem, args.jobs, args.scheduler) as pool:
             done = pool.map([points[i] for i in order])
     except (DaskNotInstalled, SchedulerUnreachable) as exc:
-        return _fail(f"--scheduler: {exc}")
+        return fail(f"--scheduler: {exc}")
     results = [None] * len(points)
     for i, r in zip(order, done):
         results[i] = r

@@ -10,7 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-from .common import add_scenario_options, load, overrides_of
+from .common import add_scenario_options, fail, load, overrides_of
 
 EPILOG = """\
 examples:
@@ -93,11 +93,6 @@ def _unwritable(out: Path) -> str | None:
     return None
 
 
-def _fail(message: str) -> int:
-    print(f"vsj-cosim: error: {message}", file=sys.stderr)
-    return 2
-
-
 class Progress:
     """Evaluation count, best objective, rate and ETA on stderr, redrawn in place; silent unless a terminal."""
 
@@ -132,43 +127,43 @@ def run(args: argparse.Namespace) -> int:
     from ...study.tune_output import objective_is_fraction, write_all  # noqa: PLC0415
 
     if args.max_evals < 1:
-        return _fail(f"--max-evals must be >= 1, got {args.max_evals}")
+        return fail(f"--max-evals must be >= 1, got {args.max_evals}")
     if args.jobs is not None and args.jobs < 1:
-        return _fail(f"--jobs must be >= 1, got {args.jobs}")
+        return fail(f"--jobs must be >= 1, got {args.jobs}")
     if not 2 <= args.popsize <= MAX_POPSIZE:  # scipy holds popsize x parameters points: 1e8 took 24 GB
-        return _fail(f"--popsize must be between 2 and {MAX_POPSIZE}, got {args.popsize}")
+        return fail(f"--popsize must be between 2 and {MAX_POPSIZE}, got {args.popsize}")
     if args.seed < 0:
-        return _fail(f"--seed must be >= 0 (a numpy seed), got {args.seed}")
+        return fail(f"--seed must be >= 0 (a numpy seed), got {args.seed}")
     if not SAFE_SUFFIX.fullmatch(args.suffix) or ".." in args.suffix:
-        return _fail(f"--suffix {args.suffix!r}: only letters, digits and _ . + - (it is part of a file name in "
+        return fail(f"--suffix {args.suffix!r}: only letters, digits and _ . + - (it is part of a file name in "
                      "--out)")
     out_problem = _unwritable(args.out or Path("results"))
     if out_problem:  # found before the search, not after it
-        return _fail(f"--out: {out_problem}")
+        return fail(f"--out: {out_problem}")
     if args.penalty < 0:
-        return _fail(f"--penalty must be >= 0, got {args.penalty:g}")
+        return fail(f"--penalty must be >= 0, got {args.penalty:g}")
     if args.scheduler and args.method != "global":
-        return _fail("--scheduler needs --method global (the local methods evaluate one point at a time)")
+        return fail("--scheduler needs --method global (the local methods evaluate one point at a time)")
     overrides = overrides_of(args)
     scenarios = [load(text, overrides, allow_large=args.allow_large) for text in args.scenarios]
     names = [sc.name for sc in scenarios]
     for sc in scenarios:
         if sc.sweep:
-            return _fail(f"{sc.path}: has a [sweep]; tune one combination (remove the sweep or fix its values "
+            return fail(f"{sc.path}: has a [sweep]; tune one combination (remove the sweep or fix its values "
                          "with --set)")
     if len(set(names)) != len(names):
-        return _fail(f"two scenarios have the same name ({', '.join(names)}): the tuned files would clash")
+        return fail(f"two scenarios have the same name ({', '.join(names)}): the tuned files would clash")
     params = [tune_spec.parse_vary(item, scenarios) for item in args.vary]
     if len({p.key for p in params}) != len(params):
-        return _fail("a parameter is given twice with --vary")
+        return fail("a parameter is given twice with --vary")
     terms = [t for item in args.objective for t in tune_spec.parse_objective(item, scenarios)]
     constraints = [c for item in args.constraint for c in tune_spec.parse_constraint(item, scenarios)]
     problem = Problem(scenarios, params, terms, constraints, args.combine, args.engine)
     unused = [sc.name for i, sc in enumerate(scenarios) if i not in problem.used_scenarios()]
     if unused:
-        return _fail(f"scenario(s) {', '.join(unused)} have none of the objective's or constraints' metrics")
+        return fail(f"scenario(s) {', '.join(unused)} have none of the objective's or constraints' metrics")
     if args.robust is None and (args.case or args.samples is not None):
-        return _fail("--case and --samples need --robust [worst|mean|pNN]")
+        return fail("--case and --samples need --robust [worst|mean|pNN]")
     if args.robust is None and any(scenarios[i].uncertainty for i in problem.used_scenarios()):
         print("note: the scenario's [uncertainty] is not used: this tunes the nominal joint (--robust tunes over "
               "it)", file=sys.stderr)
@@ -176,7 +171,7 @@ def run(args: argparse.Namespace) -> int:
         problem.robust = tune_spec.parse_robust(args.robust)
         cases = _robust_cases(args, problem)
         if isinstance(cases, str):
-            return _fail(cases)
+            return fail(cases)
         problem.cases = cases
     start = problem.start_point()
     for item in args.start:
@@ -203,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
         outcome = Tuner(problem, settings, progress=bar).run()
     except (DaskNotInstalled, SchedulerUnreachable) as exc:
         bar.done()
-        return _fail(f"--scheduler: {exc}")
+        return fail(f"--scheduler: {exc}")
     finally:
         bar.done()
     files = write_all(out, problem, settings, outcome, command, overrides, args.suffix)
