@@ -21,6 +21,7 @@ import numpy as np
 
 from ..master.run import Result
 from ..system.scenario import PlotSpec, Scenario
+from ..system.settings import model_settings
 from .atomic import write_text
 from .decimate import keep_indices
 from .plot_specs import TrackingErrorSpec, run_plots, saturation_flags
@@ -136,7 +137,9 @@ def page(sc: Scenario, result: Result, metrics: list[MetricResult], combination:
     e = html.escape
     status = {"error": "failed"}.get(result.status, result.status)
     head = [("scenario", sc.name + (f", combination {combination}" if combination else "")),
-            ("description", sc.description), ("reproduces", sc.paper),
+            ("description", sc.description), ("compare with the paper's", sc.paper),
+            *((f"{inst} settings", ", ".join(f"{k} = {v}" for k, v in kv.items()))
+              for inst, kv in model_settings(sc).items()),
             ("time", f"{sc.start_time:g} .. {sc.stop_time:g} s, communication step {sc.step:g} s, "
                      f"{result.steps} steps done"),
             ("algorithm", f"{result.algorithm}, order {' -> '.join(result.order)}"),
@@ -224,7 +227,7 @@ def sweep_page(sc: Scenario, rows: list[tuple[str, list[MetricResult], str]], fo
                             "ylabel": ylabel, "t": series[0]["t"], "series": series, "shade": []})
     data = json.dumps(charts_, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
     summary = "".join(f"<tr><th>{e(k)}</th><td>{e(str(v))}</td></tr>" for k, v in (
-        ("scenario", sc.name), ("description", sc.description), ("reproduces", sc.paper),
+        ("scenario", sc.name), ("description", sc.description), ("compare with the paper's", sc.paper),
         ("sweep", f"{len(rows)} combinations ({sc.sweep_mode} of {', '.join(sc.sweep)})"),
         ("overridden", "; ".join(overrides or []))) if v)
     notes = "".join(f"<li>{e(n)}</li>" for n in sc.notes)
