@@ -17,7 +17,7 @@ import pytest
 from conftest import ROOT
 
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
-SHIPPED = sorted(p.stem for p in (ROOT / "scenarios").glob("*.toml"))
+SHIPPED = sorted(p.relative_to(ROOT / "scenarios").with_suffix("").as_posix() for p in (ROOT / "scenarios").rglob("*.toml"))
 # Not part of the source distribution: environments, build output, results, caches.
 IGNORED = shutil.ignore_patterns(".git", ".venv*", "build", "dist", "results", "*.egg-info", "__pycache__",
                                  ".pytest_cache")

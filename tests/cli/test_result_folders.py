@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import random
+import re
 import signal
 import stat
 import subprocess
@@ -198,6 +199,8 @@ def _snapshot(folder: Path) -> dict[str, bytes]:
             d = json.loads(data)
             d.pop("wall_time_s")
             data = json.dumps(d).encode()
+        elif rel == "report.html":  # its wall-time row, likewise
+            data = re.sub(rb"<tr><th>wall time</th><td>[^<]*</td></tr>", b"", data)
         snap[rel] = data
     return snap
 

@@ -3,6 +3,7 @@ own sub-folders, and every file equals the serial run's byte for byte (metrics.j
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -20,6 +21,11 @@ def sweep_file(tmp_path: Path) -> Path:
 
 def files(folder: Path) -> dict[str, bytes]:
     return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def page_without_wall_time(data: bytes) -> bytes:
+    """report.html without its wall-time row (the one figure that differs between two runs)."""
+    return re.sub(rb"<tr><th>wall time</th><td>[^<]*</td></tr>", b"", data)
 
 
 def without_wall_time(data: bytes) -> dict:
@@ -42,6 +48,8 @@ def test_pool_and_serial_sweeps_write_identical_files(tmp_path, capsys):
     for name in serial:
         if name.endswith("metrics.json"):
             assert without_wall_time(serial[name]) == without_wall_time(pool[name]), name
+        elif name.endswith("report.html"):
+            assert page_without_wall_time(serial[name]) == page_without_wall_time(pool[name]), name
         else:
             assert serial[name] == pool[name], name
 
@@ -60,6 +68,8 @@ def test_fresh_instances_write_the_same_files(tmp_path, capsys):
     for name in reused:
         if name.endswith("metrics.json"):
             assert without_wall_time(reused[name]) == without_wall_time(fresh[name]), name
+        elif name.endswith("report.html"):
+            assert page_without_wall_time(reused[name]) == page_without_wall_time(fresh[name]), name
         elif name.endswith("scenario.resolved.toml"):
             assert b"reuse_instances" not in reused[name]
             assert fresh[name] == reused[name].replace(b'algorithm = "gauss-seidel"\n',
