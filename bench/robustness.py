@@ -1,18 +1,19 @@
-"""Robustness study of the stiffness controller (issue 10, item 6): writes docs/robustness.md.
+"""Robustness study of the stiffness controller on the joint as built (issue 21 item 6): writes docs/robustness.md.
 
-    .venv/bin/python bench/robustness.py [--seeds 8] [--jobs 2] [--keep DIR] [--write-doc | --out FILE]
+    .venv/bin/python bench/robustness.py [--seeds 4] [--jobs 2] [--keep DIR] [--write-doc | --out FILE]
 
 The report is printed; docs/robustness.md is rewritten only with --write-doc.
 
 Every run goes through the command line, `vsj-cosim run FILE --set ... --out DIR --no-plot`, in at most
 `--jobs` concurrent subprocesses (each `--jobs 1`); figures are read back from each run's metrics.json,
-summary.json and results.csv.
-For each gain set (`paper`, `rated`) and each case of bench/robustness_cases.py: the sine reference
-(rated_sine), the random reference over `--seeds` seeds (rated_random with kref.seed = s and
-dist.seed = 100 + s, the crank starting at the angle of K_ref(0), found by a one-step probe run that reads
-the controller's feed-forward angle; one run per case of a copy of rated_random.toml with a zip [sweep] over
-the seeds, written to the work folder), and the +10 deg crank step (rated_step). Then stiffness tracking while
-the joint moves (scenarios/robustness/moving_sine.toml), nominal and all-realistic.
+summary.json and results.csv. The base is the shipped rated_* files, the joint as built (electrical drive);
+each case of bench/robustness_cases.py changes one factor from there and runs once on that drive and once on
+the paper's ideal drive (the value beside each row): the sine reference (rated_sine), the random reference over
+`--seeds` seeds (rated_random with kref.seed = s and dist.seed = 100 + s, the crank starting at the angle of
+K_ref(0), found by a one-step probe run that reads the controller's feed-forward angle; one run per case of a
+copy of rated_random.toml with a zip [sweep] over the seeds, written to the work folder), and the +10 deg crank
+step (rated_step). Then stiffness tracking while the joint moves under loads 0-20 N.m
+(scenarios/robustness/moving_sine.toml).
 """
 from __future__ import annotations
 
@@ -39,6 +40,9 @@ from scipy import stats  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import robustness_cases as rc  # noqa: E402
 import robustness_report as report  # noqa: E402
+
+COLUMNS = ("kref.y", "plant.w_Rm")
+MOVING_COLUMNS = ("plant.phi_2", "plant.w_2", "plant.psi", "plant.tau_J", "plant.w_Rm")
 
 
 @dataclass(frozen=True)
@@ -71,7 +75,7 @@ def read_outcome(folder: Path, columns: tuple[str, ...]) -> Outcome:
 
 def run(job: Job, work: Path, columns: tuple[str, ...] = ()) -> dict[tuple, Outcome]:
     out = work / "_".join(str(k).replace(" ", "") for k in job.key)[:150]
-    cmd = [str(CLI), "run", str(job.scenario), "--out", str(out), "--no-plot", "--jobs", "1"]
+    cmd = [str(CLI), "run", str(job.scenario), "--out", str(out), "--no-plot", "--jobs", "1", "--quiet"]
     for o in job.overrides:
         cmd += ["--set", o]
     if job.stop_time is not None:
@@ -98,8 +102,27 @@ def run_all(jobs: list[Job], work: Path, n: int, label: str, columns: tuple[str,
     return done
 
 
-def seeds_scenario(work: Path, seeds: list[int], starts: dict[int, tuple[float, float]]) -> Path:
-    """rated_random.toml plus a zip [sweep] over the seeds (and each seed's start), so that one vsj-cosim
+def derived_drive() -> dict[str, float]:
+    """The electrical drive's constants in use at the FMU's defaults (adjMotor.k_eff, R_eff, i_max_eff, w_rated),
+    read from the built VSJPlant after initialization: the supply case states k and R at these values."""
+    import fmpy
+    from vsj_cosim.fmi.fmus import own_fmu_path
+
+    names = ["adjMotor.k_eff", "adjMotor.R_eff", "adjMotor.i_max_eff", "adjMotor.w_rated"]
+    row = fmpy.simulate_fmu(str(own_fmu_path("VSJPlant")), stop_time=1e-3, output=names)[0]  # fields by name
+    return {"k": float(row["adjMotor.k_eff"]), "R": float(row["adjMotor.R_eff"]),
+            "i_max": float(row["adjMotor.i_max_eff"]), "w_rated": float(row["adjMotor.w_rated"])}
+
+
+def est_variant(work: Path, source: Path) -> Path:
+    """A copy of a base file with the torque sensor's reading wired to the controller (mode stiffnessEst)."""
+    path = work / f"{source.stem}_est.toml"
+    path.write_text(source.read_text(encoding="utf-8") + rc.EST_CONNECTION, encoding="utf-8")
+    return path
+
+
+def seeds_scenario(work: Path, source: Path, seeds: list[int], starts: dict[int, tuple[float, float]]) -> Path:
+    """A random base file plus a zip [sweep] over the seeds (and each seed's start), so that one vsj-cosim
     run covers the seeds of a case: the reference seed, R_e's seed 100 + s, K_ref(0) and its crank angle."""
     params = {"kref.seed": seeds, "dist.seed": [100 + s for s in seeds],
               "controller.K_ref": [starts[s][0] for s in seeds], "controller.theta_R": [starts[s][1] for s in seeds],
@@ -107,8 +130,8 @@ def seeds_scenario(work: Path, seeds: list[int], starts: dict[int, tuple[float, 
     labels = ", ".join(f'"{s}"' for s in seeds)
     lines = ["", "[sweep]", 'mode = "zip"', f"labels = [{labels}]", "[sweep.parameters]"]
     lines += [f'"{k}" = [{", ".join(repr(v) for v in vals)}]' for k, vals in params.items()]
-    path = work / "rated_random_seeds.toml"
-    path.write_text(rc.BASES["random"].read_text(encoding="utf-8") + "\n".join(lines) + "\n", encoding="utf-8")
+    path = work / f"{source.stem}_seeds.toml"
+    path.write_text(source.read_text(encoding="utf-8") + "\n".join(lines) + "\n", encoding="utf-8")
     return path
 
 
@@ -121,22 +144,23 @@ def start_angles(seeds: list[int], work: Path, n: int) -> dict[int, tuple[float,
             for s in seeds}
 
 
-def study_jobs(seeds: list[int], random_file: Path) -> list[Job]:
+def study_jobs(cases: list[rc.Case], files: dict[tuple[str, bool], Path], seeds: list[int]) -> list[Job]:
+    """files: (base, est) -> scenario file. Keys: (drive label, case index, base[, seed])."""
     jobs = []
-    for gs in rc.STUDIED_SETS:
-        base = (*rc.gain_overrides(gs), *rc.NOMINAL)
-        for i, case in enumerate(rc.cases()):
-            o = (*base, *case.overrides)
-            jobs.append(Job((gs, i, "sine"), rc.BASES["sine"], o))
-            jobs.append(Job((gs, i, "step"), rc.BASES["step"], o))
-            jobs.append(Job((gs, i, "random"), random_file, o, sweep_labels=tuple(seeds)))
+    for i, case in enumerate(cases):
+        for label, drive in (("built", case.drive), ("ideal", rc.IDEAL)):
+            if label == "ideal" and not case.ideal:
+                continue
+            o = (drive, *case.overrides)
+            for base in case.bases:
+                jobs.append(Job((label, i, base), files[(base, case.est)], o,
+                                sweep_labels=tuple(seeds) if base == "random" else ()))
     return jobs
 
 
 def moving_jobs() -> list[Job]:
-    realistic = next(c for c in rc.cases() if c.group == "all")
-    return [Job(("moving", gs, name), rc.MOVING, (*rc.gain_overrides(gs), *rc.NOMINAL, *extra))
-            for gs in rc.STUDIED_SETS for name, extra in (("nominal", ()), ("realistic", realistic.overrides))]
+    return [Job(("moving", label, tau_l), rc.MOVING, (drive, *rc.moving_overrides(tau_l)))
+            for tau_l in rc.LOADS_MOVING for label, drive in (("built", rc.ELECTRICAL), ("ideal", rc.IDEAL))]
 
 
 def ci95(x: list[float]) -> tuple[float, float]:
@@ -146,7 +170,7 @@ def ci95(x: list[float]) -> tuple[float, float]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=8, help="random references per case (default 8)")
+    parser.add_argument("--seeds", type=int, default=4, help="random references per case (default 4)")
     parser.add_argument("--jobs", type=int, default=2, help="concurrent vsj-cosim processes (default 2)")
     parser.add_argument("--keep", type=Path, help="keep every run's output folder here (default: a removed temp dir)")
     parser.add_argument("--write-doc", action="store_true", help="rewrite docs/robustness.md with the report")
@@ -159,15 +183,22 @@ def main(argv: list[str] | None = None) -> int:
     work.mkdir(parents=True, exist_ok=True)
     try:
         subprocess.run([str(CLI), "build"], check=True, capture_output=True)
+        derived = derived_drive()
+        cases = rc.cases(derived)
         seeds = list(range(1, args.seeds + 1))
         starts = start_angles(seeds, work, args.jobs)
-        res = run_all(study_jobs(seeds, seeds_scenario(work, seeds, starts)), work, args.jobs, "cases", ("kref.y",))
-        moving = run_all(moving_jobs(), work, args.jobs, "moving joint",
-                         ("plant.phi_2", "plant.w_2", "plant.psi", "plant.tau_J"))
+        files = {("sine", False): rc.BASES["sine"], ("step", False): rc.BASES["step"],
+                 ("sine", True): est_variant(work, rc.BASES["sine"]),
+                 ("random", False): seeds_scenario(work, rc.BASES["random"], seeds, starts)}
+        files[("random", True)] = seeds_scenario(work, est_variant(work, rc.BASES["random"]), seeds, starts)
+        jobs = study_jobs(cases, files, seeds)
+        res = run_all(jobs, work, args.jobs, "cases", COLUMNS)
+        moving = run_all(moving_jobs(), work, args.jobs, "moving joint", MOVING_COLUMNS)
     finally:
         if args.keep is None:
             shutil.rmtree(work, ignore_errors=True)
-    text = report.markdown(res, moving, seeds, ci95, time.perf_counter() - started, args)
+    text = report.markdown(report.Study(res, moving, cases, seeds, derived, len(jobs) + len(moving) + len(seeds)),
+                           ci95, time.perf_counter() - started, args)
     target = args.out or (rc.ROOT / "docs" / "robustness.md" if args.write_doc else None)
     if target is None:
         print(text)
