@@ -73,7 +73,7 @@ def case_table(s: Study, ci95: CI) -> list[str]:
     w_rated = s.derived["w_rated"]
     rows = ["| case | sine mean % | sine max % | random mean % (95 % CI) | random max % (worst seed) "
             "| step overshoot % | step settling ms | motor speed rpm (x rated) | verdict sine / random / speed "
-            "| ideal drive: sine mean % | random mean % | step overshoot % | motor speed rpm (x 395) |",
+            f"| ideal drive: sine mean % | random mean % | step overshoot % | motor speed rpm (x {w_rated * RPM:.0f}) |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for i, case in enumerate(s.cases):
         b = row(s, "built", i, ci95)
@@ -142,19 +142,23 @@ def headline(s: Study, ci95: CI) -> list[str]:
     met_sine = sum(r.sine_mean <= rc.TARGET_SINE_MEAN for _c, r in rows)
     met_random = sum(r.random_mean <= rc.TARGET_RANDOM_MEAN for _c, r in rows)
     ideal_speeds = [r.speed for i in range(len(s.cases)) if (r := row(s, "ideal", i, ci95)) is not None]
+    w_no_load = rc.plant_default("adjMotor.w_noLoad")  # rad/s at the motor shaft (motor-shaft reading)
     moving_ideal = max(float(np.abs(o.columns["plant.w_Rm"]).max()) for k, o in s.moving.items() if k[1] == "ideal")
     return [
         f"* The joint as built (the first row): sine {pct(b.sine_mean)} % mean "
         f"({verdict(b.sine_mean, rc.TARGET_SINE_MEAN)}: target < {pct(rc.TARGET_SINE_MEAN, 0)} %), random "
         f"{pct(b.random_mean)} +- {pct(b.random_half)} % ({verdict(b.random_mean, rc.TARGET_RANDOM_MEAN)}: target "
         f"< {pct(rc.TARGET_RANDOM_MEAN, 0)} %), motor speed at most {speed_text(b.speed, w_rated)} of the rated "
-        f"395 rpm ({verdict(b.speed / w_rated, rc.TARGET_SPEED_FACTOR)}: target <= {rc.TARGET_SPEED_FACTOR:g}x). "
+        f"{w_rated * RPM:.0f} rpm ({verdict(b.speed / w_rated, rc.TARGET_SPEED_FACTOR)}: target <= {rc.TARGET_SPEED_FACTOR:g}x). "
         f"On the ideal drive the same row tracks {pct(ideal.sine_mean)} % / {pct(ideal.random_mean)} % with the "
         f"motor at up to {speed_text(ideal.speed, w_rated)}.",
-        f"* Of {len(rows)} rows on the electrical drive, {met_sine} meet(s) the sine target and {met_random} the "
-        f"random target. The ideal drive's motor reaches up to {speed_text(max(ideal_speeds), w_rated)} in the "
-        f"table and {speed_text(moving_ideal, w_rated)} with the joint moving: speeds the DC geared motor of "
-        "Table 1 cannot deliver, which is why the ideal-drive column is no evidence for the joint as built.",
+        f"* Of {len(rows)} rows on the electrical drive, the sine target is met in {met_sine} and the random "
+        f"target in {met_random}. The ideal drive's motor reaches up to {speed_text(max(ideal_speeds), w_rated)} "
+        f"in the table and {speed_text(moving_ideal, w_rated)} with the joint moving; "
+        + (f"above the {w_no_load * RPM:.0f} rpm no-load speed of the DC geared motor of Table 1, which it cannot "
+           "deliver: the ideal-drive column is no evidence for the joint as built."
+           if max(*ideal_speeds, moving_ideal) > w_no_load else
+           f"within the {w_no_load * RPM:.0f} rpm no-load speed of the DC geared motor of Table 1."),
     ]
 
 
@@ -196,8 +200,8 @@ def markdown(s: Study, ci95: CI, seconds: float, args: argparse.Namespace) -> st
         "2 % settling (n/a: not settled by the end of the run, or no step run: mode stiffnessEst has no crank "
         "angle mode).",
         "* Motor speed: max |w_Rm| at the adjustment motor shaft over the sine and random runs, as a multiple "
-        "of the rated speed at the motor shaft (395 rpm; with the rating read at the gearbox output, "
-        f"{rc.plant_default('adjGear.ratio'):g} x 395 rpm).",
+        f"of the rated speed at the motor shaft ({d['w_rated'] * RPM:.0f} rpm; with the rating read at the gearbox "
+        f"output, {rc.plant_default('adjGear.ratio'):g} times that).",
         f"* Verdicts, computed from the figures: issue 21's targets for the joint as built, sine mean < "
         f"{pct(rc.TARGET_SINE_MEAN, 0)} %, random mean < {pct(rc.TARGET_RANDOM_MEAN, 0)} %, motor speed <= "
         f"{rc.TARGET_SPEED_FACTOR:g}x rated; `met` or `missed` each (the random verdict on the mean over the "
