@@ -18,18 +18,35 @@ FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-fPIC"
 def fmi3_stubs(source: str, header: Path) -> str:
     """C definitions, returning fmi3Error (NULL, nothing), of every function fmi3FunctionTypes.h declares that
     `source` does not define: fmpy's FMU3Slave looks every one of them up when it loads the library."""
-    out = ['#include "fmi3Functions.h"\n']
-    for ret, name, args in re.findall(r"typedef\s+([\w ]+?\**)\s*(fmi3\w+)TYPE\s*\((.*?)\);", header.read_text(), re.S):
+    return api_stubs(source, header, "fmi3")
+
+
+def api_stubs(source: str, header: Path, prefix: str) -> str:
+    """C definitions, returning <prefix>Error (NULL, nothing), of every function the FMI version's
+    FunctionTypes.h declares that `source` does not define: fmpy looks every one of its interface's functions
+    up when it loads the library (FMI 3.0 always; FMI 2.0 for our Model Exchange test FMUs)."""
+    out = [f'#include "{prefix}Functions.h"\n']
+    for ret, name, args in re.findall(rf"typedef\s+([\w ]+?\**)\s*({prefix}\w+)TYPE\s*\((.*?)\);", header.read_text(),
+                                      re.S):
         if re.search(rf"\b{name}\s*\(", source):
             continue
         params = [a.strip() for a in args.split(",") if a.strip() and a.strip() != "void"]
+        params = [_named(p, i) for i, p in enumerate(params)]
+        args = ", ".join(params)
         names = [re.findall(r"(\w+)\s*(?:\[\])?$", p)[0] for p in params]
         body = "".join(f" (void){n};" for n in names)
-        result = {"void": "", "fmi3Instance": " return NULL;"}.get(ret.strip(), " return fmi3Error;")
-        if ret.strip() != "fmi3Status" and ret.strip() not in ("void", "fmi3Instance"):
-            result = " return NULL;"
+        ret = ret.strip()
+        result = "" if ret == "void" else f" return {prefix}Error;" if ret == f"{prefix}Status" else " return NULL;"
         out.append(f"{ret} {name}({args.strip() or 'void'}) {{{body}{result} }}\n")
     return "".join(out)
+
+
+def _named(param: str, i: int) -> str:
+    """A parameter declaration with a name (fmi2FunctionTypes.h leaves some unnamed: "fmi2Byte[]")."""
+    words = [w for w in re.sub(r"\[\]|\*", " ", param).split() if w != "const"]
+    if len(words) > 1:
+        return param
+    return param.replace("[]", f" arg{i}[]") if param.endswith("[]") else f"{param} arg{i}"
 
 
 def build_test_fmu(name: str, out_dir: Path) -> Path:
@@ -44,11 +61,12 @@ def build_test_fmu(name: str, out_dir: Path) -> Path:
     cc = shutil.which("cc") or shutil.which("gcc")
     include = Path(fmpy.__file__).parent / "c-code"
     sources = [str(p) for p in sorted(src.glob("*.c"))]
-    if fmi3:
+    if fmi3 or "<ModelExchange" in xml:
+        prefix = "fmi3" if fmi3 else "fmi2"
         stubs = out_dir / f"{ident}_stubs.c"
         expanded = "".join(subprocess.run([cc, "-E", f"-I{include}", p], check=True, capture_output=True,
                                           text=True).stdout for p in sources)  # the functions macros define too
-        stubs.write_text(fmi3_stubs(expanded, include / "fmi3FunctionTypes.h"))
+        stubs.write_text(api_stubs(expanded, include / f"{prefix}FunctionTypes.h", prefix))
         sources.append(str(stubs))
     subprocess.run([cc, *FLAGS, f"-I{include}", "-o", str(lib), *sources, "-lm"], check=True, capture_output=True)
     fmu = out_dir / f"{name}.fmu"

@@ -15,15 +15,14 @@ from . import fmus, log as fmu_log
 from .fmpy_adapter import FMU2SlaveCached, FMU3SlaveCached, fmi1_callbacks, fmi3_log_callback, function
 from .instance_cache import InstanceCache, Kept, free_slave, key_of
 from .log import FmuLog
-from .types import BASE_TYPE, ERROR, FMI3_KINDS, OK, WARNING
+from .model_exchange import ModelExchangeInstance, model_class
+from .types import BASE_TYPE, ERROR, FMI3_KINDS, OK, TERMINATED, WARNING
 from ..system.scenario import Scenario
+from ..system.solver import SolverSpec
 
 STATUS_CATEGORIES = ("logStatusWarning", "logStatusError", "logStatusDiscard", "logStatusFatal")
 
 
-# A status the Python stepper's do_step returns when an FMU asks to end the run (FMI 3.0 fmi3DoStep's
-# terminateSimulation, FMI 2.0 fmi2Discard with fmi2Terminated): not an FMI status.
-TERMINATED = 100
 
 
 class LoadedInstance:
@@ -110,19 +109,23 @@ def instantiate(scenario: Scenario, inst: str, callbacks, log: FmuLog,
     md = fmus.model_description(spec.fmu)
     version = int(md.fmiVersion[0])
     prefix = f"fmi{version}"
-    key = key_of(inst, spec.fmu) if cache is not None and version > 1 else None  # FMI 1.0 has no reset
+    me = getattr(spec, "interface", "CS") == "ME"
+    # FMI 1.0 has no reset; a Model Exchange instance's integrator lives for one run only
+    key = key_of(inst, spec.fmu) if cache is not None and version > 1 and not me else None
     kept = cache.take(key) if key is not None else None
     if kept is not None and not _reset(kept):
         free_slave(kept.slave, kept.version)
         kept = None
     if kept is None:
-        kept = _new_instance(md, spec.fmu, inst, version, callbacks, log, t0)
+        kept = _new_instance(md, spec.fmu, inst, version, callbacks, log, t0, me)
         kept.key = key
     kept.log_target[0] = log
     slave = kept.slave
     categories = list(spec.logging) or [c.name for c in md.logCategories if c.name in STATUS_CATEGORIES]
     tolerance = scenario.tolerance_of(inst)
-    rt = LoadedInstance(inst, slave, version, tolerance, t0, scenario.stop_time)
+    rt = (ModelExchangeInstance(inst, slave, version, md, spec.solver or SolverSpec(), log, tolerance, t0,
+                                scenario.stop_time) if me else
+          LoadedInstance(inst, slave, version, tolerance, t0, scenario.stop_time))
     rt.callback = kept.callback
     rt.kept = kept if key is not None else None
     try:
@@ -137,10 +140,12 @@ def instantiate(scenario: Scenario, inst: str, callbacks, log: FmuLog,
     return rt
 
 
-def _new_instance(md, fmu, inst: str, version: int, callbacks, log: FmuLog, t0: float) -> Kept:
-    cls = {1: fmi1.FMU1Slave, 2: FMU2SlaveCached, 3: FMU3SlaveCached}[version]
+def _new_instance(md, fmu, inst: str, version: int, callbacks, log: FmuLog, t0: float, me: bool = False) -> Kept:
+    """A new slave (me: an fmpy FMU2Model / FMU3Model of the FMU's Model Exchange interface)."""
+    cls = model_class(version) if me else {1: fmi1.FMU1Slave, 2: FMU2SlaveCached, 3: FMU3SlaveCached}[version]
+    interface = md.modelExchange if me else md.coSimulation
     slave = cls(guid=md.guid, unzipDirectory=str(fmus.unzipped(fmu)),
-                modelIdentifier=md.coSimulation.modelIdentifier, instanceName=inst)
+                modelIdentifier=interface.modelIdentifier, instanceName=inst)
     kept = Kept(None, slave, version)  # type: ignore[arg-type]
     try:
         # loggingOn=False, then only the wanted categories: some FMUs switch on every category (even
@@ -197,7 +202,7 @@ def _set_parameters(log: FmuLog, rt: LoadedInstance, params: dict, table: dict, 
         call(log, rt.name, t0, f"{rt.prefix}Set{key}", getattr(rt.slave, f"set{key}"), vrs, vals)
 
 
-def terminate(instances: list[LoadedInstance], log: FmuLog, t: float) -> None:
+def terminate(instances: list, log: FmuLog, t: float) -> None:
     """fmi2Terminate every instance; a status worse than fmi2Warning is a SimulationError."""
     for rt in instances:
         st = function(rt.slave, "fmi1TerminateSlave" if rt.fmi_version == 1 else f"{rt.prefix}Terminate")(rt.c)

@@ -14,6 +14,10 @@ import ctypes
 # fmi2Status / fmi3Status values (the same numbers for 0..4) -> their names.
 STATUS_NAMES = {0: "fmi2OK", 1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal", 5: "fmi2Pending"}
 OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
+# A status the Python stepper's do_step returns when an FMU asks to end the run (FMI 3.0 fmi3DoStep's
+# terminateSimulation, FMI 2.0 fmi2Discard with fmi2Terminated, a Model Exchange FMU's terminateSimulation):
+# not an FMI status.
+TERMINATED = 100
 
 
 def status_name(status: int) -> str:

@@ -57,8 +57,8 @@ def _table(path: str, mtime: float) -> dict[str, VariableInfo]:
     if md.fmiVersion not in ("1.0", "2.0", "3.0"):
         raise ValueError(f"FMI version {md.fmiVersion}: only FMI 1.0, 2.0 and 3.0 are supported")
     version = int(md.fmiVersion[0])
-    if md.coSimulation is None:
-        raise ValueError("the FMU does not support co-simulation")
+    if md.coSimulation is None and md.modelExchange is None:
+        raise ValueError("the FMU declares neither co-simulation nor model exchange")
     bases = {}
     for u in md.unitDefinitions:
         b = u.baseUnit

@@ -90,6 +90,11 @@ def plan_order(scenario: Scenario) -> tuple[list[str], str]:
     return order, reason
 
 
+def model_exchange_instances(scenario: Scenario) -> list[str]:
+    """The instances run through their FMU's Model Exchange interface (vsj_cosim.fmi.model_exchange)."""
+    return [n for n, spec in scenario.instances.items() if getattr(spec, "interface", "CS") == "ME"]
+
+
 def _initialize(seq: list[LoadedInstance], messages: FmuLog, t0: float, strings=None) -> None:
     """Enter initialization, fetch every source value, pass outputs to inputs (once per instance, so chains
     settle), exit, and fetch the values of t0."""
@@ -152,6 +157,10 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
     log = log or (lambda msg: print(msg, file=sys.stderr))
     if engine == "c" and not compiled_loop_available(log):
         engine = "python"
+    if engine == "c" and model_exchange_instances(scenario):
+        engine = "python"
+        log(f"note: the Python loop steps this run: the compiled loop cannot call the Model Exchange integrator "
+            f"of {', '.join(model_exchange_instances(scenario))}")
     order, reason = plan_order(scenario)
     messages = FmuLog(log)
     callbacks = fmu_log.activate(messages)

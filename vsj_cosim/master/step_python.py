@@ -184,8 +184,8 @@ def _end_of_step(k: int, t: float, rec, strings, real, zeros, pacer) -> None:
 def _check(status: int, log: FmuLog, rt: LoadedInstance, function: str, t: float, k: int) -> None:
     """Off the fast path: a warning is logged, an FMU's request to end the run ends it (the row of the
     step is recorded), anything worse stops the run."""
-    if function == "DoStep":
-        function = f"{rt.prefix}DoStep"
+    if function == "DoStep":  # a Model Exchange instance names the call its step failed in
+        function = getattr(rt, "failed_call", "") or f"{rt.prefix}DoStep"
         if status == TERMINATED or (status == DISCARD and rt.terminated()):
             raise _Terminated(rt, t, k)
     if status == WARNING:

@@ -176,7 +176,8 @@ def check_times(start: float, stop: float, step: float, path: Path) -> None:
 
 def only_once(fmu: Path) -> bool:
     try:
-        return bool(fmus.model_description(fmu).coSimulation.canBeInstantiatedOnlyOncePerProcess)
+        md = fmus.model_description(fmu)
+        return bool((md.coSimulation or md.modelExchange).canBeInstantiatedOnlyOncePerProcess)
     except Exception:
         return False
 

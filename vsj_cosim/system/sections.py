@@ -18,10 +18,11 @@ from ..fmi.types import base_type
 from .checks import (Value, Variables, article, as_float, check_table, check_value, describe, join_key,
                               only_once, split_ref, suggest)
 from ..fmi.variables import log_categories, variable_table
+from .solver import SolverSpec, parse_interface, parse_solver
 
 # Allowed keys per table: key -> (python types, default). `...` marks a required key.
 INSTANCE_KEYS = {"fmu": (str, ...), "parameters": (dict, {}), "logging": (list, []), "fmi_version": (int, None),
-                 "inputs": (str, None)}
+                 "inputs": (str, None), "interface": (str, None), "solver": (dict, None)}
 FMI_VERSIONS = (2, 3)
 CONNECTION_KEYS = {"from": (str, ...), "to": (str, ...)}
 SWEEP_KEYS = {"parameters": (dict, ...), "mode": (str, "product"), "labels": (list, None)}
@@ -47,6 +48,8 @@ class InstanceSpec:
     fmi_version: int | None = None  # as written (`fmi_version = 3` picks our FMI 3.0 build); None = not given
     inputs: Path | None = None      # the input table (`inputs = "file.csv"`, resolved against the scenario file)
     input_table: Any = None         # its checked content (vsj_cosim.system.inputs.InputTable)
+    interface: str = "CS"           # "CS" or "ME" (vsj_cosim.system.solver: the default and the checks)
+    solver: SolverSpec | None = None  # a Model Exchange instance's integrator (None for CS)
 
 
 @dataclass(frozen=True)
@@ -129,6 +132,8 @@ def parse_instances(table: dict, path: Path) -> tuple[dict[str, InstanceSpec], V
                 raise ScenarioError(path, f"{where}.inputs", f"cannot use the path: {exc.strerror}") from None
         specs[name] = InstanceSpec(fmu=fmu, parameters=dict(t["parameters"]), fmu_ref=ref, logging=list(t["logging"]),
                                    fmi_version=version, inputs=inputs)
+        specs[name].interface = t["interface"]  # checked against the FMU below, once it is read
+        specs[name].solver = t["solver"]
     variables: Variables = {}
     once: dict[Path, str] = {}
     for name, spec in specs.items():
@@ -140,6 +145,10 @@ def parse_instances(table: dict, path: Path) -> tuple[dict[str, InstanceSpec], V
             variables[name] = variable_table(spec.fmu)
         except Exception as exc:  # a corrupt or non-FMI-2.0-CS file
             raise ScenarioError(path, f"instances.{name}.fmu", f"cannot read {spec.fmu}: {exc}") from None
+        md = fmus.model_description(spec.fmu)
+        spec.interface = parse_interface(spec.interface, md.coSimulation is not None, md.modelExchange is not None,
+                                         int(md.fmiVersion[0]), spec.fmu, path, f"instances.{name}")
+        spec.solver = parse_solver(spec.solver, spec.interface, path, f"instances.{name}")
         actual = next(iter(variables[name].values())).fmi_version if variables[name] else None
         if spec.fmi_version is not None and actual is not None and actual != spec.fmi_version:
             raise ScenarioError(path, f"instances.{name}.fmi_version", f"{spec.fmu.name} is an FMI {actual}.0 FMU, "

@@ -1,0 +1,177 @@
+"""Model Exchange FMUs in the master (vsj_cosim.fmi.model_exchange): our C test FMUs BallME (FMI 2.0) and
+Ball3ME (FMI 3.0), a bouncing ball with a state event per impact, and LagME (FMI 2.0), a first-order lag with a
+time event and a step event, run as scenario instances and by `vsj-cosim run X.fmu`; checked against
+fmpy.simulate_fmu(fmi_type="ModelExchange") and against the closed forms (the ball's impact times, the lag's
+exact discretization), alone and connected to co-simulation FMUs."""
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+
+from fmus_src.testfmus import build_test_fmu, probe  # noqa: F401 - a fixture
+from scenario_files import write_scenario
+from tolerances import bound
+from vsj_cosim.cli import main
+from vsj_cosim.errors import ScenarioError
+from vsj_cosim.fmi import fmus
+from vsj_cosim.master.run import run_scenario
+from vsj_cosim.system.scenario import load_scenario
+
+G, E, H0 = 9.81, 0.7, 1.0  # the ball's defaults (tests/fmus_src/BallME/ball_model.h)
+RTOL, ATOL = 1e-8, 1e-10
+# CVODE locates a root of an event indicator to about 100 unit roundoffs of t (its rootfinding tolerance);
+# 1e-12 s is a generous bound at t <= 2 s.
+CVODE_ROOT_TOL = 1e-12
+
+
+@pytest.fixture(scope="module")
+def balls(tmp_path_factory):
+    out = tmp_path_factory.mktemp("balls")
+    return {2: build_test_fmu("BallME", out), 3: build_test_fmu("Ball3ME", out)}
+
+
+@pytest.fixture(scope="module")
+def lag(tmp_path_factory):
+    return build_test_fmu("LagME", tmp_path_factory.mktemp("lagme"))
+
+
+def _with_solver(path, inst: str, line: str):
+    path.write_text(path.read_text().replace(f"[instances.{inst}]\n", f"[instances.{inst}]\n{line}\n", 1))
+    return path
+
+
+def ball_closed_form(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """h, v and the impacts so far at times t: free fall from H0, then parabolas between the impacts, each
+    rebound e times the speed of the impact before it."""
+    impacts = [math.sqrt(2 * H0 / G)]
+    w = [E * G * impacts[0]]  # rebound speed after impact i
+    while impacts[-1] < t[-1]:
+        impacts.append(impacts[-1] + 2 * w[-1] / G)
+        w.append(E * w[-1])
+    n = np.searchsorted(np.array(impacts), t, side="right")
+    h, v = np.empty_like(t), np.empty_like(t)
+    before = n == 0
+    h[before], v[before] = H0 - G * t[before] ** 2 / 2, -G * t[before]
+    ti = np.array(impacts)[np.maximum(n - 1, 0)]
+    wi = np.array(w)[np.maximum(n - 1, 0)]
+    dt = t - ti
+    h[~before] = (wi * dt - G * dt ** 2 / 2)[~before]
+    v[~before] = (wi - G * dt)[~before]
+    return h, v, n
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_the_ball_matches_fmpy_and_its_closed_form(tmp_path, balls, version):
+    f = write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=2.0, step=0.01),
+                       instances={"ball": (balls[version], {})})
+    _with_solver(f, "ball", f"solver = {{ rtol = {RTOL}, atol = {ATOL} }}")
+    notes: list[str] = []
+    res = run_scenario(load_scenario(f), log=notes.append)  # engine "c" asked: the Python loop steps it
+    assert res.status == "complete" and res.engine == "python"
+    assert any("Model Exchange integrator of ball" in n for n in notes)
+    ref = simulate_fmu(str(balls[version]), fmi_type="ModelExchange", relative_tolerance=RTOL, output_interval=0.01,
+                       record_events=False)
+    np.testing.assert_allclose(res.time, ref["time"], rtol=0, atol=1e-12)
+    # the issue's criterion; both run CVODE on the same FMU, so they agree far closer in fact
+    for v in ("h", "v"):
+        assert np.max(np.abs(res.values[f"ball.{v}"] - ref[v])) < 1e-4, v
+    np.testing.assert_array_equal(res.values["ball.bounces"], ref["bounces"])
+    h, v, n = ball_closed_form(res.time)
+    assert n[-1] == 4  # impacts at 0.452, 1.084, 1.526, 1.836 s
+    np.testing.assert_array_equal(res.values["ball.bounces"], n)
+    # the global error of a tolerance-controlled integrator, plus an impact located CVODE_ROOT_TOL late or
+    # early shifting the rest by that time times the largest slope
+    assert np.max(np.abs(res.values["ball.h"] - h)) <= bound(h, (RTOL,), 1.0, res.time, CVODE_ROOT_TOL)
+    assert np.max(np.abs(res.values["ball.v"] - v)) <= bound(v, (RTOL,), 1.0, res.time, CVODE_ROOT_TOL) + G * CVODE_ROOT_TOL
+
+
+def test_the_lag_driven_by_a_cs_signal_keeps_its_time_and_step_events(tmp_path, lag):
+    """ME instance fed by a CS instance (VSJSignal, a step at 0.2 s): the exact discretization of tau y' = k u - y
+    over each communication step (u held), k stepping from 1 to 2 at the time event t_switch = 0.5 s, and latched
+    set by the step event of the first completed integrator step with y above the threshold."""
+    fmus.build(["VSJSignal"], log=lambda _m: None)
+    f = write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=1.0, step=0.01),
+                       instances={"sig": ("VSJSignal", {"mode": "step", "offset": 0.0, "stepHeight": 0.4,
+                                                        "stepTime": 0.2}),
+                                  "lag": (lag, {"tau": 0.1, "t_switch": 0.5, "k_after": 2.0, "threshold": 0.5})},
+                       connections=[("sig.y", "lag.u")], record=["sig.y", "lag.u", "lag.y", "lag.k", "lag.latched"])
+    _with_solver(f, "lag", f"solver = {{ rtol = {RTOL}, atol = {ATOL} }}")
+    res = run_scenario(load_scenario(f), engine="python")
+    u, t = res.values["lag.u"], res.time
+    assert u.max() == 0.4 and u[0] == 0.0
+    a = math.exp(-0.01 / 0.1)
+    y = np.zeros_like(t)
+    for k in range(len(t) - 1):
+        gain = 2.0 if t[k] >= 0.5 - 1e-12 else 1.0
+        y[k + 1] = a * y[k] + (1 - a) * gain * u[k + 1]
+    limit = bound(y, (RTOL,), 1.0)
+    assert np.max(np.abs(res.values["lag.y"] - y)) <= limit
+    np.testing.assert_array_equal(res.values["lag.k"], np.where(t >= 0.5 - 1e-12, 2.0, 1.0))
+    above = res.values["lag.y"] > 0.5
+    assert above.any() and not above[t < 0.5].any()  # 0.4 < 0.5: only the doubled gain lifts it above
+    assert np.min(np.abs(y - 0.5)) > limit  # no row so close to the threshold that the bound could flip it
+    np.testing.assert_array_equal(res.values["lag.latched"], np.maximum.accumulate(above))
+
+
+def test_an_me_output_feeds_a_cs_fmu(tmp_path, balls, probe):
+    f = write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=1.0, step=0.01),
+                       instances={"feed": (probe, {}), "ball": (balls[2], {})},
+                       connections=[("ball.h", "feed.u_real")], record=["ball.h", "feed.y_real"])
+    res = run_scenario(load_scenario(f), engine="python")
+    assert res.order == ["ball", "feed"]  # from the connection graph: the probe reads the newest h
+    np.testing.assert_array_equal(res.values["feed.y_real"], res.values["ball.h"])
+    assert res.values["ball.h"].min() < 0.1  # the ball did fall (and bounce) within the run
+
+
+def test_an_fmu_asking_to_terminate_ends_the_run(tmp_path, balls):
+    f = write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=2.0, step=0.01),
+                       instances={"ball": (balls[2], {"max_bounces": 2})})
+    res = run_scenario(load_scenario(f), log=lambda _m: None)
+    assert res.status == "terminated" and res.status_instance == "ball"
+    second = math.sqrt(2 * H0 / G) * (1 + 2 * E)  # the second impact
+    assert res.values["ball.bounces"][-1] == 2
+    assert res.time[-1] == pytest.approx(math.ceil(second / 0.01) * 0.01, abs=1e-9)  # the end of its step
+
+
+def test_run_fmu_on_an_me_only_fmu_matches_fmpy(tmp_path, balls):
+    out = tmp_path / "out"
+    assert main(["run", str(balls[2]), "--no-plot", "--out", str(out)]) == 0
+    rows = list(csv.reader((out / "results.csv").open()))
+    names = [h.rsplit(" [", 1)[0] for h in rows[0]]
+    values = {n: np.array([float(r[j]) for r in rows[1:]]) for j, n in enumerate(names)}
+    # the DefaultExperiment (0 .. 2 s, step 0.01 s, tolerance 1e-6) for both
+    ref = simulate_fmu(str(balls[2]), fmi_type="ModelExchange", output_interval=0.01, record_events=False)
+    np.testing.assert_allclose(values["time"], ref["time"], atol=1e-12)
+    for v in ("h", "v"):
+        assert np.max(np.abs(values[f"BallME.{v}"] - ref[v])) < 1e-4, v
+
+
+@pytest.mark.parametrize("line, key, says", [
+    ('interface = "CS"', "instances.ball.interface", "no CoSimulation interface"),
+    ('interface = "me"', "instances.ball.interface", 'expected "CS" or "ME"'),
+    ('solver = { name = "euler" }', "instances.ball.solver.name", "unknown solver 'euler'"),
+    ("solver = { rtol = 2.0 }", "instances.ball.solver.rtol", "between 0 and 1"),
+    ("solver = { atol = -1e-9 }", "instances.ball.solver.atol", "positive"),
+    ("solver = { rtol = 1e-6, order = 5 }", "instances.ball.solver.order", "unknown key"),
+])
+def test_bad_interface_and_solver_keys_are_errors_naming_the_key(tmp_path, balls, line, key, says):
+    f = _with_solver(write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=1.0, step=0.01),
+                                    instances={"ball": (balls[2], {})}), "ball", line)
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(f)
+    assert key in str(err.value) and says in str(err.value)
+
+
+def test_a_solver_on_a_cs_instance_is_an_error(tmp_path, probe):
+    f = _with_solver(write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=1.0, step=0.01),
+                                    instances={"p": (probe, {})}), "p", "solver = { rtol = 1e-6 }")
+    with pytest.raises(ScenarioError, match="for Model Exchange instances"):
+        load_scenario(f)
+    f = _with_solver(write_scenario(tmp_path / "t.toml", experiment=dict(stop_time=1.0, step=0.01),
+                                    instances={"p": (probe, {})}), "p", 'interface = "ME"')
+    with pytest.raises(ScenarioError, match="no ModelExchange interface"):
+        load_scenario(f)
