@@ -175,3 +175,50 @@ def test_a_solver_on_a_cs_instance_is_an_error(tmp_path, probe):
                                     instances={"p": (probe, {})}), "p", 'interface = "ME"')
     with pytest.raises(ScenarioError, match="no ModelExchange interface"):
         load_scenario(f)
+
+
+@pytest.fixture(scope="module")
+def vdp(tmp_path_factory):
+    return build_test_fmu("VanDerPol2", tmp_path_factory.mktemp("vdp"))
+
+
+def test_an_fmu_with_both_interfaces_keeps_cs_unless_me_is_asked_for(tmp_path, vdp):
+    """VanDerPol2 declares both: CS by default (its own RK4, the compiled loop), ME with interface = "ME"
+    (CVODE, the Python loop); both against a separate scipy solve of the same equations, and ME against fmpy."""
+    from scipy.integrate import solve_ivp
+
+    mu, stop, step = 1.0, 10.0, 0.01
+    t = np.linspace(0.0, stop, 1001)
+    oracle_tol = 1e-11
+    oracle = solve_ivp(lambda _t, x: [x[1], mu * (1 - x[0] ** 2) * x[1] - x[0]], (0.0, stop), [2.0, 0.0],
+                       method="DOP853", rtol=oracle_tol, atol=oracle_tol, t_eval=t).y
+    f = write_scenario(tmp_path / "cs.toml", experiment=dict(stop_time=stop, step=step),
+                       instances={"vdp": (vdp, {"mu": mu})})
+    cs = run_scenario(load_scenario(f), engine="c")
+    assert cs.engine == "c"
+    # classic RK4 at 1e-4 s: a local error of order (1e-4)^5 per substep, far below the oracle's own bound
+    for j, v in enumerate(("x0", "x1")):
+        assert np.max(np.abs(cs.values[f"vdp.{v}"] - oracle[j])) <= bound(oracle[j], (oracle_tol,), 1.0), v
+    _with_solver(f, "vdp", f'interface = "ME"\nsolver = {{ rtol = {RTOL}, atol = {ATOL} }}')
+    me = run_scenario(load_scenario(f), engine="c", log=lambda _m: None)
+    assert me.engine == "python"
+    for j, v in enumerate(("x0", "x1")):
+        assert np.max(np.abs(me.values[f"vdp.{v}"] - oracle[j])) <= bound(oracle[j], (RTOL, oracle_tol), 1.0), v
+    ref = simulate_fmu(str(vdp), fmi_type="ModelExchange", relative_tolerance=RTOL, output_interval=step,
+                       stop_time=stop, start_values={"mu": mu}, record_events=False)
+    for v in ("x0", "x1"):
+        assert np.max(np.abs(me.values[f"vdp.{v}"] - ref[v])) < 1e-4, v
+
+
+def test_the_resolved_scenario_keeps_the_interface_and_solver(tmp_path, vdp):
+    from vsj_cosim.output.results import write_resolved
+
+    f = _with_solver(write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=1.0, step=0.01),
+                                    instances={"vdp": (vdp, {})}), "vdp", 'interface = "ME"\nsolver = { rtol = 1e-7 }')
+    sc = load_scenario(f)
+    write_resolved(tmp_path / "resolved.toml", sc)
+    again = load_scenario(tmp_path / "resolved.toml")
+    assert again.instances["vdp"].interface == "ME" and again.instances["vdp"].solver.rtol == 1e-7
+    cs = load_scenario(write_scenario(tmp_path / "cs.toml", experiment=dict(stop_time=1.0, step=0.01),
+                                      instances={"vdp": (vdp, {})}))
+    assert cs.instances["vdp"].interface == "CS" and cs.instances["vdp"].solver is None

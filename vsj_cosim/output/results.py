@@ -78,7 +78,9 @@ def resolved_dict(sc: Scenario) -> dict:
     d["experiment"] = exp
     d["instances"] = {n: {"fmu": str(i.fmu), "parameters": dict(i.parameters),
                           **({"logging": list(i.logging)} if i.logging else {}),
-                          **({"inputs": str(i.inputs)} if getattr(i, "inputs", None) else {})}
+                          **({"inputs": str(i.inputs)} if getattr(i, "inputs", None) else {}),
+                          **({"interface": "ME", "solver": i.solver.as_table()}
+                             if getattr(i, "interface", "CS") == "ME" and i.solver is not None else {})}
                       for n, i in sc.instances.items()}
     d["record"] = list(sc.record)
     if sc.sweep:
