@@ -90,18 +90,21 @@ def run_solve_ivp(fmu: Path, method: str) -> tuple[float, int, np.ndarray]:
 
 
 def main() -> None:
+    global RTOL, ATOL
     with tempfile.TemporaryDirectory() as tmp:
         fmu = build_test_fmu("VanDerPol2", Path(tmp))
         ref = reference()
-        for name, fn in (("cvode", lambda: run_cvode(fmu, Path(tmp))),
-                         ("solve_ivp BDF", lambda: run_solve_ivp(fmu, "BDF")),
-                         ("solve_ivp Radau", lambda: run_solve_ivp(fmu, "Radau"))):
+        cases = [("cvode", 1e-6, 1e-8, lambda: run_cvode(fmu, Path(tmp))),
+                 ("cvode", 1e-10, 1e-12, lambda: run_cvode(fmu, Path(tmp))),
+                 ("solve_ivp BDF", 1e-6, 1e-8, lambda: run_solve_ivp(fmu, "BDF")),
+                 ("solve_ivp Radau", 1e-6, 1e-8, lambda: run_solve_ivp(fmu, "Radau"))]
+        for name, RTOL, ATOL, fn in cases:
             runs = [fn() for _ in range(3)]
             wall = statistics.median(r[0] for r in runs)
             err = float(np.max(np.abs(runs[0][2] - ref)))
             evals = f", {runs[0][1]} derivative evaluations" if runs[0][1] >= 0 else ""
-            print(f"{name:16s} {wall:7.3f} s{evals}, max |x0 - reference| {err:.2e} "
-                  f"(Van der Pol mu = {MU:g}, 0..{STOP:g} s, step {STEP:g} s, rtol {RTOL:g}, atol {ATOL:g})")
+            print(f"{name:16s} rtol {RTOL:g}, atol {ATOL:g}: {wall:7.3f} s{evals}, max |x0 - reference| {err:.2e}")
+        print(f"(Van der Pol mu = {MU:g}, 0..{STOP:g} s, communication step {STEP:g} s)")
 
 
 if __name__ == "__main__":

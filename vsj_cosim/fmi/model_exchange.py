@@ -30,14 +30,18 @@ from fmpy.sundials import CVodeSolver, CVodeSVtolerances
 
 from .fmpy_adapter import function
 from .log import FmuLog
+from .solver_spec import DEFAULT_RTOL, SolverSpec
 from .types import ERROR, OK, TERMINATED, WARNING
-from ..system.solver import DEFAULT_RTOL, SolverSpec
 
 # Time comparisons (the end of a step, an announced time event) allow this relative slack: far above the
 # rounding of t0 + k * h, far below any time an FMU could mean to tell apart.
 TIME_SLACK = 1e-12
 MAX_EVENT_ITERATIONS = 1000   # fmi2NewDiscreteStates calls at one event instant before it is an error
 MAX_EVENTS_PER_STEP = 100000  # events within one communication step (Zeno behaviour) before it is an error
+# CVODE's internal steps per call (one call: to the end of the communication step or the next event). CVODE's
+# own default of 500 fails a stiff relaxation jump at tight tolerances (Van der Pol, mu = 1000, rtol 1e-8);
+# a model that needs more is better given a shorter communication step.
+MAX_INTERNAL_STEPS = 100000
 
 
 class _Failure(Exception):
@@ -248,7 +252,8 @@ class ModelExchangeInstance:
             return call
         solver = _Cvode(self, nx=self.nx, nz=self.nz, get_x=wrap("x"), set_x=wrap("set_x"), get_dx=wrap("dx"),
                         get_z=wrap("z"), get_nominals=wrap("nominal"), set_time=wrap("time"), input=_NoInput(),
-                        startTime=t, maxStep=self.max_step, relativeTolerance=self.rtol)
+                        startTime=t, maxStep=self.max_step, relativeTolerance=self.rtol,
+                        maxNumSteps=MAX_INTERNAL_STEPS)
         if self.atol is not None and self.nx:
             solver.npabstol[:] = self.atol
             CVodeSVtolerances(solver.cvode_mem, self.rtol, solver.abstol)
@@ -265,13 +270,6 @@ class ModelExchangeInstance:
             if not np.array_equal(seen, view):
                 return True
         return False
-
-
-def describe_solver(rt: ModelExchangeInstance) -> str:
-    """One line for the run's header: the instance, its integrator and tolerances."""
-    atol = f"{rt.atol:g}" if rt.atol is not None else "rtol x nominal"
-    return (f"{rt.name}: Model Exchange, CVODE (BDF) rtol {rt.rtol:g}, atol {atol}, max step {rt.max_step:g} s, "
-            f"{rt.nx} states, {rt.nz} event indicators")
 
 
 def model_class(fmi_version: int):

@@ -16,9 +16,9 @@ from .fmpy_adapter import FMU2SlaveCached, FMU3SlaveCached, fmi1_callbacks, fmi3
 from .instance_cache import InstanceCache, Kept, free_slave, key_of
 from .log import FmuLog
 from .model_exchange import ModelExchangeInstance, model_class
+from .solver_spec import SolverSpec
 from .types import BASE_TYPE, ERROR, FMI3_KINDS, OK, TERMINATED, WARNING
 from ..system.scenario import Scenario
-from ..system.solver import SolverSpec
 
 STATUS_CATEGORIES = ("logStatusWarning", "logStatusError", "logStatusDiscard", "logStatusFatal")
 

@@ -4,7 +4,7 @@ Exchange instance the integrator the master steps it with (vsj_cosim.fmi.model_e
 interface = "CS" or "ME"; not given: "CS" if the FMU has a CoSimulation element, else "ME" (an FMU with both
 keeps using its own co-simulation integrator unless the scenario asks for ME).
 solver = { name = "cvode", rtol, atol, max_step }: only for ME instances. rtol not given: the instance's
-tolerance (experiment.tolerance, else the FMU's DefaultExperiment tolerance), else DEFAULT_RTOL; atol not
+tolerance (experiment.tolerance, else the FMU's DefaultExperiment tolerance), else DEFAULT_RTOL (1e-6); atol not
 given: rtol times each state's nominal (as fmpy.simulate_fmu does); max_step not given: (stop_time -
 start_time) / 50 (as fmpy.simulate_fmu does), so the root finder sees every sign change of an event
 indicator that lasts longer than that.
@@ -12,32 +12,16 @@ indicator that lasts longer than that.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ..errors import ScenarioError
+from ..fmi.solver_spec import SOLVERS, SolverSpec
 from .checks import as_float, check_table, describe, join_key
 
 INTERFACES = ("CS", "ME")
-SOLVERS = ("cvode",)  # fmpy's SUNDIALS CVODE (BDF, dense Newton, root finding): docs/other_fmus.md says why
 SOLVER_KEYS = {"name": (str, "cvode"), "rtol": ((int, float), None), "atol": ((int, float), None),
                "max_step": ((int, float), None)}
-DEFAULT_RTOL = 1e-6
-
-
-@dataclass(frozen=True)
-class SolverSpec:
-    """The integrator of a Model Exchange instance; None fields take the defaults of the module docstring."""
-    name: str = "cvode"
-    rtol: float | None = None
-    atol: float | None = None
-    max_step: float | None = None
-
-    def as_table(self) -> dict[str, Any]:
-        """The keys as written (None left out), for scenario.resolved.toml."""
-        return {k: v for k, v in (("name", self.name), ("rtol", self.rtol), ("atol", self.atol),
-                                  ("max_step", self.max_step)) if v is not None}
 
 
 def parse_interface(value: str | None, has_cs: bool, has_me: bool, fmi_version: int, fmu: Path, path: Path,
