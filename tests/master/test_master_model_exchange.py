@@ -16,7 +16,7 @@ from fmus_src.testfmus import build_test_fmu, probe  # noqa: F401 - a fixture
 from scenario_files import write_scenario
 from tolerances import bound
 from vsj_cosim.cli import main
-from vsj_cosim.errors import ScenarioError
+from vsj_cosim.errors import ScenarioError, SimulationError
 from vsj_cosim.fmi import fmus
 from vsj_cosim.master.run import run_scenario
 from vsj_cosim.system.scenario import load_scenario
@@ -222,3 +222,14 @@ def test_the_resolved_scenario_keeps_the_interface_and_solver(tmp_path, vdp):
     cs = load_scenario(write_scenario(tmp_path / "cs.toml", experiment=dict(stop_time=1.0, step=0.01),
                                       instances={"vdp": (vdp, {})}))
     assert cs.instances["vdp"].interface == "CS" and cs.instances["vdp"].solver is None
+
+
+def test_an_integrator_failure_stops_the_run_with_the_reason(tmp_path, lag):
+    """k_after = 1e308 makes the derivative overflow to Inf at the time event: CVODE cannot take a step."""
+    f = write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=1.0, step=0.01),
+                       instances={"lag": (lag, {"u": 1.0, "k_after": 1e308})})
+    with pytest.raises(SimulationError) as err:
+        run_scenario(load_scenario(f), log=lambda _m: None)
+    assert err.value.instance == "lag" and err.value.function == "CVode" and err.value.time == pytest.approx(0.5)
+    assert "CVODE failed between t = 0.5 s and 0.51 s" in str(err.value)
+    assert err.value.partial.status == "error" and err.value.partial.time[-1] == pytest.approx(0.5)

@@ -204,10 +204,12 @@ class ModelExchangeInstance:
         self.pending = None
         try:
             root, _roots, reached = self.solver.step(time, target)
-        except RuntimeError as exc:  # a CVODE failure (fmpy's message: code, module, function, text)
+        except RuntimeError as exc:  # a CVODE failure
             if self.pending is not None:
                 raise self.pending from None
-            raise _Failure("CVode", ERROR, f"CVODE failed between t = {time!r} s and {target!r} s: {exc}") from None
+            info = self.solver.error_info  # (code, function, file, message) from its error handler
+            detail = f"error {info[0]} in {info[1]}: {info[3]}" if info else str(exc)
+            raise _Failure("CVode", ERROR, f"CVODE failed between t = {time!r} s and {target!r} s: {detail}") from None
         if self.pending is not None:
             raise self.pending
         self._call("time", reached)
