@@ -68,7 +68,9 @@ def test_fmpy_validate_reports_no_problem(fmu3, name):
 def test_model_description_carries_the_fmi2_variables(fmu2, fmu3, name):
     md2, md3 = read_model_description(str(fmu2[name])), read_model_description(str(fmu3[name]))
     assert md3.fmiVersion == "3.0" and md3.guid == md2.guid  # instantiationToken: the same model.toml digest
-    assert md3.coSimulation.modelIdentifier == name and md3.modelExchange is None
+    assert md3.coSimulation.modelIdentifier == name
+    assert (md3.modelExchange is not None) == (name == "VSJSignal")  # the signal has Model Exchange too (issue 24)
+    assert (md2.modelExchange is not None) == (name == "VSJSignal")
     v3 = {v.name: v for v in md3.modelVariables}
     time = v3.pop("time")
     assert time.causality == "independent" and time.type == "Float64"
@@ -261,10 +263,11 @@ def test_misuse_returns_error_with_reason(plant, case):
 @pytest.mark.parametrize("case", ["wrong token", "eventModeUsed", "intermediate variables", "empty name",
                                   "model exchange", "scheduled execution"])
 def test_instantiation_is_refused_with_a_reason(dirs3, case):
-    unzipdir = dirs3["VSJSignal"]
+    name = "VSJStiffnessController" if case == "model exchange" else "VSJSignal"  # the signal has ME (issue 24)
+    unzipdir = dirs3[name]
     md = read_model_description(unzipdir)
     messages: list[bytes] = []
-    args = dict(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="VSJSignal", instanceName="x")
+    args = dict(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=name, instanceName="x")
     kwargs: dict = {"logMessage": lambda _env, status, _cat, msg: messages.append(msg)}
     if case == "wrong token":
         args["guid"] = "{00000000-0000-0000-0000-000000000000}"

@@ -174,3 +174,64 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
     }
     return MODEL_OK;
 }
+
+/* ---- Model Exchange: y is a function of time whose discontinuities (the step; the kinks of the random
+ * signal at its sample instants) are time events. Between events the discrete state is held: step mode
+ * keeps "stepped" in x.k (0 or 1; the random fields are unused in that mode and zero), random mode the two
+ * samples X_k, X_next bracketing t (advanced only at the sample instants, by the event update). The
+ * co-simulation path (model_do_step) is unchanged. ---- */
+
+/* y at inst->s.time from the held discrete state */
+static double me_value(const ModelInstance *inst)
+{
+    const ModelVariables *v = &inst->s.v;
+    const ModelInternal *m = &inst->s.x;
+    double t = inst->s.time, frac;
+    switch (v->mode) {
+    case SignalShape_step:
+        return v->offset + (m->k ? v->stepHeight : 0.0);
+    case SignalShape_sine:
+        return v->offset + v->amplitude * sin(TWO_PI * v->frequency * t + v->phase);
+    case SignalShape_random:
+        frac = (t - inst->s.start_time) / v->Ts - (double)m->k;
+        return v->mean + sqrt(v->variance) * (m->X_k + frac * (m->X_next - m->X_k));
+    default:
+        return v->offset;
+    }
+}
+
+ModelStatus model_me_outputs(ModelInstance *inst)
+{
+    inst->s.v.y = me_value(inst);
+    return MODEL_OK;
+}
+
+ModelStatus model_me_event(ModelInstance *inst, int *next_defined, double *next_time)
+{
+    const ModelVariables *v = &inst->s.v;
+    ModelInternal *m = &inst->s.x;
+    double t = inst->s.time;
+    ModelStatus status;
+    *next_defined = 0;
+    switch (v->mode) {
+    case SignalShape_step:
+        /* the same instant as the co-simulation path's comparison */
+        if (t >= v->stepTime - 1e-9 * fmax(1.0, fabs(t))) m->k = 1;
+        if (!m->k) {
+            *next_defined = 1;
+            *next_time = v->stepTime;
+        }
+        break;
+    case SignalShape_random:
+        /* advance the samples to the one at or before t (a time within GRID_TOL Ts of an instant is it) */
+        status = random_value(inst, t, &inst->s.v.y);
+        if (status != MODEL_OK) return status;
+        *next_defined = 1;
+        *next_time = inst->s.start_time + (double)(m->k + 1) * v->Ts;
+        return MODEL_OK;
+    default:
+        break;
+    }
+    inst->s.v.y = me_value(inst);
+    return MODEL_OK;
+}

@@ -1,4 +1,4 @@
-/* FMI 2.0 co-simulation API: a thin translation onto fmu_core.c, which holds the call-sequence
+/* FMI 2.0 co-simulation API (and Model Exchange for models with MODEL_HAS_ME): a thin translation onto fmu_core.c, which holds the call-sequence
  * checks, the variable checks and the FMU state (shared with fmi3_layer.c). This file keeps what
  * only FMI 2.0 has: its callbacks and printf-style logger, fmi2Type, setup-experiment and the
  * status queries. */
@@ -53,10 +53,19 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     core_prepare(&tmp.m, name, loggingOn);
     if (!cb || !cb->logger) return NULL; /* FMI 2.0 requires a logger; without one nothing can be reported */
     if (!core_name_ok(&tmp.m, name, "fmi2Instantiate")) return NULL;
+#if MODEL_HAS_ME
+    if (type != fmi2CoSimulation && type != fmi2ModelExchange) {
+        fmu_log(&tmp.m, MODEL_ERROR, LOG_STATUS_ERROR, "fmi2Instantiate: fmuType %d is neither fmi2ModelExchange nor "
+                "fmi2CoSimulation", (int)type);
+        return NULL;
+    }
+    tmp.m.model_exchange = type == fmi2ModelExchange;
+#else
     if (type != fmi2CoSimulation) {
         fmu_log(&tmp.m, MODEL_ERROR, LOG_STATUS_ERROR, "fmi2Instantiate: %s supports fmi2CoSimulation only", MODEL_NAME);
         return NULL;
     }
+#endif
     return core_instantiate(&tmp.m, sizeof tmp, guid, "GUID", "fmi2Instantiate");
 }
 
@@ -233,3 +242,78 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
     if (!core_query(c, STATUS_STATES, "fmi2GetStringStatus")) return fmi2Error;
     return fmi2Discard;
 }
+
+#if MODEL_HAS_ME
+/* ---------------------------------------------------------------- Model Exchange */
+
+fmi2Status fmi2EnterEventMode(fmi2Component c) { return S(core_enter_event_mode(c, "fmi2EnterEventMode")); }
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
+{
+    int again = 0, terminate = 0, defined = 0;
+    double next = 0.0;
+    ModelStatus st;
+    if (!c) return fmi2Error;
+    if (!info) return S(core_fail((ModelInstance *)c, "fmi2NewDiscreteStates: eventInfo is NULL"));
+    st = core_update_discrete_states(c, &again, &terminate, &defined, &next, "fmi2NewDiscreteStates");
+    info->newDiscreteStatesNeeded = again ? fmi2True : fmi2False;
+    info->terminateSimulation = terminate ? fmi2True : fmi2False;
+    info->nominalsOfContinuousStatesChanged = fmi2False;
+    info->valuesOfContinuousStatesChanged = fmi2False;
+    info->nextEventTimeDefined = defined ? fmi2True : fmi2False;
+    info->nextEventTime = next;
+    return S(st);
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
+{
+    return S(core_enter_continuous_time_mode(c, "fmi2EnterContinuousTimeMode"));
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetPrior, fmi2Boolean *enterEventMode,
+                                       fmi2Boolean *terminateSimulation)
+{
+    int event = 0, terminate = 0;
+    ModelStatus st;
+    (void)noSetPrior;
+    if (!c) return fmi2Error;
+    if (!enterEventMode || !terminateSimulation)
+        return S(core_fail((ModelInstance *)c, "fmi2CompletedIntegratorStep: an output argument is NULL"));
+    st = core_completed_integrator_step(c, &event, &terminate, "fmi2CompletedIntegratorStep");
+    *enterEventMode = event ? fmi2True : fmi2False;
+    *terminateSimulation = terminate ? fmi2True : fmi2False;
+    return S(st);
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) { return S(core_set_time(c, time, "fmi2SetTime")); }
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
+{
+    (void)x;
+    return S(core_no_continuous_states(c, nx, "continuous states", "fmi2SetContinuousStates"));
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx)
+{
+    (void)dx;
+    return S(core_no_continuous_states(c, nx, "continuous states", "fmi2GetDerivatives"));
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz)
+{
+    (void)z;
+    return S(core_no_continuous_states(c, nz, "event indicators", "fmi2GetEventIndicators"));
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
+{
+    (void)x;
+    return S(core_no_continuous_states(c, nx, "continuous states", "fmi2GetContinuousStates"));
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
+{
+    (void)x;
+    return S(core_no_continuous_states(c, nx, "continuous states", "fmi2GetNominalsOfContinuousStates"));
+}
+#endif

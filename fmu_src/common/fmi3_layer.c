@@ -90,8 +90,19 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String name, fmi3String token, fmi
                                           fmi3Boolean loggingOn, fmi3InstanceEnvironment env,
                                           fmi3LogMessageCallback logMessage)
 {
+#if MODEL_HAS_ME
+    static const char fn[] = "fmi3InstantiateModelExchange";
+    Fmi3Instance tmp;
+    (void)resources;
+    (void)visible;
+    prepare(&tmp, name, loggingOn, env, logMessage);
+    if (!core_name_ok(&tmp.m, name, fn)) return NULL;
+    tmp.m.model_exchange = 1;
+    return core_instantiate(&tmp.m, sizeof tmp, token, "instantiationToken", fn);
+#else
     (void)token; (void)resources; (void)visible;
     return refuse_interface(name, loggingOn, env, logMessage, "fmi3InstantiateModelExchange");
+#endif
 }
 
 fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token, fmi3String resources,
@@ -273,12 +284,23 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
 
 #define UNSUPPORTED(FN) return S(core_unsupported(c, #FN))
 
+#if MODEL_HAS_ME
+fmi3Status fmi3EnterEventMode(fmi3Instance c) { return S(core_enter_event_mode(c, "fmi3EnterEventMode")); }
+#else
 fmi3Status fmi3EnterEventMode(fmi3Instance c) { UNSUPPORTED(fmi3EnterEventMode); }
+#endif
 fmi3Status fmi3EnterStepMode(fmi3Instance c) { UNSUPPORTED(fmi3EnterStepMode); }
 fmi3Status fmi3EnterConfigurationMode(fmi3Instance c) { UNSUPPORTED(fmi3EnterConfigurationMode); }
 fmi3Status fmi3ExitConfigurationMode(fmi3Instance c) { UNSUPPORTED(fmi3ExitConfigurationMode); }
 fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance c) { UNSUPPORTED(fmi3EvaluateDiscreteStates); }
+#if MODEL_HAS_ME
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c)
+{
+    return S(core_enter_continuous_time_mode(c, "fmi3EnterContinuousTimeMode"));
+}
+#else
 fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) { UNSUPPORTED(fmi3EnterContinuousTimeMode); }
+#endif
 
 fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance c, fmi3ValueReference vr, size_t *n)
 {
@@ -363,6 +385,74 @@ fmi3Status fmi3SetShiftFraction(fmi3Instance c, const fmi3ValueReference vr[], s
     UNSUPPORTED(fmi3SetShiftFraction);
 }
 
+#if MODEL_HAS_ME
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *discreteStatesNeedUpdate,
+                                    fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
+                                    fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
+                                    fmi3Float64 *nextEventTime)
+{
+    int again = 0, terminate = 0, defined = 0;
+    double next = 0.0;
+    ModelStatus st;
+    if (!c) return fmi3Error;
+    if (!discreteStatesNeedUpdate || !terminateSimulation || !nominalsOfContinuousStatesChanged ||
+        !valuesOfContinuousStatesChanged || !nextEventTimeDefined || !nextEventTime)
+        return S(core_fail((ModelInstance *)c, "fmi3UpdateDiscreteStates: an output argument is NULL"));
+    st = core_update_discrete_states(c, &again, &terminate, &defined, &next, "fmi3UpdateDiscreteStates");
+    *discreteStatesNeedUpdate = again ? fmi3True : fmi3False;
+    *terminateSimulation = terminate ? fmi3True : fmi3False;
+    *nominalsOfContinuousStatesChanged = fmi3False;
+    *valuesOfContinuousStatesChanged = fmi3False;
+    *nextEventTimeDefined = defined ? fmi3True : fmi3False;
+    *nextEventTime = next;
+    return S(st);
+}
+
+fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation)
+{
+    int event = 0, terminate = 0;
+    ModelStatus st;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (!c) return fmi3Error;
+    if (!enterEventMode || !terminateSimulation)
+        return S(core_fail((ModelInstance *)c, "fmi3CompletedIntegratorStep: an output argument is NULL"));
+    st = core_completed_integrator_step(c, &event, &terminate, "fmi3CompletedIntegratorStep");
+    *enterEventMode = event ? fmi3True : fmi3False;
+    *terminateSimulation = terminate ? fmi3True : fmi3False;
+    return S(st);
+}
+
+fmi3Status fmi3SetTime(fmi3Instance c, fmi3Float64 time) { return S(core_set_time(c, time, "fmi3SetTime")); }
+
+/* No continuous states, no event indicators: only empty arrays. */
+#define NO_STATES_ARRAY(FN, ARRAY_TYPE, WHAT)                        \
+    fmi3Status FN(fmi3Instance c, ARRAY_TYPE x, size_t nx)           \
+    {                                                                \
+        (void)x;                                                     \
+        return S(core_no_continuous_states(c, nx, WHAT, #FN));       \
+    }
+
+NO_STATES_ARRAY(fmi3SetContinuousStates, const fmi3Float64 *, "continuous states")
+NO_STATES_ARRAY(fmi3GetContinuousStateDerivatives, fmi3Float64 *, "continuous states")
+NO_STATES_ARRAY(fmi3GetEventIndicators, fmi3Float64 *, "event indicators")
+NO_STATES_ARRAY(fmi3GetContinuousStates, fmi3Float64 *, "continuous states")
+NO_STATES_ARRAY(fmi3GetNominalsOfContinuousStates, fmi3Float64 *, "continuous states")
+
+fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance c, size_t *nz)
+{
+    ModelStatus st = core_no_continuous_states(c, 0, "event indicators", "fmi3GetNumberOfEventIndicators");
+    if (nz) *nz = 0;
+    return S(st);
+}
+
+fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t *nx)
+{
+    ModelStatus st = core_no_continuous_states(c, 0, "continuous states", "fmi3GetNumberOfContinuousStates");
+    if (nx) *nx = 0;
+    return S(st);
+}
+#else
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *discreteStatesNeedUpdate,
                                     fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
                                     fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
@@ -412,6 +502,8 @@ fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t *nx)
     (void)nx;
     UNSUPPORTED(fmi3GetNumberOfContinuousStates);
 }
+
+#endif
 
 fmi3Status fmi3GetOutputDerivatives(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Int32 orders[],
                                     fmi3Float64 v[], size_t nv)

@@ -255,13 +255,19 @@ ModelStatus core_exit_initialization(void *c, const char *fn)
     if (!inst) return MODEL_ERROR;
     status = ensure_outputs(inst);
     if (status > MODEL_WARNING) return status;
+#if MODEL_HAS_ME
+    if (inst->model_exchange) { /* Model Exchange leaves initialization in event mode (FMI 2.0 and 3.0) */
+        inst->s.state = ST_EVENT_MODE;
+        return status;
+    }
+#endif
     inst->s.state = ST_STEP_COMPLETE;
     return status;
 }
 
 ModelStatus core_terminate(void *c, const char *fn)
 {
-    ModelInstance *inst = core_enter(c, ST_STEP_COMPLETE | ST_STEP_FAILED, fn);
+    ModelInstance *inst = core_enter(c, ST_STEP_COMPLETE | ST_STEP_FAILED | ME_STATES, fn);
     if (!inst) return MODEL_ERROR;
     inst->s.state = ST_TERMINATED;
     return MODEL_OK;
@@ -517,6 +523,14 @@ static int snapshot_ok(const Snapshot *snap, char *why, size_t n)
 static ModelStatus check_snapshot(ModelInstance *inst, const Snapshot *snap, const char *what, const char *fn)
 {
     char why[512];
+#if MODEL_HAS_ME
+    /* a co-simulation state (StepComplete, StepFailed) is no state of a Model Exchange instance, nor the reverse */
+    if ((inst->model_exchange && (snap->state & (ST_STEP_COMPLETE | ST_STEP_FAILED))) ||
+        (!inst->model_exchange && (snap->state & ME_STATES)))
+        return core_fail(inst, "%s: %s is a %s state, this instance is %s", fn, what,
+                         inst->model_exchange ? "co-simulation" : "Model Exchange",
+                         inst->model_exchange ? "Model Exchange" : "co-simulation");
+#endif
     if (snapshot_ok(snap, why, sizeof why)) return MODEL_OK;
     return core_fail(inst, "%s: %s is not a valid %s state: %s", fn, what, MODEL_NAME, why[0] ? why : "(no reason)");
 }
@@ -685,6 +699,78 @@ ModelStatus core_deserialize(void *c, const unsigned char bytes[], size_t size, 
     memcpy(&b->s, &snap, sizeof snap);
     return MODEL_OK;
 }
+
+#if MODEL_HAS_ME
+/* ---------------------------------------------------------------- Model Exchange */
+
+ModelStatus core_enter_event_mode(void *c, const char *fn)
+{
+    ModelInstance *inst = core_enter(c, ME_STATES, fn);
+    if (!inst) return MODEL_ERROR;
+    inst->s.state = ST_EVENT_MODE;
+    return MODEL_OK;
+}
+
+ModelStatus core_update_discrete_states(void *c, int *again, int *terminate, int *next_defined, double *next_time,
+                                        const char *fn)
+{
+    ModelStatus status;
+    ModelInstance *inst = core_enter(c, ST_EVENT_MODE, fn);
+    if (!inst) return MODEL_ERROR;
+    *again = 0;
+    *terminate = 0;
+    *next_defined = 0;
+    *next_time = 0.0;
+    status = model_me_event(inst, next_defined, next_time);
+    if (status > MODEL_WARNING) {
+        inst->s.state = ST_ERROR;
+        return status;
+    }
+    if (outputs_finite(inst, fn) != MODEL_OK) return MODEL_ERROR;
+    return status;
+}
+
+ModelStatus core_enter_continuous_time_mode(void *c, const char *fn)
+{
+    ModelInstance *inst = core_enter(c, ST_EVENT_MODE, fn);
+    if (!inst) return MODEL_ERROR;
+    inst->s.state = ST_CONT_TIME;
+    return MODEL_OK;
+}
+
+ModelStatus core_completed_integrator_step(void *c, int *enter_event_mode, int *terminate, const char *fn)
+{
+    ModelInstance *inst = core_enter(c, ST_CONT_TIME, fn);
+    if (!inst) return MODEL_ERROR;
+    *enter_event_mode = 0; /* no step events: every discontinuity is a time event */
+    *terminate = 0;
+    return MODEL_OK;
+}
+
+ModelStatus core_set_time(void *c, double t, const char *fn)
+{
+    ModelStatus status;
+    ModelInstance *inst = core_enter(c, ME_STATES, fn);
+    if (!inst) return MODEL_ERROR;
+    if (!isfinite(t)) return core_fail(inst, "%s: time %g is not finite", fn, t);
+    inst->s.time = t;
+    if (inst->s.state != ST_CONT_TIME) return MODEL_OK; /* event mode: the event update computes the outputs */
+    status = model_me_outputs(inst);
+    if (status > MODEL_WARNING) {
+        inst->s.state = ST_ERROR;
+        return status;
+    }
+    return outputs_finite(inst, fn);
+}
+
+ModelStatus core_no_continuous_states(void *c, size_t n, const char *what, const char *fn)
+{
+    ModelInstance *inst = core_enter(c, GET_STATES | ST_INSTANTIATED, fn);
+    if (!inst) return MODEL_ERROR;
+    if (n != 0) return core_fail(inst, "%s: %s has no %s (got n = %zu, expected 0)", fn, MODEL_NAME, what, n);
+    return MODEL_OK;
+}
+#endif
 
 ModelStatus core_unsupported(void *c, const char *fn)
 {

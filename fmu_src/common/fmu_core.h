@@ -11,9 +11,14 @@
 
 #include "model_api.h"
 
-#define ANY_STATE (ST_INSTANTIATED | ST_INIT_MODE | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED | ST_ERROR)
-#define GET_STATES (ST_INIT_MODE | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED | ST_ERROR)
-#define SET_STATES (ST_INSTANTIATED | ST_INIT_MODE | ST_STEP_COMPLETE)
+#if MODEL_HAS_ME
+#define ME_STATES (ST_EVENT_MODE | ST_CONT_TIME)
+#else
+#define ME_STATES 0
+#endif
+#define ANY_STATE (ST_INSTANTIATED | ST_INIT_MODE | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED | ST_ERROR | ME_STATES)
+#define GET_STATES (ST_INIT_MODE | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED | ST_ERROR | ME_STATES)
+#define SET_STATES (ST_INSTANTIATED | ST_INIT_MODE | ST_STEP_COMPLETE | ME_STATES)
 #define STATUS_STATES (ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED)
 
 /* How a layer's getter/setter lays out its values in C. */
@@ -86,6 +91,20 @@ ModelStatus core_serialize(void *c, const void *state, unsigned char bytes[], si
                            const char *fn);
 ModelStatus core_deserialize(void *c, const unsigned char bytes[], size_t size, void **state, unsigned magic,
                              const char *fn);
+
+#if MODEL_HAS_ME
+/* ---- Model Exchange (ModelInstance.model_exchange): the modes and the time events of the model's
+ * hooks; no continuous states or event indicators yet, so their arrays must be empty (n = 0) ---- */
+ModelStatus core_enter_event_mode(void *c, const char *fn);
+/* One event iteration step: the model's discrete state at the current time, the next time event. */
+ModelStatus core_update_discrete_states(void *c, int *again, int *terminate, int *next_defined, double *next_time,
+                                        const char *fn);
+ModelStatus core_enter_continuous_time_mode(void *c, const char *fn);
+ModelStatus core_completed_integrator_step(void *c, int *enter_event_mode, int *terminate, const char *fn);
+ModelStatus core_set_time(void *c, double t, const char *fn);
+/* fmi2/fmi3 Get/SetContinuousStates, derivatives, event indicators, nominals: only n = 0 is valid. */
+ModelStatus core_no_continuous_states(void *c, size_t n, const char *what, const char *fn);
+#endif
 
 /* An optional function the FMU does not provide. */
 ModelStatus core_unsupported(void *c, const char *fn);

@@ -36,7 +36,10 @@ typedef enum {
     ST_STEP_FAILED = 1 << 3,
     ST_TERMINATED = 1 << 4,
     ST_ERROR = 1 << 5,
-    ST_FATAL = 1 << 6
+    ST_FATAL = 1 << 6,
+    /* Model Exchange (models with MODEL_HAS_ME): event mode, continuous time mode */
+    ST_EVENT_MODE = 1 << 7,
+    ST_CONT_TIME = 1 << 8
 } FmiState;
 
 /* Everything that defines the FMU state: no pointers, so it can be copied and serialized. */
@@ -60,6 +63,7 @@ typedef struct {
     void *logger_env;
     char name[128];
     int log_on[N_LOG_CATEGORIES];
+    int model_exchange; /* instantiated for Model Exchange (fixed for the instance's life; not FMU state) */
     Snapshot s;
 } ModelInstance;
 
@@ -86,5 +90,17 @@ ModelStatus model_check_parameters(ModelInstance *inst);
  * with the reason in why[n]. Range checks of every field that sizes, indexes or counts anything, so
  * that no crafted state overflows a buffer or makes a step loop without bound. */
 ModelStatus model_check_state(const Snapshot *s, char *why, size_t n);
+
+#if MODEL_HAS_ME
+/* ---- Model Exchange hooks (models whose model.toml lists "ME" in [model].interfaces), no continuous
+ * states or event indicators yet: the discontinuities are time events. The co-simulation path
+ * (model_do_step) is not involved, so it stays as it is. ---- */
+/* Continuous time mode at inst->s.time: the outputs as functions of time with the discrete state held
+ * (called after fmi2SetTime / fmi3SetTime). */
+ModelStatus model_me_outputs(ModelInstance *inst);
+/* Event mode at inst->s.time (the initial event right after initialization too): update the discrete
+ * state and the outputs; *next_defined = 1 and *next_time the next time event, or *next_defined = 0. */
+ModelStatus model_me_event(ModelInstance *inst, int *next_defined, double *next_time);
+#endif
 
 #endif

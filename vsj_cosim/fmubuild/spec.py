@@ -89,6 +89,12 @@ class Model:
     types: list[EnumType] = field(default_factory=list)
     variables: list[Variable] = field(default_factory=list)
     guid: str = ""
+    # [model].interfaces: "CS" always; "ME" adds Model Exchange (the model implements model_api.h's ME hooks)
+    interfaces: list[str] = field(default_factory=lambda: ["CS"])
+
+    @property
+    def model_exchange(self) -> bool:
+        return "ME" in self.interfaces
 
     def model_sources(self) -> list[str]:
         """The C files every build of this model compiles, whatever its FMI version's layer."""
@@ -136,6 +142,11 @@ def load_model(folder: Path, common: Path) -> Model:
                   experiment=data.get("experiment", {}), types=_load_types(data, str(path)))
     if model.name != folder.name:
         raise BuildError(f"{path}: [model].name '{model.name}' must equal the folder name '{folder.name}'")
+    interfaces = m.get("interfaces", ["CS"])
+    if not isinstance(interfaces, list) or "CS" not in interfaces or not set(interfaces) <= {"CS", "ME"} \
+            or len(set(interfaces)) != len(interfaces):
+        raise BuildError(f"{path}: [model].interfaces must be [\"CS\"] or [\"CS\", \"ME\"], got {interfaces!r}")
+    model.interfaces = list(interfaces)
     enums = {t.name: t for t in model.types}
     units = load_units(common)
     seen: set[str] = set()

@@ -109,8 +109,15 @@ def generate_model_description(model: Model, units: dict) -> str:
            f'<fmiModelDescription fmiVersion="2.0" modelName="{model.name}" guid="{model.guid}"',
            f'  description={quoteattr(model.description)}',
            f'  version="{model.version}" generationTool="vsj-cosim build_fmu.py"',
-           '  variableNamingConvention="structured" numberOfEventIndicators="0">',
-           f'  <CoSimulation modelIdentifier="{model.name}" canHandleVariableCommunicationStepSize="true"',
+           '  variableNamingConvention="structured" numberOfEventIndicators="0">']
+    if model.model_exchange:  # no continuous states yet: every discontinuity is a time event
+        out += [f'  <ModelExchange modelIdentifier="{model.name}" needsExecutionTool="false"',
+                '    completedIntegratorStepNotNeeded="true" canBeInstantiatedOnlyOncePerProcess="false"',
+                '    canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true"',
+                '    providesDirectionalDerivative="false">', "    <SourceFiles>"]
+        out += [f'      <File name="{f}"/>' for f in LAYER_SOURCES + model.model_sources()]
+        out += ["    </SourceFiles>", "  </ModelExchange>"]
+    out += [f'  <CoSimulation modelIdentifier="{model.name}" canHandleVariableCommunicationStepSize="true"',
            '    canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true"',
            '    canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false"',
            '    providesDirectionalDerivative="false">',

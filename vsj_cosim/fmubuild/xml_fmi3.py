@@ -30,8 +30,12 @@ def generate_model_description(model: Model, units: dict) -> str:
            f'<fmiModelDescription fmiVersion="3.0" modelName="{model.name}" instantiationToken="{model.guid}"',
            f'  description={quoteattr(model.description)}',
            f'  version="{model.version}" generationTool="vsj-cosim build_fmu.py --fmi-version 3"',
-           '  variableNamingConvention="structured">',
-           f'  <CoSimulation modelIdentifier="{model.name}" canHandleVariableCommunicationStepSize="true"',
+           '  variableNamingConvention="structured">']
+    if model.model_exchange:  # no continuous states yet: every discontinuity is a time event
+        out += [f'  <ModelExchange modelIdentifier="{model.name}" canGetAndSetFMUState="true" canSerializeFMUState="true"',
+                '    canBeInstantiatedOnlyOncePerProcess="false" providesDirectionalDerivatives="false"',
+                '    providesAdjointDerivatives="false" needsCompletedIntegratorStep="false"/>']
+    out += [f'  <CoSimulation modelIdentifier="{model.name}" canHandleVariableCommunicationStepSize="true"',
            '    canGetAndSetFMUState="true" canSerializeFMUState="true" canBeInstantiatedOnlyOncePerProcess="false"',
            '    providesDirectionalDerivatives="false" providesAdjointDerivatives="false"',
            '    maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false"',
