@@ -105,3 +105,46 @@ def test_misuse_of_the_me_interface_is_an_error_not_a_crash(signals, to, call):
         assert call(model.dll, model.component) == 3  # fmi2Error
     finally:
         model.freeInstance()
+
+
+def test_random_me_call_sequences_never_crash(signals):
+    """200 random sequences of 25 Model Exchange (and some co-simulation) calls with odd arguments on one
+    instance each: every call returns a status (a crash would take the test process with it), and after
+    fmi2Reset the instance runs a regular ME sequence again."""
+    rng = np.random.default_rng(24)
+    times = [0.0, 0.3, 0.5055, 1.0, -1.0, 1e300, float("nan"), float("inf")]
+    fmu = signals[2]
+    for seq in range(200):
+        model = _model(fmu, f"fuzz{seq}", "instantiated")
+        c, dll = model.component, model.dll
+        dll.fmi2NewDiscreteStates.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+        dll.fmi2CompletedIntegratorStep.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p]
+        info, flag, stop = fmi2.fmi2EventInfo(), ctypes.c_int(), ctypes.c_int()
+        calls = [
+            lambda: dll.fmi2SetTime(c, times[rng.integers(len(times))]),
+            lambda: dll.fmi2EnterEventMode(ctypes.c_void_p(c)),
+            lambda: dll.fmi2NewDiscreteStates(c, ctypes.byref(info)),
+            lambda: dll.fmi2NewDiscreteStates(c, None),
+            lambda: dll.fmi2EnterContinuousTimeMode(ctypes.c_void_p(c)),
+            lambda: dll.fmi2CompletedIntegratorStep(c, 1, ctypes.byref(flag), ctypes.byref(stop)),
+            lambda: dll.fmi2CompletedIntegratorStep(c, 1, None, None),
+            lambda: dll.fmi2GetDerivatives(c, (ctypes.c_double * 3)(), int(rng.integers(3))),
+            lambda: dll.fmi2DoStep(c, times[rng.integers(len(times))], 0.01, 1),
+            lambda: dll.fmi2EnterInitializationMode(ctypes.c_void_p(c)),
+            lambda: dll.fmi2ExitInitializationMode(ctypes.c_void_p(c)),
+            lambda: dll.fmi2Terminate(ctypes.c_void_p(c)),
+        ]
+        try:
+            for _ in range(25):
+                st = calls[rng.integers(len(calls))]()
+                assert st in (0, 1, 2, 3), st
+            assert dll.fmi2Reset(ctypes.c_void_p(c)) == 0
+            model.setupExperiment(startTime=0.0)
+            model.enterInitializationMode()
+            model.exitInitializationMode()
+            model.newDiscreteStates()
+            model.enterContinuousTimeMode()
+            model.setTime(0.25)
+            assert np.isfinite(model.getReal([0])[0])
+        finally:
+            model.freeInstance()
