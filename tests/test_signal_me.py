@@ -148,3 +148,27 @@ def test_random_me_call_sequences_never_crash(signals):
             assert np.isfinite(model.getReal([0])[0])
         finally:
             model.freeInstance()
+
+
+def test_paper_sine_with_its_signals_as_me_equals_the_cs_run_bit_for_bit(tmp_path, signals):
+    """The shipped paper_sine (0.5 s of it) with both VSJSignal instances run through Model Exchange, feeding the
+    co-simulation controller and plant: every recorded value equals the all-CS run bit for bit. Exact by
+    construction: the sine is the same formula at the same time, and the random signal's sample instants
+    (Ts = the communication step) are time events whose update computes y by the co-simulation path's own code."""
+    from vsj_cosim.resources import shipped_scenarios
+
+    fmus.build(["VSJPlant", "VSJStiffnessController"], log=lambda _m: None)
+    text = (shipped_scenarios() / "paper_sine.toml").read_text().replace("stop_time = 2.0", "stop_time = 0.5")
+    assert "stop_time = 0.5" in text
+    (tmp_path / "cs.toml").write_text(text)
+    for inst in ("kref", "dist"):
+        text = text.replace(f"[instances.{inst}]\n", f'[instances.{inst}]\ninterface = "ME"\n')
+    (tmp_path / "me.toml").write_text(text)
+    me_scenario = load_scenario(tmp_path / "me.toml")
+    assert [me_scenario.instances[i].interface for i in ("kref", "dist", "controller", "plant")] == ["ME", "ME", "CS", "CS"]
+    cs = run_scenario(load_scenario(tmp_path / "cs.toml"), engine="c")
+    me = run_scenario(me_scenario, engine="c", log=lambda _m: None)
+    assert me.engine == "python" and me.steps == cs.steps == 500
+    assert set(me.values) == set(cs.values)
+    for ref, column in cs.values.items():
+        np.testing.assert_array_equal(me.values[ref], column, err_msg=ref)

@@ -146,7 +146,9 @@ class ModelExchangeInstance:
         try:
             self._iterate_event()
             self._mode("enterContinuousTimeMode", f"{self.prefix}EnterContinuousTimeMode")
-        except _Failure as f:
+        except _Failure as f:  # reported by the master as a failed exit of initialization, with this reason
+            self.log._on_message(None, self.name.encode(), ERROR, b"solver",
+                                 (f.reason or f"{f.function} returned status {f.status}").encode())
             raise fmi1.FMICallException(f.function, f.status) from None
 
     def terminated(self) -> bool:
