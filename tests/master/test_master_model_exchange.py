@@ -137,9 +137,16 @@ def test_an_fmu_asking_to_terminate_ends_the_run(tmp_path, balls):
     assert res.time[-1] == pytest.approx(math.ceil(second / 0.01) * 0.01, abs=1e-9)  # the end of its step
 
 
-def test_run_fmu_on_an_me_only_fmu_matches_fmpy(tmp_path, balls):
+def test_run_fmu_on_an_me_only_fmu_matches_fmpy(tmp_path, balls, capsys):
     out = tmp_path / "out"
     assert main(["run", str(balls[2]), "--no-plot", "--out", str(out)]) == 0
+    said = capsys.readouterr()
+    assert "engine: python (pure-Python stepping loop): the compiled loop cannot call the Model Exchange " \
+           "integrator of BallME" in said.out
+    # the DefaultExperiment's tolerance, and fmpy's max step: (stop - start) / 50
+    assert "BallME: Model Exchange, CVODE (BDF, root finding), rtol 1e-06, atol rtol x nominal, max step 0.04 s" \
+        in said.out
+    assert "note:" not in said.err  # said once, in the header
     rows = list(csv.reader((out / "results.csv").open()))
     names = [h.rsplit(" [", 1)[0] for h in rows[0]]
     values = {n: np.array([float(r[j]) for r in rows[1:]]) for j, n in enumerate(names)}

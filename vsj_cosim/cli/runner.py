@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Callable
 from ..output import report
 from ..output.atomic import write_text
 from ..errors import SimulationError
-from ..master.run import Interrupted, Result, compiled_loop_available, run_scenario
+from ..master.run import Interrupted, Result, compiled_loop_available, model_exchange_instances, run_scenario
 from ..output.progress import Progress
 from ..output.resultset import ResultSet, safe_name, unique_names
 from ..output.results import _clean, run_info, write_metrics, write_resolved
@@ -176,7 +176,16 @@ def _execute(sc: Scenario, rs: ResultSet, make_plots: bool, jobs: int | None, en
         tell(f"  output: {out_note}")
     if engine == "c" and not compiled_loop_available(lambda msg: say(f"  {msg}")):
         engine = "python"  # said why; the workers of a sweep would fall back silently
-    tell(f"  engine: {ENGINE_TEXT[engine]}")
+    me = model_exchange_instances(sc)
+    if engine == "c" and me:  # the run would say so itself; here it is said once, in the header
+        engine = "python"
+        tell(f"  engine: {ENGINE_TEXT[engine]}: the compiled loop cannot call the Model Exchange integrator of "
+             f"{', '.join(me)}")
+    else:
+        tell(f"  engine: {ENGINE_TEXT[engine]}")
+    for name in me:
+        spec = sc.instances[name]
+        tell(f"  {name}: Model Exchange, {spec.solver.describe(sc.tolerance_of(name), sc.start_time, sc.stop_time)}")
     extra = {"overrides": overrides} if overrides else None
     if len(combos) == 1:
         if scheduler:

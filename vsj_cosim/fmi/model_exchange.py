@@ -30,7 +30,7 @@ from fmpy.sundials import CVodeSolver, CVodeSVtolerances
 
 from .fmpy_adapter import function
 from .log import FmuLog
-from .solver_spec import DEFAULT_RTOL, SolverSpec
+from .solver_spec import SolverSpec
 from .types import ERROR, OK, TERMINATED, WARNING
 
 # Time comparisons (the end of a step, an announced time event) allow this relative slack: far above the
@@ -100,9 +100,7 @@ class ModelExchangeInstance:
         self.kept = None  # never kept for a sweep's next combination: the integrator is per run
         self.log = log
         self.nx, self.nz = int(md.numberOfContinuousStates), int(md.numberOfEventIndicators)
-        self.rtol = solver.rtol or tolerance or DEFAULT_RTOL
-        self.atol = solver.atol
-        self.max_step = solver.max_step or (stop_time - start_time) / 50.0
+        self.rtol, self.atol, self.max_step = solver.resolved(tolerance, start_time, stop_time)
         self.solver: _Cvode | None = None
         self.next_event: float | None = None   # the announced time event, if any
         self.terminate = False                 # the FMU asked to end the run

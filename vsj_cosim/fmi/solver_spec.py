@@ -24,3 +24,15 @@ class SolverSpec:
         """The keys as written (None left out), for scenario.resolved.toml."""
         return {k: v for k, v in (("name", self.name), ("rtol", self.rtol), ("atol", self.atol),
                                   ("max_step", self.max_step)) if v is not None}
+
+    def resolved(self, tolerance: float | None, start_time: float, stop_time: float) -> tuple[float, float | None, float]:
+        """(rtol, atol or None for rtol x nominal, max_step) with the defaults filled in; `tolerance` is the
+        instance's (experiment.tolerance, else its FMU's DefaultExperiment tolerance)."""
+        return (self.rtol or tolerance or DEFAULT_RTOL, self.atol,
+                self.max_step or (stop_time - start_time) / 50.0)
+
+    def describe(self, tolerance: float | None, start_time: float, stop_time: float) -> str:
+        """The run header's words for it."""
+        rtol, atol, max_step = self.resolved(tolerance, start_time, stop_time)
+        return (f"CVODE (BDF, root finding), rtol {rtol:g}, atol {'rtol x nominal' if atol is None else f'{atol:g}'}, "
+                f"max step {max_step:g} s")
