@@ -44,14 +44,16 @@ def _with_solver(path, inst: str, line: str):
     return path
 
 
-def ball_closed_form(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def ball_closed_form(t: np.ndarray, e: float = E) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """h, v and the impacts so far at times t: free fall from H0, then parabolas between the impacts, each
     rebound e times the speed of the impact before it."""
     impacts = [math.sqrt(2 * H0 / G)]
-    w = [E * G * impacts[0]]  # rebound speed after impact i
+    w = [e * G * impacts[0]]  # rebound speed after impact i
+    # the impacts accumulate at t1 (1 + e) / (1 - e) (then the ball rests): this oracle covers runs ending before
+    assert impacts[0] * (1 + e) / (1 - e) > t[-1], "the run reaches the ball's rest: not covered by this oracle"
     while impacts[-1] < t[-1]:
         impacts.append(impacts[-1] + 2 * w[-1] / G)
-        w.append(E * w[-1])
+        w.append(e * w[-1])
     n = np.searchsorted(np.array(impacts), t, side="right")
     h, v = np.empty_like(t), np.empty_like(t)
     before = n == 0
@@ -240,3 +242,20 @@ def test_an_integrator_failure_stops_the_run_with_the_reason(tmp_path, lag):
     assert err.value.instance == "lag" and err.value.function == "CVode" and err.value.time == pytest.approx(0.5)
     assert "CVODE failed between t = 0.5 s and 0.51 s" in str(err.value)
     assert err.value.partial.status == "error" and err.value.partial.time[-1] == pytest.approx(0.5)
+
+
+def test_a_sweep_over_an_me_instance_runs_every_combination(tmp_path, balls):
+    """A sweep in local worker processes: each combination's ME instance is new (never kept for the next one),
+    and each run's impact count is the closed form's for its restitution coefficient."""
+    f = write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=2.0, step=0.01),
+                       instances={"ball": (balls[2], {})})
+    # e >= 0.7: the impacts accumulate after 2 s (ball_closed_form)
+    f.write_text(f.read_text() + '[sweep]\nparameters = { "ball.e" = [0.7, 0.75, 0.8] }\n')
+    out = tmp_path / "out"
+    assert main(["run", str(f), "--no-plot", "--jobs", "2", "--out", str(out)]) == 0
+    for e in (0.7, 0.75, 0.8):
+        rows = list(csv.reader((out / f"e_{e}" / "results.csv").open()))
+        names = [h.rsplit(" [", 1)[0] for h in rows[0]]
+        t = np.array([float(r[names.index("time")]) for r in rows[1:]])
+        bounces = np.array([float(r[names.index("ball.bounces")]) for r in rows[1:]])
+        np.testing.assert_array_equal(bounces, ball_closed_form(t, e)[2], err_msg=f"e = {e}")
