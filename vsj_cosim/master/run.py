@@ -101,11 +101,17 @@ def _started(observers: list[Observer], scenario: Scenario, engine: str) -> None
         observer.run_started(start)
 
 
+def model_exchange_instances(scenario: Scenario) -> list[str]:
+    """The instances run through their FMU's Model Exchange interface (vsj_cosim.fmi.model_exchange)."""
+    return [n for n, spec in scenario.instances.items() if getattr(spec, "interface", "CS") == "ME"]
+
+
 def _setup(scenario: Scenario, inst: str) -> slaves.InstanceSetup:
     """What fmi.slaves needs to instantiate instance `inst` of the scenario."""
     spec = scenario.instances[inst]
     return slaves.InstanceSetup(inst, spec.fmu, scenario.variables[inst], spec.parameters, list(spec.logging),
-                                scenario.tolerance_of(inst), scenario.start_time, scenario.stop_time)
+                                scenario.tolerance_of(inst), scenario.start_time, scenario.stop_time,
+                                getattr(spec, "interface", "CS"), getattr(spec, "solver", None))
 
 
 def _initialize(seq: list[LoadedInstance], messages: FmuLog, t0: float, strings=None, iterate=None,
@@ -207,8 +213,12 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
     observers: vsj_cosim.master.observer.Observer objects told of the run's start, progress, rows and end."""
     if engine not in BACKENDS:
         raise ValueError(f"engine {engine!r} must be one of {', '.join(BACKENDS)}")
-    check_engine(scenario, engine)
     log = log or (lambda msg: print(msg, file=sys.stderr))
+    if engine == "c" and model_exchange_instances(scenario):
+        engine = "python"
+        log(f"note: the Python loop steps this run: the compiled loop cannot call the Model Exchange integrator "
+            f"of {', '.join(model_exchange_instances(scenario))}")
+    check_engine(scenario, engine)
     if engine == "c" and not compiled_loop_available(log):
         engine = "python"
     observers = list(observers)
