@@ -2,16 +2,17 @@
 
     python bench/bench_tune.py            # all sections (about 1-2 min on one core)
     python bench/bench_tune.py --quick    # skip the tuning runs of section 3
-    python bench/bench_tune.py --regenerate   # first re-run the tuning behind scenarios/rated_*_best.toml
+    python bench/bench_tune.py --regenerate   # first re-run the tuning behind scenarios/rated_*_best_nominal.toml
 
-1. The best mode on the rated joint (rated drive, encoders, 1-sample delay): scenarios/rated_sine_best.toml
-   and rated_random_best.toml (mode stiffnessFF) against the paper's structure with the `rated` gain set
+1. The best mode on the rated joint (rated drive, encoders, 1-sample delay): scenarios/rated_sine_best_nominal.toml
+   and rated_random_best_nominal.toml (mode stiffnessFF, the nominal-only tuning; the robust configuration of
+   rated_*_best.toml is bench/robust_best.py's and bench/robust_figures.py's) against the paper's structure with the `rated` gain set
    (rated_sine.toml, rated_random.toml): mean / RMS / max tracking errors, other seeds, and the crank step
    of rated_step.toml with either PID (mode crankAngle: the step has no reference motion to feed forward).
 2. The controller's model off by +2 % in E and +1 % in d_T (K over-estimated by 1.02 * 1.01^4 = 6.1 %):
    the paper's structure, stiffnessFF and stiffnessEst (tau_J connected from the plant) on the sine and the
    random reference.
-3. `vsj-cosim tune` from a start 3x off in every PID gain (x3 and /3) on rated_sine_best: objective reached
+3. `vsj-cosim tune` from a start 3x off in every PID gain (x3 and /3) on rated_sine_best_nominal: objective reached
    against the best known one, evaluations and wall time.
 4. Gain scheduling: the best mode's error per stiffness band (does one band dominate?).
 
@@ -87,13 +88,13 @@ def section_best() -> None:
     print(f"  {'':66s}{'mean':>8s}{'RMS':>8s}{'max':>8s}")
     for ref in ("sine", "random"):
         row(f"rated_{ref}: paper's structure, `rated` gains", tracking(SCEN / f"rated_{ref}.toml"))
-        row(f"rated_{ref}_best: stiffnessFF, tuned", tracking(SCEN / f"rated_{ref}_best.toml"))
+        row(f"rated_{ref}_best: stiffnessFF, tuned", tracking(SCEN / f"rated_{ref}_best_nominal.toml"))
     for label, name, sets in (("sine, R_e seed 8", "sine", ["dist.seed=8"]), ("sine, R_e seed 9", "sine", ["dist.seed=9"]),
                               ("random, K_ref seed 3", "random", ["kref.seed=3"]),
                               ("random, R_e seed 11", "random", ["dist.seed=11"]),
                               ("sine, joint load 20 N.m (paper Fig. 12)", "sine", ["plant.tau_L=20.0"])):
-        row(f"rated_{name}_best, {label} (not tuned for)", tracking(SCEN / f"rated_{name}_best.toml", sets))
-    best = controller_params(SCEN / "rated_sine_best.toml")
+        row(f"rated_{name}_best, {label} (not tuned for)", tracking(SCEN / f"rated_{name}_best_nominal.toml", sets))
+    best = controller_params(SCEN / "rated_sine_best_nominal.toml")
     print("\n  crank step of rated_step.toml (+10 deg at 0.5 s, mode crankAngle: the PID alone)")
     print(f"  {'':58s}{'overshoot':>10s}{'rise':>10s}{'settling':>10s}")
     for label, sets in (("`rated` gain set (as shipped)", []),
@@ -107,7 +108,7 @@ def section_mismatch(folder: Path) -> None:
     print("\n2. controller model off by +2 % E and +1 % d_T (controller.spring.E, .d_T; the plant is nominal)")
     print(f"  {'':66s}{'mean':>8s}{'RMS':>8s}{'max':>8s}")
     for ref in ("sine", "random"):
-        best = with_tau_j(SCEN / f"rated_{ref}_best.toml", folder)
+        best = with_tau_j(SCEN / f"rated_{ref}_best_nominal.toml", folder)
         row(f"{ref}: paper's structure (rated_{ref}), nominal model", tracking(SCEN / f"rated_{ref}.toml"))
         row(f"{ref}: paper's structure, model off", tracking(SCEN / f"rated_{ref}.toml", MISMATCH))
         row(f"{ref}: stiffnessFF (best), model off", tracking(best, MISMATCH))
@@ -115,19 +116,19 @@ def section_mismatch(folder: Path) -> None:
             tracking(best, ["controller.mode=\"stiffnessEst\""]))
         row(f"{ref}: stiffnessEst (best gains + estimate), model off",
             tracking(best, ["controller.mode=\"stiffnessEst\"", *MISMATCH]))
-    r, _m = run(with_tau_j(SCEN / "rated_sine_best.toml", folder), ["controller.mode=\"stiffnessEst\"", *MISMATCH],
+    r, _m = run(with_tau_j(SCEN / "rated_sine_best_nominal.toml", folder), ["controller.mode=\"stiffnessEst\"", *MISMATCH],
                 ("controller.K_scale", "controller.est_events"))
     print(f"  estimated scale at 2 s: {r.values['controller.K_scale'][-1]:.4f} (true 1 / 1.0614 = {1 / 1.0614:.4f}); "
           f"edge events accepted: {int(r.values['controller.est_events'][-1])}")
 
 
 def section_recovery(folder: Path) -> None:
-    print("\n3. vsj-cosim tune from a start 3x off in every PID gain, on rated_sine_best (stiffnessFF)")
-    best_path = SCEN / "rated_sine_best.toml"
+    print("\n3. vsj-cosim tune from a start 3x off in every PID gain, on rated_sine_best_nominal (stiffnessFF)")
+    best_path = SCEN / "rated_sine_best_nominal.toml"
     known = tracking(best_path)["mean"]
     p = controller_params(best_path)
     bounds = {"pid.Kp": "0.3:30:log", "pid.Ki": "10:10000:log", "pid.Kd": "1e-3:0.2:log", "pid.Tf": "1e-6:1e-3:log"}
-    print(f"  best known objective (mean sine error of rated_sine_best): {100 * known:.4f} %")
+    print(f"  best known objective (mean sine error of rated_sine_best_nominal): {100 * known:.4f} %")
     for factor in (3.0, 1 / 3.0):
         out = folder / f"recover_{factor:.3f}"
         args = ["tune", str(best_path), "--objective", "tracking.mean", "--method", "global", "--seed", "1",
@@ -144,7 +145,7 @@ def section_recovery(folder: Path) -> None:
         print(f"  start x{factor:.3g}: {100 * h['start']['objective']:.4f} % -> {100 * h['best']['objective']:.4f} % "
               f"({h['best']['objective'] / known:.3f} x best known) after {h['evaluations_run']} evaluations, "
               f"{wall:.1f} s wall (exit {code}); within 5 % from evaluation {first}")
-    print("  command: vsj-cosim tune rated_sine_best --objective tracking.mean --method global --seed 1 "
+    print("  command: vsj-cosim tune rated_sine_best_nominal --objective tracking.mean --method global --seed 1 "
           "--max-evals 400 --vary controller.pid.Kp=0.3:30:log --vary controller.pid.Ki=10:10000:log "
           "--vary controller.pid.Kd=1e-3:0.2:log --vary controller.pid.Tf=1e-6:1e-3:log --start controller.pid.Kp=... "
           "(the best gains times 3, or divided by 3)")
@@ -153,7 +154,7 @@ def section_recovery(folder: Path) -> None:
 def section_scheduling() -> None:
     print("\n4. gain scheduling: error of the best mode per stiffness band (sine and random, same runs)")
     for name in ("sine", "random"):
-        r, _m = run(SCEN / f"rated_{name}_best.toml")
+        r, _m = run(SCEN / f"rated_{name}_best_nominal.toml")
         K, ref = r.values["plant.K"], r.values["kref.y"]
         e = np.abs(K - ref) / ref
         bands = [(0, 1500), (1500, 2500), (2500, 1e9)]
@@ -197,8 +198,9 @@ def regenerate(folder: Path) -> None:
             f"# Tuned from rated_{name}.toml by vsj-cosim tune (the command is the last note; docs/controller.md section "
             "7).\n# Written by python bench/bench_tune.py --regenerate: the tuner's output, the note on the controller "
             "rewritten.\n")
-        (SCEN / f"rated_{name}_best.toml").write_text(text)
-        print(f"wrote {SCEN / f'rated_{name}_best.toml'}")
+        text = text.replace(f'name = "rated_{name}_best"', f'name = "rated_{name}_best_nominal"')
+        (SCEN / f"rated_{name}_best_nominal.toml").write_text(text)
+        print(f"wrote {SCEN / f'rated_{name}_best_nominal.toml'}")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -43,8 +43,10 @@ ROWS = [
     ("rated_random", (), "the joint as built, seeded random reference"),
     ("rated_random", ("--set", "plant.adjMotor.ratingAt=gearboxOutput"), "the same, the rating at the gearbox "
                                                                          "output"),
-    ("rated_sine_best", (), "the joint before issue 21 (rated drive, no spring reaction, lever L3: stated in the "
+    ("rated_sine_best_nominal", (), "nominal-only tuning on the joint before issue 21 (rated drive, no spring reaction, lever L3: stated in the "
                             "file), mode tuned by `vsj-cosim tune`"),
+    ("rated_random_best_nominal", (), "the same on the random reference"),
+    ("rated_sine_best", (), "the robust configuration of issue 23 (stiffnessEst, torque sensor wired) on the joint as built"),
     ("rated_random_best", (), "the same on the random reference"),
 ]
 # (scenario, what): run with --monte-carlo MC_SAMPLES --seed MC_SEED over the scenario's [uncertainty]

@@ -149,16 +149,16 @@ def tracking_error(path, overrides=()) -> dict[str, float]:
     return tracking(r.time, r.values["plant.K"], r.values["kref.y"], r.time[0])
 
 
-@pytest.mark.parametrize("name, bound", [("rated_sine_best", 0.002), ("rated_random_best", 0.005)])
+@pytest.mark.parametrize("name, bound", [("rated_sine_best_nominal", 0.002), ("rated_random_best_nominal", 0.005)])
 def test_best_mode_tracks_the_rated_joint(name: str, bound: float) -> None:
     import tomllib
     data = tomllib.loads((SCEN / f"{name}.toml").read_text())
     assert data["instances"]["controller"]["parameters"]["mode"] == "stiffnessFF"
     assert "vsj-cosim tune" in data["notes"][-1] and data["instances"]["plant"]["parameters"]["adjMotor.drive"] == "rated"
-    base = tracking_error(SCEN / f"{name.removesuffix('_best')}.toml")
+    base = tracking_error(SCEN / f"{name.removesuffix('_best_nominal')}.toml")
     best = tracking_error(SCEN / f"{name}.toml")
     # the file is the tuner's output: running it gives the mean error its note reports (6 digits there)
-    reported = data["notes"][-1].split(f"{name.removesuffix('_best')}:stiffness tracking |K - K_e|/K_e.mean = ")[1]
+    reported = data["notes"][-1].split(f"{name.removesuffix('_best_nominal')}:stiffness tracking |K - K_e|/K_e.mean = ")[1]
     assert best["mean"] == pytest.approx(float(reported.split(",")[0].split(")")[0]), rel=1e-5)
     assert best["mean"] < bound < base["mean"], (best, base)
     assert best["max"] < base["max"]
@@ -169,7 +169,7 @@ def test_estimating_mode_corrects_a_wrong_model(tmp_path) -> None:
     import tomllib
 
     import tomli_w
-    data = tomllib.loads((SCEN / "rated_sine_best.toml").read_text())
+    data = tomllib.loads((SCEN / "rated_sine_best_nominal.toml").read_text())
     data["connections"].append({"from": "plant.tau_J_meas", "to": "controller.tau_J"})  # the torque sensor
     f = tmp_path / "est.toml"
     f.write_text(tomli_w.dumps(data))

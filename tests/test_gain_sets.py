@@ -24,8 +24,12 @@ SCENARIO_GAINS = {"paper_sine": "ideal-fast", "paper_random": "ideal-fast", "pap
                   "rated_sine": "rated", "rated_random": "rated", "rated_step": "rated",
                   "robustness/mismatch_sine": "ideal-fast", "robustness/moving_sine": "rated",
                   "rated_sine_uncertain": "rated", "rated_random_uncertain": "rated"}
-# written by vsj-cosim tune (docs/controller.md 7.5): gains of their own, not a shipped set
-TUNED = {"rated_sine_best", "rated_random_best"}
+# written by vsj-cosim tune (docs/controller.md 7.5): gains of their own, not a shipped set, on the joint before
+# issue 21 (rated drive), kept for comparison
+TUNED = {"rated_sine_best_nominal", "rated_random_best_nominal"}
+# the robust configuration of issue 23 (docs/controller.md 7.6), written by bench/robust_best.py on the joint as
+# built (the electrical drive of rated_*)
+ROBUST = {"rated_sine_best", "rated_random_best", "rated_sine_best_uncertain", "rated_random_best_uncertain"}
 NO_CONTROLLER = {"paper_open_loop"}
 # What a scenario sets beyond the joint: its operating point -- the load case (the inputs tau_M, tau_L), where
 # the crank starts, and what the controller follows (rated_step: a crank angle command). These stay at the
@@ -50,7 +54,7 @@ def effective(name: str, inst: str) -> dict:
 
 def test_every_shipped_scenario_is_classified() -> None:
     shipped = {str(p.relative_to(SCEN).with_suffix("")) for p in SCEN.rglob("*.toml")}
-    assert shipped == set(SCENARIO_GAINS) | TUNED | NO_CONTROLLER
+    assert shipped == set(SCENARIO_GAINS) | TUNED | ROBUST | NO_CONTROLLER
     assert all(FMU_OF["controller"] not in (SCEN / f"{n}.toml").read_text() for n in NO_CONTROLLER)
 
 
@@ -101,6 +105,15 @@ def test_tuned_scenarios_state_their_whole_controller(name: str) -> None:
     ctl = scenario(name)["instances"]["controller"]["parameters"]
     assert {*GAIN_KEYS, *IDEAL_SENSORS, "thetaSensor.mount"} <= ctl.keys()
     assert scenario(name)["instances"]["plant"]["parameters"]["adjMotor.drive"] == "rated"
+
+
+@pytest.mark.parametrize("name", sorted(ROBUST))
+def test_robust_scenarios_state_their_whole_controller_on_the_joint_as_built(name: str) -> None:
+    """The robust files state every gain and sensor of their controller, on the drive of rated_* (no default taken)."""
+    ctl = scenario(name)["instances"]["controller"]["parameters"]
+    assert {*GAIN_KEYS, *IDEAL_SENSORS, "thetaSensor.mount"} <= ctl.keys()
+    assert (scenario(name)["instances"]["plant"]["parameters"]["adjMotor.drive"]
+            == scenario("rated_sine")["instances"]["plant"]["parameters"]["adjMotor.drive"] == "electrical")
 
 
 # ---------------------------------------------------------------- the FMUs with their defaults, run

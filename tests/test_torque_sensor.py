@@ -136,23 +136,23 @@ def dirs(controller_dir: str, plant_dir: str, signal_dir: str) -> dict[str, str]
 
 
 def test_the_sensor_loop_is_the_masters_run(dirs, tmp_path) -> None:
-    """Offset = noise = 0: the harness gives the master's run of rated_sine_best with plant.tau_J wired to
+    """Offset = noise = 0: the harness gives the master's run of rated_sine_best_nominal with plant.tau_J wired to
     controller.tau_J, bit for bit (so its figures are the scenario's)."""
     import tomllib
 
     import tomli_w
     from vsj_cosim.master.run import run_scenario
     from vsj_cosim.system.scenario import load_scenario
-    data = tomllib.loads((loop.SCEN / "rated_sine_best.toml").read_text())
+    data = tomllib.loads((loop.SCEN / "rated_sine_best_nominal.toml").read_text())
     data["connections"].append({"from": "plant.tau_J", "to": "controller.tau_J"})
     f = tmp_path / "est.toml"
     f.write_text(tomli_w.dumps(data))
     master = run_scenario(load_scenario(f, ['controller.mode="stiffnessEst"']), log=lambda _m: None)
-    mine = loop.run(dirs, "rated_sine_best")
+    mine = loop.run(dirs, "rated_sine_best_nominal")
     assert np.array_equal(mine.K, master.values["plant.K"]) and np.array_equal(mine.K_ref, master.values["kref.y"])
 
 
-@pytest.mark.parametrize("scenario", ["rated_sine_best", "rated_random_best"])
+@pytest.mark.parametrize("scenario", ["rated_sine_best_nominal", "rated_random_best_nominal"])
 def test_tracking_with_a_sensor_offset(dirs, scenario: str) -> None:
     """Controller model E +2 %, d_T +1 % and a 0.05 N.m sensor offset, no noise. The ratio tau_J / T_model
     (est.offsetPrior = 0, the estimate before issue 23) is biased by o / m = 0.05 / 3.1 N.m = 1.6 % (m: the events'
@@ -173,7 +173,7 @@ EXACT_SENSOR = 0.005  # the loop's error with an exact sensor and this model err
 
 
 @pytest.mark.parametrize("offset", [0.0, 0.05])
-@pytest.mark.parametrize("scenario", ["rated_sine_best", "rated_random_best"])
+@pytest.mark.parametrize("scenario", ["rated_sine_best_nominal", "rated_random_best_nominal"])
 def test_tracking_with_sensor_noise(dirs, scenario: str, offset: float) -> None:
     """0.05 N.m rms white noise per sample (one seeded draw), with and without the 0.05 N.m offset, controller model
     E +2 %, d_T +1 %: the scale ends within 3 SIGMA_C (0.35 %) of the truth, and the tracking error stays below

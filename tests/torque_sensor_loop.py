@@ -53,7 +53,7 @@ def scenario_parameters(name: str) -> dict[str, dict]:
     return {inst: dict(spec.parameters) for inst, spec in sc.instances.items()}
 
 
-def run(dirs: dict[str, str], scenario: str = "rated_sine_best", controller: dict | None = None,
+def run(dirs: dict[str, str], scenario: str = "rated_sine_best_nominal", controller: dict | None = None,
         offset: float = 0.0, noise: float = 0.0, seed: int = 1, t_end: float = 2.0, h: float = 1e-3) -> Run:
     """`scenario` with the controller in mode stiffnessEst (plus `controller` on top) and the torque sensor
     tau_J + offset + N(0, noise^2) per step (numpy's default_rng(seed))."""
@@ -119,7 +119,7 @@ def main() -> None:
     print("controller", extra)
     with tempfile.TemporaryDirectory() as tmp:
         dirs = {n: unzip(fmus.own_fmu_path(n), Path(tmp) / n) for n in names}
-        for scen in ("rated_sine_best", "rated_random_best"):
+        for scen in ("rated_sine_best_nominal", "rated_random_best_nominal"):
             for case, model in [("exact", {}), *MISMATCH.items()]:
                 cells = []
                 for label, off, rms in (("ideal", 0.0, 0.0), ("offset", 0.05, 0.0), ("noise", 0.0, 0.05),

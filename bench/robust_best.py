@@ -1,0 +1,150 @@
+"""Writes the shipped robust stiffness-controller configuration into its scenarios (issue 23 item 2).
+
+    .venv/bin/python bench/robust_best.py            # rewrite the four files from their sources
+    .venv/bin/python bench/robust_best.py --check    # exit 1 if a file differs from what it would write
+
+One controller configuration (CONTROLLER: mode, gains, estimator settings), tuned by the command in TUNE_COMMAND
+with `vsj-cosim tune --robust`, goes into
+
+* scenarios/rated_sine_best.toml, rated_random_best.toml: rated_sine / rated_random (the joint as built:
+  electrical drive, spring reaction, kinematic lever) with that controller and the torque sensor wired
+  (plant.tau_J_meas -> controller.tau_J, which mode stiffnessEst needs);
+* scenarios/rated_sine_best_uncertain.toml, rated_random_best_uncertain.toml: the same under
+  rated_*_uncertain's [uncertainty] plus the torque sensor's offset and noise (the mode reads tau_J).
+
+The sources are read, not copied by hand, so the joint, references, metrics and plots stay those of rated_*.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import tomllib
+from pathlib import Path
+
+import tomli_w
+
+ROOT = Path(__file__).resolve().parents[1]
+SCEN = ROOT / "scenarios"
+
+# The robust configuration (the result of TUNE_COMMAND; the estimator settings not varied are the FMU's
+# defaults, stated so that the files say what the controller does).
+CONTROLLER: dict[str, object] = {
+    "mode": "stiffnessEst",
+    "pid.Kp": 2.771291023461445,
+    "pid.Ki": 76.02010150608011,
+    "pid.Kd": 0.02506314484002464,
+    "pid.Tf": 0.00010767846268978302,
+    "ff.lead": 0.003388385980965215,
+    "ff.Tf": 0.005028543179893349,
+    "ff.wSmooth": 0.06705119808793795,
+    "ff.f": 0.07301791162702133,
+    "ff.J": 6.387225143876693e-05,
+    "ff.B": 0.0015645248557989552,
+    "corr.k": 15.28257441243901,
+    "est.tol": 0.1,
+    "est.T": 5.0,
+}
+TUNE_COMMAND = ("`vsj-cosim tune rated_sine_best rated_random_best --vary controller.pid.Kp=0.3:30:log --vary controller.pid.Ki=10:10000:log --vary controller.pid.Kd=1e-3:0.2:log --vary controller.pid.Tf=1e-5:1e-2:log --vary controller.ff.lead=-0.005:0.02 --vary controller.ff.Tf=1e-4:5e-2:log --vary controller.ff.wSmooth=1e-3:1:log --vary controller.ff.f=0.02:0.3 --vary controller.ff.J=1e-5:3e-4:log --vary controller.ff.B=1e-4:1e-2:log --vary controller.corr.k=0.5:200:log --start controller.pid.Kp=1.957 --start controller.pid.Ki=115.7 --start controller.pid.Kd=0.01657 --start controller.pid.Tf=8.743e-5 --start controller.ff.lead=0.002 --start controller.ff.Tf=0.005 --start controller.ff.wSmooth=0.05 --start controller.ff.f=0.1 --start controller.ff.J=5.7e-5 --start controller.ff.B=1.406e-3 --start controller.corr.k=20 --objective tracking.mean --robust worst --case nominal: --case E+2_dT+1:controller.spring.E=210.12e9,controller.spring.d_T=3.03e-3 --case E-2_dT-1:controller.spring.E=201.88e9,controller.spring.d_T=2.97e-3 --case E+2_dT-1:controller.spring.E=210.12e9,controller.spring.d_T=2.97e-3 --case E-2_dT+1:controller.spring.E=201.88e9,controller.spring.d_T=3.03e-3 --case J_R_x0.5:plant.adjMotor.J=1.5e-6 --case J_R_x2:plant.adjMotor.J=6e-6 --case backlash_0.5deg:plant.adjGear.backlash=0.008726646259971648 --case sensor_0.05:plant.tauSensor.offset=0.05,plant.tauSensor.noise=0.05 --method local --max-evals 450 --jobs 2 --suffix _robust`")
+RESULT_NOTE = (": worst case (sum of the sine and random mean errors over 2 s) from 4.322 % (the `rated` gains and the feed-forward defaults) to 2.141 % at evaluation 291 of 450; per case: nominal 1.647 %, E+2_dT+1 1.320 %, E-2_dT-1 1.431 %, E+2_dT-1 1.271 %, E-2_dT+1 1.619 %, J_R_x0.5 1.537 %, J_R_x2 1.680 %, backlash_0.5deg 2.141 %, sensor_0.05 1.799 %. Tuned over named corner cases (issue 23's), not over the [uncertainty] samples: the samples' backlash (up to 2 deg) drove a sampled tuning to a high-gain configuration that tracked 2.2 % on the nominal joint (docs/controller.md 7.6).")
+
+# The torque sensor (not in the paper): a strain-gauge flange of this size is specified to about +-0.05 N.m
+# zero offset and a few hundredths of a N.m rms noise; issue 23's test case is 0.05 N.m offset + 0.05 rms.
+SENSOR_UNCERTAINTY = {
+    "plant.tauSensor.offset": {
+        "dist": "normal", "std": 0.025,
+        "note": "the joint torque sensor's zero offset, untared: +-0.05 N.m at 2 sigma (issue 23's case: 0.05 N.m); "
+                "stiffnessEst estimates it (docs/controller.md 7.2)"},
+    "plant.tauSensor.noise": {
+        "dist": "uniform", "lo": 0.0, "hi": 0.05,
+        "note": "rms of the sensor's noise, one sample per communication step: 0 .. 0.05 N.m (issue 23's case: "
+                "0.05 N.m rms)"},
+}
+
+ISSUE_23_NOMINAL = {"sine": 0.0015, "random": 0.0025}  # issue 23, "Done when": nominal sine < 0.15 %, random < 0.25 %
+WIRING = {"from": "plant.tau_J_meas", "to": "controller.tau_J"}
+RECORD = ("plant.tau_J_meas", "controller.K_scale", "controller.est_offset", "controller.est_events")
+
+
+def controller_note() -> str:
+    return ("Controller: mode stiffnessEst (feed-forward of the reference motion and an online estimate of the "
+            "stiffness scale and of the torque sensor's offset from tau_J_meas, beyond the paper; "
+            "docs/controller.md section 7), one configuration in rated_sine_best, rated_random_best and their "
+            "_uncertain versions, written by bench/robust_best.py; tuned with " + TUNE_COMMAND + RESULT_NOTE)
+
+
+SENSOR_NOTE = ("Joint torque sensor (not in the paper) between the reducer output and the spring module, read by "
+               "mode stiffnessEst: plant.tau_J_meas (ideal by default: plant.tauSensor.offset = noise = 0) wired to "
+               "controller.tau_J.")
+
+
+def build(ref: str, uncertain: bool) -> dict:
+    """rated_{ref} (the joint as built) with the configuration and the sensor wired; with `uncertain`, plus the
+    [uncertainty] of rated_{ref}_uncertain (whose own plant is the torque-envelope drive: not taken) and the
+    torque sensor's offset and noise."""
+    data = tomllib.loads((SCEN / f"rated_{ref}.toml").read_text(encoding="utf-8"))
+    name = f"rated_{ref}_best_uncertain" if uncertain else f"rated_{ref}_best"
+    what = ("under the uncertainty of the joint as built and of its torque sensor: run with --monte-carlo N"
+            if uncertain else "on the joint as built (electrical drive, encoders, 1 sample delay, torque sensor)")
+    data["name"] = name
+    data["description"] = (f"rated_{ref} with the robust controller configuration (stiffnessEst, tuned by "
+                           f"vsj-cosim tune --robust) {what}")
+    notes = [n for n in data.get("notes", []) if not n.startswith("Gains:")]
+    if uncertain:
+        source = tomllib.loads((SCEN / f"rated_{ref}_uncertain.toml").read_text(encoding="utf-8"))
+        data["uncertainty"] = {**source["uncertainty"], **SENSOR_UNCERTAINTY}
+        notes = [UNCERTAIN_NOTE.format(name=name, ref=ref)] + notes
+    data["notes"] = notes + [SENSOR_NOTE, controller_note()]
+    data["record"] = list(data["record"]) + [r for r in RECORD if r not in data["record"]]
+    data["connections"] = list(data["connections"]) + [WIRING]
+    data["instances"]["controller"]["parameters"].update(CONTROLLER)
+    metric = data["metrics"][0]
+    if uncertain:  # issue 23 bounds the Monte Carlo p95 of the mean error, not each sample's
+        metric["note"] = (f"the paper reports only the mean error (< 5 %); issue 23 bounds the p95 over "
+                          f"`--monte-carlo 24` at < 1 %; a sample's bound is rated_{ref}'s")
+    else:
+        metric["bound"] = {"mean": ISSUE_23_NOMINAL[ref]}
+        metric["note"] = (f"the paper reports only the mean error (< 5 %); issue 23's bound for the robust "
+                          f"configuration on the nominal joint as built: < {100 * ISSUE_23_NOMINAL[ref]:g} % ({ref})")
+    return data
+
+
+UNCERTAIN_NOTE = ("Monte Carlo over [uncertainty] (`vsj-cosim run {name} --monte-carlo N --seed S`): the section of "
+                  "rated_{ref}_uncertain (each entry's note says why its spread) plus the torque sensor's offset and "
+                  "noise, on the joint of rated_{ref} (the electrical drive; rated_{ref}_uncertain itself runs the "
+                  "torque-envelope drive, on which its armature inductance and current-loop entries change nothing); "
+                  "the controller keeps its nominal model.")
+
+
+def files() -> dict[Path, str]:
+    head = ("# Written by bench/robust_best.py from scenarios/rated_{ref}.toml{more}: the robust controller "
+            "configuration of\n# issue 23 (one configuration in rated_*_best and rated_*_best_uncertain; "
+            "docs/controller.md 7.6). Do not edit by hand.\n")
+    out = {}
+    for ref in ("sine", "random"):
+        for uncertain in (False, True):
+            data = build(ref, uncertain)
+            more = f" and rated_{ref}_uncertain.toml's [uncertainty]" if uncertain else ""
+            out[SCEN / f"{data['name']}.toml"] = head.format(ref=ref, more=more) + tomli_w.dumps(data)
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--check", action="store_true", help="exit 1 if a shipped file differs from what would be written")
+    args = ap.parse_args()
+    stale = []
+    for path, text in files().items():
+        if args.check:
+            if not path.is_file() or path.read_text(encoding="utf-8") != text:
+                stale.append(path.name)
+        else:
+            path.write_text(text, encoding="utf-8")
+            print(f"wrote {path.relative_to(ROOT)}")
+    if stale:
+        print("stale (run bench/robust_best.py): " + ", ".join(stale), file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
