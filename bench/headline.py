@@ -54,6 +54,8 @@ MONTE_CARLO = [
     ("rated_sine_uncertain", "rated_sine over what the evidence leaves open (`[uncertainty]`: drive rating "
                              "reading, J_R, clamp friction, backlash, the spring bar off the controller's model)"),
     ("rated_random_uncertain", "the same on the random reference"),
+    ("rated_sine_best_uncertain", "the robust configuration (rated_sine_best) under rated_sine_uncertain's "
+                                  "`[uncertainty]` plus the torque sensor's offset and noise"),
 ]
 MC_SAMPLES, MC_SEED = 24, 3
 
