@@ -88,7 +88,8 @@ def build(ref: str, uncertain: bool) -> dict:
     data["name"] = name
     data["description"] = (f"rated_{ref} with the robust controller configuration (stiffnessEst, tuned by "
                            f"vsj-cosim tune --robust) {what}")
-    notes = [n for n in data.get("notes", []) if not n.startswith("Gains:")]
+    # its Gains note and its Fig. 22 note (measured on rated_*'s own run) do not describe this configuration
+    notes = [n for n in data.get("notes", []) if not n.startswith(("Gains:", "Fig. 22"))]
     if uncertain:
         source = tomllib.loads((SCEN / f"rated_{ref}_uncertain.toml").read_text(encoding="utf-8"))
         data["uncertainty"] = {**source["uncertainty"], **SENSOR_UNCERTAINTY}
