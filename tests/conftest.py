@@ -13,7 +13,7 @@ sys.path.insert(0, str(ROOT))
 
 from vsj_cosim import fmubuild  # noqa: E402
 from fmu_helpers import unzip  # noqa: E402
-from pythonfmu_models import FAILER, LAG, WARNER, build_pythonfmu  # noqa: E402
+from pythonfmu_models import FAILER, KEEPER, LAG, WARNER, build_pythonfmu  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -90,6 +90,12 @@ def failer_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def warner_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """y = t, logging one warning at t = 0.02 s (pythonfmu_models.WARNER)."""
     return pythonfmu_fixture(WARNER, "Warner", tmp_path_factory)
+
+
+@pytest.fixture(scope="session")
+def keeper_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """y = u, m = n, c = b; its fmi2Reset keeps the inputs the previous run set (pythonfmu_models.KEEPER)."""
+    return pythonfmu_fixture(KEEPER, "Keeper", tmp_path_factory)
 
 
 THIRD_PARTY_ENGINES = ("ecos", "libcosim", "fmpy-ssp")

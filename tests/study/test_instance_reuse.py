@@ -253,3 +253,23 @@ def test_a_third_party_fmu_is_reset_too(counted, tmp_path, lag_fmu):
     assert counted[-1].taken == 4
     assert_same(reused, run_sweep(fresh(combos), jobs=1))
     assert reused[1][1].values["lag.y"][-1] != reused[2][1].values["lag.y"][-1]
+
+
+def test_a_reset_that_keeps_its_inputs_does_not_leak_them_into_the_next_scenario(tmp_path, keeper_fmu):
+    """pythonfmu's Keeper keeps, through fmi2Reset, the inputs the previous run set (issue 25: scenario X's inputs
+    reached scenario Y in the same worker). Y, which sets none of them, on the instance that ran X, must see the
+    declared start values (u 0.25, n 3, b false: Keeper's y = u, m = n, c = b are exact copies, so the check is
+    equality, from the first step on: row 0 holds the outputs' own start 0), as on a new instance."""
+    def scenario(name: str, params: dict):
+        return load_scenario(write_scenario(tmp_path / f"{name}.toml", experiment=dict(stop_time=0.05, step=0.01),
+                                            instances={"k": (keeper_fmu, params)}, record=["k.y", "k.m", "k.c"]))
+    x = scenario("x", {"u": 2.0, "n": 7, "b": True})
+    y = scenario("y", {})
+    cache = InstanceCache()
+    res_x, err_x = run_combination(x, instances=cache)
+    res_y, err_y = run_combination(y, instances=cache)
+    assert err_x == err_y == "" and cache.taken == 1  # Y really ran on the reset instance of X
+    vx, vy = ({k: v[1:] for k, v in r.values.items()} for r in (res_x, res_y))
+    assert np.all(vx["k.y"] == 2.0) and np.all(vx["k.m"] == 7) and np.all(vx["k.c"])
+    assert np.all(vy["k.y"] == 0.25) and np.all(vy["k.m"] == 3) and not np.any(vy["k.c"])
+    cache.clear()

@@ -3,8 +3,12 @@ and instantiated afresh (fmpy's slave object, fmi2Instantiate, the function tabl
 
 A kept instance is found again only by the same instance name and the same FMU file (path and the SHA-256
 of its bytes), so a rebuilt FMU or another scenario's instance of that name never gets it. Only instances of
-a run that ended "complete" are kept (vsj_cosim.master.run); vsj_cosim.fmi.slaves resets what it takes and,
-should the reset fail, frees it and instantiates afresh. FMI 1.0 has no reset: its instances are never kept.
+a run that ended "complete" are kept (vsj_cosim.master.run); vsj_cosim.fmi.slaves resets what it takes, gives it
+back every start value of its inputs and parameters (so that values the previous run set, possibly another
+scenario's, cannot outlive a reset that keeps them: issue 25) and, should the reset or one of those calls fail,
+frees it and instantiates afresh. What a faulty reset keeps beyond its variables (internal state) is not
+visible to the master: experiment.reuse_instances = false is for such FMUs. FMI 1.0 has no reset: its
+instances are never kept.
 
 Thread-safe (a Dask worker may run several tasks at once, each takes its own instances); at most `limit`
 idle instances are kept, the oldest freed first (a long-lived Dask worker sees many sweeps)."""

@@ -1,8 +1,9 @@
 """Loading and instantiating the FMUs of a run: each FMU library stays loaded, with its fmi2 functions'
 ctypes signatures, for the process (fmpy_adapter.FMU2SlaveCached); an instance is instantiated from the cached
 extraction (vsj_cosim.fmi.fmus.unzipped), set up and given its parameters. In a sweep worker an instance
-kept from the previous combination (vsj_cosim.fmi.instance_cache) is reset instead, then set up and given
-its parameters by the same calls as a new one."""
+kept from the previous combination (vsj_cosim.fmi.instance_cache) is reset instead, given back every start
+value its model description declares for an input or a parameter (reset_start_values: fmi2Reset is not trusted
+to do that), then set up and given its parameters by the same calls as a new one."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -127,7 +128,7 @@ def instantiate(setup: InstanceSetup, callbacks, log: FmuLog,
     prefix = f"fmi{version}"
     key = key_of(inst, setup.fmu) if cache is not None and version > 1 else None  # FMI 1.0 has no reset
     kept = cache.take(key) if key is not None else None
-    if kept is not None and not _reset(kept):
+    if kept is not None and not _reset(kept, setup.variables):
         free_slave(kept.slave, kept.version)
         kept = None
     if kept is None:
@@ -184,31 +185,56 @@ def _fmi3_forward(target: list, name: bytes):
     return forward
 
 
-def _reset(kept: Kept) -> bool:
-    """fmi2Reset / fmi3Reset, then every log category off, as fmi2Instantiate with loggingOn = False left
-    it; True if both returned OK. Their messages go nowhere: a failed reset only means a new instance."""
+# The variables whose start value a new instance holds and a reset instance is given again: what the FMI
+# standard lets the master set between instantiation and initialization (inputs, fixed and tunable parameters).
+RESETTABLE_CAUSALITIES = ("input", "parameter")
+
+
+def reset_start_values(table: dict) -> dict:
+    """Variable name -> declared start value, for every input and (fixed or tunable) parameter that declares one:
+    what a reset instance is given again, whatever its fmi2Reset kept (issue 25: a third-party FMU whose reset kept
+    its inputs leaked one scenario's values into the next scenario's run in the same worker)."""
+    return {name: info.start for name, info in table.items()
+            if info.causality in RESETTABLE_CAUSALITIES and info.variability != "constant"
+            and info.start is not None and info.type != "Binary"}
+
+
+def _reset(kept: Kept, table: dict) -> bool:
+    """fmi2Reset / fmi3Reset, every log category off (as fmi2Instantiate with loggingOn = False left it), then
+    every start value of reset_start_values(table) set again, so that the reset instance holds what a new one
+    does even if the FMU's reset keeps what the previous run set; True if every call returned OK. Their messages
+    go nowhere: a failed reset only means a new instance."""
     slave, prefix = kept.slave, f"fmi{kept.version}"
     target, kept.log_target[0] = kept.log_target[0], None
     try:
         with fmu_log.redirected(None):
-            return function(slave, f"{prefix}Reset")(slave.component) == OK and \
-                function(slave, f"{prefix}SetDebugLogging")(slave.component, False, 0, None) == OK
-    except Exception:  # e.g. a library without the function
+            if function(slave, f"{prefix}Reset")(slave.component) != OK or \
+                    function(slave, f"{prefix}SetDebugLogging")(slave.component, False, 0, None) != OK:
+                return False
+            for key, (vrs, vals) in _grouped(reset_start_values(table), table, kept.version).items():
+                getattr(slave, f"set{key}")(vrs, vals)  # raises fmi1.FMICallException on a status > warning
+            return True
+    except Exception:  # e.g. a library without the function, a start value the FMU refuses
         return False
     finally:
         kept.log_target[0] = target
 
 
-def _set_parameters(log: FmuLog, rt: LoadedInstance, params: dict, table: dict, t0: float) -> None:
+def _grouped(values: dict, table: dict, version: int) -> dict[str, tuple[list[int], list]]:
+    """Values by variable name -> {set function suffix: (value references, values)}. FMI 2.0: the base type's
+    fmi2Set<T>; FMI 3.0: the kind's fmi3Set<T> (Enumeration -> Int64)."""
     groups: dict[str, tuple[list[int], list]] = {}
-    for name, value in params.items():
+    for name, value in values.items():
         info = table[name]
-        # FMI 2.0: the base type's fmi2Set<T>; FMI 3.0: the kind's fmi3Set<T> (Enumeration -> Int64)
-        key = BASE_TYPE[info.type] if rt.fmi_version < 3 else FMI3_KINDS.get(info.kind, (None, info.type))[1]
+        key = BASE_TYPE[info.type] if version < 3 else FMI3_KINDS.get(info.kind, (None, info.type))[1]
         vrs, vals = groups.setdefault(key, ([], []))
         vrs.append(info.vr)
         vals.append(value)
-    for key, (vrs, vals) in groups.items():
+    return groups
+
+
+def _set_parameters(log: FmuLog, rt: LoadedInstance, params: dict, table: dict, t0: float) -> None:
+    for key, (vrs, vals) in _grouped(params, table, rt.fmi_version).items():
         call(log, rt.name, t0, f"{rt.prefix}Set{key}", getattr(rt.slave, f"set{key}"), vrs, vals)
 
 
