@@ -84,3 +84,31 @@ def test_pythonfmu_failure_is_a_termination_as_in_fmpy(tmp_path, failer_fmu):
     assert res.status == "terminated"
     np.testing.assert_array_equal(res.time, ref["time"])
     np.testing.assert_array_equal(res.values["boom.y"], ref["y"])
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize("engine", ENGINES)
+def test_the_others_complete_the_step_in_which_an_fmu_ends_the_run(tmp_path, probe, lag_fmu, engine, algorithm):
+    """Probe ends the run in the step from 0.5 s (fmi2Discard + fmi2Terminated, its step not taken), pythonfmu's
+    Lag (y_k = a y_(k-1) + (1 - a) u, a = exp(-h / tau), exact over each step) reads its ramp. FMI leaves the
+    terminating FMU's step incomplete, but the master completes the step for the others (issue 25: the last row held
+    the downstream Lag's output of the step before): every row of y, the last included, follows that recursion on
+    the ramp it read (Gauss-Seidel: the ramp just fetched, the terminating step's being Probe's final 0.5;
+    Jacobi: the ramp of the step's start). Both sides are the same doubles computed the same way in another order,
+    so the bound is a few ulps of |y| <= 0.5 (1e-15)."""
+    f = write_scenario(tmp_path / "ends.toml", record=["p.ramp", "lag.y"],
+                       experiment=dict(stop_time=1.0, step=0.1, algorithm=algorithm),
+                       instances={"p": (probe, {"terminate_time": 0.55}), "lag": (lag_fmu, {"tau": 0.5})},
+                       connections=[("p.ramp", "lag.u")])
+    res = run_scenario(load_scenario(f), log=lambda _m: None, engine=engine)
+    assert res.status == "terminated" and res.status_instance == "p" and res.order == ["p", "lag"]
+    ramp, y = res.values["p.ramp"], res.values["lag.y"]
+    np.testing.assert_array_equal(ramp[:6], res.time[:6])  # Probe's ramp is its time (0.1 + 0.1 + ...)
+    assert ramp[6] == ramp[5]  # the last row: Probe as it stopped, at 0.5 s
+    a = np.exp(-0.1 / 0.5)
+    expected = [0.0]
+    for k in range(1, len(ramp)):
+        u = ramp[k] if algorithm == "gauss-seidel" else ramp[k - 1]
+        expected.append(a * expected[-1] + (1.0 - a) * u)
+    np.testing.assert_allclose(y, expected, rtol=0, atol=1e-15)
+    assert y[-1] != y[-2]  # the Lag really took the last step

@@ -74,13 +74,7 @@ def run_python(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
         steps = _loop(iteration or step, seq, lay.records, lay.store_np, lay.active_types, n_steps,
                       scenario.start_time, scenario.step, progress, max(1, n_steps // 100), log, real,
                       lay.feed or None, lay.strings, pacer)
-    except _Terminated as end:
-        for fn, c, vr, n, buf in end.rt.fetches:  # the values the FMU ended with, as the C loop records them
-            st = fn(c, vr, n, buf)
-            if st > WARNING:
-                raise StepFailure(end.rt.name, fn.__name__, end.time + scenario.step, st, end.k) from None
-        if lay.strings is not None:
-            _strings(lay.strings.fetch, end.rt, end.time + scenario.step, end.k)
+    except _Terminated as end:  # the step was completed by every other instance and every one fetched
         for t in lay.active_types:
             lay.records[t][end.k] = lay.store_np[t]
         if lay.strings is not None:
@@ -214,24 +208,44 @@ def _loop(step, seq, records, store_np, types, n_steps, t0, h, progress, every, 
 
 # One push and one fetch helper for both algorithms: the two calls an instance and step cost about 3 % of the
 # Python loop's time against the blocks written out in each loop (paper_sine, 4 instances, 2 s, both algorithms).
+# An instance that asks to end the run (_Terminated) does not stop the step: the others take it as in any other
+# and every instance is fetched, the terminating one as it stopped (FMI: its step is not completed, only
+# fmi2Terminate may follow), so that the last row never holds an instance's output of the step before (issue 25);
+# the first to ask is the one named. fastloop.c's end_step does the same.
 def _gauss_seidel(seq, t, h, t_end, k, log, strings) -> None:
+    ended = None
     for rt in seq:  # each instance reads what the ones before it have just computed
         _push(rt, t, k, log, strings)
         st = rt.do_step(rt.c, t, h, 1)
         if st:
-            _check(st, log, rt, "DoStep", t, k)
+            ended = _check_step(st, log, rt, t, k, ended)
         _fetch(rt, t_end, k, log, strings)
+    if ended is not None:
+        raise ended
 
 
 def _jacobi(seq, t, h, t_end, k, log, strings) -> None:
     for rt in seq:  # every instance reads the outputs of t before anyone steps
         _push(rt, t, k, log, strings)
+    ended = None
     for rt in seq:
         st = rt.do_step(rt.c, t, h, 1)
         if st:
-            _check(st, log, rt, "DoStep", t, k)
+            ended = _check_step(st, log, rt, t, k, ended)
     for rt in seq:
         _fetch(rt, t_end, k, log, strings)
+    if ended is not None:
+        raise ended
+
+
+def _check_step(status: int, log: FmuLog, rt: LoadedInstance, t: float, k: int, ended: "_Terminated | None"):
+    """_check of a DoStep status; an instance's request to end the run is returned (the first one kept), not
+    raised, so that the step goes on for the others."""
+    try:
+        _check(status, log, rt, "DoStep", t, k)
+    except _Terminated as end:
+        return ended or end
+    return ended
 
 
 def _push(rt: LoadedInstance, t: float, k: int, log: FmuLog, strings) -> None:

@@ -511,17 +511,36 @@ static int nonfinite(Run *r, double t)
     return 0;
 }
 
-/* A step that ended the run (terminated): fetch the instance that asked, record its row. */
-static int end_step(Run *r, int rc, int oi, long k, double t_next, double *record, size_t width)
+/* The rest of the communication step [t, t_next] after the instance at order position oi asked to end the run
+ * (rc FASTLOOP_TERMINATED). FMI: its own step is not completed and only fmi2Terminate may follow for it, but the
+ * other instances take the step as in any other: Gauss-Seidel, every later instance is pushed (reading the
+ * terminating instance's final outputs), stepped and fetched; Jacobi, every later instance is stepped on the
+ * inputs of t and then every instance fetched. So the last row holds each other instance at the end of the step
+ * and the terminating one as it stopped, never an instance's output of the step before (issue 25). A later
+ * instance that asks to end the run too is fetched like the first; outcome keeps naming the first. */
+static int end_step(Run *r, int rc, int oi, long k, double t, double t_next, double *record, size_t width)
 {
-    if (rc == FASTLOOP_TERMINATED) {
-        FastLoopOutcome keep = *r->out;
+    int n = r->plan->n_order, j;
+    FastLoopOutcome keep;
+    if (rc != FASTLOOP_TERMINATED) return rc;
+    keep = *r->out;
+    if (r->plan->algorithm == FASTLOOP_GAUSS_SEIDEL) {
         if (fetch(r, oi, t_next)) return FASTLOOP_FMU_FAILED;
-        *r->out = keep;
-        r->out->steps_done = k + 1;
-        record_row(r, record + (size_t)(k + 1) * width);
-        if (string_hook(r, 2, 0, k + 1, t_next)) return FASTLOOP_FMU_FAILED;
+        for (j = oi + 1; j < n; j++) {
+            if (push(r, j, t)) return FASTLOOP_FMU_FAILED;
+            if (step(r, j, t) == FASTLOOP_FMU_FAILED) return FASTLOOP_FMU_FAILED;
+            if (fetch(r, j, t_next)) return FASTLOOP_FMU_FAILED;
+        }
+    } else {
+        for (j = oi + 1; j < n; j++)
+            if (step(r, j, t) == FASTLOOP_FMU_FAILED) return FASTLOOP_FMU_FAILED;
+        for (j = 0; j < n; j++)
+            if (fetch(r, j, t_next)) return FASTLOOP_FMU_FAILED;
     }
+    *r->out = keep;
+    r->out->steps_done = k + 1;
+    record_row(r, record + (size_t)(k + 1) * width);
+    if (string_hook(r, 2, 0, k + 1, t_next)) return FASTLOOP_FMU_FAILED;
     return rc;
 }
 
@@ -543,14 +562,14 @@ static int run_loop(Run *r, double *record)
         if (pl->algorithm == FASTLOOP_GAUSS_SEIDEL) {
             for (oi = 0; oi < n; oi++) {
                 if (push(r, oi, t)) return FASTLOOP_FMU_FAILED;
-                if ((rc = step(r, oi, t)) != 0) return end_step(r, rc, oi, k, t_next, record, width);
+                if ((rc = step(r, oi, t)) != 0) return end_step(r, rc, oi, k, t, t_next, record, width);
                 if (fetch(r, oi, t_next)) return FASTLOOP_FMU_FAILED;
             }
         } else {
             for (oi = 0; oi < n; oi++)
                 if (push(r, oi, t)) return FASTLOOP_FMU_FAILED;
             for (oi = 0; oi < n; oi++)
-                if ((rc = step(r, oi, t)) != 0) return end_step(r, rc, oi, k, t_next, record, width);
+                if ((rc = step(r, oi, t)) != 0) return end_step(r, rc, oi, k, t, t_next, record, width);
             for (oi = 0; oi < n; oi++)
                 if (fetch(r, oi, t_next)) return FASTLOOP_FMU_FAILED;
         }

@@ -120,8 +120,9 @@ typedef struct {
 
 /* Steps the plan and writes (n_steps + 1) x n_record doubles, row-major, into record.
  * Returns FASTLOOP_OK, FASTLOOP_FMU_FAILED (see outcome), FASTLOOP_TERMINATED (an FMU asked to end the run:
- * fmi2Discard with fmi2Terminated, or fmi3DoStep's terminateSimulation; that instance is fetched and the row
- * of the step recorded, steps_done includes it), FASTLOOP_NONFINITE (the row with the value is recorded),
+ * fmi2Discard with fmi2Terminated, or fmi3DoStep's terminateSimulation; the other instances complete that
+ * communication step as in any other, every instance is fetched and the row of the step recorded, steps_done
+ * includes it), FASTLOOP_NONFINITE (the row with the value is recorded),
  * FASTLOOP_INTERRUPTED (*stop was set; rows 0..steps_done are recorded), or a negative code with errbuf set. */
 int fastloop_run(const FastLoopPlan *plan, double *record, FastLoopOutcome *outcome, char *errbuf, size_t errlen);
 
