@@ -161,3 +161,37 @@ def test_show_opens_the_report_where_a_display_exists(tmp_path, monkeypatch, cap
     assert f"the page is {(tmp_path / 'b' / 'report.html').resolve()}" in capsys.readouterr().err
     assert main(["run", "paper_sine", "--show", "--no-plot"]) == 2
     assert "--show opens report.html, which --no-plot leaves out" in capsys.readouterr().err
+
+
+def test_a_name_with_a_newline_is_escaped_on_one_line(capsys, tmp_path):
+    """issue 25: a variable name holding a newline split the one-line error in two. Names are shown with
+    repr-style escapes, in an override and in a scenario file alike."""
+    assert main(["validate", "paper_sine", "--set", "plant.a\nb=1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "unknown variable 'a\\nb'" in err and "--set plant.a\\nb=1" in err, err
+    f = tmp_path / "nl.toml"
+    f.write_text('[experiment]\nstop_time = 1\nstep = 0.1\n[instances.s]\nfmu = "VSJSignal"\n'
+                 '[[connections]]\nfrom = "s.y"\nto = "s.a\\tb\\u2028c"\n')
+    assert main(["validate", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "'a\\tb\\u2028c'" in err, err
+
+
+def test_an_fmu_without_a_binary_for_this_platform_is_one_line_naming_it(capsys, tmp_path, signal_fmu):
+    """issue 25: an FMU whose archive has no binary for this platform was a traceback of fmpy's
+    ('Cannot find shared library') when instantiated; now validate and run refuse it, naming the file and the
+    member that is missing."""
+    import zipfile
+
+    bare = tmp_path / "bare.fmu"
+    with zipfile.ZipFile(signal_fmu) as zin, zipfile.ZipFile(bare, "w") as zout:
+        for item in zin.namelist():
+            if not item.startswith("binaries/"):
+                zout.writestr(item, zin.read(item))
+    for command in ("validate", "run"):
+        assert main([command, str(bare), "--out", str(tmp_path / "out"), "--no-plot"][:2 if command == "validate"
+                                                                                      else 5]) == 2
+        err = capsys.readouterr().err
+        assert "Traceback" not in err and err.count("\n") == 1, err
+        assert "bare.fmu: no binary for this platform: the archive has no binaries/" in err and "VSJSignal" in err
+    assert not (tmp_path / "out").exists()

@@ -202,3 +202,30 @@ def test_enumerations_become_integers_only_in_the_package_copy(sine, tmp_path):
     with zipfile.ZipFile(kept) as zf:
         for spec in sine.instances.values():
             assert zf.read(f"resources/{spec.fmu.name}") == spec.fmu.read_bytes()
+
+
+def test_the_archive_is_checked_before_the_ssd_is_read(package, monkeypatch):
+    """The archive limits come from the zip's directory before a member is read (issue 25: a 5 GiB
+    SystemStructure.ssd was read into memory first: MemoryError). Here the limit is lowered below the package's
+    size and reading a member raises MemoryError, as that .ssd would: the size error must come first."""
+    from vsj_cosim.fmi import fmus
+
+    total = sum(m.file_size for m in zipfile.ZipFile(package).infolist())
+    monkeypatch.setattr(fmus, "ARCHIVE_MAX_BYTES", total - 1)
+    monkeypatch.setattr(zipfile.ZipFile, "read", lambda *_a, **_k: (_ for _ in ()).throw(MemoryError()))
+    with pytest.raises(ScenarioError, match="unpacks to .* more than the limit") as err:
+        read_ssp(package)
+    assert str(package) in str(err.value)
+
+
+def test_an_unparsable_ssv_is_one_line_naming_the_file(package, tmp_path):
+    with zipfile.ZipFile(package) as zin:
+        ssv = next(n for n in zin.namelist() if n.endswith(".ssv"))
+    bad = tmp_path / "bad_ssv.ssp"
+    with zipfile.ZipFile(package) as zin, zipfile.ZipFile(bad, "w") as zout:
+        for item in zin.namelist():
+            zout.writestr(item, b"<ssv:ParameterSet oops" if item == ssv else zin.read(item))
+    with pytest.raises(ScenarioError) as err:
+        load_ssp(bad)
+    text = str(err.value)
+    assert f"{bad}: {ssv}: not well-formed XML" in text and "\n" not in text

@@ -99,6 +99,27 @@ def _read(path: str, mtime_ns: int, size: int) -> ModelDescription:
     return md
 
 
+def missing_binary(fmu: Path) -> str:
+    """Why the FMU cannot be loaded on this platform ("" if it can): fmpy loads
+    binaries/<platform>/<modelIdentifier><extension> of the co-simulation interface (FMI 3.0: the platform tuple,
+    e.g. x86_64-linux; FMI 1.0/2.0: e.g. linux64), so an archive without that member would fail only when
+    instantiated, with fmpy's traceback (issue 25). Read from the zip's directory, nothing extracted."""
+    md = model_description(fmu)
+    cs = md.coSimulation
+    if cs is None or not zipfile.is_zipfile(fmu):
+        return ""
+    folder = fmpy.platform_tuple if md.fmiVersion.startswith("3") else fmpy.platform
+    member = f"binaries/{folder}/{cs.modelIdentifier}{fmpy.sharedLibraryExtension}"
+    with zipfile.ZipFile(fmu) as zf:
+        names = zf.namelist()
+    if member in names:
+        return ""
+    have = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2 and n.split("/")[1]})
+    return (f"no binary for this platform: the archive has no {member}"
+            f" ({'it has binaries for ' + ', '.join(have) if have else 'it has no binaries at all'});"
+            " it cannot be run here")
+
+
 def model_description(path: Path) -> ModelDescription:
     """The parsed model description, cached per process by (path, mtime, size): a rebuilt FMU is re-read.
     Callers must not modify the returned object (it is shared)."""

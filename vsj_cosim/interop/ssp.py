@@ -117,7 +117,13 @@ def read_ssp(path: Path) -> SspSystem:
         raise ScenarioError(path, "", "no such SSP file")
     if path.is_dir():
         def read(name: str) -> bytes:
+            from ..fmi.fmus import ARCHIVE_MAX_BYTES  # noqa: PLC0415
+
             try:
+                size = (path / name).stat().st_size
+                if size > ARCHIVE_MAX_BYTES:  # the archive's limit, for one file of an unpacked package
+                    raise ScenarioError(path / name, "", f"{size / 2 ** 20:.0f} MiB, more than the limit of "
+                                        f"{ARCHIVE_MAX_BYTES / 2 ** 20:.0f} MiB for a package's file")
                 return (path / name).read_bytes()
             except FileNotFoundError:  # as a zip member would be: the callers name what is missing
                 raise KeyError(name) from None
@@ -125,6 +131,9 @@ def read_ssp(path: Path) -> SspSystem:
         return _parse(path, read)
     if not zipfile.is_zipfile(path):
         raise ScenarioError(path, "", "not an SSP package (a zip file holding SystemStructure.ssd)")
+    from ..fmi.fmus import check_archive  # noqa: PLC0415
+
+    check_archive(path)  # sizes from the zip's directory before a member is read (a 5 GiB .ssd: MemoryError)
     with zipfile.ZipFile(path) as zf:
         return _parse(path, zf.read)
 
@@ -172,6 +181,8 @@ def _parse(path: Path, read: Callable[[str], bytes]) -> SspSystem:
                     pset = ET.fromstring(read(src))
                 except KeyError:
                     raise ScenarioError(path, f"{where} ssd:ParameterBinding", f"no file {src} in the package") from None
+                except ET.ParseError as exc:
+                    raise ScenarioError(path, src, f"not well-formed XML: {exc}") from None
                 set_name, values = _parameter_set(pset, path, src)
             else:
                 inline = b.find("ssd:ParameterValues/ssv:ParameterSet", NS)

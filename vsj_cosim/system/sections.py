@@ -168,6 +168,9 @@ def parse_instances(table: dict, path: Path) -> tuple[dict[str, InstanceSpec], V
             variables[name] = variable_table(spec.fmu)
         except Exception as exc:  # a corrupt or non-FMI-2.0-CS file
             raise ScenarioError(path, f"instances.{name}.fmu", f"cannot read {spec.fmu}: {exc}") from None
+        missing = fmus.missing_binary(spec.fmu)
+        if missing:  # found here, not as fmpy's traceback when it is instantiated
+            raise ScenarioError(path, f"instances.{name}.fmu", f"{spec.fmu.name}: {missing}")
         actual = next(iter(variables[name].values())).fmi_version if variables[name] else None
         if spec.fmi_version is not None and actual is not None and actual != spec.fmi_version:
             raise ScenarioError(path, f"instances.{name}.fmi_version", f"{spec.fmu.name} is an FMI {actual}.0 FMU, "
