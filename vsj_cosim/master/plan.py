@@ -111,22 +111,32 @@ def compile_plan(connections: list, order: list[int], record: list, table: Seque
     Boolean only, one batch per store as before the FMI 3.0 kinds). `table`: the input-table columns
     (instance, vr, kind code), each a slot after the fetched values of its store, written before every
     step and pushed after the connections into the same instance."""
+    # Linear in connections + record + instances (issue 25: scanning every connection and record entry for each
+    # instance and kind, and list.index per value, took 60 s for 1e5 recorded outputs): the wanted value
+    # references of each (instance, kind) gathered in one pass, in the same order (connections first, then the
+    # record, each as listed, first occurrence kept), and each one's position found in a dict.
+    wanted: dict[tuple[int, int], dict[int, int]] = {}
+    for c in connections:
+        wanted.setdefault((c[0], c[4]), {}).setdefault(c[1], len(wanted[c[0], c[4]]))
+    for r in record:
+        wanted.setdefault((r[0], r[2]), {}).setdefault(r[1], len(wanted[r[0], r[2]]))
     sizes = [0, 0, 0]
     fetch: dict[tuple[int, int], Batch] = {}
     for inst in order:
         for kind in range(N_KINDS):
             store = KIND_STORE[kind]
             b = Batch(inst, kind, offset=sizes[store])
-            wanted = [c[1] for c in connections if c[0] == inst and c[4] == kind]
-            wanted += [r[1] for r in record if r[0] == inst and r[2] == kind]
-            b.vrs = list(dict.fromkeys(wanted))
+            b.vrs = list(wanted.get((inst, kind), ()))
             sizes[store] += len(b.vrs)
             fetch[inst, kind] = b
+
+    def store_index(inst: int, kind: int, vr: int) -> int:
+        return fetch[inst, kind].offset + wanted[inst, kind][vr]
+
     push: dict[tuple[int, int], Batch] = {(inst, k): Batch(inst, k) for inst in order for k in range(N_KINDS)}
     for src, src_vr, dst, dst_vr, src_kind, dst_kind in connections:
-        f = fetch[src, src_kind]
         push[dst, dst_kind].vrs.append(dst_vr)
-        push[dst, dst_kind].src.append(f.offset + f.vrs.index(src_vr))
+        push[dst, dst_kind].src.append(store_index(src, src_kind, src_vr))
     slots = []
     for inst, vr, kind in table:
         store = KIND_STORE[kind]
@@ -134,7 +144,7 @@ def compile_plan(connections: list, order: list[int], record: list, table: Seque
         push[inst, kind].vrs.append(vr)
         push[inst, kind].src.append(sizes[store])
         sizes[store] += 1
-    columns = [(KIND_STORE[k], fetch[inst, k].offset + fetch[inst, k].vrs.index(vr)) for inst, vr, k in record]
+    columns = [(KIND_STORE[k], store_index(inst, k, vr)) for inst, vr, k in record]
     return CompiledPlan(fetch=[[fetch[i, k] for k in range(N_KINDS) if fetch[i, k].vrs] for i in order],
                         push=[[push[i, k] for k in range(N_KINDS) if push[i, k].vrs] for i in order],
                         sizes=sizes, columns=columns, table_slots=slots)

@@ -36,6 +36,7 @@ values are kept and recorded), vsj_cosim.fmi.slaves (loading and instantiating F
 """
 from __future__ import annotations
 
+import heapq
 import sys
 import time as _time
 from typing import Callable, Sequence
@@ -74,18 +75,40 @@ def plan_order(scenario: Scenario) -> tuple[list[str], str]:
     names = list(scenario.instances)
     if scenario.order:
         return list(scenario.order), "as given by experiment.order"
-    upstream = {n: {c.src_instance for c in scenario.connections if c.dst_instance == n and c.src_instance != n}
-                for n in names}
+    # At each pick: the first-declared instance whose upstream instances are all placed, else (a feedback loop)
+    # the first-declared one not placed. Kahn's algorithm with a heap of declaration indices picks the same, in
+    # O((instances + connections) log instances) (issue 25: the scan per pick was cubic, 3000 components > 120 s).
+    index = {n: i for i, n in enumerate(names)}
+    downstream: list[set[int]] = [set() for _ in names]
+    for c in scenario.connections:
+        if c.src_instance != c.dst_instance:
+            downstream[index[c.src_instance]].add(index[c.dst_instance])
+    waiting = [0] * len(names)  # upstream instances not placed yet
+    for targets in downstream:
+        for d in targets:
+            waiting[d] += 1
+    ready = [i for i, w in enumerate(waiting) if w == 0]
+    heapq.heapify(ready)
+    placed = [False] * len(names)
     order: list[str] = []
     broken: list[str] = []
-    remaining = list(names)
-    while remaining:
-        ready = [n for n in remaining if not (upstream[n] - set(order))]
-        if not ready:  # a feedback loop: step the first-declared remaining instance on older inputs
-            ready = [remaining[0]]
-            broken.append(remaining[0])
-        order.append(ready[0])
-        remaining.remove(ready[0])
+    first_unplaced = 0
+    while len(order) < len(names):
+        while ready and placed[ready[0]]:
+            heapq.heappop(ready)
+        if ready:
+            pick = heapq.heappop(ready)
+        else:  # a feedback loop: step the first-declared remaining instance on older inputs
+            while placed[first_unplaced]:
+                first_unplaced += 1
+            pick = first_unplaced
+            broken.append(names[pick])
+        placed[pick] = True
+        order.append(names[pick])
+        for d in downstream[pick]:
+            waiting[d] -= 1
+            if waiting[d] == 0 and not placed[d]:
+                heapq.heappush(ready, d)
     reason = "from the connection graph"
     if broken:
         reason += "; feedback loop broken at " + ", ".join(broken) + " (declared first: it steps on the previous " \
@@ -110,15 +133,23 @@ def _setup(scenario: Scenario, inst: str) -> slaves.InstanceSetup:
 
 def _initialize(seq: list[LoadedInstance], messages: FmuLog, t0: float, strings=None, iterate=None,
                 slots: dict | None = None, store_np: dict | None = None) -> None:
-    """Enter initialization, fetch every source value, pass outputs to inputs (once per instance, so chains
+    """Enter initialization, fetch every source value, pass outputs to inputs (up to once per instance, so chains
     settle; with [experiment.iterate], then until the inputs converge), exit, and fetch the values of t0."""
     for rt in seq:
         slaves.call(messages, rt.name, t0, f"{rt.prefix}EnterInitializationMode", rt.enter_initialization_mode)
     for rt in seq:  # every source value first, so no input is set from an empty store
         _fetch(messages, rt, t0, strings)
+    # A pass that leaves every store as it found it (bit for bit) is a fixed point: the next pass would set the same
+    # inputs and fetch the same outputs, so the passes stop there; the values are those of all len(seq) passes
+    # (issue 25: n passes of n instances, n^2 calls, took minutes for 3000 components; an order that follows the
+    # connections settles in 2 passes). String values are not in the numeric stores: with them, every pass runs.
+    settle = store_np is not None and strings is None
     for _ in range(len(seq)):
+        before = [a.tobytes() for a in store_np.values()] if settle else None
         for rt in seq:
             _push_then_fetch(messages, rt, t0, strings)
+        if settle and before == [a.tobytes() for a in store_np.values()]:
+            break
     if iterate is not None and slots:
         _iterate_initialization(seq, messages, t0, strings, iterate, slots, store_np)
     for rt in seq:

@@ -163,65 +163,119 @@ static int alloc_batch(Batch *b, int inst, int kind, int capacity, int with_buff
     return FASTLOOP_OK;
 }
 
-static void add_fetch(Batch *b, fmi2ValueReference vr)
+/* (fetch batch slot, value reference) -> the value's position in that batch: an open-addressing table, so that
+ * compile_plan is linear in connections + record entries (issue 25: a scan of the batch per value, and of every
+ * connection and record entry per instance and kind, made 1e5 recorded outputs or 3000 instances take minutes). */
+typedef struct {
+    uint64_t *key; /* ((uint64_t)slot + 1) << 32 | vr; 0: empty */
+    int *pos;
+    size_t mask;
+} VrIndex;
+
+static int vr_index_init(VrIndex *t, size_t n)
 {
-    int j;
-    for (j = 0; j < b->n; j++)
-        if (b->vr[j] == vr) return;
+    size_t cap = 16;
+    while (cap < 2 * n + 16) cap <<= 1;
+    t->key = (uint64_t *)calloc(cap, sizeof *t->key);
+    t->pos = (int *)calloc(cap, sizeof *t->pos);
+    t->mask = cap - 1;
+    return t->key && t->pos ? FASTLOOP_OK : FASTLOOP_NO_MEMORY;
+}
+
+static void vr_index_free(VrIndex *t)
+{
+    free(t->key);
+    free(t->pos);
+}
+
+/* The table entry of key: where it is, or the empty entry where it belongs (the table is never full). */
+static size_t vr_entry(const VrIndex *t, uint64_t key)
+{
+    size_t i = (size_t)((key * UINT64_C(0x9E3779B97F4A7C15)) >> 32) & t->mask;
+    while (t->key[i] != 0 && t->key[i] != key) i = (i + 1) & t->mask;
+    return i;
+}
+
+static uint64_t vr_key(int slot, fmi2ValueReference vr) { return ((uint64_t)slot + 1) << 32 | (uint64_t)vr; }
+
+/* vr into fetch batch `slot` unless it is there already (the first occurrence keeps its place). */
+static void add_fetch(Program *p, VrIndex *t, int slot, fmi2ValueReference vr)
+{
+    Batch *b = &p->fetch[slot];
+    uint64_t key = vr_key(slot, vr);
+    size_t e = vr_entry(t, key);
+    if (t->key[e] == key) return;
+    t->key[e] = key;
+    t->pos[e] = b->n;
     b->vr[b->n++] = vr;
 }
 
-/* Store index of (instance at order position oi, kind, vr); -1 if it is not fetched. */
-static int store_index(const Program *p, int oi, int kind, fmi2ValueReference vr)
+/* Store index of (fetch batch slot, vr); -1 if it is not fetched. */
+static int store_index(const Program *p, const VrIndex *t, int slot, fmi2ValueReference vr)
 {
-    const Batch *b = &p->fetch[NK * oi + kind];
-    int j;
-    for (j = 0; j < b->n; j++)
-        if (b->vr[j] == vr) return b->offset + j;
-    return -1;
+    uint64_t key = vr_key(slot, vr);
+    size_t e = vr_entry(t, key);
+    return t->key[e] == key ? p->fetch[slot].offset + t->pos[e] : -1;
 }
 
 static int compile_plan(const FastLoopPlan *pl, Program *p)
 {
-    int n = pl->n_order, oi, kind, i, *position;
-    int capacity = pl->n_connections + pl->n_record + pl->n_table;
+    int n = pl->n_order, oi, kind, i, *position, *fetch_cap, *push_cap, rc = FASTLOOP_OK;
+    VrIndex index;
     p->fetch = (Batch *)calloc((size_t)(NK * n), sizeof *p->fetch);
     p->push = (Batch *)calloc((size_t)(NK * n), sizeof *p->push);
     p->column_type = (int *)calloc((size_t)(pl->n_record + 1), sizeof *p->column_type);
     p->column_index = (int *)calloc((size_t)(pl->n_record + 1), sizeof *p->column_index);
     p->table_slot = (int *)calloc((size_t)(pl->n_table + 1), sizeof *p->table_slot);
     position = (int *)calloc((size_t)pl->n_instances, sizeof *position);
-    if (!p->fetch || !p->push || !p->column_type || !p->column_index || !p->table_slot || !position) {
-        free(position);
-        return FASTLOOP_NO_MEMORY;
+    fetch_cap = (int *)calloc((size_t)(NK * n), sizeof *fetch_cap);
+    push_cap = (int *)calloc((size_t)(NK * n), sizeof *push_cap);
+    if (vr_index_init(&index, (size_t)pl->n_connections + (size_t)pl->n_record) != FASTLOOP_OK || !p->fetch ||
+        !p->push || !p->column_type || !p->column_index || !p->table_slot || !position || !fetch_cap || !push_cap) {
+        rc = FASTLOOP_NO_MEMORY;
+        goto done;
     }
     for (oi = 0; oi < n; oi++) position[pl->order[oi]] = oi;
+    /* Each batch sized for what goes into it (not for every connection and record entry: n x NK x that). */
+    for (i = 0; i < pl->n_connections; i++) {
+        const FastLoopConnection *c = &pl->connections[i];
+        fetch_cap[NK * position[c->src] + c->src_kind]++;
+        push_cap[NK * position[c->dst] + c->dst_kind]++;
+    }
+    for (i = 0; i < pl->n_record; i++) fetch_cap[NK * position[pl->record[i].instance] + pl->record[i].kind]++;
+    for (i = 0; i < pl->n_table; i++) push_cap[NK * position[pl->table[i].instance] + pl->table[i].kind]++;
     for (oi = 0; oi < n; oi++) {
         int inst = pl->order[oi];
         int version = pl->instances[inst].fmi_version;
         for (kind = 0; kind < NK; kind++) {
-            Batch *f = &p->fetch[NK * oi + kind];
-            int store = KIND_STORE[kind];
             int native = (version == 3 && kind != KIND_REAL) || (version == 1 && kind == KIND_BOOLEAN);
-            if (alloc_batch(f, inst, kind, capacity, 0, native) ||
-                alloc_batch(&p->push[NK * oi + kind], inst, kind, capacity, 1, native)) {
-                free(position);
-                return FASTLOOP_NO_MEMORY;
+            if (alloc_batch(&p->fetch[NK * oi + kind], inst, kind, fetch_cap[NK * oi + kind] + 1, 0, native) ||
+                alloc_batch(&p->push[NK * oi + kind], inst, kind, push_cap[NK * oi + kind] + 1, 1, native)) {
+                rc = FASTLOOP_NO_MEMORY;
+                goto done;
             }
-            for (i = 0; i < pl->n_connections; i++)
-                if (pl->connections[i].src == inst && pl->connections[i].src_kind == kind)
-                    add_fetch(f, pl->connections[i].src_vr);
-            for (i = 0; i < pl->n_record; i++)
-                if (pl->record[i].instance == inst && pl->record[i].kind == kind) add_fetch(f, pl->record[i].vr);
-            f->offset = p->size[store];
-            p->size[store] += f->n;
         }
     }
+    /* Per batch: the connections' sources, then the recorded values, each as listed (as before). */
+    for (i = 0; i < pl->n_connections; i++) {
+        const FastLoopConnection *c = &pl->connections[i];
+        add_fetch(p, &index, NK * position[c->src] + c->src_kind, c->src_vr);
+    }
+    for (i = 0; i < pl->n_record; i++) {
+        const FastLoopVariable *r = &pl->record[i];
+        add_fetch(p, &index, NK * position[r->instance] + r->kind, r->vr);
+    }
+    for (oi = 0; oi < n; oi++)
+        for (kind = 0; kind < NK; kind++) {
+            Batch *f = &p->fetch[NK * oi + kind];
+            f->offset = p->size[KIND_STORE[kind]];
+            p->size[KIND_STORE[kind]] += f->n;
+        }
     for (i = 0; i < pl->n_connections; i++) {
         const FastLoopConnection *c = &pl->connections[i];
         Batch *b = &p->push[NK * position[c->dst] + c->dst_kind];
         b->vr[b->n] = c->dst_vr;
-        b->src[b->n++] = store_index(p, position[c->src], c->src_kind, c->src_vr);
+        b->src[b->n++] = store_index(p, &index, NK * position[c->src] + c->src_kind, c->src_vr);
     }
     for (i = 0; i < pl->n_table; i++) {
         const FastLoopVariable *r = &pl->table[i];
@@ -234,14 +288,18 @@ static int compile_plan(const FastLoopPlan *pl, Program *p)
     for (i = 0; i < pl->n_record; i++) {
         const FastLoopVariable *r = &pl->record[i];
         p->column_type[i] = KIND_STORE[r->kind];
-        p->column_index[i] = store_index(p, position[r->instance], r->kind, r->vr);
+        p->column_index[i] = store_index(p, &index, NK * position[r->instance] + r->kind, r->vr);
     }
-    free(position);
     p->real = (double *)calloc((size_t)(p->size[0] + 1), sizeof *p->real);
     p->integer[1] = (int *)calloc((size_t)(p->size[1] + 1), sizeof(int));
     p->integer[2] = (int *)calloc((size_t)(p->size[2] + 1), sizeof(int));
-    if (!p->real || !p->integer[1] || !p->integer[2]) return FASTLOOP_NO_MEMORY;
-    return FASTLOOP_OK;
+    if (!p->real || !p->integer[1] || !p->integer[2]) rc = FASTLOOP_NO_MEMORY;
+done:
+    vr_index_free(&index);
+    free(position);
+    free(fetch_cap);
+    free(push_cap);
+    return rc;
 }
 
 typedef struct {
