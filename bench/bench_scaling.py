@@ -1,0 +1,84 @@
+#!/usr/bin/env python3
+"""How the master's set-up scales (issue 25): the stepping plan in recorded variables, and a whole SSP system in
+components, each measured at a size and at twice that size, with the ratio of the times side by side. A linear
+step doubles (ratio ~2); a quadratic one quadruples (~4), a cubic one ~8.
+
+1. master.plan.compile_plan with N recorded outputs of one instance (no FMU: the plan's tables only).
+2. An SSP package of N components (N/2 VSJSignal -> VSJPlant pairs, each plant's psi recorded), written by
+   export-ssp's write_ssp, then load_ssp (parse, validate against the FMUs) and a run of 2 steps
+   (plan_order, compile_plan, instantiation, initialization, the compiled loop), each phase timed.
+
+    python bench/bench_scaling.py                         # 1e5 / 2e5 outputs; 1500 / 3000 components
+    python bench/bench_scaling.py --outputs 20000 --components 400
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from vsj_cosim.fmi import fmus  # noqa: E402
+from vsj_cosim.interop.ssp import load_ssp, write_ssp  # noqa: E402
+from vsj_cosim.master.plan import compile_plan  # noqa: E402
+from vsj_cosim.master.run import run_scenario  # noqa: E402
+from vsj_cosim.system.scenario import load_scenario  # noqa: E402
+
+
+def plan_seconds(n_outputs: int) -> float:
+    record = [(0, vr, 0) for vr in range(n_outputs)]
+    t = time.perf_counter()
+    compile_plan([], [0], record)
+    return time.perf_counter() - t
+
+
+def pairs_scenario(folder: Path, n_components: int) -> Path:
+    pairs = n_components // 2
+    lines = ["record = [" + ", ".join(f'"p{i}.psi"' for i in range(pairs)) + "]",
+             "[experiment]", "stop_time = 0.002", "step = 0.001"]
+    for i in range(pairs):
+        lines += [f"[instances.s{i}]", 'fmu = "VSJSignal"', f"[instances.p{i}]", 'fmu = "VSJPlant"']
+    for i in range(pairs):
+        lines += ["[[connections]]", f'from = "s{i}.y"', f'to = "p{i}.tau_R_dist"']
+    path = folder / f"pairs_{n_components}.toml"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def ssp_seconds(folder: Path, n_components: int) -> dict[str, float]:
+    sc = load_scenario(pairs_scenario(folder, n_components))
+    package = write_ssp(sc, folder / f"pairs_{n_components}.ssp")
+    t = time.perf_counter()
+    system = load_ssp(package)
+    loaded = time.perf_counter() - t
+    t = time.perf_counter()
+    res = run_scenario(system, log=lambda _m: None)
+    ran = time.perf_counter() - t
+    assert res.status == "complete" and len(res.values) == n_components // 2
+    return {"load_ssp": loaded, "run": ran, "total": loaded + ran}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--outputs", type=int, default=100_000, help="recorded outputs for compile_plan (and twice)")
+    ap.add_argument("--components", type=int, default=1500, help="SSP components (and twice)")
+    args = ap.parse_args()
+    fmus.ensure_built(["VSJSignal", "VSJPlant"])
+    n = args.outputs
+    a, b = plan_seconds(n), plan_seconds(2 * n)
+    print(f"compile_plan, recorded outputs: {n}: {a:.3f} s, {2 * n}: {b:.3f} s, ratio {b / a:.2f}")
+    with tempfile.TemporaryDirectory() as tmp:
+        m = args.components
+        ssp_seconds(Path(tmp), 20)  # warm-up: the FMU libraries loaded, the compiled loop built, imports done
+        small, large = ssp_seconds(Path(tmp), m), ssp_seconds(Path(tmp), 2 * m)
+    for phase in small:
+        print(f"SSP components, {phase}: {m}: {small[phase]:.2f} s, {2 * m}: {large[phase]:.2f} s, "
+              f"ratio {large[phase] / small[phase]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
