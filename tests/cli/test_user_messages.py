@@ -195,3 +195,34 @@ def test_an_fmu_without_a_binary_for_this_platform_is_one_line_naming_it(capsys,
         assert "Traceback" not in err and err.count("\n") == 1, err
         assert "bare.fmu: no binary for this platform: the archive has no binaries/" in err and "VSJSignal" in err
     assert not (tmp_path / "out").exists()
+
+
+def test_the_size_limit_blames_the_override_that_made_the_run_large(capsys):
+    """issue 25: `--stop-time 100000` gave a memory-limit error on the file's experiment.step."""
+    assert main(["validate", "paper_sine", "--stop-time", "100000"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("vsj-cosim: error: --stop-time 100000.0 (--set experiment.stop_time=100000.0): "
+                          "the run needs about"), err
+    assert "experiment.step" not in err and "paper_sine.toml" not in err, err
+    assert main(["validate", "paper_sine"]) == 0  # the file alone is within the limits
+    capsys.readouterr()
+
+
+def test_a_foreign_fmu_without_a_default_step_is_told_to_use_step(capsys, tmp_path, signal_fmu):
+    """issue 25: an FMU whose DefaultExperiment has no stepSize, run alone, was told to set experiment.step,
+    a key of a scenario file it does not have."""
+    import re
+    import zipfile
+
+    nostep = tmp_path / "nostep.fmu"
+    with zipfile.ZipFile(signal_fmu) as zin, zipfile.ZipFile(nostep, "w") as zout:
+        for item in zin.namelist():
+            data = zin.read(item)
+            if item == "modelDescription.xml":
+                data = re.sub(rb' stepSize="[^"]*"', b"", data)
+            zout.writestr(item, data)
+    assert main(["validate", str(nostep)]) == 2
+    err = capsys.readouterr().err
+    assert "--step (experiment.step): the FMU's DefaultExperiment declares no stepSize: give it with --step" in err
+    assert main(["validate", str(nostep), "--step", "0.01"]) == 0
+    capsys.readouterr()

@@ -180,9 +180,14 @@ def format_summary(comparisons: list[Comparison]) -> str:
     for c in comparisons:
         tag = "same algorithm" if c.same_algorithm else "DIFFERENT algorithm"
         worst = max(c.rows, key=lambda r: (r.max_rel if not math.isnan(r.max_rel) else -1), default=None)
-        where = f" ({worst.name})" if worst else ""
-        out.append(f"{c.engine} [{c.version}] vs {c.reference} ({tag}): largest relative difference "
-                   f"{c.worst_rel:.3e}{where}, largest absolute {c.worst_abs:.3e}")
+        # One variable's figures together: its relative difference and the absolute one it comes from (issue 25:
+        # the largest absolute difference of all, another variable's in another unit, was printed beside it).
+        if worst is None:
+            said = "no variable compared"
+        else:
+            said = (f"largest relative difference {worst.max_rel:.3e} on {worst.name} (absolute "
+                    f"{worst.max_abs:.3e} at t = {worst.t_at_max:.6g} s, of a peak {worst.scale:.3e})")
+        out.append(f"{c.engine} [{c.version}] vs {c.reference} ({tag}): {said}")
         out += [f"    note: {n}" for n in c.notes]
     return "\n".join(out)
 

@@ -204,7 +204,21 @@ def single_fmu_scenario(fmu: Path, overrides: list[str] | tuple[str, ...] = (), 
             data["experiment"][key.split(".", 1)[1]] = parse_value(text.strip())
         else:
             table["parameters"][key.removeprefix(f"{inst}.")] = parse_value(text.strip())
-    return validate(data, fmu)
+    try:
+        return validate(data, fmu)
+    except ScenarioError as exc:
+        # An FMU run alone has no experiment table to edit: name the option that gives the missing value
+        # (issue 25: the message said experiment.step, as if a scenario file lacked it).
+        option = SINGLE_FMU_OPTIONS.get(exc.key)
+        if option is None or "required key is missing" not in exc.message:
+            raise
+        attribute = {"experiment.step": "stepSize", "experiment.stop_time": "stopTime"}[exc.key]
+        raise ScenarioError(fmu, f"{option} ({exc.key})", f"the FMU's DefaultExperiment declares no {attribute}: "
+                            f"give it with {option} VALUE (or --set {exc.key}=VALUE)") from None
+
+
+# The command-line options of `vsj-cosim run X.fmu` that give the experiment keys an FMU may not declare.
+SINGLE_FMU_OPTIONS = {"experiment.step": "--step", "experiment.stop_time": "--stop-time"}
 
 
 def own_fmu_builds(path: Path) -> dict[int, list[str]]:

@@ -5,6 +5,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ...errors import ScenarioError
 from ...resources import shipped_scenario_names, shipped_scenarios
 
 if TYPE_CHECKING:
@@ -31,8 +32,16 @@ def load(text: str, overrides: list[str] | None = None, inputs: Path | None = No
          allow_large: bool = False) -> Scenario:
     """The checked scenario, its size included (vsj_cosim.system.limits; `allow_large` lifts the limits)."""
     from ...system.limits import check_limits  # noqa: PLC0415
+    from ..overrides import blame_override  # noqa: PLC0415
+
     sc = _load(text, overrides, inputs, quiet)
-    check_limits(sc, allow_large)
+    try:
+        check_limits(sc, allow_large)
+    except ScenarioError as exc:  # the estimate of a run that --stop-time/--step made large: that option's fault
+        blamed = blame_override(exc, list(overrides or []))  # (issue 25: the file's experiment.step was blamed)
+        if blamed is exc:
+            raise
+        raise ScenarioError(None, blamed.key, exc.message) from None
     return sc
 
 
