@@ -18,6 +18,7 @@ from conftest import ROOT
 from sweep_checks import check_interrupted_sweep
 from vsj_cosim.study.sweep import SweepInterrupted, run_sweep
 from vsj_cosim.study.sweep_dask import run_sweep_anywhere, run_sweep_dask, seed_combinations
+from fmus_src.testfmus import probe  # noqa: F401 - a fixture
 from vsj_cosim.system.scenario import load_scenario
 
 SINE = ROOT / "scenarios" / "paper_sine.toml"
@@ -221,3 +222,24 @@ def test_shipped_fmus_are_verified_before_use(short_sine, tmp_path, monkeypatch)
     assert (folder / Path(key).name).read_bytes() == data
     assert sorted(p.name for p in folder.iterdir()) == [Path(key).name]  # no temporary file left
     assert (tmp_path / "cache").stat().st_mode & 0o777 == 0o700
+
+
+def test_a_combination_that_kills_its_dask_worker_costs_only_itself(tmp_path, probe):
+    """issue 25: a combination whose FMU crashes its worker (Probe's SIGSEGV at crash_time) ended the Dask sweep
+    with KilledWorker's traceback and nothing kept. Now it is recorded as failed and every other combination
+    finishes with its full record (11 rows), as on the local pool (test_sweep_failures). allowed-failures = 0 so
+    that distributed gives up after one death (and fast): the tasks that shared the dead worker are KilledWorker
+    too, and must come back from their run alone."""
+    import dask
+
+    from test_sweep_failures import crash_sweep
+
+    sc = load_scenario(crash_sweep(tmp_path, probe, crashing=2))
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}), \
+            distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                     silence_logs=50) as lc:
+        out = run_sweep_dask(sc.combinations(), lc.scheduler_address)
+    errors = [err for _label, _res, err in out]
+    assert "died" in errors[2] and out[2][1] is None, errors
+    assert all(err == "" for i, err in enumerate(errors) if i != 2), errors
+    assert all(res is not None and len(res.time) == 11 for i, (_l, res, _e) in enumerate(out) if i != 2)

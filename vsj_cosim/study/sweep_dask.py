@@ -36,6 +36,8 @@ from ..system.scenario import Scenario
 
 Outcome = tuple[str, Any, str]  # (label, Result | None, error message)
 CONNECT_TIMEOUT_S = 10.0  # a wrong address fails after this, not after distributed's default 30 s
+DASK_WORKER_DIED = ("the Dask worker running it died each time it ran, alone too (a crash inside an FMU, a kill, "
+                    "or out of memory: distributed's KilledWorker)")
 INSTALL = "pip install 'dask[distributed]'  (or the project's extra: pip install 'vsj-cosim[dask]')"
 
 
@@ -120,7 +122,7 @@ def run_sweep_dask(combos: list[tuple[str, Scenario]], scheduler, *, ship_fmus: 
     result's place, and the result (the whole record) is let go, here and on the worker. Without it every
     record is held until the sweep ends.
     Ctrl-C: the unfinished tasks are cancelled; SweepInterrupted.partial has None for them."""
-    from distributed import as_completed  # noqa: PLC0415 - optional dependency
+    from distributed import KilledWorker, as_completed, wait  # noqa: PLC0415 - optional dependency
 
     from .sweep import SweepInterrupted  # noqa: PLC0415
 
@@ -136,14 +138,47 @@ def run_sweep_dask(combos: list[tuple[str, Scenario]], scheduler, *, ship_fmus: 
         futures = [client.submit(run_one, sc, blobs, engine, pure=False, key=f"vsj-{i}-{_safe(label)}")
                    for i, (label, sc) in enumerate(combos)]
         index = {f.key: i for i, f in enumerate(futures)}
-        for done, fut in enumerate(as_completed(futures), start=1):
-            i = index[fut.key]
-            result, error = fut.result()
-            futures[i] = fut = None  # the last reference: the cluster may forget the result
+        done = [0]
+
+        def settle(i: int, fut) -> bool:
+            """The combination's outcome from its finished future; False if its worker died (KilledWorker)."""
+            try:
+                result, error = fut.result()
+            except KilledWorker:
+                return False
+            except Exception as exc:  # noqa: BLE001 - the task raised (run_one returns a run's own failure)
+                result, error = None, f"the Dask task failed: {type(exc).__name__}: {exc}"
             label, sc = combos[i]
-            out[i] = (label, finish(i, label, sc, result, error) if finish is not None else result, error)
+            value = finish(i, label, sc, result, error) if finish is not None else result
+            out[i] = (label, value, error)
+            done[0] += 1
             if progress:
-                progress(done, len(combos), label)
+                progress(done[0], len(combos), label)
+            return True
+
+        killed = []
+        for fut in as_completed(futures):
+            i = index[fut.key]
+            futures[i] = None  # the last reference (after `fut`): the cluster may forget the result
+            if not settle(i, fut):
+                killed.append(i)
+            fut = None
+        # A worker that dies (a crash inside an FMU, a kill, out of memory) takes the tasks it held with it, and
+        # distributed gives up on each of them after allowed-failures deaths (KilledWorker), the innocent ones
+        # beside the crashing one too. Each is run again alone, so that a death then is its own; that one is
+        # recorded as failed and every other combination kept (issue 25: a traceback, nothing kept), as the
+        # local pool does (vsj_cosim.study.sweep).
+        for i in sorted(killed):
+            label, sc = combos[i]
+            futures[i] = client.submit(run_one, sc, blobs, engine, pure=False, key=f"vsj-{i}-{_safe(label)}-alone")
+            wait([futures[i]])
+            fut, futures[i] = futures[i], None
+            if not settle(i, fut):
+                out[i] = (label, None, DASK_WORKER_DIED)
+                done[0] += 1
+                if progress:
+                    progress(done[0], len(combos), label)
+            fut = None
         return out  # type: ignore[return-value]
     except KeyboardInterrupt:
         _cancel(client, futures)
