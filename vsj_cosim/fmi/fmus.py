@@ -99,17 +99,18 @@ def _read(path: str, mtime_ns: int, size: int) -> ModelDescription:
     return md
 
 
-def missing_binary(fmu: Path) -> str:
-    """Why the FMU cannot be loaded on this platform ("" if it can): fmpy loads
-    binaries/<platform>/<modelIdentifier><extension> of the co-simulation interface (FMI 3.0: the platform tuple,
-    e.g. x86_64-linux; FMI 1.0/2.0: e.g. linux64), so an archive without that member would fail only when
-    instantiated, with fmpy's traceback (issue 25). Read from the zip's directory, nothing extracted."""
+def missing_binary(fmu: Path, interface: str = "CS") -> str:
+    """Why the FMU cannot be loaded on this platform through `interface` ("CS" co-simulation, "ME" model
+    exchange; "" if it can): fmpy loads binaries/<platform>/<modelIdentifier><extension> of that interface
+    (FMI 3.0: the platform tuple, e.g. x86_64-linux; FMI 1.0/2.0: e.g. linux64), so an archive without that
+    member would fail only when instantiated, with fmpy's traceback (issue 25). Read from the zip's directory,
+    nothing extracted."""
     md = model_description(fmu)
-    cs = md.coSimulation
-    if cs is None or not zipfile.is_zipfile(fmu):
+    iface = md.modelExchange if interface == "ME" else md.coSimulation
+    if iface is None or not zipfile.is_zipfile(fmu):
         return ""
     folder = fmpy.platform_tuple if md.fmiVersion.startswith("3") else fmpy.platform
-    member = f"binaries/{folder}/{cs.modelIdentifier}{fmpy.sharedLibraryExtension}"
+    member = f"binaries/{folder}/{iface.modelIdentifier}{fmpy.sharedLibraryExtension}"
     with zipfile.ZipFile(fmu) as zf:
         names = zf.namelist()
     if member in names:
