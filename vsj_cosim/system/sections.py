@@ -177,6 +177,9 @@ def parse_instances(table: dict, path: Path) -> tuple[dict[str, InstanceSpec], V
         spec.interface = parse_interface(spec.interface, md.coSimulation is not None, md.modelExchange is not None,
                                          int(md.fmiVersion[0]), spec.fmu, path, f"instances.{name}")
         spec.solver = parse_solver(spec.solver, spec.interface, path, f"instances.{name}")
+        missing = fmus.missing_binary(spec.fmu, spec.interface)
+        if missing:  # found here, not as fmpy's traceback when it is instantiated
+            raise ScenarioError(path, f"instances.{name}.fmu", f"{spec.fmu.name}: {missing}")
         actual = next(iter(variables[name].values())).fmi_version if variables[name] else None
         if spec.fmi_version is not None and actual is not None and actual != spec.fmi_version:
             raise ScenarioError(path, f"instances.{name}.fmi_version", f"{spec.fmu.name} is an FMI {actual}.0 FMU, "
