@@ -209,6 +209,45 @@ def test_crafted_plant_state_cannot_overflow_the_integrator(open_fmu, version):
     expect_error(p, lambda: deserialize(p, version, data), "integrator size 1000 states")
 
 
+# The tail of VSJPlant's ModelInternal (model.h), the last member of the Snapshot: ... long sensor_n;
+# Motion crank_mode; Side crank_stop, gear, psi_contact; DriveBranch drive_branch; (4 bytes padding)
+# long n_events. Offsets from the end of the serialized bytes (LP64: long is 8 bytes).
+PLANT_TAIL = {"sensor_n": (-40, "<q"), "crank_mode": (-32, "<i"), "crank_stop": (-28, "<i"), "gear": (-24, "<i"),
+              "psi_contact": (-20, "<i"), "drive_branch": (-16, "<i"), "n_events": (-8, "<q")}
+INT_MIN, INT_MAX, LONG_MAX = -2 ** 31, 2 ** 31 - 1, 2 ** 63 - 1
+
+
+def plant_tail(data: bytes, name: str) -> int:
+    at, fmt = PLANT_TAIL[name]
+    return struct.unpack_from(fmt, data, len(data) + at)[0]
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+@pytest.mark.parametrize("name, value, reason", [
+    ("crank_stop", INT_MIN, "hybrid mode out of its enumeration"),
+    ("crank_mode", INT_MIN, "hybrid mode out of its enumeration"),
+    ("gear", INT_MIN, "hybrid mode out of its enumeration"),
+    ("psi_contact", INT_MIN, "hybrid mode out of its enumeration"),
+    ("crank_stop", INT_MAX, "hybrid mode out of its enumeration"),
+    ("drive_branch", INT_MIN, "hybrid mode out of its enumeration"),
+    ("sensor_n", LONG_MAX, "counters out of range"),
+    ("n_events", INT_MAX + 1, "counters out of range")])
+def test_crafted_plant_state_with_integer_limits_is_refused(open_fmu, version, name, value, reason):
+    """Issue 25: before, the plant's check took abs() of its hybrid modes, and abs(INT_MIN) is INT_MIN
+    (undefined behaviour; UBSan flags it), so a state with crank_stop = INT_MIN was accepted and the FMU
+    reported theta_R_stop = -2147483648 with OK; a sensor counter at LONG_MAX overflowed on the next
+    doStep (sensor_n++), an event count above INT_MAX was reported through the Integer solver_nEvents
+    truncated. Every restored integer is now checked by range."""
+    p = init(open_fmu("VSJPlant", version), theta_R_start=math.radians(190))  # at the upper stop: crank_stop = +1
+    p.fmu.doStep(0.0, 1e-3)
+    data = bytearray(serialized(p, version))
+    # the offsets are those of model.h: the state at the upper stop, no deflection contact, one sample taken
+    assert (plant_tail(data, "crank_stop"), plant_tail(data, "psi_contact"), plant_tail(data, "sensor_n")) == (1, 0, 2)
+    at, fmt = PLANT_TAIL[name]
+    struct.pack_into(fmt, data, len(data) + at, value)
+    expect_error(p, lambda: deserialize(p, version, fmi_fuzz.reseal(data)), reason)
+
+
 @pytest.mark.parametrize("version", VERSIONS)
 @pytest.mark.parametrize("field, fmt, value, reason", [
     ("v.Ts", "<d", 0.0, "Ts = 0 is outside"),

@@ -17,6 +17,7 @@
  * adjustment train is a hybrid system: the motor slides forward, backward or is held (stiction or an
  * end stop), and touches the crank on either side of the play or not at all; mode changes are located
  * as events inside the step. */
+#include <limits.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -623,6 +624,19 @@ ModelStatus model_do_step(ModelInstance *inst, double h)
     return MODEL_OK;
 }
 
+/* A restored counter: >= 0 and far enough below LONG_MAX that counting on from it never overflows
+ * (a doStep adds at most MAX_EVENTS_PER_STEP events and a bounded number of steps). */
+static int counter_valid(long value)
+{
+    return value >= 0 && value <= LONG_MAX / 2;
+}
+
+/* A Motion or Side value: -1, 0 or +1. */
+static int side_valid(int value)
+{
+    return value >= -1 && value <= 1;
+}
+
 /* A restored state: the integrator's sizes and tolerances those of the parameters (ode.c sizes its
  * stack buffers by ODE_MAX_STATES / ODE_MAX_EVENTS), finite states, the hybrid modes within their
  * enumerations, psi and theta_R within range, the geometry that of the parameters. */
@@ -639,8 +653,9 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
         return MODEL_ERROR;
     }
     if (m->ode.rtol != v->solver_tolerance || !(m->ode.h_next >= 0.0) ||
-        !(m->ode.t_resolution >= 0.0 && isfinite(m->ode.t_resolution)) || m->ode.n_steps < 0 ||
-        m->ode.n_rejected < 0 || m->ode.n_rhs < 0 || m->n_events < 0 || m->sensor_n < 0 || !isfinite(m->tau_filt)) {
+        !(m->ode.t_resolution >= 0.0 && isfinite(m->ode.t_resolution)) ||
+        !counter_valid(m->ode.n_steps) || !counter_valid(m->ode.n_rejected) || !counter_valid(m->ode.n_rhs) ||
+        !counter_valid(m->sensor_n) || !(m->n_events >= 0 && m->n_events <= INT_MAX) || !isfinite(m->tau_filt)) {
         snprintf(why, n, "integrator tolerance, step proposal or counters out of range");
         return MODEL_ERROR;
     }
@@ -650,9 +665,12 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
             return MODEL_ERROR;
         }
     }
-    if (abs((int)m->crank_mode) > 1 || abs((int)m->crank_stop) > 1 || abs((int)m->gear) > 1 ||
-        abs((int)m->psi_contact) > 1 || (int)m->drive_branch < 0 || (int)m->drive_branch > (int)DRIVE_VOLTAGE_LO) {
-        snprintf(why, n, "hybrid mode out of its enumeration");
+    /* by range, never by abs(): abs(INT_MIN) is undefined and stays negative on two's complement */
+    if (!side_valid((int)m->crank_mode) || !side_valid((int)m->crank_stop) || !side_valid((int)m->gear) ||
+        !side_valid((int)m->psi_contact) || (int)m->drive_branch < 0 || (int)m->drive_branch > (int)DRIVE_VOLTAGE_LO) {
+        snprintf(why, n, "hybrid mode out of its enumeration (crank_mode %d, crank_stop %d, gear %d, psi_contact %d, "
+                 "drive_branch %d)", (int)m->crank_mode, (int)m->crank_stop, (int)m->gear, (int)m->psi_contact,
+                 (int)m->drive_branch);
         return MODEL_ERROR;
     }
     bad = psi_out_of_range(v, m->x[X_PSI]);

@@ -14,6 +14,7 @@
  * point moves (from sample 1 on), so that a speed-limited drive is not asked for more than it can give.
  * Timing convention: the sample at t_k reads the inputs present at t_k and its outputs are reported at
  * every communication point in (t_k, t_k+1]; a doStep(t, h) executes the instants in [t, t + h). */
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -376,7 +377,7 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
         !isfinite(m->est_S1) || !isfinite(m->est_ST) || !(m->est_STT >= 0.0) || !isfinite(m->est_STT) ||
         !isfinite(m->est_Sy) || !isfinite(m->est_STy) || !isfinite(m->est_o) ||
         !isfinite(m->est_count) || !isfinite(m->est_tau) ||
-        !isfinite(m->est_t) || m->est_events < 0 || (m->est_started != 0 && m->est_started != 1) ||
+        !isfinite(m->est_t) || m->est_events < 0 || m->est_events > INT_MAX /* reported as an Integer */ || (m->est_started != 0 && m->est_started != 1) ||
         (m->est_warned != 0 && m->est_warned != 1) || (m->stuck_started != 0 && m->stuck_started != 1) ||
         (m->stuck_warned != 0 && m->stuck_warned != 1) || !isfinite(m->stuck_tau) || !isfinite(m->stuck_t0) ||
         !isfinite(m->stuck_lo) || !isfinite(m->stuck_hi) ||
