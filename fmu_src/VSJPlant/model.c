@@ -475,7 +475,8 @@ ModelStatus model_check_parameters(ModelInstance *inst)
     double a = v->crank_theta_R_min, b = v->crank_theta_R_max;
     VSJ_GEOMETRY_FROM_PARAMETERS(&inst->s.x.geo, v);
     bad = vsj_check_crank_range(&inst->s.x.geo, a, b);
-    if (!bad && (v->theta_R_start < a || v->theta_R_start > b)) bad = "theta_R_start must lie within the crank end stops";
+    if (!bad && v->K_start <= 0.0 && (v->theta_R_start < a || v->theta_R_start > b))
+        bad = "theta_R_start must lie within the crank end stops";
     if (bad) {
         fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR, "parameters: %s (theta_R in [%g, %g] rad, start %g rad)", bad, a, b,
                 v->theta_R_start);
@@ -493,7 +494,31 @@ ModelStatus model_check_parameters(ModelInstance *inst)
                 v->phi_1_start - v->phi_2_start, bad);
         return MODEL_ERROR;
     }
+    if (v->K_start > 0.0) {
+        double psi0 = v->phi_1_start - v->phi_2_start, K_lo, K_hi;
+        K_lo = vsj_stiffness_at_angle(&inst->s.x.geo, b, psi0, NULL);
+        K_hi = vsj_stiffness_at_angle(&inst->s.x.geo, a, psi0, NULL);
+        if (!(v->K_start >= K_lo && v->K_start <= K_hi)) {
+            fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR,
+                    "parameters: K_start = %g N.m/rad is outside the stiffness the crank end stops allow at the initial "
+                    "psi = %g rad: [%.6g, %.6g] N.m/rad (crank.theta_R_max .. crank.theta_R_min)", v->K_start, psi0,
+                    K_lo, K_hi);
+            return MODEL_ERROR;
+        }
+    }
     return MODEL_OK;
+}
+
+/* The crank angle the state starts from: theta_R_start, or with K_start > 0 the angle of that stiffness at the
+ * initial psi (Eq. 22 inverted for l, then Eq. 27 between the end stops; model_check_parameters has checked
+ * that the stops allow it). */
+static double initial_crank_angle(const ModelInstance *inst)
+{
+    const ModelVariables *v = &inst->s.v;
+    double l;
+    if (!(v->K_start > 0.0)) return v->theta_R_start;
+    l = vsj_length_for_stiffness(&inst->s.x.geo, v->K_start, v->phi_1_start - v->phi_2_start);
+    return vsj_angle_for_length(&inst->s.x.geo, l, v->crank_theta_R_min, v->crank_theta_R_max);
 }
 
 /* The drive at the motor shaft: the rating (torque and speeds) read at the shaft or at the gearbox
@@ -542,20 +567,20 @@ ModelStatus model_initialize(ModelInstance *inst)
     double nominal[NX] = {1e-3, 1.0, 1.0, 1.0, 1e-1, 1.0, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2, 1.0, 1.0, 1e-2, 1e-2};
     int i;
     double psi0 = v->phi_1_start - v->phi_2_start;
+    double theta0;
     memset(m, 0, sizeof *m);
     VSJ_GEOMETRY_FROM_PARAMETERS(&inst->s.x.geo, &inst->s.v);
     init_drive(inst);
+    theta0 = initial_crank_angle(inst);
     m->x[X_PSI] = psi0;
     m->x[X_W1] = v->w_1_start;
     m->x[X_PHI2] = v->phi_2_start;
     m->x[X_W2] = v->w_2_start;
-    m->x[X_THETA_R] = v->theta_R_start;
+    m->x[X_THETA_R] = theta0;
     m->x[X_W_R] = v->w_R_start;
     m->gear = SIDE_NONE; /* the motor starts centred in the backlash (X_GAP = 0) */
     m->crank_mode = v->w_R_start > 0.0 ? MOTION_FORWARD : (v->w_R_start < 0.0 ? MOTION_BACKWARD : MOTION_HELD);
-    m->crank_stop = v->theta_R_start >= v->crank_theta_R_max
-                        ? SIDE_POS
-                        : (v->theta_R_start <= v->crank_theta_R_min ? SIDE_NEG : SIDE_NONE);
+    m->crank_stop = theta0 >= v->crank_theta_R_max ? SIDE_POS : (theta0 <= v->crank_theta_R_min ? SIDE_NEG : SIDE_NONE);
     if (m->crank_stop != SIDE_NONE && (int)m->crank_mode == (int)m->crank_stop &&
         pushes(inst, (int)m->crank_mode)) { /* starting into a stop: it holds */
         m->crank_mode = MOTION_HELD;

@@ -161,3 +161,22 @@ def test_show_opens_the_report_where_a_display_exists(tmp_path, monkeypatch, cap
     assert f"the page is {(tmp_path / 'b' / 'report.html').resolve()}" in capsys.readouterr().err
     assert main(["run", "paper_sine", "--show", "--no-plot"]) == 2
     assert "--show opens report.html, which --no-plot leaves out" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("value, said", [
+    ("4.0", "theta_R_start must lie within the crank end stops"),  # 229 deg: within 75-235 deg, beyond 190 deg
+    ("4.2", "4.2 rad is above the maximum 4.10152 rad of 'theta_R_start'"),  # beyond the declared half-turn
+])
+def test_run_refuses_a_crank_start_beyond_the_stops_as_validate_does(tmp_path, capsys, value, said):
+    """Issue 25: before, theta_R_start = 4 rad passed the declared [0, 2 pi]; validate refused it (the FMU's
+    initialization check) while run failed with a two-line `fmi2GetReal returned fmi2Error`. Now the range is the
+    crank geometry's and run words an initialization refusal as validate does (exit 2, the folder untouched)."""
+    args = ["paper_sine", "--set", f"plant.theta_R_start={value}"]
+    assert main(["validate", *args]) == 2
+    validate_err = capsys.readouterr().err
+    out = tmp_path / "o"
+    assert main(["run", *args, "--no-plot", "--out", str(out), "-q"]) == 2
+    run_err = capsys.readouterr().err
+    assert said in validate_err and said in run_err, (validate_err, run_err)
+    assert validate_err.splitlines()[0] == run_err.splitlines()[0]
+    assert "fmi2GetReal" not in run_err and "Traceback" not in run_err and not out.exists()

@@ -269,11 +269,12 @@ def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, formats:
     envelope = _envelope(sc) if make_plots and run_plots(sc) and engine == "c" else None
     prefetch = _import_in_background("vsj_cosim.output.plots", "warm_up") if envelope is not None else None
     interrupted = False
+    failure: SimulationError | None = None
     try:
         result = run_scenario(sc, progress=bar, engine=engine, stream=_feeds(stream, envelope))
         error = ""
     except SimulationError as exc:
-        result, error = exc.partial, str(exc)
+        result, error, failure = exc.partial, str(exc), exc
         interrupted = isinstance(exc, Interrupted)  # Ctrl-C while stepping: the rows so far are kept
     except BaseException:
         if stream is not None:
@@ -285,6 +286,12 @@ def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, formats:
             prefetch.join()
     if result is None and stream is not None:
         stream.abort()
+    if result is None and failure is not None and not interrupted:
+        # before the first sample: the FMU refused the parameters (a cross-parameter check), as validate says it
+        from .commands.validate import initialization_refusal  # noqa: PLC0415
+        print(f"vsj-cosim: error: {initialization_refusal(sc, failure)}", file=sys.stderr)
+        print(f"  nothing was recorded; {rs.shown} is unchanged", file=sys.stderr)
+        return 2
     if result is None:
         print(f"vsj-cosim: error: {error}", file=sys.stderr)
         print(f"  nothing was recorded (the failure happened before the first sample); {rs.shown} is unchanged",

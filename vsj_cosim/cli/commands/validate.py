@@ -9,6 +9,7 @@ from ...errors import ScenarioError
 from .common import add_scenario_options, load, overrides_of
 
 if TYPE_CHECKING:
+    from ...errors import SimulationError
     from ...system.scenario import Scenario
 
 PROBED_COMBINATIONS = 64  # a larger sweep probes its first combinations only (each is a few milliseconds)
@@ -40,11 +41,16 @@ def check_initialization(sc: "Scenario") -> None:
         except SimulationError as exc:
             if exc.partial is not None:  # it failed while stepping, after initialization succeeded
                 continue
-            reason = " | ".join(exc.log) or str(exc)
-            where = f"instances.{exc.instance}.parameters" if exc.instance else "instances"
-            combo_text = f" (sweep combination {label})" if label else ""
-            raise ScenarioError(sc.path, where, f"the FMU refuses these parameters in initialization"
-                                f"{combo_text}: {reason}") from None
+            raise initialization_refusal(sc, exc, label) from None
+
+
+def initialization_refusal(sc: "Scenario", exc: "SimulationError", label: str = "") -> ScenarioError:
+    """The ScenarioError of a run that failed before its first sample (instantiation or initialization):
+    the FMU refused the file's parameters. `validate` and `run` word it the same."""
+    reason = " | ".join(exc.log) or str(exc)
+    where = f"instances.{exc.instance}.parameters" if exc.instance else "instances"
+    combo_text = f" (sweep combination {label})" if label else ""
+    return ScenarioError(sc.path, where, f"the FMU refuses these parameters in initialization{combo_text}: {reason}")
 
 
 def run(args: argparse.Namespace) -> int:
