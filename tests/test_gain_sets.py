@@ -22,15 +22,16 @@ FMU_OF = {"controller": "VSJStiffnessController", "plant": "VSJPlant"}
 # shipped scenario (path under scenarios/, no suffix) -> the gain set its controller uses exactly
 SCENARIO_GAINS = {"paper_sine": "ideal-fast", "paper_random": "ideal-fast", "paper_step": "paper",
                   "rated_sine": "rated", "rated_random": "rated", "rated_step": "rated",
+                  "rated_stiffness_step": "rated",
                   "robustness/mismatch_sine": "ideal-fast", "robustness/moving_sine": "rated",
                   "rated_sine_uncertain": "rated", "rated_random_uncertain": "rated"}
 # written by vsj-cosim tune (docs/controller.md 7.5): gains of their own, not a shipped set
 TUNED = {"rated_sine_best", "rated_random_best"}
 NO_CONTROLLER = {"paper_open_loop"}
 # What a scenario sets beyond the joint: its operating point -- the load case (the inputs tau_M, tau_L), where
-# the crank starts, and what the controller follows (rated_step: a crank angle command). These stay at the
-# FMUs' neutral defaults (an unloaded joint at rest at 135 deg, stiffness control).
-OPERATING_POINT = {"plant": ("tau_M", "tau_L", "theta_R_start"), "controller": ("mode",)}
+# the crank starts (theta_R_start or K_start), and what the controller follows (rated_step: a crank angle
+# command). These stay at the FMUs' neutral defaults (an unloaded joint at rest at 135 deg, stiffness control).
+OPERATING_POINT = {"plant": ("tau_M", "tau_L", "theta_R_start", "K_start"), "controller": ("mode",)}
 
 
 def variables(fmu: str) -> dict[str, dict]:
