@@ -10,6 +10,7 @@ from fmpy import simulate_fmu
 
 from fmus_src.testfmus import build_test_fmu, probe  # noqa: F401 - a fixture
 from scenario_files import write_scenario
+from vsj_cosim.errors import SimulationError
 from vsj_cosim.fmi import fmus
 from vsj_cosim.master.run import run_scenario
 from vsj_cosim.system.scenario import load_scenario
@@ -55,3 +56,23 @@ def test_fmi1_fmi2_and_fmi3_in_one_scenario(tmp_path, lag1, probe, engine):
     for k in range(100):
         y[k + 1] = a * y[k] + (1 - a) * u[k + 1]
     np.testing.assert_allclose(res.values["lag.y"], y, rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("engine", ["c", "python"])
+def test_fmi1_messages_are_shown(tmp_path, lag1, engine):
+    """Issue 25: an FMI 1.0 FMU's messages were never shown. fmpy declares fmi1InitializeSlave and fmi1DoStep as
+    returning a string: a failing InitializeSlave (status 3) was read as a char pointer and the master died of
+    SIGSEGV, a warning of fmi1DoStep crashed the Python stepper the same way. Now the status is an fmi1Status:
+    the warning is printed (one per step, the first ten of them) and an error quotes the FMU's message."""
+    printed: list[str] = []
+    f = write_scenario(tmp_path / "w.toml", experiment=dict(stop_time=0.2, step=0.05),
+                       instances={"lag": (lag1, {"tau": 0.01, "u": 1.0})})
+    res = run_scenario(load_scenario(f), engine=engine, log=printed.append)
+    assert len(res.time) == 5
+    assert printed.count("warning: lag: [warning] step longer than tau: y jumps") == 4
+    f = write_scenario(tmp_path / "e.toml", experiment=dict(stop_time=0.2, step=0.05),
+                       instances={"lag": (lag1, {"tau": -1.0})})
+    with pytest.raises(SimulationError) as err:
+        run_scenario(load_scenario(f), engine=engine, log=printed.append)
+    assert str(err.value) == "instance 'lag': fmi1InitializeSlave returned fmi1Error at t = 0 s; FMU log: " \
+                             "[Error] tau must be > 0"

@@ -101,6 +101,20 @@ class FMU3SlaveCached(_CachedFunctions, fmi3.FMU3Slave):
     _signatures = None
 
 
+# The FMI 1.0 functions that return a string; every other fmi1 function returns an fmi1Status (or nothing).
+FMI1_STRING_FUNCTIONS = {"fmi1GetVersion", "fmi1GetTypesPlatform", "fmi1GetModelTypesPlatform"}
+
+
+def fix_fmi1_status_types(slave: fmi1.FMU1Slave) -> None:
+    """fmpy (0.3.x) declares fmi1InitializeSlave, fmi1DoStep, fmi1CancelStep, fmi1Get*Status and the input/output
+    derivative functions as returning fmi1String: an fmi1OK (0) comes back as None (so fmpy never checks the status)
+    and any other status as a char pointer 0x1..0x4, which ctypes reads (strlen) and the master dies of SIGSEGV
+    (a failing FMI 1.0 FMU's message was never shown: issue 25). Each is given its fmi1Status (int) result."""
+    for name, fn in slave._functions.items():
+        if name.startswith("fmi1") and name not in FMI1_STRING_FUNCTIONS and fn.restype is ctypes.c_char_p:
+            fn.restype = ctypes.c_int
+
+
 def fmi1_callbacks(on_message):
     """fmi1CallbackFunctions whose logger calls on_message(instance name, status, category, message) (bytes)."""
     callbacks = fmi1.fmi1CallbackFunctions()

@@ -49,7 +49,7 @@ class FmuLog:
     def failure(self, inst: str, function: str, t: float, status: int) -> SimulationError:
         """The error for a failed fmi2 call, quoting the instance's last messages."""
         log = self.report(inst)
-        message = f"instance '{inst}': {function} returned {status_name(status)} at t = {t:.9g} s"
+        message = f"instance '{inst}': {function} returned {status_name(status, function)} at t = {t:.9g} s"
         message += "; FMU log: " + " | ".join(log) if log else " (the FMU logged no message)"
         return SimulationError(message, inst, function, t, status, log)
 

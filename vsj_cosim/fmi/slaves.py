@@ -14,7 +14,8 @@ import ctypes
 from fmpy import fmi1, fmi2
 
 from . import fmus, log as fmu_log
-from .fmpy_adapter import FMU2SlaveCached, FMU3SlaveCached, fmi1_callbacks, fmi3_log_callback, function
+from .fmpy_adapter import (FMU2SlaveCached, FMU3SlaveCached, fix_fmi1_status_types, fmi1_callbacks, fmi3_log_callback,
+                           function)
 from .instance_cache import InstanceCache, Kept, free_slave, key_of
 from .log import FmuLog
 from .types import BASE_TYPE, ERROR, FMI3_KINDS, OK, WARNING
@@ -156,6 +157,8 @@ def _new_instance(md, fmu, inst: str, version: int, callbacks, log: FmuLog, t0: 
     cls = {1: fmi1.FMU1Slave, 2: FMU2SlaveCached, 3: FMU3SlaveCached}[version]
     slave = cls(guid=md.guid, unzipDirectory=str(fmus.unzipped(fmu)),
                 modelIdentifier=md.coSimulation.modelIdentifier, instanceName=inst)
+    if version == 1:
+        fix_fmi1_status_types(slave)
     kept = Kept(None, slave, version)  # type: ignore[arg-type]
     try:
         # loggingOn=False, then only the wanted categories: some FMUs switch on every category (even

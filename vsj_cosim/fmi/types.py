@@ -16,8 +16,13 @@ STATUS_NAMES = {0: "fmi2OK", 1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error",
 OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
 
 
-def status_name(status: int) -> str:
-    return STATUS_NAMES.get(status, f"status {status}")
+def status_name(status: int, function: str = "") -> str:
+    """The status's name in the FMI version of `function` ("fmi1DoStep" -> fmi1Error; "fmi3GetUInt32" -> fmi3Error;
+    FMI 1.0, 2.0 and 3.0 number their statuses alike); FMI 2.0's names without a function."""
+    name = STATUS_NAMES.get(status, f"status {status}")
+    if function[:4] in ("fmi1", "fmi3") and name.startswith("fmi2") and not (function[:4] == "fmi3" and status == 5):
+        return function[:4] + name[4:]
+    return name
 
 
 # FMI variable type -> the base type it is stored, exchanged and set as (Enumeration is an Integer).

@@ -2,7 +2,8 @@
  * lag y' = (u - y) / tau solved exactly over each step, y(t + h) = a y + (1 - a) u with a = exp(-h / tau),
  * plus a Boolean output above = (y > 0.5) and an Integer output steps (steps taken). The functions carry
  * the model identifier as prefix, as FMI 1.0 requires; the types and signatures are those of fmpy's
- * fmi1Functions.h. All state lives in the instance. */
+ * fmi1Functions.h. All state lives in the instance. It logs an error (tau <= 0 at InitializeSlave) and a
+ * warning (a step longer than tau, status fmi1Warning) through the FMI 1.0 logger. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -61,6 +62,10 @@ EXPORT fmi1Status F(DoStep)(fmi1Component c, fmi1Real t, fmi1Real h, fmi1Boolean
     (void)t; (void)newStep;
     m->y = a * m->y + (1.0 - a) * m->u;
     m->steps++;
+    if (h > m->tau) { /* a message for the master to show: the FMI 1.0 logger (no componentEnvironment) */
+        if (m->cb.logger) m->cb.logger(c, m->name, fmi1Warning, "warning", "step longer than tau: y jumps");
+        return fmi1Warning;
+    }
     return fmi1OK;
 }
 
