@@ -94,3 +94,53 @@ def test_integer_table_values_beyond_the_int_store_are_refused_at_load(tmp_path,
         load_scenario(f)
     text = str(info.value)
     assert "in.csv" in text and f"row 2, column 2 ('{column}')" in text and message in text, text
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("value", [2 ** 31, 2 ** 32 - 1])
+def test_a_uint32_beyond_the_int_store_is_reported_as_the_masters_limit(tmp_path, types3, engine, value):
+    """Issue 25: a valid UInt32 above 2^31 - 1 fetched from an FMU was reported as `fmi3GetUInt32 returned fmi2Error
+    ... (the FMU logged no message)`, blaming the FMU in FMI 2.0's words. Now the master names its own limit, the
+    variable and the value (Types3's y_u32 is its input u_u32, whose start value is set here)."""
+    f = write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=0.3, step=0.1),
+                       instances={"t": (types3, {"u_u32": value})}, record=["t.y_u32"])
+    with pytest.raises(SimulationError) as info:
+        run_scenario(load_scenario(f), engine=engine, log=lambda _m: None)
+    text = str(info.value)
+    assert text.startswith(f"instance 't': y_u32 = {value} (UInt32, from fmi3GetUInt32 at t = 0 s) is a valid FMI 3.0 "
+                           "value, but beyond the master's limit: it carries integers as 32-bit C ints "
+                           "[-2147483648, 2147483647]"), text
+    assert info.value.instance == "t" and info.value.function == "fmi3GetUInt32"
+
+
+ARRAYS = """    <Float64 name="A" valueReference="300" causality="parameter" variability="fixed" start="1 0 0 0 1 0 0 0 1">
+      <Dimension start="3"/><Dimension start="3"/></Float64>
+"""
+
+
+def with_array(types3, folder) -> str:  # noqa: ANN001
+    """Types3 with a 3 x 3 Float64 parameter A (an FMI 3.0 array) declared in its modelDescription.xml."""
+    import zipfile  # noqa: PLC0415
+
+    out = folder / "Arrays3.fmu"
+    with zipfile.ZipFile(types3) as src, zipfile.ZipFile(out, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b"  </ModelVariables>", ARRAYS.encode() + b"  </ModelVariables>")
+            dst.writestr(item, data)
+    return out
+
+
+def test_an_fmi3_array_is_refused_at_load_naming_it(tmp_path, types3):
+    """Issue 25: an FMU with an FMI 3.0 array was refused with `could not convert string to float: '1 0 0 0 1 0 0 0
+    1'` (its start read as one number). Now the load names the variable and its dimensions."""
+    from vsj_cosim.errors import ScenarioError  # noqa: PLC0415
+
+    f = write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=0.3, step=0.1),
+                       instances={"t": (with_array(types3, tmp_path), {})})
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(f)
+    assert "instances.t.fmu" in str(info.value)
+    assert "arrays are not supported (variable A, dimensions 3 x 3)" in str(info.value)
+    assert "could not convert" not in str(info.value)

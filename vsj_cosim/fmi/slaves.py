@@ -46,6 +46,7 @@ class LoadedInstance:
         self.fetches: list[tuple] = []   # (fn, c, vr, n, buf)
         self.callback = None            # FMI 3.0: this instance's log callback, kept alive with it
         self.kept: Kept | None = None   # in a sweep worker: what the instance cache keeps after the run
+        self.variables: dict = {}       # name -> VariableInfo (fmi.variables), to name a variable in a message
 
     def enter_initialization_mode(self) -> None:
         if self.fmi_version == 1:  # FMI 1.0 has no initialization mode: inputs are set before fmi1InitializeSlave
@@ -140,6 +141,7 @@ def instantiate(setup: InstanceSetup, callbacks, log: FmuLog,
     tolerance = setup.tolerance
     rt = LoadedInstance(inst, slave, version, tolerance, t0, setup.stop_time)
     rt.callback = kept.callback
+    rt.variables = setup.variables
     rt.kept = kept if key is not None else None
     try:
         if categories and version > 1:  # FMI 1.0 has no log categories

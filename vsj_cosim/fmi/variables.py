@@ -51,6 +51,17 @@ def _number(text, typ: str):
     return text
 
 
+def _dimensions(v) -> str:  # noqa: ANN001 - fmpy ModelVariable
+    """'3 x 3', or for a size held by a structural parameter 'n x 3' (the parameter's name, else its vr)."""
+    sizes = []
+    for d in v.dimensions:
+        if d.start is not None:
+            sizes.append(str(d.start))
+        else:
+            sizes.append(d.variable.name if d.variable is not None else f"size of valueReference {d.valueReference}")
+    return " x ".join(sizes)
+
+
 @functools.lru_cache(maxsize=64)
 def _table(path: str, mtime: float) -> dict[str, VariableInfo]:
     md = fmus.model_description(Path(path))
@@ -73,6 +84,9 @@ def _table(path: str, mtime: float) -> dict[str, VariableInfo]:
         num = v.type if v.type != "Boolean" else "Real"
         if version == 3 and v.causality == "independent":
             continue  # FMI 3.0 declares time as a variable; the master's time axis is its own
+        if v.dimensions:  # FMI 3.0 arrays: refused here, before their start ("1 0 0 ...") is read as a number
+            raise ValueError(f"arrays are not supported (variable {v.name}, dimensions {_dimensions(v)}): this master "
+                             "exchanges, sets and records scalar variables only")
         out[v.name] = VariableInfo(
             name=v.name, vr=v.valueReference, type=v.type, causality=v.causality,
             variability=v.variability or "continuous", unit=unit, base=bases.get(unit),

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..fmi.fmpy_adapter import function
-from ..fmi.types import FMI3_KINDS, KINDS, STEPPED, STORAGE
+from ..fmi.types import FMI3_KINDS, KINDS, STEPPED, STORAGE, WARNING
 from ..system.scenario import Scenario
 from .plan import (CompiledPlan, _type_code, check_arguments, compile_plan, input_tables, numeric_record,
                    scenario_tables)
@@ -114,6 +114,30 @@ def prebuild_calls(rt: LoadedInstance, position: int, lay: Layout) -> None:
 # The int store's range: FMI 3.0 integers outside it (UInt32, Int64, UInt64) stop the run, as in fastloop.c.
 INT_MIN, INT_MAX = -2**31, 2**31 - 1
 RANGE_ERROR = 3  # reported as fmi3Error of the get call, as fastloop.c does
+
+
+def int_store_overflow(rt: LoadedInstance, fn_name: str, t: float) -> str | None:
+    """Why an fmi3GetUInt32/Int64/UInt64 of the stepping plan failed when the FMU returned a valid value outside
+    the master's int store (fmi3_get here and fastloop.c report that as the call's fmi3Error): the values are
+    fetched again (into a buffer of their own) and the first one out of range is named; None if none is (the FMU
+    itself failed)."""
+    kind = fn_name[len("fmi3Get"):] if fn_name.startswith("fmi3Get") else ""
+    if rt.fmi_version != 3 or kind not in ("UInt32", "Int64", "UInt64"):
+        return None
+    ctype = FMI3_KINDS[kind][0]
+    f3 = function(rt.slave, fn_name)
+    for fn, c, vr, n, _buf in rt.fetches:
+        native = (ctype * n)()
+        if fn.__name__ != fn_name or f3(c, vr, n, native, n) > WARNING:
+            continue
+        for ref, value in zip(vr, native):
+            if not INT_MIN <= value <= INT_MAX:
+                var = next((v.name for v in rt.variables.values() if v.vr == ref and v.type == kind),
+                           f"valueReference {ref}")
+                return (f"instance '{rt.name}': {var} = {value} ({kind}, from {fn_name} at t = {t:.9g} s) is a valid "
+                        f"FMI 3.0 value, but beyond the master's limit: it carries integers as 32-bit C ints "
+                        f"[{INT_MIN}, {INT_MAX}]; do not record or connect {var} while it can leave that range")
+    return None
 
 
 def fmi1_call(rt: LoadedInstance, direction: str, t: str):

@@ -56,7 +56,7 @@ from ..system.scenario import Scenario
 from ..fmi.fmpy_adapter import FMU2SlaveCached
 from ..fmi.instance_cache import InstanceCache
 from ..fmi.slaves import LoadedInstance
-from .layout import Layout, plan_layout, prebuild_calls
+from .layout import Layout, int_store_overflow, plan_layout, prebuild_calls
 from .loops import algebraic_loops
 from .observer import Observer, RunStart, progress_to, stream_to
 from .plan import numeric_record
@@ -168,11 +168,20 @@ def _push_then_fetch(messages: FmuLog, rt: LoadedInstance, t: float, strings=Non
     _fetch(messages, rt, t, strings)
 
 
+def _call_failure(messages: FmuLog, rt: LoadedInstance, function: str, t: float, status: int) -> SimulationError:
+    """The error of a failed call: the master's own limit where a valid FMI 3.0 integer did not fit its int store
+    (layout.int_store_overflow), else the FMU's failure quoting its messages."""
+    why = int_store_overflow(rt, function, t) if status == ERROR else None
+    if why is not None:
+        return SimulationError(why, rt.name, function, t, status)
+    return messages.failure(rt.name, function, t, status)
+
+
 def _fetch(messages: FmuLog, rt: LoadedInstance, t: float, strings=None) -> None:
     for fn, c, vr, n, buf in rt.fetches:
         st = fn(c, vr, n, buf)
         if st > WARNING:
-            raise messages.failure(rt.name, fn.__name__, t, st)
+            raise _call_failure(messages, rt, fn.__name__, t, st)
     if strings is not None:
         _string_call(messages, strings.fetch, rt, t)
 
@@ -265,7 +274,8 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
             k_done = f.k - 1
             if f.message:
                 raise SimulationError(f.message, f.inst, f.function, f.time, f.status) from None
-            raise messages.failure(f.inst, f.function, f.time, f.status) from None
+            raise _call_failure(messages, next(rt for rt in runtimes if rt.name == f.inst), f.function, f.time,
+                                f.status) from None
         loop_time = _time.perf_counter() - loop_start
         if end.status == "nonfinite":
             raise _nonfinite_error(scenario, lay, order, end)
