@@ -231,13 +231,12 @@ def plant_tail(data: bytes, name: str) -> int:
     ("crank_stop", INT_MAX, "hybrid mode out of its enumeration"),
     ("drive_branch", INT_MIN, "hybrid mode out of its enumeration"),
     ("sensor_n", LONG_MAX, "counters out of range"),
-    ("n_events", INT_MAX + 1, "counters out of range")])
+    ("n_events", LONG_MAX, "counters out of range")])
 def test_crafted_plant_state_with_integer_limits_is_refused(open_fmu, version, name, value, reason):
     """Issue 25: before, the plant's check took abs() of its hybrid modes, and abs(INT_MIN) is INT_MIN
     (undefined behaviour; UBSan flags it), so a state with crank_stop = INT_MIN was accepted and the FMU
     reported theta_R_stop = -2147483648 with OK; a sensor counter at LONG_MAX overflowed on the next
-    doStep (sensor_n++), an event count above INT_MAX was reported through the Integer solver_nEvents
-    truncated. Every restored integer is now checked by range."""
+    doStep (sensor_n++). Every restored integer is now checked by range."""
     p = init(open_fmu("VSJPlant", version), theta_R_start=math.radians(190))  # at the upper stop: crank_stop = +1
     p.fmu.doStep(0.0, 1e-3)
     data = bytearray(serialized(p, version))
@@ -246,6 +245,27 @@ def test_crafted_plant_state_with_integer_limits_is_refused(open_fmu, version, n
     at, fmt = PLANT_TAIL[name]
     struct.pack_into(fmt, data, len(data) + at, value)
     expect_error(p, lambda: deserialize(p, version, fmi_fuzz.reseal(data)), reason)
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_a_count_beyond_int_max_is_reported_saturated(open_fmu, version):
+    """Found by the fuzzer (issue 25, INT_MIN in restored states): a restored event count of 2^31 (a valid long)
+    was reported through the Integer solver.nEvents cast, as -2147483648 with OK. Counts are now reported
+    saturated at INT_MAX."""
+    p = init(open_fmu("VSJPlant", version), tau_M=0.5, tau_L=2.0)
+    p.fmu.doStep(0.0, 1e-3)
+    data = bytearray(serialized(p, version))
+    at, fmt = PLANT_TAIL["n_events"]
+    struct.pack_into(fmt, data, len(data) + at, INT_MAX + 1)
+    state = deserialize(p, version, fmi_fuzz.reseal(data))
+    if version == 2:
+        p.fmu.setFMUstate(state)
+    else:
+        p.fmu.setFMUState(state)
+    p.fmu.doStep(1e-3, 1e-3)
+    vr = next(v.valueReference for v in p.md.modelVariables if v.name == "solver.nEvents")
+    got = p.fmu.getInteger([vr])[0] if version == 2 else p.fmu.getInt32([vr])[0]
+    assert got == INT_MAX
 
 
 @pytest.mark.parametrize("version", VERSIONS)
@@ -338,3 +358,22 @@ def test_fuzzer_finds_nothing_under_the_sanitizers(tmp_path):
     assert report.findings == [], "\n".join(f"{f.version} {f.fmu} {f.sequence} {f.kind}: {f.detail}"
                                             for f in report.findings)
     assert report.calls["doStep ok"] > 1000 and report.calls["deserialize ok"] > 50
+
+
+def test_fuzzer_puts_integer_limits_where_the_modes_live(open_fmu):
+    """The fuzzer's integer-limit states (issue 25): the slots it prefers include the plant's hybrid modes (model.h's
+    tail, PLANT_TAIL), and such a state differs from the valid one in that one slot only (so that only the model's
+    own check stands in its way; with the abs() check it found theta_R_stop = INT_MIN after a doStep within a few
+    hundred sequences)."""
+    import random  # noqa: PLC0415
+
+    p = init(open_fmu("VSJPlant", 2))
+    p.fmu.doStep(0.0, 1e-3)
+    data = serialized(p, 2)
+    seq = fmi_fuzz.Sequence(random.Random(1), "", p.md, 2, fmi_fuzz.Pools())
+    slots = fmi_fuzz.small_int_slots(data, seq.offsets["x"])
+    assert all(len(data) + PLANT_TAIL[k][0] in slots for k in ("crank_mode", "crank_stop", "gear", "psi_contact"))
+    for _ in range(20):
+        crafted = seq.with_integer_limit(bytearray(data))
+        changed = [i for i in range(fmi_fuzz.HEADER.size, len(data)) if crafted[i] != data[i]]
+        assert changed and changed[-1] - changed[0] < 8 and changed[0] >= seq.offsets["x"]

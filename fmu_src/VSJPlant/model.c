@@ -371,6 +371,12 @@ static void handle_event(ModelInstance *inst, int which, double t)
     classify(inst);
 }
 
+/* A count for an Integer output: saturated at INT_MAX (a cast of a larger long would wrap, to INT_MIN at 2^31). */
+static int reported_count(long count)
+{
+    return count > INT_MAX ? INT_MAX : (int)count;
+}
+
 static void update_outputs(ModelInstance *inst)
 {
     ModelVariables *v = &inst->s.v;
@@ -419,9 +425,9 @@ static void update_outputs(ModelInstance *inst)
     v->W_L = x[X_WORK_L];
     v->E_diss = x[X_DISS];
     v->W_param = x[X_PARAM];
-    v->solver_nSteps = (int)m->ode.n_steps;
-    v->solver_nRejected = (int)m->ode.n_rejected;
-    v->solver_nEvents = (int)m->n_events;
+    v->solver_nSteps = reported_count(m->ode.n_steps);
+    v->solver_nRejected = reported_count(m->ode.n_rejected);
+    v->solver_nEvents = reported_count(m->n_events);
 }
 
 /* The joint torque sensor's noise: a standard normal sample that is a pure function of (seed, sample
@@ -680,7 +686,7 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
     if (m->ode.rtol != v->solver_tolerance || !(m->ode.h_next >= 0.0) ||
         !(m->ode.t_resolution >= 0.0 && isfinite(m->ode.t_resolution)) ||
         !counter_valid(m->ode.n_steps) || !counter_valid(m->ode.n_rejected) || !counter_valid(m->ode.n_rhs) ||
-        !counter_valid(m->sensor_n) || !(m->n_events >= 0 && m->n_events <= INT_MAX) || !isfinite(m->tau_filt)) {
+        !counter_valid(m->sensor_n) || !counter_valid(m->n_events) || !isfinite(m->tau_filt)) {
         snprintf(why, n, "integrator tolerance, step proposal or counters out of range");
         return MODEL_ERROR;
     }

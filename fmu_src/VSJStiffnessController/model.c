@@ -261,7 +261,7 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
     }
     v->K_scale = c;
     v->est_offset = v->mode == ControlMode_stiffnessEst ? m->est_o : 0.0;
-    v->est_events = (int)m->est_events;
+    v->est_events = m->est_events > INT_MAX ? INT_MAX : (int)m->est_events; /* saturated, never wrapped */
     v->theta_R_set = set;
     v->e_theta = e;
     if (v->delaySamples > 0) {
@@ -377,7 +377,7 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
         !isfinite(m->est_S1) || !isfinite(m->est_ST) || !(m->est_STT >= 0.0) || !isfinite(m->est_STT) ||
         !isfinite(m->est_Sy) || !isfinite(m->est_STy) || !isfinite(m->est_o) ||
         !isfinite(m->est_count) || !isfinite(m->est_tau) ||
-        !isfinite(m->est_t) || m->est_events < 0 || m->est_events > INT_MAX /* reported as an Integer */ || (m->est_started != 0 && m->est_started != 1) ||
+        !isfinite(m->est_t) || m->est_events < 0 || m->est_events > LLONG_MAX / 2 /* counting on never overflows */ || (m->est_started != 0 && m->est_started != 1) ||
         (m->est_warned != 0 && m->est_warned != 1) || (m->stuck_started != 0 && m->stuck_started != 1) ||
         (m->stuck_warned != 0 && m->stuck_warned != 1) || !isfinite(m->stuck_tau) || !isfinite(m->stuck_t0) ||
         !isfinite(m->stuck_lo) || !isfinite(m->stuck_hi) ||

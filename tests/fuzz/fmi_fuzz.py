@@ -1,13 +1,15 @@
 """Fuzzer of FMI call sequences and values for the VSJ FMUs (FMI 2.0 and 3.0): random call orders,
 random value references and accessor types, NaN/Inf/huge values, step sizes from 5e-324 to 1e308,
-FMU states of other models and crafted serialized states (fields overwritten, checksum recomputed).
+FMU states of other models and crafted serialized states (fields overwritten, checksum recomputed; integer
+limits INT_MIN/INT_MAX and 64-bit limits in the model's own fields; times a step cannot add to).
 
 Each (FMI version, FMU) runs in a child process, preferably against the sanitizer build (ASan +
 UBSan, `build_fmu.py --sanitize`): a crash (signal, sanitizer report, non-zero exit) or a broken
 invariant is a failure, reported with the sequence that caused it. Invariants checked per call:
 the status is an FMI status; an error status comes with a logged error message; a call returns
 within CALL_LIMIT s (the FMUs bound their work per call); after an OK exitInitializationMode or doStep,
-every Real variable is finite.
+every Real variable is finite; a doStep whose end overflows (or rounds back to its start) is not OK; after an OK
+restore of a crafted state no Integer output reads INT_MIN.
 
     python tests/fuzz/fmi_fuzz.py --sequences 100000 --seed 1            # long run, both versions
     python tests/fuzz/fmi_fuzz.py --fmu VSJPlant --fmi-version 3 --only 4711 --seed 1   # replay one
@@ -83,6 +85,12 @@ INTS = [0, 1, -1, 2, 3, 4, 5, 7, 16, 17, 100, 255, 2 ** 31 - 1, -2 ** 31, 10 ** 
 STEPS = [1e-3, 1e-3, 1e-3, 1e-2, 0.1, 1.0, 1e-6, 1e-9, 1e-12, 5e-16, 1e-300, 5e-324, 0.0, -1e-3, math.nan,
          math.inf, 10.0, 100.0, 1e3, 1e4, 1e6, 1e30, 1e308]
 STATE_INTS = [0, 1, 2, 3, 4, 5, 6, 8, 11, 12, 16, 17, 32, 64, 100, 1000, -1, -2, -1000, 2 ** 31 - 1, -2 ** 31]
+# The integer limits a restored state may carry in any int / long field of the model's struct (issue 25: abs(INT_MIN)
+# let crank_stop = INT_MIN through): 32-bit at every 4-byte slot, 64-bit at every 8-byte slot.
+INT32_LIMITS = [-2 ** 31, -2 ** 31, 2 ** 31 - 1, -2 ** 31 + 1]  # INT_MIN twice: abs() of it is the classic
+INT64_LIMITS = [-2 ** 63, 2 ** 63 - 1, 2 ** 62, -2 ** 31, 2 ** 31]
+# Times and steps whose sum overflows to +-inf or rounds back to the start (a doStep that must not return OK).
+HUGE = [1.7976931348623157e308, 1e308, -1.7976931348623157e308, -1e308, 9e307]
 
 
 def real(rng: random.Random, lo: float | None = None, hi: float | None = None, sane: float = 0.0) -> float:
@@ -187,6 +195,7 @@ class Sequence:
         self.blobs: list[bytes] = []
         self.log: list[str] = []
         self.broken = False  # the last call failed: the instance is (most likely) in the error state
+        self.limit_crafted = False  # the last crafted state carries an integer limit (with_integer_limit)
 
     # -- checks
     def check(self, what: str, out: Outcome) -> Outcome:
@@ -212,6 +221,26 @@ class Sequence:
                if not math.isfinite(x)]
         if bad:
             raise Violation(f"{what} returned OK with non-finite {bad}")
+
+    def check_integers(self, what: str) -> None:
+        """No Integer output or local reads INT_MIN after an OK call: none of ours counts or enumerates down to it, and
+        it is what a restored INT_MIN passed on unchecked reads as (theta_R_stop = -2147483648 with OK, issue 25)."""
+        inst = self.inst
+        # FMI 2.0: Integer and Enumeration through fmi2GetInteger; FMI 3.0: Int32 and Enumeration (Int64)
+        groups = {"Integer": ("Integer", "Enumeration")} if self.version == 2 else {
+            "Int32": ("Int32",), "Int64": ("Enumeration",)}
+        for kind, types in groups.items():
+            refs = [v for v in self.variables if v.type in types and v.causality in ("output", "local")]
+            if not refs:
+                continue
+            values: list[int] = []
+            getter = getattr(inst.fmu, f"get{kind}")
+            out = inst.call(lambda: values.extend(getter([v.valueReference for v in refs])))
+            if out.status >= 3:
+                continue  # a state the FMU refuses to report from is not this invariant's to judge
+            bad = [f"{v.name} = {x}" for v, x in zip(refs, values) if x == -2 ** 31]
+            if bad:
+                raise Violation(f"{what} returned OK and then {bad}: an integer limit passed on unchecked")
 
     # -- operations
     def op_instantiate(self) -> None:
@@ -309,10 +338,16 @@ class Sequence:
         rng, inst = self.rng, self.inst
         h = rng.choice(STEPS) if rng.random() < 0.5 else 10 ** rng.uniform(-8, 1)
         t = inst.time if rng.random() < 0.9 else real(rng)
+        if rng.random() < 0.05:  # a step whose end overflows (or, from a huge time, rounds back to its start)
+            t, h = (rng.choice(HUGE) if rng.random() < 0.7 else t), rng.choice([1e308, 1.7976931348623157e308, 1.0])
         out = self.check(f"doStep({t!r}, {h!r})", inst.call(inst.fmu.doStep, t, h))
         if out.status <= 1:
+            if not math.isfinite(t + h) or (h > 0 and t + h == t):
+                raise Violation(f"doStep({t!r}, {h!r}) returned OK although its end {t + h!r} overflows or rounds "
+                                "to its start")
             inst.time = t + h
             self.check_finite("doStep")
+            self.check_integers("doStep")
 
     def op_get_state(self) -> None:
         rng, inst = self.rng, self.inst
@@ -351,6 +386,9 @@ class Sequence:
         """A valid serialized state with fields overwritten; the checksum recomputed (mostly)."""
         rng = self.rng
         data = bytearray(rng.choice(self.blobs))
+        self.limit_crafted = rng.random() < 0.25 and self.offsets["x"] < len(data) - 8
+        if self.limit_crafted:
+            return self.with_integer_limit(data)
         for _ in range(rng.choice([1, 1, 2, 3, 6])):
             roll = rng.random()
             if roll < 0.25:  # a field of the core or a variable
@@ -366,14 +404,29 @@ class Sequence:
                 continue
             if is_int:
                 data[at:at + 4] = struct.pack("<i", wrap(rng.choice(STATE_INTS), 32))
-            elif at % 8 == 0 and at + 8 <= len(data):
-                data[at:at + 8] = struct.pack("<d", real(rng))
+            elif at % 8 == 0 and at + 8 <= len(data):  # the core's times: also those a step cannot add to
+                data[at:at + 8] = struct.pack("<d", rng.choice(HUGE) if key_is_time(self.offsets, at) and
+                                              rng.random() < 0.5 else real(rng))
             else:
                 data[at] ^= 1 << rng.randrange(8)
         return reseal(data) if rng.random() < 0.9 else bytes(data)
 
+    def with_integer_limit(self, data: bytearray) -> bytes:
+        """`data` with one integer limit in the model's struct and nothing else changed (so that only the model's
+        own check stands between it and the next doStep), the checksum recomputed."""
+        rng, start = self.rng, self.offsets["x"]
+        small = small_int_slots(data, start)
+        # mostly where a mode, flag or count lives (a small int32 there), else any slot
+        at = rng.choice(small) if small and rng.random() < 0.8 else rng.randrange(start, len(data) - 8) & ~3
+        if at % 8 == 0 and rng.random() < 0.3:
+            data[at:at + 8] = struct.pack("<q", rng.choice(INT64_LIMITS))
+        else:
+            data[at:at + 4] = struct.pack("<i", rng.choice(INT32_LIMITS))
+        return reseal(data)
+
     def op_deserialize(self) -> None:
         rng, inst = self.rng, self.inst
+        self.limit_crafted = False
         if self.blobs and rng.random() < 0.7:
             data = self.crafted() if rng.random() < 0.75 else rng.choice(self.blobs)
         elif self.pools.foreign_bytes and rng.random() < 0.5:
@@ -385,9 +438,19 @@ class Sequence:
         if self.check("deserialize", inst.call(fn, data, state)).status <= 1:
             self.states.append(state)
             if rng.random() < 0.8:  # restore it and step on from there
-                self.check("setFMUstate (deserialized)",
-                           inst.raw("fmi2SetFMUstate" if self.version == 2 else "fmi3SetFMUState", state))
+                out = self.check("setFMUstate (deserialized)",
+                                 inst.raw("fmi2SetFMUstate" if self.version == 2 else "fmi3SetFMUState", state))
                 inst.time = self.restored_time(data)
+                if out.status <= 1:
+                    self.check_integers("setFMUstate (deserialized)")
+                    if self.limit_crafted:  # an integer limit got through: step on it at once, where it would act
+                        h = 1e-3
+                        step = self.check(f"doStep({inst.time!r}, {h!r}) after an integer limit",
+                                          inst.call(inst.fmu.doStep, inst.time, h))
+                        if step.status <= 1:
+                            inst.time += h
+                            self.check_finite("doStep after an integer limit")
+                            self.check_integers("doStep after an integer limit")
 
     def restored_time(self, data: bytes) -> float:
         """The time a deserialized state carries (so that the next doStep continues from it)."""
@@ -447,6 +510,20 @@ class Sequence:
             op()
         if self.inst is not None:
             self.op_free()
+
+
+def small_int_slots(data: bytes | bytearray, start: int) -> list[int]:
+    """The 4-byte slots from `start` on whose int32 value is a small number (-1..16): in a valid state, where the
+    model keeps its modes, flags and counts (a nonzero double's halves are rarely that; a 0.0 gives two such
+    slots, which is the price of finding the modes that are 0)."""
+    n = (len(data) - start) // 4
+    values = struct.unpack_from(f"<{n}i", data, start)
+    return [start + 4 * i for i, v in enumerate(values) if -1 <= v <= 16]
+
+
+def key_is_time(offsets: dict[str, int], at: int) -> bool:
+    """Whether byte offset `at` is one of the core's times (time, start_time, stop_time)."""
+    return at in (offsets["time"], offsets["start_time"], offsets["stop_time"])
 
 
 def seeded(seed: int, version: int, name: str, index: int) -> random.Random:
