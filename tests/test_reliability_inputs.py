@@ -73,7 +73,7 @@ CASES = [
      ["metrics[0].time", "outside the run"]),
     ("rise_low > rise_high", BASE + '[[metrics]]\nkind = "step"\nsignal = "plant.K"\nreference = "plant.K"\n'
      "rise_low = 0.9\nrise_high = 0.1\n", (), ["metrics[0].rise_low", "rise_low < rise_high"]),
-    ("crank range (the plant's cross-parameter check)", sub("tau_M = 0.64", "theta_R_start = 6.2"), (),
+    ("crank range (the plant's cross-parameter check)", sub("tau_M = 0.64", "theta_R_start = 4.0"), (),
      ["instances.plant.parameters", "crank end stops"]),
     ("bandwidth * Ts (the signal's cross-parameter check)",
      BASE + '[instances.sig]\nfmu = "VSJSignal"\nparameters = { mode = "random", bandwidth = 100.0, Ts = 0.001 }\n',

@@ -93,7 +93,7 @@ def failing(fmu_dir, tmp_path_factory):
     """theta_R_start outside the crank end stops: the plant returns fmi2Error when it initializes."""
     tmp = tmp_path_factory.mktemp("failing")
     sc = two_plants(built_fmu(fmu_dir, "VSJPlant"), tmp, stop=0.01)
-    sc.instances["a"].parameters["theta_R_start"] = 5.0
+    sc.instances["a"].parameters["theta_R_start"] = 4.0  # 229 deg: declared range, beyond the stop
     return write_ssp(sc, tmp / "failing.ssp")
 
 

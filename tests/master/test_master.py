@@ -87,9 +87,9 @@ def test_fmi2_error_stops_the_run_and_keeps_the_recorded_rows(tmp_path, probe):
 
 
 def test_plant_initialization_error_reports_the_fmu_message(tmp_path, plant_fmu):
-    # theta_R_start lies within its declared [0, 2 pi] but outside the crank stops: the FMU itself rejects it
+    # theta_R_start lies within its declared 75-235 deg but outside the 120-190 deg crank stops: the FMU rejects it
     f = write_scenario(tmp_path / "bad_init.toml", experiment=dict(stop_time=0.01, step=0.001),
-                       instances={"plant": ("VSJPlant", {"theta_R_start": 1.0})})
+                       instances={"plant": ("VSJPlant", {"theta_R_start": 1.8})})
     with pytest.raises(SimulationError) as info:
         run_scenario(load_scenario(f), log=lambda _m: None)
     assert info.value.instance == "plant"
