@@ -209,6 +209,65 @@ def test_crafted_plant_state_cannot_overflow_the_integrator(open_fmu, version):
     expect_error(p, lambda: deserialize(p, version, data), "integrator size 1000 states")
 
 
+# The tail of VSJPlant's ModelInternal (model.h), the last member of the Snapshot: ... long sensor_n;
+# Motion crank_mode; Side crank_stop, gear, psi_contact; DriveBranch drive_branch; (4 bytes padding)
+# long n_events. Offsets from the end of the serialized bytes (LP64: long is 8 bytes).
+PLANT_TAIL = {"sensor_n": (-40, "<q"), "crank_mode": (-32, "<i"), "crank_stop": (-28, "<i"), "gear": (-24, "<i"),
+              "psi_contact": (-20, "<i"), "drive_branch": (-16, "<i"), "n_events": (-8, "<q")}
+INT_MIN, INT_MAX, LONG_MAX = -2 ** 31, 2 ** 31 - 1, 2 ** 63 - 1
+
+
+def plant_tail(data: bytes, name: str) -> int:
+    at, fmt = PLANT_TAIL[name]
+    return struct.unpack_from(fmt, data, len(data) + at)[0]
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+@pytest.mark.parametrize("name, value, reason", [
+    ("crank_stop", INT_MIN, "hybrid mode out of its enumeration"),
+    ("crank_mode", INT_MIN, "hybrid mode out of its enumeration"),
+    ("gear", INT_MIN, "hybrid mode out of its enumeration"),
+    ("psi_contact", INT_MIN, "hybrid mode out of its enumeration"),
+    ("crank_stop", INT_MAX, "hybrid mode out of its enumeration"),
+    ("drive_branch", INT_MIN, "hybrid mode out of its enumeration"),
+    ("sensor_n", LONG_MAX, "counters out of range"),
+    ("n_events", LONG_MAX, "counters out of range")])
+def test_crafted_plant_state_with_integer_limits_is_refused(open_fmu, version, name, value, reason):
+    """Issue 25: before, the plant's check took abs() of its hybrid modes, and abs(INT_MIN) is INT_MIN
+    (undefined behaviour; UBSan flags it), so a state with crank_stop = INT_MIN was accepted and the FMU
+    reported theta_R_stop = -2147483648 with OK; a sensor counter at LONG_MAX overflowed on the next
+    doStep (sensor_n++). Every restored integer is now checked by range."""
+    p = init(open_fmu("VSJPlant", version), theta_R_start=math.radians(190))  # at the upper stop: crank_stop = +1
+    p.fmu.doStep(0.0, 1e-3)
+    data = bytearray(serialized(p, version))
+    # the offsets are those of model.h: the state at the upper stop, no deflection contact, one sample taken
+    assert (plant_tail(data, "crank_stop"), plant_tail(data, "psi_contact"), plant_tail(data, "sensor_n")) == (1, 0, 2)
+    at, fmt = PLANT_TAIL[name]
+    struct.pack_into(fmt, data, len(data) + at, value)
+    expect_error(p, lambda: deserialize(p, version, fmi_fuzz.reseal(data)), reason)
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_a_count_beyond_int_max_is_reported_saturated(open_fmu, version):
+    """Found by the fuzzer (issue 25, INT_MIN in restored states): a restored event count of 2^31 (a valid long)
+    was reported through the Integer solver.nEvents cast, as -2147483648 with OK. Counts are now reported
+    saturated at INT_MAX."""
+    p = init(open_fmu("VSJPlant", version), tau_M=0.5, tau_L=2.0)
+    p.fmu.doStep(0.0, 1e-3)
+    data = bytearray(serialized(p, version))
+    at, fmt = PLANT_TAIL["n_events"]
+    struct.pack_into(fmt, data, len(data) + at, INT_MAX + 1)
+    state = deserialize(p, version, fmi_fuzz.reseal(data))
+    if version == 2:
+        p.fmu.setFMUstate(state)
+    else:
+        p.fmu.setFMUState(state)
+    p.fmu.doStep(1e-3, 1e-3)
+    vr = next(v.valueReference for v in p.md.modelVariables if v.name == "solver.nEvents")
+    got = p.fmu.getInteger([vr])[0] if version == 2 else p.fmu.getInt32([vr])[0]
+    assert got == INT_MAX
+
+
 @pytest.mark.parametrize("version", VERSIONS)
 @pytest.mark.parametrize("field, fmt, value, reason", [
     ("v.Ts", "<d", 0.0, "Ts = 0 is outside"),
@@ -299,3 +358,22 @@ def test_fuzzer_finds_nothing_under_the_sanitizers(tmp_path):
     assert report.findings == [], "\n".join(f"{f.version} {f.fmu} {f.sequence} {f.kind}: {f.detail}"
                                             for f in report.findings)
     assert report.calls["doStep ok"] > 1000 and report.calls["deserialize ok"] > 50
+
+
+def test_fuzzer_puts_integer_limits_where_the_modes_live(open_fmu):
+    """The fuzzer's integer-limit states (issue 25): the slots it prefers include the plant's hybrid modes (model.h's
+    tail, PLANT_TAIL), and such a state differs from the valid one in that one slot only (so that only the model's
+    own check stands in its way; with the abs() check it found theta_R_stop = INT_MIN after a doStep within a few
+    hundred sequences)."""
+    import random  # noqa: PLC0415
+
+    p = init(open_fmu("VSJPlant", 2))
+    p.fmu.doStep(0.0, 1e-3)
+    data = serialized(p, 2)
+    seq = fmi_fuzz.Sequence(random.Random(1), "", p.md, 2, fmi_fuzz.Pools())
+    slots = fmi_fuzz.small_int_slots(data, seq.offsets["x"])
+    assert all(len(data) + PLANT_TAIL[k][0] in slots for k in ("crank_mode", "crank_stop", "gear", "psi_contact"))
+    for _ in range(20):
+        crafted = seq.with_integer_limit(bytearray(data))
+        changed = [i for i in range(fmi_fuzz.HEADER.size, len(data)) if crafted[i] != data[i]]
+        assert changed and changed[-1] - changed[0] < 8 and changed[0] >= seq.offsets["x"]

@@ -17,6 +17,7 @@
  * adjustment train is a hybrid system: the motor slides forward, backward or is held (stiction or an
  * end stop), and touches the crank on either side of the play or not at all; mode changes are located
  * as events inside the step. */
+#include <limits.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -370,6 +371,12 @@ static void handle_event(ModelInstance *inst, int which, double t)
     classify(inst);
 }
 
+/* A count for an Integer output: saturated at INT_MAX (a cast of a larger long would wrap, to INT_MIN at 2^31). */
+static int reported_count(long count)
+{
+    return count > INT_MAX ? INT_MAX : (int)count;
+}
+
 static void update_outputs(ModelInstance *inst)
 {
     ModelVariables *v = &inst->s.v;
@@ -418,9 +425,9 @@ static void update_outputs(ModelInstance *inst)
     v->W_L = x[X_WORK_L];
     v->E_diss = x[X_DISS];
     v->W_param = x[X_PARAM];
-    v->solver_nSteps = (int)m->ode.n_steps;
-    v->solver_nRejected = (int)m->ode.n_rejected;
-    v->solver_nEvents = (int)m->n_events;
+    v->solver_nSteps = reported_count(m->ode.n_steps);
+    v->solver_nRejected = reported_count(m->ode.n_rejected);
+    v->solver_nEvents = reported_count(m->n_events);
 }
 
 /* The joint torque sensor's noise: a standard normal sample that is a pure function of (seed, sample
@@ -474,7 +481,8 @@ ModelStatus model_check_parameters(ModelInstance *inst)
     double a = v->crank_theta_R_min, b = v->crank_theta_R_max;
     VSJ_GEOMETRY_FROM_PARAMETERS(&inst->s.x.geo, v);
     bad = vsj_check_crank_range(&inst->s.x.geo, a, b);
-    if (!bad && (v->theta_R_start < a || v->theta_R_start > b)) bad = "theta_R_start must lie within the crank end stops";
+    if (!bad && v->K_start <= 0.0 && (v->theta_R_start < a || v->theta_R_start > b))
+        bad = "theta_R_start must lie within the crank end stops";
     if (bad) {
         fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR, "parameters: %s (theta_R in [%g, %g] rad, start %g rad)", bad, a, b,
                 v->theta_R_start);
@@ -492,7 +500,31 @@ ModelStatus model_check_parameters(ModelInstance *inst)
                 v->phi_1_start - v->phi_2_start, bad);
         return MODEL_ERROR;
     }
+    if (v->K_start > 0.0) {
+        double psi0 = v->phi_1_start - v->phi_2_start, K_lo, K_hi;
+        K_lo = vsj_stiffness_at_angle(&inst->s.x.geo, b, psi0, NULL);
+        K_hi = vsj_stiffness_at_angle(&inst->s.x.geo, a, psi0, NULL);
+        if (!(v->K_start >= K_lo && v->K_start <= K_hi)) {
+            fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR,
+                    "parameters: K_start = %g N.m/rad is outside the stiffness the crank end stops allow at the initial "
+                    "psi = %g rad: [%.6g, %.6g] N.m/rad (crank.theta_R_max .. crank.theta_R_min)", v->K_start, psi0,
+                    K_lo, K_hi);
+            return MODEL_ERROR;
+        }
+    }
     return MODEL_OK;
+}
+
+/* The crank angle the state starts from: theta_R_start, or with K_start > 0 the angle of that stiffness at the
+ * initial psi (Eq. 22 inverted for l, then Eq. 27 between the end stops; model_check_parameters has checked
+ * that the stops allow it). */
+static double initial_crank_angle(const ModelInstance *inst)
+{
+    const ModelVariables *v = &inst->s.v;
+    double l;
+    if (!(v->K_start > 0.0)) return v->theta_R_start;
+    l = vsj_length_for_stiffness(&inst->s.x.geo, v->K_start, v->phi_1_start - v->phi_2_start);
+    return vsj_angle_for_length(&inst->s.x.geo, l, v->crank_theta_R_min, v->crank_theta_R_max);
 }
 
 /* The drive at the motor shaft: the rating (torque and speeds) read at the shaft or at the gearbox
@@ -541,20 +573,20 @@ ModelStatus model_initialize(ModelInstance *inst)
     double nominal[NX] = {1e-3, 1.0, 1.0, 1.0, 1e-1, 1.0, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2, 1.0, 1.0, 1e-2, 1e-2};
     int i;
     double psi0 = v->phi_1_start - v->phi_2_start;
+    double theta0;
     memset(m, 0, sizeof *m);
     VSJ_GEOMETRY_FROM_PARAMETERS(&inst->s.x.geo, &inst->s.v);
     init_drive(inst);
+    theta0 = initial_crank_angle(inst);
     m->x[X_PSI] = psi0;
     m->x[X_W1] = v->w_1_start;
     m->x[X_PHI2] = v->phi_2_start;
     m->x[X_W2] = v->w_2_start;
-    m->x[X_THETA_R] = v->theta_R_start;
+    m->x[X_THETA_R] = theta0;
     m->x[X_W_R] = v->w_R_start;
     m->gear = SIDE_NONE; /* the motor starts centred in the backlash (X_GAP = 0) */
     m->crank_mode = v->w_R_start > 0.0 ? MOTION_FORWARD : (v->w_R_start < 0.0 ? MOTION_BACKWARD : MOTION_HELD);
-    m->crank_stop = v->theta_R_start >= v->crank_theta_R_max
-                        ? SIDE_POS
-                        : (v->theta_R_start <= v->crank_theta_R_min ? SIDE_NEG : SIDE_NONE);
+    m->crank_stop = theta0 >= v->crank_theta_R_max ? SIDE_POS : (theta0 <= v->crank_theta_R_min ? SIDE_NEG : SIDE_NONE);
     if (m->crank_stop != SIDE_NONE && (int)m->crank_mode == (int)m->crank_stop &&
         pushes(inst, (int)m->crank_mode)) { /* starting into a stop: it holds */
         m->crank_mode = MOTION_HELD;
@@ -623,6 +655,19 @@ ModelStatus model_do_step(ModelInstance *inst, double h)
     return MODEL_OK;
 }
 
+/* A restored counter: >= 0 and far enough below LONG_MAX that counting on from it never overflows
+ * (a doStep adds at most MAX_EVENTS_PER_STEP events and a bounded number of steps). */
+static int counter_valid(long value)
+{
+    return value >= 0 && value <= LONG_MAX / 2;
+}
+
+/* A Motion or Side value: -1, 0 or +1. */
+static int side_valid(int value)
+{
+    return value >= -1 && value <= 1;
+}
+
 /* A restored state: the integrator's sizes and tolerances those of the parameters (ode.c sizes its
  * stack buffers by ODE_MAX_STATES / ODE_MAX_EVENTS), finite states, the hybrid modes within their
  * enumerations, psi and theta_R within range, the geometry that of the parameters. */
@@ -639,8 +684,9 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
         return MODEL_ERROR;
     }
     if (m->ode.rtol != v->solver_tolerance || !(m->ode.h_next >= 0.0) ||
-        !(m->ode.t_resolution >= 0.0 && isfinite(m->ode.t_resolution)) || m->ode.n_steps < 0 ||
-        m->ode.n_rejected < 0 || m->ode.n_rhs < 0 || m->n_events < 0 || m->sensor_n < 0 || !isfinite(m->tau_filt)) {
+        !(m->ode.t_resolution >= 0.0 && isfinite(m->ode.t_resolution)) ||
+        !counter_valid(m->ode.n_steps) || !counter_valid(m->ode.n_rejected) || !counter_valid(m->ode.n_rhs) ||
+        !counter_valid(m->sensor_n) || !counter_valid(m->n_events) || !isfinite(m->tau_filt)) {
         snprintf(why, n, "integrator tolerance, step proposal or counters out of range");
         return MODEL_ERROR;
     }
@@ -650,9 +696,12 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
             return MODEL_ERROR;
         }
     }
-    if (abs((int)m->crank_mode) > 1 || abs((int)m->crank_stop) > 1 || abs((int)m->gear) > 1 ||
-        abs((int)m->psi_contact) > 1 || (int)m->drive_branch < 0 || (int)m->drive_branch > (int)DRIVE_VOLTAGE_LO) {
-        snprintf(why, n, "hybrid mode out of its enumeration");
+    /* by range, never by abs(): abs(INT_MIN) is undefined and stays negative on two's complement */
+    if (!side_valid((int)m->crank_mode) || !side_valid((int)m->crank_stop) || !side_valid((int)m->gear) ||
+        !side_valid((int)m->psi_contact) || (int)m->drive_branch < 0 || (int)m->drive_branch > (int)DRIVE_VOLTAGE_LO) {
+        snprintf(why, n, "hybrid mode out of its enumeration (crank_mode %d, crank_stop %d, gear %d, psi_contact %d, "
+                 "drive_branch %d)", (int)m->crank_mode, (int)m->crank_stop, (int)m->gear, (int)m->psi_contact,
+                 (int)m->drive_branch);
         return MODEL_ERROR;
     }
     bad = psi_out_of_range(v, m->x[X_PSI]);

@@ -15,7 +15,8 @@ import ctypes
 from fmpy import fmi1, fmi2
 
 from . import fmus, log as fmu_log
-from .fmpy_adapter import FMU2SlaveCached, FMU3SlaveCached, fmi1_callbacks, fmi3_log_callback, function
+from .fmpy_adapter import (FMU2SlaveCached, FMU3SlaveCached, fix_fmi1_status_types, fmi1_callbacks, fmi3_log_callback,
+                           function)
 from .instance_cache import InstanceCache, Kept, free_slave, key_of
 from .log import FmuLog
 from .model_exchange import ModelExchangeInstance, model_class
@@ -45,6 +46,7 @@ class LoadedInstance:
         self.fetches: list[tuple] = []   # (fn, c, vr, n, buf)
         self.callback = None            # FMI 3.0: this instance's log callback, kept alive with it
         self.kept: Kept | None = None   # in a sweep worker: what the instance cache keeps after the run
+        self.variables: dict = {}       # name -> VariableInfo (fmi.variables), to name a variable in a message
 
     def enter_initialization_mode(self) -> None:
         if self.fmi_version == 1:  # FMI 1.0 has no initialization mode: inputs are set before fmi1InitializeSlave
@@ -145,6 +147,7 @@ def instantiate(setup: InstanceSetup, callbacks, log: FmuLog,
                                 setup.stop_time) if me else
           LoadedInstance(inst, slave, version, tolerance, t0, setup.stop_time))
     rt.callback = kept.callback
+    rt.variables = setup.variables
     rt.kept = kept if key is not None else None
     try:
         if categories and version > 1:  # FMI 1.0 has no log categories
@@ -164,6 +167,8 @@ def _new_instance(md, fmu, inst: str, version: int, callbacks, log: FmuLog, t0: 
     interface = md.modelExchange if me else md.coSimulation
     slave = cls(guid=md.guid, unzipDirectory=str(fmus.unzipped(fmu)),
                 modelIdentifier=interface.modelIdentifier, instanceName=inst)
+    if version == 1:
+        fix_fmi1_status_types(slave)
     kept = Kept(None, slave, version)  # type: ignore[arg-type]
     try:
         # loggingOn=False, then only the wanted categories: some FMUs switch on every category (even
