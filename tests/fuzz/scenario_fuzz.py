@@ -84,7 +84,9 @@ def _hostile(rng: random.Random, old: Any) -> Any:
         for _ in range(min(depth, 60)):  # deeper nesting is a text mutation (_mutate_text)
             nested = [nested] if rng.random() < 0.5 else {"a": nested}
         return nested
-    return rng.choice(HOSTILE)
+    # a copy: HOSTILE's lists and tables are shared, and a later mutation of one in place would change the
+    # constant (and a value set into itself made a cycle: RecursionError in toml_text)
+    return copy.deepcopy(rng.choice(HOSTILE))
 
 
 def _mutate_tree(rng: random.Random, tree: dict) -> str:
