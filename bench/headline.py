@@ -43,6 +43,8 @@ ROWS = [
     ("rated_random", (), "the joint as built, seeded random reference"),
     ("rated_random", ("--set", "plant.adjMotor.ratingAt=gearboxOutput"), "the same, the rating at the gearbox "
                                                                          "output"),
+    ("rated_stiffness_step", (), "a stiffness step 1500 -> 2500 N.m/rad on the joint as built, started by "
+                                 "`plant.K_start = 1500`; the rise is the drive's speed limit"),
     ("rated_sine_best_nominal", (), "nominal-only tuning on the joint before issue 21 (rated drive, no spring reaction, lever L3: stated in the "
                             "file), mode tuned by `vsj-cosim tune`"),
     ("rated_random_best_nominal", (), "the same on the random reference"),
