@@ -44,6 +44,8 @@ KINDS = ("Real", "Integer", "Boolean", "Float32", "Int8", "UInt8", "Int16", "UIn
 KIND_STORE = (0, 1, 2, 0, 1, 1, 1, 1, 1, 1, 1)  # kind code -> store code (position in STEPPED)
 TYPE_CODES = {t: STEPPED.index(b) for t, b in BASE_TYPE.items() if b in STEPPED and t in ("Real", "Integer",
                                                                                         "Enumeration", "Boolean")}
+# The range of the master's integer store (STORAGE's C int): every integer kind is carried in it.
+INT_STORE_RANGE = (-2 ** 31, 2 ** 31 - 1)
 # Stepped base type -> (ctypes element, fmi2 get function, fmi2 set function).
 STORAGE = {
     "Real": (ctypes.c_double, "fmi2GetReal", "fmi2SetReal"),

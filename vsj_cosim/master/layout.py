@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..fmi.fmpy_adapter import function
-from ..fmi.types import FMI3_KINDS, KINDS, STEPPED, STORAGE, WARNING
+from ..fmi.types import FMI3_KINDS, INT_STORE_RANGE, KINDS, STEPPED, STORAGE, WARNING
 from ..system.scenario import Scenario
 from .plan import (CompiledPlan, _type_code, check_arguments, compile_plan, input_tables, numeric_record,
                    scenario_tables)
@@ -112,7 +112,7 @@ def prebuild_calls(rt: LoadedInstance, position: int, lay: Layout) -> None:
 
 
 # The int store's range: FMI 3.0 integers outside it (UInt32, Int64, UInt64) stop the run, as in fastloop.c.
-INT_MIN, INT_MAX = -2**31, 2**31 - 1
+INT_MIN, INT_MAX = INT_STORE_RANGE
 RANGE_ERROR = 3  # reported as fmi3Error of the get call, as fastloop.c does
 
 

@@ -21,8 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ScenarioError
-from ..fmi.types import base_type
+from ..fmi.types import INT_STORE_RANGE, base_type
 from ..fmi.variables import VariableInfo
+from .checks import int_range
 
 
 @dataclass
@@ -68,13 +69,6 @@ def _value(t: np.ndarray, v: np.ndarray, time: float, continuous: bool, after_ev
     return float(w0 * v[i0] + w1 * v[i0 + 1])
 
 
-# The master's integer store is a C int (types.STORAGE): an integer input is carried in it whatever its FMI type.
-INT_STORE_RANGE = (-2 ** 31, 2 ** 31 - 1)
-# The range of each integer type (FMI 2.0's Integer is an Int32; an Enumeration is one too in FMI 2.0).
-INT_RANGES = {"Integer": (-2 ** 31, 2 ** 31 - 1), "Int32": (-2 ** 31, 2 ** 31 - 1), "Enumeration": (-2 ** 31, 2 ** 31 - 1),
-              "Int8": (-2 ** 7, 2 ** 7 - 1), "UInt8": (0, 2 ** 8 - 1), "Int16": (-2 ** 15, 2 ** 15 - 1),
-              "UInt16": (0, 2 ** 16 - 1), "UInt32": (0, 2 ** 32 - 1), "Int64": (-2 ** 63, 2 ** 63 - 1),
-              "UInt64": (0, 2 ** 64 - 1)}
 # An input table is read whole into memory (about 20 times its size as Python numbers): larger files are refused
 # before reading rather than exhausting the machine.
 MAX_TABLE_BYTES = 64 * 2 ** 20
@@ -100,11 +94,10 @@ def _cell(text: str, info: VariableInfo, path: Path, where: str) -> float:
         except ValueError:
             raise ScenarioError(path, where, f"'{info.name}' is {info.type}: expected an integer, got {text!r}") \
                 from None
-        lo, hi = INT_RANGES.get(info.type, INT_RANGES["Integer"])
-        lo, hi = max(lo, INT_STORE_RANGE[0]), min(hi, INT_STORE_RANGE[1])
+        own = int_range(info.type)  # the variable's type; the master carries every integer as a 32-bit C int
+        lo, hi = max(own[0], INT_STORE_RANGE[0]), min(own[1], INT_STORE_RANGE[1])
         if not lo <= value <= hi:
-            limit = "" if (lo, hi) == INT_RANGES.get(info.type) else \
-                " (the master carries integers as 32-bit C ints)"
+            limit = "" if (lo, hi) == own else " (the master carries integers as 32-bit C ints)"
             raise ScenarioError(path, where, f"'{info.name}' is {info.type}: {value} is outside [{lo}, {hi}]{limit}")
         return float(value)
     try:
