@@ -97,6 +97,14 @@ def not_ours(folder: Path) -> str | None:
     return None
 
 
+def replaceable(folder: Path) -> bool:
+    """Whether a result set may take `folder`'s place: it does not exist, or is an empty folder, or a result
+    set this tool wrote, as it was written (not_ours)."""
+    if not folder.exists():
+        return True
+    return folder.is_dir() and (not any(folder.iterdir()) or not_ours(folder) is None)
+
+
 def check_output_folder(out: Path) -> Path:
     """The absolute output folder, checked before anything runs: not a file, not the current folder or one
     of its parents, not a non-empty folder that vsj-cosim did not write, and its parent writable.
@@ -200,10 +208,7 @@ class ResultSet:
         for n in range(1, 1000):
             tail = suffix if n == 1 else f"{suffix}-{n}"
             candidate = self.final.with_name(self.final.name + tail)
-            if not candidate.exists() or not candidate.is_dir() or not any(candidate.iterdir()) \
-                    or not_ours(candidate) is None:
-                if candidate.exists() and not candidate.is_dir():
-                    continue
+            if replaceable(candidate):
                 self.final, self.shown = candidate, self.shown.with_name(self.shown.name + tail)
                 return
         raise ScenarioError(None, "--out", f"no free name {self.final.name}{suffix}-N beside {self.final}")
