@@ -28,6 +28,7 @@ from fmpy.validation import validate_fmu
 from fmi3_driver import AnyVersion, Slave3, fmi3_fmu
 from fmu_helpers import unzip
 from test_plant_fmi import expect_error_then_recovery  # same contract: fmi3Error (3), a logStatusError reason
+from tolerances import assert_within
 
 NAMES = ["VSJPlant", "VSJSignal", "VSJStiffnessController"]
 TYPE_FMI3 = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "Enumeration": "Enumeration"}
@@ -383,9 +384,9 @@ np.save(sys.argv[2], np.array(rows))
 def test_ecos_runs_the_fmi3_plant_as_the_fmi2_one(fmu2, fmu3, tmp_path):
     """ECOS loads FMI 3.0 FMUs with its own loader: the open-loop plant (crank driven through its
     range) equals the FMI 2.0 FMU in ECOS bit for bit and fmpy's FMI 3.0 run within the plant's solver
-    tolerance (solver.tolerance 1e-6 relative: ECOS accumulates t += h, so the step sizes differ by rounding
-    and the adaptive integrator may take other steps; measured 5e-9 with the electrical drive, the default
-    since issue 21, 1e-9 with the rated drive). Each run in its own process, as vsj_cosim/engines does."""
+    tolerance (solver.tolerance 1e-6, the default: ECOS accumulates t += h, so the communication points
+    differ by rounding and the adaptive integrator may take other steps; two runs each within their global
+    error of the truth differ by at most tolerances.bound of both). Each run in its own process."""
     runs = {}
     for version, fmus in ((2, fmu2), (3, fmu3)):
         out = tmp_path / f"ecos{version}.npy"
@@ -398,5 +399,6 @@ def test_ecos_runs_the_fmi3_plant_as_the_fmi2_one(fmu2, fmu3, tmp_path):
     ref = np.array([ref[n] for n in ("theta_R", "w_2", "K", "psi")]).T
     assert runs[3].shape == ref.shape == (501, 4) and np.ptp(ref[:, 0]) > 0.5
     assert np.array_equal(runs[3], runs[2])
-    assert np.max(np.abs(runs[3] - ref) / np.max(np.abs(ref), axis=0)) <= 1e-6
+    for k, name in enumerate(("theta_R", "w_2", "K", "psi")):
+        assert_within(name, runs[3][:, k], ref[:, k], (1e-6, 1e-6))
 

@@ -116,14 +116,15 @@ def test_crank_is_held_while_the_motor_crosses_the_play(factory):
 
 def test_energy_balance_with_backlash(factory):
     """test_plant_energy's run (crank moving, sticking, an end stop) with 1 deg of backlash: W_R is
-    computed here from the motor angle theta_Rm; the balance closes to the same 1e-10 W_M
-    [measured in docs/model.md], with the motor stopped dead when it meets the crank on its stop."""
+    computed here from the motor angle theta_Rm; the balance closes within the same energy_bound (the
+    FMU's tolerance on the run's largest energy), with the motor stopped dead when it meets the crank on its
+    stop."""
     import test_plant_energy as energy
 
     residual, out = energy.balance(energy.run(factory, adjGear__backlash=B))
     assert np.any(out["gear_free"] == 1.0) and np.any(out["theta_R_stop"] != 0.0)
-    assert np.max(np.abs(residual)) <= 1e-10 * out["W_M_py"][-1]
-    assert np.max(np.abs(out["W_R"] - out["W_R_py"])) <= 1e-10 * out["W_M_py"][-1]
+    assert np.max(np.abs(residual)) <= energy.energy_bound(out, 1e-10)
+    assert np.max(np.abs(out["W_R"] - out["W_R_py"])) <= energy.energy_bound(out, 1e-10)
 
 
 def test_fmu_state_carries_the_gear_and_drive_modes(factory):

@@ -144,7 +144,7 @@ def test_ideal_drive_is_not_speed_limited(factory):
     assert np.array_equal(out["tau_Rm"], out["tau_R"]) and not np.any(out["drive_saturated"])
 
 
-def delivered_work(segments: list[dict], p: o.Params, torque: str = "tau_Rm") -> float:
+def delivered_work(segments: list[dict], p: o.Params, torque: str = "tau_Rm", stride: int = 1) -> float:
     """Trapezoidal integral of torque * w_Rm over each constant-command segment. A segment's first
     sample is the previous segment's last (delivered under the old command): its torque under the new
     command is recomputed here from the envelope, so that the integrand has no jump inside an interval."""
@@ -154,21 +154,28 @@ def delivered_work(segments: list[dict], p: o.Params, torque: str = "tau_Rm") ->
         if torque == "tau_Rm":
             tau[0] = np.clip(s["tau_R"][0], *o.drive_envelope(s["w_Rm"][0], p))
         power = tau * s["w_Rm"]
-        total += float(np.sum(0.5 * np.diff(s["t"]) * (power[1:] + power[:-1])))
+        keep = np.unique(np.r_[np.arange(0, len(power), stride), len(power) - 1])  # every stride-th, and the end
+        t, power = s["t"][keep], power[keep]
+        total += float(np.sum(0.5 * np.diff(t) * (power[1:] + power[:-1])))
     return total
 
 
 def test_energy_balance_books_the_clipped_torque(factory):
     """W_R is the work of the delivered (clipped) torque: it matches the trapezoidal integral of the
-    recorded tau_Rm w_Rm (sampled at 10 us: 1e-5 relative [measured in docs/model.md]), is far from
-    the work the command would do, and with it the balance closes to 1e-10 W_M."""
+    recorded tau_Rm w_Rm sampled at 10 us within that quadrature's own error (estimated from the run: the
+    trapezoid at 10 us against the one at 20 us differs by 3x the 10 us one's error where the power is smooth,
+    by about its error at the envelope's kinks; so twice that difference, plus the integration's bound), is far
+    from the work the command would do, and with it the balance closes within energy_bound."""
     import test_plant_energy as energy
 
     segments = rated_run(factory, dt=1e-5, tol=1e-10)
     residual, out = energy.balance(segments, W_R=np.concatenate([s["W_R"] for s in segments]))
-    assert np.max(np.abs(residual)) <= 1e-10 * out["W_M_py"][-1]
+    assert np.max(np.abs(residual)) <= energy.energy_bound(out, 1e-10)
     W_R = segments[-1]["W_R"][-1]
-    assert abs(delivered_work(segments, RATED) - W_R) <= 1e-5 * abs(W_R)
+    fine, coarse = delivered_work(segments, RATED), delivered_work(segments, RATED, stride=2)
+    quadrature = 2.0 * abs(fine - coarse)
+    assert 0.0 < quadrature < 1e-3 * abs(W_R)  # the 10 us samples resolve the power (else the check is void)
+    assert abs(fine - W_R) <= quadrature + energy.energy_bound(out, 1e-10)
     assert abs(delivered_work(segments, RATED, torque="tau_R") - W_R) > 0.5 * abs(W_R)
 
 

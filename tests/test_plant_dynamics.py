@@ -231,9 +231,9 @@ def test_crank_breaks_away_from_the_stop_only_inward(factory):
 def test_deflection_stop_limits_psi(factory):
     """A load beyond what the spring bar can hold at 8 deg (K_min sin 8 deg = 49 N.m) drives psi
     into the elastic stop: contact, bounce off (release), contact again. psi stays within 8 deg plus
-    the contact compliance, contact is reported, and the run agrees with the oracle's own stop model
-    (|w - oracle| <= 2e-6 rad/s [6.5e-7] at speeds up to 14 rad/s, |psi| <= 2e-9 rad [4.9e-10]: the
-    push law's kink max(0, ...) is not located by either integrator, hence the looser bound)."""
+    the contact compliance, contact is reported, and the run agrees with the oracle's own stop model within
+    tolerances.bound (the push law's kink max(0, ...) is located by neither integrator, but their step
+    control holds each step's error to the tolerance through it)."""
     times = np.linspace(0.0, 0.5, 2001)
     plant = factory.open()
     try:
@@ -244,11 +244,13 @@ def test_deflection_stop_limits_psi(factory):
         plant.close()
     ref = o.CrankModel().simulate(o.initial_state(o.P.theta_max), o.Inputs(0.3, 80.0, 0.0), times)
     assert [name for _, name in ref.events] == ["contact +", "release", "contact +"] and n_events == 3
-    assert np.max(np.abs(out["psi"] - (ref.y[0] - ref.y[2]))) <= 2e-9
-    assert np.max(np.abs(out["w_2"] - ref.y[3])) <= 2e-6 and np.max(np.abs(out["w_1"] - ref.y[1])) <= 2e-6
+    assert_within("psi", out["psi"], ref.y[0] - ref.y[2], TOLS, nominal=1e-3)
+    assert_within("w_2", out["w_2"], ref.y[3], TOLS, nominal=1.0)
+    assert_within("w_1", out["w_1"], ref.y[1], TOLS, nominal=1.0)
     # Settled: the stop carries the excess over the bar's 49 N.m, at most 80 N.m / stop.c (1e5).
     assert o.P.psi_max < out["psi"][-1] <= o.P.psi_max + 80.0 / 1e5
-    # Impact overshoot of the elastic stop (c = 1e5, d = 100, measured 0.32 deg): under 0.5 deg.
+    # A stop worth the name: the impact overshoot of the elastic stop (c = 1e5, d = 100; the oracle's own
+    # value, which the FMU matches above) stays under 0.5 deg, a requirement on the stop, not a measurement.
     assert np.max(out["psi"]) <= o.P.psi_max + math.radians(0.5)
     assert np.any(out["psi_stop"] == 1.0) and np.all(out["psi_stop"][out["psi"] < o.P.psi_max - 1e-9] == 0.0)
     contact = out["psi_stop"] == 1.0

@@ -19,6 +19,7 @@ import pytest
 
 import plant_oracle as o
 from plant_driver import PlantFactory, joined, run_segments
+from tolerances import FMU_EVENT_TOL, assert_within
 
 EL = replace(o.P, drive="electrical")
 THETA0 = math.radians(150)
@@ -77,19 +78,21 @@ def test_motor_constants_follow_from_the_rating(factory, reading):
 
 @pytest.mark.parametrize("reading", [1, 2])
 def test_electrical_drive_matches_oracle(factory, reading):
-    """FMU at solver.tolerance 1e-12 against the oracle at rtol 1e-13: the bounds of test_plant_drive's
-    rated drive (theta_R 2e-11 rad, w_R 3e-9 rad/s, w_2 5e-10 rad/s, psi 2e-12 rad), and the current to
-    1e-7 A (1e-7 of i_max: the loop's fast poles, 0.16 ms, resolved at 1e-12 relative; measured 7e-9 A)."""
+    """FMU at solver.tolerance 1e-12 against the oracle at rtol 1e-13: every state within tolerances.bound of
+    the two tolerances and its scale plus the FMU's nominal (model.c: 0.1 rad for theta_R, 1 rad/s for the
+    speeds, 1e-3 rad for psi, 1 A for the current), plus the 1e-12 s event location of the run's stick-slip
+    (the current moves at up to i_max per 0.16 ms there), as test_plant_backlash's comparisons."""
     segments = electrical_run(factory, reading)
     out, p = joined(segments), READING[reading]
     ref = o.CrankModel(p, rtol=1e-13, atol=1e-15).simulate_segments(
         o.initial_state(THETA0), [(o.Inputs(0.64, 2.0, s["tau_R"][0]), s["t"]) for s in segments])
     assert np.array_equal(ref.t, out["t"])
-    assert np.max(np.abs(out["theta_R"] - ref.y[4])) <= 2e-11
-    assert np.max(np.abs(out["w_Rm"] / o.P.N_R - ref.y[5])) <= 3e-9
-    assert np.max(np.abs(out["w_2"] - ref.y[3])) <= 5e-10
-    assert np.max(np.abs(out["psi"] - (ref.y[0] - ref.y[2]))) <= 2e-12
-    assert np.max(np.abs(out["i_M"] - ref.y[7])) <= 1e-7
+    tols, ev = (1e-12, 1e-13), dict(t=ref.t, event_tol=FMU_EVENT_TOL)
+    assert_within("theta_R", out["theta_R"], ref.y[4], tols, nominal=0.1, **ev)
+    assert_within("w_R", out["w_Rm"] / o.P.N_R, ref.y[5], tols, nominal=1.0, **ev)
+    assert_within("w_2", out["w_2"], ref.y[3], tols, nominal=1.0, **ev)
+    assert_within("psi", out["psi"], ref.y[0] - ref.y[2], tols, nominal=1e-3, **ev)
+    assert_within("i_M", out["i_M"], ref.y[7], tols, nominal=1.0, **ev)
     # the run is what the test is about: voltage saturation, the current limit, sticking and sliding
     assert np.max(np.abs(out["v_M"])) == p.V if reading == 1 else np.max(np.abs(out["v_M"])) > 0.2 * p.V
     assert np.any(out["crank_stuck"] == 1.0) and np.any(out["crank_stuck"] == 0.0)

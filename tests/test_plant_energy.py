@@ -7,8 +7,10 @@ E_kin/E_spring); W_M, W_L and W_R are computed here from the angles, since the i
 constant (W_M = tau_M N phi_1, W_L = tau_L phi_2, W_R = sum tau_R N_R d theta_R). Only E_diss and
 W_param come from the FMU's integrated outputs, so the balance checks them.
 
-Tolerance: |residual| <= 1e-10 W_M at solver.tolerance 1e-10 (measured 4e-13 W_M with the constant
-efficiency divisor, 8e-13 W_M with efficiencyMode 2; W_M = 58.5 J over 1.2 s).
+Tolerance (energy_bound): the balance holds exactly for the true solution; the FMU's states and its integrated
+E_diss / W_param each carry a global error of at most tolerances.GLOBAL_GAIN x solver.tolerance x their scale,
+and every energy here is at most the motor's work W_M (tolerances.py says why). A term left out or mis-signed
+moves the residual by far more: W_param without the reaction is 1e5 x solver.tolerance x W_M.
 With clamp.springReaction (the default) the bent bar pushes the slider and the crank does the work of
 changing l: the balance closes with W_param = 0. Without it (the paper's Eq. 30, no reaction force on
 the slider) the crank does not feel this exchange; W_param reports it, and it is not small here.
@@ -22,6 +24,7 @@ import pytest
 
 import plant_oracle as o
 from plant_driver import IDEAL_DRIVE, PlantFactory, run_segments
+from tolerances import bound
 
 TAU_M, TAU_L = 0.64, 2.0
 SEGMENT = 0.15  # s, tau_R switches sign every segment
@@ -51,6 +54,13 @@ def run(factory: PlantFactory, efficiency_mode: int = 1, tol: float = 1e-10,
         plant.close()
 
 
+def energy_bound(out: dict[str, np.ndarray], tol: float) -> float:
+    """The largest residual (or difference of two work integrals) the integration error allows: W_M, the
+    largest energy of the run, as the scale of the FMU's tolerance `tol` (it is the only integrator here: the
+    work integrals computed here are exact for the recorded angles, the inputs being piecewise constant)."""
+    return bound(out["W_M_py"], (tol,))
+
+
 def balance(segments: list[dict[str, np.ndarray]], W_R: np.ndarray | None = None, tau_M: float = TAU_M,
             tau_L: float = TAU_L) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Residual of the balance. W_R defaults to the work of a piecewise-constant motor torque tau_R
@@ -76,26 +86,28 @@ def balance(segments: list[dict[str, np.ndarray]], W_R: np.ndarray | None = None
 @pytest.mark.parametrize("efficiency_mode", [1, 2])
 def test_energy_balance(factory, efficiency_mode, reaction):
     residual, out = balance(run(factory, efficiency_mode, clamp__springReaction=reaction))
-    W_M = out["W_M_py"][-1]
+    W_M, limit = out["W_M_py"][-1], energy_bound(out, 1e-10)
     # The run must exercise what the balance is about: a moving crank, sticking and an end stop.
     assert np.ptp(out["theta_R"]) > math.radians(20)
     assert np.any(out["crank_stuck"] == 1.0) and np.any(out["crank_stuck"] == 0.0)
     assert np.any(out["theta_R_stop"] != 0.0)
-    assert np.max(np.abs(residual)) <= 1e-10 * W_M
+    assert np.max(np.abs(residual)) <= limit
     if reaction:  # the crank does the work of changing l: nothing is left unbalanced
         assert np.all(out["W_param"] == 0.0)
-    else:  # W_param is a real term: leaving it out would break the balance by 1e5 x the tolerance
-        assert np.ptp(out["W_param"]) > 1e5 * 1e-10 * W_M
+    else:  # W_param is a real term: leaving it out would break the balance far beyond the bound
+        assert np.ptp(out["W_param"]) > 100 * limit
     # The independent work integrals agree with the FMU's own.
-    assert np.max(np.abs(out["W_M"] - out["W_M_py"])) <= 1e-10 * W_M
-    assert np.max(np.abs(out["W_L"] - out["W_L_py"])) <= 1e-10 * W_M
-    assert np.max(np.abs(out["W_R"] - out["W_R_py"])) <= 1e-10 * W_M
-    assert np.max(np.abs(out["E_kin"] - out["E_kin_py"])) <= 1e-12 * W_M
-    assert np.max(np.abs(out["E_spring"] - out["E_spring_py"])) <= 1e-12 * W_M
+    assert np.max(np.abs(out["W_M"] - out["W_M_py"])) <= limit
+    assert np.max(np.abs(out["W_L"] - out["W_L_py"])) <= limit
+    assert np.max(np.abs(out["W_R"] - out["W_R_py"])) <= limit
+    # the same closed forms of the same states in C and numpy: rounding only (a few hundred operations,
+    # each at most eps = 2.2e-16 relative of an energy of at most W_M), so 1e4 eps of W_M
+    assert np.max(np.abs(out["E_kin"] - out["E_kin_py"])) <= 1e4 * np.finfo(float).eps * W_M
+    assert np.max(np.abs(out["E_spring"] - out["E_spring_py"])) <= 1e4 * np.finfo(float).eps * W_M
     assert np.allclose(out["l"], o.length(out["theta_R"]), rtol=1e-13, atol=0)
     if efficiency_mode == 2:
         # Direction-aware efficiency only ever loses energy: E_diss never decreases.
-        assert np.all(np.diff(out["E_diss"]) >= -1e-12 * W_M)
+        assert np.all(np.diff(out["E_diss"]) >= -limit)
 
 
 def test_constant_efficiency_divisor_can_create_energy(factory):
@@ -120,6 +132,7 @@ def test_balance_detects_a_wrong_loss(factory):
     w_psi = out["w_1"] - out["w_2"]
     module_loss = np.concatenate([[0.0], np.cumsum(0.5 * (w_psi[1:] ** 2 + w_psi[:-1] ** 2) * np.diff(t))]) * 0.095
     assert module_loss[-1] > 1e3 * np.max(np.abs(residual))
+    assert module_loss[-1] > 100 * energy_bound(out, 1e-10)  # and the bound would see it
 
 
 def test_energy_balance_through_deflection_stop_contact(factory):
@@ -140,6 +153,7 @@ def test_energy_balance_through_deflection_stop_contact(factory):
     W_M = 0.3 * p.N * (out["phi_1"] - out["phi_1"][0])
     W_L = 80.0 * (out["phi_2"] - out["phi_2"][0])
     residual = E_kin + E_spring - E_kin[0] - E_spring[0] - (W_M - W_L - out["E_diss"])
-    scale = np.max(np.abs(W_L))
     assert np.all(out["W_param"] == 0.0) and np.all(out["W_R"] == 0.0)
-    assert np.max(np.abs(residual)) <= 1e-9 * scale
+    # the load's work is the run's largest energy here; the stop's kink max(0, ...) is not located, but the
+    # step control keeps each step's error within the tolerance all the same
+    assert np.max(np.abs(residual)) <= bound(W_L, (1e-10,))

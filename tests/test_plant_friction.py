@@ -6,7 +6,8 @@ gearbox no-load Coulomb torque at the motor (adjGear.tau_noLoad).
 Against the independent oracle (Radau at rtol 1e-11, as the rated drive is stiff:
 plant_oracle.stiff_safe_method; the FMU at solver.tolerance 1e-12): every signal within
 tolerances.bound of the two tolerances, the signal's scale and the 1e-12 s event location; the
-stiction thresholds of each option hold bit for bit, and the energy balance closes to 1e-10 W_M."""
+stiction thresholds of each option hold bit for bit, and the energy balance closes within
+test_plant_energy.energy_bound."""
 from __future__ import annotations
 
 import math
@@ -151,9 +152,9 @@ def test_sliding_below_static_friction_neither_chatters_nor_creeps(factory):
 @pytest.mark.parametrize("option", sorted(OPTIONS))
 def test_energy_balance_with_friction_option(factory, option):
     """test_plant_energy's run (ideal drive, W_R from the motor angle) with each option: the balance
-    closes to the same 1e-10 W_M."""
+    closes within the same energy_bound."""
     import test_plant_energy as energy
 
     residual, out = energy.balance(energy.run(factory, **OPTIONS[option][0]))
     assert np.any(out["crank_stuck"] == 1.0) and np.ptp(out["theta_R"]) > math.radians(20)
-    assert np.max(np.abs(residual)) <= 1e-10 * out["W_M_py"][-1]
+    assert np.max(np.abs(residual)) <= energy.energy_bound(out, 1e-10)

@@ -95,24 +95,27 @@ V = PLANT["adjMotor.V"]
 K_T = V / W_NO_LOAD
 R_A = K_T * V / TAU_STALL
 I_MAX = TAU_MAX / K_T
+F_C = PLANT["adjMotor.currentLoopBandwidth"]
 
 
 @pytest.mark.parametrize("name", ["rated_sine", "rated_random", "rated_step"])
 def test_drive_stays_in_its_envelope(runs: dict[str, Path], name: str) -> None:
     """Recorded at every communication point: the outputs tau_Rm_max / tau_Rm_min equal the steady envelope
     min(k i_max, k (V -+ k w) / R) + R_e recomputed here (R_e, the shaft disturbance dist.y, is added after
-    the driver); the voltage within +-V exactly; the current within i_max plus what the 1 kHz loop lets
-    through transiently (bounded here by 2 % of i_max: its lag to the back-EMF ramp at the largest recorded
-    motor acceleration, k |dw/dt| / Ki, measured below 1 %); the speed below the no-load speed V / k
+    the driver); the voltage within +-V exactly; the current within i_max plus what the PI current loop lets
+    through: a ramp of its disturbance, the back-EMF k w, leaves an error of k |dw/dt| / Ki behind
+    (Ki = 2 pi f_c R), taken at the largest motor acceleration recorded, twice over because the recorded
+    gradient is the mean over a step and can miss a peak; the speed below the no-load speed V / k
     plus 5 % (the armature inductance lets the speed overshoot the steady line briefly)."""
-    _t, v, _u = read_csv(runs[name] / "results.csv")
+    t, v, _u = read_csv(runs[name] / "results.csv")
     w, dist = v["plant.w_Rm"], v["dist.y"] if "dist.y" in v else 0.0
     np.testing.assert_allclose(v["plant.tau_Rm_max"] - dist, np.minimum(K_T * I_MAX, K_T * (V - K_T * w) / R_A),
                                rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(v["plant.tau_Rm_min"] - dist, -np.minimum(K_T * I_MAX, K_T * (V + K_T * w) / R_A),
                                rtol=1e-9, atol=1e-12)
     assert np.abs(v["plant.v_M"]).max() <= V
-    assert np.abs(v["plant.i_M"]).max() <= 1.02 * I_MAX
+    loop_lag = K_T * np.max(np.abs(np.gradient(w, t))) / (2 * np.pi * F_C * R_A)
+    assert np.abs(v["plant.i_M"]).max() <= I_MAX + 2 * loop_lag
     assert np.abs(w).max() < 1.05 * W_NO_LOAD
 
 
