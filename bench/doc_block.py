@@ -46,6 +46,14 @@ def verdict(value: float, target: float, better: str = "lower") -> str:
     return "met" if ok else "missed"
 
 
+def verdict_of_two(median_ratio: float, min_ratio: float, target: float) -> str:
+    """A verdict that a noisy machine cannot fake: 'met' when the ratio of the medians and the ratio of the
+    minima are both within the target, 'missed' when both are beyond it, 'undecided (noise)' when they
+    straddle it: the spread between them is the noise, and a figure inside it decides nothing."""
+    a, b = median_ratio <= target, min_ratio <= target
+    return "met" if a and b else ("missed" if not (a or b) else "undecided (noise)")
+
+
 def load_note() -> str:
     """The machine's load when a benchmark ends (its figures depend on it), without a final period."""
     return f"Load average (1 min) at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"

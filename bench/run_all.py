@@ -31,7 +31,7 @@ sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
 import numpy as np  # noqa: E402
 
 from floor.build import build_floor  # noqa: E402
-from doc_block import write_block  # noqa: E402
+from doc_block import verdict_of_two, write_block  # noqa: E402
 from snapshot import load_frozen, snapshot_fmus  # noqa: E402
 
 WARMUP_MAX_STEPS = 60_000
@@ -172,6 +172,38 @@ def fmt_t(seconds: float) -> str:
     return f"{seconds * 1e3:.2f} ms" if seconds >= 1e-3 else f"{seconds * 1e6:.1f} us"
 
 
+TARGET_OVERHEAD_VS_ECOS = 1.0  # issue 6: the compiled loop's per-step overhead at or below ECOS's
+TARGET_WHOLE_VS_FLOOR = 1.5    # issue 6: a whole sine run within 1.5x of the native floor
+
+
+def targets(by: dict, kinds: list[str]) -> list[str]:
+    """Issue 6's two targets for the compiled loop (master-c), each verdict computed (doc_block.verdict_of_two)."""
+    out = ["**Targets** (compiled loop; verdict: met when the ratio of the medians and that of the minima are both "
+           "within the target, missed when both are beyond, undecided when they straddle it)", "",
+           "| run | overhead per step / ECOS's (target <= 1.0) | verdict | whole / floor (target <= 1.5) | verdict |",
+           "|---|---|---|---|---|"]
+    if "master-c" not in kinds:
+        return []
+    for (kind, stop, step), r in sorted(by.items()):
+        f, e = by.get(("floor", stop, step)), by.get(("ecos", stop, step))
+        if kind != "master-c" or not f:
+            continue
+        n = f["n_steps"]
+        whole = (statistics.median(r["whole_s"]) / statistics.median(f["whole_s"]), min(r["whole_s"]) / min(f["whole_s"]))
+        over, over_v = "-", "-"
+        if e:
+            fm, fl = statistics.median(f["loop_s"]) / n, min(f["loop_s"]) / n
+            em, el = statistics.median(e["loop_s"]) / n, min(e["loop_s"]) / n
+            rm, rl = statistics.median(r["loop_s"]) / n, min(r["loop_s"]) / n
+            if em > fm and el > fl:
+                ratios = ((rm - fm) / (em - fm), (rl - fl) / (el - fl))
+                over = f"{ratios[0]:.2f} ({ratios[1]:.2f})"
+                over_v = verdict_of_two(*ratios, TARGET_OVERHEAD_VS_ECOS)
+        out.append(f"| {stop:g} s at {step * 1e3:g} ms | {over} | {over_v} | {whole[0]:.2f} ({whole[1]:.2f}) | "
+                   f"{verdict_of_two(*whole, TARGET_WHOLE_VS_FLOOR)} |")
+    return out + [""]
+
+
 def report(results: list[dict], identical: dict, tol_rows: list[dict], scenario: Path, repeats: int,
            elapsed: float) -> str:
     by = {(r["kind"], r["stop"], r["step"]): r for r in results}
@@ -215,6 +247,7 @@ def report(results: list[dict], identical: dict, tol_rows: list[dict], scenario:
                            f"{pair(wm / statistics.median(f['whole_s']), wmin / min(f['whole_s']))} | {ratio_e} | "
                            f"{over_s} | {r['rss_kb'] / 1024:.0f} MiB |")
             out.append("")
+    out += targets(by, kinds)
     out += ["**Growth of the stepping-loop cost with the number of steps** (least-squares exponent of "
             "loop time vs n_steps over stop = 2, 6, 20 s at a fixed step, from the medians (from the minima); "
             "1 = linear)", "",

@@ -14,7 +14,8 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
 
-from vsj_cosim.master.plan import TYPE_CODES, compile_plan
+from vsj_cosim.fmi.types import TYPE_CODES
+from vsj_cosim.master.plan import compile_plan
 from vsj_cosim.master.run import plan_order
 from vsj_cosim.system.scenario import Scenario
 
