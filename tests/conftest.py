@@ -3,6 +3,7 @@ once; the small pythonfmu FMUs of the master tests are built once."""
 from __future__ import annotations
 
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -103,6 +104,11 @@ THIRD_PARTY_ENGINES = ("ecos", "libcosim", "fmpy-ssp")
 
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "needs_engine(*names): skip unless these co-simulation engines can run here")
+    # A shell starts a background job (`pytest ... &`) with SIGINT ignored, and a child process inherits that:
+    # its Python then keeps ignoring Ctrl-C, and the tests that send one to a `vsj-cosim run` would wait for a
+    # run that never hears it. A handler here is reset to the default at exec, so every child hears SIGINT.
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def pytest_runtest_setup(item: pytest.Item) -> None:

@@ -80,12 +80,12 @@ def test_fmpy_ssp_unseeded_shows_its_first_step_zero_inputs(system):
     assert any("0.0" in n for n in raw.notes)
 
 
-def test_stop_time_not_a_multiple_of_the_step(system):
+@pytest.mark.parametrize("engine", list(ENGINES))
+def test_stop_time_not_a_multiple_of_the_step(system, engine):
     sc, ssp, _ = system
-    for engine in ENGINES:
-        r = get_engine(engine).run_ssp(ssp, record=["a.w_2"], stop_time=0.0105)
-        assert len(r.time) == 11 and abs(r.time[-1] - 0.010) < 1e-12, engine
-        assert any("not a multiple of the step" in n for n in r.notes), engine
+    r = get_engine(engine).run_ssp(ssp, record=["a.w_2"], stop_time=0.0105)
+    assert len(r.time) == 11 and abs(r.time[-1] - 0.010) < 1e-12
+    assert any("not a multiple of the step" in n for n in r.notes)
 
 
 @pytest.fixture(scope="module")
