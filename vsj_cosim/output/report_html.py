@@ -55,6 +55,17 @@ def bound_verdict(value: float, stated: Any) -> tuple[str, str]:
     return ("pass" if ok else "fail"), stated.strip()
 
 
+def judge(m: MetricResult, quantity: str, value: float) -> tuple[str, str]:
+    """(verdict, the bound as shown) of a value of one of the metric's quantities: the scenario's own bound
+    (value <= bound) where the metric carries one, else an inequality its `paper` table states. A Monte Carlo
+    page judges its statistics (mean, p50, p95) by the same rule as a run's value."""
+    own = getattr(m, "bound", None) or {}
+    if quantity in own:
+        return ("pass" if value <= own[quantity] else "fail"), f"<= {fmt(own[quantity], m.units.get(quantity, ''))}"
+    verdict, bound = bound_verdict(value, m.paper.get(quantity, ""))
+    return verdict, f"{bound} (the paper's)" if bound else ""
+
+
 def metric_rows(metrics: list[MetricResult]) -> list[dict[str, str]]:
     """One row per main quantity: ours, the paper's value, the bound it is judged against and the verdict. The
     scenario's own bound (a metric's `bound`, value <= bound, where the metrics carry one) comes first; else
@@ -71,11 +82,7 @@ def metric_rows(metrics: list[MetricResult]) -> list[dict[str, str]]:
                 continue
             unit = m.units.get(q, "")
             stated = m.paper.get(q, "")
-            if q in own:
-                verdict, bound = ("pass" if m.values[q] <= own[q] else "fail"), f"<= {fmt(own[q], unit)}"
-            else:
-                verdict, bound = bound_verdict(m.values[q], stated)
-                bound = f"{bound} (the paper's)" if bound else ""
+            verdict, bound = judge(m, q, m.values[q])
             rows.append({"metric": m.name, "quantity": q, "ours": fmt(m.values[q], unit),
                          "paper": fmt(stated, unit) if stated != "" else "", "bound": bound, "verdict": verdict})
     return rows
@@ -145,18 +152,13 @@ def page(sc: Scenario, result: Result, metrics: list[MetricResult], combination:
             ("algorithm", f"{result.algorithm}, order {' -> '.join(result.order)}"),
             ("status", status + (f": {result.error}" if result.error else "")),
             ("overridden", "; ".join(overrides or [])), ("wall time", f"{result.wall_time:.3g} s ({result.engine} loop)")]
-    summary = "".join(f"<tr><th>{e(k)}</th><td>{e(str(v))}</td></tr>" for k, v in head if v)
     rows = metric_rows(metrics)
     table = "".join(
         f'<tr class="{r["verdict"]}"><td>{e(r["metric"])}</td><td>{e(r["quantity"])}</td><td>{e(r["ours"])}</td>'
         f'<td>{e(r["paper"])}</td><td>{e(r["bound"])}</td><td>{e(r["verdict"] or "-")}</td></tr>' for r in rows)
     notes = [*sc.notes, *(f"{m.name}: {m.note}" for m in metrics if m.note)]
-    data = json.dumps(charts(sc, result), separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
-    return f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>{e(sc.name)}: vsj-cosim run report</title>
-<style>{CSS}</style></head><body>
-<h1>{e(sc.name)}{e(f" ({combination})" if combination else "")}</h1>
-<table class="summary">{summary}</table>
+    body = f"""<h1>{e(sc.name)}{e(f" ({combination})" if combination else "")}</h1>
+{summary_table(head)}
 <h2>Metrics</h2>
 <p class="hint">pass/fail: against the scenario's own bound, else an inequality its paper values state
 (<code>paper = {{ mean = "&lt; 5 %" }}</code>); a bare number is the paper's published value, beside ours, not
@@ -169,11 +171,8 @@ judged.</p>
 <h2>Signals</h2>
 <p class="hint">Wheel: zoom the time axis at the pointer; drag: pan; double click: the whole run. Shaded: a
 saturation flag is true. Samples: every extreme of each of {HTML_BUCKETS} slices of the run (results.csv has all).</p>
-<div id="charts"></div>
-<script type="application/json" id="chart-data">{data}</script>
-<script>{SCRIPT}</script>
-</body></html>
-"""
+<div id="charts"></div>"""
+    return document(f"{sc.name}: vsj-cosim run report", body, charts(sc, result))
 
 
 def sweep_page(sc: Scenario, rows: list[tuple[str, list[MetricResult], str]], folders: list[str | None],
@@ -187,14 +186,14 @@ def sweep_page(sc: Scenario, rows: list[tuple[str, list[MetricResult], str]], fo
             if r["quantity"] and (r["metric"], r["quantity"]) not in cols:
                 cols.append((r["metric"], r["quantity"]))
     head = "".join(f"<th>{e(m)}: {e(q)}</th>" for m, q in cols)
-    body = []
+    lines = []
     for (label, metrics, err), folder in zip(rows, folders):
         cells = {(r["metric"], r["quantity"]): r for r in metric_rows(metrics)}
         name = f'<a href="{e(quote(folder))}/report.html">{e(label)}</a>' if folder else e(label)
         tds = "".join(f'<td class="{cells[c]["verdict"]}">{e(cells[c]["ours"])}'
                       f'{" (" + cells[c]["verdict"] + ")" if cells[c]["verdict"] else ""}</td>' if c in cells
                       else "<td>n/a</td>" for c in cols)
-        body.append(f"<tr><td>{name}</td>{tds}<td>{e(err[:200]) if err else ''}</td></tr>")
+        lines.append(f"<tr><td>{name}</td>{tds}<td>{e(err[:200]) if err else ''}</td></tr>")
     bounds = {}
     for _label, metrics, _err in rows:
         for r in metric_rows(metrics):
@@ -225,31 +224,46 @@ def sweep_page(sc: Scenario, rows: list[tuple[str, list[MetricResult], str]], fo
                 f"{spec.ylabel or ''} [{' / '.join(units) or '1'}]".strip()
             charts_.append({"title": (f"As the paper's Fig. {spec.figure}: " if spec.figure else "") + spec.title,
                             "ylabel": ylabel, "t": series[0]["t"], "series": series, "shade": []})
-    data = json.dumps(charts_, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
-    summary = "".join(f"<tr><th>{e(k)}</th><td>{e(str(v))}</td></tr>" for k, v in (
+    summary = summary_table((
         ("scenario", sc.name), ("description", sc.description), ("compare with the paper's", sc.paper),
         ("sweep", f"{len(rows)} combinations ({sc.sweep_mode} of {', '.join(sc.sweep)})"),
-        ("overridden", "; ".join(overrides or []))) if v)
+        ("overridden", "; ".join(overrides or []))))
     notes = "".join(f"<li>{e(n)}</li>" for n in sc.notes)
-    return f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>{e(sc.name)}: vsj-cosim sweep report</title>
-<style>{CSS}</style></head><body>
-<h1>{e(sc.name)}: sweep</h1>
-<table class="summary">{summary}</table>
+    body = f"""<h1>{e(sc.name)}: sweep</h1>
+{summary}
 <h2>Metrics per combination</h2>
 <p class="hint">Each combination's own page: its name. pass/fail: against a bound the scenario states.</p>
 <table class="metrics sweep"><thead><tr><th>combination</th>{head}<th>error</th></tr></thead>
-<tbody>{"".join(body)}{paper if bounds else ""}</tbody></table>
+<tbody>{"".join(lines)}{paper if bounds else ""}</tbody></table>
 <h2>Notes</h2>
 {"<ul class='notes'>" + notes + "</ul>" if notes else "<p>none</p>"}
 <h2>Figures</h2>
 <p class="hint">Wheel: zoom the time axis at the pointer; drag: pan; double click: the whole run. The samples
 are those the PNG figures use (every extreme of each slice of a long run).</p>
-<div id="charts"></div>
+<div id="charts"></div>"""
+    return document(f"{sc.name}: vsj-cosim sweep report", body, charts_)
+
+
+def document(title: str, body: str, charts_: list[dict[str, Any]] | None = None) -> str:
+    """A whole page around its body (which holds <div id="charts"> where it has charts): the style, the charts'
+    data and the script that draws them, and the one that sorts a table of class "sortable" by a column."""
+    data = json.dumps(charts_ or [], separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>
+<style>{CSS}</style></head><body>
+{body}
 <script type="application/json" id="chart-data">{data}</script>
 <script>{SCRIPT}</script>
+<script id="sort">{SORT_SCRIPT}</script>
 </body></html>
 """
+
+
+def summary_table(pairs) -> str:
+    """The key/value table at the top of a page; a pair with an empty value is left out."""
+    e = html.escape
+    return '<table class="summary">' + "".join(f"<tr><th>{e(k)}</th><td>{e(str(v))}</td></tr>" for k, v in pairs
+                                               if v not in ("", None, [])) + "</table>"
 
 
 def write_report(path: Path, sc: Scenario, result: Result, metrics: list[MetricResult], combination: str = "",
@@ -262,7 +276,22 @@ table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #ccc;padding
 vertical-align:top}table.summary th{background:#f4f4f4}tr.pass td:last-child{background:#d9f2d9}
 tr.fail td:last-child{background:#f7d4d4}td.pass{background:#d9f2d9}td.fail{background:#f7d4d4}.hint{color:#666;font-size:.9em}.chart{margin:1em 0}
 .chart h3{font-size:1em;margin:.2em 0}svg{border:1px solid #ddd;background:#fff;cursor:crosshair;
-user-select:none}.legend span{margin-right:1em;font-size:.85em}"""
+user-select:none}.legend span{margin-right:1em;font-size:.85em}table.sortable th{cursor:pointer}
+.warning{background:#fff3cd;padding:.3em .6em}td.num{text-align:right}"""
+
+# Sorts the body of a table of class "sortable" by the clicked column (numbers by the value in data-v, else the
+# text), the second click the other way round.
+SORT_SCRIPT = r"""
+(function(){
+for(const t of document.querySelectorAll('table.sortable')){const cells=t.tHead.rows[0].cells;
+ for(let i=0;i<cells.length;i++){cells[i].title='sort';cells[i].addEventListener('click',()=>{
+  const up=cells[i].dataset.up!=='1';cells[i].dataset.up=up?'1':'0';const body=t.tBodies[0];
+  const key=r=>{const c=r.cells[i];if(!c)return '';const v=c.dataset.v;return v!==undefined&&v!==''?parseFloat(v):c.textContent;};
+  const rows=Array.from(body.rows).sort((p,q)=>{const a=key(p),b=key(q);
+   const n=(typeof a==='number'&&typeof b==='number')?a-b:String(a).localeCompare(String(b));return up?n:-n;});
+  for(const r of rows)body.appendChild(r);});}}
+})();
+"""
 
 # Draws each chart as an SVG: axes with ticks, one polyline per series, shaded spans; zoom and pan on time.
 SCRIPT = r"""
@@ -270,7 +299,8 @@ SCRIPT = r"""
 const W=1000,H=300,L=70,R=10,T=10,B=30,COLORS=['#1f77b4','#ff7f0e','#2ca02c','#d62728','#9467bd','#8c564b'];
 const NS='http://www.w3.org/2000/svg';
 function el(n,a,p){const e=document.createElementNS(NS,n);for(const k in a)e.setAttribute(k,a[k]);if(p)p.appendChild(e);return e;}
-function ticks(a,b,n){const s=Math.pow(10,Math.floor(Math.log10((b-a)/n||1)));let st=s;for(const m of [1,2,5,10]){if((b-a)/(s*m)<=n){st=s*m;break;}}
+function ticks(a,b,n,whole){const s=Math.pow(10,Math.floor(Math.log10((b-a)/n||1)));let st=s;for(const m of [1,2,5,10]){if((b-a)/(s*m)<=n){st=s*m;break;}}
+ if(whole&&st<1)st=1;/* counted things (evaluations): whole ticks only */
  const out=[];for(let v=Math.ceil(a/st)*st;v<=b+st*1e-9;v+=st)out.push(+v.toPrecision(12));return out;}
 function range(t,x0,x1){let lo=0,hi=t.length-1;while(lo<hi&&t[lo+1]<x0)lo++;while(hi>lo&&t[hi-1]>x1)hi--;return [lo,hi];}
 function draw(c,svg,x0,x1){
@@ -283,17 +313,18 @@ function draw(c,svg,x0,x1){
  for(const s of c.shade){let start=null;for(let i=lo;i<=hi+1;i++){const on=i<=hi&&s.on[i];
   if(on&&start===null)start=i;if(!on&&start!==null){const a=X(Math.max(t[start],x0)),b=X(Math.min(t[Math.min(i,t.length-1)],x1));
   el('rect',{x:a,y:T,width:Math.max(b-a,1),height:H-T-B,fill:'#d62728','fill-opacity':0.15},svg);start=null;}}}
- for(const v of ticks(x0,x1,10)){el('line',{x1:X(v),x2:X(v),y1:T,y2:H-B,stroke:'#eee'},svg);
+ for(const v of ticks(x0,x1,10,c.xint)){el('line',{x1:X(v),x2:X(v),y1:T,y2:H-B,stroke:'#eee'},svg);
   el('text',{x:X(v),y:H-B+16,'text-anchor':'middle','font-size':11},svg).textContent=v;}
  for(const v of ticks(y0,y1,6)){el('line',{x1:L,x2:W-R,y1:Y(v),y2:Y(v),stroke:'#eee'},svg);
   el('text',{x:L-4,y:Y(v)+4,'text-anchor':'end','font-size':11},svg).textContent=+v.toPrecision(6);}
  el('rect',{x:L,y:T,width:W-L-R,height:H-T-B,fill:'none',stroke:'#888'},svg);
- el('text',{x:(L+W)/2,y:H-2,'text-anchor':'middle','font-size':12},svg).textContent='time [s]';
+ el('text',{x:(L+W)/2,y:H-2,'text-anchor':'middle','font-size':12},svg).textContent=c.xlabel||'time [s]';
  el('text',{x:12,y:(T+H-B)/2,'text-anchor':'middle','font-size':12,transform:'rotate(-90 12 '+(T+H-B)/2+')'},svg).textContent=c.ylabel;
- c.series.forEach((s,k)=>{const st=s.t||t,[a,b]=range(st,x0,x1);let d='',pen=false;
+ c.series.forEach((s,k)=>{const st=s.t||t,[a,b]=range(st,x0,x1),dots=s.style==='points';let d='',pen=false;
   for(let i=a;i<=b;i++){const v=s.y[i];if(v===null){pen=false;continue;}
-  d+=(pen?'L':'M')+X(st[i]).toFixed(1)+' '+Y(v).toFixed(1);pen=true;}
-  el('path',{d:d,fill:'none',stroke:COLORS[k%COLORS.length],'stroke-width':1.2},svg);});
+  d+=(dots?'M':(pen?'L':'M'))+X(st[i]).toFixed(1)+' '+Y(v).toFixed(1)+(dots?'m-2.5 0a2.5 2.5 0 1 0 5 0a2.5 2.5 0 1 0 -5 0':'');pen=true;}
+  const col=COLORS[k%COLORS.length],a2={d:d,fill:dots?col:'none',stroke:col,'stroke-width':1.2};
+  if(s.dash)a2['stroke-dasharray']='5 3';el('path',a2,svg);});
 }
 const data=JSON.parse(document.getElementById('chart-data').textContent),root=document.getElementById('charts');
 data.forEach((c,n)=>{
