@@ -6,6 +6,9 @@ own sub-folder, as a sweep combination's), and write into the output folder
   "p95", "ci95": [lo, hi], "n", "unit"}}, the distributions as resolved, the failed samples with their reasons};
 - samples.csv: one row per sample: its number, status, the sampled values, then every metric quantity;
 - hist_<metric>.png: one histogram figure per metric (unless --no-plot);
+- report.html: the set on one offline page (unless --no-plot): the uncertainty set, the statistics judged
+  against the stated bounds, zoomable histograms, a sortable table of the samples linking their folders
+  (output.report_pages);
 - scenario.resolved.toml: the scenario with its [uncertainty] resolved to absolute spreads.
 
 A sample that fails (its run stops with an error, or a drawn value lies outside its variable's range) is
@@ -86,7 +89,7 @@ def _execute(sc: Scenario, rs: ResultSet, n: int, seed: int, make_plots: bool, j
 
     runnable = [s for s in samples if s.scenario is not None]
     hist_names = _histogram_names(sc) if make_plots else []
-    names = unique_folders([s.label for s in samples], [*MC_FILES, *hist_names])
+    names = unique_folders([s.label for s in samples], [*MC_FILES, "report.html", *hist_names])
     folders = {i: names[s.index] for i, s in enumerate(runnable)}
     for folder in folders.values():
         rs.path(f"{folder}/metrics.json")  # reserve each sub-folder in the set
@@ -142,6 +145,12 @@ def _execute(sc: Scenario, rs: ResultSet, n: int, seed: int, make_plots: bool, j
         make_plots = False
     if make_plots and any(st["n"] for st in stats.values()):
         files += _write_histograms(rs, sc, n, seed, columns, units, table, stats, hist_names)
+    if make_plots:  # the page is a figure of the set too: --no-plot leaves it out, as a run's
+        from ..output.report_pages import montecarlo_page  # noqa: PLC0415
+
+        rows = _sample_rows(sc, samples, status)
+        write_text(rs.path("report.html"), montecarlo_page(sc, data, columns, units, table, rows, overrides))
+        files.append("report.html")
     rs.commit()
     for line in stats_table(stats):
         say(line)
@@ -155,6 +164,31 @@ def _execute(sc: Scenario, rs: ResultSet, n: int, seed: int, make_plots: bool, j
         print(f"vsj-cosim: interrupted: {rs.requested} was left as it was", file=sys.stderr)
         return 130
     return 1 if failed else 0
+
+
+def _sample_rows(sc: Scenario, samples: list[Sample], status: dict):
+    """The samples as the page shows them: what samples.csv says of each, and its folder where it was kept."""
+    from ..output.report_pages import SampleRows  # noqa: PLC0415
+
+    out = SampleRows([], [], [], [], [], [])
+    for s in samples:
+        metrics, error, folder = status[s.index]
+        out.labels.append(s.label)
+        out.status.append(_status(error))
+        out.sampled.append([_shown(sc.uncertainty[key], s.values[key]) for key in sc.uncertainty])
+        out.metrics.append(metrics)
+        out.errors.append(error)
+        out.folders.append(folder)
+    return out
+
+
+def _status(error: str) -> str:
+    return ("not run" if error.startswith("not run (") else "failed") if error else "complete"
+
+
+def _shown(spec, value):
+    """A sampled value as samples.csv writes it: an Enumeration's item by its name."""
+    return dict(zip(spec.values, spec.labels)).get(value, value) if spec.labels else value
 
 
 def _drawn(spec, values: list) -> dict:
@@ -210,13 +244,8 @@ def samples_csv(sc: Scenario, samples: list[Sample], status: dict, columns: list
     w.writerow(head + ["error"])
     for s in samples:
         _metrics, error, _folder = status[s.index]
-        row = [s.index + 1, ("not run" if error.startswith("not run (") else "failed") if error else "complete"]
-        for key in keys:
-            spec = sc.uncertainty[key]
-            value = s.values[key]
-            if spec.labels:  # an Enumeration: its item name
-                value = dict(zip(spec.values, spec.labels)).get(value, value)
-            row.append(_text(value))
+        row = [s.index + 1, _status(error)]
+        row += [_text(_shown(sc.uncertainty[key], s.values[key])) for key in keys]
         row += ["" if table[c][s.index] is None else repr(table[c][s.index]) for c in columns]
         w.writerow(row + [error])
     return buf.getvalue()

@@ -277,7 +277,7 @@ vertical-align:top}table.summary th{background:#f4f4f4}tr.pass td:last-child{bac
 tr.fail td:last-child{background:#f7d4d4}td.pass{background:#d9f2d9}td.fail{background:#f7d4d4}.hint{color:#666;font-size:.9em}.chart{margin:1em 0}
 .chart h3{font-size:1em;margin:.2em 0}svg{border:1px solid #ddd;background:#fff;cursor:crosshair;
 user-select:none}.legend span{margin-right:1em;font-size:.85em}table.sortable th{cursor:pointer}
-.warning{background:#fff3cd;padding:.3em .6em}td.num{text-align:right}"""
+.warning{background:#fff3cd;padding:.3em .6em}td.num{text-align:right}.wide{overflow-x:auto}tr.best td{background:#e3f2e3}tr.worst td{background:#f7e0e0}"""
 
 # Sorts the body of a table of class "sortable" by the clicked column (numbers by the value in data-v, else the
 # text), the second click the other way round.
@@ -322,7 +322,7 @@ function draw(c,svg,x0,x1){
  el('text',{x:12,y:(T+H-B)/2,'text-anchor':'middle','font-size':12,transform:'rotate(-90 12 '+(T+H-B)/2+')'},svg).textContent=c.ylabel;
  c.series.forEach((s,k)=>{const st=s.t||t,[a,b]=range(st,x0,x1),dots=s.style==='points';let d='',pen=false;
   for(let i=a;i<=b;i++){const v=s.y[i];if(v===null){pen=false;continue;}
-  d+=(dots?'M':(pen?'L':'M'))+X(st[i]).toFixed(1)+' '+Y(v).toFixed(1)+(dots?'m-2.5 0a2.5 2.5 0 1 0 5 0a2.5 2.5 0 1 0 -5 0':'');pen=true;}
+  d+=(dots?'M':(pen?'L':'M'))+X(st[i]).toFixed(1)+' '+Y(v).toFixed(1)+(dots?'m-1.6 0a1.6 1.6 0 1 0 3.2 0a1.6 1.6 0 1 0 -3.2 0':'');pen=true;}
   const col=COLORS[k%COLORS.length],a2={d:d,fill:dots?col:'none',stroke:col,'stroke-width':1.2};
   if(s.dash)a2['stroke-dasharray']='5 3';el('path',a2,svg);});
 }

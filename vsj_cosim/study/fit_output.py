@@ -6,22 +6,23 @@
 - <name>_fitted.toml: the scenario file as given (with the command's --set overrides), the estimates written
   in (repr: the very floats that were simulated) and a note saying how they were found. It is the scenario
   itself (its connections as written), not the run with --drive's recorded inputs;
-- fit.png: per matched column, the recording and the fitted simulation, and below it the residuals.
+- fit.png: per matched column, the recording and the fitted simulation, and below it the residuals;
+- report.html: all of it on one offline page (output.report_pages): the estimates, correlations and
+  identifiability warnings, and fit.png's curves as zoomable charts.
 """
 from __future__ import annotations
 
-import json
 import math
 import textwrap
-import tomllib
 from pathlib import Path
 
-import tomli_w
+import numpy as np
 
 from ..output.atomic import write_png, write_text
-from ..output.results import _clean
-from ..system.scenario import Scenario, apply_overrides
+from ..output.report_pages import fit_page, time_chart
+from ..system.scenario import Scenario
 from .fit import FitProblem, FitResult
+from .found_output import scenario_with_values, write_json
 
 
 def column_rms(problem: FitProblem, result: FitResult) -> dict[str, float]:
@@ -67,25 +68,8 @@ def fit_dict(problem: FitProblem, result: FitResult, command: str, notes: list[s
 
 def fitted_scenario_text(sc: Scenario, values: dict[str, float], overrides: list[str], note: str) -> tuple[str, str]:
     """(file name, TOML text) of the scenario with the estimates written in."""
-    data = tomllib.loads(sc.path.read_text(encoding="utf-8"))
-    apply_overrides(data, overrides, sc.path)
-    name = f"{sc.name}_fitted"
-    data["name"] = name
-    data["description"] = f"{data.get('description') or sc.name} [parameters fitted by vsj-cosim fit]"
-    for inst, table in data["instances"].items():
-        ref = table.get("fmu", "")
-        if ref.endswith(".fmu") and not Path(ref).is_absolute():
-            table["fmu"] = str(sc.instances[inst].fmu)  # relative to the original file: keep it findable
-        if isinstance(table.get("inputs"), str) and not Path(table["inputs"]).is_absolute():
-            table["inputs"] = str((sc.path.parent / table["inputs"]).resolve())
-    for key, value in values.items():
-        inst, var = key.split(".", 1)
-        data["instances"][inst].setdefault("parameters", {})[var] = value
-    data["notes"] = list(data.get("notes", [])) + [note]
-    ordered = {k: data[k] for k in ("name", "description", "paper", "notes") if k in data}
-    ordered.update({k: v for k, v in data.items() if k not in ordered})
-    header = f"# Fitted from {sc.path.name} by vsj-cosim fit (see the last note).\n"
-    return f"{name}.toml", header + tomli_w.dumps(ordered)
+    return scenario_with_values(sc, values, overrides, f"{sc.name}_fitted", "[parameters fitted by vsj-cosim fit]",
+                                f"# Fitted from {sc.path.name} by vsj-cosim fit (see the last note).\n", note)
 
 
 def describe(problem: FitProblem, result: FitResult, command: str) -> str:
@@ -129,10 +113,32 @@ def plot_fit(problem: FitProblem, result: FitResult, path: Path, title: str) -> 
 def write_all(out: Path, problem: FitProblem, result: FitResult, original: Scenario, command: str,
               overrides: list[str], notes: list[str]) -> list[str]:
     out.mkdir(parents=True, exist_ok=True)
-    write_text(out / "fit.json", json.dumps(_clean(fit_dict(problem, result, command, notes)), indent=2) + "\n")
+    info = fit_dict(problem, result, command, notes)
+    write_json(out / "fit.json", info)
     name, text = fitted_scenario_text(original, result.as_dict(), overrides, describe(problem, result, command))
     write_text(out / name, text)
     estimates = ", ".join(f"{p.key} = {v:.4g}" for p, v in zip(result.params, result.values))
     plot_fit(problem, result, out / "fit.png", f"vsj-cosim fit {original.name}: {estimates} "
              f"(dashed: +-2 noise scales)")
-    return ["fit.json", name, "fit.png"]
+    units = {p.key: problem.scenario.unit(p.key) for p in result.params}
+    write_text(out / "report.html", fit_page(info, units, fit_charts(problem, result)))
+    return ["fit.json", name, "fit.png", "report.html"]
+
+
+def fit_charts(problem: FitProblem, result: FitResult) -> list[dict]:
+    """The page's charts of fit.png: per matched column the recording and the fit, then the residuals."""
+    t = problem.recording.time
+    n = t.size
+    charts = []
+    for j, m in enumerate(problem.matches):
+        data = problem.recording.columns[m.column]
+        err = result.residuals[j * n:(j + 1) * n] * m.sigma
+        unit = problem.scenario.unit(m.key)
+        label = f"{m.key} [{unit}]" if unit else m.key
+        charts.append(time_chart(f"{m.key}: the recording and the fit", label, t,
+                                 [(f"recording: {m.column}", data, "points"), (f"fit: {m.key}", data + err, "line")]))
+        band = np.full(n, 2.0 * m.sigma)
+        charts.append(time_chart(f"{m.key}: residual (simulation - recording)", f"residual [{unit or '1'}]", t,
+                                 [("residual", err, "points"), ("+2 noise scales", band, "line"),
+                                  ("-2 noise scales", -band, "line")]))
+    return charts

@@ -6,23 +6,21 @@
   reported metrics bit for bit.
 - history.json (the set-up, the start and best points, every evaluation) and history.csv (one row per
   evaluation: parameters, objective, score, feasibility, every term and constraint value, wall times).
-- convergence.png: every evaluation's objective and the best feasible objective so far.
+- convergence.png: every evaluation's objective and the best feasible objective so far;
+- report.html: the search on one offline page (output.report_pages): the best point against the start,
+  each case's value of a --robust tune, the convergence chart and the sortable history.
 """
 from __future__ import annotations
 
 import csv
 import io
-import json
 import textwrap
-import tomllib
 from pathlib import Path
 
-import tomli_w
-
 from ..output.atomic import write_png, write_text
-from ..output.results import _clean
-from ..system.scenario import apply_overrides
+from ..output.report_pages import tune_page
 from .tune import Outcome, Settings
+from .found_output import scenario_with_values, write_json
 from .tune_eval import Evaluation, Problem
 
 
@@ -30,23 +28,9 @@ def tuned_scenario_text(problem: Problem, index: int, best: Evaluation, override
                         note: str) -> tuple[str, str]:
     """(file name, TOML text) of scenario `index` with the best values."""
     sc = problem.scenarios[index]
-    data = tomllib.loads(sc.path.read_text(encoding="utf-8"))
-    apply_overrides(data, overrides, sc.path)
-    name = f"{sc.name}{suffix}"
-    data["name"] = name
-    data["description"] = f"{data.get('description') or sc.name} [tuned by vsj-cosim tune]"
-    for inst, table in data["instances"].items():
-        ref = table.get("fmu", "")
-        if ref.endswith(".fmu") and not Path(ref).is_absolute():
-            table["fmu"] = str(sc.instances[inst].fmu)  # relative to the original file: keep it findable
-    for p in problem.params:
-        if p.inst in data["instances"]:
-            data["instances"][p.inst].setdefault("parameters", {})[p.var] = best.params[p.key]
-    data["notes"] = list(data.get("notes", [])) + [note]
-    ordered = {k: data[k] for k in ("name", "description", "paper", "notes") if k in data}
-    ordered.update({k: v for k, v in data.items() if k not in ordered})
-    header = f"# Tuned from {sc.path.name} by vsj-cosim tune (see the last note).\n"
-    return f"{name}.toml", header + tomli_w.dumps(ordered)
+    return scenario_with_values(sc, {p.key: best.params[p.key] for p in problem.params}, overrides,
+                                f"{sc.name}{suffix}", "[tuned by vsj-cosim tune]",
+                                f"# Tuned from {sc.path.name} by vsj-cosim tune (see the last note).\n", note)
 
 
 def describe_best(problem: Problem, outcome: Outcome, command: str) -> str:
@@ -162,13 +146,15 @@ def write_all(out: Path, problem: Problem, settings: Settings, outcome: Outcome,
         name, text = tuned_scenario_text(problem, i, outcome.best_evaluation, overrides, suffix, note)
         write_text(out / name, text)
         names.append(name)
-    write_text(out / "history.json", json.dumps(_clean(history_dict(problem, settings, outcome, command)),
-                                                indent=2) + "\n")
+    history = history_dict(problem, settings, outcome, command)
+    write_json(out / "history.json", history)
     write_text(out / "history.csv", history_csv(problem, outcome))
     labels = " + ".join(t.ref.label for t in problem.terms) if problem.combine == "sum" else \
         "max(" + ", ".join(t.ref.label for t in problem.terms) + ")"
     if problem.cases:
         labels = f"{problem.robust} over {len(problem.cases)} cases of {labels}"
+    percent = objective_is_fraction(problem)
     plot_convergence(outcome, f"vsj-cosim tune ({settings.method}): {labels}", out / "convergence.png",
-                     percent=objective_is_fraction(problem))
-    return names + ["history.json", "history.csv", "convergence.png"]
+                     percent=percent)
+    write_text(out / "report.html", tune_page(history, percent))
+    return names + ["history.json", "history.csv", "convergence.png", "report.html"]
