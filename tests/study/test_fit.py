@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from page_tables import draw_under_node, read_page
 from vsj_cosim.cli.app import main
 from vsj_cosim.cli.commands.common import load
 from vsj_cosim.master.run import run_scenario
@@ -98,6 +99,22 @@ def test_fit_recovers_the_time_constant_of_a_pythonfmu_lag(lag_fmu, tmp_path, ca
     # The fitted scenario carries the estimate (repr: the very float) for the original wiring.
     assert f"tau = {tau!r}" in (out / "lag_fit_fitted.toml").read_text()
     assert (out / "fit.png").stat().st_size > 1000
+    # The page: the estimate as fit.json has it, and the fitted curve is the closed form at the estimate (401
+    # samples, below the page's decimation: every one; 9 significant digits: within 5e-9 relative, plus the
+    # closed form's own rounding near y = 0), the residual the fit less the recording
+    page = read_page(out / "report.html")
+    (row,) = page.table("estimates").body()
+    assert row[0].text == "lag.tau" and row[1].text == repr(tau) and row[2].text == f"{se:.3g}"
+    curves, residuals = page.charts()
+    recorded, fitted = curves["series"]
+    np.testing.assert_allclose(recorded["y"], rec, rtol=5e-9, atol=1e-15)
+    np.testing.assert_allclose(fitted["y"], lag_closed_form(t, u, tau), rtol=5e-9, atol=1e-12)
+    # the difference of two values of |y| < 2.5 each rounded to 9 digits: within 2 x 2.5 x 5e-9 = 2.5e-8
+    np.testing.assert_allclose(residuals["series"][0]["y"], np.array(fitted["y"]) - np.array(recorded["y"]),
+                               rtol=5e-9, atol=2.5e-8)
+    assert residuals["series"][1]["y"][0] == pytest.approx(2 * SIGMA)
+    out_node = draw_under_node(page)
+    assert out_node is None or "error" not in out_node, out_node
 
 
 def test_fit_interpolates_a_recording_off_the_grid_and_says_so(lag_fmu, tmp_path, capsys):
@@ -157,6 +174,7 @@ to = "b.u"
     result = fit_json(out)
     assert any("correlated" in w or "cannot identify" in w for w in result["warnings"]), result["warnings"]
     assert "warning:" in captured.err
+    assert read_page(out / "report.html").items["warnings"] == result["warnings"]  # each one on the page
     for est in result["estimates"].values():
         assert est["stderr"] is None or est["stderr"] > est["value"], est  # None: infinite in JSON
 

@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from conftest import ROOT
+from page_tables import read_page
 from vsj_cosim.cli.app import main
 from vsj_cosim.master.run import run_scenario
 from vsj_cosim.study.metrics import evaluate_all
@@ -72,6 +73,17 @@ def test_tunes_the_time_constant_of_a_pythonfmu_lag(lag_fmu, tmp_path, capsys):
     rows = list(csv.DictReader((out / "history.csv").open()))
     assert len(rows) == len(h["history"]) and float(rows[0]["lag.tau"]) == 1.5
     assert (out / "convergence.png").stat().st_size > 1000
+    # the page's convergence chart: history.json's objectives in % (a relative error, a fraction) at whole
+    # evaluation numbers, and the best feasible so far, recomputed here as a running minimum
+    page = read_page(out / "report.html")
+    (chart,) = page.charts()
+    assert chart["xint"] and chart["t"] == list(range(1, len(h["history"]) + 1)) and chart["ylabel"] == "objective [%]"
+    points, best = chart["series"]  # every evaluation feasible (no constraint): no second set of points
+    assert points["y"] == [100 * row["objective"] for row in h["history"]]
+    assert best["y"] == [min(points["y"][:k + 1]) for k in range(len(points["y"]))]
+    marked = [r for r, cls in zip(page.table("history").rows, page.table("history").row_classes) if cls == "best"]
+    assert [int(marked[0][0].text)] == [h["best"]["eval"]] and len(marked) == 1
+    assert page.table("best").body()[0][2].text == repr(tau)
 
 
 def test_a_constraint_holds_at_the_reported_best(lag_fmu, tmp_path, capsys):

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import pytest
 
+from page_tables import read_page
 from vsj_cosim.cli import main
 from vsj_cosim.study.montecarlo import draw
 from vsj_cosim.system.scenario import load_scenario
@@ -77,6 +78,12 @@ def test_worst_case_over_corner_cases(vee, tmp_path):
     assert "case lo" in head and "case hi" in head
     tuned = (tmp_path / "o" / "vee_tuned.toml").read_text()
     assert "worst over 2 cases" in tuned
+    # the page: each case's objective at the best point, the worst one marked
+    cases = read_page(tmp_path / "o" / "report.html").table("cases")
+    shown = {r[0].text: float(r[2].attrs["data-v"]) for r in cases.body()}
+    assert shown == {name: c["objective"] for name, c in h["best"]["cases"].items()}
+    worst = max(shown, key=shown.get)
+    assert [r[0].text for r, cls in zip(cases.rows, cases.row_classes) if cls == "worst"] == [worst]
 
 
 def test_mean_over_corner_cases(vee, tmp_path):

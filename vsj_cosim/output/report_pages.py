@@ -163,7 +163,7 @@ def montecarlo_page(sc: Scenario, info: dict, columns: list[tuple[str, str]], un
     body = f"""<h1>{e(sc.name)}: Monte Carlo, {n} samples</h1>
 {summary}
 <h2>Uncertainty set</h2>
-<table class="params"><thead><tr><th>variable</th><th>distribution</th><th>parameters</th><th>nominal</th>
+<table class="params uncertainty"><thead><tr><th>variable</th><th>distribution</th><th>parameters</th><th>nominal</th>
 <th>drawn</th><th>note</th></tr></thead><tbody>{"".join(uncertain)}</tbody></table>
 <h2>Metrics over the samples</h2>
 <p class="hint">Statistics of the samples that ran to their end (montecarlo.json says how they are computed).
@@ -234,12 +234,12 @@ def fit_page(info: dict, units: dict[str, str], charts: list[dict[str, Any]]) ->
 <h2>Estimates</h2>
 <p class="hint">Standard errors from the Jacobian at the end, scaled by the residual variance; the 95 % interval
 on the parameter's own scale (log for a log-searched one).</p>
-<table class="params"><thead><tr><th>parameter</th><th>value</th><th>standard error</th><th>relative</th>
+<table class="params estimates"><thead><tr><th>parameter</th><th>value</th><th>standard error</th><th>relative</th>
 <th>95 % interval</th><th>start</th><th>bounds</th><th>unit</th></tr></thead><tbody>{"".join(rows)}</tbody></table>
 <h2>Correlations of the estimates</h2>
 <table class="correlation">{corr}</table>
 <h2>Matched columns</h2>
-<table class="params"><thead><tr><th>variable</th><th>column</th><th>noise scale</th><th>from</th>
+<table class="params matches"><thead><tr><th>variable</th><th>column</th><th>noise scale</th><th>from</th>
 <th>residual RMS</th></tr></thead><tbody>{matches}</tbody></table>
 <h2>Notes</h2>
 {"<ul class='notes'>" + notes + "</ul>" if notes else "<p>none</p>"}
@@ -324,9 +324,9 @@ objective the search minimized. Marked: the worst case.</p>
     body = f"""<h1>tune: {e(', '.join(keys))}</h1>
 {summary}
 <h2>Best parameters</h2>
-<table class="params"><thead><tr><th>parameter</th><th>start</th><th>best</th><th>bounds</th></tr></thead>
+<table class="params best"><thead><tr><th>parameter</th><th>start</th><th>best</th><th>bounds</th></tr></thead>
 <tbody>{params}</tbody></table>
-<table class="params"><thead><tr><th>term or constraint</th><th>at the start</th><th>at the best</th></tr></thead>
+<table class="params values"><thead><tr><th>term or constraint</th><th>at the start</th><th>at the best</th></tr></thead>
 <tbody>{values}</tbody></table>
 {cases}
 <h2>Search</h2>

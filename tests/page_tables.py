@@ -117,7 +117,7 @@ def draw_under_node(page: PageTables) -> dict | None:
     """What the page's chart script draws under node with tests/output/dom_shim.js (None without node)."""
     if shutil.which("node") is None:
         return None
-    shim = Path(__file__).with_name("dom_shim.js")
+    shim = Path(__file__).parent / "output" / "dom_shim.js"
     proc = subprocess.run(["node", str(shim)], input=json.dumps({"data": page.charts(), "script": page.scripts["code"]}),
                           capture_output=True, text=True, timeout=60)
     return json.loads(proc.stdout)
