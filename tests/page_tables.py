@@ -118,6 +118,6 @@ def draw_under_node(page: PageTables) -> dict | None:
     if shutil.which("node") is None:
         return None
     shim = Path(__file__).parent / "output" / "dom_shim.js"
-    proc = subprocess.run(["node", str(shim)], input=json.dumps({"data": page.charts(), "script": page.scripts["code"]}),
-                          capture_output=True, text=True, timeout=60)
+    payload = json.dumps({"data": page.charts(), "script": page.scripts["code"]})
+    proc = subprocess.run(["node", str(shim)], input=payload, capture_output=True, text=True, timeout=60)
     return json.loads(proc.stdout)

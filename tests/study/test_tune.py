@@ -197,9 +197,11 @@ def test_global_search_on_a_dask_cluster_equals_the_local_one(tmp_path, lag_fmu)
 
 
 def test_progress_only_on_a_terminal():
+    """One progress line for both searches (cli/commands/search_progress.py): tune's with its budget, rate and
+    time left; fit's without a budget, showing the lowest cost of those it was given."""
     import io
 
-    from vsj_cosim.cli.commands.tune import Progress
+    from vsj_cosim.cli.commands.search_progress import SearchProgress
 
     class Tty(io.StringIO):
         def isatty(self) -> bool:
@@ -207,12 +209,18 @@ def test_progress_only_on_a_terminal():
 
     quiet, tty = io.StringIO(), Tty()
     for stream in (quiet, tty):
-        bar = Progress(stream)
-        bar(10, 100, 0.0123, 2.0)
+        bar = SearchProgress("tune", "eval", "eval", "best", stream)
+        bar(10, 0.0123, 100, 2.0)
         bar.done()
     assert quiet.getvalue() == ""
     assert "eval 10/100" in tty.getvalue() and "best 0.0123" in tty.getvalue() and "5.0 eval/s" in tty.getvalue()
     assert "eta 18 s" in tty.getvalue()
+    ticks = iter([0.0, 1.0, 2.0])  # seconds: each call is a redraw apart
+    fit = Tty()
+    bar = SearchProgress("fit", "simulation", "sim", "lowest cost", fit, clock=lambda: next(ticks))
+    bar(1, 3.5)
+    bar(2, 7.0)  # a worse point: the line keeps the lowest
+    assert fit.getvalue().endswith("\rfit: simulation 2  lowest cost 3.5  1.0 sim/s ") and "eta" not in fit.getvalue()
 
 
 def test_an_interrupted_search_keeps_what_it_evaluated(lag_fmu, tmp_path, monkeypatch, capsys):

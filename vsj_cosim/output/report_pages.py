@@ -326,7 +326,8 @@ objective the search minimized. Marked: the worst case.</p>
 <h2>Best parameters</h2>
 <table class="params best"><thead><tr><th>parameter</th><th>start</th><th>best</th><th>bounds</th></tr></thead>
 <tbody>{params}</tbody></table>
-<table class="params values"><thead><tr><th>term or constraint</th><th>at the start</th><th>at the best</th></tr></thead>
+<table class="params values"><thead><tr><th>term or constraint</th><th>at the start</th><th>at the best</th></tr>
+</thead>
 <tbody>{values}</tbody></table>
 {cases}
 <h2>Search</h2>

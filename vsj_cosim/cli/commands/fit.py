@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 from .common import add_scenario_options, fail, load, overrides_of
+from .search_progress import SearchProgress
 
 EPILOG = """\
 examples:
@@ -53,32 +54,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--engine", choices=["c", "python"], default="c", help="the master's stepping loop")
     add_scenario_options(p)
     p.set_defaults(func=run)
-
-
-class Progress:
-    """Simulations so far and the lowest cost seen, on stderr, redrawn in place; silent unless a terminal."""
-
-    def __init__(self, stream=None):
-        self.stream = stream or sys.stderr
-        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
-        self.best = math.inf
-        self.last = 0.0
-        self.shown = False
-
-    def __call__(self, evaluations: int, cost: float) -> None:
-        self.best = min(self.best, cost)
-        now = time.perf_counter()
-        if not self.tty or now - self.last < 0.2:
-            return
-        self.last = now
-        self.stream.write(f"\rfit: simulation {evaluations}  lowest cost {self.best:.6g} ")
-        self.stream.flush()
-        self.shown = True
-
-    def done(self) -> None:
-        if self.shown:
-            self.stream.write("\n")
-            self.stream.flush()
 
 
 def _pairs(items: list[str]) -> list[tuple[str, str]]:
@@ -181,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
         for note in notes:
             print(f"  note: {note}")
     started = time.perf_counter()
-    bar = Progress()
+    bar = SearchProgress("fit", "simulation", "sim", "lowest cost")
     try:
         result = Fitter(problem, jobs=args.jobs, scheduler=args.scheduler, diff_step=args.diff_step,
                         max_evals=args.max_evals, start=start, progress=bar).run()

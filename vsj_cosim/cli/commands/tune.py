@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 from .common import add_scenario_options, fail, load, overrides_of
+from .search_progress import SearchProgress
 
 EPILOG = """\
 examples:
@@ -93,32 +94,6 @@ def _unwritable(out: Path) -> str | None:
     return None
 
 
-class Progress:
-    """Evaluation count, best objective, rate and ETA on stderr, redrawn in place; silent unless a terminal."""
-
-    def __init__(self, stream=None):
-        self.stream = stream or sys.stderr
-        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
-        self.last = 0.0
-        self.shown = False
-
-    def __call__(self, evals: int, budget: int, best: float, elapsed: float) -> None:
-        if not self.tty or (elapsed - self.last < 0.2 and evals < budget):
-            return
-        self.last = elapsed
-        rate = evals / elapsed if elapsed > 0 else 0.0
-        eta = (budget - evals) / rate if rate > 0 else 0.0
-        self.stream.write(f"\rtune: eval {evals}/{budget}  best {best:.6g}  {rate:.1f} eval/s  "
-                          f"eta {eta:.0f} s (at most) ")
-        self.stream.flush()
-        self.shown = True
-
-    def done(self) -> None:
-        if self.shown:
-            self.stream.write("\n")
-            self.stream.flush()
-
-
 def run(args: argparse.Namespace) -> int:
     from ...study import tune_spec  # noqa: PLC0415 - simulation code loads only when the command runs
     from ...study.sweep_dask import DaskNotInstalled, SchedulerUnreachable  # noqa: PLC0415
@@ -192,10 +167,11 @@ def run(args: argparse.Namespace) -> int:
         source = "named cases" if args.case else f"samples of [uncertainty] (seed {args.seed})"
         print(f"  robust: {problem.robust} over {len(problem.cases)} {source}; every evaluation runs each case "
               f"({len(problem.cases) * len(problem.used_scenarios())} runs)")
-    bar = Progress()
+    bar = SearchProgress("tune", "eval", "eval", "best")
     started = time.perf_counter()
     try:
-        outcome = Tuner(problem, settings, progress=bar).run()
+        outcome = Tuner(problem, settings,
+                        progress=lambda n, budget, best, elapsed: bar(n, best, budget, elapsed)).run()
     except (DaskNotInstalled, SchedulerUnreachable) as exc:
         bar.done()
         return fail(f"--scheduler: {exc}")
