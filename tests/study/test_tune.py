@@ -197,11 +197,11 @@ def test_global_search_on_a_dask_cluster_equals_the_local_one(tmp_path, lag_fmu)
 
 
 def test_progress_only_on_a_terminal():
-    """One progress line for both searches (cli/commands/search_progress.py): tune's with its budget, rate and
+    """One progress line for both searches (cli/commands/search.py): tune's with its budget, rate and
     time left; fit's without a budget, showing the lowest cost of those it was given."""
     import io
 
-    from vsj_cosim.cli.commands.search_progress import SearchProgress
+    from vsj_cosim.cli.commands.search import SearchProgress
 
     class Tty(io.StringIO):
         def isatty(self) -> bool:

@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 from .common import add_scenario_options, fail, load, overrides_of
-from .search_progress import SearchProgress
+from .search import SearchProgress, search_option_error
 
 EPILOG = """\
 examples:
@@ -73,10 +73,9 @@ def run(args: argparse.Namespace) -> int:
     from ...study.sweep_dask import DaskNotInstalled, SchedulerUnreachable  # noqa: PLC0415
     from ...study.tune_spec import parse_start, parse_vary  # noqa: PLC0415
 
-    if args.max_evals < 1:
-        return fail(f"--max-evals must be >= 1, got {args.max_evals}")
-    if args.jobs is not None and args.jobs < 1:
-        return fail(f"--jobs must be >= 1, got {args.jobs}")
+    problem_text = search_option_error(args)
+    if problem_text:
+        return fail(problem_text)
     if not 0 < args.diff_step < 0.5:
         return fail(f"--diff-step must lie in (0, 0.5), got {args.diff_step:g}")
     overrides = overrides_of(args)

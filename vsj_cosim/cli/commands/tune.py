@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 from .common import add_scenario_options, fail, load, overrides_of
-from .search_progress import SearchProgress
+from .search import SearchProgress, search_option_error
 
 EPILOG = """\
 examples:
@@ -101,10 +101,9 @@ def run(args: argparse.Namespace) -> int:
     from ...study.tune_eval import Problem  # noqa: PLC0415
     from ...study.tune_output import objective_is_fraction, write_all  # noqa: PLC0415
 
-    if args.max_evals < 1:
-        return fail(f"--max-evals must be >= 1, got {args.max_evals}")
-    if args.jobs is not None and args.jobs < 1:
-        return fail(f"--jobs must be >= 1, got {args.jobs}")
+    problem_text = search_option_error(args)
+    if problem_text:
+        return fail(problem_text)
     if not 2 <= args.popsize <= MAX_POPSIZE:  # scipy holds popsize x parameters points: 1e8 took 24 GB
         return fail(f"--popsize must be between 2 and {MAX_POPSIZE}, got {args.popsize}")
     if args.seed < 0:

@@ -1,4 +1,5 @@
-"""The progress line of a search, `vsj-cosim fit`'s and `vsj-cosim tune`'s alike: how many simulations or
+"""What `vsj-cosim fit` and `vsj-cosim tune` share on the command line: the check of the options every search
+has, and the progress line of a search: how many simulations or
 evaluations so far (of the budget, where there is one), the lowest value seen, the rate and, with a budget, the
 time left at the most. On stderr, redrawn in place at most every REDRAW seconds; silent unless stderr is a
 terminal (a log or a pipe gets none). Not output.progress's tqdm bar: a search's length is a budget it may stop
@@ -11,6 +12,15 @@ import time
 from typing import Callable, TextIO
 
 REDRAW = 0.2  # s
+
+
+def search_option_error(args) -> str | None:
+    """Why --max-evals or --jobs (both searches have them) cannot be used, or None."""
+    if args.max_evals < 1:
+        return f"--max-evals must be >= 1, got {args.max_evals}"
+    if args.jobs is not None and args.jobs < 1:
+        return f"--jobs must be >= 1, got {args.jobs}"
+    return None
 
 
 class SearchProgress:
