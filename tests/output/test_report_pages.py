@@ -100,3 +100,13 @@ def test_no_plot_leaves_the_page_out(tmp_path):
     assert main(["run", "rated_sine_uncertain", "--monte-carlo", "2", "--stop-time", "0.05", "--jobs", "1", "-q",
                  "--no-plot", "--out", str(tmp_path)]) == 0
     assert not (tmp_path / "report.html").exists() and (tmp_path / "montecarlo.json").is_file()
+
+
+def test_show_names_the_monte_carlo_page_where_there_is_no_display(tmp_path, monkeypatch, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["run", "rated_sine_uncertain", "--monte-carlo", "2", "--stop-time", "0.05", "--jobs", "1", "-q",
+                 "--show", "--out", str(tmp_path)]) == 0
+    assert f"the page is {(tmp_path / 'report.html').resolve()}" in capsys.readouterr().err
+    assert main(["run", "rated_sine_uncertain", "--monte-carlo", "2", "--show", "--no-plot"]) == 2
+    assert "--show opens report.html, which --no-plot leaves out" in capsys.readouterr().err

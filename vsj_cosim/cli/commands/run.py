@@ -98,6 +98,9 @@ def run(args: argparse.Namespace) -> int:
     sc.real_time = args.real_time
     if args.fresh_instances:
         sc.reuse_instances = False
+    if args.show and args.no_plot:
+        print("vsj-cosim: error: --show opens report.html, which --no-plot leaves out", file=sys.stderr)
+        return 2
     if args.monte_carlo is not None:
         return _monte_carlo(args, sc, overrides, tuple(formats))
     if sc.uncertainty and not args.quiet:
@@ -106,9 +109,6 @@ def run(args: argparse.Namespace) -> int:
     # an FMU run alone: a stop time or step its DefaultExperiment lacks defines the run, it changes nothing
     needed = needed_by_fmu(sc.path) if sc.path is not None and Path(sc.path).suffix == ".fmu" else frozenset()
     out, note = (args.out, "") if args.out else default_out(sc.name, overrides, needed)
-    if args.show and args.no_plot:
-        print("vsj-cosim: error: --show opens report.html, which --no-plot leaves out", file=sys.stderr)
-        return 2
     try:
         code = execute(sc, out, make_plots=not args.no_plot, jobs=args.jobs, engine=args.engine,
                        scheduler=args.scheduler, ship_fmus=args.ship_fmus, formats=tuple(formats),
@@ -150,10 +150,13 @@ def _monte_carlo(args: argparse.Namespace, sc, overrides: list[str], formats: tu
     check_limits(sc, args.allow_large, jobs=args.jobs, combinations=args.monte_carlo, where="--monte-carlo")
     out, note = (args.out, "") if args.out else default_out(f"{sc.name}_montecarlo", overrides)
     try:
-        return execute_monte_carlo(sc, out, args.monte_carlo, args.seed or 0, make_plots=not args.no_plot,
+        code = execute_monte_carlo(sc, out, args.monte_carlo, args.seed or 0, make_plots=not args.no_plot,
                                    jobs=args.jobs, engine=args.engine, scheduler=args.scheduler,
                                    ship_fmus=args.ship_fmus, formats=formats, quiet=args.quiet,
                                    overrides=describe(overrides, sc.path, sc.variables), out_note=note)
     except (DaskNotInstalled, SchedulerUnreachable) as exc:
         print(f"vsj-cosim: error: --scheduler: {exc}", file=sys.stderr)
         return 2
+    if args.show:  # the set's summary page
+        show(Path(out) / "report.html")
+    return code
