@@ -22,7 +22,8 @@ global.document = {
 global.window = new Node('window');
 const summary = c => c.children.filter(n => n.tag === 'svg').map(svg => ({
   paths: svg.children.filter(n => n.tag === 'path').map(p => p.attrs.d.length),
-  rects: svg.children.filter(n => n.tag === 'rect').length }))[0];
+  rects: svg.children.filter(n => n.tag === 'rect').length,
+  texts: svg.children.filter(n => n.tag === 'text').map(n => String(n.textContent)) }))[0];
 try {
   new Function(input.script)();
   const before = root.children.map(summary);

@@ -7,12 +7,13 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from page_tables import draw_under_node, read_page, self_contained
+from page_tables import PageTables, draw_under_node, read_page, self_contained
 from vsj_cosim.cli import main
 from vsj_cosim.units import format_value
 
@@ -110,3 +111,20 @@ def test_show_names_the_monte_carlo_page_where_there_is_no_display(tmp_path, mon
     assert f"the page is {(tmp_path / 'report.html').resolve()}" in capsys.readouterr().err
     assert main(["run", "rated_sine_uncertain", "--monte-carlo", "2", "--show", "--no-plot"]) == 2
     assert "--show opens report.html, which --no-plot leaves out" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(shutil.which("node") is None, reason="needs node to run the page's script")
+def test_the_convergence_chart_ticks_whole_evaluations_and_decades():
+    """Three evaluations: whole ticks 1, 2, 3 (not 1.2, 1.4, ...); objectives over two decades (more than the
+    factor 20 at which convergence.png turns logarithmic too): the y ticks are the decades 0.01, 0.1, 1."""
+    from vsj_cosim.output.report_html import document
+    from vsj_cosim.output.report_pages import convergence_chart
+
+    history = [{"eval": k + 1, "objective": v, "feasible": True} for k, v in enumerate([1.0, 0.01, 0.5])]
+    chart = convergence_chart(history, percent=False)
+    assert chart["ylog"] and chart["series"][1]["y"] == [1.0, 0.01, 0.01]  # the best so far
+    page = PageTables(document("t", '<div id="charts"></div>', [chart]))
+    out = draw_under_node(page)
+    assert "error" not in out, out.get("error")
+    texts = out["charts"][0]["texts"]
+    assert texts[:3] == ["1", "2", "3"] and texts[3:6] == ["0.01", "0.1", "1"], texts

@@ -77,7 +77,8 @@ def test_tunes_the_time_constant_of_a_pythonfmu_lag(lag_fmu, tmp_path, capsys):
     # evaluation numbers, and the best feasible so far, recomputed here as a running minimum
     page = read_page(out / "report.html")
     (chart,) = page.charts()
-    assert chart["xint"] and chart["t"] == list(range(1, len(h["history"]) + 1)) and chart["ylabel"] == "objective [%]"
+    assert chart["xint"] and chart["t"] == list(range(1, len(h["history"]) + 1))
+    assert chart["ylabel"].startswith("objective [%]")
     points, best = chart["series"]  # every evaluation feasible (no constraint): no second set of points
     assert points["y"] == [100 * row["objective"] for row in h["history"]]
     assert best["y"] == [min(points["y"][:k + 1]) for k in range(len(points["y"]))]

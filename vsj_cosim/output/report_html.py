@@ -305,9 +305,9 @@ function ticks(a,b,n,whole){const s=Math.pow(10,Math.floor(Math.log10((b-a)/n||1
 function range(t,x0,x1){let lo=0,hi=t.length-1;while(lo<hi&&t[lo+1]<x0)lo++;while(hi>lo&&t[hi-1]>x1)hi--;return [lo,hi];}
 function draw(c,svg,x0,x1){
  while(svg.firstChild)svg.removeChild(svg.firstChild);
- const t=c.t,[lo,hi]=range(t,x0,x1);
+ const t=c.t,[lo,hi]=range(t,x0,x1),F=c.ylog?(v=>v>0?Math.log10(v):null):(v=>v);/* log: drawn in decades */
  let y0=Infinity,y1=-Infinity;for(const s of c.series){const st=s.t||t,[a,b]=range(st,x0,x1);
-  for(let i=a;i<=b;i++){const v=s.y[i];if(v!==null){if(v<y0)y0=v;if(v>y1)y1=v;}}}
+  for(let i=a;i<=b;i++){const v=F(s.y[i]);if(v!==null){if(v<y0)y0=v;if(v>y1)y1=v;}}}
  if(!(y1>y0)){y0=(isFinite(y0)?y0:0)-1;y1=y0+2;}const pad=(y1-y0)*0.05;y0-=pad;y1+=pad;
  const X=v=>L+(v-x0)/(x1-x0)*(W-L-R),Y=v=>T+(y1-v)/(y1-y0)*(H-T-B);
  for(const s of c.shade){let start=null;for(let i=lo;i<=hi+1;i++){const on=i<=hi&&s.on[i];
@@ -315,13 +315,13 @@ function draw(c,svg,x0,x1){
   el('rect',{x:a,y:T,width:Math.max(b-a,1),height:H-T-B,fill:'#d62728','fill-opacity':0.15},svg);start=null;}}}
  for(const v of ticks(x0,x1,10,c.xint)){el('line',{x1:X(v),x2:X(v),y1:T,y2:H-B,stroke:'#eee'},svg);
   el('text',{x:X(v),y:H-B+16,'text-anchor':'middle','font-size':11},svg).textContent=v;}
- for(const v of ticks(y0,y1,6)){el('line',{x1:L,x2:W-R,y1:Y(v),y2:Y(v),stroke:'#eee'},svg);
-  el('text',{x:L-4,y:Y(v)+4,'text-anchor':'end','font-size':11},svg).textContent=+v.toPrecision(6);}
+ for(const v of ticks(y0,y1,6,c.ylog)){el('line',{x1:L,x2:W-R,y1:Y(v),y2:Y(v),stroke:'#eee'},svg);
+  el('text',{x:L-4,y:Y(v)+4,'text-anchor':'end','font-size':11},svg).textContent=c.ylog?+Math.pow(10,v).toPrecision(3):+v.toPrecision(6);}
  el('rect',{x:L,y:T,width:W-L-R,height:H-T-B,fill:'none',stroke:'#888'},svg);
  el('text',{x:(L+W)/2,y:H-2,'text-anchor':'middle','font-size':12},svg).textContent=c.xlabel||'time [s]';
  el('text',{x:12,y:(T+H-B)/2,'text-anchor':'middle','font-size':12,transform:'rotate(-90 12 '+(T+H-B)/2+')'},svg).textContent=c.ylabel;
  c.series.forEach((s,k)=>{const st=s.t||t,[a,b]=range(st,x0,x1),dots=s.style==='points';let d='',pen=false;
-  for(let i=a;i<=b;i++){const v=s.y[i];if(v===null){pen=false;continue;}
+  for(let i=a;i<=b;i++){const v=F(s.y[i]);if(v===null){pen=false;continue;}
   d+=(dots?'M':(pen?'L':'M'))+X(st[i]).toFixed(1)+' '+Y(v).toFixed(1)+(dots?'m-1.6 0a1.6 1.6 0 1 0 3.2 0a1.6 1.6 0 1 0 -3.2 0':'');pen=true;}
   const col=COLORS[k%COLORS.length],a2={d:d,fill:dots?col:'none',stroke:col,'stroke-width':1.2};
   if(s.dash)a2['stroke-dasharray']='5 3';el('path',a2,svg);});

@@ -268,8 +268,11 @@ def convergence_chart(history: list[dict], percent: bool) -> dict[str, Any]:
     if any(v is not None for v in other):
         series.insert(1, {"name": "evaluation (constraint violated or failed)", "ref": "objective", "style": "points",
                           "y": other})
-    return {"title": "Convergence", "xlabel": "evaluation", "xint": True,
-            "ylabel": "objective [%]" if percent else "objective", "t": n, "series": series, "shade": []}
+    finite = [o for o in obj if o is not None]
+    log = bool(finite) and min(finite) > 0 and max(finite) / min(finite) > 20  # as convergence.png
+    return {"title": "Convergence", "xlabel": "evaluation", "xint": True, "ylog": log,
+            "ylabel": ("objective [%]" if percent else "objective") + (" (log scale)" if log else ""), "t": n,
+            "series": series, "shade": []}
 
 
 def tune_page(info: dict, percent: bool) -> str:
