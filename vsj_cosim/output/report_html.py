@@ -88,14 +88,14 @@ def metric_rows(metrics: list[MetricResult]) -> list[dict[str, str]]:
     return rows
 
 
-def _samples(y: np.ndarray, idx: np.ndarray) -> list[float | None]:
+def json_samples(y: np.ndarray, idx: np.ndarray) -> list[float | None]:
     out = []
     for v in np.asarray(y, dtype=float)[idx]:
         out.append(float(f"{v:.{DIGITS}g}") if math.isfinite(v) else None)  # JSON has no NaN
     return out
 
 
-def _indices(n: int, arrays: list[np.ndarray]) -> np.ndarray:
+def chart_indices(n: int, arrays: list[np.ndarray]) -> np.ndarray:
     """The samples one chart keeps: every extreme of its own series in each slice (the envelope)."""
     return np.arange(n) if n <= 4 * HTML_BUCKETS else keep_indices(arrays, n, HTML_BUCKETS)
 
@@ -110,21 +110,21 @@ def _chart(spec: PlotSpec, result: Result, flags: list[str]) -> dict[str, Any]:
         r = np.asarray(result.values[spec.reference], dtype=float)
         with np.errstate(divide="ignore", invalid="ignore"):
             error = 100.0 * np.abs(y - r) / np.abs(r)
-        idx = _indices(len(result.time), [error, *(result.values[f] for f in shown)])
+        idx = chart_indices(len(result.time), [error, *(result.values[f] for f in shown)])
         series.append({"name": spec.labels[0] if spec.labels else spec.series[0], "ref": spec.series[0],
-                       "y": _samples(error, idx)})
+                       "y": json_samples(error, idx)})
         ylabel = "relative tracking error [%]"
     else:
-        idx = _indices(len(result.time), [result.values[r] for r in [*spec.series, *shown] if r in result.values])
+        idx = chart_indices(len(result.time), [result.values[r] for r in [*spec.series, *shown] if r in result.values])
         units = sorted({result.units.get(ref, "") for ref in spec.series if result.units.get(ref, "")})
         for i, ref in enumerate(spec.series):
             if ref in result.values:
                 series.append({"name": spec.labels[i] if spec.labels else ref, "ref": ref,
-                               "y": _samples(result.values[ref], idx)})
+                               "y": json_samples(result.values[ref], idx)})
         ylabel = f"{spec.ylabel or ''} [{' / '.join(units) or '1'}]".strip()
-    shade = [{"name": f, "on": [1 if v else 0 for v in _samples(result.values[f], idx)]} for f in shown]
+    shade = [{"name": f, "on": [1 if v else 0 for v in json_samples(result.values[f], idx)]} for f in shown]
     title = (f"As the paper's Fig. {spec.figure}: " if spec.figure else "") + spec.title
-    return {"title": title, "ylabel": ylabel, "t": _samples(np.asarray(result.time, dtype=float), idx),
+    return {"title": title, "ylabel": ylabel, "t": json_samples(np.asarray(result.time, dtype=float), idx),
             "series": series, "shade": shade}
 
 
@@ -209,15 +209,16 @@ def sweep_page(sc: Scenario, rows: list[tuple[str, list[MetricResult], str]], fo
                     y, r = (np.asarray(result.values[k], dtype=float) for k in (spec.series[0], spec.reference))
                     with np.errstate(divide="ignore", invalid="ignore"):
                         values = 100.0 * np.abs(y - r) / np.abs(r)
-                    series.append({"name": label, "ref": spec.series[0], "t": _samples(result.time, np.arange(len(y))),
-                                   "y": _samples(values, np.arange(len(y)))})
+                    every = np.arange(len(y))
+                    series.append({"name": label, "ref": spec.series[0], "t": json_samples(result.time, every),
+                                   "y": json_samples(values, every)})
                 continue
             for i, ref in enumerate(spec.series):
                 if ref in result.values:
                     n = np.arange(len(result.time))
                     name = label if len(spec.series) == 1 else f"{label}: {spec.labels[i] if spec.labels else ref}"
-                    series.append({"name": name, "ref": ref, "t": _samples(result.time, n),
-                                   "y": _samples(result.values[ref], n)})
+                    series.append({"name": name, "ref": ref, "t": json_samples(result.time, n),
+                                   "y": json_samples(result.values[ref], n)})
         if series:
             units = sorted({r.units.get(ref, "") for _l, r in runs for ref in spec.series if r.units.get(ref, "")})
             ylabel = "relative tracking error [%]" if isinstance(spec, TrackingErrorSpec) else \

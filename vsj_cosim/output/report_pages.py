@@ -15,7 +15,7 @@ import numpy as np
 from ..result import MetricResult
 from ..system.scenario import Scenario
 from ..units import format_value as fmt
-from .report_html import BOUND_RE, _indices, _samples, document, judge, summary_table
+from .report_html import BOUND_RE, chart_indices, document, json_samples, judge, summary_table
 
 e = html.escape
 
@@ -31,9 +31,9 @@ def time_chart(title: str, ylabel: str, t: Sequence[float], curves: list[tuple[s
     """A chart over time of curves (name, values, "line" | "points"), decimated on their joint envelope as a
     run's chart is (every extreme of each slice kept)."""
     arrays = [np.asarray(y, dtype=float) for _n, y, _s in curves]
-    idx = _indices(len(t), arrays)
-    return {"title": title, "xlabel": xlabel, "ylabel": ylabel, "t": _samples(np.asarray(t, dtype=float), idx),
-            "series": [{"name": name, "ref": name, "style": style, "y": _samples(y, idx)}
+    idx = chart_indices(len(t), arrays)
+    return {"title": title, "xlabel": xlabel, "ylabel": ylabel, "t": json_samples(np.asarray(t, dtype=float), idx),
+            "series": [{"name": name, "ref": name, "style": style, "y": json_samples(y, idx)}
                        for (name, _y, style), y in zip(curves, arrays)], "shade": []}
 
 
