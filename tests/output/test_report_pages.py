@@ -128,3 +128,22 @@ def test_the_convergence_chart_ticks_whole_evaluations_and_decades():
     assert "error" not in out, out.get("error")
     texts = out["charts"][0]["texts"]
     assert texts[:3] == ["1", "2", "3"] and texts[3:6] == ["0.01", "0.1", "1"], texts
+
+
+def test_a_search_whose_every_evaluation_failed_still_gets_a_page_that_draws():
+    from vsj_cosim.output.report_pages import tune_page
+
+    nan = float("nan")
+    row = {"eval": 1, "params": {"lag.tau": 1.5}, "objective": nan, "score": nan, "feasible": False,
+           "violation": 0.0, "terms": {}, "constraints": {}, "seconds": 0.1, "warnings": 0,
+           "error": "instance 'lag': fmi2DoStep returned fmi2Error at t = 0 s"}
+    info = {"command": "vsj-cosim tune lag.toml", "method": "local", "seed": 0, "max_evals": 1, "penalty": 10.0,
+            "objective_scale": 1.0, "combine": "sum", "scenarios": ["lag.toml"],
+            "parameters": [{"name": "lag.tau", "lo": 0.01, "hi": 10.0, "log": True}],
+            "terms": [{"weight": 1.0, "metric": "end.relative_error"}], "constraints": [], "evaluations_run": 1,
+            "stopped": "budget", "wall_time_s": 0.1, "start": row, "best": row, "best_feasible": False,
+            "history": [row]}
+    page = PageTables(tune_page(info, percent=True))
+    assert "fmi2DoStep returned fmi2Error" in page.table("history").body()[0][-1].text
+    out = draw_under_node(page)
+    assert out is None or "error" not in out, out
