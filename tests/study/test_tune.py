@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from conftest import ROOT
+from page_tables import read_page
 from vsj_cosim.cli.app import main
 from vsj_cosim.master.run import run_scenario
 from vsj_cosim.study.metrics import evaluate_all
@@ -72,6 +73,18 @@ def test_tunes_the_time_constant_of_a_pythonfmu_lag(lag_fmu, tmp_path, capsys):
     rows = list(csv.DictReader((out / "history.csv").open()))
     assert len(rows) == len(h["history"]) and float(rows[0]["lag.tau"]) == 1.5
     assert (out / "convergence.png").stat().st_size > 1000
+    # the page's convergence chart: history.json's objectives in % (a relative error, a fraction) at whole
+    # evaluation numbers, and the best feasible so far, recomputed here as a running minimum
+    page = read_page(out / "report.html")
+    (chart,) = page.charts()
+    assert chart["xint"] and chart["t"] == list(range(1, len(h["history"]) + 1))
+    assert chart["ylabel"].startswith("objective [%]")
+    points, best = chart["series"]  # every evaluation feasible (no constraint): no second set of points
+    assert points["y"] == [100 * row["objective"] for row in h["history"]]
+    assert best["y"] == [min(points["y"][:k + 1]) for k in range(len(points["y"]))]
+    marked = [r for r, cls in zip(page.table("history").rows, page.table("history").row_classes) if cls == "best"]
+    assert [int(marked[0][0].text)] == [h["best"]["eval"]] and len(marked) == 1
+    assert page.table("best").body()[0][2].text == repr(tau)
 
 
 def test_a_constraint_holds_at_the_reported_best(lag_fmu, tmp_path, capsys):
@@ -185,9 +198,11 @@ def test_global_search_on_a_dask_cluster_equals_the_local_one(tmp_path, lag_fmu)
 
 
 def test_progress_only_on_a_terminal():
+    """One progress line for both searches (cli/commands/search.py): tune's with its budget, rate and
+    time left; fit's without a budget, showing the lowest cost of those it was given."""
     import io
 
-    from vsj_cosim.cli.commands.tune import Progress
+    from vsj_cosim.cli.commands.search import SearchProgress
 
     class Tty(io.StringIO):
         def isatty(self) -> bool:
@@ -195,12 +210,18 @@ def test_progress_only_on_a_terminal():
 
     quiet, tty = io.StringIO(), Tty()
     for stream in (quiet, tty):
-        bar = Progress(stream)
-        bar(10, 100, 0.0123, 2.0)
+        bar = SearchProgress("tune", "eval", "eval", "best", stream)
+        bar(10, 0.0123, 100, 2.0)
         bar.done()
     assert quiet.getvalue() == ""
     assert "eval 10/100" in tty.getvalue() and "best 0.0123" in tty.getvalue() and "5.0 eval/s" in tty.getvalue()
     assert "eta 18 s" in tty.getvalue()
+    ticks = iter([0.0, 1.0, 2.0])  # seconds: each call is a redraw apart
+    fit = Tty()
+    bar = SearchProgress("fit", "simulation", "sim", "lowest cost", fit, clock=lambda: next(ticks))
+    bar(1, 3.5)
+    bar(2, 7.0)  # a worse point: the line keeps the lowest
+    assert fit.getvalue().endswith("\rfit: simulation 2  lowest cost 3.5  1.0 sim/s ") and "eta" not in fit.getvalue()
 
 
 def test_an_interrupted_search_keeps_what_it_evaluated(lag_fmu, tmp_path, monkeypatch, capsys):
