@@ -37,6 +37,21 @@
 #define HALF_PI 1.5707963267948966
 #define RAD2DEG 57.29577951308232
 
+/* model.toml declares the states (in the order of the X_ enum) and event indicators (EV_) of the Model
+ * Exchange interface: the build fails here if the two disagree in number. */
+typedef char me_sizes_match_model_toml[(MODEL_N_STATES == NX && MODEL_N_EVENT_INDICATORS == N_EVENTS) ? 1 : -1];
+
+/* The Model Exchange event indicators are the event functions plus this margin (in their units: rad, rad/s,
+ * N.m): an event is a sign change of the indicator, which a host locates to within rounding on either side
+ * of zero (CVODE often returns it exactly zero), while the event update handles the functions that are
+ * negative, as doStep's located events are. The margin puts the root strictly past that condition, about
+ * 1e-12 / |g'| s (below a picosecond at the joint's speeds) after doStep's event. */
+#define ME_EVENT_MARGIN 1e-12
+
+/* Typical magnitudes of the states: psi, w_1, phi_2, w_2, theta_R, w_R, 5 energies, play; current (A),
+ * loop integrator (V), 2 energies. The integrator's absolute tolerances are solver.tolerance times these. */
+static const double NOMINAL[NX] = {1e-3, 1.0, 1.0, 1.0, 1e-1, 1.0, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2, 1.0, 1.0, 1e-2, 1e-2};
+
 typedef struct {
     double l, dl, K, T_spring, tau_stop, T_1, F_B, tau_f, T_0;
     double fric_clamp; /* clamp friction 2 T_f / (N_R eta_R) at the motor, when the gear drives the crank */
@@ -371,6 +386,43 @@ static void handle_event(ModelInstance *inst, int which, double t)
     classify(inst);
 }
 
+/* The Model Exchange interface's variables: the states without an output of their own, the derivatives
+ * (the integrator's right-hand side) and the event indicators (its event functions) at the current state.
+ * Read-only evaluations: the state and the modes are not touched. */
+static void me_variables(ModelInstance *inst)
+{
+    ModelVariables *v = &inst->s.v;
+    const double *x = inst->s.x.x;
+    double dx[NX], g[N_EVENTS];
+    rhs(inst, inst->s.time, x, dx);
+    events(inst, inst->s.time, x, g);
+    v->state_w_R = x[X_W_R];
+    v->state_gap = x[X_GAP];
+    v->state_i = x[X_I];
+    v->state_z = x[X_Z];
+    v->der_psi = dx[X_PSI];
+    v->der_w_1 = dx[X_W1];
+    v->der_phi_2 = dx[X_PHI2];
+    v->der_w_2 = dx[X_W2];
+    v->der_theta_R = dx[X_THETA_R];
+    v->der_state_w_R = dx[X_W_R];
+    v->der_W_M = dx[X_WORK_M];
+    v->der_W_R = dx[X_WORK_R];
+    v->der_W_L = dx[X_WORK_L];
+    v->der_E_diss = dx[X_DISS];
+    v->der_W_param = dx[X_PARAM];
+    v->der_state_gap = dx[X_GAP];
+    v->der_state_i = dx[X_I];
+    v->der_state_z = dx[X_Z];
+    v->der_W_el = dx[X_WORK_EL];
+    v->der_E_cu = dx[X_E_CU];
+    v->event_crankA = g[EV_CRANK_A] + ME_EVENT_MARGIN;
+    v->event_crankB = g[EV_CRANK_B] + ME_EVENT_MARGIN;
+    v->event_psiPos = g[EV_PSI_POS] + ME_EVENT_MARGIN;
+    v->event_psiNeg = g[EV_PSI_NEG] + ME_EVENT_MARGIN;
+    v->event_drive = g[EV_DRIVE] + ME_EVENT_MARGIN;
+}
+
 /* A count for an Integer output: saturated at INT_MAX (a cast of a larger long would wrap, to INT_MIN at 2^31). */
 static int reported_count(long count)
 {
@@ -428,6 +480,7 @@ static void update_outputs(ModelInstance *inst)
     v->solver_nSteps = reported_count(m->ode.n_steps);
     v->solver_nRejected = reported_count(m->ode.n_rejected);
     v->solver_nEvents = reported_count(m->n_events);
+    me_variables(inst);
 }
 
 /* The joint torque sensor's noise: a standard normal sample that is a pure function of (seed, sample
@@ -569,8 +622,6 @@ ModelStatus model_initialize(ModelInstance *inst)
 {
     ModelVariables *v = &inst->s.v;
     ModelInternal *m = &inst->s.x;
-    /* ... psi, w_1, phi_2, w_2, theta_R, w_R, 5 energies, play; current (A), loop integrator (V), 2 energies */
-    double nominal[NX] = {1e-3, 1.0, 1.0, 1.0, 1e-1, 1.0, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2, 1.0, 1.0, 1e-2, 1e-2};
     int i;
     double psi0 = v->phi_1_start - v->phi_2_start;
     double theta0;
@@ -600,12 +651,17 @@ ModelStatus model_initialize(ModelInstance *inst)
     m->ode.n = integrated_states(v);
     m->ode.n_events = N_EVENTS;
     m->ode.rtol = v->solver_tolerance;
-    for (i = 0; i < NX; i++) m->ode.atol[i] = v->solver_tolerance * nominal[i];
+    for (i = 0; i < NX; i++) m->ode.atol[i] = v->solver_tolerance * NOMINAL[i];
     settle_crank(inst);
     v->K_min = vsj_stiffness(&m->geo, vsj_length(&m->geo, v->crank_theta_R_max, NULL), 0.0, NULL);
     v->K_max = vsj_stiffness(&m->geo, vsj_length(&m->geo, v->crank_theta_R_min, NULL), 0.0, NULL);
     update_outputs(inst);
     sensor_sample(inst, 0.0);
+    if (inst->model_exchange && (v->tauSensor_bandwidth > 0.0 || v->tauSensor_noise > 0.0 ||
+                                 v->tauSensor_resolution > 0.0))
+        fmu_log(inst, MODEL_WARNING, LOG_STATUS_WARNING, "Model Exchange: tauSensor.bandwidth, tauSensor.noise and "
+                "tauSensor.resolution act at co-simulation communication points only; tau_J_meas is tau_J + "
+                "tauSensor.offset here");
     return MODEL_OK;
 }
 
@@ -720,5 +776,89 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
         snprintf(why, n, "geometry or drive does not match the parameters");
         return MODEL_ERROR;
     }
+    return MODEL_OK;
+}
+
+/* ---------------------------------------------------------------- Model Exchange
+ * The host integrates the same 16 states with the same right-hand side (rhs) and locates the sign changes
+ * of the same event functions (events); the event update is the co-simulation's handle_event, applied to
+ * every event function that is negative, after the breakaway check doStep makes at the start of each
+ * step (settle_crank). What doStep samples at the end of a communication step (the torque sensor's lag,
+ * noise and resolution) has no sample instant here: tau_J_meas is tau_J + tauSensor.offset. */
+
+/* The torque sensor without a sample instant. */
+static void me_sensor(ModelInstance *inst)
+{
+    inst->s.v.tau_J_meas = inst->s.v.tau_J + inst->s.v.tauSensor_offset;
+}
+
+double *model_me_states(ModelInstance *inst)
+{
+    return inst->s.x.x;
+}
+
+void model_me_nominals(const ModelInstance *inst, double nominal[])
+{
+    (void)inst;
+    memcpy(nominal, NOMINAL, sizeof NOMINAL);
+}
+
+void model_me_derivatives(ModelInstance *inst, double dx[])
+{
+    rhs(inst, inst->s.time, inst->s.x.x, dx);
+}
+
+void model_me_event_indicators(ModelInstance *inst, double z[])
+{
+    int i;
+    events(inst, inst->s.time, inst->s.x.x, z);
+    for (i = 0; i < N_EVENTS; i++) z[i] += ME_EVENT_MARGIN;
+}
+
+ModelStatus model_me_outputs(ModelInstance *inst)
+{
+    update_outputs(inst);
+    me_sensor(inst);
+    return MODEL_OK;
+}
+
+/* The state the host accepted, or an event left: psi within the range doStep checks. */
+static ModelStatus me_check_psi(ModelInstance *inst, const char *fn)
+{
+    const char *bad = psi_out_of_range(&inst->s.v, inst->s.x.x[X_PSI]);
+    if (!bad) return MODEL_OK;
+    fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR, "%s: psi = %g rad (%g deg) at t = %.17g s: %s", fn, inst->s.x.x[X_PSI],
+            inst->s.x.x[X_PSI] * RAD2DEG, inst->s.time, bad);
+    return MODEL_ERROR;
+}
+
+ModelStatus model_me_step_completed(ModelInstance *inst)
+{
+    return me_check_psi(inst, "completedIntegratorStep");
+}
+
+ModelStatus model_me_event(ModelInstance *inst, int *next_defined, double *next_time)
+{
+    ModelInternal *m = &inst->s.x;
+    double t = inst->s.time, g[N_EVENTS];
+    int count = 0;
+    *next_defined = 0; /* no time events: the inputs' discontinuities are the host's */
+    (void)next_time;
+    settle_crank(inst); /* as doStep at the start of a step: a changed input may start the motor or change the branch */
+    for (;;) {
+        int i;
+        events(inst, t, m->x, g);
+        for (i = 0; i < N_EVENTS && !(g[i] < 0.0); i++) continue;
+        if (i == N_EVENTS) break;
+        handle_event(inst, i, t);
+        if (++count > MAX_EVENTS_PER_STEP) {
+            fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR, "event update: more than %d events at t = %.17g s (chattering)",
+                    MAX_EVENTS_PER_STEP, t);
+            return MODEL_ERROR;
+        }
+    }
+    if (me_check_psi(inst, "event update") != MODEL_OK) return MODEL_ERROR;
+    update_outputs(inst);
+    me_sensor(inst);
     return MODEL_OK;
 }

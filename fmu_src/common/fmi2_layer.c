@@ -250,16 +250,16 @@ fmi2Status fmi2EnterEventMode(fmi2Component c) { return S(core_enter_event_mode(
 
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
 {
-    int again = 0, terminate = 0, defined = 0;
+    int again = 0, terminate = 0, defined = 0, changed = 0;
     double next = 0.0;
     ModelStatus st;
     if (!c) return fmi2Error;
     if (!info) return S(core_fail((ModelInstance *)c, "fmi2NewDiscreteStates: eventInfo is NULL"));
-    st = core_update_discrete_states(c, &again, &terminate, &defined, &next, "fmi2NewDiscreteStates");
+    st = core_update_discrete_states(c, &again, &terminate, &defined, &next, &changed, "fmi2NewDiscreteStates");
     info->newDiscreteStatesNeeded = again ? fmi2True : fmi2False;
     info->terminateSimulation = terminate ? fmi2True : fmi2False;
     info->nominalsOfContinuousStatesChanged = fmi2False;
-    info->valuesOfContinuousStatesChanged = fmi2False;
+    info->valuesOfContinuousStatesChanged = changed ? fmi2True : fmi2False;
     info->nextEventTimeDefined = defined ? fmi2True : fmi2False;
     info->nextEventTime = next;
     return S(st);
@@ -289,31 +289,26 @@ fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) { return S(core_set_time(
 
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
 {
-    (void)x;
-    return S(core_no_continuous_states(c, nx, "continuous states", "fmi2SetContinuousStates"));
+    return S(core_set_states(c, x, nx, "fmi2SetContinuousStates"));
 }
 
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx)
 {
-    (void)dx;
-    return S(core_no_continuous_states(c, nx, "continuous states", "fmi2GetDerivatives"));
+    return S(core_get_derivatives(c, dx, nx, "fmi2GetDerivatives"));
 }
 
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz)
 {
-    (void)z;
-    return S(core_no_continuous_states(c, nz, "event indicators", "fmi2GetEventIndicators"));
+    return S(core_get_event_indicators(c, z, nz, "fmi2GetEventIndicators"));
 }
 
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
 {
-    (void)x;
-    return S(core_no_continuous_states(c, nx, "continuous states", "fmi2GetContinuousStates"));
+    return S(core_get_states(c, x, nx, "fmi2GetContinuousStates"));
 }
 
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
 {
-    (void)x;
-    return S(core_no_continuous_states(c, nx, "continuous states", "fmi2GetNominalsOfContinuousStates"));
+    return S(core_get_nominals(c, x, nx, "fmi2GetNominalsOfContinuousStates"));
 }
 #endif

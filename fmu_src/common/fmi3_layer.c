@@ -391,18 +391,18 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *discreteStatesN
                                     fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
                                     fmi3Float64 *nextEventTime)
 {
-    int again = 0, terminate = 0, defined = 0;
+    int again = 0, terminate = 0, defined = 0, changed = 0;
     double next = 0.0;
     ModelStatus st;
     if (!c) return fmi3Error;
     if (!discreteStatesNeedUpdate || !terminateSimulation || !nominalsOfContinuousStatesChanged ||
         !valuesOfContinuousStatesChanged || !nextEventTimeDefined || !nextEventTime)
         return S(core_fail((ModelInstance *)c, "fmi3UpdateDiscreteStates: an output argument is NULL"));
-    st = core_update_discrete_states(c, &again, &terminate, &defined, &next, "fmi3UpdateDiscreteStates");
+    st = core_update_discrete_states(c, &again, &terminate, &defined, &next, &changed, "fmi3UpdateDiscreteStates");
     *discreteStatesNeedUpdate = again ? fmi3True : fmi3False;
     *terminateSimulation = terminate ? fmi3True : fmi3False;
     *nominalsOfContinuousStatesChanged = fmi3False;
-    *valuesOfContinuousStatesChanged = fmi3False;
+    *valuesOfContinuousStatesChanged = changed ? fmi3True : fmi3False;
     *nextEventTimeDefined = defined ? fmi3True : fmi3False;
     *nextEventTime = next;
     return S(st);
@@ -425,32 +425,46 @@ fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean noSetFMUState
 
 fmi3Status fmi3SetTime(fmi3Instance c, fmi3Float64 time) { return S(core_set_time(c, time, "fmi3SetTime")); }
 
-/* No continuous states, no event indicators: only empty arrays. */
-#define NO_STATES_ARRAY(FN, ARRAY_TYPE, WHAT)                        \
-    fmi3Status FN(fmi3Instance c, ARRAY_TYPE x, size_t nx)           \
-    {                                                                \
-        (void)x;                                                     \
-        return S(core_no_continuous_states(c, nx, WHAT, #FN));       \
-    }
+fmi3Status fmi3SetContinuousStates(fmi3Instance c, const fmi3Float64 x[], size_t nx)
+{
+    return S(core_set_states(c, x, nx, "fmi3SetContinuousStates"));
+}
 
-NO_STATES_ARRAY(fmi3SetContinuousStates, const fmi3Float64 *, "continuous states")
-NO_STATES_ARRAY(fmi3GetContinuousStateDerivatives, fmi3Float64 *, "continuous states")
-NO_STATES_ARRAY(fmi3GetEventIndicators, fmi3Float64 *, "event indicators")
-NO_STATES_ARRAY(fmi3GetContinuousStates, fmi3Float64 *, "continuous states")
-NO_STATES_ARRAY(fmi3GetNominalsOfContinuousStates, fmi3Float64 *, "continuous states")
+fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 dx[], size_t nx)
+{
+    return S(core_get_derivatives(c, dx, nx, "fmi3GetContinuousStateDerivatives"));
+}
 
+fmi3Status fmi3GetEventIndicators(fmi3Instance c, fmi3Float64 z[], size_t nz)
+{
+    return S(core_get_event_indicators(c, z, nz, "fmi3GetEventIndicators"));
+}
+
+fmi3Status fmi3GetContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t nx)
+{
+    return S(core_get_states(c, x, nx, "fmi3GetContinuousStates"));
+}
+
+fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t nx)
+{
+    return S(core_get_nominals(c, x, nx, "fmi3GetNominalsOfContinuousStates"));
+}
+
+/* The counts are those of the model description: asked before initialization too. */
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance c, size_t *nz)
 {
-    ModelStatus st = core_no_continuous_states(c, 0, "event indicators", "fmi3GetNumberOfEventIndicators");
-    if (nz) *nz = 0;
-    return S(st);
+    if (!core_enter(c, ANY_STATE, "fmi3GetNumberOfEventIndicators")) return fmi3Error;
+    if (!nz) return S(core_fail((ModelInstance *)c, "fmi3GetNumberOfEventIndicators: nEventIndicators is NULL"));
+    *nz = MODEL_N_EVENT_INDICATORS;
+    return fmi3OK;
 }
 
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t *nx)
 {
-    ModelStatus st = core_no_continuous_states(c, 0, "continuous states", "fmi3GetNumberOfContinuousStates");
-    if (nx) *nx = 0;
-    return S(st);
+    if (!core_enter(c, ANY_STATE, "fmi3GetNumberOfContinuousStates")) return fmi3Error;
+    if (!nx) return S(core_fail((ModelInstance *)c, "fmi3GetNumberOfContinuousStates: nContinuousStates is NULL"));
+    *nx = MODEL_N_STATES;
+    return fmi3OK;
 }
 #else
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *discreteStatesNeedUpdate,

@@ -239,6 +239,19 @@ static ModelStatus ensure_outputs(ModelInstance *inst)
     return status;
 }
 
+#if MODEL_HAS_ME
+/* Continuous time mode: the outputs at the current time, inputs and states. */
+static ModelStatus me_outputs(ModelInstance *inst, const char *fn)
+{
+    ModelStatus status = model_me_outputs(inst);
+    if (status > MODEL_WARNING) {
+        inst->s.state = ST_ERROR;
+        return status;
+    }
+    return outputs_finite(inst, fn);
+}
+#endif
+
 ModelStatus core_enter_initialization(void *c, const char *fn)
 {
     ModelInstance *inst = core_enter(c, ST_INSTANTIATED, fn);
@@ -411,6 +424,10 @@ ModelStatus core_set(void *c, const unsigned vr[], size_t n, const void *value, 
         for (i = 0; i < n; i++) *SLOT(inst, &VARIABLES[vr[i]], int) = (int)value_at(value, i, a->repr);
     }
     if (inst->s.state & (ST_INSTANTIATED | ST_INIT_MODE)) inst->s.outputs_valid = 0;
+#if MODEL_HAS_ME
+    /* an input set in continuous time mode: the outputs that read it directly follow at once */
+    if (inst->s.state == ST_CONT_TIME) return me_outputs(inst, fn);
+#endif
     return MODEL_OK;
 }
 
@@ -715,20 +732,31 @@ ModelStatus core_enter_event_mode(void *c, const char *fn)
 }
 
 ModelStatus core_update_discrete_states(void *c, int *again, int *terminate, int *next_defined, double *next_time,
-                                        const char *fn)
+                                        int *states_changed, const char *fn)
 {
     ModelStatus status;
+#if MODEL_N_STATES > 0
+    double before[MODEL_N_STATES];
+#endif
     ModelInstance *inst = core_enter(c, ST_EVENT_MODE, fn);
     if (!inst) return MODEL_ERROR;
     *again = 0;
     *terminate = 0;
     *next_defined = 0;
     *next_time = 0.0;
+    *states_changed = 0;
+#if MODEL_N_STATES > 0
+    memcpy(before, model_me_states(inst), sizeof before);
+#endif
     status = model_me_event(inst, next_defined, next_time);
     if (status > MODEL_WARNING) {
         inst->s.state = ST_ERROR;
         return status;
     }
+#if MODEL_N_STATES > 0
+    /* an event that reinitializes a state (an impact) tells the host to read the states again */
+    *states_changed = memcmp(before, model_me_states(inst), sizeof before) != 0;
+#endif
     if (outputs_finite(inst, fn) != MODEL_OK) return MODEL_ERROR;
     return status;
 }
@@ -745,32 +773,119 @@ ModelStatus core_completed_integrator_step(void *c, int *enter_event_mode, int *
 {
     ModelInstance *inst = core_enter(c, ST_CONT_TIME, fn);
     if (!inst) return MODEL_ERROR;
-    *enter_event_mode = 0; /* no step events: every discontinuity is a time event */
+    *enter_event_mode = 0; /* no step events: the discontinuities are time events or event indicators */
     *terminate = 0;
+#if MODEL_N_STATES > 0
+    if (model_me_step_completed(inst) > MODEL_WARNING) {
+        inst->s.state = ST_ERROR;
+        return MODEL_ERROR;
+    }
+#endif
     return MODEL_OK;
 }
 
 ModelStatus core_set_time(void *c, double t, const char *fn)
 {
-    ModelStatus status;
     ModelInstance *inst = core_enter(c, ME_STATES, fn);
     if (!inst) return MODEL_ERROR;
     if (!isfinite(t)) return core_fail(inst, "%s: time %g is not finite", fn, t);
     inst->s.time = t;
     if (inst->s.state != ST_CONT_TIME) return MODEL_OK; /* event mode: the event update computes the outputs */
-    status = model_me_outputs(inst);
-    if (status > MODEL_WARNING) {
-        inst->s.state = ST_ERROR;
-        return status;
-    }
-    return outputs_finite(inst, fn);
+    return me_outputs(inst, fn);
 }
 
-ModelStatus core_no_continuous_states(void *c, size_t n, const char *what, const char *fn)
+/* A vector call of a Model Exchange instance: `allowed` states, an array of exactly `expected` values
+ * (`what` in messages), and (once initialization has begun) a valid initial state behind it. */
+static ModelInstance *me_vector(void *c, int allowed, const void *array, size_t n, size_t expected, const char *what,
+                                const char *fn)
 {
-    ModelInstance *inst = core_enter(c, GET_STATES | ST_INSTANTIATED, fn);
+    ModelInstance *inst = core_enter(c, allowed, fn);
+    if (!inst) return NULL;
+    if (!inst->model_exchange) {
+        core_fail(inst, "%s: the instance was instantiated for co-simulation, which has no %s", fn, what);
+        return NULL;
+    }
+    if (n != expected) {
+        core_fail(inst, "%s: %s has %zu %s (got n = %zu)", fn, MODEL_NAME, expected, what, n);
+        return NULL;
+    }
+    if (n > 0 && !array) {
+        core_fail(inst, "%s: the %s array is NULL", fn, what);
+        return NULL;
+    }
+    if (inst->s.state == ST_INIT_MODE && ensure_outputs(inst) > MODEL_WARNING) return NULL;
+    if (n > 0 && !(inst->s.state & ST_INSTANTIATED) && !inst->s.outputs_valid) {
+        core_fail(inst, "%s: no valid state to compute the %s of (initialization failed)", fn, what);
+        return NULL;
+    }
+    return inst;
+}
+
+/* FMI 2.0 allows the getters after initialization has begun, the nominals from instantiation on. */
+#define ME_GET_STATES (ST_INIT_MODE | ME_STATES | ST_TERMINATED | ST_ERROR)
+
+ModelStatus core_get_states(void *c, double x[], size_t n, const char *fn)
+{
+    ModelInstance *inst = me_vector(c, ME_GET_STATES, x, n, MODEL_N_STATES, "continuous states", fn);
     if (!inst) return MODEL_ERROR;
-    if (n != 0) return core_fail(inst, "%s: %s has no %s (got n = %zu, expected 0)", fn, MODEL_NAME, what, n);
+#if MODEL_N_STATES > 0
+    memcpy(x, model_me_states(inst), sizeof(double) * MODEL_N_STATES);
+#endif
+    return MODEL_OK;
+}
+
+ModelStatus core_set_states(void *c, const double x[], size_t n, const char *fn)
+{
+    ModelInstance *inst = me_vector(c, ST_CONT_TIME, x, n, MODEL_N_STATES, "continuous states", fn);
+    size_t i;
+    if (!inst) return MODEL_ERROR;
+    for (i = 0; i < n; i++)
+        if (!isfinite(x[i])) return core_fail(inst, "%s: state %zu = %g is not finite", fn, i, x[i]);
+#if MODEL_N_STATES > 0
+    memcpy(model_me_states(inst), x, sizeof(double) * MODEL_N_STATES);
+    return me_outputs(inst, fn);
+#else
+    return MODEL_OK;
+#endif
+}
+
+ModelStatus core_get_derivatives(void *c, double dx[], size_t n, const char *fn)
+{
+    ModelInstance *inst = me_vector(c, ME_GET_STATES, dx, n, MODEL_N_STATES, "continuous states", fn);
+    size_t i;
+    if (!inst) return MODEL_ERROR;
+#if MODEL_N_STATES > 0
+    model_me_derivatives(inst, dx);
+#endif
+    for (i = 0; i < n; i++)
+        if (!isfinite(dx[i]))
+            return core_fail(inst, "%s: derivative %zu is not finite at t = %.17g s (the state left the model's valid "
+                             "range)", fn, i, inst->s.time);
+    return MODEL_OK;
+}
+
+ModelStatus core_get_nominals(void *c, double nominal[], size_t n, const char *fn)
+{
+    ModelInstance *inst = me_vector(c, ME_GET_STATES | ST_INSTANTIATED, nominal, n, MODEL_N_STATES,
+                                    "continuous states", fn);
+    if (!inst) return MODEL_ERROR;
+#if MODEL_N_STATES > 0
+    model_me_nominals(inst, nominal);
+#endif
+    return MODEL_OK;
+}
+
+ModelStatus core_get_event_indicators(void *c, double z[], size_t n, const char *fn)
+{
+    ModelInstance *inst = me_vector(c, ME_GET_STATES, z, n, MODEL_N_EVENT_INDICATORS, "event indicators", fn);
+    size_t i;
+    if (!inst) return MODEL_ERROR;
+#if MODEL_N_EVENT_INDICATORS > 0
+    model_me_event_indicators(inst, z);
+#endif
+    for (i = 0; i < n; i++)
+        if (!isfinite(z[i]))
+            return core_fail(inst, "%s: event indicator %zu is not finite at t = %.17g s", fn, i, inst->s.time);
     return MODEL_OK;
 }
 #endif

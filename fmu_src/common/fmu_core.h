@@ -93,17 +93,23 @@ ModelStatus core_deserialize(void *c, const unsigned char bytes[], size_t size, 
                              const char *fn);
 
 #if MODEL_HAS_ME
-/* ---- Model Exchange (ModelInstance.model_exchange): the modes and the time events of the model's
- * hooks; no continuous states or event indicators yet, so their arrays must be empty (n = 0) ---- */
+/* ---- Model Exchange (ModelInstance.model_exchange): the modes, the time events, the continuous states
+ * (MODEL_N_STATES) and event indicators (MODEL_N_EVENT_INDICATORS) of the model's hooks ---- */
 ModelStatus core_enter_event_mode(void *c, const char *fn);
-/* One event iteration step: the model's discrete state at the current time, the next time event. */
+/* One event iteration step: the model's discrete state at the current time, the next time event;
+ * *states_changed = 1 when the event update changed a continuous state. */
 ModelStatus core_update_discrete_states(void *c, int *again, int *terminate, int *next_defined, double *next_time,
-                                        const char *fn);
+                                        int *states_changed, const char *fn);
 ModelStatus core_enter_continuous_time_mode(void *c, const char *fn);
 ModelStatus core_completed_integrator_step(void *c, int *enter_event_mode, int *terminate, const char *fn);
 ModelStatus core_set_time(void *c, double t, const char *fn);
-/* fmi2/fmi3 Get/SetContinuousStates, derivatives, event indicators, nominals: only n = 0 is valid. */
-ModelStatus core_no_continuous_states(void *c, size_t n, const char *what, const char *fn);
+/* fmi2/fmi3 Get/SetContinuousStates, derivatives, nominals (n = MODEL_N_STATES) and event indicators
+ * (n = MODEL_N_EVENT_INDICATORS): a Model Exchange instance only, with an array of exactly that length. */
+ModelStatus core_get_states(void *c, double x[], size_t n, const char *fn);
+ModelStatus core_set_states(void *c, const double x[], size_t n, const char *fn);
+ModelStatus core_get_derivatives(void *c, double dx[], size_t n, const char *fn);
+ModelStatus core_get_nominals(void *c, double nominal[], size_t n, const char *fn);
+ModelStatus core_get_event_indicators(void *c, double z[], size_t n, const char *fn);
 #endif
 
 /* An optional function the FMU does not provide. */

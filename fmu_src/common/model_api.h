@@ -92,15 +92,32 @@ ModelStatus model_check_parameters(ModelInstance *inst);
 ModelStatus model_check_state(const Snapshot *s, char *why, size_t n);
 
 #if MODEL_HAS_ME
-/* ---- Model Exchange hooks (models whose model.toml lists "ME" in [model].interfaces), no continuous
- * states or event indicators yet: the discontinuities are time events. The co-simulation path
- * (model_do_step) is not involved, so it stays as it is. ---- */
-/* Continuous time mode at inst->s.time: the outputs as functions of time with the discrete state held
- * (called after fmi2SetTime / fmi3SetTime). */
+/* ---- Model Exchange hooks (models whose model.toml lists "ME" in [model].interfaces). The co-simulation
+ * path (model_do_step) does not call them; a model with continuous states shares its right-hand side,
+ * event functions and event handling between its own integrator (model_do_step) and these. ---- */
+/* Continuous time mode at inst->s.time: the outputs as functions of time, inputs and continuous states
+ * with the discrete state held (called after fmi2SetTime / fmi3SetTime, a set of the continuous states
+ * and a set of inputs). */
 ModelStatus model_me_outputs(ModelInstance *inst);
 /* Event mode at inst->s.time (the initial event right after initialization too): update the discrete
  * state and the outputs; *next_defined = 1 and *next_time the next time event, or *next_defined = 0. */
 ModelStatus model_me_event(ModelInstance *inst, int *next_defined, double *next_time);
+#if MODEL_N_STATES > 0
+/* The continuous states: MODEL_N_STATES doubles inside inst->s (so that they are FMU state), in the order
+ * of MODEL_STATE_VRS. The host writes them in continuous time mode, then model_me_outputs follows. */
+double *model_me_states(ModelInstance *inst);
+/* Typical magnitudes of the states (constants: also asked before initialization). */
+void model_me_nominals(const ModelInstance *inst, double nominal[]);
+/* The time derivatives of the states at inst->s.time, the inputs and the states, discrete state held. */
+void model_me_derivatives(ModelInstance *inst, double dx[]);
+/* The host accepted an integrator step: the checks model_do_step makes at the end of a step. */
+ModelStatus model_me_step_completed(ModelInstance *inst);
+#endif
+#if MODEL_N_EVENT_INDICATORS > 0
+/* The event indicators at the current time, inputs and states: model_me_event handles every one that
+ * is negative; the host locates their sign changes. */
+void model_me_event_indicators(ModelInstance *inst, double z[]);
+#endif
 #endif
 
 #endif

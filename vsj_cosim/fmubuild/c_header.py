@@ -37,7 +37,9 @@ def generate_header(model: Model) -> str:
              "#ifndef MODEL_VARS_H", "#define MODEL_VARS_H", "", "#include <stddef.h>", "",
              f'#define MODEL_NAME "{model.name}"', f'#define MODEL_GUID "{model.guid}"',
              f"#define N_VARIABLES {len(model.variables)}", f"#define N_LOG_CATEGORIES {len(LOG_CATEGORIES)}",
-             f"#define MODEL_HAS_ME {int(model.model_exchange)} /* [model].interfaces lists \"ME\" */", "",
+             f"#define MODEL_HAS_ME {int(model.model_exchange)} /* [model].interfaces lists \"ME\" */",
+             f"#define MODEL_N_STATES {len(model.derivatives)} /* continuous states (variables with a derivative) */",
+             f"#define MODEL_N_EVENT_INDICATORS {len(model.event_indicators)}", "",
              "enum {"]
     lines += [f"    LOG_{re.sub(r'(?<!^)(?=[A-Z])', '_', name[3:]).upper()} = {i},"
               for i, (name, _) in enumerate(LOG_CATEGORIES)]
@@ -49,7 +51,13 @@ def generate_header(model: Model) -> str:
         lines += ["};", ""]
     lines.append("enum {")
     lines += [f"    vr_{v.c_name} = {v.vr}," for v in model.variables]
-    lines += ["};", "", "typedef struct {"]
+    lines += ["};", ""]
+    # the value references of the states, their derivatives and the event indicators, in vector order
+    for macro, group in (("MODEL_STATE_VRS", model.states), ("MODEL_DERIVATIVE_VRS", model.derivatives),
+                         ("MODEL_EVENT_INDICATOR_VRS", model.event_indicators)):
+        if group:
+            lines.append(f"#define {macro} {{ " + ", ".join(f"vr_{v.c_name}" for v in group) + " }")
+    lines += ["", "typedef struct {"]
     lines += [f"    {v.c_type[0]} {v.c_name};" for v in model.variables]
     lines += ["} ModelVariables;", "", "#define MODEL_VARIABLE_TABLE { \\"]
     for v in model.variables:

@@ -60,10 +60,17 @@ class Variable:
     max: float | None = None
     description: str = ""
     enum: EnumType | None = None
+    # Model Exchange: the name of the continuous state this variable is the time derivative of
+    # (FMI's `derivative` attribute); the order of these variables is the order of the state vector
+    derivative: str | None = None
+    # Model Exchange: this variable holds one event indicator (FMI 3.0 lists it in ModelStructure;
+    # FMI 2.0 only counts them); their order is the order of the indicator vector
+    event_indicator: bool = False
 
     @property
     def c_name(self) -> str:
-        return self.name.replace(".", "_")
+        """der(a.b) -> der_a_b: a derivative's FMI name is not a C identifier."""
+        return self.name.replace("(", "_").replace(")", "").replace(".", "_")
 
     @property
     def base_type(self) -> str:
@@ -101,6 +108,21 @@ class Model:
     @property
     def model_exchange(self) -> bool:
         return "ME" in self.interfaces
+
+    @property
+    def derivatives(self) -> list[Variable]:
+        """The derivative variables, in the order of the continuous state vector."""
+        return [v for v in self.variables if v.derivative]
+
+    @property
+    def states(self) -> list[Variable]:
+        """The continuous states, in the order of their derivatives."""
+        by_name = {v.name: v for v in self.variables}
+        return [by_name[d.derivative] for d in self.derivatives if d.derivative]
+
+    @property
+    def event_indicators(self) -> list[Variable]:
+        return [v for v in self.variables if v.event_indicator]
 
     def model_sources(self) -> list[str]:
         """The C files every build of this model compiles, whatever its FMI version's layer."""
@@ -162,7 +184,7 @@ def load_model(folder: Path, common: Path) -> Model:
     units = load_units(common)
     seen: set[str] = set()
     allowed = {"name", "causality", "type", "variability", "unit", "displayUnit", "start", "min", "max",
-               "description"}
+               "description", "derivative", "eventIndicator"}
     for i, raw in enumerate(data.get("variable", [])):
         where = f"{path}: variable[{i}]"
         unknown = set(raw) - allowed
@@ -171,7 +193,8 @@ def load_model(folder: Path, common: Path) -> Model:
         var = Variable(name=raw["name"], vr=i, causality=raw["causality"], type=raw.get("type", "Real"),
                        variability=raw.get("variability", ""), unit=raw.get("unit"),
                        display_unit=raw.get("displayUnit"), start=raw.get("start"), min=raw.get("min"),
-                       max=raw.get("max"), description=raw.get("description", ""))
+                       max=raw.get("max"), description=raw.get("description", ""),
+                       derivative=raw.get("derivative"), event_indicator=raw.get("eventIndicator", False))
         if var.name in seen:
             raise BuildError(f"{where}: duplicate name '{var.name}'")
         seen.add(var.name)
@@ -199,6 +222,7 @@ def load_model(folder: Path, common: Path) -> Model:
             raise BuildError(f"{where} '{var.name}': displayUnit '{var.display_unit}' is not a display unit of "
                              f"'{var.unit}'")
         model.variables.append(var)
+    _check_model_exchange(model, str(path))
     model.summary = list(m.get("summary", []))
     parameters = {v.name for v in model.variables if v.causality == "parameter"}
     for name in model.summary:
@@ -214,6 +238,34 @@ def load_model(folder: Path, common: Path) -> Model:
     digest = hashlib.sha256(path.read_bytes()).hexdigest()
     model.guid = "{" + str(uuid.uuid5(GUID_NAMESPACE, f"{model.name}:{digest}")) + "}"
     return model
+
+
+def _check_model_exchange(model: Model, where: str) -> None:
+    """Derivatives name distinct continuous Real states; they and the event indicators are continuous Real
+    locals or outputs (their values are the model's), and exist only in a model with Model Exchange."""
+    by_name = {v.name: v for v in model.variables}
+    claimed: set[str] = set()
+    for v in model.variables:
+        if not isinstance(v.event_indicator, bool):
+            raise BuildError(f"{where}: variable '{v.name}': eventIndicator must be true or false")
+        if not (v.derivative or v.event_indicator):
+            continue
+        role = "a derivative" if v.derivative else "an event indicator"
+        if not model.model_exchange:
+            raise BuildError(f"{where}: variable '{v.name}' is {role}, but [model].interfaces does not list \"ME\"")
+        if v.derivative and v.event_indicator:
+            raise BuildError(f"{where}: variable '{v.name}' cannot be both a derivative and an event indicator")
+        if v.base_type != "Real" or v.variability != "continuous" or v.causality not in ("local", "output"):
+            raise BuildError(f"{where}: variable '{v.name}' is {role}: it must be a continuous Real local or output")
+        if v.derivative:
+            state = by_name.get(v.derivative) if isinstance(v.derivative, str) else None
+            if state is None or state.base_type != "Real" or state.variability != "continuous" \
+                    or state.causality not in ("local", "output") or state.derivative or state.event_indicator:
+                raise BuildError(f"{where}: variable '{v.name}': derivative = {v.derivative!r} must name a "
+                                 "continuous Real local or output of this file that is not itself a derivative")
+            if state.name in claimed:
+                raise BuildError(f"{where}: variable '{v.name}': state '{state.name}' already has a derivative")
+            claimed.add(state.name)
 
 
 def _bind_enum(var: Variable, enum: EnumType, where: str) -> None:

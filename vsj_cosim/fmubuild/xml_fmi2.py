@@ -89,8 +89,18 @@ def value_attributes(v: Variable, units: dict) -> list[str]:
     return attrs
 
 
-def _type_element(v: Variable, units: dict) -> str:
-    return f"      <{v.base_type} {' '.join(value_attributes(v, units))}/>"
+def _type_element(v: Variable, units: dict, states: dict[str, Variable]) -> str:
+    attrs = value_attributes(v, units)
+    if v.derivative:  # FMI 2.0 names the state by its index in ModelVariables (1-based)
+        attrs.append(f'derivative="{states[v.derivative].vr + 1}"')
+    return f"      <{v.base_type} {' '.join(attrs)}/>"
+
+
+def initial_unknowns(model: Model) -> list[Variable]:
+    """Outputs, calculated parameters and (Model Exchange) the continuous states and their derivatives,
+    all computed in initialization mode, in value reference order."""
+    me = {v.name for v in model.states + model.derivatives}
+    return [v for v in model.variables if v.causality in ("output", "calculatedParameter") or v.name in me]
 
 
 def log_categories_and_experiment(model: Model, api: str) -> list[str]:
@@ -109,10 +119,12 @@ def generate_model_description(model: Model, units: dict) -> str:
            f'<fmiModelDescription fmiVersion="2.0" modelName="{model.name}" guid="{model.guid}"',
            f'  description={quoteattr(model.description)}',
            f'  version="{model.version}" generationTool="vsj-cosim build_fmu.py"',
-           '  variableNamingConvention="structured" numberOfEventIndicators="0">']
-    if model.model_exchange:  # no continuous states yet: every discontinuity is a time event
+           f'  variableNamingConvention="structured" numberOfEventIndicators="{len(model.event_indicators)}">']
+    if model.model_exchange:
+        # with continuous states, fmi2CompletedIntegratorStep checks the accepted state (the ranges doStep checks)
+        needed = "false" if model.states else "true"
         out += [f'  <ModelExchange modelIdentifier="{model.name}" needsExecutionTool="false"',
-                '    completedIntegratorStepNotNeeded="true" canBeInstantiatedOnlyOncePerProcess="false"',
+                f'    completedIntegratorStepNotNeeded="{needed}" canBeInstantiatedOnlyOncePerProcess="false"',
                 '    canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true"',
                 '    providesDirectionalDerivative="false">', "    <SourceFiles>"]
         out += [f'      <File name="{f}"/>' for f in LAYER_SOURCES + model.model_sources()]
@@ -129,10 +141,11 @@ def generate_model_description(model: Model, units: dict) -> str:
     out += type_definitions(model, ("SimpleType", "Enumeration"))
     out += log_categories_and_experiment(model, "fmi2")
     out += ["  <ModelVariables>"]
+    states = {v.name: v for v in model.states}
     for v in model.variables:
         out.append(f"    <!-- index {v.vr + 1} -->")
         out.append(f"    <ScalarVariable {' '.join(variable_attributes(v))}>")
-        out.append(_type_element(v, units))
+        out.append(_type_element(v, units, states))
         out.append("    </ScalarVariable>")
     out += ["  </ModelVariables>", "  <ModelStructure>"]
     outputs = [v for v in model.variables if v.causality == "output"]
@@ -141,7 +154,11 @@ def generate_model_description(model: Model, units: dict) -> str:
         # dependencies="": no output depends directly on an input (no direct feed-through).
         out += [f'      <Unknown index="{v.vr + 1}" dependencies=""/>' for v in outputs]
         out.append("    </Outputs>")
-    initial = [v for v in model.variables if v.causality in ("output", "calculatedParameter")]
+    if model.derivatives:  # no dependencies attribute: each may depend on every state and input
+        out.append("    <Derivatives>")
+        out += [f'      <Unknown index="{v.vr + 1}"/>' for v in model.derivatives]
+        out.append("    </Derivatives>")
+    initial = initial_unknowns(model)
     if initial:
         out.append("    <InitialUnknowns>")
         out += [f'      <Unknown index="{v.vr + 1}"/>' for v in initial]

@@ -6,8 +6,8 @@ with the value reference after the model's variables (fmi3_layer.c reads it as t
 from __future__ import annotations
 
 from .spec import Model, Variable
-from .xml_fmi2 import (log_categories_and_experiment, quoteattr, type_definitions, unit_definitions,
-                       value_attributes, variable_attributes)
+from .xml_fmi2 import (initial_unknowns, log_categories_and_experiment, quoteattr, type_definitions,
+                       unit_definitions, value_attributes, variable_attributes)
 
 LAYER_SOURCES = ["fmu_core.c", "fmi3_layer.c"]
 FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
@@ -21,8 +21,11 @@ def _element(v: Variable) -> str:
     return "Enumeration" if v.enum else FMI3_TYPES[v.type]
 
 
-def _variable(v: Variable, units: dict) -> str:
-    return f"    <{_element(v)} {' '.join(variable_attributes(v) + value_attributes(v, units))}/>"
+def _variable(v: Variable, units: dict, states: dict[str, Variable]) -> str:
+    attrs = variable_attributes(v) + value_attributes(v, units)
+    if v.derivative:  # FMI 3.0 names the state by its value reference
+        attrs.append(f'derivative="{states[v.derivative].vr}"')
+    return f"    <{_element(v)} {' '.join(attrs)}/>"
 
 
 def generate_model_description(model: Model, units: dict) -> str:
@@ -31,10 +34,12 @@ def generate_model_description(model: Model, units: dict) -> str:
            f'  description={quoteattr(model.description)}',
            f'  version="{model.version}" generationTool="vsj-cosim build_fmu.py --fmi-version 3"',
            '  variableNamingConvention="structured">']
-    if model.model_exchange:  # no continuous states yet: every discontinuity is a time event
+    if model.model_exchange:
+        # with continuous states, fmi3CompletedIntegratorStep checks the accepted state (the ranges doStep checks)
+        needed = "true" if model.states else "false"
         out += [f'  <ModelExchange modelIdentifier="{model.name}" canGetAndSetFMUState="true" canSerializeFMUState="true"',
                 '    canBeInstantiatedOnlyOncePerProcess="false" providesDirectionalDerivatives="false"',
-                '    providesAdjointDerivatives="false" needsCompletedIntegratorStep="false"/>']
+                f'    providesAdjointDerivatives="false" needsCompletedIntegratorStep="{needed}"/>']
     out += [f'  <CoSimulation modelIdentifier="{model.name}" canHandleVariableCommunicationStepSize="true"',
            '    canGetAndSetFMUState="true" canSerializeFMUState="true" canBeInstantiatedOnlyOncePerProcess="false"',
            '    providesDirectionalDerivatives="false" providesAdjointDerivatives="false"',
@@ -48,13 +53,15 @@ def generate_model_description(model: Model, units: dict) -> str:
     out += ["  <ModelVariables>",
             f'    <Float64 name="time" valueReference="{time_vr(model)}" causality="independent" '
             'variability="continuous" description="simulation time" unit="s"/>']
-    out += [_variable(v, units) for v in model.variables]
+    states = {v.name: v for v in model.states}
+    out += [_variable(v, units, states) for v in model.variables]
     out += ["  </ModelVariables>", "  <ModelStructure>"]
     # dependencies="": no output depends directly on an input (no direct feed-through).
     outputs = [v for v in model.variables if v.causality == "output"]
     out += [f'    <Output valueReference="{v.vr}" dependencies=""/>' for v in outputs]
-    out += [f'    <InitialUnknown valueReference="{v.vr}"/>' for v in model.variables
-            if v.causality in ("output", "calculatedParameter")]
+    out += [f'    <ContinuousStateDerivative valueReference="{v.vr}"/>' for v in model.derivatives]
+    out += [f'    <InitialUnknown valueReference="{v.vr}"/>' for v in initial_unknowns(model)]
+    out += [f'    <EventIndicator valueReference="{v.vr}"/>' for v in model.event_indicators]
     out += ["  </ModelStructure>", "</fmiModelDescription>", ""]
     return "\n".join(out)
 
