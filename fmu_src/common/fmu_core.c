@@ -795,9 +795,9 @@ ModelStatus core_set_time(void *c, double t, const char *fn)
 }
 
 /* A vector call of a Model Exchange instance: `allowed` states, an array of exactly `expected` values
- * (`what` in messages), and (once initialization has begun) a valid initial state behind it. */
+ * (`what` in messages), and unless `constant` (the nominals) a valid state behind it. */
 static ModelInstance *me_vector(void *c, int allowed, const void *array, size_t n, size_t expected, const char *what,
-                                const char *fn)
+                                int constant, const char *fn)
 {
     ModelInstance *inst = core_enter(c, allowed, fn);
     if (!inst) return NULL;
@@ -813,9 +813,11 @@ static ModelInstance *me_vector(void *c, int allowed, const void *array, size_t 
         core_fail(inst, "%s: the %s array is NULL", fn, what);
         return NULL;
     }
+    if (constant) return inst;
     if (inst->s.state == ST_INIT_MODE && ensure_outputs(inst) > MODEL_WARNING) return NULL;
-    if (n > 0 && !(inst->s.state & ST_INSTANTIATED) && !inst->s.outputs_valid) {
-        core_fail(inst, "%s: no valid state to compute the %s of (initialization failed)", fn, what);
+    if (n > 0 && !inst->s.outputs_valid) {
+        core_fail(inst, "%s: no %s to give: the instance has no valid state (not initialized, or its "
+                  "initialization failed)", fn, what);
         return NULL;
     }
     return inst;
@@ -826,7 +828,7 @@ static ModelInstance *me_vector(void *c, int allowed, const void *array, size_t 
 
 ModelStatus core_get_states(void *c, double x[], size_t n, const char *fn)
 {
-    ModelInstance *inst = me_vector(c, ME_GET_STATES, x, n, MODEL_N_STATES, "continuous states", fn);
+    ModelInstance *inst = me_vector(c, ME_GET_STATES, x, n, MODEL_N_STATES, "continuous states", 0, fn);
     if (!inst) return MODEL_ERROR;
 #if MODEL_N_STATES > 0
     memcpy(x, model_me_states(inst), sizeof(double) * MODEL_N_STATES);
@@ -836,7 +838,7 @@ ModelStatus core_get_states(void *c, double x[], size_t n, const char *fn)
 
 ModelStatus core_set_states(void *c, const double x[], size_t n, const char *fn)
 {
-    ModelInstance *inst = me_vector(c, ST_CONT_TIME, x, n, MODEL_N_STATES, "continuous states", fn);
+    ModelInstance *inst = me_vector(c, ST_CONT_TIME, x, n, MODEL_N_STATES, "continuous states", 0, fn);
     size_t i;
     if (!inst) return MODEL_ERROR;
     for (i = 0; i < n; i++)
@@ -851,7 +853,7 @@ ModelStatus core_set_states(void *c, const double x[], size_t n, const char *fn)
 
 ModelStatus core_get_derivatives(void *c, double dx[], size_t n, const char *fn)
 {
-    ModelInstance *inst = me_vector(c, ME_GET_STATES, dx, n, MODEL_N_STATES, "continuous states", fn);
+    ModelInstance *inst = me_vector(c, ME_GET_STATES, dx, n, MODEL_N_STATES, "continuous states", 0, fn);
     size_t i;
     if (!inst) return MODEL_ERROR;
 #if MODEL_N_STATES > 0
@@ -867,7 +869,7 @@ ModelStatus core_get_derivatives(void *c, double dx[], size_t n, const char *fn)
 ModelStatus core_get_nominals(void *c, double nominal[], size_t n, const char *fn)
 {
     ModelInstance *inst = me_vector(c, ME_GET_STATES | ST_INSTANTIATED, nominal, n, MODEL_N_STATES,
-                                    "continuous states", fn);
+                                    "continuous states", 1, fn);
     if (!inst) return MODEL_ERROR;
 #if MODEL_N_STATES > 0
     model_me_nominals(inst, nominal);
@@ -877,7 +879,7 @@ ModelStatus core_get_nominals(void *c, double nominal[], size_t n, const char *f
 
 ModelStatus core_get_event_indicators(void *c, double z[], size_t n, const char *fn)
 {
-    ModelInstance *inst = me_vector(c, ME_GET_STATES, z, n, MODEL_N_EVENT_INDICATORS, "event indicators", fn);
+    ModelInstance *inst = me_vector(c, ME_GET_STATES, z, n, MODEL_N_EVENT_INDICATORS, "event indicators", 0, fn);
     size_t i;
     if (!inst) return MODEL_ERROR;
 #if MODEL_N_EVENT_INDICATORS > 0

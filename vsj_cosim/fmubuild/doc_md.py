@@ -43,14 +43,24 @@ def _range(v: Variable) -> str:
     return f"[{lo}, {hi}]"
 
 
+def _interfaces(model: Model) -> str:
+    if not model.model_exchange:
+        return "FMI 2.0 co-simulation FMU"
+    if model.states:
+        me = (f"{len(model.states)} continuous states, the variables with a `der(...)`, and "
+              f"{len(model.event_indicators)} event indicators, the `event.*` variables")
+    else:
+        me = "no continuous states, every discontinuity a time event"
+    return ("FMI 2.0 (and 3.0: `--fmi-version 3`) FMU with Model Exchange and Co-Simulation in one archive (Model "
+            f"Exchange: {me})")
+
+
 def generate_markdown(model: Model) -> str:
     lines = [f"# {model.name} {model.version}", "",
              "<!-- Generated from fmu_src/%s/model.toml by vsj_cosim/fmubuild/doc_md.py "
              "(python build_fmu.py --docs): do not edit. -->" % model.name, "",
              _cell(model.description), "",
-             ("FMI 2.0 (and 3.0: `--fmi-version 3`) FMU with Model Exchange and Co-Simulation in one archive (Model "
-              "Exchange: no continuous states, every discontinuity a time event)" if model.model_exchange else
-              "FMI 2.0 co-simulation FMU") +
+             _interfaces(model) +
              " built by this project (`vsj-cosim build`; `python build_fmu.py`). Values are "
              "SI; the display unit, where there is one, is given after the unit. The paper's symbols are in "
              "[brackets]; the equations and the paper's errata are in docs/model.md. Using the FMU on its own in "
