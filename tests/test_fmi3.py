@@ -69,8 +69,9 @@ def test_model_description_carries_the_fmi2_variables(fmu2, fmu3, name):
     md2, md3 = read_model_description(str(fmu2[name])), read_model_description(str(fmu3[name]))
     assert md3.fmiVersion == "3.0" and md3.guid == md2.guid  # instantiationToken: the same model.toml digest
     assert md3.coSimulation.modelIdentifier == name
-    assert (md3.modelExchange is not None) == (name == "VSJSignal")  # the signal has Model Exchange too (issue 24)
-    assert (md2.modelExchange is not None) == (name == "VSJSignal")
+    # the signal and the plant have Model Exchange too (issue 24); the controller is sampled: co-simulation only
+    assert (md3.modelExchange is not None) == (name in ("VSJSignal", "VSJPlant"))
+    assert (md2.modelExchange is not None) == (name in ("VSJSignal", "VSJPlant"))
     v3 = {v.name: v for v in md3.modelVariables}
     time = v3.pop("time")
     assert time.causality == "independent" and time.type == "Float64"
@@ -235,15 +236,16 @@ MISUSE = {
     "String": (lambda p: (init(p), p.fmu.getString([0])), "has no String variables"),
     "Binary": (lambda p: p.fmu.setBinary([0], [b"x"]), "has no Binary variables"),
     "Clock": (lambda p: (init(p), p.fmu.getClock([0])), "has no Clock variables"),
-    "event mode": (lambda p: (init(p), p.fmu.enterEventMode()), "fmi3EnterEventMode: not supported"),
+    # the plant has Model Exchange (issue 24): its ME calls are refused on a co-simulation instance by the state machine
+    "event mode": (lambda p: (init(p), p.fmu.enterEventMode()), "fmi3EnterEventMode: illegal call in the current state"),
     "step mode": (lambda p: (init(p), p.fmu.enterStepMode()), "fmi3EnterStepMode: not supported"),
     "configuration mode": (lambda p: p.fmu.enterConfigurationMode(), "not supported"),
-    "update discrete states": (lambda p: (init(p), p.fmu.updateDiscreteStates()), "not supported"),
+    "update discrete states": (lambda p: (init(p), p.fmu.updateDiscreteStates()), "illegal call in the current state"),
     "directional derivative": (lambda p: (init(p), raw(p, "fmi3GetDirectionalDerivative", None, 0, None, 0, None, 0,
                                                        None, 0)), "not supported"),
     "output derivatives": (lambda p: (init(p), p.fmu.getOutputDerivatives([0], [1])), "not supported"),
     "clock interval": (lambda p: raw(p, "fmi3SetIntervalDecimal", vrs(0), 1, None), "not supported"),
-    "model exchange call": (lambda p: (init(p), raw(p, "fmi3SetTime", 0.1)), "not supported"),
+    "model exchange call": (lambda p: (init(p), raw(p, "fmi3SetTime", 0.1)), "illegal call in the current state"),
     "activate model partition": (lambda p: raw(p, "fmi3ActivateModelPartition", 0, 0.0), "not supported"),
     "variable dependencies": (lambda p: raw(p, "fmi3GetNumberOfVariableDependencies", 0,
                                             ctypes.byref(ctypes.c_size_t())), "not supported"),

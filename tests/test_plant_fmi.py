@@ -71,8 +71,12 @@ def test_wrong_guid_is_refused_with_a_reason(factory):
     c = plant.fmu.fmi2Instantiate(b"x", 1, b"{wrong}", b"", ctypes.byref(plant._callbacks), 0, 0)  # type: ignore[attr-defined]
     assert c is None
     assert any("GUID '{wrong}' does not match" in m.message and m.status == FMI2_ERROR for m in messages)
+    # fmi2ModelExchange (0) is an interface of the plant (issue 24); a type that is neither is refused
     c = plant.fmu.fmi2Instantiate(b"x", 0, plant.fmu.guid.encode(), b"", ctypes.byref(plant._callbacks), 0, 0)  # type: ignore[attr-defined]
-    assert c is None and "fmi2CoSimulation only" in messages[-1].message
+    assert c is not None
+    plant.fmu.fmi2FreeInstance(c)
+    c = plant.fmu.fmi2Instantiate(b"x", 7, plant.fmu.guid.encode(), b"", ctypes.byref(plant._callbacks), 0, 0)  # type: ignore[attr-defined]
+    assert c is None and "neither fmi2ModelExchange nor fmi2CoSimulation" in messages[-1].message
     plant.fmu.freeInstance()
 
 
