@@ -327,3 +327,24 @@ def test_random_me_call_sequences_never_crash(plants):
             assert np.all(np.isfinite(_get(model.getDerivatives, 16)))
         finally:
             model.freeInstance()
+
+
+def test_derived_variables_are_current_in_co_simulation_too(plant_dir):
+    """The der() and event.* variables are computed when read (not in every doStep): read after steps of a
+    co-simulation instance they are those of the state reached, der(psi) = w_1 - w_2 and der(phi_2) = w_2."""
+    from fmu_helpers import Slave
+
+    slave = Slave(plant_dir)
+    try:
+        vr = slave.vr
+        slave.fmu.setupExperiment(startTime=0.0)
+        slave.fmu.enterInitializationMode()
+        slave.fmu.setReal([vr["tau_M"], vr["tau_L"]], [0.1, 1.0])
+        slave.fmu.exitInitializationMode()
+        for k in range(3):
+            slave.fmu.doStep(k * 1e-2, 1e-2)
+            w1, w2, d_psi, d_phi2, z = slave.fmu.getReal([vr["w_1"], vr["w_2"], vr["der(psi)"], vr["der(phi_2)"],
+                                                          vr["event.psiPos"]])
+            assert d_psi == w1 - w2 and d_phi2 == w2 and w2 != 0.0 and z > 0.0
+    finally:
+        slave.fmu.freeInstance()

@@ -389,7 +389,7 @@ static void handle_event(ModelInstance *inst, int which, double t)
 /* The Model Exchange interface's variables: the states without an output of their own, the derivatives
  * (the integrator's right-hand side) and the event indicators (its event functions) at the current state.
  * Read-only evaluations: the state and the modes are not touched. */
-static void me_variables(ModelInstance *inst)
+void model_derived_variables(ModelInstance *inst)
 {
     ModelVariables *v = &inst->s.v;
     const double *x = inst->s.x.x;
@@ -480,7 +480,6 @@ static void update_outputs(ModelInstance *inst)
     v->solver_nSteps = reported_count(m->ode.n_steps);
     v->solver_nRejected = reported_count(m->ode.n_rejected);
     v->solver_nEvents = reported_count(m->n_events);
-    me_variables(inst);
 }
 
 /* The joint torque sensor's noise: a standard normal sample that is a pure function of (seed, sample

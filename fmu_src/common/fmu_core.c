@@ -361,6 +361,9 @@ ModelStatus core_get(void *c, const unsigned vr[], size_t n, void *value, size_t
 {
     size_t i;
     ModelStatus status;
+#if MODEL_N_DERIVED > 0
+    int derived_done = 0;
+#endif
     ModelInstance *inst = core_enter(c, GET_STATES, fn);
     if (!inst) return MODEL_ERROR;
     if (check_arrays(inst, vr, n, value, n_values, "get") != MODEL_OK) return MODEL_ERROR;
@@ -376,6 +379,12 @@ ModelStatus core_get(void *c, const unsigned vr[], size_t n, void *value, size_t
             }
             vi = FIND(inst, vr[i], a, fn);
             if (!vi) return MODEL_ERROR;
+#if MODEL_N_DERIVED > 0
+            if (vi->derived && !derived_done && inst->s.outputs_valid) { /* once per call, only if one is read */
+                model_derived_variables(inst);
+                derived_done = 1;
+            }
+#endif
             ((double *)value)[i] = *SLOT(inst, vi, double);
         }
         break;

@@ -27,6 +27,7 @@ typedef struct {
     double min;
     int has_max;
     double max;
+    int derived; /* computed when read (model_derived_variables) */
 } VarInfo;
 
 typedef enum {
@@ -90,6 +91,13 @@ ModelStatus model_check_parameters(ModelInstance *inst);
  * with the reason in why[n]. Range checks of every field that sizes, indexes or counts anything, so
  * that no crafted state overflows a buffer or makes a step loop without bound. */
 ModelStatus model_check_state(const Snapshot *s, char *why, size_t n);
+
+#if MODEL_N_DERIVED > 0
+/* Compute the variables model.toml marks derived (the ME derivatives, event indicators and the states that
+ * are no output) from the current state and inputs: the core calls it when a get reads one, in either
+ * interface, so that a co-simulation step never pays for them. Writes those variables only. */
+void model_derived_variables(ModelInstance *inst);
+#endif
 
 #if MODEL_HAS_ME
 /* ---- Model Exchange hooks (models whose model.toml lists "ME" in [model].interfaces). The co-simulation

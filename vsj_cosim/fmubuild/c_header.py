@@ -39,7 +39,8 @@ def generate_header(model: Model) -> str:
              f"#define N_VARIABLES {len(model.variables)}", f"#define N_LOG_CATEGORIES {len(LOG_CATEGORIES)}",
              f"#define MODEL_HAS_ME {int(model.model_exchange)} /* [model].interfaces lists \"ME\" */",
              f"#define MODEL_N_STATES {len(model.derivatives)} /* continuous states (variables with a derivative) */",
-             f"#define MODEL_N_EVENT_INDICATORS {len(model.event_indicators)}", "",
+             f"#define MODEL_N_EVENT_INDICATORS {len(model.event_indicators)}",
+             f"#define MODEL_N_DERIVED {len(model.derived)} /* computed when read: model_derived_variables */", "",
              "enum {"]
     lines += [f"    LOG_{re.sub(r'(?<!^)(?=[A-Z])', '_', name[3:]).upper()} = {i},"
               for i, (name, _) in enumerate(LOG_CATEGORIES)]
@@ -60,11 +61,13 @@ def generate_header(model: Model) -> str:
     lines += ["", "typedef struct {"]
     lines += [f"    {v.c_type[0]} {v.c_name};" for v in model.variables]
     lines += ["} ModelVariables;", "", "#define MODEL_VARIABLE_TABLE { \\"]
+    derived = {v.name for v in model.derived}
     for v in model.variables:
         has_min, has_max = int(v.min is not None), int(v.max is not None)
         lines.append(f'    {{ "{v.name}", {v.c_type[1]}, {_settable(v.causality, v.variability)}, '
                      f"offsetof(ModelVariables, {v.c_name}), "
-                     f"{has_min}, {c_literal(v.min, 'Real')}, {has_max}, {c_literal(v.max, 'Real')} }}, \\")
+                     f"{has_min}, {c_literal(v.min, 'Real')}, {has_max}, {c_literal(v.max, 'Real')}, "
+                     f"{int(v.name in derived)} }}, \\")
     lines += ["}", "", "static inline void model_vars_set_defaults(ModelVariables *v)", "{"]
     lines += [f"    v->{v.c_name} = {c_literal(v.start, v.type if not v.enum else 'Integer')};"
               for v in model.variables]

@@ -124,6 +124,15 @@ class Model:
     def event_indicators(self) -> list[Variable]:
         return [v for v in self.variables if v.event_indicator]
 
+    @property
+    def derived(self) -> list[Variable]:
+        """Variables the model computes only when they are read (model_derived_variables in model_api.h): the
+        derivatives, the event indicators and the states that are no output, which a co-simulation step
+        would otherwise evaluate the right-hand side and the event functions once more for."""
+        states = {v.name for v in self.states}
+        return [v for v in self.variables
+                if v.derivative or v.event_indicator or (v.name in states and v.causality == "local")]
+
     def model_sources(self) -> list[str]:
         """The C files every build of this model compiles, whatever its FMI version's layer."""
         return [f"{c}.c" for c in self.common] + ["model.c"]
