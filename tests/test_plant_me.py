@@ -120,7 +120,8 @@ def test_fmpy_me_run_agrees_with_the_cs_run(plants, version, case):
         assert _transitions(me, name) == _transitions(cs, name), name
 
 
-def test_the_master_runs_the_plant_as_me(tmp_path, plants):
+@pytest.mark.parametrize("version", [2, 3])
+def test_the_master_runs_the_plant_as_me(tmp_path, plants, version):
     """`interface = "ME"` on the plant instance, with the same input table: the master's CVODE run agrees with the
     co-simulation run of the same scenario within the same bound."""
     inputs = _inputs()
@@ -130,7 +131,7 @@ def test_the_master_runs_the_plant_as_me(tmp_path, plants):
         for row in inputs:
             f.write(",".join(repr(float(v)) for v in row) + "\n")
     f = write_scenario(tmp_path / "plant.toml", experiment=dict(stop_time=STOP, step=STEP),
-                       instances={"plant": (plants[2], {"solver.tolerance": CS_TOL})},
+                       instances={"plant": (plants[version], {"solver.tolerance": CS_TOL})},
                        record=["plant.theta_R", "plant.psi", "plant.crank_stuck"])
     f.write_text(f.read_text().replace("[instances.plant]\n", '[instances.plant]\ninputs = "in.csv"\n'))
     cs = run_scenario(load_scenario(f), engine="c")
