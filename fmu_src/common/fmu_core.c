@@ -744,9 +744,6 @@ ModelStatus core_update_discrete_states(void *c, int *again, int *terminate, int
                                         int *states_changed, const char *fn)
 {
     ModelStatus status;
-#if MODEL_N_STATES > 0
-    double before[MODEL_N_STATES];
-#endif
     ModelInstance *inst = core_enter(c, ST_EVENT_MODE, fn);
     if (!inst) return MODEL_ERROR;
     *again = 0;
@@ -754,17 +751,17 @@ ModelStatus core_update_discrete_states(void *c, int *again, int *terminate, int
     *next_defined = 0;
     *next_time = 0.0;
     *states_changed = 0;
-#if MODEL_N_STATES > 0
-    memcpy(before, model_me_states(inst), sizeof before);
-#endif
     status = model_me_event(inst, next_defined, next_time);
     if (status > MODEL_WARNING) {
         inst->s.state = ST_ERROR;
         return status;
     }
 #if MODEL_N_STATES > 0
-    /* an event that reinitializes a state (an impact) tells the host to read the states again */
-    *states_changed = memcmp(before, model_me_states(inst), sizeof before) != 0;
+    /* Always, not only when a state was reset (an impact): any event may change the right-hand side
+     * discontinuously (a mode switch, an input step the host applied in event mode), and a multistep
+     * integrator must restart across it. Hosts that restart only on this flag (fmusim) otherwise carry
+     * the old history across the jump and fail the error test; re-reading unchanged states costs nothing. */
+    *states_changed = 1;
 #endif
     if (outputs_finite(inst, fn) != MODEL_OK) return MODEL_ERROR;
     return status;

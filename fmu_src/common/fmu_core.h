@@ -97,7 +97,8 @@ ModelStatus core_deserialize(void *c, const unsigned char bytes[], size_t size, 
  * (MODEL_N_STATES) and event indicators (MODEL_N_EVENT_INDICATORS) of the model's hooks ---- */
 ModelStatus core_enter_event_mode(void *c, const char *fn);
 /* One event iteration step: the model's discrete state at the current time, the next time event;
- * *states_changed = 1 when the event update changed a continuous state. */
+ * *states_changed = 1 for a model with continuous states (the host re-reads them and restarts its
+ * integrator: the right-hand side may have changed discontinuously). */
 ModelStatus core_update_discrete_states(void *c, int *again, int *terminate, int *next_defined, double *next_time,
                                         int *states_changed, const char *fn);
 ModelStatus core_enter_continuous_time_mode(void *c, const char *fn);
