@@ -19,6 +19,7 @@ import pytest
 from fmpy import fmi2, fmi3, simulate_fmu
 from fmpy.validation import validate_fmu
 
+from fmi3_driver import fmi3_fmu
 from scenario_files import write_scenario
 from tolerances import bound
 from vsj_cosim.fmi import fmus
@@ -37,8 +38,8 @@ CASES = {  # start values: the default electrical drive, the rated envelope, the
 
 @pytest.fixture(scope="module")
 def plants(plant_fmu):
-    fmus.build(["VSJPlant"], fmi_version=3, log=lambda _m: None)
-    return {2: plant_fmu, 3: fmus.own_fmu_path("VSJPlant", fmi_version=3)}
+    """FMI 2.0 and 3.0 builds (VSJ_FMU_DIR / VSJ_FMU3_DIR: the sanitized ones, tests/test_sanitizers.py)."""
+    return {2: plant_fmu, 3: fmi3_fmu("VSJPlant")}
 
 
 def _inputs() -> np.ndarray:

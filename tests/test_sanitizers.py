@@ -112,11 +112,12 @@ def test_fmi_cases_and_dynamics_under_asan_and_ubsan(asan_build):
 @pytest.mark.slow
 def test_fmi3_cases_and_dynamics_under_asan_and_ubsan(asan_build, asan_build_fmi3):
     """test_fmi3.py whole (misuse of every kind, closed loop, simulate_fmu) against the sanitized FMI 3.0
-    build, compared with the sanitized FMI 2.0 build, and test_plant_state.py (FMU states, reset,
-    logging) against both."""
+    build, compared with the sanitized FMI 2.0 build, test_plant_state.py (FMU states, reset,
+    logging) and test_plant_me.py (the Model Exchange interface, its misuse and random call sequences)
+    against both."""
     env = sanitizer_env(VSJ_FMU_DIR=str(asan_build), VSJ_FMU3_DIR=str(asan_build_fmi3))
     result = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/test_fmi3.py",
-                             "tests/test_plant_state.py"],
+                             "tests/test_plant_state.py", "tests/test_plant_me.py"],
                             cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     report = result.stdout[-3000:] + result.stderr[-3000:]
     assert result.returncode == 0, report
