@@ -108,7 +108,8 @@ void model_derived_variables(ModelInstance *inst);
  * and a set of inputs). */
 ModelStatus model_me_outputs(ModelInstance *inst);
 /* Event mode at inst->s.time (the initial event right after initialization too): update the discrete
- * state and the outputs; *next_defined = 1 and *next_time the next time event, or *next_defined = 0. */
+ * state (and, at an impact, continuous states) and the outputs; *next_defined = 1 and *next_time the next
+ * time event, or *next_defined = 0. */
 ModelStatus model_me_event(ModelInstance *inst, int *next_defined, double *next_time);
 #if MODEL_N_STATES > 0
 /* The continuous states: MODEL_N_STATES doubles inside inst->s (so that they are FMU state), in the order
@@ -122,8 +123,8 @@ void model_me_derivatives(ModelInstance *inst, double dx[]);
 ModelStatus model_me_step_completed(ModelInstance *inst);
 #endif
 #if MODEL_N_EVENT_INDICATORS > 0
-/* The event indicators at the current time, inputs and states: model_me_event handles every one that
- * is negative; the host locates their sign changes. */
+/* The event indicators at the current time, inputs and states: the host locates their sign changes
+ * and enters event mode there, where model_me_event finds out which one changed and what it means. */
 void model_me_event_indicators(ModelInstance *inst, double z[]);
 #endif
 #endif
