@@ -7,7 +7,10 @@ install's finder cannot hand this tree's fmu_src/ to the base run), and compares
 files byte for byte. Made for changes that must not touch the co-simulation path (issue 24's Model
 Exchange plant): a difference names the scenario, the first differing line and column.
 
-    .venv/bin/python bench/check_cs_unchanged.py --base 70fa7b4
+    .venv/bin/python bench/check_cs_unchanged.py --base 70fa7b4 [--speed]
+
+--speed also times the two plant builds side by side: 20000 fmi2DoStep calls of 0.1 ms (the crank moving
+under load), alternating between the builds, 7 rounds, the best round of each; prints the ratio.
 """
 from __future__ import annotations
 
@@ -61,9 +64,40 @@ def first_difference(a: bytes, b: bytes) -> str:
     return f"lengths differ ({len(a.splitlines())} and {len(b.splitlines())} lines)"
 
 
+SPEED_CODE = """
+import sys, time
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+fmu = sys.argv[1]
+md = read_model_description(fmu)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+s = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu), modelIdentifier="VSJPlant", instanceName="t")
+s.instantiate(); s.setupExperiment(startTime=0.0); s.enterInitializationMode()
+s.setReal([vr["tau_R"], vr["tau_L"]], [0.05, 1.0]); s.exitInitializationMode()
+step, c, t, h = s.dll.fmi2DoStep, s.component, 0.0, 1e-4
+t0 = time.perf_counter()
+for k in range(20000):
+    step(c, t, h, 1)
+    t += h
+print(time.perf_counter() - t0)
+"""
+
+
+def speed(fmus: dict[str, Path]) -> None:
+    best = {name: float("inf") for name in fmus}
+    for _round in range(7):
+        for name, fmu in fmus.items():
+            done = subprocess.run([sys.executable, "-c", SPEED_CODE, str(fmu)], capture_output=True, text=True,
+                                  check=True)
+            best[name] = min(best[name], float(done.stdout))
+    print("20000 doSteps of 0.1 ms, best of 7: " + ", ".join(f"{n} {t * 1e3:.1f} ms" for n, t in best.items()) +
+          f"; this / base = {best['this'] / best['base']:.3f}")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--base", required=True, help="the commit whose co-simulation results must be reproduced")
+    parser.add_argument("--speed", action="store_true", help="also time the two plant builds' doStep")
     args = parser.parse_args()
     failed = 0
     with tempfile.TemporaryDirectory(prefix="cs-unchanged-") as tmp:
@@ -81,6 +115,8 @@ def main() -> int:
             else:
                 failed += 1
                 print(f"{label}: results.csv DIFFERS from {args.base}'s: {first_difference(a, b)}")
+        if args.speed:
+            speed({name: work / f"cache-{name}" / "fmus" / "fmi2" / "VSJPlant.fmu" for name in ("base", "this")})
     return 1 if failed else 0
 
 

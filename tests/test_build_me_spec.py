@@ -29,6 +29,7 @@ def _plant_with(tmp_path, old: str, new: str, count: int = 1):
     ('name = "event.drive"\ncausality = "local"', 'name = "event.drive"\ncausality = "local"\ntype = "Integer"',
      r"variable 'event.drive' is an event indicator: it must be a continuous Real local or output"),
     ('eventIndicator = true', 'eventIndicator = 1', r"variable 'event.crankA': eventIndicator must be true or false"),
+    ('derivative = "psi"', 'derivative = ""', r"variable 'der\(psi\)': derivative must be the name of a state, got ''"),
     ('interfaces = ["CS", "ME"]', 'interfaces = ["CS"]', r"variable 'der\(psi\)' is a derivative, but \[model\]"),
 ])
 def test_bad_model_exchange_declarations_are_refused(tmp_path, old, new, message):

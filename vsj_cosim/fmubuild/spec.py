@@ -257,6 +257,9 @@ def _check_model_exchange(model: Model, where: str) -> None:
     for v in model.variables:
         if not isinstance(v.event_indicator, bool):
             raise BuildError(f"{where}: variable '{v.name}': eventIndicator must be true or false")
+        if v.derivative is not None and not (isinstance(v.derivative, str) and v.derivative):
+            raise BuildError(f"{where}: variable '{v.name}': derivative must be the name of a state, got "
+                             f"{v.derivative!r}")
         if not (v.derivative or v.event_indicator):
             continue
         role = "a derivative" if v.derivative else "an event indicator"
