@@ -350,3 +350,16 @@ def test_derived_variables_are_current_in_co_simulation_too(plant_dir):
             assert d_psi == w1 - w2 and d_phi2 == w2 and w2 != 0.0 and z > 0.0
     finally:
         slave.fmu.freeInstance()
+
+
+def test_every_event_update_asks_the_host_to_restart_its_integrator(plants):
+    """valuesOfContinuousStatesChanged after each event update (docs/interop.md): a host that restarts its integrator
+    only on that flag (fmusim) must restart across the plant's mode switches and input steps."""
+    model = _model(plants[2], "event")
+    try:
+        info = fmi2.fmi2EventInfo()
+        assert model.dll.fmi2NewDiscreteStates(model.component, ctypes.byref(info)) == 0
+        assert info.valuesOfContinuousStatesChanged and not info.newDiscreteStatesNeeded
+        assert not info.nextEventTimeDefined and not info.terminateSimulation
+    finally:
+        model.freeInstance()
