@@ -38,31 +38,31 @@ from vsj_cosim.system.scenario import Scenario, load_scenario, own_fmus_of  # no
 def bare_loop(sc: Scenario) -> float:
     """Seconds for the bare stepping loop over the scenario's instances (same order, same values fetched)."""
     slaves, dirs, calls = [], [], []
-    fetch: dict[str, list[int]] = {n: [] for n in sc.instances}
-    inputs: dict[str, list[int]] = {n: [] for n in sc.instances}
-    input_values: dict[str, list[float]] = {n: [] for n in sc.instances}
-    for c in sc.connections:
-        fetch[c.src_instance].append(sc.variables[c.src_instance][c.src_variable].vr)
-        info = sc.variables[c.dst_instance][c.dst_variable]
+    fetch: dict[str, list[int]] = {n: [] for n in sc.system.instances}
+    inputs: dict[str, list[int]] = {n: [] for n in sc.system.instances}
+    input_values: dict[str, list[float]] = {n: [] for n in sc.system.instances}
+    for c in sc.system.connections:
+        fetch[c.src_instance].append(sc.system.variables[c.src_instance][c.src_variable].vr)
+        info = sc.system.variables[c.dst_instance][c.dst_variable]
         inputs[c.dst_instance].append(info.vr)
         # no data moves in the bare loop: each input keeps its start value
-        input_values[c.dst_instance].append(float(sc.instances[c.dst_instance].parameters.get(info.name,
+        input_values[c.dst_instance].append(float(sc.system.instances[c.dst_instance].parameters.get(info.name,
                                                                                              info.start or 0.0)))
-    for ref in sc.record:
+    for ref in sc.experiment.record:
         inst, var = ref.split(".", 1)
-        info = sc.variables[inst][var]
+        info = sc.system.variables[inst][var]
         if info.type == "Real":
             fetch[inst].append(info.vr)
     try:
-        for name, spec in sc.instances.items():
+        for name, spec in sc.system.instances.items():
             md = fmpy.read_model_description(str(spec.fmu), validate=False)
             d = fmpy.extract(str(spec.fmu), unzipdir=tempfile.mkdtemp())
             dirs.append(d)
             s = fmi2.FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
                                instanceName=name)
             s.instantiate()
-            s.setupExperiment(startTime=sc.start_time)
-            table = sc.variables[name]
+            s.setupExperiment(startTime=sc.experiment.start_time)
+            table = sc.system.variables[name]
             real = {k: v for k, v in spec.parameters.items() if table[k].type == "Real"}
             ints = {k: v for k, v in spec.parameters.items() if table[k].type in ("Integer", "Enumeration")}
             if real:
@@ -79,7 +79,7 @@ def bare_loop(sc: Scenario) -> float:
                           (ctypes.c_uint * max(len(iv), 1))(*iv), len(iv),
                           (ctypes.c_double * max(len(iv), 1))(*input_values[name]),
                           (ctypes.c_uint * max(len(fv), 1))(*fv), len(fv), (ctypes.c_double * max(len(fv), 1))()))
-        t0, h, n = sc.start_time, sc.step, sc.n_steps
+        t0, h, n = sc.experiment.start_time, sc.experiment.step, sc.experiment.n_steps
         start = time.perf_counter()
         for k in range(n):
             t = t0 + k * h
@@ -111,15 +111,15 @@ def measure(path: Path, repeats: int, overrides: list[str]) -> dict:
             res = run_scenario(sc, log=lambda _m: None, engine=engine)
             if res.engine != engine:
                 raise RuntimeError(f"engine {engine!r} was asked for, {res.engine!r} ran")
-            loop[engine].append(res.loop_time / sc.n_steps)
-        bare.append(bare_loop(sc) / sc.n_steps)
+            loop[engine].append(res.loop_time / sc.experiment.n_steps)
+        bare.append(bare_loop(sc) / sc.experiment.n_steps)
     b = statistics.median(bare)
-    out = {"scenario": sc.name, "instances": len(sc.instances), "connections": len(sc.connections),
-           "recorded": len(sc.record), "steps": sc.n_steps, "bare_us": 1e6 * b}
+    out = {"scenario": sc.name, "instances": len(sc.system.instances), "connections": len(sc.system.connections),
+           "recorded": len(sc.experiment.record), "steps": sc.experiment.n_steps, "bare_us": 1e6 * b}
     for engine in ENGINES:
         m = statistics.median(loop[engine])
         out[engine] = {"us": 1e6 * m, "ratio": m / b, "overhead_us": 1e6 * (m - b),
-                       "overhead_per_instance_us": 1e6 * (m - b) / len(sc.instances)}
+                       "overhead_per_instance_us": 1e6 * (m - b) / len(sc.system.instances)}
     return out
 
 

@@ -17,7 +17,6 @@ its wall time, scenario.resolved.toml up to the reuse_instances line).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import statistics
 import sys
 import time
@@ -181,7 +180,7 @@ def main() -> str:
     scenario = load_scenario(ROOT / "scenarios" / "paper_sine.toml",
                              [f"experiment.stop_time={args.stop!r}", f"experiment.step={args.step!r}"])
     combos = seed_combinations(scenario, range(1, args.seeds + 1))
-    fresh = [(label, dataclasses.replace(sc, reuse_instances=False)) for label, sc in combos]
+    fresh = [(label, sc.with_options(reuse_instances=False)) for label, sc in combos]
     times: dict[str, list[float]] = {"serial": [], "serial, fresh instances": [], "pool-2": [],
                                      "pool-2, fresh instances": [], "dask-2": []}
     cpu: dict[str, list[float]] = {name: [] for name in times}
@@ -215,7 +214,7 @@ def main() -> str:
     serial = statistics.median(times["serial"])
     loops = ", ".join(LOOP_NAMES[e] for e in sorted({r.engine for _l, r, _e in reference}))  # as they ran
     lines = [f"Monte Carlo sweep: {args.seeds} seeds of dist.seed, scenarios/paper_sine.toml at stop {args.stop:g} s, "
-             f"step {args.step:g} s ({scenario.n_steps} steps per run), master's {loops}; median of "
+             f"step {args.step:g} s ({scenario.experiment.n_steps} steps per run), master's {loops}; median of "
              f"{args.rounds} rounds; all give identical results. A worker resets the instances of its previous "
              "combination (fmi2Reset) unless \"fresh instances\" (experiment.reuse_instances = false).", "",
              "| runner | wall time [min - max] | speed-up vs serial | fresh instances' time / this | CPU time "

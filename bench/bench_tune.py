@@ -48,9 +48,9 @@ PID = ("pid.Kp", "pid.Ki", "pid.Kd", "pid.Tf")
 
 def run(path: Path, overrides: list[str] = (), record: tuple[str, ...] = ()) -> tuple[Result, dict]:
     sc = load_scenario(path, list(overrides))
-    sc.record += [r for r in record if r not in sc.record]
+    sc.experiment.record += [r for r in record if r not in sc.experiment.record]
     result = run_scenario(sc, log=lambda _m: None)
-    return result, {m.name: m.values for m in evaluate_all(sc.metrics, result)}
+    return result, {m.name: m.values for m in evaluate_all(sc.study.metrics, result)}
 
 
 def tracking(path: Path, overrides: list[str] = ()) -> dict[str, float]:

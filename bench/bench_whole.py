@@ -87,7 +87,7 @@ def main(argv: list[str] | None = None) -> str:
 
             ssp = write_ssp(sc, tmp / "paper_sine.ssp")
             commands["ecos"] = [sys.executable, str(ROOT / "bench" / "ecos_csv.py"), str(ssp), repr(args.step),
-                                str(sc.n_steps), str(tmp / "ecos.csv"), *sc.record]
+                                str(sc.experiment.n_steps), str(tmp / "ecos.csv"), *sc.experiment.record]
         if not args.no_million:
             million = [vsj_cosim(), "run", str(SINE), "--stop-time", "20.0", "--step", "2e-05", "-q"]
             commands["ours 1M"] = million + ["--no-plot", "--out", str(tmp / "million")]
@@ -108,8 +108,8 @@ def main(argv: list[str] | None = None) -> str:
         return f"{statistics.median(CPU[name]):.2f} s" if CPU.get(name) else "-"
 
     lines = [f"Whole process, fresh processes, median of {args.rounds} interleaved rounds after one warm-up "
-             f"[min - max]; paper_sine at stop {args.stop:g} s, step {args.step:g} s ({sc.n_steps} steps, "
-             f"{len(sc.record)} variables to CSV); {NOTE}.", "",
+             f"[min - max]; paper_sine at stop {args.stop:g} s, step {args.step:g} s ({sc.experiment.n_steps} steps, "
+             f"{len(sc.experiment.record)} variables to CSV); {NOTE}.", "",
              "| command | wall time [min - max] | CPU time | ratio | target |", "|---|---|---|---|---|"]
     if "ecos" in med:
         lines.append(f"| ECOS on the exported SSP, its CSV writer ({size.get('ecos', 0) / 1e6:.0f} MB) | "

@@ -40,7 +40,7 @@ def run_master(kind: str, scenario: Scenario, repeats: int, warmup: int, record_
             whole.append(elapsed)
             loop.append(result.loop_time)
     if record_out:
-        np.save(record_out, np.column_stack([result.values[r].astype(np.float64) for r in scenario.record]))
+        np.save(record_out, np.column_stack([result.values[r].astype(np.float64) for r in scenario.experiment.record]))
     return {"whole_s": whole, "loop_s": loop}
 
 
@@ -62,11 +62,11 @@ def run_ecos(scenario: Scenario, repeats: int, warmup: int) -> dict:
         sets = sorted({n for c in read_ssp(ssp).components.values() for n in c.parameter_sets})
         for i in range(warmup + repeats):
             t0 = time.perf_counter()
-            sim = EcosSimulation(ssp_path=str(ssp), step_size=scenario.step)
-            if not sim.init(scenario.start_time, sets[0] if sets else None):
+            sim = EcosSimulation(ssp_path=str(ssp), step_size=scenario.experiment.step)
+            if not sim.init(scenario.experiment.start_time, sets[0] if sets else None):
                 raise RuntimeError(f"ECOS init failed: {EcosLib.get_last_error()}")
             t1 = time.perf_counter()
-            sim.step(scenario.n_steps)
+            sim.step(scenario.experiment.n_steps)
             t2 = time.perf_counter()
             sim.terminate()
             sim.free()
@@ -81,7 +81,7 @@ def run_libcosim(scenario: Scenario, repeats: int, warmup: int) -> dict:
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 
     log_output_level(CosimLogLevel.WARNING)
-    h_ns = round(scenario.step * 1e9)
+    h_ns = round(scenario.experiment.step * 1e9)
     whole, loop = [], []
     with tempfile.TemporaryDirectory(prefix="vsj_bench_") as tmp:
         ssp = _ssp(scenario, Path(tmp))
@@ -91,7 +91,7 @@ def run_libcosim(scenario: Scenario, repeats: int, warmup: int) -> dict:
             if not execution.step(1):  # libcosim initializes inside its first step
                 raise RuntimeError("libcosim: first step failed")
             t1 = time.perf_counter()
-            if not execution.step(scenario.n_steps - 1):
+            if not execution.step(scenario.experiment.n_steps - 1):
                 raise RuntimeError("libcosim: stepping failed")
             t2 = time.perf_counter()
             execution.stop()
@@ -99,7 +99,7 @@ def run_libcosim(scenario: Scenario, repeats: int, warmup: int) -> dict:
             if i >= warmup:
                 whole.append(time.perf_counter() - t0)
                 # per-step cost over the n - 1 timed steps, scaled to n steps
-                loop.append((t2 - t1) * scenario.n_steps / (scenario.n_steps - 1))
+                loop.append((t2 - t1) * scenario.experiment.n_steps / (scenario.experiment.n_steps - 1))
     return {"whole_s": whole, "loop_s": loop}
 
 
@@ -122,7 +122,7 @@ def main() -> None:
         out = run_ecos(scenario, args.repeats, args.warmup)
     else:
         out = run_libcosim(scenario, args.repeats, args.warmup)
-    out["n_steps"] = scenario.n_steps
+    out["n_steps"] = scenario.experiment.n_steps
     print(json.dumps(out))
 
 

@@ -19,7 +19,6 @@ Columns:
 from __future__ import annotations
 
 import argparse
-import copy
 import dataclasses
 import sys
 from pathlib import Path
@@ -41,10 +40,9 @@ STOP = 2.0     # s
 def make(hidden: dict[str, float] = HIDDEN, noise: float = NOISE, seed: int = SEED, stop: float = STOP,
          scenario: str = "rated_step") -> tuple[np.ndarray, dict[str, np.ndarray]]:
     sc = load(scenario, [f"experiment.stop_time={stop!r}"], quiet=True)
-    sc = copy.copy(sc)
-    sc.instances = {n: dataclasses.replace(s, parameters=dict(s.parameters)) for n, s in sc.instances.items()}
-    sc.instances["plant"].parameters.update(hidden)
-    sc.record = ["plant.tau_R", "plant.theta_R_meas"]
+    sc = sc.with_system(instances={n: dataclasses.replace(s, parameters=dict(s.parameters))
+                                   for n, s in sc.system.instances.items()}).with_experiment(record=["plant.tau_R", "plant.theta_R_meas"])
+    sc.system.instances["plant"].parameters.update(hidden)
     res = run_scenario(sc, log=lambda _m: None)
     applied = np.append(res.values["plant.tau_R"][1:], res.values["plant.tau_R"][-1])
     rng = np.random.default_rng(seed)

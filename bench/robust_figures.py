@@ -83,8 +83,8 @@ def start_at_reference(path: Path, sets: list[str]) -> list[str]:
     """The crank (plant and the controller's first reading) started at the feed-forward angle of K_ref(0), read
     from a one-step run, as the shipped random file starts at that of its own seed."""
     sc = load_scenario(path, sets)
-    sc.stop_time = sc.step
-    sc.record = list(dict.fromkeys([*sc.record, "controller.theta_R_ref"]))
+    sc = sc.with_experiment(stop_time=sc.experiment.step,
+                            record=list(dict.fromkeys([*sc.experiment.record, "controller.theta_R_ref"])))
     angle = float(run_scenario(sc, log=lambda _m: None).values["controller.theta_R_ref"][0])
     return [*sets, f"plant.theta_R_start={angle!r}", f"controller.theta_R={angle!r}"]
 
@@ -104,8 +104,8 @@ def monte_carlo(uncertain: Path, controller_of: Path | None, n: int, seed: int) 
     if controller_of is not None:
         other = load_scenario(controller_of)
         for inst in ("controller", "plant"):
-            sc.instances[inst].parameters.update(other.instances[inst].parameters)
-        sc.connections = other.connections
+            sc.system.instances[inst].parameters.update(other.system.instances[inst].parameters)
+        sc = sc.with_system(connections=other.system.connections)
     samples = [s for s in draw_samples(sc, n, seed) if s.scenario is not None]
     values = np.array([mean_error(s.scenario) for s in samples])
     motor_shaft = np.array([int(s.values["plant.adjMotor.ratingAt"]) == 1 for s in samples])

@@ -39,7 +39,7 @@ def figures(sets: list[str]) -> tuple[float, float]:
 
 
 def nominal_tuned_sets() -> list[str]:
-    ctl = load_scenario(fig.SCEN / "rated_sine_best_nominal.toml").instances["controller"].parameters
+    ctl = load_scenario(fig.SCEN / "rated_sine_best_nominal.toml").system.instances["controller"].parameters
     keys = ("pid.Kp", "pid.Ki", "pid.Kd", "pid.Tf", "ff.lead", "ff.Tf", "ff.wSmooth", "ff.f", "corr.k")
     return [f"controller.{k}={float(ctl[k])!r}" for k in keys] + ["controller.mode=3"]
 

@@ -25,8 +25,8 @@ def load_frozen(path: Path, overrides: list[str], fmu_dir: Path | None) -> Scena
     """load_scenario without building, our FMUs taken from fmu_dir (the snapshot) when given."""
     scenario = load_scenario(path, overrides)
     if fmu_dir is not None:
-        for name, spec in scenario.instances.items():
+        for name, spec in scenario.system.instances.items():
             if not spec.fmu_ref.endswith(".fmu"):
                 spec.fmu = (fmu_dir / spec.fmu.name).resolve()
-                scenario.variables[name] = variable_table(spec.fmu)
+                scenario.system.variables[name] = variable_table(spec.fmu)
     return scenario

@@ -233,7 +233,7 @@ class Runner:
     def _run(self, path: Path, overrides: list[str]) -> Result:
         probe = load_scenario(path)  # only for its instance names
         if not self.scenario_order:
-            signals = [n for n in probe.instances if n not in ("controller", "plant")]
+            signals = [n for n in probe.system.instances if n not in ("controller", "plant")]
             order = ", ".join(f'"{n}"' for n in ["controller", "plant", *signals])
             overrides = [f"experiment.order=[{order}]", *overrides]
         return run_scenario(load_scenario(path, overrides), log=self._count)

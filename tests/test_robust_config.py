@@ -57,7 +57,7 @@ def test_one_configuration_in_every_robust_file() -> None:
 def test_the_files_validate_with_the_torque_sensor_wired(name: str) -> None:
     """stiffnessEst needs tau_J (system/needs.py refuses it unwired): the files wire the sensor model's reading."""
     sc = load_scenario(SCEN / f"{name}.toml")
-    assert ("plant.tau_J_meas", "controller.tau_J") in {(c.src, c.dst) for c in sc.connections}
+    assert ("plant.tau_J_meas", "controller.tau_J") in {(c.src, c.dst) for c in sc.system.connections}
 
 
 @pytest.mark.parametrize("name", ["rated_sine_best", "rated_random_best"])
@@ -77,9 +77,8 @@ def test_the_uncertain_file_samples_the_sensor() -> None:
     mode reads tau_J), and every sample runs."""
     sc = load_scenario(SCEN / "rated_sine_best_uncertain.toml")
     source = load_scenario(SCEN / "rated_sine_uncertain.toml")
-    assert set(sc.uncertainty) == set(source.uncertainty) | {"plant.tauSensor.offset", "plant.tauSensor.noise"}
+    assert set(sc.study.uncertainty) == set(source.study.uncertainty) | {"plant.tauSensor.offset", "plant.tauSensor.noise"}
     samples = draw_samples(sc, 2, 3)
     for s in samples:
         assert s.scenario is not None
-        s.scenario.stop_time = 0.2
-        assert run_scenario(s.scenario, log=lambda _m: None).complete
+        assert run_scenario(s.scenario.with_experiment(stop_time=0.2), log=lambda _m: None).complete

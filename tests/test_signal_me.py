@@ -165,7 +165,7 @@ def test_paper_sine_with_its_signals_as_me_equals_the_cs_run_bit_for_bit(tmp_pat
         text = text.replace(f"[instances.{inst}]\n", f'[instances.{inst}]\ninterface = "ME"\n')
     (tmp_path / "me.toml").write_text(text)
     me_scenario = load_scenario(tmp_path / "me.toml")
-    assert [me_scenario.instances[i].interface for i in ("kref", "dist", "controller", "plant")] == ["ME", "ME", "CS", "CS"]
+    assert [me_scenario.system.instances[i].interface for i in ("kref", "dist", "controller", "plant")] == ["ME", "ME", "CS", "CS"]
     cs = run_scenario(load_scenario(tmp_path / "cs.toml"), engine="c")
     me = run_scenario(me_scenario, engine="c", log=lambda _m: None)
     assert me.engine == "python" and me.steps == cs.steps == 500

@@ -50,7 +50,7 @@ def scenario_parameters(name: str) -> dict[str, dict]:
     """Instance -> checked parameters (Enumeration items as their integers) of a shipped scenario."""
     from vsj_cosim.system.scenario import load_scenario
     sc = load_scenario(SCEN / f"{name}.toml", ['controller.mode="stiffnessFF"'])
-    return {inst: dict(spec.parameters) for inst, spec in sc.instances.items()}
+    return {inst: dict(spec.parameters) for inst, spec in sc.system.instances.items()}
 
 
 def run(dirs: dict[str, str], scenario: str = "rated_sine_best_nominal", controller: dict | None = None,

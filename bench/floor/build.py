@@ -82,18 +82,18 @@ def plan_header(scenario: Scenario) -> tuple[str, list[str]]:
     """floor_plan.h for the scenario (instances indexed by stepping order) and the model names."""
     order, _reason = plan_order(scenario)
     index = {name: i for i, name in enumerate(order)}
-    var = scenario.variables
+    var = scenario.system.variables
     models = []
     for name in order:
         from vsj_cosim.fmi.fmus import model_description  # noqa: PLC0415
 
-        md = model_description(scenario.instances[name].fmu)
+        md = model_description(scenario.system.instances[name].fmu)
         models.append((name, md.coSimulation.modelIdentifier, md.guid))
     conns = [(index[c.src_instance], var[c.src_instance][c.src_variable].vr, index[c.dst_instance],
               var[c.dst_instance][c.dst_variable].vr, TYPE_CODES[var[c.dst_instance][c.dst_variable].type])
-             for c in scenario.connections]
+             for c in scenario.system.connections]
     record = []
-    for ref in scenario.record:
+    for ref in scenario.experiment.record:
         inst, v = ref.split(".", 1)
         record.append((index[inst], var[inst][v].vr, TYPE_CODES[var[inst][v].type]))
     plan = compile_plan(conns, list(range(len(order))), record)
@@ -104,10 +104,10 @@ def plan_header(scenario: Scenario) -> tuple[str, list[str]]:
     lines += [f"#define N_INSTANCES {len(order)}", f"#define N_RECORD {len(record)}",
               f"#define STORE_REAL {plan.sizes[0]}", f"#define STORE_INTEGER {plan.sizes[1]}",
               f"#define STORE_BOOLEAN {plan.sizes[2]}",
-              f"#define ALGORITHM {0 if scenario.algorithm == 'gauss-seidel' else 1}",
-              f"#define START_TIME {scenario.start_time!r}",
-              f"#define TOLERANCE_DEFINED {0 if scenario.tolerance is None else 1}",
-              f"#define TOLERANCE {0.0 if scenario.tolerance is None else scenario.tolerance!r}",
+              f"#define ALGORITHM {0 if scenario.experiment.algorithm == 'gauss-seidel' else 1}",
+              f"#define START_TIME {scenario.experiment.start_time!r}",
+              f"#define TOLERANCE_DEFINED {0 if scenario.experiment.tolerance is None else 1}",
+              f"#define TOLERANCE {0.0 if scenario.experiment.tolerance is None else scenario.experiment.tolerance!r}",
               "static const int ORDER[N_INSTANCES] = {" + ", ".join(map(str, range(len(order)))) + "};",
               "static const FloorModel MODELS[N_INSTANCES] = {"]
     for name, ident, guid in models:
@@ -131,7 +131,7 @@ def plan_header(scenario: Scenario) -> tuple[str, list[str]]:
         lines.append("};")
     params = []
     for name in order:
-        for key, value in scenario.instances[name].parameters.items():
+        for key, value in scenario.system.instances[name].parameters.items():
             info = var[name][key]
             typ = TYPE_CODES[info.type]
             real = float(value) if typ == 0 else 0.0
@@ -153,7 +153,7 @@ def build_floor(scenario: Scenario, work: Path) -> Path:
     header, model_names = plan_header(scenario)
     (work / "floor_plan.h").write_text(header)
     fmu_of = {}
-    for spec in scenario.instances.values():
+    for spec in scenario.system.instances.values():
         from vsj_cosim.fmi.fmus import model_description  # noqa: PLC0415
 
         fmu_of[model_description(spec.fmu).coSimulation.modelIdentifier] = spec.fmu

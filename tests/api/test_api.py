@@ -31,7 +31,7 @@ def cli_run(tmp_path: Path, *args: str) -> Path:
 def test_a_run_from_python_is_the_cli_run_bit_for_bit(tmp_path, engine):
     out = cli_run(tmp_path)
     csv = tmp_path / f"api-{engine}.csv"
-    metrics = api.MetricsObserver(api.load("paper_sine").scenario.metrics)
+    metrics = api.MetricsObserver(api.load("paper_sine").scenario.study.metrics)
     sim = api.load("paper_sine", SHORT)
     result = sim.run(engine=engine, observers=[api.CsvFile(csv), metrics], log=lambda _msg: None)
     # the CSV holds every double as its shortest round-trip decimal: reading it back is exact
@@ -67,7 +67,7 @@ def test_bad_values_name_what_is_wrong():
     sim = api.load("paper_sine", SHORT)
     with pytest.raises(api.ScenarioError, match="tau_L"):  # refused at set(), and nothing of it kept
         sim.set({"experiment.step": 2e-3, "plant.tau_L": "heavy"})
-    assert sim.scenario.step == 1e-3 and len(sim.run(log=lambda _m: None).time) == 301
+    assert sim.scenario.experiment.step == 1e-3 and len(sim.run(log=lambda _m: None).time) == 301
     with pytest.raises(KeyError, match="'plant.nope' is not recorded"):
         api.load("paper_sine", SHORT).run(log=lambda _m: None)["plant.nope"]
 

@@ -315,13 +315,13 @@ def test_export_ssp_writes_the_chosen_combination(tmp_path, capsys):
     from vsj_cosim.interop.ssp import load_ssp
 
     label, combo = load_scenario(SCEN / "paper_open_loop.toml").combinations()[2]
-    theta = combo.instances["plant"].parameters["theta_R_start"]
+    theta = combo.system.instances["plant"].parameters["theta_R_start"]
     out = tmp_path / "ol.ssp"
     assert main(["export-ssp", "paper_open_loop", "-o", str(out), "--combination", "2"]) == 0
     text = capsys.readouterr().out
     assert f"combination 2 of 4 ({label})" in text and f"plant.theta_R_start = {theta!r}" in text
     exported = load_ssp(out)
-    assert exported.instances["plant"].parameters["theta_R_start"] == theta
-    assert theta != load_scenario(SCEN / "paper_open_loop.toml").instances["plant"].parameters.get("theta_R_start")
+    assert exported.system.instances["plant"].parameters["theta_R_start"] == theta
+    assert theta != load_scenario(SCEN / "paper_open_loop.toml").system.instances["plant"].parameters.get("theta_R_start")
     assert main(["export-ssp", "paper_sine", "-o", str(tmp_path / "s.ssp"), "--combination", "1"]) == 2
     assert "no [sweep]" in capsys.readouterr().err

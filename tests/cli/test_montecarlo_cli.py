@@ -241,6 +241,6 @@ def test_a_sample_folder_reruns_that_sample(shipped_runs):
     a, _b = shipped_runs
     row = rows(a)[6]
     sc = load_scenario(a / "sample_07" / "scenario.resolved.toml")
-    assert not sc.uncertainty
-    values = evaluate_all(sc.metrics, run_scenario(sc))[0].values
+    assert not sc.study.uncertainty
+    values = evaluate_all(sc.study.metrics, run_scenario(sc))[0].values
     assert values["mean"] == float(column([row], f"{TRACKING}.mean")[0])

@@ -44,15 +44,15 @@ def system(fmu_dir, tmp_path_factory):
 def test_engine_agrees_with_our_jacobi_master(system, engine):
     sc, ssp, ours = system
     result = get_engine(engine).run_ssp(ssp, record=RECORD)
-    assert len(result.time) == sc.n_steps + 1
-    assert np.allclose(result.time, sc.start_time + np.arange(sc.n_steps + 1) * sc.step, rtol=0, atol=1e-12)
+    assert len(result.time) == sc.experiment.n_steps + 1
+    assert np.allclose(result.time, sc.experiment.start_time + np.arange(sc.experiment.n_steps + 1) * sc.experiment.step, rtol=0, atol=1e-12)
     assert result.version and result.engine == engine
-    cmp = compare(ours.time, ours.values, result, t0=0.0, h=sc.step, connected_inputs={"b.tau_L", "a.tau_R_dist"},
+    cmp = compare(ours.time, ours.values, result, t0=0.0, h=sc.experiment.step, connected_inputs={"b.tau_L", "a.tau_R_dist"},
                   reference="ours", same_algorithm=True)
     assert {r.name for r in cmp.rows} == set(RECORD)
     for row in cmp.rows:
         # fmpy.ssp has no t0 row; a shifted input column then also lacks t1
-        assert row.samples >= sc.n_steps - (1 if row.shifted else 0), row
+        assert row.samples >= sc.experiment.n_steps - (1 if row.shifted else 0), row
         assert row.max_rel <= 1e-9, (engine, row)
     # the system really moves, so agreement is not trivial
     assert np.ptp(ours.values["a.tau_J"]) > 1.0 and np.ptp(ours.values["b.w_2"]) > 0.1
@@ -93,7 +93,7 @@ def failing(fmu_dir, tmp_path_factory):
     """theta_R_start outside the crank end stops: the plant returns fmi2Error when it initializes."""
     tmp = tmp_path_factory.mktemp("failing")
     sc = two_plants(built_fmu(fmu_dir, "VSJPlant"), tmp, stop=0.01)
-    sc.instances["a"].parameters["theta_R_start"] = 4.0  # 229 deg: declared range, beyond the stop
+    sc.system.instances["a"].parameters["theta_R_start"] = 4.0  # 229 deg: declared range, beyond the stop
     return write_ssp(sc, tmp / "failing.ssp")
 
 

@@ -33,26 +33,25 @@ def paper(request, fmu_dir, tmp_path_factory):
     for name in OUR_FMUS:
         built_fmu(fmu_dir, name)
     sc = load_scenario(ROOT / "scenarios" / f"{request.param}.toml")
-    jac = copy.deepcopy(sc)
-    jac.algorithm = "jacobi"
+    jac = copy.deepcopy(sc).with_experiment(algorithm="jacobi")
     ssp = write_ssp(sc, tmp_path_factory.mktemp(request.param) / f"{sc.name}.ssp")
     return sc, ssp, run_scenario(jac, log=quiet), run_scenario(sc, log=quiet)
 
 
 def _diffs(sc, ours, result):
-    return compare(ours.time, ours.values, result, t0=sc.start_time, h=sc.step,
-                   connected_inputs={c.dst for c in sc.connections}, reference="ours", same_algorithm=True)
+    return compare(ours.time, ours.values, result, t0=sc.experiment.start_time, h=sc.experiment.step,
+                   connected_inputs={c.dst for c in sc.system.connections}, reference="ours", same_algorithm=True)
 
 
 @pytest.mark.parametrize("engine", ["ecos", "libcosim"])
 def test_paper_scenarios_agree_with_the_same_algorithm(paper, engine):
     sc, ssp, jacobi, gauss_seidel = paper
-    result = get_engine(engine).run_ssp(ssp, record=sc.record)
+    result = get_engine(engine).run_ssp(ssp, record=sc.experiment.record)
     same = _diffs(sc, jacobi, result)
-    assert len(same.rows) == len(sc.record)
+    assert len(same.rows) == len(sc.experiment.record)
     for row in same.rows:
         assert row.max_rel <= SAME_ALGORITHM_RTOL, (sc.name, engine, row)
-        assert row.samples >= sc.n_steps, row
+        assert row.samples >= sc.experiment.n_steps, row
     # our default Gauss-Seidel ordering is a different algorithm, and the comparison can tell
     assert max(r.max_rel for r in _diffs(sc, gauss_seidel, result).rows) > 1e-3
 
@@ -64,7 +63,7 @@ def test_fmpy_ssp_agrees_once_its_initialization_is_accounted_for(paper):
     bound start values, so with the seeding fmpy.ssp agrees like the other Jacobi engines, including
     paper_random, where the bound controller.K_ref (2000) differs from kref.y(0)."""
     sc, ssp, jacobi, _ = paper
-    result = get_engine("fmpy-ssp").run_ssp(ssp, record=sc.record)
+    result = get_engine("fmpy-ssp").run_ssp(ssp, record=sc.experiment.record)
     worst = max(r.max_rel for r in _diffs(sc, jacobi, result).rows)
     assert worst <= SAME_ALGORITHM_RTOL
 
@@ -95,17 +94,17 @@ def test_fmu_runs_alike_in_three_independent_importers(standalone):
     the same start values and agree on every output."""
     import fmpy
     fmu, sc, ssp = standalone
-    names = [r.split(".", 1)[1] for r in sc.record]
-    ref = fmpy.simulate_fmu(str(fmu), start_time=0.0, stop_time=sc.stop_time, step_size=sc.step,
-                            output_interval=sc.step, start_values=sc.instances["x"].parameters, output=names,
+    names = [r.split(".", 1)[1] for r in sc.experiment.record]
+    ref = fmpy.simulate_fmu(str(fmu), start_time=0.0, stop_time=sc.experiment.stop_time, step_size=sc.experiment.step,
+                            output_interval=sc.experiment.step, start_values=sc.system.instances["x"].parameters, output=names,
                             fmi_type="CoSimulation")
-    assert len(ref) == sc.n_steps + 1
+    assert len(ref) == sc.experiment.n_steps + 1
     ref_values = {f"x.{n}": np.asarray(ref[n], dtype=float) for n in names}
     moving = [n for n, v in ref_values.items() if np.ptp(v) > 0]
     assert moving, "the standalone run should exercise the FMU"
     for engine in ("ecos", "libcosim"):
-        result = get_engine(engine).run_ssp(ssp, record=sc.record)
-        rows = compare(ref["time"], ref_values, result, t0=0.0, h=sc.step, connected_inputs=set(),
+        result = get_engine(engine).run_ssp(ssp, record=sc.experiment.record)
+        rows = compare(ref["time"], ref_values, result, t0=0.0, h=sc.experiment.step, connected_inputs=set(),
                        reference="fmpy", same_algorithm=True).rows
         assert len(rows) == len(names)
         for row in rows:

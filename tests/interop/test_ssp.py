@@ -50,29 +50,29 @@ def test_package_layout_and_schema(package, sine):
         assert "SystemStructure.ssd" in names
         assert_valid(zf.read("SystemStructure.ssd"), "SystemStructureDescription.xsd")
         ssvs = sorted(n for n in names if n.endswith(".ssv"))
-        assert ssvs == sorted(f"resources/{i}.ssv" for i, s in sine.instances.items() if s.parameters)
+        assert ssvs == sorted(f"resources/{i}.ssv" for i, s in sine.system.instances.items() if s.parameters)
         for n in ssvs:
             assert_valid(zf.read(n), "SystemStructureParameterValues.xsd")
         # one copy per FMU file: the built FMU, its Enumerations declared as Integer for the OSP tools
         fmus = {n for n in names if n.endswith(".fmu")}
-        assert fmus == {f"resources/{s.fmu.name}" for s in sine.instances.values()}
-        for spec in sine.instances.values():
+        assert fmus == {f"resources/{s.fmu.name}" for s in sine.system.instances.values()}
+        for spec in sine.system.instances.values():
             expected = enumerations_as_integers(spec.fmu) or spec.fmu.read_bytes()
             assert hashlib.sha256(zf.read(f"resources/{spec.fmu.name}")).digest() == \
                 hashlib.sha256(expected).digest()
     # fmpy's own reader validates too (it raises on a schema violation)
     ssd = fmpy.ssp.ssd.read_ssd(str(package))
-    assert sorted(c.name for c in ssd.system.elements) == sorted(sine.instances)
+    assert sorted(c.name for c in ssd.system.elements) == sorted(sine.system.instances)
 
 
 def test_package_describes_exactly_the_scenario(package, sine):
     system = read_ssp(package)
-    assert system.start_time == sine.start_time and system.stop_time == sine.stop_time
-    assert system.step == sine.step and system.algorithm == sine.algorithm
-    assert system.record == sine.record
+    assert system.start_time == sine.experiment.start_time and system.stop_time == sine.experiment.stop_time
+    assert system.step == sine.experiment.step and system.algorithm == sine.experiment.algorithm
+    assert system.record == sine.experiment.record
     assert sorted(system.connections) == sorted(
-        (c.src_instance, c.src_variable, c.dst_instance, c.dst_variable) for c in sine.connections)
-    for name, spec in sine.instances.items():
+        (c.src_instance, c.src_variable, c.dst_instance, c.dst_variable) for c in sine.system.connections)
+    for name, spec in sine.system.instances.items():
         comp = system.components[name]
         assert comp.source == f"resources/{spec.fmu.name}"
         bound = comp.parameter_sets.get(PARAMETER_SET, {})
@@ -83,7 +83,7 @@ def test_package_describes_exactly_the_scenario(package, sine):
     root = etree.fromstring(zipfile.ZipFile(package).read("SystemStructure.ssd"))
     base = root.find("ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation/osp:Algorithm/"
                      "osp:FixedStepAlgorithm", NS)
-    assert base is not None and float(base.get("baseStepSize")) == sine.step
+    assert base is not None and float(base.get("baseStepSize")) == sine.experiment.step
     # every connected input is declared (kind input), unconnected inputs are not (fmpy.ssp zeroes them)
     plant = system.components["plant"].connectors
     assert plant["tau_R"].kind == "input" and plant["tau_R"].type == "Real"
@@ -93,14 +93,14 @@ def test_package_describes_exactly_the_scenario(package, sine):
 
 def test_load_ssp_round_trip_runs_identically(package, sine):
     back = load_ssp(package)
-    assert back.algorithm == sine.algorithm and back.step == sine.step
-    assert back.record == sine.record
-    assert {n: s.parameters for n, s in back.instances.items()} == \
-        {n: s.parameters for n, s in sine.instances.items()}
-    assert set(back.connections) == set(sine.connections)
+    assert back.experiment.algorithm == sine.experiment.algorithm and back.experiment.step == sine.experiment.step
+    assert back.experiment.record == sine.experiment.record
+    assert {n: s.parameters for n, s in back.system.instances.items()} == \
+        {n: s.parameters for n, s in sine.system.instances.items()}
+    assert set(back.system.connections) == set(sine.system.connections)
     a, b = run_scenario(sine, log=lambda _m: None), run_scenario(back, log=lambda _m: None)
     assert np.array_equal(a.time, b.time)
-    for name in sine.record:
+    for name in sine.experiment.record:
         assert np.array_equal(a.values[name], b.values[name]), name
 
 
@@ -122,8 +122,8 @@ def test_third_party_package_without_our_annotation(package, tmp_path):
         end = text.index("</ssc:Annotation>", start) + len("</ssc:Annotation>")
         return text[:start] + text[end:]
     sc = load_ssp(_rewrite(package, tmp_path / "other.ssp", strip))
-    assert sc.step == 1e-3 and sc.algorithm == "jacobi"
-    assert "plant.theta_R" in sc.record and "controller.tau_R" in sc.record
+    assert sc.experiment.step == 1e-3 and sc.experiment.algorithm == "jacobi"
+    assert "plant.theta_R" in sc.experiment.record and "controller.tau_R" in sc.experiment.record
 
 
 @pytest.mark.parametrize("edit, key, message", [
@@ -160,7 +160,7 @@ def test_not_a_package(tmp_path):
 def test_unknown_parameter_is_rejected_on_export(sine, tmp_path):
     import copy
     bad = copy.deepcopy(sine)
-    bad.instances["plant"].parameters["no_such"] = 1.0
+    bad.system.instances["plant"].parameters["no_such"] = 1.0
     with pytest.raises(ScenarioError, match="no variable 'no_such'"):
         write_ssp(bad, tmp_path / "bad.ssp")
     assert not (tmp_path / "bad.ssp").exists()  # nothing half-written
@@ -183,7 +183,7 @@ def test_enumerations_become_integers_only_in_the_package_copy(sine, tmp_path):
     (same value references, starts and binary); without the option the copies are byte-identical."""
     from fmpy.validation import validate_fmu
 
-    plant = sine.instances["plant"].fmu
+    plant = sine.system.instances["plant"].fmu
     original = {v.name: v for v in fmpy.read_model_description(str(plant)).modelVariables}
     assert original["springLaw"].type == "Enumeration"
     patched = tmp_path / "VSJPlant.fmu"
@@ -200,7 +200,7 @@ def test_enumerations_become_integers_only_in_the_package_copy(sine, tmp_path):
         assert a.read("binaries/linux64/VSJPlant.so") == b.read("binaries/linux64/VSJPlant.so")
     kept = write_ssp(sine, tmp_path / "kept.ssp", enumerations_as_integer=False)
     with zipfile.ZipFile(kept) as zf:
-        for spec in sine.instances.values():
+        for spec in sine.system.instances.values():
             assert zf.read(f"resources/{spec.fmu.name}") == spec.fmu.read_bytes()
 
 

@@ -104,7 +104,7 @@ def test_our_feedback_loop_is_no_algebraic_loop(fmi_version):
         inst["fmi_version"] = fmi_version
     data["experiment"]["stop_time"] = 0.01
     sim = api.from_dict(data, base_dir=shipped_scenarios())
-    assert all(set(feedthrough(spec.fmu).values()) == {frozenset()} for spec in sim.scenario.instances.values())
+    assert all(set(feedthrough(spec.fmu).values()) == {frozenset()} for spec in sim.scenario.system.instances.values())
     assert algebraic_loops(sim.scenario) == []
     said: list[str] = []
     sim.run(log=said.append)
@@ -163,7 +163,7 @@ def test_iterating_asks_for_the_python_loop(tmp_path, gain, capsys):
     assert main(["run", str(f), "--no-plot", "-q", "--engine", "python", "--out", str(tmp_path / "py")]) == 0
     assert (tmp_path / "py" / "results.csv").is_file()
     resolved = tmp_path / "py" / "scenario.resolved.toml"  # the scenario as run keeps its iterate settings
-    assert load_scenario(resolved).iterate == load_scenario(f).iterate
+    assert load_scenario(resolved).experiment.iterate == load_scenario(f).experiment.iterate
 
 
 def test_a_diverging_iteration_is_an_error_naming_the_setting(tmp_path, gain):

@@ -37,7 +37,7 @@ def recursion(n: int, jacobi: bool) -> tuple[np.ndarray, np.ndarray]:
 def test_algorithms_match_their_recursions(tmp_path, lag_fmu, algorithm):
     sc = load_scenario(chain(tmp_path, lag_fmu, algorithm))
     res = run_scenario(sc)
-    y1, y2 = recursion(sc.n_steps, algorithm == "jacobi")
+    y1, y2 = recursion(sc.experiment.n_steps, algorithm == "jacobi")
     np.testing.assert_allclose(res.values["a.y"], y1, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(res.values["b.y"], y2, rtol=1e-12, atol=1e-15)
     assert res.algorithm == algorithm
@@ -58,7 +58,7 @@ def test_sampling_convention(tmp_path, lag_fmu):
     sc = load_scenario(chain(tmp_path, lag_fmu, "gauss-seidel"), ["experiment.start_time=0.2",
                                                                    "experiment.stop_time=0.3"])
     res = run_scenario(sc)
-    assert len(res.time) == sc.n_steps + 1 == 11
+    assert len(res.time) == sc.experiment.n_steps + 1 == 11
     np.testing.assert_allclose(res.time, 0.2 + H * np.arange(11), atol=1e-12)
     assert res.values["a.y"][0] == 0.0  # row 0 is right after initialization, before any step
     assert res.units["a.y"] == ""       # pythonfmu declares no unit

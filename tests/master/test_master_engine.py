@@ -22,8 +22,8 @@ EXTRA_RECORD = ["plant.psi_stop", "plant.theta_R_stop", "plant.crank_stuck"]
 
 def sine(*overrides: str):
     sc = load_scenario(SINE, ["experiment.stop_time=0.4", *overrides])
-    sc.record = list(sc.record) + [r for r in EXTRA_RECORD if r not in sc.record]
-    return sc
+    return sc.with_experiment(record=list(sc.experiment.record) +
+                              [r for r in EXTRA_RECORD if r not in sc.experiment.record])
 
 
 def assert_identical(a, b) -> None:
@@ -40,7 +40,7 @@ def test_engines_record_the_same_values_bit_for_bit(algorithm):
     c = run_scenario(sc, log=lambda _m: None, engine="c")
     py = run_scenario(sc, log=lambda _m: None, engine="python")
     assert (c.engine, py.engine) == ("c", "python")
-    assert c.complete and py.complete and len(c.time) == sc.n_steps + 1
+    assert c.complete and py.complete and len(c.time) == sc.experiment.n_steps + 1
     assert_identical(c, py)
     kinds = {str(v.dtype) for v in c.values.values()}
     assert {"float64", "int32", "bool"} <= kinds, kinds  # every FMI base type took part

@@ -48,7 +48,7 @@ def test_fmi1_fmi2_and_fmi3_in_one_scenario(tmp_path, lag1, probe, engine):
                        record=["sig.y", "feed.y_real", "lag.y"])
     f.write_text(f.read_text().replace('fmu = "VSJSignal"', 'fmu = "VSJSignal"\nfmi_version = 3'))
     sc = load_scenario(f)
-    assert [next(iter(sc.variables[i].values())).fmi_version for i in ("sig", "feed", "lag")] == [3, 2, 1]
+    assert [next(iter(sc.system.variables[i].values())).fmi_version for i in ("sig", "feed", "lag")] == [3, 2, 1]
     res = run_scenario(sc, engine=engine)
     np.testing.assert_array_equal(res.values["feed.y_real"], res.values["sig.y"])
     # Gauss-Seidel: the lag sees the step in the same communication step it appears in

@@ -42,8 +42,8 @@ def at_fmi3(name: str, tmp_path: Path, only: set[str] | None = None) -> Path:
 def test_fmi3_run_equals_the_fmi2_run_bit_for_bit(fmi3_built, tmp_path, name, engine):
     ref = run_scenario(load_scenario(shipped_scenarios() / f"{name}.toml"), engine="c")
     sc = load_scenario(at_fmi3(name, tmp_path))
-    assert {i.fmu.parent.name for i in sc.instances.values()} == {"fmi3"}
-    assert {v.fmi_version for t in sc.variables.values() for v in t.values()} == {3}
+    assert {i.fmu.parent.name for i in sc.system.instances.values()} == {"fmi3"}
+    assert {v.fmi_version for t in sc.system.variables.values() for v in t.values()} == {3}
     res = run_scenario(sc, engine=engine)
     assert res.status == "complete" and list(res.values) == list(ref.values)
     for key in ref.values:
@@ -56,7 +56,7 @@ def test_fmi2_and_fmi3_instances_mix(fmi3_built, tmp_path):
     ref = run_scenario(load_scenario(shipped_scenarios() / "paper_sine.toml"))
     path = at_fmi3("paper_sine", tmp_path, only={"plant", "kref"})
     sc = load_scenario(path)
-    assert {n: i.fmu.parent.name for n, i in sc.instances.items()} == {
+    assert {n: i.fmu.parent.name for n, i in sc.system.instances.items()} == {
         "kref": "fmi3", "dist": "fmi2", "controller": "fmi2", "plant": "fmi3"}
     for engine in ("c", "python"):
         res = run_scenario(sc, engine=engine)
@@ -99,7 +99,7 @@ def test_ssp_export_carries_fmi3_fmus(fmi3_built, tmp_path):
     with zipfile.ZipFile(__import__("io").BytesIO(plant_md)) as fmu:
         assert 'fmiVersion="3.0"' in fmu.read("modelDescription.xml").decode()
     back = load_ssp(pkg)
-    assert {v.fmi_version for t in back.variables.values() for v in t.values()} == {3}
+    assert {v.fmi_version for t in back.system.variables.values() for v in t.values()} == {3}
     ref = run_scenario(load_scenario(shipped_scenarios() / "paper_sine.toml"))
     res = run_scenario(back)
     for key in ref.values:

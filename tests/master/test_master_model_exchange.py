@@ -227,7 +227,7 @@ def test_the_resolved_scenario_keeps_the_interface_and_solver(tmp_path, vdp):
     sc = load_scenario(f)
     write_resolved(tmp_path / "resolved.toml", sc)
     again = load_scenario(tmp_path / "resolved.toml")
-    assert again.instances["vdp"].interface == "ME" and again.instances["vdp"].solver.rtol == 1e-7
+    assert again.system.instances["vdp"].interface == "ME" and again.system.instances["vdp"].solver.rtol == 1e-7
     cs = load_scenario(write_scenario(tmp_path / "cs.toml", experiment=dict(stop_time=1.0, step=0.01),
                                       instances={"vdp": (vdp, {})}))
     assert cs.instances["vdp"].interface == "CS" and cs.instances["vdp"].solver is None

@@ -36,8 +36,8 @@ def test_strings_are_connected_and_recorded(tmp_path, probe, engine, algorithm):
 def test_default_record_includes_string_outputs(tmp_path, probe):
     sc = load_scenario(write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=0.2, step=0.1),
                                       instances={"a": (probe, {"u_str": "x"})}))
-    assert "a.y_str" in sc.record
+    assert "a.y_str" in sc.experiment.record
     c, py = run_scenario(sc, engine="c"), run_scenario(sc, engine="python")
-    for key in sc.record:
+    for key in sc.experiment.record:
         np.testing.assert_array_equal(c.values[key], py.values[key])
     assert list(c.values["a.y_str"]) == ["x"] * 3

@@ -16,7 +16,7 @@ from vsj_cosim.system.scenario import load_scenario
 def test_paced_run_takes_its_time_and_changes_nothing(engine):
     sc = load_scenario(shipped_scenarios() / "paper_sine.toml", ["experiment.stop_time=0.3"])
     ref = run_scenario(sc, engine=engine)
-    sc.real_time = 2.0  # 0.3 s of simulated time in 0.15 s
+    sc = sc.with_options(real_time=2.0)  # 0.3 s of simulated time in 0.15 s
     said: list[str] = []
     started = time.perf_counter()
     res = run_scenario(sc, engine=engine, log=said.append)

@@ -139,8 +139,8 @@ def test_streamed_while_stepping_equals_written_after(tmp_path, monkeypatch):
     monkeypatch.setattr(csv_writer, "SYNC_BYTES", 1)  # the part written so far synced at every call
     monkeypatch.setattr(csv_writer.os, "fdatasync", lambda fd: synced.append(fd) or os.fsync(fd))
     sc = load_scenario(ROOT / "scenarios" / "paper_sine.toml", ["experiment.step=1e-4"])
-    stream = StreamingCsv(tmp_path / "streamed.csv", list(sc.record), {r: sc.unit(r) for r in sc.record},
-                          sc.start_time, sc.step)
+    stream = StreamingCsv(tmp_path / "streamed.csv", list(sc.experiment.record), {r: sc.system.unit(r) for r in sc.experiment.record},
+                          sc.experiment.start_time, sc.experiment.step)
     result = run_scenario(sc, log=lambda _m: None, stream=stream.feed)
     assert stream.rows > 0 and synced  # some rows were written and synced while stepping
     assert any(v.dtype == bool for v in result.values.values())  # Boolean columns: same digits as doubles

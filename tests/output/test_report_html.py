@@ -191,7 +191,7 @@ def test_a_run_that_failed_at_its_first_sample_still_gets_a_page_that_draws(tmp_
     from vsj_cosim.resources import shipped_scenarios
     from vsj_cosim.system.scenario import load_scenario
     sc = load_scenario(shipped_scenarios() / "paper_sine.toml")
-    one = Result(time=np.array([0.0]), values={ref: np.array([1.0]) for ref in sc.record},
+    one = Result(time=np.array([0.0]), values={ref: np.array([1.0]) for ref in sc.experiment.record},
                  units={}, status="error", error="instance 'plant': fmi2DoStep returned fmi2Error at t = 0 s")
     html_text = page(sc, one, [])
     assert "fmi2DoStep returned fmi2Error" in html_text and "no metrics" in html_text

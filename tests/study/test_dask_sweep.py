@@ -1,7 +1,6 @@
 """Sweeps and Monte Carlo seed runs on a Dask LocalCluster give exactly the local results."""
 from __future__ import annotations
 
-import dataclasses
 import os
 import signal
 import subprocess
@@ -65,7 +64,7 @@ def test_shipped_fmus_and_failing_combinations(cluster, short_sine):
     rejects its parameters reports the same error whichever way it ran."""
     combos = seed_combinations(short_sine, [4])
     bad = seed_combinations(short_sine, [5])[0][1]
-    bad.instances["dist"].parameters["bandwidth"] = 50.0  # bandwidth * Ts > 0.01: the signal FMU refuses
+    bad.system.instances["dist"].parameters["bandwidth"] = 50.0  # bandwidth * Ts > 0.01: the signal FMU refuses
     combos.append(("bad_bandwidth", bad))
     local = run_sweep(combos, jobs=1)
     with distributed.Client(cluster) as client:
@@ -76,7 +75,7 @@ def test_shipped_fmus_and_failing_combinations(cluster, short_sine):
 
 def test_sweep_from_the_scenario_file_and_the_local_default(cluster, short_sine):
     sc = load_scenario(SINE, ["experiment.stop_time=0.1"])
-    sc.sweep = {"controller.pid.Kp": [1.0, 1.48]}
+    sc = sc.with_study(sweep={"controller.pid.Kp": [1.0, 1.48]})
     combos = sc.combinations()
     assert len(combos) == 2
     assert_same(run_sweep_anywhere(combos, jobs=1), run_sweep_anywhere(combos, scheduler=cluster.scheduler_address))
@@ -117,7 +116,7 @@ def test_dask_workers_reset_their_instances_and_give_the_fresh_results(cluster, 
         remote = run_sweep_dask(combos, client)
         after = sum(client.run(_worker_taken).values())
     assert after > before  # five combinations on two workers: some ran on reset instances
-    fresh = [(label, dataclasses.replace(sc, reuse_instances=False)) for label, sc in combos]
+    fresh = [(label, sc.with_options(reuse_instances=False)) for label, sc in combos]
     assert_same(run_sweep(fresh, jobs=1), remote)
 
 
@@ -147,8 +146,8 @@ def test_ctrl_c_cancels_the_dask_tasks_and_keeps_what_finished(cluster, short_si
     """The last tests on this cluster: its workers go on with a cancelled 2 s combination for a while."""
     fast = seed_combinations(short_sine, [41])
     slow = seed_combinations(load_scenario(SINE, ["experiment.stop_time=2.0"]), [42, 43, 44, 45])
-    for _label, sc in slow:
-        sc.real_time = 1.0  # paced: 2 s of wall time each, whatever the machine's load
+    # paced: 2 s of wall time each, whatever the machine's load
+    slow = [(label, sc.with_options(real_time=1.0)) for label, sc in slow]
     calls = []
 
     def progress(done, total, label):
@@ -199,7 +198,7 @@ def test_shipped_fmus_are_verified_before_use(short_sine, tmp_path, monkeypatch)
     from vsj_cosim.study import sweep_dask
 
     monkeypatch.setenv("VSJ_COSIM_CACHE", str(tmp_path / "cache"))
-    key = str(next(iter(short_sine.instances.values())).fmu)
+    key = str(next(iter(short_sine.system.instances.values())).fmu)
     data = Path(key).read_bytes()
     folder = tmp_path / "cache" / "dask-fmus" / hashlib.sha256(data).hexdigest()[:32]
     folder.mkdir(parents=True)
@@ -209,7 +208,7 @@ def test_shipped_fmus_are_verified_before_use(short_sine, tmp_path, monkeypatch)
     def ship() -> None:
         try:
             sc = sweep_dask._with_local_fmus(short_sine, {key: data})
-            assert {i.fmu for i in sc.instances.values()} >= {folder / Path(key).name}
+            assert {i.fmu for i in sc.system.instances.values()} >= {folder / Path(key).name}
         except BaseException as exc:  # noqa: BLE001 - reported below
             errors.append(exc)
 

@@ -14,14 +14,14 @@ from vsj_cosim.study.driven import drive
 
 def test_replaying_the_applied_torque_reproduces_the_closed_loop_bit_for_bit():
     sc = load("rated_step", ["experiment.stop_time=0.8"], quiet=True)
-    sc.record = ["plant.tau_R", "plant.theta_R"]
+    sc = sc.with_experiment(record=["plant.tau_R", "plant.theta_R"])
     closed = run_scenario(sc, log=lambda _m: None)
     recorded = closed.values["plant.tau_R"]
     applied = np.append(recorded[1:], recorded[-1])           # row k: the torque of the step from t_k
     replay, notes = drive(sc, {"plant.tau_R": (closed.time, applied)})
     assert notes == ["the connection controller.tau_R -> plant.tau_R is replaced by the given series"]
-    assert not any(c.dst == "plant.tau_R" for c in replay.connections)
-    assert any(c.dst == "plant.tau_R" for c in sc.connections)  # the original is left as it was
+    assert not any(c.dst == "plant.tau_R" for c in replay.system.connections)
+    assert any(c.dst == "plant.tau_R" for c in sc.system.connections)  # the original is left as it was
     opened = run_scenario(replay, log=lambda _m: None)
     assert np.array_equal(opened.values["plant.theta_R"], closed.values["plant.theta_R"])
     late, _notes = drive(sc, {"plant.tau_R": (closed.time, recorded)})

@@ -4,7 +4,6 @@ inertia and clamp friction) -- within 3 standard errors, with standard errors th
 computation; it flags what the data cannot identify; bad recordings exit 2 naming the file and column."""
 from __future__ import annotations
 
-import copy
 import dataclasses
 import json
 import math
@@ -169,10 +168,9 @@ def joint_recording(path: Path, hidden: dict[str, float], seed: int, stop: float
     """rated_step run here with hidden plant values: the applied motor torque (row k: the value of the step
     from t_k, i.e. the recorded input one row later) and the crank angle with seeded Gaussian noise."""
     sc = load("rated_step", [f"experiment.stop_time={stop!r}"], quiet=True)
-    sc = copy.copy(sc)
-    sc.instances = {n: dataclasses.replace(s, parameters=dict(s.parameters)) for n, s in sc.instances.items()}
-    sc.instances["plant"].parameters.update(hidden)
-    sc.record = ["plant.tau_R", "plant.theta_R"]
+    sc = sc.with_system(instances={n: dataclasses.replace(s, parameters=dict(s.parameters))
+                                   for n, s in sc.system.instances.items()}).with_experiment(record=["plant.tau_R", "plant.theta_R"])
+    sc.system.instances["plant"].parameters.update(hidden)
     res = run_scenario(sc, log=lambda _m: None)
     tau = res.values["plant.tau_R"]
     theta = res.values["plant.theta_R"] + np.random.default_rng(seed).normal(0.0, noise, res.time.size)

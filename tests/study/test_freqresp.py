@@ -120,9 +120,9 @@ def test_a_joint_point_agrees_with_a_plain_run_of_the_same_sine(joint_bode):
     p = next(p for p in pts if p["amplitude"] == 1000.0 and abs(p["frequency"] - 2.0) < 1e-9)
     sc = load("rated_sine", ["kref.amplitude=1000.0", f"kref.frequency={p['frequency']!r}",
                              f"experiment.stop_time={p['stop_time']!r}"], quiet=True)
-    sc.record = ["plant.K"]
+    sc = sc.with_experiment(record=["plant.K"])
     res = run_scenario(sc, log=lambda _m: None)
-    n = int(round(4 / (2.0 * sc.step)))                      # the last 4 periods
+    n = int(round(4 / (2.0 * sc.experiment.step)))                      # the last 4 periods
     t, k = res.time[-n:], res.values["plant.K"][-n:]
     a = 2.0 / n * float(np.sum(k * np.sin(2 * math.pi * 2.0 * t)))
     b = 2.0 / n * float(np.sum(k * np.cos(2 * math.pi * 2.0 * t)))

@@ -4,7 +4,6 @@ seeds sweep, with both engines, serially and on the pool; a reset instance ends 
 byte for byte, as a new one; failed combinations and failing resets give fresh instances."""
 from __future__ import annotations
 
-import dataclasses
 import re
 from pathlib import Path
 
@@ -36,7 +35,7 @@ def shipped_sweeps() -> list[Path]:
 
 def fresh(combos):
     """The same combinations with experiment.reuse_instances = false."""
-    return [(label, dataclasses.replace(sc, reuse_instances=False)) for label, sc in combos]
+    return [(label, sc.with_options(reuse_instances=False)) for label, sc in combos]
 
 
 def assert_same_result(a, b, what: str = "") -> None:
@@ -99,7 +98,7 @@ def test_every_shipped_sweep_equals_its_fresh_instance_run(counted, name, engine
         combos = load_scenario(next(p for p in shipped_sweeps() if p.stem == name)).combinations()
     assert len(combos) > 1
     reused = run_sweep(combos, jobs=1, engine=engine)
-    n_instances = len(combos[0][1].instances)
+    n_instances = len(combos[0][1].system.instances)
     assert counted[-1].taken == (len(combos) - 1) * n_instances  # every later combination reset all its instances
     assert len(counted[-1]) == 0  # and freed them at the end of the sweep
     new = run_sweep(fresh(combos), jobs=1, engine=engine)
@@ -175,10 +174,10 @@ def test_failed_combinations_are_followed_by_their_fresh_results(counted, tmp_pa
         connections=[("dist.y", "plant.tau_R_dist"), ("kref.y", "p.u_real")],
         record=["kref.y", "dist.y", "plant.psi", "plant.theta_R", "p.y_real", "p.ramp"]))
     combos = seed_combinations(base, [1, 2, 3, 4, 5, 6, 7])
-    combos[1][1].instances["dist"].parameters["bandwidth"] = 50.0  # bandwidth * Ts > 0.01: refused in init
-    combos[3][1].instances["plant"].parameters["tau_L"] = 1e9  # the plant's own error in its first step (|psi|)
-    combos[4][1].instances["p"].parameters["fail_time"] = 0.1  # fmi2DoStep returns fmi2Error at 0.1 s
-    combos[5][1].instances["plant"].parameters["reducer.eta"] = 1.5  # above its max: fmi2SetReal refuses it
+    combos[1][1].system.instances["dist"].parameters["bandwidth"] = 50.0  # bandwidth * Ts > 0.01: refused in init
+    combos[3][1].system.instances["plant"].parameters["tau_L"] = 1e9  # the plant's own error in its first step (|psi|)
+    combos[4][1].system.instances["p"].parameters["fail_time"] = 0.1  # fmi2DoStep returns fmi2Error at 0.1 s
+    combos[5][1].system.instances["plant"].parameters["reducer.eta"] = 1.5  # above its max: fmi2SetReal refuses it
     reused = run_sweep(combos, jobs=1)
     errors = [e for _l, _r, e in reused]
     assert errors[0] == errors[2] == errors[6] == ""
@@ -216,12 +215,12 @@ def test_fmi1_instances_are_never_kept(tmp_path):
 
 def test_reuse_can_be_switched_off(tmp_path):
     sc = load_scenario(SINE, ["experiment.stop_time=0.05", "experiment.reuse_instances=false"])
-    assert sc.reuse_instances is False
+    assert sc.options.reuse_instances is False
     cache = InstanceCache()
     run_combination(sc, instances=cache)
     run_combination(sc, instances=cache)
     assert cache.taken == 0 and len(cache) == 0
-    assert load_scenario(SINE).reuse_instances is True
+    assert load_scenario(SINE).options.reuse_instances is True
 
 
 def test_the_cache_frees_the_oldest_beyond_its_limit():
@@ -246,9 +245,9 @@ def test_a_third_party_fmu_is_reset_too(counted, tmp_path, lag_fmu):
                                       instances={"src": ("VSJSignal", {"mode": "sine", "amplitude": 2.0}),
                                                  "lag": (lag_fmu, {})},
                                       connections=[("src.y", "lag.u")]))
-    sc.sweep = {"lag.tau": [0.05, 0.5, 0.1]}
+    sc = sc.with_study(sweep={"lag.tau": [0.05, 0.5, 0.1]})
     combos = sc.combinations()
-    combos[0][1].instances["src"].parameters["frequency"] = 3.0
+    combos[0][1].system.instances["src"].parameters["frequency"] = 3.0
     reused = run_sweep(combos, jobs=1)
     assert counted[-1].taken == 4
     assert_same(reused, run_sweep(fresh(combos), jobs=1))

@@ -48,7 +48,7 @@ time = 0.05
 
 def rerun_metric(path: Path, name: str, quantity: str) -> float:
     sc = load_scenario(path)
-    metrics = {m.name: m.values for m in evaluate_all(sc.metrics, run_scenario(sc))}
+    metrics = {m.name: m.values for m in evaluate_all(sc.study.metrics, run_scenario(sc))}
     return metrics[name][quantity]
 
 
@@ -99,7 +99,7 @@ def test_tuned_controller_scenario_reproduces_the_objective(tmp_path, capsys):
     h = history(out)
     assert len(h["history"]) <= 25 and h["best"]["objective"] < h["history"][0]["objective"]
     tuned = out / "paper_sine_tuned.toml"
-    assert "vsj-cosim tune" in load_scenario(tuned).notes[-1]
+    assert "vsj-cosim tune" in load_scenario(tuned).study.notes[-1]
     assert rerun_metric(tuned, "stiffness tracking |K - K_e|/K_e", "mean") == h["best"]["objective"]
 
 

@@ -32,7 +32,7 @@ def test_evaluations_with_reset_instances_equal_fresh_ones():
     problem, kept = sine_problem(), InstanceCache()
     try:
         reused = [problem.evaluate(x, instances=kept) for x in POINTS]
-        assert kept.taken >= len(problem.scenarios[0].instances) * (len(POINTS) - 1)
+        assert kept.taken >= len(problem.scenarios[0].system.instances) * (len(POINTS) - 1)
     finally:
         kept.clear()
     fresh = [problem.evaluate(x) for x in POINTS]

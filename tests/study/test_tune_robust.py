@@ -97,7 +97,7 @@ def test_worst_case_over_uncertainty_samples_uses_one_fixed_sample_set(vee, tmp_
     random numbers: the same cases at every evaluation); the optimum is the closed form over those draws."""
     h = tune(vee, tmp_path / "o", "--robust", "worst", "--samples", "8", "--seed", "2")
     sc = load_scenario(vee)
-    u = draw(sc.uncertainty, 8, seed=2)["b.offset"]
+    u = draw(sc.study.uncertainty, 8, seed=2)["b.offset"]
     assert [c["values"]["b.offset"] for c in h["cases"]] == u
     assert all(set(row["cases"]) == {c["name"] for c in h["cases"]} for row in h["history"])
     lo, hi = min(u), max(u)
@@ -152,8 +152,8 @@ def test_an_evaluation_keeps_the_input_tables(tmp_path):
                  'inputs = "in.csv"\n')
     sc = load_scenario(f)
     copy = Problem([sc], [], [], []).scenario_at(0, [])
-    assert copy.instances["plant"].input_table is sc.instances["plant"].input_table is not None
-    assert copy.instances["plant"].inputs == sc.instances["plant"].inputs
+    assert copy.system.instances["plant"].input_table is sc.system.instances["plant"].input_table is not None
+    assert copy.system.instances["plant"].inputs == sc.system.instances["plant"].inputs
 
 
 def test_local_robust_search_runs_its_cases_in_parallel_with_the_same_result(vee, tmp_path, monkeypatch):

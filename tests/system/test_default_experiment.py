@@ -17,9 +17,9 @@ from vsj_cosim.system.scenario import load_scenario
 def test_one_fmu_runs_with_its_default_experiment_as_fmpy_does(tmp_path, probe):
     sc = load_scenario(write_scenario(tmp_path / "s.toml", experiment={}, instances={"p": (probe, {})},
                                       record=["p.ramp"]))
-    assert (sc.start_time, sc.stop_time, sc.step) == (0.0, 1.0, 0.1)
-    assert sc.origins == {k: "DefaultExperiment of p" for k in ("start_time", "stop_time", "step")}
-    assert sc.origin_lines()[1] == "  stop_time = 1 s from the DefaultExperiment of p"
+    assert (sc.experiment.start_time, sc.experiment.stop_time, sc.experiment.step) == (0.0, 1.0, 0.1)
+    assert sc.experiment.origins == {k: "DefaultExperiment of p" for k in ("start_time", "stop_time", "step")}
+    assert sc.experiment.origin_lines()[1] == "  stop_time = 1 s from the DefaultExperiment of p"
     res = run_scenario(sc)
     ref = simulate_fmu(str(probe), output=["ramp"])  # fmpy: DefaultExperiment, output_interval = stepSize
     np.testing.assert_array_equal(res.time, ref["time"])
@@ -35,11 +35,11 @@ def test_disagreeing_default_experiments_ask_for_the_key(tmp_path, probe):
 def test_each_fmu_gets_its_own_default_tolerance_unless_the_scenario_sets_one(tmp_path, probe):
     inst = {"p": (probe, {}), "plant": (fmus.own_fmu_path("VSJPlant"), {})}
     sc = load_scenario(write_scenario(tmp_path / "a.toml", experiment=dict(stop_time=0.1, step=1e-3), instances=inst))
-    assert sc.tolerance_of("p") is None and sc.tolerance_of("plant") == 1e-6
-    assert "tolerance: each FMU's DefaultExperiment tolerance (plant: 1e-06)" in sc.origin_lines()[-1]
+    assert sc.experiment.tolerance_of("p") is None and sc.experiment.tolerance_of("plant") == 1e-6
+    assert "tolerance: each FMU's DefaultExperiment tolerance (plant: 1e-06)" in sc.experiment.origin_lines()[-1]
     sc = load_scenario(write_scenario(tmp_path / "b.toml", experiment=dict(start_time=0.0, stop_time=0.1, step=1e-3, tolerance=1e-4),
                                       instances=inst))
-    assert sc.tolerance_of("p") == sc.tolerance_of("plant") == 1e-4 and sc.origin_lines() == []
+    assert sc.experiment.tolerance_of("p") == sc.experiment.tolerance_of("plant") == 1e-4 and sc.experiment.origin_lines() == []
 
 
 @pytest.mark.parametrize("engine", ["c", "python"])

@@ -148,8 +148,8 @@ def test_enumeration_items_are_accepted_by_name_as_well_as_by_value(tmp_path):
     by_name, by_value = tmp_path / "name.toml", tmp_path / "value.toml"
     by_name.write_text(BASE.replace("tau_M = 0.64", 'tau_M = 0.64, springLaw = "linear"'))
     by_value.write_text(BASE.replace("tau_M = 0.64", "tau_M = 0.64, springLaw = 2"))
-    assert load_scenario(by_name).instances["plant"].parameters["springLaw"] == 2
-    assert load_scenario(by_value).instances["plant"].parameters["springLaw"] == 2
+    assert load_scenario(by_name).system.instances["plant"].parameters["springLaw"] == 2
+    assert load_scenario(by_value).system.instances["plant"].parameters["springLaw"] == 2
     overridden = load_scenario(by_value, ["plant.springLaw=nonlinear"])
-    assert overridden.instances["plant"].parameters["springLaw"] == 1
+    assert overridden.system.instances["plant"].parameters["springLaw"] == 1
 

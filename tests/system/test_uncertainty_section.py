@@ -120,7 +120,7 @@ def test_spreads_resolve_about_the_nominal(tmp_path):
                          '"plant.module.d" = { dist = "normal", mean = 0.1, std = 0.01 }',
                          '"plant.adjMotor.ratingAt" = { dist = "choice", values = ["motorShaft", "gearboxOutput"], '
                          'weights = [3, 1] }'))
-    u = load_scenario(f).uncertainty
+    u = load_scenario(f).study.uncertainty
     assert (u["plant.clamp.f"].lo, u["plant.clamp.f"].hi) == (0.2 * 0.75, 0.2 * 1.25)
     assert u["plant.clamp.f"].note == "why"
     j = u["plant.adjMotor.J"]
@@ -137,7 +137,7 @@ def test_spreads_resolve_about_the_nominal(tmp_path):
 def test_huge_weights_are_normalised(tmp_path):
     f = tmp_path / "s.toml"
     f.write_text(section('"sig.seed" = { dist = "choice", values = [1, 2], weights = [1e308, 1e308] }'))
-    assert load_scenario(f).uncertainty["sig.seed"].weights == (0.5, 0.5)
+    assert load_scenario(f).study.uncertainty["sig.seed"].weights == (0.5, 0.5)
 
 
 def test_resolved_scenario_keeps_the_distributions(tmp_path):
@@ -151,7 +151,7 @@ def test_resolved_scenario_keeps_the_distributions(tmp_path):
     sc = load_scenario(f)
     write_resolved(tmp_path / "r.toml", sc)
     again = load_scenario(tmp_path / "r.toml")
-    assert again.uncertainty == sc.uncertainty
+    assert again.study.uncertainty == sc.study.uncertainty
 
 
 def test_validate_lists_the_uncertain_values(tmp_path, capsys):

@@ -79,7 +79,7 @@ class Simulation:
     @property
     def recorded(self) -> list[str]:
         """The variables a run records ("inst.var"), in its results' order."""
-        return list(self.scenario.record)
+        return list(self.scenario.experiment.record)
 
     def set(self, values: Mapping[str, object] | str, value: object = None) -> "Simulation":
         """Set parameter or input start values ("inst.var") and experiment keys ("experiment.stop_time"):
@@ -114,7 +114,7 @@ class Simulation:
         from ..master.run import run_scenario  # noqa: PLC0415
 
         sc = self.scenario
-        if sc.sweep:
+        if sc.study.sweep:
             raise ScenarioError(sc.path, "sweep", f"the scenario has a sweep of {len(sc.combinations())} "
                                 "combinations: sweep() runs them (run() runs a scenario without one)")
         return run_scenario(sc, progress=progress, log=log, engine=engine, observers=observers)
@@ -123,7 +123,7 @@ class Simulation:
         """The scenario's metrics of a result (as metrics.json has them); none for a run without a step."""
         from ..study.metrics import metrics_of_run  # noqa: PLC0415
 
-        return metrics_of_run(self.scenario.metrics, result)
+        return metrics_of_run(self.scenario.study.metrics, result)
 
     def sweep(self, parameters: Mapping[str, Iterable[object]] | None = None, *, mode: str = "product",
               jobs: int | None = None, engine: str = "c") -> list[SweepRun]:
@@ -138,15 +138,15 @@ class Simulation:
 
         sc = self.scenario
         if parameters is not None:
-            sc = copy.copy(sc)
             table = {"parameters": {k: list(v) for k, v in parameters.items()}, "mode": mode}
-            sc.sweep, sc.sweep_mode, sc.sweep_labels = parse_sweep(table, sc.path, sc.variables)
+            sweep, sweep_mode, sweep_labels = parse_sweep(table, sc.path, sc.system.variables)
+            sc = sc.with_study(sweep=sweep, sweep_mode=sweep_mode, sweep_labels=sweep_labels)
             check_limits(sc, self._allow_large)  # the number of combinations, as for a file's [sweep]
-        if not sc.sweep:
+        if not sc.study.sweep:
             raise ScenarioError(sc.path, "sweep", "the scenario has no [sweep]: give sweep(parameters), or run()")
         check_engine(sc, engine)
         runs = run_sweep(sc.combinations(), jobs=jobs, engine=engine)
-        return [SweepRun(label, result, error, metrics_of_run(sc.metrics, result)) for label, result, error in runs]
+        return [SweepRun(label, result, error, metrics_of_run(sc.study.metrics, result)) for label, result, error in runs]
 
 
 def _toml_literal(name: str, value: object) -> str:

@@ -69,10 +69,10 @@ def _execute(sc: Scenario, rs: ResultSet, n: int, seed: int, make_plots: bool, j
              out_note: str) -> int:
     samples = draw_samples(sc, n, seed)
     tell = (lambda _msg="": None) if quiet else say
-    for line in report.header(sc, 1, overrides) + sc.origin_lines():
+    for line in report.header(sc, 1, overrides) + sc.experiment.origin_lines():
         tell(line)
-    tell(f"  monte carlo: {n} samples, seed {seed}, of {len(sc.uncertainty)} uncertain value(s):")
-    for key, spec in sc.uncertainty.items():
+    tell(f"  monte carlo: {n} samples, seed {seed}, of {len(sc.study.uncertainty)} uncertain value(s):")
+    for key, spec in sc.study.uncertainty.items():
         params = ", ".join(f"{k} = {v}" for k, v in spec.parameters().items() if k not in ("dist", "note"))
         tell(f"    {key}: {spec.dist} ({params}; nominal {spec.nominal_text})")
     if out_note:
@@ -130,8 +130,8 @@ def _execute(sc: Scenario, rs: ResultSet, n: int, seed: int, make_plots: bool, j
             "completed": n - len(failed), "failed": failed,
             "parameters": {k: {**u.parameters(), "nominal": u.nominal_text if u.labels else u.nominal,
                                "drawn": _drawn(u, [s.values[k] for s in samples])}
-                           for k, u in sc.uncertainty.items()},
-            "metrics": stats, "method": METHOD, "notes": sc.notes, **(extra or {}),
+                           for k, u in sc.study.uncertainty.items()},
+            "metrics": stats, "method": METHOD, "notes": sc.study.notes, **(extra or {}),
             "folders": {s.label: status[s.index][2] for s in samples}}
     write_text(rs.path("montecarlo.json"), json.dumps(_clean(data), indent=2) + "\n")
     write_text(rs.path("samples.csv"), samples_csv(sc, samples, status, columns, units, table))
@@ -198,13 +198,13 @@ def samples_csv(sc: Scenario, samples: list[Sample], status: dict, columns: list
                 table: dict) -> str:
     """One row per sample: sample (1-based), status, every sampled value (Enumeration items by name; floats as
     repr, which reads back to the same double), every metric quantity (empty when not computed), error."""
-    keys = list(sc.uncertainty)
+    keys = list(sc.study.uncertainty)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     head = ["sample", "status"]
     for key in keys:
         inst, var = key.split(".", 1)
-        unit = sc.variables[inst][var].unit
+        unit = sc.system.variables[inst][var].unit
         head.append(f"{key} [{unit}]" if unit else key)
     head += [f"{name}.{q} [{units[(name, q)]}]" if units[(name, q)] else f"{name}.{q}" for name, q in columns]
     w.writerow(head + ["error"])
@@ -212,7 +212,7 @@ def samples_csv(sc: Scenario, samples: list[Sample], status: dict, columns: list
         _metrics, error, _folder = status[s.index]
         row = [s.index + 1, ("not run" if error.startswith("not run (") else "failed") if error else "complete"]
         for key in keys:
-            spec = sc.uncertainty[key]
+            spec = sc.study.uncertainty[key]
             value = s.values[key]
             if spec.labels:  # an Enumeration: its item name
                 value = dict(zip(spec.values, spec.labels)).get(value, value)
@@ -238,7 +238,7 @@ def stats_table(stats: dict[str, dict]) -> list[str]:
 
 
 def _histogram_names(sc: Scenario) -> list[str]:
-    names = list(dict.fromkeys(m.name for m in sc.metrics))
+    names = list(dict.fromkeys(m.name for m in sc.study.metrics))
     return unique_names([f"hist_{safe_name(name.lower(), 'metric')}.png" for name in names], set(MC_FILES))
 
 
@@ -247,7 +247,7 @@ def _write_histograms(rs: ResultSet, sc: Scenario, n: int, seed: int, columns, u
     from ..output.histograms import plot_metric_histograms  # noqa: PLC0415 - matplotlib only when plotting
 
     written = []
-    metric_names = list(dict.fromkeys(m.name for m in sc.metrics))
+    metric_names = list(dict.fromkeys(m.name for m in sc.study.metrics))
     for name, file_name in zip(metric_names, file_names):
         quantities = [(q, [v for v in table[(m, q)] if v is not None and v == v], units[(m, q)], stats[f"{m}.{q}"])
                       for m, q in columns if m == name]

@@ -118,9 +118,9 @@ def metrics_of(sc: Scenario, result: Result, quiet: bool = True) -> list[MetricR
 
     if len(result.time) <= 1:
         return []
-    with Progress("metrics", total=len(sc.metrics), unit="metric", quiet=quiet) as bar:
+    with Progress("metrics", total=len(sc.study.metrics), unit="metric", quiet=quiet) as bar:
         out = []
-        for spec in sc.metrics:
+        for spec in sc.study.metrics:
             out += evaluate_all([spec], result)
             bar.advance()
         return out
@@ -180,7 +180,7 @@ def _execute(sc: Scenario, rs: ResultSet, make_plots: bool, jobs: int | None, en
     check_engine(sc, engine)  # before the header: a scenario the engine cannot run is the file's error (exit 2)
     combos = sc.combinations()
     tell = (lambda _msg="": None) if quiet else say
-    for line in report.header(sc, len(combos), overrides) + sc.origin_lines():
+    for line in report.header(sc, len(combos), overrides) + sc.experiment.origin_lines():
         tell(line)
     if out_note:
         tell(f"  output: {out_note}")
@@ -194,8 +194,8 @@ def _execute(sc: Scenario, rs: ResultSet, make_plots: bool, jobs: int | None, en
     else:
         tell(f"  engine: {ENGINE_TEXT[engine]}")
     for name in me:
-        spec = sc.instances[name]
-        tell(f"  {name}: Model Exchange, {spec.solver.describe(sc.tolerance_of(name), sc.start_time, sc.stop_time)}")
+        spec = sc.system.instances[name]
+        tell(f"  {name}: Model Exchange, {spec.solver.describe(sc.experiment.tolerance_of(name), sc.experiment.start_time, sc.experiment.stop_time)}")
     extra = {"overrides": overrides} if overrides else None
     if len(combos) == 1:
         if scheduler:
@@ -203,7 +203,7 @@ def _execute(sc: Scenario, rs: ResultSet, make_plots: bool, jobs: int | None, en
         return _single(sc, rs, make_plots, engine, formats, extra, quiet)
     where = f"Dask scheduler {scheduler}" + (" (FMUs shipped)" if ship_fmus else "") if scheduler else \
         f"local worker processes ({jobs or 'one per core'})"
-    if not sc.reuse_instances:
+    if not sc.options.reuse_instances:
         where += "; every FMU instantiated afresh per combination"
     tell(f"  sweep runs on: {where}")
     from ..master.loops import algebraic_loops  # noqa: PLC0415 - the workers' runs say nothing: said once here
@@ -217,7 +217,7 @@ def _csv_stream(path: Path, sc: Scenario):
     """results.csv written from the compiled loop's record while it steps (on the second core)."""
     from ..output.csv_writer import StreamingCsv  # noqa: PLC0415
 
-    return StreamingCsv(path, list(sc.record), {r: sc.unit(r) for r in sc.record}, sc.start_time, sc.step)
+    return StreamingCsv(path, list(sc.experiment.record), {r: sc.system.unit(r) for r in sc.experiment.record}, sc.experiment.start_time, sc.experiment.step)
 
 
 def _import_in_background(module: str, then: str = ""):
@@ -251,10 +251,10 @@ def _envelope(sc: Scenario):
     from ..output.decimate import StreamingEnvelope, series_of  # noqa: PLC0415
 
     columns = {ref: j for j, ref in enumerate(numeric_record(sc))}
-    refs = series_of(_plotted(sc), sc.record)
-    if sc.record_every != 1 or not refs or not all(r in columns for r in refs):
+    refs = series_of(_plotted(sc), sc.experiment.record)
+    if sc.experiment.record_every != 1 or not refs or not all(r in columns for r in refs):
         return None
-    return StreamingEnvelope([columns[r] for r in refs], sc.n_steps + 1)
+    return StreamingEnvelope([columns[r] for r in refs], sc.experiment.n_steps + 1)
 
 
 def _feeds(*consumers):
@@ -271,10 +271,10 @@ def _feeds(*consumers):
 
 def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, formats: tuple[str, ...],
             extra: dict | None, quiet: bool) -> int:
-    bar = Progress(f"stepping {sc.name}", total=sc.n_steps, unit="step", quiet=quiet)
+    bar = Progress(f"stepping {sc.name}", total=sc.experiment.n_steps, unit="step", quiet=quiet)
     # Streaming needs every recorded column in the compiled loop's record: String columns are not there.
     streamable = "csv" in formats and engine == "c" and not any(
-        sc.variables[ref.split(".", 1)[0]][ref.split(".", 1)[1]].type == "String" for ref in sc.record)
+        sc.system.variables[ref.split(".", 1)[0]][ref.split(".", 1)[1]].type == "String" for ref in sc.experiment.record)
     stream = _csv_stream(rs.path("results.csv"), sc) if streamable else None
     envelope = _envelope(sc) if make_plots and run_plots(sc) and engine == "c" else None
     prefetch = _import_in_background("vsj_cosim.output.plots", "warm_up") if envelope is not None else None
@@ -398,7 +398,7 @@ def _sweep(sc: Scenario, combos, rs: ResultSet, make_plots: bool, jobs: int | No
         rows.append((label, metrics, error))
         runs.append((label, result))
         failed += bool(error)
-    summary = {"scenario": sc.name, "paper": sc.paper, "notes": sc.notes, "algorithm": sc.algorithm,
+    summary = {"scenario": sc.name, "paper": sc.study.paper, "notes": sc.study.notes, "algorithm": sc.experiment.algorithm,
                "status": "interrupted" if interrupted else "complete",
                **(extra or {}),
                "combinations": [{"label": label, "folder": folder if did and (rs.stage / folder).is_dir() else None,

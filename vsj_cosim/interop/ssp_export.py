@@ -69,13 +69,13 @@ def _connector_names(scenario: "Scenario", instance: str, variables: dict) -> li
     fmpy's SSP simulator writes 0.0 to every declared input connector before each step, which
     would overwrite the value bound in the .ssv file."""
     names: list[str] = []
-    for c in scenario.connections:
+    for c in scenario.system.connections:
         if c.src_instance == instance:
             names.append(c.src_variable)
         if c.dst_instance == instance:
             names.append(c.dst_variable)
-    connected_inputs = {c.dst_variable for c in scenario.connections if c.dst_instance == instance}
-    for rec in scenario.record:
+    connected_inputs = {c.dst_variable for c in scenario.system.connections if c.dst_instance == instance}
+    for rec in scenario.experiment.record:
         inst, _, var = rec.partition(".")
         if inst != instance or var not in variables:
             continue
@@ -94,7 +94,7 @@ def build_ssd(scenario: "Scenario", sources: dict[str, str]) -> bytes:
     if scenario.description:
         system.set("description", scenario.description)
     elements = ET.SubElement(system, qname("ssd:Elements"))
-    for name, spec in scenario.instances.items():
+    for name, spec in scenario.system.instances.items():
         variables = _variables(spec.fmu)
         comp = ET.SubElement(elements, qname("ssd:Component"), {
             "name": name, "type": "application/x-fmu-sharedlibrary", "source": sources[name]})
@@ -111,22 +111,22 @@ def build_ssd(scenario: "Scenario", sources: dict[str, str]) -> bytes:
         if spec.parameters:
             bindings = ET.SubElement(comp, qname("ssd:ParameterBindings"))
             ET.SubElement(bindings, qname("ssd:ParameterBinding"), {"source": f"resources/{name}.ssv"})
-    if scenario.connections:
+    if scenario.system.connections:
         connections = ET.SubElement(system, qname("ssd:Connections"))
-        for c in scenario.connections:
+        for c in scenario.system.connections:
             ET.SubElement(connections, qname("ssd:Connection"), {
                 "startElement": c.src_instance, "startConnector": c.src_variable,
                 "endElement": c.dst_instance, "endConnector": c.dst_variable})
     experiment = ET.SubElement(root, qname("ssd:DefaultExperiment"), {
-        "startTime": _fmt(float(scenario.start_time)), "stopTime": _fmt(float(scenario.stop_time))})
+        "startTime": _fmt(float(scenario.experiment.start_time)), "stopTime": _fmt(float(scenario.experiment.stop_time))})
     annotations = ET.SubElement(experiment, qname("ssd:Annotations"))
     osp = ET.SubElement(annotations, qname("ssc:Annotation"), {"type": OSP_ANNOTATION})
     algorithm = ET.SubElement(osp, qname("osp:Algorithm"))
-    ET.SubElement(algorithm, qname("osp:FixedStepAlgorithm"), {"baseStepSize": _fmt(float(scenario.step))})
+    ET.SubElement(algorithm, qname("osp:FixedStepAlgorithm"), {"baseStepSize": _fmt(float(scenario.experiment.step))})
     ours = ET.SubElement(annotations, qname("ssc:Annotation"), {"type": VSJ_ANNOTATION})
     master = ET.SubElement(ours, qname("vsj:Master"), {
-        "stepSize": _fmt(float(scenario.step)), "algorithm": scenario.algorithm})
-    for rec in scenario.record:
+        "stepSize": _fmt(float(scenario.experiment.step)), "algorithm": scenario.experiment.algorithm})
+    for rec in scenario.experiment.record:
         ET.SubElement(master, qname("vsj:Record"), {"variable": rec})
     return _xml_bytes(root)
 
@@ -162,7 +162,7 @@ def write_ssp(scenario: "Scenario", path: Path, enumerations_as_integer: bool = 
     path = Path(path)
     sources: dict[str, str] = {}
     resources: dict[str, Path] = {}  # package path -> FMU file; instances of one FMU share a copy
-    for name, spec in scenario.instances.items():
+    for name, spec in scenario.system.instances.items():
         fmu = Path(spec.fmu)
         if not fmu.is_file():
             raise ScenarioError(scenario.path, f"instances.{name}.fmu", f"no FMU file at {fmu}")
@@ -174,7 +174,7 @@ def write_ssp(scenario: "Scenario", path: Path, enumerations_as_integer: bool = 
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
         zf.writestr(SSD_NAME, build_ssd(scenario, sources))
-        for name, spec in scenario.instances.items():
+        for name, spec in scenario.system.instances.items():
             if spec.parameters:
                 zf.writestr(f"resources/{name}.ssv",
                             _ssv(name, spec.parameters, _variables(spec.fmu), spec.fmu))

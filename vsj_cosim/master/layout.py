@@ -36,7 +36,7 @@ class Layout:
     table_rows: np.ndarray = None                 # (n_steps, m) values set before each step
     feed: list = None                             # Python stepper: (store_np, slots, rows) per store type
     strings: StringExchange | None = None         # String connections and records, if any
-    numeric_column: dict[str, int] = None         # "inst.var" -> its column in `numeric` (scenario.record order)
+    numeric_column: dict[str, int] = None         # "inst.var" -> its column in `numeric` (scenario.experiment.record order)
     numeric: np.ndarray | None = None             # the compiled loop's record (rows, numeric_record columns),
                                                   #   read in place: no per-type copy of a long run
 
@@ -66,8 +66,8 @@ def plan_layout(scenario: Scenario, order: list[str], every_row: bool = True) ->
     """The store and record arrays of the scenario's plan (slave index = position in `order`).
     every_row=False (the compiled stepper, which records into its own array): row 0 only."""
     conns, rec = scenario_tables(scenario, order)
-    conns, order_idx, _alg, rec = check_arguments(len(order), conns, range(len(order)), scenario.algorithm,
-                                                  scenario.step, scenario.n_steps, rec)
+    conns, order_idx, _alg, rec = check_arguments(len(order), conns, range(len(order)), scenario.experiment.algorithm,
+                                                  scenario.experiment.step, scenario.experiment.n_steps, rec)
     table, init, rows = input_tables(scenario, order)
     plan = compile_plan(conns, order_idx, rec, [(i, vr, _type_code(k, "input table")) for i, vr, k in table])
     size = dict(zip(STEPPED, plan.sizes))
@@ -80,7 +80,7 @@ def plan_layout(scenario: Scenario, order: list[str], every_row: bool = True) ->
         if cols:
             slots = np.array([plan.table_slots[j][1] for j in cols], dtype=np.intp)
             feed.append((store_np[t], slots, rows[:, cols].astype(np.dtype(STORAGE[t][0]))))
-    n_rows = scenario.n_steps + 1 if every_row else 1
+    n_rows = scenario.experiment.n_steps + 1 if every_row else 1
     return Layout(plan, column, store, store_np,
                   {t: np.zeros((n_rows, size[t]), dtype=np.dtype(STORAGE[t][0])) for t in STEPPED},
                   [t for t in STEPPED if size[t]], table, init, rows, feed,

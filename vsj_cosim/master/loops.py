@@ -30,14 +30,14 @@ class AlgebraicLoop:
 def algebraic_loops(scenario) -> list[AlgebraicLoop]:
     """The scenario's algebraic loops (the strongly connected parts of the graph of connections and direct
     feed-through between connected variables), each once, in a stable order."""
-    names = list(scenario.instances)
-    tables = {inst: feedthrough(spec.fmu) for inst, spec in scenario.instances.items()}
+    names = list(scenario.system.instances)
+    tables = {inst: feedthrough(spec.fmu) for inst, spec in scenario.system.instances.items()}
     if not any(deps is None or deps for table in tables.values() for deps in table.values()):
         return []  # no output feeds through (our FMUs): no loop can be algebraic; a run pays only this
     edges: dict[str, set[str]] = {}
     outputs_of: dict[str, set[str]] = {}  # instance -> its outputs that feed a connection
     inputs_of: dict[str, set[str]] = {}   # instance -> its inputs a connection feeds
-    for c in scenario.connections:
+    for c in scenario.system.connections:
         src, dst = f"{c.src_instance}.{c.src_variable}", f"{c.dst_instance}.{c.dst_variable}"
         edges.setdefault(src, set()).add(dst)
         edges.setdefault(dst, set())
@@ -53,7 +53,7 @@ def algebraic_loops(scenario) -> list[AlgebraicLoop]:
         members = set(part)
         insts = sorted({ref.split(".", 1)[0] for ref in part}, key=names.index)
         links = [(f"{c.src_instance}.{c.src_variable}", f"{c.dst_instance}.{c.dst_variable}")
-                 for c in scenario.connections
+                 for c in scenario.system.connections
                  if f"{c.src_instance}.{c.src_variable}" in members and f"{c.dst_instance}.{c.dst_variable}" in members]
         loops.append(AlgebraicLoop(tuple(insts), tuple(links)))
     return sorted(loops, key=lambda loop: [names.index(i) for i in loop.instances])

@@ -152,18 +152,18 @@ def compile_plan(connections: list, order: list[int], record: list, table: Seque
 
 def numeric_record(scenario) -> list[str]:
     """The recorded variables the numeric stores hold: every one but the Strings (vsj_cosim.master.strings)."""
-    return [ref for ref in scenario.record
-            if scenario.variables[ref.split(".", 1)[0]][ref.split(".", 1)[1]].type != "String"]
+    return [ref for ref in scenario.experiment.record
+            if scenario.system.variables[ref.split(".", 1)[0]][ref.split(".", 1)[1]].type != "String"]
 
 
 def scenario_tables(scenario, order: Sequence[str]) -> tuple[list[Connection], list[RecordEntry]]:
     """run_plan's connection and record tables for a vsj_cosim.system.scenario.Scenario, with slave index
     i = position of the instance in `order` (the master's stepping order); record columns follow
-    scenario.record."""
+    scenario.experiment.record."""
     index = {name: i for i, name in enumerate(order)}
-    var = scenario.variables
+    var = scenario.system.variables
     conns: list[Connection] = []
-    for c in scenario.connections:
+    for c in scenario.system.connections:
         s, d = var[c.src_instance][c.src_variable], var[c.dst_instance][c.dst_variable]
         if s.type == "String":  # exchanged by vsj_cosim.master.strings
             continue
@@ -182,14 +182,14 @@ def input_tables(scenario, order: Sequence[str]) -> tuple[list[RecordEntry], np.
     index = {name: i for i, name in enumerate(order)}
     entries, init, rows = [], [], []
     for inst in order:
-        table = scenario.instances[inst].input_table
+        table = scenario.system.instances[inst].input_table
         if table is None:
             continue
         for name in table.columns:
-            info = scenario.variables[inst][name]
+            info = scenario.system.variables[inst][name]
             entries.append((index[inst], info.vr, info.kind))
-            first, values = table.samples(name, scenario.start_time, scenario.step, scenario.n_steps)
+            first, values = table.samples(name, scenario.experiment.start_time, scenario.experiment.step, scenario.experiment.n_steps)
             init.append(first)
             rows.append(values)
-    values = np.stack(rows, axis=1) if rows else np.zeros((scenario.n_steps, 0))
+    values = np.stack(rows, axis=1) if rows else np.zeros((scenario.experiment.n_steps, 0))
     return entries, np.array(init, dtype=np.float64), np.ascontiguousarray(values, dtype=np.float64)

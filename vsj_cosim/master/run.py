@@ -72,15 +72,15 @@ Result = RunResult  # the one result type of a run (vsj_cosim.master.result)
 
 def plan_order(scenario: Scenario) -> tuple[list[str], str]:
     """Gauss-Seidel order: explicit experiment.order, else topological over the connections."""
-    names = list(scenario.instances)
-    if scenario.order:
-        return list(scenario.order), "as given by experiment.order"
+    names = list(scenario.system.instances)
+    if scenario.experiment.order:
+        return list(scenario.experiment.order), "as given by experiment.order"
     # At each pick: the first-declared instance whose upstream instances are all placed, else (a feedback loop)
     # the first-declared one not placed. Kahn's algorithm with a heap of declaration indices picks the same, in
     # O((instances + connections) log instances) (issue 25: the scan per pick was cubic, 3000 components > 120 s).
     index = {n: i for i, n in enumerate(names)}
     downstream: list[set[int]] = [set() for _ in names]
-    for c in scenario.connections:
+    for c in scenario.system.connections:
         if c.src_instance != c.dst_instance:
             downstream[index[c.src_instance]].add(index[c.dst_instance])
     waiting = [0] * len(names)  # upstream instances not placed yet
@@ -117,23 +117,23 @@ def plan_order(scenario: Scenario) -> tuple[list[str], str]:
 
 
 def _started(observers: list[Observer], scenario: Scenario, engine: str) -> None:
-    start = RunStart(scenario.name, tuple(scenario.record), tuple(numeric_record(scenario)),
-                     {ref: scenario.unit(ref) for ref in scenario.record}, scenario.start_time, scenario.step,
-                     scenario.n_steps, engine)
+    start = RunStart(scenario.name, tuple(scenario.experiment.record), tuple(numeric_record(scenario)),
+                     {ref: scenario.system.unit(ref) for ref in scenario.experiment.record}, scenario.experiment.start_time, scenario.experiment.step,
+                     scenario.experiment.n_steps, engine)
     for observer in observers:
         observer.run_started(start)
 
 
 def model_exchange_instances(scenario: Scenario) -> list[str]:
     """The instances run through their FMU's Model Exchange interface (vsj_cosim.fmi.model_exchange)."""
-    return [n for n, spec in scenario.instances.items() if getattr(spec, "interface", "CS") == "ME"]
+    return [n for n, spec in scenario.system.instances.items() if getattr(spec, "interface", "CS") == "ME"]
 
 
 def _setup(scenario: Scenario, inst: str) -> slaves.InstanceSetup:
     """What fmi.slaves needs to instantiate instance `inst` of the scenario."""
-    spec = scenario.instances[inst]
-    return slaves.InstanceSetup(inst, spec.fmu, scenario.variables[inst], spec.parameters, list(spec.logging),
-                                scenario.tolerance_of(inst), scenario.start_time, scenario.stop_time,
+    spec = scenario.system.instances[inst]
+    return slaves.InstanceSetup(inst, spec.fmu, scenario.system.variables[inst], spec.parameters, list(spec.logging),
+                                scenario.experiment.tolerance_of(inst), scenario.experiment.start_time, scenario.experiment.stop_time,
                                 getattr(spec, "interface", "CS"), getattr(spec, "solver", None))
 
 
@@ -186,7 +186,7 @@ def loop_slots(scenario: Scenario, order: list[str], lay: Layout) -> dict:
     for loop in algebraic_loops(scenario):
         for src, _dst in loop.links:
             inst, var = src.split(".", 1)
-            info = scenario.variables[inst][var]
+            info = scenario.system.variables[inst][var]
             t, index = lay.output_slot(order.index(inst), info.vr, info.kind)
             if index not in out.setdefault(t, []):
                 out[t].append(index)
@@ -232,7 +232,7 @@ def _string_call(messages: FmuLog, call, rt: LoadedInstance, t: float) -> None:
 
 def check_engine(scenario: Scenario, engine: str) -> None:
     """ScenarioError if the scenario asks for what the engine does not do (before anything runs, a sweep's too)."""
-    if scenario.iterate is not None and engine != "python":
+    if scenario.experiment.iterate is not None and engine != "python":
         raise ScenarioError(scenario.path, "experiment.iterate", "iterating algebraic loops is done by the Python "
                             "stepping loop only: run with --engine python (engine=\"python\"), or remove "
                             "[experiment.iterate] to step the loop with a one-step lag in the compiled loop")
@@ -265,7 +265,7 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
     if observers:  # none: the callbacks are the caller's own, as they always were
         progress, stream = progress_to(progress, observers), stream_to(stream, observers)
     order, reason = plan_order(scenario)
-    if scenario.iterate is None:  # iterated, a loop is solved: nothing to warn of
+    if scenario.experiment.iterate is None:  # iterated, a loop is solved: nothing to warn of
         for loop in algebraic_loops(scenario):  # said once per run; a sweep's workers run with their log silenced
             log(loop.warning())
     messages = FmuLog(log)
@@ -294,8 +294,8 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
             lay.strings.seq = runtimes
         if lay.table:  # input tables: the values at start_time, set in initialization mode
             lay.set_table_row(lay.table_init)
-        slots = loop_slots(scenario, order, lay) if scenario.iterate is not None else {}
-        _initialize(runtimes, messages, scenario.start_time, lay.strings, scenario.iterate, slots, lay.store_np)
+        slots = loop_slots(scenario, order, lay) if scenario.experiment.iterate is not None else {}
+        _initialize(runtimes, messages, scenario.experiment.start_time, lay.strings, scenario.experiment.iterate, slots, lay.store_np)
         for t in lay.active_types:
             lay.records[t][0] = lay.store_np[t]
         if lay.strings is not None:
@@ -336,7 +336,7 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
             res.status, res.status_instance, res.status_time = "terminated", end.instance, t_end
             res.time[-1] = t_end
             messages.log(f"note: {end.instance} ended the run at t = {t_end!r} s (the FMU asked to terminate)")
-        elif scenario.on_nonfinite == "warn":
+        elif scenario.options.on_nonfinite == "warn":
             _warn_nonfinite(res, messages)
         ended, told = told, []  # an observer that raises here is not told again that the run ended
         for observer in ended:
@@ -363,16 +363,16 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
 def _result(scenario: Scenario, lay: Layout, k_done: int, order: list[str], reason: str, messages: FmuLog,
             started: float, error: str, keep_last: bool) -> Result:
     rows = max(k_done + 1, 0)
-    keep = _kept_rows(rows, scenario.record_every, keep_last)
-    time = scenario.start_time + np.arange(rows)[keep] * scenario.step
+    keep = _kept_rows(rows, scenario.experiment.record_every, keep_last)
+    time = scenario.experiment.start_time + np.arange(rows)[keep] * scenario.experiment.step
     values = {}
-    for ref in scenario.record:
+    for ref in scenario.experiment.record:
         if ref not in lay.column:  # a String: an object array of str
             values[ref] = lay.strings.records[ref][keep]
             continue
         values[ref] = lay.recorded(ref, keep)
-    units = {ref: scenario.unit(ref) for ref in scenario.record}
-    return Result(time=time, values=values, units=units, algorithm=scenario.algorithm, order=list(order),
+    units = {ref: scenario.system.unit(ref) for ref in scenario.experiment.record}
+    return Result(time=time, values=values, units=units, algorithm=scenario.experiment.algorithm, order=list(order),
                   order_reason=reason, status="error" if error else "complete", error=error,
                   warnings=sum(messages.warnings.values()), wall_time=_time.perf_counter() - started,
                   steps=max(k_done, 0))
@@ -391,8 +391,8 @@ def _end_time(scenario: Scenario, runtimes: list[LoadedInstance], end: LoopEnd) 
     """Where the run ended: stop_time; for a terminated run, the time the FMU reached (FMI 2.0:
     fmi2LastSuccessfulTime, as fmpy.simulate_fmu records it; FMI 3.0: the end of the step)."""
     if end.status != "terminated":
-        return scenario.stop_time
-    t_next = scenario.start_time + end.steps * scenario.step
+        return scenario.experiment.stop_time
+    t_next = scenario.experiment.start_time + end.steps * scenario.experiment.step
     rt = next(r for r in runtimes if r.name == end.instance)
     if rt.fmi_version >= 3:
         return t_next
@@ -408,7 +408,7 @@ def _nonfinite_name(scenario: Scenario, lay: Layout, order: list[str], index: in
         for b in batches:
             if b.type == 0 and b.offset <= index < b.offset + len(b.vrs):
                 inst, vr = order[position], b.vrs[index - b.offset]
-                name = next(v.name for v in scenario.variables[inst].values() if v.vr == vr and v.kind == KINDS[b.kind])
+                name = next(v.name for v in scenario.system.variables[inst].values() if v.vr == vr and v.kind == KINDS[b.kind])
                 return f"{inst}.{name}"
     return f"Real store index {index}"
 

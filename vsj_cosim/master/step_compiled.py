@@ -159,7 +159,7 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     from .fastloop import LoopError, run_plan, scenario_tables  # noqa: PLC0415
 
     conns, rec = scenario_tables(scenario, [rt.name for rt in seq])
-    n_steps = scenario.n_steps
+    n_steps = scenario.experiment.n_steps
     watched = (progress is not None or stream is not None) and len(rec) > 0
     out = unwritten((n_steps + 1, len(rec))) if watched else None
     watcher = _ProgressWatcher(out, n_steps, progress, stream) if watched else None
@@ -169,10 +169,10 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     hook = _string_hook(lay.strings, failure) if lay.strings is not None else None
     try:
         with sigint_to_flag() as stop:
-            res = run_plan([rt.slave for rt in seq], conns, range(len(seq)), algorithm=scenario.algorithm,
-                           start_time=scenario.start_time, step=scenario.step, n_steps=n_steps, record=rec, out=out,
-                           check_nonfinite=scenario.on_nonfinite == "stop", table=lay.table,
-                           table_values=lay.table_rows, hook=hook, real_time=scenario.real_time or 0.0, stop=stop)
+            res = run_plan([rt.slave for rt in seq], conns, range(len(seq)), algorithm=scenario.experiment.algorithm,
+                           start_time=scenario.experiment.start_time, step=scenario.experiment.step, n_steps=n_steps, record=rec, out=out,
+                           check_nonfinite=scenario.options.on_nonfinite == "stop", table=lay.table,
+                           table_values=lay.table_rows, hook=hook, real_time=scenario.options.real_time or 0.0, stop=stop)
     except LoopError as err:
         _count_warnings(log, err.n_warnings)
         lay.numeric = err.values
@@ -193,7 +193,7 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     # As the Python loop reports it: rows 0 .. done are complete. A Ctrl-C that reached the flag only after the
     # loop's last check (the forwarding thread polls) is an interrupt all the same, not a silent exit 0.
     if res.status == "interrupted" or (res.status == "complete" and stop is not None and stop.value):
-        return LoopEnd(done, "interrupted", time=scenario.start_time + done * scenario.step)
+        return LoopEnd(done, "interrupted", time=scenario.experiment.start_time + done * scenario.experiment.step)
     return LoopEnd(done, pacing=res.pacing)
 
 

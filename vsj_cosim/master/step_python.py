@@ -61,18 +61,18 @@ class _NonFinite(Exception):
 
 def run_python(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
                progress: Callable[[float], None] | None, log: FmuLog, loop_slots: LoopSlots | None = None) -> LoopEnd:
-    """Step every instance scenario.n_steps times into lay.records. Raises StepFailure. loop_slots: with
+    """Step every instance scenario.experiment.n_steps times into lay.records. Raises StepFailure. loop_slots: with
     [experiment.iterate], the store slots of the outputs that close algebraic loops (none: nothing iterated)."""
-    n_steps = scenario.n_steps
-    step = _jacobi if scenario.algorithm == "jacobi" else _gauss_seidel
-    real = lay.store_np["Real"] if scenario.on_nonfinite == "stop" and "Real" in lay.active_types else None
-    pacer = Pacer(scenario.real_time, scenario.start_time) if scenario.real_time else None
-    iteration = Iteration(step, seq, scenario.iterate, loop_slots, lay.store_np) \
-        if scenario.iterate is not None and loop_slots else None
+    n_steps = scenario.experiment.n_steps
+    step = _jacobi if scenario.experiment.algorithm == "jacobi" else _gauss_seidel
+    real = lay.store_np["Real"] if scenario.options.on_nonfinite == "stop" and "Real" in lay.active_types else None
+    pacer = Pacer(scenario.options.real_time, scenario.experiment.start_time) if scenario.options.real_time else None
+    iteration = Iteration(step, seq, scenario.experiment.iterate, loop_slots, lay.store_np) \
+        if scenario.experiment.iterate is not None and loop_slots else None
     try:
-        _check_finite(real, scenario.start_time, 0)
+        _check_finite(real, scenario.experiment.start_time, 0)
         steps = _loop(iteration or step, seq, lay.records, lay.store_np, lay.active_types, n_steps,
-                      scenario.start_time, scenario.step, progress, max(1, n_steps // 100), log, real,
+                      scenario.experiment.start_time, scenario.experiment.step, progress, max(1, n_steps // 100), log, real,
                       lay.feed or None, lay.strings, pacer)
     except _Terminated as end:  # the step was completed by every other instance and every one fetched
         for t in lay.active_types:

@@ -25,19 +25,19 @@ class StringFailure(Exception):
 
 class StringExchange:
     def __init__(self, scenario: Scenario, order: list[str]):
-        var = scenario.variables
+        var = scenario.system.variables
         pos = {name: i for i, name in enumerate(order)}
         self.fetch_vrs: list[list[int]] = [[] for _ in order]
         self.push_map: list[list[tuple[int, tuple[int, int]]]] = [[] for _ in order]  # (dst vr, (src pos, vr))
         self.columns: list[tuple[str, tuple[int, int]]] = []
-        for c in scenario.connections:
+        for c in scenario.system.connections:
             s = var[c.src_instance][c.src_variable]
             if s.type != "String":
                 continue
             d = var[c.dst_instance][c.dst_variable]
             self._want(pos[c.src_instance], s.vr)
             self.push_map[pos[c.dst_instance]].append((d.vr, (pos[c.src_instance], s.vr)))
-        for ref in scenario.record:
+        for ref in scenario.experiment.record:
             inst, name = ref.split(".", 1)
             info = var[inst][name]
             if info.type == "String":
@@ -45,7 +45,7 @@ class StringExchange:
                 self.columns.append((ref, (pos[inst], info.vr)))
         self.active = any(self.fetch_vrs) or any(self.push_map)
         self.store: dict[tuple[int, int], str] = {}
-        self.records = {ref: np.empty(scenario.n_steps + 1, dtype=object) for ref, _ in self.columns}
+        self.records = {ref: np.empty(scenario.experiment.n_steps + 1, dtype=object) for ref, _ in self.columns}
         self.seq: list[LoadedInstance] = []
 
     def _want(self, position: int, vr: int) -> None:

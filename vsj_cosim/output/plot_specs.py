@@ -23,15 +23,15 @@ class TrackingErrorSpec(PlotSpec):
 
 def run_plots(sc: Scenario) -> list[PlotSpec]:
     """Every figure of one run of `sc` (and of each sweep combination), in file order."""
-    specs: list[PlotSpec] = list(sc.plots)
-    for m in sc.metrics:
+    specs: list[PlotSpec] = list(sc.study.plots)
+    for m in sc.study.metrics:
         if m.kind == "tracking":
             specs.append(TrackingErrorSpec(
                 title="Tracking error over time", series=[m.signal], ylabel="relative tracking error",
                 labels=[f"{m.name}: |{m.signal} - {m.options['reference']}| / |{m.options['reference']}|"],
                 reference=str(m.options["reference"]), from_time=m.options.get("from_time")))
-    if not sc.plots and sc.path is not None and Path(sc.path).suffix == ".fmu":
-        outputs = [ref for ref in sc.record if _numeric(sc, ref) and _causality(sc, ref) == "output"]
+    if not sc.study.plots and sc.path is not None and Path(sc.path).suffix == ".fmu":
+        outputs = [ref for ref in sc.experiment.record if _numeric(sc, ref) and _causality(sc, ref) == "output"]
         for k in range(0, len(outputs), OUTPUTS_PER_FIGURE):
             chunk = outputs[k:k + OUTPUTS_PER_FIGURE]
             part = f" ({k // OUTPUTS_PER_FIGURE + 1} of {-(-len(outputs) // OUTPUTS_PER_FIGURE)})" \
@@ -42,7 +42,7 @@ def run_plots(sc: Scenario) -> list[PlotSpec]:
 
 def saturation_flags(sc: Scenario) -> list[str]:
     """The recorded Boolean outputs named *saturated (plant.drive_saturated, controller.saturated)."""
-    return [ref for ref in sc.record if ref.rsplit(".", 1)[-1].endswith(SATURATION_SUFFIX)
+    return [ref for ref in sc.experiment.record if ref.rsplit(".", 1)[-1].endswith(SATURATION_SUFFIX)
             and _info(sc, ref) is not None and _info(sc, ref).type == "Boolean"]
 
 
@@ -58,7 +58,7 @@ def plotted(sc: Scenario) -> list[str]:
 
 def _info(sc: Scenario, ref: str):
     inst, _dot, var = ref.partition(".")
-    return sc.variables.get(inst, {}).get(var)
+    return sc.system.variables.get(inst, {}).get(var)
 
 
 def _numeric(sc: Scenario, ref: str) -> bool:

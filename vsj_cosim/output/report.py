@@ -32,11 +32,11 @@ def header(sc: Scenario, n_runs: int = 1, overrides: list[str] | tuple[str, ...]
     lines = [f"{name}: {sc.description}" if sc.description else name]
     if overrides:
         lines.append(f"  overridden: {'; '.join(overrides)}")
-    if sc.paper:
-        lines.append(f"  compare with the paper's: {sc.paper}" + (" (with the file's values)" if overrides else ""))
-    lines.append(f"  time: {sc.start_time:g} .. {sc.stop_time:g} s, communication step {sc.step:g} s "
-                 f"({sc.n_steps} steps)")
-    if sc.algorithm == "jacobi":
+    if sc.study.paper:
+        lines.append(f"  compare with the paper's: {sc.study.paper}" + (" (with the file's values)" if overrides else ""))
+    lines.append(f"  time: {sc.experiment.start_time:g} .. {sc.experiment.stop_time:g} s, communication step {sc.experiment.step:g} s "
+                 f"({sc.experiment.n_steps} steps)")
+    if sc.experiment.algorithm == "jacobi":
         lines.append(f"  algorithm: jacobi (all instances step on the outputs of the previous communication point; "
                      f"instances: {', '.join(order)})")
     else:
@@ -44,11 +44,11 @@ def header(sc: Scenario, n_runs: int = 1, overrides: list[str] | tuple[str, ...]
     for inst, settings in model_settings(sc).items():  # what decides the model: stated, never guessed
         lines.append(f"  {inst}: " + ", ".join(f"{k} = {v}" for k, v in settings.items()))
     if n_runs > 1:
-        lines.append(f"  sweep: {n_runs} combinations ({sc.sweep_mode} of "
-                     f"{', '.join(sc.sweep)})")
-    for note in sc.notes:
+        lines.append(f"  sweep: {n_runs} combinations ({sc.study.sweep_mode} of "
+                     f"{', '.join(sc.study.sweep)})")
+    for note in sc.study.notes:
         lines.append(f"  NOTE: {short_note(note)}")
-    if sc.notes:
+    if sc.study.notes:
         lines.append(f"  (notes in full: metrics.json; the deviations from the paper: {NOTES_DOC})")
     return lines
 

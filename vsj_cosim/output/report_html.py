@@ -126,7 +126,7 @@ def charts(sc: Scenario, result: Result) -> list[dict[str, Any]]:
     flags = saturation_flags(sc)
     specs = run_plots(sc)
     shown = {ref for s in specs for ref in s.series}
-    rest = [ref for ref in sc.record if ref in result.values and ref not in shown and ref not in flags
+    rest = [ref for ref in sc.experiment.record if ref in result.values and ref not in shown and ref not in flags
             and np.asarray(result.values[ref]).dtype.kind in "fiub"]
     specs = specs + [PlotSpec(title=f"{ref} (recorded)", series=[ref]) for ref in rest]
     return [_chart(s, result, flags) for s in specs if all(r in result.values for r in s.series)]
@@ -137,10 +137,10 @@ def page(sc: Scenario, result: Result, metrics: list[MetricResult], combination:
     e = html.escape
     status = {"error": "failed"}.get(result.status, result.status)
     head = [("scenario", sc.name + (f", combination {combination}" if combination else "")),
-            ("description", sc.description), ("compare with the paper's", sc.paper),
+            ("description", sc.description), ("compare with the paper's", sc.study.paper),
             *((f"{inst} settings", ", ".join(f"{k} = {v}" for k, v in kv.items()))
               for inst, kv in model_settings(sc).items()),
-            ("time", f"{sc.start_time:g} .. {sc.stop_time:g} s, communication step {sc.step:g} s, "
+            ("time", f"{sc.experiment.start_time:g} .. {sc.experiment.stop_time:g} s, communication step {sc.experiment.step:g} s, "
                      f"{result.steps} steps done"),
             ("algorithm", f"{result.algorithm}, order {' -> '.join(result.order)}"),
             ("status", status + (f": {result.error}" if result.error else "")),
@@ -150,7 +150,7 @@ def page(sc: Scenario, result: Result, metrics: list[MetricResult], combination:
     table = "".join(
         f'<tr class="{r["verdict"]}"><td>{e(r["metric"])}</td><td>{e(r["quantity"])}</td><td>{e(r["ours"])}</td>'
         f'<td>{e(r["paper"])}</td><td>{e(r["bound"])}</td><td>{e(r["verdict"] or "-")}</td></tr>' for r in rows)
-    notes = [*sc.notes, *(f"{m.name}: {m.note}" for m in metrics if m.note)]
+    notes = [*sc.study.notes, *(f"{m.name}: {m.note}" for m in metrics if m.note)]
     data = json.dumps(charts(sc, result), separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{e(sc.name)}: vsj-cosim run report</title>
@@ -227,10 +227,10 @@ def sweep_page(sc: Scenario, rows: list[tuple[str, list[MetricResult], str]], fo
                             "ylabel": ylabel, "t": series[0]["t"], "series": series, "shade": []})
     data = json.dumps(charts_, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
     summary = "".join(f"<tr><th>{e(k)}</th><td>{e(str(v))}</td></tr>" for k, v in (
-        ("scenario", sc.name), ("description", sc.description), ("compare with the paper's", sc.paper),
-        ("sweep", f"{len(rows)} combinations ({sc.sweep_mode} of {', '.join(sc.sweep)})"),
+        ("scenario", sc.name), ("description", sc.description), ("compare with the paper's", sc.study.paper),
+        ("sweep", f"{len(rows)} combinations ({sc.study.sweep_mode} of {', '.join(sc.study.sweep)})"),
         ("overridden", "; ".join(overrides or []))) if v)
-    notes = "".join(f"<li>{e(n)}</li>" for n in sc.notes)
+    notes = "".join(f"<li>{e(n)}</li>" for n in sc.study.notes)
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{e(sc.name)}: vsj-cosim sweep report</title>
 <style>{CSS}</style></head><body>

@@ -37,17 +37,17 @@ def _clean(obj):
 
 
 def run_info(scenario: Scenario, result: Result) -> dict:
-    return {"scenario": scenario.name, "description": scenario.description, "paper": scenario.paper,
+    return {"scenario": scenario.name, "description": scenario.description, "paper": scenario.study.paper,
             "source": str(scenario.path), "algorithm": result.algorithm, "order": result.order,
-            "order_reason": result.order_reason, "start_time": scenario.start_time,
-            "stop_time": scenario.stop_time, "step": scenario.step, "steps_done": result.steps,
+            "order_reason": result.order_reason, "start_time": scenario.experiment.start_time,
+            "stop_time": scenario.experiment.stop_time, "step": scenario.experiment.step, "steps_done": result.steps,
             "status": {"error": "failed"}.get(result.status, result.status), "error": result.error,
             **({"ended_by": result.status_instance, "ended_at": result.status_time}
                if result.status != "complete" and result.status_instance else {}),
             "warnings": result.warnings, "wall_time_s": result.wall_time,
             "sampling": "one row at start_time after initialization, then one after every communication step",
             **({"model_settings": settings} if (settings := model_settings(scenario)) else {}),
-            "notes": scenario.notes}
+            "notes": scenario.study.notes}
 
 
 def write_metrics(path: Path, scenario: Scenario, result: Result, metrics: list[MetricResult],
@@ -62,46 +62,47 @@ def write_metrics(path: Path, scenario: Scenario, result: Result, metrics: list[
 def resolved_dict(sc: Scenario) -> dict:
     """The scenario as run: every value explicit, FMUs as absolute paths, sweeps expanded away per run."""
     d: dict = {"name": sc.name, "description": sc.description}
-    if sc.paper:
-        d["paper"] = sc.paper
-    if sc.notes:
-        d["notes"] = list(sc.notes)
-    exp = {"start_time": sc.start_time, "stop_time": sc.stop_time, "step": sc.step, "algorithm": sc.algorithm}
-    if sc.order:
-        exp["order"] = list(sc.order)
-    if sc.tolerance is not None:
-        exp["tolerance"] = sc.tolerance
-    if getattr(sc, "record_interval", None) is not None:
-        exp["record_interval"] = sc.record_interval
-    if getattr(sc, "on_nonfinite", "stop") != "stop":
-        exp["on_nonfinite"] = sc.on_nonfinite
-    if not getattr(sc, "reuse_instances", True):
+    if sc.study.paper:
+        d["paper"] = sc.study.paper
+    if sc.study.notes:
+        d["notes"] = list(sc.study.notes)
+    e = sc.experiment
+    exp = {"start_time": e.start_time, "stop_time": e.stop_time, "step": e.step, "algorithm": e.algorithm}
+    if sc.experiment.order:
+        exp["order"] = list(sc.experiment.order)
+    if sc.experiment.tolerance is not None:
+        exp["tolerance"] = sc.experiment.tolerance
+    if sc.experiment.record_interval is not None:
+        exp["record_interval"] = sc.experiment.record_interval
+    if sc.options.on_nonfinite != "stop":
+        exp["on_nonfinite"] = sc.options.on_nonfinite
+    if not sc.options.reuse_instances:
         exp["reuse_instances"] = False
-    if getattr(sc, "iterate", None) is not None:
-        exp["iterate"] = {"tolerance": sc.iterate.tolerance, "max_iterations": sc.iterate.max_iterations}
+    if sc.experiment.iterate is not None:
+        exp["iterate"] = {"tolerance": e.iterate.tolerance, "max_iterations": e.iterate.max_iterations}
     d["experiment"] = exp
     d["instances"] = {n: {"fmu": str(i.fmu), "parameters": dict(i.parameters),
                           **({"logging": list(i.logging)} if i.logging else {}),
                           **({"inputs": str(i.inputs)} if getattr(i, "inputs", None) else {}),
                           **({"interface": "ME", "solver": i.solver.as_table()}
                              if getattr(i, "interface", "CS") == "ME" and i.solver is not None else {})}
-                      for n, i in sc.instances.items()}
-    d["record"] = list(sc.record)
-    if sc.sweep:
-        d["sweep"] = {"mode": sc.sweep_mode, "parameters": {k: list(v) for k, v in sc.sweep.items()},
-                      **({"labels": list(sc.sweep_labels)} if sc.sweep_labels else {})}
-    if getattr(sc, "uncertainty", None):  # resolved: absolute spreads, as sampled
-        d["uncertainty"] = {k: u.parameters() for k, u in sc.uncertainty.items()}
-    d["connections"] = [{"from": c.src, "to": c.dst} for c in sc.connections]
+                      for n, i in sc.system.instances.items()}
+    d["record"] = list(sc.experiment.record)
+    if sc.study.sweep:
+        d["sweep"] = {"mode": sc.study.sweep_mode, "parameters": {k: list(v) for k, v in sc.study.sweep.items()},
+                      **({"labels": list(sc.study.sweep_labels)} if sc.study.sweep_labels else {})}
+    if sc.study.uncertainty:  # resolved: absolute spreads, as sampled
+        d["uncertainty"] = {k: u.parameters() for k, u in sc.study.uncertainty.items()}
+    d["connections"] = [{"from": c.src, "to": c.dst} for c in sc.system.connections]
     d["metrics"] = [{"kind": m.kind, "name": m.name, "signal": m.signal, **dict(sorted(m.options.items())),
                      **({"paper": m.paper} if m.paper else {}), **({"note": m.note} if m.note else {}),
                      **({"bound": m.bound} if m.bound else {})}
-                    for m in sc.metrics]
+                    for m in sc.study.metrics]
     d["plots"] = [{k: v for k, v in (("figure", p.figure), ("title", p.title), ("series", p.series),
                                      ("labels", p.labels), ("display_unit", p.display_unit),
                                      ("ylabel", p.ylabel), ("normalize", p.normalize),
                                      ("subtract_ramp", p.subtract_ramp),
-                                     ("layout", "" if p.layout == "overlay" else p.layout)) if v} for p in sc.plots]
+                                     ("layout", "" if p.layout == "overlay" else p.layout)) if v} for p in sc.study.plots]
     return {k: v for k, v in d.items() if v != []}
 
 

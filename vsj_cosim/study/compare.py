@@ -139,10 +139,10 @@ def likely_cause(sc, ref_values: dict[str, np.ndarray] | None = None) -> str:
     them during initialization; an engine that exchanges nothing then (fmpy.ssp) initializes the FMU on
     its own start value, and the runs differ from the first step on."""
     unset = []
-    for conn in sc.connections:
-        if conn.dst_variable in sc.instances[conn.dst_instance].parameters:
+    for conn in sc.system.connections:
+        if conn.dst_variable in sc.system.instances[conn.dst_instance].parameters:
             continue
-        info = sc.variables.get(conn.dst_instance, {}).get(conn.dst_variable)
+        info = sc.system.variables.get(conn.dst_instance, {}).get(conn.dst_variable)
         start = getattr(info, "start", None)
         source = ref_values.get(conn.src) if ref_values else None
         if source is not None and len(source) and isinstance(start, (int, float)) and \

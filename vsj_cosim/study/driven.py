@@ -13,7 +13,6 @@ already has keeps its other columns.
 from __future__ import annotations
 
 import copy
-import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -42,12 +41,12 @@ class DrivenTable:
 def check_input(sc: Scenario, key: str, option: str) -> tuple[str, str]:
     """(instance, variable) of a Real input of the scenario; ScenarioError naming the option otherwise."""
     inst, dot, var = key.partition(".")
-    if not dot or inst not in sc.instances:
+    if not dot or inst not in sc.system.instances:
         raise ScenarioError(sc.path, option, f"'{key}': unknown instance '{inst}' (instances: "
-                            f"{', '.join(sc.instances)})")
-    info = sc.variables[inst].get(var)
+                            f"{', '.join(sc.system.instances)})")
+    info = sc.system.variables[inst].get(var)
     if info is None:
-        inputs = [n for n, i in sc.variables[inst].items() if i.causality == "input"]
+        inputs = [n for n, i in sc.system.variables[inst].items() if i.causality == "input"]
         raise ScenarioError(sc.path, option, f"'{key}': instance '{inst}' has no variable '{var}' "
                             f"(its inputs: {', '.join(inputs) or 'none'})")
     if info.causality != "input" or info.type != "Real":
@@ -60,9 +59,7 @@ def drive(sc: Scenario, series: dict[str, tuple[np.ndarray, np.ndarray]], source
           option: str = "--drive") -> tuple[Scenario, list[str]]:
     """A copy of `sc` whose inputs `inst.var` follow series[inst.var] = (time, values); returns it and a
     note per replaced connection ("controller.tau_R -> plant.tau_R replaced by ...")."""
-    out = copy.copy(sc)
-    out.instances = {n: dataclasses.replace(s, parameters=dict(s.parameters), logging=list(s.logging))
-                     for n, s in sc.instances.items()}
+    instances = sc.system.copied_instances()
     notes: list[str] = []
     replaced = set()
     for key, (time, values) in series.items():
@@ -71,17 +68,16 @@ def drive(sc: Scenario, series: dict[str, tuple[np.ndarray, np.ndarray]], source
         values = np.asarray(values, dtype=np.float64)
         if time.shape != values.shape or time.size == 0 or np.any(np.diff(time) < 0):
             raise ValueError(f"{key}: the series needs equal, non-empty time and value arrays, time not decreasing")
-        spec = out.instances[inst]
+        spec = instances[inst]
         tables = dict(spec.input_table.tables) if isinstance(spec.input_table, DrivenTable) else \
             {n: spec.input_table for n in spec.input_table.columns} if spec.input_table is not None else {}
         tables[var] = InputTable(source or sc.path, time, {var: values}, {var: True})
         spec.input_table = DrivenTable(tables)
         replaced.add(key)
     kept = []
-    for c in sc.connections:
+    for c in sc.system.connections:
         if c.dst in replaced:
             notes.append(f"the connection {c.src} -> {c.dst} is replaced by the given series")
         else:
             kept.append(c)
-    out.connections = kept
-    return out, notes
+    return sc.with_system(instances=instances, connections=kept), notes

@@ -76,9 +76,8 @@ class FitProblem:
 
     def __post_init__(self) -> None:
         self.grid = place_on_grid(self.recording, self.scenario)
-        self.scenario = copy.copy(self.scenario)
-        self.scenario.record = list(dict.fromkeys(m.key for m in self.matches))
-        self.scenario.record_interval = None
+        self.scenario = self.scenario.with_experiment(record=list(dict.fromkeys(m.key for m in self.matches)),
+                                                      record_interval=None)
         self.data = np.concatenate([self.recording.columns[m.column] for m in self.matches])
         self.weights = np.concatenate([np.full(self.recording.time.size, 1.0 / m.sigma) for m in self.matches])
 
@@ -90,17 +89,17 @@ class FitProblem:
         return [p.from_unit(v) for p, v in zip(self.params, u)]
 
     def scenario_at(self, x: list[float]) -> Scenario:
-        sc = copy.copy(self.scenario)
-        sc.instances = {n: dataclasses.replace(s, parameters=dict(s.parameters)) for n, s in sc.instances.items()}
+        sc = self.scenario.with_system(instances={n: dataclasses.replace(s, parameters=dict(s.parameters))
+                                                  for n, s in self.scenario.system.instances.items()})
         for p, v in zip(self.params, x):
-            sc.instances[p.inst].parameters[p.var] = float(v)
+            sc.system.instances[p.inst].parameters[p.var] = float(v)
         return sc
 
     def simulate(self, x: list[float], instances: InstanceCache | None = None) -> np.ndarray:
         """The matched variables at the recorded times, concatenated like `data`. Raises SimulationError."""
         sc = self.scenario_at(x)
         result = run_scenario(sc, log=lambda _msg: None, engine=self.engine,
-                              instances=instances if sc.reuse_instances else None)
+                              instances=instances if sc.options.reuse_instances else None)
         if not result.complete:
             raise SimulationError(f"the run ended early ({result.status}) at t = {result.status_time}")
         parts = []
@@ -244,8 +243,8 @@ class _Budget(Exception):
 def start_point(problem: FitProblem) -> list[float]:
     out = []
     for p in problem.params:
-        spec = problem.scenario.instances[p.inst]
-        value = spec.parameters.get(p.var, problem.scenario.variables[p.inst][p.var].start)
+        spec = problem.scenario.system.instances[p.inst]
+        value = spec.parameters.get(p.var, problem.scenario.system.variables[p.inst][p.var].start)
         out.append(float(value) if value is not None else 0.5 * (p.lo + p.hi))
     return out
 

@@ -75,7 +75,7 @@ def fitted_scenario_text(sc: Scenario, values: dict[str, float], overrides: list
     for inst, table in data["instances"].items():
         ref = table.get("fmu", "")
         if ref.endswith(".fmu") and not Path(ref).is_absolute():
-            table["fmu"] = str(sc.instances[inst].fmu)  # relative to the original file: keep it findable
+            table["fmu"] = str(sc.system.instances[inst].fmu)  # relative to the original file: keep it findable
         if isinstance(table.get("inputs"), str) and not Path(table["inputs"]).is_absolute():
             table["inputs"] = str((sc.path.parent / table["inputs"]).resolve())
     for key, value in values.items():
@@ -107,7 +107,7 @@ def plot_fit(problem: FitProblem, result: FitResult, path: Path, title: str) -> 
     for j, m in enumerate(problem.matches):
         data = problem.recording.columns[m.column]
         err = result.residuals[j * n:(j + 1) * n] * m.sigma
-        unit = problem.scenario.unit(m.key)
+        unit = problem.scenario.system.unit(m.key)
         ax, axr = axes[2 * j, 0], axes[2 * j + 1, 0]
         ax.plot(t, data, ".", ms=2, color="tab:gray", label=f"recording: {m.column}")
         ax.plot(t, data + err, "-", lw=1.2, color="tab:blue", label=f"fit: {m.key}")

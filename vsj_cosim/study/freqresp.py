@@ -23,7 +23,6 @@ combinations do, each worker resetting its FMU instances between points.
 """
 from __future__ import annotations
 
-import copy
 import math
 import time
 from dataclasses import dataclass, field
@@ -92,23 +91,22 @@ class FreqrespProblem:
 
     def timing(self, f: float) -> tuple[int, int]:
         """(steps in the run, steps in the analysed window) for frequency f."""
-        h = self.scenario.step
+        h = self.scenario.experiment.step
         window = max(1, int(round(self.periods / (f * h))))
         settle = int(math.ceil(max(self.settle, 1.0 / f) / h - 1e-9))
         return settle + window, window
 
     def harmonics(self, f: float) -> int:
-        nyquist = 0.5 / self.scenario.step
+        nyquist = 0.5 / self.scenario.experiment.step
         return max(1, min(MAX_HARMONICS, int(math.floor(nyquist / f * (1.0 - 1e-9)))))
 
     def scenario_for(self, pt: Point) -> Scenario:
-        sc = copy.copy(self.scenario)
         steps, _window = self.timing(pt.frequency)
-        sc.stop_time = sc.start_time + steps * sc.step
-        sc.record = list(dict.fromkeys(self.outputs))
-        sc.record_interval = None
-        t = sc.start_time + np.arange(steps + 1) * sc.step
-        u = self.offset + pt.amplitude * np.sin(2.0 * math.pi * pt.frequency * (t - sc.start_time))
+        exp = self.scenario.experiment
+        sc = self.scenario.with_experiment(stop_time=exp.start_time + steps * exp.step,
+                                           record=list(dict.fromkeys(self.outputs)), record_interval=None)
+        t = sc.experiment.start_time + np.arange(steps + 1) * sc.experiment.step
+        u = self.offset + pt.amplitude * np.sin(2.0 * math.pi * pt.frequency * (t - sc.experiment.start_time))
         driven, _notes = drive(sc, {self.input: (t, u)}, option="--input")
         return driven
 
@@ -117,9 +115,9 @@ class FreqrespProblem:
         out = PointResult(pt)
         try:
             sc = self.scenario_for(pt)
-            out.stop_time = sc.stop_time
+            out.stop_time = sc.experiment.stop_time
             result = run_scenario(sc, log=lambda _m: None, engine=self.engine,
-                                  instances=instances if sc.reuse_instances else None)
+                                  instances=instances if sc.options.reuse_instances else None)
             if not result.complete:
                 raise SimulationError(f"the run ended early ({result.status}) at t = {result.status_time}")
         except SimulationError as exc:
@@ -129,7 +127,7 @@ class FreqrespProblem:
             out.error, out.seconds = f"{type(exc).__name__}: {exc}", time.perf_counter() - started
             return out
         _steps, window = self.timing(pt.frequency)
-        t = result.time[-window:] - sc.start_time
+        t = result.time[-window:] - sc.experiment.start_time
         out.window = (float(result.time[-window]), float(result.time[-1]))
         out.harmonics = self.harmonics(pt.frequency)
         for key in self.outputs:

@@ -52,7 +52,7 @@ def freqresp_dict(problem: FreqrespProblem, results: list[PointResult], command:
     bw = bandwidths(problem, results)
     return {"command": command, "scenario": str(problem.scenario.path), "input": problem.input,
             "outputs": problem.outputs, "offset": problem.offset, "periods": problem.periods,
-            "settle_s": problem.settle, "step": problem.scenario.step, "points": rows(problem, results),
+            "settle_s": problem.settle, "step": problem.scenario.experiment.step, "points": rows(problem, results),
             "bandwidth_hz": bw[problem.outputs[0]], "bandwidth_hz_by_output": bw,
             "wall_time_s": wall, "notes": problem.notes}
 

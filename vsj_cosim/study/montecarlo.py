@@ -19,7 +19,6 @@ A value that could not be computed (NaN) is left out of its metric's statistics;
 from __future__ import annotations
 
 import copy
-import dataclasses
 import math
 import zlib
 from dataclasses import dataclass
@@ -77,19 +76,19 @@ def draw_samples(sc: Scenario, n: int, seed: int) -> list[Sample]:
     """n samples of the scenario's [uncertainty], each with the scenario to run: the nominal scenario with the
     sampled values set and the section removed. A value outside its variable's range (a draw in the far tail
     of a normal) is not run: the sample carries the reason instead."""
-    if not sc.uncertainty:
+    if not sc.study.uncertainty:
         raise ScenarioError(sc.path, "uncertainty", "--monte-carlo needs an [uncertainty] section in the scenario "
                             "(docs/scenarios.md)")
-    drawn = draw(sc.uncertainty, n, seed)
+    drawn = draw(sc.study.uncertainty, n, seed)
     width = len(str(n))
     out = []
     for i in range(n):
-        values = {key: drawn[key][i] for key in sc.uncertainty}
+        values = {key: drawn[key][i] for key in sc.study.uncertainty}
         label = f"sample_{i + 1:0{width}d}"
         try:
             for key, value in values.items():
                 inst, var = key.split(".", 1)
-                check_value(sc.variables[inst][var], value, sc.path, f"uncertainty.{key} (sample {i + 1})")
+                check_value(sc.system.variables[inst][var], value, sc.path, f"uncertainty.{key} (sample {i + 1})")
         except ScenarioError as exc:
             out.append(Sample(i, label, values, None, f"not run: {exc}"))
             continue
@@ -99,17 +98,14 @@ def draw_samples(sc: Scenario, n: int, seed: int) -> list[Sample]:
 
 def sample_scenario(sc: Scenario, values: dict[str, Value], index: int, n: int, seed: int) -> Scenario:
     """The scenario of one sample (a copy: the loaded scenario stays as it is)."""
-    out = copy.copy(sc)
-    out.instances = {name: dataclasses.replace(i, parameters=dict(i.parameters), logging=list(i.logging))
-                     for name, i in sc.instances.items()}
+    instances = sc.system.copied_instances()
     for key, value in values.items():
         inst, var = key.split(".", 1)
-        out.instances[inst].parameters[var] = value
-    out.uncertainty = {}
+        instances[inst].parameters[var] = value
     shown = ", ".join(f"{k} = {v!r}" for k, v in values.items())
-    out.notes = list(sc.notes) + [f"Monte Carlo sample {index + 1} of {n} (seed {seed}) of the [uncertainty] "
-                                  f"of {sc.name}: {shown}."]
-    return out
+    notes = list(sc.study.notes) + [f"Monte Carlo sample {index + 1} of {n} (seed {seed}) of the [uncertainty] "
+                                    f"of {sc.name}: {shown}."]
+    return sc.with_system(instances=instances).with_study(uncertainty={}, notes=notes)
 
 
 def statistics(values: Sequence[float], seed: int, resamples: int = BOOTSTRAP_RESAMPLES) -> dict:

@@ -103,9 +103,9 @@ def check_columns(rec: Recording, sc: Scenario, pairs: list[tuple[str, str]], op
             raise ScenarioError(rec.path, f"{option} {key}", f"no column '{column}' in the recording (columns: "
                                 f"{', '.join(rec.columns)})")
         inst, _dot, var = key.partition(".")
-        if inst not in sc.instances or var not in sc.variables.get(inst, {}):
+        if inst not in sc.system.instances or var not in sc.system.variables.get(inst, {}):
             raise ScenarioError(sc.path, f"{option} {key}", f"the scenario has no variable '{key}'")
-        declared = sc.unit(key)
+        declared = sc.system.unit(key)
         given = rec.units.get(column, "")
         if given and given not in ("-",) and given != declared:
             raise ScenarioError(rec.path, f"column '{column}'", f"unit mismatch: the column is in '{given}' but "
@@ -114,7 +114,7 @@ def check_columns(rec: Recording, sc: Scenario, pairs: list[tuple[str, str]], op
 
 def place_on_grid(rec: Recording, sc: Scenario) -> Grid:
     """The recording's times against the scenario's communication points t_k = start + k step."""
-    t0, t1, h = sc.start_time, sc.stop_time, sc.step
+    t0, t1, h = sc.experiment.start_time, sc.experiment.stop_time, sc.experiment.step
     slack = GRID_TOLERANCE * h
     if rec.time[0] < t0 - slack or rec.time[-1] > t1 + slack:
         raise ScenarioError(rec.path, "column 'time'", f"the recording spans {rec.time[0]:g} .. {rec.time[-1]:g} s "

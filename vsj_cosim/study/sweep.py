@@ -114,7 +114,7 @@ def run_combination(scenario: Scenario, engine: str = "c",
     the worker's kept instances, used unless the scenario says experiment.reuse_instances = false."""
     try:
         return run_scenario(scenario, log=lambda _msg: None, engine=engine,
-                            instances=instances if scenario.reuse_instances else None), ""
+                            instances=instances if scenario.options.reuse_instances else None), ""
     except Interrupted:  # Ctrl-C in a serial sweep: the sweep stops, not just this combination
         raise KeyboardInterrupt from None
     except SimulationError as exc:

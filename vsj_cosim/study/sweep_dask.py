@@ -105,11 +105,10 @@ def _with_local_fmus(scenario: Scenario, blobs: dict[str, bytes]) -> Scenario:
                 Path(tmp).unlink(missing_ok=True)
                 raise
         local[key] = target
-    sc = copy.copy(scenario)
-    sc.instances = {n: dataclasses.replace(i, fmu=local.get(str(i.fmu), i.fmu), parameters=dict(i.parameters),
-                                           logging=list(i.logging))
-                    for n, i in scenario.instances.items()}
-    return sc
+    return scenario.with_system(instances={
+        n: dataclasses.replace(i, fmu=local.get(str(i.fmu), i.fmu), parameters=dict(i.parameters),
+                               logging=list(i.logging))
+        for n, i in scenario.system.instances.items()})
 
 
 def run_sweep_dask(combos: list[tuple[str, Scenario]], scheduler, *, ship_fmus: bool = False,
@@ -132,7 +131,7 @@ def run_sweep_dask(combos: list[tuple[str, Scenario]], scheduler, *, ship_fmus: 
     try:
         blobs = None
         if ship_fmus:
-            paths = sorted({str(spec.fmu) for _l, sc in combos for spec in sc.instances.values()})
+            paths = sorted({str(spec.fmu) for _l, sc in combos for spec in sc.system.instances.values()})
             data = {p: Path(p).read_bytes() for p in paths}
             blobs = client.scatter(data, broadcast=True)  # once per worker, not once per task
         futures = [client.submit(run_one, sc, blobs, engine, pure=False, key=f"vsj-{i}-{_safe(label)}")
@@ -218,13 +217,12 @@ def seed_combinations(scenario: Scenario, seeds: Iterable[int], parameter: str =
                       ) -> list[tuple[str, Scenario]]:
     """Monte Carlo: one scenario per seed of a random-signal instance (default dist.seed)."""
     inst, _sep, var = parameter.partition(".")
-    if inst not in scenario.instances:
+    if inst not in scenario.system.instances:
         raise ValueError(f"seed parameter {parameter!r}: no instance {inst!r} in scenario {scenario.name!r} "
-                         f"(instances: {', '.join(scenario.instances)})")
-    info = scenario.variables.get(inst, {}).get(var)
+                         f"(instances: {', '.join(scenario.system.instances)})")
+    info = scenario.system.variables.get(inst, {}).get(var)
     if info is None or info.causality != "parameter" or info.type != "Integer":
         raise ValueError(f"seed parameter {parameter!r}: {inst} has no Integer parameter {var!r}")
-    base = copy.copy(scenario)
-    base.sweep, base.sweep_mode = {parameter: [int(seed) for seed in seeds]}, "product"
-    base.sweep_labels = None
+    base = scenario.with_study(sweep={parameter: [int(seed) for seed in seeds]}, sweep_mode="product",
+                               sweep_labels=None)
     return base.combinations()  # the scenario's own sweep expansion, so labels and copies match it

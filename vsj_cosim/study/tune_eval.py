@@ -26,7 +26,6 @@ bit for bit; experiment.reuse_instances = false in a scenario turns it off for t
 from __future__ import annotations
 
 import copy
-import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -87,12 +86,10 @@ class Problem:
     def scenario_at(self, i: int, x: list[float]) -> Scenario:
         """Scenario i with the varied values set (a copy: the loaded scenarios stay as they are)."""
         base = self.scenarios[i]
-        sc = copy.copy(base)
-        sc.instances = {n: dataclasses.replace(s, parameters=dict(s.parameters), logging=list(s.logging))
-                        for n, s in base.instances.items()}
+        sc = base.with_system(instances=base.system.copied_instances())
         for p, v in zip(self.params, x):
-            if p.inst in sc.instances:
-                sc.instances[p.inst].parameters[p.var] = float(v)
+            if p.inst in sc.system.instances:
+                sc.system.instances[p.inst].parameters[p.var] = float(v)
         return sc
 
     def start_point(self) -> list[float]:
@@ -100,7 +97,7 @@ class Problem:
         out = []
         for p in self.params:
             sc = next(s for s in self.scenarios if p.inst in s.instances)
-            value = sc.instances[p.inst].parameters.get(p.var, sc.variables[p.inst][p.var].start)
+            value = sc.system.instances[p.inst].parameters.get(p.var, sc.system.variables[p.inst][p.var].start)
             out.append(float(value) if value is not None else 0.5 * (p.lo + p.hi))
         return out
 
@@ -163,11 +160,11 @@ class Problem:
             if case is not None:
                 for key, value in case.values.get(i, {}).items():
                     inst, var = key.split(".", 1)
-                    sc.instances[inst].parameters[var] = value
+                    sc.system.instances[inst].parameters[var] = value
             messages: list[str] = []
             try:
                 result = run_scenario(sc, log=messages.append, engine=self.engine,
-                                      instances=instances if sc.reuse_instances else None)
+                                      instances=instances if sc.options.reuse_instances else None)
             except SimulationError as exc:
                 errors.append(f"{sc.name}: {exc}")
                 continue
@@ -179,7 +176,7 @@ class Problem:
                 if ref.scenario != i:
                     continue
                 try:
-                    value = float(evaluate(sc.metrics[ref.index], result).values.get(ref.quantity, float("nan")))
+                    value = float(evaluate(sc.study.metrics[ref.index], result).values.get(ref.quantity, float("nan")))
                 except (ValueError, IndexError, ZeroDivisionError):
                     value = float("nan")
                 metrics[(ref.scenario, ref.index, ref.quantity)] = value

@@ -38,7 +38,7 @@ def tuned_scenario_text(problem: Problem, index: int, best: Evaluation, override
     for inst, table in data["instances"].items():
         ref = table.get("fmu", "")
         if ref.endswith(".fmu") and not Path(ref).is_absolute():
-            table["fmu"] = str(sc.instances[inst].fmu)  # relative to the original file: keep it findable
+            table["fmu"] = str(sc.system.instances[inst].fmu)  # relative to the original file: keep it findable
     for p in problem.params:
         if p.inst in data["instances"]:
             data["instances"][p.inst].setdefault("parameters", {})[p.var] = best.params[p.key]
@@ -106,7 +106,7 @@ FRACTIONS = {"tracking": {"mean", "rms", "max"}, "step": {"overshoot"}, "final_v
 
 def objective_is_fraction(problem: Problem) -> bool:
     """Whether every objective term is a fraction, so that the objective (a weighted sum or max) is one too."""
-    return all(t.ref.quantity in FRACTIONS.get(problem.scenarios[t.ref.scenario].metrics[t.ref.index].kind, ())
+    return all(t.ref.quantity in FRACTIONS.get(problem.scenarios[t.ref.scenario].study.metrics[t.ref.index].kind, ())
                for t in problem.terms)
 
 

@@ -132,15 +132,15 @@ def parse_vary(item: str, scenarios: list[Scenario], option: str = "--vary") -> 
         raise _error(option, item, f"the lower bound {lo:g} must be below the upper bound {hi:g}")
     if log and lo <= 0:
         raise _error(option, item, f"a log scale needs a positive lower bound, got {lo:g}")
-    having = [sc for sc in scenarios if inst in sc.instances]
+    having = [sc for sc in scenarios if inst in sc.system.instances]
     if not having:
-        names = sorted({n for sc in scenarios for n in sc.instances})
+        names = sorted({n for sc in scenarios for n in sc.system.instances})
         raise _error(option, item, f"unknown instance '{inst}' (instances: {', '.join(names)})")
     for sc in having:
-        table = sc.variables[inst]
+        table = sc.system.variables[inst]
         info = table.get(var)
         if info is None:
-            raise _error(option, item, f"instance '{inst}' ({sc.instances[inst].fmu.name}) has no variable "
+            raise _error(option, item, f"instance '{inst}' ({sc.system.instances[inst].fmu.name}) has no variable "
                          f"'{var}'{suggest(var, table) or _similar(var, table)}")
         if info.causality not in ("parameter", "input") or info.variability == "constant":
             raise _error(option, item, f"'{inst}.{var}' is {info.variability} {info.causality}; only parameters "
@@ -150,10 +150,10 @@ def parse_vary(item: str, scenarios: list[Scenario], option: str = "--vary") -> 
         unit = f" {info.unit}" if info.unit else ""
         if info.min is not None and lo < info.min:
             raise _error(option, item, f"the lower bound {lo:g}{unit} is below the minimum {info.min:g}{unit} "
-                         f"that {sc.instances[inst].fmu.name} declares for '{var}'")
+                         f"that {sc.system.instances[inst].fmu.name} declares for '{var}'")
         if info.max is not None and hi > info.max:
             raise _error(option, item, f"the upper bound {hi:g}{unit} is above the maximum {info.max:g}{unit} "
-                         f"that {sc.instances[inst].fmu.name} declares for '{var}'")
+                         f"that {sc.system.instances[inst].fmu.name} declares for '{var}'")
     return Param(inst, var, lo, hi, log)
 
 
@@ -165,15 +165,15 @@ def _similar(var: str, table: dict) -> str:
 
 
 def _find_metric(sc: Scenario, name: str) -> int | None:
-    exact = [i for i, m in enumerate(sc.metrics) if m.name == name]
+    exact = [i for i, m in enumerate(sc.study.metrics) if m.name == name]
     if exact:
         return exact[0]
-    kind = [i for i, m in enumerate(sc.metrics) if m.kind == name]
+    kind = [i for i, m in enumerate(sc.study.metrics) if m.kind == name]
     return kind[0] if len(kind) == 1 else None
 
 
 def _metric_names(sc: Scenario) -> str:
-    return "; ".join(f"'{m.name}' ({m.kind})" for m in sc.metrics) or "none"
+    return "; ".join(f"'{m.name}' ({m.kind})" for m in sc.study.metrics) or "none"
 
 
 def resolve_refs(text: str, scenarios: list[Scenario], option: str, item: str) -> list[MetricRef]:
@@ -192,7 +192,7 @@ def resolve_refs(text: str, scenarios: list[Scenario], option: str, item: str) -
         k = _find_metric(sc, name)
         if k is None:
             continue
-        m: MetricSpec = sc.metrics[k]
+        m: MetricSpec = sc.study.metrics[k]
         allowed = QUANTITIES.get(m.kind, ())
         if quantity not in allowed:
             raise _error(option, item, f"metric '{m.name}' ({m.kind}) of scenario '{sc.name}' has no quantity "
@@ -303,12 +303,12 @@ def parse_case(item: str, scenarios: list[Scenario]) -> Case:
         if not eq or "." not in key:
             raise _error("--case", item, f"expected INST.VAR=VALUE, got {part.strip()!r}")
         inst, var = key.split(".", 1)
-        having = [(i, sc) for i, sc in enumerate(scenarios) if inst in sc.instances]
+        having = [(i, sc) for i, sc in enumerate(scenarios) if inst in sc.system.instances]
         if not having:
-            names = sorted({n for sc in scenarios for n in sc.instances})
+            names = sorted({n for sc in scenarios for n in sc.system.instances})
             raise _error("--case", item, f"unknown instance '{inst}' (instances: {', '.join(names)})")
         for i, sc in having:
-            table = sc.variables[inst]
+            table = sc.system.variables[inst]
             if var not in table:
                 raise _error("--case", item, f"instance '{inst}' has no variable '{var}'"
                              f"{suggest(var, table) or _similar(var, table)}")

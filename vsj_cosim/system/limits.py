@@ -41,16 +41,16 @@ class Estimate:
 
 
 def estimate(sc: "Scenario", combinations: int) -> Estimate:
-    rows = sc.n_steps + 1
-    kept = (sc.n_steps // sc.record_every) + 2
-    width = len(sc.record) + len(sc.connections)  # the values fetched after every step (an upper bound)
-    tables = sum(len(i.input_table.columns) for i in sc.instances.values() if i.input_table is not None)
-    run_memory = rows * (2 * width + tables) * 8 + kept * (len(sc.record) + 1) * CSV_BYTES_PER_VALUE
+    rows = sc.experiment.n_steps + 1
+    kept = (sc.experiment.n_steps // sc.experiment.record_every) + 2
+    width = len(sc.experiment.record) + len(sc.system.connections)  # the values fetched after every step (an upper bound)
+    tables = sum(len(i.input_table.columns) for i in sc.system.instances.values() if i.input_table is not None)
+    run_memory = rows * (2 * width + tables) * 8 + kept * (len(sc.experiment.record) + 1) * CSV_BYTES_PER_VALUE
     # a sweep's parent keeps a combination's metrics and its plotted series decimated for drawing; the workers
     # write the rows into the combination's folder themselves (vsj_cosim.study.sweep)
-    plotted = len({ref for p in sc.plots for ref in p.series})
+    plotted = len({ref for p in sc.study.plots for ref in p.series})
     kept_memory = min(kept, PLOT_POINTS) * (plotted + 1) * 8 * 2 + 4096
-    disk = combinations * kept * (len(sc.record) + 1) * CSV_BYTES_PER_VALUE
+    disk = combinations * kept * (len(sc.experiment.record) + 1) * CSV_BYTES_PER_VALUE
     return Estimate(combinations, run_memory, kept_memory, disk)
 
 
@@ -63,10 +63,10 @@ def size(n: float) -> str:
 
 def count_combinations(sc: "Scenario") -> int:
     """Without making them (sc.combinations() builds one Scenario each)."""
-    if not sc.sweep:
+    if not sc.study.sweep:
         return 1
-    lengths = [len(v) for v in sc.sweep.values()]
-    return lengths[0] if sc.sweep_mode == "zip" else math.prod(lengths)
+    lengths = [len(v) for v in sc.study.sweep.values()]
+    return lengths[0] if sc.study.sweep_mode == "zip" else math.prod(lengths)
 
 
 def check_limits(sc: "Scenario", allow_large: bool = False, jobs: int | None = None,
@@ -84,7 +84,7 @@ def check_limits(sc: "Scenario", allow_large: bool = False, jobs: int | None = N
         runs = "samples" if where == "--monte-carlo" else "combinations"
         raise ScenarioError(sc.path, where, f"{n} {runs} are more than the limit of "
                             f"{COMBINATION_LIMIT}{hint}")
-    rows = f"{sc.n_steps + 1} rows x {len(sc.record)} recorded variables"
+    rows = f"{sc.experiment.n_steps + 1} rows x {len(sc.experiment.record)} recorded variables"
     if est.memory(jobs) > MEMORY_LIMIT:
         key = "experiment.step" if n == 1 else where
         raise ScenarioError(sc.path, key, f"the run needs about {size(est.memory(jobs))} of memory ({rows}"

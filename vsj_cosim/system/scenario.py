@@ -6,7 +6,6 @@ scenario has been checked. docs/scenarios.md documents every key.
 """
 from __future__ import annotations
 
-import copy
 import dataclasses
 import itertools
 import math
@@ -42,61 +41,13 @@ EXPERIMENT_KEYS = {"start_time": ((int, float), None), "stop_time": ((int, float
 ON_NONFINITE = ("stop", "warn")
 
 
-@dataclass
-class Scenario:
-    name: str
-    description: str
-    path: Path
-    start_time: float
-    stop_time: float
-    step: float
-    algorithm: str
+@dataclass(frozen=True)
+class SystemStructure:
+    """What is simulated: the instances (FMU, parameters, inputs), the connections between them and every
+    variable of every instance (inst -> name -> vsj_cosim.fmi.variables.VariableInfo)."""
     instances: dict[str, InstanceSpec]
     connections: list[Connection]
-    record: list[str]
-    order: list[str] | None = None
-    tolerance: float | None = None
-    paper: str = ""
-    notes: list[str] = field(default_factory=list)
-    sweep: dict[str, list[Value]] = field(default_factory=dict)
-    sweep_mode: str = "product"
-    metrics: list[MetricSpec] = field(default_factory=list)
-    plots: list[PlotSpec] = field(default_factory=list)
-    sweep_labels: list[str] | None = None
     variables: Variables = field(default_factory=dict, repr=False)
-    on_nonfinite: str = "stop"   # a NaN/Inf output: "stop" the run (exit 1) or "warn" and carry on
-    origins: dict[str, str] = field(default_factory=dict)  # experiment key -> where its value came from
-    tolerances: dict[str, float | None] = field(default_factory=dict)  # instance -> tolerance it is given
-    record_interval: float | None = None  # record every record_interval / step-th row (None: every row)
-    real_time: float | None = None  # `vsj-cosim run --real-time FACTOR`: pace the stepping (not a file key)
-    reuse_instances: bool = True  # a sweep worker resets the previous combination's instances (fmi2Reset)
-    # [uncertainty]: "inst.var" -> its distribution (sampled by `run --monte-carlo`; a plain run uses the nominal)
-    uncertainty: dict[str, Uncertain] = field(default_factory=dict)
-    iterate: IterateSpec | None = None  # [experiment.iterate]: algebraic loops iterated (Python loop only)
-
-    def tolerance_of(self, inst: str) -> float | None:
-        """The tolerance instance `inst` is set up with: the scenario's, else its FMU's default."""
-        return self.tolerance if self.tolerance is not None else self.tolerances.get(inst)
-
-    @property
-    def record_every(self) -> int:
-        """Rows kept: every record_every-th communication point (record_interval / step)."""
-        return 1 if self.record_interval is None else int(round(self.record_interval / self.step))
-
-    def origin_lines(self) -> list[str]:
-        """For the run header: experiment values not written in the scenario, and where they came from."""
-        lines = [f"  {key} = {getattr(self, key):g} s from the {origin}"
-                 for key, origin in self.origins.items() if origin != "scenario"]
-        if self.tolerance is None:
-            own = {n: t for n, t in self.tolerances.items() if t is not None}
-            if own:
-                lines.append("  tolerance: each FMU's DefaultExperiment tolerance (" +
-                             ", ".join(f"{n}: {t:g}" for n, t in own.items()) + ")")
-        return lines
-
-    @property
-    def n_steps(self) -> int:
-        return int(round((self.stop_time - self.start_time) / self.step))
 
     def unit(self, name: str) -> str:
         """The declared unit; an output without one takes the unit of the inputs it drives (e.g. VSJSignal.y)."""
@@ -109,29 +60,124 @@ class Scenario:
         driven.discard("")
         return driven.pop() if len(driven) == 1 else ""
 
+    def copied_instances(self) -> dict[str, InstanceSpec]:
+        """The instances with their own parameter tables and logging lists, to change without changing these."""
+        return {n: dataclasses.replace(i, parameters=dict(i.parameters), logging=list(i.logging))
+                for n, i in self.instances.items()}
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """How it is simulated ([experiment]): times in s, the communication step, the algorithm and its
+    settings, what is recorded and how often, the tolerances the FMUs are set up with."""
+    start_time: float
+    stop_time: float
+    step: float
+    algorithm: str = "gauss-seidel"
+    record: list[str] = field(default_factory=list)
+    order: list[str] | None = None
+    tolerance: float | None = None
+    record_interval: float | None = None  # record every record_interval / step-th row (None: every row)
+    iterate: IterateSpec | None = None  # [experiment.iterate]: algebraic loops iterated (Python loop only)
+    origins: dict[str, str] = field(default_factory=dict)  # experiment key -> where its value came from
+    tolerances: dict[str, float | None] = field(default_factory=dict)  # instance -> tolerance it is given
+
+    def tolerance_of(self, inst: str) -> float | None:
+        """The tolerance instance `inst` is set up with: the scenario's, else its FMU's default."""
+        return self.tolerance if self.tolerance is not None else self.tolerances.get(inst)
+
+    @property
+    def record_every(self) -> int:
+        """Rows kept: every record_every-th communication point (record_interval / step)."""
+        return 1 if self.record_interval is None else int(round(self.record_interval / self.step))
+
+    @property
+    def n_steps(self) -> int:
+        return int(round((self.stop_time - self.start_time) / self.step))
+
+    def origin_lines(self) -> list[str]:
+        """For the run header: experiment values not written in the scenario, and where they came from."""
+        lines = [f"  {key} = {getattr(self, key):g} s from the {origin}"
+                 for key, origin in self.origins.items() if origin != "scenario"]
+        if self.tolerance is None:
+            own = {n: t for n, t in self.tolerances.items() if t is not None}
+            if own:
+                lines.append("  tolerance: each FMU's DefaultExperiment tolerance (" +
+                             ", ".join(f"{n}: {t:g}" for n, t in own.items()) + ")")
+        return lines
+
+
+@dataclass(frozen=True)
+class Study:
+    """What is made of the runs: the sweep (its values, "product" or "zip", its labels), the metrics and plots,
+    the paper's figure and notes, and the [uncertainty] `run --monte-carlo` samples ("inst.var" -> its
+    distribution; a plain run uses the nominal values)."""
+    sweep: dict[str, list[Value]] = field(default_factory=dict)
+    sweep_mode: str = "product"
+    sweep_labels: list[str] | None = None
+    metrics: list[MetricSpec] = field(default_factory=list)
+    plots: list[PlotSpec] = field(default_factory=list)
+    paper: str = ""
+    notes: list[str] = field(default_factory=list)
+    uncertainty: dict[str, Uncertain] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """How a run behaves, whatever it simulates: a NaN/Inf output "stop"s the run (exit 1) or "warn"s and
+    carries on; a sweep worker resets the previous combination's instances (fmi2Reset) or instantiates afresh;
+    `vsj-cosim run --real-time FACTOR` paces the stepping (not a file key). The engine and the result formats
+    are chosen per run (run_scenario's engine, vsj_cosim.output.outputs.OutputOptions)."""
+    on_nonfinite: str = "stop"
+    reuse_instances: bool = True
+    real_time: float | None = None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A checked scenario: its name (it names the output folder), the file it came from, and its four parts.
+    Frozen: a changed scenario is a new one (with_experiment(stop_time=...), dataclasses.replace)."""
+    name: str
+    description: str
+    path: Path
+    system: SystemStructure
+    experiment: Experiment
+    study: Study = field(default_factory=Study)
+    options: RunOptions = field(default_factory=RunOptions)
+
+    def with_system(self, **changes) -> "Scenario":
+        return dataclasses.replace(self, system=dataclasses.replace(self.system, **changes))
+
+    def with_experiment(self, **changes) -> "Scenario":
+        return dataclasses.replace(self, experiment=dataclasses.replace(self.experiment, **changes))
+
+    def with_study(self, **changes) -> "Scenario":
+        return dataclasses.replace(self, study=dataclasses.replace(self.study, **changes))
+
+    def with_options(self, **changes) -> "Scenario":
+        return dataclasses.replace(self, options=dataclasses.replace(self.options, **changes))
+
     def combinations(self) -> list[tuple[str, "Scenario"]]:
         """One scenario per sweep combination (label, scenario); [("", self)] without a sweep."""
-        if not self.sweep:
+        study = self.study
+        if not study.sweep:
             return [("", self)]
-        keys = list(self.sweep)
-        if self.sweep_mode == "zip":
-            rows = list(zip(*(self.sweep[k] for k in keys)))
+        keys = list(study.sweep)
+        if study.sweep_mode == "zip":
+            rows = list(zip(*(study.sweep[k] for k in keys)))
         else:
-            rows = list(itertools.product(*(self.sweep[k] for k in keys)))
+            rows = list(itertools.product(*(study.sweep[k] for k in keys)))
+        alone = self.with_study(sweep={}, sweep_labels=None)
         out = []
         for n_row, row in enumerate(rows):
-            sc = copy.copy(self)
-            sc.instances = {n: dataclasses.replace(i, parameters=dict(i.parameters), logging=list(i.logging))
-                            for n, i in self.instances.items()}
+            instances = self.system.copied_instances()
             parts = []
             for key, value in zip(keys, row):
                 inst, var = key.split(".", 1)
-                sc.instances[inst].parameters[var] = value
+                instances[inst].parameters[var] = value
                 parts.append(f"{var}={value:.6g}" if isinstance(value, float) else f"{var}={value}")
-            sc.sweep = {}
-            sc.sweep_labels = None
-            label = self.sweep_labels[n_row] if self.sweep_labels else ", ".join(parts)
-            out.append((label, sc))
+            label = study.sweep_labels[n_row] if study.sweep_labels else ", ".join(parts)
+            out.append((label, alone.with_system(instances=instances)))
         return out
 
 
@@ -360,21 +406,22 @@ def validate(data: dict, path: Path) -> Scenario:
                                     "set its state (its model description does not say canGetAndSetFMUstate = "
                                     "true): an iterated step restores every instance's state")
 
-    return Scenario(name=name, description=top["description"], path=path, start_time=start, stop_time=stop,
-                    step=step, algorithm=exp["algorithm"], instances=instances, connections=connections,
-                    record=record, order=list(order) if order else None,
-                    tolerance=tolerance,
-                    paper=top["paper"], notes=list(top["notes"]), sweep=sweep, sweep_mode=sweep_mode,
-                    metrics=metrics, plots=plots, sweep_labels=sweep_labels,
-                    variables=variables, on_nonfinite=exp["on_nonfinite"], origins=origins,
-                    tolerances=tolerances(tolerance, instances),
-                    record_interval=record_interval, reuse_instances=exp["reuse_instances"],
-                    uncertainty=uncertainty, iterate=iterate)
+    experiment = Experiment(start_time=start, stop_time=stop, step=step, algorithm=exp["algorithm"], record=record,
+                            order=list(order) if order else None, tolerance=tolerance,
+                            record_interval=record_interval, iterate=iterate, origins=origins,
+                            tolerances=tolerances(tolerance, instances))
+    study = Study(sweep=sweep, sweep_mode=sweep_mode, sweep_labels=sweep_labels, metrics=metrics, plots=plots,
+                  paper=top["paper"], notes=list(top["notes"]), uncertainty=uncertainty)
+    return Scenario(name=name, description=top["description"], path=path,
+                    system=SystemStructure(instances=instances, connections=connections, variables=variables),
+                    experiment=experiment, study=study,
+                    options=RunOptions(on_nonfinite=exp["on_nonfinite"], reuse_instances=exp["reuse_instances"]))
 
 
 def override_scenario(sc: Scenario, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
     """Apply `inst.var=value` / `experiment.stop_time|step|start_time|algorithm=value` to a loaded Scenario
     (used for scenarios that do not come from a TOML file, e.g. an .ssp)."""
+    changes: dict[str, object] = {}
     for item in overrides:
         head, name, value = split_override(item, sc.path)
         where = f"--set {head}.{name}"
@@ -382,20 +429,22 @@ def override_scenario(sc: Scenario, overrides: list[str] | tuple[str, ...] = ())
             if name == "algorithm":
                 if value not in ALGORITHMS:
                     raise ScenarioError(sc.path, where, f"{value!r} is not one of {', '.join(ALGORITHMS)}")
-                sc.algorithm = value
+                changes["algorithm"] = value
                 continue
             if name not in ("start_time", "stop_time", "step"):
                 raise ScenarioError(sc.path, where, "only start_time, stop_time, step and algorithm can be overridden")
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ScenarioError(sc.path, where, f"expected a number, got {describe(value)}")
-            setattr(sc, name, as_float(value, sc.path, where))
+            changes[name] = as_float(value, sc.path, where)
             continue
-        if head not in sc.instances:
-            raise ScenarioError(sc.path, where, f"unknown instance '{head}' (instances: {', '.join(sc.instances)})")
-        table = sc.variables[head]
+        if head not in sc.system.instances:
+            raise ScenarioError(sc.path, where, f"unknown instance '{head}' (instances: {', '.join(sc.system.instances)})")
+        table = sc.system.variables[head]
         if name not in table:
             raise ScenarioError(sc.path, where, f"unknown variable '{name}' of instance '{head}'{suggest(name, table)}")
-        sc.instances[head].parameters[name] = check_value(table[name], value, sc.path, where)
-    check_times(sc.start_time, sc.stop_time, sc.step, sc.path)
-    check_sampling(sc.instances, sc.variables, sc.step, sc.path)
+        sc.system.instances[head].parameters[name] = check_value(table[name], value, sc.path, where)
+    sc = sc.with_experiment(**changes) if changes else sc
+    exp = sc.experiment
+    check_times(exp.start_time, exp.stop_time, exp.step, sc.path)
+    check_sampling(sc.system.instances, sc.system.variables, exp.step, sc.path)
     return sc

@@ -19,12 +19,12 @@ def model_settings(sc) -> dict[str, dict[str, Value]]:
     order); the value the scenario sets, else the FMU's default."""
     own = set(fmus.own_fmu_names())
     out: dict[str, dict[str, Value]] = {}
-    for name, spec in sc.instances.items():
+    for name, spec in sc.system.instances.items():
         if spec.fmu_ref not in own:
             continue
         shown = {}
         for param in fmus.own_fmu_summary(spec.fmu_ref):
-            info = sc.variables[name].get(param)
+            info = sc.system.variables[name].get(param)
             if info is not None:
                 shown[param] = _shown(spec.parameters.get(param, info.start), info.items)
         if shown:

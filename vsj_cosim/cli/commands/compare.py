@@ -3,7 +3,6 @@ engines and in our master, print and save the differences, and plot the trajecto
 from __future__ import annotations
 
 import argparse
-import copy
 import sys
 from pathlib import Path
 
@@ -76,22 +75,21 @@ def _compare(args, cmp, run_scenario, write_ssp, rs, sc, chosen: str, tools: lis
     ssp = write_ssp(sc, rs.path(f"{sc.name}.ssp"))
     say(f"exported {rs.shown / ssp.name}" + (f" ({chosen})" if chosen else ""))
     log = lambda msg: print(msg, file=sys.stderr)  # noqa: E731
-    jacobi = copy.copy(sc)
-    jacobi.algorithm = "jacobi"
+    jacobi = sc.with_experiment(algorithm="jacobi")
     try:
         references = {"vsj-cosim jacobi": run_scenario(jacobi, log=log)}
-        if sc.algorithm != "jacobi":
-            references[f"vsj-cosim {sc.algorithm}"] = run_scenario(sc, log=log)
+        if sc.experiment.algorithm != "jacobi":
+            references[f"vsj-cosim {sc.experiment.algorithm}"] = run_scenario(sc, log=log)
     except SimulationError as exc:
         print(f"vsj-cosim compare: our master failed, nothing to compare: {exc}", file=sys.stderr)
         return EXIT_DIFFERENCE
     jacobi_run = references["vsj-cosim jacobi"]  # every engine is aligned to its grid and plotted over it
-    connected_inputs = {c.dst for c in sc.connections}
+    connected_inputs = {c.dst for c in sc.system.connections}
     comparisons, traces, status = [], {}, 0
     for tool in tools:
         try:
-            result = get_engine(tool).run_ssp(ssp, record=list(sc.record), start_time=sc.start_time,
-                                              stop_time=sc.stop_time, step=sc.step)
+            result = get_engine(tool).run_ssp(ssp, record=list(sc.experiment.record), start_time=sc.experiment.start_time,
+                                              stop_time=sc.experiment.stop_time, step=sc.experiment.step)
         except EngineNotInstalled as exc:
             print(f"vsj-cosim compare: {exc}", file=sys.stderr)
             status = status or EXIT_MISSING_ENGINE
@@ -101,11 +99,11 @@ def _compare(args, cmp, run_scenario, write_ssp, rs, sc, chosen: str, tools: lis
             status = EXIT_DIFFERENCE
             continue
         for label, reference_run in references.items():
-            comparisons.append(cmp.compare(reference_run.time, reference_run.values, result, t0=sc.start_time,
-                                           h=sc.step, connected_inputs=connected_inputs, reference=label,
-                                           same_algorithm=label.endswith("jacobi"), variables=list(sc.record),
+            comparisons.append(cmp.compare(reference_run.time, reference_run.values, result, t0=sc.experiment.start_time,
+                                           h=sc.experiment.step, connected_inputs=connected_inputs, reference=label,
+                                           same_algorithm=label.endswith("jacobi"), variables=list(sc.experiment.record),
                                            rtol=args.rtol))
-        values, _ = cmp.aligned(result, sc.start_time, sc.step, len(jacobi_run.time), connected_inputs)
+        values, _ = cmp.aligned(result, sc.experiment.start_time, sc.experiment.step, len(jacobi_run.time), connected_inputs)
         traces[f"{tool} ({result.version})"] = (jacobi_run.time, values)
     if not comparisons:
         return status or EXIT_DIFFERENCE
@@ -120,7 +118,7 @@ def _compare(args, cmp, run_scenario, write_ssp, rs, sc, chosen: str, tools: lis
                  + f"\nRelative difference = max |a-b| / peak |a|,|b| per variable (see vsj_cosim/study/compare.py); "
                  f"--rtol {args.rtol:g}.\n\n{table}\n")
     cmp.write_csv(comparisons, rs.path("compare.csv"))
-    ranked = sorted(sc.record, key=lambda n: -max((r.max_rel for c in comparisons for r in c.rows
+    ranked = sorted(sc.experiment.record, key=lambda n: -max((r.max_rel for c in comparisons for r in c.rows
                                                    if r.name == n and r.max_rel == r.max_rel), default=0))
     cmp.overlay_plot(jacobi_run.time, jacobi_run.values, "vsj-cosim jacobi", traces, ranked, rs.path("compare.png"),
                      units=jacobi_run.units,

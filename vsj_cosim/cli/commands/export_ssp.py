@@ -37,8 +37,8 @@ def chosen_combination(sc: Scenario, k: int | None, source: str) -> tuple[Scenar
     """The scenario to export and a description of the chosen combination ("" without a sweep).
     A sweep without --combination is an error: exporting the defaults silently would mislead."""
     combos = sc.combinations()
-    keys = ", ".join(sc.sweep)
-    if not sc.sweep:
+    keys = ", ".join(sc.study.sweep)
+    if not sc.study.sweep:
         if k not in (None, 0):
             raise ScenarioError(source, "", f"--combination {k}: the scenario has no [sweep] (only combination 0)")
         return sc, ""
@@ -50,8 +50,8 @@ def chosen_combination(sc: Scenario, k: int | None, source: str) -> tuple[Scenar
         raise ScenarioError(source, "sweep", f"--combination {k} is out of range: the [sweep] over {keys} has "
                                              f"{len(combos)} combinations (K = 0..{len(combos) - 1})")
     label, combo = combos[k]
-    values = ", ".join(f"{key} = {combo.instances[key.split('.', 1)[0]].parameters[key.split('.', 1)[1]]!r}"
-                       for key in sc.sweep)
+    values = ", ".join(f"{key} = {combo.system.instances[key.split('.', 1)[0]].parameters[key.split('.', 1)[1]]!r}"
+                       for key in sc.study.sweep)
     return combo, f"combination {k} of {len(combos)} ({label}): {values}"
 
 
@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     system = read_ssp(out)  # read back: what a tool will see
     print(f"wrote {out}: {len(system.components)} components, {len(system.connections)} connections, "
           f"t = {system.start_time:g} .. {system.stop_time:g} s, step {system.step:g} s "
-          f"(our master's algorithm: {sc.algorithm}; ECOS, libcosim and fmpy.ssp step Jacobi)")
+          f"(our master's algorithm: {sc.experiment.algorithm}; ECOS, libcosim and fmpy.ssp step Jacobi)")
     if chosen:
         print(f"  exported the [sweep]'s {chosen}")
     if not args.keep_enumerations:

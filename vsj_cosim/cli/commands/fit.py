@@ -106,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
         return fail(f"--diff-step must lie in (0, 0.5), got {args.diff_step:g}")
     overrides = overrides_of(args)
     sc = load(args.scenario, overrides, allow_large=args.allow_large, quiet=args.quiet)
-    if sc.sweep:
+    if sc.study.sweep:
         return fail(f"{sc.path}: has a [sweep]; fit one combination (remove the sweep or fix its values with --set)")
     recording = rec_mod.read_recording(args.data)
     params = [parse_vary(item, [sc], "--estimate") for item in args.estimate]
@@ -119,17 +119,17 @@ def run(args: argparse.Namespace) -> int:
     driven_columns = {c for _k, c in drives}
     matches = _pairs(args.match) if args.match else [
         (c, c) for c in recording.columns
-        if c not in driven_columns and "." in c and c.split(".", 1)[0] in sc.instances
-        and c.split(".", 1)[1] in sc.variables[c.split(".", 1)[0]]
-        and sc.variables[c.split(".", 1)[0]][c.split(".", 1)[1]].causality != "input"]
+        if c not in driven_columns and "." in c and c.split(".", 1)[0] in sc.system.instances
+        and c.split(".", 1)[1] in sc.system.variables[c.split(".", 1)[0]]
+        and sc.system.variables[c.split(".", 1)[0]][c.split(".", 1)[1]].causality != "input"]
     if not matches:
         raise ScenarioError(recording.path, "--match", "no column is named as a variable of the scenario: name the "
                             f"compared variables with --match INST.VAR=COLUMN (columns: {', '.join(recording.columns)})")
     rec_mod.check_columns(recording, sc, matches, "--match")
     for key, _column in matches:
         inst, var = key.split(".", 1)
-        if sc.variables[inst][var].type not in ("Real", "Integer"):
-            raise ScenarioError(sc.path, f"--match {key}", f"'{key}' is {sc.variables[inst][var].type}: only numeric "
+        if sc.system.variables[inst][var].type not in ("Real", "Integer"):
+            raise ScenarioError(sc.path, f"--match {key}", f"'{key}' is {sc.system.variables[inst][var].type}: only numeric "
                                 "variables can be fitted")
     sigmas = {}
     for item in args.noise:

@@ -99,27 +99,27 @@ def run(args: argparse.Namespace) -> int:
         return fail(f"--rate-limit must be > 0, got {args.rate_limit:g}")
     overrides = overrides_of(args)
     sc = load(args.scenario, overrides, allow_large=args.allow_large, quiet=args.quiet)
-    if sc.sweep:
+    if sc.study.sweep:
         return fail(f"{sc.path}: has a [sweep]; measure one combination (remove the sweep or fix its values with "
                      "--set)")
     check_input(sc, args.input, "--input")
     outputs = [o.strip() for o in args.output.split(",") if o.strip()]
     for key in outputs:
         inst, _dot, var = key.partition(".")
-        info = sc.variables.get(inst, {}).get(var)
+        info = sc.system.variables.get(inst, {}).get(var)
         if info is None:
-            raise ScenarioError(sc.path, "--output", f"'{key}': no such variable (instances: {', '.join(sc.instances)})")
+            raise ScenarioError(sc.path, "--output", f"'{key}': no such variable (instances: {', '.join(sc.system.instances)})")
         if info.type not in ("Real", "Integer"):
             raise ScenarioError(sc.path, "--output", f"'{key}' is {info.type}: only numeric outputs can be analysed")
-    nyquist = 0.5 / sc.step
+    nyquist = 0.5 / sc.experiment.step
     if hi >= nyquist:
         return fail(f"--frequencies {args.frequencies}: {hi:g} Hz is not below the Nyquist frequency {nyquist:g} Hz "
-                     f"of the communication step {sc.step:g} s")
-    connected = [c.src for c in sc.connections if c.dst == args.input]
+                     f"of the communication step {sc.experiment.step:g} s")
+    connected = [c.src for c in sc.system.connections if c.dst == args.input]
     notes = [f"the connection {connected[0]} -> {args.input} is replaced by the sine"] if connected else []
     problem = FreqrespProblem(sc, args.input, outputs, args.offset, args.periods, args.settle, args.engine, notes)
     points = [Point(a, f) for a in amplitudes for f in frequencies(lo, hi, n, log)]
-    total = sum(problem.timing(p.frequency)[0] for p in points) * sc.step
+    total = sum(problem.timing(p.frequency)[0] for p in points) * sc.experiment.step
     command = "vsj-cosim freqresp " + shlex.join(_argv_of(args))
     out = args.out or Path("results") / f"freqresp_{sc.name}"
     if not args.quiet:

@@ -95,12 +95,11 @@ def run(args: argparse.Namespace) -> int:
     from ..overrides import default_out, describe, needed_by_fmu  # noqa: PLC0415
     overrides = overrides_of(args)
     sc = load(args.scenario, overrides, inputs=args.inputs, quiet=args.quiet, allow_large=args.allow_large)
-    sc.real_time = args.real_time
-    if args.fresh_instances:
-        sc.reuse_instances = False
+    sc = sc.with_options(real_time=args.real_time,
+                         reuse_instances=False if args.fresh_instances else sc.options.reuse_instances)
     if args.monte_carlo is not None:
         return _monte_carlo(args, sc, overrides, tuple(formats))
-    if sc.uncertainty and not args.quiet:
+    if sc.study.uncertainty and not args.quiet:
         print(f"  note: {sc.name} has an [uncertainty] section; this run uses the nominal values "
               "(--monte-carlo N samples it)")
     # an FMU run alone: a stop time or step its DefaultExperiment lacks defines the run, it changes nothing
@@ -112,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         code = execute(sc, out, make_plots=not args.no_plot, jobs=args.jobs, engine=args.engine,
                        scheduler=args.scheduler, ship_fmus=args.ship_fmus, formats=tuple(formats),
-                       quiet=args.quiet, overrides=describe(overrides, sc.path, sc.variables), out_note=note)
+                       quiet=args.quiet, overrides=describe(overrides, sc.path, sc.system.variables), out_note=note)
     except (DaskNotInstalled, SchedulerUnreachable) as exc:
         print(f"vsj-cosim: error: --scheduler: {exc}", file=sys.stderr)
         return 2
@@ -142,9 +141,9 @@ def _monte_carlo(args: argparse.Namespace, sc, overrides: list[str], formats: tu
     from ...study.sweep_dask import DaskNotInstalled, SchedulerUnreachable  # noqa: PLC0415
     from ...system.limits import check_limits  # noqa: PLC0415
 
-    if not sc.uncertainty:
+    if not sc.study.uncertainty:
         raise ScenarioError(sc.path, "uncertainty", "--monte-carlo needs an [uncertainty] section (docs/scenarios.md)")
-    if sc.sweep:
+    if sc.study.sweep:
         raise ScenarioError(sc.path, "sweep", "--monte-carlo samples one scenario: remove the [sweep] or fix its "
                             "values with --set")
     check_limits(sc, args.allow_large, jobs=args.jobs, combinations=args.monte_carlo, where="--monte-carlo")
@@ -153,7 +152,7 @@ def _monte_carlo(args: argparse.Namespace, sc, overrides: list[str], formats: tu
         return execute_monte_carlo(sc, out, args.monte_carlo, args.seed or 0, make_plots=not args.no_plot,
                                    jobs=args.jobs, engine=args.engine, scheduler=args.scheduler,
                                    ship_fmus=args.ship_fmus, formats=formats, quiet=args.quiet,
-                                   overrides=describe(overrides, sc.path, sc.variables), out_note=note)
+                                   overrides=describe(overrides, sc.path, sc.system.variables), out_note=note)
     except (DaskNotInstalled, SchedulerUnreachable) as exc:
         print(f"vsj-cosim: error: --scheduler: {exc}", file=sys.stderr)
         return 2

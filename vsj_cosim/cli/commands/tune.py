@@ -148,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
     scenarios = [load(text, overrides, allow_large=args.allow_large) for text in args.scenarios]
     names = [sc.name for sc in scenarios]
     for sc in scenarios:
-        if sc.sweep:
+        if sc.study.sweep:
             return fail(f"{sc.path}: has a [sweep]; tune one combination (remove the sweep or fix its values "
                          "with --set)")
     if len(set(names)) != len(names):
@@ -164,7 +164,7 @@ def run(args: argparse.Namespace) -> int:
         return fail(f"scenario(s) {', '.join(unused)} have none of the objective's or constraints' metrics")
     if args.robust is None and (args.case or args.samples is not None):
         return fail("--case and --samples need --robust [worst|mean|pNN]")
-    if args.robust is None and any(scenarios[i].uncertainty for i in problem.used_scenarios()):
+    if args.robust is None and any(scenarios[i].study.uncertainty for i in problem.used_scenarios()):
         print("note: the scenario's [uncertainty] is not used: this tunes the nominal joint (--robust tunes over "
               "it)", file=sys.stderr)
     if args.robust is not None:
@@ -228,7 +228,7 @@ def _robust_cases(args: argparse.Namespace, problem) -> list | str:
         if n < 1:
             return f"--samples must be >= 1, got {n}"
         used = problem.used_scenarios()
-        missing = [problem.scenarios[i].name for i in used if not problem.scenarios[i].uncertainty]
+        missing = [problem.scenarios[i].name for i in used if not problem.scenarios[i].study.uncertainty]
         if missing:
             return (f"--robust without --case samples the scenarios' [uncertainty], which {', '.join(missing)} "
                     "lacks (add the section, or give --case NAME:INST.VAR=V,...)")

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import argparse
-import copy
 from typing import TYPE_CHECKING
 
 from ...errors import ScenarioError
@@ -34,8 +33,8 @@ def check_initialization(sc: "Scenario") -> None:
     from ...master.run import run_scenario  # noqa: PLC0415
 
     for label, combo in sc.combinations()[:PROBED_COMBINATIONS]:
-        probe = copy.copy(combo)
-        probe.stop_time, probe.real_time = probe.start_time + probe.step, None
+        probe = combo.with_experiment(stop_time=combo.experiment.start_time + combo.experiment.step)
+        probe = probe.with_options(real_time=None)
         try:
             run_scenario(probe, log=lambda _msg: None, engine="python")
         except SimulationError as exc:
@@ -64,13 +63,13 @@ def run(args: argparse.Namespace) -> int:
     from ...master.loops import algebraic_loops  # noqa: PLC0415
 
     for loop in algebraic_loops(sc):
-        print(f"  {loop.warning()}" if sc.iterate is None else
+        print(f"  {loop.warning()}" if sc.experiment.iterate is None else
               f"  algebraic loop through instances {', '.join(loop.instances)}: iterated ([experiment.iterate])")
-    print(f"  instances: {', '.join(f'{n} ({i.fmu.name})' for n, i in sc.instances.items())}")
-    print(f"  connections: {len(sc.connections)}, recorded variables: {len(sc.record)}, "
-          f"metrics: {len(sc.metrics)}, plots: {len(sc.plots)}")
-    if sc.uncertainty:
-        print(f"  uncertainty: {', '.join(f'{k} ({u.dist})' for k, u in sc.uncertainty.items())}; "
+    print(f"  instances: {', '.join(f'{n} ({i.fmu.name})' for n, i in sc.system.instances.items())}")
+    print(f"  connections: {len(sc.system.connections)}, recorded variables: {len(sc.experiment.record)}, "
+          f"metrics: {len(sc.study.metrics)}, plots: {len(sc.study.plots)}")
+    if sc.study.uncertainty:
+        print(f"  uncertainty: {', '.join(f'{k} ({u.dist})' for k, u in sc.study.uncertainty.items())}; "
               "`run --monte-carlo N` samples it")
     est = estimate(sc, count_combinations(sc))
     print(f"  estimated size: {size(est.memory(1))} of memory per run, {size(est.disk)} of results on disk")

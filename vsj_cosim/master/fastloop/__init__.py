@@ -44,13 +44,13 @@ Python API (what vsj_cosim.master.run calls):
     ValueError for a malformed plan (bad index, type, order, step).
 
 For a Scenario: `connections, record = scenario_tables(scenario, order)` (slave i = order[i],
-record columns = scenario.record), e.g. in master.run_scenario after initialization:
+record columns = scenario.experiment.record), e.g. in master.run_scenario after initialization:
 
     slaves = [runtimes[name].slave for name in order]
     conns, rec = scenario_tables(scenario, order)
-    res = run_plan(slaves, conns, range(len(order)), algorithm=scenario.algorithm, start_time=t0,
+    res = run_plan(slaves, conns, range(len(order)), algorithm=scenario.experiment.algorithm, start_time=t0,
                    step=h, n_steps=n_steps, record=rec)   # LoopError -> SimulationError
-    # res.values[:, j] is scenario.record[j] (cast Integer columns to int32, Boolean to bool)
+    # res.values[:, j] is scenario.experiment.record[j] (cast Integer columns to int32, Boolean to bool)
 
 Call sequence (identical in both backends; see fastloop.h):
     a value store per type; each instance "fetches" (one fmi2Get<T> per type) the sources of its
