@@ -7,7 +7,7 @@ from __future__ import annotations
 __version__ = "0.1.0"
 
 _API = ("CsvFile", "MetricResult", "MetricsObserver", "Observer", "RunResult", "RunStart", "ScenarioError",
-        "Simulation", "SimulationError", "SweepRun", "TimeSeries", "from_dict", "load")
+        "Simulation", "SimulationError", "SweepRun", "TimeSeries", "from_dict", "load", "write_result_set")
 
 
 def __getattr__(name: str):

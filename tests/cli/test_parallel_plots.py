@@ -1,4 +1,4 @@
-"""A long run's figures are drawn in two processes (cli/runner.PARALLEL_PLOT_ROWS): the same files, byte for
+"""A long run's figures are drawn in two processes (output/run_folder.PARALLEL_PLOT_ROWS): the same files, byte for
 byte, as drawn in one, and a child that fails leaves its figures to the parent."""
 from __future__ import annotations
 
@@ -7,6 +7,8 @@ from pathlib import Path
 import pytest
 
 from vsj_cosim.cli import main, runner
+from vsj_cosim.output import run_folder
+from vsj_cosim.output.run_folder import RunFolder
 
 
 def _figures_of_paper_sine() -> int:
@@ -25,7 +27,7 @@ def _pngs(folder: Path) -> dict[str, bytes]:
 def test_figures_drawn_in_two_processes_equal_those_drawn_in_one(tmp_path, monkeypatch):
     args = ["run", "paper_sine", "--stop-time", "0.2", "-q"]
     assert main([*args, "--out", str(tmp_path / "one")]) == 0
-    monkeypatch.setattr(runner, "PARALLEL_PLOT_ROWS", 0)
+    monkeypatch.setattr(run_folder, "PARALLEL_PLOT_ROWS", 0)
     assert main([*args, "--out", str(tmp_path / "two")]) == 0
     one, two = _pngs(tmp_path / "one"), _pngs(tmp_path / "two")
     assert len(one) == _figures_of_paper_sine() and one == two
@@ -90,7 +92,7 @@ def test_only_long_runs_fork_a_helper(tmp_path, monkeypatch, threshold, helper):
         path.write_bytes(b"png")
 
     monkeypatch.setattr("vsj_cosim.output.plots.plot_run", plot_run)
-    monkeypatch.setattr(runner, "PARALLEL_PLOT_ROWS", threshold)
+    monkeypatch.setattr(run_folder, "PARALLEL_PLOT_ROWS", threshold)
     assert main(["run", "paper_sine", "--stop-time", "0.05", "-q", "--out", str(tmp_path / "r")]) == 0
     drawers = {p.suffix for p in (tmp_path / "r").glob("*.png.*")}
     assert len(drawers) == (2 if helper else 1) and (helper or drawers == {f".{parent}"})
@@ -102,11 +104,12 @@ def test_figures_decimated_while_stepping_equal_those_decimated_after(tmp_path, 
     watcher thread is used, and the PNGs are those of the decimation after the run, byte for byte."""
     used = []
     monkeypatch.setattr("vsj_cosim.master.step_compiled.PROGRESS_INTERVAL", 1e-3)  # fed while this short run steps
-    real = runner.write_run
-    monkeypatch.setattr(runner, "write_run", lambda *a, **k: used.append(k.get("plot_rows")) or real(*a, **k))
+    real = RunFolder.write
+    monkeypatch.setattr(RunFolder, "write", lambda self, result, plot_rows=None: used.append(plot_rows) or
+                        real(self, result, plot_rows))
     args = ["run", "paper_sine", "--stop-time", "1.0", "--step", "1e-4", "-q"]
     assert main([*args, "--out", str(tmp_path / "streamed")]) == 0
-    monkeypatch.setattr(runner, "_envelope", lambda sc: None)
+    monkeypatch.setattr(run_folder, "_envelope", lambda sc, start: None)
     assert main([*args, "--out", str(tmp_path / "after")]) == 0
     assert used[0] is not None and 2 < len(used[0]) < 10_001 and used[1] is None
     streamed, after = _pngs(tmp_path / "streamed"), _pngs(tmp_path / "after")

@@ -14,7 +14,8 @@ from ..master.observer import Observer, RunStart
 from ..output.observers import CsvFile, TimeSeries
 from ..result import MetricResult, RunResult
 from ..study.metrics import MetricsObserver
+from .result_set import write_result_set
 from .simulation import Simulation, SweepRun, from_dict, load
 
 __all__ = ["CsvFile", "MetricResult", "MetricsObserver", "Observer", "RunResult", "RunStart", "ScenarioError",
-           "Simulation", "SimulationError", "SweepRun", "TimeSeries", "from_dict", "load"]
+           "Simulation", "SimulationError", "SweepRun", "TimeSeries", "from_dict", "load", "write_result_set"]

@@ -104,19 +104,27 @@ class Simulation:
         return self
 
     def run(self, *, engine: str = "c", observers: Sequence[Observer] = (),
-            progress: Callable[[float], None] | None = None, log: Callable[[str], None] | None = None) -> RunResult:
+            progress: Callable[[float], None] | None = None, log: Callable[[str], None] | None = None,
+            out: Path | str | None = None, formats: Sequence[str] = ("csv",), plots: bool = True) -> RunResult:
         """Run the scenario once (a scenario with a sweep: use sweep()). Returns the result:
         result["inst.var"] (numpy arrays, one sample per row), result.time, result.unit(name),
         result.to_pandas(). Raises vsj_cosim.errors.SimulationError (its .partial: the rows recorded up to
         the failure). engine "c" (the compiled loop) or "python"; the records are identical. observers:
         vsj_cosim.master.observer.Observer objects (CsvFile, TimeSeries, MetricsObserver or your own).
-        log(message): the FMUs' warnings and notes (default: stderr)."""
+        log(message): the FMUs' warnings and notes (default: stderr). out: also write the result set
+        `vsj-cosim run --out` writes into that folder (results files of `formats`, metrics.json,
+        scenario.resolved.toml, with `plots` the figures and report.html; vsj_cosim.api.write_result_set)."""
         from ..master.run import run_scenario  # noqa: PLC0415
 
         sc = self.scenario
         if sc.study.sweep:
             raise ScenarioError(sc.path, "sweep", f"the scenario has a sweep of {len(sc.combinations())} "
                                 "combinations: sweep() runs them (run() runs a scenario without one)")
+        if out is not None:
+            from .result_set import write_result_set  # noqa: PLC0415
+
+            return write_result_set(sc, out, engine=engine, formats=formats, plots=plots, observers=observers,
+                                    progress=progress, log=log)
         return run_scenario(sc, progress=progress, log=log, engine=engine, observers=observers)
 
     def metrics(self, result: RunResult | None) -> list[MetricResult]:

@@ -35,7 +35,9 @@ from ..units import format_value as fmt
 from ..study.montecarlo import METHOD, Sample, draw_samples, statistics
 from ..study.sweep_dask import run_sweep_anywhere
 from ..system.scenario import Scenario
-from .runner import ENGINE_TEXT, INTERRUPTED_SUFFIX, folder_placer, say, unique_folders, write_run
+from ..api.result_set import INTERRUPTED_SUFFIX, folder_observer
+from ..output.run_folder import OutputOptions
+from .runner import ENGINE_TEXT, folder_placer, say, unique_folders
 
 MC_FILES = ("montecarlo.json", "samples.csv", "scenario.resolved.toml")
 
@@ -46,9 +48,9 @@ def finish_sample(stage: Path, folders: dict[int, str], formats: tuple[str, ...]
     resolved scenario; no figures); returns its metrics, or None when nothing was recorded."""
     if result is None:
         return None
-    _names, metrics = write_run(folder_placer(stage / folders[index]), combo, result, False, formats,
-                                combination=label, extra=extra)
-    return metrics
+    folder = folder_observer(folder_placer(stage / folders[index]), combo, OutputOptions(formats, plots=False),
+                             label, extra)
+    return folder.write(result).metrics
 
 
 def execute_monte_carlo(sc: Scenario, out: Path, n: int, seed: int, make_plots: bool = True, jobs: int | None = None,

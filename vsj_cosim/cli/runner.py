@@ -4,26 +4,26 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
-import os
 import shutil
 import sys
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING, Callable, NamedTuple
 
 from ..output import report
 from ..output.atomic import write_text
-from ..errors import SimulationError
-from ..master.run import (Interrupted, Result, check_engine, compiled_loop_available, model_exchange_instances,
-                          run_scenario)
+from ..api.result_set import INTERRUPTED_SUFFIX, FolderRun, folder_observer, placer, run_into_folder
+from ..master.run import check_engine, compiled_loop_available, model_exchange_instances
 from ..output.plot_specs import plotted, run_plots
-from ..output.progress import Progress
+from ..output.progress import Progress, StepProgress
 from ..output.resultset import ResultSet, safe_name, unique_names
-from ..output.results import _clean, run_info, write_metrics, write_resolved
-from ..output.writers import FORMATS, write_results
+from ..output.results import _clean, run_info, write_resolved
+from ..output.run_folder import OutputOptions, Place, plot_pool
 from ..system.scenario import PlotSpec, Scenario
 from ..study.sweep_dask import run_sweep_anywhere
 
 if TYPE_CHECKING:
+    from ..master.run import Result
     from ..result import MetricResult
 
 
@@ -31,99 +31,34 @@ def say(msg: str = "") -> None:
     print(msg, flush=True)
 
 
-Place = Callable[[str], Path]
-RUN_FILES = ("metrics.json", "scenario.resolved.toml")  # beside the results files of every run
+@dataclass(frozen=True)
+class RunSettings:
+    """How `vsj-cosim run` runs a scenario and what it writes: the outputs of each run (formats, plots, quiet),
+    the stepping loop, where a sweep's combinations run (jobs local processes, or the Dask scheduler at
+    `scheduler`, the FMUs shipped to it), the overrides shown in the header and stored in metrics.json, and
+    a note on the output folder for the header."""
+    outputs: OutputOptions = OutputOptions()
+    engine: str = "c"
+    jobs: int | None = None
+    scheduler: str | None = None
+    ship_fmus: bool = False
+    overrides: tuple[str, ...] = ()
+    out_note: str = ""
 
-
-def write_run(place: Place, sc: Scenario, result: Result, make_plots: bool, formats: tuple[str, ...] = ("csv",),
-              quiet: bool = True, csv_stream=None, combination: str = "", extra: dict | None = None,
-              parallel_plots: bool = False, plot_rows=None) -> tuple[list[str], list[MetricResult]]:
-    """All outputs of one run, each at place(name) (a checked path inside the result set); returns the names
-    and the metrics. csv_stream: results.csv as written during the run (output.csv_writer.StreamingCsv),
-    finished here. parallel_plots: a long run's figures are begun by a forked helper (output.plot_pool)
-    while this process writes the other files. plot_rows: the rows the figures keep, found while stepping
-    (output.decimate.StreamingEnvelope), if they were."""
-    files = [FORMATS[f] for f in formats] + list(RUN_FILES)
-    plotting = _plot_pool(place, sc, result, files, combination,
-                          parallel_plots and len(result.time) >= PARALLEL_PLOT_ROWS, plot_rows) if make_plots else None
-    try:
-        metrics = metrics_of(sc, result, quiet)
-        with Progress("writing results", total=len(result.time), unit="row", quiet=quiet) as bar:
-            names = write_results(place, result, list(formats), sc.name, progress=bar, csv_stream=csv_stream)
-        write_metrics(place("metrics.json"), sc, result, metrics, extra)
-        write_resolved(place("scenario.resolved.toml"), sc)
-        names += list(RUN_FILES)
-        if plotting is not None:
-            with Progress("plots", total=len(plotting.jobs), unit="plot", quiet=quiet) as bar:
-                plotting.finish(bar.advance)
-            names += [path.name for _spec, path in plotting.jobs]
-        if make_plots:  # the page is a figure of the run too (--no-plot leaves it out); written once the PNGs
-            # are, so that the plot helper forked above shares their drawing with this process as before
-            from ..output.report_html import write_report  # noqa: PLC0415
-
-            write_report(place("report.html"), sc, result, metrics, combination, (extra or {}).get("overrides"))
-            names.append("report.html")
-    finally:
-        if plotting is not None:
-            plotting.close()
-    return names, metrics
-
-
-# A long run's figures are drawn in two processes: matplotlib costs about 0.1 s a figure whatever the run's
-# length, which made plotting the larger part of a 1M-step run's time after stepping. Below this many rows
-# forking costs more than it saves.
-PARALLEL_PLOT_ROWS = 200_000
-
-
-def _plot_pool(place: Place, sc: Scenario, result: Result, taken: list[str], combination: str, parallel: bool,
-               rows=None):
-    """The run's figures as a PlotPool (none for a run without rows or plots), the helper forked already."""
-    specs = run_plots(sc)
-    if not len(result.time) or not specs:
-        return None
-    from ..output import plots  # noqa: PLC0415 - matplotlib only when plotting
-    from ..output.decimate import for_plots  # noqa: PLC0415
-
-    drawn: list[Result] = []  # decimated on first use: by the helper while this process writes the results
-
-    def draw(spec: PlotSpec, path: Path) -> None:
-        if not drawn:
-            drawn.append(for_plots(result, _plotted(sc), keep=rows))
-        plots.plot_run(spec, drawn[0], sc.name, path, combination)
-    return _pool(place, specs, taken, draw, parallel)
-
-
-def _pool(place: Place, specs: list[PlotSpec], taken: list[str], draw: Callable[[PlotSpec, Path], None],
-          parallel: bool):
-    from ..output import plots  # noqa: PLC0415
-    from ..output.plot_pool import PlotPool  # noqa: PLC0415
-
-    names = plots.file_names(specs, {n.lower() for n in taken})
-    return PlotPool(draw, [(spec, place(name)) for spec, name in zip(specs, names)], parallel)  # paths checked here
+    @property
+    def extra(self) -> dict | None:
+        """The keys added to each metrics.json (and a sweep's summary.json)."""
+        return {"overrides": list(self.overrides)} if self.overrides else None
 
 
 def write_plots(place: Place, specs: list[PlotSpec], taken: list[str], draw: Callable[[PlotSpec, Path], None],
                 quiet: bool = True, parallel: bool = False) -> list[str]:
     """draw(spec, path) for every plot, each under its own file name; returns the names. parallel: a forked
     helper draws some of them (output.plot_pool)."""
-    with _pool(place, specs, taken, draw, parallel) as pool, \
+    with plot_pool(place, specs, taken, draw, parallel) as pool, \
             Progress("plots", total=len(specs), unit="plot", quiet=quiet) as bar:
         pool.finish(bar.advance)
         return [path.name for _spec, path in pool.jobs]
-
-
-def metrics_of(sc: Scenario, result: Result, quiet: bool = True) -> list[MetricResult]:
-    """The scenario's metrics; none for a run that failed before its first step (one row)."""
-    from ..study.metrics import evaluate_all  # noqa: PLC0415 - imported when a run has finished
-
-    if len(result.time) <= 1:
-        return []
-    with Progress("metrics", total=len(sc.study.metrics), unit="metric", quiet=quiet) as bar:
-        out = []
-        for spec in sc.study.metrics:
-            out += evaluate_all([spec], result)
-            bar.advance()
-        return out
 
 
 SWEEP_FILES = ("summary.json", "summary.txt", "scenario.resolved.toml")
@@ -134,10 +69,6 @@ def unique_folders(labels: list[str], plot_names: list[str] = ()) -> list[str]:
     folder); a clash with another label or with a file of the sweep's own gets a numeric suffix."""
     return unique_names([safe_name(label) for label in labels],
                         {n.lower() for n in (*SWEEP_FILES, *plot_names)})
-
-
-def placer(rs: ResultSet, sub: str = "") -> Place:
-    return lambda name: rs.path(f"{sub}/{name}" if sub else name)
 
 
 def folder_placer(folder: Path) -> Place:
@@ -154,9 +85,6 @@ def folder_placer(folder: Path) -> Place:
     return place
 
 
-INTERRUPTED_SUFFIX = "-interrupted"
-
-
 ENGINE_TEXT = {"c": "c (compiled stepping loop, vsj_cosim.master.fastloop)", "python": "python (pure-Python stepping loop)"}
 
 
@@ -167,23 +95,24 @@ def execute(sc: Scenario, out: Path, make_plots: bool = True, jobs: int | None =
     at `scheduler`) and write every output under `out` as one result set; returns the exit status.
     formats: the results files (vsj_cosim.output.writers); quiet: no header, notes or progress bars;
     `overrides` are printed in the header and stored in metrics.json ("overrides")."""
+    settings = RunSettings(OutputOptions(tuple(formats), make_plots, quiet), engine, jobs, scheduler, ship_fmus,
+                           tuple(overrides or ()), out_note)
     rs = ResultSet(out)  # --out is checked before anything runs (exit status 2)
     try:
-        return _execute(sc, rs, make_plots, jobs, engine, scheduler, ship_fmus, formats, quiet,
-                        list(overrides or []), out_note)
+        return _execute(sc, rs, settings)
     finally:
         rs.discard()  # a failure or Ctrl-C leaves the output folder as it was
 
 
-def _execute(sc: Scenario, rs: ResultSet, make_plots: bool, jobs: int | None, engine: str, scheduler: str | None,
-             ship_fmus: bool, formats: tuple[str, ...], quiet: bool, overrides: list[str], out_note: str) -> int:
+def _execute(sc: Scenario, rs: ResultSet, settings: RunSettings) -> int:
+    engine, quiet = settings.engine, settings.outputs.quiet
     check_engine(sc, engine)  # before the header: a scenario the engine cannot run is the file's error (exit 2)
     combos = sc.combinations()
     tell = (lambda _msg="": None) if quiet else say
-    for line in report.header(sc, len(combos), overrides) + sc.experiment.origin_lines():
+    for line in report.header(sc, len(combos), list(settings.overrides)) + sc.experiment.origin_lines():
         tell(line)
-    if out_note:
-        tell(f"  output: {out_note}")
+    if settings.out_note:
+        tell(f"  output: {settings.out_note}")
     if engine == "c" and not compiled_loop_available(lambda msg: say(f"  {msg}")):
         engine = "python"  # said why; the workers of a sweep would fall back silently
     me = model_exchange_instances(sc)
@@ -193,16 +122,17 @@ def _execute(sc: Scenario, rs: ResultSet, make_plots: bool, jobs: int | None, en
              f"{', '.join(me)}")
     else:
         tell(f"  engine: {ENGINE_TEXT[engine]}")
+    exp = sc.experiment
     for name in me:
         spec = sc.system.instances[name]
-        tell(f"  {name}: Model Exchange, {spec.solver.describe(sc.experiment.tolerance_of(name), sc.experiment.start_time, sc.experiment.stop_time)}")
-    extra = {"overrides": overrides} if overrides else None
+        tell(f"  {name}: Model Exchange, {spec.solver.describe(exp.tolerance_of(name), exp.start_time, exp.stop_time)}")
+    settings = dataclasses.replace(settings, engine=engine)
     if len(combos) == 1:
-        if scheduler:
+        if settings.scheduler:
             tell("  note: --scheduler applies to sweeps; this single run runs here")
-        return _single(sc, rs, make_plots, engine, formats, extra, quiet)
-    where = f"Dask scheduler {scheduler}" + (" (FMUs shipped)" if ship_fmus else "") if scheduler else \
-        f"local worker processes ({jobs or 'one per core'})"
+        return _single(sc, rs, settings)
+    where = f"Dask scheduler {settings.scheduler}" + (" (FMUs shipped)" if settings.ship_fmus else "") \
+        if settings.scheduler else f"local worker processes ({settings.jobs or 'one per core'})"
     if not sc.options.reuse_instances:
         where += "; every FMU instantiated afresh per combination"
     tell(f"  sweep runs on: {where}")
@@ -210,110 +140,33 @@ def _execute(sc: Scenario, rs: ResultSet, make_plots: bool, jobs: int | None, en
 
     for loop in algebraic_loops(sc):
         print(loop.warning(), file=sys.stderr)
-    return _sweep(sc, combos, rs, make_plots, jobs, engine, scheduler, ship_fmus, formats, extra, quiet)
+    return _sweep(sc, combos, rs, settings)
 
 
-def _csv_stream(path: Path, sc: Scenario):
-    """results.csv written from the compiled loop's record while it steps (on the second core)."""
-    from ..output.csv_writer import StreamingCsv  # noqa: PLC0415
-
-    return StreamingCsv(path, list(sc.experiment.record), {r: sc.system.unit(r) for r in sc.experiment.record}, sc.experiment.start_time, sc.experiment.step)
-
-
-def _import_in_background(module: str, then: str = ""):
-    """Import `module` (matplotlib: about half a second) and call its function `then` (a warm-up) on a
-    helper thread while the compiled loop, which releases the GIL, steps; returns the thread, to be
-    joined after the run."""
-    import importlib  # noqa: PLC0415
-    import threading  # noqa: PLC0415
-
-    def target() -> None:
-        try:
-            loaded = importlib.import_module(module)
-            if then:
-                getattr(loaded, then)()
-        except Exception:  # noqa: BLE001 - the plotting code imports it again and reports the error there
-            pass
-
-    thread = threading.Thread(target=target, name="vsj-cosim-import", daemon=True)
-    thread.start()
-    return thread
-
-
-def _plotted(sc: Scenario) -> list[str]:
-    return plotted(sc)  # the figures' series, the tracking metrics' references, the saturation flags
-
-
-def _envelope(sc: Scenario):
-    """The plots' decimation (output.decimate) done while the compiled loop steps; None where the loop's
-    record is not the result row for row (record_interval) or a plotted series is not in it."""
-    from ..master.plan import numeric_record  # noqa: PLC0415
-    from ..output.decimate import StreamingEnvelope, series_of  # noqa: PLC0415
-
-    columns = {ref: j for j, ref in enumerate(numeric_record(sc))}
-    refs = series_of(_plotted(sc), sc.experiment.record)
-    if sc.experiment.record_every != 1 or not refs or not all(r in columns for r in refs):
-        return None
-    return StreamingEnvelope([columns[r] for r in refs], sc.experiment.n_steps + 1)
-
-
-def _feeds(*consumers):
-    """One stream callback for the compiled loop's watcher thread, feeding every consumer given."""
-    active = [c.feed for c in consumers if c is not None]
-    if not active:
-        return None
-
-    def feed(record, n_complete: int) -> None:
-        for f in active:
-            f(record, n_complete)
-    return feed
-
-
-def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, formats: tuple[str, ...],
-            extra: dict | None, quiet: bool) -> int:
+def _single(sc: Scenario, rs: ResultSet, settings: RunSettings) -> int:
+    quiet = settings.outputs.quiet
     bar = Progress(f"stepping {sc.name}", total=sc.experiment.n_steps, unit="step", quiet=quiet)
-    # Streaming needs every recorded column in the compiled loop's record: String columns are not there.
-    streamable = "csv" in formats and engine == "c" and not any(
-        sc.system.variables[ref.split(".", 1)[0]][ref.split(".", 1)[1]].type == "String" for ref in sc.experiment.record)
-    stream = _csv_stream(rs.path("results.csv"), sc) if streamable else None
-    envelope = _envelope(sc) if make_plots and run_plots(sc) and engine == "c" else None
-    prefetch = _import_in_background("vsj_cosim.output.plots", "warm_up") if envelope is not None else None
-    interrupted = False
-    failure: SimulationError | None = None
+    # a long run's figures are begun by a forked helper while this process writes the other files
+    outputs = dataclasses.replace(settings.outputs, parallel_plots=True)
     try:
-        result = run_scenario(sc, progress=bar, engine=engine, stream=_feeds(stream, envelope))
-        error = ""
-    except SimulationError as exc:
-        result, error, failure = exc.partial, str(exc), exc
-        interrupted = isinstance(exc, Interrupted)  # Ctrl-C while stepping: the rows so far are kept
-    except BaseException:
-        if stream is not None:
-            stream.abort()
-        raise
+        run: FolderRun = run_into_folder(sc, rs, outputs, engine=settings.engine, observers=[StepProgress(bar)],
+                                         extra=settings.extra)
     finally:
         bar.done()
-        if prefetch is not None:
-            prefetch.join()
-    if result is None and stream is not None:
-        stream.abort()
-    if result is None and failure is not None and not interrupted:
+    result, failure = run.result, run.failure
+    error = str(failure) if failure is not None else ""
+    if result is None and failure is not None and not run.interrupted:
         # before the first sample: the FMU refused the parameters (a cross-parameter check), as validate says it
         from .commands.validate import initialization_refusal  # noqa: PLC0415
         print(f"vsj-cosim: error: {initialization_refusal(sc, failure)}", file=sys.stderr)
         print(f"  nothing was recorded; {rs.shown} is unchanged", file=sys.stderr)
         return 2
-    if result is None:
+    if result is None or run.files is None:
         print(f"vsj-cosim: error: {error}", file=sys.stderr)
         print(f"  nothing was recorded (the failure happened before the first sample); {rs.shown} is unchanged",
               file=sys.stderr)
         return 1
-    if interrupted:  # the rows so far never replace a complete set, and the user asked to stop: no plots
-        rs.divert(INTERRUPTED_SUFFIX)
-        make_plots = False
-    keep = envelope.indices(result, _plotted(sc)) if envelope is not None and make_plots else None
-    names, metrics = write_run(placer(rs), sc, result, make_plots, formats, quiet, csv_stream=stream, extra=extra,
-                               parallel_plots=True, plot_rows=keep)
-    rs.commit()
+    names, metrics = run.files.names, run.files.metrics
     shown = rs.shown
     if not quiet:  # -q: the metrics, the files written and the errors only
         say(f"  run: {result.steps} steps in {result.wall_time:.2f} s wall time ({result.engine} loop)"
@@ -322,7 +175,7 @@ def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, formats:
         say("metrics (paper values beside ours):")
         for line in report.metrics_table(metrics):
             say(line)
-    if interrupted:
+    if run.interrupted:
         say(f"wrote {shown}/ (interrupted: the rows until Ctrl-C, no plots): {', '.join(names)}")
         print(f"vsj-cosim: {error}: the {len(result.time)} rows recorded until then are in "
               f"{shown / 'results.csv'} (metrics.json says status \"interrupted\"); {rs.requested} was left as it was",
@@ -337,25 +190,46 @@ def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, formats:
     return 0
 
 
-def finish_combination(stage: Path, folders: list[str], make_plots: bool, formats: tuple[str, ...],
-                       extra: dict | None, index: int, label: str, combo: Scenario, result: Result | None,
-                       error: str):
+class Finished(NamedTuple):
+    """What a sweep worker hands back for one combination: its metrics and its result reduced to what the
+    summary needs (the plotted series, or only its first row without plots)."""
+    metrics: list[MetricResult]
+    result: Result
+
+
+class SweepRow(NamedTuple):
+    """One combination in summary.txt and the sweep's page: its label, metrics and error ("" if none)."""
+    label: str
+    metrics: list[MetricResult]
+    error: str
+
+
+class PlottedRun(NamedTuple):
+    """One combination drawn in the sweep's overlay figures."""
+    label: str
+    result: Result
+
+
+def finish_combination(stage: Path, folders: list[str], outputs: OutputOptions, extra: dict | None, index: int,
+                       label: str, combo: Scenario, result: Result | None, error: str) -> Finished | None:
     """A sweep worker's last step for one combination: its sub-folder's files written into the staged result
-    set where it ran; returns (metrics, the result reduced to the plotted series) or None when nothing was
-    recorded."""
+    set where it ran; returns its metrics and the result reduced to the plotted series, or None when nothing
+    was recorded."""
     if result is None:
         return None
-    _names, metrics = write_run(folder_placer(stage / folders[index]), combo, result, make_plots, formats,
-                                combination=label, extra=extra)
-    if not make_plots:  # the summary needs the run's order, not its samples
-        return metrics, dataclasses.replace(result, time=result.time[:1].copy(), values={}, units={})
+    written = folder_observer(folder_placer(stage / folders[index]), combo, outputs, label, extra).write(result)
+    if not outputs.plots:  # the summary needs the run's order, not its samples
+        return Finished(written.metrics, dataclasses.replace(result, time=result.time[:1].copy(), values={},
+                                                             units={}))
     from ..output.decimate import for_plots  # noqa: PLC0415
 
-    return metrics, for_plots(result, _plotted(combo))
+    return Finished(written.metrics, for_plots(result, plotted(combo)))
 
 
-def _sweep(sc: Scenario, combos, rs: ResultSet, make_plots: bool, jobs: int | None, engine: str,
-           scheduler: str | None, ship_fmus: bool, formats: tuple[str, ...], extra: dict | None, quiet: bool) -> int:
+def _sweep(sc: Scenario, combos: list[tuple[str, Scenario]], rs: ResultSet, settings: RunSettings) -> int:
+    make_plots, quiet, extra = settings.outputs.plots, settings.outputs.quiet, settings.extra
+    # each combination's folder as a single run's, written by the worker that ran it (no progress bars there)
+    outputs = OutputOptions(settings.outputs.formats, make_plots, quiet=True)
     plot_names: list[str] = []
     if make_plots:
         from ..output import plots  # noqa: PLC0415 - matplotlib only when plotting
@@ -369,36 +243,39 @@ def _sweep(sc: Scenario, combos, rs: ResultSet, make_plots: bool, jobs: int | No
     interrupted = False
     try:
         with Progress(f"sweep {sc.name}", total=len(combos), unit="run", quiet=quiet, delay=0.0) as bar:
-            results = run_sweep_anywhere(combos, scheduler=scheduler, jobs=jobs, engine=engine, ship_fmus=ship_fmus,
+            results = run_sweep_anywhere(combos, scheduler=settings.scheduler, jobs=settings.jobs,
+                                         engine=settings.engine, ship_fmus=settings.ship_fmus,
                                          progress=lambda done, n, label: bar.advance(detail=label),
-                                         finish=functools.partial(finish_combination, rs.stage, folders, make_plots,
-                                                                  formats, extra))
+                                         finish=functools.partial(finish_combination, rs.stage, folders, outputs,
+                                                                  extra))
     except SweepInterrupted as stop:  # Ctrl-C: keep the combinations that finished, say which did not
         interrupted, results = True, stop.partial
         for i, entry in enumerate(results):
             if entry is None:
                 shutil.rmtree(rs.stage / folders[i], ignore_errors=True)  # whatever a killed worker left
     for i, entry in enumerate(results):  # a combination that failed while writing, or whose worker died
-        if entry is not None and entry[1] is None:  # mid-write, keeps no half-written folder
+        if entry is not None and entry.result is None:  # mid-write, keeps no half-written folder
             shutil.rmtree(rs.stage / folders[i], ignore_errors=True)
     for part in rs.stage.rglob(".*.part"):  # a killed write's temporary file (atomic writes)
         part.unlink(missing_ok=True)
     ran = [entry is not None for entry in results]
-    rows, runs, failed = [], [], 0
+    rows: list[SweepRow] = []
+    runs: list[PlottedRun] = []
+    failed = 0
     for (label, _combo), entry in zip(combos, results):
         if entry is None:
-            rows.append((label, [], "not run (the sweep was interrupted)"))
+            rows.append(SweepRow(label, [], "not run (the sweep was interrupted)"))
             continue
-        _l, finished, error = entry
+        finished: Finished | None = entry.result
         if finished is None:
-            rows.append((label, [], error))
+            rows.append(SweepRow(label, [], entry.error))
             failed += 1
             continue
-        metrics, result = finished
-        rows.append((label, metrics, error))
-        runs.append((label, result))
-        failed += bool(error)
-    summary = {"scenario": sc.name, "paper": sc.study.paper, "notes": sc.study.notes, "algorithm": sc.experiment.algorithm,
+        rows.append(SweepRow(label, finished.metrics, entry.error))
+        runs.append(PlottedRun(label, finished.result))
+        failed += bool(entry.error)
+    summary = {"scenario": sc.name, "paper": sc.study.paper, "notes": sc.study.notes,
+               "algorithm": sc.experiment.algorithm,
                "status": "interrupted" if interrupted else "complete",
                **(extra or {}),
                "combinations": [{"label": label, "folder": folder if did and (rs.stage / folder).is_dir() else None,
@@ -406,7 +283,7 @@ def _sweep(sc: Scenario, combos, rs: ResultSet, make_plots: bool, jobs: int | No
                                  "metrics": [m.as_dict() for m in metrics]}
                                 for (label, metrics, err), folder, did in zip(rows, folders, ran)]}
     if runs:
-        summary.update({k: v for k, v in run_info(sc, runs[0][1]).items() if k in ("order", "order_reason")})
+        summary.update({k: v for k, v in run_info(sc, runs[0].result).items() if k in ("order", "order_reason")})
     write_text(rs.path("summary.json"), json.dumps(_clean(summary), indent=2) + "\n")
     write_text(rs.path("summary.txt"), "\n".join(report.sweep_table(rows)) + "\n")
     write_resolved(rs.path("scenario.resolved.toml"), sc)
@@ -418,10 +295,11 @@ def _sweep(sc: Scenario, combos, rs: ResultSet, make_plots: bool, jobs: int | No
         from ..output.report_html import sweep_page  # noqa: PLC0415
 
         write_text(rs.path("report.html"), sweep_page(sc, rows, [f if did else None for f, did in zip(folders, ran)],
-                                                      [r for r in runs if len(r[1].time)], (extra or {}).get("overrides")))
+                                                      [r for r in runs if len(r.result.time)],
+                                                      (extra or {}).get("overrides")))
         names.append("report.html")
     if make_plots and runs:
-        drawn = [r for r in runs if len(r[1].time)]
+        drawn = [r for r in runs if len(r.result.time)]
         names += write_plots(placer(rs), run_plots(sc), names,
                              lambda spec, path: plots.plot_sweep(spec, drawn, sc.name, path), quiet)
     rs.commit()
@@ -435,7 +313,7 @@ def _sweep(sc: Scenario, combos, rs: ResultSet, make_plots: bool, jobs: int | No
               f"(\"ran\": false for the others); {rs.requested} was left as it was", file=sys.stderr)
         return 130
     say(f"wrote {rs.shown}/ (complete): {', '.join(names)} and one sub-folder per combination")
-    for label, _m, err in rows:
-        if err:
-            print(f"vsj-cosim: error: combination {label}: {err}", file=sys.stderr)
+    for row in rows:
+        if row.error:
+            print(f"vsj-cosim: error: combination {row.label}: {row.error}", file=sys.stderr)
     return 1 if failed else 0

@@ -1,50 +1,18 @@
 """Outputs as observers of a run (vsj_cosim.master.observer): results.csv written while the compiled loop
-steps, and the samples kept in memory. Pass them to run_scenario(observers=...) or vsj_cosim.api's
-Simulation.run(observers=...)."""
+steps (CsvFile, one of the formats of vsj_cosim.output.formats), and the samples kept in memory (TimeSeries);
+a run's whole result folder is vsj_cosim.output.run_folder.RunFolder. Pass them to
+run_scenario(observers=...) or vsj_cosim.api's Simulation.run(observers=...)."""
 from __future__ import annotations
 
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..master.observer import Observer, RunStart
+from .formats.csv_file import CsvFile  # noqa: F401 - results.csv is a format of the registry (output/formats)
 
 if TYPE_CHECKING:
     from ..result import RunResult
-
-
-class CsvFile(Observer):
-    """results.csv at `path`, the bytes `vsj-cosim run` writes (vsj_cosim.output.csv_writer): streamed from the
-    compiled loop's record while it steps where every recorded column is in it, else written when the run
-    ends. A failed run's file holds the rows recorded up to the failure; no file is left when there are none."""
-
-    def __init__(self, path: Path | str):
-        self.path = Path(path)
-        self._stream = None
-
-    def run_started(self, start: RunStart) -> None:
-        if start.streamed:
-            from .csv_writer import StreamingCsv  # noqa: PLC0415
-
-            self._stream = StreamingCsv(self.path, list(start.record), start.units, start.start_time, start.step)
-
-    def rows_recorded(self, record: np.ndarray, n_complete: int) -> None:
-        if self._stream is not None:
-            self._stream.feed(record, n_complete)
-
-    def run_ended(self, result: RunResult | None) -> None:
-        stream, self._stream = self._stream, None
-        if result is None:
-            if stream is not None:
-                stream.abort()
-            return
-        if stream is not None:
-            stream.finish(result)
-        else:
-            from .csv_writer import write_csv  # noqa: PLC0415
-
-            write_csv(self.path, result)
 
 
 class TimeSeries(Observer):

@@ -11,6 +11,8 @@ from __future__ import annotations
 import sys
 from typing import IO
 
+from ..master.observer import Observer
+
 DELAY = 1.0  # s: shorter phases show nothing
 
 
@@ -68,3 +70,17 @@ class Progress:
 
     def __exit__(self, *_exc) -> None:
         self.done()
+
+
+class StepProgress(Observer):
+    """The stepping phase's bar as an observer of the run: it follows steps_done and is closed when the run
+    ends, before the observers after it (the result folder's writers) show their own phases."""
+
+    def __init__(self, bar: Progress):
+        self.bar = bar
+
+    def steps_done(self, fraction: float) -> None:
+        self.bar(fraction)
+
+    def run_ended(self, result) -> None:
+        self.bar.done()

@@ -1,62 +1,45 @@
-"""The result formats of `vsj-cosim run --format`: which file each writes and whether it can be written.
-
-csv (default, always): results.csv, vsj_cosim.output.csv_writer; mat: results.mat for MATLAB/Simulink,
-vsj_cosim.output.mat_writer (scipy); parquet: results.parquet, vsj_cosim.output.parquet_writer
-(pyarrow, the extra `parquet`). Each writer is imported only when its format is asked for.
+"""The result formats of `vsj-cosim run --format` (and OutputOptions.formats): the registry of
+vsj_cosim.output.formats, one module per format (csv: results.csv, vsj_cosim.output.csv_writer; mat:
+results.mat for MATLAB/Simulink, vsj_cosim.output.mat_writer via scipy; parquet: results.parquet,
+vsj_cosim.output.parquet_writer via pyarrow, the extra `parquet`). Each writer's library is imported only
+when its format is written.
 """
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable
+from typing import Callable
 
-if TYPE_CHECKING:
-    from ..master.run import Result
+from .formats import ResultsFile, registry
 
-FORMATS = {"csv": "results.csv", "mat": "results.mat", "parquet": "results.parquet"}
+
+def formats() -> dict[str, str]:
+    """--format name -> the file it writes, in the registry's order."""
+    return {name: cls.file for name, cls in registry().items()}
 
 
 def parse_formats(values: list[str] | None) -> list[str]:
-    """`--format mat --format csv` or `--format mat,csv` -> ["csv", "mat"] (in FORMATS' order, once each).
+    """`--format mat --format csv` or `--format mat,csv` -> ["csv", "mat"] (in the registry's order, once each).
     Raises ValueError naming an unknown format."""
+    known = formats()
     out: list[str] = []
     for value in values or ["csv"]:
         for name in (v.strip().lower() for v in value.split(",")):
-            if name not in FORMATS:
-                raise ValueError(f"--format {name!r}: choose from {', '.join(FORMATS)} (several allowed: "
+            if name not in known:
+                raise ValueError(f"--format {name!r}: choose from {', '.join(known)} (several allowed: "
                                  "--format csv,mat)")
             if name not in out:
                 out.append(name)
-    return [name for name in FORMATS if name in out]
+    return [name for name in known if name in out]
 
 
-def check_available(formats: list[str]) -> None:
+def check_available(names: list[str]) -> None:
     """Before a run: raises ImportError (with the extra to install) for a format that cannot be written."""
-    if "parquet" in formats:
-        from .parquet_writer import require_pyarrow  # noqa: PLC0415
-
-        require_pyarrow()
+    for name in names:
+        registry()[name].check_available()
 
 
-def write_results(place: Callable[[str], Path], result: Result, formats: list[str], scenario_name: str = "",
-                  progress: Callable[[float], None] | None = None, csv_stream=None) -> list[str]:
-    """Every asked-for results file, each at place(file name) (a checked path of the result set); returns the
-    file names. progress: the CSV's rows; csv_stream: the csv_writer.StreamingCsv that wrote results.csv
-    during the run (its path was placed when it was opened), to finish."""
-    names = []
-    for fmt in formats:
-        if fmt == "csv" and csv_stream is not None:
-            csv_stream.finish(result, progress)
-        elif fmt == "csv":
-            from .csv_writer import write_csv  # noqa: PLC0415
-
-            write_csv(place(FORMATS[fmt]), result, progress)
-        elif fmt == "mat":
-            from .mat_writer import write_mat  # noqa: PLC0415
-
-            write_mat(place(FORMATS[fmt]), result)
-        else:
-            from .parquet_writer import write_parquet  # noqa: PLC0415
-
-            write_parquet(place(FORMATS[fmt]), result, scenario_name)
-        names.append(FORMATS[fmt])
-    return names
+def results_files(place: Callable[[str], Path], names: list[str] | tuple[str, ...],
+                  scenario_name: str = "") -> list[ResultsFile]:
+    """One ResultsFile per format asked for, each at place(its file name) (a checked path of the result set)."""
+    table = registry()
+    return [table[name](place(table[name].file), scenario_name) for name in names]

@@ -38,7 +38,7 @@ import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
-from typing import Any, Callable
+from typing import Any, Callable, NamedTuple
 
 from ..errors import SimulationError
 from ..fmi.instance_cache import InstanceCache
@@ -46,6 +46,14 @@ from ..master.run import Interrupted, Result, run_scenario
 from ..system.scenario import Scenario
 
 Finish = Callable[[int, str, Scenario, "Result | None", str], Any]
+
+
+class Outcome(NamedTuple):
+    """One combination of a sweep: its label, its result (finish(...)'s value when a finish was given; None if
+    it failed before its first sample) and the error that ended it ("" if none)."""
+    label: str
+    result: Any
+    error: str
 
 
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
@@ -209,18 +217,18 @@ def _death_of(workers: list) -> str:
 
 def run_sweep(combos: list[tuple[str, Scenario]], jobs: int | None = None,
               progress: Callable[[int, int, str], None] | None = None, engine: str = "c",
-              finish: Finish | None = None) -> list[tuple[str, Any, str]]:
+              finish: Finish | None = None) -> list[Outcome]:
     """Run every (label, scenario); returns (label, result, error) in the input order, where result is
     finish(...)'s value when finish is given (it must be picklable: a module-level function or a
     functools.partial of one)."""
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(combos)))
-    out: list[tuple[str, Any, str] | None] = [None] * len(combos)
+    out: list[Outcome | None] = [None] * len(combos)
     if jobs == 1:
         kept = InstanceCache()  # this sweep's: freed at its end, whatever the process does next
         try:
             for i, (label, sc) in enumerate(combos):
                 res, err = _task(i, label, sc, engine, finish, kept)
-                out[i] = (label, res, err)
+                out[i] = Outcome(label, res, err)
                 if progress:
                     progress(i + 1, len(combos), label)
         except KeyboardInterrupt:
@@ -233,7 +241,7 @@ def run_sweep(combos: list[tuple[str, Scenario]], jobs: int | None = None,
     done = [0]
 
     def record(i: int, res: Any, err: str) -> None:
-        out[i] = (combos[i][0], res, err)
+        out[i] = Outcome(combos[i][0], res, err)
         done[0] += 1
         if progress:
             progress(done[0], len(combos), combos[i][0])

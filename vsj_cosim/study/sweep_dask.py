@@ -23,18 +23,18 @@ dropped).
 """
 from __future__ import annotations
 
-import copy
 import dataclasses
 import hashlib
 import os
 import tempfile
 from pathlib import Path
-from typing import Any, Callable, Iterable
+from typing import TYPE_CHECKING, Any, Callable, Iterable
 
 from ..resources import cache_dir
 from ..system.scenario import Scenario
 
-Outcome = tuple[str, Any, str]  # (label, Result | None, error message)
+if TYPE_CHECKING:
+    from .sweep import Outcome  # (label, Result | None, error message), one per combination
 CONNECT_TIMEOUT_S = 10.0  # a wrong address fails after this, not after distributed's default 30 s
 DASK_WORKER_DIED = ("the Dask worker running it died each time it ran, alone too (a crash inside an FMU, a kill, "
                     "or out of memory: distributed's KilledWorker)")
@@ -123,7 +123,7 @@ def run_sweep_dask(combos: list[tuple[str, Scenario]], scheduler, *, ship_fmus: 
     Ctrl-C: the unfinished tasks are cancelled; SweepInterrupted.partial has None for them."""
     from distributed import KilledWorker, as_completed, wait  # noqa: PLC0415 - optional dependency
 
-    from .sweep import SweepInterrupted  # noqa: PLC0415
+    from .sweep import Outcome, SweepInterrupted  # noqa: PLC0415
 
     client, owned = _client(scheduler)
     out: list[Outcome | None] = [None] * len(combos)
@@ -149,7 +149,7 @@ def run_sweep_dask(combos: list[tuple[str, Scenario]], scheduler, *, ship_fmus: 
                 result, error = None, f"the Dask task failed: {type(exc).__name__}: {exc}"
             label, sc = combos[i]
             value = finish(i, label, sc, result, error) if finish is not None else result
-            out[i] = (label, value, error)
+            out[i] = Outcome(label, value, error)
             done[0] += 1
             if progress:
                 progress(done[0], len(combos), label)
@@ -173,7 +173,7 @@ def run_sweep_dask(combos: list[tuple[str, Scenario]], scheduler, *, ship_fmus: 
             wait([futures[i]])
             fut, futures[i] = futures[i], None
             if not settle(i, fut):
-                out[i] = (label, None, DASK_WORKER_DIED)
+                out[i] = Outcome(label, None, DASK_WORKER_DIED)
                 done[0] += 1
                 if progress:
                     progress(done[0], len(combos), label)
