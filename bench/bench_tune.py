@@ -48,7 +48,7 @@ PID = ("pid.Kp", "pid.Ki", "pid.Kd", "pid.Tf")
 
 def run(path: Path, overrides: list[str] = (), record: tuple[str, ...] = ()) -> tuple[Result, dict]:
     sc = load_scenario(path, list(overrides))
-    sc.experiment.record += [r for r in record if r not in sc.experiment.record]
+    sc = sc.with_experiment(record=sc.experiment.record + [r for r in record if r not in sc.experiment.record])
     result = run_scenario(sc, log=lambda _m: None)
     return result, {m.name: m.values for m in evaluate_all(sc.study.metrics, result)}
 

@@ -129,7 +129,7 @@ def test_b_after_a_on_reset_instances_equals_b_alone(fmi3_built, tmp_path, fmi):
     models' internal state), with the same record as B on new instances."""
     path = SINE if fmi == 2 else at_fmi3(SINE, tmp_path)
     a, b = load_scenario(path, OTHER), load_scenario(path)
-    assert {i.fmu.parent.name for i in b.instances.values()} == {f"fmi{fmi}"}
+    assert {i.fmu.parent.name for i in b.system.instances.values()} == {f"fmi{fmi}"}
     cache = InstanceCache()
     res_a = run_scenario(a, log=lambda _m: None, instances=cache)
     slaves_a = {k.key[0]: k.slave for k in cache._idle.values()}

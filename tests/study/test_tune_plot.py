@@ -40,7 +40,7 @@ def test_convergence_has_integer_ticks_and_percent_for_a_fraction(drawn, tmp_pat
 def test_which_objectives_are_fractions():
     def problem(*terms):
         metrics = [NS(kind="tracking"), NS(kind="step"), NS(kind="value_at")]
-        return NS(scenarios=[NS(metrics=metrics)],
+        return NS(scenarios=[NS(study=NS(metrics=metrics))],
                   terms=[NS(ref=NS(scenario=0, index=i, quantity=q)) for i, q in terms])
     assert tune_output.objective_is_fraction(problem((0, "mean"), (1, "overshoot")))
     assert not tune_output.objective_is_fraction(problem((0, "mean"), (1, "rise_time")))  # seconds in the sum

@@ -154,7 +154,8 @@ class Simulation:
             raise ScenarioError(sc.path, "sweep", "the scenario has no [sweep]: give sweep(parameters), or run()")
         check_engine(sc, engine)
         runs = run_sweep(sc.combinations(), jobs=jobs, engine=engine)
-        return [SweepRun(label, result, error, metrics_of_run(sc.study.metrics, result)) for label, result, error in runs]
+        return [SweepRun(run.label, run.result, run.error, metrics_of_run(sc.study.metrics, run.result))
+                for run in runs]
 
 
 def _toml_literal(name: str, value: object) -> str:

@@ -33,9 +33,11 @@ def header(sc: Scenario, n_runs: int = 1, overrides: list[str] | tuple[str, ...]
     if overrides:
         lines.append(f"  overridden: {'; '.join(overrides)}")
     if sc.study.paper:
-        lines.append(f"  compare with the paper's: {sc.study.paper}" + (" (with the file's values)" if overrides else ""))
-    lines.append(f"  time: {sc.experiment.start_time:g} .. {sc.experiment.stop_time:g} s, communication step {sc.experiment.step:g} s "
-                 f"({sc.experiment.n_steps} steps)")
+        lines.append(f"  compare with the paper's: {sc.study.paper}" +
+                     (" (with the file's values)" if overrides else ""))
+    exp = sc.experiment
+    lines.append(f"  time: {exp.start_time:g} .. {exp.stop_time:g} s, communication step {exp.step:g} s "
+                 f"({exp.n_steps} steps)")
     if sc.experiment.algorithm == "jacobi":
         lines.append(f"  algorithm: jacobi (all instances step on the outputs of the previous communication point; "
                      f"instances: {', '.join(order)})")

@@ -96,7 +96,7 @@ class Problem:
         """The values the scenarios hold (first scenario that has the instance; else the FMU's start value)."""
         out = []
         for p in self.params:
-            sc = next(s for s in self.scenarios if p.inst in s.instances)
+            sc = next(s for s in self.scenarios if p.inst in s.system.instances)
             value = sc.system.instances[p.inst].parameters.get(p.var, sc.system.variables[p.inst][p.var].start)
             out.append(float(value) if value is not None else 0.5 * (p.lo + p.hi))
         return out

@@ -43,7 +43,8 @@ class Estimate:
 def estimate(sc: "Scenario", combinations: int) -> Estimate:
     rows = sc.experiment.n_steps + 1
     kept = (sc.experiment.n_steps // sc.experiment.record_every) + 2
-    width = len(sc.experiment.record) + len(sc.system.connections)  # the values fetched after every step (an upper bound)
+    # the values fetched after every step (an upper bound)
+    width = len(sc.experiment.record) + len(sc.system.connections)
     tables = sum(len(i.input_table.columns) for i in sc.system.instances.values() if i.input_table is not None)
     run_memory = rows * (2 * width + tables) * 8 + kept * (len(sc.experiment.record) + 1) * CSV_BYTES_PER_VALUE
     # a sweep's parent keeps a combination's metrics and its plotted series decimated for drawing; the workers

@@ -438,7 +438,8 @@ def override_scenario(sc: Scenario, overrides: list[str] | tuple[str, ...] = ())
             changes[name] = as_float(value, sc.path, where)
             continue
         if head not in sc.system.instances:
-            raise ScenarioError(sc.path, where, f"unknown instance '{head}' (instances: {', '.join(sc.system.instances)})")
+            raise ScenarioError(sc.path, where, f"unknown instance '{head}' (instances: "
+                                f"{', '.join(sc.system.instances)})")
         table = sc.system.variables[head]
         if name not in table:
             raise ScenarioError(sc.path, where, f"unknown variable '{name}' of instance '{head}'{suggest(name, table)}")
