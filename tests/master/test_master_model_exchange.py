@@ -230,7 +230,7 @@ def test_the_resolved_scenario_keeps_the_interface_and_solver(tmp_path, vdp):
     assert again.system.instances["vdp"].interface == "ME" and again.system.instances["vdp"].solver.rtol == 1e-7
     cs = load_scenario(write_scenario(tmp_path / "cs.toml", experiment=dict(stop_time=1.0, step=0.01),
                                       instances={"vdp": (vdp, {})}))
-    assert cs.instances["vdp"].interface == "CS" and cs.instances["vdp"].solver is None
+    assert cs.system.instances["vdp"].interface == "CS" and cs.system.instances["vdp"].solver is None
 
 
 def test_an_integrator_failure_stops_the_run_with_the_reason(tmp_path, lag):
