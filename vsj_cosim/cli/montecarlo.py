@@ -21,6 +21,7 @@ import json
 import shutil
 import sys
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -37,7 +38,7 @@ from ..study.sweep_dask import run_sweep_anywhere
 from ..system.scenario import Scenario
 from ..api.result_set import INTERRUPTED_SUFFIX, folder_observer
 from ..output.run_folder import OutputOptions
-from .runner import ENGINE_TEXT, folder_placer, say, unique_folders
+from .runner import ENGINE_TEXT, RunSettings, folder_placer, say, unique_folders
 
 MC_FILES = ("montecarlo.json", "samples.csv", "scenario.resolved.toml")
 
@@ -58,20 +59,30 @@ def execute_monte_carlo(sc: Scenario, out: Path, n: int, seed: int, make_plots: 
                         formats: tuple[str, ...] = ("csv",), quiet: bool = False, overrides: list[str] | None = None,
                         out_note: str = "") -> int:
     """Run n samples of the scenario's [uncertainty] and write the result set under `out`; the exit status."""
+    settings = RunSettings(OutputOptions(tuple(formats), make_plots, quiet), engine, jobs, scheduler, ship_fmus,
+                           tuple(overrides or ()), out_note)
     rs = ResultSet(out)
     try:
-        return _execute(sc, rs, n, seed, make_plots, jobs, engine, scheduler, ship_fmus, formats, quiet,
-                        list(overrides or []), out_note)
+        return _execute(sc, rs, n, seed, settings)
     finally:
         rs.discard()
 
 
-def _execute(sc: Scenario, rs: ResultSet, n: int, seed: int, make_plots: bool, jobs: int | None, engine: str,
-             scheduler: str | None, ship_fmus: bool, formats: tuple[str, ...], quiet: bool, overrides: list[str],
-             out_note: str) -> int:
+class SampleStatus(NamedTuple):
+    """How one sample ended: its metrics (None if it failed), its error ("" if none) and its folder (None if
+    it has none)."""
+    metrics: list[MetricResult] | None
+    error: str
+    folder: str | None
+
+
+def _execute(sc: Scenario, rs: ResultSet, n: int, seed: int, settings: RunSettings) -> int:
+    make_plots, quiet, engine = settings.outputs.plots, settings.outputs.quiet, settings.engine
+    formats, extra, out_note = settings.outputs.formats, settings.extra, settings.out_note
+    scheduler, ship_fmus, jobs = settings.scheduler, settings.ship_fmus, settings.jobs
     samples = draw_samples(sc, n, seed)
     tell = (lambda _msg="": None) if quiet else say
-    for line in report.header(sc, 1, overrides) + sc.experiment.origin_lines():
+    for line in report.header(sc, 1, list(settings.overrides)) + sc.experiment.origin_lines():
         tell(line)
     tell(f"  monte carlo: {n} samples, seed {seed}, of {len(sc.study.uncertainty)} uncertain value(s):")
     for key, spec in sc.study.uncertainty.items():
@@ -92,7 +103,6 @@ def _execute(sc: Scenario, rs: ResultSet, n: int, seed: int, make_plots: bool, j
     folders = {i: names[s.index] for i, s in enumerate(runnable)}
     for folder in folders.values():
         rs.path(f"{folder}/metrics.json")  # reserve each sub-folder in the set
-    extra = {"overrides": overrides} if overrides else None
     from ..study.sweep import SweepInterrupted  # noqa: PLC0415
 
     interrupted = False
@@ -110,23 +120,24 @@ def _execute(sc: Scenario, rs: ResultSet, n: int, seed: int, make_plots: bool, j
             for i, entry in enumerate(outcomes):
                 if entry is None:
                     shutil.rmtree(rs.stage / folders[i], ignore_errors=True)
-    status: dict[int, tuple[list[MetricResult] | None, str, str | None]] = {}  # index -> metrics, error, folder
+    status: dict[int, SampleStatus] = {}  # by sample index
     for s in samples:
         if s.scenario is None:
-            status[s.index] = (None, s.error, None)
+            status[s.index] = SampleStatus(None, s.error, None)
     for i, (s, entry) in enumerate(zip(runnable, outcomes)):
         if entry is None:
-            status[s.index] = (None, "not run (interrupted)", None)
+            status[s.index] = SampleStatus(None, "not run (interrupted)", None)
             continue
-        _label, metrics, error = entry
-        status[s.index] = (metrics if not error else None, error, folders[i] if metrics is not None else None)
+        metrics, error = entry.result, entry.error
+        status[s.index] = SampleStatus(metrics if not error else None, error,
+                                       folders[i] if metrics is not None else None)
 
-    columns, units = _metric_columns([status[s.index][0] for s in samples])
-    table = {col: [_value(status[s.index][0], col) for s in samples] for col in columns}
+    columns, units = _metric_columns([status[s.index].metrics for s in samples])
+    table = {col: [_value(status[s.index].metrics, col) for s in samples] for col in columns}
     stats = {f"{name}.{q}": {**statistics([v for v in table[(name, q)] if v is not None], seed),
                              "unit": units[(name, q)]} for name, q in columns}
-    failed = [{"sample": s.index + 1, "label": s.label, "error": status[s.index][1]} for s in samples
-              if status[s.index][1]]
+    failed = [{"sample": s.index + 1, "label": s.label, "error": status[s.index].error} for s in samples
+              if status[s.index].error]
     data = {"scenario": sc.name, "source": str(sc.path), "samples": n, "seed": seed,
             "status": "interrupted" if interrupted else "complete",
             "completed": n - len(failed), "failed": failed,
@@ -134,7 +145,7 @@ def _execute(sc: Scenario, rs: ResultSet, n: int, seed: int, make_plots: bool, j
                                "drawn": _drawn(u, [s.values[k] for s in samples])}
                            for k, u in sc.study.uncertainty.items()},
             "metrics": stats, "method": METHOD, "notes": sc.study.notes, **(extra or {}),
-            "folders": {s.label: status[s.index][2] for s in samples}}
+            "folders": {s.label: status[s.index].folder for s in samples}}
     write_text(rs.path("montecarlo.json"), json.dumps(_clean(data), indent=2) + "\n")
     write_text(rs.path("samples.csv"), samples_csv(sc, samples, status, columns, units, table))
     write_resolved(rs.path("scenario.resolved.toml"), sc)

@@ -1,6 +1,11 @@
 """Scenario files (TOML): reading, overrides, the top-level and [experiment] checks, sweeps.
 The other sections are checked in vsj_cosim.system.sections.
 
+A checked Scenario is frozen and in four parts, each read by the code it concerns: `system` (SystemStructure:
+instances, connections, variables), `experiment` (Experiment: times, step, algorithm, record, tolerances,
+iterate), `study` (Study: sweep, metrics, plots, paper notes, uncertainty) and `options` (RunOptions). A
+changed scenario is a copy: sc.with_experiment(stop_time=...), sc.with_system(instances=...), ...
+
 Every user error raises ScenarioError naming the file and the key path; nothing runs before the whole
 scenario has been checked. docs/scenarios.md documents every key.
 """
@@ -127,7 +132,7 @@ class RunOptions:
     """How a run behaves, whatever it simulates: a NaN/Inf output "stop"s the run (exit 1) or "warn"s and
     carries on; a sweep worker resets the previous combination's instances (fmi2Reset) or instantiates afresh;
     `vsj-cosim run --real-time FACTOR` paces the stepping (not a file key). The engine and the result formats
-    are chosen per run (run_scenario's engine, vsj_cosim.output.outputs.OutputOptions)."""
+    are chosen per run (run_scenario's engine, vsj_cosim.output.run_folder.OutputOptions)."""
     on_nonfinite: str = "stop"
     reuse_instances: bool = True
     real_time: float | None = None
