@@ -93,8 +93,9 @@ def naive_order(names, connections):
 
 
 def fake_scenario(names, connections):
-    return SimpleNamespace(instances={n: None for n in names}, order=None,
-                           connections=[SimpleNamespace(src_instance=s, dst_instance=d) for s, d in connections])
+    system = SimpleNamespace(instances={n: None for n in names},
+                             connections=[SimpleNamespace(src_instance=s, dst_instance=d) for s, d in connections])
+    return SimpleNamespace(system=system, experiment=SimpleNamespace(order=None))
 
 
 @pytest.mark.parametrize("seed", range(20))
