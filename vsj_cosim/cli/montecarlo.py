@@ -54,13 +54,8 @@ def finish_sample(stage: Path, folders: dict[int, str], formats: tuple[str, ...]
     return folder.write(result).metrics
 
 
-def execute_monte_carlo(sc: Scenario, out: Path, n: int, seed: int, make_plots: bool = True, jobs: int | None = None,
-                        engine: str = "c", scheduler: str | None = None, ship_fmus: bool = False,
-                        formats: tuple[str, ...] = ("csv",), quiet: bool = False, overrides: list[str] | None = None,
-                        out_note: str = "") -> int:
+def execute_monte_carlo(sc: Scenario, out: Path, n: int, seed: int, settings: RunSettings = RunSettings()) -> int:
     """Run n samples of the scenario's [uncertainty] and write the result set under `out`; the exit status."""
-    settings = RunSettings(OutputOptions(tuple(formats), make_plots, quiet), engine, jobs, scheduler, ship_fmus,
-                           tuple(overrides or ()), out_note)
     rs = ResultSet(out)
     try:
         return _execute(sc, rs, n, seed, settings)

@@ -88,15 +88,11 @@ def folder_placer(folder: Path) -> Place:
 ENGINE_TEXT = {"c": "c (compiled stepping loop, vsj_cosim.master.fastloop)", "python": "python (pure-Python stepping loop)"}
 
 
-def execute(sc: Scenario, out: Path, make_plots: bool = True, jobs: int | None = None, engine: str = "c",
-            scheduler: str | None = None, ship_fmus: bool = False, formats: tuple[str, ...] = ("csv",),
-            quiet: bool = False, overrides: list[str] | None = None, out_note: str = "") -> int:
+def execute(sc: Scenario, out: Path, settings: RunSettings = RunSettings()) -> int:
     """Run the scenario (a sweep: every combination, on this machine's cores or on the Dask scheduler
-    at `scheduler`) and write every output under `out` as one result set; returns the exit status.
-    formats: the results files (vsj_cosim.output.writers); quiet: no header, notes or progress bars;
-    `overrides` are printed in the header and stored in metrics.json ("overrides")."""
-    settings = RunSettings(OutputOptions(tuple(formats), make_plots, quiet), engine, jobs, scheduler, ship_fmus,
-                           tuple(overrides or ()), out_note)
+    settings.scheduler) and write every output under `out` as one result set; returns the exit status.
+    settings.outputs.quiet: no header, notes or progress bars; settings.overrides are printed in the header
+    and stored in metrics.json ("overrides")."""
     rs = ResultSet(out)  # --out is checked before anything runs (exit status 2)
     try:
         return _execute(sc, rs, settings)

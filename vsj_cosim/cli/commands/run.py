@@ -109,15 +109,23 @@ def run(args: argparse.Namespace) -> int:
         print("vsj-cosim: error: --show opens report.html, which --no-plot leaves out", file=sys.stderr)
         return 2
     try:
-        code = execute(sc, out, make_plots=not args.no_plot, jobs=args.jobs, engine=args.engine,
-                       scheduler=args.scheduler, ship_fmus=args.ship_fmus, formats=tuple(formats),
-                       quiet=args.quiet, overrides=describe(overrides, sc.path, sc.system.variables), out_note=note)
+        code = execute(sc, out, settings_of(args, formats, describe(overrides, sc.path, sc.system.variables), note))
     except (DaskNotInstalled, SchedulerUnreachable) as exc:
         print(f"vsj-cosim: error: --scheduler: {exc}", file=sys.stderr)
         return 2
     if args.show:
         show(Path(out) / "report.html")
     return code
+
+
+def settings_of(args: argparse.Namespace, formats, overrides: list[str], out_note: str):
+    """The command line's run settings (vsj_cosim.cli.runner.RunSettings): what each run writes, the stepping
+    loop, where a sweep runs, the overrides as the header shows them, the note on the output folder."""
+    from ..runner import RunSettings  # noqa: PLC0415
+    from ...output.run_folder import OutputOptions  # noqa: PLC0415
+
+    return RunSettings(OutputOptions(tuple(formats), not args.no_plot, args.quiet), args.engine, args.jobs,
+                       args.scheduler, args.ship_fmus, tuple(overrides or ()), out_note)
 
 
 def show(page: Path) -> None:
@@ -149,10 +157,8 @@ def _monte_carlo(args: argparse.Namespace, sc, overrides: list[str], formats: tu
     check_limits(sc, args.allow_large, jobs=args.jobs, combinations=args.monte_carlo, where="--monte-carlo")
     out, note = (args.out, "") if args.out else default_out(f"{sc.name}_montecarlo", overrides)
     try:
-        return execute_monte_carlo(sc, out, args.monte_carlo, args.seed or 0, make_plots=not args.no_plot,
-                                   jobs=args.jobs, engine=args.engine, scheduler=args.scheduler,
-                                   ship_fmus=args.ship_fmus, formats=formats, quiet=args.quiet,
-                                   overrides=describe(overrides, sc.path, sc.system.variables), out_note=note)
+        return execute_monte_carlo(sc, out, args.monte_carlo, args.seed or 0,
+                                   settings_of(args, formats, describe(overrides, sc.path, sc.system.variables), note))
     except (DaskNotInstalled, SchedulerUnreachable) as exc:
         print(f"vsj-cosim: error: --scheduler: {exc}", file=sys.stderr)
         return 2
