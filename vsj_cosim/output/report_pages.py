@@ -103,11 +103,11 @@ def montecarlo_page(sc: Scenario, info: dict, columns: list[tuple[str, str]], un
     bound, the histograms, and a sortable table of the samples linking each one's folder."""
     n, failed = info["samples"], len(info["failed"])
     summary = summary_table((
-        ("scenario", sc.name), ("description", sc.description), ("compare with the paper's", sc.paper),
+        ("scenario", sc.name), ("description", sc.description), ("compare with the paper's", sc.study.paper),
         ("samples", f"{n} (seed {info['seed']}): {n - failed} complete, {failed} failed or not run"),
         ("status", info["status"]), ("overridden", "; ".join(overrides or [])),
         *((f"method: {k}", v) for k, v in info.get("method", {}).items())))
-    keys = list(sc.uncertainty)
+    keys = list(sc.study.uncertainty)
     uncertain = []
     for key in keys:
         spec = info["parameters"][key]
@@ -159,7 +159,7 @@ def montecarlo_page(sc: Scenario, info: dict, columns: list[tuple[str, str]], un
             cells.append(f'<td class="{verdict} num" data-v="{_num(value)}">{e(text)}</td>')
         cells.append(f"<td>{e(samples.errors[i][:300])}</td>")
         rows.append("<tr>" + "".join(cells) + "</tr>")
-    notes = "".join(f"<li>{e(x)}</li>" for x in sc.notes)
+    notes = "".join(f"<li>{e(x)}</li>" for x in sc.study.notes)
     body = f"""<h1>{e(sc.name)}: Monte Carlo, {n} samples</h1>
 {summary}
 <h2>Uncertainty set</h2>

@@ -91,7 +91,7 @@ def plot_fit(problem: FitProblem, result: FitResult, path: Path, title: str) -> 
     for j, m in enumerate(problem.matches):
         data = problem.recording.columns[m.column]
         err = result.residuals[j * n:(j + 1) * n] * m.sigma
-        unit = problem.scenario.unit(m.key)
+        unit = problem.scenario.system.unit(m.key)
         ax, axr = axes[2 * j, 0], axes[2 * j + 1, 0]
         ax.plot(t, data, ".", ms=2, color="tab:gray", label=f"recording: {m.column}")
         ax.plot(t, data + err, "-", lw=1.2, color="tab:blue", label=f"fit: {m.key}")

@@ -26,7 +26,7 @@ def scenario_with_values(sc: Scenario, values: dict[str, float], overrides: list
     for inst, table in data["instances"].items():
         ref = table.get("fmu", "")
         if ref.endswith(".fmu") and not Path(ref).is_absolute():
-            table["fmu"] = str(sc.instances[inst].fmu)  # relative to the original file: keep it findable
+            table["fmu"] = str(sc.system.instances[inst].fmu)  # relative to the original file: keep it findable
         if isinstance(table.get("inputs"), str) and not Path(table["inputs"]).is_absolute():
             table["inputs"] = str((sc.path.parent / table["inputs"]).resolve())
     for key, value in values.items():

@@ -23,18 +23,18 @@ dropped).
 """
 from __future__ import annotations
 
-import copy
 import dataclasses
 import hashlib
 import os
 import tempfile
 from pathlib import Path
-from typing import Any, Callable, Iterable
+from typing import TYPE_CHECKING, Any, Callable, Iterable
 
 from ..resources import cache_dir
 from ..system.scenario import Scenario
 
-Outcome = tuple[str, Any, str]  # (label, Result | None, error message)
+if TYPE_CHECKING:
+    from .sweep import Outcome  # (label, Result | None, error message), one per combination
 CONNECT_TIMEOUT_S = 10.0  # a wrong address fails after this, not after distributed's default 30 s
 DASK_WORKER_DIED = ("the Dask worker running it died each time it ran, alone too (a crash inside an FMU, a kill, "
                     "or out of memory: distributed's KilledWorker)")
@@ -105,11 +105,10 @@ def _with_local_fmus(scenario: Scenario, blobs: dict[str, bytes]) -> Scenario:
                 Path(tmp).unlink(missing_ok=True)
                 raise
         local[key] = target
-    sc = copy.copy(scenario)
-    sc.instances = {n: dataclasses.replace(i, fmu=local.get(str(i.fmu), i.fmu), parameters=dict(i.parameters),
-                                           logging=list(i.logging))
-                    for n, i in scenario.instances.items()}
-    return sc
+    return scenario.with_system(instances={
+        n: dataclasses.replace(i, fmu=local.get(str(i.fmu), i.fmu), parameters=dict(i.parameters),
+                               logging=list(i.logging))
+        for n, i in scenario.system.instances.items()})
 
 
 def run_sweep_dask(combos: list[tuple[str, Scenario]], scheduler, *, ship_fmus: bool = False,
@@ -124,7 +123,7 @@ def run_sweep_dask(combos: list[tuple[str, Scenario]], scheduler, *, ship_fmus: 
     Ctrl-C: the unfinished tasks are cancelled; SweepInterrupted.partial has None for them."""
     from distributed import KilledWorker, as_completed, wait  # noqa: PLC0415 - optional dependency
 
-    from .sweep import SweepInterrupted  # noqa: PLC0415
+    from .sweep import Outcome, SweepInterrupted  # noqa: PLC0415
 
     client, owned = _client(scheduler)
     out: list[Outcome | None] = [None] * len(combos)
@@ -132,7 +131,7 @@ def run_sweep_dask(combos: list[tuple[str, Scenario]], scheduler, *, ship_fmus: 
     try:
         blobs = None
         if ship_fmus:
-            paths = sorted({str(spec.fmu) for _l, sc in combos for spec in sc.instances.values()})
+            paths = sorted({str(spec.fmu) for _l, sc in combos for spec in sc.system.instances.values()})
             data = {p: Path(p).read_bytes() for p in paths}
             blobs = client.scatter(data, broadcast=True)  # once per worker, not once per task
         futures = [client.submit(run_one, sc, blobs, engine, pure=False, key=f"vsj-{i}-{_safe(label)}")
@@ -150,7 +149,7 @@ def run_sweep_dask(combos: list[tuple[str, Scenario]], scheduler, *, ship_fmus: 
                 result, error = None, f"the Dask task failed: {type(exc).__name__}: {exc}"
             label, sc = combos[i]
             value = finish(i, label, sc, result, error) if finish is not None else result
-            out[i] = (label, value, error)
+            out[i] = Outcome(label, value, error)
             done[0] += 1
             if progress:
                 progress(done[0], len(combos), label)
@@ -174,7 +173,7 @@ def run_sweep_dask(combos: list[tuple[str, Scenario]], scheduler, *, ship_fmus: 
             wait([futures[i]])
             fut, futures[i] = futures[i], None
             if not settle(i, fut):
-                out[i] = (label, None, DASK_WORKER_DIED)
+                out[i] = Outcome(label, None, DASK_WORKER_DIED)
                 done[0] += 1
                 if progress:
                     progress(done[0], len(combos), label)
@@ -218,13 +217,12 @@ def seed_combinations(scenario: Scenario, seeds: Iterable[int], parameter: str =
                       ) -> list[tuple[str, Scenario]]:
     """Monte Carlo: one scenario per seed of a random-signal instance (default dist.seed)."""
     inst, _sep, var = parameter.partition(".")
-    if inst not in scenario.instances:
+    if inst not in scenario.system.instances:
         raise ValueError(f"seed parameter {parameter!r}: no instance {inst!r} in scenario {scenario.name!r} "
-                         f"(instances: {', '.join(scenario.instances)})")
-    info = scenario.variables.get(inst, {}).get(var)
+                         f"(instances: {', '.join(scenario.system.instances)})")
+    info = scenario.system.variables.get(inst, {}).get(var)
     if info is None or info.causality != "parameter" or info.type != "Integer":
         raise ValueError(f"seed parameter {parameter!r}: {inst} has no Integer parameter {var!r}")
-    base = copy.copy(scenario)
-    base.sweep, base.sweep_mode = {parameter: [int(seed) for seed in seeds]}, "product"
-    base.sweep_labels = None
+    base = scenario.with_study(sweep={parameter: [int(seed) for seed in seeds]}, sweep_mode="product",
+                               sweep_labels=None)
     return base.combinations()  # the scenario's own sweep expansion, so labels and copies match it

@@ -90,7 +90,7 @@ FRACTIONS = {"tracking": {"mean", "rms", "max"}, "step": {"overshoot"}, "final_v
 
 def objective_is_fraction(problem: Problem) -> bool:
     """Whether every objective term is a fraction, so that the objective (a weighted sum or max) is one too."""
-    return all(t.ref.quantity in FRACTIONS.get(problem.scenarios[t.ref.scenario].metrics[t.ref.index].kind, ())
+    return all(t.ref.quantity in FRACTIONS.get(problem.scenarios[t.ref.scenario].study.metrics[t.ref.index].kind, ())
                for t in problem.terms)
 
 
