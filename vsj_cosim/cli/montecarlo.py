@@ -157,7 +157,8 @@ def _execute(sc: Scenario, rs: ResultSet, n: int, seed: int, settings: RunSettin
         from ..output.report_pages import montecarlo_page  # noqa: PLC0415
 
         rows = _sample_rows(sc, samples, status)
-        write_text(rs.path("report.html"), montecarlo_page(sc, data, columns, units, table, rows, overrides))
+        write_text(rs.path("report.html"),
+                   montecarlo_page(sc, data, columns, units, table, rows, list(settings.overrides)))
         files.append("report.html")
     rs.commit()
     for line in stats_table(stats):

@@ -120,7 +120,7 @@ def write_all(out: Path, problem: FitProblem, result: FitResult, original: Scena
     estimates = ", ".join(f"{p.key} = {v:.4g}" for p, v in zip(result.params, result.values))
     plot_fit(problem, result, out / "fit.png", f"vsj-cosim fit {original.name}: {estimates} "
              f"(dashed: +-2 noise scales)")
-    units = {p.key: problem.scenario.unit(p.key) for p in result.params}
+    units = {p.key: problem.scenario.system.unit(p.key) for p in result.params}
     write_text(out / "report.html", fit_page(info, units, fit_charts(problem, result)))
     return ["fit.json", name, "fit.png", "report.html"]
 
@@ -133,7 +133,7 @@ def fit_charts(problem: FitProblem, result: FitResult) -> list[dict]:
     for j, m in enumerate(problem.matches):
         data = problem.recording.columns[m.column]
         err = result.residuals[j * n:(j + 1) * n] * m.sigma
-        unit = problem.scenario.unit(m.key)
+        unit = problem.scenario.system.unit(m.key)
         label = f"{m.key} [{unit}]" if unit else m.key
         charts.append(time_chart(f"{m.key}: the recording and the fit", label, t,
                                  [(f"recording: {m.column}", data, "points"), (f"fit: {m.key}", data + err, "line")]))
