@@ -62,12 +62,45 @@ static void reference_motion(const ModelVariables *v, ModelInternal *m, double t
  * motor shaft): inertia and damping at the crank, J = J_R N_R and B = B_R N_R (ff.J, ff.B), plus the clamp
  * friction 2 T_f / (N_R eta_R), T_f = f F_B(|T_J|, l) L3 (Eqs. 28-29), signed by the demanded speed w
  * (linear within +-ff.wSmooth, so the feed-forward does not chatter around a reversal). */
-static double feedforward_torque(const ModelVariables *v, const VsjGeometry *g, double l, double T_J, double w,
-                                 double acc)
+static double feedforward_torque(const ModelVariables *v, const VsjGeometry *g, double l, double dl, double T_J,
+                                 double react, double w, double acc)
 {
-    double T_f = v->ff_f * vsj_clamp_force(g, l, T_J) * g->L3;
+    double lever = v->ff_lever == FrictionLever_kinematic ? fabs(dl) : g->L3;
+    double T_f = v->ff_f * vsj_clamp_force(g, l, T_J) * lever;
     double dir = v->ff_wSmooth > 0.0 ? clamp(w / v->ff_wSmooth, -1.0, 1.0) : (w > 0.0) - (w < 0.0);
-    return v->ff_J * acc + v->ff_B * w + dir * 2.0 * T_f / (v->adjGear_ratio * v->ff_eta);
+    double tau = v->ff_J * acc + v->ff_B * w + dir * 2.0 * T_f / (v->adjGear_ratio * v->ff_eta);
+    if (v->ff_reaction) {
+        /* The reaction reaches the motor through the gearbox against the power flow: times eta where it helps
+         * the motion (it back-drives), divided by eta where the motor works against it. Blended over the same
+         * +-ff.wSmooth as the friction, so that the torque does not jump at a reversal. */
+        double mid = 0.5 * (1.0 / v->ff_eta + v->ff_eta), half = 0.5 * (1.0 / v->ff_eta - v->ff_eta);
+        double helps = (react > 0.0) - (react < 0.0);
+        tau -= react / v->adjGear_ratio * (mid - dir * helps * half);
+    }
+    return tau;
+}
+
+/* The driver's current loop makes the delivered torque a first-order lag, time constant T_c = 1 / (2 pi f_c),
+ * behind the zero-order-held command. Over a sample with command u and delivered torque tau_k at its start the
+ * delivered torque is u + (tau_k - u) exp(-t / T_c): its mean over the sample is u + (tau_k - u) beta,
+ * beta = (T_c / Ts) (1 - a), a = exp(-Ts / T_c), and it ends at u + (tau_k - u) a. The command whose mean is the
+ * torque `want` the controller computed is therefore u = (want - beta tau_k) / (1 - beta), clipped at +-tauMax
+ * (the driver's current limit); tau_k is the controller's own model of the delivered torque, advanced from its
+ * past commands (nothing of the plant is read). The driver starts settled on the first command. */
+static double current_loop_compensation(const ModelVariables *v, ModelInternal *m, double want, int first)
+{
+    double Tc, a, beta, u;
+    if (!(v->ff_currentLoopBandwidth > 0.0)) return want;
+    if (first) {
+        m->drv_tau = want;
+        return want;
+    }
+    Tc = 1.0 / (TWO_PI * v->ff_currentLoopBandwidth);
+    a = exp(-v->Ts / Tc);
+    beta = Tc / v->Ts * (1.0 - a);
+    u = clamp((want - beta * m->drv_tau) / (1.0 - beta), -v->tauMax, v->tauMax);
+    m->drv_tau = u + (m->drv_tau - u) * a;
+    return u;
 }
 
 /* Scale c of the real stiffness against the controller's model, K_real = c K_model(l, psi), and the offset o of
@@ -176,7 +209,7 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
     int limited, sat;
     /* modes beyond the paper: stiffnessFF adds the feed-forward, stiffnessEst also the stiffness scale c */
     int stiff = v->mode != ControlMode_crankAngle, ffw = stiff && v->mode != ControlMode_stiffness;
-    double c = v->mode == ControlMode_stiffnessEst ? m->est_c : 1.0, l_meas = vsj_length(g, th, NULL);
+    double dl_meas, c = v->mode == ControlMode_stiffnessEst ? m->est_c : 1.0, l_meas = vsj_length(g, th, &dl_meas);
 
     if (!(fabs(v->psi) < 1.5707963267948966) || !(cos(psi) > 0.0)) { /* cos(psi) alone took psi = 2 pi for 0 */
         fmu_log(inst, MODEL_ERROR, LOG_STATUS_ERROR, "t = %.9g s: input psi = %g rad is not in (-pi/2, pi/2)", t_k, v->psi);
@@ -225,8 +258,15 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
     m->ed_prev = ed;
     /* the clamp friction needs the joint torque: the model's at the measured psi, scaled by c in stiffnessEst
      * (the sensor's reading would bring its offset and noise into the torque command) */
-    v->tau_ff = ffw ? feedforward_torque(v, g, l_meas, c * vsj_spring_torque(g, l_meas, psi),
-                                         m->ffw_w + v->ff_lead * m->ffw_a, m->ffw_a) : 0.0;
+    if (ffw) {
+        /* the bar's reaction on the crank, -dU/dl dl/dtheta_R, from the model at the measured psi (scaled by c too) */
+        double dU_dl = 0.0;
+        if (v->ff_reaction) vsj_spring_energy(g, l_meas, psi, &dU_dl);
+        v->tau_ff = feedforward_torque(v, g, l_meas, dl_meas, c * vsj_spring_torque(g, l_meas, psi),
+                                       -c * dU_dl * dl_meas, m->ffw_w + v->ff_lead * m->ffw_a, m->ffw_a);
+    } else {
+        v->tau_ff = 0.0;
+    }
     u = v->pid_Kp * e + m->integ + m->deriv + v->tau_ff;
     u_sat = clamp(u, -v->tauMax, v->tauMax);
     sat = u_sat != u;
@@ -272,6 +312,8 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
     } else {
         v->tau_R = u_sat;
     }
+    /* the torque leaving the pipeline is the one the driver delivers over the coming sample */
+    v->tau_R = current_loop_compensation(v, m, v->tau_R, preview || m->k_next == 0);
     v->saturated = sat;
     if (!preview && sat != m->was_saturated)
         fmu_log(inst, MODEL_OK, LOG_EVENTS, "t = %.9g s: tau_R %s (PID output %g N.m, limit %g N.m)", t_k,
@@ -367,6 +409,10 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
             snprintf(why, n, "delayed torque %d (%g N.m) is beyond tauMax", i, m->tau_pipe[i]);
             return MODEL_ERROR;
         }
+    }
+    if (!(fabs(m->drv_tau) <= v->tauMax)) { /* the delivered-torque model follows clipped commands */
+        snprintf(why, n, "modelled delivered torque (%g N.m) is beyond tauMax", m->drv_tau);
+        return MODEL_ERROR;
     }
     if (!isfinite(m->set_prev)) {
         snprintf(why, n, "previous set point is not finite");

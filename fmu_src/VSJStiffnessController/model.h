@@ -19,6 +19,8 @@ typedef struct {
     double ffw_theta;    /* theta_R_ref of the previous sample (feed-forward modes) */
     double ffw_w;        /* filtered crank speed the reference demands (rad/s) */
     double ffw_a;        /* filtered crank acceleration the reference demands (rad/s^2) */
+    double drv_tau;      /* the controller's model of the torque the driver delivers at this sample instant (N.m),
+                            for the current-loop compensation (ff.currentLoopBandwidth > 0) */
     /* mode stiffnessEst: forgotten sums over the accepted edge events of 1, T_model, T_model^2, tau_J and
      * T_model tau_J (the least-squares line tau_J = c T_model + o) */
     double est_S1, est_ST, est_STT, est_Sy, est_STy;
