@@ -17,6 +17,8 @@ The sources are read, not copied by hand, so the joint, references, metrics and 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import sys
 import tomllib
 from pathlib import Path
@@ -26,21 +28,42 @@ import tomli_w
 ROOT = Path(__file__).resolve().parents[1]
 SCEN = ROOT / "scenarios"
 
-# The robust configuration (the result of TUNE_COMMAND; the estimator settings not varied are the FMU's
-# defaults, stated so that the files say what the controller does).
+# The drive as the controller knows it, from the datasheet (Table 1's rating read at the motor shaft, a 12 V supply,
+# the driver's 1 kHz current loop): docs/controller.md 7.7. With the current-controlled driver the back-EMF k w acts
+# on the current loop as a disturbance; its PI rejects it only at the loop's bandwidth w_c = 2 pi f_c, so a motor
+# acceleration a costs the delivered torque (k^2 / (R w_c)) a: the motor seems heavier by J_el = k^2 / (R w_c)
+# (4.3e-6 kg.m2, 1.44 x J_R = 3e-6). The nominal gains, tuned on the torque-envelope drive, are scaled by
+# (J_R + J_el) / J_R so that the loop the PID closes keeps its crossover and margins.
+J_R, N_R = 3e-6, 19.0                     # Table 5 (motor inertia), the gearbox ratio
+V, TAU_RATED = 12.0, 0.2                  # supply (docs/model.md 2a) and Table 1's rated torque at the motor shaft
+W_NOLOAD, W_RATED = 48.69468613064179, 41.36430327226561  # 465 and 395 r/min at the motor shaft
+F_CURRENT = 1000.0                        # the driver's current-loop bandwidth (Hz), its datasheet figure
+K_T = V / W_NOLOAD                        # torque constant = back-EMF constant of a PM DC motor at full voltage
+R_A = K_T * V / (TAU_RATED * W_NOLOAD / (W_NOLOAD - W_RATED))  # armature resistance from the stall torque
+J_EL = K_T ** 2 / (R_A * 2.0 * math.pi * F_CURRENT)
+SCALE = (J_R + J_EL) / J_R
+
+# The nominal-only tuning (docs/controller.md 7.5, rated_*_best_nominal) the start point is derived from.
+NOMINAL_GAINS = {"pid.Kp": 7.285458950088073, "pid.Ki": 1682.7295187847774, "pid.Kd": 0.03600611744230602}
+
+
+def derived_start() -> dict[str, object]:
+    """The nominal-only gains scaled for the apparent inertia, the feed-forward's inertia J_R N_R scaled alike, its
+    other settings the nominal tuning's, and the drive-model features on (the start of TUNE_COMMAND)."""
+    return {**{k: v * SCALE for k, v in NOMINAL_GAINS.items()}, "pid.Tf": 2.6004606332592726e-05,
+            "ff.lead": -0.0009607174996336398, "ff.Tf": 0.0014080820265174043, "ff.wSmooth": 0.00979891547048286,
+            "ff.f": 0.07434187576214002, "ff.J": (J_R + J_EL) * N_R, "ff.B": 7.4e-5 * N_R,
+            "corr.k": 0.7755312574498197}
+
+
+# The shipped configuration (the result of TUNE_COMMAND; the estimator settings not varied are the FMU's defaults,
+# stated so that the files say what the controller does).
 CONTROLLER: dict[str, object] = {
     "mode": "stiffnessEst",
-    "pid.Kp": 2.771291023461445,
-    "pid.Ki": 76.02010150608011,
-    "pid.Kd": 0.02506314484002464,
-    "pid.Tf": 0.00010767846268978302,
-    "ff.lead": 0.003388385980965215,
-    "ff.Tf": 0.005028543179893349,
-    "ff.wSmooth": 0.06705119808793795,
-    "ff.f": 0.07301791162702133,
-    "ff.J": 6.387225143876693e-05,
-    "ff.B": 0.0015645248557989552,
-    "corr.k": 15.28257441243901,
+    **derived_start(),
+    "ff.currentLoopBandwidth": F_CURRENT,
+    "ff.reaction": True,
+    "ff.lever": "kinematic",
     "est.tol": 0.1,
     "est.T": 5.0,
 }
@@ -129,10 +152,46 @@ def files() -> dict[Path, str]:
     return out
 
 
+# Issue 23's bound on the mean error for each named case of TUNE_COMMAND and each reference ("Done when").
+CASE_BOUNDS: dict[str, dict[str, float]] = {
+    "nominal": ISSUE_23_NOMINAL,
+    **{c: {"sine": 0.005, "random": 0.005} for c in ("E+2_dT+1", "E-2_dT-1", "E+2_dT-1", "E-2_dT+1", "J_R_x0.5", "J_R_x2")},
+    "backlash_0.5deg": {"sine": 0.01, "random": 0.01},
+    "sensor_0.05": {"sine": 0.01, "random": 0.01},
+}
+
+
+def bound_ratios(cases: dict[str, dict]) -> dict[str, float]:
+    """Each case's largest error over its bound (both references) from one evaluation's record in history.json."""
+    out = {}
+    for name, case in cases.items():
+        terms = case["terms"]
+        out[name] = max(terms[label] / bound for ref, bound in CASE_BOUNDS[name].items()
+                        for label in terms if f"rated_{ref}_best" in label)
+    return out
+
+
+def select(history: dict) -> dict:
+    """The candidate of a --robust worst tuning's history whose worst ratio of error to issue 23's bound is lowest.
+    The tuning's own objective, the worst case of the sum of the two means, weighs every case alike, so it is
+    driven by the case with the loosest bound (backlash, 1 %); the bounds differ by case (0.15 .. 1 %), so the
+    shipped point is picked from the same candidates by the bounds themselves."""
+    rows = [r for r in history["history"] if not r["error"] and r.get("cases")
+            and all(math.isfinite(c["objective"]) for c in r["cases"].values())]
+    return min(rows, key=lambda r: max(bound_ratios(r["cases"]).values()))
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="exit 1 if a shipped file differs from what would be written")
+    ap.add_argument("--select", type=Path, metavar="HISTORY",
+                    help="print the candidate of a tuning's history.json that select() picks, and its ratios; no file written")
     args = ap.parse_args()
+    if args.select:
+        row = select(json.loads(args.select.read_text()))
+        print(f"evaluation {row['eval']}: " + ", ".join(f"{k} {v:.3g}" for k, v in bound_ratios(row["cases"]).items()))
+        print(json.dumps({k.removeprefix("controller."): v for k, v in row["params"].items()}, indent=1))
+        return 0
     stale = []
     for path, text in files().items():
         if args.check:

@@ -7,6 +7,9 @@ Two controller configurations, each on the sine and the random reference:
 * the nominal-only tuning (scenarios/rated_*_best_nominal.toml, stiffnessFF), on the joint it was tuned on
   (torque-envelope drive, no spring reaction, Eq. 29's constant lever), with the effects of the joint as built
   added one at a time and then all together;
+  and then the nominal-only gains carried over to the joint as built by the controller's model of the drive
+  (docs/controller.md 7.7: the apparent inertia J_el of the back-EMF behind the current loop, the lag
+  compensation, the reaction and lever of the feed-forward);
 * the shipped configuration (scenarios/rated_*_best.toml) on the joint as built, with each effect idealised
   one at a time and then all.
 
@@ -25,6 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
+import robust_best  # noqa: E402
 from doc_block import load_note, write_block  # noqa: E402
 
 SCEN = ROOT / "scenarios"
@@ -39,11 +43,27 @@ IDEALISED = {"torque-envelope drive (no current loop, no armature)": ("plant.adj
              "constant lever L3": ("plant.clamp.lever=eccentricity",)}
 
 
+def scaled_gains() -> tuple[str, ...]:
+    """The nominal-only gains and feed-forward inertia scaled by (J_R + J_el) / J_R (robust_best.SCALE)."""
+    g = {**robust_best.NOMINAL_GAINS, "ff.J": robust_best.J_R * robust_best.N_R}
+    return tuple(f"controller.{k}={v * robust_best.SCALE!r}" for k, v in g.items())
+
+
+DRIVE_MODEL = ("controller.ff.currentLoopBandwidth=1000", "controller.ff.reaction=true", "controller.ff.lever=kinematic")
+
+
 def rows() -> list[tuple[str, str, tuple[str, ...]]]:
     """(configuration, case label, overrides)."""
+    all3 = sum(AS_BUILT.values(), ())
     out: list[tuple[str, str, tuple[str, ...]]] = [("rated_{ref}_best_nominal", "its own joint", ())]
     out += [("rated_{ref}_best_nominal", f"+ {k}", v) for k, v in AS_BUILT.items()]
-    out.append(("rated_{ref}_best_nominal", "+ all three (the joint as built)", sum(AS_BUILT.values(), ())))
+    out.append(("rated_{ref}_best_nominal", "+ all three (the joint as built)", all3))
+    out.append(("rated_{ref}_best_nominal", "+ the apparent inertia J_el alone (torque-envelope drive, J_R + J_el)",
+                (f"plant.adjMotor.J={robust_best.J_R + robust_best.J_EL!r}",)))
+    out.append(("rated_{ref}_best_nominal", "as built, current-loop lag compensated", all3 + DRIVE_MODEL[:1]))
+    out.append(("rated_{ref}_best_nominal", "as built, gains and ff.J scaled by (J_R + J_el) / J_R", all3 + scaled_gains()))
+    out.append(("rated_{ref}_best_nominal", "as built, scaled, and the drive model of 7.7 on (lag, reaction, lever)",
+                all3 + scaled_gains() + DRIVE_MODEL))
     out.append(("rated_{ref}_best", "the joint as built", ()))
     out += [("rated_{ref}_best", f"- {k}", v) for k, v in IDEALISED.items()]
     out.append(("rated_{ref}_best", "- drive, reaction, lever (all idealised)",

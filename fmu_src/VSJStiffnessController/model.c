@@ -141,10 +141,15 @@ static int estimate_scale(const ModelVariables *v, ModelInternal *m, const VsjGe
          * dtau^2 / 12); the sensor's noise is averaged over the two samples (variance sigma^2 / 2) */
         var_b = 0.5 * v->est_sigma * v->est_sigma + dtau * dtau / 12.0;
     }
+    /* The crossing lies between the two samples, and so does the crank: the model's torque at the edge is taken
+     * at the mean of the two samples' lengths (at 1 rad/s of crank speed l changes K by some 0.2 % per sample, so
+     * the length of one end biases every event by half that, with the sign of the crank's motion). */
+    T_b = first || q == 0.0 ? vsj_spring_torque(g, l, psi_b)
+                            : 0.5 * (vsj_spring_torque(g, l, psi_b) + vsj_spring_torque(g, m->est_l, psi_b));
     m->est_started = 1;
     m->est_count = n;
     m->est_tau = v->tau_J;
-    T_b = vsj_spring_torque(g, l, psi_b);
+    m->est_l = l;
     if (!event || fabs(psi_b) < v->est_psiMin || !(fabs(T_b) > 0.0) || !isfinite(tau_b)) return 0;
     /* A torque of the wrong sign (or none) at a clear deflection is not a measurement: most likely tau_J
      * is not connected. Ignored, and reported to the caller. */
@@ -422,7 +427,7 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
     if (!isfinite(m->ffw_theta) || !isfinite(m->ffw_w) || !isfinite(m->ffw_a) || !(m->est_S1 >= 0.0) ||
         !isfinite(m->est_S1) || !isfinite(m->est_ST) || !(m->est_STT >= 0.0) || !isfinite(m->est_STT) ||
         !isfinite(m->est_Sy) || !isfinite(m->est_STy) || !isfinite(m->est_o) ||
-        !isfinite(m->est_count) || !isfinite(m->est_tau) ||
+        !isfinite(m->est_count) || !isfinite(m->est_tau) || !isfinite(m->est_l) ||
         !isfinite(m->est_t) || m->est_events < 0 || m->est_events > LLONG_MAX / 2 /* counting on never overflows */ || (m->est_started != 0 && m->est_started != 1) ||
         (m->est_warned != 0 && m->est_warned != 1) || (m->stuck_started != 0 && m->stuck_started != 1) ||
         (m->stuck_warned != 0 && m->stuck_warned != 1) || !isfinite(m->stuck_tau) || !isfinite(m->stuck_t0) ||

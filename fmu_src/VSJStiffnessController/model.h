@@ -28,6 +28,7 @@ typedef struct {
     double est_o;        /* estimated torque sensor offset (N.m; 0 until data arrive) */
     double est_count;    /* psi encoder reading of the previous sample, in counts */
     double est_tau;      /* tau_J of the previous sample */
+    double est_l;        /* effective length at the measured crank angle of the previous sample */
     double est_t;        /* time of the last accepted edge event */
     long long est_events; /* accepted edge events (output est_events) */
     int est_started;     /* a previous sample exists */
