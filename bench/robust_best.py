@@ -60,15 +60,27 @@ def derived_start() -> dict[str, object]:
 # stated so that the files say what the controller does).
 CONTROLLER: dict[str, object] = {
     "mode": "stiffnessEst",
-    **derived_start(),
+    "pid.Kp": 17.83080000000001,
+    "pid.Ki": 4118.389999999999,
+    "pid.Kd": 0.088123,
+    "pid.Tf": 2.600460000000002e-05,
+    "ff.lead": -0.0009607169999999998,
+    "ff.Tf": 0.0035766202457417637,
+    "ff.wSmooth": 0.00979892,
+    "ff.f": 0.0743419,
+    "ff.J": 0.00013950399999999998,
+    "ff.B": 0.0014059999999999997,
+    "corr.k": 0.7755310000000002,
+    "est.tol": 0.10000000000000002,
+    "est.T": 4.999999999999998,
+    "est.cPrior": 0.10000000000000002,
+    "est.offsetPrior": 0.10000000000000002,
     "ff.currentLoopBandwidth": F_CURRENT,
     "ff.reaction": True,
     "ff.lever": "kinematic",
-    "est.tol": 0.1,
-    "est.T": 5.0,
 }
-TUNE_COMMAND = ("`vsj-cosim tune rated_sine_best rated_random_best --vary controller.pid.Kp=0.3:30:log --vary controller.pid.Ki=10:10000:log --vary controller.pid.Kd=1e-3:0.2:log --vary controller.pid.Tf=1e-5:1e-2:log --vary controller.ff.lead=-0.005:0.02 --vary controller.ff.Tf=1e-4:5e-2:log --vary controller.ff.wSmooth=1e-3:1:log --vary controller.ff.f=0.02:0.3 --vary controller.ff.J=1e-5:3e-4:log --vary controller.ff.B=1e-4:1e-2:log --vary controller.corr.k=0.5:200:log --start controller.pid.Kp=1.957 --start controller.pid.Ki=115.7 --start controller.pid.Kd=0.01657 --start controller.pid.Tf=8.743e-5 --start controller.ff.lead=0.002 --start controller.ff.Tf=0.005 --start controller.ff.wSmooth=0.05 --start controller.ff.f=0.1 --start controller.ff.J=5.7e-5 --start controller.ff.B=1.406e-3 --start controller.corr.k=20 --objective tracking.mean --robust worst --case nominal: --case E+2_dT+1:controller.spring.E=210.12e9,controller.spring.d_T=3.03e-3 --case E-2_dT-1:controller.spring.E=201.88e9,controller.spring.d_T=2.97e-3 --case E+2_dT-1:controller.spring.E=210.12e9,controller.spring.d_T=2.97e-3 --case E-2_dT+1:controller.spring.E=201.88e9,controller.spring.d_T=3.03e-3 --case J_R_x0.5:plant.adjMotor.J=1.5e-6 --case J_R_x2:plant.adjMotor.J=6e-6 --case backlash_0.5deg:plant.adjGear.backlash=0.008726646259971648 --case sensor_0.05:plant.tauSensor.offset=0.05,plant.tauSensor.noise=0.05 --method local --max-evals 450 --jobs 2 --suffix _robust`")
-RESULT_NOTE = (": worst case (sum of the sine and random mean errors over 2 s) from 4.322 % (the `rated` gains and the feed-forward defaults) to 2.141 % at evaluation 291 of 450; per case: nominal 1.647 %, E+2_dT+1 1.320 %, E-2_dT-1 1.431 %, E+2_dT-1 1.271 %, E-2_dT+1 1.619 %, J_R_x0.5 1.537 %, J_R_x2 1.680 %, backlash_0.5deg 2.141 %, sensor_0.05 1.799 %. Tuned over named corner cases (issue 23's), not over the [uncertainty] samples: the samples' backlash (up to 2 deg) drove a sampled tuning to a high-gain configuration that tracked 2.2 % on the nominal joint (docs/controller.md 7.6).")
+TUNE_COMMAND = ("`vsj-cosim tune rated_sine_best rated_random_best --vary controller.pid.Kp=1:100:log --vary controller.pid.Ki=100:30000:log --vary controller.pid.Kd=5e-3:0.5:log --vary controller.pid.Tf=1e-5:1e-2:log --vary controller.ff.lead=-0.005:0.02 --vary controller.ff.Tf=1e-4:5e-2:log --vary controller.ff.wSmooth=1e-3:1:log --vary controller.ff.f=0.02:0.3 --vary controller.ff.J=1e-5:1e-3:log --vary controller.ff.B=1e-4:1e-2:log --vary controller.corr.k=0.1:200:log --vary controller.est.tol=0.005:0.3:log --vary controller.est.T=0.5:50:log --vary controller.est.cPrior=0.01:1:log --vary controller.est.offsetPrior=0.01:1:log --start controller.pid.Kp=17.8308 --start controller.pid.Ki=4118.39 --start controller.pid.Kd=0.088123 --start controller.pid.Tf=2.60046e-05 --start controller.ff.lead=-0.000960717 --start controller.ff.Tf=0.00140808 --start controller.ff.wSmooth=0.00979892 --start controller.ff.f=0.0743419 --start controller.ff.J=0.000139504 --start controller.ff.B=0.001406 --start controller.corr.k=0.775531 --start controller.est.tol=0.1 --start controller.est.T=5 --start controller.est.cPrior=0.1 --start controller.est.offsetPrior=0.1 --objective tracking.mean --robust worst --case nominal: --case E+2_dT+1:controller.spring.E=210.12e9,controller.spring.d_T=3.03e-3 --case E-2_dT-1:controller.spring.E=201.88e9,controller.spring.d_T=2.97e-3 --case E+2_dT-1:controller.spring.E=210.12e9,controller.spring.d_T=2.97e-3 --case E-2_dT+1:controller.spring.E=201.88e9,controller.spring.d_T=3.03e-3 --case J_R_x0.5:plant.adjMotor.J=1.5e-6 --case J_R_x2:plant.adjMotor.J=6e-6 --case backlash_0.5deg:plant.adjGear.backlash=0.008726646259971648 --case sensor_0.05:plant.tauSensor.offset=0.05,plant.tauSensor.noise=0.05 --method local --max-evals 450 --jobs 2 --suffix _robust`")
+RESULT_NOTE = (": the tuning's own objective (the worst case of the sum of the sine and random mean errors over 2 s) went from 2.171 % at the start (the nominal-only gains scaled for the drive's apparent inertia, bench/robust_best.py derived_start) to 1.240 % at evaluation 216 of 450 (nominal 0.546 / 0.661 %, sine / random); it weighs every case alike, so the loosest-bounded case (backlash, 1 %) drove it. The shipped point is the candidate of that history whose worst ratio of error to issue 23's bound is lowest (bench/robust_best.py select): evaluation 7, ratio 1.88 (nominal 0.214 / 0.469 %); per case, worst ratio: nominal 1.88, E+2_dT+1 0.62, E-2_dT-1 1.37, E+2_dT-1 1.57, E-2_dT+1 0.80, J_R_x0.5 1.53, J_R_x2 0.98, backlash_0.5deg 1.17, sensor_0.05 0.55 (docs/controller.md 7.6).")
 
 # The torque sensor (not in the paper): a strain-gauge flange of this size is specified to about +-0.05 N.m
 # zero offset and a few hundredths of a N.m rms noise; issue 23's test case is 0.05 N.m offset + 0.05 rms.

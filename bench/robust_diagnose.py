@@ -65,6 +65,8 @@ def rows() -> list[tuple[str, str, tuple[str, ...]]]:
     out.append(("rated_{ref}_best_nominal", "as built, scaled, and the drive model of 7.7 on (lag, reaction, lever)",
                 all3 + scaled_gains() + DRIVE_MODEL))
     out.append(("rated_{ref}_best", "the joint as built", ()))
+    out.append(("rated_{ref}_best", "the joint as built, mode stiffnessFF (what the estimate costs)",
+                ("controller.mode=stiffnessFF",)))
     out += [("rated_{ref}_best", f"- {k}", v) for k, v in IDEALISED.items()]
     out.append(("rated_{ref}_best", "- drive, reaction, lever (all idealised)",
                 IDEALISED["torque-envelope drive (no current loop, no armature)"] + IDEALISED["no spring reaction"]

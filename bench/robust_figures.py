@@ -3,8 +3,9 @@
     .venv/bin/python bench/robust_figures.py [--write-doc] [--mc 24] [--seed 3]
 
 Columns: the nominal-only tuning (scenarios/rated_*_best_nominal.toml: stiffnessFF, tuned on the joint before
-issue 21 and run on it, as shipped) and the robust configuration (scenarios/rated_*_best.toml: the joint as
-built). Rows: issue 23's cases, each a `--set` override of the file as it is, and the Monte Carlo p95 of
+issue 21 and run on it, as shipped), the same gains carried over to the joint as built by the controller's drive
+model (docs/controller.md 7.7; mode stiffnessFF, no estimate: `carried_over()`, overrides of rated_*_best) and the
+robust configuration (scenarios/rated_*_best.toml: the joint as built). Rows: issue 23's cases, each a `--set` override of the file as it is, and the Monte Carlo p95 of
 `vsj-cosim run rated_sine_best_uncertain --monte-carlo N --seed S` (for the nominal column: the same
 [uncertainty] section on rated_sine_best_nominal's controller and joint). Every figure is the mean of
 |K - K_ref| / K_ref over the run (the scenarios' tracking metric); each row's bound is issue 23's and the
@@ -25,6 +26,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 import numpy as np  # noqa: E402
 
+import robust_best  # noqa: E402
 from doc_block import load_note, write_block  # noqa: E402
 from vsj_cosim.master.run import run_scenario  # noqa: E402
 from vsj_cosim.study.metrics import tracking  # noqa: E402
@@ -70,8 +72,22 @@ ROWS = [
     Row("torque sensor 0.05 N.m offset + 0.05 N.m rms noise", ("sine", "random"),
         ("plant.tauSensor.offset=0.05", "plant.tauSensor.noise=0.05"), 0.01),
 ]
-CONFIGS = {"nominal-tuned (rated_*_best_nominal)": "rated_{ref}_best_nominal",
-           "robust (rated_*_best)": "rated_{ref}_best"}
+
+
+def carried_over() -> tuple[str, ...]:
+    """The nominal-only gains carried over to the joint as built by the controller's drive model (docs/controller.md
+    7.7: scaled for the apparent inertia, lag compensation, reaction and lever), in mode stiffnessFF: no estimate."""
+    ctl = {**robust_best.derived_start(), "ff.currentLoopBandwidth": robust_best.F_CURRENT, "ff.reaction": "true",
+           "ff.lever": "kinematic", "mode": "stiffnessFF"}
+    return tuple(f"controller.{k}={v!r}" if isinstance(v, float) else f"controller.{k}={v}" for k, v in ctl.items())
+
+
+# column -> (scenario pattern, overrides on top of it)
+CONFIGS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "nominal-tuned (rated_*_best_nominal, its own joint)": ("rated_{ref}_best_nominal", ()),
+    "nominal-tuned carried over (7.7), stiffnessFF, joint as built": ("rated_{ref}_best", carried_over()),
+    "robust (rated_*_best)": ("rated_{ref}_best", ()),
+}
 
 
 def mean_error(sc: Scenario) -> float:
@@ -89,18 +105,20 @@ def start_at_reference(path: Path, sets: list[str]) -> list[str]:
     return [*sets, f"plant.theta_R_start={angle!r}", f"controller.theta_R={angle!r}"]
 
 
-def case(name: str, row: Row) -> float:
+def case(name: str, row: Row, extra: tuple[str, ...] = ()) -> float:
     path = SCEN / f"{name}.toml"
-    sets = list(row.sets)
+    sets = [*extra, *row.sets]
     if row.probe_start:
         sets = start_at_reference(path, sets)
     return mean_error(load_scenario(path, sets))
 
 
-def monte_carlo(uncertain: Path, controller_of: Path | None, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+def monte_carlo(uncertain: Path, controller_of: Path | None, n: int, seed: int,
+                extra: tuple[str, ...] = ()) -> tuple[np.ndarray, np.ndarray]:
     """p95 of the mean error over n samples of `uncertain`'s [uncertainty], as run --monte-carlo draws them; with
-    `controller_of`, its controller parameters and plant parameters replace the file's (same samples)."""
-    sc = load_scenario(uncertain)
+    `controller_of`, its controller parameters and plant parameters replace the file's (same samples); `extra`:
+    overrides of the file."""
+    sc = load_scenario(uncertain, list(extra))
     if controller_of is not None:
         other = load_scenario(controller_of)
         for inst in ("controller", "plant"):
@@ -122,14 +140,15 @@ def table(n_mc: int, seed: int) -> list[str]:
     for row in ROWS:
         for ref in row.refs:
             cells = []
-            for pattern in CONFIGS.values():
-                v = case(pattern.format(ref=ref), row)
+            for pattern, extra in CONFIGS.values():
+                v = case(pattern.format(ref=ref), row, extra)
                 cells.append(f"{pct(v)} ({'met' if v < row.bound else 'missed'})")
             lines.append(f"| {row.label} | {ref} | < {pct(row.bound)} | " + " | ".join(cells) + " |")
             print(lines[-1], flush=True)
     runs = [monte_carlo(SCEN / "rated_sine_best_uncertain.toml", SCEN / "rated_sine_best_nominal.toml", n_mc, seed),
+            monte_carlo(SCEN / "rated_sine_best_uncertain.toml", None, n_mc, seed, carried_over()),
             monte_carlo(SCEN / "rated_sine_best_uncertain.toml", None, n_mc, seed)]
-    shaft = runs[1][1]
+    shaft = runs[-1][1]
     what = f"{n_mc} samples, seed {seed}, rated_sine_best_uncertain's [uncertainty]"
     for label, pick, q, bound in (
             (f"Monte Carlo p95 ({what})", lambda v, m: v, 95.0, 0.01),

@@ -115,3 +115,32 @@ def test_feedforward_lever_and_reaction_follow_the_static_model(controller_dir: 
     # 1e4 times the comparison's tolerance, so a missing or mis-signed term fails above
     assert np.max(np.abs(reactions)) > 1e-4
     assert np.max(np.abs(r["tau_ff"] - base["tau_ff"])) > 1e-4
+
+
+def test_the_back_emf_behind_the_current_loop_is_the_apparent_inertia_robust_best_derives() -> None:
+    # bench/robust_best.py scales the gains by (J_R + J_el) / J_R with J_el = k^2 / (R 2 pi f_c) from the datasheet.
+    # Oracle: the driver of plant_oracle (its own k and R from the rating, its PI) integrated with scipy while the
+    # motor accelerates at a constant rate a; once the loop has settled, the torque it falls short of the command is
+    # J_el a exactly (the ramp response of s / ((L s + R)(s + w_c)) at s -> 0), whatever a.
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+    import robust_best
+
+    p = o.P
+    assert robust_best.K_T == pytest.approx(p.k, rel=1e-12) and robust_best.R_A == pytest.approx(p.R, rel=1e-12)
+    tau_cmd = 0.05
+    for a in (200.0, 1000.0):  # motor-shaft accelerations, rad/s^2 (the crank's ~10-50 rad/s^2)
+        def rhs(t: float, y: np.ndarray, a: float = a) -> list[float]:
+            w = a * t
+            state = np.zeros(9)
+            state[7], state[8] = y
+            err, v, _v_u = o.current_loop(state, o.Inputs(tau_R=tau_cmd), p)
+            return [(v - p.R * y[0] - p.k * w) / p.L_a, 2 * math.pi * p.f_c * p.R * err]
+        i0 = tau_cmd / p.k
+        sol = solve_ivp(rhs, (0.0, 0.02), [i0, p.R * i0], method="Radau", rtol=1e-10, atol=1e-13)
+        shortfall = tau_cmd - p.k * sol.y[0, -1]
+        # after 20 ms = 126 time constants of the loop the transient is gone (exp(-126)); the solver's rtol 1e-10
+        assert shortfall == pytest.approx(robust_best.J_EL * a, rel=1e-6)
+    assert robust_best.SCALE == pytest.approx(1.0 + robust_best.J_EL / p.J_R, rel=1e-12)
+    assert 2.0 < robust_best.SCALE < 3.0  # the motor seems 2.45 times as heavy: the reason for the scaling
