@@ -2,8 +2,9 @@
 
     .venv/bin/python bench/robust_pareto.py HISTORY.json [--out docs/img/controller_pareto.png]
 
-HISTORY.json is the history.json of the `vsj-cosim tune --robust worst --case nominal: --case ...` run recorded in
-bench/robust_best.py (TUNE_COMMAND): every evaluation ran rated_sine_best and rated_random_best (2 s, the joint as
+HISTORY.json is bench/data/robust_tune_history.json: the history.json files of the two stages of the `vsj-cosim
+tune --robust worst --case nominal: --case ...` run recorded in bench/robust_best.py (TUNE_COMMAND), compacted
+into one (a plain history.json of one run works too): every evaluation ran rated_sine_best and rated_random_best (2 s, the joint as
 built) in issue 23's corner cases and at the nominal joint, and the history holds each case's objective (the
 sum of the two mean errors). x is a candidate's nominal case, y its worst case: no run is needed for them. The
 nominal-only tuning (rated_*_best_nominal's stiffnessFF gains on the joint as built) and the shipped robust

@@ -83,3 +83,19 @@ def test_the_uncertain_file_samples_the_sensor() -> None:
         assert s.scenario is not None
         s.scenario.stop_time = 0.2
         assert run_scenario(s.scenario, log=lambda _m: None).complete
+
+
+def test_the_shipped_point_is_the_recorded_tunings_pick() -> None:
+    """The shipped gains and estimator settings are, digit for digit, the candidate that robust_best.select picks
+    from the recorded history of the robust tuning (bench/data/robust_tune_history.json) by issue 23's bounds, and
+    its recorded figures are the files' own: the nominal case, re-run now, gives the history's two means (the runs
+    are deterministic; the tuning ran the same files)."""
+    import json
+    history = json.loads((ROOT / "bench" / "data" / "robust_tune_history.json").read_text())
+    row = robust_best.select(history)
+    picked = {k.removeprefix("controller."): v for k, v in row["params"].items()}
+    assert {k: robust_best.CONTROLLER[k] for k in picked} == picked
+    recorded = row["cases"]["nominal"]["terms"]
+    for ref in ("sine", "random"):
+        (value,) = [v for label, v in recorded.items() if f"rated_{ref}_best:" in label]
+        assert mean_error(f"rated_{ref}_best") == pytest.approx(value, rel=1e-9)
