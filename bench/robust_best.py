@@ -17,6 +17,8 @@ The sources are read, not copied by hand, so the joint, references, metrics and 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import sys
 import tomllib
 from pathlib import Path
@@ -26,26 +28,59 @@ import tomli_w
 ROOT = Path(__file__).resolve().parents[1]
 SCEN = ROOT / "scenarios"
 
-# The robust configuration (the result of TUNE_COMMAND; the estimator settings not varied are the FMU's
-# defaults, stated so that the files say what the controller does).
+# The drive as the controller knows it, from the datasheet (Table 1's rating read at the motor shaft, a 12 V supply,
+# the driver's 1 kHz current loop): docs/controller.md 7.7. With the current-controlled driver the back-EMF k w acts
+# on the current loop as a disturbance; its PI rejects it only at the loop's bandwidth w_c = 2 pi f_c, so a motor
+# acceleration a costs the delivered torque (k^2 / (R w_c)) a: the motor seems heavier by J_el = k^2 / (R w_c)
+# (4.3e-6 kg.m2, 1.44 x J_R = 3e-6). The nominal gains, tuned on the torque-envelope drive, are scaled by
+# (J_R + J_el) / J_R so that the loop the PID closes keeps its crossover and margins.
+J_R, N_R = 3e-6, 19.0                     # Table 5 (motor inertia), the gearbox ratio
+V, TAU_RATED = 12.0, 0.2                  # supply (docs/model.md 2a) and Table 1's rated torque at the motor shaft
+W_NOLOAD, W_RATED = 48.69468613064179, 41.36430327226561  # 465 and 395 r/min at the motor shaft
+F_CURRENT = 1000.0                        # the driver's current-loop bandwidth (Hz), its datasheet figure
+K_T = V / W_NOLOAD                        # torque constant = back-EMF constant of a PM DC motor at full voltage
+R_A = K_T * V / (TAU_RATED * W_NOLOAD / (W_NOLOAD - W_RATED))  # armature resistance from the stall torque
+J_EL = K_T ** 2 / (R_A * 2.0 * math.pi * F_CURRENT)
+SCALE = (J_R + J_EL) / J_R
+
+# The nominal-only tuning (docs/controller.md 7.5, rated_*_best_nominal) the start point is derived from.
+NOMINAL_GAINS = {"pid.Kp": 7.285458950088073, "pid.Ki": 1682.7295187847774, "pid.Kd": 0.03600611744230602}
+
+
+def derived_start() -> dict[str, object]:
+    """The nominal-only gains scaled for the apparent inertia, the feed-forward's inertia J_R N_R scaled alike, its
+    other settings the nominal tuning's, and the drive-model features on (the start of TUNE_COMMAND)."""
+    return {**{k: v * SCALE for k, v in NOMINAL_GAINS.items()}, "pid.Tf": 2.6004606332592726e-05,
+            "ff.lead": -0.0009607174996336398, "ff.Tf": 0.0014080820265174043, "ff.wSmooth": 0.00979891547048286,
+            "ff.f": 0.07434187576214002, "ff.J": (J_R + J_EL) * N_R, "ff.B": 7.4e-5 * N_R,
+            "corr.k": 0.7755312574498197}
+
+
+# The shipped configuration (the result of TUNE_COMMAND; the estimator settings not varied are the FMU's defaults,
+# stated so that the files say what the controller does).
 CONTROLLER: dict[str, object] = {
     "mode": "stiffnessEst",
-    "pid.Kp": 2.771291023461445,
-    "pid.Ki": 76.02010150608011,
-    "pid.Kd": 0.02506314484002464,
-    "pid.Tf": 0.00010767846268978302,
-    "ff.lead": 0.003388385980965215,
-    "ff.Tf": 0.005028543179893349,
-    "ff.wSmooth": 0.06705119808793795,
-    "ff.f": 0.07301791162702133,
-    "ff.J": 6.387225143876693e-05,
-    "ff.B": 0.0015645248557989552,
-    "corr.k": 15.28257441243901,
-    "est.tol": 0.1,
-    "est.T": 5.0,
+    "pid.Kp": 17.83080000000001,
+    "pid.Ki": 4118.389999999999,
+    "pid.Kd": 0.088123,
+    "pid.Tf": 2.600460000000002e-05,
+    "ff.lead": -0.0009607169999999998,
+    "ff.Tf": 0.0035766202457417637,
+    "ff.wSmooth": 0.00979892,
+    "ff.f": 0.0743419,
+    "ff.J": 0.00013950399999999998,
+    "ff.B": 0.0014059999999999997,
+    "corr.k": 0.7755310000000002,
+    "est.tol": 0.10000000000000002,
+    "est.T": 4.999999999999998,
+    "est.cPrior": 0.19952623149688806,
+    "est.offsetPrior": 0.02,
+    "ff.currentLoopBandwidth": F_CURRENT,
+    "ff.reaction": True,
+    "ff.lever": "kinematic",
 }
-TUNE_COMMAND = ("`vsj-cosim tune rated_sine_best rated_random_best --vary controller.pid.Kp=0.3:30:log --vary controller.pid.Ki=10:10000:log --vary controller.pid.Kd=1e-3:0.2:log --vary controller.pid.Tf=1e-5:1e-2:log --vary controller.ff.lead=-0.005:0.02 --vary controller.ff.Tf=1e-4:5e-2:log --vary controller.ff.wSmooth=1e-3:1:log --vary controller.ff.f=0.02:0.3 --vary controller.ff.J=1e-5:3e-4:log --vary controller.ff.B=1e-4:1e-2:log --vary controller.corr.k=0.5:200:log --start controller.pid.Kp=1.957 --start controller.pid.Ki=115.7 --start controller.pid.Kd=0.01657 --start controller.pid.Tf=8.743e-5 --start controller.ff.lead=0.002 --start controller.ff.Tf=0.005 --start controller.ff.wSmooth=0.05 --start controller.ff.f=0.1 --start controller.ff.J=5.7e-5 --start controller.ff.B=1.406e-3 --start controller.corr.k=20 --objective tracking.mean --robust worst --case nominal: --case E+2_dT+1:controller.spring.E=210.12e9,controller.spring.d_T=3.03e-3 --case E-2_dT-1:controller.spring.E=201.88e9,controller.spring.d_T=2.97e-3 --case E+2_dT-1:controller.spring.E=210.12e9,controller.spring.d_T=2.97e-3 --case E-2_dT+1:controller.spring.E=201.88e9,controller.spring.d_T=3.03e-3 --case J_R_x0.5:plant.adjMotor.J=1.5e-6 --case J_R_x2:plant.adjMotor.J=6e-6 --case backlash_0.5deg:plant.adjGear.backlash=0.008726646259971648 --case sensor_0.05:plant.tauSensor.offset=0.05,plant.tauSensor.noise=0.05 --method local --max-evals 450 --jobs 2 --suffix _robust`")
-RESULT_NOTE = (": worst case (sum of the sine and random mean errors over 2 s) from 4.322 % (the `rated` gains and the feed-forward defaults) to 2.141 % at evaluation 291 of 450; per case: nominal 1.647 %, E+2_dT+1 1.320 %, E-2_dT-1 1.431 %, E+2_dT-1 1.271 %, E-2_dT+1 1.619 %, J_R_x0.5 1.537 %, J_R_x2 1.680 %, backlash_0.5deg 2.141 %, sensor_0.05 1.799 %. Tuned over named corner cases (issue 23's), not over the [uncertainty] samples: the samples' backlash (up to 2 deg) drove a sampled tuning to a high-gain configuration that tracked 2.2 % on the nominal joint (docs/controller.md 7.6).")
+TUNE_COMMAND = ("`vsj-cosim tune rated_sine_best rated_random_best --vary controller.pid.Kp=1:100:log --vary controller.pid.Ki=100:30000:log --vary controller.pid.Kd=5e-3:0.5:log --vary controller.pid.Tf=1e-5:1e-2:log --vary controller.ff.lead=-0.005:0.02 --vary controller.ff.Tf=1e-4:5e-2:log --vary controller.ff.wSmooth=1e-3:1:log --vary controller.ff.f=0.02:0.3 --vary controller.ff.J=1e-5:1e-3:log --vary controller.ff.B=1e-4:1e-2:log --vary controller.corr.k=0.1:200:log --vary controller.est.tol=0.005:0.3:log --vary controller.est.T=0.5:50:log --vary controller.est.cPrior=0.01:1:log --vary controller.est.offsetPrior=0.01:1:log --start controller.pid.Kp=17.8308 --start controller.pid.Ki=4118.39 --start controller.pid.Kd=0.088123 --start controller.pid.Tf=2.60046e-05 --start controller.ff.lead=-0.000960717 --start controller.ff.Tf=0.00140808 --start controller.ff.wSmooth=0.00979892 --start controller.ff.f=0.0743419 --start controller.ff.J=0.000139504 --start controller.ff.B=0.001406 --start controller.corr.k=0.775531 --start controller.est.tol=0.1 --start controller.est.T=5 --start controller.est.cPrior=0.1 --start controller.est.offsetPrior=0.1 --objective tracking.mean --robust worst --case nominal: --case E+2_dT+1:controller.spring.E=210.12e9,controller.spring.d_T=3.03e-3 --case E-2_dT-1:controller.spring.E=201.88e9,controller.spring.d_T=2.97e-3 --case E+2_dT-1:controller.spring.E=210.12e9,controller.spring.d_T=2.97e-3 --case E-2_dT+1:controller.spring.E=201.88e9,controller.spring.d_T=3.03e-3 --case J_R_x0.5:plant.adjMotor.J=1.5e-6 --case J_R_x2:plant.adjMotor.J=6e-6 --case backlash_0.5deg:plant.adjGear.backlash=0.008726646259971648 --case sensor_0.05:plant.tauSensor.offset=0.05,plant.tauSensor.noise=0.05 --method local --max-evals 450 --jobs 2 --suffix _robust`, then `vsj-cosim tune rated_sine_best rated_random_best --vary controller.pid.Kp=1:100:log --vary controller.pid.Ki=100:30000:log --vary controller.pid.Kd=5e-3:0.5:log --vary controller.pid.Tf=1e-5:1e-2:log --vary controller.ff.lead=-0.005:0.02 --vary controller.ff.Tf=1e-4:5e-2:log --vary controller.ff.wSmooth=1e-3:1:log --vary controller.ff.f=0.02:0.3 --vary controller.ff.J=1e-5:1e-3:log --vary controller.ff.B=1e-4:1e-2:log --vary controller.corr.k=0.1:200:log --vary controller.est.tol=0.005:0.3:log --vary controller.est.T=0.5:50:log --vary controller.est.cPrior=0.01:1:log --vary controller.est.offsetPrior=0.01:1:log --start controller.pid.Kp=17.83080000000001 --start controller.pid.Ki=4118.389999999999 --start controller.pid.Kd=0.088123 --start controller.pid.Tf=2.600460000000002e-05 --start controller.ff.lead=-0.0009607169999999998 --start controller.ff.Tf=0.0035766202457417637 --start controller.ff.wSmooth=0.00979892 --start controller.ff.f=0.0743419 --start controller.ff.J=0.00013950399999999998 --start controller.ff.B=0.0014059999999999997 --start controller.corr.k=0.7755310000000002 --start controller.est.tol=0.10000000000000002 --start controller.est.T=4.999999999999998 --start controller.est.cPrior=0.10000000000000002 --start controller.est.offsetPrior=0.02 --objective tracking.mean --robust worst --case nominal: --case E+2_dT+1:controller.spring.E=210.12e9,controller.spring.d_T=3.03e-3 --case E-2_dT-1:controller.spring.E=201.88e9,controller.spring.d_T=2.97e-3 --case E+2_dT-1:controller.spring.E=210.12e9,controller.spring.d_T=2.97e-3 --case E-2_dT+1:controller.spring.E=201.88e9,controller.spring.d_T=3.03e-3 --case J_R_x0.5:plant.adjMotor.J=1.5e-6 --case J_R_x2:plant.adjMotor.J=6e-6 --case backlash_0.5deg:plant.adjGear.backlash=0.008726646259971648 --case sensor_0.05:plant.tauSensor.offset=0.05,plant.tauSensor.noise=0.05 --method local --max-evals 250 --jobs 2 --suffix _robust`")
+RESULT_NOTE = (": stage 1 from the nominal-only gains scaled for the drive's apparent inertia (bench/robust_best.py derived_start, worst-case objective 2.171 %: the worst over the cases of the sum of the sine and random mean errors over 2 s) reached 1.240 % at evaluation 216 of 450 (nominal 0.546 / 0.661 %, sine / random); the objective weighs every case alike, so the case with the loosest bound (backlash, 1 %) drove it. Stage 2 started from stage 1's pick with the offset prior at 0.02 N.m (a one-factor scan showed the looser 0.1 N.m prior's early offset estimates costing the nominal random reference), 250 evaluations, best objective 1.169 %. The shipped point is the candidate of both stages whose worst ratio of error to issue 23's bound is lowest (bench/robust_best.py select): evaluation 465 (stage 2), ratio 1.17 (nominal 0.085 / 0.290 %); per case, worst ratio: nominal 1.16, E+2_dT+1 0.59, E-2_dT-1 1.17, E+2_dT-1 0.91, E-2_dT+1 0.50, J_R_x0.5 1.12, J_R_x2 0.80, backlash_0.5deg 1.11, sensor_0.05 0.51 (docs/controller.md 7.6).")
 
 # The torque sensor (not in the paper): a strain-gauge flange of this size is specified to about +-0.05 N.m
 # zero offset and a few hundredths of a N.m rms noise; issue 23's test case is 0.05 N.m offset + 0.05 rms.
@@ -129,10 +164,46 @@ def files() -> dict[Path, str]:
     return out
 
 
+# Issue 23's bound on the mean error for each named case of TUNE_COMMAND and each reference ("Done when").
+CASE_BOUNDS: dict[str, dict[str, float]] = {
+    "nominal": ISSUE_23_NOMINAL,
+    **{c: {"sine": 0.005, "random": 0.005} for c in ("E+2_dT+1", "E-2_dT-1", "E+2_dT-1", "E-2_dT+1", "J_R_x0.5", "J_R_x2")},
+    "backlash_0.5deg": {"sine": 0.01, "random": 0.01},
+    "sensor_0.05": {"sine": 0.01, "random": 0.01},
+}
+
+
+def bound_ratios(cases: dict[str, dict]) -> dict[str, float]:
+    """Each case's largest error over its bound (both references) from one evaluation's record in history.json."""
+    out = {}
+    for name, case in cases.items():
+        terms = case["terms"]
+        out[name] = max(terms[label] / bound for ref, bound in CASE_BOUNDS[name].items()
+                        for label in terms if f"rated_{ref}_best" in label)
+    return out
+
+
+def select(history: dict) -> dict:
+    """The candidate of a --robust worst tuning's history whose worst ratio of error to issue 23's bound is lowest.
+    The tuning's own objective, the worst case of the sum of the two means, weighs every case alike, so it is
+    driven by the case with the loosest bound (backlash, 1 %); the bounds differ by case (0.15 .. 1 %), so the
+    shipped point is picked from the same candidates by the bounds themselves."""
+    rows = [r for r in history["history"] if not r["error"] and r.get("cases")
+            and all(math.isfinite(c["objective"]) for c in r["cases"].values())]
+    return min(rows, key=lambda r: max(bound_ratios(r["cases"]).values()))
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="exit 1 if a shipped file differs from what would be written")
+    ap.add_argument("--select", type=Path, metavar="HISTORY",
+                    help="print the candidate of a tuning's history.json that select() picks, and its ratios; no file written")
     args = ap.parse_args()
+    if args.select:
+        row = select(json.loads(args.select.read_text()))
+        print(f"evaluation {row['eval']}: " + ", ".join(f"{k} {v:.3g}" for k, v in bound_ratios(row["cases"]).items()))
+        print(json.dumps({k.removeprefix("controller."): v for k, v in row["params"].items()}, indent=1))
+        return 0
     stale = []
     for path, text in files().items():
         if args.check:
