@@ -75,6 +75,7 @@ def test_declares_no_direct_feedthrough(controller_dir: str) -> None:
     assert all(o.dependencies == [] for o in md.outputs)
 
 
+@pytest.mark.slow  # a cmake build of fmpy's own (about 10 s); test_build covers our build in the fast tier
 def test_rebuilds_from_sources_with_fmpy_compile(controller_fmu: Path, controller_dir: str, tmp_path: Path) -> None:
     rebuilt = unzip(fmpy_compiled_copy(controller_fmu, tmp_path), tmp_path / "unzipped")
     for mode in (1, 2):

@@ -91,6 +91,7 @@ def test_signal_refuses_a_step_beyond_its_sample_cap(open_fmu, version, h):
     assert time.perf_counter() - t0 < 0.5 and "at most 10000 s" in s.errors()[-1]
 
 
+@pytest.mark.slow  # a million integrator steps before the cap (5-10 s per version)
 @pytest.mark.parametrize("version", VERSIONS)
 def test_plant_caps_integrator_steps_per_do_step(open_fmu, version):
     """An undamped joint oscillating for 1e4 s at tolerance 1e-12 needs millions of integrator steps.
