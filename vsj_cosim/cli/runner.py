@@ -15,6 +15,7 @@ from ..output.atomic import write_text
 from ..errors import SimulationError
 from ..master.run import (Interrupted, Result, check_engine, compiled_loop_available, model_exchange_instances,
                           run_scenario)
+from ..master import isolated
 from ..output.plot_specs import plotted, run_plots
 from ..output.progress import Progress
 from ..output.resultset import ResultSet, safe_name, unique_names
@@ -162,21 +163,23 @@ ENGINE_TEXT = {"c": "c (compiled stepping loop, vsj_cosim.master.fastloop)", "py
 
 def execute(sc: Scenario, out: Path, make_plots: bool = True, jobs: int | None = None, engine: str = "c",
             scheduler: str | None = None, ship_fmus: bool = False, formats: tuple[str, ...] = ("csv",),
-            quiet: bool = False, overrides: list[str] | None = None, out_note: str = "") -> int:
+            quiet: bool = False, overrides: list[str] | None = None, out_note: str = "", isolate: bool | None = None) -> int:
     """Run the scenario (a sweep: every combination, on this machine's cores or on the Dask scheduler
     at `scheduler`) and write every output under `out` as one result set; returns the exit status.
     formats: the results files (vsj_cosim.output.writers); quiet: no header, notes or progress bars;
-    `overrides` are printed in the header and stored in metrics.json ("overrides")."""
+    `overrides` are printed in the header and stored in metrics.json ("overrides"). isolate: a single run in a
+    child process (vsj_cosim.master.isolated; None: when a third-party FMU is in it)."""
     rs = ResultSet(out)  # --out is checked before anything runs (exit status 2)
     try:
         return _execute(sc, rs, make_plots, jobs, engine, scheduler, ship_fmus, formats, quiet,
-                        list(overrides or []), out_note)
+                        list(overrides or []), out_note, isolate)
     finally:
         rs.discard()  # a failure or Ctrl-C leaves the output folder as it was
 
 
 def _execute(sc: Scenario, rs: ResultSet, make_plots: bool, jobs: int | None, engine: str, scheduler: str | None,
-             ship_fmus: bool, formats: tuple[str, ...], quiet: bool, overrides: list[str], out_note: str) -> int:
+             ship_fmus: bool, formats: tuple[str, ...], quiet: bool, overrides: list[str], out_note: str,
+             isolate: bool | None = None) -> int:
     check_engine(sc, engine)  # before the header: a scenario the engine cannot run is the file's error (exit 2)
     combos = sc.combinations()
     tell = (lambda _msg="": None) if quiet else say
@@ -200,6 +203,9 @@ def _execute(sc: Scenario, rs: ResultSet, make_plots: bool, jobs: int | None, en
     if len(combos) == 1:
         if scheduler:
             tell("  note: --scheduler applies to sweeps; this single run runs here")
+        if isolated.wanted(sc, isolate):  # a crash inside a third-party FMU is reported, its rows kept
+            outcome = isolated.run_isolated(sc, lambda: _single(sc, rs, make_plots, engine, formats, extra, quiet))
+            return outcome if isinstance(outcome, int) else _crashed(sc, rs, outcome, formats, extra)
         return _single(sc, rs, make_plots, engine, formats, extra, quiet)
     where = f"Dask scheduler {scheduler}" + (" (FMUs shipped)" if ship_fmus else "") if scheduler else \
         f"local worker processes ({jobs or 'one per core'})"
@@ -281,7 +287,8 @@ def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, formats:
     interrupted = False
     failure: SimulationError | None = None
     try:
-        result = run_scenario(sc, progress=bar, engine=engine, stream=_feeds(stream, envelope))
+        result = run_scenario(sc, progress=bar, engine=engine, stream=_feeds(stream, envelope),
+                              observers=isolated.child_observers())
         error = ""
     except SimulationError as exc:
         result, error, failure = exc.partial, str(exc), exc
@@ -335,6 +342,21 @@ def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, formats:
               "(metrics.json says status \"failed\")", file=sys.stderr)
         return 1
     return 0
+
+
+def _crashed(sc: Scenario, rs: ResultSet, crash: isolated.Crash, formats: tuple[str, ...], extra: dict | None) -> int:
+    """An isolated run's child died inside an FMU: the rows it had recorded, as a failed run's (exit status 1)."""
+    print(f"vsj-cosim: error: {crash.message()}", file=sys.stderr)
+    if crash.partial is None:
+        print(f"  no rows could be recovered; {rs.shown} is unchanged", file=sys.stderr)
+        return 1
+    for leftover in list(rs.stage.iterdir()):  # what the child had begun to write
+        shutil.rmtree(leftover) if leftover.is_dir() and not leftover.is_symlink() else leftover.unlink()
+    write_run(placer(rs), sc, crash.partial, False, formats, extra=extra)
+    rs.commit()
+    print(f"  the {len(crash.partial.time)} rows recorded before the crash are in {rs.shown / 'results.csv'} "
+          "(metrics.json says status \"failed\"; no plots)", file=sys.stderr)
+    return 1
 
 
 def finish_combination(stage: Path, folders: list[str], make_plots: bool, formats: tuple[str, ...],

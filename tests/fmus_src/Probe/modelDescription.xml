@@ -21,6 +21,7 @@
     <ScalarVariable name="terminate_time" valueReference="10" causality="parameter" variability="fixed"><Real start="1e300"/></ScalarVariable>
     <ScalarVariable name="nan_time" valueReference="11" causality="parameter" variability="fixed"><Real start="1e300"/></ScalarVariable>
     <ScalarVariable name="crash_time" valueReference="12" causality="parameter" variability="fixed"><Real start="1e300"/></ScalarVariable>
+    <ScalarVariable name="crash_how" valueReference="13" causality="parameter" variability="fixed" description="at crash_time: 0 raise(SIGSEGV), 1 abort(), 2 exit(3), 3 a write through a null pointer"><Real start="0"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>

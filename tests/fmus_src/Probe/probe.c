@@ -2,8 +2,8 @@
  * Outputs follow inputs (every FMI 2.0 type: y_real = u_real, y_int = u_int, y_bool = u_bool,
  * y_str = u_str), plus ramp = t. Parameters make it misbehave at a set time: fail_time (fmi2DoStep
  * returns fmi2Error), terminate_time (fmi2Discard with fmi2Terminated = true, lastSuccessfulTime = t),
- * nan_time (ramp becomes NaN), crash_time (the process dies of SIGSEGV, as a crashing FMU's would). All state
- * lives in the instance. */
+ * nan_time (ramp becomes NaN), crash_time (the process dies, as a crashing FMU's would: crash_how 0 raises
+ * SIGSEGV, 1 calls abort(), 2 exit(3), 3 writes through a null pointer). All state lives in the instance. */
 #include <math.h>
 #include <signal.h>
 #include <stdlib.h>
@@ -12,7 +12,7 @@
 #include "fmi2Functions.h"
 
 enum { VR_U_REAL = 0, VR_U_INT, VR_U_BOOL, VR_U_STR, VR_Y_REAL, VR_Y_INT, VR_Y_BOOL, VR_Y_STR, VR_RAMP,
-       VR_FAIL, VR_TERM, VR_NAN, VR_CRASH, N_VR };
+       VR_FAIL, VR_TERM, VR_NAN, VR_CRASH, VR_CRASH_HOW, N_VR };
 
 typedef struct {
     fmi2CallbackFunctions cb;
@@ -40,6 +40,15 @@ static void update(Probe *p)
     p->integer[VR_Y_BOOL] = p->integer[VR_U_BOOL];
     memcpy(p->text[VR_Y_STR], p->text[VR_U_STR], sizeof p->text[VR_Y_STR]);
     p->real[VR_RAMP] = p->time >= p->real[VR_NAN] ? NAN : p->time;
+}
+
+static void crash(int how)
+{
+    volatile int *nowhere = NULL;
+    if (how == 1) abort();
+    if (how == 2) exit(3);
+    if (how == 3) *nowhere = 1;
+    raise(SIGSEGV);
 }
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -131,7 +140,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     Probe *p = (Probe *)c;
     (void)noSetPrior;
     if (p->terminated) return fmi2Error;
-    if (t + h > p->real[VR_CRASH] + 1e-12) raise(SIGSEGV);
+    if (t + h > p->real[VR_CRASH] + 1e-12) crash((int)p->real[VR_CRASH_HOW]);
     if (t + h > p->real[VR_FAIL] + 1e-12) {
         say(p, fmi2Error, "deliberate failure: fail_time reached");
         return fmi2Error;

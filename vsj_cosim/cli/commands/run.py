@@ -57,6 +57,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, metavar="S",
                    help="with --monte-carlo: the seed of the samples and of the bootstrap (default 0); the same "
                         "seed gives the same samples and results")
+    p.add_argument("--isolate", action=argparse.BooleanOptionalAction, default=None,
+                   help="run a single run in a child process, so that a crash inside an FMU is reported with the "
+                        "instance, the time and the rows so far (default: when a third-party FMU is in the run; "
+                        "our own FMUs run in this process)")
     p.set_defaults(func=run)
 
 
@@ -112,7 +116,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         code = execute(sc, out, make_plots=not args.no_plot, jobs=args.jobs, engine=args.engine,
                        scheduler=args.scheduler, ship_fmus=args.ship_fmus, formats=tuple(formats),
-                       quiet=args.quiet, overrides=describe(overrides, sc.path, sc.variables), out_note=note)
+                       quiet=args.quiet, overrides=describe(overrides, sc.path, sc.variables), out_note=note,
+                       isolate=args.isolate)
     except (DaskNotInstalled, SchedulerUnreachable) as exc:
         print(f"vsj-cosim: error: --scheduler: {exc}", file=sys.stderr)
         return 2
