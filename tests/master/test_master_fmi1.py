@@ -63,16 +63,37 @@ def test_fmi1_messages_are_shown(tmp_path, lag1, engine):
     """Issue 25: an FMI 1.0 FMU's messages were never shown. fmpy declares fmi1InitializeSlave and fmi1DoStep as
     returning a string: a failing InitializeSlave (status 3) was read as a char pointer and the master died of
     SIGSEGV, a warning of fmi1DoStep crashed the Python stepper the same way. Now the status is an fmi1Status:
-    the warning is printed (one per step, the first ten of them) and an error quotes the FMU's message."""
+    the warning is printed (one per step, the first ten of them) and an error quotes the FMU's message. The
+    messages are printf formats with arguments: fmpy declares the FMI 1.0 logger without them, so the master
+    showed "step %g s longer than ..." until the C proxy of fmi/logproxy.c formatted them (issue 25)."""
     printed: list[str] = []
     f = write_scenario(tmp_path / "w.toml", experiment=dict(stop_time=0.2, step=0.05),
                        instances={"lag": (lag1, {"tau": 0.01, "u": 1.0})})
     res = run_scenario(load_scenario(f), engine=engine, log=printed.append)
     assert len(res.time) == 5
-    assert printed.count("warning: lag: [warning] step longer than tau: y jumps") == 4
+    assert printed.count("warning: lag: [warning] step 0.05 s longer than tau = 0.01 s: y jumps") == 4
     f = write_scenario(tmp_path / "e.toml", experiment=dict(stop_time=0.2, step=0.05),
                        instances={"lag": (lag1, {"tau": -1.0})})
     with pytest.raises(SimulationError) as err:
         run_scenario(load_scenario(f), engine=engine, log=printed.append)
     assert str(err.value) == "instance 'lag': fmi1InitializeSlave returned fmi1Error at t = 0 s; FMU log: " \
-                             "[Error] tau must be > 0"
+                             "[Error] tau = -1 must be > 0"
+
+
+def test_the_fmi1_logger_formats_arguments_and_never_a_percent_n():
+    """The C proxy itself, called as an FMU calls it (variadic): arguments are formatted; a %n (which would
+    write through a pointer the FMU never passed) is forwarded unformatted, as fmi/logproxy.c's FMI 2.0 logger."""
+    import ctypes  # noqa: PLC0415
+
+    from vsj_cosim.fmi import logproxy  # noqa: PLC0415
+
+    got: list[tuple] = []
+    address = logproxy.fmi1_logger(b"direct", lambda *message: got.append(message))
+    assert address is not None
+    logger = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
+                              ctypes.c_char_p, ctypes.c_double, ctypes.c_int)(address)
+    logger(None, b"direct", 1, b"warning", b"x = %g after %d steps", 0.25, 7)
+    logger(None, b"direct", 3, b"error", b"wrote %n through nothing", 0.0, 0)
+    logger(None, b"other", 0, b"", b"no route for this name", 0.0, 0)  # not an instance of ours: dropped
+    assert got == [(b"direct", 1, b"warning", b"x = 0.25 after 7 steps"),
+                   (b"direct", 3, b"error", b"wrote %n through nothing")]

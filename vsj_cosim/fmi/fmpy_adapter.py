@@ -115,11 +115,19 @@ def fix_fmi1_status_types(slave: fmi1.FMU1Slave) -> None:
             fn.restype = ctypes.c_int
 
 
-def fmi1_callbacks(on_message):
-    """fmi1CallbackFunctions whose logger calls on_message(instance name, status, category, message) (bytes)."""
+def fmi1_callbacks(on_message, name: bytes = b""):
+    """fmi1CallbackFunctions whose logger calls on_message(instance name, status, category, message) (bytes): the
+    C proxy of fmi/logproxy.c, which formats the message with its arguments (fmpy declares the logger without
+    them, so a ctypes logger sees the format only); without a C compiler, that ctypes logger."""
+    from .logproxy import fmi1_logger  # noqa: PLC0415 - compiles the proxy on first use
+
     callbacks = fmi1.fmi1CallbackFunctions()
-    callbacks.logger = fmi1.fmi1CallbackLoggerTYPE(lambda _c, name, status, category, message:
-                                                   on_message(name, status, category, message))
+    address = fmi1_logger(name, on_message)
+    if address is not None:
+        callbacks.logger = ctypes.cast(address, fmi1.fmi1CallbackLoggerTYPE)
+    else:
+        callbacks.logger = fmi1.fmi1CallbackLoggerTYPE(lambda _c, name, status, category, message:
+                                                       on_message(name, status, category, message))
     callbacks.allocateMemory = fmi1.fmi1CallbackAllocateMemoryTYPE(fmpy.calloc)
     callbacks.freeMemory = fmi1.fmi1CallbackFreeMemoryTYPE(fmpy.free)
     callbacks.stepFinished = None

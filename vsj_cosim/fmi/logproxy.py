@@ -1,8 +1,8 @@
-"""The FMI 2.0 logger of the master (logproxy.c): it formats an FMU's printf-style message in C, since ctypes
+"""The FMI 2.0 and FMI 1.0 loggers of the master (logproxy.c): they format an FMU's printf-style message in C, since ctypes
 cannot pass variadic arguments to Python, and never formats a message holding %n (which writes through a
 pointer the FMU did not pass: fmpy's own proxy crashed the master on it). Built once per source version into
 the per-user cache, like the compiled loop; without a C compiler, install() returns False and the caller falls
-back to fmpy's proxy."""
+back to fmpy's proxy (FMI 2.0) or to a logger that shows the format only (FMI 1.0, as fmpy declares it)."""
 from __future__ import annotations
 
 import ctypes
@@ -17,6 +17,10 @@ HERE = Path(__file__).resolve().parent
 FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-fPIC", "-shared"]
 # What logproxy.c forwards: (target, instance name, status, category, formatted text).
 FORWARD = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p)
+
+
+# What the FMI 1.0 proxy forwards: (instance name, status, category, formatted text).
+FORWARD1 = ctypes.CFUNCTYPE(None, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p)
 
 
 class _Proxy(ctypes.Structure):
@@ -60,3 +64,30 @@ def install(callbacks: fmi2.fmi2CallbackFunctions, forward) -> bool:
     callbacks.logger = ctypes.cast(lib.vsj_log_proxy_address(), fmi2.fmi2CallbackLoggerTYPE)
     callbacks.componentEnvironment = ctypes.cast(ctypes.pointer(_PROXY[0]), ctypes.c_void_p)
     return True
+
+
+# FMI 1.0: instance name -> on_message(name, status, category, text) of the instance made last under that name.
+# The forward callback and the routes live as long as the process, as an FMU may log while it is kept.
+_FMI1_ROUTES: dict[bytes, object] = {}
+_FMI1_FORWARD: list = []
+
+
+def _forward1(name, status, category, text) -> None:
+    route = _FMI1_ROUTES.get(name or b"")
+    if route is not None:
+        route(name, status, category, text)
+
+
+def fmi1_logger(name: bytes, on_message):
+    """The address of the C FMI 1.0 logger (to be cast to fmpy's fmi1CallbackLoggerTYPE), routing the messages
+    of instance `name` to on_message(name, status, category, text) (bytes); None where it cannot be built."""
+    lib = _library()
+    if lib is None:
+        return None
+    if not _FMI1_FORWARD:
+        _FMI1_FORWARD.append(FORWARD1(_forward1))
+        lib.vsj_log1_set_forward.argtypes = [FORWARD1]
+        lib.vsj_log1_set_forward(_FMI1_FORWARD[0])
+    _FMI1_ROUTES[name] = on_message
+    lib.vsj_log1_proxy_address.restype = ctypes.c_void_p
+    return lib.vsj_log1_proxy_address()

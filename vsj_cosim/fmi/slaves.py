@@ -177,7 +177,8 @@ def _new_instance(md, fmu, inst: str, version: int, callbacks, log: FmuLog, t0: 
             kept.callback = fmi3_log_callback(_fmi3_forward(kept.log_target, inst.encode()))
             slave.instantiate(loggingOn=False, logMessage=kept.callback)
         elif version == 1:
-            kept.callback = fmi1_callbacks(lambda name, st, cat, msg: log._on_message(None, name, st, cat, msg))
+            kept.callback = fmi1_callbacks(lambda name, st, cat, msg: log._on_message(None, name, st, cat, msg),
+                                           inst.encode())
             slave.instantiate(functions=kept.callback, loggingOn=False)
             if not slave.component:
                 raise RuntimeError("fmi1InstantiateSlave returned NULL")

@@ -17,6 +17,7 @@ Our own FMUs are trusted and run here (wanted()); a third-party FMU runs isolate
 from __future__ import annotations
 
 import ctypes
+import io
 import os
 import pickle
 import signal
@@ -110,11 +111,20 @@ def run_isolated(scenario: Scenario, work: Callable[[], int]) -> int | Crash:
     guarded = crashguard.available()  # compiled here, before forking, not in every child
     sys.stdout.flush()
     sys.stderr.flush()
+    relays = [_Relay(name) for name in ("stdout", "stderr") if not _has_fd(getattr(sys, name))]
     with tempfile.TemporaryFile() as report, tempfile.TemporaryFile() as outcome:
         pid = os.fork()
         if pid == 0:  # pragma: no cover - the child (coverage sees only the parent)
+            for relay in relays:
+                relay.in_child()
             _child(work, report.fileno(), outcome.fileno(), guarded)
-        status = _wait(pid)
+        for relay in relays:
+            relay.in_parent()
+        try:
+            status = _wait(pid)
+        finally:
+            for relay in relays:
+                relay.join()
         raised = _outcome(outcome.fileno())
         if os.WIFEXITED(status) and raised is not None and not isinstance(raised, int):
             raise raised
@@ -122,6 +132,49 @@ def run_isolated(scenario: Scenario, work: Callable[[], int]) -> int | Crash:
         if code is not None and isinstance(raised, int):  # work() returned: the child's exit status
             return code
         return _crash(scenario, status, crashguard.read_report(report.fileno()))
+
+
+def _has_fd(stream) -> bool:
+    """Whether the stream writes to a file descriptor the child inherits (not e.g. a test's capture object)."""
+    try:
+        stream.fileno()
+        return True
+    except (AttributeError, OSError, ValueError):  # io.UnsupportedOperation is an OSError and a ValueError
+        return False
+
+
+class _Relay:
+    """The child's sys.stdout or sys.stderr sent through a pipe to this process's, where that stream is a Python
+    object of this process (a caller's capture) the child's writes would not reach."""
+
+    def __init__(self, name: str):
+        import threading  # noqa: PLC0415
+
+        self.name, self.target = name, getattr(sys, name)
+        self.read, self.write = os.pipe()
+        self.thread = threading.Thread(target=self._pump, name=f"vsj-cosim-relay-{name}", daemon=True)
+
+    def in_child(self) -> None:
+        os.close(self.read)
+        setattr(sys, self.name, io.TextIOWrapper(os.fdopen(self.write, "wb"), encoding="utf-8",
+                                                 errors="replace", line_buffering=True))
+
+    def in_parent(self) -> None:
+        os.close(self.write)
+        self.thread.start()
+
+    def _pump(self) -> None:
+        import codecs  # noqa: PLC0415
+
+        decode = codecs.getincrementaldecoder("utf-8")(errors="replace").decode  # a character may span two reads
+        with os.fdopen(self.read, "rb") as pipe:
+            for chunk in iter(lambda: pipe.read1(1 << 16), b""):
+                self.target.write(decode(chunk))
+        self.target.write(decode(b"", final=True))
+        self.target.flush()
+
+    def join(self) -> None:
+        self.thread.join()
 
 
 def _child(work: Callable[[], int], report_fd: int, outcome_fd: int, guarded: bool) -> None:

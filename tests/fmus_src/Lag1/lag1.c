@@ -43,7 +43,7 @@ EXPORT fmi1Status F(InitializeSlave)(fmi1Component c, fmi1Real t0, fmi1Boolean s
     Lag *m = (Lag *)c;
     (void)t0; (void)stopDefined; (void)stop;
     if (!(m->tau > 0)) {
-        if (m->cb.logger) m->cb.logger(c, m->name, fmi1Error, "error", "tau must be > 0");
+        if (m->cb.logger) m->cb.logger(c, m->name, fmi1Error, "error", "tau = %g must be > 0", m->tau);
         return fmi1Error;
     }
     m->y = 0.0;
@@ -63,7 +63,8 @@ EXPORT fmi1Status F(DoStep)(fmi1Component c, fmi1Real t, fmi1Real h, fmi1Boolean
     m->y = a * m->y + (1.0 - a) * m->u;
     m->steps++;
     if (h > m->tau) { /* a message for the master to show: the FMI 1.0 logger (no componentEnvironment) */
-        if (m->cb.logger) m->cb.logger(c, m->name, fmi1Warning, "warning", "step longer than tau: y jumps");
+        if (m->cb.logger) m->cb.logger(c, m->name, fmi1Warning, "warning", "step %g s longer than tau = %g s: y jumps",
+                                       h, m->tau);
         return fmi1Warning;
     }
     return fmi1OK;
