@@ -183,6 +183,7 @@ def unzipped(fmu: Path) -> Path:
 # central directory, and zipfile never inflates a member past the size declared there.
 ARCHIVE_MAX_BYTES = 4 * 2 ** 30   # total uncompressed size
 ARCHIVE_MAX_MEMBERS = 20_000
+NAME_MAX = 255  # bytes of one path component (Linux, macOS, Windows' NTFS in UTF-16 units)
 
 
 def check_archive(path: Path, max_bytes: int | None = None, max_members: int | None = None) -> None:
@@ -206,6 +207,11 @@ def check_archive(path: Path, max_bytes: int | None = None, max_members: int | N
         if name.startswith("/") or ".." in name.split("/") or "\0" in name:
             raise ScenarioError(path, "", f"the archive member {m.filename!r} would leave the folder it is "
                                 "extracted into")
+        # a name no file system here can hold (found by tests/fuzz/identifier_fuzz.py: a 300-character
+        # modelIdentifier names a 303-byte binary, and extracting it was an OSError traceback)
+        if any(len(part.encode()) > NAME_MAX for part in name.split("/")):
+            raise ScenarioError(path, "", f"the archive member {m.filename[:80]!r}... has a name longer than "
+                                f"{NAME_MAX} bytes, which cannot be extracted")
 
 
 def _extract_into(fmu: Path, cache: Path, target: Path) -> None:
@@ -213,7 +219,10 @@ def _extract_into(fmu: Path, cache: Path, target: Path) -> None:
     cache.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name[:16]}.", dir=cache))
     try:
-        fmpy.extract(str(fmu), unzipdir=str(tmp))
+        try:
+            fmpy.extract(str(fmu), unzipdir=str(tmp))
+        except OSError as exc:  # e.g. a full disk: the archive's file named, not a traceback
+            raise ScenarioError(fmu, "", f"cannot be extracted into {cache}: {exc.strerror or exc}") from None
         os.chmod(tmp, 0o755)  # mkdtemp makes it private; the content is not secret
         try:
             os.rename(tmp, target)
