@@ -33,7 +33,17 @@ def header(result: Result) -> str:
 
 
 def header_of(names: list[str], units: dict[str, str]) -> str:
-    return ",".join(["time [s]"] + [f"{n} [{units.get(n) or '-'}]" for n in names]) + "\n"
+    # quoted where CSV needs it: a unit or name with a comma (FMI 2.0 names such as a[1,2]) split its column
+    # (tests/fuzz/writers_fuzz.py)
+    return ",".join(["time [s]"] + [_quoted(f"{n} [{units.get(n) or '-'}]") for n in names]) + "\n"
+
+
+def _quoted(text: str) -> str:
+    """text as one CSV field: quoted if it holds a comma, a quote or a line break (csv.writer's rule with a
+    line terminator of \r\n, so that a line break inside a value is always quoted)."""
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\r\n").writerow([text])
+    return buf.getvalue()[:-2]
 
 
 def columns(result: Result, first_row: int = 0) -> list[np.ndarray]:
@@ -167,9 +177,7 @@ def format_value(v) -> str:
         return text[:-2] if text.endswith(".0") else text
     if v == "":
         return ""  # csv.writer would write "" for a row of one empty field
-    buf = io.StringIO()
-    csv.writer(buf, lineterminator="").writerow([v])  # quoted where CSV needs it
-    return buf.getvalue()
+    return _quoted(v)  # a line break in a String value is quoted too: unquoted it ended the row
 
 
 def _write_python(fh, cols: list[np.ndarray], progress) -> None:
