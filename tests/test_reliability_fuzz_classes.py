@@ -1,0 +1,69 @@
+"""Issue 25: the fuzzers of the new finding classes (tests/fuzz/), CI-sized and seeded. Each runs a few seconds and
+asserts no finding; each is also shown able to fail: run against the rule the fix replaced (monkeypatched back in
+here) it finds the old defect. Longer runs: `python tests/fuzz/<name>_fuzz.py --cases N --seed S`."""
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from fmus_src.testfmus import probe  # noqa: F401 - a fixture
+from fuzz import folder_fuzz, identifier_fuzz, writers_fuzz
+
+
+def test_result_folder_recognition_never_deletes_an_unlisted_file(tmp_path):
+    report = folder_fuzz.fuzz(120, seed=25, workdir=tmp_path)
+    assert not report.findings, report.findings[:5]
+    assert report.refused > 20 and report.replaced > 20  # both outcomes reached
+
+
+def test_the_folder_fuzzer_finds_the_old_metrics_json_rule(tmp_path, monkeypatch):
+    """Before: any folder holding a metrics.json was a result folder, swapped whole (thesis.tex deleted)."""
+    from vsj_cosim.output import resultset  # noqa: PLC0415
+
+    new_rule = resultset.not_ours
+    monkeypatch.setattr(resultset, "not_ours", lambda folder: None if (folder / "metrics.json").exists()
+                        else new_rule(folder))
+    report = folder_fuzz.fuzz(120, seed=25, workdir=tmp_path)
+    assert any("not listed in a manifest" in f for f in report.findings)
+
+
+def test_model_identifiers_never_load_a_library_from_outside_the_archive(tmp_path, probe):  # noqa: F811
+    report = identifier_fuzz.fuzz(60, seed=25, probe=probe, workdir=tmp_path)
+    assert not report.findings, report.findings[:5]
+    assert report.accepted > 5 and report.refused > 20
+
+
+def test_the_identifier_fuzzer_finds_the_old_unchecked_identifier(tmp_path, probe, monkeypatch):  # noqa: F811
+    """Before: the modelIdentifier was joined to the binaries folder as it stood, and an FMU without its binary
+    was not refused when read (fmpy then loaded whatever the joined path named)."""
+    from vsj_cosim.fmi import fmus  # noqa: PLC0415
+
+    monkeypatch.setattr(fmus, "_MODEL_IDENTIFIER", re.compile(r".*", re.S))
+    monkeypatch.setattr(fmus, "missing_binary", lambda _fmu, _interface="CS": "")
+    monkeypatch.setattr(fmus, "NAME_MAX", 10 ** 6)
+    report = identifier_fuzz.fuzz(60, seed=25, probe=probe, workdir=tmp_path)
+    assert any("from outside the archive was loaded" in f for f in report.findings), report.findings[:5]
+    assert any("not a C identifier, yet accepted" in f for f in report.findings)
+
+
+def test_every_writer_reads_back_every_type(tmp_path):
+    report = writers_fuzz.fuzz(150, seed=25, workdir=tmp_path)
+    assert not report.findings, report.findings[:5]
+
+
+def test_the_writers_fuzzer_finds_an_unquoted_line_break(tmp_path, monkeypatch):
+    """Before this round a String value holding a line break was written unquoted into results.csv (a row split in
+    two) and a unit with a comma split its header column; found by this fuzzer, fixed in output/csv_writer.py."""
+    from vsj_cosim.output import csv_writer  # noqa: PLC0415
+
+    monkeypatch.setattr(csv_writer, "_quoted", lambda text: f'"{text}"' if "," in text or '"' in text else text)
+    report = writers_fuzz.fuzz(80, seed=25, workdir=tmp_path)
+    assert any("rows" in f and "written" in f for f in report.findings), report.findings[:5]
+
+
+def test_the_writers_fuzzer_compares_bit_for_bit():
+    """Its oracle: -0.0 is not 0.0, NaN is NaN, an integer off by one differs."""
+    assert writers_fuzz._same(np.array([float("nan"), 1.0]), np.array([float("nan"), 1.0]))
+    assert not writers_fuzz._same(np.array([-0.0]), np.array([0.0]))
+    assert not writers_fuzz._same(np.array([2 ** 63 - 1], dtype=np.int64), np.array([2 ** 63 - 2], dtype=object))
