@@ -6,9 +6,10 @@ from __future__ import annotations
 import re
 
 import numpy as np
+import pytest
 
 from fmus_src.testfmus import probe  # noqa: F401 - a fixture
-from fuzz import folder_fuzz, identifier_fuzz, writers_fuzz
+from fuzz import disk_fuzz, folder_fuzz, identifier_fuzz, writers_fuzz
 
 
 def test_result_folder_recognition_never_deletes_an_unlisted_file(tmp_path):
@@ -67,3 +68,22 @@ def test_the_writers_fuzzer_compares_bit_for_bit():
     assert writers_fuzz._same(np.array([float("nan"), 1.0]), np.array([float("nan"), 1.0]))
     assert not writers_fuzz._same(np.array([-0.0]), np.array([0.0]))
     assert not writers_fuzz._same(np.array([2 ** 63 - 1], dtype=np.int64), np.array([2 ** 63 - 2], dtype=object))
+
+
+@pytest.mark.slow
+def test_a_full_disk_is_one_line_and_the_previous_set_is_kept(tmp_path, probe):  # noqa: F811
+    """RLIMIT_FSIZE in the child stands for a full disk. Before the fix (DISK_ERRORS in cli/runner.py) 4 of the
+    first 6 cases of seed 1 were an `OSError: [Errno 27] File too large` traceback (checked by hand)."""
+    report = disk_fuzz.fuzz(5, seed=25, probe=probe, workdir=tmp_path)
+    assert not report.findings, report.findings[:3]
+    assert report.exit_codes.get(1, 0) >= 1  # some limit was hit
+
+
+def test_the_disk_fuzzer_judges_a_folder_by_its_manifest(tmp_path):
+    folder = tmp_path / "set"
+    folder.mkdir()
+    (folder / "results.csv").write_text("x")
+    (folder / "vsj-cosim-manifest.json").write_text('{"files": ["results.csv"]}')
+    assert disk_fuzz._complete(folder)
+    (folder / "results.mat").write_text("half")
+    assert not disk_fuzz._complete(folder)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import errno
 import functools
 import json
 import os
@@ -156,6 +157,8 @@ def folder_placer(folder: Path) -> Place:
 
 
 INTERRUPTED_SUFFIX = "-interrupted"
+# A write the file system refused for want of room (tests/fuzz/disk_fuzz.py: a traceback before): exit status 1.
+DISK_ERRORS = frozenset({errno.ENOSPC, errno.EFBIG, errno.EDQUOT, errno.EROFS})
 
 
 ENGINE_TEXT = {"c": "c (compiled stepping loop, vsj_cosim.master.fastloop)", "python": "python (pure-Python stepping loop)"}
@@ -173,6 +176,13 @@ def execute(sc: Scenario, out: Path, make_plots: bool = True, jobs: int | None =
     try:
         return _execute(sc, rs, make_plots, jobs, engine, scheduler, ship_fmus, formats, quiet,
                         list(overrides or []), out_note, isolate)
+    except OSError as exc:
+        if exc.errno not in DISK_ERRORS:
+            raise
+        where = f" ({exc.filename})" if exc.filename else ""
+        print(f"vsj-cosim: error: writing the results failed: {exc.strerror}{where}; {rs.shown} was left as it "
+              "was", file=sys.stderr)
+        return 1
     finally:
         rs.discard()  # a failure or Ctrl-C leaves the output folder as it was
 

@@ -112,20 +112,23 @@ def run_isolated(scenario: Scenario, work: Callable[[], int]) -> int | Crash:
     sys.stdout.flush()
     sys.stderr.flush()
     relays = [_Relay(name) for name in ("stdout", "stderr") if not _has_fd(getattr(sys, name))]
-    with tempfile.TemporaryFile() as report, tempfile.TemporaryFile() as outcome:
+    # The outcome comes through a pipe, not a file: a file size limit or a full disk must not lose it.
+    outcome = _Relay("", collect=True)
+    with tempfile.TemporaryFile() as report:
         pid = os.fork()
         if pid == 0:  # pragma: no cover - the child (coverage sees only the parent)
             for relay in relays:
                 relay.in_child()
-            _child(work, report.fileno(), outcome.fileno(), guarded)
-        for relay in relays:
+            os.close(outcome.read)
+            _child(work, report.fileno(), outcome.write, guarded)
+        for relay in (*relays, outcome):
             relay.in_parent()
         try:
             status = _wait(pid)
         finally:
-            for relay in relays:
+            for relay in (*relays, outcome):
                 relay.join()
-        raised = _outcome(outcome.fileno())
+        raised = _outcome(outcome.collected)
         if os.WIFEXITED(status) and raised is not None and not isinstance(raised, int):
             raise raised
         code = os.WEXITSTATUS(status) if os.WIFEXITED(status) else None
@@ -147,10 +150,12 @@ class _Relay:
     """The child's sys.stdout or sys.stderr sent through a pipe to this process's, where that stream is a Python
     object of this process (a caller's capture) the child's writes would not reach."""
 
-    def __init__(self, name: str):
+    def __init__(self, name: str, collect: bool = False):
         import threading  # noqa: PLC0415
 
-        self.name, self.target = name, getattr(sys, name)
+        self.name, self.target = name, getattr(sys, name) if name else None
+        self.collected = b""
+        self.collect = collect  # keep the bytes (the child's outcome) instead of writing them to a stream
         self.read, self.write = os.pipe()
         self.thread = threading.Thread(target=self._pump, name=f"vsj-cosim-relay-{name}", daemon=True)
 
@@ -164,6 +169,10 @@ class _Relay:
         self.thread.start()
 
     def _pump(self) -> None:
+        if self.collect:
+            with os.fdopen(self.read, "rb") as pipe:
+                self.collected = pipe.read()
+            return
         import codecs  # noqa: PLC0415
 
         decode = codecs.getincrementaldecoder("utf-8")(errors="replace").decode  # a character may span two reads
@@ -207,17 +216,14 @@ def _send(fd: int, value) -> None:
         data = pickle.dumps(value)
     except Exception:  # noqa: BLE001 - an exception that cannot be pickled: its text
         data = pickle.dumps(RuntimeError(f"{type(value).__name__}: {value}"))
-    os.write(fd, data)
+    with os.fdopen(fd, "wb") as pipe:  # closed after: the parent's reader sees the end
+        pipe.write(data)
 
 
-def _outcome(fd: int):
+def _outcome(data: bytes):
     """What the child sent (its exit status or the exception work() raised); None if it sent nothing."""
-    os.lseek(fd, 0, os.SEEK_SET)
-    chunks = []
-    while chunk := os.read(fd, 1 << 16):
-        chunks.append(chunk)
     try:
-        return pickle.loads(b"".join(chunks)) if chunks else None
+        return pickle.loads(data) if data else None
     except Exception:  # noqa: BLE001 - cut off by the child's death
         return None
 
