@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from fmus_src.testfmus import probe  # noqa: F401 - a fixture
-from fuzz import disk_fuzz, folder_fuzz, identifier_fuzz, writers_fuzz
+from fuzz import disk_fuzz, folder_fuzz, identifier_fuzz, realtime_fuzz, sweep_crash_fuzz, writers_fuzz
 
 
 def test_result_folder_recognition_never_deletes_an_unlisted_file(tmp_path):
@@ -87,3 +87,33 @@ def test_the_disk_fuzzer_judges_a_folder_by_its_manifest(tmp_path):
     assert disk_fuzz._complete(folder)
     (folder / "results.mat").write_text("half")
     assert not disk_fuzz._complete(folder)
+
+
+@pytest.mark.slow
+def test_extreme_real_time_factors_end_or_stop_on_sigint(tmp_path, probe):  # noqa: F811
+    """The fix of the busy wait is in the compiled loop (fastloop.c) and was not reverted here; the fuzzer's oracle
+    (CPU time against wall time, the end within 15 s of SIGINT) is what saw it: 100 % CPU forever before."""
+    report = realtime_fuzz.fuzz(5, seed=25, probe=probe, workdir=tmp_path)
+    assert not report.findings, report.findings[:3]
+
+
+def test_crashing_combinations_cost_only_themselves(tmp_path, probe):  # noqa: F811
+    report = sweep_crash_fuzz.fuzz(8, seed=25, probe=probe, workdir=tmp_path)
+    assert not report.findings, report.findings[:3]
+    assert report.crashed >= 3
+
+
+def test_the_sweep_fuzzer_finds_the_old_broken_pool(tmp_path, probe, monkeypatch):  # noqa: F811
+    """Before: the combinations a broken pool lost were all recorded as "worker died", innocent ones too."""
+    from vsj_cosim.study import sweep  # noqa: PLC0415
+
+    real_round = sweep._pool_round
+
+    def one_round(combos, indices, jobs, engine, finish, token, record):
+        lost, died = real_round(combos, indices, jobs, engine, finish, token, record)
+        for i in lost:
+            record(i, None, died or sweep.WORKER_DIED)
+        return [], ""
+    monkeypatch.setattr(sweep, "_pool_round", one_round)
+    report = sweep_crash_fuzz.fuzz(8, seed=25, probe=probe, workdir=tmp_path)
+    assert any("should have run" in f for f in report.findings), report.findings[:3]
