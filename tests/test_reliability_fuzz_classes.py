@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from fmus_src.testfmus import probe  # noqa: F401 - a fixture
-from fuzz import disk_fuzz, folder_fuzz, identifier_fuzz, realtime_fuzz, sweep_crash_fuzz, writers_fuzz
+from fuzz import (disk_fuzz, folder_fuzz, identifier_fuzz, inputs_fuzz, realtime_fuzz, sweep_crash_fuzz,
+                  writers_fuzz)
 
 
 def test_result_folder_recognition_never_deletes_an_unlisted_file(tmp_path):
@@ -117,3 +118,20 @@ def test_the_sweep_fuzzer_finds_the_old_broken_pool(tmp_path, probe, monkeypatch
     monkeypatch.setattr(sweep, "_pool_round", one_round)
     report = sweep_crash_fuzz.fuzz(8, seed=25, probe=probe, workdir=tmp_path)
     assert any("should have run" in f for f in report.findings), report.findings[:3]
+
+
+def test_input_tables_keep_their_values_and_units(tmp_path, probe):  # noqa: F811
+    report = inputs_fuzz.fuzz(250, seed=25, probe=probe, workdir=tmp_path)
+    assert not report.findings, report.findings[:3]
+    assert report.accepted > 20 and report.refused > 100
+
+
+def test_the_inputs_fuzzer_finds_the_old_unchecked_integer(tmp_path, probe, monkeypatch):  # noqa: F811
+    """Before: an Integer cell was not checked against the 32-bit store: 2147483648 became -2147483648 (or a
+    traceback in the first row)."""
+    from vsj_cosim.system import inputs  # noqa: PLC0415
+
+    monkeypatch.setattr(inputs, "int_range", lambda _t: (-2 ** 70, 2 ** 70))
+    monkeypatch.setattr(inputs, "INT_STORE_RANGE", (-2 ** 70, 2 ** 70))
+    report = inputs_fuzz.fuzz(250, seed=25, probe=probe, workdir=tmp_path)
+    assert any("not a value of the table" in f or "Error" in f for f in report.findings), report.findings[:3]
