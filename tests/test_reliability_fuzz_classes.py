@@ -4,12 +4,13 @@ here) it finds the old defect. Longer runs: `python tests/fuzz/<name>_fuzz.py --
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from fmus_src.testfmus import probe  # noqa: F401 - a fixture
-from fuzz import (disk_fuzz, folder_fuzz, identifier_fuzz, inputs_fuzz, realtime_fuzz, sweep_crash_fuzz,
+from fuzz import (dask_cache_fuzz, disk_fuzz, folder_fuzz, identifier_fuzz, inputs_fuzz, realtime_fuzz, sweep_crash_fuzz,
                   writers_fuzz)
 
 
@@ -135,3 +136,20 @@ def test_the_inputs_fuzzer_finds_the_old_unchecked_integer(tmp_path, probe, monk
     monkeypatch.setattr(inputs, "INT_STORE_RANGE", (-2 ** 70, 2 ** 70))
     report = inputs_fuzz.fuzz(250, seed=25, probe=probe, workdir=tmp_path)
     assert any("not a value of the table" in f or "Error" in f for f in report.findings), report.findings[:3]
+
+
+def test_the_dask_fmu_cache_hands_back_only_the_shipped_bytes(tmp_path):
+    report = dask_cache_fuzz.fuzz(150, seed=25, workdir=tmp_path)
+    assert not report.findings, report.findings[:3]
+
+
+def test_the_dask_cache_fuzzer_finds_the_old_file_is_there_rule(tmp_path, monkeypatch):
+    """Before: a worker skipped writing when any file was at the cache path: a planted one was loaded."""
+    from vsj_cosim.study import sweep_dask  # noqa: PLC0415
+
+    class AnyDigest:  # what the old rule amounted to: a file there was taken for the right one
+        def __ne__(self, _other) -> bool:
+            return False
+    monkeypatch.setattr(sweep_dask, "_sha256_of_file", lambda path: AnyDigest() if Path(path).exists() else None)
+    report = dask_cache_fuzz.fuzz(150, seed=25, workdir=tmp_path)
+    assert any("is not the shipped bytes" in f for f in report.findings), report.findings[:3]
