@@ -305,8 +305,11 @@ class Sequence:
             return rng.choice([0, 1, 1, 2]) if self.version == 2 else rng.random() < 0.5
         if kind == "String":
             return rng.choice(["", "x", "1.0"])
-        value = rng.choice(INTS) if rng.random() < 0.7 or lo is None else int(rng.uniform(lo - 2, hi + 2))
         bits = {"UInt8": 8, "Int32": 32, "Integer": 32}.get(kind, 64)
+        # 64-bit setters (FMI 3.0 Int64 reaches the Enumerations) get the 64-bit limits too (issue 25, round 3):
+        # an INT64_MIN through fmi3SetInt64 must be refused as out of range, not truncated into an int
+        pool = INTS + INT64_LIMITS if bits == 64 else INTS
+        value = rng.choice(pool) if rng.random() < 0.7 or lo is None else int(rng.uniform(lo - 2, hi + 2))
         return wrap(value, bits, signed=not kind.startswith("U"))
 
     def settable(self, kind: str) -> list[int]:
