@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from fmus_src.testfmus import probe  # noqa: F401 - a fixture
-from fuzz import (dask_cache_fuzz, disk_fuzz, folder_fuzz, identifier_fuzz, inputs_fuzz, realtime_fuzz, sweep_crash_fuzz,
-                  writers_fuzz)
+from fuzz import (dask_cache_fuzz, disk_fuzz, folder_fuzz, identifier_fuzz, inputs_fuzz, realtime_fuzz,
+                  sweep_crash_fuzz, tune_fuzz, writers_fuzz)
 
 
 def test_result_folder_recognition_never_deletes_an_unlisted_file(tmp_path):
@@ -153,3 +153,12 @@ def test_the_dask_cache_fuzzer_finds_the_old_file_is_there_rule(tmp_path, monkey
     monkeypatch.setattr(sweep_dask, "_sha256_of_file", lambda path: AnyDigest() if Path(path).exists() else None)
     report = dask_cache_fuzz.fuzz(150, seed=25, workdir=tmp_path)
     assert any("is not the shipped bytes" in f for f in report.findings), report.findings[:3]
+
+
+@pytest.mark.slow
+def test_tune_options_and_signals(tmp_path, probe):  # noqa: F811
+    """Before the --suffix length check, case 9 of seed 1 was an OSError traceback after the search (a 300-character
+    suffix: the tuned file's name too long; checked by hand); --penalty nan and --ftol nan were accepted."""
+    report = tune_fuzz.fuzz(6, seed=2, probe=probe, workdir=tmp_path)
+    assert not report.findings, report.findings[:3]
+    assert report.exit_codes.get(0, 0) + report.exit_codes.get(130, 0) + report.exit_codes.get(-9, 0) >= 1

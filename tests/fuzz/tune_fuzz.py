@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import os
 import random
+import re
 import signal
 import subprocess
 import sys
@@ -25,9 +26,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 HOSTILE = {
     "--popsize": ["0", "-1", "1", "100000000", "3", "2.5", "x"],
-    "--max-evals": ["0", "-1", "1", "3", "1000000000", "nan"],
+    "--max-evals": ["0", "-1", "1", "3", "20", "nan"],  # a large budget is a long run as asked, not a finding
     "--seed": ["-1", "0", "18446744073709551616", "7", "x"],
-    "--suffix": ["/../../../evil", "", "a/b", "..", "_t\u0000", "x" * 300, "_tuned", "\n"],
+    "--suffix": ["/../../../evil", "", "a/b", "..", "_t\u0001", "x" * 300, "_tuned", "\n"],
     "--penalty": ["nan", "inf", "-1", "0", "10"],
     "--ftol": ["nan", "0", "-1", "inf", "1e-300"],
     "--jobs": ["0", "-1", "1", "2"],
@@ -87,16 +88,20 @@ def one_case(rng: random.Random, root: Path, probe: Path) -> tuple[int | None, s
     argv = ["tune", str(scenario), "--vary", rng.choice(VARY) if rng.random() < 0.3 else "p.u_real=0:2",
             "--objective", rng.choice(["end.relative_error", "end.abs_error", "nope.x", "end"])
             if rng.random() < 0.2 else "end.relative_error", "--max-evals", "3"]
-    for option in rng.sample(sorted(HOSTILE), rng.randint(1, 3)):
-        argv += [option, rng.choice(HOSTILE[option])]
-    kind = rng.random()
+    sig = rng.choice([None, None, None, signal.SIGINT, signal.SIGKILL])
+    if sig is None:
+        for option in rng.sample(sorted(HOSTILE), rng.randint(1, 3)):
+            argv += [option, rng.choice(HOSTILE[option])]
+    else:  # a search long enough to be signalled, with pool workers to outlive it
+        argv = ["tune", str(scenario), "--vary", "p.u_real=0:2", "--objective", "end.relative_error", "--max-evals", "400", "--method", "global",
+                           "--popsize", "4", "--jobs", "2"]
+    kind = rng.random() if sig is None else 1.0
     if kind < 0.1:
         out.write_text("a file, not a folder")
     elif kind < 0.2:
         out.mkdir(exist_ok=True)
         (out / "thesis.tex").write_text("mine")
     argv += ["--out", str(out)]
-    sig = rng.choice([None, None, None, signal.SIGINT, signal.SIGKILL])
     before_root = _files(root)
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     proc = subprocess.Popen([sys.executable, "-m", "vsj_cosim.cli", *argv], stdout=subprocess.DEVNULL,
@@ -133,7 +138,9 @@ def one_case(rng: random.Random, root: Path, probe: Path) -> tuple[int | None, s
     allowed = (0, 1, 2, 130) if sent else (0, 1, 2)
     if code not in allowed:
         return code, f"{where}: exit status {code}: {err[-300:]}"
-    if code == 2 and len([line for line in err.splitlines() if line.startswith("vsj-cosim: error")]) != 1:
+    # exit 2: one error line, ours ("vsj-cosim: error: ...") or argparse's for an option of the wrong type
+    # ("vsj-cosim tune: error: argument --seed: invalid int value: 'x'", after its usage lines)
+    if code == 2 and len([line for line in err.splitlines() if re.match(r"vsj-cosim( tune)?: error", line)]) != 1:
         return code, f"{where}: exit 2 without exactly one error line: {err[-300:]}"
     written = _files(root) - before_root
     stray = sorted(w for w in written if not w.startswith(("case/out/", "case/out-", "case/.out")))

@@ -3,6 +3,7 @@ constraints on other metrics; writes the tuned scenario file(s), history.json/.c
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import re
 import shlex
@@ -140,8 +141,10 @@ def run(args: argparse.Namespace) -> int:
     out_problem = _unwritable(args.out or Path("results"))
     if out_problem:  # found before the search, not after it
         return fail(f"--out: {out_problem}")
-    if args.penalty < 0:
-        return fail(f"--penalty must be >= 0, got {args.penalty:g}")
+    if not 0 <= args.penalty < math.inf:  # nan passed `< 0` and made every score nan (tests/fuzz/tune_fuzz.py)
+        return fail(f"--penalty must be a finite number >= 0, got {args.penalty:g}")
+    if not 0 <= args.ftol < math.inf:
+        return fail(f"--ftol must be a finite number >= 0, got {args.ftol:g}")
     if args.scheduler and args.method != "global":
         return fail("--scheduler needs --method global (the local methods evaluate one point at a time)")
     overrides = overrides_of(args)
@@ -153,6 +156,12 @@ def run(args: argparse.Namespace) -> int:
                          "with --set)")
     if len(set(names)) != len(names):
         return fail(f"two scenarios have the same name ({', '.join(names)}): the tuned files would clash")
+    # <name><suffix>.toml is written through a temporary .<file>.XXXXXXXX.part: 15 bytes more, within 255
+    # (tests/fuzz/tune_fuzz.py: a 300-character suffix was an OSError traceback after the whole search)
+    longest = max(len(f"{n}{args.suffix}.toml".encode()) for n in names)
+    if longest > 240:
+        return fail(f"--suffix {args.suffix[:40]!r}...: the tuned file's name would be {longest} bytes long, "
+                    "more than the 240 a file name can have here")
     params = [tune_spec.parse_vary(item, scenarios) for item in args.vary]
     if len({p.key for p in params}) != len(params):
         return fail("a parameter is given twice with --vary")
