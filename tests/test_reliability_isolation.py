@@ -133,3 +133,14 @@ def test_ctrl_c_reaches_the_isolated_run(tmp_path, probe):  # noqa: F811
     assert proc.returncode == 130, err
     assert "interrupted" in err and not out.exists()
     assert json.loads((tmp_path / "out-interrupted" / "metrics.json").read_text())["status"] == "interrupted"
+
+
+def test_the_crashing_instance_is_told_from_the_others(tmp_path, probe, capsys):  # noqa: F811
+    """Our VSJSignal feeds two Probes and the second crashes. The call stack holds the Probe binary, which both Probes
+    load: both are named (the binary cannot tell them apart), VSJSignal is not."""
+    f = write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=1.0, step=1e-3),
+                       instances={"sig": ("VSJSignal", {}), "a": (probe, {}), "b": (probe, {"crash_time": 0.5})},
+                       connections=[("sig.y", "a.u_real"), ("a.y_real", "b.u_real")])
+    assert main(["run", str(f), "--no-plot", "--out", str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err
+    assert "instance 'a' or 'b' (the same FMU) crashed after t = " in err and "died of SIGSEGV" in err, err

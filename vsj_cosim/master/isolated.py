@@ -267,7 +267,8 @@ def _how(status: int) -> str:
 
 
 def _crash(scenario: Scenario, status: int, report: crashguard.Report | None) -> Crash:
-    instance = _instance_of(scenario, report.objects) if report is not None else ""
+    names = _instances_of(scenario, report.objects) if report is not None else []
+    instance = " or ".join(f"'{n}'" for n in names) + (" (the same FMU)" if len(names) > 1 else "")
     partial = _rows(scenario, report.record) if report is not None and report.record else None
     time = None
     if partial is not None and len(partial.time):
@@ -280,12 +281,12 @@ def _crash(scenario: Scenario, status: int, report: crashguard.Report | None) ->
     crash = Crash(how, instance, time, partial)
     if partial is not None:
         partial.status, partial.error = "error", crash.message()
-        partial.status_instance, partial.status_time = instance.split("'")[1] if "'" in instance else "", time
+        partial.status_instance, partial.status_time = names[0] if len(names) == 1 else "", time
     return crash
 
 
-def _instance_of(scenario: Scenario, objects: tuple[str, ...]) -> str:
-    """The instance(s) whose FMU binary is the first of `objects` (the call stack's shared objects) to be one."""
+def _instances_of(scenario: Scenario, objects: tuple[str, ...]) -> list[str]:
+    """The instances whose FMU binary is the first of `objects` (the call stack's shared objects) to be one."""
     by_library: dict[str, list[str]] = {}
     for name, spec in scenario.instances.items():
         try:
@@ -297,8 +298,8 @@ def _instance_of(scenario: Scenario, objects: tuple[str, ...]) -> str:
     for obj in objects:
         names = by_library.get(os.path.realpath(obj))
         if names:
-            return " or ".join(f"'{n}'" for n in names) + ("" if len(names) == 1 else " (the same FMU)")
-    return ""
+            return names
+    return []
 
 
 def _rows(scenario: Scenario, data: bytes) -> RunResult | None:
