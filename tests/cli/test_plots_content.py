@@ -100,7 +100,8 @@ def test_an_fmu_run_alone_plots_its_outputs(tmp_path, figures, monkeypatch):
     from fmus_src.testfmus import build_test_fmu
     lag1 = build_test_fmu("Lag1", tmp_path / "fmu")
     monkeypatch.chdir(tmp_path)
-    assert main(["run", str(lag1), "--step", "0.01", "-q"]) == 0
+    # --no-isolate: the figures are inspected in this process (a third-party FMU's run is otherwise forked)
+    assert main(["run", str(lag1), "--step", "0.01", "-q", "--no-isolate"]) == 0
     outputs = ["y", "above", "steps"]  # Lag1's outputs (tests/fmus_src/Lag1/modelDescription.xml)
     fig = one(figures, "plot1_outputs_of_lag1_fmu")
     assert [ax.get_title(loc="left") for ax in fig.axes] == [f"Lag1.{v}" for v in outputs]
