@@ -357,6 +357,9 @@ def _single(sc: Scenario, rs: ResultSet, make_plots: bool, engine: str, formats:
 def _crashed(sc: Scenario, rs: ResultSet, crash: isolated.Crash, formats: tuple[str, ...], extra: dict | None) -> int:
     """An isolated run's child died inside an FMU: the rows it had recorded, as a failed run's (exit status 1)."""
     print(f"vsj-cosim: error: {crash.message()}", file=sys.stderr)
+    if not rs.stage.is_dir():  # the child had committed its set: the crash came after (e.g. in an FMU's free)
+        print(f"  the run's results were written before the crash: {rs.shown}", file=sys.stderr)
+        return 1
     if crash.partial is None:
         print(f"  no rows could be recovered; {rs.shown} is unchanged", file=sys.stderr)
         return 1
