@@ -195,6 +195,8 @@ def _child(work: Callable[[], int], report_fd: int, outcome_fd: int, guarded: bo
             ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
         if guarded and crashguard.arm(report_fd):
             _IN_CHILD.append(_GuardObserver())
+            # a process this one forks (the plot helper) reports nothing: its exit is not the run's crash
+            os.register_at_fork(after_in_child=crashguard.disarm)
         code = work()
         _send(outcome_fd, int(code))
     except SystemExit as exc:
