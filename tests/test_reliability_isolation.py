@@ -57,17 +57,36 @@ def test_a_crash_inside_an_fmu_is_reported_and_its_rows_kept(tmp_path, probe, ca
     assert meta["status"] == "failed" and meta["ended_by"] == "p" and "crashed" in meta["error"]
 
 
-def test_with_the_python_loop_the_crash_is_reported_without_rows(tmp_path, probe, capsys):  # noqa: F811
-    """The Python loop keeps its record per type until the run ends: no rows reach the parent (docs say so)."""
+def test_with_the_python_loop_the_rows_up_to_its_last_progress_report_are_kept(tmp_path, probe, capsys):  # noqa: F811
+    """The Python loop hands no rows over while it steps: the child's guard is told its per-type record arrays
+    when they are laid out, and the rows up to the last progress report (every 1 % of the steps) are kept."""
     out = tmp_path / "out"
-    f = crashing(tmp_path, probe, stop=40.0)
-    assert main(["run", str(f), "--no-plot", "--stop-time", "1", "--out", str(out)]) == 0  # a previous set
-    before = {p.name: p.read_bytes() for p in out.iterdir()}
-    assert main(["run", str(f), "--no-plot", "--engine", "python", "--out", str(out)]) == 1
+    stop = 40.0
+    assert main(["run", str(crashing(tmp_path, probe, stop=stop)), "--no-plot", "--engine", "python",
+                 "--out", str(out)]) == 1
     err = capsys.readouterr().err
-    assert "instance 'p' crashed after t = " in err and "died of SIGSEGV" in err and "is unchanged" in err
+    assert "instance 'p' crashed after t = " in err and "died of SIGSEGV" in err, err
+    data = rows(out)
+    n = round(CRASH_AT / STEP)  # the step from t_n crashed: rows 0 .. n are complete
+    assert n + 1 - round(0.01 * stop / STEP) <= len(data) <= n + 1
+    k = np.arange(len(data))
+    np.testing.assert_array_equal(data[:, 0], k * STEP)
+    np.testing.assert_array_equal(data[:, 4], np.where(k == 0, 0.0, (k - 1) * STEP + STEP))
     t = float(err.split("after t = ")[1].split(" s")[0])
-    assert CRASH_AT - 0.011 * 40.0 <= t <= CRASH_AT  # the Python loop reports its progress every 1 % of the steps
+    assert t == data[-1, 0]
+
+
+def test_a_crash_that_recovers_no_rows_leaves_the_folder_as_it_was(tmp_path, probe, capsys):  # noqa: F811
+    """A crash in the first 0.1 s of the compiled loop (before its first hand-over of rows): reported, nothing
+    written, the previous set kept."""
+    out = tmp_path / "out"
+    f = write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=1.0, step=0.01),
+                       instances={"p": (probe, {"crash_time": 0.5})})
+    assert main(["run", str(f), "--no-plot", "--stop-time", "0.2", "--out", str(out)]) == 0  # a previous set
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert main(["run", str(f), "--no-plot", "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "instance 'p' crashed" in err and "no rows could be recovered" in err and "is unchanged" in err, err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
 
 

@@ -3,8 +3,8 @@
  * A third-party FMU that crashes (SIGSEGV, SIGBUS, SIGFPE, SIGILL, abort) or calls exit() inside a call of
  * the master's ends the process that loaded it. Before it ends, this writes one report to a file the parent
  * reads: the signal (0 for exit()), the shared objects of the call stack in frame order (the parent names the
- * instance whose FMU binary comes first), the time the run had reached, then the bytes of the record array the
- * compiled loop was writing (the rows up to the crash). Then the signal is raised again with its default
+ * instance whose FMU binary comes first), the time the run had reached, then the bytes of the record arrays the
+ * run was writing (the rows up to the crash): the compiled loop's one array, or the Python loop's one per type. Then the signal is raised again with its default
  * action, so the parent still sees the process die of it.
  *
  * The state is static, the one exception to this project's "no globals": a signal handler and an atexit
@@ -24,21 +24,22 @@
 #define MAX_FRAMES 128
 #define MAX_OBJECTS 16
 #define PATH_BYTES 1024
+#define MAX_REGIONS 4
 
 typedef struct {
     char magic[8];              /* "VSJCRSH1" */
     int32_t signal;             /* 0: exit() called while armed */
     int32_t n_objects;          /* shared objects listed below, in call-stack order, each once */
     double time;                /* the time the run had reached (set by the child while it steps) */
-    uint64_t record_bytes;      /* bytes of the record array that follow the header */
+    uint64_t region_bytes[MAX_REGIONS]; /* bytes of each record array; they follow the header in this order */
     char objects[MAX_OBJECTS][PATH_BYTES];
 } Report;
 
 static int report_fd = -1;
 static volatile sig_atomic_t armed = 0;
 static volatile double reached = 0.0;
-static const void *record = NULL;
-static size_t record_size = 0;
+static const void *regions[MAX_REGIONS];
+static size_t region_sizes[MAX_REGIONS];
 static Report report;           /* static: no large frame on the (possibly alternate) stack */
 static char alternate_stack[1 << 16];
 static const int fatal_signals[] = {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT};
@@ -74,9 +75,11 @@ static void write_report(int sig)
         }
         if (!seen) strncpy(report.objects[report.n_objects++], info.dli_fname, PATH_BYTES - 1);
     }
-    report.record_bytes = record != NULL ? (uint64_t)record_size : 0;
+    for (i = 0; i < MAX_REGIONS; i++) report.region_bytes[i] = regions[i] != NULL ? (uint64_t)region_sizes[i] : 0;
     write_all(&report, sizeof report);
-    if (record != NULL) write_all(record, record_size);
+    for (i = 0; i < MAX_REGIONS; i++) {
+        if (regions[i] != NULL) write_all(regions[i], region_sizes[i]);
+    }
 }
 
 static void on_fatal(int sig)
@@ -122,11 +125,12 @@ int vsj_guard_arm(int fd)
     return 0;
 }
 
-/* The array the compiled loop writes its rows into (its bytes are appended to a report). */
-void vsj_guard_record(const void *data, size_t size)
+/* Record array `slot` (0 .. MAX_REGIONS - 1): its bytes are appended to a report. */
+void vsj_guard_record(int slot, const void *data, size_t size)
 {
-    record = data;
-    record_size = size;
+    if (slot < 0 || slot >= MAX_REGIONS) return;
+    regions[slot] = data;
+    region_sizes[slot] = size;
 }
 
 void vsj_guard_time(double t) { reached = t; }

@@ -16,18 +16,24 @@ from ..fmubuild.toolchain import CompileFailed, any_compiler, cached_library
 
 HERE = Path(__file__).resolve().parent
 FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-fPIC", "-shared"]
-MAX_OBJECTS, PATH_BYTES = 16, 1024  # as crashguard.c
-_HEADER = struct.Struct(f"=8siidQ{MAX_OBJECTS * PATH_BYTES}s")
+MAX_OBJECTS, PATH_BYTES, MAX_REGIONS = 16, 1024, 4  # as crashguard.c
+_HEADER = struct.Struct(f"=8siid{MAX_REGIONS}Q{MAX_OBJECTS * PATH_BYTES}s")
 
 
 @dataclass(frozen=True)
 class Report:
     """What the dying process wrote: signal (0: exit() was called), the shared objects of its call stack (frame
-    order, each once), the time the run had reached, and the record array's bytes (empty if none was known)."""
+    order, each once), the time the run had reached, and the bytes of each record array registered (by slot;
+    empty where none was)."""
     signal: int
     objects: tuple[str, ...]
     time: float
-    record: bytes
+    regions: tuple[bytes, ...]
+
+    @property
+    def record(self) -> bytes:
+        """The compiled loop's record (slot 0)."""
+        return self.regions[0]
 
 
 @functools.lru_cache(maxsize=1)
@@ -44,7 +50,7 @@ def _library() -> ctypes.CDLL | None:
     except (CompileFailed, OSError):
         return None
     lib.vsj_guard_arm.argtypes = [ctypes.c_int]
-    lib.vsj_guard_record.argtypes = [ctypes.c_void_p, ctypes.c_size_t]
+    lib.vsj_guard_record.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_size_t]
     lib.vsj_guard_time.argtypes = [ctypes.c_double]
     lib.vsj_guard_report_size.restype = ctypes.c_size_t
     if lib.vsj_guard_report_size() != _HEADER.size:  # a layout this module does not read
@@ -63,11 +69,12 @@ def arm(fd: int) -> bool:
     return lib is not None and lib.vsj_guard_arm(fd) == 0
 
 
-def record(address: int, size: int) -> None:
-    """The record array (its address and size in bytes) a report appends."""
+def record(address: int, size: int, slot: int = 0) -> None:
+    """A record array (its address and size in bytes) a report appends: slot 0 the compiled loop's, 1 .. 3 the
+    Python loop's per type."""
     lib = _library()
     if lib is not None:
-        lib.vsj_guard_record(address, size)
+        lib.vsj_guard_record(slot, address, size)
 
 
 def reached(t: float) -> None:
@@ -89,10 +96,13 @@ def read_report(fd: int) -> Report | None:
         return None
     with os.fdopen(os.dup(fd), "rb") as f:
         f.seek(0)
-        magic, sig, n, t, record_bytes, names = _HEADER.unpack(f.read(_HEADER.size))
+        magic, sig, n, t, *sizes, names = _HEADER.unpack(f.read(_HEADER.size))
         if magic != b"VSJCRSH1":
             return None
-        data = f.read(record_bytes) if record_bytes <= size - _HEADER.size else b""
+        if sum(sizes) > size - _HEADER.size:  # cut off (the disk filled up while it was written): no rows
+            regions = (b"",) * MAX_REGIONS
+        else:
+            regions = tuple(f.read(b) for b in sizes)
     objects = tuple(names[i * PATH_BYTES:(i + 1) * PATH_BYTES].split(b"\0", 1)[0].decode(errors="replace")
                     for i in range(max(0, min(n, MAX_OBJECTS))))
-    return Report(sig, objects, t, data)
+    return Report(sig, objects, t, regions)

@@ -197,6 +197,7 @@ def _child(work: Callable[[], int], report_fd: int, outcome_fd: int, guarded: bo
             _IN_CHILD.append(_GuardObserver())
             # a process this one forks (the plot helper) reports nothing: its exit is not the run's crash
             os.register_at_fork(after_in_child=crashguard.disarm)
+            _watch_python_records()
         code = work()
         _send(outcome_fd, int(code))
     except SystemExit as exc:
@@ -211,6 +212,26 @@ def _child(work: Callable[[], int], report_fd: int, outcome_fd: int, guarded: bo
         finally:
             crashguard.disarm()
             os._exit(code if isinstance(code, int) and 0 <= code < 256 else 1)
+
+
+def _watch_python_records() -> None:
+    """In the child only: the Python loop's record arrays (one per type, every row) are told to the crash guard
+    as run_scenario lays them out. The observers never see them (the Python loop hands no rows over while it
+    steps), so run.plan_layout is wrapped here, in this forked process alone."""
+    from . import run as run_module  # noqa: PLC0415
+    from ..fmi.types import STEPPED  # noqa: PLC0415
+
+    original = getattr(run_module, "plan_layout", None)
+    if original is None:  # laid out elsewhere: the crash is still reported, without the Python loop's rows
+        return
+
+    def plan_layout(scenario, order, every_row=True):
+        lay = original(scenario, order, every_row)
+        if every_row:
+            for slot, t in enumerate(STEPPED, start=1):
+                crashguard.record(lay.records[t].ctypes.data, lay.records[t].nbytes, slot)
+        return lay
+    run_module.plan_layout = plan_layout
 
 
 def _send(fd: int, value) -> None:
@@ -271,7 +292,11 @@ def _how(status: int) -> str:
 def _crash(scenario: Scenario, status: int, report: crashguard.Report | None) -> Crash:
     names = _instances_of(scenario, report.objects) if report is not None else []
     instance = " or ".join(f"'{n}'" for n in names) + (" (the same FMU)" if len(names) > 1 else "")
-    partial = _rows(scenario, report.record) if report is not None and report.record else None
+    partial = None
+    if report is not None and report.record:
+        partial = _rows(scenario, report.record)
+    elif report is not None and any(report.regions[1:]):
+        partial = _python_rows(scenario, report.regions[1:], report.time)
     time = None
     if partial is not None and len(partial.time):
         time = float(partial.time[-1])
@@ -304,6 +329,23 @@ def _instances_of(scenario: Scenario, objects: tuple[str, ...]) -> list[str]:
     return []
 
 
+def _python_rows(scenario: Scenario, regions: tuple[bytes, ...], reached: float) -> RunResult | None:
+    """The rows of the Python loop's per-type records up to the last one it reported done (it reports every 1 %
+    of the steps, after writing that row)."""
+    from ..fmi.types import STEPPED, STORAGE  # noqa: PLC0415
+    from .layout import plan_layout  # noqa: PLC0415
+    from .run import plan_order  # noqa: PLC0415
+
+    order, _reason = plan_order(scenario)
+    lay = plan_layout(scenario, order, every_row=False)  # the columns' places; row 0 only, nothing large
+    n_rows = scenario.n_steps + 1
+    rows = min(round((reached - scenario.start_time) / scenario.step) + 1, n_rows)
+    records = {t: np.frombuffer(data, dtype=np.dtype(STORAGE[t][0])).reshape(n_rows, -1)
+               for t, data in zip(STEPPED, regions) if data}
+    columns = {ref: records[t][:rows, j] for ref, (t, j) in lay.column.items() if t in records}
+    return _result(scenario, columns, rows)
+
+
 def _rows(scenario: Scenario, data: bytes) -> RunResult | None:
     """The rows complete in the compiled loop's record array (vsj_cosim.master.step_compiled.rows_complete), as
     the run's partial result; String columns, which that array does not hold, are left out."""
@@ -315,20 +357,25 @@ def _rows(scenario: Scenario, data: bytes) -> RunResult | None:
         return None
     record = np.frombuffer(data, dtype=np.float64).reshape(-1, width)
     rows = rows_complete(record)
-    if rows < 1:
+    return _result(scenario, {ref: record[:rows, j] for j, ref in enumerate(columns)}, rows)
+
+
+def _result(scenario: Scenario, columns: dict[str, np.ndarray], rows: int) -> RunResult | None:
+    """The partial result of `rows` complete rows of the numeric columns (every row; record_interval applied here)."""
+    if rows < 1 or not columns:
         return None
     keep = slice(0, rows, scenario.record_every)
     values = {}
-    for j, ref in enumerate(columns):
+    for ref, col in columns.items():
         inst, var = ref.split(".", 1)
         kind = base_type(scenario.variables[inst][var].type)
-        col = record[keep, j]
+        col = col[keep]
         values[ref] = col.astype(bool) if kind == "Boolean" else \
-            col.copy() if kind in ("Real", "Float64", "Float32") else col.astype(np.int32)
+            col.astype(np.float64) if kind in ("Real", "Float64", "Float32") else col.astype(np.int32)
     time = scenario.start_time + np.arange(rows)[keep] * scenario.step
     from .run import plan_order  # noqa: PLC0415
 
     order, reason = plan_order(scenario)
-    return RunResult(time=time, values=values, units={ref: scenario.unit(ref) for ref in columns},
+    return RunResult(time=time, values=values, units={ref: scenario.unit(ref) for ref in values},
                      algorithm=scenario.algorithm, order=order, order_reason=reason, steps=rows - 1,
                      status="error")
