@@ -7,9 +7,10 @@ without a word (issue 25).
 
 The child does everything the run would do in this process (stepping, writing the result set, printing), so a
 run that does not crash costs only the fork. Its run_scenario is given child_observers(): they tell the crash
-guard (vsj_cosim.fmi.crashguard) the record array the compiled loop writes and the time reached; when the child
-dies, the guard has written the signal, the shared objects on the call stack (the first FMU binary among them
-names the instance) and the record's bytes, from which Crash.partial rebuilds the rows complete at the crash.
+guard (vsj_cosim.fmi.crashguard) the record array the compiled loop writes and the time reached (the Python loop's
+per-type records are told to it as they are laid out: _watch_python_records); when the child dies, the guard has
+written the signal, the shared objects on the call stack (the first FMU binary among them names the instance) and
+the records' bytes, from which Crash.partial rebuilds the rows complete at the crash.
 
 Signals: the child runs in a process group of its own and dies with this process (PR_SET_PDEATHSIG); a Ctrl-C
 (or `kill -INT` of this process) is passed on to it once, and it stops its run as it would in this process.
