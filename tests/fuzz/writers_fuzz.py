@@ -150,7 +150,7 @@ def check_parquet(path: Path, res) -> str | None:
 
 
 def one_case(rng: random.Random, folder: Path) -> str | None:
-    from vsj_cosim.output.writers import write_results  # noqa: PLC0415
+    from vsj_cosim.output.writers import results_files  # noqa: PLC0415
 
     res = result(rng)
     folder.mkdir(parents=True, exist_ok=True)
@@ -158,7 +158,8 @@ def one_case(rng: random.Random, folder: Path) -> str | None:
         f.unlink()
     kinds = {ref: str(a.dtype) for ref, a in res.values.items()}
     try:
-        write_results(lambda name: folder / name, res, ["csv", "mat", "parquet"], "fuzz")
+        for out in results_files(lambda name: folder / name, ["csv", "mat", "parquet"], "fuzz"):
+            out.finish(res)
     except Exception as exc:  # noqa: BLE001 - the finding itself
         return f"{type(exc).__name__}: {exc} (columns {kinds}, {len(res.time)} rows)"
     for check, name in ((check_csv, "results.csv"), (check_mat, "results.mat"), (check_parquet, "results.parquet")):
