@@ -209,7 +209,9 @@ def test_the_c_library_checks_its_plan_itself():
     instances = (fastloop._Instance * 1)()
     instances[0].component = 1  # non-NULL, never called: the plan is refused first
     order = (ctypes.c_int * 1)(0)
-    plan = fastloop._Plan(1, instances, 0, None, 1, order, 0, 0.0, 1e-3, 10, 0, None)
+    starts = (ctypes.c_int * 2)(0, 0)
+    plan = fastloop._Plan(n_instances=1, instances=instances, n_positions=1, order=order, fetch_start=starts,
+                          push_start=starts, step=1e-3, n_steps=10)
     outcome, err = fastloop._Outcome(), ctypes.create_string_buffer(256)
     assert lib.fastloop_run(ctypes.byref(plan), None, ctypes.byref(outcome), err, len(err)) == -1
     assert b"NULL component or function" in err.value

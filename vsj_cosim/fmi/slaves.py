@@ -42,8 +42,8 @@ class LoadedInstance:
         self.prefix = f"fmi{fmi_version}"
         self.tolerance, self.start_time, self.stop_time = tolerance, start_time, stop_time
         self.do_step = {1: _fmi1_do_step, 2: lambda s: function(s, "fmi2DoStep"), 3: _fmi3_do_step}[fmi_version](slave)
-        self.pushes: list[tuple] = []   # (fn, c, vr, n, buf, store, idx, view)
-        self.fetches: list[tuple] = []   # (fn, c, vr, n, buf)
+        self.pushes: list = []   # vsj_cosim.master.layout.PushCall records (fn, c, vr, n, buf, store, idx, view)
+        self.fetches: list = []  # vsj_cosim.master.layout.FetchCall records (fn, c, vr, n, buf)
         self.callback = None            # FMI 3.0: this instance's log callback, kept alive with it
         self.kept: Kept | None = None   # in a sweep worker: what the instance cache keeps after the run
         self.variables: dict = {}       # name -> VariableInfo (fmi.variables), to name a variable in a message

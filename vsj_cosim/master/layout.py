@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import ctypes
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, Callable, NamedTuple
 
 import numpy as np
 
@@ -19,6 +19,33 @@ from .strings import StringExchange
 
 if TYPE_CHECKING:
     from ..fmi.slaves import LoadedInstance
+
+
+class PushCall(NamedTuple):
+    """One set call of an instance's inputs: fn(c, vr, n, buf) after the values are gathered from the store
+    (np.take(store, idx, out=view); view is buf as an array)."""
+    fn: Callable[..., int]
+    c: Any
+    vr: ctypes.Array
+    n: int
+    buf: ctypes.Array
+    store: np.ndarray
+    idx: np.ndarray
+    view: np.ndarray
+
+
+class FetchCall(NamedTuple):
+    """One get call of an instance's outputs, fn(c, vr, n, buf), buf a slice of the store."""
+    fn: Callable[..., int]
+    c: Any
+    vr: ctypes.Array
+    n: int
+    buf: ctypes.Array
+
+
+def step_ratios(scenario: Scenario, order: list[str]) -> list[int]:
+    """Per order position, the instance's step ratio ([instances.X] step_ratio; 1 if not given)."""
+    return [getattr(scenario.instances[name], "step_ratio", 1) or 1 for name in order]
 
 
 @dataclass
@@ -69,7 +96,8 @@ def plan_layout(scenario: Scenario, order: list[str], every_row: bool = True) ->
     conns, order_idx, _alg, rec = check_arguments(len(order), conns, range(len(order)), scenario.algorithm,
                                                   scenario.step, scenario.n_steps, rec)
     table, init, rows = input_tables(scenario, order)
-    plan = compile_plan(conns, order_idx, rec, [(i, vr, _type_code(k, "input table")) for i, vr, k in table])
+    plan = compile_plan(conns, order_idx, rec, [(i, vr, _type_code(k, "input table")) for i, vr, k in table],
+                        scenario.algorithm, step_ratios(scenario, order))
     size = dict(zip(STEPPED, plan.sizes))
     column = {ref: (STEPPED[typ], idx) for ref, (typ, idx) in zip(numeric_record(scenario), plan.columns)}
     store = {t: (STORAGE[t][0] * max(size[t], 1))() for t in STEPPED}
@@ -99,7 +127,7 @@ def prebuild_calls(rt: LoadedInstance, position: int, lay: Layout) -> None:
         buf = (ctype * len(b.vrs)).from_buffer(lay.store[t], b.offset * ctypes.sizeof(ctype))
         fn = (function(rt.slave, get_name) if rt.fmi_version == 2 else fmi3_get(rt, KINDS[b.kind], len(b.vrs))
               if rt.fmi_version == 3 else fmi1_call(rt, "Get", t))
-        rt.fetches.append((fn, rt.c, vr, len(b.vrs), buf))
+        rt.fetches.append(FetchCall(fn, rt.c, vr, len(b.vrs), buf))
     for b in lay.plan.push[position]:
         t = STEPPED[b.type]
         ctype, _get_name, set_name = STORAGE[t]
@@ -107,8 +135,8 @@ def prebuild_calls(rt: LoadedInstance, position: int, lay: Layout) -> None:
         buf = (ctype * len(b.vrs))()
         fn = (function(rt.slave, set_name) if rt.fmi_version == 2 else fmi3_set(rt, KINDS[b.kind], len(b.vrs))
               if rt.fmi_version == 3 else fmi1_call(rt, "Set", t))
-        rt.pushes.append((fn, rt.c, vr, len(b.vrs), buf, lay.store_np[t],
-                           np.array(b.src, dtype=np.intp), np.ctypeslib.as_array(buf)))
+        rt.pushes.append(PushCall(fn, rt.c, vr, len(b.vrs), buf, lay.store_np[t], np.array(b.src, dtype=np.intp),
+                                  np.ctypeslib.as_array(buf)))
 
 
 # The int store's range: FMI 3.0 integers outside it (UInt32, Int64, UInt64) stop the run, as in fastloop.c.

@@ -1,9 +1,11 @@
-"""The stepping plan: validation of its plain tables and the one store layout of both steppers.
+"""The stepping plan, built once, here, for both steppers: the store layout, the fetch and push batches and the
+operations of a communication step.
 
 compile_plan groups the exchanged and recorded values into fmi2Get/fmi2Set batches over one value store
-per type. The Python stepper (step_python, through layout.py) runs on exactly this plan; fastloop.c's
-compile_plan builds the same batches in C, so both steppers make the same
-fmi2 calls in the same order (see fastloop.h) and record the same values bit for bit.
+per type, and takes the operations of one communication step from an algorithm (vsj_cosim.master.algorithms).
+The Python stepper (step_python, through layout.py) and the compiled one (fastloop.c, handed the plan's tables
+by fastloop/__init__.py) execute exactly this plan, so both make the same fmi2 calls in the same order and
+record the same values bit for bit.
 """
 from __future__ import annotations
 
@@ -14,8 +16,8 @@ import numpy as np
 
 from ..fmi.types import KIND_STORE, KINDS, status_name
 from ..fmi.types import STEPPED as TYPE_NAMES
-
-ALGORITHMS = {"gauss-seidel": 0, "jacobi": 1}
+from .algorithms import algorithm as algorithm_named
+from .ops import Operation
 
 # (src index, src vr, dst index, dst vr, kind): the kind of both ends ("Real", ..., see fmi.types.KINDS),
 # or a pair (source kind, destination kind) when they differ (an FMI 3.0 Int64 Enumeration into an FMI 2.0
@@ -63,6 +65,7 @@ class CompiledPlan:
     sizes: list[int]  # store size per store type
     columns: list[tuple[int, int]]  # per record entry: (store type, store index)
     table_slots: list[tuple[int, int]] = field(default_factory=list)  # per input-table column: (store, index)
+    ops: list[Operation] = field(default_factory=list)  # one communication step (vsj_cosim.master.ops)
 
 
 def _type_code(name: str, where: str) -> int:
@@ -75,12 +78,14 @@ def _type_code(name: str, where: str) -> int:
 
 
 def check_arguments(n_instances: int, connections: Sequence[Connection], order: Sequence[int], algorithm: str,
-                    step: float, n_steps: int, record: Sequence[RecordEntry]) -> tuple[list, list[int], int, list]:
-    """Returns (connections with type codes, order, algorithm code, record with type codes)."""
+                    step: float, n_steps: int, record: Sequence[RecordEntry]) -> tuple[list, list[int], str, list]:
+    """Returns (connections with type codes, order, algorithm name, record with type codes)."""
     if n_instances <= 0:
         raise ValueError("run_plan: no slaves given")
-    if algorithm not in ALGORITHMS:
-        raise ValueError(f"run_plan: algorithm {algorithm!r} must be one of {sorted(ALGORITHMS)}")
+    try:
+        algorithm_named(algorithm)
+    except ValueError as exc:
+        raise ValueError(f"run_plan: {exc}") from None
     order = [int(i) for i in order]
     if sorted(order) != list(range(n_instances)):
         raise ValueError(f"run_plan: order {order} must list each of the {n_instances} slave indices once")
@@ -102,15 +107,16 @@ def check_arguments(n_instances: int, connections: Sequence[Connection], order: 
         if not 0 <= inst < n_instances:
             raise ValueError(f"{where}: instance index out of range 0..{n_instances - 1}")
         rec.append((int(inst), int(vr), _type_code(typ, where)))
-    return conns, order, ALGORITHMS[algorithm], rec
+    return conns, order, algorithm, rec
 
 
-def compile_plan(connections: list, order: list[int], record: list, table: Sequence = ()) -> CompiledPlan:
-    """The store layout and batches, exactly as fastloop.c's compile_plan builds them: per instance in
-    order, one fetch batch per kind in kind order (an FMI 2.0 instance has the kinds Real, Integer and
-    Boolean only, one batch per store as before the FMI 3.0 kinds). `table`: the input-table columns
-    (instance, vr, kind code), each a slot after the fetched values of its store, written before every
-    step and pushed after the connections into the same instance."""
+def compile_plan(connections: list, order: list[int], record: list, table: Sequence = (),
+                 algorithm: str = "gauss-seidel", ratios: Sequence[int] | None = None) -> CompiledPlan:
+    """The store layout, batches and operations: per instance in order, one fetch batch per kind in kind order
+    (an FMI 2.0 instance has the kinds Real, Integer and Boolean only, one batch per store as before the FMI 3.0
+    kinds). `table`: the input-table columns (instance, vr, kind code), each a slot after the fetched values of
+    its store, written before every step and pushed after the connections into the same instance.
+    The operations are the algorithm's, with `ratios[p]` the step ratio of order position p (default 1)."""
     # Linear in connections + record + instances (issue 25: scanning every connection and record entry for each
     # instance and kind, and list.index per value, took 60 s for 1e5 recorded outputs): the wanted value
     # references of each (instance, kind) gathered in one pass, in the same order (connections first, then the
@@ -145,9 +151,10 @@ def compile_plan(connections: list, order: list[int], record: list, table: Seque
         push[inst, kind].src.append(sizes[store])
         sizes[store] += 1
     columns = [(KIND_STORE[k], store_index(inst, k, vr)) for inst, vr, k in record]
+    ops = algorithm_named(algorithm).operations(list(ratios) if ratios is not None else [1] * len(order))
     return CompiledPlan(fetch=[[fetch[i, k] for k in range(N_KINDS) if fetch[i, k].vrs] for i in order],
                         push=[[push[i, k] for k in range(N_KINDS) if push[i, k].vrs] for i in order],
-                        sizes=sizes, columns=columns, table_slots=slots)
+                        sizes=sizes, columns=columns, table_slots=slots, ops=ops)
 
 
 def numeric_record(scenario) -> list[str]:

@@ -18,7 +18,6 @@ from .step_python import LoopEnd, StepFailure
 from ..system.scenario import Scenario
 from ..fmi.slaves import LoadedInstance
 from .layout import Layout
-from .plan import numeric_record
 from .strings import StringFailure
 
 PROGRESS_INTERVAL = 0.1  # s between progress reports while the compiled loop runs
@@ -156,12 +155,12 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     lay.numeric. Raises StepFailure (after keeping the rows recorded until then).
     stream(record, n) is called from a helper thread with the first n rows of the record complete
     (float64, columns as the numeric record); the rows after the last call are the caller's business."""
-    from .fastloop import LoopError, run_plan, scenario_tables  # noqa: PLC0415
+    from .fastloop import LoopError, LoopOptions, run_compiled_plan  # noqa: PLC0415
 
-    conns, rec = scenario_tables(scenario, [rt.name for rt in seq])
     n_steps = scenario.n_steps
-    watched = (progress is not None or stream is not None) and len(rec) > 0
-    out = unwritten((n_steps + 1, len(rec))) if watched else None
+    width = len(lay.plan.columns)
+    watched = (progress is not None or stream is not None) and width > 0
+    out = unwritten((n_steps + 1, width)) if watched else None
     watcher = _ProgressWatcher(out, n_steps, progress, stream) if watched else None
     if watcher is not None:
         watcher.start()
@@ -169,10 +168,10 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     hook = _string_hook(lay.strings, failure) if lay.strings is not None else None
     try:
         with sigint_to_flag() as stop:
-            res = run_plan([rt.slave for rt in seq], conns, range(len(seq)), algorithm=scenario.algorithm,
-                           start_time=scenario.start_time, step=scenario.step, n_steps=n_steps, record=rec, out=out,
-                           check_nonfinite=scenario.on_nonfinite == "stop", table=lay.table,
-                           table_values=lay.table_rows, hook=hook, real_time=scenario.real_time or 0.0, stop=stop)
+            res = run_compiled_plan([rt.slave for rt in seq], lay.plan, range(len(seq)), LoopOptions(
+                start_time=scenario.start_time, step=scenario.step, n_steps=n_steps, out=out,
+                check_nonfinite=scenario.on_nonfinite == "stop", table_values=lay.table_rows, hook=hook,
+                real_time=scenario.real_time or 0.0, stop=stop))
     except LoopError as err:
         _count_warnings(log, err.n_warnings)
         lay.numeric = err.values

@@ -1,11 +1,12 @@
-"""The pure-Python backend (engine "python", for debugging): the plan's fetch and push batches
-(vsj_cosim.master.layout) as ctypes calls on prebuilt arrays plus one numpy take (with out=) per push
-batch. It makes the same fmi2 calls, in the same order and with the same arguments, as the compiled
-backend (vsj_cosim.master.fastloop), which runs the same plan."""
+"""The pure-Python backend (engine "python", for debugging): it executes the plan's operations
+(vsj_cosim.master.ops, an algorithm's) with the plan's fetch and push batches (vsj_cosim.master.layout) as ctypes
+calls on prebuilt arrays plus one numpy take (with out=) per push batch. It makes the same fmi2 calls, in the
+same order and with the same arguments, as the compiled backend (vsj_cosim.master.fastloop), which executes
+the same plan."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Sequence
 
 import ctypes
 
@@ -17,6 +18,7 @@ from ..fmi.slaves import TERMINATED, LoadedInstance
 from ..fmi.types import DISCARD, ERROR, WARNING
 from ..system.scenario import Scenario
 from .layout import Layout
+from .ops import FETCH, PUSH, STEP, Operation, cycle, due
 from .pacing import Pacer
 from .strings import StringFailure
 
@@ -59,21 +61,34 @@ class _NonFinite(Exception):
         self.time, self.k, self.index = time, k, index
 
 
+@dataclass
+class LoopSettings:
+    """What the stepping loop needs besides the instances and the layout."""
+    n_steps: int
+    start_time: float
+    step: float
+    log: FmuLog
+    progress: Callable[[float], None] | None = None
+    every: int = 1                  # steps between progress reports
+    real: np.ndarray | None = None  # the Real store, when a NaN or Inf ends the run
+    pacer: Pacer | None = None      # --real-time
+
+
 def run_python(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
                progress: Callable[[float], None] | None, log: FmuLog, loop_slots: LoopSlots | None = None) -> LoopEnd:
     """Step every instance scenario.n_steps times into lay.records. Raises StepFailure. loop_slots: with
     [experiment.iterate], the store slots of the outputs that close algebraic loops (none: nothing iterated)."""
     n_steps = scenario.n_steps
-    step = _jacobi if scenario.algorithm == "jacobi" else _gauss_seidel
+    step = plan_step(lay.plan.ops, seq)
     real = lay.store_np["Real"] if scenario.on_nonfinite == "stop" and "Real" in lay.active_types else None
     pacer = Pacer(scenario.real_time, scenario.start_time) if scenario.real_time else None
     iteration = Iteration(step, seq, scenario.iterate, loop_slots, lay.store_np) \
         if scenario.iterate is not None and loop_slots else None
+    settings = LoopSettings(n_steps, scenario.start_time, scenario.step, log, progress, max(1, n_steps // 100), real,
+                            pacer)
     try:
         _check_finite(real, scenario.start_time, 0)
-        steps = _loop(iteration or step, seq, lay.records, lay.store_np, lay.active_types, n_steps,
-                      scenario.start_time, scenario.step, progress, max(1, n_steps // 100), log, real,
-                      lay.feed or None, lay.strings, pacer)
+        steps = _loop(iteration or step, seq, lay, settings)
     except _Terminated as end:  # the step was completed by every other instance and every one fetched
         for t in lay.active_types:
             lay.records[t][end.k] = lay.store_np[t]
@@ -88,6 +103,35 @@ def run_python(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
         if iteration is not None:
             iteration.release()
     return LoopEnd(steps, pacing=pacer.report() if pacer is not None else None)
+
+
+StepFunction = Callable[..., None]  # step(seq, t, h, t_end, k, log, strings): base step k (1-based) from t to t_end
+
+
+def plan_step(ops: Sequence[Operation], seq: list[LoadedInstance]) -> StepFunction:
+    """The plan's communication step as a function: its operations (those due at base step k - 1, with step
+    ratios) executed in order. An instance that asks to end the run (_Terminated) does not stop the step: the
+    step's other operations run as in any other, so every instance is fetched, the terminating one as it stopped
+    (FMI: its step is not completed, only fmi2Terminate may follow), and the last row never holds an instance's
+    output of the step before (issue 25); the first to ask is the one named. fastloop.c's run_step does the same."""
+    ops = list(ops)
+    n_cycle = cycle(ops)
+    lists = [[(op.code, seq[op.position], op.every) for op in due(ops, k)] for k in range(n_cycle)]
+
+    def step(seq_, t, h, t_end, k, log, strings) -> None:
+        ended = None
+        for code, rt, every in lists[(k - 1) % n_cycle]:
+            if code == PUSH:
+                _push(rt, t, k, log, strings)
+            elif code == STEP:
+                st = rt.do_step(rt.c, t, h if every == 1 else h * every, 1)
+                if st:
+                    ended = _check_step(st, log, rt, t, k, ended)
+            else:
+                _fetch(rt, t_end, k, log, strings)
+        if ended is not None:
+            raise ended
+    return step
 
 
 LoopSlots = dict  # store type -> np.ndarray of the store indices of the algebraic loops' source outputs
@@ -181,61 +225,29 @@ def _check_finite(real, t: float, k: int) -> None:
         raise _NonFinite(t, k, int(np.flatnonzero(~np.isfinite(real))[0]))
 
 
-def _loop(step, seq, records, store_np, types, n_steps, t0, h, progress, every, log, real, feed, strings,
-          pacer) -> int:
-    """The steps of both algorithms: step (_gauss_seidel or _jacobi) exchanges and steps every instance once."""
-    rec = [(records[t], store_np[t]) for t in types]
+def _loop(step: StepFunction, seq: list[LoadedInstance], lay: Layout, s: LoopSettings) -> int:
+    """The steps: `step` exchanges and steps every instance due once (plan_step, or an Iteration around it)."""
+    rec = [(lay.records[t], lay.store_np[t]) for t in lay.active_types]
+    feed, strings, real, log, t0, h = lay.feed or None, lay.strings, s.real, s.log, s.start_time, s.step
     zeros = np.zeros_like(real) if real is not None else None
-    countdown = every
+    countdown = s.every
     k = 0
     try:  # Ctrl-C: the rows 0 .. k - 1 are complete
-        for k in range(1, n_steps + 1):
+        for k in range(1, s.n_steps + 1):
             t = t0 + (k - 1) * h
             if feed is not None:  # the input tables' values at t, into their store slots
-                for s, slots, rows in feed:
-                    s[slots] = rows[k - 1]
+                for store, slots, rows in feed:
+                    store[slots] = rows[k - 1]
             step(seq, t, h, t0 + k * h, k, log, strings)
-            _end_of_step(k, t0 + k * h, rec, strings, real, zeros, pacer)
+            _end_of_step(k, t0 + k * h, rec, strings, real, zeros, s.pacer)
             countdown -= 1
             if not countdown:
-                countdown = every
-                if progress is not None:
-                    progress(k / n_steps)
+                countdown = s.every
+                if s.progress is not None:
+                    s.progress(k / s.n_steps)
     except KeyboardInterrupt:
         raise _Interrupted(k - 1, t0 + (k - 1) * h) from None
-    return n_steps
-
-
-# One push and one fetch helper for both algorithms: the two calls an instance and step cost about 3 % of the
-# Python loop's time against the blocks written out in each loop (paper_sine, 4 instances, 2 s, both algorithms).
-# An instance that asks to end the run (_Terminated) does not stop the step: the others take it as in any other
-# and every instance is fetched, the terminating one as it stopped (FMI: its step is not completed, only
-# fmi2Terminate may follow), so that the last row never holds an instance's output of the step before (issue 25);
-# the first to ask is the one named. fastloop.c's end_step does the same.
-def _gauss_seidel(seq, t, h, t_end, k, log, strings) -> None:
-    ended = None
-    for rt in seq:  # each instance reads what the ones before it have just computed
-        _push(rt, t, k, log, strings)
-        st = rt.do_step(rt.c, t, h, 1)
-        if st:
-            ended = _check_step(st, log, rt, t, k, ended)
-        _fetch(rt, t_end, k, log, strings)
-    if ended is not None:
-        raise ended
-
-
-def _jacobi(seq, t, h, t_end, k, log, strings) -> None:
-    for rt in seq:  # every instance reads the outputs of t before anyone steps
-        _push(rt, t, k, log, strings)
-    ended = None
-    for rt in seq:
-        st = rt.do_step(rt.c, t, h, 1)
-        if st:
-            ended = _check_step(st, log, rt, t, k, ended)
-    for rt in seq:
-        _fetch(rt, t_end, k, log, strings)
-    if ended is not None:
-        raise ended
+    return s.n_steps
 
 
 def _check_step(status: int, log: FmuLog, rt: LoadedInstance, t: float, k: int, ended: "_Terminated | None"):

@@ -4,8 +4,9 @@ fmpy still extracts, loads, instantiates and initializes the FMUs; run_plan then
 calling each FMU's fmi2DoStep / fmi2Get* / fmi2Set* (fmi1..., fmi3DoStep / fmi3GetFloat64 ...) through
 function pointers taken from the slave's shared library, and records into a numpy array. Its pure-Python twin is the master's
 Python backend (vsj_cosim.master.step_python over vsj_cosim.master.layout): the same plan
-(vsj_cosim.master.plan.compile_plan, mirrored in fastloop.c), the same calls in the same order,
-the same result bit for bit (tests/master/test_master_engine.py).
+(vsj_cosim.master.plan.compile_plan: Python builds it, the C loop only executes its tables), the same calls in
+the same order, the same result bit for bit (tests/master/test_master_engine.py). The master itself calls
+run_compiled_plan(slaves, plan, order, LoopOptions(...)) with the plan of its layout.
 
 Python API (what vsj_cosim.master.run calls):
 
@@ -19,7 +20,7 @@ Python API (what vsj_cosim.master.run calls):
                                  #   "Float32", "Int8" .. "UInt64"; "Enumeration" = Integer), or a pair
                                  #   (source kind, destination kind) sharing a store
         order,                   # Sequence[int]: every slave index once, the stepping order
-        algorithm="gauss-seidel",  # or "jacobi"
+        algorithm="gauss-seidel",  # or any of vsj_cosim.master.algorithms.names()
         start_time=0.0,          # t_k = start_time + k * step is passed to fmi2DoStep (no drift)
         step=1e-3,               # communication step size
         n_steps=2000,            # number of communication steps
@@ -79,13 +80,15 @@ import numpy as np
 
 from ...fmi.fmpy_adapter import function_address
 from ._build import FastLoopBuildError, library_path
-from ...fmi.types import FMI3_KINDS, KINDS
-from ..plan import ALGORITHMS, TYPE_NAMES, LoopError, check_arguments, scenario_tables
+from ...fmi.types import FMI3_KINDS, KINDS, STEPPED
+from ..algorithms import names as algorithm_names
+from ..plan import TYPE_NAMES, CompiledPlan, LoopError, check_arguments, compile_plan, scenario_tables
 
-__all__ = ["run_plan", "LoopResult", "LoopError", "FastLoopBuildError", "load_library",
-           "scenario_tables", "ALGORITHMS", "TYPE_NAMES"]
+__all__ = ["run_plan", "run_compiled_plan", "LoopOptions", "LoopResult", "LoopError", "FastLoopBuildError",
+           "load_library", "scenario_tables", "TYPE_NAMES", "algorithm_names"]
 
 N_KINDS = len(KINDS)
+N_STORES = len(STEPPED)
 _FMI2_KINDS = ("Real", "Integer", "Boolean")  # fmi2Get<T>/fmi2Set<T> of the kinds 0..2
 
 
@@ -104,33 +107,51 @@ class LoopResult:
     pacing: dict | None = None  # real_time > 0: {"factor", "achieved", "worst_lag_s", "overruns", "steps"}
 
 
+@dataclass
+class LoopOptions:
+    """How the compiled loop steps a plan (see the module docstring)."""
+    start_time: float
+    step: float
+    n_steps: int
+    out: np.ndarray | None = None            # preallocated (n_steps + 1, columns) float64 record, or None
+    check_nonfinite: bool = False            # a NaN/Inf fetched ends the run (status "nonfinite")
+    table_values: np.ndarray | None = None   # (n_steps, input-table columns) values set before each step
+    hook: object = None                      # hook(phase, position, row) -> 0: the caller's String exchange
+    real_time: float = 0.0                   # > 0: pace against the wall clock
+    stop: ctypes.c_int | None = None         # set non-zero (any thread) to end after the current step
+
+
+# The ctypes mirrors of fastloop.h's structs (load_library checks their sizes against the C ones).
 class _Instance(ctypes.Structure):
     _fields_ = [("component", ctypes.c_void_p), ("fmi_version", ctypes.c_int), ("do_step", ctypes.c_void_p),
                 ("get_boolean_status", ctypes.c_void_p), ("get", ctypes.c_void_p * N_KINDS),
                 ("set", ctypes.c_void_p * N_KINDS)]
 
 
-class _Connection(ctypes.Structure):
-    _fields_ = [("src", ctypes.c_int), ("src_vr", ctypes.c_uint), ("dst", ctypes.c_int), ("dst_vr", ctypes.c_uint),
-                ("src_kind", ctypes.c_int), ("dst_kind", ctypes.c_int)]
+class _Batch(ctypes.Structure):
+    _fields_ = [("inst", ctypes.c_int), ("kind", ctypes.c_int), ("store", ctypes.c_int), ("n", ctypes.c_int),
+                ("offset", ctypes.c_int), ("vr", ctypes.POINTER(ctypes.c_uint)), ("src", ctypes.POINTER(ctypes.c_int))]
 
 
-class _Variable(ctypes.Structure):
-    _fields_ = [("instance", ctypes.c_int), ("vr", ctypes.c_uint), ("kind", ctypes.c_int)]
+class _Op(ctypes.Structure):
+    _fields_ = [("code", ctypes.c_int), ("position", ctypes.c_int), ("every", ctypes.c_int), ("phase", ctypes.c_int)]
 
 
 _HOOK = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_long)
+_INTS = ctypes.POINTER(ctypes.c_int)
 
 
 class _Plan(ctypes.Structure):
     _fields_ = [("n_instances", ctypes.c_int), ("instances", ctypes.POINTER(_Instance)),
-                ("n_connections", ctypes.c_int), ("connections", ctypes.POINTER(_Connection)),
-                ("n_order", ctypes.c_int), ("order", ctypes.POINTER(ctypes.c_int)),
-                ("algorithm", ctypes.c_int), ("start_time", ctypes.c_double), ("step", ctypes.c_double),
-                ("n_steps", ctypes.c_long), ("n_record", ctypes.c_int), ("record", ctypes.POINTER(_Variable)),
-                ("check_nonfinite", ctypes.c_int), ("n_table", ctypes.c_int), ("table", ctypes.POINTER(_Variable)),
-                ("table_values", ctypes.POINTER(ctypes.c_double)), ("hook", _HOOK), ("real_time", ctypes.c_double),
-                ("stop", ctypes.POINTER(ctypes.c_int))]
+                ("n_positions", ctypes.c_int), ("order", _INTS),
+                ("fetch_start", _INTS), ("fetch", ctypes.POINTER(_Batch)),
+                ("push_start", _INTS), ("push", ctypes.POINTER(_Batch)),
+                ("store_size", ctypes.c_int * N_STORES), ("n_ops", ctypes.c_int), ("ops", ctypes.POINTER(_Op)),
+                ("start_time", ctypes.c_double), ("step", ctypes.c_double), ("n_steps", ctypes.c_long),
+                ("n_record", ctypes.c_int), ("column_store", _INTS), ("column_index", _INTS),
+                ("check_nonfinite", ctypes.c_int), ("n_table", ctypes.c_int), ("table_store", _INTS),
+                ("table_slot", _INTS), ("table_values", ctypes.POINTER(ctypes.c_double)), ("hook", _HOOK),
+                ("real_time", ctypes.c_double), ("stop", _INTS)]
 
 
 class _Outcome(ctypes.Structure):
@@ -170,15 +191,16 @@ def _output_array(out: np.ndarray | None, n_steps: int, width: int) -> np.ndarra
     return out
 
 
-def _kinds_used(conns, rec) -> tuple[dict[int, set[int]], dict[int, set[int]]]:
-    """slave index -> kind codes it is fetched in, and pushed in."""
-    gets: dict[int, set[int]] = {}
-    sets: dict[int, set[int]] = {}
-    for src, _svr, dst, _dvr, sk, dk in conns:
-        gets.setdefault(src, set()).add(sk)
-        sets.setdefault(dst, set()).add(dk)
-    for inst, _vr, kind in rec:
-        gets.setdefault(inst, set()).add(kind)
+def _kinds_used(plan: CompiledPlan, order: Sequence[int]) -> tuple[dict[int, set[int]], dict[int, set[int]]]:
+    """slave index -> kind codes it is fetched in, and pushed in (the plan's batches)."""
+    gets: dict[int, set[int]] = {i: set() for i in order}
+    sets: dict[int, set[int]] = {i: set() for i in order}
+    for batches in plan.fetch:
+        for b in batches:
+            gets[b.inst].add(b.kind)
+    for batches in plan.push:
+        for b in batches:
+            sets[b.inst].add(b.kind)
     return gets, sets
 
 
@@ -207,36 +229,75 @@ def run_plan(slaves: Sequence, connections, order, *, algorithm: str = "gauss-se
              step: float, n_steps: int, record, out: np.ndarray | None = None,
              check_nonfinite: bool = False, table=(), table_values: np.ndarray | None = None,
              hook=None, real_time: float = 0.0, stop: ctypes.c_int | None = None) -> LoopResult:
-    """Step initialized fmpy FMU2Slave / FMU3Slave objects; see the module docstring for the full contract."""
-    conns, order, alg, rec = check_arguments(len(slaves), connections, order, algorithm, step, n_steps, record)
+    """Step initialized fmpy FMU2Slave / FMU3Slave objects; see the module docstring for the full contract.
+    The plan is built here (plan.compile_plan) and stepped by run_compiled_plan."""
+    conns, order, algorithm, rec = check_arguments(len(slaves), connections, order, algorithm, step, n_steps, record)
     *_, tab = check_arguments(len(slaves), [], order, algorithm, step, n_steps, table)
-    values = _output_array(out, n_steps, len(rec))
-    instances = (_Instance * len(slaves))()
-    gets, sets = _kinds_used(conns, rec)
-    for inst, _vr, kind in tab:
-        sets.setdefault(inst, set()).add(kind)
-    if tab:
+    plan = compile_plan(conns, order, rec, tab, algorithm)
+    return run_compiled_plan(slaves, plan, order, LoopOptions(
+        start_time=start_time, step=step, n_steps=n_steps, out=out, check_nonfinite=check_nonfinite,
+        table_values=table_values, hook=hook, real_time=real_time, stop=stop))
+
+
+def _ints(values: Sequence[int]):
+    return (ctypes.c_int * max(1, len(values)))(*values)
+
+
+def _batches(per_position: list, with_src: bool, keep: list) -> tuple:
+    """The plan's batches of every position as one C array and the start index of each position's."""
+    flat = [b for batches in per_position for b in batches]
+    starts = [0]
+    for batches in per_position:
+        starts.append(starts[-1] + len(batches))
+    array = (_Batch * max(1, len(flat)))()
+    for entry, b in zip(array, flat):
+        vr = (ctypes.c_uint * len(b.vrs))(*b.vrs)
+        src = _ints(b.src) if with_src else None
+        keep.extend((vr, src))
+        entry.inst, entry.kind, entry.store, entry.n, entry.offset = b.inst, b.kind, b.type, len(b.vrs), b.offset
+        entry.vr = vr
+        entry.src = src
+    return array, _ints(starts)
+
+
+def run_compiled_plan(slaves: Sequence, plan: CompiledPlan, order: Sequence[int], options: LoopOptions) -> LoopResult:
+    """Step the plan (built by plan.compile_plan for these slaves, in `order`: slave index per position) in C."""
+    n_steps = int(options.n_steps)
+    values = _output_array(options.out, n_steps, len(plan.columns))
+    n_table = len(plan.table_slots)
+    table_values = options.table_values
+    if n_table:
         table_values = np.ascontiguousarray(table_values, dtype=np.float64)
-        if table_values.shape != (int(n_steps), len(tab)):
-            raise ValueError(f"run_plan: table_values must have the shape {(int(n_steps), len(tab))}, "
+        if table_values.shape != (n_steps, n_table):
+            raise ValueError(f"run_plan: table_values must have the shape {(n_steps, n_table)}, "
                              f"got {table_values.shape}")
+    instances = (_Instance * len(slaves))()
+    gets, sets = _kinds_used(plan, order)
     for i, slave in enumerate(slaves):
         if not slave.component:
             raise ValueError(f"run_plan: slave {i} has no component (not instantiated, or freed)")
         _fill_instance(instances[i], slave, i, gets.get(i, set()), sets.get(i, set()))
-    c_conns = (_Connection * max(1, len(conns)))(*[_Connection(*c) for c in conns])
-    c_order = (ctypes.c_int * len(order))(*order)
-    c_rec = (_Variable * max(1, len(rec)))(*[_Variable(*r) for r in rec])
-    c_tab = (_Variable * max(1, len(tab)))(*[_Variable(*r) for r in tab])
-    c_tab_values = table_values.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) if tab else None
-    plan = _Plan(len(slaves), instances, len(conns), c_conns, len(order), c_order, alg, float(start_time),
-                 float(step), int(n_steps), len(rec), c_rec, int(bool(check_nonfinite)), len(tab), c_tab, c_tab_values,
-                 _HOOK(hook) if hook is not None else _HOOK(), float(real_time or 0.0),
-                 ctypes.pointer(stop) if stop is not None else None)
+    keep: list = []  # the ctypes arrays the batches point into, alive while the loop runs
+    fetch, fetch_start = _batches(plan.fetch, False, keep)
+    push, push_start = _batches(plan.push, True, keep)
+    ops = (_Op * max(1, len(plan.ops)))(*[_Op(*op) for op in plan.ops])
+    c_plan = _Plan(
+        n_instances=len(slaves), instances=instances, n_positions=len(order), order=_ints(list(order)),
+        fetch_start=fetch_start, fetch=fetch, push_start=push_start, push=push,
+        store_size=(ctypes.c_int * N_STORES)(*plan.sizes), n_ops=len(plan.ops), ops=ops,
+        start_time=float(options.start_time), step=float(options.step), n_steps=n_steps,
+        n_record=len(plan.columns), column_store=_ints([s for s, _i in plan.columns]),
+        column_index=_ints([i for _s, i in plan.columns]), check_nonfinite=int(bool(options.check_nonfinite)),
+        n_table=n_table, table_store=_ints([s for s, _i in plan.table_slots]),
+        table_slot=_ints([i for _s, i in plan.table_slots]),
+        table_values=table_values.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) if n_table else None,
+        hook=_HOOK(options.hook) if options.hook is not None else _HOOK(), real_time=float(options.real_time or 0.0),
+        stop=ctypes.pointer(options.stop) if options.stop is not None else None)
     outcome = _Outcome()
     errbuf = ctypes.create_string_buffer(512)
-    rc = load_library().fastloop_run(ctypes.byref(plan), values.ctypes.data, ctypes.byref(outcome), errbuf,
+    rc = load_library().fastloop_run(ctypes.byref(c_plan), values.ctypes.data, ctypes.byref(outcome), errbuf,
                                      len(errbuf))
+    start_time, step = options.start_time, options.step
     if rc < 0:
         raise ValueError(errbuf.value.decode(errors="replace") or f"fastloop_run returned {rc}")
     if rc == 1:
@@ -251,9 +312,10 @@ def run_plan(slaves: Sequence, connections, order, *, algorithm: str = "gauss-se
                           instance=int(outcome.instance), at_time=float(outcome.time),
                           store_index=int(outcome.store_index))
     pacing = None
-    if real_time:
-        pacing = {"factor": float(real_time), "achieved": n_steps * step / outcome.wall if outcome.wall > 0 else 0.0,
-                  "worst_lag_s": float(outcome.worst_lag), "overruns": int(outcome.overruns), "steps": int(n_steps)}
+    if options.real_time:
+        pacing = {"factor": float(options.real_time),
+                  "achieved": n_steps * step / outcome.wall if outcome.wall > 0 else 0.0,
+                  "worst_lag_s": float(outcome.worst_lag), "overruns": int(outcome.overruns), "steps": n_steps}
     return LoopResult(time=_time_axis(start_time, step, n_steps), values=values, n_warnings=int(outcome.n_warnings),
                       pacing=pacing)
 

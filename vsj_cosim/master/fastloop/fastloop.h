@@ -1,23 +1,21 @@
-/* Compiled co-simulation stepping loop: calls the FMUs' fmi2 functions directly, so the per-step
- * cost is that of the FMUs plus a few indirect calls. Loading, instantiation and initialization
- * stay in Python (fmpy); this library only steps already-initialized co-simulation instances.
+/* Compiled co-simulation stepping loop: calls the FMUs' fmi1/fmi2/fmi3 functions directly, so the per-step
+ * cost is that of the FMUs plus a few indirect calls. Loading, instantiation and initialization stay in Python
+ * (fmpy); this library only steps already-initialized co-simulation instances.
  *
- * The plan and call sequence are those of the Python backend (vsj_cosim/master/plan.py,
- * layout.py, step_python.py), shared bit for bit:
- *   Store: one array per type. Instance i "fetches" (one fmi2Get<T> per type T, in the order Real,
- *   Integer, Boolean) its fetch list of type T into its own slice of the store: the sources of the
- *   connections leaving i (in connection order), then its recorded variables, without repeats.
- *   Slices are laid out in stepping order.
- *   "Push" into d: one fmi2Set<T>(d, dst vrs in connection order, values gathered from the store)
- *   per type with connections into d.
- *   Before the first step every instance fetches (in order) and row 0 is recorded from the store.
- *   Step k, t = start_time + k * step:
- *     Gauss-Seidel: for each d in order: push into d, fmi2DoStep(d, t, step, fmi2True), fetch d.
- *     Jacobi: push into every d (in order), then every fmi2DoStep, then every fetch.
- *   After step k, row k + 1 is copied from the store (Integer and Boolean values as doubles).
- *   Batches are per kind (see below), in kind order; an FMI 2.0 instance has the first three kinds only,
- *   so it makes one call per store type as above. FMI 3.0 values other than Float64 pass through a
- *   native buffer of their type.
+ * It builds nothing: Python builds the plan once (vsj_cosim/master/plan.py) and the Python loop executes the
+ * same plan (step_python.py), so both make the same calls in the same order and record the same values bit for
+ * bit. The plan is
+ *   the stores: one array per stored type (Real: double; Integer, Boolean: int), of the given sizes;
+ *   per position of the stepping order, its fetch batches (one get call each, into store[store] + offset) and
+ *   push batches (one set call each, values gathered from store[store][src[j]]), each of one kind;
+ *   the operations of one communication step (an algorithm's, vsj_cosim/master/algorithms): at base step k,
+ *   t = start_time + k * step, the operation runs iff k % every == phase: PUSH(position), STEP(position) =
+ *   doStep(t, every * step), FETCH(position) (error messages name the time t + step).
+ * Before the first step every position fetches (in order) and row 0 is recorded; after step k, row k + 1 is
+ * the record columns (store, index) of the stores (Integer and Boolean values as doubles).
+ * The kinds, stores and operation codes are generated from Python's tables (fastloop_gen.h, written by
+ * _build.py from vsj_cosim/fmi/types.py and vsj_cosim/master/ops.py). FMI 3.0 values other than Float64 pass
+ * through a native buffer of their type.
  */
 #ifndef VSJ_FASTLOOP_H
 #define VSJ_FASTLOOP_H
@@ -27,18 +25,9 @@
 #include "fmi2FunctionTypes.h"
 #include "fmi3FunctionTypes.h"
 
-#define FASTLOOP_ABI_VERSION 3
+#include "fastloop_gen.h"
 
-/* Stores: one per exchanged base type. */
-enum { FASTLOOP_REAL = 0, FASTLOOP_INTEGER = 1, FASTLOOP_BOOLEAN = 2 };
-/* Kinds: the native type of one get/set call (vsj_cosim/fmi/types.py KINDS, KIND_STORE). The first three
- * are FMI 2.0's Real/Integer/Boolean and FMI 3.0's Float64/Int32/Boolean; the others are FMI 3.0 only and
- * are kept in the Real store (Float32) or the int store (the integers; outside the int range a run stops). */
-enum {
-    KIND_REAL = 0, KIND_INTEGER, KIND_BOOLEAN, KIND_FLOAT32, KIND_INT8, KIND_UINT8, KIND_INT16, KIND_UINT16,
-    KIND_UINT32, KIND_INT64, KIND_UINT64, FASTLOOP_N_KINDS
-};
-enum { FASTLOOP_GAUSS_SEIDEL = 0, FASTLOOP_JACOBI = 1 };
+#define FASTLOOP_ABI_VERSION 4
 
 /* Return codes of fastloop_run. */
 enum {
@@ -59,39 +48,48 @@ typedef struct {
     FastLoopFunction set[FASTLOOP_N_KINDS];
 } FastLoopInstance;
 
+/* One get call (fetch: into store[store] + offset) or set call (push: values from store[store][src[j]]). */
 typedef struct {
-    int src;
-    fmi2ValueReference src_vr;
-    int dst;
-    fmi2ValueReference dst_vr;
-    int src_kind; /* KIND_*; both kinds share a store */
-    int dst_kind;
-} FastLoopConnection;
+    int inst;                     /* instance index */
+    int kind;                     /* KIND_* */
+    int store;                    /* FASTLOOP_REAL, _INTEGER or _BOOLEAN: KIND_STORE[kind] */
+    int n;                        /* values (> 0) */
+    int offset;                   /* fetch: store index of the first value */
+    const fmi2ValueReference *vr; /* n value references */
+    const int *src;               /* push: n store indices; NULL for a fetch */
+} FastLoopBatch;
 
 typedef struct {
-    int instance;
-    fmi2ValueReference vr;
-    int kind;
-} FastLoopVariable;
+    int code;     /* OP_PUSH, OP_STEP, OP_FETCH */
+    int position; /* in the stepping order */
+    int every;    /* >= 1: runs at the base steps k with k % every == phase */
+    int phase;
+} FastLoopOp;
 
 typedef struct {
     int n_instances;
     const FastLoopInstance *instances;
-    int n_connections;
-    const FastLoopConnection *connections;
-    int n_order; /* every instance exactly once */
-    const int *order;
-    int algorithm; /* FASTLOOP_GAUSS_SEIDEL or FASTLOOP_JACOBI */
+    int n_positions;            /* == n_instances */
+    const int *order;           /* position -> instance index, every instance once */
+    const int *fetch_start;     /* n_positions + 1: the fetch batches of position p are fetch[fetch_start[p] ..] */
+    const FastLoopBatch *fetch;
+    const int *push_start;      /* n_positions + 1 */
+    const FastLoopBatch *push;
+    int store_size[FASTLOOP_N_STORES];
+    int n_ops;
+    const FastLoopOp *ops;
     double start_time;
     double step;
     long n_steps;
     int n_record;
-    const FastLoopVariable *record;
+    const int *column_store;    /* per record column: its store and index */
+    const int *column_index;
     int check_nonfinite; /* non-zero: a NaN or Inf in the Real store after a step ends the run */
-    /* Input tables: n_table inputs (instance, vr, kind), each given table_values[k * n_table + j] before
-     * step k: written into a store slot after the fetched values, pushed after the connections. */
+    /* Input tables: n_table store slots (table_store, table_slot), each given table_values[k * n_table + j]
+     * before step k (the push batches read them like any fetched value). */
     int n_table;
-    const FastLoopVariable *table;
+    const int *table_store;
+    const int *table_slot;
     const double *table_values;
     /* String variables (exchanged by the caller): hook(0, oi, 0) after the push into the instance at order
      * position oi, hook(1, oi, 0) after its fetch, hook(2, 0, row) after a row is recorded; non-zero ends
@@ -120,8 +118,8 @@ typedef struct {
 
 /* Steps the plan and writes (n_steps + 1) x n_record doubles, row-major, into record.
  * Returns FASTLOOP_OK, FASTLOOP_FMU_FAILED (see outcome), FASTLOOP_TERMINATED (an FMU asked to end the run:
- * fmi2Discard with fmi2Terminated, or fmi3DoStep's terminateSimulation; the other instances complete that
- * communication step as in any other, every instance is fetched and the row of the step recorded, steps_done
+ * fmi2Discard with fmi2Terminated, or fmi3DoStep's terminateSimulation; the step's remaining operations run as in any other
+ * (a later request to end is not named), every instance is fetched and the row of the step recorded, steps_done
  * includes it), FASTLOOP_NONFINITE (the row with the value is recorded),
  * FASTLOOP_INTERRUPTED (*stop was set; rows 0..steps_done are recorded), or a negative code with errbuf set. */
 int fastloop_run(const FastLoopPlan *plan, double *record, FastLoopOutcome *outcome, char *errbuf, size_t errlen);
