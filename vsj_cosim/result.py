@@ -45,6 +45,7 @@ class RunResult:
     steps: int = 0
     loop_time: float = 0.0      # wall time of the stepping loop alone (s)
     pacing: dict | None = None  # --real-time: achieved factor, worst lag, overrun steps
+    adaptive: dict | None = None  # [experiment.adaptive]: accepted, rejected, do_steps, error_estimate
 
     @property
     def complete(self) -> bool:

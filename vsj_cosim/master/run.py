@@ -258,6 +258,10 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
         engine = "python"
         log(f"note: the Python loop steps this run: the compiled loop cannot call the Model Exchange integrator "
             f"of {', '.join(model_exchange_instances(scenario))}")
+    if engine == "c" and getattr(scenario, "adaptive", None) is not None:
+        engine = "python"
+        log("note: the Python loop steps this run: the compiled loop has no adaptive communication step "
+            "([experiment.adaptive])")
     check_engine(scenario, engine)
     if engine == "c" and not compiled_loop_available(log):
         engine = "python"
@@ -329,6 +333,11 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
             progress(1.0)
         res = result("", keep_last=end.status == "terminated")
         res.loop_time = loop_time
+        if end.adaptive is not None:
+            res.adaptive = end.adaptive
+            messages.log(f"adaptive step: {end.adaptive['accepted']} steps kept, {end.adaptive['rejected']} "
+                         f"rejected, {end.adaptive['do_steps']} doStep calls, estimated coupling error "
+                         f"{end.adaptive['error_estimate']:.3g}")
         if end.pacing is not None:
             res.pacing = end.pacing
             messages.log(describe_pacing(end.pacing))

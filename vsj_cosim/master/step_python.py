@@ -8,11 +8,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
-import ctypes
-
 import numpy as np
 
-from ..fmi.fmpy_adapter import function
 from ..fmi.log import FmuLog
 from ..fmi.slaves import TERMINATED, LoadedInstance
 from ..fmi.types import DISCARD, ERROR, WARNING
@@ -20,6 +17,7 @@ from ..system.scenario import Scenario
 from .layout import Layout
 from .ops import FETCH, PUSH, STEP, Operation, cycle, due
 from .pacing import Pacer
+from .states import FmuStates, StateFailure
 from .strings import StringFailure
 
 
@@ -44,6 +42,7 @@ class LoopEnd:
     time: float = 0.0
     store_index: int = -1
     pacing: dict | None = None  # --real-time: master.pacing's report
+    adaptive: dict | None = None  # [experiment.adaptive]: master.adaptive.AdaptiveStats.report()
 
 
 class _Terminated(Exception):
@@ -84,6 +83,10 @@ def run_python(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     pacer = Pacer(scenario.real_time, scenario.start_time) if scenario.real_time else None
     iteration = Iteration(step, seq, scenario.iterate, loop_slots, lay.store_np) \
         if scenario.iterate is not None and loop_slots else None
+    if getattr(scenario, "adaptive", None) is not None:
+        from .adaptive import AdaptiveStep  # noqa: PLC0415 - imports this module
+
+        iteration = AdaptiveStep(step, seq, scenario.adaptive, lay)
     settings = LoopSettings(n_steps, scenario.start_time, scenario.step, log, progress, max(1, n_steps // 100), real,
                             pacer)
     try:
@@ -102,7 +105,8 @@ def run_python(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     finally:
         if iteration is not None:
             iteration.release()
-    return LoopEnd(steps, pacing=pacer.report() if pacer is not None else None)
+    return LoopEnd(steps, pacing=pacer.report() if pacer is not None else None,
+                   adaptive=iteration.stats.report() if hasattr(iteration, "stats") else None)
 
 
 StepFunction = Callable[..., None]  # step(seq, t, h, t_end, k, log, strings): base step k (1-based) from t to t_end
@@ -165,28 +169,23 @@ class Iteration:
 
     def __init__(self, step, seq: list[LoadedInstance], spec, slots: LoopSlots, store_np: dict):
         self.step, self.seq, self.spec, self.slots, self.store_np = step, seq, spec, slots, store_np
-        names = [("fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate") if rt.fmi_version == 2 else
-                 ("fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState") for rt in seq]
-        self.calls = [tuple(function(rt.slave, n) for n in trio) for rt, trio in zip(seq, names)]
-        self.names = names
-        self.states = [ctypes.c_void_p() for _ in seq]
+        self.states = FmuStates(seq)
         self.passes = 0
 
     def __call__(self, seq, t, h, t_end, k, log, strings) -> None:
-        for rt, (get, _set, _free), state, (name, _s, _f) in zip(seq, self.calls, self.states, self.names):
-            st = get(rt.c, ctypes.byref(state))
-            if st > WARNING:
-                raise StepFailure(rt.name, name, t, st, k)
+        try:
+            self.states.save()
+        except StateFailure as f:
+            raise StepFailure(f.inst, f.function, t, f.status, k) from None
         start = {t_: s.copy() for t_, s in self.store_np.items()}
         used = slot_values(self.store_np, self.slots)
         change, where = 0.0, ""
         for n in range(1, self.spec.max_iterations + 1):
             if n > 1:
-                for rt, (_get, set_state, _free), state, (_g, name, _f) in zip(seq, self.calls, self.states,
-                                                                              self.names):
-                    st = set_state(rt.c, state)
-                    if st > WARNING:
-                        raise StepFailure(rt.name, name, t, st, k)
+                try:
+                    self.states.restore()
+                except StateFailure as f:
+                    raise StepFailure(f.inst, f.function, t, f.status, k) from None
                 newest = slot_values(self.store_np, self.slots)
                 for t_, s in self.store_np.items():
                     s[:] = start[t_]
@@ -201,9 +200,7 @@ class Iteration:
         raise StepFailure("", "experiment.iterate", t, ERROR, k, not_converged(self.spec, t, change, where))
 
     def release(self) -> None:
-        for rt, (_get, _set, free), state in zip(self.seq, self.calls, self.states):
-            if state.value:
-                free(rt.c, ctypes.byref(state))
+        self.states.release()
 
 
 def not_converged(spec, t: float, change: float, store: str) -> str:

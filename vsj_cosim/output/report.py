@@ -1,6 +1,7 @@
 """Text output of a run: header (algorithm, order, deviations) and the metrics table with the paper's values."""
 from __future__ import annotations
 
+from ..master.algorithms import algorithm
 from ..master.run import plan_order
 from ..result import MetricResult
 from ..units import format_value as fmt
@@ -36,11 +37,15 @@ def header(sc: Scenario, n_runs: int = 1, overrides: list[str] | tuple[str, ...]
         lines.append(f"  compare with the paper's: {sc.paper}" + (" (with the file's values)" if overrides else ""))
     lines.append(f"  time: {sc.start_time:g} .. {sc.stop_time:g} s, communication step {sc.step:g} s "
                  f"({sc.n_steps} steps)")
-    if sc.algorithm == "jacobi":
-        lines.append(f"  algorithm: jacobi (all instances step on the outputs of the previous communication point; "
-                     f"instances: {', '.join(order)})")
-    else:
-        lines.append(f"  algorithm: gauss-seidel, order {' -> '.join(order)} ({reason})")
+    lines.append(f"  algorithm: {algorithm(sc.algorithm).report(order, reason)}")
+    ratios = {n: spec.step_ratio for n, spec in sc.instances.items() if getattr(spec, "step_ratio", 1) > 1}
+    if ratios:
+        lines.append("  multi-rate: " + ", ".join(f"{n} steps every {r} steps ({r * sc.step:g} s)"
+                                                  for n, r in ratios.items()))
+    if getattr(sc, "adaptive", None) is not None:
+        a = sc.adaptive
+        lines.append(f"  adaptive communication step: tolerance {a.tolerance:g}, {a.min_step:g} .. {a.max_step:g} s "
+                     f"(rows every {sc.step:g} s)")
     for inst, settings in model_settings(sc).items():  # what decides the model: stated, never guessed
         lines.append(f"  {inst}: " + ", ".join(f"{k} = {v}" for k, v in settings.items()))
     if n_runs > 1:

@@ -45,6 +45,7 @@ def run_info(scenario: Scenario, result: Result) -> dict:
             **({"ended_by": result.status_instance, "ended_at": result.status_time}
                if result.status != "complete" and result.status_instance else {}),
             "warnings": result.warnings, "wall_time_s": result.wall_time,
+            **({"adaptive": result.adaptive} if getattr(result, "adaptive", None) else {}),
             "sampling": "one row at start_time after initialization, then one after every communication step",
             **({"model_settings": settings} if (settings := model_settings(scenario)) else {}),
             "notes": scenario.notes}

@@ -23,6 +23,7 @@ from .checks import (Value, Variables, as_float, check_sampling, check_table, ch
                      suggest)
 # The section specs are part of this module's interface (vsj_cosim.study.metrics, .plots, .runner use them).
 from .uncertainty import Uncertain, check_against_sweep, parse_uncertainty
+from .algorithm_spec import AdaptiveSpec, check_algorithm_keys
 from .sections import (NAME_RE, Connection, check_metric_times, InstanceSpec, IterateSpec, MetricSpec, PlotSpec,
                        parse_connections, parse_instances, parse_iterate, parse_metric, parse_plot, parse_record,
                        parse_sweep, read_inputs)
@@ -38,7 +39,7 @@ EXPERIMENT_KEYS = {"start_time": ((int, float), None), "stop_time": ((int, float
                    "step": ((int, float), None), "algorithm": (str, "gauss-seidel"),
                    "order": (list, None), "tolerance": ((int, float), None), "on_nonfinite": (str, "stop"),
                    "record_interval": ((int, float), None), "reuse_instances": (bool, True),
-                   "iterate": (dict, None)}
+                   "iterate": (dict, None), "adaptive": (dict, None)}
 ON_NONFINITE = ("stop", "warn")
 
 
@@ -73,6 +74,7 @@ class Scenario:
     # [uncertainty]: "inst.var" -> its distribution (sampled by `run --monte-carlo`; a plain run uses the nominal)
     uncertainty: dict[str, Uncertain] = field(default_factory=dict)
     iterate: IterateSpec | None = None  # [experiment.iterate]: algebraic loops iterated (Python loop only)
+    adaptive: AdaptiveSpec | None = None  # [experiment.adaptive]: error-controlled communication step (Python loop)
 
     def tolerance_of(self, inst: str) -> float | None:
         """The tolerance instance `inst` is set up with: the scenario's, else its FMU's default."""
@@ -359,6 +361,7 @@ def validate(data: dict, path: Path) -> Scenario:
                 raise ScenarioError(path, "experiment.iterate", f"instance '{inst}' ({spec.fmu.name}) cannot get and "
                                     "set its state (its model description does not say canGetAndSetFMUstate = "
                                     "true): an iterated step restores every instance's state")
+    adaptive = check_algorithm_keys(exp, instances, start, stop, step, path)
 
     return Scenario(name=name, description=top["description"], path=path, start_time=start, stop_time=stop,
                     step=step, algorithm=exp["algorithm"], instances=instances, connections=connections,
@@ -369,7 +372,7 @@ def validate(data: dict, path: Path) -> Scenario:
                     variables=variables, on_nonfinite=exp["on_nonfinite"], origins=origins,
                     tolerances=tolerances(tolerance, instances),
                     record_interval=record_interval, reuse_instances=exp["reuse_instances"],
-                    uncertainty=uncertainty, iterate=iterate)
+                    uncertainty=uncertainty, iterate=iterate, adaptive=adaptive)
 
 
 def override_scenario(sc: Scenario, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:

@@ -19,10 +19,11 @@ from .checks import (Value, Variables, article, as_float, check_table, check_val
                               only_once, split_ref, suggest)
 from ..fmi.variables import log_categories, variable_table
 from .solver import SolverSpec, parse_interface, parse_solver
+from .algorithm_spec import parse_step_ratio
 
 # Allowed keys per table: key -> (python types, default). `...` marks a required key.
 INSTANCE_KEYS = {"fmu": (str, ...), "parameters": (dict, {}), "logging": (list, []), "fmi_version": (int, None),
-                 "inputs": (str, None), "interface": (str, None), "solver": (dict, None)}
+                 "inputs": (str, None), "interface": (str, None), "solver": (dict, None), "step_ratio": (int, None)}
 FMI_VERSIONS = (2, 3)
 CONNECTION_KEYS = {"from": (str, ...), "to": (str, ...)}
 SWEEP_KEYS = {"parameters": (dict, ...), "mode": (str, "product"), "labels": (list, None)}
@@ -54,6 +55,7 @@ class InstanceSpec:
     input_table: Any = None         # its checked content (vsj_cosim.system.inputs.InputTable)
     interface: str = "CS"           # "CS" or "ME" (vsj_cosim.system.solver: the default and the checks)
     solver: SolverSpec | None = None  # a Model Exchange instance's integrator (None for CS)
+    step_ratio: int = 1             # multi-rate: steps every step_ratio base steps (system/algorithm_spec.py)
 
 
 @dataclass(frozen=True)
@@ -162,6 +164,7 @@ def parse_instances(table: dict, path: Path) -> tuple[dict[str, InstanceSpec], V
                                    fmi_version=version, inputs=inputs)
         specs[name].interface = t["interface"]  # checked against the FMU below, once it is read
         specs[name].solver = t["solver"]
+        specs[name].step_ratio = parse_step_ratio(t["step_ratio"], path, where)
     variables: Variables = {}
     once: dict[Path, str] = {}
     for name, spec in specs.items():

@@ -13,6 +13,23 @@ if TYPE_CHECKING:
     from ...system.scenario import Scenario
 
 
+
+class AlgorithmNames:
+    """--algorithm's choices: the registry of vsj_cosim.master.algorithms, read only when argparse checks a value
+    or prints them (`vsj-cosim --help` and `list` load no simulation code)."""
+
+    @staticmethod
+    def _names() -> tuple[str, ...]:
+        from ...master.algorithms import names  # noqa: PLC0415
+
+        return names()
+
+    def __contains__(self, value: object) -> bool:
+        return value in self._names()
+
+    def __iter__(self):
+        return iter(self._names())
+
 def fail(message: str) -> int:
     """A usage error: one line on stderr, exit status 2."""
     print(f"vsj-cosim: error: {message}", file=sys.stderr)
@@ -64,7 +81,7 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
                    help="override a parameter or input start value (repeatable), e.g. --set plant.tau_L=1.5")
     p.add_argument("--stop-time", type=float, metavar="T", help="override experiment.stop_time [s]")
     p.add_argument("--step", type=float, metavar="H", help="override the communication step experiment.step [s]")
-    p.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], help="override experiment.algorithm")
+    p.add_argument("--algorithm", choices=AlgorithmNames(), help="override experiment.algorithm")
     p.add_argument("--allow-large", action="store_true",
                    help="run a scenario whose estimated memory, disk or number of sweep combinations is above "
                         "the limits (docs/reliability.md); without it such a scenario is refused before it runs")

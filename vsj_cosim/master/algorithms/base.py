@@ -12,7 +12,10 @@ class Algorithm:
     base step with ratio times the step, its inputs set before and its outputs fetched at the end of that
     macro step (Operation.every / .phase), so they hold in between (libcosim's decimation)."""
     name: ClassVar[str] = ""
-    describe: ClassVar[str] = ""  # a line of the run's report, with {order} for the stepping order
 
     def operations(self, ratios: Sequence[int]) -> list[Operation]:
         raise NotImplementedError
+
+    def report(self, order: Sequence[str], reason: str) -> str:
+        """The run report's line on the algorithm (after "algorithm: ")."""
+        return f"{self.name}, instances {', '.join(order)}"

@@ -10,10 +10,12 @@ from .base import Algorithm
 
 class GaussSeidel(Algorithm):
     name = "gauss-seidel"
-    describe = "gauss-seidel, order {order}"
 
     def operations(self, ratios: Sequence[int]) -> list[Operation]:
         ops: list[Operation] = []
         for position, ratio in enumerate(ratios):
             ops += [macro(PUSH, position, ratio), macro(STEP, position, ratio), macro(FETCH, position, ratio)]
         return ops
+
+    def report(self, order: Sequence[str], reason: str) -> str:
+        return f"gauss-seidel, order {' -> '.join(order)} ({reason})"

@@ -10,7 +10,10 @@ from .base import Algorithm
 
 class Jacobi(Algorithm):
     name = "jacobi"
-    describe = "jacobi (every instance steps on the outputs of the previous communication point)"
 
     def operations(self, ratios: Sequence[int]) -> list[Operation]:
         return [macro(code, position, ratio) for code in (PUSH, STEP, FETCH) for position, ratio in enumerate(ratios)]
+
+    def report(self, order: Sequence[str], reason: str) -> str:
+        return (f"jacobi (all instances step on the outputs of the previous communication point; "
+                f"instances: {', '.join(order)})")
