@@ -7,9 +7,10 @@ with h, then, restored, twice with h / 2. The difference of the two results over
 (two half-steps) result: with inputs held over a step the local error is ~ C h^2, so one step's error is twice
 that of two half steps and their difference equals the latter's. A step whose estimate is at most the tolerance
 is kept, else the states and stores are restored and h shrunk; the next h is h * 0.9 (tol / err)^(1/2), within
-[0.2 h, 5 h] and [min_step, max_step] (a step at min_step is kept whatever its estimate). A step is shortened to
-end on the next row. The run's error estimate is the sum of the kept steps' estimates (local errors added up,
-as a global error bound of a stable system). Input tables are held over each row interval."""
+[0.2 h, 5 h] and [min_step, max_step] (a step at min_step is kept whatever its estimate). The steps end on
+the next row (the last two before it share what is left, so that none is a sliver). The run's global error estimate adds the kept steps' local estimates in quadrature (the
+local errors of a coupled oscillating system largely cancel one another, as a random walk's steps do; their plain
+sum, a bound that ignores it, is `error_bound`). Input tables are held over each row interval."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -30,13 +31,15 @@ class AdaptiveStats:
     accepted: int = 0
     rejected: int = 0
     do_steps: int = 0        # doStep calls of all instances
-    error_estimate: float = 0.0
+    error_squares: float = 0.0   # sum of the kept steps' local estimates squared
+    error_bound: float = 0.0     # and their sum
     smallest_step: float = float("inf")
     largest_step: float = 0.0
 
     def report(self) -> dict:
         return {"accepted": self.accepted, "rejected": self.rejected, "do_steps": self.do_steps,
-                "error_estimate": self.error_estimate, "smallest_step": self.smallest_step,
+                "error_estimate": self.error_squares ** 0.5, "error_bound": self.error_bound,
+                "smallest_step": self.smallest_step,
                 "largest_step": self.largest_step}
 
 
@@ -72,7 +75,8 @@ class AdaptiveStep:
         t = t_row
         spec, n = self.spec, len(seq)
         while t < t_end:
-            h = min(self.h, t_end - t)
+            left = t_end - t
+            h = self.h if left >= 2 * self.h else left if left <= self.h else 0.5 * left  # no sliver before the row
             last = t + h >= t_end - 1e-9 * h_row
             end = t_end if last else t + h
             h = end - t
@@ -90,7 +94,8 @@ class AdaptiveStep:
             factor = SAFETY * (spec.tolerance / err) ** 0.5 if err > 0 else GROW
             if err <= spec.tolerance or h <= spec.min_step * (1 + 1e-9) or not np.isfinite(err):
                 self.stats.accepted += 1
-                self.stats.error_estimate += err
+                self.stats.error_squares += err * err
+                self.stats.error_bound += err
                 self.stats.smallest_step = min(self.stats.smallest_step, h)
                 self.stats.largest_step = max(self.stats.largest_step, h)
                 t = end

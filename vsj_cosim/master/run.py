@@ -59,6 +59,7 @@ from ..fmi.instance_cache import InstanceCache
 from ..fmi.slaves import LoadedInstance
 from .layout import Layout, int_store_overflow, plan_layout, prebuild_calls
 from .loops import algebraic_loops
+from .adaptive import AdaptiveStep
 from .observer import Observer, RunStart, progress_to, stream_to
 from .plan import numeric_record
 
@@ -313,7 +314,11 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
             if engine == "c":
                 end = run_compiled(scenario, runtimes, lay, progress, messages, stream)
             else:
-                end = run_python(scenario, runtimes, lay, progress, messages, slots)
+                around = None
+                if getattr(scenario, "adaptive", None) is not None:
+                    def around(step):
+                        return AdaptiveStep(step, runtimes, scenario.adaptive, lay)
+                end = run_python(scenario, runtimes, lay, progress, messages, slots, around)
             k_done = end.steps
         except StepFailure as f:
             k_done = f.k - 1

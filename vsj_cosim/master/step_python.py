@@ -74,19 +74,20 @@ class LoopSettings:
 
 
 def run_python(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
-               progress: Callable[[float], None] | None, log: FmuLog, loop_slots: LoopSlots | None = None) -> LoopEnd:
+               progress: Callable[[float], None] | None, log: FmuLog, loop_slots: LoopSlots | None = None,
+               around: Callable | None = None) -> LoopEnd:
     """Step every instance scenario.n_steps times into lay.records. Raises StepFailure. loop_slots: with
-    [experiment.iterate], the store slots of the outputs that close algebraic loops (none: nothing iterated)."""
+    [experiment.iterate], the store slots of the outputs that close algebraic loops (none: nothing iterated).
+    around(step): what takes each row's step instead of the plan's step (master.adaptive.AdaptiveStep), with
+    .release() and .stats."""
     n_steps = scenario.n_steps
     step = plan_step(lay.plan.ops, seq)
     real = lay.store_np["Real"] if scenario.on_nonfinite == "stop" and "Real" in lay.active_types else None
     pacer = Pacer(scenario.real_time, scenario.start_time) if scenario.real_time else None
     iteration = Iteration(step, seq, scenario.iterate, loop_slots, lay.store_np) \
         if scenario.iterate is not None and loop_slots else None
-    if getattr(scenario, "adaptive", None) is not None:
-        from .adaptive import AdaptiveStep  # noqa: PLC0415 - imports this module
-
-        iteration = AdaptiveStep(step, seq, scenario.adaptive, lay)
+    if around is not None:
+        iteration = around(step)
     settings = LoopSettings(n_steps, scenario.start_time, scenario.step, log, progress, max(1, n_steps // 100), real,
                             pacer)
     try:
