@@ -153,24 +153,43 @@ def _without_iterate(path):
     return path
 
 
-def test_iterating_asks_for_the_python_loop(tmp_path, gain, capsys):
-    f = iterated_ring(tmp_path, gain)
-    with pytest.raises(api.ScenarioError, match="experiment.iterate: .*Python stepping loop only.*--engine python"):
-        run_scenario(load_scenario(f), engine="c")
-    # the command line says so before running (exit 2), and runs it with --engine python
-    assert main(["run", str(f), "--no-plot", "-q", "--out", str(tmp_path / "c")]) == 2
-    assert "--engine python" in capsys.readouterr().err and not (tmp_path / "c").exists()
-    assert main(["run", str(f), "--no-plot", "-q", "--engine", "python", "--out", str(tmp_path / "py")]) == 0
-    assert (tmp_path / "py" / "results.csv").is_file()
-    resolved = tmp_path / "py" / "scenario.resolved.toml"  # the scenario as run keeps its iterate settings
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_both_loops_iterate_the_ring_alike(tmp_path, gain, algorithm, capsys):
+    """The compiled loop iterates as the Python loop does (the same passes, calls and values, bit for bit), at
+    the fixed point to 1e-9 at every row; the command line runs it with the default (compiled) engine."""
+    f = iterated_ring(tmp_path, gain, algorithm=algorithm)
+    runs = [run_scenario(load_scenario(f), engine=e, log=lambda _m: None) for e in ("c", "python")]
+    assert runs[0].engine == "c"
+    for ref in ("a.y", "b.y"):
+        assert runs[0].values[ref].tobytes() == runs[1].values[ref].tobytes()
+    ya, yb = fixed_point(runs[0].time)
+    assert np.max(np.abs(runs[0].values["a.y"] - ya)) < 1e-9 and np.max(np.abs(runs[0].values["b.y"] - yb)) < 1e-9
+    assert main(["run", str(f), "--no-plot", "-q", "--out", str(tmp_path / "c")]) == 0
+    resolved = tmp_path / "c" / "scenario.resolved.toml"  # the scenario as run keeps its iterate settings
     assert load_scenario(resolved).iterate == load_scenario(f).iterate
 
 
-def test_a_diverging_iteration_is_an_error_naming_the_setting(tmp_path, gain):
+@pytest.mark.parametrize("engine", ["c", "python"])
+def test_a_diverging_iteration_is_the_same_error_in_both_loops(tmp_path, gain, engine):
     gains = {"a": {"k": 2.0, "b": 1.0}, "b": {"k": -0.75, "b": 2.0}}  # loop gain 1.5: the iteration diverges
-    sc = load_scenario(iterated_ring(tmp_path, gain, gains, "tolerance = 1e-12\nmax_iterations = 20", "diverges"))
+    f = iterated_ring(tmp_path, gain, gains, "tolerance = 1e-12\nmax_iterations = 20", "diverges")
     with pytest.raises(api.SimulationError, match="did not converge .* max_iterations = 20"):
-        run_scenario(sc, engine="python", log=lambda _m: None)
+        run_scenario(load_scenario(f), engine=engine, log=lambda _m: None)
+
+
+@pytest.mark.parametrize("engine", ["c", "python"])
+def test_an_iteration_that_stops_converging_mid_run_keeps_the_rows(tmp_path, gain, engine):
+    """A ring that initialization settles (its passes before and while iterating) but whose step of 0.1 s moves the
+    outputs by ~ c h = 0.3, so that 2 passes leave ~ 0.3 |k_a k_b| = 0.04 > the tolerance 0.01: the run fails in
+    its first step, not in initialization, and both loops keep row 0."""
+    f = write_scenario(tmp_path / "coarse.toml", experiment=dict(stop_time=0.5, step=0.1),
+                       instances={n: (gain, p) for n, p in SLOPES.items()}, connections=RING, record=["a.y", "b.y"],
+                       name="coarse")
+    f.write_text(f.read_text() + "[experiment.iterate]\ntolerance = 0.01\nmax_iterations = 2\n")
+    with pytest.raises(api.SimulationError, match="did not converge at t = 0 s within max_iterations = 2") as info:
+        run_scenario(load_scenario(f), engine=engine, log=lambda _m: None)
+    assert "(in initialization)" not in str(info.value)
+    assert info.value.partial is not None and len(info.value.partial.time) == 1
 
 
 def test_iterating_needs_fmus_that_restore_their_state(tmp_path, probe):

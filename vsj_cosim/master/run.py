@@ -45,7 +45,7 @@ import numpy as np
 
 from ..fmi import log as fmu_log, slaves
 from . import BACKENDS
-from ..errors import ScenarioError, SimulationError
+from ..errors import SimulationError
 from ..fmi.log import FmuLog
 from ..fmi.types import ERROR, KINDS, WARNING
 from .step_compiled import compiled_loop_available, rows_written, run_compiled
@@ -232,11 +232,10 @@ def _string_call(messages: FmuLog, call, rt: LoadedInstance, t: float) -> None:
 
 
 def check_engine(scenario: Scenario, engine: str) -> None:
-    """ScenarioError if the scenario asks for what the engine does not do (before anything runs, a sweep's too)."""
-    if scenario.iterate is not None and engine != "python":
-        raise ScenarioError(scenario.path, "experiment.iterate", "iterating algebraic loops is done by the Python "
-                            "stepping loop only: run with --engine python (engine=\"python\"), or remove "
-                            "[experiment.iterate] to step the loop with a one-step lag in the compiled loop")
+    """ScenarioError if the scenario asks for what the engine does not do (before anything runs, a sweep's too).
+    Nothing today: both loops iterate algebraic loops ([experiment.iterate]) and step multi-rate instances, and an
+    adaptive communication step, the Python loop's, makes run_scenario select that loop (it says so)."""
+    return None
 
 
 def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = None,
@@ -312,7 +311,7 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
         loop_start = _time.perf_counter()
         try:
             if engine == "c":
-                end = run_compiled(scenario, runtimes, lay, progress, messages, stream)
+                end = run_compiled(scenario, runtimes, lay, progress, messages, stream, slots)
             else:
                 around = None
                 if getattr(scenario, "adaptive", None) is not None:

@@ -14,7 +14,8 @@ from typing import Callable, Iterator
 import numpy as np
 
 from ..fmi.log import FmuLog
-from .step_python import LoopEnd, StepFailure
+from .step_python import LoopEnd, StepFailure, not_converged
+from ..fmi.types import ERROR, STEPPED
 from ..system.scenario import Scenario
 from ..fmi.slaves import LoadedInstance
 from .layout import Layout
@@ -150,12 +151,12 @@ def sigint_to_flag() -> Iterator[ctypes.c_int | None]:
 
 def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
                  progress: Callable[[float], None] | None, log: FmuLog,
-                 stream: Callable[[np.ndarray, int], None] | None = None) -> LoopEnd:
+                 stream: Callable[[np.ndarray, int], None] | None = None, loop_slots: dict | None = None) -> LoopEnd:
     """Step in vsj_cosim.master.fastloop (same calls as vsj_cosim.master.step_python); its record becomes
     lay.numeric. Raises StepFailure (after keeping the rows recorded until then).
     stream(record, n) is called from a helper thread with the first n rows of the record complete
     (float64, columns as the numeric record); the rows after the last call are the caller's business."""
-    from .fastloop import LoopError, LoopOptions, run_compiled_plan  # noqa: PLC0415
+    from .fastloop import LoopError, LoopOptions, NotConverged, run_compiled_plan  # noqa: PLC0415
 
     n_steps = scenario.n_steps
     width = len(lay.plan.columns)
@@ -171,7 +172,12 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
             res = run_compiled_plan([rt.slave for rt in seq], lay.plan, range(len(seq)), LoopOptions(
                 start_time=scenario.start_time, step=scenario.step, n_steps=n_steps, out=out,
                 check_nonfinite=scenario.on_nonfinite == "stop", table_values=lay.table_rows, hook=hook,
-                real_time=scenario.real_time or 0.0, stop=stop))
+                real_time=scenario.real_time or 0.0, stop=stop, iterate=_iterate(scenario, loop_slots)))
+    except NotConverged as nc:
+        _count_warnings(log, nc.n_warnings)
+        lay.numeric = nc.values
+        raise StepFailure("", "experiment.iterate", nc.time, ERROR, nc.steps_done + 1,
+                          not_converged(scenario.iterate, nc.time, nc.change, STEPPED[nc.store])) from None
     except LoopError as err:
         _count_warnings(log, err.n_warnings)
         lay.numeric = err.values
@@ -194,6 +200,14 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     if res.status == "interrupted" or (res.status == "complete" and stop is not None and stop.value):
         return LoopEnd(done, "interrupted", time=scenario.start_time + done * scenario.step)
     return LoopEnd(done, pacing=res.pacing)
+
+
+def _iterate(scenario: Scenario, loop_slots: dict | None):
+    """LoopOptions.iterate of a scenario with [experiment.iterate] and algebraic loops (else None: nothing iterated)."""
+    if scenario.iterate is None or not loop_slots:
+        return None
+    slots = [(STEPPED.index(t), int(i)) for t, idx in loop_slots.items() for i in idx]
+    return scenario.iterate.tolerance, scenario.iterate.max_iterations, slots
 
 
 def _string_hook(strings, failure: list):

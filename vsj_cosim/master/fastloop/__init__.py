@@ -84,7 +84,7 @@ from ...fmi.types import FMI3_KINDS, KINDS, STEPPED
 from ..algorithms import names as algorithm_names
 from ..plan import TYPE_NAMES, CompiledPlan, LoopError, check_arguments, compile_plan, scenario_tables
 
-__all__ = ["run_plan", "run_compiled_plan", "LoopOptions", "LoopResult", "LoopError", "FastLoopBuildError",
+__all__ = ["run_plan", "run_compiled_plan", "LoopOptions", "LoopResult", "LoopError", "NotConverged", "FastLoopBuildError",
            "load_library", "scenario_tables", "TYPE_NAMES", "algorithm_names"]
 
 N_KINDS = len(KINDS)
@@ -119,13 +119,26 @@ class LoopOptions:
     hook: object = None                      # hook(phase, position, row) -> 0: the caller's String exchange
     real_time: float = 0.0                   # > 0: pace against the wall clock
     stop: ctypes.c_int | None = None         # set non-zero (any thread) to end after the current step
+    # [experiment.iterate]: (tolerance, max_iterations, [(store code, store index) of each loop slot]) or None
+    iterate: tuple[float, int, list[tuple[int, int]]] | None = None
+
+
+class NotConverged(Exception):
+    """An iterated step did not converge (LoopOptions.iterate): at `time`, the last pass's largest relative change
+    `change` of a loop slot in store `store`; rows 0..steps_done are in `values`."""
+
+    def __init__(self, time: float, change: float, store: int, steps_done: int, values: np.ndarray, n_warnings: int):
+        super().__init__(f"not converged at t = {time!r} s")
+        self.time, self.change, self.store, self.steps_done, self.values = time, change, store, steps_done, values
+        self.n_warnings = n_warnings
 
 
 # The ctypes mirrors of fastloop.h's structs (load_library checks their sizes against the C ones).
 class _Instance(ctypes.Structure):
     _fields_ = [("component", ctypes.c_void_p), ("fmi_version", ctypes.c_int), ("do_step", ctypes.c_void_p),
                 ("get_boolean_status", ctypes.c_void_p), ("get", ctypes.c_void_p * N_KINDS),
-                ("set", ctypes.c_void_p * N_KINDS)]
+                ("set", ctypes.c_void_p * N_KINDS), ("get_state", ctypes.c_void_p), ("set_state", ctypes.c_void_p),
+                ("free_state", ctypes.c_void_p)]
 
 
 class _Batch(ctypes.Structure):
@@ -151,14 +164,16 @@ class _Plan(ctypes.Structure):
                 ("n_record", ctypes.c_int), ("column_store", _INTS), ("column_index", _INTS),
                 ("check_nonfinite", ctypes.c_int), ("n_table", ctypes.c_int), ("table_store", _INTS),
                 ("table_slot", _INTS), ("table_values", ctypes.POINTER(ctypes.c_double)), ("hook", _HOOK),
-                ("real_time", ctypes.c_double), ("stop", _INTS)]
+                ("real_time", ctypes.c_double), ("stop", _INTS), ("max_iterations", ctypes.c_int),
+                ("iterate_tolerance", ctypes.c_double), ("n_loop", ctypes.c_int), ("loop_store", _INTS),
+                ("loop_index", _INTS)]
 
 
 class _Outcome(ctypes.Structure):
     _fields_ = [("steps_done", ctypes.c_long), ("instance", ctypes.c_int), ("time", ctypes.c_double),
                 ("status", ctypes.c_int), ("n_warnings", ctypes.c_int), ("function", ctypes.c_char * 24),
                 ("store_index", ctypes.c_int), ("worst_lag", ctypes.c_double), ("overruns", ctypes.c_long),
-                ("wall", ctypes.c_double)]
+                ("wall", ctypes.c_double), ("change", ctypes.c_double)]
 
 
 _LIB: ctypes.CDLL | None = None
@@ -204,13 +219,17 @@ def _kinds_used(plan: CompiledPlan, order: Sequence[int]) -> tuple[dict[int, set
     return gets, sets
 
 
-def _fill_instance(entry: _Instance, slave, i: int, gets: set[int], sets: set[int]) -> None:
+def _fill_instance(entry: _Instance, slave, i: int, gets: set[int], sets: set[int], states: bool = False) -> None:
     """The component and function addresses of one slave (FMI 3.0 if it is an fmpy FMU3Slave): the
     get/set functions of the kinds it is exchanged in only (an FMU need not export the others)."""
     version = int(type(slave).__name__[3]) if type(slave).__name__[:3] == "FMU" else 2
     entry.component = slave.component
     entry.fmi_version = version
     entry.do_step = function_address(slave, f"fmi{version}DoStep")
+    if states:  # an iterated plan saves and restores every instance's state
+        word = "State" if version == 3 else "state"
+        entry.get_state, entry.set_state, entry.free_state = (
+            function_address(slave, f"fmi{version}{what}FMU{word}") for what in ("Get", "Set", "Free"))
     if version == 2:
         try:
             entry.get_boolean_status = function_address(slave, "fmi2GetBooleanStatus")
@@ -276,7 +295,7 @@ def run_compiled_plan(slaves: Sequence, plan: CompiledPlan, order: Sequence[int]
     for i, slave in enumerate(slaves):
         if not slave.component:
             raise ValueError(f"run_plan: slave {i} has no component (not instantiated, or freed)")
-        _fill_instance(instances[i], slave, i, gets.get(i, set()), sets.get(i, set()))
+        _fill_instance(instances[i], slave, i, gets.get(i, set()), sets.get(i, set()), options.iterate is not None)
     keep: list = []  # the ctypes arrays the batches point into, alive while the loop runs
     fetch, fetch_start = _batches(plan.fetch, False, keep)
     push, push_start = _batches(plan.push, True, keep)
@@ -293,6 +312,10 @@ def run_compiled_plan(slaves: Sequence, plan: CompiledPlan, order: Sequence[int]
         table_values=table_values.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) if n_table else None,
         hook=_HOOK(options.hook) if options.hook is not None else _HOOK(), real_time=float(options.real_time or 0.0),
         stop=ctypes.pointer(options.stop) if options.stop is not None else None)
+    if options.iterate is not None:
+        tolerance, max_iterations, slots = options.iterate
+        c_plan.max_iterations, c_plan.iterate_tolerance, c_plan.n_loop = int(max_iterations), float(tolerance), len(slots)
+        c_plan.loop_store, c_plan.loop_index = _ints([s for s, _i in slots]), _ints([i for _s, i in slots])
     outcome = _Outcome()
     errbuf = ctypes.create_string_buffer(512)
     rc = load_library().fastloop_run(ctypes.byref(c_plan), values.ctypes.data, ctypes.byref(outcome), errbuf,
@@ -304,6 +327,10 @@ def run_compiled_plan(slaves: Sequence, plan: CompiledPlan, order: Sequence[int]
         done = int(outcome.steps_done)
         raise LoopError(outcome.instance, outcome.time, outcome.function.decode(), outcome.status, done,
                         _time_axis(start_time, step, done), values[: done + 1].copy(), outcome.n_warnings)
+    if rc == 5:
+        done = int(outcome.steps_done)
+        raise NotConverged(float(outcome.time), float(outcome.change), int(outcome.store_index), done,
+                           values[: done + 1].copy(), int(outcome.n_warnings))
     if rc in (2, 3, 4):
         done = int(outcome.steps_done)
         return LoopResult(time=_time_axis(start_time, step, done), values=values[: done + 1],

@@ -30,6 +30,11 @@ typedef struct {
     Scratch *fetch;                  /* per fetch batch */
     Scratch *push;                   /* per push batch */
     int n_fetch, n_push;
+    /* [experiment.iterate]: each instance's saved state, the stores at the step's start, the loop slots' values */
+    void **state;
+    double *start_real;
+    int *start_integer[FASTLOOP_N_STORES];
+    double *used, *newest;
 } Program;
 
 static void free_scratch(Scratch *s, int n)
@@ -51,6 +56,12 @@ static void free_program(Program *p)
     free(p->real);
     free(p->integer[FASTLOOP_INTEGER]);
     free(p->integer[FASTLOOP_BOOLEAN]);
+    free(p->state);
+    free(p->start_real);
+    free(p->start_integer[FASTLOOP_INTEGER]);
+    free(p->start_integer[FASTLOOP_BOOLEAN]);
+    free(p->used);
+    free(p->newest);
 }
 
 static int bad_plan(char *errbuf, size_t errlen, const char *msg, int index)
@@ -137,6 +148,16 @@ static int check_plan(const FastLoopPlan *pl, char *errbuf, size_t errlen)
         if (s < 0 || s >= FASTLOOP_N_STORES || pl->table_slot[i] < 0 || pl->table_slot[i] >= pl->store_size[s])
             return bad_plan(errbuf, errlen, "input-table slot outside the stores", i);
     }
+    if (pl->max_iterations < 0 || pl->n_loop < 0 || (pl->n_loop > 0 && (!pl->loop_store || !pl->loop_index)))
+        return bad_plan(errbuf, errlen, "negative iteration count or NULL loop slots", 0);
+    for (i = 0; i < pl->n_loop; i++) {
+        int s = pl->loop_store[i];
+        if (s < 0 || s >= FASTLOOP_N_STORES || pl->loop_index[i] < 0 || pl->loop_index[i] >= pl->store_size[s])
+            return bad_plan(errbuf, errlen, "loop slot outside the stores", i);
+    }
+    for (i = 0; pl->max_iterations > 0 && i < pl->n_instances; i++)
+        if (!pl->instances[i].get_state || !pl->instances[i].set_state || !pl->instances[i].free_state)
+            return bad_plan(errbuf, errlen, "an iterated plan with an instance without get/set/free state functions", i);
     for (i = 0; i < pl->n_ops; i++) {
         const FastLoopOp *op = &pl->ops[i];
         if (op->code < 0 || op->code >= FASTLOOP_N_OPS || op->position < 0 || op->position >= pl->n_positions ||
@@ -175,6 +196,17 @@ static int alloc_program(const FastLoopPlan *pl, Program *p)
         if (alloc_scratch(&p->fetch[i], &pl->fetch[i], 0) != FASTLOOP_OK) return FASTLOOP_NO_MEMORY;
     for (i = 0; i < p->n_push; i++)
         if (alloc_scratch(&p->push[i], &pl->push[i], 1) != FASTLOOP_OK) return FASTLOOP_NO_MEMORY;
+    if (pl->max_iterations > 0) {
+        p->state = (void **)calloc((size_t)pl->n_instances, sizeof *p->state);
+        p->start_real = (double *)calloc((size_t)(pl->store_size[FASTLOOP_REAL] + 1), sizeof *p->start_real);
+        for (i = FASTLOOP_INTEGER; i <= FASTLOOP_BOOLEAN; i++)
+            p->start_integer[i] = (int *)calloc((size_t)(pl->store_size[i] + 1), sizeof(int));
+        p->used = (double *)calloc((size_t)pl->n_loop + 1, sizeof *p->used);
+        p->newest = (double *)calloc((size_t)pl->n_loop + 1, sizeof *p->newest);
+        if (!p->state || !p->start_real || !p->start_integer[FASTLOOP_INTEGER] || !p->start_integer[FASTLOOP_BOOLEAN] ||
+            !p->used || !p->newest)
+            return FASTLOOP_NO_MEMORY;
+    }
     return FASTLOOP_OK;
 }
 
@@ -488,6 +520,105 @@ static int run_step(Run *r, long k, double t, double t_next)
     return FASTLOOP_TERMINATED;
 }
 
+/* Every instance's state saved (what = "Get") or restored ("Set"), in stepping order; 1 if a call failed. */
+static int states(Run *r, int save, double t)
+{
+    const FastLoopPlan *pl = r->plan;
+    int oi;
+    for (oi = 0; oi < pl->n_positions; oi++) {
+        int inst = pl->order[oi], status;
+        const FastLoopInstance *in = &pl->instances[inst];
+        if (in->fmi_version == 3)
+            status = save ? ((fmi3GetFMUStateTYPE *)in->get_state)(in->component, &r->prog->state[inst])
+                          : ((fmi3SetFMUStateTYPE *)in->set_state)(in->component, r->prog->state[inst]);
+        else
+            status = save ? ((fmi2GetFMUstateTYPE *)in->get_state)(in->component, &r->prog->state[inst])
+                          : ((fmi2SetFMUstateTYPE *)in->set_state)(in->component, r->prog->state[inst]);
+        if (status > fmi2Warning) {
+            failed(r, status, inst, t, "", -1);
+            snprintf(r->out->function, sizeof r->out->function, "fmi%d%s", in->fmi_version,
+                     in->fmi_version == 3 ? (save ? "GetFMUState" : "SetFMUState")
+                                          : (save ? "GetFMUstate" : "SetFMUstate"));
+            return 1;
+        }
+    }
+    return 0;
+}
+
+static double slot_value(const Run *r, int j)
+{
+    int s = r->plan->loop_store[j], idx = r->plan->loop_index[j];
+    return s == FASTLOOP_REAL ? r->prog->real[idx] : (double)r->prog->integer[s][idx];
+}
+
+static void copy_stores(const Run *r, int to_start)
+{
+    const Program *p = r->prog;
+    int s;
+    size_t n = (size_t)r->plan->store_size[FASTLOOP_REAL];
+    if (to_start) memcpy(p->start_real, p->real, n * sizeof *p->real);
+    else memcpy(p->real, p->start_real, n * sizeof *p->real);
+    for (s = FASTLOOP_INTEGER; s <= FASTLOOP_BOOLEAN; s++) {
+        n = (size_t)r->plan->store_size[s];
+        if (to_start) memcpy(p->start_integer[s], p->integer[s], n * sizeof(int));
+        else memcpy(p->integer[s], p->start_integer[s], n * sizeof(int));
+    }
+}
+
+/* [experiment.iterate] around run_step, as step_python.Iteration: the step is taken again from the restored states
+ * and stores, the loop slots set to their newest values, until no loop slot changes by more than the tolerance
+ * relative to max(1, |value|) (a NaN counts as the largest change). */
+static int iterated_step(Run *r, long k, double t, double t_next)
+{
+    const FastLoopPlan *pl = r->plan;
+    int n, j, rc, where = 0;
+    double worst = 0.0;
+    if (states(r, 1, t)) return FASTLOOP_FMU_FAILED;
+    copy_stores(r, 1);
+    for (j = 0; j < pl->n_loop; j++) r->prog->used[j] = slot_value(r, j);
+    for (n = 1; n <= pl->max_iterations; n++) {
+        if (n > 1) {
+            if (states(r, 0, t)) return FASTLOOP_FMU_FAILED;
+            for (j = 0; j < pl->n_loop; j++) r->prog->newest[j] = slot_value(r, j);
+            copy_stores(r, 0);
+            for (j = 0; j < pl->n_loop; j++) {
+                int s = pl->loop_store[j], idx = pl->loop_index[j];
+                if (s == FASTLOOP_REAL) r->prog->real[idx] = r->prog->newest[j];
+                else r->prog->integer[s][idx] = (int)r->prog->newest[j];
+                r->prog->used[j] = r->prog->newest[j];
+            }
+        }
+        rc = run_step(r, k, t, t_next);
+        if (rc != FASTLOOP_OK) return rc;
+        worst = 0.0;
+        for (j = 0; j < pl->n_loop; j++) {
+            double now = slot_value(r, j), change = fabs(now - r->prog->used[j]) / fmax(1.0, fabs(now));
+            if (!(change <= worst)) {
+                worst = change;
+                where = pl->loop_store[j];
+            }
+        }
+        if (worst <= pl->iterate_tolerance) return FASTLOOP_OK;
+    }
+    r->out->time = t;
+    r->out->change = worst;
+    r->out->store_index = where;
+    return FASTLOOP_NOT_CONVERGED;
+}
+
+static void free_states(Run *r)
+{
+    const FastLoopPlan *pl = r->plan;
+    int i;
+    if (!r->prog->state) return;
+    for (i = 0; i < pl->n_instances; i++) {
+        const FastLoopInstance *in = &pl->instances[i];
+        if (!r->prog->state[i]) continue;
+        if (in->fmi_version == 3) ((fmi3FreeFMUStateTYPE *)in->free_state)(in->component, &r->prog->state[i]);
+        else ((fmi2FreeFMUstateTYPE *)in->free_state)(in->component, &r->prog->state[i]);
+    }
+}
+
 static int run_loop(Run *r, double *record)
 {
     const FastLoopPlan *pl = r->plan;
@@ -503,8 +634,8 @@ static int run_loop(Run *r, double *record)
     for (k = 0; k < pl->n_steps; k++) {
         double t = pl->start_time + (double)k * pl->step, t_next = pl->start_time + (double)(k + 1) * pl->step;
         if (pl->n_table) feed_tables(r, k);
-        rc = run_step(r, k, t, t_next);
-        if (rc == FASTLOOP_FMU_FAILED) return rc;
+        rc = pl->max_iterations > 0 && pl->n_loop > 0 ? iterated_step(r, k, t, t_next) : run_step(r, k, t, t_next);
+        if (rc == FASTLOOP_FMU_FAILED || rc == FASTLOOP_NOT_CONVERGED) return rc;
         r->out->steps_done = k + 1;
         record_row(r, record + (size_t)(k + 1) * width);
         if (string_hook(r, 2, 0, k + 1, t_next)) return FASTLOOP_FMU_FAILED;
@@ -538,6 +669,7 @@ int fastloop_run(const FastLoopPlan *plan, double *record, FastLoopOutcome *outc
         run.prog = &prog;
         run.out = outcome;
         rc = run_loop(&run, record);
+        free_states(&run);
     } else if (errbuf && errlen) {
         snprintf(errbuf, errlen, "fastloop: out of memory for the stores");
     }

@@ -32,6 +32,7 @@
 /* Return codes of fastloop_run. */
 enum {
     FASTLOOP_OK = 0, FASTLOOP_FMU_FAILED = 1, FASTLOOP_TERMINATED = 2, FASTLOOP_NONFINITE = 3, FASTLOOP_INTERRUPTED = 4,
+    FASTLOOP_NOT_CONVERGED = 5,
     FASTLOOP_BAD_PLAN = -1, FASTLOOP_NO_MEMORY = -2
 };
 
@@ -46,6 +47,10 @@ typedef struct {
     FastLoopFunction get_boolean_status; /* FMI 2.0: fmi2GetBooleanStatus (asked after fmi2Discard); may be NULL */
     FastLoopFunction get[FASTLOOP_N_KINDS]; /* per kind: fmi2GetReal.. / fmi3GetFloat64..; NULL if unused */
     FastLoopFunction set[FASTLOOP_N_KINDS];
+    /* fmi2Get/Set/FreeFMUstate / fmi3Get/Set/FreeFMUState: needed when the plan iterates (max_iterations > 0) */
+    FastLoopFunction get_state;
+    FastLoopFunction set_state;
+    FastLoopFunction free_state;
 } FastLoopInstance;
 
 /* One get call (fetch: into store[store] + offset) or set call (push: values from store[store][src[j]]). */
@@ -101,6 +106,15 @@ typedef struct {
     /* Ctrl-C: the caller sets *stop non-zero (from another thread: a signal arrives while this loop holds no
      * GIL); the loop ends after the step it is in, its row recorded (FASTLOOP_INTERRUPTED). NULL: never. */
     const volatile int *stop;
+    /* [experiment.iterate]: max_iterations > 0 repeats each step, every instance's state restored (in order) and
+     * the stores reset to the step's start but for the n_loop slots (loop_store, loop_index: the outputs closing
+     * algebraic loops), which keep their newest values, until none of them changes by more than
+     * iterate_tolerance * max(1, |value|) in a pass (FASTLOOP_NOT_CONVERGED after max_iterations passes). */
+    int max_iterations;
+    double iterate_tolerance;
+    int n_loop;
+    const int *loop_store;
+    const int *loop_index;
 } FastLoopPlan;
 
 typedef struct {
@@ -114,6 +128,7 @@ typedef struct {
     double worst_lag;  /* real-time pacing: the largest lag of a step's end behind its wall-clock time (s) */
     long overruns;     /* real-time pacing: steps that ended after their wall-clock time */
     double wall;       /* real-time pacing: wall time of the loop (s) */
+    double change;     /* FASTLOOP_NOT_CONVERGED: the last pass's largest relative change (store: store_index) */
 } FastLoopOutcome;
 
 /* Steps the plan and writes (n_steps + 1) x n_record doubles, row-major, into record.
@@ -121,7 +136,8 @@ typedef struct {
  * fmi2Discard with fmi2Terminated, or fmi3DoStep's terminateSimulation; the step's remaining operations run as in any other
  * (a later request to end is not named), every instance is fetched and the row of the step recorded, steps_done
  * includes it), FASTLOOP_NONFINITE (the row with the value is recorded),
- * FASTLOOP_INTERRUPTED (*stop was set; rows 0..steps_done are recorded), or a negative code with errbuf set. */
+ * FASTLOOP_INTERRUPTED (*stop was set; rows 0..steps_done are recorded), FASTLOOP_NOT_CONVERGED (an iterated step;
+ * outcome.time, .change, .store_index), or a negative code with errbuf set. */
 int fastloop_run(const FastLoopPlan *plan, double *record, FastLoopOutcome *outcome, char *errbuf, size_t errlen);
 
 int fastloop_abi_version(void);
