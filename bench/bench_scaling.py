@@ -8,8 +8,13 @@ step doubles (ratio ~2); a quadratic one quadruples (~4), a cubic one ~8.
    export-ssp's write_ssp, then load_ssp (parse, validate against the FMUs) and a run of 2 steps
    (plan_order, compile_plan, instantiation, initialization, the compiled loop), each phase timed.
 
+3. --pairs N: the per-step cost of an N-instance system (N/2 VSJSignal -> VSJPlant pairs, 0.1 ms steps) in the
+   compiled loop (run_scenario's loop_time) against ECOS's on the same SSP (its sim.step loop), interleaved round
+   by round, median per step and the ratio (issue 20: at most 0.4x ECOS's).
+
     python bench/bench_scaling.py                         # 1e5 / 2e5 outputs; 1500 / 3000 components
     python bench/bench_scaling.py --outputs 20000 --components 400
+    python bench/bench_scaling.py --pairs 50 [--pair-stop 1.0] [--rounds 5]   # only the per-step ratio
 """
 from __future__ import annotations
 
@@ -62,12 +67,44 @@ def ssp_seconds(folder: Path, n_components: int) -> dict[str, float]:
     return {"load_ssp": loaded, "run": ran, "total": loaded + ran}
 
 
+def pairs_per_step(n_components: int, stop: float, rounds: int) -> None:
+    """The compiled loop's and ECOS's per-step cost on the pairs system, side by side (bench/contender.py)."""
+    import statistics  # noqa: PLC0415
+
+    sys.path.insert(0, str(ROOT / "bench"))
+    from contender import run_ecos, run_master  # noqa: PLC0415
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = pairs_scenario(Path(tmp), n_components)
+        text = path.read_text().replace("stop_time = 0.002", f"stop_time = {stop}").replace("step = 0.001",
+                                                                                             "step = 0.0001")
+        path.write_text(text)
+        sc = load_scenario(path)
+        ours: list[float] = []
+        ecos: list[float] = []
+        run_master("master-c", sc, 1, 1, None)  # warm-up: the libraries loaded, the loop built
+        for _ in range(rounds):
+            res = run_scenario(sc, log=lambda _m: None)
+            assert res.engine == "c", res.engine
+            ours.append(res.loop_time / sc.n_steps)
+            ecos.append(statistics.median(run_ecos(sc, 1, 0)["loop_s"]) / sc.n_steps)
+    a, b = statistics.median(ours), statistics.median(ecos)
+    print(f"{n_components} instances, {sc.n_steps} steps of 0.1 ms, median of {rounds} interleaved rounds: "
+          f"compiled loop {a * 1e6:.2f} us/step, ECOS {b * 1e6:.2f} us/step, ratio {a / b:.3f} (target <= 0.4)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--pairs", type=int, help="only the per-step cost of this many instances against ECOS's")
+    ap.add_argument("--pair-stop", type=float, default=1.0, help="stop time of the --pairs run (s)")
+    ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--outputs", type=int, default=100_000, help="recorded outputs for compile_plan (and twice)")
     ap.add_argument("--components", type=int, default=1500, help="SSP components (and twice)")
     args = ap.parse_args()
     fmus.ensure_built(["VSJSignal", "VSJPlant"])
+    if args.pairs:
+        pairs_per_step(args.pairs, args.pair_stop, args.rounds)
+        return
     n = args.outputs
     a, b = plan_seconds(n), plan_seconds(2 * n)
     print(f"compile_plan, recorded outputs: {n}: {a:.3f} s, {2 * n}: {b:.3f} s, ratio {b / a:.2f}")
