@@ -81,7 +81,8 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
                    help="override a parameter or input start value (repeatable), e.g. --set plant.tau_L=1.5")
     p.add_argument("--stop-time", type=float, metavar="T", help="override experiment.stop_time [s]")
     p.add_argument("--step", type=float, metavar="H", help="override the communication step experiment.step [s]")
-    p.add_argument("--algorithm", choices=AlgorithmNames(), help="override experiment.algorithm")
+    p.add_argument("--algorithm", choices=AlgorithmNames(), metavar="NAME",  # metavar: argparse lists no choices
+                   help="override experiment.algorithm: %(choices)s")
     p.add_argument("--allow-large", action="store_true",
                    help="run a scenario whose estimated memory, disk or number of sweep combinations is above "
                         "the limits (docs/reliability.md); without it such a scenario is refused before it runs")
