@@ -195,6 +195,15 @@ def test_metrics_json_reports_the_adaptive_run(tmp_path, pieces, capsys):
     data = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert set(data["adaptive"]) >= {"accepted", "rejected", "do_steps", "error_estimate"}
     assert data["adaptive"]["accepted"] >= 20  # at least one step per 10 ms row
+    resolved = tmp_path / "out" / "scenario.resolved.toml"  # the scenario as run keeps its adaptive settings
+    assert load_scenario(resolved).adaptive == load_scenario(f).adaptive
+
+
+def test_the_resolved_scenario_keeps_the_step_ratio(tmp_path, pieces):
+    f = oscillator(tmp_path, pieces, 1e-3, stop=0.2, ratio2=4)
+    assert main(["run", str(f), "--no-plot", "-q", "--out", str(tmp_path / "out")]) == 0
+    resolved = load_scenario(tmp_path / "out" / "scenario.resolved.toml")
+    assert resolved.instances["m2"].step_ratio == 4 and resolved.instances["m1"].step_ratio == 1
 
 
 @pytest.mark.parametrize("keys, match", [

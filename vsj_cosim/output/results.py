@@ -80,10 +80,14 @@ def resolved_dict(sc: Scenario) -> dict:
         exp["reuse_instances"] = False
     if getattr(sc, "iterate", None) is not None:
         exp["iterate"] = {"tolerance": sc.iterate.tolerance, "max_iterations": sc.iterate.max_iterations}
+    if getattr(sc, "adaptive", None) is not None:
+        exp["adaptive"] = {"tolerance": sc.adaptive.tolerance, "min_step": sc.adaptive.min_step,
+                           "max_step": sc.adaptive.max_step}
     d["experiment"] = exp
     d["instances"] = {n: {"fmu": str(i.fmu), "parameters": dict(i.parameters),
                           **({"logging": list(i.logging)} if i.logging else {}),
                           **({"inputs": str(i.inputs)} if getattr(i, "inputs", None) else {}),
+                          **({"step_ratio": i.step_ratio} if getattr(i, "step_ratio", 1) > 1 else {}),
                           **({"interface": "ME", "solver": i.solver.as_table()}
                              if getattr(i, "interface", "CS") == "ME" and i.solver is not None else {})}
                       for n, i in sc.instances.items()}
