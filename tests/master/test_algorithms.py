@@ -113,9 +113,9 @@ def test_both_backends_record_every_shipped_scenario_bit_for_bit(path):
 # ---- multi-rate
 
 
+@pytest.mark.parametrize("n", [4, 100])  # 100: past the Python loop's prepared cycle (64 base steps)
 @pytest.mark.parametrize("algorithm_name", ["gauss-seidel", "jacobi"])
-def test_a_slow_instance_steps_every_n_steps_and_its_outputs_hold_in_between(tmp_path, pieces, algorithm_name):
-    n = 4
+def test_a_slow_instance_steps_every_n_steps_and_its_outputs_hold_in_between(tmp_path, pieces, algorithm_name, n):
     f = oscillator(tmp_path, pieces, 1e-3, stop=0.2, algorithm=algorithm_name, ratio2=n)
     runs = [run_scenario(load_scenario(f), engine=e, log=lambda _m: None) for e in ("c", "python")]
     for ref in runs[0].values:

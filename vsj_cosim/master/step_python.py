@@ -121,11 +121,19 @@ def plan_step(ops: Sequence[Operation], seq: list[LoadedInstance]) -> StepFuncti
     output of the step before (issue 25); the first to ask is the one named. fastloop.c's run_step does the same."""
     ops = list(ops)
     n_cycle = cycle(ops)
-    lists = [[(op.code, seq[op.position], op.every) for op in due(ops, k)] for k in range(n_cycle)]
+    # the operations of each base step of the cycle, prepared once; past a short cycle (step ratios whose least
+    # common multiple is large), those of each step are picked as it comes
+    lists = [[(op.code, seq[op.position], op.every) for op in due(ops, k)] for k in range(n_cycle)] \
+        if n_cycle <= 64 else None
+
+    def todo(k: int) -> list:
+        if lists is not None:
+            return lists[(k - 1) % n_cycle]
+        return [(op.code, seq[op.position], op.every) for op in due(ops, k - 1)]
 
     def step(seq_, t, h, t_end, k, log, strings) -> None:
         ended = None
-        for code, rt, every in lists[(k - 1) % n_cycle]:
+        for code, rt, every in todo(k):
             if code == PUSH:
                 _push(rt, t, k, log, strings)
             elif code == STEP:
