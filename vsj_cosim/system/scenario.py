@@ -73,7 +73,7 @@ class Scenario:
     reuse_instances: bool = True  # a sweep worker resets the previous combination's instances (fmi2Reset)
     # [uncertainty]: "inst.var" -> its distribution (sampled by `run --monte-carlo`; a plain run uses the nominal)
     uncertainty: dict[str, Uncertain] = field(default_factory=dict)
-    iterate: IterateSpec | None = None  # [experiment.iterate]: algebraic loops iterated (Python loop only)
+    iterate: IterateSpec | None = None  # [experiment.iterate]: algebraic loops iterated (both loops)
     adaptive: AdaptiveSpec | None = None  # [experiment.adaptive]: error-controlled communication step (Python loop)
 
     def tolerance_of(self, inst: str) -> float | None:

@@ -78,7 +78,7 @@ class Connection:
 class IterateSpec:
     """[experiment.iterate]: each communication step is repeated, the FMUs' states restored, until no output
     closing an algebraic loop (vsj_cosim.master.loops) changes by more than tolerance * max(1, |value|) from one
-    pass to the next (at most max_iterations passes); initialization too. The Python stepping loop only."""
+    pass to the next (at most max_iterations passes); initialization too. Both stepping loops."""
     tolerance: float
     max_iterations: int
 
