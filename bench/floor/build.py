@@ -14,7 +14,8 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
 
-from vsj_cosim.master.plan import TYPE_CODES, compile_plan
+from vsj_cosim.fmi.types import TYPE_CODES
+from vsj_cosim.master.plan import compile_plan
 from vsj_cosim.master.run import plan_order
 from vsj_cosim.system.scenario import Scenario
 
@@ -90,7 +91,8 @@ def plan_header(scenario: Scenario) -> tuple[str, list[str]]:
         md = model_description(scenario.instances[name].fmu)
         models.append((name, md.coSimulation.modelIdentifier, md.guid))
     conns = [(index[c.src_instance], var[c.src_instance][c.src_variable].vr, index[c.dst_instance],
-              var[c.dst_instance][c.dst_variable].vr, TYPE_CODES[var[c.dst_instance][c.dst_variable].type])
+              var[c.dst_instance][c.dst_variable].vr, TYPE_CODES[var[c.dst_instance][c.dst_variable].type],
+              TYPE_CODES[var[c.dst_instance][c.dst_variable].type])  # (source kind, destination kind)
              for c in scenario.connections]
     record = []
     for ref in scenario.record:
