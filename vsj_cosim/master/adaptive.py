@@ -7,10 +7,13 @@ with h, then, restored, twice with h / 2. The difference of the two results over
 (two half-steps) result: with inputs held over a step the local error is ~ C h^2, so one step's error is twice
 that of two half steps and their difference equals the latter's. A step whose estimate is at most the tolerance
 is kept, else the states and stores are restored and h shrunk; the next h is h * 0.9 (tol / err)^(1/2), within
-[0.2 h, 5 h] and [min_step, max_step] (a step at min_step is kept whatever its estimate). The steps end on
-the next row (the last two before it share what is left, so that none is a sliver). The run's global error estimate adds the kept steps' local estimates in quadrature (the
-local errors of a coupled oscillating system largely cancel one another, as a random walk's steps do; their plain
-sum, a bound that ignores it, is `error_bound`). Input tables are held over each row interval."""
+[0.2 h, 5 h] and [min_step, max_step] (a step at min_step is kept whatever its estimate). The steps end on the
+next row (the last two before it share what is left, so that none is a sliver).
+
+The run's global error estimate adds the kept steps' local estimates in quadrature: the local errors of a coupled
+oscillating system largely cancel one another, as a random walk's steps do (on tests/master's two-mass
+oscillator their plain sum, kept as `error_bound`, is some 100x the true error, the quadrature sum within 10x).
+Input tables are held over each row interval; String values are exchanged at every step but not rolled back."""
 from __future__ import annotations
 
 from dataclasses import dataclass
