@@ -12,7 +12,8 @@ next row (the last two before it share what is left, so that none is a sliver).
 
 The run's global error estimate adds the kept steps' local estimates in quadrature: the local errors of a coupled
 oscillating system largely cancel one another, as a random walk's steps do (on tests/master's two-mass
-oscillator their plain sum, kept as `error_bound`, is some 100x the true error, the quadrature sum within 10x).
+oscillator at tolerance 1e-4, measured: their plain sum, kept as `error_bound`, ~360x the true error; the
+quadrature sum ~12x).
 Input tables are held over each row interval; String values are exchanged at every step but not rolled back."""
 from __future__ import annotations
 
