@@ -168,9 +168,13 @@ def test_the_adaptive_step_beats_fixed_1_ms_steps_and_estimates_its_error(tmp_pa
     fixed = run_scenario(load_scenario(oscillator(tmp_path, pieces, 1e-3, name="fixed")), log=lambda _m: None)
     fixed_error = position_error(fixed, every=10)
     fixed_do_steps = 3 * fixed.steps
-    said: list[str] = []
-    res = run_scenario(load_scenario(adaptive(tmp_path, pieces, 1e-4)), log=said.append)
-    assert res.engine == "python" and any("compiled loop has no adaptive" in m for m in said)
+    sc = load_scenario(adaptive(tmp_path, pieces, 1e-4))
+    res, py = (run_scenario(sc, engine=e, log=lambda _m: None) for e in ("c", "python"))
+    assert res.engine == "c" and py.engine == "python"
+    # both loops take the same steps (the same arithmetic in C and in Python): the same rows and counts
+    assert res.adaptive == py.adaptive
+    for ref in res.values:
+        assert res.values[ref].tobytes() == py.values[ref].tobytes(), ref
     stats = res.adaptive
     true_error = position_error(res)
     assert true_error <= fixed_error

@@ -1,4 +1,5 @@
-"""[experiment.adaptive]: the error-controlled communication step of the Python loop (step doubling).
+"""[experiment.adaptive]: the error-controlled communication step (step doubling), in the Python loop; fastloop.c's
+adaptive_row does the same arithmetic in the compiled loop, so both take the same steps bit for bit.
 
 Each row interval [t_k, t_k+1] of the experiment's grid is covered by communication steps h chosen here: from
 the saved states (vsj_cosim.master.states) the plan's step (plan_step: the algorithm's operations) is taken once

@@ -233,8 +233,8 @@ def _string_call(messages: FmuLog, call, rt: LoadedInstance, t: float) -> None:
 
 def check_engine(scenario: Scenario, engine: str) -> None:
     """ScenarioError if the scenario asks for what the engine does not do (before anything runs, a sweep's too).
-    Nothing today: both loops iterate algebraic loops ([experiment.iterate]) and step multi-rate instances, and an
-    adaptive communication step, the Python loop's, makes run_scenario select that loop (it says so)."""
+    Nothing today: both loops iterate algebraic loops ([experiment.iterate]), step multi-rate instances and take
+    adaptive communication steps ([experiment.adaptive]), alike bit for bit."""
     return None
 
 
@@ -258,10 +258,6 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
         engine = "python"
         log(f"note: the Python loop steps this run: the compiled loop cannot call the Model Exchange integrator "
             f"of {', '.join(model_exchange_instances(scenario))}")
-    if engine == "c" and getattr(scenario, "adaptive", None) is not None:
-        engine = "python"
-        log("note: the Python loop steps this run: the compiled loop has no adaptive communication step "
-            "([experiment.adaptive])")
     check_engine(scenario, engine)
     if engine == "c" and not compiled_loop_available(log):
         engine = "python"

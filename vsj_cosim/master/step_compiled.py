@@ -18,6 +18,7 @@ from .step_python import LoopEnd, StepFailure, not_converged
 from ..fmi.types import ERROR, STEPPED
 from ..system.scenario import Scenario
 from ..fmi.slaves import LoadedInstance
+from .adaptive import coupling_slots
 from .layout import Layout
 from .strings import StringFailure
 
@@ -172,7 +173,8 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
             res = run_compiled_plan([rt.slave for rt in seq], lay.plan, range(len(seq)), LoopOptions(
                 start_time=scenario.start_time, step=scenario.step, n_steps=n_steps, out=out,
                 check_nonfinite=scenario.on_nonfinite == "stop", table_values=lay.table_rows, hook=hook,
-                real_time=scenario.real_time or 0.0, stop=stop, iterate=_iterate(scenario, loop_slots)))
+                real_time=scenario.real_time or 0.0, stop=stop, iterate=_iterate(scenario, loop_slots),
+                adaptive=_adaptive(scenario, lay)))
     except NotConverged as nc:
         _count_warnings(log, nc.n_warnings)
         lay.numeric = nc.values
@@ -192,14 +194,14 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     lay.numeric = res.values
     done = len(res.time) - 1
     if res.status == "terminated":
-        return LoopEnd(done, "terminated", seq[res.instance].name, res.at_time)
+        return LoopEnd(done, "terminated", seq[res.instance].name, res.at_time, adaptive=res.adaptive)
     if res.status == "nonfinite":
         return LoopEnd(done, "nonfinite", time=res.at_time, store_index=res.store_index)
     # As the Python loop reports it: rows 0 .. done are complete. A Ctrl-C that reached the flag only after the
     # loop's last check (the forwarding thread polls) is an interrupt all the same, not a silent exit 0.
     if res.status == "interrupted" or (res.status == "complete" and stop is not None and stop.value):
         return LoopEnd(done, "interrupted", time=scenario.start_time + done * scenario.step)
-    return LoopEnd(done, pacing=res.pacing)
+    return LoopEnd(done, pacing=res.pacing, adaptive=res.adaptive)
 
 
 def _iterate(scenario: Scenario, loop_slots: dict | None):
@@ -208,6 +210,14 @@ def _iterate(scenario: Scenario, loop_slots: dict | None):
         return None
     slots = [(STEPPED.index(t), int(i)) for t, idx in loop_slots.items() for i in idx]
     return scenario.iterate.tolerance, scenario.iterate.max_iterations, slots
+
+
+def _adaptive(scenario: Scenario, lay: Layout):
+    """LoopOptions.adaptive of a scenario with [experiment.adaptive] (else None)."""
+    spec = getattr(scenario, "adaptive", None)
+    if spec is None:
+        return None
+    return spec.tolerance, spec.min_step, spec.max_step, [int(i) for i in coupling_slots(lay)]
 
 
 def _string_hook(strings, failure: list):

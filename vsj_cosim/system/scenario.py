@@ -74,7 +74,7 @@ class Scenario:
     # [uncertainty]: "inst.var" -> its distribution (sampled by `run --monte-carlo`; a plain run uses the nominal)
     uncertainty: dict[str, Uncertain] = field(default_factory=dict)
     iterate: IterateSpec | None = None  # [experiment.iterate]: algebraic loops iterated (both loops)
-    adaptive: AdaptiveSpec | None = None  # [experiment.adaptive]: error-controlled communication step (Python loop)
+    adaptive: AdaptiveSpec | None = None  # [experiment.adaptive]: error-controlled communication step
 
     def tolerance_of(self, inst: str) -> float | None:
         """The tolerance instance `inst` is set up with: the scenario's, else its FMU's default."""

@@ -105,6 +105,7 @@ class LoopResult:
     at_time: float = 0.0
     store_index: int = -1
     pacing: dict | None = None  # real_time > 0: {"factor", "achieved", "worst_lag_s", "overruns", "steps"}
+    adaptive: dict | None = None  # LoopOptions.adaptive: master.adaptive.AdaptiveStats.report()'s keys
 
 
 @dataclass
@@ -121,6 +122,8 @@ class LoopOptions:
     stop: ctypes.c_int | None = None         # set non-zero (any thread) to end after the current step
     # [experiment.iterate]: (tolerance, max_iterations, [(store code, store index) of each loop slot]) or None
     iterate: tuple[float, int, list[tuple[int, int]]] | None = None
+    # [experiment.adaptive]: (tolerance, min_step, max_step, [Real store index of each coupling value]) or None
+    adaptive: tuple[float, float, float, list[int]] | None = None
 
 
 class NotConverged(Exception):
@@ -166,14 +169,19 @@ class _Plan(ctypes.Structure):
                 ("table_slot", _INTS), ("table_values", ctypes.POINTER(ctypes.c_double)), ("hook", _HOOK),
                 ("real_time", ctypes.c_double), ("stop", _INTS), ("max_iterations", ctypes.c_int),
                 ("iterate_tolerance", ctypes.c_double), ("n_loop", ctypes.c_int), ("loop_store", _INTS),
-                ("loop_index", _INTS)]
+                ("loop_index", _INTS), ("adaptive", ctypes.c_int), ("adaptive_tolerance", ctypes.c_double),
+                ("adaptive_min_step", ctypes.c_double), ("adaptive_max_step", ctypes.c_double),
+                ("n_coupling", ctypes.c_int), ("coupling_index", _INTS)]
 
 
 class _Outcome(ctypes.Structure):
     _fields_ = [("steps_done", ctypes.c_long), ("instance", ctypes.c_int), ("time", ctypes.c_double),
                 ("status", ctypes.c_int), ("n_warnings", ctypes.c_int), ("function", ctypes.c_char * 24),
                 ("store_index", ctypes.c_int), ("worst_lag", ctypes.c_double), ("overruns", ctypes.c_long),
-                ("wall", ctypes.c_double), ("change", ctypes.c_double)]
+                ("wall", ctypes.c_double), ("change", ctypes.c_double), ("accepted", ctypes.c_long),
+                ("rejected", ctypes.c_long), ("do_steps", ctypes.c_long), ("error_squares", ctypes.c_double),
+                ("error_bound", ctypes.c_double), ("smallest_step", ctypes.c_double),
+                ("largest_step", ctypes.c_double)]
 
 
 _LIB: ctypes.CDLL | None = None
@@ -295,7 +303,8 @@ def run_compiled_plan(slaves: Sequence, plan: CompiledPlan, order: Sequence[int]
     for i, slave in enumerate(slaves):
         if not slave.component:
             raise ValueError(f"run_plan: slave {i} has no component (not instantiated, or freed)")
-        _fill_instance(instances[i], slave, i, gets.get(i, set()), sets.get(i, set()), options.iterate is not None)
+        _fill_instance(instances[i], slave, i, gets.get(i, set()), sets.get(i, set()),
+                       options.iterate is not None or options.adaptive is not None)
     keep: list = []  # the ctypes arrays the batches point into, alive while the loop runs
     fetch, fetch_start = _batches(plan.fetch, False, keep)
     push, push_start = _batches(plan.push, True, keep)
@@ -316,6 +325,11 @@ def run_compiled_plan(slaves: Sequence, plan: CompiledPlan, order: Sequence[int]
         tolerance, max_iterations, slots = options.iterate
         c_plan.max_iterations, c_plan.iterate_tolerance, c_plan.n_loop = int(max_iterations), float(tolerance), len(slots)
         c_plan.loop_store, c_plan.loop_index = _ints([s for s, _i in slots]), _ints([i for _s, i in slots])
+    if options.adaptive is not None:
+        tolerance, min_step, max_step, coupling = options.adaptive
+        c_plan.adaptive, c_plan.adaptive_tolerance = 1, float(tolerance)
+        c_plan.adaptive_min_step, c_plan.adaptive_max_step = float(min_step), float(max_step)
+        c_plan.n_coupling, c_plan.coupling_index = len(coupling), _ints([int(i) for i in coupling])
     outcome = _Outcome()
     errbuf = ctypes.create_string_buffer(512)
     rc = load_library().fastloop_run(ctypes.byref(c_plan), values.ctypes.data, ctypes.byref(outcome), errbuf,
@@ -331,20 +345,26 @@ def run_compiled_plan(slaves: Sequence, plan: CompiledPlan, order: Sequence[int]
         done = int(outcome.steps_done)
         raise NotConverged(float(outcome.time), float(outcome.change), int(outcome.store_index), done,
                            values[: done + 1].copy(), int(outcome.n_warnings))
+    adaptive = None
+    if options.adaptive is not None:
+        adaptive = {"accepted": int(outcome.accepted), "rejected": int(outcome.rejected),
+                    "do_steps": int(outcome.do_steps), "error_estimate": float(outcome.error_squares) ** 0.5,
+                    "error_bound": float(outcome.error_bound), "smallest_step": float(outcome.smallest_step),
+                    "largest_step": float(outcome.largest_step)}
     if rc in (2, 3, 4):
         done = int(outcome.steps_done)
         return LoopResult(time=_time_axis(start_time, step, done), values=values[: done + 1],
                           n_warnings=int(outcome.n_warnings),
                           status={2: "terminated", 3: "nonfinite", 4: "interrupted"}[rc],
                           instance=int(outcome.instance), at_time=float(outcome.time),
-                          store_index=int(outcome.store_index))
+                          store_index=int(outcome.store_index), adaptive=adaptive)
     pacing = None
     if options.real_time:
         pacing = {"factor": float(options.real_time),
                   "achieved": n_steps * step / outcome.wall if outcome.wall > 0 else 0.0,
                   "worst_lag_s": float(outcome.worst_lag), "overruns": int(outcome.overruns), "steps": n_steps}
     return LoopResult(time=_time_axis(start_time, step, n_steps), values=values, n_warnings=int(outcome.n_warnings),
-                      pacing=pacing)
+                      pacing=pacing, adaptive=adaptive)
 
 
 def _time_axis(start_time: float, step: float, n_steps: int) -> np.ndarray:

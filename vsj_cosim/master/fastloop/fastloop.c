@@ -35,6 +35,9 @@ typedef struct {
     double *start_real;
     int *start_integer[FASTLOOP_N_STORES];
     double *used, *newest;
+    /* [experiment.adaptive]: the coupling values after one full step, and the next step's size */
+    double *one;
+    double h;
 } Program;
 
 static void free_scratch(Scratch *s, int n)
@@ -62,6 +65,7 @@ static void free_program(Program *p)
     free(p->start_integer[FASTLOOP_BOOLEAN]);
     free(p->used);
     free(p->newest);
+    free(p->one);
 }
 
 static int bad_plan(char *errbuf, size_t errlen, const char *msg, int index)
@@ -155,7 +159,13 @@ static int check_plan(const FastLoopPlan *pl, char *errbuf, size_t errlen)
         if (s < 0 || s >= FASTLOOP_N_STORES || pl->loop_index[i] < 0 || pl->loop_index[i] >= pl->store_size[s])
             return bad_plan(errbuf, errlen, "loop slot outside the stores", i);
     }
-    for (i = 0; pl->max_iterations > 0 && i < pl->n_instances; i++)
+    if (pl->adaptive && (pl->n_coupling < 0 || (pl->n_coupling > 0 && !pl->coupling_index) ||
+                         !(pl->adaptive_min_step > 0.0) || !(pl->adaptive_max_step >= pl->adaptive_min_step)))
+        return bad_plan(errbuf, errlen, "adaptive plan with bad steps or NULL coupling slots", 0);
+    for (i = 0; pl->adaptive && i < pl->n_coupling; i++)
+        if (pl->coupling_index[i] < 0 || pl->coupling_index[i] >= pl->store_size[FASTLOOP_REAL])
+            return bad_plan(errbuf, errlen, "coupling slot outside the Real store", i);
+    for (i = 0; (pl->max_iterations > 0 || pl->adaptive) && i < pl->n_instances; i++)
         if (!pl->instances[i].get_state || !pl->instances[i].set_state || !pl->instances[i].free_state)
             return bad_plan(errbuf, errlen, "an iterated plan with an instance without get/set/free state functions", i);
     for (i = 0; i < pl->n_ops; i++) {
@@ -196,7 +206,12 @@ static int alloc_program(const FastLoopPlan *pl, Program *p)
         if (alloc_scratch(&p->fetch[i], &pl->fetch[i], 0) != FASTLOOP_OK) return FASTLOOP_NO_MEMORY;
     for (i = 0; i < p->n_push; i++)
         if (alloc_scratch(&p->push[i], &pl->push[i], 1) != FASTLOOP_OK) return FASTLOOP_NO_MEMORY;
-    if (pl->max_iterations > 0) {
+    if (pl->adaptive) {
+        p->one = (double *)calloc((size_t)pl->n_coupling + 1, sizeof *p->one);
+        if (!p->one) return FASTLOOP_NO_MEMORY;
+        p->h = pl->adaptive_max_step;
+    }
+    if (pl->max_iterations > 0 || pl->adaptive) {
         p->state = (void **)calloc((size_t)pl->n_instances, sizeof *p->state);
         p->start_real = (double *)calloc((size_t)(pl->store_size[FASTLOOP_REAL] + 1), sizeof *p->start_real);
         for (i = FASTLOOP_INTEGER; i <= FASTLOOP_BOOLEAN; i++)
@@ -484,7 +499,7 @@ static int nonfinite(Run *r, double t)
  * t, then all are fetched), so the last row holds each other instance at the end of the step and the terminating
  * one as it stopped, never an instance's output of the step before (issue 25). The outcome names the first
  * instance that asked; the warnings of the whole step are counted. */
-static int run_step(Run *r, long k, double t, double t_next)
+static int run_step(Run *r, long k, double t, double h, double t_next)
 {
     const FastLoopPlan *pl = r->plan;
     int i, rc, ended = 0, instance = -1, status = 0;
@@ -498,7 +513,7 @@ static int run_step(Run *r, long k, double t, double t_next)
             if (push(r, op->position, t)) return FASTLOOP_FMU_FAILED;
             break;
         case OP_STEP:
-            rc = step(r, op->position, t, op->every > 1 ? pl->step * (double)op->every : pl->step);
+            rc = step(r, op->position, t, op->every > 1 ? h * (double)op->every : h);
             if (rc == FASTLOOP_FMU_FAILED) return rc;
             if (rc == FASTLOOP_TERMINATED && !ended) {
                 ended = 1;
@@ -588,7 +603,7 @@ static int iterated_step(Run *r, long k, double t, double t_next)
                 r->prog->used[j] = r->prog->newest[j];
             }
         }
-        rc = run_step(r, k, t, t_next);
+        rc = run_step(r, k, t, pl->step, t_next);
         if (rc != FASTLOOP_OK) return rc;
         worst = 0.0;
         for (j = 0; j < pl->n_loop; j++) {
@@ -604,6 +619,67 @@ static int iterated_step(Run *r, long k, double t, double t_next)
     r->out->change = worst;
     r->out->store_index = where;
     return FASTLOOP_NOT_CONVERGED;
+}
+
+/* [experiment.adaptive], as master/adaptive.py's AdaptiveStep (the same arithmetic, so both loops take the same
+ * steps): the row interval [t_row, t_end] in steps h, each taken once and, from the restored states and stores,
+ * twice with h / 2; the difference of the coupling values relative to max(1, |value|) is the step's error
+ * estimate; a step within the tolerance (or at min_step) is kept, else rolled back and taken again smaller. */
+#define ADAPTIVE_GROW 5.0
+#define ADAPTIVE_SHRINK 0.2
+#define ADAPTIVE_SAFETY 0.9
+
+static int adaptive_row(Run *r, long k, double t_row, double t_end)
+{
+    const FastLoopPlan *pl = r->plan;
+    Program *p = r->prog;
+    double t = t_row;
+    int j, rc;
+    while (t < t_end) {
+        double left = t_end - t, h, end, mid, err = 0.0, factor;
+        int last;
+        h = left >= 2 * p->h ? p->h : left <= p->h ? left : 0.5 * left; /* no sliver before the row */
+        last = t + h >= t_end - 1e-9 * pl->step;
+        end = last ? t_end : t + h;
+        h = end - t;
+        if (states(r, 1, t)) return FASTLOOP_FMU_FAILED;
+        copy_stores(r, 1);
+        if ((rc = run_step(r, k, t, h, end)) != FASTLOOP_OK) return rc;
+        for (j = 0; j < pl->n_coupling; j++) p->one[j] = p->real[pl->coupling_index[j]];
+        if (states(r, 0, t)) return FASTLOOP_FMU_FAILED;
+        copy_stores(r, 0);
+        mid = t + 0.5 * h;
+        if ((rc = run_step(r, k, t, mid - t, mid)) != FASTLOOP_OK) return rc;
+        if ((rc = run_step(r, k, mid, end - mid, end)) != FASTLOOP_OK) return rc;
+        r->out->do_steps += 3L * pl->n_instances;
+        for (j = 0; j < pl->n_coupling; j++) { /* the largest; a NaN is kept, as numpy's max keeps it */
+            double two = p->real[pl->coupling_index[j]], d = fabs(two - p->one[j]) / fmax(1.0, fabs(two));
+            if (!isnan(err) && !(d <= err)) err = d;
+        }
+        factor = err > 0 ? ADAPTIVE_SAFETY * pow(pl->adaptive_tolerance / err, 0.5) : ADAPTIVE_GROW;
+        if (err <= pl->adaptive_tolerance || h <= pl->adaptive_min_step * (1 + 1e-9) || !isfinite(err)) {
+            double grown = factor < ADAPTIVE_SHRINK ? ADAPTIVE_SHRINK : factor;
+            r->out->accepted++;
+            r->out->error_squares += err * err;
+            r->out->error_bound += err;
+            if (h < r->out->smallest_step) r->out->smallest_step = h;
+            if (h > r->out->largest_step) r->out->largest_step = h;
+            t = end;
+            if (!last || h >= p->h) {
+                double next = h * (ADAPTIVE_GROW < grown ? ADAPTIVE_GROW : grown);
+                next = pl->adaptive_min_step > next ? pl->adaptive_min_step : next;
+                p->h = pl->adaptive_max_step < next ? pl->adaptive_max_step : next;
+            }
+        } else {
+            double shrunk = h * (ADAPTIVE_SHRINK > (factor < 1.0 ? factor : 1.0) ? ADAPTIVE_SHRINK
+                                                                                : (factor < 1.0 ? factor : 1.0));
+            r->out->rejected++;
+            if (states(r, 0, t)) return FASTLOOP_FMU_FAILED;
+            copy_stores(r, 0);
+            p->h = pl->adaptive_min_step > shrunk ? pl->adaptive_min_step : shrunk;
+        }
+    }
+    return FASTLOOP_OK;
 }
 
 static void free_states(Run *r)
@@ -634,7 +710,9 @@ static int run_loop(Run *r, double *record)
     for (k = 0; k < pl->n_steps; k++) {
         double t = pl->start_time + (double)k * pl->step, t_next = pl->start_time + (double)(k + 1) * pl->step;
         if (pl->n_table) feed_tables(r, k);
-        rc = pl->max_iterations > 0 && pl->n_loop > 0 ? iterated_step(r, k, t, t_next) : run_step(r, k, t, t_next);
+        rc = pl->adaptive ? adaptive_row(r, k, t, t_next)
+             : pl->max_iterations > 0 && pl->n_loop > 0 ? iterated_step(r, k, t, t_next)
+                                                         : run_step(r, k, t, pl->step, t_next);
         if (rc == FASTLOOP_FMU_FAILED || rc == FASTLOOP_NOT_CONVERGED) return rc;
         r->out->steps_done = k + 1;
         record_row(r, record + (size_t)(k + 1) * width);
@@ -660,6 +738,7 @@ int fastloop_run(const FastLoopPlan *plan, double *record, FastLoopOutcome *outc
         return bad_plan(errbuf, errlen, "NULL plan, outcome or record buffer", 0);
     memset(outcome, 0, sizeof *outcome);
     outcome->instance = -1;
+    outcome->smallest_step = HUGE_VAL;
     rc = check_plan(plan, errbuf, errlen);
     if (rc != FASTLOOP_OK) return rc;
     memset(&prog, 0, sizeof prog);

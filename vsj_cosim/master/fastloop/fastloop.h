@@ -115,6 +115,14 @@ typedef struct {
     int n_loop;
     const int *loop_store;
     const int *loop_index;
+    /* [experiment.adaptive]: non-zero covers each row interval with error-controlled steps (step doubling with
+     * rollback, master/adaptive.py says how), estimated over the Real store's n_coupling slots coupling_index. */
+    int adaptive;
+    double adaptive_tolerance;
+    double adaptive_min_step;
+    double adaptive_max_step;
+    int n_coupling;
+    const int *coupling_index;
 } FastLoopPlan;
 
 typedef struct {
@@ -129,6 +137,13 @@ typedef struct {
     long overruns;     /* real-time pacing: steps that ended after their wall-clock time */
     double wall;       /* real-time pacing: wall time of the loop (s) */
     double change;     /* FASTLOOP_NOT_CONVERGED: the last pass's largest relative change (store: store_index) */
+    long accepted;     /* adaptive: steps kept, rolled back, doStep calls of all instances */
+    long rejected;
+    long do_steps;
+    double error_squares; /* adaptive: the kept steps' error estimates, squared and summed, and summed */
+    double error_bound;
+    double smallest_step; /* adaptive: the kept steps' smallest and largest */
+    double largest_step;
 } FastLoopOutcome;
 
 /* Steps the plan and writes (n_steps + 1) x n_record doubles, row-major, into record.
