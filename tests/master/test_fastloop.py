@@ -219,3 +219,40 @@ def test_the_c_library_checks_its_plan_itself():
     plan.order = bad_order
     assert lib.fastloop_run(ctypes.byref(plan), None, ctypes.byref(outcome), err, len(err)) == -1
     assert b"unknown or repeated instance" in err.value
+
+
+def test_the_c_library_refuses_a_malformed_plan_of_operations_and_states():
+    """The tables Python hands over are checked again in C: an operation of an unknown position or with every < 1,
+    a fetch batch outside its store, an iterated or adaptive plan whose instance lacks the state functions."""
+    import ctypes
+
+    from vsj_cosim.master import fastloop
+
+    lib = fastloop.load_library()
+    instances = (fastloop._Instance * 1)()
+    instances[0].component = instances[0].do_step = 1  # non-NULL, never called: the plan is refused first
+    instances[0].fmi_version = 2
+    order = (ctypes.c_int * 1)(0)
+    starts = (ctypes.c_int * 2)(0, 0)
+
+    def refused(**fields) -> bytes:
+        plan = fastloop._Plan(n_instances=1, instances=instances, n_positions=1, order=order, fetch_start=starts,
+                              push_start=starts, step=1e-3, n_steps=10)
+        for key, value in fields.items():
+            setattr(plan, key, value)
+        outcome, err = fastloop._Outcome(), ctypes.create_string_buffer(256)
+        assert lib.fastloop_run(ctypes.byref(plan), None, ctypes.byref(outcome), err, len(err)) == -1
+        return err.value
+
+    assert b"unknown code or position" in refused(n_ops=1, ops=(fastloop._Op * 1)(fastloop._Op(1, 3, 1, 0)))
+    assert b"unknown code or position" in refused(n_ops=1, ops=(fastloop._Op * 1)(fastloop._Op(1, 0, 0, 0)))
+    assert b"unknown code or position" in refused(n_ops=1, ops=(fastloop._Op * 1)(fastloop._Op(7, 0, 1, 0)))
+    assert b"get/set/free state" in refused(max_iterations=3)
+    assert b"get/set/free state" in refused(adaptive=1, adaptive_min_step=1e-4, adaptive_max_step=1e-3)
+    assert b"adaptive plan with bad steps" in refused(adaptive=1, adaptive_min_step=0.0, adaptive_max_step=1e-3)
+    vr = (ctypes.c_uint * 1)(0)
+    batch = (fastloop._Batch * 1)(fastloop._Batch(0, 0, 0, 1, 5, vr, None))  # one Real at index 5 of a store of 1
+    instances[0].get[0] = 1
+    fetch_starts = (ctypes.c_int * 2)(0, 1)
+    store = (ctypes.c_int * 3)(1, 0, 0)
+    assert b"outside its store" in refused(fetch_start=fetch_starts, fetch=batch, store_size=store)
