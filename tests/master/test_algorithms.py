@@ -186,6 +186,18 @@ def test_the_adaptive_step_beats_fixed_1_ms_steps_and_estimates_its_error(tmp_pa
     assert np.array_equal(res.time, 0.0 + np.arange(201) * 1e-2)
 
 
+def test_the_adaptive_step_with_jacobi_in_both_loops(tmp_path, pieces):
+    """Jacobi through the same seam: both loops take the same adaptive steps, more accurate than fixed 1 ms
+    Jacobi steps."""
+    extra = "[experiment.adaptive]\ntolerance = 1e-4\n"
+    f = oscillator(tmp_path, pieces, 1e-2, extra=extra, algorithm="jacobi", name="jacobi_adaptive")
+    res, py = (run_scenario(load_scenario(f), engine=e, log=lambda _m: None) for e in ("c", "python"))
+    assert res.adaptive == py.adaptive and res.values["m1.x"].tobytes() == py.values["m1.x"].tobytes()
+    fixed = run_scenario(load_scenario(oscillator(tmp_path, pieces, 1e-3, algorithm="jacobi", name="jacobi_fixed")),
+                         log=lambda _m: None)
+    assert position_error(res) <= position_error(fixed, every=10)
+
+
 def test_a_tighter_tolerance_is_more_accurate(tmp_path, pieces):
     loose = run_scenario(load_scenario(adaptive(tmp_path, pieces, 1e-4, "loose")), log=lambda _m: None)
     tight = run_scenario(load_scenario(adaptive(tmp_path, pieces, 1e-6, "tight")), log=lambda _m: None)
