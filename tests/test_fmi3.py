@@ -28,6 +28,7 @@ from fmpy.validation import validate_fmu
 from fmi3_driver import AnyVersion, Slave3, fmi3_fmu
 from fmu_helpers import unzip
 from test_plant_fmi import expect_error_then_recovery  # same contract: fmi3Error (3), a logStatusError reason
+from tolerances import assert_within
 
 NAMES = ["VSJPlant", "VSJSignal", "VSJStiffnessController"]
 TYPE_FMI3 = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "Enumeration": "Enumeration"}
@@ -69,8 +70,9 @@ def test_model_description_carries_the_fmi2_variables(fmu2, fmu3, name):
     md2, md3 = read_model_description(str(fmu2[name])), read_model_description(str(fmu3[name]))
     assert md3.fmiVersion == "3.0" and md3.guid == md2.guid  # instantiationToken: the same model.toml digest
     assert md3.coSimulation.modelIdentifier == name
-    assert (md3.modelExchange is not None) == (name == "VSJSignal")  # the signal has Model Exchange too (issue 24)
-    assert (md2.modelExchange is not None) == (name == "VSJSignal")
+    # the signal and the plant have Model Exchange too (issue 24); the controller is sampled: co-simulation only
+    assert (md3.modelExchange is not None) == (name in ("VSJSignal", "VSJPlant"))
+    assert (md2.modelExchange is not None) == (name in ("VSJSignal", "VSJPlant"))
     v3 = {v.name: v for v in md3.modelVariables}
     time = v3.pop("time")
     assert time.causality == "independent" and time.type == "Float64"
@@ -235,15 +237,16 @@ MISUSE = {
     "String": (lambda p: (init(p), p.fmu.getString([0])), "has no String variables"),
     "Binary": (lambda p: p.fmu.setBinary([0], [b"x"]), "has no Binary variables"),
     "Clock": (lambda p: (init(p), p.fmu.getClock([0])), "has no Clock variables"),
-    "event mode": (lambda p: (init(p), p.fmu.enterEventMode()), "fmi3EnterEventMode: not supported"),
+    # the plant has Model Exchange (issue 24): its ME calls are refused on a co-simulation instance by the state machine
+    "event mode": (lambda p: (init(p), p.fmu.enterEventMode()), "fmi3EnterEventMode: illegal call in the current state"),
     "step mode": (lambda p: (init(p), p.fmu.enterStepMode()), "fmi3EnterStepMode: not supported"),
     "configuration mode": (lambda p: p.fmu.enterConfigurationMode(), "not supported"),
-    "update discrete states": (lambda p: (init(p), p.fmu.updateDiscreteStates()), "not supported"),
+    "update discrete states": (lambda p: (init(p), p.fmu.updateDiscreteStates()), "illegal call in the current state"),
     "directional derivative": (lambda p: (init(p), raw(p, "fmi3GetDirectionalDerivative", None, 0, None, 0, None, 0,
                                                        None, 0)), "not supported"),
     "output derivatives": (lambda p: (init(p), p.fmu.getOutputDerivatives([0], [1])), "not supported"),
     "clock interval": (lambda p: raw(p, "fmi3SetIntervalDecimal", vrs(0), 1, None), "not supported"),
-    "model exchange call": (lambda p: (init(p), raw(p, "fmi3SetTime", 0.1)), "not supported"),
+    "model exchange call": (lambda p: (init(p), raw(p, "fmi3SetTime", 0.1)), "illegal call in the current state"),
     "activate model partition": (lambda p: raw(p, "fmi3ActivateModelPartition", 0, 0.0), "not supported"),
     "variable dependencies": (lambda p: raw(p, "fmi3GetNumberOfVariableDependencies", 0,
                                             ctypes.byref(ctypes.c_size_t())), "not supported"),
@@ -383,9 +386,9 @@ np.save(sys.argv[2], np.array(rows))
 def test_ecos_runs_the_fmi3_plant_as_the_fmi2_one(fmu2, fmu3, tmp_path):
     """ECOS loads FMI 3.0 FMUs with its own loader: the open-loop plant (crank driven through its
     range) equals the FMI 2.0 FMU in ECOS bit for bit and fmpy's FMI 3.0 run within the plant's solver
-    tolerance (solver.tolerance 1e-6 relative: ECOS accumulates t += h, so the step sizes differ by rounding
-    and the adaptive integrator may take other steps; measured 5e-9 with the electrical drive, the default
-    since issue 21, 1e-9 with the rated drive). Each run in its own process, as vsj_cosim/engines does."""
+    tolerance (solver.tolerance 1e-6, the default: ECOS accumulates t += h, so the communication points
+    differ by rounding and the adaptive integrator may take other steps; two runs each within their global
+    error of the truth differ by at most tolerances.bound of both). Each run in its own process."""
     runs = {}
     for version, fmus in ((2, fmu2), (3, fmu3)):
         out = tmp_path / f"ecos{version}.npy"
@@ -398,5 +401,6 @@ def test_ecos_runs_the_fmi3_plant_as_the_fmi2_one(fmu2, fmu3, tmp_path):
     ref = np.array([ref[n] for n in ("theta_R", "w_2", "K", "psi")]).T
     assert runs[3].shape == ref.shape == (501, 4) and np.ptp(ref[:, 0]) > 0.5
     assert np.array_equal(runs[3], runs[2])
-    assert np.max(np.abs(runs[3] - ref) / np.max(np.abs(ref), axis=0)) <= 1e-6
+    for k, name in enumerate(("theta_R", "w_2", "K", "psi")):
+        assert_within(name, runs[3][:, k], ref[:, k], (1e-6, 1e-6))
 

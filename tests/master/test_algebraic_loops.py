@@ -104,14 +104,14 @@ def test_our_feedback_loop_is_no_algebraic_loop(fmi_version):
         inst["fmi_version"] = fmi_version
     data["experiment"]["stop_time"] = 0.01
     sim = api.from_dict(data, base_dir=shipped_scenarios())
-    assert all(set(feedthrough(spec.fmu).values()) == {frozenset()} for spec in sim.scenario.instances.values())
+    assert all(set(feedthrough(spec.fmu).values()) == {frozenset()} for spec in sim.scenario.system.instances.values())
     assert algebraic_loops(sim.scenario) == []
     said: list[str] = []
     sim.run(log=said.append)
     assert not [m for m in said if "algebraic loop" in m]
 
 
-# ---- [experiment.iterate] (the Python loop): the ring solved at every point
+# ---- [experiment.iterate] (both loops): the ring solved at every point
 
 SLOPES = {"a": {"k": 0.5, "b": 1.0, "c": 3.0}, "b": {"k": -0.25, "b": 2.0, "c": -1.0}}
 
@@ -166,7 +166,7 @@ def test_both_loops_iterate_the_ring_alike(tmp_path, gain, algorithm, capsys):
     assert np.max(np.abs(runs[0].values["a.y"] - ya)) < 1e-9 and np.max(np.abs(runs[0].values["b.y"] - yb)) < 1e-9
     assert main(["run", str(f), "--no-plot", "-q", "--out", str(tmp_path / "c")]) == 0
     resolved = tmp_path / "c" / "scenario.resolved.toml"  # the scenario as run keeps its iterate settings
-    assert load_scenario(resolved).iterate == load_scenario(f).iterate
+    assert load_scenario(resolved).experiment.iterate == load_scenario(f).experiment.iterate
 
 
 @pytest.mark.parametrize("engine", ["c", "python"])

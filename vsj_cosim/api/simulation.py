@@ -79,7 +79,7 @@ class Simulation:
     @property
     def recorded(self) -> list[str]:
         """The variables a run records ("inst.var"), in its results' order."""
-        return list(self.scenario.record)
+        return list(self.scenario.experiment.record)
 
     def set(self, values: Mapping[str, object] | str, value: object = None) -> "Simulation":
         """Set parameter or input start values ("inst.var") and experiment keys ("experiment.stop_time"):
@@ -104,26 +104,34 @@ class Simulation:
         return self
 
     def run(self, *, engine: str = "c", observers: Sequence[Observer] = (),
-            progress: Callable[[float], None] | None = None, log: Callable[[str], None] | None = None) -> RunResult:
+            progress: Callable[[float], None] | None = None, log: Callable[[str], None] | None = None,
+            out: Path | str | None = None, formats: Sequence[str] = ("csv",), plots: bool = True) -> RunResult:
         """Run the scenario once (a scenario with a sweep: use sweep()). Returns the result:
         result["inst.var"] (numpy arrays, one sample per row), result.time, result.unit(name),
         result.to_pandas(). Raises vsj_cosim.errors.SimulationError (its .partial: the rows recorded up to
         the failure). engine "c" (the compiled loop) or "python"; the records are identical. observers:
         vsj_cosim.master.observer.Observer objects (CsvFile, TimeSeries, MetricsObserver or your own).
-        log(message): the FMUs' warnings and notes (default: stderr)."""
+        log(message): the FMUs' warnings and notes (default: stderr). out: also write the result set
+        `vsj-cosim run --out` writes into that folder (results files of `formats`, metrics.json,
+        scenario.resolved.toml, with `plots` the figures and report.html; vsj_cosim.api.write_result_set)."""
         from ..master.run import run_scenario  # noqa: PLC0415
 
         sc = self.scenario
-        if sc.sweep:
+        if sc.study.sweep:
             raise ScenarioError(sc.path, "sweep", f"the scenario has a sweep of {len(sc.combinations())} "
                                 "combinations: sweep() runs them (run() runs a scenario without one)")
+        if out is not None:
+            from .result_set import write_result_set  # noqa: PLC0415
+
+            return write_result_set(sc, out, engine=engine, formats=formats, plots=plots, observers=observers,
+                                    progress=progress, log=log)
         return run_scenario(sc, progress=progress, log=log, engine=engine, observers=observers)
 
     def metrics(self, result: RunResult | None) -> list[MetricResult]:
         """The scenario's metrics of a result (as metrics.json has them); none for a run without a step."""
         from ..study.metrics import metrics_of_run  # noqa: PLC0415
 
-        return metrics_of_run(self.scenario.metrics, result)
+        return metrics_of_run(self.scenario.study.metrics, result)
 
     def sweep(self, parameters: Mapping[str, Iterable[object]] | None = None, *, mode: str = "product",
               jobs: int | None = None, engine: str = "c") -> list[SweepRun]:
@@ -138,15 +146,16 @@ class Simulation:
 
         sc = self.scenario
         if parameters is not None:
-            sc = copy.copy(sc)
             table = {"parameters": {k: list(v) for k, v in parameters.items()}, "mode": mode}
-            sc.sweep, sc.sweep_mode, sc.sweep_labels = parse_sweep(table, sc.path, sc.variables)
+            sweep, sweep_mode, sweep_labels = parse_sweep(table, sc.path, sc.system.variables)
+            sc = sc.with_study(sweep=sweep, sweep_mode=sweep_mode, sweep_labels=sweep_labels)
             check_limits(sc, self._allow_large)  # the number of combinations, as for a file's [sweep]
-        if not sc.sweep:
+        if not sc.study.sweep:
             raise ScenarioError(sc.path, "sweep", "the scenario has no [sweep]: give sweep(parameters), or run()")
         check_engine(sc, engine)
         runs = run_sweep(sc.combinations(), jobs=jobs, engine=engine)
-        return [SweepRun(label, result, error, metrics_of_run(sc.metrics, result)) for label, result, error in runs]
+        return [SweepRun(run.label, run.result, run.error, metrics_of_run(sc.study.metrics, run.result))
+                for run in runs]
 
 
 def _toml_literal(name: str, value: object) -> str:

@@ -6,6 +6,9 @@ own sub-folder, as a sweep combination's), and write into the output folder
   "p95", "ci95": [lo, hi], "n", "unit"}}, the distributions as resolved, the failed samples with their reasons};
 - samples.csv: one row per sample: its number, status, the sampled values, then every metric quantity;
 - hist_<metric>.png: one histogram figure per metric (unless --no-plot);
+- report.html: the set on one offline page (unless --no-plot): the uncertainty set, the statistics judged
+  against the stated bounds, zoomable histograms, a sortable table of the samples linking their folders
+  (output.report_pages);
 - scenario.resolved.toml: the scenario with its [uncertainty] resolved to absolute spreads.
 
 A sample that fails (its run stops with an error, or a drawn value lies outside its variable's range) is
@@ -21,6 +24,7 @@ import json
 import shutil
 import sys
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -35,7 +39,9 @@ from ..units import format_value as fmt
 from ..study.montecarlo import METHOD, Sample, draw_samples, statistics
 from ..study.sweep_dask import run_sweep_anywhere
 from ..system.scenario import Scenario
-from .runner import ENGINE_TEXT, INTERRUPTED_SUFFIX, folder_placer, say, unique_folders, write_run
+from ..api.result_set import INTERRUPTED_SUFFIX, folder_observer
+from ..output.run_folder import OutputOptions
+from .runner import ENGINE_TEXT, RunSettings, folder_placer, say, unique_folders
 
 MC_FILES = ("montecarlo.json", "samples.csv", "scenario.resolved.toml")
 
@@ -46,33 +52,38 @@ def finish_sample(stage: Path, folders: dict[int, str], formats: tuple[str, ...]
     resolved scenario; no figures); returns its metrics, or None when nothing was recorded."""
     if result is None:
         return None
-    _names, metrics = write_run(folder_placer(stage / folders[index]), combo, result, False, formats,
-                                combination=label, extra=extra)
-    return metrics
+    folder = folder_observer(folder_placer(stage / folders[index]), combo, OutputOptions(formats, plots=False),
+                             label, extra)
+    return folder.write(result).metrics
 
 
-def execute_monte_carlo(sc: Scenario, out: Path, n: int, seed: int, make_plots: bool = True, jobs: int | None = None,
-                        engine: str = "c", scheduler: str | None = None, ship_fmus: bool = False,
-                        formats: tuple[str, ...] = ("csv",), quiet: bool = False, overrides: list[str] | None = None,
-                        out_note: str = "") -> int:
+def execute_monte_carlo(sc: Scenario, out: Path, n: int, seed: int, settings: RunSettings = RunSettings()) -> int:
     """Run n samples of the scenario's [uncertainty] and write the result set under `out`; the exit status."""
     rs = ResultSet(out)
     try:
-        return _execute(sc, rs, n, seed, make_plots, jobs, engine, scheduler, ship_fmus, formats, quiet,
-                        list(overrides or []), out_note)
+        return _execute(sc, rs, n, seed, settings)
     finally:
         rs.discard()
 
 
-def _execute(sc: Scenario, rs: ResultSet, n: int, seed: int, make_plots: bool, jobs: int | None, engine: str,
-             scheduler: str | None, ship_fmus: bool, formats: tuple[str, ...], quiet: bool, overrides: list[str],
-             out_note: str) -> int:
+class SampleStatus(NamedTuple):
+    """How one sample ended: its metrics (None if it failed), its error ("" if none) and its folder (None if
+    it has none)."""
+    metrics: list[MetricResult] | None
+    error: str
+    folder: str | None
+
+
+def _execute(sc: Scenario, rs: ResultSet, n: int, seed: int, settings: RunSettings) -> int:
+    make_plots, quiet, engine = settings.outputs.plots, settings.outputs.quiet, settings.engine
+    formats, extra, out_note = settings.outputs.formats, settings.extra, settings.out_note
+    scheduler, ship_fmus, jobs = settings.scheduler, settings.ship_fmus, settings.jobs
     samples = draw_samples(sc, n, seed)
     tell = (lambda _msg="": None) if quiet else say
-    for line in report.header(sc, 1, overrides) + sc.origin_lines():
+    for line in report.header(sc, 1, list(settings.overrides)) + sc.experiment.origin_lines():
         tell(line)
-    tell(f"  monte carlo: {n} samples, seed {seed}, of {len(sc.uncertainty)} uncertain value(s):")
-    for key, spec in sc.uncertainty.items():
+    tell(f"  monte carlo: {n} samples, seed {seed}, of {len(sc.study.uncertainty)} uncertain value(s):")
+    for key, spec in sc.study.uncertainty.items():
         params = ", ".join(f"{k} = {v}" for k, v in spec.parameters().items() if k not in ("dist", "note"))
         tell(f"    {key}: {spec.dist} ({params}; nominal {spec.nominal_text})")
     if out_note:
@@ -86,11 +97,10 @@ def _execute(sc: Scenario, rs: ResultSet, n: int, seed: int, make_plots: bool, j
 
     runnable = [s for s in samples if s.scenario is not None]
     hist_names = _histogram_names(sc) if make_plots else []
-    names = unique_folders([s.label for s in samples], [*MC_FILES, *hist_names])
+    names = unique_folders([s.label for s in samples], [*MC_FILES, "report.html", *hist_names])
     folders = {i: names[s.index] for i, s in enumerate(runnable)}
     for folder in folders.values():
         rs.path(f"{folder}/metrics.json")  # reserve each sub-folder in the set
-    extra = {"overrides": overrides} if overrides else None
     from ..study.sweep import SweepInterrupted  # noqa: PLC0415
 
     interrupted = False
@@ -108,31 +118,32 @@ def _execute(sc: Scenario, rs: ResultSet, n: int, seed: int, make_plots: bool, j
             for i, entry in enumerate(outcomes):
                 if entry is None:
                     shutil.rmtree(rs.stage / folders[i], ignore_errors=True)
-    status: dict[int, tuple[list[MetricResult] | None, str, str | None]] = {}  # index -> metrics, error, folder
+    status: dict[int, SampleStatus] = {}  # by sample index
     for s in samples:
         if s.scenario is None:
-            status[s.index] = (None, s.error, None)
+            status[s.index] = SampleStatus(None, s.error, None)
     for i, (s, entry) in enumerate(zip(runnable, outcomes)):
         if entry is None:
-            status[s.index] = (None, "not run (interrupted)", None)
+            status[s.index] = SampleStatus(None, "not run (interrupted)", None)
             continue
-        _label, metrics, error = entry
-        status[s.index] = (metrics if not error else None, error, folders[i] if metrics is not None else None)
+        metrics, error = entry.result, entry.error
+        status[s.index] = SampleStatus(metrics if not error else None, error,
+                                       folders[i] if metrics is not None else None)
 
-    columns, units = _metric_columns([status[s.index][0] for s in samples])
-    table = {col: [_value(status[s.index][0], col) for s in samples] for col in columns}
+    columns, units = _metric_columns([status[s.index].metrics for s in samples])
+    table = {col: [_value(status[s.index].metrics, col) for s in samples] for col in columns}
     stats = {f"{name}.{q}": {**statistics([v for v in table[(name, q)] if v is not None], seed),
                              "unit": units[(name, q)]} for name, q in columns}
-    failed = [{"sample": s.index + 1, "label": s.label, "error": status[s.index][1]} for s in samples
-              if status[s.index][1]]
+    failed = [{"sample": s.index + 1, "label": s.label, "error": status[s.index].error} for s in samples
+              if status[s.index].error]
     data = {"scenario": sc.name, "source": str(sc.path), "samples": n, "seed": seed,
             "status": "interrupted" if interrupted else "complete",
             "completed": n - len(failed), "failed": failed,
             "parameters": {k: {**u.parameters(), "nominal": u.nominal_text if u.labels else u.nominal,
                                "drawn": _drawn(u, [s.values[k] for s in samples])}
-                           for k, u in sc.uncertainty.items()},
-            "metrics": stats, "method": METHOD, "notes": sc.notes, **(extra or {}),
-            "folders": {s.label: status[s.index][2] for s in samples}}
+                           for k, u in sc.study.uncertainty.items()},
+            "metrics": stats, "method": METHOD, "notes": sc.study.notes, **(extra or {}),
+            "folders": {s.label: status[s.index].folder for s in samples}}
     write_text(rs.path("montecarlo.json"), json.dumps(_clean(data), indent=2) + "\n")
     write_text(rs.path("samples.csv"), samples_csv(sc, samples, status, columns, units, table))
     write_resolved(rs.path("scenario.resolved.toml"), sc)
@@ -142,6 +153,12 @@ def _execute(sc: Scenario, rs: ResultSet, n: int, seed: int, make_plots: bool, j
         make_plots = False
     if make_plots and any(st["n"] for st in stats.values()):
         files += _write_histograms(rs, sc, n, seed, columns, units, table, stats, hist_names)
+    if make_plots:  # the page is a figure of the set too: --no-plot leaves it out, as a run's
+        from ..output.report_pages import montecarlo_page  # noqa: PLC0415
+
+        rows = _sample_rows(sc, samples, status)
+        write_text(rs.path("report.html"), montecarlo_page(sc, data, columns, units, table, rows, overrides))
+        files.append("report.html")
     rs.commit()
     for line in stats_table(stats):
         say(line)
@@ -155,6 +172,31 @@ def _execute(sc: Scenario, rs: ResultSet, n: int, seed: int, make_plots: bool, j
         print(f"vsj-cosim: interrupted: {rs.requested} was left as it was", file=sys.stderr)
         return 130
     return 1 if failed else 0
+
+
+def _sample_rows(sc: Scenario, samples: list[Sample], status: dict):
+    """The samples as the page shows them: what samples.csv says of each, and its folder where it was kept."""
+    from ..output.report_pages import SampleRows  # noqa: PLC0415
+
+    out = SampleRows([], [], [], [], [], [])
+    for s in samples:
+        metrics, error, folder = status[s.index]
+        out.labels.append(s.label)
+        out.status.append(_status(error))
+        out.sampled.append([_shown(sc.study.uncertainty[key], s.values[key]) for key in sc.study.uncertainty])
+        out.metrics.append(metrics)
+        out.errors.append(error)
+        out.folders.append(folder)
+    return out
+
+
+def _status(error: str) -> str:
+    return ("not run" if error.startswith("not run (") else "failed") if error else "complete"
+
+
+def _shown(spec, value):
+    """A sampled value as samples.csv writes it: an Enumeration's item by its name."""
+    return dict(zip(spec.values, spec.labels)).get(value, value) if spec.labels else value
 
 
 def _drawn(spec, values: list) -> dict:
@@ -198,25 +240,20 @@ def samples_csv(sc: Scenario, samples: list[Sample], status: dict, columns: list
                 table: dict) -> str:
     """One row per sample: sample (1-based), status, every sampled value (Enumeration items by name; floats as
     repr, which reads back to the same double), every metric quantity (empty when not computed), error."""
-    keys = list(sc.uncertainty)
+    keys = list(sc.study.uncertainty)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     head = ["sample", "status"]
     for key in keys:
         inst, var = key.split(".", 1)
-        unit = sc.variables[inst][var].unit
+        unit = sc.system.variables[inst][var].unit
         head.append(f"{key} [{unit}]" if unit else key)
     head += [f"{name}.{q} [{units[(name, q)]}]" if units[(name, q)] else f"{name}.{q}" for name, q in columns]
     w.writerow(head + ["error"])
     for s in samples:
         _metrics, error, _folder = status[s.index]
-        row = [s.index + 1, ("not run" if error.startswith("not run (") else "failed") if error else "complete"]
-        for key in keys:
-            spec = sc.uncertainty[key]
-            value = s.values[key]
-            if spec.labels:  # an Enumeration: its item name
-                value = dict(zip(spec.values, spec.labels)).get(value, value)
-            row.append(_text(value))
+        row = [s.index + 1, _status(error)]
+        row += [_text(_shown(sc.study.uncertainty[key], s.values[key])) for key in keys]
         row += ["" if table[c][s.index] is None else repr(table[c][s.index]) for c in columns]
         w.writerow(row + [error])
     return buf.getvalue()
@@ -238,7 +275,7 @@ def stats_table(stats: dict[str, dict]) -> list[str]:
 
 
 def _histogram_names(sc: Scenario) -> list[str]:
-    names = list(dict.fromkeys(m.name for m in sc.metrics))
+    names = list(dict.fromkeys(m.name for m in sc.study.metrics))
     return unique_names([f"hist_{safe_name(name.lower(), 'metric')}.png" for name in names], set(MC_FILES))
 
 
@@ -247,7 +284,7 @@ def _write_histograms(rs: ResultSet, sc: Scenario, n: int, seed: int, columns, u
     from ..output.histograms import plot_metric_histograms  # noqa: PLC0415 - matplotlib only when plotting
 
     written = []
-    metric_names = list(dict.fromkeys(m.name for m in sc.metrics))
+    metric_names = list(dict.fromkeys(m.name for m in sc.study.metrics))
     for name, file_name in zip(metric_names, file_names):
         quantities = [(q, [v for v in table[(m, q)] if v is not None and v == v], units[(m, q)], stats[f"{m}.{q}"])
                       for m, q in columns if m == name]

@@ -159,7 +159,8 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     (float64, columns as the numeric record); the rows after the last call are the caller's business."""
     from .fastloop import LoopError, LoopOptions, NotConverged, run_compiled_plan  # noqa: PLC0415
 
-    n_steps = scenario.n_steps
+    exp, options = scenario.experiment, scenario.options
+    n_steps = exp.n_steps
     width = len(lay.plan.columns)
     watched = (progress is not None or stream is not None) and width > 0
     out = unwritten((n_steps + 1, width)) if watched else None
@@ -171,15 +172,15 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     try:
         with sigint_to_flag() as stop:
             res = run_compiled_plan([rt.slave for rt in seq], lay.plan, range(len(seq)), LoopOptions(
-                start_time=scenario.start_time, step=scenario.step, n_steps=n_steps, out=out,
-                check_nonfinite=scenario.on_nonfinite == "stop", table_values=lay.table_rows, hook=hook,
-                real_time=scenario.real_time or 0.0, stop=stop, iterate=_iterate(scenario, loop_slots),
+                start_time=exp.start_time, step=exp.step, n_steps=n_steps, out=out,
+                check_nonfinite=options.on_nonfinite == "stop", table_values=lay.table_rows, hook=hook,
+                real_time=options.real_time or 0.0, stop=stop, iterate=_iterate(scenario, loop_slots),
                 adaptive=_adaptive(scenario, lay)))
     except NotConverged as nc:
         _count_warnings(log, nc.n_warnings)
         lay.numeric = nc.values
         raise StepFailure("", "experiment.iterate", nc.time, ERROR, nc.steps_done + 1,
-                          not_converged(scenario.iterate, nc.time, nc.change, STEPPED[nc.store])) from None
+                          not_converged(exp.iterate, nc.time, nc.change, STEPPED[nc.store])) from None
     except LoopError as err:
         _count_warnings(log, err.n_warnings)
         lay.numeric = err.values
@@ -200,21 +201,22 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     # As the Python loop reports it: rows 0 .. done are complete. A Ctrl-C that reached the flag only after the
     # loop's last check (the forwarding thread polls) is an interrupt all the same, not a silent exit 0.
     if res.status == "interrupted" or (res.status == "complete" and stop is not None and stop.value):
-        return LoopEnd(done, "interrupted", time=scenario.start_time + done * scenario.step)
+        return LoopEnd(done, "interrupted", time=exp.start_time + done * exp.step)
     return LoopEnd(done, pacing=res.pacing, adaptive=res.adaptive)
 
 
 def _iterate(scenario: Scenario, loop_slots: dict | None):
     """LoopOptions.iterate of a scenario with [experiment.iterate] and algebraic loops (else None: nothing iterated)."""
-    if scenario.iterate is None or not loop_slots:
+    spec = scenario.experiment.iterate
+    if spec is None or not loop_slots:
         return None
     slots = [(STEPPED.index(t), int(i)) for t, idx in loop_slots.items() for i in idx]
-    return scenario.iterate.tolerance, scenario.iterate.max_iterations, slots
+    return spec.tolerance, spec.max_iterations, slots
 
 
 def _adaptive(scenario: Scenario, lay: Layout):
     """LoopOptions.adaptive of a scenario with [experiment.adaptive] (else None)."""
-    spec = getattr(scenario, "adaptive", None)
+    spec = scenario.experiment.adaptive
     if spec is None:
         return None
     return spec.tolerance, spec.min_step, spec.max_step, [int(i) for i in coupling_slots(lay)]

@@ -33,27 +33,29 @@ def header(sc: Scenario, n_runs: int = 1, overrides: list[str] | tuple[str, ...]
     lines = [f"{name}: {sc.description}" if sc.description else name]
     if overrides:
         lines.append(f"  overridden: {'; '.join(overrides)}")
-    if sc.paper:
-        lines.append(f"  compare with the paper's: {sc.paper}" + (" (with the file's values)" if overrides else ""))
-    lines.append(f"  time: {sc.start_time:g} .. {sc.stop_time:g} s, communication step {sc.step:g} s "
-                 f"({sc.n_steps} steps)")
-    lines.append(f"  algorithm: {algorithm(sc.algorithm).report(order, reason)}")
-    ratios = {n: spec.step_ratio for n, spec in sc.instances.items() if getattr(spec, "step_ratio", 1) > 1}
+    if sc.study.paper:
+        lines.append(f"  compare with the paper's: {sc.study.paper}" +
+                     (" (with the file's values)" if overrides else ""))
+    exp = sc.experiment
+    lines.append(f"  time: {exp.start_time:g} .. {exp.stop_time:g} s, communication step {exp.step:g} s "
+                 f"({exp.n_steps} steps)")
+    lines.append(f"  algorithm: {algorithm(exp.algorithm).report(order, reason)}")
+    ratios = {n: spec.step_ratio for n, spec in sc.system.instances.items() if getattr(spec, "step_ratio", 1) > 1}
     if ratios:
-        lines.append("  multi-rate: " + ", ".join(f"{n} steps every {r} steps ({r * sc.step:g} s)"
+        lines.append("  multi-rate: " + ", ".join(f"{n} steps every {r} steps ({r * exp.step:g} s)"
                                                   for n, r in ratios.items()))
-    if getattr(sc, "adaptive", None) is not None:
-        a = sc.adaptive
+    if exp.adaptive is not None:
+        a = exp.adaptive
         lines.append(f"  adaptive communication step: tolerance {a.tolerance:g}, {a.min_step:g} .. {a.max_step:g} s "
-                     f"(rows every {sc.step:g} s)")
+                     f"(rows every {exp.step:g} s)")
     for inst, settings in model_settings(sc).items():  # what decides the model: stated, never guessed
         lines.append(f"  {inst}: " + ", ".join(f"{k} = {v}" for k, v in settings.items()))
     if n_runs > 1:
-        lines.append(f"  sweep: {n_runs} combinations ({sc.sweep_mode} of "
-                     f"{', '.join(sc.sweep)})")
-    for note in sc.notes:
+        lines.append(f"  sweep: {n_runs} combinations ({sc.study.sweep_mode} of "
+                     f"{', '.join(sc.study.sweep)})")
+    for note in sc.study.notes:
         lines.append(f"  NOTE: {short_note(note)}")
-    if sc.notes:
+    if sc.study.notes:
         lines.append(f"  (notes in full: metrics.json; the deviations from the paper: {NOTES_DOC})")
     return lines
 

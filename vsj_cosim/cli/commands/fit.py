@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 from .common import add_scenario_options, fail, load, overrides_of
+from .search import SearchProgress, search_option_error
 
 EPILOG = """\
 examples:
@@ -55,32 +56,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-class Progress:
-    """Simulations so far and the lowest cost seen, on stderr, redrawn in place; silent unless a terminal."""
-
-    def __init__(self, stream=None):
-        self.stream = stream or sys.stderr
-        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
-        self.best = math.inf
-        self.last = 0.0
-        self.shown = False
-
-    def __call__(self, evaluations: int, cost: float) -> None:
-        self.best = min(self.best, cost)
-        now = time.perf_counter()
-        if not self.tty or now - self.last < 0.2:
-            return
-        self.last = now
-        self.stream.write(f"\rfit: simulation {evaluations}  lowest cost {self.best:.6g} ")
-        self.stream.flush()
-        self.shown = True
-
-    def done(self) -> None:
-        if self.shown:
-            self.stream.write("\n")
-            self.stream.flush()
-
-
 def _pairs(items: list[str]) -> list[tuple[str, str]]:
     out = []
     for item in items:
@@ -98,15 +73,14 @@ def run(args: argparse.Namespace) -> int:
     from ...study.sweep_dask import DaskNotInstalled, SchedulerUnreachable  # noqa: PLC0415
     from ...study.tune_spec import parse_start, parse_vary  # noqa: PLC0415
 
-    if args.max_evals < 1:
-        return fail(f"--max-evals must be >= 1, got {args.max_evals}")
-    if args.jobs is not None and args.jobs < 1:
-        return fail(f"--jobs must be >= 1, got {args.jobs}")
+    problem_text = search_option_error(args)
+    if problem_text:
+        return fail(problem_text)
     if not 0 < args.diff_step < 0.5:
         return fail(f"--diff-step must lie in (0, 0.5), got {args.diff_step:g}")
     overrides = overrides_of(args)
     sc = load(args.scenario, overrides, allow_large=args.allow_large, quiet=args.quiet)
-    if sc.sweep:
+    if sc.study.sweep:
         return fail(f"{sc.path}: has a [sweep]; fit one combination (remove the sweep or fix its values with --set)")
     recording = rec_mod.read_recording(args.data)
     params = [parse_vary(item, [sc], "--estimate") for item in args.estimate]
@@ -119,17 +93,17 @@ def run(args: argparse.Namespace) -> int:
     driven_columns = {c for _k, c in drives}
     matches = _pairs(args.match) if args.match else [
         (c, c) for c in recording.columns
-        if c not in driven_columns and "." in c and c.split(".", 1)[0] in sc.instances
-        and c.split(".", 1)[1] in sc.variables[c.split(".", 1)[0]]
-        and sc.variables[c.split(".", 1)[0]][c.split(".", 1)[1]].causality != "input"]
+        if c not in driven_columns and "." in c and c.split(".", 1)[0] in sc.system.instances
+        and c.split(".", 1)[1] in sc.system.variables[c.split(".", 1)[0]]
+        and sc.system.variables[c.split(".", 1)[0]][c.split(".", 1)[1]].causality != "input"]
     if not matches:
         raise ScenarioError(recording.path, "--match", "no column is named as a variable of the scenario: name the "
                             f"compared variables with --match INST.VAR=COLUMN (columns: {', '.join(recording.columns)})")
     rec_mod.check_columns(recording, sc, matches, "--match")
     for key, _column in matches:
         inst, var = key.split(".", 1)
-        if sc.variables[inst][var].type not in ("Real", "Integer"):
-            raise ScenarioError(sc.path, f"--match {key}", f"'{key}' is {sc.variables[inst][var].type}: only numeric "
+        if sc.system.variables[inst][var].type not in ("Real", "Integer"):
+            raise ScenarioError(sc.path, f"--match {key}", f"'{key}' is {sc.system.variables[inst][var].type}: only numeric "
                                 "variables can be fitted")
     sigmas = {}
     for item in args.noise:
@@ -181,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
         for note in notes:
             print(f"  note: {note}")
     started = time.perf_counter()
-    bar = Progress()
+    bar = SearchProgress("fit", "simulation", "sim", "lowest cost")
     try:
         result = Fitter(problem, jobs=args.jobs, scheduler=args.scheduler, diff_step=args.diff_step,
                         max_evals=args.max_evals, start=start, progress=bar).run()
