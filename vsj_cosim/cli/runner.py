@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import errno
 import functools
 import json
 import shutil
@@ -13,6 +14,7 @@ from typing import TYPE_CHECKING, Callable, NamedTuple
 from ..output import report
 from ..output.atomic import write_text
 from ..api.result_set import INTERRUPTED_SUFFIX, FolderRun, folder_observer, placer, run_into_folder
+from ..master import isolated
 from ..master.run import check_engine, compiled_loop_available, model_exchange_instances
 from ..output.plot_specs import plotted, run_plots
 from ..output.progress import Progress, StepProgress
@@ -44,6 +46,7 @@ class RunSettings:
     ship_fmus: bool = False
     overrides: tuple[str, ...] = ()
     out_note: str = ""
+    isolate: bool | None = None  # a single run in a child process (master/isolated.py; None: for foreign FMUs)
 
     @property
     def extra(self) -> dict | None:
@@ -85,6 +88,10 @@ def folder_placer(folder: Path) -> Place:
     return place
 
 
+# A write the file system refused for want of room (tests/fuzz/disk_fuzz.py: a traceback before): exit status 1.
+DISK_ERRORS = frozenset({errno.ENOSPC, errno.EFBIG, errno.EDQUOT, errno.EROFS})
+
+
 ENGINE_TEXT = {"c": "c (compiled stepping loop, vsj_cosim.master.fastloop)", "python": "python (pure-Python stepping loop)"}
 
 
@@ -92,10 +99,18 @@ def execute(sc: Scenario, out: Path, settings: RunSettings = RunSettings()) -> i
     """Run the scenario (a sweep: every combination, on this machine's cores or on the Dask scheduler
     settings.scheduler) and write every output under `out` as one result set; returns the exit status.
     settings.outputs.quiet: no header, notes or progress bars; settings.overrides are printed in the header
-    and stored in metrics.json ("overrides")."""
+    and stored in metrics.json ("overrides"); settings.isolate: a single run in a child process
+    (vsj_cosim.master.isolated; None: when a third-party FMU is in it)."""
     rs = ResultSet(out)  # --out is checked before anything runs (exit status 2)
     try:
         return _execute(sc, rs, settings)
+    except OSError as exc:
+        if exc.errno not in DISK_ERRORS:
+            raise
+        where = f" ({exc.filename})" if exc.filename else ""
+        print(f"vsj-cosim: error: writing the results failed: {exc.strerror}{where}; {rs.shown} was left as it "
+              "was", file=sys.stderr)
+        return 1
     finally:
         rs.discard()  # a failure or Ctrl-C leaves the output folder as it was
 
@@ -126,6 +141,9 @@ def _execute(sc: Scenario, rs: ResultSet, settings: RunSettings) -> int:
     if len(combos) == 1:
         if settings.scheduler:
             tell("  note: --scheduler applies to sweeps; this single run runs here")
+        if isolated.wanted(sc, settings.isolate):  # a crash inside a third-party FMU is reported, its rows kept
+            outcome = isolated.run_isolated(sc, lambda: _single(sc, rs, settings))
+            return outcome if isinstance(outcome, int) else _crashed(sc, rs, outcome, settings)
         return _single(sc, rs, settings)
     where = f"Dask scheduler {settings.scheduler}" + (" (FMUs shipped)" if settings.ship_fmus else "") \
         if settings.scheduler else f"local worker processes ({settings.jobs or 'one per core'})"
@@ -145,7 +163,8 @@ def _single(sc: Scenario, rs: ResultSet, settings: RunSettings) -> int:
     # a long run's figures are begun by a forked helper while this process writes the other files
     outputs = dataclasses.replace(settings.outputs, parallel_plots=True)
     try:
-        run: FolderRun = run_into_folder(sc, rs, outputs, engine=settings.engine, observers=[StepProgress(bar)],
+        run: FolderRun = run_into_folder(sc, rs, outputs, engine=settings.engine,
+                                         observers=[StepProgress(bar), *isolated.child_observers()],
                                          extra=settings.extra)
     finally:
         bar.done()
@@ -184,6 +203,25 @@ def _single(sc: Scenario, rs: ResultSet, settings: RunSettings) -> int:
               "(metrics.json says status \"failed\")", file=sys.stderr)
         return 1
     return 0
+
+
+def _crashed(sc: Scenario, rs: ResultSet, crash: isolated.Crash, settings: RunSettings) -> int:
+    """An isolated run's child died inside an FMU: the rows it had recorded, as a failed run's (exit status 1)."""
+    print(f"vsj-cosim: error: {crash.message()}", file=sys.stderr)
+    if not rs.stage.is_dir():  # the child had committed its set: the crash came after (e.g. in an FMU's free)
+        print(f"  the run's results were written before the crash: {rs.shown}", file=sys.stderr)
+        return 1
+    if crash.partial is None:
+        print(f"  no rows could be recovered; {rs.shown} is unchanged", file=sys.stderr)
+        return 1
+    for leftover in list(rs.stage.iterdir()):  # what the child had begun to write
+        shutil.rmtree(leftover) if leftover.is_dir() and not leftover.is_symlink() else leftover.unlink()
+    outputs = dataclasses.replace(settings.outputs, plots=False)
+    folder_observer(placer(rs), sc, outputs, extra=settings.extra).write(crash.partial)
+    rs.commit()
+    print(f"  the {len(crash.partial.time)} rows recorded before the crash are in {rs.shown / 'results.csv'} "
+          "(metrics.json says status \"failed\"; no plots)", file=sys.stderr)
+    return 1
 
 
 class Finished(NamedTuple):

@@ -57,6 +57,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, metavar="S",
                    help="with --monte-carlo: the seed of the samples and of the bootstrap (default 0); the same "
                         "seed gives the same samples and results")
+    p.add_argument("--isolate", action=argparse.BooleanOptionalAction, default=None,
+                   help="run a single run in a child process, so that a crash inside an FMU is reported with the "
+                        "instance, the time and the rows so far (default: when a third-party FMU is in the run; "
+                        "our own FMUs run in this process)")
     p.set_defaults(func=run)
 
 
@@ -125,7 +129,8 @@ def settings_of(args: argparse.Namespace, formats, overrides: list[str], out_not
     from ...output.run_folder import OutputOptions  # noqa: PLC0415
 
     return RunSettings(OutputOptions(tuple(formats), not args.no_plot, args.quiet), args.engine, args.jobs,
-                       args.scheduler, args.ship_fmus, tuple(overrides or ()), out_note)
+                       args.scheduler, args.ship_fmus, tuple(overrides or ()), out_note,
+                       getattr(args, "isolate", None))
 
 
 def show(page: Path) -> None:
