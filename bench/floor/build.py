@@ -91,7 +91,8 @@ def plan_header(scenario: Scenario) -> tuple[str, list[str]]:
         md = model_description(scenario.system.instances[name].fmu)
         models.append((name, md.coSimulation.modelIdentifier, md.guid))
     conns = [(index[c.src_instance], var[c.src_instance][c.src_variable].vr, index[c.dst_instance],
-              var[c.dst_instance][c.dst_variable].vr, TYPE_CODES[var[c.dst_instance][c.dst_variable].type])
+              var[c.dst_instance][c.dst_variable].vr, TYPE_CODES[var[c.dst_instance][c.dst_variable].type],
+              TYPE_CODES[var[c.dst_instance][c.dst_variable].type])  # (source kind, destination kind)
              for c in scenario.system.connections]
     record = []
     for ref in scenario.experiment.record:

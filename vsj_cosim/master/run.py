@@ -45,7 +45,7 @@ import numpy as np
 
 from ..fmi import log as fmu_log, slaves
 from . import BACKENDS
-from ..errors import ScenarioError, SimulationError
+from ..errors import SimulationError
 from ..fmi.log import FmuLog
 from ..fmi.types import ERROR, KINDS, WARNING
 from .step_compiled import compiled_loop_available, rows_written, run_compiled
@@ -59,6 +59,7 @@ from ..fmi.instance_cache import InstanceCache
 from ..fmi.slaves import LoadedInstance
 from .layout import Layout, int_store_overflow, plan_layout, prebuild_calls
 from .loops import algebraic_loops
+from .adaptive import AdaptiveStep
 from .observer import Observer, RunStart, progress_to, stream_to
 from .plan import numeric_record
 
@@ -231,11 +232,10 @@ def _string_call(messages: FmuLog, call, rt: LoadedInstance, t: float) -> None:
 
 
 def check_engine(scenario: Scenario, engine: str) -> None:
-    """ScenarioError if the scenario asks for what the engine does not do (before anything runs, a sweep's too)."""
-    if scenario.experiment.iterate is not None and engine != "python":
-        raise ScenarioError(scenario.path, "experiment.iterate", "iterating algebraic loops is done by the Python "
-                            "stepping loop only: run with --engine python (engine=\"python\"), or remove "
-                            "[experiment.iterate] to step the loop with a one-step lag in the compiled loop")
+    """ScenarioError if the scenario asks for what the engine does not do (before anything runs, a sweep's too).
+    Nothing today: both loops iterate algebraic loops ([experiment.iterate]), step multi-rate instances and take
+    adaptive communication steps ([experiment.adaptive]), alike bit for bit."""
+    return None
 
 
 def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = None,
@@ -307,9 +307,13 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
         loop_start = _time.perf_counter()
         try:
             if engine == "c":
-                end = run_compiled(scenario, runtimes, lay, progress, messages, stream)
+                end = run_compiled(scenario, runtimes, lay, progress, messages, stream, slots)
             else:
-                end = run_python(scenario, runtimes, lay, progress, messages, slots)
+                around = None
+                if scenario.experiment.adaptive is not None:
+                    def around(step):
+                        return AdaptiveStep(step, runtimes, scenario.experiment.adaptive, lay)
+                end = run_python(scenario, runtimes, lay, progress, messages, slots, around)
             k_done = end.steps
         except StepFailure as f:
             k_done = f.k - 1
@@ -329,6 +333,11 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
             progress(1.0)
         res = result("", keep_last=end.status == "terminated")
         res.loop_time = loop_time
+        if end.adaptive is not None:
+            res.adaptive = end.adaptive
+            messages.log(f"adaptive step: {end.adaptive['accepted']} steps kept, {end.adaptive['rejected']} "
+                         f"rejected, {end.adaptive['do_steps']} doStep calls, estimated coupling error "
+                         f"{end.adaptive['error_estimate']:.3g}")
         if end.pacing is not None:
             res.pacing = end.pacing
             messages.log(describe_pacing(end.pacing))

@@ -14,11 +14,12 @@ from typing import Callable, Iterator
 import numpy as np
 
 from ..fmi.log import FmuLog
-from .step_python import LoopEnd, StepFailure
+from .step_python import LoopEnd, StepFailure, not_converged
+from ..fmi.types import ERROR, STEPPED
 from ..system.scenario import Scenario
 from ..fmi.slaves import LoadedInstance
+from .adaptive import coupling_slots
 from .layout import Layout
-from .plan import numeric_record
 from .strings import StringFailure
 
 PROGRESS_INTERVAL = 0.1  # s between progress reports while the compiled loop runs
@@ -151,17 +152,18 @@ def sigint_to_flag() -> Iterator[ctypes.c_int | None]:
 
 def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
                  progress: Callable[[float], None] | None, log: FmuLog,
-                 stream: Callable[[np.ndarray, int], None] | None = None) -> LoopEnd:
+                 stream: Callable[[np.ndarray, int], None] | None = None, loop_slots: dict | None = None) -> LoopEnd:
     """Step in vsj_cosim.master.fastloop (same calls as vsj_cosim.master.step_python); its record becomes
     lay.numeric. Raises StepFailure (after keeping the rows recorded until then).
     stream(record, n) is called from a helper thread with the first n rows of the record complete
     (float64, columns as the numeric record); the rows after the last call are the caller's business."""
-    from .fastloop import LoopError, run_plan, scenario_tables  # noqa: PLC0415
+    from .fastloop import LoopError, LoopOptions, NotConverged, run_compiled_plan  # noqa: PLC0415
 
-    conns, rec = scenario_tables(scenario, [rt.name for rt in seq])
-    n_steps = scenario.experiment.n_steps
-    watched = (progress is not None or stream is not None) and len(rec) > 0
-    out = unwritten((n_steps + 1, len(rec))) if watched else None
+    exp, options = scenario.experiment, scenario.options
+    n_steps = exp.n_steps
+    width = len(lay.plan.columns)
+    watched = (progress is not None or stream is not None) and width > 0
+    out = unwritten((n_steps + 1, width)) if watched else None
     watcher = _ProgressWatcher(out, n_steps, progress, stream) if watched else None
     if watcher is not None:
         watcher.start()
@@ -169,10 +171,16 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     hook = _string_hook(lay.strings, failure) if lay.strings is not None else None
     try:
         with sigint_to_flag() as stop:
-            res = run_plan([rt.slave for rt in seq], conns, range(len(seq)), algorithm=scenario.experiment.algorithm,
-                           start_time=scenario.experiment.start_time, step=scenario.experiment.step, n_steps=n_steps, record=rec, out=out,
-                           check_nonfinite=scenario.options.on_nonfinite == "stop", table=lay.table,
-                           table_values=lay.table_rows, hook=hook, real_time=scenario.options.real_time or 0.0, stop=stop)
+            res = run_compiled_plan([rt.slave for rt in seq], lay.plan, range(len(seq)), LoopOptions(
+                start_time=exp.start_time, step=exp.step, n_steps=n_steps, out=out,
+                check_nonfinite=options.on_nonfinite == "stop", table_values=lay.table_rows, hook=hook,
+                real_time=options.real_time or 0.0, stop=stop, iterate=_iterate(scenario, loop_slots),
+                adaptive=_adaptive(scenario, lay)))
+    except NotConverged as nc:
+        _count_warnings(log, nc.n_warnings)
+        lay.numeric = nc.values
+        raise StepFailure("", "experiment.iterate", nc.time, ERROR, nc.steps_done + 1,
+                          not_converged(exp.iterate, nc.time, nc.change, STEPPED[nc.store])) from None
     except LoopError as err:
         _count_warnings(log, err.n_warnings)
         lay.numeric = err.values
@@ -187,14 +195,31 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     lay.numeric = res.values
     done = len(res.time) - 1
     if res.status == "terminated":
-        return LoopEnd(done, "terminated", seq[res.instance].name, res.at_time)
+        return LoopEnd(done, "terminated", seq[res.instance].name, res.at_time, adaptive=res.adaptive)
     if res.status == "nonfinite":
         return LoopEnd(done, "nonfinite", time=res.at_time, store_index=res.store_index)
     # As the Python loop reports it: rows 0 .. done are complete. A Ctrl-C that reached the flag only after the
     # loop's last check (the forwarding thread polls) is an interrupt all the same, not a silent exit 0.
     if res.status == "interrupted" or (res.status == "complete" and stop is not None and stop.value):
-        return LoopEnd(done, "interrupted", time=scenario.experiment.start_time + done * scenario.experiment.step)
-    return LoopEnd(done, pacing=res.pacing)
+        return LoopEnd(done, "interrupted", time=exp.start_time + done * exp.step)
+    return LoopEnd(done, pacing=res.pacing, adaptive=res.adaptive)
+
+
+def _iterate(scenario: Scenario, loop_slots: dict | None):
+    """LoopOptions.iterate of a scenario with [experiment.iterate] and algebraic loops (else None: nothing iterated)."""
+    spec = scenario.experiment.iterate
+    if spec is None or not loop_slots:
+        return None
+    slots = [(STEPPED.index(t), int(i)) for t, idx in loop_slots.items() for i in idx]
+    return spec.tolerance, spec.max_iterations, slots
+
+
+def _adaptive(scenario: Scenario, lay: Layout):
+    """LoopOptions.adaptive of a scenario with [experiment.adaptive] (else None)."""
+    spec = scenario.experiment.adaptive
+    if spec is None:
+        return None
+    return spec.tolerance, spec.min_step, spec.max_step, [int(i) for i in coupling_slots(lay)]
 
 
 def _string_hook(strings, failure: list):

@@ -1,6 +1,7 @@
 """Text output of a run: header (algorithm, order, deviations) and the metrics table with the paper's values."""
 from __future__ import annotations
 
+from ..master.algorithms import algorithm
 from ..master.run import plan_order
 from ..result import MetricResult
 from ..units import format_value as fmt
@@ -38,11 +39,15 @@ def header(sc: Scenario, n_runs: int = 1, overrides: list[str] | tuple[str, ...]
     exp = sc.experiment
     lines.append(f"  time: {exp.start_time:g} .. {exp.stop_time:g} s, communication step {exp.step:g} s "
                  f"({exp.n_steps} steps)")
-    if sc.experiment.algorithm == "jacobi":
-        lines.append(f"  algorithm: jacobi (all instances step on the outputs of the previous communication point; "
-                     f"instances: {', '.join(order)})")
-    else:
-        lines.append(f"  algorithm: gauss-seidel, order {' -> '.join(order)} ({reason})")
+    lines.append(f"  algorithm: {algorithm(exp.algorithm).report(order, reason)}")
+    ratios = {n: spec.step_ratio for n, spec in sc.system.instances.items() if getattr(spec, "step_ratio", 1) > 1}
+    if ratios:
+        lines.append("  multi-rate: " + ", ".join(f"{n} steps every {r} steps ({r * exp.step:g} s)"
+                                                  for n, r in ratios.items()))
+    if exp.adaptive is not None:
+        a = exp.adaptive
+        lines.append(f"  adaptive communication step: tolerance {a.tolerance:g}, {a.min_step:g} .. {a.max_step:g} s "
+                     f"(rows every {exp.step:g} s)")
     for inst, settings in model_settings(sc).items():  # what decides the model: stated, never guessed
         lines.append(f"  {inst}: " + ", ".join(f"{k} = {v}" for k, v in settings.items()))
     if n_runs > 1:

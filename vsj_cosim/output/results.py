@@ -45,6 +45,7 @@ def run_info(scenario: Scenario, result: Result) -> dict:
             **({"ended_by": result.status_instance, "ended_at": result.status_time}
                if result.status != "complete" and result.status_instance else {}),
             "warnings": result.warnings, "wall_time_s": result.wall_time,
+            **({"adaptive": result.adaptive} if getattr(result, "adaptive", None) else {}),
             "sampling": "one row at start_time after initialization, then one after every communication step",
             **({"model_settings": settings} if (settings := model_settings(scenario)) else {}),
             "notes": scenario.study.notes}
@@ -78,12 +79,16 @@ def resolved_dict(sc: Scenario) -> dict:
         exp["on_nonfinite"] = sc.options.on_nonfinite
     if not sc.options.reuse_instances:
         exp["reuse_instances"] = False
-    if sc.experiment.iterate is not None:
+    if e.iterate is not None:
         exp["iterate"] = {"tolerance": e.iterate.tolerance, "max_iterations": e.iterate.max_iterations}
+    if e.adaptive is not None:
+        exp["adaptive"] = {"tolerance": e.adaptive.tolerance, "min_step": e.adaptive.min_step,
+                           "max_step": e.adaptive.max_step}
     d["experiment"] = exp
     d["instances"] = {n: {"fmu": str(i.fmu), "parameters": dict(i.parameters),
                           **({"logging": list(i.logging)} if i.logging else {}),
                           **({"inputs": str(i.inputs)} if getattr(i, "inputs", None) else {}),
+                          **({"step_ratio": i.step_ratio} if getattr(i, "step_ratio", 1) > 1 else {}),
                           **({"interface": "ME", "solver": i.solver.as_table()}
                              if getattr(i, "interface", "CS") == "ME" and i.solver is not None else {})}
                       for n, i in sc.system.instances.items()}

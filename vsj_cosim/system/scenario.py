@@ -27,6 +27,7 @@ from .checks import (Value, Variables, as_float, check_sampling, check_table, ch
                      suggest)
 # The section specs are part of this module's interface (vsj_cosim.study.metrics, .plots, .runner use them).
 from .uncertainty import Uncertain, check_against_sweep, parse_uncertainty
+from .algorithm_spec import AdaptiveSpec, check_algorithm_keys
 from .sections import (NAME_RE, Connection, check_metric_times, InstanceSpec, IterateSpec, MetricSpec, PlotSpec,
                        parse_connections, parse_instances, parse_iterate, parse_metric, parse_plot, parse_record,
                        parse_sweep, read_inputs)
@@ -42,7 +43,7 @@ EXPERIMENT_KEYS = {"start_time": ((int, float), None), "stop_time": ((int, float
                    "step": ((int, float), None), "algorithm": (str, "gauss-seidel"),
                    "order": (list, None), "tolerance": ((int, float), None), "on_nonfinite": (str, "stop"),
                    "record_interval": ((int, float), None), "reuse_instances": (bool, True),
-                   "iterate": (dict, None)}
+                   "iterate": (dict, None), "adaptive": (dict, None)}
 ON_NONFINITE = ("stop", "warn")
 
 
@@ -83,7 +84,8 @@ class Experiment:
     order: list[str] | None = None
     tolerance: float | None = None
     record_interval: float | None = None  # record every record_interval / step-th row (None: every row)
-    iterate: IterateSpec | None = None  # [experiment.iterate]: algebraic loops iterated (Python loop only)
+    iterate: IterateSpec | None = None  # [experiment.iterate]: algebraic loops iterated (both loops)
+    adaptive: AdaptiveSpec | None = None  # [experiment.adaptive]: error-controlled communication step
     origins: dict[str, str] = field(default_factory=dict)  # experiment key -> where its value came from
     tolerances: dict[str, float | None] = field(default_factory=dict)  # instance -> tolerance it is given
 
@@ -410,10 +412,11 @@ def validate(data: dict, path: Path) -> Scenario:
                 raise ScenarioError(path, "experiment.iterate", f"instance '{inst}' ({spec.fmu.name}) cannot get and "
                                     "set its state (its model description does not say canGetAndSetFMUstate = "
                                     "true): an iterated step restores every instance's state")
+    adaptive = check_algorithm_keys(exp, instances, start, stop, step, path)
 
     experiment = Experiment(start_time=start, stop_time=stop, step=step, algorithm=exp["algorithm"], record=record,
                             order=list(order) if order else None, tolerance=tolerance,
-                            record_interval=record_interval, iterate=iterate, origins=origins,
+                            record_interval=record_interval, iterate=iterate, adaptive=adaptive, origins=origins,
                             tolerances=tolerances(tolerance, instances))
     study = Study(sweep=sweep, sweep_mode=sweep_mode, sweep_labels=sweep_labels, metrics=metrics, plots=plots,
                   paper=top["paper"], notes=list(top["notes"]), uncertainty=uncertainty)
