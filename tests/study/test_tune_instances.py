@@ -10,7 +10,7 @@ import threading
 import pytest
 
 from conftest import ROOT
-from vsj_cosim.study import tune
+from vsj_cosim.study import forked_pool
 from vsj_cosim.study.tune import Settings, Tuner
 from vsj_cosim.fmi.instance_cache import InstanceCache
 from vsj_cosim.study.tune_eval import Problem
@@ -54,4 +54,4 @@ def test_forked_tuning_workers_take_the_problem_from_memory():
         outcome = Tuner(problem, Settings(method="global", popsize=3, max_evals=14, jobs=jobs)).run()
         runs[jobs] = [(e.params, e.objective, e.terms, e.warnings, e.error) for e in outcome.history]
     assert runs[1] == runs[2] and len(runs[1]) == 14 and all(not r[4] for r in runs[1])
-    assert tune._PROBLEMS == {}
+    assert forked_pool._PROBLEMS == {}  # the pools' store of problems (tune's pools are forked_pool's)

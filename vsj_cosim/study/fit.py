@@ -120,6 +120,10 @@ class FitProblem:
             return Residuals(None, time.perf_counter() - started, f"{type(exc).__name__}: {exc}")
         return Residuals((y - self.data) * self.weights, time.perf_counter() - started)
 
+    def failed(self, u, reason: str) -> Residuals:
+        """The result at u when its worker process died running it (vsj_cosim.study.forked_pool): a failed run."""
+        return Residuals(None, 0.0, reason)
+
 
 @dataclass
 class FitResult:

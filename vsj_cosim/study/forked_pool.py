@@ -15,6 +15,19 @@ and dies with its parent. jobs <= 1: the evaluations run in this process, on the
 DaskEvaluationPool does the same on a Dask cluster (`--scheduler ADDRESS`): the problem is scattered to
 every worker once, each task carries only its point, and a Dask worker keeps its instances as a sweep's
 (vsj_cosim.study.sweep_dask). Evaluations depend only on their point, so the results are the same.
+
+A crash inside an FMU (SIGSEGV, abort) kills the worker running it and breaks a process pool (issue 25: the
+whole search died, its results lost). Here a worker's death costs only the evaluations it took with it: the
+pool is made again and the lost points run again together; if the pool breaks again they run one at a time
+on a one-worker pool, so that a death is that point's own, and that point is returned as the problem's own
+failed result (problem.failed(point, reason), the form an evaluation whose run raises takes), the others
+as they ran. On Dask, distributed gives up on a task after its workers' deaths (KilledWorker): each such
+point runs again alone, and a second death makes it failed the same way.
+
+isolate = True runs even single points and jobs = 1 on a (one-worker) pool; by default a pool isolates when a
+third-party FMU is in the problem's scenarios (vsj_cosim.master.isolated.foreign_instances), whose crash in
+this process would end the command. It costs a task's round trip per single point (the worker keeps its
+instances, as any pool worker does).
 """
 from __future__ import annotations
 
@@ -22,14 +35,28 @@ import itertools
 import multiprocessing
 import os
 import signal
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol, Sequence
 
 from ..fmi.instance_cache import InstanceCache
+from ..master.isolated import wanted as isolation_wanted
+from ..system.scenario import Scenario
 
 
 class Evaluable(Protocol):
     def evaluate(self, point: Any, instances: InstanceCache | None = None) -> Any: ...
+
+    def failed(self, point: Any, reason: str) -> Any:
+        """The result of an evaluation at point that failed for reason (the worker running it died)."""
+        ...
+
+
+def isolate_for(problem: Any) -> bool:
+    """Whether the problem's evaluations must run out of this process: a third-party FMU is in one of its
+    scenarios (a problem holds them as `scenarios`, or its one as `scenario`)."""
+    held = getattr(problem, "scenarios", None) or [getattr(problem, "scenario", None)]
+    return any(isolation_wanted(sc, None) for sc in held if isinstance(sc, Scenario))
 
 
 # The problems of this process's open pools, by token (read by forked workers from their copy).
@@ -60,38 +87,99 @@ def default_jobs() -> int:
 
 
 class EvaluationPool:
-    def __init__(self, problem: Evaluable, jobs: int | None = None):
+    def __init__(self, problem: Evaluable, jobs: int | None = None, isolate: bool | None = None):
         self.problem = problem
         self.jobs = max(1, jobs if jobs is not None else default_jobs())
+        self.isolate = isolate_for(problem) if isolate is None else isolate
         self.kept = InstanceCache()   # the in-process evaluations' instances (jobs = 1, and single points)
         self.token = next(_TOKENS)
         self._pool: ProcessPoolExecutor | None = None
 
     def evaluate(self, point: Any) -> Any:
-        """One evaluation in this process (e.g. the point a search moves to: nothing to run beside it)."""
+        """One evaluation (e.g. the point a search moves to: nothing to run beside it): in this process unless
+        isolated."""
+        if self.isolate:
+            return self.map([point])[0]
         return self.problem.evaluate(point, instances=self.kept)
 
     def map(self, points: Sequence[Any]) -> list[Any]:
-        if self.jobs <= 1 or len(points) < 2:
-            return [self.evaluate(p) for p in points]
-        if self._pool is None:
-            _PROBLEMS[self.token] = self.problem  # before the first map forks the workers
-            self._pool = ProcessPoolExecutor(max_workers=self.jobs, initializer=_worker_init,
-                                             initargs=(os.getpid(),))
+        if not self.isolate and (self.jobs <= 1 or len(points) < 2):
+            return [self.problem.evaluate(p, instances=self.kept) for p in points]
+        _PROBLEMS[self.token] = self.problem  # before the first map forks the workers
+        from .sweep import WORKER_DIED  # noqa: PLC0415
+
+        results: list[Any] = [None] * len(points)
+        pending, alone = list(range(len(points))), False
+        while pending:
+            if alone:
+                pool = self._new_pool(1)
+                lost, died = self._round(pool, points, pending, results)  # a broken pool is stopped there
+                if not lost:
+                    pool.shutdown()
+                else:
+                    culprit = lost.pop(0)  # one worker runs them in order: the first lost one killed it
+                    results[culprit] = self.problem.failed(points[culprit], died or WORKER_DIED)
+            else:
+                if self._pool is None:
+                    self._pool = self._new_pool(self.jobs)
+                lost, _died = self._round(self._pool, points, pending, results)
+                if lost:  # the broken pool was stopped there: the next round makes another
+                    self._pool = None
+            pending, alone = lost, bool(lost) and not alone
+        return results
+
+    def _new_pool(self, jobs: int) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init, initargs=(os.getpid(),))
+
+    def _round(self, pool: ProcessPoolExecutor, points: Sequence[Any], indices: list[int],
+               results: list[Any]) -> tuple[list[int], str]:
+        """Run points[indices] on pool into results; returns the indices lost to a broken pool (in order) and,
+        if a worker died of a signal, a message naming it."""
+        from .sweep import _death_of  # noqa: PLC0415
+
         # SIGINT is held while the first map forks the workers (as in vsj_cosim.study.sweep.run_sweep: a
         # KeyboardInterrupt inside the fork's handlers would be lost).
         hold = hasattr(signal, "pthread_sigmask")
         if hold:
             signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         try:
-            if multiprocessing.get_start_method() == "fork":
-                futures = [self._pool.submit(_evaluate_forked, self.token, p) for p in points]
-            else:
-                futures = [self._pool.submit(_evaluate_spawned, self.problem, p) for p in points]
+            futures: dict[Future, int] = {}
+            workers: list = []
+            try:
+                for i in indices:
+                    futures[self._submit(pool, points[i])] = i
+                    # The workers (forked at the first submit) are taken at once: a broken pool forgets them,
+                    # and the first point may kill its worker before the others are handed out.
+                    workers = workers or list((getattr(pool, "_processes", None) or {}).values())
+            except BrokenProcessPool:  # a worker died while the points were being handed out
+                pass
         finally:
             if hold:
                 signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
-        return [f.result() for f in futures]
+        lost = [i for i in indices if i not in futures.values()]
+        try:
+            for fut in as_completed(futures):
+                i = futures[fut]
+                try:
+                    results[i] = fut.result()
+                except BrokenProcessPool:
+                    lost.append(i)
+                except Exception as exc:  # noqa: BLE001 - a result that could not be returned: this point's failure
+                    results[i] = self.problem.failed(points[i], f"{type(exc).__name__}: {exc}")
+        except BaseException:
+            _shut(pool, True)
+            if pool is self._pool:
+                self._pool = None
+            raise
+        if not lost:
+            return [], ""
+        _shut(pool, True)
+        return sorted(lost), _death_of(workers)
+
+    def _submit(self, pool: ProcessPoolExecutor, point: Any) -> Future:
+        if multiprocessing.get_start_method() == "fork":
+            return pool.submit(_evaluate_forked, self.token, point)
+        return pool.submit(_evaluate_spawned, self.problem, point)
 
     def close(self) -> None:
         if self._pool is not None:
@@ -105,6 +193,16 @@ class EvaluationPool:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _shut(pool: ProcessPoolExecutor, kill: bool) -> None:
+    """Shut a pool down: a broken one's (or an interrupted one's) workers are killed and reaped, not waited for."""
+    from .sweep import _stop  # noqa: PLC0415
+
+    if kill:
+        _stop(pool)
+    else:
+        pool.shutdown()
 
 
 class DaskEvaluationPool:
@@ -124,8 +222,32 @@ class DaskEvaluationPool:
     def map(self, points: Sequence[Any]) -> list[Any]:
         if len(points) < 2:
             return [self.evaluate(p) for p in points]
+        from distributed import KilledWorker, wait  # noqa: PLC0415
+
+        from .sweep_dask import DASK_WORKER_DIED  # noqa: PLC0415
+
+        def settle(fut, point: Any) -> Any:
+            """The point's result; None if distributed gave up on it after its workers died."""
+            try:
+                return fut.result()
+            except KilledWorker:
+                return None
+            except Exception as exc:  # noqa: BLE001 - the task raised (evaluate returns a run's own failure)
+                return self.problem.failed(point, f"the Dask task failed: {type(exc).__name__}: {exc}")
+
         futures = self.client.map(_evaluate_spawned, [self.remote] * len(points), list(points), pure=False)
-        return self.client.gather(futures)
+        wait(futures)
+        results = [settle(f, p) for f, p in zip(futures, points)]
+        # A dying worker takes the tasks it held with it, the innocent ones too: each runs again alone, so that a
+        # death then is its own (as vsj_cosim.study.sweep_dask does for a sweep's combinations).
+        for i, point in enumerate(points):
+            if results[i] is None:
+                again = self.client.submit(_evaluate_spawned, self.remote, point, pure=False)
+                wait([again])
+                results[i] = settle(again, point)
+                if results[i] is None:
+                    results[i] = self.problem.failed(point, DASK_WORKER_DIED)
+        return results
 
     def close(self) -> None:
         if self.owned:
@@ -139,6 +261,7 @@ class DaskEvaluationPool:
         self.close()
 
 
-def make_pool(problem: Evaluable, jobs: int | None = None, scheduler: Any = None) -> EvaluationPool | DaskEvaluationPool:
-    """A Dask pool when a scheduler is given, else the local process pool."""
-    return DaskEvaluationPool(problem, scheduler) if scheduler else EvaluationPool(problem, jobs)
+def make_pool(problem: Evaluable, jobs: int | None = None, scheduler: Any = None,
+              isolate: bool | None = None) -> EvaluationPool | DaskEvaluationPool:
+    """A Dask pool when a scheduler is given, else the local process pool (isolate: see the module docstring)."""
+    return DaskEvaluationPool(problem, scheduler) if scheduler else EvaluationPool(problem, jobs, isolate)

@@ -110,6 +110,10 @@ class FreqrespProblem:
         driven, _notes = drive(sc, {self.input: (t, u)}, option="--input")
         return driven
 
+    def failed(self, pt: Point, reason: str) -> PointResult:
+        """The point's result when its worker process died running it (vsj_cosim.study.forked_pool)."""
+        return PointResult(pt, error=reason)
+
     def evaluate(self, pt: Point, instances: InstanceCache | None = None) -> PointResult:
         started = time.perf_counter()
         out = PointResult(pt)

@@ -30,19 +30,16 @@ before is not run again. Everything is deterministic: the same command gives the
 from __future__ import annotations
 
 import inspect
-import itertools
 import math
-import multiprocessing
-import os
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
 from ..fmi.instance_cache import InstanceCache
-from .tune_eval import Evaluation, Problem, evaluate_remote, run_case_remote
+from .forked_pool import DaskEvaluationPool, EvaluationPool
+from .tune_eval import CaseRun, Evaluation, Problem
 
 METHODS = ("local", "powell", "global")
 
@@ -92,10 +89,12 @@ class Tuner:
     _seen: dict[tuple[float, ...], int] = field(default_factory=dict)
     _scale: float = 1.0
     _started: float = 0.0
-    _mapper: Callable | None = None
+    _mapper: EvaluationPool | DaskEvaluationPool | None = None   # a batch's points over workers
     _case_pool: "_CasePool | None" = None   # robust: one point's cases over worker processes
     _exact: dict[tuple[float, ...], list[float]] = field(default_factory=dict)
-    _instances: InstanceCache = field(default_factory=InstanceCache)  # the serial evaluations' (tune_eval)
+    # One point at a time: in this process on its kept instances, or, with a third-party FMU (whose crash
+    # would end the command), on a one-worker pool (vsj_cosim.study.forked_pool).
+    _single: EvaluationPool | None = None
 
     # ------------------------------------------------------------------ evaluation and bookkeeping
 
@@ -128,7 +127,7 @@ class Tuner:
 
     def _run(self, xs: list[tuple[float, ...]]) -> list[Evaluation]:
         if self._mapper is not None and len(xs) >= 2:
-            return self._mapper(xs)
+            return self._mapper.map([list(x) for x in xs])
         jobs = self._jobs()
         if len(self.problem.cases) > 1 and jobs > 1 and not self.settings.scheduler:
             # a robust search that evaluates one point at a time (local, powell, the global polish): its cases
@@ -136,7 +135,9 @@ class Tuner:
             if self._case_pool is None:
                 self._case_pool = _CasePool(self.problem, min(jobs, len(self.problem.cases)))
             return [self._case_pool.evaluate(list(x)) for x in xs]
-        return [self.problem.evaluate(list(x), instances=self._instances) for x in xs]
+        if self._single is None:
+            self._single = EvaluationPool(self.problem, 1)
+        return [self._single.evaluate(list(x)) for x in xs]
 
     def _jobs(self) -> int:
         if self.settings.jobs is not None:
@@ -183,7 +184,9 @@ class Tuner:
             stopped = "interrupted"  # what was evaluated is kept and written
         finally:
             self._close()
-            self._instances.clear()
+            if self._single is not None:
+                self._single.close()
+                self._single = None
         best, feasible = self.best_index()
         return Outcome(self.history, self.scores, best, 0, feasible, stopped, time.perf_counter() - self._started,
                        self._scale)
@@ -238,13 +241,13 @@ class Tuner:
 
     # ---------------------------------------------------------------------- parallel evaluation
 
-    def _make_mapper(self) -> Callable | None:
+    def _make_mapper(self) -> EvaluationPool | DaskEvaluationPool | None:
         if self.settings.scheduler:
-            return _DaskMapper(self.problem, self.settings.scheduler)
+            return DaskEvaluationPool(self.problem, self.settings.scheduler)
         jobs = self._jobs()
         if jobs <= 1:
             return None
-        return _PoolMapper(self.problem, jobs)
+        return EvaluationPool(self.problem, jobs)
 
     def _close(self) -> None:
         if self._mapper is not None:
@@ -255,47 +258,19 @@ class Tuner:
             self._case_pool = None
 
 
-def _pool_worker_init(parent: int) -> None:
-    """A tuning worker is set up as a sweep worker is: Ctrl-C is the parent's, it exits as soon as the parent is
-    gone (kill -9 of `vsj-cosim tune` left its workers running for minutes, holding the caller's pipes), and
-    when told to exit it frees its kept instances."""
-    from .sweep import _worker_init  # noqa: PLC0415
+class _Cases:
+    """A robust problem's cases as the pool's points: point (x, k) is case k at x (a worker's death while running
+    it fails that case, and so the evaluation, as a case whose run raises does)."""
 
-    _worker_init(parent)
-
-
-# The problems of this process's running pools by token. Forked workers (the default on Linux) are made
-# at the first batch, after the problem exists, and read it from their copy of the parent's memory: a task
-# carries the token and the point, not the pickled problem (its scenarios, about 45 kB each). Where
-# workers are spawned instead, each task carries the problem.
-_PROBLEMS: dict[int, Problem] = {}
-_TOKENS = itertools.count()
-
-
-def _evaluate_forked(token: int, x: list[float]) -> Evaluation:
-    return evaluate_remote(_PROBLEMS[token], x)
-
-
-class _PoolMapper:
-    def __init__(self, problem: Problem, jobs: int):
+    def __init__(self, problem: Problem):
         self.problem = problem
-        self.token = next(_TOKENS)
-        _PROBLEMS[self.token] = problem  # before the first batch forks the workers
-        self.pool = ProcessPoolExecutor(max_workers=jobs, initializer=_pool_worker_init, initargs=(os.getpid(),))
+        self.scenarios = problem.scenarios  # what forked_pool reads to tell whether to isolate
 
-    def __call__(self, xs: list[tuple[float, ...]]) -> list[Evaluation]:
-        points = [list(x) for x in xs]
-        if multiprocessing.get_start_method() == "fork":
-            return list(self.pool.map(_evaluate_forked, [self.token] * len(xs), points))
-        return list(self.pool.map(evaluate_remote, [self.problem] * len(xs), points))
+    def evaluate(self, point: tuple[list[float], int], instances: InstanceCache | None = None) -> CaseRun:
+        return self.problem.run_case(point[0], point[1], instances)
 
-    def close(self) -> None:
-        self.pool.shutdown()
-        _PROBLEMS.pop(self.token, None)
-
-
-def _run_case_forked(token: int, x: list[float], k: int):
-    return run_case_remote(_PROBLEMS[token], x, k)
+    def failed(self, point: tuple[list[float], int], reason: str) -> CaseRun:
+        return {}, 0, [reason]
 
 
 class _CasePool:
@@ -305,35 +280,12 @@ class _CasePool:
 
     def __init__(self, problem: Problem, jobs: int):
         self.problem = problem
-        self.token = next(_TOKENS)
-        _PROBLEMS[self.token] = problem  # before the first task forks the workers
-        self.pool = ProcessPoolExecutor(max_workers=jobs, initializer=_pool_worker_init, initargs=(os.getpid(),))
+        self.pool = EvaluationPool(_Cases(problem), jobs)
 
     def evaluate(self, x: list[float]) -> Evaluation:
         started = time.perf_counter()
-        n = len(self.problem.cases)
-        if multiprocessing.get_start_method() == "fork":
-            runs = list(self.pool.map(_run_case_forked, [self.token] * n, [x] * n, range(n)))
-        else:
-            runs = list(self.pool.map(run_case_remote, [self.problem] * n, [x] * n, range(n)))
+        runs = self.pool.map([(x, k) for k in range(len(self.problem.cases))])
         return self.problem.combine_cases(x, runs, time.perf_counter() - started)
 
     def close(self) -> None:
-        self.pool.shutdown()
-        _PROBLEMS.pop(self.token, None)
-
-
-class _DaskMapper:
-    def __init__(self, problem: Problem, scheduler: str):
-        from .sweep_dask import _client  # noqa: PLC0415 - optional dependency
-
-        self.client, self.owned = _client(scheduler)
-        self.problem = self.client.scatter(problem, broadcast=True)
-
-    def __call__(self, xs: list[tuple[float, ...]]) -> list[Evaluation]:
-        futures = self.client.map(evaluate_remote, [self.problem] * len(xs), [list(x) for x in xs], pure=False)
-        return self.client.gather(futures)
-
-    def close(self) -> None:
-        if self.owned:
-            self.client.close()
+        self.pool.close()

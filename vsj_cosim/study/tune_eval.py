@@ -122,6 +122,11 @@ class Problem:
         runs = [self.run_case(x, k, instances) for k in range(len(self.cases))]
         return self.combine_cases(x, runs, time.perf_counter() - started)
 
+    def failed(self, x: list[float], reason: str) -> Evaluation:
+        """The evaluation at x when its worker process died running it (vsj_cosim.study.forked_pool): failed, as
+        one whose run raises, so the search scores it +inf and goes on."""
+        return Evaluation(params=self.values_at([float(v) for v in x]), objective=float("nan"), error=reason)
+
     def run_case(self, x: list[float], k: int, instances: InstanceCache | None = None) -> CaseRun:
         """The runs of case k at x: (metric values by reference, FMU messages, errors). The unit of work a
         robust local search spreads over its worker processes (vsj_cosim.study.tune)."""
