@@ -163,3 +163,34 @@ def test_the_crashing_instance_is_told_from_the_others(tmp_path, probe, capsys):
     assert main(["run", str(f), "--no-plot", "--out", str(tmp_path / "out")]) == 1
     err = capsys.readouterr().err
     assert "instance 'a' or 'b' (the same FMU) crashed after t = " in err and "died of SIGSEGV" in err, err
+
+
+# An exit handler of a library the parent loaded before the run that aborts when it runs in a forked child (as
+# C++ static destructors joining threads the fork did not copy do: seen with the full suite's libraries loaded).
+ABORTING_EXIT_HANDLER = r"""
+#include <stdlib.h>
+#include <unistd.h>
+static pid_t loader;
+static void at_exit(void) { if (getpid() != loader) abort(); }
+__attribute__((constructor)) static void init(void) { loader = getpid(); atexit(at_exit); }
+"""
+
+
+def test_exit_inside_the_fmu_is_named_although_an_older_exit_handler_aborts(tmp_path, probe):  # noqa: F811
+    """Before, the guard wrote its report from an atexit handler and let the others run: the aborting one made
+    the child die of SIGABRT and the message said so, not that exit() was called."""
+    from vsj_cosim.fmubuild.toolchain import any_compiler  # noqa: PLC0415
+
+    cc = any_compiler()
+    if cc is None:
+        pytest.skip("no C compiler")
+    src, lib = tmp_path / "aborting.c", tmp_path / "libaborting.so"
+    src.write_text(ABORTING_EXIT_HANDLER)
+    subprocess.run([cc, "-shared", "-fPIC", "-o", str(lib), str(src)], check=True)
+    out = tmp_path / "out"
+    code = ("import ctypes, sys; ctypes.CDLL(sys.argv[1]); from vsj_cosim.cli import main; "
+            "sys.exit(main(['run', sys.argv[2], '--no-plot', '--isolate', '--out', sys.argv[3]]))")
+    done = subprocess.run([sys.executable, "-c", code, str(lib), str(crashing(tmp_path, probe, 2, stop=31.0)),
+                           str(out)], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert done.returncode == 1, done.stderr
+    assert HOW[2] in done.stderr and "Traceback" not in done.stderr, done.stderr

@@ -93,7 +93,22 @@ static void on_fatal(int sig)
     raise(sig);  /* pending while the handler runs; a fault re-executes its instruction and dies of it too */
 }
 
+#if defined(__GLIBC__)
+/* The report, then the exit at once with the FMU's status: the exit handlers registered before the guard (C++
+ * static destructors of libraries the parent loaded, joining threads the fork did not copy) may abort in this
+ * child and hide exit()'s status behind a SIGABRT. */
+static void on_exit_call(int status, void *unused)
+{
+    (void)unused;
+    if (!armed) return;
+    write_report(0);
+    _exit(status);
+}
+#define REGISTER_EXIT_HANDLER() on_exit(on_exit_call, NULL)
+#else
 static void on_exit_call(void) { write_report(0); }
+#define REGISTER_EXIT_HANDLER() atexit(on_exit_call)
+#endif
 
 /* Arm the guard: reports go to `fd` (a file the parent reads after the child ended). Returns 0, or -1 when a
  * handler could not be installed. */
@@ -118,7 +133,7 @@ int vsj_guard_arm(int fd)
         if (sigaction(fatal_signals[i], &sa, NULL) != 0) return -1;
     }
     if (!registered) {
-        if (atexit(on_exit_call) != 0) return -1;
+        if (REGISTER_EXIT_HANDLER() != 0) return -1;
         registered = 1;
     }
     armed = 1;

@@ -306,6 +306,8 @@ def _crash(scenario: Scenario, status: int, report: crashguard.Report | None) ->
     how = _how(status)
     if report is not None and report.signal == 0 and os.WIFEXITED(status):
         how = f"exited with status {os.WEXITSTATUS(status)}: exit() was called inside the FMU"
+    elif report is not None and report.signal == 0:  # without glibc's on_exit: another exit handler then died
+        how = f"exit() was called inside the FMU (then the process {how} in another library's exit handler)"
     crash = Crash(how, instance, time, partial)
     if partial is not None:
         partial.status, partial.error = "error", crash.message()
