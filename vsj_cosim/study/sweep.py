@@ -202,6 +202,11 @@ def _death_of(workers: list) -> str:
     signals = []
     for proc in workers:
         proc.join(5)
+        # The pool's manager thread may be reaping it at the same moment: our waitpid then fails (ECHILD) and the
+        # exit code appears only once that thread has stored it.
+        deadline = time.monotonic() + 2.0
+        while proc.exitcode is None and time.monotonic() < deadline:
+            time.sleep(0.005)
         if proc.exitcode is not None and proc.exitcode < 0:
             signals.append(-proc.exitcode)
     if not signals:  # the pool may have reaped it another way: its signal is then not known here
