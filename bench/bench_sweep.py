@@ -184,6 +184,7 @@ def main() -> str:
     times: dict[str, list[float]] = {"serial": [], "serial, fresh instances": [], "pool-2": [],
                                      "pool-2, fresh instances": [], "dask-2": []}
     cpu: dict[str, list[float]] = {name: [] for name in times}
+    stepping: dict[str, list[float]] = {name: [] for name in times}  # the runs' own loop_time, summed
     t0 = time.perf_counter()
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                            silence_logs=40)
@@ -204,6 +205,7 @@ def main() -> str:
                     out = run_sweep_dask(combos, cluster.scheduler_address, engine=args.engine)
                 times[name].append(time.perf_counter() - t0)
                 cpu[name].append(_cpu() - c0)  # the pool's workers have been reaped by now; Dask's have not
+                stepping[name].append(sum(r.loop_time for _l, r, _e in out))
                 if any(err for _l, _r, err in out):
                     raise RuntimeError(f"{name}: a combination failed: {[e for _l, _r, e in out if e][:1]}")
                 reference = reference or out
@@ -231,6 +233,21 @@ def main() -> str:
               f"{(med['serial, fresh instances'] - serial) / args.seeds * 1e3:.2f} ms of wall time and "
               f"{(mcpu['serial, fresh instances'] - mcpu['serial']) / args.seeds * 1e3:.2f} ms of CPU time per "
               "combination in the serial sweep (differences of the medians, over the combinations)."]
+    # Issue 20: what a sweep adds to the stepping of its combinations (serial: the wall time beyond the runs' own
+    # loop_time; the pool: its CPU time, this process's and the workers', beyond theirs), per round, median.
+    added = {name: statistics.median(w / st - 1 for w, st in zip(times[name] if name.startswith("serial") else cpu[name],
+                                                             stepping[name]))
+             for name in ("serial", "pool-2")}
+    per_combo = {name: statistics.median((w - st) / args.seeds for w, st in
+                                          zip(times[name] if name.startswith("serial") else cpu[name], stepping[name]))
+                 for name in added}
+    verdicts = {name: "met" if v <= 0.15 else "missed" for name, v in added.items()}
+    lines += ["", "What the sweep adds to its combinations' stepping time (the sum of their runs' loop_time, the "
+              "stepping loop alone; instantiation, reset, initialization and the pool are the overhead), median over "
+              f"the rounds: serial, wall time {added['serial'] * 100:+.1f} % ({per_combo['serial'] * 1e3:.2f} ms a "
+              f"combination); pool-2, CPU time of this process and its workers {added['pool-2'] * 100:+.1f} % "
+              f"({per_combo['pool-2'] * 1e3:.2f} ms a combination). Target (issue 20, 64 x 2 s): <= +15 % (serial "
+              f"{verdicts['serial']}, pool {verdicts['pool-2']})."]
     lines += ["", f"Dask LocalCluster start-up (2 worker processes), not included above: {startup:.2f} s. "
               f"The same machine at the same time: 2 processes of a pure-CPU toy ran {statistics.median(ceilings):.2f}x "
               f"[{min(ceilings):.2f} - {max(ceilings):.2f}] faster than one (2.0 when the second core is free). "
