@@ -67,7 +67,7 @@ def ssp_seconds(folder: Path, n_components: int) -> dict[str, float]:
     return {"load_ssp": loaded, "run": ran, "total": loaded + ran}
 
 
-def pairs_per_step(n_components: int, stop: float, rounds: int) -> None:
+def pairs_per_step(n_components: int, stop: float, rounds: int, write_doc: bool = False) -> None:
     """The compiled loop's and ECOS's per-step cost on the pairs system, side by side (bench/contender.py)."""
     import statistics  # noqa: PLC0415
 
@@ -86,11 +86,21 @@ def pairs_per_step(n_components: int, stop: float, rounds: int) -> None:
         for _ in range(rounds):
             res = run_scenario(sc, log=lambda _m: None)
             assert res.engine == "c", res.engine
-            ours.append(res.loop_time / sc.n_steps)
-            ecos.append(statistics.median(run_ecos(sc, 1, 0)["loop_s"]) / sc.n_steps)
+            ours.append(res.loop_time / sc.experiment.n_steps)
+            ecos.append(statistics.median(run_ecos(sc, 1, 0)["loop_s"]) / sc.experiment.n_steps)
+    from doc_block import load_note, verdict_of_two, write_block  # noqa: PLC0415
+
     a, b = statistics.median(ours), statistics.median(ecos)
-    print(f"{n_components} instances, {sc.n_steps} steps of 0.1 ms, median of {rounds} interleaved rounds: "
-          f"compiled loop {a * 1e6:.2f} us/step, ECOS {b * 1e6:.2f} us/step, ratio {a / b:.3f} (target <= 0.4)")
+    ratios = [o / e for o, e in zip(ours, ecos)]  # round by round: the two ran back to back
+    verdict = verdict_of_two(a / b, min(ours) / min(ecos), 0.4)
+    text = (f"{n_components} instances ({n_components // 2} VSJSignal -> VSJPlant pairs, each plant's psi recorded), "
+            f"{sc.experiment.n_steps} steps of 0.1 ms, median of {rounds} interleaved rounds: the compiled loop "
+            f"{a * 1e6:.2f} us/step (run_scenario's loop_time), ECOS {b * 1e6:.2f} us/step on the same SSP (its "
+            f"sim.step loop); ratio of the medians {a / b:.3f}, of the minima {min(ours) / min(ecos):.3f}, per "
+            f"round [{min(ratios):.3f} - {max(ratios):.3f}] (issue 20 target: <= 0.4, {verdict}). {load_note()}.")
+    print(text)
+    if write_doc:
+        write_block("pairs", text, f"python bench/bench_scaling.py --pairs {n_components} --rounds {rounds} --write-doc")
 
 
 def main() -> None:
@@ -98,12 +108,13 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, help="only the per-step cost of this many instances against ECOS's")
     ap.add_argument("--pair-stop", type=float, default=1.0, help="stop time of the --pairs run (s)")
     ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--write-doc", action="store_true", help="--pairs: rewrite the pairs block of docs/performance.md")
     ap.add_argument("--outputs", type=int, default=100_000, help="recorded outputs for compile_plan (and twice)")
     ap.add_argument("--components", type=int, default=1500, help="SSP components (and twice)")
     args = ap.parse_args()
     fmus.ensure_built(["VSJSignal", "VSJPlant"])
     if args.pairs:
-        pairs_per_step(args.pairs, args.pair_stop, args.rounds)
+        pairs_per_step(args.pairs, args.pair_stop, args.rounds, args.write_doc)
         return
     n = args.outputs
     a, b = plan_seconds(n), plan_seconds(2 * n)

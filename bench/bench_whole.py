@@ -15,7 +15,7 @@ Targets (issue 15): ours <= 0.5x ecos; the 1M-step run's whole process <= 1.5x i
 from __future__ import annotations
 
 import argparse
-import re
+import json
 import statistics
 import subprocess
 import sys
@@ -53,11 +53,10 @@ def timed(cmd: list[str], name: str = "") -> tuple[float, str]:
     return elapsed, done.stdout
 
 
-def stepping_time(stdout: str) -> float:
-    m = re.search(r"run: \d+ steps in ([0-9.]+) s wall time", stdout)
-    if not m:
-        raise RuntimeError(f"no 'run: N steps in X s' line in:\n{stdout[-1500:]}")
-    return float(m.group(1))
+def stepping_time(folder: Path) -> float:
+    """The run's own time (run_scenario: instantiation, initialization, the stepping loop), from its metrics.json
+    (-q prints no "run: N steps in X s" line)."""
+    return float(json.loads((folder / "metrics.json").read_text(encoding="utf-8"))["wall_time_s"])
 
 
 def main(argv: list[str] | None = None) -> str:
@@ -96,10 +95,10 @@ def main(argv: list[str] | None = None) -> str:
             timed(cmd)
         for _ in range(args.rounds):
             for name, cmd in commands.items():
-                elapsed, out = timed(cmd, name)
+                elapsed, _out = timed(cmd, name)
                 times[name].append(elapsed)
                 if name in stepping:
-                    stepping[name].append(stepping_time(out))
+                    stepping[name].append(stepping_time(Path(cmd[cmd.index("--out") + 1])))
         size = {n: (tmp / f).stat().st_size for n, f in (("ours", "ours/results.csv"), ("ecos", "ecos.csv"))
                 if (tmp / f).is_file()}
     med = {k: statistics.median(v) for k, v in times.items() if v}

@@ -76,15 +76,30 @@ def test_with_the_python_loop_the_rows_up_to_its_last_progress_report_are_kept(t
     assert t == data[-1, 0]
 
 
+def test_a_crash_in_the_compiled_loop_s_first_tenth_of_a_second_keeps_its_rows(tmp_path, probe, capsys):  # noqa: F811
+    """Before, the guard learnt where the compiled loop's record is at the loop's first hand-over of rows (after
+    0.1 s of wall time): a crash before it (here at t = 0.5 s of a 50-step run, milliseconds in) kept nothing."""
+    out = tmp_path / "out"
+    f = write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=1.0, step=0.01),
+                       instances={"p": (probe, {"crash_time": 0.5})})
+    assert main(["run", str(f), "--no-plot", "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "instance 'p' crashed after t = 0.49 s" in err, err
+    data = rows(out)
+    # rows 0 .. 49 (t = 0 .. 0.49): the crash is in the step from 0.5, the row being written then is not kept
+    assert 48 <= len(data) <= 50, len(data)
+    np.testing.assert_array_equal(data[:, 0], np.arange(len(data)) * 0.01)
+
+
 def test_a_crash_that_recovers_no_rows_leaves_the_folder_as_it_was(tmp_path, probe, capsys):  # noqa: F811
-    """A crash in the first 0.1 s of the compiled loop (before its first hand-over of rows): reported, nothing
+    """A crash before any row is complete (Probe crashes at its first step: crash_time < 0): reported, nothing
     written, the previous set kept."""
     out = tmp_path / "out"
     f = write_scenario(tmp_path / "s.toml", experiment=dict(stop_time=1.0, step=0.01),
                        instances={"p": (probe, {"crash_time": 0.5})})
     assert main(["run", str(f), "--no-plot", "--stop-time", "0.2", "--out", str(out)]) == 0  # a previous set
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    assert main(["run", str(f), "--no-plot", "--out", str(out)]) == 1
+    assert main(["run", str(f), "--no-plot", "--set", "p.crash_time=-1", "--out", str(out)]) == 1
     err = capsys.readouterr().err
     assert "instance 'p' crashed" in err and "no rows could be recovered" in err and "is unchanged" in err, err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before

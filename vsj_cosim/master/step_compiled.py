@@ -166,6 +166,8 @@ def run_compiled(scenario: Scenario, seq: list[LoadedInstance], lay: Layout,
     out = unwritten((n_steps + 1, width)) if watched else None
     watcher = _ProgressWatcher(out, n_steps, progress, stream) if watched else None
     if watcher is not None:
+        if stream is not None:  # the array, before the first step (an isolated run's guard keeps rows from row 0)
+            stream(out, 0)
         watcher.start()
     failure: list[StringFailure] = []
     hook = _string_hook(lay.strings, failure) if lay.strings is not None else None
