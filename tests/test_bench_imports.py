@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 BENCH = Path(__file__).resolve().parents[1] / "bench"
 NEEDS_ECOS = {"ecos_csv"}
 
@@ -41,3 +43,32 @@ def test_bench_scripts_import() -> None:
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0 and not done.stdout.strip(), done.stdout + done.stderr[-2000:]
     assert len(names) >= 20  # the glob found the scripts
+
+
+# The benchmarks behind issue 20's and issue 15's targets, each run at a size that takes seconds: an import
+# check did not see bench_whole read a line `-q` no longer prints, nor bench_scaling use a Scenario field that
+# moved. Nothing is written to the docs (no --write-doc); the figures are not checked, only that they come out.
+SMOKE = [
+    ["bench_whole.py", "--rounds", "1", "--stop", "0.05", "--no-ecos"],
+    ["bench_scaling.py", "--outputs", "200", "--components", "20"],
+    ["bench_sweep.py", "--seeds", "2", "--stop", "0.05", "--rounds", "1"],
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("argv", SMOKE, ids=[a[0] for a in SMOKE])
+def test_bench_scripts_run_at_a_small_size(argv: list[str]) -> None:
+    done = subprocess.run([sys.executable, str(BENCH / argv[0]), *argv[1:]], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-3000:]
+    assert "Traceback" not in done.stderr
+
+
+@pytest.mark.slow
+def test_the_pairs_benchmark_runs_at_a_small_size() -> None:
+    if not ecos_loads():
+        pytest.skip("ecos (ecospy) does not load here: the pairs benchmark runs it")
+    done = subprocess.run([sys.executable, str(BENCH / "bench_scaling.py"), "--pairs", "4", "--pair-stop", "0.01",
+                           "--rounds", "1"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-3000:]
+    assert "us/step" in done.stdout
