@@ -134,6 +134,7 @@ def test_missing_fmpy_is_a_clear_error(tmp_path):
     assert "fmpy is not installed" in result.stderr and "pip install fmpy" in result.stderr
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_fmi3_build_is_byte_identical_and_separate_from_fmi2(tmp_path):
     """--fmi-version 3: the same sources through fmi3_layer.c, into its own folder, reproducibly."""
     messages: list[str] = []

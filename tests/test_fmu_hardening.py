@@ -335,6 +335,7 @@ def test_fuzzer_helpers_match_the_fmu(dirs):
 @pytest.mark.parametrize("code, rc", [("import os; print('SEQ 0', flush=True); os.abort()", -6),
                                       ("import time; print('SEQ 0', flush=True); time.sleep(60)", None),
                                       ("print('SEQ 0'); print('DONE')", 0)])
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_fuzzer_counts_a_crash_or_a_hang_of_the_child(code, rc):
     """The watchdog and the crash plumbing the fuzzer's verdict rests on: a child killed by a signal
     returns its negative exit code, one without progress for seq_timeout is killed (None)."""

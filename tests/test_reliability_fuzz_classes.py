@@ -99,6 +99,7 @@ def test_extreme_real_time_factors_end_or_stop_on_sigint(tmp_path, probe):  # no
     assert not report.findings, report.findings[:3]
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_crashing_combinations_cost_only_themselves(tmp_path, probe):  # noqa: F811
     report = sweep_crash_fuzz.fuzz(8, seed=25, probe=probe, workdir=tmp_path)
     assert not report.findings, report.findings[:3]

@@ -57,6 +57,7 @@ def test_a_crash_inside_an_fmu_is_reported_and_its_rows_kept(tmp_path, probe, ca
     assert meta["status"] == "failed" and meta["ended_by"] == "p" and "crashed" in meta["error"]
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_with_the_python_loop_the_rows_up_to_its_last_progress_report_are_kept(tmp_path, probe, capsys):  # noqa: F811
     """The Python loop hands no rows over while it steps: the child's guard is told its per-type record arrays
     when they are laid out, and the rows up to the last progress report (every 1 % of the steps) are kept."""
@@ -148,6 +149,7 @@ def children(pid: int) -> list[str]:
     return [c for task in Path(f"/proc/{pid}/task").iterdir() for c in (task / "children").read_text().split()]
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_ctrl_c_reaches_the_isolated_run(tmp_path, probe):  # noqa: F811
     """SIGINT to the parent alone (the child is in a process group of its own) stops the run as in one process:
     the rows so far in <out>-interrupted/, exit 130."""
@@ -191,6 +193,7 @@ __attribute__((constructor)) static void init(void) { loader = getpid(); atexit(
 """
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_exit_inside_the_fmu_is_named_although_an_older_exit_handler_aborts(tmp_path, probe):  # noqa: F811
     """Before, the guard wrote its report from an atexit handler and let the others run: the aborting one made
     the child die of SIGABRT and the message said so, not that exit() was called."""

@@ -55,6 +55,7 @@ def test_ctrl_c_while_stepping_keeps_the_rows(tmp_path, engine):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out-interrupted"]  # no staging folder left
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_ctrl_c_never_replaces_a_complete_set_and_plots_nothing(tmp_path):
     """Issue 25's probe: an interrupted run replaced the previous complete set with its partial rows, printed
     `wrote ... (complete)` and spent seconds plotting after Ctrl-C. The complete set stays as it was, byte for
@@ -84,6 +85,7 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime + stime
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 @pytest.mark.parametrize("engine", ["c", "python"])
 def test_a_tiny_real_time_factor_waits_quietly_and_ctrl_c_ends_it(tmp_path, engine):
     """Issue 25's probe: --real-time 1e-308 made the compiled loop's wait overflow time_t; nanosleep failed with

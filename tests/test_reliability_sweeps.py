@@ -129,6 +129,7 @@ def test_a_killed_sweep_leaves_one_complete_set_and_no_worker(tmp_path):
         assert now == before, f"trial {trial}: the folder no longer holds the complete previous set"
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_an_early_sigint_gives_no_traceback(tmp_path):
     scen = tmp_path / "slow.toml"
     scen.write_text(SWEEP)

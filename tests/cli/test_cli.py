@@ -259,6 +259,7 @@ def test_engines_from_the_cli_write_identical_results(tmp_path, capsys):
     capsys.readouterr()
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_sweep_on_a_dask_cluster_from_the_cli_equals_the_local_pool(tmp_path, capsys):
     import distributed  # the [test] extra installs it (through [dask])
 

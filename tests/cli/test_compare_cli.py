@@ -2,6 +2,8 @@
 naming the first variable and time, and the likely cause when it is a known one."""
 from __future__ import annotations
 
+import pytest
+
 from conftest import ROOT
 from vsj_cosim.cli import main
 
@@ -17,6 +19,7 @@ def test_compare_refuses_a_sweep_without_a_combination(tmp_path, capsys):
     assert "combination 1 of 4" in (tmp_path / "c" / "compare.md").read_text()
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_compare_exits_1_and_names_the_first_disagreement_and_its_likely_cause(tmp_path, capsys):
     # the user's own copy of paper_sine without the controller's input start values: fmpy.ssp exchanges
     # nothing during initialization, so its controller starts from its own theta_R = 135 deg

@@ -216,6 +216,7 @@ def test_a_plain_run_uses_the_nominal_values(tmp_path, capsys):
     assert read_csv(tmp_path / "o" / "results.csv")[1]["sig.y"][-1] == 2.0
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_dask_gives_the_local_samples_and_statistics(tmp_path):
     """The same Monte Carlo on a Dask LocalCluster (--scheduler): the same samples.csv and montecarlo.json."""
     distributed = pytest.importorskip("distributed")

@@ -24,6 +24,7 @@ def _pngs(folder: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted(folder.glob("*.png"))}
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_figures_drawn_in_two_processes_equal_those_drawn_in_one(tmp_path, monkeypatch):
     args = ["run", "paper_sine", "--stop-time", "0.2", "-q"]
     assert main([*args, "--out", str(tmp_path / "one")]) == 0
@@ -77,6 +78,7 @@ def test_a_killed_child_leaves_the_figure_it_had_taken(tmp_path, monkeypatch):
     assert sorted(here) == sorted(n for n, c in contents.items() if c == b"parent")
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 @pytest.mark.parametrize("threshold, helper", [(10**9, False), (0, True)])
 def test_only_long_runs_fork_a_helper(tmp_path, monkeypatch, threshold, helper):
     """A run of fewer rows than PARALLEL_PLOT_ROWS draws every figure in this process; a longer one also
@@ -99,6 +101,7 @@ def test_only_long_runs_fork_a_helper(tmp_path, monkeypatch, threshold, helper):
     assert len(list((tmp_path / "r").glob("*.png"))) == _figures_of_paper_sine()
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_figures_decimated_while_stepping_equal_those_decimated_after(tmp_path, monkeypatch):
     """A run long enough to be decimated for its figures (10 001 rows): the envelope found by the loop's
     watcher thread is used, and the PNGs are those of the decimation after the run, byte for byte."""

@@ -82,6 +82,7 @@ def test_fig22a_draws_the_delivered_torque_and_marks_the_drive_saturation(tmp_pa
             assert any(c.get_label().startswith("plant.drive_saturated") for c in figures[name].axes[0].collections), name
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_fig16_is_one_panel_per_stiffness(tmp_path, figures):
     assert main(["run", "paper_open_loop", "--stop-time", "0.05", "-q", "--jobs", "1", "--out", str(tmp_path)]) == 0
     fig = one(figures, "fig16")

@@ -48,6 +48,7 @@ def tree(folder: Path) -> set[str]:
     return {p.relative_to(folder).as_posix() for p in folder.rglob("*")}
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_sweep_labels_and_figure_names_cannot_leave_the_output_folder(tmp_path, capsys):
     labels = ["..", "a/b", "summary.json", "../../x", "a_b"]
     scen = tmp_path / "escape.toml"

@@ -145,6 +145,7 @@ def test_help_names_every_fmi_version_the_master_runs(capsys):
     assert "vsj-cosim run paper_sine" in out and "vsj-cosim info" in out
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_show_opens_the_report_where_a_display_exists(tmp_path, monkeypatch, capsys):
     import webbrowser
     opened = []

@@ -138,6 +138,7 @@ def test_fmutool_check_reports_no_problem(fmu_dir, name):
 
 
 # ------------------------------------------------------------------ the command line
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 @pytest.mark.needs_engine("ecos", "libcosim")
 def test_cli_export_and_compare(tmp_path, fmu_dir):
     from vsj_cosim.cli import main

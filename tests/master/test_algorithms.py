@@ -186,6 +186,7 @@ def test_the_adaptive_step_beats_fixed_1_ms_steps_and_estimates_its_error(tmp_pa
     assert np.array_equal(res.time, 0.0 + np.arange(201) * 1e-2)
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_the_adaptive_step_with_jacobi_in_both_loops(tmp_path, pieces):
     """Jacobi through the same seam: both loops take the same adaptive steps, more accurate than fixed 1 ms
     Jacobi steps."""

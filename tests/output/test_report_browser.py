@@ -72,6 +72,7 @@ def test_a_runs_report_loads_draws_and_zooms(browser, tmp_path):
     assert svg.get_attribute("innerHTML") != before, "the chart did not redraw on the wheel"
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_a_sweeps_report_loads_and_links_its_combinations(browser, tmp_path):
     out = tmp_path / "sweep"
     assert main(["run", str(ROOT / "scenarios" / "paper_open_loop.toml"), "--stop-time", "0.2", "-q",
@@ -85,6 +86,7 @@ def test_a_sweeps_report_loads_and_links_its_combinations(browser, tmp_path):
     assert not [e for e in browser.get_log("browser") if e.get("level") == "SEVERE"]
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_a_monte_carlo_runs_report_loads_draws_and_sorts_its_samples(browser, tmp_path):
     out = tmp_path / "mc"
     assert main(["run", "rated_sine_uncertain", "--monte-carlo", "4", "--stop-time", "0.1", "--jobs", "1", "-q",
@@ -122,6 +124,7 @@ target = 1.5
 """
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_a_fits_and_a_tunes_reports_load_and_draw(browser, tmp_path, lag_fmu):
     import numpy as np
 

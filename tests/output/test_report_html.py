@@ -114,6 +114,7 @@ def test_the_page_is_self_contained_with_metrics_notes_and_every_sample(rated):
     assert shade["name"] == "plant.drive_saturated" and shade["on"] == [int(v) for v in col["plant.drive_saturated"]]
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_a_long_run_keeps_every_extreme(tmp_path):
     # 50 001 rows, more than the 4 x HTML_BUCKETS below which nothing is decimated
     assert main(["run", "paper_sine", "--stop-time", "0.5", "--step", "1e-5", "-q", "--out", str(tmp_path)]) == 0
@@ -163,6 +164,7 @@ def run_script(page: Page) -> dict:
     return json.loads(proc.stdout)
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_a_sweep_gets_a_summary_page_linking_each_combination(tmp_path):
     assert main(["run", "paper_open_loop", "--stop-time", "0.05", "-q", "--jobs", "1", "--out", str(tmp_path)]) == 0
     text = (tmp_path / "report.html").read_text()

@@ -223,6 +223,7 @@ def test_shipped_fmus_are_verified_before_use(short_sine, tmp_path, monkeypatch)
     assert (tmp_path / "cache").stat().st_mode & 0o777 == 0o700
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_a_combination_that_kills_its_dask_worker_costs_only_itself(tmp_path, probe):
     """issue 25: a combination whose FMU crashes its worker (Probe's SIGSEGV at crash_time) ended the Dask sweep
     with KilledWorker's traceback and nothing kept. Now it is recorded as failed and every other combination

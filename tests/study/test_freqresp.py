@@ -159,6 +159,7 @@ def test_both_commands_have_help(capsys):
         assert f"usage: vsj-cosim {cmd}" in capsys.readouterr().out
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_both_commands_on_a_dask_cluster_equal_the_local_pool(lag_fmu, tmp_path):
     """Every evaluation depends only on its point: the Dask workers give the same numbers bit for bit."""
     distributed = pytest.importorskip("distributed")

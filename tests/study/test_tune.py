@@ -184,6 +184,7 @@ def test_an_out_that_is_a_file_is_refused_before_the_search(tmp_path, capsys):
     assert a_file.read_text() == "mine"
 
 
+@pytest.mark.slow  # the fast tier keeps a shorter test of the same layer
 def test_global_search_on_a_dask_cluster_equals_the_local_one(tmp_path, lag_fmu):
     distributed = pytest.importorskip("distributed")
     sc = lag_scenario(tmp_path / "lag.toml", lag_fmu)
