@@ -238,9 +238,13 @@ def test_atomic_write_never_leaves_a_partial_file(tmp_path):
 def test_design_command(tmp_path, capsys):
     assert main(["design", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
+    # the paper's own figures: the stiffness range [368, 3968] N.m/rad (Sec. 3, Table 2) and gamma_min = 42.81 deg
+    # (Eq. 3); the corrected Eq. 20 form of MODEL_NOTES.md
     assert "3968" in out and "368" in out and "l^3 + 3 L l^2" in out and "42.81" in out
     assert {"fig08", "fig09", "fig10", "fig12"} <= {p.name.split("_")[0] for p in tmp_path.glob("*.png")}
     data = json.loads((tmp_path / "design.json").read_text())
+    # MODEL_NOTES.md's check values (Eq. 22, corrected form, over theta_R 120 .. 190 deg): K from 3901.1 to 354.1,
+    # given to 0.1 N.m/rad there, hence the bound
     assert abs(data["range"]["K_max"] - 3901.1) < 0.1 and abs(data["range"]["K_min"] - 354.1) < 0.1
 
 

@@ -10,7 +10,6 @@ a file outside the cache changed, or an exception on a thread (none of these sta
 """
 from __future__ import annotations
 
-import argparse
 import hashlib
 import os
 import random
@@ -20,6 +19,9 @@ import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/: the fuzzers' harness, run as a script too
+from fuzz import harness  # noqa: E402
 
 
 @dataclass
@@ -104,15 +106,9 @@ def fuzz(cases: int, seed: int, workdir: Path | None = None) -> Report:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cases", type=int, default=200)
-    ap.add_argument("--seed", type=int, default=1)
-    args = ap.parse_args(argv)
+    args = harness.arguments(__doc__, 200, argv)
     report = fuzz(args.cases, args.seed)
-    print(f"{report.cases} cases, {len(report.findings)} findings")
-    for line in report.findings[:20]:
-        print("  " + line)
-    return 1 if report.findings else 0
+    return harness.finish(f"{report.cases} cases, {len(report.findings)} findings", report.findings)
 
 
 if __name__ == "__main__":

@@ -10,7 +10,6 @@ exactly what it holds).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import random
@@ -20,17 +19,15 @@ import signal
 import subprocess
 import sys
 import tempfile
-from dataclasses import dataclass, field
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/: the fuzzers' harness, run as a script too
+from fuzz import harness  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-@dataclass
-class Report:
-    cases: int = 0
-    exit_codes: dict[int, int] = field(default_factory=dict)
-    findings: list[str] = field(default_factory=list)
+Report = harness.ExitCodes
 
 
 def _limit(size: int):
@@ -105,27 +102,15 @@ def fuzz(cases: int, seed: int, probe: Path, workdir: Path | None = None) -> Rep
     with tempfile.TemporaryDirectory(dir=workdir) as tmp:
         for i in range(cases):
             code, finding = one_case(rng, Path(tmp) / "case", probe)
-            report.cases += 1
-            report.exit_codes[code] = report.exit_codes.get(code, 0) + 1
-            if finding:
-                report.findings.append(f"case {i} (seed {seed}): {finding}")
+            report.add(i, seed, code, finding)
     return report
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cases", type=int, default=20)
-    ap.add_argument("--seed", type=int, default=1)
-    args = ap.parse_args(argv)
-    sys.path.insert(0, str(ROOT / "tests"))
-    from fmus_src.testfmus import build_test_fmu  # noqa: PLC0415
-
-    with tempfile.TemporaryDirectory() as tmp:
-        report = fuzz(args.cases, args.seed, build_test_fmu("Probe", Path(tmp)))
-    print(f"{report.cases} cases, exit codes {report.exit_codes}, {len(report.findings)} findings")
-    for line in report.findings[:20]:
-        print("  " + line)
-    return 1 if report.findings else 0
+    args = harness.arguments(__doc__, 20, argv)
+    report = harness.with_probe(lambda probe: fuzz(args.cases, args.seed, probe))
+    return harness.finish(f"{report.cases} cases, exit codes {report.exit_codes}, {len(report.findings)} findings",
+                          report.findings)
 
 
 if __name__ == "__main__":

@@ -11,7 +11,6 @@ other than the one-line ScenarioError escaped.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import random
@@ -20,6 +19,9 @@ import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/: the fuzzers' harness, run as a script too
+from fuzz import harness  # noqa: E402
 
 NAMES = ["metrics.json", "results.csv", "summary.json", "summary.txt", "scenario.resolved.toml", "report.html",
          "thesis.tex", "notes.txt", ".hidden", "data/raw.bin", "data/metrics.json", "a/b/c.csv", "results.mat",
@@ -124,16 +126,10 @@ def fuzz(cases: int, seed: int, workdir: Path | None = None) -> Report:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cases", type=int, default=500)
-    ap.add_argument("--seed", type=int, default=1)
-    args = ap.parse_args(argv)
+    args = harness.arguments(__doc__, 500, argv)
     report = fuzz(args.cases, args.seed)
-    print(f"{report.cases} cases: {report.replaced} replaced, {report.refused} refused, "
-          f"{len(report.findings)} findings")
-    for line in report.findings[:20]:
-        print("  " + line)
-    return 1 if report.findings else 0
+    return harness.finish(f"{report.cases} cases: {report.replaced} replaced, {report.refused} refused, "
+                          f"{len(report.findings)} findings", report.findings)
 
 
 if __name__ == "__main__":

@@ -11,7 +11,6 @@ SimulationError escapes.
 """
 from __future__ import annotations
 
-import argparse
 import random
 import re
 import shutil
@@ -20,6 +19,9 @@ import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/: the fuzzers' harness, run as a script too
+from fuzz import harness  # noqa: E402
 
 C_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")  # the oracle: the FMI standards' rule, restated
 
@@ -116,20 +118,10 @@ def fuzz(cases: int, seed: int, probe: Path, workdir: Path | None = None) -> Rep
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cases", type=int, default=100)
-    ap.add_argument("--seed", type=int, default=1)
-    args = ap.parse_args(argv)
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-    from fmus_src.testfmus import build_test_fmu  # noqa: PLC0415
-
-    with tempfile.TemporaryDirectory() as tmp:
-        report = fuzz(args.cases, args.seed, build_test_fmu("Probe", Path(tmp)))
-    print(f"{report.cases} cases: {report.accepted} accepted, {report.refused} refused, "
-          f"{len(report.findings)} findings")
-    for line in report.findings[:20]:
-        print("  " + line)
-    return 1 if report.findings else 0
+    args = harness.arguments(__doc__, 100, argv)
+    report = harness.with_probe(lambda probe: fuzz(args.cases, args.seed, probe))
+    return harness.finish(f"{report.cases} cases: {report.accepted} accepted, {report.refused} refused, "
+                          f"{len(report.findings)} findings", report.findings)
 
 
 if __name__ == "__main__":

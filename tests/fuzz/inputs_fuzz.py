@@ -12,7 +12,6 @@ recorded Real beyond the column's range (the linear interpolation stays within i
 """
 from __future__ import annotations
 
-import argparse
 import random
 import sys
 import tempfile
@@ -20,6 +19,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/: the fuzzers' harness, run as a script too
+from fuzz import harness  # noqa: E402
 
 INT_CELLS = ["0", "1", "-1", "2147483647", "-2147483648", "2147483648", "-2147483649", "9223372036854775808",
              "1e3", "1.5", "inf", "nan", "", " 7 ", "x", "1e400", "-0"]
@@ -120,21 +122,10 @@ def fuzz(cases: int, seed: int, probe: Path, workdir: Path | None = None) -> Rep
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cases", type=int, default=300)
-    ap.add_argument("--seed", type=int, default=1)
-    args = ap.parse_args(argv)
-    root = Path(__file__).resolve().parents[2]
-    sys.path[:0] = [str(root), str(root / "tests")]
-    from fmus_src.testfmus import build_test_fmu  # noqa: PLC0415
-
-    with tempfile.TemporaryDirectory() as tmp:
-        report = fuzz(args.cases, args.seed, build_test_fmu("Probe", Path(tmp)))
-    print(f"{report.cases} cases: {report.accepted} accepted, {report.refused} refused, "
-          f"{len(report.findings)} findings")
-    for line in report.findings[:20]:
-        print("  " + line)
-    return 1 if report.findings else 0
+    args = harness.arguments(__doc__, 300, argv)
+    report = harness.with_probe(lambda probe: fuzz(args.cases, args.seed, probe))
+    return harness.finish(f"{report.cases} cases: {report.accepted} accepted, {report.refused} refused, "
+                          f"{len(report.findings)} findings", report.findings)
 
 
 if __name__ == "__main__":

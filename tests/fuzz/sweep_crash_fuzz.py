@@ -9,7 +9,6 @@ crashed or failed and is recorded without an error, one that should have run and
 """
 from __future__ import annotations
 
-import argparse
 import random
 import sys
 import tempfile
@@ -17,6 +16,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/: the fuzzers' harness, run as a script too
+from fuzz import harness  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 STEPS = 10
@@ -79,20 +81,10 @@ def fuzz(cases: int, seed: int, probe: Path, workdir: Path | None = None) -> Rep
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cases", type=int, default=10)
-    ap.add_argument("--seed", type=int, default=1)
-    args = ap.parse_args(argv)
-    sys.path.insert(0, str(ROOT))
-    sys.path.insert(0, str(ROOT / "tests"))
-    from fmus_src.testfmus import build_test_fmu  # noqa: PLC0415
-
-    with tempfile.TemporaryDirectory() as tmp:
-        report = fuzz(args.cases, args.seed, build_test_fmu("Probe", Path(tmp)))
-    print(f"{report.cases} cases, {report.crashed} crashing combinations, {len(report.findings)} findings")
-    for line in report.findings[:20]:
-        print("  " + line)
-    return 1 if report.findings else 0
+    args = harness.arguments(__doc__, 10, argv)
+    report = harness.with_probe(lambda probe: fuzz(args.cases, args.seed, probe))
+    return harness.finish(f"{report.cases} cases, {report.crashed} crashing combinations, "
+                          f"{len(report.findings)} findings", report.findings)
 
 
 if __name__ == "__main__":

@@ -12,9 +12,7 @@ float32 as the double it is; integers exactly; NaN as NaN).
 """
 from __future__ import annotations
 
-import argparse
 import csv
-import io
 import random
 import sys
 import tempfile
@@ -22,6 +20,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/: the fuzzers' harness, run as a script too
+from fuzz import harness  # noqa: E402
 
 FLOATS = [0.0, -0.0, 1.0, -1.5, 0.1, 1e308, -1e308, 5e-324, 2.2250738585072014e-308, float("nan"), float("inf"),
           float("-inf"), 1 / 3, 2 ** 53 + 1.0]
@@ -185,15 +186,9 @@ def fuzz(cases: int, seed: int, workdir: Path | None = None) -> Report:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cases", type=int, default=300)
-    ap.add_argument("--seed", type=int, default=1)
-    args = ap.parse_args(argv)
+    args = harness.arguments(__doc__, 300, argv)
     report = fuzz(args.cases, args.seed)
-    print(f"{report.cases} cases, {len(report.findings)} findings")
-    for line in report.findings[:20]:
-        print("  " + line)
-    return 1 if report.findings else 0
+    return harness.finish(f"{report.cases} cases, {len(report.findings)} findings", report.findings)
 
 
 if __name__ == "__main__":

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import html
 import json
-import math
 import re
 from pathlib import Path
 from typing import Any
@@ -89,9 +88,31 @@ def metric_rows(metrics: list[MetricResult]) -> list[dict[str, str]]:
 
 
 def json_samples(y: np.ndarray, idx: np.ndarray) -> list[float | None]:
-    out = []
-    for v in np.asarray(y, dtype=float)[idx]:
-        out.append(float(f"{v:.{DIGITS}g}") if math.isfinite(v) else None)  # JSON has no NaN
+    """The samples y[idx] to DIGITS significant digits, None where not finite (JSON has no NaN)."""
+    v = np.asarray(y, dtype=float)[idx]
+    finite = np.isfinite(v)
+    out = round_significant(np.where(finite, v, 0.0)).tolist()
+    for i in np.flatnonzero(~finite):
+        out[i] = None
+    return out
+
+
+def round_significant(v: np.ndarray) -> np.ndarray:
+    """Each value to DIGITS significant digits as the double nearest that decimal, so that JSON prints it short.
+    Vectorized (a loop of f"{x:.9g}" took 0.9 s of a 1M-row run's report): the rounded integer of DIGITS digits is
+    exact, and so is 10**k for k <= 22, so one correctly rounded division or product makes the nearest double. A
+    value within a hair of a rounding tie may round the other way than decimal arithmetic would: either way within
+    half a unit of the last digit. Magnitudes that need a power beyond 10**22 are formatted one by one."""
+    with np.errstate(divide="ignore"):
+        exponent = np.floor(np.log10(np.abs(v)))
+    exponent = np.where(np.isfinite(exponent), exponent, 0.0)  # zeros
+    keep = DIGITS - 1 - exponent  # decimals to keep (negative: round to tens, hundreds ...)
+    exact = np.abs(keep) <= 22
+    k = np.where(exact, keep, 0.0)
+    up = 10.0 ** np.abs(k)
+    out = np.where(k >= 0, np.round(v * up) / up, np.round(v / up) * up)
+    for i in np.flatnonzero(~exact):
+        out[i] = float(f"{v[i]:.{DIGITS}g}")
     return out
 
 

@@ -29,6 +29,8 @@ if TYPE_CHECKING:
 Place = Callable[[str], Path]  # a file name -> its checked path inside the result set
 Evaluate = Callable[[list, "RunResult"], list["MetricResult"]]  # (metric specs, result) -> their values
 RUN_FILES = ("metrics.json", "scenario.resolved.toml")  # beside the results files of every run
+REPORT_FILE = "report.html"  # a run's page, written with its figures
+REPORT_PAGE = object()  # the plot pool's job that writes the page (it stands where a figure's PlotSpec would)
 
 # A long run's figures are drawn in two processes: matplotlib costs about 0.1 s a figure whatever the run's
 # length, which made plotting the larger part of a 1M-step run's time after stepping. Below this many rows
@@ -101,11 +103,11 @@ class RunFolder(Observer):
         (output.decimate.StreamingEnvelope), if they were."""
         sc, options, place = self.sc, self.options, self.place
         plots = options.plots and result.status != "interrupted"
-        taken = [f.file for f in self.files] + list(RUN_FILES)
+        taken = [f.file for f in self.files] + list(RUN_FILES) + [REPORT_FILE]
+        metrics = self._metrics(result)  # before the plot helper forks: the report page, one of its jobs, shows them
         plotting = self._plot_pool(result, taken, options.parallel_plots and len(result.time) >= PARALLEL_PLOT_ROWS,
-                                   plot_rows) if plots else None
+                                   plot_rows, metrics) if plots else None
         try:
-            metrics = self._metrics(result)
             with Progress("writing results", total=len(result.time), unit="row", quiet=options.quiet) as bar:
                 for f in self.files:
                     f.finish(result, bar)
@@ -116,14 +118,11 @@ class RunFolder(Observer):
             if plotting is not None:
                 with Progress("plots", total=len(plotting.jobs), unit="plot", quiet=options.quiet) as bar:
                     plotting.finish(bar.advance)
-                names += [path.name for _spec, path in plotting.jobs]
-            if plots:  # the page is a figure of the run too (--no-plot leaves it out); written once the PNGs
-                # are, so that the plot helper forked above shares their drawing with this process as before
-                from .report_html import write_report  # noqa: PLC0415
-
-                write_report(place("report.html"), sc, result, metrics, self.combination,
-                             (self.extra or {}).get("overrides"))
-                names.append("report.html")
+                names += [path.name for spec, path in plotting.jobs if spec is not REPORT_PAGE]
+            elif plots:  # no figure to draw: the page alone
+                self._report(result, metrics, place(REPORT_FILE))
+            if plots:  # the page is a figure of the run too (--no-plot leaves it out)
+                names.append(REPORT_FILE)
         finally:
             if plotting is not None:
                 plotting.close()
@@ -142,8 +141,17 @@ class RunFolder(Observer):
                 bar.advance()
             return out
 
-    def _plot_pool(self, result: RunResult, taken: list[str], parallel: bool, rows=None):
-        """The run's figures as a PlotPool (none for a run without rows or plots), the helper forked already."""
+    def _report(self, result: RunResult, metrics: list[MetricResult], path: Path) -> None:
+        from .report_html import write_report  # noqa: PLC0415
+
+        write_report(path, self.sc, result, metrics, self.combination,
+                     (self.extra or {}).get("overrides"))
+
+    def _plot_pool(self, result: RunResult, taken: list[str], parallel: bool, rows=None,
+                   metrics: list[MetricResult] | None = None):
+        """The run's figures and its report page as a PlotPool (none for a run without rows or plots), the helper
+        forked already. The page is the first job: on a long run the helper writes it (about 0.5 s for 1M rows)
+        while this process writes the results files, then both draw the figures."""
         sc = self.sc
         specs = run_plots(sc)
         if not len(result.time) or not specs:
@@ -154,20 +162,25 @@ class RunFolder(Observer):
         drawn: list[RunResult] = []  # decimated on first use: by the helper while this process writes the results
 
         def draw(spec: PlotSpec, path: Path) -> None:
+            if spec is REPORT_PAGE:
+                self._report(result, metrics or [], path)
+                return
             if not drawn:
                 drawn.append(for_plots(result, plotted(sc), keep=rows))
             plots.plot_run(spec, drawn[0], sc.name, path, self.combination)
-        return plot_pool(self.place, specs, taken, draw, parallel)
+        return plot_pool(self.place, specs, taken, draw, parallel, first=[(REPORT_PAGE, self.place(REPORT_FILE))])
 
 
 def plot_pool(place: Place, specs: list[PlotSpec], taken: list[str], draw: Callable[[PlotSpec, Path], None],
-              parallel: bool):
-    """draw(spec, path) for every figure, each under its own file name (none of `taken`), as a PlotPool."""
+              parallel: bool, first: list | None = None):
+    """draw(spec, path) for every figure, each under its own file name (none of `taken`), as a PlotPool; the jobs
+    `first` (other files of the run drawn by the same draw) go before the figures."""
     from . import plots  # noqa: PLC0415
     from .plot_pool import PlotPool  # noqa: PLC0415
 
     names = plots.file_names(specs, {n.lower() for n in taken})
-    return PlotPool(draw, [(spec, place(name)) for spec, name in zip(specs, names)], parallel)  # paths checked here
+    jobs = [(spec, place(name)) for spec, name in zip(specs, names)]  # paths checked here
+    return PlotPool(draw, [*(first or []), *jobs], parallel)
 
 
 def _envelope(sc: Scenario, start: RunStart):
