@@ -6,9 +6,9 @@ Three commands, each a fresh process, interleaved round by round, timed by wall 
   ours          vsj-cosim run paper_sine --stop-time S --step H --no-plot -q --out TMP
                 (build check, load, run, metrics, results.csv + metrics.json + scenario.resolved.toml)
   ecos          python bench/ecos_csv.py: ECOS (ecospy) on the exported SSP, its CSV writer on the same
-                11 variables, init, step, terminate (the SSP is exported once, before timing)
+                variables, init, step, terminate (the SSP is exported once, before timing)
   ours, 1M steps  the same vsj-cosim run with 1 000 000 steps (20 s at 20 us), with --no-plot and with
-                the scenario's 5 plots, against its own stepping time (the run's "N steps in X s" line:
+                the scenario's plots and report.html, against its own stepping time (metrics.json's wall_time_s:
                 run_scenario, i.e. instantiation, initialization and the stepping loop)
 Targets (issue 15): ours <= 0.5x ecos; the 1M-step run's whole process <= 1.5x its stepping time.
 """
@@ -70,6 +70,7 @@ def main(argv: list[str] | None = None) -> str:
     args = p.parse_args(argv)
     from bytecode import NOTE, compile_package
     from vsj_cosim.fmi import fmus
+    from vsj_cosim.output.plot_specs import run_plots
     from vsj_cosim.system.scenario import load_scenario, own_fmus_of
 
     compile_package()
@@ -117,7 +118,7 @@ def main(argv: list[str] | None = None) -> str:
     lines.append(f"| `vsj-cosim run` ({size.get('ours', 0) / 1e6:.0f} MB results.csv, full precision) | "
                  f"{med['ours']:.2f} s [{min(times['ours']):.2f} - {max(times['ours']):.2f}] | {cpu('ours')} | "
                  f"{ratio:.2f} of ECOS's | <= 0.5 ({'met' if ratio <= 0.5 else 'MISSED'}) |")
-    for name, what in (("ours 1M", "--no-plot"), ("ours 1M + plots", "with its 5 plots")):
+    for name, what in (("ours 1M", "--no-plot"), ("ours 1M + plots", f"with its {len(run_plots(sc))} plots and report.html")):
         if stepping[name]:
             st = statistics.median(stepping[name])
             r = med[name] / st
