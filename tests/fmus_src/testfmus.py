@@ -12,6 +12,7 @@ import fmpy
 import pytest
 
 HERE = Path(__file__).resolve().parent
+COMMON = HERE / "common"  # the layer the Real-only test FMUs share (real_cs.c)
 FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-fPIC", "-shared"]
 
 
@@ -24,7 +25,8 @@ def fmi3_stubs(source: str, header: Path) -> str:
 def api_stubs(source: str, header: Path, prefix: str) -> str:
     """C definitions, returning <prefix>Error (NULL, nothing), of every function the FMI version's
     FunctionTypes.h declares that `source` does not define: fmpy looks every one of its interface's functions
-    up when it loads the library (FMI 3.0 always; FMI 2.0 for our Model Exchange test FMUs)."""
+    up when it loads the library (FMI 3.0 always; FMI 2.0 for our Model Exchange test FMUs and for the functions
+    common/real_cs.c leaves out: serialization and derivatives)."""
     out = [f'#include "{prefix}Functions.h"\n']
     for ret, name, args in re.findall(rf"typedef\s+([\w ]+?\**)\s*({prefix}\w+)TYPE\s*\((.*?)\);", header.read_text(),
                                       re.S):
@@ -61,14 +63,19 @@ def build_test_fmu(name: str, out_dir: Path) -> Path:
     cc = shutil.which("cc") or shutil.which("gcc")
     include = Path(fmpy.__file__).parent / "c-code"
     sources = [str(p) for p in sorted(src.glob("*.c"))]
-    if fmi3 or "<ModelExchange" in xml:
+    layered = any('#include "real_cs.h"' in Path(p).read_text() for p in sources)  # a model on common/real_cs.c
+    if layered:
+        sources.append(str(COMMON / "real_cs.c"))
+    if fmi3 or "<ModelExchange" in xml or layered:
         prefix = "fmi3" if fmi3 else "fmi2"
         stubs = out_dir / f"{ident}_stubs.c"
-        expanded = "".join(subprocess.run([cc, "-E", f"-I{include}", p], check=True, capture_output=True,
-                                          text=True).stdout for p in sources)  # the functions macros define too
+        expanded = "".join(subprocess.run([cc, "-E", f"-I{include}", f"-I{COMMON}", p], check=True,
+                                          capture_output=True, text=True).stdout
+                           for p in sources)  # the functions macros define too
         stubs.write_text(api_stubs(expanded, include / f"{prefix}FunctionTypes.h", prefix))
         sources.append(str(stubs))
-    subprocess.run([cc, *FLAGS, f"-I{include}", "-o", str(lib), *sources, "-lm"], check=True, capture_output=True)
+    subprocess.run([cc, *FLAGS, f"-I{include}", f"-I{COMMON}", "-o", str(lib), *sources, "-lm"], check=True,
+                   capture_output=True)
     fmu = out_dir / f"{name}.fmu"
     with zipfile.ZipFile(fmu, "w") as z:
         z.writestr("modelDescription.xml", xml)

@@ -3,6 +3,12 @@
   description="vsj-cosim test FMU: a mass m x'' = F, the force held over each step and integrated exactly (issue 20's two-mass oscillator)"
   generationTool="tests/fmus_src" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="mass" canHandleVariableCommunicationStepSize="true" canGetAndSetFMUstate="true"/>
+  <UnitDefinitions>
+    <Unit name="N"><BaseUnit kg="1" m="1" s="-2"/></Unit>
+    <Unit name="m"><BaseUnit m="1"/></Unit>
+    <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>
+    <Unit name="kg"><BaseUnit kg="1"/></Unit>
+  </UnitDefinitions>
   <LogCategories>
     <Category name="logStatusError"/>
   </LogCategories>

@@ -3,6 +3,13 @@
   description="vsj-cosim test FMU: spring k and damper d between two masses, f1 = k (x2 - x1) + d (v2 - v1), f2 = -f1 (direct feed-through; issue 20's two-mass oscillator)"
   generationTool="tests/fmus_src" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="spring" canHandleVariableCommunicationStepSize="true" canGetAndSetFMUstate="true"/>
+  <UnitDefinitions>
+    <Unit name="m"><BaseUnit m="1"/></Unit>
+    <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>
+    <Unit name="N"><BaseUnit kg="1" m="1" s="-2"/></Unit>
+    <Unit name="N/m"><BaseUnit kg="1" s="-2"/></Unit>
+    <Unit name="N.s/m"><BaseUnit kg="1" s="-1"/></Unit>
+  </UnitDefinitions>
   <LogCategories>
     <Category name="logStatusError"/>
   </LogCategories>
