@@ -41,14 +41,17 @@ def plan_seconds(n_outputs: int) -> float:
     return time.perf_counter() - t
 
 
-def pairs_scenario(folder: Path, n_components: int) -> Path:
+def pairs_scenario(folder: Path, n_components: int, light: Path | None = None) -> Path:
+    """N/2 VSJSignal -> VSJPlant pairs; with `light` (the Gain test FMU) VSJSignal -> Gain pairs, whose doStep
+    costs next to nothing, so that what is left is the master's own cost."""
     pairs = n_components // 2
-    lines = ["record = [" + ", ".join(f'"p{i}.psi"' for i in range(pairs)) + "]",
+    fmu, inp, out = (f'"{light}"', "u", "y") if light else ('"VSJPlant"', "tau_R_dist", "psi")
+    lines = ["record = [" + ", ".join(f'"p{i}.{out}"' for i in range(pairs)) + "]",
              "[experiment]", "stop_time = 0.002", "step = 0.001"]
     for i in range(pairs):
-        lines += [f"[instances.s{i}]", 'fmu = "VSJSignal"', f"[instances.p{i}]", 'fmu = "VSJPlant"']
+        lines += [f"[instances.s{i}]", 'fmu = "VSJSignal"', f"[instances.p{i}]", f"fmu = {fmu}"]
     for i in range(pairs):
-        lines += ["[[connections]]", f'from = "s{i}.y"', f'to = "p{i}.tau_R_dist"']
+        lines += ["[[connections]]", f'from = "s{i}.y"', f'to = "p{i}.{inp}"']
     path = folder / f"pairs_{n_components}.toml"
     path.write_text("\n".join(lines) + "\n")
     return path
@@ -67,7 +70,15 @@ def ssp_seconds(folder: Path, n_components: int) -> dict[str, float]:
     return {"load_ssp": loaded, "run": ran, "total": loaded + ran}
 
 
-def pairs_per_step(n_components: int, stop: float, rounds: int, write_doc: bool = False) -> None:
+def light_fmu(folder: Path) -> Path:
+    """The Gain test FMU (tests/fmus_src/Gain: y = k u + b + c t), built into folder."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    from fmus_src.testfmus import build_test_fmu  # noqa: PLC0415
+
+    return build_test_fmu("Gain", folder)
+
+
+def pairs_per_step(n_components: int, stop: float, rounds: int, write_doc: bool = False, light: bool = False) -> None:
     """The compiled loop's and ECOS's per-step cost on the pairs system, side by side (bench/contender.py)."""
     import statistics  # noqa: PLC0415
 
@@ -75,7 +86,7 @@ def pairs_per_step(n_components: int, stop: float, rounds: int, write_doc: bool 
     from contender import run_ecos, run_master  # noqa: PLC0415
 
     with tempfile.TemporaryDirectory() as tmp:
-        path = pairs_scenario(Path(tmp), n_components)
+        path = pairs_scenario(Path(tmp), n_components, light_fmu(Path(tmp) / "gain") if light else None)
         text = path.read_text().replace("stop_time = 0.002", f"stop_time = {stop}").replace("step = 0.001",
                                                                                              "step = 0.0001")
         path.write_text(text)
@@ -93,14 +104,16 @@ def pairs_per_step(n_components: int, stop: float, rounds: int, write_doc: bool 
     a, b = statistics.median(ours), statistics.median(ecos)
     ratios = [o / e for o, e in zip(ours, ecos)]  # round by round: the two ran back to back
     verdict = verdict_of_two(a / b, min(ours) / min(ecos), 0.4)
-    text = (f"{n_components} instances ({n_components // 2} VSJSignal -> VSJPlant pairs, each plant's psi recorded), "
+    what = "Gain (the test FMU y = k u + b + c t: next to no work of its own)" if light else "VSJPlant"
+    text = (f"{n_components} instances ({n_components // 2} VSJSignal -> {what} pairs, each pair's output recorded), "
             f"{sc.experiment.n_steps} steps of 0.1 ms, median of {rounds} interleaved rounds: the compiled loop "
             f"{a * 1e6:.2f} us/step (run_scenario's loop_time), ECOS {b * 1e6:.2f} us/step on the same SSP (its "
             f"sim.step loop); ratio of the medians {a / b:.3f}, of the minima {min(ours) / min(ecos):.3f}, per "
             f"round [{min(ratios):.3f} - {max(ratios):.3f}] (issue 20 target: <= 0.4, {verdict}). {load_note()}.")
     print(text)
     if write_doc:
-        write_block("pairs", text, f"python bench/bench_scaling.py --pairs {n_components} --rounds {rounds} --write-doc")
+        write_block("pairs-light" if light else "pairs", text, f"python bench/bench_scaling.py --pairs {n_components} "
+                    f"--rounds {rounds}{' --light' if light else ''} --write-doc")
 
 
 def main() -> None:
@@ -109,12 +122,13 @@ def main() -> None:
     ap.add_argument("--pair-stop", type=float, default=1.0, help="stop time of the --pairs run (s)")
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--write-doc", action="store_true", help="--pairs: rewrite the pairs block of docs/performance.md")
+    ap.add_argument("--light", action="store_true", help="--pairs: Gain test FMUs in place of the plants")
     ap.add_argument("--outputs", type=int, default=100_000, help="recorded outputs for compile_plan (and twice)")
     ap.add_argument("--components", type=int, default=1500, help="SSP components (and twice)")
     args = ap.parse_args()
     fmus.ensure_built(["VSJSignal", "VSJPlant"])
     if args.pairs:
-        pairs_per_step(args.pairs, args.pair_stop, args.rounds, args.write_doc)
+        pairs_per_step(args.pairs, args.pair_stop, args.rounds, args.write_doc, args.light)
         return
     n = args.outputs
     a, b = plan_seconds(n), plan_seconds(2 * n)

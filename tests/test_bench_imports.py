@@ -65,10 +65,11 @@ def test_bench_scripts_run_at_a_small_size(argv: list[str]) -> None:
 
 
 @pytest.mark.slow
-def test_the_pairs_benchmark_runs_at_a_small_size() -> None:
+@pytest.mark.parametrize("light", [[], ["--light"]], ids=["plants", "light"])
+def test_the_pairs_benchmark_runs_at_a_small_size(light: list[str]) -> None:
     if not ecos_loads():
         pytest.skip("ecos (ecospy) does not load here: the pairs benchmark runs it")
     done = subprocess.run([sys.executable, str(BENCH / "bench_scaling.py"), "--pairs", "4", "--pair-stop", "0.01",
-                           "--rounds", "1"], capture_output=True, text=True, timeout=300)
+                           "--rounds", "1", *light], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-3000:]
     assert "us/step" in done.stdout
