@@ -21,6 +21,7 @@ import statistics
 import sys
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
@@ -36,6 +37,17 @@ from vsj_cosim.study.sweep_dask import run_sweep_dask, seed_combinations  # noqa
 
 
 LOOP_NAMES = {"c": "compiled loop (engine c)", "python": "Python loop (engine python)"}
+
+
+class Summary(NamedTuple):
+    loop_time: float
+    last: tuple[float, ...]
+
+
+def summary(index, label, scenario, result, error) -> Summary:
+    """What the worker sends back in place of the record, as a `vsj-cosim run` worker does once it has written
+    the combination's files: a few numbers (its stepping time and last row)."""
+    return Summary(result.loop_time, tuple(float(v[-1]) for v in result.values.values()))
 
 
 def identical(a, b) -> bool:
@@ -182,7 +194,7 @@ def main() -> str:
     combos = seed_combinations(scenario, range(1, args.seeds + 1))
     fresh = [(label, sc.with_options(reuse_instances=False)) for label, sc in combos]
     times: dict[str, list[float]] = {"serial": [], "serial, fresh instances": [], "pool-2": [],
-                                     "pool-2, fresh instances": [], "dask-2": []}
+                                     "pool-2, fresh instances": [], "pool-2, summaries": [], "dask-2": []}
     cpu: dict[str, list[float]] = {name: [] for name in times}
     stepping: dict[str, list[float]] = {name: [] for name in times}  # the runs' own loop_time, summed
     t0 = time.perf_counter()
@@ -199,6 +211,8 @@ def main() -> str:
                 t0, c0 = time.perf_counter(), _cpu()
                 if name.startswith("serial"):
                     out = run_sweep(fresh if "fresh" in name else combos, jobs=1, engine=args.engine)
+                elif name == "pool-2, summaries":
+                    out = run_sweep(combos, jobs=2, engine=args.engine, finish=summary)
                 elif name.startswith("pool-2"):
                     out = run_sweep(fresh if "fresh" in name else combos, jobs=2, engine=args.engine)
                 else:
@@ -208,6 +222,11 @@ def main() -> str:
                 stepping[name].append(sum(r.loop_time for _l, r, _e in out))
                 if any(err for _l, _r, err in out):
                     raise RuntimeError(f"{name}: a combination failed: {[e for _l, _r, e in out if e][:1]}")
+                if name == "pool-2, summaries":  # the same runs: their last rows are the reference's
+                    if reference and any(o.result.last != tuple(float(v[-1]) for v in r.result.values.values())
+                                         for o, r in zip(out, reference)):
+                        raise RuntimeError(f"{name}: results differ from the serial run")
+                    continue
                 reference = reference or out
                 if not identical(reference, out):
                     raise RuntimeError(f"{name}: results differ from the serial run")
@@ -237,7 +256,7 @@ def main() -> str:
     # loop_time; the pool: its CPU time, this process's and the workers', beyond theirs), per round, median.
     added = {name: statistics.median(w / st - 1 for w, st in zip(times[name] if name.startswith("serial") else cpu[name],
                                                              stepping[name]))
-             for name in ("serial", "pool-2")}
+             for name in ("serial", "pool-2", "pool-2, summaries")}
     per_combo = {name: statistics.median((w - st) / args.seeds for w, st in
                                           zip(times[name] if name.startswith("serial") else cpu[name], stepping[name]))
                  for name in added}
@@ -246,8 +265,11 @@ def main() -> str:
               "stepping loop alone; instantiation, reset, initialization and the pool are the overhead), median over "
               f"the rounds: serial, wall time {added['serial'] * 100:+.1f} % ({per_combo['serial'] * 1e3:.2f} ms a "
               f"combination); pool-2, CPU time of this process and its workers {added['pool-2'] * 100:+.1f} % "
-              f"({per_combo['pool-2'] * 1e3:.2f} ms a combination). Target (issue 20, 64 x 2 s): <= +15 % (serial "
-              f"{verdicts['serial']}, pool {verdicts['pool-2']})."]
+              f"({per_combo['pool-2'] * 1e3:.2f} ms a combination), and with the workers sending back only a "
+              "summary (as those of `vsj-cosim run` do, having written the combination's files) "
+              f"{added['pool-2, summaries'] * 100:+.1f} % ({per_combo['pool-2, summaries'] * 1e3:.2f} ms a "
+              f"combination). Target (issue 20, 64 x 2 s): <= +15 % (serial {verdicts['serial']}, pool "
+              f"{verdicts['pool-2']}, pool with summaries {verdicts['pool-2, summaries']})."]
     lines += ["", f"Dask LocalCluster start-up (2 worker processes), not included above: {startup:.2f} s. "
               f"The same machine at the same time: 2 processes of a pure-CPU toy ran {statistics.median(ceilings):.2f}x "
               f"[{min(ceilings):.2f} - {max(ceilings):.2f}] faster than one (2.0 when the second core is free). "
