@@ -147,8 +147,7 @@ class RunFolder(Observer):
         write_report(path, self.sc, result, metrics, self.combination,
                      (self.extra or {}).get("overrides"))
 
-    def _plot_pool(self, result: RunResult, taken: list[str], parallel: bool, rows=None,
-                   metrics: list[MetricResult] | None = None):
+    def _plot_pool(self, result: RunResult, taken: list[str], parallel: bool, rows, metrics: list[MetricResult]):
         """The run's figures and its report page as a PlotPool (none for a run without rows or plots), the helper
         forked already. The page is the first job: on a long run the helper writes it (about 0.5 s for 1M rows)
         while this process writes the results files, then both draw the figures."""
@@ -163,7 +162,7 @@ class RunFolder(Observer):
 
         def draw(spec: PlotSpec, path: Path) -> None:
             if spec is REPORT_PAGE:
-                self._report(result, metrics or [], path)
+                self._report(result, metrics, path)
                 return
             if not drawn:
                 drawn.append(for_plots(result, plotted(sc), keep=rows))

@@ -106,26 +106,28 @@ class EvaluationPool:
         if not self.isolate and (self.jobs <= 1 or len(points) < 2):
             return [self.problem.evaluate(p, instances=self.kept) for p in points]
         _PROBLEMS[self.token] = self.problem  # before the first map forks the workers
-        from .sweep import WORKER_DIED  # noqa: PLC0415
+        from .sweep import run_rounds  # noqa: PLC0415
 
         results: list[Any] = [None] * len(points)
-        pending, alone = list(range(len(points))), False
-        while pending:
+
+        def one_round(pending: list[int], alone: bool) -> tuple[list[int], str]:
             if alone:
                 pool = self._new_pool(1)
                 lost, died = self._round(pool, points, pending, results)  # a broken pool is stopped there
                 if not lost:
                     pool.shutdown()
-                else:
-                    culprit = lost.pop(0)  # one worker runs them in order: the first lost one killed it
-                    results[culprit] = self.problem.failed(points[culprit], died or WORKER_DIED)
-            else:
-                if self._pool is None:
-                    self._pool = self._new_pool(self.jobs)
-                lost, _died = self._round(self._pool, points, pending, results)
-                if lost:  # the broken pool was stopped there: the next round makes another
-                    self._pool = None
-            pending, alone = lost, bool(lost) and not alone
+                return lost, died
+            if self._pool is None:
+                self._pool = self._new_pool(self.jobs)
+            lost, died = self._round(self._pool, points, pending, results)
+            if lost:  # the broken pool was stopped there: the next round makes another
+                self._pool = None
+            return lost, died
+
+        def died(i: int, reason: str) -> None:
+            results[i] = self.problem.failed(points[i], reason)
+
+        run_rounds(list(range(len(points))), one_round, died)
         return results
 
     def _new_pool(self, jobs: int) -> ProcessPoolExecutor:
@@ -134,8 +136,8 @@ class EvaluationPool:
     def _round(self, pool: ProcessPoolExecutor, points: Sequence[Any], indices: list[int],
                results: list[Any]) -> tuple[list[int], str]:
         """Run points[indices] on pool into results; returns the indices lost to a broken pool (in order) and,
-        if a worker died of a signal, a message naming it."""
-        from .sweep import _death_of  # noqa: PLC0415
+        if a worker died of a signal, a message naming it. A broken or interrupted pool is stopped here."""
+        from .sweep import _death_of, _stop  # noqa: PLC0415
 
         # SIGINT is held while the first map forks the workers (as in vsj_cosim.study.sweep.run_sweep: a
         # KeyboardInterrupt inside the fork's handlers would be lost).
@@ -156,7 +158,8 @@ class EvaluationPool:
         finally:
             if hold:
                 signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
-        lost = [i for i in indices if i not in futures.values()]
+        handed = set(futures.values())
+        lost = [i for i in indices if i not in handed]
         try:
             for fut in as_completed(futures):
                 i = futures[fut]
@@ -167,13 +170,13 @@ class EvaluationPool:
                 except Exception as exc:  # noqa: BLE001 - a result that could not be returned: this point's failure
                     results[i] = self.problem.failed(points[i], f"{type(exc).__name__}: {exc}")
         except BaseException:
-            _shut(pool, True)
+            _stop(pool)
             if pool is self._pool:
                 self._pool = None
             raise
         if not lost:
             return [], ""
-        _shut(pool, True)
+        _stop(pool)
         return sorted(lost), _death_of(workers)
 
     def _submit(self, pool: ProcessPoolExecutor, point: Any) -> Future:
@@ -193,16 +196,6 @@ class EvaluationPool:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def _shut(pool: ProcessPoolExecutor, kill: bool) -> None:
-    """Shut a pool down: a broken one's (or an interrupted one's) workers are killed and reaped, not waited for."""
-    from .sweep import _stop  # noqa: PLC0415
-
-    if kill:
-        _stop(pool)
-    else:
-        pool.shutdown()
 
 
 class DaskEvaluationPool:

@@ -196,6 +196,22 @@ def _pool_round(combos, indices: list[int], jobs: int, engine: str, finish: Fini
     return sorted(lost), _death_of(workers)
 
 
+def run_rounds(pending: list[int], one_round: Callable[[list[int], bool], tuple[list[int], str]],
+               died: Callable[[int, str], None]) -> None:
+    """Run the tasks `pending` in rounds of one_round(indices, alone) -> (the indices lost to a broken pool, in
+    order; how its worker died): the lost ones again together, and those a second pool also loses one at a time
+    on a one-worker pool (alone), where the lowest lost is the one that broke it: died(index, reason) for it,
+    the rest go on. The local sweep's and the searches' pools (vsj_cosim.study.forked_pool) both run so."""
+    alone = False
+    while pending:
+        lost, how = one_round(pending, alone)
+        if alone and lost:
+            culprit = min(lost)
+            died(culprit, how or WORKER_DIED)
+            lost.remove(culprit)
+        pending, alone = lost, bool(lost) and not alone
+
+
 def _death_of(workers: list) -> str:
     """How the worker of a broken pool died, where a signal ended it: a crash's signal (SIGSEGV: a crash inside
     an FMU) before the SIGTERM/SIGKILL with which the pool ends the others."""
@@ -256,14 +272,10 @@ def run_sweep(combos: list[tuple[str, Scenario]], jobs: int | None = None,
         # running or queued then fails with BrokenProcessPool. Those are run again; the ones a second pool
         # also loses are run one at a time, where the one that breaks the pool is the one running (the lowest
         # index left: one worker takes them in order). Only that one is recorded as died.
-        pending, alone = list(range(len(combos))), False
-        while pending:
-            lost, died = _pool_round(combos, pending, 1 if alone else jobs, engine, finish, token, record)
-            if alone and lost:
-                culprit = min(lost)
-                record(culprit, None, died or WORKER_DIED)
-                lost.remove(culprit)
-            pending, alone = lost, bool(lost) and not alone
+        run_rounds(list(range(len(combos))),
+                   lambda pending, alone: _pool_round(combos, pending, 1 if alone else jobs, engine, finish, token,
+                                                      record),
+                   lambda culprit, died: record(culprit, None, died))
     except KeyboardInterrupt:
         raise SweepInterrupted(out) from None
     finally:
