@@ -20,6 +20,7 @@ from fmpy import fmi2, fmi3, simulate_fmu
 from fmpy.validation import validate_fmu
 
 from fmi3_driver import fmi3_fmu
+from me_instance import me_model, random_sequence
 from scenario_files import write_scenario
 from tolerances import bound
 from vsj_cosim.fmi import fmus
@@ -175,25 +176,7 @@ def test_states_derivatives_and_indicators_are_the_model_variables(plants):
 
 def _model(fmu: Path, to: str, name: str = "plant"):
     """An ME instance of the FMI 2.0 plant brought to "instantiated", "event" or "continuous"."""
-    md = fmus.model_description(fmu)
-    model = fmi2.FMU2Model(guid=md.guid, unzipDirectory=str(fmus.unzipped(fmu)),
-                           modelIdentifier=md.modelExchange.modelIdentifier, instanceName=name)
-    model.instantiate()
-    if to != "instantiated":
-        model.setupExperiment(startTime=0.0)
-        model.enterInitializationMode()
-        model.exitInitializationMode()
-    if to == "continuous":
-        model.newDiscreteStates()
-        model.enterContinuousTimeMode()
-    dll = model.dll
-    for fn in ("fmi2GetDerivatives", "fmi2SetContinuousStates", "fmi2GetContinuousStates", "fmi2GetEventIndicators",
-               "fmi2GetNominalsOfContinuousStates"):
-        getattr(dll, fn).argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t]
-    dll.fmi2DoStep.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
-    dll.fmi2SetTime.argtypes = [ctypes.c_void_p, ctypes.c_double]
-    dll.fmi2NewDiscreteStates.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
-    return model
+    return me_model(fmu, to, name)
 
 
 def _get(method, n: int) -> np.ndarray:
@@ -289,43 +272,20 @@ def test_random_me_call_sequences_never_crash(plants):
     for seq in range(150):
         model = _model(plants[2], "instantiated", name=f"fuzz{seq}")
         c, dll = model.component, model.dll
-        dll.fmi2CompletedIntegratorStep.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p]
-        info, flag, stop = fmi2.fmi2EventInfo(), ctypes.c_int(), ctypes.c_int()
         buf = (ctypes.c_double * 17)()
 
         def states():
             values = rng.choice([0.0, 1e-3, -2.0, 1e300, float("nan")], size=17)
             return (ctypes.c_double * 17)(*values)
 
-        calls = [
-            lambda: dll.fmi2SetTime(c, times[rng.integers(len(times))]),
-            lambda: dll.fmi2EnterEventMode(ctypes.c_void_p(c)),
-            lambda: dll.fmi2NewDiscreteStates(c, ctypes.byref(info)),
-            lambda: dll.fmi2NewDiscreteStates(c, None),
-            lambda: dll.fmi2EnterContinuousTimeMode(ctypes.c_void_p(c)),
-            lambda: dll.fmi2CompletedIntegratorStep(c, 1, ctypes.byref(flag), ctypes.byref(stop)),
-            lambda: dll.fmi2CompletedIntegratorStep(c, 1, None, None),
-            lambda: dll.fmi2GetDerivatives(c, buf, int(rng.choice([0, 16, 17]))),
-            lambda: dll.fmi2GetEventIndicators(c, buf, int(rng.choice([0, 5, 6]))),
-            lambda: dll.fmi2GetContinuousStates(c, buf, int(rng.choice([0, 16]))),
-            lambda: dll.fmi2SetContinuousStates(c, states(), int(rng.choice([16, 15]))),
-            lambda: dll.fmi2GetNominalsOfContinuousStates(c, buf, 16),
-            lambda: dll.fmi2DoStep(c, times[rng.integers(len(times))], 0.01, 1),
-            lambda: dll.fmi2EnterInitializationMode(ctypes.c_void_p(c)),
-            lambda: dll.fmi2ExitInitializationMode(ctypes.c_void_p(c)),
-            lambda: dll.fmi2Terminate(ctypes.c_void_p(c)),
-        ]
         try:
-            for _ in range(25):
-                st = calls[rng.integers(len(calls))]()
-                assert st in (0, 1, 2, 3), st
-            assert dll.fmi2Reset(ctypes.c_void_p(c)) == 0
-            model.setupExperiment(startTime=0.0)
-            model.enterInitializationMode()
-            model.exitInitializationMode()
-            model.newDiscreteStates()
-            model.enterContinuousTimeMode()
-            model.setTime(0.25)
+            random_sequence(model, lambda: [
+                lambda: dll.fmi2GetDerivatives(c, buf, int(rng.choice([0, 16, 17]))),
+                lambda: dll.fmi2GetEventIndicators(c, buf, int(rng.choice([0, 5, 6]))),
+                lambda: dll.fmi2GetContinuousStates(c, buf, int(rng.choice([0, 16]))),
+                lambda: dll.fmi2SetContinuousStates(c, states(), int(rng.choice([16, 15]))),
+                lambda: dll.fmi2GetNominalsOfContinuousStates(c, buf, 16),
+            ], rng, times)
             assert np.all(np.isfinite(_get(model.getDerivatives, 16)))
         finally:
             model.freeInstance()

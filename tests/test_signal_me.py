@@ -9,9 +9,10 @@ import ctypes
 
 import numpy as np
 import pytest
-from fmpy import fmi2, simulate_fmu
+from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
+from me_instance import me_model, random_sequence
 from scenario_files import write_scenario
 from vsj_cosim.fmi import fmus
 from vsj_cosim.master.run import run_scenario
@@ -76,22 +77,7 @@ def test_the_master_runs_it_as_me_and_as_cs(tmp_path, signals, version):
 
 def _model(fmu, name: str, to: str):
     """An ME instance of the FMI 2.0 VSJSignal, brought to `to`: "instantiated", "event" or "continuous"."""
-    md = fmus.model_description(fmu)
-    model = fmi2.FMU2Model(guid=md.guid, unzipDirectory=str(fmus.unzipped(fmu)),
-                           modelIdentifier=md.modelExchange.modelIdentifier, instanceName=name)
-    model.instantiate()
-    if to != "instantiated":
-        model.setupExperiment(startTime=0.0)
-        model.enterInitializationMode()
-        model.exitInitializationMode()  # Model Exchange: now in event mode
-    if to == "continuous":
-        model.newDiscreteStates()
-        model.enterContinuousTimeMode()
-    dll = model.dll
-    dll.fmi2DoStep.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
-    dll.fmi2SetTime.argtypes = [ctypes.c_void_p, ctypes.c_double]
-    dll.fmi2GetDerivatives.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t]
-    return model
+    return me_model(fmu, to, name)
 
 
 @pytest.mark.parametrize("to, call", [
@@ -117,34 +103,10 @@ def test_random_me_call_sequences_never_crash(signals):
     for seq in range(200):
         model = _model(fmu, f"fuzz{seq}", "instantiated")
         c, dll = model.component, model.dll
-        dll.fmi2NewDiscreteStates.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
-        dll.fmi2CompletedIntegratorStep.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p]
-        info, flag, stop = fmi2.fmi2EventInfo(), ctypes.c_int(), ctypes.c_int()
-        calls = [
-            lambda: dll.fmi2SetTime(c, times[rng.integers(len(times))]),
-            lambda: dll.fmi2EnterEventMode(ctypes.c_void_p(c)),
-            lambda: dll.fmi2NewDiscreteStates(c, ctypes.byref(info)),
-            lambda: dll.fmi2NewDiscreteStates(c, None),
-            lambda: dll.fmi2EnterContinuousTimeMode(ctypes.c_void_p(c)),
-            lambda: dll.fmi2CompletedIntegratorStep(c, 1, ctypes.byref(flag), ctypes.byref(stop)),
-            lambda: dll.fmi2CompletedIntegratorStep(c, 1, None, None),
-            lambda: dll.fmi2GetDerivatives(c, (ctypes.c_double * 3)(), int(rng.integers(3))),
-            lambda: dll.fmi2DoStep(c, times[rng.integers(len(times))], 0.01, 1),
-            lambda: dll.fmi2EnterInitializationMode(ctypes.c_void_p(c)),
-            lambda: dll.fmi2ExitInitializationMode(ctypes.c_void_p(c)),
-            lambda: dll.fmi2Terminate(ctypes.c_void_p(c)),
-        ]
         try:
-            for _ in range(25):
-                st = calls[rng.integers(len(calls))]()
-                assert st in (0, 1, 2, 3), st
-            assert dll.fmi2Reset(ctypes.c_void_p(c)) == 0
-            model.setupExperiment(startTime=0.0)
-            model.enterInitializationMode()
-            model.exitInitializationMode()
-            model.newDiscreteStates()
-            model.enterContinuousTimeMode()
-            model.setTime(0.25)
+            random_sequence(model, lambda: [
+                lambda: dll.fmi2GetDerivatives(c, (ctypes.c_double * 3)(), int(rng.integers(3))),
+            ], rng, times)
             assert np.isfinite(model.getReal([0])[0])
         finally:
             model.freeInstance()

@@ -107,10 +107,7 @@ def fuzz(cases: int, seed: int, probe: Path, workdir: Path | None = None) -> Rep
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = harness.arguments(__doc__, 20, argv)
-    report = harness.with_probe(lambda probe: fuzz(args.cases, args.seed, probe))
-    return harness.finish(f"{report.cases} cases, exit codes {report.exit_codes}, {len(report.findings)} findings",
-                          report.findings)
+    return harness.probe_main(__doc__, 20, fuzz, argv)
 
 
 if __name__ == "__main__":

@@ -46,6 +46,14 @@ def with_probe(run: Callable[[Path], R]) -> R:
         return run(build_test_fmu("Probe", Path(tmp)))
 
 
+def probe_main(doc: str, cases: int, fuzz: Callable[[int, int, Path], ExitCodes], argv: list[str] | None) -> int:
+    """The whole main of a fuzzer of commands on Probe that counts exit codes (disk, realtime, tune)."""
+    args = arguments(doc, cases, argv)
+    report = with_probe(lambda probe: fuzz(args.cases, args.seed, probe))
+    return finish(f"{report.cases} cases, exit codes {report.exit_codes}, {len(report.findings)} findings",
+                  report.findings)
+
+
 def finish(summary: str, findings: list[str]) -> int:
     """Print the summary and the first 20 findings; the script's exit status."""
     print(summary)
