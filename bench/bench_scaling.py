@@ -85,19 +85,33 @@ def pairs_per_step(n_components: int, stop: float, rounds: int, write_doc: bool 
     sys.path.insert(0, str(ROOT / "bench"))
     from contender import run_ecos, run_master  # noqa: PLC0415
 
+    def scenario_of(folder: Path, gain: Path | None):
+        path = pairs_scenario(folder, n_components, gain)
+        path.write_text(path.read_text().replace("stop_time = 0.002", f"stop_time = {stop}")
+                        .replace("step = 0.001", "step = 0.0001"))
+        return load_scenario(path)
+
+    def per_step(sc) -> float:
+        res = run_scenario(sc, log=lambda _m: None)
+        assert res.engine == "c", res.engine
+        return res.loop_time / sc.experiment.n_steps
+
     with tempfile.TemporaryDirectory() as tmp:
-        path = pairs_scenario(Path(tmp), n_components, light_fmu(Path(tmp) / "gain") if light else None)
-        text = path.read_text().replace("stop_time = 0.002", f"stop_time = {stop}").replace("step = 0.001",
-                                                                                             "step = 0.0001")
-        path.write_text(text)
-        sc = load_scenario(path)
+        gain = light_fmu(Path(tmp) / "gain")
+        sc = scenario_of(Path(tmp), gain if light else None)
+        # With the plants: the same system with Gain in their place, run by the compiled loop in each round,
+        # bounds what is the master's own (signals, Gains and the loop) from above, so that the plants'
+        # doStep work, which ECOS pays as well, bounds from below the ratio any master could reach.
+        (Path(tmp) / "light").mkdir()
+        sc_light = None if light else scenario_of(Path(tmp) / "light", gain)
         ours: list[float] = []
         ecos: list[float] = []
+        ours_light: list[float] = []
         run_master("master-c", sc, 1, 1, None)  # warm-up: the libraries loaded, the loop built
         for _ in range(rounds):
-            res = run_scenario(sc, log=lambda _m: None)
-            assert res.engine == "c", res.engine
-            ours.append(res.loop_time / sc.experiment.n_steps)
+            ours.append(per_step(sc))
+            if sc_light is not None:
+                ours_light.append(per_step(sc_light))
             ecos.append(statistics.median(run_ecos(sc, 1, 0)["loop_s"]) / sc.experiment.n_steps)
     from doc_block import load_note, verdict_of_two, write_block  # noqa: PLC0415
 
@@ -109,7 +123,15 @@ def pairs_per_step(n_components: int, stop: float, rounds: int, write_doc: bool 
             f"{sc.experiment.n_steps} steps of 0.1 ms, median of {rounds} interleaved rounds: the compiled loop "
             f"{a * 1e6:.2f} us/step (run_scenario's loop_time), ECOS {b * 1e6:.2f} us/step on the same SSP (its "
             f"sim.step loop); ratio of the medians {a / b:.3f}, of the minima {min(ours) / min(ecos):.3f}, per "
-            f"round [{min(ratios):.3f} - {max(ratios):.3f}] (issue 20 target: <= 0.4, {verdict}). {load_note()}.")
+            f"round [{min(ratios):.3f} - {max(ratios):.3f}] (issue 20 target: <= 0.4, {verdict}).")
+    if ours_light:
+        floors = [(o - g) / e for o, g, e in zip(ours, ours_light, ecos)]
+        text += (f" The same system with Gain in the plants' place took the compiled loop "
+                 f"{statistics.median(ours_light) * 1e6:.2f} us/step in the same rounds, an upper bound of the "
+                 f"master's own cost with the signals; the rest, the {n_components // 2} plants' own doStep, is "
+                 f"{statistics.median(floors):.3f} [{min(floors):.3f} - {max(floors):.3f}] of ECOS's step: no master "
+                 "can reach a ratio below that on this system.")
+    text += f" {load_note()}."
     print(text)
     if write_doc:
         write_block("pairs-light" if light else "pairs", text, f"python bench/bench_scaling.py --pairs {n_components} "

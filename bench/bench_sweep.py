@@ -17,6 +17,7 @@ its wall time, scenario.resolved.toml up to the reuse_instances line).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import statistics
 import sys
 import time
@@ -32,6 +33,7 @@ import numpy as np  # noqa: E402
 
 from vsj_cosim.fmi import fmus  # noqa: E402
 from vsj_cosim.system.scenario import load_scenario, own_fmus_of  # noqa: E402
+from vsj_cosim.study import record_handover  # noqa: E402
 from vsj_cosim.study.sweep import run_sweep  # noqa: E402
 from vsj_cosim.study.sweep_dask import run_sweep_dask, seed_combinations  # noqa: E402
 
@@ -42,6 +44,16 @@ LOOP_NAMES = {"c": "compiled loop (engine c)", "python": "Python loop (engine py
 class Summary(NamedTuple):
     loop_time: float
     last: tuple[float, ...]
+
+
+@contextlib.contextmanager
+def _no_shm():
+    """The pool's records through its pipe, as before vsj_cosim.study.record_handover: no /dev/shm."""
+    saved, record_handover.SHM = record_handover.SHM, "/nonexistent-shm-for-bench_sweep"
+    try:
+        yield
+    finally:
+        record_handover.SHM = saved
 
 
 def summary(index, label, scenario, result, error) -> Summary:
@@ -194,7 +206,8 @@ def main() -> str:
     combos = seed_combinations(scenario, range(1, args.seeds + 1))
     fresh = [(label, sc.with_options(reuse_instances=False)) for label, sc in combos]
     times: dict[str, list[float]] = {"serial": [], "serial, fresh instances": [], "pool-2": [],
-                                     "pool-2, fresh instances": [], "pool-2, summaries": [], "dask-2": []}
+                                     "pool-2, fresh instances": [], "pool-2, summaries": [], "pool-2, records by pipe": [],
+                                     "dask-2": []}
     cpu: dict[str, list[float]] = {name: [] for name in times}
     stepping: dict[str, list[float]] = {name: [] for name in times}  # the runs' own loop_time, summed
     t0 = time.perf_counter()
@@ -213,6 +226,9 @@ def main() -> str:
                     out = run_sweep(fresh if "fresh" in name else combos, jobs=1, engine=args.engine)
                 elif name == "pool-2, summaries":
                     out = run_sweep(combos, jobs=2, engine=args.engine, finish=summary)
+                elif name == "pool-2, records by pipe":  # as before issue 20's hand-over through /dev/shm
+                    with _no_shm():
+                        out = run_sweep(combos, jobs=2, engine=args.engine)
                 elif name.startswith("pool-2"):
                     out = run_sweep(fresh if "fresh" in name else combos, jobs=2, engine=args.engine)
                 else:
@@ -256,7 +272,7 @@ def main() -> str:
     # loop_time; the pool: its CPU time, this process's and the workers', beyond theirs), per round, median.
     added = {name: statistics.median(w / st - 1 for w, st in zip(times[name] if name.startswith("serial") else cpu[name],
                                                              stepping[name]))
-             for name in ("serial", "pool-2", "pool-2, summaries")}
+             for name in ("serial", "pool-2", "pool-2, records by pipe", "pool-2, summaries")}
     per_combo = {name: statistics.median((w - st) / args.seeds for w, st in
                                           zip(times[name] if name.startswith("serial") else cpu[name], stepping[name]))
                  for name in added}
@@ -265,11 +281,14 @@ def main() -> str:
               "stepping loop alone; instantiation, reset, initialization and the pool are the overhead), median over "
               f"the rounds: serial, wall time {added['serial'] * 100:+.1f} % ({per_combo['serial'] * 1e3:.2f} ms a "
               f"combination); pool-2, CPU time of this process and its workers {added['pool-2'] * 100:+.1f} % "
-              f"({per_combo['pool-2'] * 1e3:.2f} ms a combination), and with the workers sending back only a "
+              f"({per_combo['pool-2'] * 1e3:.2f} ms a combination; each record handed over through /dev/shm), with "
+              f"the records sent through the pool's pipe instead {added['pool-2, records by pipe'] * 100:+.1f} % "
+              f"({per_combo['pool-2, records by pipe'] * 1e3:.2f} ms), and with the workers sending back only a "
               "summary (as those of `vsj-cosim run` do, having written the combination's files) "
               f"{added['pool-2, summaries'] * 100:+.1f} % ({per_combo['pool-2, summaries'] * 1e3:.2f} ms a "
               f"combination). Target (issue 20, 64 x 2 s): <= +15 % (serial {verdicts['serial']}, pool "
-              f"{verdicts['pool-2']}, pool with summaries {verdicts['pool-2, summaries']})."]
+              f"{verdicts['pool-2']}, records by pipe {verdicts['pool-2, records by pipe']}, pool with summaries "
+              f"{verdicts['pool-2, summaries']})."]
     lines += ["", f"Dask LocalCluster start-up (2 worker processes), not included above: {startup:.2f} s. "
               f"The same machine at the same time: 2 processes of a pure-CPU toy ran {statistics.median(ceilings):.2f}x "
               f"[{min(ceilings):.2f} - {max(ceilings):.2f}] faster than one (2.0 when the second core is free). "

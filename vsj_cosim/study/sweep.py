@@ -44,6 +44,7 @@ from ..errors import SimulationError
 from ..fmi.instance_cache import InstanceCache
 from ..master.run import Interrupted, Result, run_scenario
 from ..system.scenario import Scenario
+from . import record_handover
 
 Finish = Callable[[int, str, Scenario, "Result | None", str], Any]
 
@@ -63,9 +64,10 @@ WORKER_DIED = "the worker process running it died (killed, or out of memory)"
 # The instances a worker process keeps between its combinations (a pool worker's, a Dask worker's).
 WORKER_INSTANCES = InstanceCache()
 
-# The running pool sweeps of this process by token: (combinations, engine, finish). A forked worker reads
-# its sweep's from its copy; the parent drops the entry when the sweep ends.
-_SWEEPS: dict[int, tuple[list[tuple[str, Scenario]], str, "Finish | None"]] = {}
+# The running pool sweeps of this process by token: (combinations, engine, finish, the path stem of its
+# records' files in /dev/shm). A forked worker reads its sweep's from its copy; the parent drops the entry
+# when the sweep ends.
+_SWEEPS: dict[int, tuple[list[tuple[str, Scenario]], str, "Finish | None", str]] = {}
 _TOKENS = itertools.count()
 
 
@@ -143,10 +145,14 @@ def _task(index: int, label: str, scenario: Scenario, engine: str, finish: Finis
 
 
 def _forked_task(token: int, index: int) -> tuple[Any, str]:
-    """A forked worker's task: the combination, engine and finish from the parent's memory at the fork."""
-    combos, engine, finish = _SWEEPS[token]
+    """A forked worker's task: the combination, engine and finish from the parent's memory at the fork. A
+    whole record goes back through a file (vsj_cosim.study.record_handover), not the pipe."""
+    combos, engine, finish, path_stem = _SWEEPS[token]
     label, scenario = combos[index]
-    return _task(index, label, scenario, engine, finish)
+    res, err = _task(index, label, scenario, engine, finish)
+    if finish is None and isinstance(res, Result):
+        res = record_handover.ship(res, path_stem)
+    return res, err
 
 
 def _submit(pool: ProcessPoolExecutor, combos: list[tuple[str, Scenario]], indices: list[int], engine: str,
@@ -180,6 +186,8 @@ def _pool_round(combos, indices: list[int], jobs: int, engine: str, finish: Fini
             i = futures[fut]
             try:
                 res, err = fut.result()
+                if isinstance(res, record_handover.Shipped):
+                    res = record_handover.land(res)
             except BrokenProcessPool:
                 lost.append(i)
                 continue
@@ -258,7 +266,8 @@ def run_sweep(combos: list[tuple[str, Scenario]], jobs: int | None = None,
             kept.clear()
         return out  # type: ignore[return-value]
     token = next(_TOKENS)
-    _SWEEPS[token] = (combos, engine, finish)  # before the first submit forks the workers
+    path_stem = record_handover.stem(token)
+    _SWEEPS[token] = (combos, engine, finish, path_stem)  # before the first submit forks the workers
     done = [0]
 
     def record(i: int, res: Any, err: str) -> None:
@@ -280,4 +289,5 @@ def run_sweep(combos: list[tuple[str, Scenario]], jobs: int | None = None,
         raise SweepInterrupted(out) from None
     finally:
         _SWEEPS.pop(token, None)
+        record_handover.remove_leftovers(path_stem)
     return out  # type: ignore[return-value]
