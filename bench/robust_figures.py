@@ -9,7 +9,9 @@ robust configuration (scenarios/rated_*_best.toml: the joint as built). Rows: is
 `vsj-cosim run rated_sine_best_uncertain --monte-carlo N --seed S` (for the nominal column: the same
 [uncertainty] section on rated_sine_best_nominal's controller and joint). Every figure is the mean of
 |K - K_ref| / K_ref over the run (the scenarios' tracking metric); each row's bound is issue 23's and the
-verdict is computed from the figure. Every run is one in-process master run (vsj_cosim.master.run.run_scenario).
+verdict is computed from the figure; the last column repeats the robust one with the clamp friction changed by
+k 1e-9 of itself (k = 1 .. JITTER), which no measurement could tell apart: the spread of those runs is how far a
+single 2 s mean can be trusted (the clamp's stick-slip makes it chaotic). Every run is one in-process master run (vsj_cosim.master.run.run_scenario).
 With --write-doc the table replaces the block robust-table of docs/controller.md.
 """
 from __future__ import annotations
@@ -37,6 +39,11 @@ SCEN = ROOT / "scenarios"
 DOC = ROOT / "docs" / "controller.md"
 DEG = math.pi / 180.0
 E0, D0, J0 = 206e9, 3e-3, 3e-6  # the controller's model (Table 2) and J_R (Table 5): the FMUs' defaults
+F0 = 0.1                         # the clamp's friction coefficient (Table 2 of the paper): VSJPlant's default
+# The 2 s means are chaotic: the clamp's stick-slip turns a change far below anything measurable into a different
+# sequence of sticks. The robust column is repeated with clamp.f changed by k * 1e-9 of itself (k = 1 .. JITTER),
+# so that each verdict says how much it can be trusted.
+JITTER = 8
 
 
 @dataclass(frozen=True)
@@ -135,7 +142,7 @@ def pct(x: float) -> str:
 
 
 def table(n_mc: int, seed: int) -> list[str]:
-    heads = list(CONFIGS)
+    heads = [*CONFIGS, f"robust, clamp.f x (1 + k 1e-9), k = 0 .. {JITTER}: median [min - max], runs met"]
     lines = ["| case | reference | issue 23's bound | " + " | ".join(heads) + " |", "|---|---|---|" + "---|" * len(heads)]
     for row in ROWS:
         for ref in row.refs:
@@ -143,6 +150,10 @@ def table(n_mc: int, seed: int) -> list[str]:
             for pattern, extra in CONFIGS.values():
                 v = case(pattern.format(ref=ref), row, extra)
                 cells.append(f"{pct(v)} ({'met' if v < row.bound else 'missed'})")
+            spread = [v, *(case(f"rated_{ref}_best", row, (f"plant.clamp.f={F0 * (1 + k * 1e-9)!r}",))
+                           for k in range(1, JITTER + 1))]
+            cells.append(f"{pct(float(np.median(spread)))} [{pct(min(spread))} - {pct(max(spread))}], "
+                         f"{sum(x < row.bound for x in spread)} of {len(spread)}")
             lines.append(f"| {row.label} | {ref} | < {pct(row.bound)} | " + " | ".join(cells) + " |")
             print(lines[-1], flush=True)
     runs = [monte_carlo(SCEN / "rated_sine_best_uncertain.toml", SCEN / "rated_sine_best_nominal.toml", n_mc, seed),
@@ -156,7 +167,7 @@ def table(n_mc: int, seed: int) -> list[str]:
             (f"Monte Carlo p95 of the {int(shaft.sum())} samples with the rating read at the motor shaft",
              lambda v, m: v[m], 95.0, 0.01)):
         vals = [float(np.percentile(pick(v, m), q)) for v, m in runs]
-        cells = [pct(x) + (f" ({'met' if x < bound else 'missed'})" if bound else "") for x in vals]
+        cells = [pct(x) + (f" ({'met' if x < bound else 'missed'})" if bound else "") for x in vals] + ["-"]
         lines.append(f"| {label} | sine | {'< 1 %' if bound else '-'} | " + " | ".join(cells) + " |")
         print(lines[-1], flush=True)
     return lines

@@ -19,17 +19,19 @@ MODES = {"stiffness": 1, "crankAngle": 2, "stiffnessFF": 3, "stiffnessEst": 4}
 OUT = ["tau_R", "theta_R_ref", "theta_R_set", "w_ref", "tau_ff", "K_scale", "K_est", "e_K"]
 
 
-def drive(controller_dir: str, inputs, n: int, **params) -> dict[str, np.ndarray]:
-    """Open loop, h = Ts: inputs(k) -> dict of input values held over [t_k, t_k+1); outputs after each step.
-    The equations are checked on exact inputs: the paper's idealised controller (ideal-fast gains, ideal
-    sensors, no delay; the FMU's defaults are the rated joint's), with `params` on top."""
+def drive(controller_dir: str, inputs, n: int, _extra: tuple[str, ...] = (), **params) -> dict[str, np.ndarray]:
+    """Open loop, h = Ts: inputs(k) -> dict of input values held over [t_k, t_k+1); outputs after each step
+    (OUT and the Real outputs `_extra`). The equations are checked on exact inputs: the paper's idealised
+    controller (ideal-fast gains, ideal sensors, no delay; the FMU's defaults are the rated joint's), with
+    `params` on top."""
     ctl = Slave(controller_dir, "controller")
     ctl.initialize(0.0, **on_top(ideal_controller(), params))
-    rec: dict[str, list] = {name: [] for name in OUT + ["est_events"]}
+    reals = OUT + list(_extra)
+    rec: dict[str, list] = {name: [] for name in reals + ["est_events"]}
     for k in range(n):
         ctl.set(**inputs(k))
         ctl.fmu.doStep(k * TS, TS)
-        for name, value in zip(OUT, ctl.reals(*OUT)):
+        for name, value in zip(reals, ctl.reals(*reals)):
             rec[name].append(value)
         rec["est_events"].append(int(ctl.get("est_events")))
     ctl.close()

@@ -8,6 +8,7 @@ import sys
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -15,6 +16,7 @@ SCEN = ROOT / "scenarios"
 sys.path.insert(0, str(ROOT / "bench"))
 
 import robust_best  # noqa: E402
+import robust_rerank  # noqa: E402
 from vsj_cosim.master.run import run_scenario  # noqa: E402
 from vsj_cosim.study.metrics import tracking  # noqa: E402
 from vsj_cosim.study.montecarlo import draw_samples  # noqa: E402
@@ -85,16 +87,23 @@ def test_the_uncertain_file_samples_the_sensor() -> None:
 
 
 def test_the_shipped_point_is_the_recorded_tunings_pick() -> None:
-    """The shipped gains and estimator settings are, digit for digit, the candidate that robust_best.select picks
-    from the recorded history of the robust tuning (bench/data/robust_tune_history.json) by issue 23's bounds, and
-    its recorded figures are the files' own: the nominal case, re-run now, gives the history's two means (the runs
-    are deterministic; the tuning ran the same files)."""
+    """The shipped gains and estimator settings are, digit for digit, the candidate that robust_best.pick takes
+    from the re-ranking (bench/data/robust_rerank.json) of the recorded robust tuning's best candidates
+    (bench/data/robust_tune_history.json), a candidate of that history; and its recorded figures are the files'
+    own: the nominal case, re-run now, gives the history's two single-run means and the re-ranking's two medians
+    over the clamp-friction jitter (the runs are deterministic; the tuning ran the same files)."""
     import json
     history = json.loads((ROOT / "bench" / "data" / "robust_tune_history.json").read_text())
-    row = robust_best.select(history)
+    row = robust_best.pick(json.loads(robust_best.RERANK.read_text()))
+    (tuned,) = [r for r in history["history"] if r["eval"] == row["eval"]]
+    assert tuned["params"] == row["params"]
     picked = {k.removeprefix("controller."): v for k, v in row["params"].items()}
     assert {k: robust_best.CONTROLLER[k] for k in picked} == picked
-    recorded = row["cases"]["nominal"]["terms"]
+    assert robust_best.CONTROLLER["est.backlash"] is (row["stage"] in robust_rerank.BACKLASH_STAGES)
+    recorded = tuned["cases"]["nominal"]["terms"]
     for ref in ("sine", "random"):
         (value,) = [v for label, v in recorded.items() if f"rated_{ref}_best:" in label]
         assert mean_error(f"rated_{ref}_best") == pytest.approx(value, rel=1e-9)
+        jittered = [mean_error(f"rated_{ref}_best", [f"plant.clamp.f={0.1 * (1 + k * 1e-9)!r}"])
+                    for k in range(1, json.loads(robust_best.RERANK.read_text())["jitter"] + 1)]
+        assert float(np.median([value, *jittered])) == pytest.approx(row["medians"]["nominal"][ref], rel=1e-9)

@@ -12,8 +12,12 @@
  * thetaSensor.counts; 0 = ideal), and the torque computed at sample k is output from sample
  * k + delaySamples on (0 before the first computed torque arrives). slewRate > 0 limits how fast the set
  * point moves (from sample 1 on), so that a speed-limited drive is not asked for more than it can give.
+ * Backlash (adjGear.backlash, or its estimate with est.backlash): the crank is estimated behind the play from
+ * the motor-side measurement (a play operator) for K and the feed-forward, and the set point leads by half the
+ * play in the demanded direction; the PID still closes on the measured angle (docs/controller.md 7.8).
  * Timing convention: the sample at t_k reads the inputs present at t_k and its outputs are reported at
  * every communication point in (t_k, t_k+1]; a doStep(t, h) executes the instants in [t, t + h). */
+#include <float.h>
 #include <limits.h>
 #include <math.h>
 #include <stdio.h>
@@ -25,6 +29,8 @@
 #define TWO_PI 6.283185307179586
 /* Work cap of one doStep (docs/reliability.md): about 1 s of sampling. */
 #define MAX_SAMPLES_PER_STEP 1000000L
+/* Largest backlash (rad) the estimate reports: adjGear.backlash's max in model.toml. */
+#define BACKLASH_MAX 0.2
 
 static ModelStatus cap_exceeded(ModelInstance *inst, double h);
 
@@ -58,6 +64,39 @@ static void reference_motion(const ModelVariables *v, ModelInternal *m, double t
     m->ffw_theta = theta_ref;
 }
 
+/* The sign of the demanded crank speed w, linear within +-ff.wSmooth (so that what it switches does not chatter
+ * around a reversal); the plain sign when ff.wSmooth = 0. */
+static double demanded_direction(const ModelVariables *v, double w)
+{
+    return v->ff_wSmooth > 0.0 ? clamp(w / v->ff_wSmooth, -1.0, 1.0) : (w > 0.0) - (w < 0.0);
+}
+
+/* The crank angle behind a gear backlash of total width b, from the angle th measured at the motor: the crank
+ * moves only when the motor pushes it from one side of the play (the clamp friction holds it otherwise, as in
+ * VSJPlant), so it stays within b/2 of the measurement and is dragged along at that distance: a play operator
+ * on *crank. It starts centred, as the plant's motor does. b = 0 returns the measurement unchanged. */
+static double behind_play(double *crank, double th, double b, int first)
+{
+    double half = 0.5 * b;
+    *crank = first || !(half > 0.0) ? th : clamp(*crank, th - half, th + half);
+    return *crank;
+}
+
+/* The backlash the controller works with: its estimate (est.backlash, mode stiffnessEst) or adjGear.backlash. */
+static double backlash_in_use(const ModelVariables *v, const ModelInternal *m)
+{
+    return v->mode == ControlMode_stiffnessEst && v->est_backlash ? m->est_b : v->adjGear_backlash;
+}
+
+/* Which side of a play of width b the motor touches, for the crank `crank` behind it: +1 pushing the crank
+ * towards larger angles (the crank b/2 behind the measurement th), -1 the other way, 0 inside the play. */
+static int contact_side(double crank, double th, double b)
+{
+    /* th - (th - b/2) is b/2 only to the rounding of th */
+    double gap = th - crank, half = 0.5 * b, tol = 8.0 * DBL_EPSILON * fabs(th);
+    return gap >= half - tol ? 1 : (gap <= -half + tol ? -1 : 0);
+}
+
 /* Motor torque that moves the crank as the reference does (Eq. 30 of the adjustment drive seen from the
  * motor shaft): inertia and damping at the crank, J = J_R N_R and B = B_R N_R (ff.J, ff.B), plus the clamp
  * friction 2 T_f / (N_R eta_R), T_f = f F_B(|T_J|, l) L3 (Eqs. 28-29), signed by the demanded speed w
@@ -67,7 +106,7 @@ static double feedforward_torque(const ModelVariables *v, const VsjGeometry *g, 
 {
     double lever = v->ff_lever == FrictionLever_kinematic ? fabs(dl) : g->L3;
     double T_f = v->ff_f * vsj_clamp_force(g, l, T_J) * lever;
-    double dir = v->ff_wSmooth > 0.0 ? clamp(w / v->ff_wSmooth, -1.0, 1.0) : (w > 0.0) - (w < 0.0);
+    double dir = demanded_direction(v, w);
     double tau = v->ff_J * acc + v->ff_B * w + dir * 2.0 * T_f / (v->adjGear_ratio * v->ff_eta);
     if (v->ff_reaction) {
         /* The reaction reaches the motor through the gearbox against the power flow: times eta where it helps
@@ -103,6 +142,75 @@ static double current_loop_compensation(const ModelVariables *v, ModelInternal *
     return u;
 }
 
+/* est.backlash: the line of estimate_scale with a third unknown gamma = c (b - b0), b0 = adjGear.backlash. Where
+ * the motor touches the crank on side s (+1 pushing it towards larger angles), a backlash b puts the crank
+ * (b - b0)/2 further behind the measurement than the crank estimate behind b0, so the model torque there changes
+ * by X gamma, X = -s dT/dtheta / 2 at that estimate: linear in b - b0 to about 1.5 % of the correction per degree
+ * (K's slope changes by some 3 % per degree). The prior is b ~ b0 +- est.backlashPrior. Unknowns (c, o, gamma),
+ * o fixed at 0 without an offset prior. A bound reached by c ([est.cMin, est.cMax]) or by b ([0, 0.2] rad) fixes
+ * that unknown there and the rest are solved again. Normal equations, W the priors' weights:
+ *   [S_TT + W_c  S_T        S_TX       ] [c]   [S_Ty + W_c]
+ *   [S_T         S_1 + W_o  S_X        ] [o] = [S_y       ]
+ *   [S_TX        S_X        S_XX + W_b ] [g]   [S_Xy      ]
+ * positive definite through the priors, so elimination without pivoting is safe. */
+static void solve_normal(double A[3][3], const double r[3], const int free_[3], double x[3])
+{
+    double M[3][4];
+    int idx[3], n = 0, i, j, k;
+    for (i = 0; i < 3; i++)
+        if (free_[i]) idx[n++] = i;
+    for (i = 0; i < n; i++) {
+        M[i][n] = r[idx[i]];
+        for (j = 0; j < 3; j++)
+            if (!free_[j]) M[i][n] -= A[idx[i]][j] * x[j];
+        for (j = 0; j < n; j++) M[i][j] = A[idx[i]][idx[j]];
+    }
+    for (k = 0; k < n; k++)
+        for (i = k + 1; i < n; i++) {
+            double f = M[i][k] / M[k][k];
+            for (j = k; j <= n; j++) M[i][j] -= f * M[k][j];
+        }
+    for (i = n - 1; i >= 0; i--) {
+        double acc = M[i][n];
+        for (j = i + 1; j < n; j++) acc -= M[i][j] * x[idx[j]];
+        x[idx[i]] = acc / M[i][i];
+    }
+}
+
+static void solve_with_backlash(const ModelVariables *v, ModelInternal *m)
+{
+    double W_c = 1.0 / (v->est_cPrior * v->est_cPrior), W_b = 1.0 / (v->est_backlashPrior * v->est_backlashPrior);
+    double W_o = v->est_offsetPrior > 0.0 ? 1.0 / (v->est_offsetPrior * v->est_offsetPrior) : 0.0;
+    double A[3][3] = {{m->est_STT + W_c, m->est_ST, m->est_STX},
+                      {m->est_ST, m->est_S1 + W_o, m->est_SX},
+                      {m->est_STX, m->est_SX, m->est_SXX + W_b}};
+    double r[3] = {m->est_STy + W_c, m->est_Sy, m->est_SXy}, x[3] = {1.0, 0.0, 0.0};
+    double b0 = v->adjGear_backlash, b = b0;
+    int free_[3] = {1, v->est_offsetPrior > 0.0, 1}, pass;
+    for (pass = 0; pass < 3; pass++) {
+        int again = 0;
+        solve_normal(A, r, free_, x);
+        if (free_[0] && !(x[0] >= v->est_cMin && x[0] <= v->est_cMax)) {
+            x[0] = clamp(isfinite(x[0]) ? x[0] : 1.0, v->est_cMin, v->est_cMax);
+            free_[0] = 0;
+            again = 1;
+        }
+        if (free_[2]) {
+            b = b0 + x[2] / x[0];
+            if (!(b >= 0.0 && b <= BACKLASH_MAX)) {
+                b = clamp(isfinite(b) ? b : b0, 0.0, BACKLASH_MAX);
+                free_[2] = 0;
+                again = 1;
+            }
+        }
+        if (!free_[2]) x[2] = x[0] * (b - b0); /* with b fixed, gamma moves with c */
+        if (!again) break;
+    }
+    m->est_c = clamp(x[0], v->est_cMin, v->est_cMax);
+    m->est_o = x[1];
+    m->est_b = clamp(b, 0.0, BACKLASH_MAX);
+}
+
 /* Scale c of the real stiffness against the controller's model, K_real = c K_model(l, psi), and the offset o of
  * the torque sensor, tau_J = c T_model(l, psi) + o + noise, from the measured joint torque tau_J and the psi
  * encoder (docs/controller.md 7.2).
@@ -125,12 +233,12 @@ static double current_loop_compensation(const ModelVariables *v, ModelInternal *
  *   [S_TT + 1/cPrior^2   S_T                    ] [c]   [S_Ty + 1/cPrior^2]
  *   [S_T                 S_1 + 1/offsetPrior^2  ] [o] = [S_y              ]
  * Without events (joint at rest, or psi steady) nothing changes: c and o are held. */
-static int estimate_scale(const ModelVariables *v, ModelInternal *m, const VsjGeometry *g, double l, double psi,
-                          double t_k)
+static int estimate_scale(const ModelVariables *v, ModelInternal *m, const VsjGeometry *g, double l, double th,
+                          int side, double psi, double t_k)
 {
     double q = v->psiSensor_counts > 0 ? TWO_PI / (double)v->psiSensor_counts : 0.0;
     double n = q > 0.0 ? floor(psi / q + 0.5) : 0.0, psi_b = psi, tau_b = v->tau_J, T_b, lambda;
-    double var_b = v->est_sigma * v->est_sigma, w, W_c, W_o, a11, a12, a22, b1, b2, det;
+    double var_b = v->est_sigma * v->est_sigma, w, W_c, W_o, a11, a12, a22, b1, b2, det, X = 0.0;
     int first = !m->est_started, event = q == 0.0;
     if (!first && q > 0.0 && fabs(n - m->est_count) == 1.0) {
         double dtau = v->tau_J - m->est_tau;
@@ -146,6 +254,14 @@ static int estimate_scale(const ModelVariables *v, ModelInternal *m, const VsjGe
      * the length of one end biases every event by half that, with the sign of the crank's motion). */
     T_b = first || q == 0.0 ? vsj_spring_torque(g, l, psi_b)
                             : 0.5 * (vsj_spring_torque(g, l, psi_b) + vsj_spring_torque(g, m->est_l, psi_b));
+    if (v->est_backlash) {
+        /* X = dT/dgamma (see solve_with_backlash); where the motor is not surely touching the crank, where the
+         * crank is is not known and the event is not used */
+        const double e = 1e-6;
+        if (side == 0) event = 0;
+        X = -0.5 * side * (vsj_spring_torque(g, vsj_length(g, th + e, NULL), psi_b) -
+                           vsj_spring_torque(g, vsj_length(g, th - e, NULL), psi_b)) / (2.0 * e);
+    }
     m->est_started = 1;
     m->est_count = n;
     m->est_tau = v->tau_J;
@@ -164,6 +280,14 @@ static int estimate_scale(const ModelVariables *v, ModelInternal *m, const VsjGe
     m->est_STy = lambda * m->est_STy + w * T_b * tau_b;
     m->est_t = t_k;
     m->est_events++;
+    if (v->est_backlash) {
+        m->est_SX = lambda * m->est_SX + w * X;
+        m->est_SXX = lambda * m->est_SXX + w * X * X;
+        m->est_STX = lambda * m->est_STX + w * T_b * X;
+        m->est_SXy = lambda * m->est_SXy + w * X * tau_b;
+        solve_with_backlash(v, m);
+        return 0;
+    }
     W_c = 1.0 / (v->est_cPrior * v->est_cPrior);
     a11 = m->est_STT + W_c;
     b1 = m->est_STy + W_c;
@@ -180,6 +304,25 @@ static int estimate_scale(const ModelVariables *v, ModelInternal *m, const VsjGe
         m->est_o = 0.0;
     }
     return 0;
+}
+
+
+/* The estimates of mode stiffnessEst at one sample. With est.backlash the scale and offset are fitted about the
+ * crank behind b0 = adjGear.backlash (the point the backlash is linearised about), and an event enters only where
+ * the motor touches the crank on the same side behind both b0 and the estimate in use: right after a reversal the
+ * crank is still in the play, or the crank behind b0 is, and X would not describe where it is. */
+static int estimate(const ModelVariables *v, ModelInternal *m, const VsjGeometry *g, double th_meas, double l,
+                    double psi, double t_k, int first)
+{
+    double th0;
+    int side;
+    if (!v->est_backlash) return estimate_scale(v, m, g, l, 0.0, 0, psi, t_k);
+    th0 = behind_play(&m->crank_ref, th_meas, v->adjGear_backlash, first);
+    if (!first && th_meas != m->th_last) m->last_dir = th_meas > m->th_last ? 1 : -1;
+    m->th_last = th_meas;
+    side = m->est_b > 0.0 ? contact_side(m->crank_est, th_meas, m->est_b) : m->last_dir;
+    if (v->adjGear_backlash > 0.0 && contact_side(m->crank_ref, th_meas, v->adjGear_backlash) != side) side = 0;
+    return estimate_scale(v, m, g, vsj_length(g, th0, NULL), th0, side, psi, t_k);
 }
 
 /* A tau_J that repeats the same value bit for bit over est.stuckT while the measured psi moves by more than
@@ -207,8 +350,10 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
     const VsjGeometry *g = &m->geo;
     double lo = v->crank_theta_R_min, hi = v->crank_theta_R_max;
     double psi = encoder(v->psi, v->psiSensor_counts, 1.0);
-    double th = encoder(v->theta_R, v->thetaSensor_counts,
-                        v->thetaSensor_mount == EncoderMount_motorShaft ? v->adjGear_ratio : 1.0);
+    double th_meas = encoder(v->theta_R, v->thetaSensor_counts,
+                             v->thetaSensor_mount == EncoderMount_motorShaft ? v->adjGear_ratio : 1.0);
+    int first_sample = preview || m->k_next == 0;
+    double th = behind_play(&m->crank_est, th_meas, backlash_in_use(v, m), first_sample);
     double K_lo, K_hi, K_t, slope, set, e, ed, u, u_sat, d_int;
     ModelStatus status = MODEL_OK;
     int limited, sat;
@@ -250,13 +395,16 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
     v->w_ref = ffw ? m->ffw_w : 0.0;
     set = stiff ? clamp(v->theta_R_ref + m->dtheta + (ffw ? v->ff_lead * m->ffw_w : 0.0), lo, hi)
                 : clamp(v->theta_R_cmd, lo, hi);
+    /* Behind a backlash the motor must lead the crank by half the play in the direction of motion; the slew limit
+     * below then also bounds how fast the motor crosses the play at a reversal. */
+    if (ffw && backlash_in_use(v, m) > 0.0) set += 0.5 * backlash_in_use(v, m) * demanded_direction(v, m->ffw_w);
     if (v->slewRate > 0.0 && !(preview || m->k_next == 0)) {
         double dmax = v->slewRate * v->Ts;
         set = clamp(set, m->set_prev - dmax, m->set_prev + dmax);
     }
     m->set_prev = set;
-    e = set - th;
-    ed = v->pid_c * set - th;
+    e = set - th_meas;
+    ed = v->pid_c * set - th_meas;
     if (preview || m->k_next == 0) m->ed_prev = ed; /* no derivative kick from an undefined past */
     m->deriv = v->pid_Tf > 0.0 ? (v->pid_Tf * m->deriv + v->pid_Kd * (ed - m->ed_prev)) / (v->pid_Tf + v->Ts)
                                : v->pid_Kd * (ed - m->ed_prev) / v->Ts;
@@ -286,7 +434,7 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
         int pushes_stop = (set <= lo && d_corr < 0.0) || (set >= hi && d_corr > 0.0);
         if (!(sat && d_corr * u > 0.0) && !pushes_stop) m->dtheta = clamp(m->dtheta + d_corr, -v->corr_max, v->corr_max);
     }
-    if (v->mode == ControlMode_stiffnessEst && !preview && estimate_scale(v, m, g, l_meas, psi, t_k)
+    if (v->mode == ControlMode_stiffnessEst && !preview && estimate(v, m, g, th_meas, l_meas, psi, t_k, first_sample)
         && !m->est_warned) {
         m->est_warned = 1;
         status = MODEL_WARNING;
@@ -308,6 +456,8 @@ static ModelStatus sample(ModelInstance *inst, ModelInternal *m, double t_k, int
     v->est_offset = v->mode == ControlMode_stiffnessEst ? m->est_o : 0.0;
     v->est_events = m->est_events > INT_MAX ? INT_MAX : (int)m->est_events; /* saturated, never wrapped */
     v->theta_R_set = set;
+    v->theta_R_est = th;
+    v->backlash_est = backlash_in_use(v, m);
     v->e_theta = e;
     if (v->delaySamples > 0) {
         /* Slot k mod d holds the torque of sample k - d (0 while k < d): output it, store this one. */
@@ -347,6 +497,7 @@ ModelStatus model_initialize(ModelInstance *inst)
     ModelInternal *m = &inst->s.x, preview;
     memset(m, 0, sizeof *m);
     m->est_c = 1.0;
+    m->est_b = v->adjGear_backlash;
     VSJ_GEOMETRY_FROM_PARAMETERS(&inst->s.x.geo, &inst->s.v);
     v->K_min = vsj_stiffness(&m->geo, vsj_length(&m->geo, v->crank_theta_R_max, NULL), 0.0, NULL);
     v->K_max = vsj_stiffness(&m->geo, vsj_length(&m->geo, v->crank_theta_R_min, NULL), 0.0, NULL);
@@ -419,8 +570,8 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
         snprintf(why, n, "modelled delivered torque (%g N.m) is beyond tauMax", m->drv_tau);
         return MODEL_ERROR;
     }
-    if (!isfinite(m->set_prev)) {
-        snprintf(why, n, "previous set point is not finite");
+    if (!isfinite(m->set_prev) || !isfinite(m->crank_est)) {
+        snprintf(why, n, "previous set point or crank estimate is not finite");
         return MODEL_ERROR;
     }
     /* the modes beyond the paper: finite feed-forward state, a scale inside its limits (1 before data), sums >= 0 */
@@ -432,7 +583,10 @@ ModelStatus model_check_state(const Snapshot *s, char *why, size_t n)
         (m->est_warned != 0 && m->est_warned != 1) || (m->stuck_started != 0 && m->stuck_started != 1) ||
         (m->stuck_warned != 0 && m->stuck_warned != 1) || !isfinite(m->stuck_tau) || !isfinite(m->stuck_t0) ||
         !isfinite(m->stuck_lo) || !isfinite(m->stuck_hi) ||
-        !(m->est_c == 1.0 || (m->est_c >= v->est_cMin && m->est_c <= v->est_cMax))) {
+        !(m->est_c == 1.0 || (m->est_c >= v->est_cMin && m->est_c <= v->est_cMax)) ||
+        !(m->est_b >= 0.0 && m->est_b <= BACKLASH_MAX) || !isfinite(m->crank_ref) || !isfinite(m->th_last) ||
+        m->last_dir < -1 || m->last_dir > 1 || !(m->est_SXX >= 0.0) || !isfinite(m->est_SXX) ||
+        !isfinite(m->est_SX) || !isfinite(m->est_STX) || !isfinite(m->est_SXy)) {
         snprintf(why, n, "feed-forward or stiffness-estimate state out of range");
         return MODEL_ERROR;
     }

@@ -19,11 +19,17 @@ typedef struct {
     double ffw_theta;    /* theta_R_ref of the previous sample (feed-forward modes) */
     double ffw_w;        /* filtered crank speed the reference demands (rad/s) */
     double ffw_a;        /* filtered crank acceleration the reference demands (rad/s^2) */
+    double crank_est;    /* crank angle behind the modelled backlash (output theta_R_est; adjGear.backlash) */
     double drv_tau;      /* the controller's model of the torque the driver delivers at this sample instant (N.m),
                             for the current-loop compensation (ff.currentLoopBandwidth > 0) */
     /* mode stiffnessEst: forgotten sums over the accepted edge events of 1, T_model, T_model^2, tau_J and
      * T_model tau_J (the least-squares line tau_J = c T_model + o) */
     double est_S1, est_ST, est_STT, est_Sy, est_STy;
+    double est_b;        /* backlash in use with est.backlash (rad; adjGear.backlash until data arrive) */
+    double est_SX, est_SXX, est_STX, est_SXy; /* est.backlash: the sums of X, X^2, T_model X, X tau_J */
+    double crank_ref;    /* est.backlash: crank angle behind adjGear.backlash, where the backlash is linearised */
+    double th_last;      /* est.backlash: the previous measured crank angle */
+    int last_dir;        /* est.backlash: sign of the last change of the measured angle (0 before any) */
     double est_c;        /* estimated stiffness scale K_real / K_model (1 until data arrive) */
     double est_o;        /* estimated torque sensor offset (N.m; 0 until data arrive) */
     double est_count;    /* psi encoder reading of the previous sample, in counts */
