@@ -123,14 +123,17 @@ def pairs_per_step(n_components: int, stop: float, rounds: int, write_doc: bool 
             f"{sc.experiment.n_steps} steps of 0.1 ms, median of {rounds} interleaved rounds: the compiled loop "
             f"{a * 1e6:.2f} us/step (run_scenario's loop_time), ECOS {b * 1e6:.2f} us/step on the same SSP (its "
             f"sim.step loop); ratio of the medians {a / b:.3f}, of the minima {min(ours) / min(ecos):.3f}, per "
-            f"round [{min(ratios):.3f} - {max(ratios):.3f}] (issue 20 target: <= 0.4, {verdict}).")
+            f"round {statistics.median(ratios):.3f} [{min(ratios):.3f} - {max(ratios):.3f}] (issue 20 target: <= 0.4, "
+            f"{verdict}).")
     if ours_light:
         floors = [(o - g) / e for o, g, e in zip(ours, ours_light, ecos)]
         text += (f" The same system with Gain in the plants' place took the compiled loop "
                  f"{statistics.median(ours_light) * 1e6:.2f} us/step in the same rounds, an upper bound of the "
                  f"master's own cost with the signals; the rest, the {n_components // 2} plants' own doStep, is "
-                 f"{statistics.median(floors):.3f} [{min(floors):.3f} - {max(floors):.3f}] of ECOS's step: no master "
-                 "can reach a ratio below that on this system.")
+                 f"{(a - statistics.median(ours_light)) / b:.3f} of ECOS's step by the medians, per round "
+                 f"{statistics.median(floors):.3f} [{min(floors):.3f} - {max(floors):.3f}] (the ratio's own per-round "
+                 "figures above are the ones to compare it with): no master can reach a ratio below that on this "
+                 "system.")
     text += f" {load_note()}."
     print(text)
     if write_doc:
