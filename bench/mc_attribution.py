@@ -26,6 +26,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 import numpy as np  # noqa: E402
 
 from doc_block import load_note, write_block  # noqa: E402
+from vsj_cosim.master.run import run_scenario  # noqa: E402
 from vsj_cosim.study.metrics import tracking  # noqa: E402
 from vsj_cosim.study.montecarlo import draw_samples  # noqa: E402
 from vsj_cosim.study.sweep import run_sweep  # noqa: E402
@@ -111,8 +112,6 @@ def reading_rows() -> list[str]:
     """Why the gearbox-output reading of the rating is out of any controller's reach: the motor torque that the
     shaft-reading joint uses to track, against the most the drive can deliver under the other reading (the peak of
     its own envelope tau_Rm_max / tau_Rm_min over the run: the plant's figure, not re-derived here)."""
-    from vsj_cosim.master.run import run_scenario
-
     lines = ["", "The rating's reading (`plant.adjMotor.ratingAt`, docs/model.md 2a) on the nominal joint of "
              "rated_*_best: the motor torque the shaft-reading run uses to track, against the most the drive can "
              "deliver when the rating is read at the gearbox output.", "",

@@ -136,7 +136,10 @@ def test_the_backlash_estimate_finds_the_play_from_exact_torques(controller_dir:
     theta = np.array([sine_inputs(k)["theta_R"] for k in range(n)])
     late = slice(n - 2000, None)
     width_error = np.max(np.abs(r["backlash_est"][n - 3000:] - b_true))
-    assert width_error <= 0.03 * abs(b_true - b0)  # 3 est.T after the start: e^-3 = 5 % of the early bias left
+    # 3 est.T after the start the early events weigh e^-3 = 5 % of what they did: of a bias of at most 0.25 |b - b0|
+    # while they dominate (the side guessed wrong for the whole crossing of the play, a quarter of a reversal's
+    # events at most), 1.3 % is left, on top of the 1.5 % of the linearisation
+    assert width_error <= 0.03 * abs(b_true - b0)
     assert np.max(np.abs(r["theta_R_est"][late] - play(theta, b_true)[late])) <= 0.5 * width_error + 1e-12
 
 
