@@ -192,9 +192,19 @@ def select(history: dict) -> dict:
     The tuning's own objective, the worst case of the sum of the two means, weighs every case alike, so it is
     driven by the case with the loosest bound (backlash, 1 %); the bounds differ by case (0.15 .. 1 %), so the
     shipped point is picked from the same candidates by the bounds themselves."""
+    return ranked(history)[0]
+
+
+def worst_ratio(row: dict) -> float:
+    """A history row's largest ratio of error to issue 23's bound over its cases and references."""
+    return max(bound_ratios(row["cases"]).values())
+
+
+def ranked(history: dict) -> list[dict]:
+    """The history's candidates that ran every case to the end, lowest worst_ratio first."""
     rows = [r for r in history["history"] if not r["error"] and r.get("cases")
             and all(math.isfinite(c["objective"]) for c in r["cases"].values())]
-    return min(rows, key=lambda r: max(bound_ratios(r["cases"]).values()))
+    return sorted(rows, key=worst_ratio)
 
 
 RERANK = ROOT / "bench" / "data" / "robust_rerank.json"

@@ -46,6 +46,11 @@ F0 = 0.1                         # the clamp's friction coefficient (Table 2 of 
 JITTER = 8
 
 
+def jittered(k: int) -> tuple[str, ...]:
+    """The override of the k-th indistinguishable run (k = 0: the file as it is)."""
+    return (f"plant.clamp.f={F0 * (1 + k * 1e-9)!r}",) if k else ()
+
+
 @dataclass(frozen=True)
 class Row:
     label: str
@@ -150,8 +155,8 @@ def table(n_mc: int, seed: int) -> list[str]:
             for pattern, extra in CONFIGS.values():
                 v = case(pattern.format(ref=ref), row, extra)
                 cells.append(f"{pct(v)} ({'met' if v < row.bound else 'missed'})")
-            spread = [v, *(case(f"rated_{ref}_best", row, (f"plant.clamp.f={F0 * (1 + k * 1e-9)!r}",))
-                           for k in range(1, JITTER + 1))]
+            # v is now the robust configuration's (CONFIGS' last): its run k = 0
+            spread = [v, *(case(f"rated_{ref}_best", row, jittered(k)) for k in range(1, JITTER + 1))]
             cells.append(f"{pct(float(np.median(spread)))} [{pct(min(spread))} - {pct(max(spread))}], "
                          f"{sum(x < row.bound for x in spread)} of {len(spread)}")
             lines.append(f"| {row.label} | {ref} | < {pct(row.bound)} | " + " | ".join(cells) + " |")

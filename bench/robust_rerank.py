@@ -46,9 +46,7 @@ def candidate_sets(row: dict, base: dict) -> list[str]:
 
 
 def rerank(history: dict, top: int, jitter: int, jobs: int) -> list[dict]:
-    rows = [r for r in history["history"] if not r["error"] and r.get("cases")
-            and all(np.isfinite(c["objective"]) for c in r["cases"].values())]
-    rows.sort(key=lambda r: max(robust_best.bound_ratios(r["cases"]).values()))
+    rows = robust_best.ranked(history)
     (base,) = [r["params"] for r in history["history"] if r["eval"] == STAGE_3_BASE]
     cases = {c["name"]: [f"{k}={v!r}" for k, v in c["values"].items()] for c in history["cases"]}
     out = []
@@ -57,17 +55,18 @@ def rerank(history: dict, top: int, jitter: int, jobs: int) -> list[dict]:
         for name, sets in cases.items():
             for ref in ("sine", "random"):
                 for k in range(jitter + 1):
-                    extra = [f"plant.clamp.f={fig.F0 * (1 + k * 1e-9)!r}"] if k else []
                     combos.append((f"{name} {ref} {k}", load_scenario(fig.SCEN / f"rated_{ref}_best.toml",
-                                                                      [*candidate_sets(row, base), *sets, *extra])))
+                                                                      [*candidate_sets(row, base), *sets,
+                                                                       *fig.jittered(k)])))
                     keys.append((name, ref))
-        values = [o.result for o in run_sweep(combos, jobs=jobs, finish=mean_error)]
+        runs: dict[tuple[str, str], list[float]] = {}
+        for key, outcome in zip(keys, run_sweep(combos, jobs=jobs, finish=mean_error)):
+            runs.setdefault(key, []).append(outcome.result)
         medians: dict[str, dict[str, float]] = {}
-        for (name, ref), v in zip(keys, values):
-            medians.setdefault(name, {}).setdefault(ref, []).append(v)  # type: ignore[arg-type]
-        medians = {name: {ref: float(np.median(v)) for ref, v in refs.items()} for name, refs in medians.items()}
+        for (name, ref), values in runs.items():
+            medians.setdefault(name, {})[ref] = float(np.median(values))
         ratios = {name: max(m[ref] / robust_best.CASE_BOUNDS[name][ref] for ref in m) for name, m in medians.items()}
-        single = max(robust_best.bound_ratios(row["cases"]).values())
+        single = robust_best.worst_ratio(row)
         out.append({"eval": row["eval"], "stage": row["stage"], "params": row["params"], "single_run_ratio": single,
                     "median_ratio": max(ratios.values()), "ratios": ratios, "medians": medians})
         print(f"{n + 1}/{top}: eval {row['eval']} (stage {row['stage']}): single run {single:.3f}, "

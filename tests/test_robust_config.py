@@ -16,6 +16,7 @@ SCEN = ROOT / "scenarios"
 sys.path.insert(0, str(ROOT / "bench"))
 
 import robust_best  # noqa: E402
+import robust_figures  # noqa: E402
 import robust_rerank  # noqa: E402
 from vsj_cosim.master.run import run_scenario  # noqa: E402
 from vsj_cosim.study.metrics import tracking  # noqa: E402
@@ -104,6 +105,6 @@ def test_the_shipped_point_is_the_recorded_tunings_pick() -> None:
     for ref in ("sine", "random"):
         (value,) = [v for label, v in recorded.items() if f"rated_{ref}_best:" in label]
         assert mean_error(f"rated_{ref}_best") == pytest.approx(value, rel=1e-9)
-        jittered = [mean_error(f"rated_{ref}_best", [f"plant.clamp.f={0.1 * (1 + k * 1e-9)!r}"])
+        jittered = [mean_error(f"rated_{ref}_best", list(robust_figures.jittered(k)))
                     for k in range(1, json.loads(robust_best.RERANK.read_text())["jitter"] + 1)]
         assert float(np.median([value, *jittered])) == pytest.approx(row["medians"]["nominal"][ref], rel=1e-9)
